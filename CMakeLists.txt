@@ -1,0 +1,77 @@
+cmake_minimum_required(VERSION 3.20)
+project(skinfit VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SKINFIT_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SKINFIT_BUILD_BENCH "Build the Google Benchmark executable" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# model: plain value types and the evaluators.
+add_library(skinfit_model STATIC
+  model/animation.cc
+  model/dqs.cc
+  model/lbs.cc
+  model/mesh.cc
+  model/pose.cc
+  model/rig.cc
+  model/skeleton.cc
+  model/skin_weights.cc
+  model/transform.cc)
+target_include_directories(skinfit_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(skinfit_model PUBLIC Eigen3::Eigen)
+add_library(skinfit::model ALIAS skinfit_model)
+
+# tinygltf is compiled here, without image codecs (skinfit never decodes
+# images; it carries them through unchanged), and is private to skinfit_io.
+add_library(skinfit_tinygltf STATIC io/tinygltf_impl.cc)
+target_link_libraries(skinfit_tinygltf PUBLIC nlohmann_json::nlohmann_json)
+set_target_properties(skinfit_tinygltf PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(skinfit_tinygltf PRIVATE -w)
+# Every file that includes tiny_gltf.h must see the same configuration.
+target_compile_definitions(skinfit_tinygltf PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE
+                           TINYGLTF_NO_EXTERNAL_IMAGE)
+
+# io: file formats, converting to model types at the boundary.
+add_library(skinfit_io STATIC
+  io/atomic_file.cc
+  io/bvh_reader.cc
+  io/gltf_internal.cc
+  io/gltf_reader.cc
+  io/gltf_writer.cc
+  io/obj_io.cc
+  io/text_util.cc
+  io/reference_json.cc)
+target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
+                      PRIVATE skinfit_tinygltf)
+add_library(skinfit::io ALIAS skinfit_io)
+
+# cli: flags -> options -> library call -> exit code.
+add_library(skinfit_cli STATIC cli/commands.cc)
+target_link_libraries(skinfit_cli PUBLIC skinfit_io skinfit_model CLI11::CLI11)
+add_executable(skinfit cli/main.cc)
+target_link_libraries(skinfit PRIVATE skinfit_cli)
+
+if(SKINFIT_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SKINFIT_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "Google Benchmark not found: the bench target is not built")
+  endif()
+endif()

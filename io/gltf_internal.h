@@ -1,0 +1,51 @@
+// Private to io/: the tinygltf model behind a GltfAsset and the accessor
+// helpers the reader and the writer share. Nothing outside io/*.cc includes
+// this header, so tinygltf stays an implementation detail of skinfit_io.
+#ifndef SKINFIT_IO_GLTF_INTERNAL_H_
+#define SKINFIT_IO_GLTF_INTERNAL_H_
+
+#include <string>
+#include <vector>
+
+#include <tiny_gltf.h>
+
+#include "model/status.h"
+#include "model/transform.h"
+
+namespace skinfit {
+
+struct GltfSourceModel {
+  tinygltf::Model model;
+};
+
+namespace gltf_internal {
+
+// Bytes of one element of an accessor, with the column padding glTF requires
+// for 1- and 2-byte matrices. 0 for an unknown type or component type.
+size_t ElementSize(int type, int component_type);
+
+// Reads accessor `index` into count * components doubles (row per element),
+// converting normalized integers to [0, 1] or [-1, 1] as glTF says, applying
+// sparse substitution, and checking every offset against the buffers. `what`
+// names the accessor's role in messages.
+Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what,
+                    std::vector<double>* values, int* components, size_t* count);
+
+// The raw bytes of every element of an accessor, densely packed (sparse
+// substitution applied), for repacking. Checks bounds like ReadAccessor.
+Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes);
+
+// "node 3 'Hips'" for messages.
+std::string NodeLabel(const tinygltf::Model& model, int node);
+
+// The node's local rest transform: its TRS, or its matrix decomposed into TRS
+// (glTF requires node matrices to be decomposable; a matrix with shear gets a
+// warning). Counts non-unit rotations in *non_unit when given. Errors name
+// `file` and the node.
+Status NodeRest(const tinygltf::Model& model, int node, const std::string& file, Trs* trs,
+                Warnings* warnings, int* non_unit);
+
+}  // namespace gltf_internal
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_GLTF_INTERNAL_H_

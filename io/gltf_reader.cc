@@ -1,0 +1,615 @@
+#include "io/gltf_reader.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <limits>
+#include <set>
+
+#include "io/gltf_internal.h"
+#include "io/text_util.h"
+
+namespace skinfit {
+
+using gltf_internal::NodeLabel;
+using gltf_internal::NodeRest;
+using gltf_internal::ReadAccessor;
+
+namespace {
+
+// Keeps image bytes as they are (skinfit never decodes images).
+bool KeepImageBytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
+                    const unsigned char* bytes, int size, void*) {
+  image->image.assign(bytes, bytes + size);
+  image->as_is = true;
+  return true;
+}
+
+// An animation channel in node terms, read once and retargeted to each rig.
+struct NodeChannel {
+  int node;
+  Channel channel;  // channel.joint unused here
+};
+
+Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
+                      std::vector<std::vector<NodeChannel>>* out, std::vector<GltfClipInfo>* infos,
+                      Warnings* warnings) {
+  int non_unit_keys = 0;
+  double worst_norm_error = 0;
+  out->resize(m.animations.size());
+  infos->resize(m.animations.size());
+  for (size_t a = 0; a < m.animations.size(); ++a) {
+    const tinygltf::Animation& anim = m.animations[a];
+    const std::string label = file + ": animation " + std::to_string(a) +
+                              (anim.name.empty() ? "" : " '" + anim.name + "'");
+    Clip summary;
+    summary.name = anim.name;
+    for (size_t c = 0; c < anim.channels.size(); ++c) {
+      const tinygltf::AnimationChannel& ch = anim.channels[c];
+      const std::string where = label + " channel " + std::to_string(c);
+      ChannelPath path;
+      if (ch.target_path == "translation") {
+        path = ChannelPath::kTranslation;
+      } else if (ch.target_path == "rotation") {
+        path = ChannelPath::kRotation;
+      } else if (ch.target_path == "scale") {
+        path = ChannelPath::kScale;
+      } else if (ch.target_path == "weights") {
+        continue;  // morph target weights: not applied
+      } else {
+        if (warnings) warnings->push_back(where + ": unknown target path '" + ch.target_path + "' ignored");
+        continue;
+      }
+      if (ch.target_node < 0) continue;  // targets an extension object
+      if (ch.target_node >= static_cast<int>(m.nodes.size())) {
+        return Status::BadInput(where + ": target node " + std::to_string(ch.target_node) +
+                                " does not exist");
+      }
+      if (ch.sampler < 0 || ch.sampler >= static_cast<int>(anim.samplers.size())) {
+        return Status::BadInput(where + ": sampler " + std::to_string(ch.sampler) + " does not exist");
+      }
+      const tinygltf::AnimationSampler& sampler = anim.samplers[ch.sampler];
+      NodeChannel nc;
+      nc.node = ch.target_node;
+      nc.channel.path = path;
+      if (sampler.interpolation.empty() || sampler.interpolation == "LINEAR") {
+        nc.channel.interpolation = Interpolation::kLinear;
+      } else if (sampler.interpolation == "STEP") {
+        nc.channel.interpolation = Interpolation::kStep;
+      } else if (sampler.interpolation == "CUBICSPLINE") {
+        nc.channel.interpolation = Interpolation::kCubicSpline;
+      } else {
+        return Status::BadInput(where + ": unknown interpolation '" + sampler.interpolation + "'");
+      }
+      std::vector<double> times;
+      int comps = 0;
+      size_t n = 0;
+      Status s = ReadAccessor(m, sampler.input, where + " input", &times, &comps, &n);
+      if (!s.ok()) return s;
+      if (comps != 1) return Status::BadInput(where + ": input accessor is not SCALAR");
+      if (n == 0) return Status::BadInput(where + ": has no keys");
+      for (size_t k = 0; k < n; ++k) {
+        if (!std::isfinite(times[k])) {
+          return Status::BadInput(where + ": key time " + std::to_string(k) + " is not finite");
+        }
+        if (k > 0 && times[k] < times[k - 1]) {
+          return Status::BadInput(where + ": key times decrease at key " + std::to_string(k));
+        }
+      }
+      std::vector<double> values;
+      size_t nv = 0;
+      s = ReadAccessor(m, sampler.output, where + " output", &values, &comps, &nv);
+      if (!s.ok()) return s;
+      const int want = path == ChannelPath::kRotation ? 4 : 3;
+      if (comps != want) {
+        return Status::BadInput(where + ": output accessor has " + std::to_string(comps) +
+                                " components, " + ch.target_path + " needs " + std::to_string(want));
+      }
+      const size_t groups = nc.channel.interpolation == Interpolation::kCubicSpline ? 3 : 1;
+      if (nv != groups * n) {
+        return Status::BadInput(where + ": " + std::to_string(nv) + " output values for " +
+                                std::to_string(n) + " keys" +
+                                (groups == 3 ? " (CUBICSPLINE needs 3 per key)" : ""));
+      }
+      for (double v : values) {
+        if (!std::isfinite(v)) return Status::BadInput(where + ": an output value is not finite");
+      }
+      if (path == ChannelPath::kRotation) {
+        const size_t stride = 4 * groups, off = groups == 3 ? 4 : 0;
+        for (size_t k = 0; k < n; ++k) {
+          double* q = values.data() + k * stride + off;
+          const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+          if (!(norm > 0)) {
+            return Status::BadInput(where + ": rotation key " + std::to_string(k) + " is zero");
+          }
+          if (std::abs(norm - 1) > 1e-6) {
+            ++non_unit_keys;
+            worst_norm_error = std::max(worst_norm_error, std::abs(norm - 1));
+          }
+          for (int i = 0; i < 4; ++i) q[i] /= norm;
+        }
+      }
+      nc.channel.times = std::move(times);
+      nc.channel.values = std::move(values);
+      summary.channels.push_back(nc.channel);
+      (*out)[a].push_back(std::move(nc));
+    }
+    (*infos)[a].name = anim.name;
+    (*infos)[a].start = summary.StartTime();
+    (*infos)[a].end = summary.EndTime();
+    (*infos)[a].channel_count = static_cast<int>(summary.channels.size());
+    (*infos)[a].max_keys = summary.MaxKeyCount();
+  }
+  if (non_unit_keys > 0 && warnings) {
+    warnings->push_back(file + ": " + std::to_string(non_unit_keys) +
+                        " rotation keys were not unit quaternions (largest |norm - 1| = " +
+                        std::to_string(worst_norm_error) + "); normalized");
+  }
+  return Status::Ok();
+}
+
+// Reads the primitives of a skinned mesh into rig.mesh and raw weights.
+Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, int node_index,
+                             const std::vector<int>& slot_to_joint, GltfSkinnedMesh* out,
+                             MatrixXi* raw_joints, Eigen::MatrixXd* raw_weights, Warnings* warnings) {
+  const tinygltf::Mesh& mesh = m.meshes[out->mesh];
+  struct PrimData {
+    std::vector<double> pos, nrm;
+    std::vector<std::vector<double>> joints, weights;  // per set
+    std::vector<int> tris;
+    size_t count = 0;
+  };
+  std::vector<PrimData> prims(mesh.primitives.size());
+  size_t total = 0;
+  int sets = 0;
+  bool all_normals = true;
+  for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+    const tinygltf::Primitive& prim = mesh.primitives[p];
+    const std::string where = file + ": mesh " + std::to_string(out->mesh) +
+                              (mesh.name.empty() ? "" : " '" + mesh.name + "'") + " primitive " +
+                              std::to_string(p);
+    PrimData& d = prims[p];
+    auto attr = [&](const std::string& name) {
+      auto it = prim.attributes.find(name);
+      return it == prim.attributes.end() ? -1 : it->second;
+    };
+    int comps = 0;
+    const int pos_acc = attr("POSITION");
+    if (pos_acc < 0) return Status::BadInput(where + ": has no POSITION");
+    Status s = ReadAccessor(m, pos_acc, where + " POSITION", &d.pos, &comps, &d.count);
+    if (!s.ok()) return s;
+    if (comps != 3) return Status::BadInput(where + ": POSITION is not VEC3");
+    for (size_t i = 0; i < d.pos.size(); ++i) {
+      if (!std::isfinite(d.pos[i])) {
+        return Status::BadInput(where + ": POSITION of vertex " + std::to_string(i / 3) + " is not finite");
+      }
+    }
+    const int nrm_acc = attr("NORMAL");
+    if (nrm_acc >= 0) {
+      size_t n = 0;
+      s = ReadAccessor(m, nrm_acc, where + " NORMAL", &d.nrm, &comps, &n);
+      if (!s.ok()) return s;
+      if (comps != 3 || n != d.count) return Status::BadInput(where + ": NORMAL is not one VEC3 per vertex");
+    } else {
+      all_normals = false;
+    }
+    for (int set = 0;; ++set) {
+      const int ja = attr("JOINTS_" + std::to_string(set));
+      const int wa = attr("WEIGHTS_" + std::to_string(set));
+      if (ja < 0 && wa < 0) break;
+      if (ja < 0 || wa < 0) {
+        return Status::BadInput(where + ": has " + (ja < 0 ? "WEIGHTS_" : "JOINTS_") +
+                                std::to_string(set) + " without its " + (ja < 0 ? "JOINTS_" : "WEIGHTS_") +
+                                std::to_string(set));
+      }
+      std::vector<double> jv, wv;
+      size_t nj = 0, nw = 0;
+      int cj = 0, cw = 0;
+      s = ReadAccessor(m, ja, where + " JOINTS_" + std::to_string(set), &jv, &cj, &nj);
+      if (!s.ok()) return s;
+      s = ReadAccessor(m, wa, where + " WEIGHTS_" + std::to_string(set), &wv, &cw, &nw);
+      if (!s.ok()) return s;
+      if (cj != 4 || cw != 4 || nj != d.count || nw != d.count) {
+        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + "/WEIGHTS_" +
+                                std::to_string(set) + " are not one VEC4 per vertex");
+      }
+      const int jct = m.accessors[ja].componentType;
+      if (jct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && jct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) +
+                                " must be unsigned byte or unsigned short");
+      }
+      d.joints.push_back(std::move(jv));
+      d.weights.push_back(std::move(wv));
+    }
+    if (d.joints.empty()) {
+      return Status::BadInput(where + ": skinned mesh primitive has no JOINTS_0/WEIGHTS_0");
+    }
+    sets = std::max(sets, static_cast<int>(d.joints.size()));
+    if (!prim.targets.empty()) out->has_morph_targets = true;
+    // Triangles (local indices).
+    std::vector<double> idx;
+    if (prim.indices >= 0) {
+      size_t n = 0;
+      s = ReadAccessor(m, prim.indices, where + " indices", &idx, &comps, &n);
+      if (!s.ok()) return s;
+      if (comps != 1) return Status::BadInput(where + ": indices are not SCALAR");
+      for (size_t i = 0; i < idx.size(); ++i) {
+        if (idx[i] >= static_cast<double>(d.count)) {
+          return Status::BadInput(where + ": index " + std::to_string(i) + " refers to vertex " +
+                                  std::to_string(static_cast<long long>(idx[i])) + " of " +
+                                  std::to_string(d.count));
+        }
+      }
+    } else {
+      idx.resize(d.count);
+      for (size_t i = 0; i < d.count; ++i) idx[i] = static_cast<double>(i);
+    }
+    const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+    auto tri = [&](size_t a, size_t b, size_t c) {
+      d.tris.push_back(static_cast<int>(idx[a]));
+      d.tris.push_back(static_cast<int>(idx[b]));
+      d.tris.push_back(static_cast<int>(idx[c]));
+    };
+    if (mode == TINYGLTF_MODE_TRIANGLES) {
+      for (size_t i = 0; i + 2 < idx.size(); i += 3) tri(i, i + 1, i + 2);
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+      for (size_t i = 0; i + 2 < idx.size(); ++i) {
+        if (i % 2 == 0) tri(i, i + 1, i + 2); else tri(i + 1, i, i + 2);
+      }
+    } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
+      for (size_t i = 1; i + 1 < idx.size(); ++i) tri(0, i, i + 1);
+    }
+    total += d.count;
+  }
+  if (total > static_cast<size_t>(std::numeric_limits<int>::max() / 4)) {
+    return Status::BadInput(file + ": " + NodeLabel(m, node_index) + " has too many vertices");
+  }
+  const int v_count = static_cast<int>(total);
+  Mesh& rm = out->rig.mesh;
+  rm.positions.resize(3, v_count);
+  if (all_normals) rm.normals.resize(3, v_count);
+  raw_joints->setZero(4 * sets, v_count);
+  raw_weights->setZero(4 * sets, v_count);
+  std::vector<int> tris;
+  int first = 0;
+  int clamped = 0;
+  for (size_t p = 0; p < prims.size(); ++p) {
+    const PrimData& d = prims[p];
+    const std::string where = file + ": mesh " + std::to_string(out->mesh) + " primitive " + std::to_string(p);
+    MeshPart part;
+    part.name = mesh.name;
+    part.first_vertex = first;
+    part.vertex_count = static_cast<int>(d.count);
+    part.source_node = node_index;
+    part.source_mesh = out->mesh;
+    part.source_primitive = static_cast<int>(p);
+    rm.parts.push_back(part);
+    for (size_t i = 0; i < d.count; ++i) {
+      const int v = first + static_cast<int>(i);
+      rm.positions.col(v) = Eigen::Vector3d(d.pos[3 * i], d.pos[3 * i + 1], d.pos[3 * i + 2]);
+      if (all_normals) {
+        Eigen::Vector3d n(d.nrm[3 * i], d.nrm[3 * i + 1], d.nrm[3 * i + 2]);
+        const double len = n.norm();
+        rm.normals.col(v) = len > 0 && std::isfinite(len) ? Eigen::Vector3d(n / len) : Eigen::Vector3d::UnitY();
+      }
+      for (size_t set = 0; set < d.joints.size(); ++set) {
+        for (int c = 0; c < 4; ++c) {
+          double w = d.weights[set][4 * i + c];
+          if (!std::isfinite(w) || w < -1e-6) {
+            return Status::BadInput(where + ": WEIGHTS_" + std::to_string(set) + " of vertex " +
+                                    std::to_string(i) + " is negative or not finite");
+          }
+          if (w < 0) {
+            w = 0;
+            ++clamped;
+          }
+          if (w == 0) continue;
+          const double slot = d.joints[set][4 * i + c];
+          if (slot >= static_cast<double>(slot_to_joint.size())) {
+            return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + " of vertex " +
+                                    std::to_string(i) + " refers to joint " +
+                                    std::to_string(static_cast<long long>(slot)) + " but the skin has " +
+                                    std::to_string(slot_to_joint.size()));
+          }
+          (*raw_joints)(4 * set + c, v) = slot_to_joint[static_cast<size_t>(slot)];
+          (*raw_weights)(4 * set + c, v) = w;
+        }
+      }
+    }
+    for (int t : d.tris) tris.push_back(t + first);
+    first += static_cast<int>(d.count);
+  }
+  rm.triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<int>(tris.size() / 3));
+  out->source_influences = 4 * sets;
+  if (clamped > 0 && warnings) {
+    warnings->push_back(file + ": " + std::to_string(clamped) + " slightly negative weights set to 0");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+int GltfAsset::FindClip(const std::string& name) const {
+  for (size_t i = 0; i < clips.size(); ++i) {
+    if (clips[i].name == name) return static_cast<int>(i);
+  }
+  int index = -1;
+  if (ParseInt(name, &index) && index >= 0 && index < static_cast<int>(clips.size())) return index;
+  return -1;
+}
+
+Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir,
+                 GltfAsset* asset, Warnings* warnings) {
+  *asset = GltfAsset();
+  asset->path = name;
+  auto source = std::make_shared<GltfSourceModel>();
+  tinygltf::Model& m = source->model;
+  {
+    tinygltf::TinyGLTF loader;
+    loader.SetImageLoader(&KeepImageBytes, nullptr);
+    std::string err, warn;
+    bool ok;
+    const bool binary = data.size() >= 4 && data.compare(0, 4, "glTF") == 0;
+    if (binary) {
+      ok = loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(data.data()),
+                                       static_cast<unsigned int>(data.size()), base_dir);
+    } else {
+      ok = loader.LoadASCIIFromString(&m, &err, &warn, data.data(), static_cast<unsigned int>(data.size()),
+                                      base_dir);
+    }
+    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+    if (!ok) return Status::BadInput(name + ": not a valid glTF file: " + (err.empty() ? "parse error" : err));
+    if (!warn.empty() && warnings) {
+      while (!warn.empty() && warn.back() == '\n') warn.pop_back();
+      warnings->push_back(name + ": " + warn);
+    }
+  }
+  const int node_count = static_cast<int>(m.nodes.size());
+  asset->node_count = node_count;
+  asset->mesh_count = static_cast<int>(m.meshes.size());
+  asset->skin_count = static_cast<int>(m.skins.size());
+
+  // Parents, checking that the node graph is a forest.
+  std::vector<int> parent(node_count, -1);
+  for (int n = 0; n < node_count; ++n) {
+    for (int c : m.nodes[n].children) {
+      if (c < 0 || c >= node_count) {
+        return Status::BadInput(name + ": " + NodeLabel(m, n) + " has child " + std::to_string(c) +
+                                ", which does not exist");
+      }
+      if (parent[c] >= 0 || c == n) {
+        return Status::BadInput(name + ": " + NodeLabel(m, c) + " has more than one parent");
+      }
+      parent[c] = n;
+    }
+  }
+  for (int n = 0; n < node_count; ++n) {
+    int steps = 0;
+    for (int p = parent[n]; p >= 0; p = parent[p]) {
+      if (++steps > node_count) return Status::BadInput(name + ": the node hierarchy has a cycle at " + NodeLabel(m, n));
+    }
+  }
+  // Nodes of the scene read (the default scene, else scene 0, else all roots).
+  std::vector<int> roots;
+  if (!m.scenes.empty()) {
+    asset->scene = m.defaultScene >= 0 && m.defaultScene < static_cast<int>(m.scenes.size()) ? m.defaultScene : 0;
+    for (int r : m.scenes[asset->scene].nodes) {
+      if (r < 0 || r >= node_count) {
+        return Status::BadInput(name + ": scene " + std::to_string(asset->scene) + " refers to node " +
+                                std::to_string(r) + ", which does not exist");
+      }
+      if (parent[r] >= 0) {
+        return Status::BadInput(name + ": scene " + std::to_string(asset->scene) + " lists " +
+                                NodeLabel(m, r) + ", which is not a root");
+      }
+      roots.push_back(r);
+    }
+  } else {
+    for (int n = 0; n < node_count; ++n)
+      if (parent[n] < 0) roots.push_back(n);
+  }
+  // Depth-first order of the scene's nodes, parents before children.
+  std::vector<int> order;
+  std::vector<char> in_scene(node_count, 0);
+  {
+    std::vector<int> stack(roots.rbegin(), roots.rend());
+    while (!stack.empty()) {
+      const int n = stack.back();
+      stack.pop_back();
+      order.push_back(n);
+      in_scene[n] = 1;
+      const std::vector<int>& ch = m.nodes[n].children;
+      for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(*it);
+    }
+  }
+  // Rest transforms of all nodes.
+  std::vector<Trs> rest(node_count);
+  int non_unit_rotations = 0;
+  for (int n = 0; n < node_count; ++n) {
+    Status s = NodeRest(m, n, name, &rest[n], warnings, &non_unit_rotations);
+    if (!s.ok()) return s;
+  }
+  if (non_unit_rotations > 0 && warnings) {
+    warnings->push_back(name + ": " + std::to_string(non_unit_rotations) +
+                        " node rotations were not unit quaternions; normalized");
+  }
+  std::vector<std::vector<NodeChannel>> animations;
+  Status s = ReadAnimations(m, name, &animations, &asset->clips, warnings);
+  if (!s.ok()) return s;
+
+  // Unique joint names: the node's name, or "node<i>" when empty or taken.
+  std::vector<std::string> joint_name(node_count);
+  {
+    std::map<std::string, int> uses;
+    for (int n = 0; n < node_count; ++n) uses[m.nodes[n].name]++;
+    int renamed = 0;
+    std::set<std::string> taken;
+    for (int n = 0; n < node_count; ++n) {
+      const std::string& nm = m.nodes[n].name;
+      if (!nm.empty() && uses[nm] == 1) taken.insert(nm);
+    }
+    for (int n = 0; n < node_count; ++n) {
+      const std::string& nm = m.nodes[n].name;
+      if (!nm.empty() && uses[nm] == 1) {
+        joint_name[n] = nm;
+        continue;
+      }
+      std::string candidate = nm.empty() ? "node" + std::to_string(n) : nm + "#" + std::to_string(n);
+      while (taken.count(candidate)) candidate += "_";
+      taken.insert(candidate);
+      joint_name[n] = candidate;
+      if (!nm.empty()) ++renamed;
+    }
+    if (renamed > 0 && warnings) {
+      warnings->push_back(name + ": " + std::to_string(renamed) +
+                          " nodes share their name with another node; they are called NAME#INDEX");
+    }
+  }
+
+  bool morph_warned = false;
+  for (int node_index : order) {
+    const tinygltf::Node& node = m.nodes[node_index];
+    if (node.mesh < 0 || node.skin < 0) continue;
+    if (node.mesh >= static_cast<int>(m.meshes.size())) {
+      return Status::BadInput(name + ": " + NodeLabel(m, node_index) + " refers to mesh " +
+                              std::to_string(node.mesh) + ", which does not exist");
+    }
+    if (node.skin >= static_cast<int>(m.skins.size())) {
+      return Status::BadInput(name + ": " + NodeLabel(m, node_index) + " refers to skin " +
+                              std::to_string(node.skin) + ", which does not exist");
+    }
+    const tinygltf::Skin& skin = m.skins[node.skin];
+    const std::string skin_label = name + ": skin " + std::to_string(node.skin) +
+                                   (skin.name.empty() ? "" : " '" + skin.name + "'");
+    if (skin.joints.empty()) return Status::BadInput(skin_label + " has no joints");
+    GltfSkinnedMesh sm;
+    sm.node = node_index;
+    sm.mesh = node.mesh;
+    sm.skin = node.skin;
+    sm.rig.name = node.name.empty() ? m.meshes[node.mesh].name : node.name;
+    // Joints and their ancestors.
+    std::vector<char> wanted(node_count, 0);
+    std::vector<int> slot_of_node(node_count, -1);
+    for (size_t k = 0; k < skin.joints.size(); ++k) {
+      const int j = skin.joints[k];
+      if (j < 0 || j >= node_count) {
+        return Status::BadInput(skin_label + " joint " + std::to_string(k) + " refers to node " +
+                                std::to_string(j) + ", which does not exist");
+      }
+      if (slot_of_node[j] >= 0) {
+        return Status::BadInput(skin_label + " lists " + NodeLabel(m, j) + " twice");
+      }
+      slot_of_node[j] = static_cast<int>(k);
+      for (int a = j; a >= 0 && !wanted[a]; a = parent[a]) wanted[a] = 1;
+    }
+    // Order: the scene's depth-first order, then joints outside the scene in
+    // the same depth-first manner from their own roots.
+    std::vector<int> joint_order;
+    std::vector<char> placed(node_count, 0);
+    for (int n : order) {
+      if (wanted[n]) {
+        joint_order.push_back(n);
+        placed[n] = 1;
+      }
+    }
+    for (int n = 0; n < node_count; ++n) {
+      if (!wanted[n] || placed[n] || parent[n] >= 0) continue;
+      std::vector<int> stack{n};
+      while (!stack.empty()) {
+        const int x = stack.back();
+        stack.pop_back();
+        if (!wanted[x]) continue;
+        joint_order.push_back(x);
+        placed[x] = 1;
+        const std::vector<int>& ch = m.nodes[x].children;
+        for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(*it);
+      }
+    }
+    std::vector<double> ibm;
+    if (skin.inverseBindMatrices >= 0) {
+      int comps = 0;
+      size_t n = 0;
+      s = ReadAccessor(m, skin.inverseBindMatrices, skin_label + " inverseBindMatrices", &ibm, &comps, &n);
+      if (!s.ok()) return s;
+      if (comps != 16 || n < skin.joints.size()) {
+        return Status::BadInput(skin_label + ": inverseBindMatrices must be one MAT4 per joint");
+      }
+    }
+    std::vector<int> joint_of_node(node_count, -1);
+    Skeleton& sk = sm.rig.skeleton;
+    for (int n : joint_order) {
+      const int p = parent[n] >= 0 ? joint_of_node[parent[n]] : -1;
+      Eigen::Affine3d bind = Eigen::Affine3d::Identity();
+      const int slot = slot_of_node[n];
+      if (slot >= 0 && !ibm.empty()) {
+        for (int c = 0; c < 4; ++c)
+          for (int r = 0; r < 4; ++r) bind.matrix()(r, c) = ibm[16 * slot + 4 * c + r];
+        if (!bind.matrix().allFinite()) {
+          return Status::BadInput(skin_label + ": inverse bind matrix of joint " + std::to_string(slot) +
+                                  " is not finite");
+        }
+      }
+      joint_of_node[n] = sk.AddJoint(joint_name[n], p, rest[n], bind, slot >= 0);
+      sm.joint_nodes.push_back(n);
+      sm.skin_slot.push_back(slot);
+    }
+    std::vector<int> slot_to_joint(skin.joints.size());
+    for (size_t k = 0; k < skin.joints.size(); ++k) slot_to_joint[k] = joint_of_node[skin.joints[k]];
+
+    MatrixXi raw_joints;
+    Eigen::MatrixXd raw_weights;
+    s = ReadSkinnedPrimitives(m, name, node_index, slot_to_joint, &sm, &raw_joints, &raw_weights, warnings);
+    if (!s.ok()) return s;
+    const int k_out = std::min(8, std::max(1, sm.source_influences));
+    sm.rig.weights = NormalizeRawWeights(raw_joints, raw_weights, k_out, &sm.weight_stats);
+    const WeightNormalizationStats& ws = sm.weight_stats;
+    if (warnings && (ws.rows_rescaled > 0 || ws.zero_rows > 0)) {
+      warnings->push_back(name + ": " + NodeLabel(m, node_index) + ": weights of " +
+                          std::to_string(ws.rows_rescaled + ws.zero_rows) + " of " +
+                          std::to_string(sm.rig.weights.vertex_count()) +
+                          " vertices did not sum to 1 (sums from " + std::to_string(ws.min_sum) + " to " +
+                          std::to_string(ws.max_sum) + "); normalized" +
+                          (ws.zero_rows ? " (" + std::to_string(ws.zero_rows) +
+                                              " with no weight were bound to their first joint)"
+                                        : ""));
+    }
+    if (warnings && ws.rows_truncated > 0) {
+      warnings->push_back(name + ": " + NodeLabel(m, node_index) + ": " + std::to_string(ws.rows_truncated) +
+                          " vertices have more than 8 influences; the 8 largest are kept");
+    }
+    if (sm.has_morph_targets && !morph_warned && warnings) {
+      warnings->push_back(name + ": morph targets are not applied");
+      morph_warned = true;
+    }
+    // Clips retargeted to this skeleton.
+    for (size_t a = 0; a < animations.size(); ++a) {
+      Clip clip;
+      clip.name = m.animations[a].name;
+      for (const NodeChannel& nc : animations[a]) {
+        const int j = joint_of_node[nc.node];
+        if (j < 0) continue;
+        Channel ch = nc.channel;
+        ch.joint = j;
+        clip.channels.push_back(std::move(ch));
+      }
+      sm.clips.push_back(std::move(clip));
+    }
+    s = sm.rig.Validate();
+    if (!s.ok()) return s.WithPrefix(name + ": " + NodeLabel(m, node_index));
+    asset->skinned_meshes.push_back(std::move(sm));
+  }
+  asset->source = std::move(source);
+  return Status::Ok();
+}
+
+Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings) {
+  std::string data;
+  Status s = ReadFileToString(path, &data);
+  if (!s.ok()) return s;
+  const size_t slash = path.find_last_of('/');
+  const std::string base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
+  return ParseGltf(data, path, base_dir, asset, warnings);
+}
+
+}  // namespace skinfit

@@ -1,0 +1,458 @@
+#include "io/gltf_writer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+#include "io/atomic_file.h"
+#include "io/gltf_internal.h"
+
+namespace skinfit {
+
+using gltf_internal::AccessorBytes;
+using gltf_internal::ElementSize;
+using gltf_internal::NodeRest;
+using gltf_internal::ReadAccessor;
+
+namespace {
+
+// Extensions the repacking is known to keep intact (none of them refers to
+// accessors or bufferViews that repacking renumbers).
+bool IsSafeExtension(const std::string& e) {
+  static const char* kSafe[] = {"KHR_texture_transform", "KHR_lights_punctual", "KHR_mesh_quantization",
+                                "KHR_texture_basisu",    "EXT_texture_webp",    "KHR_materials_variants",
+                                "KHR_xmp_json_ld"};
+  if (e.rfind("KHR_materials_", 0) == 0) return true;
+  for (const char* s : kSafe)
+    if (e == s) return true;
+  return false;
+}
+
+// Appends a new accessor whose bytes live in a temporary buffer (index
+// `staging`) that repacking folds into the output buffer.
+class AccessorBuilder {
+ public:
+  explicit AccessorBuilder(tinygltf::Model* m) : m_(m) {
+    staging_ = static_cast<int>(m_->buffers.size());
+    m_->buffers.emplace_back();
+  }
+  int staging() const { return staging_; }
+
+  template <typename T>
+  int Add(const std::vector<T>& data, int component_type, int type, size_t count, bool normalized,
+          bool with_min_max) {
+    tinygltf::Buffer& buf = m_->buffers[staging_];
+    while (buf.data.size() % 4) buf.data.push_back(0);
+    tinygltf::BufferView view;
+    view.buffer = staging_;
+    view.byteOffset = buf.data.size();
+    view.byteLength = data.size() * sizeof(T);
+    const unsigned char* p = reinterpret_cast<const unsigned char*>(data.data());
+    buf.data.insert(buf.data.end(), p, p + view.byteLength);
+    m_->bufferViews.push_back(view);
+    tinygltf::Accessor acc;
+    acc.bufferView = static_cast<int>(m_->bufferViews.size()) - 1;
+    acc.componentType = component_type;
+    acc.type = type;
+    acc.count = count;
+    acc.normalized = normalized;
+    if (with_min_max && count > 0) {
+      const size_t n = data.size() / count;
+      acc.minValues.assign(n, std::numeric_limits<double>::infinity());
+      acc.maxValues.assign(n, -std::numeric_limits<double>::infinity());
+      for (size_t i = 0; i < count; ++i) {
+        for (size_t c = 0; c < n; ++c) {
+          acc.minValues[c] = std::min(acc.minValues[c], static_cast<double>(data[i * n + c]));
+          acc.maxValues[c] = std::max(acc.maxValues[c], static_cast<double>(data[i * n + c]));
+        }
+      }
+    }
+    m_->accessors.push_back(acc);
+    return static_cast<int>(m_->accessors.size()) - 1;
+  }
+
+ private:
+  tinygltf::Model* m_;
+  int staging_;
+};
+
+bool SameTrs(const Trs& a, const Trs& b) {
+  const double tol = 1e-12;
+  return (a.translation - b.translation).cwiseAbs().maxCoeff() <= tol * std::max(1.0, a.translation.norm()) &&
+         std::min((a.rotation.coeffs() - b.rotation.coeffs()).cwiseAbs().maxCoeff(),
+                  (a.rotation.coeffs() + b.rotation.coeffs()).cwiseAbs().maxCoeff()) <= tol &&
+         (a.scale - b.scale).cwiseAbs().maxCoeff() <= tol * std::max(1.0, a.scale.norm());
+}
+
+void SetNodeTrs(const Trs& t, tinygltf::Node* node) {
+  node->matrix.clear();
+  node->translation = {t.translation.x(), t.translation.y(), t.translation.z()};
+  node->rotation = {t.rotation.x(), t.rotation.y(), t.rotation.z(), t.rotation.w()};
+  node->scale = {t.scale.x(), t.scale.y(), t.scale.z()};
+  if (t.translation.isZero(0)) node->translation.clear();
+  if (t.rotation.coeffs() == Eigen::Quaterniond::Identity().coeffs()) node->rotation.clear();
+  if (t.scale == Eigen::Vector3d::Ones()) node->scale.clear();
+}
+
+// Float data of a 3 x n block, and whether it equals an existing accessor.
+std::vector<float> FloatColumns(const Eigen::Matrix3Xd& m, int first, int count) {
+  std::vector<float> out(3 * static_cast<size_t>(count));
+  for (int i = 0; i < count; ++i)
+    for (int r = 0; r < 3; ++r) out[3 * i + r] = static_cast<float>(m(r, first + i));
+  return out;
+}
+
+bool AccessorEquals(const tinygltf::Model& m, int accessor, const std::vector<float>& data) {
+  std::vector<double> v;
+  int comps = 0;
+  size_t n = 0;
+  if (!ReadAccessor(m, accessor, "", &v, &comps, &n).ok() || v.size() != data.size()) return false;
+  for (size_t i = 0; i < v.size(); ++i)
+    if (static_cast<float>(v[i]) != data[i]) return false;
+  return true;
+}
+
+Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, const GltfWriteOptions& options,
+                         tinygltf::Model* m, AccessorBuilder* builder, std::set<int>* meshes_done,
+                         std::set<int>* skins_done) {
+  const Skeleton& sk = sm.rig.skeleton;
+  const int scene = asset.scene >= 0 ? asset.scene : -1;
+  // Nodes of the joints: existing ones, new ones for joints added later.
+  std::vector<int> node_of(sk.size(), -1);
+  for (int j = 0; j < sk.size(); ++j) {
+    if (j < static_cast<int>(sm.joint_nodes.size())) {
+      node_of[j] = sm.joint_nodes[j];
+      Trs current;
+      if (NodeRest(*m, node_of[j], asset.path, &current, nullptr, nullptr).ok() && SameTrs(current, sk.rest[j])) {
+        continue;
+      }
+      SetNodeTrs(sk.rest[j], &m->nodes[node_of[j]]);
+      continue;
+    }
+    tinygltf::Node node;
+    node.name = sk.names[j];
+    SetNodeTrs(sk.rest[j], &node);
+    m->nodes.push_back(node);
+    node_of[j] = static_cast<int>(m->nodes.size()) - 1;
+    const int p = sk.parents[j];
+    if (p >= 0) {
+      m->nodes[node_of[p]].children.push_back(node_of[j]);
+    } else if (scene >= 0) {
+      m->scenes[scene].nodes.push_back(node_of[j]);
+    }
+  }
+  // Skin: a copy when another skinned mesh already rewrote this one.
+  int skin_index = sm.skin;
+  if (skins_done->count(skin_index)) {
+    m->skins.push_back(m->skins[skin_index]);
+    skin_index = static_cast<int>(m->skins.size()) - 1;
+  }
+  skins_done->insert(skin_index);
+  m->nodes[sm.node].skin = skin_index;
+  tinygltf::Skin& skin = m->skins[skin_index];
+  std::vector<int> slot_of(sk.size(), -1);
+  for (int j = 0; j < sk.size(); ++j) {
+    if (j < static_cast<int>(sm.skin_slot.size()) && sm.skin_slot[j] >= 0) slot_of[j] = sm.skin_slot[j];
+  }
+  for (int j = 0; j < sk.size(); ++j) {
+    if (sk.deforms[j] && slot_of[j] < 0) {
+      slot_of[j] = static_cast<int>(skin.joints.size());
+      skin.joints.push_back(node_of[j]);
+    }
+  }
+  std::vector<float> ibm(16 * skin.joints.size(), 0.0f);
+  for (size_t s = 0; s < skin.joints.size(); ++s) {
+    for (int c = 0; c < 4; ++c) ibm[16 * s + 5 * c] = 1.0f;
+  }
+  for (int j = 0; j < sk.size(); ++j) {
+    if (slot_of[j] < 0) continue;
+    const Eigen::Matrix4d& b = sk.inverse_bind[j].matrix();
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r) ibm[16 * slot_of[j] + 4 * c + r] = static_cast<float>(b(r, c));
+  }
+  skin.inverseBindMatrices =
+      builder->Add(ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, skin.joints.size(), false, false);
+  if (skin.joints.size() > 65535) {
+    return Status::BadInput(asset.path + ": skin has more than 65535 joints");
+  }
+  // Mesh: a copy when another skinned mesh already rewrote this one.
+  int mesh_index = sm.mesh;
+  if (meshes_done->count(mesh_index)) {
+    m->meshes.push_back(m->meshes[mesh_index]);
+    mesh_index = static_cast<int>(m->meshes.size()) - 1;
+  }
+  meshes_done->insert(mesh_index);
+  m->nodes[sm.node].mesh = mesh_index;
+  tinygltf::Mesh& mesh = m->meshes[mesh_index];
+  const Mesh& rm = sm.rig.mesh;
+  const SkinWeights& w = sm.rig.weights;
+  if (rm.parts.size() != mesh.primitives.size()) {
+    return Status::BadInput(asset.path + ": rig '" + sm.rig.name + "' has " + std::to_string(rm.parts.size()) +
+                            " mesh parts but the glTF mesh has " + std::to_string(mesh.primitives.size()) +
+                            " primitives");
+  }
+  const int k = std::max(1, w.max_influences());
+  const int sets = (k + 3) / 4;
+  const bool use_u16 = skin.joints.size() > 256;
+  for (size_t p = 0; p < mesh.primitives.size(); ++p) {
+    tinygltf::Primitive& prim = mesh.primitives[p];
+    const MeshPart& part = rm.parts[p];
+    const auto pos_it = prim.attributes.find("POSITION");
+    const std::vector<float> pos = FloatColumns(rm.positions, part.first_vertex, part.vertex_count);
+    if (pos_it == prim.attributes.end() || !AccessorEquals(*m, pos_it->second, pos)) {
+      prim.attributes["POSITION"] = builder->Add(pos, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                                 part.vertex_count, false, true);
+    }
+    if (rm.has_normals()) {
+      const std::vector<float> nrm = FloatColumns(rm.normals, part.first_vertex, part.vertex_count);
+      const auto it = prim.attributes.find("NORMAL");
+      if (it == prim.attributes.end() || !AccessorEquals(*m, it->second, nrm)) {
+        prim.attributes["NORMAL"] = builder->Add(nrm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                                 part.vertex_count, false, false);
+      }
+    }
+    for (int set = 0;; ++set) {
+      const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
+      if (!prim.attributes.count(js) && !prim.attributes.count(ws) && set >= sets) break;
+      prim.attributes.erase(js);
+      prim.attributes.erase(ws);
+    }
+    for (int set = 0; set < sets; ++set) {
+      std::vector<uint16_t> j16(4 * static_cast<size_t>(part.vertex_count), 0);
+      std::vector<double> wv(4 * static_cast<size_t>(part.vertex_count), 0.0);
+      for (int i = 0; i < part.vertex_count; ++i) {
+        const int v = part.first_vertex + i;
+        for (int c = 0; c < 4; ++c) {
+          const int slot = 4 * set + c;
+          if (slot >= w.max_influences() || w.weights(slot, v) == 0) continue;
+          j16[4 * i + c] = static_cast<uint16_t>(slot_of[w.joints(slot, v)]);
+          wv[4 * i + c] = w.weights(slot, v);
+        }
+      }
+      int ja;
+      if (use_u16) {
+        ja = builder->Add(j16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, false,
+                          false);
+      } else {
+        std::vector<uint8_t> j8(j16.begin(), j16.end());
+        ja = builder->Add(j8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, false,
+                          false);
+      }
+      prim.attributes["JOINTS_" + std::to_string(set)] = ja;
+      int wa;
+      if (options.weights_format == WeightsFormat::kFloat) {
+        std::vector<float> wf(wv.begin(), wv.end());
+        wa = builder->Add(wf, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, part.vertex_count, false, false);
+      } else {
+        // Quantize each vertex over all its K slots at once, so the sum over
+        // every set is exact; this set stores its four.
+        const uint32_t max_value = options.weights_format == WeightsFormat::kUnsignedShort ? 65535u : 255u;
+        std::vector<uint32_t> q(4 * static_cast<size_t>(part.vertex_count));
+        std::vector<double> all(8 * static_cast<size_t>(sets));
+        std::vector<uint32_t> qall(all.size());
+        for (int i = 0; i < part.vertex_count; ++i) {
+          const int v = part.first_vertex + i;
+          for (int s = 0; s < 4 * sets; ++s) all[s] = s < w.max_influences() ? w.weights(s, v) : 0.0;
+          QuantizeWeights(all.data(), 4 * sets, max_value, qall.data());
+          for (int c = 0; c < 4; ++c) q[4 * i + c] = qall[4 * set + c];
+        }
+        if (max_value == 65535u) {
+          std::vector<uint16_t> qs(q.begin(), q.end());
+          wa = builder->Add(qs, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, true,
+                            false);
+        } else {
+          std::vector<uint8_t> qb(q.begin(), q.end());
+          wa = builder->Add(qb, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, true,
+                            false);
+        }
+      }
+      prim.attributes["WEIGHTS_" + std::to_string(set)] = wa;
+    }
+  }
+  return Status::Ok();
+}
+
+// Rebuilds buffers and bufferViews: one buffer, one view per accessor (and per
+// image), unused accessors dropped.
+Status Repack(tinygltf::Model* m) {
+  // Accessors in use and the role that decides their view's target.
+  const int na = static_cast<int>(m->accessors.size());
+  std::vector<int> role(na, -1);  // -1 unused, 0 other, 1 vertex attribute, 2 indices
+  auto use = [&](int a, int r) {
+    if (a >= 0 && a < na) role[a] = std::max(role[a], r);
+  };
+  for (const tinygltf::Mesh& mesh : m->meshes) {
+    for (const tinygltf::Primitive& prim : mesh.primitives) {
+      for (const auto& [name, a] : prim.attributes) use(a, 1);
+      for (const auto& target : prim.targets)
+        for (const auto& [name, a] : target) use(a, 1);
+      use(prim.indices, 2);
+    }
+  }
+  for (const tinygltf::Skin& skin : m->skins) use(skin.inverseBindMatrices, 0);
+  for (const tinygltf::Animation& anim : m->animations) {
+    for (const tinygltf::AnimationSampler& s : anim.samplers) {
+      use(s.input, 0);
+      use(s.output, 0);
+    }
+  }
+  std::vector<int> remap(na, -1);
+  std::vector<tinygltf::Accessor> accessors;
+  std::vector<tinygltf::BufferView> views;
+  tinygltf::Buffer out;
+  auto add_view = [&](const unsigned char* data, size_t len, int target, size_t stride) {
+    while (out.data.size() % 4) out.data.push_back(0);
+    tinygltf::BufferView v;
+    v.buffer = 0;
+    v.byteOffset = out.data.size();
+    v.byteLength = len;
+    v.target = target;
+    v.byteStride = stride;
+    out.data.insert(out.data.end(), data, data + len);
+    views.push_back(v);
+    return static_cast<int>(views.size()) - 1;
+  };
+  for (int a = 0; a < na; ++a) {
+    if (role[a] < 0) continue;
+    std::vector<unsigned char> bytes;
+    Status s = AccessorBytes(*m, a, &bytes);
+    if (!s.ok()) return s.WithPrefix("accessor " + std::to_string(a));
+    tinygltf::Accessor acc = m->accessors[a];
+    const size_t elem = ElementSize(acc.type, acc.componentType);
+    size_t stride = 0;
+    if (role[a] == 1 && elem % 4 != 0) {
+      // Vertex attribute elements start on 4-byte boundaries.
+      stride = (elem + 3) & ~size_t(3);
+      std::vector<unsigned char> padded(acc.count * stride, 0);
+      for (size_t i = 0; i < acc.count; ++i) std::memcpy(&padded[i * stride], &bytes[i * elem], elem);
+      bytes.swap(padded);
+    }
+    const int target = role[a] == 1 ? TINYGLTF_TARGET_ARRAY_BUFFER
+                                    : role[a] == 2 ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : 0;
+    acc.bufferView = add_view(bytes.data(), bytes.size(), target, stride);
+    acc.byteOffset = 0;
+    acc.sparse.isSparse = false;
+    acc.sparse.count = 0;
+    remap[a] = static_cast<int>(accessors.size());
+    accessors.push_back(std::move(acc));
+  }
+  for (tinygltf::Image& img : m->images) {
+    if (img.bufferView >= 0) {
+      if (img.bufferView >= static_cast<int>(m->bufferViews.size())) {
+        return Status::BadInput("image refers to a missing bufferView");
+      }
+      const tinygltf::BufferView& v = m->bufferViews[img.bufferView];
+      if (v.buffer < 0 || v.buffer >= static_cast<int>(m->buffers.size()) ||
+          v.byteOffset + v.byteLength > m->buffers[v.buffer].data.size()) {
+        return Status::BadInput("image bufferView runs past its buffer");
+      }
+      img.bufferView = add_view(m->buffers[v.buffer].data.data() + v.byteOffset, v.byteLength, 0, 0);
+    } else if (img.uri.empty() && !img.image.empty()) {
+      // An embedded data URI image: stored in the buffer instead.
+      img.bufferView = add_view(img.image.data(), img.image.size(), 0, 0);
+    }
+    img.image.clear();
+    img.as_is = false;
+  }
+  for (tinygltf::Mesh& mesh : m->meshes) {
+    for (tinygltf::Primitive& prim : mesh.primitives) {
+      for (auto& [name, a] : prim.attributes) a = remap[a];
+      for (auto& target : prim.targets)
+        for (auto& [name, a] : target) a = remap[a];
+      if (prim.indices >= 0) prim.indices = remap[prim.indices];
+    }
+  }
+  for (tinygltf::Skin& skin : m->skins)
+    if (skin.inverseBindMatrices >= 0) skin.inverseBindMatrices = remap[skin.inverseBindMatrices];
+  for (tinygltf::Animation& anim : m->animations) {
+    for (tinygltf::AnimationSampler& s : anim.samplers) {
+      s.input = remap[s.input];
+      s.output = remap[s.output];
+    }
+  }
+  m->accessors = std::move(accessors);
+  m->bufferViews = std::move(views);
+  m->buffers.clear();
+  if (!out.data.empty()) m->buffers.push_back(std::move(out));
+  return Status::Ok();
+}
+
+// tinygltf calls this for images with a URI: keep the URI, write nothing.
+bool KeepImageUri(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*, void*) {
+  return false;
+}
+
+}  // namespace
+
+void QuantizeWeights(const double* weights, int k, uint32_t max_value, uint32_t* out) {
+  std::vector<double> frac(k);
+  uint64_t sum = 0;
+  for (int i = 0; i < k; ++i) {
+    const double scaled = std::max(0.0, weights[i]) * max_value;
+    out[i] = static_cast<uint32_t>(std::floor(scaled));
+    frac[i] = scaled - out[i];
+    sum += out[i];
+  }
+  std::vector<int> order(k);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return frac[a] > frac[b]; });
+  for (int i = 0; sum < max_value && i < k; ++i, ++sum) ++out[order[i]];
+  // Inputs summing above 1 (by rounding) take the excess from the largest.
+  while (sum > max_value) {
+    int largest = static_cast<int>(std::max_element(out, out + k) - out);
+    --out[largest];
+    --sum;
+  }
+}
+
+Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOptions& options, std::string* out,
+                         Warnings* warnings) {
+  if (!asset.source) return Status::BadInput("the asset was not read from a glTF file");
+  tinygltf::Model m = asset.source->model;
+  for (const std::string& e : m.extensionsUsed) {
+    if (!IsSafeExtension(e)) {
+      return Status::BadInput(asset.path + ": cannot rewrite a file that uses the extension " + e);
+    }
+  }
+  AccessorBuilder builder(&m);
+  std::set<int> meshes_done, skins_done;
+  for (const GltfSkinnedMesh& sm : asset.skinned_meshes) {
+    Status s = sm.rig.Validate();
+    if (!s.ok()) return s.WithPrefix("rig '" + sm.rig.name + "'");
+    s = UpdateSkinnedMesh(asset, sm, options, &m, &builder, &meshes_done, &skins_done);
+    if (!s.ok()) return s;
+  }
+  Status s = Repack(&m);
+  if (!s.ok()) return s.WithPrefix(asset.path);
+  m.asset.generator = options.generator;
+  if (m.asset.version.empty()) m.asset.version = "2.0";
+  for (const tinygltf::Image& img : m.images) {
+    if (!img.uri.empty() && warnings) {
+      warnings->push_back("image '" + img.uri + "' is referenced by its relative URI, not embedded");
+      break;
+    }
+  }
+  tinygltf::TinyGLTF writer;
+  writer.SetImageWriter(&KeepImageUri, nullptr);
+  std::ostringstream ss;
+  if (!writer.WriteGltfSceneToStream(&m, ss, !binary, binary)) {
+    return Status::WriteFailed("could not serialize the glTF");
+  }
+  *out = ss.str();
+  return Status::Ok();
+}
+
+Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options,
+                 Warnings* warnings) {
+  const bool binary = path.size() >= 4 && (path.compare(path.size() - 4, 4, ".glb") == 0 ||
+                                           path.compare(path.size() - 4, 4, ".GLB") == 0);
+  std::string data;
+  Status s = WriteGltfToString(asset, binary, options, &data, warnings);
+  if (!s.ok()) return s;
+  return WriteFileAtomically(path, data);
+}
+
+}  // namespace skinfit

@@ -1,0 +1,44 @@
+// glTF 2.0 writing: an asset read by ReadGltf, with its rigs as they are now.
+#ifndef SKINFIT_IO_GLTF_WRITER_H_
+#define SKINFIT_IO_GLTF_WRITER_H_
+
+#include <cstdint>
+#include <string>
+
+#include "io/gltf_reader.h"
+#include "model/status.h"
+
+namespace skinfit {
+
+// How WEIGHTS_n are stored. The quantized forms are normalized unsigned
+// integers whose per-vertex sum is exactly the maximum value (weights sum
+// exactly to one, as glTF asks).
+enum class WeightsFormat { kFloat, kUnsignedShort, kUnsignedByte };
+
+struct GltfWriteOptions {
+  WeightsFormat weights_format = WeightsFormat::kFloat;
+  // Written as asset.generator.
+  std::string generator = "skinfit";
+};
+
+// Writes `asset` to `path` (.glb: binary; anything else: .gltf with the buffer
+// embedded), atomically. For every skinned mesh, the rig's skeleton (rest
+// transforms, inverse bind matrices, joints added after reading as new nodes),
+// mesh positions and normals (when changed) and skin weights (JOINTS_0 and
+// WEIGHTS_0, plus _1 for K > 4) replace the source's; everything else
+// (materials, textures, images, animations, other nodes, extras) is carried
+// over. All binary data is repacked into one buffer, unused accessors dropped.
+Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options,
+                 Warnings* warnings);
+
+// The same, into memory.
+Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOptions& options,
+                         std::string* out, Warnings* warnings);
+
+// Quantizes k weights that sum to 1 into integers in [0, max_value] that sum
+// exactly to max_value (largest remainder; ties go to the earlier slot).
+void QuantizeWeights(const double* weights, int k, uint32_t max_value, uint32_t* out);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_GLTF_WRITER_H_

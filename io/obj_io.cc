@@ -1,0 +1,161 @@
+#include "io/obj_io.h"
+
+#include <cstdio>
+#include <vector>
+
+#include "io/atomic_file.h"
+#include "io/text_util.h"
+
+namespace skinfit {
+
+namespace {
+
+// Resolves a 1-based or negative OBJ index against `count` items seen so far.
+bool ResolveIndex(std::string_view token, int count, int* index) {
+  int i = 0;
+  if (!ParseInt(token, &i) || i == 0) return false;
+  const long long resolved = i > 0 ? static_cast<long long>(i) - 1 : static_cast<long long>(count) + i;
+  if (resolved < 0 || resolved >= count) return false;
+  *index = static_cast<int>(resolved);
+  return true;
+}
+
+}  // namespace
+
+Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings) {
+  std::vector<double> pos, nrm;
+  std::vector<int> tris;
+  // Face corners: (vertex, normal or -1), resolved after all lines are read
+  // so that a vn after the face is still an error rather than a crash.
+  std::vector<std::pair<int, int>> corner_normals;
+  for (const TextLine& line : SplitLines(text)) {
+    std::vector<std::string_view> tok = SplitWhitespace(line.text);
+    if (tok.empty() || tok[0][0] == '#') continue;
+    const std::string_view kw = tok[0];
+    if (kw == "v" || kw == "vn") {
+      // "v x y z [w]" (w and vertex colours ignored); "vn x y z".
+      if (tok.size() < 4) {
+        return Status::BadInput(AtLine(name, line.number, std::string(kw) + " needs 3 numbers"));
+      }
+      std::vector<double>& dst = kw == "v" ? pos : nrm;
+      for (int i = 1; i <= 3; ++i) {
+        double x;
+        if (!ParseDouble(tok[i], &x)) {
+          return Status::BadInput(
+              AtLine(name, line.number, "'" + std::string(tok[i]) + "' is not a finite number"));
+        }
+        dst.push_back(x);
+      }
+    } else if (kw == "f") {
+      if (tok.size() < 4) {
+        return Status::BadInput(AtLine(name, line.number, "a face needs at least 3 vertices"));
+      }
+      const int nv = static_cast<int>(pos.size() / 3);
+      const int nn = static_cast<int>(nrm.size() / 3);
+      std::vector<int> face;
+      for (size_t i = 1; i < tok.size(); ++i) {
+        std::string_view c = tok[i];
+        const size_t s1 = c.find('/');
+        std::string_view vs = c.substr(0, s1);
+        int vi, ni = -1;
+        if (!ResolveIndex(vs, nv, &vi)) {
+          return Status::BadInput(AtLine(name, line.number, "face refers to vertex '" + std::string(vs) +
+                                                                "' but " + std::to_string(nv) +
+                                                                " vertices are defined"));
+        }
+        if (s1 != std::string_view::npos) {
+          const size_t s2 = c.find('/', s1 + 1);
+          if (s2 != std::string_view::npos && s2 + 1 < c.size()) {
+            std::string_view ns = c.substr(s2 + 1);
+            if (!ResolveIndex(ns, nn, &ni)) {
+              return Status::BadInput(AtLine(name, line.number, "face refers to normal '" +
+                                                                    std::string(ns) + "' but " +
+                                                                    std::to_string(nn) +
+                                                                    " normals are defined"));
+            }
+          }
+        }
+        face.push_back(vi);
+        corner_normals.emplace_back(vi, ni);
+      }
+      for (size_t i = 1; i + 1 < face.size(); ++i) {
+        tris.push_back(face[0]);
+        tris.push_back(face[i]);
+        tris.push_back(face[i + 1]);
+      }
+    }
+  }
+  const int v_count = static_cast<int>(pos.size() / 3);
+  *mesh = Mesh();
+  mesh->positions = Eigen::Map<const Eigen::Matrix3Xd>(pos.data(), 3, v_count);
+  mesh->triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<int>(tris.size() / 3));
+  mesh->parts.push_back(MeshPart{name, 0, v_count});
+  if (!nrm.empty() && v_count > 0) {
+    std::vector<int> normal_of(v_count, -1);
+    bool consistent = true;
+    for (const auto& [v, n] : corner_normals) {
+      if (n < 0) continue;
+      if (normal_of[v] >= 0 && normal_of[v] != n) {
+        const Eigen::Vector3d a(&nrm[3 * normal_of[v]]), b(&nrm[3 * n]);
+        if (a != b) consistent = false;
+      }
+      normal_of[v] = n;
+    }
+    bool complete = true;
+    for (int n : normal_of) complete = complete && n >= 0;
+    if (consistent && complete) {
+      mesh->normals.resize(3, v_count);
+      for (int v = 0; v < v_count; ++v) {
+        mesh->normals.col(v) = Eigen::Vector3d(&nrm[3 * normal_of[v]]).normalized();
+      }
+    } else if (warnings) {
+      warnings->push_back(name + ": normals are not one per vertex; ignored");
+    }
+  }
+  return Status::Ok();
+}
+
+Status ReadObj(const std::string& path, Mesh* mesh, Warnings* warnings) {
+  std::string text;
+  Status s = ReadFileToString(path, &text);
+  if (!s.ok()) return s;
+  return ParseObj(text, path, mesh, warnings);
+}
+
+std::string FormatObj(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd& normals,
+                      const Eigen::Matrix3Xi& triangles, int digits) {
+  std::string out;
+  out.reserve(static_cast<size_t>(positions.cols()) * 40 + static_cast<size_t>(triangles.cols()) * 24);
+  char buf[128];
+  out += "# skinfit\n";
+  for (int v = 0; v < positions.cols(); ++v) {
+    std::snprintf(buf, sizeof buf, "v %.*g %.*g %.*g\n", digits, positions(0, v), digits,
+                  positions(1, v), digits, positions(2, v));
+    out += buf;
+  }
+  const bool with_normals = normals.cols() == positions.cols() && normals.cols() > 0;
+  if (with_normals) {
+    for (int v = 0; v < normals.cols(); ++v) {
+      std::snprintf(buf, sizeof buf, "vn %.*g %.*g %.*g\n", digits, normals(0, v), digits,
+                    normals(1, v), digits, normals(2, v));
+      out += buf;
+    }
+  }
+  for (int t = 0; t < triangles.cols(); ++t) {
+    const int a = triangles(0, t) + 1, b = triangles(1, t) + 1, c = triangles(2, t) + 1;
+    if (with_normals) {
+      std::snprintf(buf, sizeof buf, "f %d//%d %d//%d %d//%d\n", a, a, b, b, c, c);
+    } else {
+      std::snprintf(buf, sizeof buf, "f %d %d %d\n", a, b, c);
+    }
+    out += buf;
+  }
+  return out;
+}
+
+Status WriteObj(const std::string& path, const Eigen::Matrix3Xd& positions,
+                const Eigen::Matrix3Xd& normals, const Eigen::Matrix3Xi& triangles, int digits) {
+  return WriteFileAtomically(path, FormatObj(positions, normals, triangles, digits));
+}
+
+}  // namespace skinfit

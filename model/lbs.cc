@@ -1,0 +1,196 @@
+#include "model/lbs.h"
+
+#include <cassert>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define SKINFIT_HAVE_X86 1
+#endif
+
+namespace skinfit {
+
+namespace {
+
+// The blended 3 x 4 matrix of vertex v.
+Eigen::Matrix<double, 3, 4> BlendedMatrix(
+    const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights,
+    int v) {
+  Eigen::Matrix<double, 3, 4> m = Eigen::Matrix<double, 3, 4>::Zero();
+  for (int k = 0; k < weights.max_influences(); ++k) {
+    const double w = weights.weights(k, v);
+    if (w == 0) continue;
+    m.noalias() += w * skinning[weights.joints(k, v)].matrix().topRows<3>();
+  }
+  return m;
+}
+
+}  // namespace
+
+void SkinLbs(const std::vector<Eigen::Affine3d>& skinning,
+             const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
+             Eigen::Matrix3Xd* out) {
+  assert(weights.vertex_count() == rest.cols());
+  out->resize(3, rest.cols());
+  for (int v = 0; v < rest.cols(); ++v) {
+    const Eigen::Matrix<double, 3, 4> m = BlendedMatrix(skinning, weights, v);
+    out->col(v) = m.leftCols<3>() * rest.col(v) + m.col(3);
+  }
+}
+
+void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning,
+                    const SkinWeights& weights,
+                    const Eigen::Matrix3Xd& rest_normals,
+                    Eigen::Matrix3Xd* out_normals) {
+  assert(weights.vertex_count() == rest_normals.cols());
+  out_normals->resize(3, rest_normals.cols());
+  for (int v = 0; v < rest_normals.cols(); ++v) {
+    const Eigen::Matrix3d a = BlendedMatrix(skinning, weights, v).leftCols<3>();
+    // The cofactor matrix is det(A) * A^-T: the same direction as the inverse
+    // transpose (up to the sign of det), without dividing by det.
+    Eigen::Matrix3d cof;
+    cof.col(0) = a.col(1).cross(a.col(2));
+    cof.col(1) = a.col(2).cross(a.col(0));
+    cof.col(2) = a.col(0).cross(a.col(1));
+    Eigen::Vector3d n = cof * rest_normals.col(v);
+    if (a.determinant() < 0) n = -n;
+    const double len = n.norm();
+    out_normals->col(v) = len > 0 ? Eigen::Vector3d(n / len) : n;
+  }
+}
+
+void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning,
+                          std::vector<SkinMatrixF>* packed) {
+  packed->resize(skinning.size());
+  for (size_t j = 0; j < skinning.size(); ++j) {
+    const Eigen::Matrix4d& m = skinning[j].matrix();
+    float* p = (*packed)[j].m;
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) p[4 * c + r] = static_cast<float>(m(r, c));
+      p[4 * c + 3] = c == 3 ? 1.0f : 0.0f;
+    }
+  }
+}
+
+bool LbsJob::Validate() const {
+  if (vertex_count < 0 || influences < 1 || influences > 8) return false;
+  if (vertex_count == 0) return true;
+  if (!matrices || matrix_count <= 0 || !joint_indices || !weights ||
+      !in_positions || !out_positions) {
+    return false;
+  }
+  if ((in_normals == nullptr) != (out_normals == nullptr)) return false;
+  return true;
+}
+
+namespace {
+
+// Portable kernel: the same arithmetic as the AVX2 one, in scalar floats.
+template <int K, bool kNormals>
+void RunPortable(const LbsJob& job) {
+  for (int v = 0; v < job.vertex_count; ++v) {
+    const uint16_t* ji = job.joint_indices + static_cast<size_t>(v) * K;
+    const float* wi = job.weights + static_cast<size_t>(v) * K;
+    float m[16];
+    const float* m0 = job.matrices[ji[0]].m;
+    for (int i = 0; i < 16; ++i) m[i] = wi[0] * m0[i];
+    for (int k = 1; k < K; ++k) {
+      const float* mk = job.matrices[ji[k]].m;
+      for (int i = 0; i < 16; ++i) m[i] += wi[k] * mk[i];
+    }
+    const float* p = job.in_positions + 3 * static_cast<size_t>(v);
+    const float x = p[0], y = p[1], z = p[2];
+    float* o = job.out_positions + 3 * static_cast<size_t>(v);
+    for (int r = 0; r < 3; ++r) o[r] = m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r];
+    if (kNormals) {
+      const float* n = job.in_normals + 3 * static_cast<size_t>(v);
+      const float nx = n[0], ny = n[1], nz = n[2];
+      float* on = job.out_normals + 3 * static_cast<size_t>(v);
+      for (int r = 0; r < 3; ++r) on[r] = m[r] * nx + m[4 + r] * ny + m[8 + r] * nz;
+    }
+  }
+}
+
+#ifdef SKINFIT_HAVE_X86
+// Each matrix is two 256-bit registers, [c0 | c1] and [c2 | c3]. The blend is
+// 2 FMAs per influence; the transform multiplies [c0|c1] by [x..|y..] and
+// [c2|c3] by [z..|1..] and adds the two halves.
+template <int K, bool kNormals>
+__attribute__((target("avx2,fma"))) void RunAvx2(const LbsJob& job) {
+  const float* mats = job.matrices[0].m;
+  const __m256 ones = _mm256_set1_ps(1.0f);
+  const __m256 zeros = _mm256_setzero_ps();
+  for (int v = 0; v < job.vertex_count; ++v) {
+    const uint16_t* ji = job.joint_indices + static_cast<size_t>(v) * K;
+    const float* wi = job.weights + static_cast<size_t>(v) * K;
+    __m256 w = _mm256_broadcast_ss(wi);
+    const float* mk = mats + 16 * static_cast<size_t>(ji[0]);
+    __m256 a01 = _mm256_mul_ps(w, _mm256_load_ps(mk));
+    __m256 a23 = _mm256_mul_ps(w, _mm256_load_ps(mk + 8));
+    for (int k = 1; k < K; ++k) {
+      w = _mm256_broadcast_ss(wi + k);
+      mk = mats + 16 * static_cast<size_t>(ji[k]);
+      a01 = _mm256_fmadd_ps(w, _mm256_load_ps(mk), a01);
+      a23 = _mm256_fmadd_ps(w, _mm256_load_ps(mk + 8), a23);
+    }
+    const float* p = job.in_positions + 3 * static_cast<size_t>(v);
+    const __m256 xy = _mm256_blend_ps(_mm256_broadcast_ss(p), _mm256_broadcast_ss(p + 1), 0xF0);
+    const __m256 z1 = _mm256_blend_ps(_mm256_broadcast_ss(p + 2), ones, 0xF0);
+    __m256 s = _mm256_fmadd_ps(a23, z1, _mm256_mul_ps(a01, xy));
+    __m128 r = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+    float* o = job.out_positions + 3 * static_cast<size_t>(v);
+    _mm_storel_pi(reinterpret_cast<__m64*>(o), r);
+    _mm_store_ss(o + 2, _mm_movehl_ps(r, r));
+    if (kNormals) {
+      const float* n = job.in_normals + 3 * static_cast<size_t>(v);
+      const __m256 nxy = _mm256_blend_ps(_mm256_broadcast_ss(n), _mm256_broadcast_ss(n + 1), 0xF0);
+      const __m256 nz0 = _mm256_blend_ps(_mm256_broadcast_ss(n + 2), zeros, 0xF0);
+      __m256 sn = _mm256_fmadd_ps(a23, nz0, _mm256_mul_ps(a01, nxy));
+      __m128 rn = _mm_add_ps(_mm256_castps256_ps128(sn), _mm256_extractf128_ps(sn, 1));
+      float* on = job.out_normals + 3 * static_cast<size_t>(v);
+      _mm_storel_pi(reinterpret_cast<__m64*>(on), rn);
+      _mm_store_ss(on + 2, _mm_movehl_ps(rn, rn));
+    }
+  }
+}
+#endif
+
+template <int K>
+void Dispatch(const LbsJob& job) {
+  const bool normals = job.in_normals != nullptr;
+#ifdef SKINFIT_HAVE_X86
+  if (LbsJobUsesAvx2()) {
+    normals ? RunAvx2<K, true>(job) : RunAvx2<K, false>(job);
+    return;
+  }
+#endif
+  normals ? RunPortable<K, true>(job) : RunPortable<K, false>(job);
+}
+
+}  // namespace
+
+bool LbsJobUsesAvx2() {
+#ifdef SKINFIT_HAVE_X86
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+#else
+  return false;
+#endif
+}
+
+bool LbsJob::Run() const {
+  if (!Validate()) return false;
+  if (vertex_count == 0) return true;
+  switch (influences) {
+    case 1: Dispatch<1>(*this); break;
+    case 2: Dispatch<2>(*this); break;
+    case 3: Dispatch<3>(*this); break;
+    case 4: Dispatch<4>(*this); break;
+    case 5: Dispatch<5>(*this); break;
+    case 6: Dispatch<6>(*this); break;
+    case 7: Dispatch<7>(*this); break;
+    case 8: Dispatch<8>(*this); break;
+  }
+  return true;
+}
+
+}  // namespace skinfit

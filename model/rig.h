@@ -1,0 +1,28 @@
+// Rig: a skeleton, the rest mesh it deforms and (optionally) its skin weights.
+#ifndef SKINFIT_MODEL_RIG_H_
+#define SKINFIT_MODEL_RIG_H_
+
+#include <string>
+
+#include "model/mesh.h"
+#include "model/skeleton.h"
+#include "model/skin_weights.h"
+
+namespace skinfit {
+
+struct Rig {
+  std::string name;
+  Skeleton skeleton;
+  Mesh mesh;            // bind space rest mesh
+  SkinWeights weights;  // K x V, or empty when the rig has no weights yet
+
+  bool has_weights() const { return !weights.empty(); }
+
+  // Validates the parts and their agreement: weight count equals vertex count,
+  // weights refer only to deforming joints.
+  Status Validate() const;
+};
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_MODEL_RIG_H_

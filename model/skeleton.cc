@@ -1,0 +1,62 @@
+#include "model/skeleton.h"
+
+#include <unordered_set>
+
+namespace skinfit {
+
+int Skeleton::Find(const std::string& name) const {
+  for (int j = 0; j < size(); ++j) {
+    if (names[j] == name) return j;
+  }
+  return -1;
+}
+
+int Skeleton::AddJoint(const std::string& name, int parent,
+                       const Trs& rest_local,
+                       const Eigen::Affine3d& inverse_bind_matrix,
+                       bool deforming) {
+  names.push_back(name);
+  parents.push_back(parent);
+  rest.push_back(rest_local);
+  inverse_bind.push_back(inverse_bind_matrix);
+  deforms.push_back(deforming);
+  return size() - 1;
+}
+
+Status Skeleton::Validate() const {
+  const size_t n = names.size();
+  if (parents.size() != n || rest.size() != n || inverse_bind.size() != n ||
+      deforms.size() != n) {
+    return Status::BadInput("skeleton arrays have different lengths");
+  }
+  std::unordered_set<std::string> seen;
+  for (int j = 0; j < size(); ++j) {
+    if (names[j].empty()) {
+      return Status::BadInput("joint " + std::to_string(j) + " has no name");
+    }
+    if (!seen.insert(names[j]).second) {
+      return Status::BadInput("duplicate joint name '" + names[j] + "'");
+    }
+    if (parents[j] < -1 || parents[j] >= j) {
+      return Status::BadInput("joint '" + names[j] +
+                              "' is not stored after its parent");
+    }
+    const Trs& t = rest[j];
+    if (!t.translation.allFinite() || !t.rotation.coeffs().allFinite() ||
+        !t.scale.allFinite()) {
+      return Status::BadInput("joint '" + names[j] +
+                              "' has a non-finite rest transform");
+    }
+    if (!inverse_bind[j].matrix().allFinite()) {
+      return Status::BadInput("joint '" + names[j] +
+                              "' has a non-finite inverse bind matrix");
+    }
+    if (deforms[j] && std::abs(inverse_bind[j].linear().determinant()) < 1e-300) {
+      return Status::BadInput("joint '" + names[j] +
+                              "' has a singular inverse bind matrix");
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace skinfit
