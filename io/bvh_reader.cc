@@ -62,8 +62,9 @@ class TokenCursor {
     }
     return s;
   }
-  Status Error(const std::string& message) const {
-    return Status::BadInput(AtLine(name_, line_number(), message));
+  Status Error(const std::string& message) const { return ErrorAt(line_number(), message); }
+  Status ErrorAt(int line, const std::string& message) const {
+    return Status::BadInput(AtLine(name_, line, message));
   }
 
  private:
@@ -83,9 +84,10 @@ class TokenCursor {
 
 Status ExpectToken(TokenCursor* c, const char* what) {
   if (c->AtEnd()) return c->Error(std::string("expected '") + what + "', found end of file");
+  const int line = c->line_number();
   std::string_view t = c->Next();
   if (!EqualsNoCase(t, what)) {
-    return c->Error(std::string("expected '") + what + "', found '" + std::string(t) + "'");
+    return c->ErrorAt(line, std::string("expected '") + what + "', found '" + std::string(t) + "'");
   }
   return Status::Ok();
 }
@@ -95,9 +97,10 @@ Status ReadOffset(TokenCursor* c, Eigen::Vector3d* offset) {
   if (!s.ok()) return s;
   for (int i = 0; i < 3; ++i) {
     if (c->AtEnd()) return c->Error("OFFSET needs 3 numbers, found end of file");
+    const int line = c->line_number();
     std::string_view t = c->Next();
     if (!ParseDouble(t, &(*offset)[i])) {
-      return c->Error("OFFSET value '" + std::string(t) + "' is not a number");
+      return c->ErrorAt(line, "OFFSET value '" + std::string(t) + "' is not a number");
     }
   }
   return Status::Ok();
@@ -131,16 +134,18 @@ class HierarchyParser {
     if (EqualsNoCase(c_->Peek(), "CHANNELS")) {
       c_->Next();
       int n = 0;
+      const int count_line = c_->line_number();
       std::string_view t = c_->Next();
       if (!ParseInt(t, &n) || n < 0 || n > 6) {
-        return c_->Error("CHANNELS count '" + std::string(t) + "' is not 0 to 6");
+        return c_->ErrorAt(count_line, "CHANNELS count '" + std::string(t) + "' is not 0 to 6");
       }
       for (int i = 0; i < n; ++i) {
         if (c_->AtEnd()) return c_->Error("CHANNELS lists fewer than " + std::to_string(n) + " channels");
+        const int line = c_->line_number();
         t = c_->Next();
         BvhChannel ch;
         if (!ParseChannel(t, &ch)) {
-          return c_->Error("CHANNELS says " + std::to_string(n) + " channels for joint '" + name +
+          return c_->ErrorAt(line, "CHANNELS says " + std::to_string(n) + " channels for joint '" + name +
                            "' but '" + std::string(t) + "' is not a channel name");
         }
         bvh_->channels[j].push_back(ch);
@@ -164,6 +169,8 @@ class HierarchyParser {
         if (!s.ok()) return s;
         s = ParseEndSite(j);
         if (!s.ok()) return s;
+      } else if (EqualsNoCase(t, "MOTION")) {
+        return c_->Error("missing '}' for joint '" + name + "' before MOTION");
       } else {
         return c_->Error("unexpected '" + std::string(t) + "' in joint '" + name + "'");
       }

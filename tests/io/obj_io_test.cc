@@ -1,0 +1,100 @@
+#include "io/obj_io.h"
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+TEST(ObjTest, ReadsVerticesInFileOrderFacesAndNormals) {
+  const char* text =
+      "# a quad and a triangle\n"
+      "mtllib x.mtl\n"
+      "o thing\n"
+      "v 0 0 0\n"
+      "v 1 0 0\n"
+      "v 1 1 0\n"
+      "v 0 1 0 1.0\n"
+      "v 5 5 5\n"  // not used by any face: still a vertex
+      "vt 0 0\n"
+      "vn 0 0 1\n"
+      "f 1/1/1 2/1/1 3/1/1 4/1/1\n"
+      "f -2//1 -3//1 -4//1\n"
+      "f 5//1 1//1 2//1\n";
+  Mesh mesh;
+  Warnings w;
+  Status s = ParseObj(text, "t.obj", &mesh, &w);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(mesh.vertex_count(), 5);
+  EXPECT_EQ(mesh.triangles.cols(), 4);
+  EXPECT_EQ(mesh.triangles.col(2), Eigen::Vector3i(3, 2, 1));  // negative indices
+  EXPECT_TRUE(mesh.has_normals());
+  EXPECT_EQ(mesh.positions.col(4), Eigen::Vector3d(5, 5, 5));
+  EXPECT_TRUE(w.empty());
+}
+
+TEST(ObjTest, FormatAndParseRoundTrip) {
+  Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Random(3, 50) * 100;
+  Eigen::Matrix3Xi t(3, 2);
+  t << 0, 1, 2, 3, 4, 5;
+  Mesh mesh;
+  ASSERT_TRUE(ParseObj(FormatObj(p, Eigen::Matrix3Xd(3, 0), t, 17), "r.obj", &mesh, nullptr).ok());
+  EXPECT_EQ(mesh.positions, p);  // 17 digits: exact
+  EXPECT_EQ(mesh.triangles, t);
+  ASSERT_TRUE(ParseObj(FormatObj(p, Eigen::Matrix3Xd(3, 0), t, 9), "r.obj", &mesh, nullptr).ok());
+  EXPECT_LT(testing::MaxDistance(mesh.positions, p), 1e-6);
+}
+
+TEST(ObjTest, InconsistentNormalsAreDroppedWithAWarning) {
+  Mesh mesh;
+  Warnings w;
+  ASSERT_TRUE(ParseObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 1 0 0\nf 1//1 2//1 3//1\nf 1//2 3//1 2//1\n", "n.obj",
+                       &mesh, &w)
+                  .ok());
+  EXPECT_FALSE(mesh.has_normals());
+  ASSERT_EQ(w.size(), 1u);
+}
+
+struct BadObj {
+  std::string text, message;
+};
+
+class BadObjTest : public ::testing::TestWithParam<BadObj> {};
+
+TEST_P(BadObjTest, NamesTheLine) {
+  Mesh mesh;
+  Status s = ParseObj(GetParam().text, "bad.obj", &mesh, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find(GetParam().message), std::string::npos) << s.message();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, BadObjTest,
+    ::testing::Values(BadObj{"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "bad.obj:4: face refers to vertex '4' but 3"},
+                      BadObj{"v 0 0 0\nf 0 1 1\n", "bad.obj:2: face refers to vertex '0'"},
+                      BadObj{"v 0 0 0\nf -2 1 1\n", "bad.obj:2: face refers to vertex '-2'"},
+                      BadObj{"v 0 0\n", "bad.obj:1: v needs 3 numbers"},
+                      BadObj{"v 0 x 0\n", "bad.obj:1: 'x' is not a finite number"},
+                      BadObj{"v 0 inf 0\n", "bad.obj:1: 'inf' is not a finite number"},
+                      BadObj{"v 0 0 0\nv 1 0 0\nf 1 2\n", "bad.obj:3: a face needs at least 3 vertices"},
+                      BadObj{"v 0 0 0\nf 1//3 1 1\n", "bad.obj:2: face refers to normal '3'"}));
+
+TEST(ObjTest, WriteIsAtomicAndReportsUnwritableFolders) {
+  Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Zero(3, 3);
+  Status s = WriteObj("/nonexistent-dir/out.obj", p, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0));
+  EXPECT_EQ(s.code(), StatusCode::kWriteFailed);
+  EXPECT_NE(s.message().find("/nonexistent-dir/out.obj"), std::string::npos);
+  const std::string path = ::testing::TempDir() + "/skinfit_obj_test.obj";
+  ASSERT_TRUE(WriteObj(path, p, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0)).ok());
+  Mesh mesh;
+  ASSERT_TRUE(ReadObj(path, &mesh, nullptr).ok());
+  EXPECT_EQ(mesh.vertex_count(), 3);
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace skinfit

@@ -1,0 +1,67 @@
+// Helpers shared by the test suites.
+#ifndef SKINFIT_TESTS_TEST_UTIL_H_
+#define SKINFIT_TESTS_TEST_UTIL_H_
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "model/skeleton.h"
+
+namespace skinfit {
+namespace testing {
+
+// "1.23e-07": a number for RecordProperty.
+inline std::string Sci(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
+
+inline std::string Fixture(const std::string& relative) {
+  return std::string(SKINFIT_FIXTURES_DIR) + "/" + relative;
+}
+
+// Largest distance between corresponding columns, ignoring columns where
+// either side has a NaN.
+inline double MaxDistance(const Eigen::Matrix3Xd& a, const Eigen::Matrix3Xd& b) {
+  double worst = 0;
+  for (int i = 0; i < a.cols(); ++i) {
+    if (!a.col(i).allFinite() || !b.col(i).allFinite()) continue;
+    worst = std::max(worst, (a.col(i) - b.col(i)).norm());
+  }
+  return worst;
+}
+
+inline Eigen::Quaterniond RandomRotation(std::mt19937* rng) {
+  std::normal_distribution<double> n(0, 1);
+  Eigen::Quaterniond q(n(*rng), n(*rng), n(*rng), n(*rng));
+  return q.normalized();
+}
+
+// A chain of `n` joints along +x, one unit apart, with bind matrices equal to
+// the inverse rest world transforms.
+inline Skeleton MakeChain(int n) {
+  Skeleton s;
+  for (int j = 0; j < n; ++j) {
+    Trs t;
+    if (j > 0) t.translation = Eigen::Vector3d(1, 0, 0);
+    s.AddJoint("j" + std::to_string(j), j - 1, t);
+  }
+  Eigen::Affine3d g = Eigen::Affine3d::Identity();
+  for (int j = 0; j < n; ++j) {
+    g = g * s.rest[j].ToAffine();
+    s.inverse_bind[j] = g.inverse();
+  }
+  return s;
+}
+
+}  // namespace testing
+}  // namespace skinfit
+
+#endif  // SKINFIT_TESTS_TEST_UTIL_H_
