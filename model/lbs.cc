@@ -71,6 +71,11 @@ void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning,
   }
 }
 
+LbsKernel AutoLbsKernel() {
+  if (LbsKernelSupported(LbsKernel::kAvx2)) return LbsKernel::kAvx2;
+  return LbsKernel::kPortable;
+}
+
 bool LbsJob::Validate() const {
   if (vertex_count < 0 || influences < 1 || influences > 8) return false;
   if (vertex_count == 0) return true;
@@ -152,13 +157,14 @@ __attribute__((target("avx2,fma"))) void RunAvx2(const LbsJob& job) {
     }
   }
 }
+
 #endif
 
 template <int K>
-void Dispatch(const LbsJob& job) {
+void Dispatch(const LbsJob& job, LbsKernel kernel) {
   const bool normals = job.in_normals != nullptr;
 #ifdef SKINFIT_HAVE_X86
-  if (LbsJobUsesAvx2()) {
+  if (kernel == LbsKernel::kAvx2) {
     normals ? RunAvx2<K, true>(job) : RunAvx2<K, false>(job);
     return;
   }
@@ -168,27 +174,33 @@ void Dispatch(const LbsJob& job) {
 
 }  // namespace
 
-bool LbsJobUsesAvx2() {
+bool LbsKernelSupported(LbsKernel kernel) {
 #ifdef SKINFIT_HAVE_X86
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return has;
-#else
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  switch (kernel) {
+    case LbsKernel::kAuto:
+    case LbsKernel::kPortable: return true;
+    case LbsKernel::kAvx2: return avx2;
+  }
   return false;
+#else
+  return kernel == LbsKernel::kAuto || kernel == LbsKernel::kPortable;
 #endif
 }
 
 bool LbsJob::Run() const {
-  if (!Validate()) return false;
+  if (!Validate() || !LbsKernelSupported(kernel)) return false;
   if (vertex_count == 0) return true;
+  const LbsKernel k = kernel == LbsKernel::kAuto ? AutoLbsKernel() : kernel;
   switch (influences) {
-    case 1: Dispatch<1>(*this); break;
-    case 2: Dispatch<2>(*this); break;
-    case 3: Dispatch<3>(*this); break;
-    case 4: Dispatch<4>(*this); break;
-    case 5: Dispatch<5>(*this); break;
-    case 6: Dispatch<6>(*this); break;
-    case 7: Dispatch<7>(*this); break;
-    case 8: Dispatch<8>(*this); break;
+    case 1: Dispatch<1>(*this, k); break;
+    case 2: Dispatch<2>(*this, k); break;
+    case 3: Dispatch<3>(*this, k); break;
+    case 4: Dispatch<4>(*this, k); break;
+    case 5: Dispatch<5>(*this, k); break;
+    case 6: Dispatch<6>(*this, k); break;
+    case 7: Dispatch<7>(*this, k); break;
+    case 8: Dispatch<8>(*this, k); break;
   }
   return true;
 }

@@ -42,10 +42,21 @@ struct alignas(32) SkinMatrixF {
 void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning,
                           std::vector<SkinMatrixF>* packed);
 
+// Which code LbsJob runs. kAuto picks the fastest the processor supports;
+// the others exist for tests and benchmarks (a kernel the processor lacks
+// makes Run() return false).
+enum class LbsKernel { kAuto, kPortable, kAvx2 };
+
+// Whether this processor can run the kernel.
+bool LbsKernelSupported(LbsKernel kernel);
+
 // The float fast path, after ozz-animation's SkinningJob: a plain struct of
 // input and output arrays, checked by Validate() and executed by Run(). All
 // arrays are owned by the caller. Uses AVX2/FMA when the processor has them
-// and portable code otherwise; on one machine the result is always the same.
+// and portable code otherwise; on one machine (and kernel) the result is
+// always the same. (A 512-bit kernel, one register per matrix, measured no
+// faster: at 100k vertices the job is bound by memory traffic, see
+// bench/lbs_bench.cc.)
 struct LbsJob {
   int vertex_count = 0;          // V >= 0
   int influences = 0;            // K in [1, 8]
@@ -60,6 +71,7 @@ struct LbsJob {
   // not renormalized.
   const float* in_normals = nullptr;  // V * 3
   float* out_normals = nullptr;       // V * 3; may equal in_normals
+  LbsKernel kernel = LbsKernel::kAuto;
 
   // True when the sizes and pointers are consistent. Joint indices are not
   // checked (that would cost as much as the job): callers guarantee them.
@@ -68,8 +80,8 @@ struct LbsJob {
   bool Run() const;
 };
 
-// Whether LbsJob::Run uses the AVX2/FMA kernel on this processor.
-bool LbsJobUsesAvx2();
+// The kernel that kAuto selects on this processor.
+LbsKernel AutoLbsKernel();
 
 }  // namespace skinfit
 

@@ -1,6 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The Khronos glTF-Validator (npm package gltf-validator) checks every glTF the
+# writer tests produce. .ci/run installs it; point SKINFIT_GLTF_VALIDATOR_MODULES
+# at the node_modules folder that holds it. Without it those checks are
+# skipped (and say so).
+find_program(SKINFIT_NODE node)
+set(SKINFIT_GLTF_VALIDATOR_MODULES "" CACHE PATH "node_modules folder containing gltf-validator")
+
 # One test executable per module; each test is registered with CTest.
 function(skinfit_test name)
   add_executable(${name} ${ARGN})
@@ -8,7 +15,10 @@ function(skinfit_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest_main skinfit_io skinfit_model)
   target_compile_definitions(${name} PRIVATE
     SKINFIT_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/fixtures"
-    SKINFIT_BINARY="$<TARGET_FILE:skinfit>")
+    SKINFIT_BINARY="$<TARGET_FILE:skinfit>"
+    SKINFIT_NODE="${SKINFIT_NODE}"
+    SKINFIT_VALIDATOR_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs"
+    SKINFIT_VALIDATOR_MODULES="${SKINFIT_GLTF_VALIDATOR_MODULES}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()
 

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <sys/wait.h>
 #include <random>
 #include <string>
 #include <vector>
@@ -59,6 +60,32 @@ inline Skeleton MakeChain(int n) {
     s.inverse_bind[j] = g.inverse();
   }
   return s;
+}
+
+// Runs a shell command; returns its exit status and, in *output, what it
+// printed on stdout and stderr.
+inline int RunCommand(const std::string& command, std::string* output) {
+  output->clear();
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return -1;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) output->append(buf, n);
+  const int status = pclose(pipe);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Whether the glTF-Validator is configured for the tests.
+inline bool HaveGltfValidator() {
+  return std::string(SKINFIT_NODE).size() > 0 && std::string(SKINFIT_NODE).find("NOTFOUND") == std::string::npos &&
+         std::string(SKINFIT_VALIDATOR_MODULES).size() > 0;
+}
+
+// Runs the validator on the files; returns its exit status (0: no errors).
+inline int ValidateGltf(const std::vector<std::string>& files, std::string* output) {
+  std::string cmd = std::string(SKINFIT_NODE) + " " + SKINFIT_VALIDATOR_SCRIPT + " " + SKINFIT_VALIDATOR_MODULES;
+  for (const std::string& f : files) cmd += " '" + f + "'";
+  return RunCommand(cmd, output);
 }
 
 }  // namespace testing

@@ -1,6 +1,7 @@
 #include "model/lbs.h"
 
 #include <limits>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -85,10 +86,12 @@ TEST(LbsTest, NormalsUseTheInverseTransposeUnderNonUniformScale) {
   EXPECT_LT((out.col(0) - Eigen::Vector3d(1, 2, 0).normalized()).norm(), 1e-12);
 }
 
-class LbsJobTest : public ::testing::TestWithParam<int> {};
+class LbsJobTest : public ::testing::TestWithParam<std::tuple<int, LbsKernel>> {};
 
 TEST_P(LbsJobTest, FastPathMatchesTheReference) {
-  const int k = GetParam();
+  const int k = std::get<0>(GetParam());
+  const LbsKernel kernel = std::get<1>(GetParam());
+  if (!LbsKernelSupported(kernel)) GTEST_SKIP() << "kernel not supported on this processor";
   const int v_count = 1001;
   RandomRig r = MakeRandomRig(9, v_count, k, 10 + k);
   std::mt19937 rng(11);
@@ -134,6 +137,7 @@ TEST_P(LbsJobTest, FastPathMatchesTheReference) {
   job.out_positions = out.data();
   job.in_normals = nrm.data();
   job.out_normals = out_n.data();
+  job.kernel = kernel;
   ASSERT_TRUE(job.Run());
   const double diag = BoundingBoxDiagonal(ref);
   double worst = 0, worst_n = 0;
@@ -155,7 +159,9 @@ TEST_P(LbsJobTest, FastPathMatchesTheReference) {
   for (size_t i = 0; i < pos.size(); ++i) ASSERT_EQ(pos[i], out[i]) << i;
 }
 
-INSTANTIATE_TEST_SUITE_P(AllInfluenceCounts, LbsJobTest, ::testing::Range(1, 9));
+INSTANTIATE_TEST_SUITE_P(AllInfluenceCountsAndKernels, LbsJobTest,
+                         ::testing::Combine(::testing::Range(1, 9),
+                                            ::testing::Values(LbsKernel::kAuto, LbsKernel::kPortable, LbsKernel::kAvx2)));
 
 TEST(LbsJobValidateTest, RejectsInconsistentJobs) {
   LbsJob job;
