@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Sets up, builds and runs every test. The glTF-Validator (npm) is installed
+# into build/npm so that every glTF the tests write is validated.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export DEBIAN_FRONTEND=noninteractive
+if ! command -v npm >/dev/null 2>&1; then
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends nodejs npm
+fi
+validator=build/npm/node_modules/gltf-validator
+if [ ! -f "$validator/index.js" ]; then
+  mkdir -p build/npm
+  for attempt in 1 2 3; do
+    npm install --prefix build/npm --no-audit --no-fund --loglevel=error gltf-validator@2.0.0-dev.3.10 && break
+    echo "npm install failed (attempt $attempt)" >&2
+    sleep 5
+  done
+fi
+[ -f "$validator/index.js" ] || { echo "error: could not install gltf-validator" >&2; exit 1; }
+bash scripts/setup.sh -DSKINFIT_GLTF_VALIDATOR_MODULES="$PWD/build/npm/node_modules"
+cd build
+ctest --output-on-failure -j2
