@@ -52,7 +52,8 @@ add_library(skinfit_io STATIC
   io/gltf_writer.cc
   io/obj_io.cc
   io/text_util.cc
-  io/reference_json.cc)
+  io/reference_json.cc
+  io/rig_reader.cc)
 target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
                       PRIVATE skinfit_tinygltf)
 add_library(skinfit::io ALIAS skinfit_io)

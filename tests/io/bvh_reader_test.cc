@@ -1,5 +1,10 @@
 #include "io/bvh_reader.h"
 
+#include <fstream>
+
+#include "io/rig_reader.h"
+#include "model/lbs.h"
+
 #include <gtest/gtest.h>
 
 #include "tests/test_util.h"
@@ -145,6 +150,37 @@ INSTANTIATE_TEST_SUITE_P(
         BadBvh{"bad offset", "OFFSET 0 5 0", "OFFSET 0 five 0", "test.bvh:8: OFFSET value 'five'"},
         BadBvh{"duplicate joint", "JOINT Arm", "JOINT Hips", "test.bvh:6: duplicate joint name 'Hips'"},
         BadBvh{"not a BVH", "HIERARCHY", "HIERARCH", "test.bvh:1: expected 'HIERARCHY'"}));
+
+// A BVH skeleton with an OBJ rest mesh is a rig: bound at rest, so with all
+// weight on one joint the mesh follows that joint rigidly.
+TEST(BvhObjRigTest, RestMeshFollowsItsJoint) {
+  const std::string dir = ::testing::TempDir();
+  std::ofstream(dir + "/rig.bvh") << kTwoJoints;
+  std::ofstream(dir + "/rest.obj") << "v 0 8 3\nv 1 8 3\nv 0 9 3\nf 1 2 3\n";
+  Rig rig;
+  Bvh bvh;
+  Status s = ReadBvhObjRig(dir + "/rig.bvh", dir + "/rest.obj", &rig, &bvh, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(rig.skeleton.size(), 3);
+  EXPECT_FALSE(rig.has_weights());
+  EXPECT_EQ(rig.mesh.vertex_count(), 3);
+  rig.weights = SkinWeights::FromDense((Eigen::MatrixXd(3, 3) << 0, 1, 0, 0, 1, 0, 0, 1, 0).finished(), 1);
+  ASSERT_TRUE(rig.Validate().ok());
+  const Pose pose = bvh.FramePose(0);
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(rig.skeleton, pose, &g);
+  Eigen::Matrix3Xd out;
+  SkinLbs(SkinningMatrices(rig.skeleton, pose), rig.weights, rig.mesh.positions, &out);
+  // All weight on Arm: out = G_arm(pose) * G_arm(rest)^-1 * v.
+  for (int v = 0; v < 3; ++v) {
+    const Eigen::Vector3d expected = g[1] * (bvh.skeleton.inverse_bind[1] * rig.mesh.positions.col(v));
+    EXPECT_LT((out.col(v) - expected).norm(), 1e-12);
+  }
+  // A joint of an End Site cannot take weight.
+  rig.weights.joints(0, 0) = 2;
+  EXPECT_NE(rig.Validate().message().find("not in the skin"), std::string::npos);
+  EXPECT_FALSE(ReadBvhObjRig(dir + "/rig.bvh", dir + "/missing.obj", &rig, &bvh, nullptr).ok());
+}
 
 TEST(BvhReaderTest, EmptyAndMissingFiles) {
   Bvh bvh;
