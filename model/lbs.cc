@@ -116,6 +116,19 @@ void RunPortable(const LbsJob& job) {
 }
 
 #ifdef SKINFIT_HAVE_X86
+// out = [c0|c1] * [x..|y..] + [c2|c3] * [z..|w..], halves added, where w
+// comes from `w_lane` (1 for positions, 0 for normals). Stores exactly three
+// floats, so out may alias in.
+__attribute__((target("avx2,fma"))) inline void TransformAvx2(__m256 a01, __m256 a23, const float* in,
+                                                              __m256 w_lane, float* out) {
+  const __m256 xy = _mm256_blend_ps(_mm256_broadcast_ss(in), _mm256_broadcast_ss(in + 1), 0xF0);
+  const __m256 zw = _mm256_blend_ps(_mm256_broadcast_ss(in + 2), w_lane, 0xF0);
+  const __m256 s = _mm256_fmadd_ps(a23, zw, _mm256_mul_ps(a01, xy));
+  const __m128 r = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+  _mm_storel_pi(reinterpret_cast<__m64*>(out), r);
+  _mm_store_ss(out + 2, _mm_movehl_ps(r, r));
+}
+
 // Each matrix is two 256-bit registers, [c0 | c1] and [c2 | c3]. The blend is
 // 2 FMAs per influence; the transform multiplies [c0|c1] by [x..|y..] and
 // [c2|c3] by [z..|1..] and adds the two halves.
@@ -137,24 +150,9 @@ __attribute__((target("avx2,fma"))) void RunAvx2(const LbsJob& job) {
       a01 = _mm256_fmadd_ps(w, _mm256_load_ps(mk), a01);
       a23 = _mm256_fmadd_ps(w, _mm256_load_ps(mk + 8), a23);
     }
-    const float* p = job.in_positions + 3 * static_cast<size_t>(v);
-    const __m256 xy = _mm256_blend_ps(_mm256_broadcast_ss(p), _mm256_broadcast_ss(p + 1), 0xF0);
-    const __m256 z1 = _mm256_blend_ps(_mm256_broadcast_ss(p + 2), ones, 0xF0);
-    __m256 s = _mm256_fmadd_ps(a23, z1, _mm256_mul_ps(a01, xy));
-    __m128 r = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
-    float* o = job.out_positions + 3 * static_cast<size_t>(v);
-    _mm_storel_pi(reinterpret_cast<__m64*>(o), r);
-    _mm_store_ss(o + 2, _mm_movehl_ps(r, r));
-    if (kNormals) {
-      const float* n = job.in_normals + 3 * static_cast<size_t>(v);
-      const __m256 nxy = _mm256_blend_ps(_mm256_broadcast_ss(n), _mm256_broadcast_ss(n + 1), 0xF0);
-      const __m256 nz0 = _mm256_blend_ps(_mm256_broadcast_ss(n + 2), zeros, 0xF0);
-      __m256 sn = _mm256_fmadd_ps(a23, nz0, _mm256_mul_ps(a01, nxy));
-      __m128 rn = _mm_add_ps(_mm256_castps256_ps128(sn), _mm256_extractf128_ps(sn, 1));
-      float* on = job.out_normals + 3 * static_cast<size_t>(v);
-      _mm_storel_pi(reinterpret_cast<__m64*>(on), rn);
-      _mm_store_ss(on + 2, _mm_movehl_ps(rn, rn));
-    }
+    const size_t at = 3 * static_cast<size_t>(v);
+    TransformAvx2(a01, a23, job.in_positions + at, ones, job.out_positions + at);
+    if (kNormals) TransformAvx2(a01, a23, job.in_normals + at, zeros, job.out_normals + at);
   }
 }
 
