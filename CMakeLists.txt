@@ -22,6 +22,7 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 add_library(skinfit_model STATIC
   model/animation.cc
   model/dqs.cc
+  model/example_set.cc
   model/lbs.cc
   model/mesh.cc
   model/pose.cc
@@ -58,9 +59,20 @@ target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_js
                       PRIVATE skinfit_tinygltf)
 add_library(skinfit::io ALIAS skinfit_io)
 
+# solver: the fitting.
+add_library(skinfit_solver STATIC
+  solver/evaluation.cc
+  solver/parallel.cc
+  solver/simplex_qp.cc
+  solver/weight_fit.cc)
+target_link_libraries(skinfit_solver PUBLIC skinfit_model)
+find_package(Threads REQUIRED)
+target_link_libraries(skinfit_solver PRIVATE Threads::Threads)
+add_library(skinfit::solver ALIAS skinfit_solver)
+
 # cli: flags -> options -> library call -> exit code.
 add_library(skinfit_cli STATIC cli/commands.cc)
-target_link_libraries(skinfit_cli PUBLIC skinfit_io skinfit_model CLI11::CLI11)
+target_link_libraries(skinfit_cli PUBLIC skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)
 

@@ -12,7 +12,7 @@ set(SKINFIT_GLTF_VALIDATOR_MODULES "" CACHE PATH "node_modules folder containing
 function(skinfit_test name)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main skinfit_io skinfit_model)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main skinfit_io skinfit_solver skinfit_model)
   target_compile_definitions(${name} PRIVATE
     SKINFIT_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/fixtures"
     SKINFIT_BINARY="$<TARGET_FILE:skinfit>"
@@ -36,6 +36,9 @@ skinfit_test(io_test
   io/gltf_writer_test.cc
   io/obj_io_test.cc
   io/reference_test.cc)
+
+skinfit_test(solver_test
+  solver/weight_fit_test.cc)
 
 skinfit_test(cli_test cli/cli_test.cc)
 add_dependencies(cli_test skinfit)

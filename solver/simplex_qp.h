@@ -1,0 +1,21 @@
+// The per-vertex weight problem: a small convex quadratic program over the
+// probability simplex.
+#ifndef SKINFIT_SOLVER_SIMPLEX_QP_H_
+#define SKINFIT_SOLVER_SIMPLEX_QP_H_
+
+#include <Eigen/Core>
+
+namespace skinfit {
+
+// Minimizes w^T H w - 2 g^T w subject to w >= 0 and sum(w) = 1, over the
+// entries where allowed[i] is true (the others are 0), by a primal active-set
+// method: exact up to rounding, finite. H (n x n, n <= ~32) must be symmetric
+// positive definite on the allowed entries. Returns the number of iterations,
+// or -1 if no entry is allowed or the iteration limit was hit (then *w holds
+// the best feasible point found).
+int SolveSimplexQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& g, const Eigen::Array<bool, Eigen::Dynamic, 1>& allowed,
+                   Eigen::VectorXd* w);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_SOLVER_SIMPLEX_QP_H_

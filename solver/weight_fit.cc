@@ -1,0 +1,703 @@
+#include "solver/weight_fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <sstream>
+#include <tuple>
+
+#include "solver/parallel.h"
+#include "solver/simplex_qp.h"
+
+namespace skinfit {
+
+namespace {
+
+constexpr int kBlock = 64;  // vertices per GEMM block (fixed: results do not depend on threads)
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// Everything the per-vertex solves share.
+struct Problem {
+  int v_count = 0;
+  int e_count = 0;                 // training examples
+  std::vector<int> eligible;       // skeleton joints that may take weight
+  std::vector<int> slot_of_joint;  // skeleton joint -> index in eligible, or -1
+  Eigen::MatrixXd q;               // 4Je x 4Je: block (a, b) = sum_e w_e S_a^eT S_b^e
+  Eigen::MatrixXd mt;              // 4Je x 3E: row 4a+c, col 3e+k = w_e S_a^e(k, c)
+  Eigen::VectorXd row_weight;      // 3E: w_e per target row
+  double norm = 1;                 // s^2 E_W
+  int cmax = 0;                    // stored candidates per vertex
+  int k = 4;
+  std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
+};
+
+// Per-vertex data kept between passes: the candidates, their r_a (4 each)
+// and the weighted squared norm of the targets.
+struct VertexData {
+  std::vector<int> cand;   // V x cmax, -1 padded
+  Eigen::MatrixXd r;       // 4 cmax x V
+  Eigen::VectorXd bnorm;   // V
+  std::vector<char> undetermined;  // V
+};
+
+double QuadForm(const Eigen::MatrixXd& q, int a, int b, const Eigen::Vector4d& u) {
+  return u.dot(q.block<4, 4>(4 * a, 4 * b) * u);
+}
+
+// Weld groups: vertices with (nearly) equal rest positions share a cell; a
+// cell splits into solve groups of vertices whose targets also agree.
+struct Welding {
+  std::vector<int> rep;                     // V: representative vertex of each vertex's solve group
+  std::vector<std::pair<int, int>> seams;   // coincident rest positions with different targets
+};
+
+Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, int e_count, double tol) {
+  Welding w;
+  const int v_count = static_cast<int>(rest.cols());
+  w.rep.resize(v_count);
+  std::iota(w.rep.begin(), w.rep.end(), 0);
+  if (tol <= 0) tol = 1e-300;
+  std::map<std::tuple<long long, long long, long long>, std::vector<int>> cells;
+  for (int v = 0; v < v_count; ++v) {
+    const Eigen::Vector3d p = rest.col(v) / tol;
+    cells[{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}].push_back(v);
+  }
+  const double tol2 = tol * tol;
+  for (auto& [key, members] : cells) {
+    if (members.size() < 2) continue;
+    std::vector<int> reps;
+    for (int v : members) {
+      bool merged = false;
+      for (int r : reps) {
+        bool same = true;
+        for (int e = 0; e < e_count && same; ++e) {
+          same = (ex.targets.block<3, 1>(3 * e, v) - ex.targets.block<3, 1>(3 * e, r)).squaredNorm() <= tol2;
+        }
+        if (same) {
+          w.rep[v] = r;
+          merged = true;
+          break;
+        }
+      }
+      if (!merged) {
+        for (int r : reps) w.seams.emplace_back(r, v);
+        reps.push_back(v);
+      }
+    }
+  }
+  return w;
+}
+
+// Adjacency between solve groups (CSR over representatives) with rigidity
+// weights.
+struct Adjacency {
+  std::vector<int> start;   // V + 1 (only representatives have entries)
+  std::vector<int> nbr;
+  std::vector<double> weight;
+};
+
+Adjacency BuildAdjacency(const Rig& rig, const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const Problem& p,
+                         const Welding& weld, double strain_half, int threads) {
+  const int v_count = p.v_count;
+  std::vector<std::pair<int, int>> edges;
+  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
+  for (int f = 0; f < t.cols(); ++f) {
+    for (int c = 0; c < 3; ++c) {
+      int a = weld.rep[t(c, f)], b = weld.rep[t((c + 1) % 3, f)];
+      if (a == b) continue;
+      if (a > b) std::swap(a, b);
+      edges.emplace_back(a, b);
+    }
+  }
+  for (auto [a, b] : weld.seams) {
+    a = weld.rep[a];
+    b = weld.rep[b];
+    if (a == b) continue;
+    if (a > b) std::swap(a, b);
+    edges.emplace_back(a, b);
+  }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  // RMS relative length change of each edge over the training examples.
+  std::vector<double> weight(edges.size());
+  const double floor_len = 1e-6 * std::sqrt(p.norm / std::max(1, p.e_count)) + 1e-300;
+  ParallelFor(static_cast<int>(edges.size()), 1024, threads, [&](int b0, int b1) {
+    for (int i = b0; i < b1; ++i) {
+      const auto [a, b] = edges[i];
+      const double l0 = std::max((rest.col(a) - rest.col(b)).norm(), floor_len);
+      double sum = 0, wsum = 0;
+      for (int e = 0; e < p.e_count; ++e) {
+        const double l = (ex.targets.block<3, 1>(3 * e, a) - ex.targets.block<3, 1>(3 * e, b)).norm();
+        const double strain = (l - l0) / l0;
+        sum += p.row_weight[3 * e] * strain * strain;
+        wsum += p.row_weight[3 * e];
+      }
+      const double rms = std::sqrt(sum / std::max(wsum, 1e-300));
+      weight[i] = 1.0 / (1.0 + (rms / strain_half) * (rms / strain_half));
+    }
+  });
+  Adjacency adj;
+  adj.start.assign(v_count + 1, 0);
+  for (const auto& [a, b] : edges) {
+    adj.start[a + 1]++;
+    adj.start[b + 1]++;
+  }
+  for (int v = 0; v < v_count; ++v) adj.start[v + 1] += adj.start[v];
+  adj.nbr.resize(adj.start[v_count]);
+  adj.weight.resize(adj.start[v_count]);
+  std::vector<int> fill(adj.start.begin(), adj.start.end() - 1);
+  for (size_t i = 0; i < edges.size(); ++i) {
+    const auto [a, b] = edges[i];
+    adj.nbr[fill[a]] = b;
+    adj.weight[fill[a]++] = weight[i];
+    adj.nbr[fill[b]] = a;
+    adj.weight[fill[b]++] = weight[i];
+  }
+  return adj;
+}
+
+// Dense eligible-slot weights of a vertex (for smoothing).
+void Scatter(const SkinWeights& w, int v, const Problem& p, double scale, std::vector<double>* dense) {
+  for (int s = 0; s < w.max_influences(); ++s) {
+    if (w.weights(s, v) <= 0) continue;
+    const int slot = p.slot_of_joint[w.joints(s, v)];
+    if (slot >= 0) (*dense)[slot] += scale * w.weights(s, v);
+  }
+}
+
+struct SolveInputs {
+  const std::vector<double>* smooth_target = nullptr;  // per vertex: cmax values (w~ over candidates), or null
+  double lambda = 0;
+};
+
+// Solves the K-sparse simplex problem of one vertex; writes its weights
+// (sorted) into column v of *out and returns the data cost.
+double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
+                   const double* smooth, double lambda, SkinWeights* out) {
+  const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+  int n = 0;
+  while (n < p.cmax && cand[n] >= 0) ++n;
+  const Eigen::Vector4d uh(u.x(), u.y(), u.z(), 1.0);
+  Eigen::MatrixXd h(n, n);
+  Eigen::VectorXd g(n);
+  for (int a = 0; a < n; ++a) {
+    g[a] = uh.dot(d.r.block<4, 1>(4 * a, v)) / p.norm;
+    for (int b = a; b < n; ++b) h(a, b) = h(b, a) = QuadForm(p.q, cand[a], cand[b], uh) / p.norm;
+  }
+  const Eigen::MatrixXd h_data = h;
+  const Eigen::VectorXd g_data = g;
+  // A vanishing pull toward the tie-break target makes the minimizer unique
+  // where the examples cannot tell joints apart, at no measurable cost.
+  const double eps = 1e-11 * std::max(h.trace() / n, 1e-300);
+  for (int a = 0; a < n; ++a) {
+    h(a, a) += lambda + eps;
+    g[a] += eps * tie[a] + (smooth ? lambda * smooth[a] : 0.0);
+  }
+  Eigen::Array<bool, Eigen::Dynamic, 1> allowed = Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(n, true);
+  Eigen::VectorXd w;
+  SolveSimplexQp(h, g, allowed, &w);
+  // Backward elimination down to K influences, re-solving exactly each time.
+  for (;;) {
+    int nnz = 0, smallest = -1;
+    for (int a = 0; a < n; ++a) {
+      if (w[a] > 0) {
+        ++nnz;
+        if (smallest < 0 || w[a] < w[smallest]) smallest = a;
+      }
+    }
+    if (nnz <= p.k) break;
+    allowed[smallest] = false;
+    SolveSimplexQp(h, g, allowed, &w);
+  }
+  // Sorted output (descending weight, then lower joint index).
+  std::vector<std::pair<double, int>> inf;
+  for (int a = 0; a < n; ++a)
+    if (w[a] > 0) inf.emplace_back(w[a], p.eligible[cand[a]]);
+  std::sort(inf.begin(), inf.end(), [](const auto& x, const auto& y) {
+    return x.first != y.first ? x.first > y.first : x.second < y.second;
+  });
+  double sum = 0;
+  for (const auto& x : inf) sum += x.first;
+  for (int s = 0; s < p.k; ++s) {
+    if (s < static_cast<int>(inf.size())) {
+      out->joints(s, v) = inf[s].second;
+      out->weights(s, v) = inf[s].first / sum;
+    } else {
+      out->joints(s, v) = 0;
+      out->weights(s, v) = 0;
+    }
+  }
+  return std::max(0.0, w.dot(h_data * w) - 2 * g_data.dot(w) + d.bnorm[v] / p.norm);
+}
+
+// Makes the candidate set complete for the unsparsified problem: solves on the
+// candidates, then checks the optimality (KKT) multiplier of every other
+// eligible joint, w_j >= 0 with gradient (H w - g)_j - nu, using the r_j of
+// all joints (rall, 4 Je). A joint that would lower the cost joins the
+// candidates (taking the place of the lowest-ranked candidate without weight
+// when the set is full) and the problem is solved again.
+void CompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::MatrixXd>& rall, const Eigen::Vector4d& uh,
+                        int* cand, int* n_io) {
+  int n = *n_io;
+  const int je = static_cast<int>(p.eligible.size());
+  for (int round = 0; round < 8; ++round) {
+    Eigen::MatrixXd h(n, n);
+    Eigen::VectorXd g(n);
+    for (int a = 0; a < n; ++a) {
+      g[a] = uh.dot(rall.block<4, 1>(4 * cand[a], 0)) / p.norm;
+      for (int b = a; b < n; ++b) h(a, b) = h(b, a) = QuadForm(p.q, cand[a], cand[b], uh) / p.norm;
+    }
+    const double scale = std::max(h.trace() / n, 1e-300);
+    Eigen::MatrixXd hr = h;
+    Eigen::VectorXd gr = g;
+    hr.diagonal().array() += 1e-11 * scale;
+    gr[0] += 1e-11 * scale;  // toward the best single joint
+    Eigen::VectorXd w;
+    SolveSimplexQp(hr, gr, Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(n, true), &w);
+    const Eigen::VectorXd grad = h * w - g;
+    int free_one = 0;
+    for (int a = 0; a < n; ++a)
+      if (w[a] > w[free_one]) free_one = a;
+    const double nu = grad[free_one];
+    int best = -1;
+    double most_negative = -1e-10 * scale;
+    for (int j = 0; j < je; ++j) {
+      if (std::find(cand, cand + n, j) != cand + n) continue;
+      double hj = 0;
+      for (int a = 0; a < n; ++a)
+        if (w[a] > 0) hj += w[a] * QuadForm(p.q, j, cand[a], uh);
+      const double mult = (hj - uh.dot(rall.block<4, 1>(4 * j, 0))) / p.norm - nu;
+      if (mult < most_negative) {
+        most_negative = mult;
+        best = j;
+      }
+    }
+    if (best < 0) break;
+    if (n < p.cmax) {
+      cand[n++] = best;
+      continue;
+    }
+    int replace = -1;
+    for (int a = n - 1; a >= 0; --a) {
+      if (w[a] == 0) {
+        replace = a;
+        break;
+      }
+    }
+    if (replace < 0) break;
+    cand[replace] = best;
+  }
+  *n_io = n;
+}
+
+}  // namespace
+
+bool FitOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_influences < 1 || max_influences > 8) return fail("max_influences must be 1 to 8");
+  if (candidates != 0 && (candidates < max_influences || candidates > 64)) {
+    return fail("candidates must be 0 (automatic) or from max_influences to 64");
+  }
+  if (!(smoothness >= 0) || !std::isfinite(smoothness)) return fail("smoothness must be >= 0");
+  if (smoothing_passes < 0) return fail("smoothing_passes must be >= 0");
+  if (!(rigidity_strain > 0) || !std::isfinite(rigidity_strain)) return fail("rigidity_strain must be > 0");
+  if (rest_refinement_iterations < 0) return fail("rest_refinement_iterations must be >= 0");
+  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) return fail("weld_tolerance must be >= 0");
+  if (!(still_joint_degrees >= 0)) return fail("still_joint_degrees must be >= 0");
+  if (threads < 0) return fail("threads must be >= 0");
+  for (int v : locked_vertices) {
+    if (v < 0) return fail("locked_vertices must be vertex indices >= 0");
+  }
+  return true;
+}
+
+std::string FitSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << (termination == FitTermination::kSuccess ? "fit succeeded" : termination == FitTermination::kCancelled ? "fit cancelled" : "fit failed");
+  if (!message.empty()) ss << ": " << message;
+  ss << "\n  " << vertices << " vertices (" << solved_vertices << " solved after welding), " << training_examples
+     << " training examples, " << eligible_joints << " eligible joints, " << candidates << " candidates per vertex\n";
+  ss << "  normalized cost " << initial_cost << " -> " << final_cost << "\n";
+  double total = 0;
+  for (const auto& t : timings) total += t.second;
+  ss << "  time " << total << " s:";
+  for (const auto& t : timings) ss << " " << t.first << " " << t.second;
+  ss << "\n";
+  for (const std::string& w : warnings) ss << "  warning: " << w << "\n";
+  return ss.str();
+}
+
+Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& options, SkinWeights* weights_out,
+                  Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
+  FitSummary summary;
+  std::string error;
+  if (!options.IsValid(&error)) return Status::BadInput("fit options: " + error);
+  Status s = rig.Validate();
+  if (!s.ok()) return s.WithPrefix("rig");
+  const Skeleton& sk = rig.skeleton;
+  const int v_count = rig.mesh.vertex_count();
+  if (v_count == 0) return Status::BadInput("the rig's mesh has no vertices");
+  if (ex.vertex_count() != v_count) {
+    return Status::BadInput("examples have " + std::to_string(ex.vertex_count()) + " vertices, the rig has " +
+                            std::to_string(v_count));
+  }
+  if (ex.training < 1) return Status::BadInput("no training examples");
+  if (ex.targets.rows() != 3 * ex.size()) return Status::BadInput("example targets have the wrong shape");
+  if (!ex.targets.topRows(3 * ex.training).allFinite()) return Status::BadInput("example targets are not finite");
+  for (int e = 0; e < ex.training; ++e) {
+    if (!(ex.examples[e].weight > 0) || !std::isfinite(ex.examples[e].weight)) {
+      return Status::BadInput("example '" + ex.examples[e].name + "' has a weight that is not positive");
+    }
+    if (static_cast<int>(ex.examples[e].pose.local.size()) != sk.size()) {
+      return Status::BadInput("example '" + ex.examples[e].name + "' has a pose for another skeleton");
+    }
+  }
+  if (!options.locked_vertices.empty() && !rig.has_weights()) {
+    return Status::BadInput("locked vertices need input weights");
+  }
+  for (int v : options.locked_vertices) {
+    if (v >= v_count) return Status::BadInput("locked vertex " + std::to_string(v) + " is not a vertex of the rig");
+  }
+  auto t_setup = Clock::now();
+  auto report = [&](const std::string& stage, double f) { return !options.progress || options.progress(stage, f); };
+
+  Problem p;
+  p.v_count = v_count;
+  p.e_count = ex.training;
+  p.k = options.max_influences;
+  p.slot_of_joint.assign(sk.size(), -1);
+  std::vector<char> locked(sk.size(), 0);
+  for (const std::string& name : options.locked_joints) {
+    const int j = sk.Find(name);
+    if (j < 0) return Status::BadInput("locked joint '" + name + "' is not a joint of the rig");
+    locked[j] = 1;
+  }
+  for (int j = 0; j < sk.size(); ++j) {
+    if (sk.deforms[j] && !locked[j]) {
+      p.slot_of_joint[j] = static_cast<int>(p.eligible.size());
+      p.eligible.push_back(j);
+    }
+  }
+  const int je = static_cast<int>(p.eligible.size());
+  if (je == 0) return Status::BadInput("no joint may take weight (all are locked or structural)");
+  const int c_auto = std::max(8, 2 * p.k);
+  const int c = std::min(je, options.candidates > 0 ? options.candidates : c_auto);
+  // Room for the input weights' joints and for joints the optimality check adds.
+  p.cmax = std::min(je, c + (rig.has_weights() ? rig.weights.max_influences() : 0) + 4);
+  summary.vertices = v_count;
+  summary.training_examples = p.e_count;
+  summary.eligible_joints = je;
+  summary.candidates = c;
+
+  // Rest scale s and the normalization s^2 E_W.
+  const Eigen::Matrix3Xd& rest0 = rig.mesh.positions;
+  const Eigen::Vector3d centroid = rest0.rowwise().mean();
+  const double s2 = std::max((rest0.colwise() - centroid).squaredNorm() / v_count, 1e-300);
+  double ew = 0;
+  p.row_weight.resize(3 * p.e_count);
+  for (int e = 0; e < p.e_count; ++e) {
+    ew += ex.examples[e].weight;
+    p.row_weight.segment<3>(3 * e).setConstant(ex.examples[e].weight);
+  }
+  p.norm = s2 * ew;
+  // Skinning matrices of the training examples -> M (3E x 4Je), Q and Mt.
+  Eigen::MatrixXd m(3 * p.e_count, 4 * je);
+  for (int e = 0; e < p.e_count; ++e) {
+    const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, ex.examples[e].pose);
+    for (int a = 0; a < je; ++a) m.block<3, 4>(3 * e, 4 * a) = sm[p.eligible[a]].matrix().topRows<3>();
+  }
+  if (!m.allFinite()) return Status::BadInput("an example pose gives non-finite joint transforms");
+  p.mt = (p.row_weight.asDiagonal() * m).transpose();
+  p.q = p.mt * m;
+  p.joint_position.resize(je);
+  for (int a = 0; a < je; ++a) p.joint_position[a] = sk.inverse_bind[p.eligible[a]].inverse().translation();
+
+  // Warnings about what the examples cannot determine.
+  {
+    std::vector<std::string> still;
+    for (int a = 0; a < je; ++a) {
+      const int j = p.eligible[a];
+      double max_deg = 0;
+      for (int e = 0; e < p.e_count; ++e) {
+        const Eigen::Quaterniond d = sk.rest[j].rotation.conjugate() * ex.examples[e].pose.local[j].rotation;
+        max_deg = std::max(max_deg, 2 * std::acos(std::min(1.0, std::abs(d.w()))) * 180 / M_PI);
+      }
+      if (max_deg < options.still_joint_degrees) still.push_back(sk.names[j]);
+    }
+    if (!still.empty()) {
+      std::string list;
+      for (size_t i = 0; i < still.size() && i < 12; ++i) list += (i ? ", " : "") + still[i];
+      if (still.size() > 12) list += ", ...";
+      summary.warnings.push_back(std::to_string(still.size()) + " joints rotate less than " +
+                                 std::to_string(static_cast<int>(options.still_joint_degrees)) +
+                                 " degrees from rest in every training example (" + list +
+                                 "): their weights are poorly determined");
+    }
+    int identical = 0;
+    std::string first_pair;
+    for (int a = 0; a < je; ++a) {
+      for (int b = a + 1; b < je; ++b) {
+        // ||S_a - S_b||^2 summed over examples, from Q, relative to the motion.
+        const double diff = (p.q.block<4, 4>(4 * a, 4 * a) + p.q.block<4, 4>(4 * b, 4 * b) -
+                             p.q.block<4, 4>(4 * a, 4 * b) - p.q.block<4, 4>(4 * b, 4 * a))
+                                .trace();
+        const double scale = p.q.block<4, 4>(4 * a, 4 * a).trace() + p.q.block<4, 4>(4 * b, 4 * b).trace();
+        if (diff <= 1e-12 * scale) {
+          if (identical++ == 0) first_pair = sk.names[p.eligible[a]] + " and " + sk.names[p.eligible[b]];
+        }
+      }
+    }
+    if (identical > 0) {
+      summary.warnings.push_back(std::to_string(identical) + " pairs of joints move identically in every training example (" +
+                                 first_pair + (identical > 1 ? ", ..." : "") +
+                                 "): the split of weight between them follows smoothness, then the input weights, then the nearer joint");
+    }
+    if (3 * p.e_count < c) {
+      summary.warnings.push_back("only " + std::to_string(p.e_count) + " training examples (" +
+                                 std::to_string(3 * p.e_count) + " equations per vertex) for " + std::to_string(c) +
+                                 " candidate weights: the tie-break and smoothness decide the rest");
+    }
+  }
+  const Welding weld = Weld(rest0, ex, p.e_count, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
+  std::vector<int> reps;
+  for (int v = 0; v < v_count; ++v)
+    if (weld.rep[v] == v) reps.push_back(v);
+  summary.solved_vertices = static_cast<int>(reps.size());
+  summary.timings.emplace_back("setup", Seconds(t_setup));
+
+  // Pass A: r_a for every eligible joint (one read of the targets), the
+  // candidates, and ||b||^2.
+  auto t_cand = Clock::now();
+  VertexData d;
+  d.cand.assign(static_cast<size_t>(v_count) * p.cmax, -1);
+  d.r.setZero(4 * p.cmax, v_count);
+  d.bnorm.setZero(v_count);
+  d.undetermined.assign(v_count, 0);
+  const int n_blocks = (v_count + kBlock - 1) / kBlock;
+  const bool ok = ParallelFor(
+      n_blocks, 1, options.threads,
+      [&](int b0, int b1) {
+        Eigen::MatrixXd rblock;
+        std::vector<std::pair<double, int>> ranked(je);
+        for (int blk = b0; blk < b1; ++blk) {
+          const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
+          const auto tb = ex.targets.block(0, v0, 3 * p.e_count, nb);
+          rblock.noalias() = p.mt * tb;
+          for (int i = 0; i < nb; ++i) {
+            const int v = v0 + i;
+            if (weld.rep[v] != v) continue;
+            d.bnorm[v] = (p.row_weight.array() * tb.col(i).array().square()).sum();
+            const Eigen::Vector4d uh(rest0(0, v), rest0(1, v), rest0(2, v), 1.0);
+            for (int a = 0; a < je; ++a) {
+              const double res = QuadForm(p.q, a, a, uh) - 2 * uh.dot(rblock.block<4, 1>(4 * a, i)) + d.bnorm[v];
+              ranked[a] = {res, a};
+            }
+            std::partial_sort(ranked.begin(), ranked.begin() + c, ranked.end());
+            int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+            int n = 0;
+            for (int a = 0; a < c; ++a) cand[n++] = ranked[a].second;
+            // Every candidate alike: nothing in the examples decides the vertex.
+            const double spread = ranked[std::min(c, je) - 1].first - ranked[0].first;
+            d.undetermined[v] = spread <= 1e-12 * (d.bnorm[v] + 1e-300);
+            if (rig.has_weights()) {
+              for (int s2i = 0; s2i < rig.weights.max_influences() && n < p.cmax; ++s2i) {
+                if (rig.weights.weights(s2i, v) <= 0) continue;
+                const int slot = p.slot_of_joint[rig.weights.joints(s2i, v)];
+                if (slot >= 0 && std::find(cand, cand + n, slot) == cand + n) cand[n++] = slot;
+              }
+            }
+            if (n < je) CompleteCandidates(p, rblock.col(i), uh, cand, &n);
+            for (int a = 0; a < n; ++a) d.r.block<4, 1>(4 * a, v) = rblock.block<4, 1>(4 * cand[a], i);
+          }
+        }
+      },
+      [&](double f) { return report("candidates", f); });
+  if (!ok) return Status::Cancelled("fit cancelled");
+  for (int v : reps) summary.undetermined_vertices += d.undetermined[v];
+  summary.timings.emplace_back("candidates", Seconds(t_cand));
+
+  // Tie-break targets over each vertex's candidates: the input weights where
+  // they exist, else the nearest candidate joint.
+  std::vector<double> tie(static_cast<size_t>(v_count) * p.cmax, 0.0);
+  Eigen::Matrix3Xd rest = rest0;
+  for (int v : reps) {
+    const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+    double* t = &tie[static_cast<size_t>(v) * p.cmax];
+    double sum = 0;
+    if (rig.has_weights()) {
+      for (int a = 0; a < p.cmax && cand[a] >= 0; ++a) {
+        for (int s2i = 0; s2i < rig.weights.max_influences(); ++s2i) {
+          if (rig.weights.joints(s2i, v) == p.eligible[cand[a]]) t[a] += rig.weights.weights(s2i, v);
+        }
+        sum += t[a];
+      }
+    }
+    if (sum <= 0) {
+      int best = 0;
+      for (int a = 1; a < p.cmax && cand[a] >= 0; ++a) {
+        if ((p.joint_position[cand[a]] - rest.col(v)).squaredNorm() <
+            (p.joint_position[cand[best]] - rest.col(v)).squaredNorm()) {
+          best = a;
+        }
+      }
+      t[best] = 1;
+    }
+  }
+
+  SkinWeights w;
+  w.joints.setZero(p.k, v_count);
+  w.weights.setZero(p.k, v_count);
+  std::vector<double> cost(v_count, 0.0);
+  std::vector<double> smooth;  // w~ over candidates, per vertex
+  auto solve_pass = [&](const std::string& stage, double lambda) {
+    const bool use_smooth = lambda > 0 && !smooth.empty();
+    return ParallelFor(
+        static_cast<int>(reps.size()), 256, options.threads,
+        [&](int i0, int i1) {
+          for (int i = i0; i < i1; ++i) {
+            const int v = reps[i];
+            const size_t off = static_cast<size_t>(v) * p.cmax;
+            cost[v] = SolveVertex(p, d, v, rest.col(v), &tie[off], use_smooth ? &smooth[off] : nullptr,
+                                  use_smooth ? lambda : 0.0, &w);
+          }
+        },
+        [&](double f) { return report(stage, f); });
+  };
+  auto t_solve = Clock::now();
+  // The solver's starting point for the summary: each vertex on its best joint.
+  {
+    double total = 0;
+    for (int v : reps) {
+      const Eigen::Vector4d uh(rest(0, v), rest(1, v), rest(2, v), 1.0);
+      const int a = d.cand[static_cast<size_t>(v) * p.cmax];
+      total += std::max(0.0, (QuadForm(p.q, a, a, uh) - 2 * uh.dot(d.r.block<4, 1>(0, v)) + d.bnorm[v]) / p.norm);
+    }
+    summary.initial_cost = total / reps.size();
+  }
+  if (!solve_pass("weights", 0.0)) return Status::Cancelled("fit cancelled");
+  summary.timings.emplace_back("weights", Seconds(t_solve));
+
+  // Smoothing passes: w~ = rigidity-weighted mean of the neighbours' weights.
+  if (options.smoothness > 0 && options.smoothing_passes > 0) {
+    auto t_smooth = Clock::now();
+    const Adjacency adj = BuildAdjacency(rig, rest, ex, p, weld, options.rigidity_strain, options.threads);
+    smooth.assign(static_cast<size_t>(v_count) * p.cmax, 0.0);
+    for (int pass = 0; pass < options.smoothing_passes; ++pass) {
+      ParallelFor(static_cast<int>(reps.size()), 256, options.threads, [&](int i0, int i1) {
+        std::vector<double> dense(je, 0.0);
+        for (int i = i0; i < i1; ++i) {
+          const int v = reps[i];
+          std::fill(dense.begin(), dense.end(), 0.0);
+          double wsum = 0;
+          for (int k = adj.start[v]; k < adj.start[v + 1]; ++k) {
+            Scatter(w, adj.nbr[k], p, adj.weight[k], &dense);
+            wsum += adj.weight[k];
+          }
+          if (wsum <= 0) {
+            Scatter(w, v, p, 1.0, &dense);
+            wsum = 1;
+          }
+          const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+          double* out = &smooth[static_cast<size_t>(v) * p.cmax];
+          for (int a = 0; a < p.cmax; ++a) out[a] = cand[a] >= 0 ? dense[cand[a]] / wsum : 0.0;
+        }
+      });
+      // Smoothing is the tie-break from here on.
+      tie = smooth;
+      if (!solve_pass("smoothing", options.smoothness)) return Status::Cancelled("fit cancelled");
+    }
+    summary.timings.emplace_back("smoothing", Seconds(t_smooth));
+  }
+
+  // Rest-position refinement: with the weights fixed, each rest position is
+  // the minimizer of a 3 x 3 least-squares problem built from Q and r.
+  if (options.rest_refinement_iterations > 0) {
+    auto t_rest = Clock::now();
+    for (int it = 0; it < options.rest_refinement_iterations; ++it) {
+      ParallelFor(static_cast<int>(reps.size()), 256, options.threads, [&](int i0, int i1) {
+        for (int i = i0; i < i1; ++i) {
+          const int v = reps[i];
+          const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+          Eigen::Matrix4d pm = Eigen::Matrix4d::Zero();
+          Eigen::Vector4d qv = Eigen::Vector4d::Zero();
+          std::vector<std::pair<int, double>> sup;  // candidate position, weight
+          for (int s2i = 0; s2i < p.k; ++s2i) {
+            if (w.weights(s2i, v) <= 0) continue;
+            const int slot = p.slot_of_joint[w.joints(s2i, v)];
+            const int a = static_cast<int>(std::find(cand, cand + p.cmax, slot) - cand);
+            sup.emplace_back(a, w.weights(s2i, v));
+          }
+          for (const auto& [a, wa] : sup) {
+            qv += wa * d.r.block<4, 1>(4 * a, v);
+            for (const auto& [b, wb] : sup) pm += wa * wb * p.q.block<4, 4>(4 * cand[a], 4 * cand[b]);
+          }
+          const Eigen::Matrix3d a3 = pm.topLeftCorner<3, 3>();
+          const Eigen::Vector3d rhs = qv.head<3>() - pm.topRightCorner<3, 1>();
+          const Eigen::Vector3d u = a3.ldlt().solve(rhs);
+          if (u.allFinite()) rest.col(v) = u;
+        }
+      });
+      if (!solve_pass("rest refinement", options.smoothness > 0 && !smooth.empty() ? options.smoothness : 0.0)) {
+        return Status::Cancelled("fit cancelled");
+      }
+    }
+    summary.timings.emplace_back("rest refinement", Seconds(t_rest));
+  }
+
+  // Welded vertices take their representative's result; locked vertices keep
+  // their input weights.
+  double total = 0;
+  for (int v : reps) total += cost[v];
+  summary.final_cost = total / reps.size();
+  for (int v = 0; v < v_count; ++v) {
+    const int r = weld.rep[v];
+    if (r == v) continue;
+    w.joints.col(v) = w.joints.col(r);
+    w.weights.col(v) = w.weights.col(r);
+    rest.col(v) = rest.col(r);
+  }
+  if (!options.locked_vertices.empty()) {
+    int truncated = 0;
+    for (int v : options.locked_vertices) {
+      const SkinWeights& in = rig.weights;
+      std::vector<std::pair<double, int>> inf;
+      for (int s2i = 0; s2i < in.max_influences(); ++s2i)
+        if (in.weights(s2i, v) > 0) inf.emplace_back(in.weights(s2i, v), in.joints(s2i, v));
+      if (static_cast<int>(inf.size()) > p.k) ++truncated;
+      double sum = 0;
+      for (int s2i = 0; s2i < p.k && s2i < static_cast<int>(inf.size()); ++s2i) sum += inf[s2i].first;
+      for (int s2i = 0; s2i < p.k; ++s2i) {
+        const bool have = s2i < static_cast<int>(inf.size());
+        w.joints(s2i, v) = have ? inf[s2i].second : 0;
+        w.weights(s2i, v) = have ? inf[s2i].first / sum : 0;
+      }
+      rest.col(v) = rest0.col(v);
+    }
+    summary.locked_vertices = static_cast<int>(options.locked_vertices.size());
+    if (truncated > 0) {
+      summary.warnings.push_back(std::to_string(truncated) + " locked vertices had more than K influences; their K largest were kept");
+    }
+  }
+  if (summary.undetermined_vertices > 0) {
+    summary.warnings.push_back(std::to_string(summary.undetermined_vertices) +
+                               " vertices move the same way under every candidate joint in the training examples "
+                               "(for instance, no example moves them): their weights come from the tie-break");
+  }
+  summary.termination = FitTermination::kSuccess;
+  *weights_out = std::move(w);
+  if (rest_out) *rest_out = std::move(rest);
+  if (summary_out) *summary_out = std::move(summary);
+  return Status::Ok();
+}
+
+}  // namespace skinfit

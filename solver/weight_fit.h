@@ -1,0 +1,111 @@
+// Fitting linear blend skinning weights to examples (Mohr & Gleicher 2003;
+// the weight step of SSDR / Dem Bones).
+//
+// For vertex i with rest position u_i and candidate joints c_1..c_C, column a
+// of A_i stacks S_{c_a}^e [u_i; 1] over the training examples e, and b_i
+// stacks the targets. The fit solves, exactly, per vertex:
+//
+//   min_w  ||A_i w - b_i||^2_W / (s^2 E_W)  +  lambda_s ||w - w~_i||^2
+//   s.t.   w >= 0,  1^T w = 1,  nnz(w) <= K
+//
+// where W holds the example weights (E_W their sum), s is the RMS distance
+// of the rest vertices to their centroid (so lambda_s means the same on every
+// asset) and w~_i is the weights of the vertex's neighbours averaged with
+// weights that measure how rigid each edge stays across the examples.
+#ifndef SKINFIT_SOLVER_WEIGHT_FIT_H_
+#define SKINFIT_SOLVER_WEIGHT_FIT_H_
+
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "model/example_set.h"
+#include "model/rig.h"
+#include "model/skin_weights.h"
+#include "model/status.h"
+
+namespace skinfit {
+
+// Called between units of work with a stage name and the fraction of it done;
+// returning false cancels the fit (FitWeights then returns kCancelled). Always
+// called on the thread that called FitWeights.
+using ProgressCallback = std::function<bool(const std::string& stage, double fraction)>;
+
+struct FitOptions {
+  // K: the most influences a vertex may have, 1 to 8.
+  int max_influences = 4;
+  // Candidate joints per vertex, chosen by how well each joint alone explains
+  // the vertex's motion (plus the input weights' joints). 0 = automatic:
+  // max(8, 2K), at most the number of eligible joints. Otherwise >= K.
+  int candidates = 0;
+  // lambda_s >= 0: pull toward the rigidity-weighted average of the neighbours'
+  // weights. 0 gives the plain constrained least-squares fit.
+  double smoothness = 1e-4;
+  // Smoothing passes after the unsmoothed one (each recomputes w~), >= 0.
+  int smoothing_passes = 2;
+  // Edge strain (relative length change, RMS over the examples) at which an
+  // edge's smoothing weight has fallen to one half, > 0.
+  double rigidity_strain = 0.02;
+  // Joints that may not receive weight (skeleton joint names).
+  std::vector<std::string> locked_joints;
+  // Vertices whose input weights are kept as they are (needs input weights).
+  std::vector<int> locked_vertices;
+  // Alternations of rest-position refinement and weight fitting after the
+  // weight passes (Mohr & Gleicher), >= 0. 0 keeps the rest mesh.
+  int rest_refinement_iterations = 0;
+  // Rest positions closer than this (relative to the bounding-box diagonal)
+  // are welded: neighbours for smoothing, and solved once when their targets
+  // also coincide in every example. >= 0.
+  double weld_tolerance = 1e-7;
+  // Joints whose local rotation never leaves the rest pose by more than this
+  // many degrees in the training examples are reported (their weights are
+  // poorly determined). >= 0.
+  double still_joint_degrees = 5.0;
+  // Worker threads; 0 = all cores. Results do not depend on it.
+  int threads = 0;
+  // Optional progress and cancellation.
+  ProgressCallback progress;
+
+  // True if every field is in range; otherwise false with *error naming the
+  // field.
+  bool IsValid(std::string* error) const;
+};
+
+enum class FitTermination { kSuccess, kCancelled, kFailed };
+
+struct FitSummary {
+  FitTermination termination = FitTermination::kFailed;
+  std::string message;
+  // Mean over vertices of the normalized data term ||A w - b||^2 / (s^2 E_W):
+  // at the solver's start (each vertex on its single best joint) and at the end.
+  double initial_cost = 0;
+  double final_cost = 0;
+  int vertices = 0;
+  int solved_vertices = 0;  // after welding coincident vertices with equal data
+  int training_examples = 0;
+  int eligible_joints = 0;
+  int candidates = 0;          // per vertex (before adding input joints)
+  int undetermined_vertices = 0;  // every candidate explains them equally
+  int locked_vertices = 0;
+  std::vector<std::string> warnings;
+  std::vector<std::pair<std::string, double>> timings;  // stage, seconds
+
+  // A few lines for humans.
+  std::string BriefReport() const;
+};
+
+// Fits weights for every vertex of `rig` to the training examples of
+// `examples` (rig.weights, when present, are the input weights: they join the
+// candidates, break ties and serve locked vertices). On success *weights is
+// K x V and *rest_positions (if not null) receives the (possibly refined) 3 x V
+// rest positions. Errors: kBadInput for inconsistent inputs or options,
+// kCancelled if the progress callback asked to stop (outputs untouched).
+Status FitWeights(const Rig& rig, const ExampleSet& examples, const FitOptions& options, SkinWeights* weights,
+                  Eigen::Matrix3Xd* rest_positions, FitSummary* summary);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_SOLVER_WEIGHT_FIT_H_
