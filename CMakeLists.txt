@@ -51,6 +51,7 @@ add_library(skinfit_io STATIC
   io/gltf_internal.cc
   io/gltf_reader.cc
   io/gltf_writer.cc
+  io/manifest.cc
   io/obj_io.cc
   io/text_util.cc
   io/reference_json.cc
@@ -64,6 +65,7 @@ add_library(skinfit_solver STATIC
   solver/evaluation.cc
   solver/parallel.cc
   solver/simplex_qp.cc
+  solver/synthesis.cc
   solver/weight_fit.cc)
 target_link_libraries(skinfit_solver PUBLIC skinfit_model)
 find_package(Threads REQUIRED)
@@ -71,7 +73,7 @@ target_link_libraries(skinfit_solver PRIVATE Threads::Threads)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/commands.cc)
+add_library(skinfit_cli STATIC cli/commands.cc cli/fit_commands.cc cli/report.cc)
 target_link_libraries(skinfit_cli PUBLIC skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)

@@ -3,6 +3,7 @@
 #ifndef SKINFIT_CLI_COMMANDS_H_
 #define SKINFIT_CLI_COMMANDS_H_
 
+#include <cstdint>
 #include <iosfwd>
 #include <string>
 #include <vector>
@@ -39,7 +40,53 @@ struct PoseArgs {
   CommonFlags common;
 };
 
+struct SynthArgs {
+  std::string rig;      // a skinned glTF (its weights are the known answer)
+  std::string mesh;     // skinned mesh node name or index ("" = the only one)
+  std::string clip;     // poses from this animation ...
+  int count = 20;       // ... at this many evenly spaced times
+  std::string bvh;      // or from these BVH frames ...
+  std::string frames;   // ... "a:b"
+  int random = 0;       // or this many random poses ...
+  double max_angle = 45;  // ... turning each joint by up to this many degrees
+  uint64_t seed = 1;
+  std::string deform = "lbs";  // lbs | dqs
+  double noise = 0;     // Gaussian noise, as a fraction of the bounding-box diagonal
+  int holdout_every = 5;  // every N-th example held out (0 = none)
+  std::string out;      // a new (or empty) folder
+  CommonFlags common;
+};
+
+struct FitArgs {
+  std::string manifest;
+  std::string out;       // FITTED.glb / .gltf
+  std::string report;    // REPORT.json (optional)
+  std::string heatmap;   // HEAT.glb (optional)
+  int max_influences = 4;
+  std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
+  int smoothing_passes = -1;
+  int candidates = 0;
+  int refine_rest = 0;
+  std::string lock_joints;    // comma-separated names
+  std::string lock_vertices;  // comma-separated indices
+  int threads = 0;
+  std::string weights_format = "float";  // float | u16 | u8
+  CommonFlags common;
+};
+
+struct EvalArgs {
+  std::string manifest;
+  std::string rig;      // the fitted rig (glTF)
+  std::string report;
+  std::string heatmap;
+  int threads = 0;
+  CommonFlags common;
+};
+
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err);
+int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err);
+int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err);
+int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);
 int RunPose(const PoseArgs& args, std::ostream& out, std::ostream& err);
 
 }  // namespace skinfit

@@ -37,6 +37,49 @@ int main(int argc, char** argv) {
   pose_cmd->add_option("--out", pose.out, "OUT.json (reference layout) or OUT.obj (one time)")->required();
   AddCommon(pose_cmd, &pose.common);
 
+  skinfit::SynthArgs synth;
+  CLI::App* synth_cmd = app.add_subcommand("synth", "Make an example set with a known answer from a skinned glTF");
+  synth_cmd->add_option("--rig", synth.rig, "A skinned glTF; its weights are the known answer")->required();
+  synth_cmd->add_option("--mesh", synth.mesh, "Skinned mesh node name or index (when there are several)");
+  synth_cmd->add_option("--clip", synth.clip, "Poses from this animation (name or index) ...");
+  synth_cmd->add_option("--count", synth.count, "... at this many evenly spaced times (default 20)");
+  synth_cmd->add_option("--bvh", synth.bvh, "Poses from this BVH (joints matched by name) ...");
+  synth_cmd->add_option("--frames", synth.frames, "... frames a:b (half-open)");
+  synth_cmd->add_option("--random", synth.random, "Or this many random poses ...");
+  synth_cmd->add_option("--max-angle", synth.max_angle, "... turning every joint by up to DEG degrees (default 45)");
+  synth_cmd->add_option("--seed", synth.seed, "Seed of the random poses and noise (default 1)");
+  synth_cmd->add_option("--deform", synth.deform, "lbs or dqs (default lbs)");
+  synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
+  synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
+  synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")->required();
+  AddCommon(synth_cmd, &synth.common);
+
+  skinfit::FitArgs fit;
+  CLI::App* fit_cmd = app.add_subcommand("fit", "Fit skinning weights to the examples of a manifest");
+  fit_cmd->add_option("manifest", fit.manifest, "The examples manifest (JSON)")->required();
+  fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb or .gltf)")->required();
+  fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
+  fit_cmd->add_option("--heatmap", fit.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  fit_cmd->add_option("--max-influences,-k", fit.max_influences, "K, the most influences per vertex, 1-8 (default 4)");
+  fit_cmd->add_option("--smooth", fit.smooth, "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error on every 4th training example");
+  fit_cmd->add_option("--smoothing-passes", fit.smoothing_passes, "Smoothing passes (default 2)");
+  fit_cmd->add_option("--candidates", fit.candidates, "Candidate joints per vertex (default max(8, 2K))");
+  fit_cmd->add_option("--refine-rest", fit.refine_rest, "Rest-position refinement iterations (default 0)");
+  fit_cmd->add_option("--lock-joints", fit.lock_joints, "Joints that may not receive weight (comma-separated)");
+  fit_cmd->add_option("--lock-vertices", fit.lock_vertices, "Vertices that keep their input weights (comma-separated)");
+  fit_cmd->add_option("--threads", fit.threads, "Worker threads (default all cores; results do not depend on it)");
+  fit_cmd->add_option("--weights-format", fit.weights_format, "float, u16 or u8 (default float)");
+  AddCommon(fit_cmd, &fit.common);
+
+  skinfit::EvalArgs eval;
+  CLI::App* eval_cmd = app.add_subcommand("eval", "Evaluate a fitted rig on the examples of a manifest");
+  eval_cmd->add_option("manifest", eval.manifest, "The examples manifest (JSON)")->required();
+  eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb or .gltf)")->required();
+  eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
+  eval_cmd->add_option("--heatmap", eval.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  eval_cmd->add_option("--threads", eval.threads, "Worker threads (default all cores)");
+  AddCommon(eval_cmd, &eval.common);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -45,5 +88,8 @@ int main(int argc, char** argv) {
   }
   if (inspect_cmd->parsed()) return skinfit::RunInspect(inspect, std::cout, std::cerr);
   if (pose_cmd->parsed()) return skinfit::RunPose(pose, std::cout, std::cerr);
+  if (synth_cmd->parsed()) return skinfit::RunSynth(synth, std::cout, std::cerr);
+  if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
+  if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
   return skinfit::kExitUsage;
 }

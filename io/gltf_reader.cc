@@ -467,6 +467,19 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     }
   }
 
+  asset->node_names = joint_name;
+  asset->node_rest = rest;
+  for (size_t a = 0; a < animations.size(); ++a) {
+    Clip clip;
+    clip.name = m.animations[a].name;
+    for (const NodeChannel& nc : animations[a]) {
+      Channel ch = nc.channel;
+      ch.joint = nc.node;
+      clip.channels.push_back(std::move(ch));
+    }
+    asset->node_clips.push_back(std::move(clip));
+  }
+
   bool morph_warned = false;
   for (int node_index : order) {
     const tinygltf::Node& node = m.nodes[node_index];

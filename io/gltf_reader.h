@@ -34,6 +34,9 @@ struct GltfSkinnedMesh {
   int source_influences = 0;     // 4 x number of JOINTS_n sets read
   WeightNormalizationStats weight_stats;
   bool has_morph_targets = false;  // morph targets are not applied
+  // Written as COLOR_0 (linear RGB in [0, 1], 3 x V) with a plain white
+  // material so that the colours show, when not empty (heatmaps).
+  Eigen::Matrix3Xd vertex_colors;
 };
 
 // Summary of one glTF animation.
@@ -53,6 +56,12 @@ struct GltfAsset {
   int mesh_count = 0;
   int skin_count = 0;
   int scene = -1;  // the scene read
+  // Every node of the file, for use as a pose source by name: its unique
+  // joint name (as used in rigs), its rest transform, and the animations with
+  // each channel's `joint` being a node index.
+  std::vector<std::string> node_names;
+  std::vector<Trs> node_rest;
+  std::vector<Clip> node_clips;
   std::shared_ptr<const GltfSourceModel> source;
 
   // The clip named `name`, or with that index if `name` is a number; -1 if

@@ -115,6 +115,40 @@ bool AccessorEquals(const tinygltf::Model& m, int accessor, const std::vector<fl
   return true;
 }
 
+// A plain white, rough, non-metallic material (added once) under which
+// COLOR_0 shows as it is.
+int HeatmapMaterial(tinygltf::Model* m) {
+  for (size_t i = 0; i < m->materials.size(); ++i) {
+    if (m->materials[i].name == "skinfit heatmap") return static_cast<int>(i);
+  }
+  tinygltf::Material mat;
+  mat.name = "skinfit heatmap";
+  mat.pbrMetallicRoughness.baseColorFactor = {1, 1, 1, 1};
+  mat.pbrMetallicRoughness.metallicFactor = 0;
+  mat.pbrMetallicRoughness.roughnessFactor = 1;
+  mat.doubleSided = true;
+  m->materials.push_back(mat);
+  return static_cast<int>(m->materials.size()) - 1;
+}
+
+tinygltf::Value ToValue(const nlohmann::json& j) {
+  if (j.is_object()) {
+    tinygltf::Value::Object o;
+    for (const auto& [k, v] : j.items()) o[k] = ToValue(v);
+    return tinygltf::Value(std::move(o));
+  }
+  if (j.is_array()) {
+    tinygltf::Value::Array a;
+    for (const auto& v : j) a.push_back(ToValue(v));
+    return tinygltf::Value(std::move(a));
+  }
+  if (j.is_boolean()) return tinygltf::Value(j.get<bool>());
+  if (j.is_number_integer()) return tinygltf::Value(static_cast<int>(j.get<long long>()));
+  if (j.is_number()) return tinygltf::Value(j.get<double>());
+  if (j.is_string()) return tinygltf::Value(j.get<std::string>());
+  return tinygltf::Value();
+}
+
 Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, const GltfWriteOptions& options,
                          tinygltf::Model* m, AccessorBuilder* builder, std::set<int>* meshes_done,
                          std::set<int>* skins_done) {
@@ -213,6 +247,13 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
         prim.attributes["NORMAL"] = builder->Add(nrm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
                                                  part.vertex_count, false, false);
       }
+    }
+    if (sm.vertex_colors.cols() == rm.vertex_count() && rm.vertex_count() > 0) {
+      std::vector<float> col = FloatColumns(sm.vertex_colors, part.first_vertex, part.vertex_count);
+      for (float& x : col) x = std::min(1.0f, std::max(0.0f, x));
+      prim.attributes["COLOR_0"] =
+          builder->Add(col, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, part.vertex_count, false, false);
+      prim.material = HeatmapMaterial(m);
     }
     for (int set = 0;; ++set) {
       const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
@@ -387,6 +428,102 @@ bool KeepImageUri(const std::string*, const std::string*, const tinygltf::Image*
 
 }  // namespace
 
+Status MakeGltfAsset(const Rig& rig, GltfAsset* asset) {
+  Status s = rig.Validate();
+  if (!s.ok()) return s;
+  auto source = std::make_shared<GltfSourceModel>();
+  tinygltf::Model& m = source->model;
+  m.asset.version = "2.0";
+  const Skeleton& sk = rig.skeleton;
+  GltfSkinnedMesh sm;
+  sm.rig = rig;
+  m.scenes.emplace_back();
+  m.defaultScene = 0;
+  for (int j = 0; j < sk.size(); ++j) {
+    tinygltf::Node node;
+    node.name = sk.names[j];
+    SetNodeTrs(sk.rest[j], &node);
+    m.nodes.push_back(node);
+    if (sk.parents[j] >= 0) {
+      m.nodes[sk.parents[j]].children.push_back(j);
+    } else {
+      m.scenes[0].nodes.push_back(j);
+    }
+    sm.joint_nodes.push_back(j);
+  }
+  tinygltf::Skin skin;
+  for (int j = 0; j < sk.size(); ++j) {
+    sm.skin_slot.push_back(sk.deforms[j] ? static_cast<int>(skin.joints.size()) : -1);
+    if (sk.deforms[j]) skin.joints.push_back(j);
+  }
+  m.skins.push_back(skin);
+  // Indices per part (positions and skin attributes are written by WriteGltf).
+  const Mesh& mesh = rig.mesh;
+  std::vector<MeshPart> parts = mesh.parts;
+  if (parts.empty()) parts.push_back(MeshPart{rig.name, 0, mesh.vertex_count()});
+  sm.rig.mesh.parts = parts;
+  std::vector<std::vector<uint32_t>> indices(parts.size());
+  for (int t = 0; t < mesh.triangles.cols(); ++t) {
+    const int v0 = mesh.triangles(0, t);
+    size_t p = 0;
+    while (p + 1 < parts.size() && v0 >= parts[p + 1].first_vertex) ++p;
+    for (int c = 0; c < 3; ++c) {
+      const int v = mesh.triangles(c, t);
+      if (v < parts[p].first_vertex || v >= parts[p].first_vertex + parts[p].vertex_count) {
+        return Status::BadInput("triangle " + std::to_string(t) + " spans two mesh parts");
+      }
+      indices[p].push_back(static_cast<uint32_t>(v - parts[p].first_vertex));
+    }
+  }
+  m.buffers.emplace_back();
+  tinygltf::Mesh gm;
+  gm.name = rig.name;
+  for (size_t p = 0; p < parts.size(); ++p) {
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    if (!indices[p].empty()) {
+      std::vector<unsigned char>& buf = m.buffers[0].data;
+      tinygltf::BufferView view;
+      view.buffer = 0;
+      view.byteOffset = buf.size();
+      view.byteLength = indices[p].size() * 4;
+      const unsigned char* b = reinterpret_cast<const unsigned char*>(indices[p].data());
+      buf.insert(buf.end(), b, b + view.byteLength);
+      m.bufferViews.push_back(view);
+      tinygltf::Accessor acc;
+      acc.bufferView = static_cast<int>(m.bufferViews.size()) - 1;
+      acc.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+      acc.type = TINYGLTF_TYPE_SCALAR;
+      acc.count = indices[p].size();
+      m.accessors.push_back(acc);
+      prim.indices = static_cast<int>(m.accessors.size()) - 1;
+    }
+    gm.primitives.push_back(prim);
+    sm.rig.mesh.parts[p].source_mesh = 0;
+    sm.rig.mesh.parts[p].source_primitive = static_cast<int>(p);
+  }
+  m.meshes.push_back(gm);
+  tinygltf::Node mesh_node;
+  mesh_node.name = rig.name.empty() ? "mesh" : rig.name;
+  mesh_node.mesh = 0;
+  mesh_node.skin = 0;
+  m.nodes.push_back(mesh_node);
+  sm.node = static_cast<int>(m.nodes.size()) - 1;
+  m.scenes[0].nodes.push_back(sm.node);
+  for (MeshPart& part : sm.rig.mesh.parts) part.source_node = sm.node;
+  sm.mesh = 0;
+  sm.skin = 0;
+  *asset = GltfAsset();
+  asset->path = rig.name;
+  asset->scene = 0;
+  asset->node_count = static_cast<int>(m.nodes.size());
+  asset->mesh_count = 1;
+  asset->skin_count = 1;
+  asset->skinned_meshes.push_back(std::move(sm));
+  asset->source = std::move(source);
+  return Status::Ok();
+}
+
 void QuantizeWeights(const double* weights, int k, uint32_t max_value, uint32_t* out) {
   std::vector<double> frac(k);
   uint64_t sum = 0;
@@ -428,6 +565,14 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
   Status s = Repack(&m);
   if (!s.ok()) return s.WithPrefix(asset.path);
   m.asset.generator = options.generator;
+  if (!options.extras.is_null()) {
+    tinygltf::Value::Object extras;
+    if (m.asset.extras.IsObject()) {
+      for (const std::string& k : m.asset.extras.Keys()) extras[k] = m.asset.extras.Get(k);
+    }
+    extras["skinfit"] = ToValue(options.extras);
+    m.asset.extras = tinygltf::Value(std::move(extras));
+  }
   if (m.asset.version.empty()) m.asset.version = "2.0";
   for (const tinygltf::Image& img : m.images) {
     if (!img.uri.empty() && warnings) {

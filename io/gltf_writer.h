@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "io/gltf_reader.h"
 #include "model/status.h"
 
@@ -19,6 +21,8 @@ struct GltfWriteOptions {
   WeightsFormat weights_format = WeightsFormat::kFloat;
   // Written as asset.generator.
   std::string generator = "skinfit";
+  // Written as asset.extras.skinfit when not null (a JSON object).
+  nlohmann::json extras;
 };
 
 // Writes `asset` to `path` (.glb: binary; anything else: .gltf with the buffer
@@ -34,6 +38,12 @@ Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWrit
 // The same, into memory.
 Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOptions& options,
                          std::string* out, Warnings* warnings);
+
+// A glTF asset made from a rig that did not come from glTF (a BVH skeleton
+// with an OBJ mesh): one node per joint (names, rest TRS, hierarchy), one mesh
+// with a primitive per mesh part, one skin of the deforming joints. Write it
+// with WriteGltf. Fails if a triangle spans two parts.
+Status MakeGltfAsset(const Rig& rig, GltfAsset* asset);
 
 // Quantizes k weights that sum to 1 into integers in [0, max_value] that sum
 // exactly to max_value (largest remainder; ties go to the earlier slot).

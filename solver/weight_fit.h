@@ -43,7 +43,7 @@ struct FitOptions {
   int candidates = 0;
   // lambda_s >= 0: pull toward the rigidity-weighted average of the neighbours'
   // weights. 0 gives the plain constrained least-squares fit.
-  double smoothness = 1e-4;
+  double smoothness = 0;
   // Smoothing passes after the unsmoothed one (each recomputes w~), >= 0.
   int smoothing_passes = 2;
   // Edge strain (relative length change, RMS over the examples) at which an

@@ -1,0 +1,495 @@
+#include "io/manifest.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <set>
+
+#include "io/obj_io.h"
+#include "io/rig_reader.h"
+#include "io/text_util.h"
+#include "model/animation.h"
+
+namespace skinfit {
+
+namespace {
+
+using json = nlohmann::json;
+
+std::string Dir(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : path.substr(0, slash);
+}
+
+bool IsGltfPath(const std::string& p) {
+  auto ends = [&](const char* s) {
+    const std::string x(s);
+    return p.size() >= x.size() && std::equal(x.rbegin(), x.rend(), p.rbegin(),
+                                               [](char a, char b) { return std::tolower(a) == std::tolower(b); });
+  };
+  return ends(".gltf") || ends(".glb");
+}
+
+bool IsBvhPath(const std::string& p) {
+  return p.size() >= 4 && (p.compare(p.size() - 4, 4, ".bvh") == 0 || p.compare(p.size() - 4, 4, ".BVH") == 0);
+}
+
+// Reads a field that must be a string / number / integer; `where` names it.
+Status GetString(const json& o, const char* key, const std::string& where, std::string* out, bool required) {
+  if (!o.contains(key)) {
+    return required ? Status::BadInput(where + ": missing field '" + key + "'") : Status::Ok();
+  }
+  if (!o[key].is_string()) return Status::BadInput(where + ": field '" + key + "' must be a string");
+  *out = o[key].get<std::string>();
+  return Status::Ok();
+}
+
+Status GetNumber(const json& o, const char* key, const std::string& where, double* out) {
+  if (!o[key].is_number()) return Status::BadInput(where + ": field '" + key + "' must be a number");
+  *out = o[key].get<double>();
+  if (!std::isfinite(*out)) return Status::BadInput(where + ": field '" + key + "' is not finite");
+  return Status::Ok();
+}
+
+Status GetVector(const json& v, size_t n, const std::string& where, std::vector<double>* out) {
+  if (!v.is_array() || v.size() != n) {
+    return Status::BadInput(where + " must be an array of " + std::to_string(n) + " numbers");
+  }
+  out->clear();
+  for (const json& x : v) {
+    if (!x.is_number() || !std::isfinite(x.get<double>())) {
+      return Status::BadInput(where + " must be an array of " + std::to_string(n) + " finite numbers");
+    }
+    out->push_back(x.get<double>());
+  }
+  return Status::Ok();
+}
+
+// A clip of a glTF pose source retargeted to the rig's joints by name.
+Clip Retarget(const GltfAsset& source, int clip, const Skeleton& rig) {
+  Clip out;
+  out.name = source.node_clips[clip].name;
+  for (const Channel& ch : source.node_clips[clip].channels) {
+    const int j = rig.Find(source.node_names[ch.joint]);
+    if (j < 0) continue;
+    Channel c = ch;
+    c.joint = j;
+    out.channels.push_back(std::move(c));
+  }
+  return out;
+}
+
+// Chooses the skinned mesh of an asset: by node/rig name or index; the only
+// one when `selector` is empty.
+Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index) {
+  if (asset.skinned_meshes.empty()) return Status::BadInput(file + ": has no skinned mesh");
+  if (selector.empty()) {
+    if (asset.skinned_meshes.size() > 1) {
+      return Status::BadInput(file + ": has " + std::to_string(asset.skinned_meshes.size()) +
+                              " skinned meshes; say which with \"mesh\"");
+    }
+    *index = 0;
+    return Status::Ok();
+  }
+  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
+    if (asset.skinned_meshes[i].rig.name == selector) {
+      *index = static_cast<int>(i);
+      return Status::Ok();
+    }
+  }
+  int n = -1;
+  if (ParseInt(selector, &n) && n >= 0 && n < static_cast<int>(asset.skinned_meshes.size())) {
+    *index = n;
+    return Status::Ok();
+  }
+  std::string names;
+  for (const auto& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
+  return Status::BadInput(file + ": no skinned mesh '" + selector + "' (has " + names + ")");
+}
+
+// Deterministic across standard libraries: Fisher-Yates on raw mt19937 output.
+std::vector<int> SeededPermutation(int n, unsigned seed) {
+  std::vector<int> p(n);
+  for (int i = 0; i < n; ++i) p[i] = i;
+  std::mt19937 rng(seed);
+  for (int i = n - 1; i > 0; --i) {
+    const int j = static_cast<int>(rng() % static_cast<unsigned>(i + 1));
+    std::swap(p[i], p[j]);
+  }
+  return p;
+}
+
+}  // namespace
+
+std::string Manifest::Resolve(const std::string& relative) const {
+  if (relative.empty() || relative[0] == '/') return relative;
+  return dir + "/" + relative;
+}
+
+Status ParseManifest(const std::string& text, const std::string& path, Manifest* out) {
+  Manifest m;
+  m.path = path;
+  m.dir = Dir(path);
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    const size_t byte = std::min<size_t>(e.byte, text.size());
+    const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + (byte > 0 ? byte - 1 : 0), '\n'));
+    std::string what = e.what();
+    const size_t colon = what.find("syntax error");
+    return Status::BadInput(AtLine(path, line, "invalid JSON: " + (colon == std::string::npos ? what : what.substr(colon))));
+  }
+  if (!j.is_object()) return Status::BadInput(path + ": the manifest must be a JSON object");
+  if (!j.contains("skinfit_examples") || !j["skinfit_examples"].is_number_integer()) {
+    return Status::BadInput(path + ": missing field 'skinfit_examples' (the format version, 1)");
+  }
+  if (j["skinfit_examples"].get<int>() != 1) {
+    return Status::BadInput(path + ": field 'skinfit_examples' is " + j["skinfit_examples"].dump() +
+                            "; this skinfit reads version 1");
+  }
+  if (!j.contains("rig")) return Status::BadInput(path + ": missing field 'rig'");
+  if (j["rig"].is_string()) {
+    m.rig_gltf = j["rig"].get<std::string>();
+    if (!IsGltfPath(m.rig_gltf)) {
+      return Status::BadInput(path + ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
+    }
+  } else if (j["rig"].is_object()) {
+    Status s = GetString(j["rig"], "skeleton", path + ": rig", &m.rig_skeleton, true);
+    if (!s.ok()) return s;
+    s = GetString(j["rig"], "mesh", path + ": rig", &m.rig_mesh, true);
+    if (!s.ok()) return s;
+  } else {
+    return Status::BadInput(path + ": field 'rig' must be a file name or {\"skeleton\": ..., \"mesh\": ...}");
+  }
+  if (j.contains("mesh")) {
+    if (j["mesh"].is_string()) {
+      m.mesh = j["mesh"].get<std::string>();
+    } else if (j["mesh"].is_number_integer()) {
+      m.mesh = std::to_string(j["mesh"].get<int>());
+    } else {
+      return Status::BadInput(path + ": field 'mesh' must be a name or an index");
+    }
+  }
+  Status s = GetString(j, "pose_source", path, &m.pose_source, false);
+  if (!s.ok()) return s;
+  if (!j.contains("examples") || !j["examples"].is_array() || j["examples"].empty()) {
+    return Status::BadInput(path + ": field 'examples' must be a non-empty array");
+  }
+  std::set<std::string> names;
+  for (size_t i = 0; i < j["examples"].size(); ++i) {
+    const json& e = j["examples"][i];
+    std::string where = path + ": examples[" + std::to_string(i) + "]";
+    if (!e.is_object()) return Status::BadInput(where + " must be an object");
+    ManifestExample ex;
+    s = GetString(e, "name", where, &ex.name, true);
+    if (!s.ok()) return s;
+    where += " '" + ex.name + "'";
+    if (ex.name.empty()) return Status::BadInput(where + ": empty name");
+    if (!names.insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
+    s = GetString(e, "pose_source", where, &ex.pose_source, false);
+    if (!s.ok()) return s;
+    s = GetString(e, "target", where, &ex.target, true);
+    if (!s.ok()) return s;
+    const int kinds = (e.contains("clip") || e.contains("time") ? 1 : 0) + (e.contains("frame") ? 1 : 0) +
+                      (e.contains("pose") ? 1 : 0);
+    if (kinds != 1) {
+      return Status::BadInput(where + ": give exactly one pose: \"clip\" and \"time\", \"frame\", or \"pose\"");
+    }
+    if (e.contains("clip") || e.contains("time")) {
+      if (!e.contains("time")) return Status::BadInput(where + ": a clip pose needs 'time'");
+      if (e.contains("clip")) {
+        if (e["clip"].is_string()) {
+          ex.clip = e["clip"].get<std::string>();
+        } else if (e["clip"].is_number_integer()) {
+          ex.clip = std::to_string(e["clip"].get<int>());
+        } else {
+          return Status::BadInput(where + ": field 'clip' must be a name or an index");
+        }
+      } else {
+        ex.clip = "0";
+      }
+      s = GetNumber(e, "time", where, &ex.time);
+      if (!s.ok()) return s;
+    } else if (e.contains("frame")) {
+      if (!e["frame"].is_number_integer() || e["frame"].get<long long>() < 0 ||
+          e["frame"].get<long long>() > 1000000000) {
+        return Status::BadInput(where + ": field 'frame' must be a frame number >= 0");
+      }
+      ex.frame = e["frame"].get<int>();
+    } else {
+      if (!e["pose"].is_object()) return Status::BadInput(where + ": field 'pose' must map joint names to transforms");
+      for (const auto& [joint, t] : e["pose"].items()) {
+        const std::string jw = where + ": pose of joint '" + joint + "'";
+        if (!t.is_object()) return Status::BadInput(jw + " must be an object");
+        JointOverride o;
+        std::vector<double> v;
+        for (const auto& [key, value] : t.items()) {
+          if (key == "rotation") {
+            s = GetVector(value, 4, jw + ": rotation", &v);
+            if (!s.ok()) return s;
+            Eigen::Quaterniond q(v[3], v[0], v[1], v[2]);
+            if (!(q.norm() > 1e-9)) return Status::BadInput(jw + ": rotation is zero");
+            o.rotation = q.normalized();
+          } else if (key == "translation" || key == "scale") {
+            s = GetVector(value, 3, jw + ": " + key, &v);
+            if (!s.ok()) return s;
+            (key == "translation" ? o.translation : o.scale) = Eigen::Vector3d(v[0], v[1], v[2]);
+          } else {
+            return Status::BadInput(jw + ": unknown field '" + key + "' (rotation, translation, scale)");
+          }
+        }
+        ex.pose[joint] = o;
+      }
+    }
+    if (e.contains("weight")) {
+      s = GetNumber(e, "weight", where, &ex.weight);
+      if (!s.ok()) return s;
+      if (!(ex.weight > 0)) return Status::BadInput(where + ": field 'weight' must be > 0");
+    }
+    m.examples.push_back(std::move(ex));
+  }
+  if (j.contains("holdout")) {
+    const json& h = j["holdout"];
+    const std::string where = path + ": holdout";
+    if (!h.is_object() || h.size() == 0) return Status::BadInput(where + " must be an object");
+    if (h.contains("names")) {
+      if (!h["names"].is_array()) return Status::BadInput(where + ": 'names' must be an array of example names");
+      m.holdout.kind = HoldoutRule::Kind::kNames;
+      for (const json& n : h["names"]) {
+        if (!n.is_string()) return Status::BadInput(where + ": 'names' must be an array of example names");
+        if (!names.count(n.get<std::string>())) {
+          return Status::BadInput(where + ": no example named '" + n.get<std::string>() + "'");
+        }
+        m.holdout.names.push_back(n.get<std::string>());
+      }
+    } else if (h.contains("every")) {
+      if (!h["every"].is_number_integer() || h["every"].get<int>() < 1) {
+        return Status::BadInput(where + ": 'every' must be a whole number >= 1");
+      }
+      m.holdout.kind = HoldoutRule::Kind::kEvery;
+      m.holdout.every = h["every"].get<int>();
+    } else if (h.contains("fraction")) {
+      double f = 0;
+      s = GetNumber(h, "fraction", where, &f);
+      if (!s.ok()) return s;
+      if (!(f > 0 && f < 1)) return Status::BadInput(where + ": 'fraction' must be between 0 and 1");
+      m.holdout.kind = HoldoutRule::Kind::kFraction;
+      m.holdout.fraction = f;
+      if (h.contains("seed")) {
+        if (!h["seed"].is_number_integer()) return Status::BadInput(where + ": 'seed' must be a whole number");
+        m.holdout.seed = static_cast<unsigned>(h["seed"].get<long long>());
+      }
+    } else {
+      return Status::BadInput(where + ": expected 'names', 'every' or 'fraction'");
+    }
+  }
+  *out = std::move(m);
+  return Status::Ok();
+}
+
+json ManifestToJson(const Manifest& m) {
+  json j;
+  j["skinfit_examples"] = 1;
+  if (!m.rig_gltf.empty()) {
+    j["rig"] = m.rig_gltf;
+  } else {
+    j["rig"] = {{"skeleton", m.rig_skeleton}, {"mesh", m.rig_mesh}};
+  }
+  if (!m.mesh.empty()) j["mesh"] = m.mesh;
+  if (!m.pose_source.empty()) j["pose_source"] = m.pose_source;
+  json examples = json::array();
+  for (const ManifestExample& e : m.examples) {
+    json x;
+    x["name"] = e.name;
+    if (!e.pose_source.empty()) x["pose_source"] = e.pose_source;
+    if (!e.clip.empty()) {
+      int index = -1;
+      if (ParseInt(e.clip, &index)) x["clip"] = index; else x["clip"] = e.clip;
+      x["time"] = e.time;
+    } else if (e.frame >= 0) {
+      x["frame"] = e.frame;
+    } else {
+      json pose = json::object();
+      for (const auto& [joint, o] : e.pose) {
+        json t = json::object();
+        if (o.rotation) t["rotation"] = {o.rotation->x(), o.rotation->y(), o.rotation->z(), o.rotation->w()};
+        if (o.translation) t["translation"] = {o.translation->x(), o.translation->y(), o.translation->z()};
+        if (o.scale) t["scale"] = {o.scale->x(), o.scale->y(), o.scale->z()};
+        pose[joint] = t;
+      }
+      x["pose"] = pose;
+    }
+    x["target"] = e.target;
+    if (e.weight != 1.0) x["weight"] = e.weight;
+    examples.push_back(x);
+  }
+  j["examples"] = examples;
+  switch (m.holdout.kind) {
+    case HoldoutRule::Kind::kNone: break;
+    case HoldoutRule::Kind::kNames: j["holdout"] = {{"names", m.holdout.names}}; break;
+    case HoldoutRule::Kind::kEvery: j["holdout"] = {{"every", m.holdout.every}}; break;
+    case HoldoutRule::Kind::kFraction:
+      j["holdout"] = {{"fraction", m.holdout.fraction}, {"seed", m.holdout.seed}};
+      break;
+  }
+  return j;
+}
+
+Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
+                    Warnings* warnings) {
+  LoadedExamples le;
+  std::string text;
+  Status s = ReadFileToString(manifest_path, &text);
+  if (!s.ok()) return s;
+  s = ParseManifest(text, manifest_path, &le.manifest);
+  if (!s.ok()) return s;
+  const Manifest& m = le.manifest;
+  // The rig.
+  std::map<std::string, std::shared_ptr<GltfAsset>> gltf_sources;
+  std::map<std::string, std::shared_ptr<Bvh>> bvh_sources;
+  const std::string rig_gltf = !rig_override.empty() ? rig_override : (m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf));
+  if (!rig_gltf.empty()) {
+    auto asset = std::make_shared<GltfAsset>();
+    s = ReadGltf(rig_gltf, asset.get(), warnings);
+    if (!s.ok()) return s;
+    s = ChooseSkinnedMesh(*asset, m.mesh, rig_gltf, &le.skinned_mesh);
+    if (!s.ok()) return s;
+    le.rig = asset->skinned_meshes[le.skinned_mesh].rig;
+    le.asset = asset;
+    if (rig_override.empty()) gltf_sources[rig_gltf] = asset;
+  } else {
+    auto bvh = std::make_shared<Bvh>();
+    s = ReadBvhObjRig(m.Resolve(m.rig_skeleton), m.Resolve(m.rig_mesh), &le.rig, bvh.get(), warnings);
+    if (!s.ok()) return s;
+    le.rig_bvh = bvh;
+    bvh_sources[m.Resolve(m.rig_skeleton)] = bvh;
+  }
+  const Skeleton& sk = le.rig.skeleton;
+  const int v_count = le.rig.mesh.vertex_count();
+  // Which examples are held out.
+  const int e_count = static_cast<int>(m.examples.size());
+  std::vector<char> held(e_count, 0);
+  switch (m.holdout.kind) {
+    case HoldoutRule::Kind::kNone: break;
+    case HoldoutRule::Kind::kNames:
+      for (int e = 0; e < e_count; ++e) {
+        held[e] = std::find(m.holdout.names.begin(), m.holdout.names.end(), m.examples[e].name) != m.holdout.names.end();
+      }
+      break;
+    case HoldoutRule::Kind::kEvery:
+      for (int e = m.holdout.every - 1; e < e_count; e += m.holdout.every) held[e] = 1;
+      break;
+    case HoldoutRule::Kind::kFraction: {
+      const int n = static_cast<int>(std::lround(m.holdout.fraction * e_count));
+      const std::vector<int> perm = SeededPermutation(e_count, m.holdout.seed);
+      for (int i = 0; i < n; ++i) held[perm[i]] = 1;
+      break;
+    }
+  }
+  std::vector<int> order;
+  for (int e = 0; e < e_count; ++e)
+    if (!held[e]) order.push_back(e);
+  const int training = static_cast<int>(order.size());
+  for (int e = 0; e < e_count; ++e)
+    if (held[e]) order.push_back(e);
+  if (training == 0) return Status::BadInput(manifest_path + ": the holdout rule leaves no training example");
+  // Poses and targets.
+  ExampleSet& set = le.examples;
+  set.training = training;
+  set.targets.resize(3 * e_count, v_count);
+  std::map<std::pair<std::string, int>, Clip> clips;  // (source, clip) -> retargeted
+  int unmatched_warned = 0;
+  for (int i = 0; i < e_count; ++i) {
+    const int mi = order[i];
+    const ManifestExample& me = m.examples[mi];
+    const std::string where = manifest_path + ": example '" + me.name + "'";
+    Example ex;
+    ex.name = me.name;
+    ex.weight = me.weight;
+    ex.holdout = held[mi];
+    ex.pose = RestPose(sk);
+    const std::string source_rel = !me.pose_source.empty() ? me.pose_source : m.pose_source;
+    if (!me.clip.empty() || me.frame >= 0) {
+      std::string source = source_rel.empty() ? "" : m.Resolve(source_rel);
+      if (source.empty()) {
+        // Default: the rig's own file.
+        source = !rig_gltf.empty() ? rig_gltf : m.Resolve(m.rig_skeleton);
+        if (!rig_override.empty() && !m.rig_gltf.empty()) source = m.Resolve(m.rig_gltf);
+      }
+      if (!me.clip.empty()) {
+        if (!IsGltfPath(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
+        auto& asset = gltf_sources[source];
+        if (!asset) {
+          asset = std::make_shared<GltfAsset>();
+          s = ReadGltf(source, asset.get(), warnings);
+          if (!s.ok()) return s.WithPrefix(where);
+        }
+        const int c = asset->FindClip(me.clip);
+        if (c < 0) return Status::BadInput(where + ": " + source + " has no animation '" + me.clip + "'");
+        const GltfClipInfo& info = asset->clips[c];
+        if (me.time < info.start - 1e-6 || me.time > info.end + 1e-6) {
+          return Status::BadInput(where + ": time " + std::to_string(me.time) + " is outside animation '" + info.name +
+                                  "' (" + std::to_string(info.start) + " to " + std::to_string(info.end) + " s)");
+        }
+        auto key = std::make_pair(source, c);
+        if (!clips.count(key)) {
+          clips[key] = Retarget(*asset, c, sk);
+          if (clips[key].channels.empty() && !asset->node_clips[c].channels.empty() && unmatched_warned++ == 0 &&
+              warnings) {
+            warnings->push_back(where + ": no joint of animation '" + info.name + "' in " + source +
+                                " has the name of a rig joint; the pose is the rest pose");
+          }
+        }
+        SampleClip(clips[key], me.time, &ex.pose);
+      } else {
+        if (!IsBvhPath(source)) return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
+        auto& bvh = bvh_sources[source];
+        if (!bvh) {
+          bvh = std::make_shared<Bvh>();
+          s = ReadBvh(source, bvh.get(), warnings);
+          if (!s.ok()) return s.WithPrefix(where);
+        }
+        if (me.frame >= bvh->frame_count) {
+          return Status::BadInput(where + ": frame " + std::to_string(me.frame) + " is out of range (" + source +
+                                  " has " + std::to_string(bvh->frame_count) + " frames)");
+        }
+        const Pose bp = bvh->FramePose(me.frame);
+        int matched = 0;
+        for (int j = 0; j < bvh->skeleton.size(); ++j) {
+          const int rj = sk.Find(bvh->skeleton.names[j]);
+          if (rj < 0) continue;
+          ex.pose.local[rj].translation = bp.local[j].translation;
+          ex.pose.local[rj].rotation = bp.local[j].rotation;
+          ++matched;
+        }
+        if (matched == 0) {
+          return Status::BadInput(where + ": no joint of " + source + " has the name of a rig joint");
+        }
+      }
+    } else {
+      for (const auto& [joint, o] : me.pose) {
+        const int j = sk.Find(joint);
+        if (j < 0) return Status::BadInput(where + ": unknown joint '" + joint + "'");
+        if (o.rotation) ex.pose.local[j].rotation = *o.rotation;
+        if (o.translation) ex.pose.local[j].translation = *o.translation;
+        if (o.scale) ex.pose.local[j].scale = *o.scale;
+      }
+    }
+    const std::string target = m.Resolve(me.target);
+    Mesh mesh;
+    s = ReadObj(target, &mesh, warnings);
+    if (!s.ok()) return s.WithPrefix(where);
+    if (mesh.vertex_count() != v_count) {
+      return Status::BadInput(where + ": target " + target + " has " + std::to_string(mesh.vertex_count()) +
+                              " vertices, the rig has " + std::to_string(v_count));
+    }
+    set.Target(i) = mesh.positions;
+    set.examples.push_back(std::move(ex));
+    le.manifest_index.push_back(mi);
+  }
+  *out = std::move(le);
+  return Status::Ok();
+}
+
+}  // namespace skinfit

@@ -1,0 +1,93 @@
+// The examples manifest (JSON, version 1; DESIGN.md "File formats"): which
+// rig, which poses, which target meshes, which examples are held out.
+#ifndef SKINFIT_IO_MANIFEST_H_
+#define SKINFIT_IO_MANIFEST_H_
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "io/bvh_reader.h"
+#include "io/gltf_reader.h"
+#include "model/example_set.h"
+#include "model/rig.h"
+#include "model/status.h"
+
+namespace skinfit {
+
+// An explicit local transform for one joint; absent parts keep the rest value.
+struct JointOverride {
+  std::optional<Eigen::Quaterniond> rotation;  // (x, y, z, w) in the file
+  std::optional<Eigen::Vector3d> translation;
+  std::optional<Eigen::Vector3d> scale;
+};
+
+struct ManifestExample {
+  std::string name;
+  std::string pose_source;  // path as written (relative to the manifest); "" = the manifest's
+  std::string clip;         // glTF pose source: name or index ("" when not a clip pose)
+  double time = 0;
+  int frame = -1;           // BVH pose source: 0-based frame (-1 when not a frame pose)
+  std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
+  std::string target;       // OBJ path as written
+  double weight = 1.0;
+};
+
+struct HoldoutRule {
+  enum class Kind { kNone, kNames, kEvery, kFraction } kind = Kind::kNone;
+  std::vector<std::string> names;
+  int every = 0;
+  double fraction = 0;
+  unsigned seed = 0;
+};
+
+struct Manifest {
+  std::string path;  // of the manifest file
+  std::string dir;   // its folder, for relative paths
+  // The rig: a glTF file, or a BVH skeleton with an OBJ rest mesh.
+  std::string rig_gltf;
+  std::string rig_skeleton, rig_mesh;
+  std::string mesh;         // skinned mesh node name or index ("" = the only one)
+  std::string pose_source;  // default pose source
+  std::vector<ManifestExample> examples;
+  HoldoutRule holdout;
+
+  // `relative` resolved against the manifest's folder (absolute paths kept).
+  std::string Resolve(const std::string& relative) const;
+};
+
+// Parses and checks a manifest (structure and field types, unique example
+// names, one pose kind per example, positive weights, a valid holdout rule).
+// Errors name the file and the field or example (and the line for JSON syntax).
+Status ParseManifest(const std::string& text, const std::string& path, Manifest* manifest);
+
+// The manifest as JSON (for `skinfit synth`).
+nlohmann::json ManifestToJson(const Manifest& manifest);
+
+// A manifest with everything loaded.
+struct LoadedExamples {
+  Manifest manifest;
+  Rig rig;                              // the rig (its weights are the input weights, if any)
+  std::shared_ptr<GltfAsset> asset;     // the rig's glTF asset, when the rig is glTF
+  int skinned_mesh = -1;                // index into asset->skinned_meshes
+  std::shared_ptr<Bvh> rig_bvh;         // the rig's BVH, when the rig is BVH + OBJ
+  ExampleSet examples;                  // training first, then held out
+  std::vector<int> manifest_index;      // per example: its index in manifest.examples
+};
+
+// Reads the manifest, the rig, every pose source and every target. With
+// `rig_override` non-empty, that glTF file is the rig instead of the
+// manifest's (`skinfit eval --rig FITTED.glb`): poses are resolved against it
+// by joint name. Every mismatch (vertex count, unknown joint, missing clip,
+// frame or time out of range, duplicate name, bad file) is an error naming the
+// example and the file.
+Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
+                    Warnings* warnings);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_MANIFEST_H_
