@@ -434,17 +434,23 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   s = ParseGltf(bytes, args.out, ".", &written, nullptr);
   if (!s.ok()) return Fail(Status::FitFailed("the written glTF does not read back: " + s.message()), err);
   const int smi = le.asset ? le.skinned_mesh : 0;
+  // Evaluate the rig as the file holds it (float weights, bind matrices and
+  // positions), so that `skinfit eval` on the output reports the same numbers.
+  // The file may leave out structural joints (BVH End Sites): map by name.
+  const Rig& back = written.skinned_meshes[smi].rig;
   Rig stored = le.rig;
-  stored.weights = written.skinned_meshes[smi].rig.weights;
-  stored.mesh.positions = written.skinned_meshes[smi].rig.mesh.positions;
-  // The read-back skeleton may order joints differently only for rigs made
-  // from scratch; map weights by joint name.
-  if (!le.asset) {
-    const Skeleton& wsk = written.skinned_meshes[smi].rig.skeleton;
-    for (int v = 0; v < stored.weights.vertex_count(); ++v)
-      for (int k = 0; k < stored.weights.max_influences(); ++k)
-        stored.weights.joints(k, v) = stored.skeleton.Find(wsk.names[stored.weights.joints(k, v)]);
+  stored.mesh.positions = back.mesh.positions;
+  std::vector<int> to_rig(back.skeleton.size(), -1);
+  for (int j = 0; j < back.skeleton.size(); ++j) {
+    const int rj = stored.skeleton.Find(back.skeleton.names[j]);
+    if (rj < 0) return Fail(Status::FitFailed("the written glTF has a joint the rig lacks: " + back.skeleton.names[j]), err);
+    to_rig[j] = rj;
+    stored.skeleton.inverse_bind[rj] = back.skeleton.inverse_bind[j];
+    stored.skeleton.rest[rj] = back.skeleton.rest[j];
   }
+  stored.weights = back.weights;
+  for (int v = 0; v < stored.weights.vertex_count(); ++v)
+    for (int k = 0; k < stored.weights.max_influences(); ++k) stored.weights.joints(k, v) = to_rig[stored.weights.joints(k, v)];
   const double write_seconds = Seconds(t_write);
   auto t_eval = Clock::now();
   ErrorMetrics train, held, base_train, base_held;

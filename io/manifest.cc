@@ -352,16 +352,16 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   if (!rig_gltf.empty()) {
     auto asset = std::make_shared<GltfAsset>();
     s = ReadGltf(rig_gltf, asset.get(), warnings);
-    if (!s.ok()) return s;
+    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
     s = ChooseSkinnedMesh(*asset, m.mesh, rig_gltf, &le.skinned_mesh);
-    if (!s.ok()) return s;
+    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
     le.rig = asset->skinned_meshes[le.skinned_mesh].rig;
     le.asset = asset;
     if (rig_override.empty()) gltf_sources[rig_gltf] = asset;
   } else {
     auto bvh = std::make_shared<Bvh>();
     s = ReadBvhObjRig(m.Resolve(m.rig_skeleton), m.Resolve(m.rig_mesh), &le.rig, bvh.get(), warnings);
-    if (!s.ok()) return s;
+    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
     le.rig_bvh = bvh;
     bvh_sources[m.Resolve(m.rig_skeleton)] = bvh;
   }
@@ -413,9 +413,9 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (!me.clip.empty() || me.frame >= 0) {
       std::string source = source_rel.empty() ? "" : m.Resolve(source_rel);
       if (source.empty()) {
-        // Default: the rig's own file.
-        source = !rig_gltf.empty() ? rig_gltf : m.Resolve(m.rig_skeleton);
-        if (!rig_override.empty() && !m.rig_gltf.empty()) source = m.Resolve(m.rig_gltf);
+        // Default: the manifest's own rig file (also when evaluating another
+        // rig: its joints are matched by name).
+        source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
       }
       if (!me.clip.empty()) {
         if (!IsGltfPath(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);

@@ -34,11 +34,12 @@ skinfit_test(io_test
   io/bvh_reader_test.cc
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc
+  io/manifest_test.cc
   io/obj_io_test.cc
   io/reference_test.cc)
 
 skinfit_test(solver_test
   solver/weight_fit_test.cc)
 
-skinfit_test(cli_test cli/cli_test.cc)
+skinfit_test(cli_test cli/cli_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)

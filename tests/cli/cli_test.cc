@@ -10,32 +10,13 @@
 #include "io/obj_io.h"
 #include "io/reference_json.h"
 #include "io/text_util.h"
+#include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
 namespace {
 
 using testing::Fixture;
-
-class CliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = ::testing::TempDir() + "/skinfit_cli_" +
-           ::testing::UnitTest::GetInstance()->current_test_info()->name();
-    std::string ignored;
-    testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "'", &ignored);
-  }
-  void TearDown() override {
-    std::string ignored;
-    testing::RunCommand("rm -rf '" + dir_ + "'", &ignored);
-  }
-  int Run(const std::string& args) { return testing::RunCommand(std::string(SKINFIT_BINARY) + " " + args, &out_); }
-  std::string Path(const std::string& name) const { return dir_ + "/" + name; }
-  static bool Exists(const std::string& path) { return std::ifstream(path).good(); }
-  void Write(const std::string& name, const std::string& text) { std::ofstream(Path(name), std::ios::binary) << text; }
-
-  std::string dir_, out_;
-};
 
 TEST_F(CliTest, InspectSummarizesEachKindOfFile) {
   ASSERT_EQ(Run("inspect " + Fixture("gltf/CesiumMan.glb")), 0) << out_;

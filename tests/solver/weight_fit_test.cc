@@ -105,5 +105,144 @@ TEST(WeightFitTest, CancelsFromTheProgressCallback) {
   EXPECT_EQ(w.weights(0, 0), 42.0);  // untouched
 }
 
+bool AllFinite(const SkinWeights& w) { return w.weights.allFinite(); }
+
+TEST(WeightFitTest, AVertexNoExampleMovesGetsATieBreakNotNaN) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 5, 0, 3, 0.8, 11);
+  for (Example& e : s.examples.examples) e.pose = RestPose(s.rig.skeleton);
+  for (int e = 0; e < s.examples.size(); ++e) s.examples.Target(e) = s.rig.mesh.positions;
+  Rig rig = s.rig;
+  rig.weights = SkinWeights();
+  SkinWeights w;
+  FitSummary summary;
+  ASSERT_TRUE(FitWeights(rig, s.examples, FitOptions(), &w, nullptr, &summary).ok());
+  EXPECT_TRUE(AllFinite(w));
+  EXPECT_TRUE(w.Validate(rig.skeleton.size()).ok());
+  EXPECT_EQ(summary.undetermined_vertices, 300);
+  bool warned = false;
+  for (const std::string& m : summary.warnings) warned = warned || m.find("tie-break") != std::string::npos;
+  EXPECT_TRUE(warned);
+  // The tie-break without input weights: all weight on the nearest joint.
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(rig.skeleton, RestPose(rig.skeleton), &g);
+  for (int v = 0; v < 300; v += 37) {
+    int nearest = 0;
+    for (int j = 1; j < rig.skeleton.size(); ++j) {
+      if ((g[j].translation() - rig.mesh.positions.col(v)).norm() <
+          (g[nearest].translation() - rig.mesh.positions.col(v)).norm()) {
+        nearest = j;
+      }
+    }
+    EXPECT_EQ(w.joints(0, v), nearest);
+    EXPECT_NEAR(w.weights(0, v), 1.0, 1e-6);
+  }
+}
+
+TEST(WeightFitTest, FewerExamplesThanUnknownsIsReportedAndStaysFinite) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(12, 400, 1, 0, 4, 0.8, 13);
+  SkinWeights w;
+  FitSummary summary;
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, &summary).ok());
+  EXPECT_TRUE(AllFinite(w));
+  bool warned = false;
+  for (const std::string& m : summary.warnings) warned = warned || m.find("only 1 training examples") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+TEST(WeightFitTest, StillAndIdenticalJointsAreReported) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 10, 0, 2, 0.8, 17);
+  // Joint 5 never turns; joint 4 gets a child that sits on it and never turns,
+  // so the two move identically.
+  for (Example& e : s.examples.examples) e.pose.local[5].rotation = s.rig.skeleton.rest[5].rotation;
+  Skeleton& sk = s.rig.skeleton;
+  const int twin = sk.AddJoint("twin", 4, Trs(), sk.inverse_bind[4]);
+  for (Example& e : s.examples.examples) e.pose.local.push_back(Trs());
+  SkinWeights w;
+  FitSummary summary;
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, &summary).ok());
+  std::string all;
+  for (const std::string& m : summary.warnings) all += m + "\n";
+  EXPECT_NE(all.find("(joint5"), std::string::npos) << all;
+  // joint5 never turns relative to its parent, so it moves as its parent
+  // does; twin moves as joint4: two pairs.
+  const int p5 = s.rig.skeleton.parents[5];
+  EXPECT_NE(all.find("2 pairs of joints move identically"), std::string::npos) << all;
+  EXPECT_NE(all.find(s.rig.skeleton.names[p5] + " and joint5"), std::string::npos) << all;
+  EXPECT_GE(twin, 0);
+}
+
+TEST(WeightFitTest, LockedJointsGetNoWeightAndLockedVerticesKeepTheirs) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(8, 500, 15, 0, 3, 0.8, 19);
+  FitOptions options;
+  options.locked_joints = {"joint3"};
+  options.locked_vertices = {0, 10, 20};
+  SkinWeights w;
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, options, &w, nullptr, nullptr).ok());
+  for (int v = 0; v < 500; ++v) {
+    if (v == 0 || v == 10 || v == 20) continue;
+    for (int k = 0; k < w.max_influences(); ++k) {
+      if (w.weights(k, v) > 0) EXPECT_NE(w.joints(k, v), 3) << v;
+    }
+  }
+  for (int v : {0, 10, 20}) {
+    const Eigen::MatrixXd a = s.rig.weights.ToDense(8), b = w.ToDense(8);
+    EXPECT_LT((a.row(v) - b.row(v)).cwiseAbs().maxCoeff(), 1e-15);
+  }
+  options.locked_joints = {"nope"};
+  EXPECT_NE(FitWeights(s.rig, s.examples, options, &w, nullptr, nullptr).message().find("locked joint 'nope'"),
+            std::string::npos);
+}
+
+TEST(WeightFitTest, RestRefinementRecoversPerturbedRestPositions) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(8, 800, 20, 0, 3, 0.8, 23);
+  Rig rig = s.rig;
+  std::mt19937 rng(1);
+  std::normal_distribution<double> n(0, 1);
+  const double d = rig.mesh.BoundingBoxDiagonal();
+  for (int v = 0; v < 800; ++v)
+    for (int c = 0; c < 3; ++c) rig.mesh.positions(c, v) += 0.005 * d * n(rng);
+  auto fit_rmse = [&](int iterations) {
+    FitOptions options;
+    options.rest_refinement_iterations = iterations;
+    Rig r = rig;
+    EXPECT_TRUE(FitWeights(rig, s.examples, options, &r.weights, &r.mesh.positions, nullptr).ok());
+    ErrorMetrics m;
+    EXPECT_TRUE(Evaluate(r, s.examples, s.examples.TrainingIndices(), Deformer::kLbs, 0, &m).ok());
+    return m.rmse / d;
+  };
+  const double without = fit_rmse(0), with = fit_rmse(5);
+  EXPECT_LT(with, 0.01 * without) << without << " " << with;
+  RecordProperty("rmse_without", testing::Sci(without));
+  RecordProperty("rmse_with", testing::Sci(with));
+}
+
+TEST(WeightFitTest, CoincidentVerticesWithEqualDataShareWeights) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 200, 10, 0, 3, 0.8, 29);
+  // Duplicate vertex 7 as a seam copy (same rest, same targets) and vertex 9
+  // as a copy whose targets differ (the examples say otherwise).
+  Rig& rig = s.rig;
+  auto append = [&](int from, bool same_targets) {
+    const int v = rig.mesh.vertex_count();
+    rig.mesh.positions.conservativeResize(3, v + 1);
+    rig.mesh.positions.col(v) = rig.mesh.positions.col(from);
+    rig.weights.joints.conservativeResize(Eigen::NoChange, v + 1);
+    rig.weights.weights.conservativeResize(Eigen::NoChange, v + 1);
+    rig.weights.joints.col(v) = rig.weights.joints.col(from);
+    rig.weights.weights.col(v) = rig.weights.weights.col(from);
+    s.examples.targets.conservativeResize(Eigen::NoChange, v + 1);
+    s.examples.targets.col(v) = s.examples.targets.col(from);
+    if (!same_targets) s.examples.targets.col(v).array() += 0.05;
+  };
+  append(7, true);
+  append(9, false);
+  rig.mesh.parts[0].vertex_count = rig.mesh.vertex_count();
+  SkinWeights w;
+  FitSummary summary;
+  ASSERT_TRUE(FitWeights(rig, s.examples, FitOptions(), &w, nullptr, &summary).ok());
+  EXPECT_EQ(summary.solved_vertices, 201);
+  EXPECT_EQ(w.joints.col(200), w.joints.col(7));
+  EXPECT_EQ(w.weights.col(200), w.weights.col(7));
+}
+
 }  // namespace
 }  // namespace skinfit

@@ -1,0 +1,204 @@
+// skinfit synth -> fit -> eval, through the command line, on the bundled assets.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "io/bvh_reader.h"
+#include "io/obj_io.h"
+#include "io/text_util.h"
+#include "model/lbs.h"
+#include "tests/cli/cli_fixture.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+using testing::Fixture;
+
+class FitCliTest : public CliTest {
+ protected:
+  nlohmann::json Report(const std::string& name) {
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path(name), &text).ok()) << name;
+    return nlohmann::json::parse(text);
+  }
+  // synth then fit; returns the fit report.
+  nlohmann::json SynthFit(const std::string& synth_args, const std::string& fit_args = "") {
+    EXPECT_EQ(Run("synth -q " + synth_args + " --out " + Path("set")), 0) << out_;
+    EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json") +
+                  " " + fit_args),
+              0)
+        << out_;
+    return Report("fit.json");
+  }
+  static double HeldErms(const nlohmann::json& r, const char* which = "fitted") {
+    return r[which]["holdout"]["erms"].get<double>();
+  }
+};
+
+// Examples made by LBS from the asset's own weights (float32 OBJ files): the
+// fit recovers them, held-out erms <= 1e-3.
+TEST_F(FitCliTest, ExactRecoveryOnCesiumManAndFox) {
+  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Survey")}) {
+    const nlohmann::json r = SynthFit("--rig " + Fixture(rig) + " --count 30 --deform lbs");
+    EXPECT_EQ(r["summary"]["training_examples"], 24);
+    EXPECT_EQ(r["summary"]["holdout_examples"], 6);
+    EXPECT_LE(HeldErms(r), 1e-3) << rig;
+    EXPECT_LE(r["fitted"]["training"]["erms"].get<double>(), 1e-3) << rig;
+    RecordProperty(rig.substr(5, 3) + "_holdout_erms", testing::Sci(HeldErms(r)));
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+  }
+}
+
+// Noise of 0.5% of the diagonal: the fit's held-out error is within 10% of
+// the true weights' own held-out error.
+TEST_F(FitCliTest, WithNoiseTheHeldOutErrorIsNearTheTruth) {
+  const nlohmann::json r = SynthFit("--rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --noise 0.005");
+  const double truth = HeldErms(r, "baseline_input_weights");
+  EXPECT_LE(HeldErms(r), 1.10 * truth) << HeldErms(r) << " vs " << truth;
+  EXPECT_NEAR(truth, 5.0, 0.25);  // erms of pure noise: 1000 * 0.005
+  RecordProperty("fitted_over_truth", testing::Sci(HeldErms(r) / truth));
+}
+
+// Examples made by DQS are not reachable by LBS: the fit still beats the
+// asset's own weights on held-out poses.
+TEST_F(FitCliTest, OnDqsExamplesTheFitBeatsTheInputWeights) {
+  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Run")}) {
+    const nlohmann::json r = SynthFit("--rig " + Fixture(rig) + " --count 40 --deform dqs");
+    EXPECT_LT(HeldErms(r), HeldErms(r, "baseline_input_weights")) << rig;
+    RecordProperty(rig.substr(5, 3) + "_fit_vs_input",
+                   testing::Sci(HeldErms(r)) + " vs " + testing::Sci(HeldErms(r, "baseline_input_weights")));
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+  }
+}
+
+// fit -> write -> read -> eval gives the numbers the fit reported, for
+// float and quantized weights; every written glTF passes the validator.
+TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedFigure.glb") + " --random 20 --max-angle 30 --noise 0.001 --out " +
+                Path("set")),
+            0)
+      << out_;
+  std::vector<std::string> files;
+  for (const char* format : {"float", "u16", "u8"}) {
+    const std::string glb = Path(std::string("fit_") + format + ".glb");
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + glb + " --report " + Path("fit.json") +
+                  " --heatmap " + Path(std::string("heat_") + format + ".glb") + " --weights-format " + format),
+              0)
+        << out_;
+    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + glb + " --report " + Path("eval.json")), 0) << out_;
+    const nlohmann::json f = Report("fit.json"), e = Report("eval.json");
+    for (const char* set : {"training", "holdout"}) {
+      EXPECT_NEAR(f["fitted"][set]["erms"].get<double>(), e["fitted"][set]["erms"].get<double>(),
+                  1e-12 * f["fitted"][set]["erms"].get<double>())
+          << format << " " << set;
+    }
+    files.push_back(glb);
+    files.push_back(Path(std::string("heat_") + format + ".glb"));
+  }
+  if (testing::HaveGltfValidator()) {
+    std::string out;
+    EXPECT_EQ(testing::ValidateGltf(files, &out), 0) << out;
+  }
+}
+
+TEST_F(FitCliTest, ThreadCountDoesNotChangeTheOutput) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --clip Walk --count 15 --noise 0.002 --out " + Path("set")),
+            0);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 1 --out " + Path("a.glb") + " --report " + Path("a.json")), 0);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 2 --out " + Path("b.glb") + " --report " + Path("b.json")), 0);
+  std::string a, b;
+  ASSERT_TRUE(ReadFileToString(Path("a.glb"), &a).ok());
+  ASSERT_TRUE(ReadFileToString(Path("b.glb"), &b).ok());
+  EXPECT_TRUE(a == b) << "outputs differ";
+  EXPECT_EQ(Report("a.json")["fitted"], Report("b.json")["fitted"]);
+}
+
+// A BVH skeleton with an OBJ rest mesh: targets made here by LBS with known
+// weights from the BVH's frames; the fit recovers them and writes a new glTF.
+TEST_F(FitCliTest, FitsABvhAndObjRig) {
+  Bvh bvh;
+  ASSERT_TRUE(ReadBvh(Fixture("bvh/bvhpython_test_mocapbank.bvh"), &bvh, nullptr).ok());
+  Skeleton& sk = bvh.skeleton;
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(sk, RestPose(sk), &g);
+  // Vertices along each bone (joint to child), weighted between the two.
+  std::vector<Eigen::Vector3d> points;
+  std::vector<std::pair<int, int>> bones;
+  for (int j = 0; j < sk.size(); ++j) {
+    const int p = sk.parents[j];
+    if (p < 0) continue;
+    for (int i = 0; i < 6; ++i) {
+      const double t = (i + 0.5) / 6;
+      const Eigen::Vector3d side = Eigen::Vector3d(std::cos(i * 2.1), std::sin(i * 1.3), std::cos(i * 0.7)) * 2.0;
+      points.push_back((1 - t) * g[p].translation() + t * g[j].translation() + side);
+      bones.emplace_back(p, sk.deforms[j] ? j : p);
+    }
+  }
+  const int v_count = static_cast<int>(points.size());
+  Eigen::Matrix3Xd rest(3, v_count);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(v_count, sk.size());
+  for (int v = 0; v < v_count; ++v) {
+    rest.col(v) = points[v];
+    const double t = ((v % 6) + 0.5) / 6;
+    dense(v, bones[v].first) += 1 - t;
+    dense(v, bones[v].second) += t;
+  }
+  const SkinWeights truth = SkinWeights::FromDense(dense, 2);
+  ASSERT_TRUE(WriteObj(Path("rest.obj"), rest, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0), 17).ok());
+  nlohmann::json m = {{"skinfit_examples", 1},
+                      {"rig", {{"skeleton", Fixture("bvh/bvhpython_test_mocapbank.bvh")}, {"mesh", "rest.obj"}}},
+                      {"holdout", {{"every", 4}}}};
+  for (int f = 0; f < 400; f += 10) {
+    Eigen::Matrix3Xd out;
+    SkinLbs(SkinningMatrices(sk, bvh.FramePose(f)), truth, rest, &out);
+    const std::string name = "f" + std::to_string(f);
+    ASSERT_TRUE(WriteObj(Path(name + ".obj"), out, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0), 17).ok());
+    m["examples"].push_back({{"name", name}, {"frame", f}, {"target", name + ".obj"}});
+  }
+  Write("manifest.json", m.dump());
+  ASSERT_EQ(Run("fit -q " + Path("manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0) << out_;
+  const nlohmann::json r = Report("fit.json");
+  // Exact up to the float32 weights of the file (this rig sits ~200 units
+  // from the origin, so float weights alone cost ~4e-5 erms).
+  EXPECT_LT(r["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
+  EXPECT_FALSE(r.contains("baseline_input_weights"));
+  ASSERT_EQ(Run("eval -q " + Path("manifest.json") + " --rig " + Path("fit.glb") + " --report " + Path("eval.json")), 0)
+      << out_;
+  EXPECT_NEAR(Report("eval.json")["fitted"]["holdout"]["erms"].get<double>(), r["fitted"]["holdout"]["erms"].get<double>(),
+              1e-9);
+  if (testing::HaveGltfValidator()) {
+    std::string out;
+    EXPECT_EQ(testing::ValidateGltf({Path("fit.glb")}, &out), 0) << out;
+  }
+}
+
+TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + Path("set")), 0);
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Path("set/manifest.json"), &text).ok());
+  nlohmann::json m = nlohmann::json::parse(text);
+  m["examples"][2]["target"] = "targets/missing.obj";
+  Write("set/bad.json", m.dump());
+  EXPECT_EQ(Run("fit " + Path("set/bad.json") + " --out " + Path("x.glb") + " --report " + Path("x.json")), 2);
+  EXPECT_NE(out_.find("error: " + Path("set/bad.json") + ": example 'clip0_002': "), std::string::npos) << out_;
+  EXPECT_FALSE(Exists(Path("x.glb")));
+  EXPECT_FALSE(Exists(Path("x.json")));
+  for (const std::string& opts : {std::string("-k 9"), std::string("--weights-format f16"), std::string("--smooth -1"),
+                                  std::string("--smooth much"), std::string("--lock-vertices a")}) {
+    EXPECT_EQ(Run("fit " + Path("set/manifest.json") + " --out " + Path("x.glb") + " " + opts), 1) << opts;
+    EXPECT_FALSE(Exists(Path("x.glb"))) << opts;
+  }
+  EXPECT_EQ(Run("fit " + Path("set/manifest.json") + " --out " + Path("set/manifest.json")), 1);  // not .glb
+  EXPECT_EQ(Run("fit " + Path("set/manifest.json") + " --out " + Path("x.glb") + " --lock-joints NoSuchJoint"), 2);
+  EXPECT_NE(out_.find("locked joint 'NoSuchJoint'"), std::string::npos) << out_;
+  // synth: a bad clip writes nothing; an existing non-empty folder is refused.
+  EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip Dance --out " + Path("s2")), 2);
+  EXPECT_FALSE(Exists(Path("s2/manifest.json")));
+  EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --out " + Path("set")), 4);
+  EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --random 3 --out " + Path("s3")), 1);
+}
+
+}  // namespace
+}  // namespace skinfit

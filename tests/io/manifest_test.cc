@@ -1,0 +1,182 @@
+#include "io/manifest.h"
+
+#include <fstream>
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include "io/obj_io.h"
+#include "model/lbs.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+// A folder with RiggedSimple (2 joints, 96 vertices, its own weights) and
+// target OBJs made from its clip and from an explicit pose.
+class ManifestTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/skinfit_manifest_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "/targets'", &ignored);
+    testing::RunCommand("cp '" + testing::Fixture("gltf/RiggedSimple.glb") + "' '" + dir_ + "/rig.glb'", &ignored);
+    testing::RunCommand("cp '" + testing::Fixture("bvh/bvhpython_test_mocapbank.bvh") + "' '" + dir_ + "/take.bvh'",
+                        &ignored);
+    ASSERT_TRUE(ReadGltf(dir_ + "/rig.glb", &asset_, nullptr).ok());
+    const GltfSkinnedMesh& sm = asset_.skinned_meshes[0];
+    for (double t : {0.5, 1.0, 1.5}) WriteTarget("t" + std::to_string(int(t * 10)), PoseAt(sm.rig.skeleton, sm.clips[0], t));
+  }
+  void TearDown() override {
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + dir_ + "'", &ignored);
+  }
+  void WriteTarget(const std::string& name, const Pose& pose) {
+    const Rig& rig = asset_.skinned_meshes[0].rig;
+    Eigen::Matrix3Xd out;
+    SkinLbs(SkinningMatrices(rig.skeleton, pose), rig.weights, rig.mesh.positions, &out);
+    ASSERT_TRUE(WriteObj(dir_ + "/targets/" + name + ".obj", out, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 17).ok());
+  }
+  std::string Write(const nlohmann::json& j) {
+    const std::string path = dir_ + "/manifest.json";
+    std::ofstream(path) << j.dump(2);
+    return path;
+  }
+  nlohmann::json Base() const {
+    return nlohmann::json::parse(R"({
+      "skinfit_examples": 1, "rig": "rig.glb",
+      "examples": [
+        {"name": "a", "clip": 0, "time": 0.5, "target": "targets/t5.obj"},
+        {"name": "b", "clip": "0", "time": 1.0, "target": "targets/t10.obj", "weight": 2},
+        {"name": "c", "time": 1.5, "target": "targets/t15.obj"}
+      ],
+      "holdout": {"names": ["b"]}
+    })");
+  }
+  std::string dir_;
+  GltfAsset asset_;
+};
+
+TEST_F(ManifestTest, LoadsPosesTargetsAndTheHoldout) {
+  LoadedExamples le;
+  Status s = LoadExamples(Write(Base()), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const ExampleSet& ex = le.examples;
+  ASSERT_EQ(ex.size(), 3);
+  EXPECT_EQ(ex.training, 2);
+  EXPECT_EQ(ex.examples[0].name, "a");
+  EXPECT_EQ(ex.examples[1].name, "c");  // training first, manifest order kept
+  EXPECT_EQ(ex.examples[2].name, "b");
+  EXPECT_TRUE(ex.examples[2].holdout);
+  EXPECT_EQ(ex.examples[2].weight, 2);
+  EXPECT_EQ(le.manifest_index, (std::vector<int>{0, 2, 1}));
+  // The rig's own weights reproduce the targets: poses and targets agree.
+  for (int e = 0; e < ex.size(); ++e) {
+    Eigen::Matrix3Xd out;
+    SkinLbs(SkinningMatrices(le.rig.skeleton, ex.examples[e].pose), le.rig.weights, le.rig.mesh.positions, &out);
+    EXPECT_LT(testing::MaxDistance(out, ex.Target(e)), 1e-12);
+  }
+}
+
+TEST_F(ManifestTest, ExplicitPosesAndHoldoutRules) {
+  const Rig& rig = asset_.skinned_meshes[0].rig;
+  Pose pose = RestPose(rig.skeleton);
+  const int j = rig.skeleton.Find("node3");
+  ASSERT_GE(j, 0);
+  pose.local[j].rotation = Eigen::Quaterniond(0.9238795, 0, 0, 0.3826834).normalized();
+  WriteTarget("explicit", pose);
+  nlohmann::json m = Base();
+  m["examples"].push_back(nlohmann::json::parse(
+      R"({"name": "d", "pose": {"node3": {"rotation": [0, 0, 0.3826834, 0.9238795]}}, "target": "targets/explicit.obj"})"));
+  m["holdout"] = {{"every", 2}};  // the 2nd and 4th
+  LoadedExamples le;
+  Status s = LoadExamples(Write(m), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(le.examples.training, 2);
+  EXPECT_EQ(le.examples.examples[2].name, "b");
+  EXPECT_EQ(le.examples.examples[3].name, "d");
+  Eigen::Matrix3Xd out;
+  SkinLbs(SkinningMatrices(le.rig.skeleton, le.examples.examples[3].pose), le.rig.weights, le.rig.mesh.positions, &out);
+  EXPECT_LT(testing::MaxDistance(out, le.examples.Target(3)), 1e-6);
+  // A seeded fraction is the same every time.
+  m["holdout"] = {{"fraction", 0.5}, {"seed", 7}};
+  LoadedExamples a, b;
+  ASSERT_TRUE(LoadExamples(Write(m), "", &a, nullptr).ok());
+  ASSERT_TRUE(LoadExamples(Write(m), "", &b, nullptr).ok());
+  EXPECT_EQ(a.examples.training, 2);
+  EXPECT_EQ(a.manifest_index, b.manifest_index);
+}
+
+struct BadManifest {
+  const char* what;
+  std::function<void(nlohmann::json*)> edit;
+  std::string message;
+};
+std::ostream& operator<<(std::ostream& os, const BadManifest& c) { return os << c.what; }
+
+class BadManifestTest : public ManifestTest, public ::testing::WithParamInterface<BadManifest> {};
+
+TEST_P(BadManifestTest, NamesTheExampleAndTheFile) {
+  nlohmann::json m = Base();
+  GetParam().edit(&m);
+  const std::string path = Write(m);
+  LoadedExamples le;
+  Status s = LoadExamples(path, "", &le, nullptr);
+  ASSERT_FALSE(s.ok()) << GetParam().what;
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find(path), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find(GetParam().message), std::string::npos) << GetParam().what << ": " << s.message();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, BadManifestTest,
+    ::testing::Values(
+        BadManifest{"vertex count", [](nlohmann::json* m) { (*m)["examples"][1]["target"] = "targets/short.obj"; },
+                    "example 'b': "},
+        BadManifest{"unknown joint",
+                    [](nlohmann::json* m) {
+                      (*m)["examples"][0] = nlohmann::json::parse(R"({"name": "a", "pose": {"Elbow": {"rotation": [0,0,0,1]}}, "target": "targets/t5.obj"})");
+                    },
+                    "example 'a': unknown joint 'Elbow'"},
+        BadManifest{"missing clip", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; },
+                    "example 'a': " },
+        BadManifest{"time out of range", [](nlohmann::json* m) { (*m)["examples"][2]["time"] = 9.0; },
+                    "example 'c': time 9.000000 is outside animation"},
+        BadManifest{"frame out of range",
+                    [](nlohmann::json* m) {
+                      (*m)["examples"][0] = nlohmann::json::parse(R"({"name": "a", "pose_source": "take.bvh", "frame": 455, "target": "targets/t5.obj"})");
+                    },
+                    "example 'a': frame 455 is out of range"},
+        BadManifest{"duplicate name", [](nlohmann::json* m) { (*m)["examples"][2]["name"] = "a"; },
+                    "examples[2] 'a': duplicate example name"},
+        BadManifest{"missing target", [](nlohmann::json* m) { (*m)["examples"][0]["target"] = "targets/none.obj"; },
+                    "example 'a': "},
+        BadManifest{"two pose kinds", [](nlohmann::json* m) { (*m)["examples"][0]["frame"] = 3; },
+                    "examples[0] 'a': give exactly one pose"},
+        BadManifest{"zero weight", [](nlohmann::json* m) { (*m)["examples"][0]["weight"] = 0; },
+                    "examples[0] 'a': field 'weight' must be > 0"},
+        BadManifest{"version", [](nlohmann::json* m) { (*m)["skinfit_examples"] = 2; }, "this skinfit reads version 1"},
+        BadManifest{"holdout name", [](nlohmann::json* m) { (*m)["holdout"] = {{"names", {"zz"}}}; },
+                    "holdout: no example named 'zz'"},
+        BadManifest{"holdout everything", [](nlohmann::json* m) { (*m)["holdout"] = {{"every", 1}}; },
+                    "leaves no training example"},
+        BadManifest{"no rig", [](nlohmann::json* m) { m->erase("rig"); }, "missing field 'rig'"},
+        BadManifest{"rig file missing", [](nlohmann::json* m) { (*m)["rig"] = "nope.glb"; }, "nope.glb: cannot open"}));
+
+TEST_F(ManifestTest, SyntaxErrorsNameTheLineAndShortTargetsTheCounts) {
+  const std::string path = dir_ + "/broken.json";
+  std::ofstream(path) << "{\n  \"skinfit_examples\": 1,\n  \"rig\": \"rig.glb\"\n  \"examples\": []\n}\n";
+  LoadedExamples le;
+  Status s = LoadExamples(path, "", &le, nullptr);
+  EXPECT_NE(s.message().find(path + ":4: invalid JSON"), std::string::npos) << s.message();
+  std::ofstream(dir_ + "/targets/short.obj") << "v 0 0 0\nv 1 0 0\n";
+  nlohmann::json m = Base();
+  m["examples"][1]["target"] = "targets/short.obj";
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_NE(s.message().find("example 'b': target " + dir_ + "/targets/short.obj has 2 vertices, the rig has 96"),
+            std::string::npos)
+      << s.message();
+}
+
+}  // namespace
+}  // namespace skinfit
