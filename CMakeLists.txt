@@ -11,12 +11,18 @@ endif()
 
 option(SKINFIT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SKINFIT_BUILD_BENCH "Build the Google Benchmark executable" ON)
+# Off by default: a binary built for this processor may not run on another
+# (a render farm of mixed machines). On, fits run about 1.3x faster.
+option(SKINFIT_NATIVE "Optimize for the building machine's processor (-march=native)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(SKINFIT_NATIVE)
+  add_compile_options(-march=native)
+endif()
 
 # model: plain value types and the evaluators.
 add_library(skinfit_model STATIC

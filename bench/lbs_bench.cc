@@ -143,4 +143,4 @@ BENCHMARK(BM_LbsReferenceDouble)->Arg(4)->Unit(benchmark::kMicrosecond);
 }  // namespace
 }  // namespace skinfit
 
-BENCHMARK_MAIN();
+

@@ -152,7 +152,8 @@ Status ChooseSmoothness(LoadedExamples& le, FitOptions* options, nlohmann::json*
   for (double lambda : {0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2}) {
     FitOptions o = *options;
     o.smoothness = lambda;
-    o.progress = [&](const std::string& stage, double f) { return (*progress)("choosing smoothness (" + stage + ")", f); };
+    o.progress = [&](const std::string& stage, double f) { (void)stage;
+      return (*progress)("choosing smoothness", f); };
     Rig r = le.rig;
     s = FitWeights(le.rig, ex, o, &r.weights, &r.mesh.positions, nullptr);
     if (!s.ok()) break;

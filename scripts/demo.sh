@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
-# The main job on a bundled example: sets up, builds, then inspects CesiumMan
-# and poses it (every key time of its clip, in the three.js/Blender reference
-# layout, and one time as an OBJ).
+# The main job on a bundled example: sets up and builds, makes an example set
+# with a known answer from CesiumMan (30 poses of its walk, deformed by dual
+# quaternion skinning, which no LBS weights reproduce exactly; every 5th pose
+# held out), fits LBS weights to it, writes the fitted rig, the report and a
+# heatmap of the held-out error, and prints the summary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 out=${SKINFIT_DEMO_OUT:-build/demo}
+rm -rf "$out/cesium_dqs"
 mkdir -p "$out"
-./build/skinfit inspect fixtures/gltf/CesiumMan.glb
-./build/skinfit pose --rig fixtures/gltf/CesiumMan.glb --clip 0 --out "$out/cesium_keys.json"
-./build/skinfit pose --rig fixtures/gltf/CesiumMan.glb --clip 0 --times 1.0 --out "$out/cesium_t1.obj"
-./build/skinfit pose --rig fixtures/bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh --frames 0:120 --out "$out/walk_joints.json"
-echo "wrote $out/cesium_keys.json, $out/cesium_t1.obj and $out/walk_joints.json"
+./build/skinfit synth --rig fixtures/gltf/CesiumMan.glb --clip 0 --count 30 --deform dqs --out "$out/cesium_dqs" --quiet
+./build/skinfit fit "$out/cesium_dqs/manifest.json" --out "$out/cesium_fitted.glb" \
+  --report "$out/cesium_report.json" --heatmap "$out/cesium_heatmap.glb"

@@ -1,34 +1,44 @@
 #include "solver/simplex_qp.h"
 
 #include <Eigen/Cholesky>
-#include <vector>
 
 namespace skinfit {
 
-int SolveSimplexQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& g, const Eigen::Array<bool, Eigen::Dynamic, 1>& allowed,
-                   Eigen::VectorXd* w) {
+namespace {
+constexpr int kMax = kMaxSimplexQpSize;
+using MatN = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMax, kMax>;
+using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1>;
+}  // namespace
+
+int SolveSimplexQp(const Eigen::Ref<const Eigen::MatrixXd>& h, const Eigen::Ref<const Eigen::VectorXd>& g,
+                   const Eigen::Ref<const Eigen::Array<bool, Eigen::Dynamic, 1>>& allowed, Eigen::Ref<Eigen::VectorXd> w_out) {
   const int n = static_cast<int>(g.size());
-  w->setZero(n);
+  if (n > kMax) return -1;
+  VecN w_store = VecN::Zero(n);
+  VecN* w = &w_store;
   // Start at the best vertex of the simplex: the allowed e_k with the least
   // objective H_kk - 2 g_k.
   int start = -1;
   for (int k = 0; k < n; ++k) {
     if (allowed[k] && (start < 0 || h(k, k) - 2 * g[k] < h(start, start) - 2 * g[start])) start = k;
   }
-  if (start < 0) return -1;
+  if (start < 0) {
+    w_out.setZero();
+    return -1;
+  }
   (*w)[start] = 1;
-  std::vector<char> free(n, 0);
+  char free[kMax] = {0};
   free[start] = 1;
   const double scale = h.diagonal().cwiseAbs().maxCoeff() + g.cwiseAbs().maxCoeff() + 1e-300;
   const int max_iterations = 10 * n + 20;
-  std::vector<int> idx;
-  Eigen::MatrixXd hf;
-  Eigen::VectorXd gf, z1, z2, target(n);
+  int idx[kMax];
+  MatN hf;
+  VecN gf, z1, z2, target(n), grad(n);
+  int result = -1;
   for (int it = 1; it <= max_iterations; ++it) {
-    idx.clear();
+    int m = 0;
     for (int k = 0; k < n; ++k)
-      if (free[k]) idx.push_back(k);
-    const int m = static_cast<int>(idx.size());
+      if (free[k]) idx[m++] = k;
     hf.resize(m, m);
     gf.resize(m);
     for (int a = 0; a < m; ++a) {
@@ -37,9 +47,9 @@ int SolveSimplexQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& g, const Eig
     }
     // Equality-constrained minimum on the free set: H_F w = g_F + nu 1,
     // 1^T w = 1.
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(hf);
+    const Eigen::LDLT<MatN> ldlt(hf);
     z1 = ldlt.solve(gf);
-    z2 = ldlt.solve(Eigen::VectorXd::Ones(m));
+    z2 = ldlt.solve(VecN::Ones(m));
     const double nu = (1.0 - z1.sum()) / z2.sum();
     target.setZero();
     for (int a = 0; a < m; ++a) target[idx[a]] = z1[a] + nu * z2[a];
@@ -68,7 +78,8 @@ int SolveSimplexQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& g, const Eig
     }
     *w = target;
     // Multipliers of the fixed weights: grad_k - nu, where grad = H w - g.
-    const Eigen::VectorXd grad = h * *w - g;
+    grad.noalias() = h * *w;
+    grad -= g;
     int entering = -1;
     double most_negative = -1e-13 * scale;
     for (int k = 0; k < n; ++k) {
@@ -80,10 +91,14 @@ int SolveSimplexQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& g, const Eig
         entering = k;
       }
     }
-    if (entering < 0) return it;
+    if (entering < 0) {
+      result = it;
+      break;
+    }
     free[entering] = 1;
   }
-  return -1;
+  w_out = *w;
+  return result;
 }
 
 }  // namespace skinfit

@@ -30,6 +30,7 @@ struct Problem {
   std::vector<int> eligible;       // skeleton joints that may take weight
   std::vector<int> slot_of_joint;  // skeleton joint -> index in eligible, or -1
   Eigen::MatrixXd q;               // 4Je x 4Je: block (a, b) = sum_e w_e S_a^eT S_b^e
+  std::vector<double> qsym;        // Je x Je x 10: u^T Q_ab u = qsym[ab] . Outer(u)
   Eigen::MatrixXd mt;              // 4Je x 3E: row 4a+c, col 3e+k = w_e S_a^e(k, c)
   Eigen::VectorXd row_weight;      // 3E: w_e per target row
   double norm = 1;                 // s^2 E_W
@@ -47,9 +48,28 @@ struct VertexData {
   std::vector<char> undetermined;  // V
 };
 
-double QuadForm(const Eigen::MatrixXd& q, int a, int b, const Eigen::Vector4d& u) {
-  return u.dot(q.block<4, 4>(4 * a, 4 * b) * u);
+// The 10 distinct products u_i u_j (i <= j) of a homogeneous point.
+using Outer = Eigen::Matrix<double, 10, 1>;
+Outer MakeOuter(const Eigen::Vector4d& u) {
+  Outer z;
+  int k = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = i; j < 4; ++j) z[k++] = u[i] * u[j];
+  return z;
 }
+
+// u^T Q_ab u from the symmetrized coefficients.
+inline double QuadForm(const Problem& p, int a, int b, const Outer& z) {
+  const double* c = &p.qsym[(static_cast<size_t>(a) * p.eligible.size() + b) * 10];
+  double s = 0;
+  for (int k = 0; k < 10; ++k) s += c[k] * z[k];
+  return s;
+}
+
+constexpr int kMaxCand = kMaxSimplexQpSize;
+using MatC = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxCand, kMaxCand>;
+using VecC = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1>;
+using BoolC = Eigen::Array<bool, Eigen::Dynamic, 1, 0, kMaxCand, 1>;
 
 // Weld groups: vertices with (nearly) equal rest positions share a cell; a
 // cell splits into solve groups of vertices whose targets also agree.
@@ -172,38 +192,41 @@ void Scatter(const SkinWeights& w, int v, const Problem& p, double scale, std::v
   }
 }
 
-struct SolveInputs {
-  const std::vector<double>* smooth_target = nullptr;  // per vertex: cmax values (w~ over candidates), or null
-  double lambda = 0;
-};
-
-// Solves the K-sparse simplex problem of one vertex; writes its weights
-// (sorted) into column v of *out and returns the data cost.
-double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
-                   const double* smooth, double lambda, SkinWeights* out) {
-  const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
-  int n = 0;
-  while (n < p.cmax && cand[n] >= 0) ++n;
-  const Eigen::Vector4d uh(u.x(), u.y(), u.z(), 1.0);
-  Eigen::MatrixXd h(n, n);
-  Eigen::VectorXd g(n);
+// The normalized data term of one vertex over its n candidates: H, g (from
+// the candidates' r, 4 x n columns) and the constant ||b||^2 / norm.
+void BuildSystem(const Problem& p, const int* cand, int n, const Outer& z, const Eigen::Vector4d& uh,
+                 const double* r, MatC* h, VecC* g) {
+  h->resize(n, n);
+  g->resize(n);
   for (int a = 0; a < n; ++a) {
-    g[a] = uh.dot(d.r.block<4, 1>(4 * a, v)) / p.norm;
-    for (int b = a; b < n; ++b) h(a, b) = h(b, a) = QuadForm(p.q, cand[a], cand[b], uh) / p.norm;
+    (*g)[a] = uh.dot(Eigen::Map<const Eigen::Vector4d>(r + 4 * a)) / p.norm;
+    for (int b = a; b < n; ++b) (*h)(a, b) = (*h)(b, a) = QuadForm(p, cand[a], cand[b], z) / p.norm;
   }
-  const Eigen::MatrixXd h_data = h;
-  const Eigen::VectorXd g_data = g;
-  // A vanishing pull toward the tie-break target makes the minimizer unique
-  // where the examples cannot tell joints apart, at no measurable cost.
+}
+
+// Solves min w^T H' w - 2 g'^T w on the simplex, where H' and g' add the
+// smoothing pull (lambda toward smooth) and a vanishing pull toward the
+// tie-break target that makes the minimizer unique where the examples cannot
+// tell joints apart (at no measurable cost). Writes the unsparsified solution.
+void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const double* smooth, double lambda,
+                       MatC* hr, VecC* gr, Eigen::Ref<Eigen::VectorXd> w) {
+  const int n = static_cast<int>(g.size());
+  *hr = h;
+  *gr = g;
   const double eps = 1e-11 * std::max(h.trace() / n, 1e-300);
   for (int a = 0; a < n; ++a) {
-    h(a, a) += lambda + eps;
-    g[a] += eps * tie[a] + (smooth ? lambda * smooth[a] : 0.0);
+    (*hr)(a, a) += lambda + eps;
+    (*gr)[a] += eps * tie[a] + (smooth ? lambda * smooth[a] : 0.0);
   }
-  Eigen::Array<bool, Eigen::Dynamic, 1> allowed = Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(n, true);
-  Eigen::VectorXd w;
-  SolveSimplexQp(h, g, allowed, &w);
-  // Backward elimination down to K influences, re-solving exactly each time.
+  SolveSimplexQp(*hr, *gr, BoolC::Constant(n, true), w);
+}
+
+// From the unsparsified solution: backward elimination down to K influences
+// (re-solving exactly each time), then the weights of column v of *out,
+// sorted. Returns the data cost.
+double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h, const VecC& g, const MatC& hr,
+                        const VecC& gr, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w, SkinWeights* out) {
+  BoolC allowed = BoolC::Constant(n, true);
   for (;;) {
     int nnz = 0, smallest = -1;
     for (int a = 0; a < n; ++a) {
@@ -214,87 +237,97 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
     }
     if (nnz <= p.k) break;
     allowed[smallest] = false;
-    SolveSimplexQp(h, g, allowed, &w);
+    SolveSimplexQp(hr, gr, allowed, w);
   }
-  // Sorted output (descending weight, then lower joint index).
-  std::vector<std::pair<double, int>> inf;
+  std::pair<double, int> inf[kMaxCand];
+  int m = 0;
   for (int a = 0; a < n; ++a)
-    if (w[a] > 0) inf.emplace_back(w[a], p.eligible[cand[a]]);
-  std::sort(inf.begin(), inf.end(), [](const auto& x, const auto& y) {
+    if (w[a] > 0) inf[m++] = {w[a], p.eligible[cand[a]]};
+  std::sort(inf, inf + m, [](const auto& x, const auto& y) {
     return x.first != y.first ? x.first > y.first : x.second < y.second;
   });
   double sum = 0;
-  for (const auto& x : inf) sum += x.first;
+  for (int i = 0; i < m; ++i) sum += inf[i].first;
   for (int s = 0; s < p.k; ++s) {
-    if (s < static_cast<int>(inf.size())) {
-      out->joints(s, v) = inf[s].second;
-      out->weights(s, v) = inf[s].first / sum;
-    } else {
-      out->joints(s, v) = 0;
-      out->weights(s, v) = 0;
-    }
+    out->joints(s, v) = s < m ? inf[s].second : 0;
+    out->weights(s, v) = s < m ? inf[s].first / sum : 0;
   }
-  return std::max(0.0, w.dot(h_data * w) - 2 * g_data.dot(w) + d.bnorm[v] / p.norm);
+  return std::max(0.0, w.head(n).dot(h * w.head(n)) - 2 * g.dot(w.head(n)) + bnorm / p.norm);
 }
 
-// Makes the candidate set complete for the unsparsified problem: solves on the
-// candidates, then checks the optimality (KKT) multiplier of every other
-// eligible joint, w_j >= 0 with gradient (H w - g)_j - nu, using the r_j of
-// all joints (rall, 4 Je). A joint that would lower the cost joins the
-// candidates (taking the place of the lowest-ranked candidate without weight
-// when the set is full) and the problem is solved again.
-void CompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::MatrixXd>& rall, const Eigen::Vector4d& uh,
-                        int* cand, int* n_io) {
+// One vertex with its stored candidates (later passes).
+double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
+                   const double* smooth, double lambda, SkinWeights* out) {
+  const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
+  int n = 0;
+  while (n < p.cmax && cand[n] >= 0) ++n;
+  const Eigen::Vector4d uh(u.x(), u.y(), u.z(), 1.0);
+  MatC h, hr;
+  VecC g, gr;
+  BuildSystem(p, cand, n, MakeOuter(uh), uh, d.r.col(v).data(), &h, &g);
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w(n);
+  SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w);
+  return SparsifyAndStore(p, cand, n, h, g, hr, gr, d.bnorm[v], v, w, out);
+}
+
+// Pass A's solve of one vertex, whose candidate set it makes complete for
+// the unsparsified problem: solves on the candidates, then checks the
+// optimality (KKT) multiplier of every other eligible joint, (H w - g)_j - nu,
+// from the r_j of all joints (rall, 4 Je). A joint that would lower the cost
+// joins the candidates (taking the place of the lowest-ranked candidate
+// without weight when the set is full) and the problem is solved again.
+// Finally sparsifies to K and stores the weights; returns the data cost.
+double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall, const Eigen::Vector4d& uh,
+                                  double bnorm, const double* tie_joint, int* cand, int* n_io, double* r, int v,
+                                  SkinWeights* out) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
-  for (int round = 0; round < 8; ++round) {
-    Eigen::MatrixXd h(n, n);
-    Eigen::VectorXd g(n);
+  const Outer z = MakeOuter(uh);
+  MatC h, hr;
+  VecC g, gr;
+  double tie[kMaxCand];
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w;
+  for (int round = 0;; ++round) {
+    for (int a = 0; a < n; ++a) tie[a] = tie_joint[cand[a]];
+    BuildSystem(p, cand, n, z, uh, r, &h, &g);
+    w.resize(n);
+    SolveUnsparsified(h, g, tie, nullptr, 0.0, &hr, &gr, w);
+    if (round >= 8 || n == je) break;
+    double nu = 0, wmax = -1;
     for (int a = 0; a < n; ++a) {
-      g[a] = uh.dot(rall.block<4, 1>(4 * cand[a], 0)) / p.norm;
-      for (int b = a; b < n; ++b) h(a, b) = h(b, a) = QuadForm(p.q, cand[a], cand[b], uh) / p.norm;
+      if (w[a] > wmax) {
+        wmax = w[a];
+        nu = h.row(a).dot(w) - g[a];
+      }
     }
     const double scale = std::max(h.trace() / n, 1e-300);
-    Eigen::MatrixXd hr = h;
-    Eigen::VectorXd gr = g;
-    hr.diagonal().array() += 1e-11 * scale;
-    gr[0] += 1e-11 * scale;  // toward the best single joint
-    Eigen::VectorXd w;
-    SolveSimplexQp(hr, gr, Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(n, true), &w);
-    const Eigen::VectorXd grad = h * w - g;
-    int free_one = 0;
-    for (int a = 0; a < n; ++a)
-      if (w[a] > w[free_one]) free_one = a;
-    const double nu = grad[free_one];
     int best = -1;
     double most_negative = -1e-10 * scale;
     for (int j = 0; j < je; ++j) {
       if (std::find(cand, cand + n, j) != cand + n) continue;
       double hj = 0;
       for (int a = 0; a < n; ++a)
-        if (w[a] > 0) hj += w[a] * QuadForm(p.q, j, cand[a], uh);
-      const double mult = (hj - uh.dot(rall.block<4, 1>(4 * j, 0))) / p.norm - nu;
+        if (w[a] > 0) hj += w[a] * QuadForm(p, j, cand[a], z);
+      const double mult = (hj - uh.dot(rall.segment<4>(4 * j))) / p.norm - nu;
       if (mult < most_negative) {
         most_negative = mult;
         best = j;
       }
     }
     if (best < 0) break;
+    int slot = -1;
     if (n < p.cmax) {
-      cand[n++] = best;
-      continue;
+      slot = n++;
+    } else {
+      for (int a = n - 1; a >= 0 && slot < 0; --a)
+        if (w[a] == 0) slot = a;
+      if (slot < 0) break;
     }
-    int replace = -1;
-    for (int a = n - 1; a >= 0; --a) {
-      if (w[a] == 0) {
-        replace = a;
-        break;
-      }
-    }
-    if (replace < 0) break;
-    cand[replace] = best;
+    cand[slot] = best;
+    Eigen::Map<Eigen::Vector4d>(r + 4 * slot) = rall.segment<4>(4 * best);
   }
   *n_io = n;
+  return SparsifyAndStore(p, cand, n, h, g, hr, gr, bnorm, v, w, out);
 }
 
 }  // namespace
@@ -419,6 +452,16 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   if (!m.allFinite()) return Status::BadInput("an example pose gives non-finite joint transforms");
   p.mt = (p.row_weight.asDiagonal() * m).transpose();
   p.q = p.mt * m;
+  p.qsym.resize(static_cast<size_t>(je) * je * 10);
+  for (int a = 0; a < je; ++a) {
+    for (int b = 0; b < je; ++b) {
+      const auto qab = p.q.block<4, 4>(4 * a, 4 * b);
+      double* c = &p.qsym[(static_cast<size_t>(a) * je + b) * 10];
+      int k = 0;
+      for (int i = 0; i < 4; ++i)
+        for (int j2 = i; j2 < 4; ++j2) c[k++] = i == j2 ? qab(i, i) : qab(i, j2) + qab(j2, i);
+    }
+  }
   p.joint_position.resize(je);
   for (int a = 0; a < je; ++a) p.joint_position[a] = sk.inverse_bind[p.eligible[a]].inverse().translation();
 
@@ -480,15 +523,31 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   auto t_cand = Clock::now();
   VertexData d;
   d.cand.assign(static_cast<size_t>(v_count) * p.cmax, -1);
-  d.r.setZero(4 * p.cmax, v_count);
+  // The candidates' r and tie-break targets are kept only for passes after
+  // the first (smoothing, rest refinement); otherwise they live in scratch.
+  const bool later_passes = (options.smoothness > 0 && options.smoothing_passes > 0) ||
+                            options.rest_refinement_iterations > 0;
+  if (later_passes) d.r.setZero(4 * p.cmax, v_count);
   d.bnorm.setZero(v_count);
   d.undetermined.assign(v_count, 0);
   const int n_blocks = (v_count + kBlock - 1) / kBlock;
+  // Pass A also solves: the candidates are completed by the optimality check
+  // and the unsmoothed problem is solved while r_j of every joint is at hand.
+  // Tie-break targets (per candidate, kept for the later passes): the input
+  // weights where they exist, else the nearest joint.
+  std::vector<double> tie(later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
+  SkinWeights w;
+  w.joints.setZero(p.k, v_count);
+  w.weights.setZero(p.k, v_count);
+  std::vector<double> cost(v_count, 0.0), start_cost(v_count, 0.0);
+  Eigen::Matrix3Xd rest = rest0;
   const bool ok = ParallelFor(
       n_blocks, 1, options.threads,
       [&](int b0, int b1) {
         Eigen::MatrixXd rblock;
         std::vector<std::pair<double, int>> ranked(je);
+        std::vector<double> tie_joint(je);
+        std::vector<double> scratch_r(later_passes ? 0 : 4 * p.cmax);
         for (int blk = b0; blk < b1; ++blk) {
           const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
           const auto tb = ex.targets.block(0, v0, 3 * p.e_count, nb);
@@ -498,66 +557,63 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
             if (weld.rep[v] != v) continue;
             d.bnorm[v] = (p.row_weight.array() * tb.col(i).array().square()).sum();
             const Eigen::Vector4d uh(rest0(0, v), rest0(1, v), rest0(2, v), 1.0);
+            const Outer z = MakeOuter(uh);
             for (int a = 0; a < je; ++a) {
-              const double res = QuadForm(p.q, a, a, uh) - 2 * uh.dot(rblock.block<4, 1>(4 * a, i)) + d.bnorm[v];
+              const double res = QuadForm(p, a, a, z) - 2 * uh.dot(rblock.block<4, 1>(4 * a, i)) + d.bnorm[v];
               ranked[a] = {res, a};
             }
             std::partial_sort(ranked.begin(), ranked.begin() + c, ranked.end());
+            start_cost[v] = std::max(0.0, ranked[0].first / p.norm);
             int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
             int n = 0;
             for (int a = 0; a < c; ++a) cand[n++] = ranked[a].second;
             // Every candidate alike: nothing in the examples decides the vertex.
             const double spread = ranked[std::min(c, je) - 1].first - ranked[0].first;
             d.undetermined[v] = spread <= 1e-12 * (d.bnorm[v] + 1e-300);
+            std::fill(tie_joint.begin(), tie_joint.end(), 0.0);
+            double tie_sum = 0;
             if (rig.has_weights()) {
-              for (int s2i = 0; s2i < rig.weights.max_influences() && n < p.cmax; ++s2i) {
+              for (int s2i = 0; s2i < rig.weights.max_influences(); ++s2i) {
                 if (rig.weights.weights(s2i, v) <= 0) continue;
                 const int slot = p.slot_of_joint[rig.weights.joints(s2i, v)];
-                if (slot >= 0 && std::find(cand, cand + n, slot) == cand + n) cand[n++] = slot;
+                if (slot < 0) continue;
+                tie_joint[slot] += rig.weights.weights(s2i, v);
+                tie_sum += rig.weights.weights(s2i, v);
+                if (n < p.cmax && std::find(cand, cand + n, slot) == cand + n) cand[n++] = slot;
               }
             }
-            if (n < je) CompleteCandidates(p, rblock.col(i), uh, cand, &n);
-            for (int a = 0; a < n; ++a) d.r.block<4, 1>(4 * a, v) = rblock.block<4, 1>(4 * cand[a], i);
+            if (tie_sum <= 0) {
+              int nearest = 0;
+              for (int a = 1; a < je; ++a) {
+                if ((p.joint_position[a] - rest0.col(v)).squaredNorm() <
+                    (p.joint_position[nearest] - rest0.col(v)).squaredNorm()) {
+                  nearest = a;
+                }
+              }
+              tie_joint[nearest] = 1;
+              if (std::find(cand, cand + n, nearest) == cand + n) {
+                if (n < p.cmax) cand[n++] = nearest; else cand[n - 1] = nearest;
+              }
+            }
+            double* r = later_passes ? d.r.col(v).data() : scratch_r.data();
+            for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
+            cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), cand, &n, r, v, &w);
+            if (later_passes) {
+              for (int a = 0; a < n; ++a) tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
+            }
           }
         }
       },
-      [&](double f) { return report("candidates", f); });
+      [&](double f) { return report("weights", f); });
   if (!ok) return Status::Cancelled("fit cancelled");
   for (int v : reps) summary.undetermined_vertices += d.undetermined[v];
-  summary.timings.emplace_back("candidates", Seconds(t_cand));
-
-  // Tie-break targets over each vertex's candidates: the input weights where
-  // they exist, else the nearest candidate joint.
-  std::vector<double> tie(static_cast<size_t>(v_count) * p.cmax, 0.0);
-  Eigen::Matrix3Xd rest = rest0;
-  for (int v : reps) {
-    const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
-    double* t = &tie[static_cast<size_t>(v) * p.cmax];
-    double sum = 0;
-    if (rig.has_weights()) {
-      for (int a = 0; a < p.cmax && cand[a] >= 0; ++a) {
-        for (int s2i = 0; s2i < rig.weights.max_influences(); ++s2i) {
-          if (rig.weights.joints(s2i, v) == p.eligible[cand[a]]) t[a] += rig.weights.weights(s2i, v);
-        }
-        sum += t[a];
-      }
-    }
-    if (sum <= 0) {
-      int best = 0;
-      for (int a = 1; a < p.cmax && cand[a] >= 0; ++a) {
-        if ((p.joint_position[cand[a]] - rest.col(v)).squaredNorm() <
-            (p.joint_position[cand[best]] - rest.col(v)).squaredNorm()) {
-          best = a;
-        }
-      }
-      t[best] = 1;
-    }
+  {
+    double total = 0;
+    for (int v : reps) total += start_cost[v];
+    summary.initial_cost = total / reps.size();
   }
+  summary.timings.emplace_back("weights", Seconds(t_cand));
 
-  SkinWeights w;
-  w.joints.setZero(p.k, v_count);
-  w.weights.setZero(p.k, v_count);
-  std::vector<double> cost(v_count, 0.0);
   std::vector<double> smooth;  // w~ over candidates, per vertex
   auto solve_pass = [&](const std::string& stage, double lambda) {
     const bool use_smooth = lambda > 0 && !smooth.empty();
@@ -573,20 +629,6 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
         },
         [&](double f) { return report(stage, f); });
   };
-  auto t_solve = Clock::now();
-  // The solver's starting point for the summary: each vertex on its best joint.
-  {
-    double total = 0;
-    for (int v : reps) {
-      const Eigen::Vector4d uh(rest(0, v), rest(1, v), rest(2, v), 1.0);
-      const int a = d.cand[static_cast<size_t>(v) * p.cmax];
-      total += std::max(0.0, (QuadForm(p.q, a, a, uh) - 2 * uh.dot(d.r.block<4, 1>(0, v)) + d.bnorm[v]) / p.norm);
-    }
-    summary.initial_cost = total / reps.size();
-  }
-  if (!solve_pass("weights", 0.0)) return Status::Cancelled("fit cancelled");
-  summary.timings.emplace_back("weights", Seconds(t_solve));
-
   // Smoothing passes: w~ = rigidity-weighted mean of the neighbours' weights.
   if (options.smoothness > 0 && options.smoothing_passes > 0) {
     auto t_smooth = Clock::now();

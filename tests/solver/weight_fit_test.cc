@@ -15,15 +15,15 @@ TEST(SimplexQpTest, MatchesAKnownSolution) {
   Eigen::MatrixXd h = Eigen::MatrixXd::Identity(4, 4);
   Eigen::VectorXd c(4);
   c << 0.9, 0.6, -0.5, 0.1;
-  Eigen::VectorXd w;
+  Eigen::VectorXd w(4);
   Eigen::Array<bool, Eigen::Dynamic, 1> allowed = Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(4, true);
-  ASSERT_GT(SolveSimplexQp(h, c, allowed, &w), 0);
+  ASSERT_GT(SolveSimplexQp(h, c, allowed, w), 0);
   // Projection: subtract tau = (0.9 + 0.6 - 1) / 2 = 0.25 from the top two.
   Eigen::VectorXd expected(4);
   expected << 0.65, 0.35, 0, 0;
   EXPECT_LT((w - expected).cwiseAbs().maxCoeff(), 1e-15);
   allowed[0] = false;
-  ASSERT_GT(SolveSimplexQp(h, c, allowed, &w), 0);
+  ASSERT_GT(SolveSimplexQp(h, c, allowed, w), 0);
   EXPECT_EQ(w[0], 0);
   EXPECT_NEAR(w.sum(), 1, 1e-15);
   EXPECT_NEAR(w[1], 0.75, 1e-15);  // (0.6 + 0.1 - 1)/2 = -0.15 -> 0.75, 0.25
