@@ -415,8 +415,12 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   s = FitWeights(le.rig, le.examples, options, &weights, &rest, &summary);
   progress.Finish();
   if (!s.ok()) return Fail(s, err);
-  for (const std::string& w : summary.warnings) {
-    if (!args.common.quiet) err << "warning: " << w << "\n";
+  if (args.common.verbose && !args.common.quiet) {
+    err << summary.BriefReport();
+  } else {
+    for (const std::string& w : summary.warnings) {
+      if (!args.common.quiet) err << "warning: " << w << "\n";
+    }
   }
   // Write to memory, read back, and evaluate what was written.
   auto t_write = Clock::now();

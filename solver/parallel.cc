@@ -16,6 +16,7 @@ int ResolveThreads(int threads) {
 bool ParallelFor(int count, int chunk, int threads, const std::function<void(int, int)>& fn,
                  const std::function<bool(double)>& progress) {
   if (count <= 0) return true;
+  if (progress && !progress(0.0)) return false;
   chunk = std::max(1, chunk);
   const int chunks = (count + chunk - 1) / chunk;
   const int workers = std::min(ResolveThreads(threads), chunks);

@@ -9,10 +9,10 @@ namespace skinfit {
 
 // Calls fn(begin, end) on consecutive chunks of [0, count) of `chunk` items,
 // on `threads` threads (the calling thread is one of them; 0 = hardware
-// concurrency). After each chunk the calling thread finishes, `progress` (if
-// given) is called on the calling thread with the fraction done; returning
-// false stops the loop early (remaining chunks are skipped). Returns false if
-// stopped.
+// concurrency). `progress` (if given) is called on the calling thread with 0
+// before any work and with the fraction done after each chunk the calling
+// thread finishes; returning false stops the loop (remaining chunks are
+// skipped). Returns false if stopped.
 bool ParallelFor(int count, int chunk, int threads, const std::function<void(int, int)>& fn,
                  const std::function<bool(double)>& progress = nullptr);
 

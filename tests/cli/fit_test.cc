@@ -172,6 +172,17 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
     std::string out;
     EXPECT_EQ(testing::ValidateGltf({Path("fit.glb")}, &out), 0) << out;
   }
+  // The fitted glTF has the BVH's joint names and known weights: synth can
+  // pose it from the BVH's frames, and a second fit recovers those weights.
+  ASSERT_EQ(Run("synth -q --rig " + Path("fit.glb") + " --bvh " + Fixture("bvh/bvhpython_test_mocapbank.bvh") +
+                " --frames 100:160 --out " + Path("again")),
+            0)
+      << out_;
+  ASSERT_EQ(Run("fit -v " + Path("again/manifest.json") + " --out " + Path("again.glb") + " --report " + Path("again.json")),
+            0)
+      << out_;
+  EXPECT_NE(out_.find("fit succeeded"), std::string::npos) << out_;  // --verbose prints the solver's report
+  EXPECT_LT(Report("again.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
 }
 
 TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {

@@ -86,6 +86,15 @@ TEST(LbsTest, NormalsUseTheInverseTransposeUnderNonUniformScale) {
   EXPECT_LT((out.col(0) - Eigen::Vector3d(1, 2, 0).normalized()).norm(), 1e-12);
 }
 
+const char* KernelName(LbsKernel k) {
+  switch (k) {
+    case LbsKernel::kAuto: return "Auto";
+    case LbsKernel::kPortable: return "Portable";
+    case LbsKernel::kAvx2: return "Avx2";
+  }
+  return "?";
+}
+
 class LbsJobTest : public ::testing::TestWithParam<std::tuple<int, LbsKernel>> {};
 
 TEST_P(LbsJobTest, FastPathMatchesTheReference) {
@@ -161,7 +170,10 @@ TEST_P(LbsJobTest, FastPathMatchesTheReference) {
 
 INSTANTIATE_TEST_SUITE_P(AllInfluenceCountsAndKernels, LbsJobTest,
                          ::testing::Combine(::testing::Range(1, 9),
-                                            ::testing::Values(LbsKernel::kAuto, LbsKernel::kPortable, LbsKernel::kAvx2)));
+                                            ::testing::Values(LbsKernel::kAuto, LbsKernel::kPortable, LbsKernel::kAvx2)),
+                         [](const auto& info) {
+                           return "K" + std::to_string(std::get<0>(info.param)) + "_" + KernelName(std::get<1>(info.param));
+                         });
 
 TEST(LbsJobValidateTest, RejectsInconsistentJobs) {
   LbsJob job;

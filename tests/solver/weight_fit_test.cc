@@ -97,12 +97,16 @@ TEST(WeightFitTest, CancelsFromTheProgressCallback) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(6, 500, 10, 0, 2, 0.8, 5);
   FitOptions options;
   int calls = 0;
-  options.progress = [&](const std::string&, double) { return ++calls < 2; };
+  options.progress = [&](const std::string&, double) {
+    ++calls;
+    return false;
+  };
   SkinWeights w;
   w.weights.setConstant(1, 1, 42.0);
   Status st = FitWeights(s.rig, s.examples, options, &w, nullptr, nullptr);
   EXPECT_EQ(st.code(), StatusCode::kCancelled);
   EXPECT_EQ(w.weights(0, 0), 42.0);  // untouched
+  EXPECT_EQ(calls, 1);
 }
 
 bool AllFinite(const SkinWeights& w) { return w.weights.allFinite(); }
