@@ -18,6 +18,7 @@ option(SKINFIT_NATIVE "Optimize for the building machine's processor (-march=nat
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Ceres 2 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(SKINFIT_NATIVE)
@@ -29,6 +30,7 @@ add_library(skinfit_model STATIC
   model/animation.cc
   model/dqs.cc
   model/example_set.cc
+  model/helper_bone.cc
   model/lbs.cc
   model/mesh.cc
   model/pose.cc
@@ -69,13 +71,14 @@ add_library(skinfit::io ALIAS skinfit_io)
 # solver: the fitting.
 add_library(skinfit_solver STATIC
   solver/evaluation.cc
+  solver/helper_fit.cc
   solver/parallel.cc
   solver/simplex_qp.cc
   solver/synthesis.cc
   solver/weight_fit.cc)
 target_link_libraries(skinfit_solver PUBLIC skinfit_model)
 find_package(Threads REQUIRED)
-target_link_libraries(skinfit_solver PRIVATE Threads::Threads)
+target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # cli: flags -> options -> library call -> exit code.

@@ -2,11 +2,26 @@
 
 namespace skinfit {
 
+Pose Rig::CompletePose(const Pose& pose) const {
+  Pose out = pose;
+  for (int j = static_cast<int>(out.local.size()); j < skeleton.size(); ++j) out.local.push_back(skeleton.rest[j]);
+  out.local.resize(skeleton.size());
+  ApplyHelpers(helpers, skeleton, &out);
+  return out;
+}
+
 Status Rig::Validate() const {
   Status s = skeleton.Validate();
   if (!s.ok()) return s;
   s = mesh.Validate();
   if (!s.ok()) return s;
+  for (const HelperBone& h : helpers) {
+    s = h.Validate(skeleton);
+    if (!s.ok()) return s;
+    if (h.helper_joint <= h.joint || h.helper_joint >= skeleton.size()) {
+      return Status::BadInput("helper '" + h.name + "' has no joint of its own after its joint");
+    }
+  }
   if (!has_weights()) return Status::Ok();
   if (weights.vertex_count() != mesh.vertex_count()) {
     return Status::BadInput("skin weights for " +

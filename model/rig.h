@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "model/helper_bone.h"
 #include "model/mesh.h"
 #include "model/skeleton.h"
 #include "model/skin_weights.h"
@@ -15,8 +16,16 @@ struct Rig {
   Skeleton skeleton;
   Mesh mesh;            // bind space rest mesh
   SkinWeights weights;  // K x V, or empty when the rig has no weights yet
+  // Helper bones; their joints are in the skeleton (after the joints they
+  // depend on) and their local transforms are functions of the pose.
+  std::vector<HelperBone> helpers;
 
   bool has_weights() const { return !weights.empty(); }
+
+  // The pose of the whole skeleton for `pose`, which may cover only the
+  // joints before the helpers (missing joints take their rest transform):
+  // the helpers' local transforms are computed from it.
+  Pose CompletePose(const Pose& pose) const;
 
   // Validates the parts and their agreement: weight count equals vertex count,
   // weights refer only to deforming joints.

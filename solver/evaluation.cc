@@ -10,7 +10,7 @@
 namespace skinfit {
 
 Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, Deformer deformer) {
-  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, pose);
+  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, rig.CompletePose(pose));
   Eigen::Matrix3Xd out;
   if (deformer == Deformer::kDqs) {
     SkinDqs(s, rig.weights, rig.mesh.positions, &out);
@@ -31,7 +31,7 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   }
   for (int e : which) {
     if (e < 0 || e >= ex.size()) return Status::BadInput("example index out of range");
-    if (static_cast<int>(ex.examples[e].pose.local.size()) != rig.skeleton.size()) {
+    if (static_cast<int>(ex.examples[e].pose.local.size()) > rig.skeleton.size()) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a pose for another skeleton");
     }
   }

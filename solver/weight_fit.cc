@@ -391,7 +391,7 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
     if (!(ex.examples[e].weight > 0) || !std::isfinite(ex.examples[e].weight)) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a weight that is not positive");
     }
-    if (static_cast<int>(ex.examples[e].pose.local.size()) != sk.size()) {
+    if (static_cast<int>(ex.examples[e].pose.local.size()) > sk.size()) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a pose for another skeleton");
     }
   }
@@ -446,7 +446,7 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   // Skinning matrices of the training examples -> M (3E x 4Je), Q and Mt.
   Eigen::MatrixXd m(3 * p.e_count, 4 * je);
   for (int e = 0; e < p.e_count; ++e) {
-    const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, ex.examples[e].pose);
+    const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(ex.examples[e].pose));
     for (int a = 0; a < je; ++a) m.block<3, 4>(3 * e, 4 * a) = sm[p.eligible[a]].matrix().topRows<3>();
   }
   if (!m.allFinite()) return Status::BadInput("an example pose gives non-finite joint transforms");
@@ -472,6 +472,7 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
       const int j = p.eligible[a];
       double max_deg = 0;
       for (int e = 0; e < p.e_count; ++e) {
+        if (j >= static_cast<int>(ex.examples[e].pose.local.size())) continue;  // a helper
         const Eigen::Quaterniond d = sk.rest[j].rotation.conjugate() * ex.examples[e].pose.local[j].rotation;
         max_deg = std::max(max_deg, 2 * std::acos(std::min(1.0, std::abs(d.w()))) * 180 / M_PI);
       }

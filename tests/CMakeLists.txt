@@ -25,6 +25,7 @@ endfunction()
 skinfit_test(model_test
   model/animation_test.cc
   model/dqs_test.cc
+  model/helper_bone_test.cc
   model/lbs_test.cc
   model/pose_test.cc
   model/skin_weights_test.cc
@@ -39,6 +40,7 @@ skinfit_test(io_test
   io/reference_test.cc)
 
 skinfit_test(solver_test
+  solver/helper_fit_test.cc
   solver/weight_fit_test.cc)
 
 skinfit_test(cli_test cli/cli_test.cc cli/fit_test.cc)

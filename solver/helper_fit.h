@@ -1,0 +1,73 @@
+// Fitting helper bones to examples: each helper's parameters with Ceres (the
+// weights fixed), alternating with the weight fit (helpers are candidate
+// joints there), and greedy placement of helpers where the residual is largest.
+#ifndef SKINFIT_SOLVER_HELPER_FIT_H_
+#define SKINFIT_SOLVER_HELPER_FIT_H_
+
+#include <string>
+#include <vector>
+
+#include "model/example_set.h"
+#include "model/helper_bone.h"
+#include "model/rig.h"
+#include "model/status.h"
+#include "solver/weight_fit.h"
+
+namespace skinfit {
+
+struct HelperFitOptions {
+  // The weight fit used in every alternation.
+  FitOptions weights;
+  // Alternations of weights and helper parameters, >= 1.
+  int max_rounds = 6;
+  // An alternation counts as progress when the validation erms drops by more
+  // than this fraction, > 0 ...
+  double tolerance = 1e-3;
+  // ... and the fit stops after this many rounds without progress, >= 1.
+  int patience = 1;
+  // Ceres iterations per helper and round, >= 1.
+  int ceres_iterations = 30;
+  // Ridge weight on pose-driven helpers' coefficients, >= 0.
+  double ridge = 1e-3;
+  // Placement (FitHelpersAuto): at most this many helpers, >= 0 ...
+  int max_helpers = 4;
+  // ... each kept only if the validation erms drops by this fraction, > 0.
+  double keep_threshold = 0.02;
+  // Joints tried per placement step (the ones with the largest residual), >= 1.
+  int joints_per_step = 3;
+  // Which helper types placement tries.
+  std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge};
+
+  bool IsValid(std::string* error) const;
+};
+
+struct HelperFitSummary {
+  int rounds = 0;
+  // Validation erms (every 4th training example) before helpers and at the end.
+  double validation_erms_before = 0;
+  double validation_erms_after = 0;
+  std::vector<std::string> log;  // one line per placement trial / round
+  std::vector<std::pair<std::string, double>> timings;
+};
+
+// Fits the parameters of helper `index` of rig->helpers with the weights
+// fixed (Ceres, Levenberg-Marquardt, automatic derivatives), on the training
+// examples. Updates the helper (and, for kBulge, its rest and bind matrix).
+Status FitHelperParameters(Rig* rig, int index, const ExampleSet& examples, const HelperFitOptions& options);
+
+// Alternates the weight fit and the helpers' parameters, on the training
+// examples less every 4th one (the validation split, never the held-out
+// set), until the validation erms stops improving; then fits the weights on
+// all training examples. rig->helpers (with their joints in the skeleton) are
+// the helpers to fit; rig->weights are the input weights (may be empty).
+Status FitWeightsAndHelpers(Rig* rig, ExampleSet* examples, const HelperFitOptions& options, HelperFitSummary* summary);
+
+// Greedy placement: proposes helpers of options.types at the joints whose
+// vertices carry the largest residual after the current fit, keeps each only
+// if the validation erms drops by options.keep_threshold, up to
+// options.max_helpers. The rig gets the kept helpers and the final weights.
+Status FitHelpersAuto(Rig* rig, ExampleSet* examples, const HelperFitOptions& options, HelperFitSummary* summary);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_SOLVER_HELPER_FIT_H_

@@ -1,0 +1,138 @@
+#include "solver/helper_fit.h"
+
+#include <gtest/gtest.h>
+
+#include "solver/evaluation.h"
+#include "tests/solver/synthetic_rig.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+// A synthetic rig plus one helper of `type` with the given (true)
+// parameters; a third of every vertex's weight on joint `joint` moves to the
+// helper. Targets are remade with the helper.
+testing::SyntheticSet WithHelper(HelperBone truth, unsigned seed) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 600, 30, 10, 3, 1.0, seed);
+  Rig& rig = s.rig;
+  EXPECT_TRUE(AddHelperJoint(&truth, &rig.skeleton).ok());
+  rig.helpers.push_back(truth);
+  Eigen::MatrixXd dense = rig.weights.ToDense(rig.skeleton.size() - 1);
+  dense.conservativeResize(Eigen::NoChange, rig.skeleton.size());
+  dense.col(truth.helper_joint).setZero();
+  for (int v = 0; v < dense.rows(); ++v) {
+    const double w = dense(v, truth.joint) / 3;
+    dense(v, truth.joint) -= w;
+    dense(v, truth.helper_joint) += w;
+  }
+  rig.weights = SkinWeights::FromDense(dense, 4);
+  for (int e = 0; e < s.examples.size(); ++e) s.examples.Target(e) = Deform(rig, s.examples.examples[e].pose, Deformer::kLbs);
+  return s;
+}
+
+int JointWithChild(const Skeleton& sk) {
+  for (int j = 1; j < sk.size(); ++j)
+    for (int c = j + 1; c < sk.size(); ++c)
+      if (sk.parents[c] == j) return j;
+  return 0;
+}
+
+TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
+  for (HelperType type : {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge, HelperType::kPoseDriven}) {
+    testing::SyntheticSet probe = testing::MakeSyntheticSet(6, 600, 30, 10, 3, 1.0, 5);
+    HelperBone h;
+    h.type = type;
+    h.name = "helper";
+    h.joint = JointWithChild(probe.rig.skeleton);
+    h.axis = BoneAxis(probe.rig.skeleton, h.joint);
+    h.alpha = 0.7;
+    if (type == HelperType::kBulge) {
+      for (int c = h.joint + 1; c < probe.rig.skeleton.size(); ++c)
+        if (probe.rig.skeleton.parents[c] == h.joint) h.driver = c;
+      h.beta = 0.5;
+      h.axis = Eigen::Vector3d(0.2, 1, 0.3).normalized();
+      h.offset = Eigen::Vector3d(0.3, -0.1, 0.2);
+    }
+    if (type == HelperType::kPoseDriven) {
+      h.drivers = {h.joint};
+      h.coefficients = Eigen::MatrixXd::Zero(6, 4);
+      h.coefficients(0, 0) = 0.3;
+      h.coefficients(4, 2) = -0.8;
+      h.bias(5) = 0.05;
+    }
+    testing::SyntheticSet s = WithHelper(h, 5);
+    const HelperBone truth = s.rig.helpers[0];
+    // Start away from the truth; weights fixed at the truth.
+    HelperBone& start = s.rig.helpers[0];
+    start.alpha = 0.3;
+    start.beta = 0.2;
+    start.axis = type == HelperType::kBulge ? Eigen::Vector3d(0, 1, 0) : start.axis;
+    start.offset = Eigen::Vector3d::Zero();
+    if (type == HelperType::kPoseDriven) {
+      start.coefficients.setZero();
+      start.bias.setZero();
+    }
+    UpdateHelperRest(start, &s.rig.skeleton);
+    HelperFitOptions options;
+    options.ridge = 0;
+    options.ceres_iterations = 100;
+    ASSERT_TRUE(FitHelperParameters(&s.rig, 0, s.examples, options).ok()) << HelperTypeName(type);
+    const HelperBone& got = s.rig.helpers[0];
+    switch (type) {
+      case HelperType::kInterpolated:
+      case HelperType::kTwist: EXPECT_NEAR(got.alpha, truth.alpha, 1e-6) << HelperTypeName(type); break;
+      case HelperType::kBulge:
+        EXPECT_NEAR(got.beta, truth.beta, 1e-6);
+        EXPECT_LT(std::min((got.axis - truth.axis).norm(), (got.axis + truth.axis).norm()), 1e-6);
+        // Scaling along the axis about a plane through the offset: only the
+        // offset's component along the axis changes the deformation.
+        EXPECT_LT((got.axis * got.axis.dot(got.offset) - truth.axis * truth.axis.dot(truth.offset)).norm(), 1e-5);
+        break;
+      case HelperType::kPoseDriven:
+        EXPECT_LT((got.coefficients - truth.coefficients).cwiseAbs().maxCoeff(), 1e-5);
+        EXPECT_LT((got.bias - truth.bias).cwiseAbs().maxCoeff(), 1e-5);
+        break;
+    }
+    ErrorMetrics m;
+    ASSERT_TRUE(Evaluate(s.rig, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &m).ok());
+    EXPECT_LT(m.rmse, 1e-6 * m.diagonal) << HelperTypeName(type);
+  }
+}
+
+// Helpers placed automatically beat LBS alone by far on examples made with a
+// helper, on held-out poses.
+TEST(HelperFitTest, AutoPlacementHalvesTheHeldOutErrorOnHelperMadeExamples) {
+  testing::SyntheticSet probe = testing::MakeSyntheticSet(6, 600, 30, 10, 3, 1.0, 9);
+  HelperBone h;
+  h.type = HelperType::kTwist;
+  h.name = "truth_twist";
+  h.joint = JointWithChild(probe.rig.skeleton);
+  h.axis = BoneAxis(probe.rig.skeleton, h.joint);
+  h.alpha = 0.5;
+  testing::SyntheticSet s = WithHelper(h, 9);
+  // The base rig: no helper, no weights.
+  Rig base;
+  base.skeleton = probe.rig.skeleton;
+  base.mesh = s.rig.mesh;
+  ExampleSet ex = s.examples;
+  for (Example& e : ex.examples) e.pose.local.resize(base.skeleton.size());
+  Rig lbs = base;
+  ASSERT_TRUE(FitWeights(base, ex, FitOptions(), &lbs.weights, nullptr, nullptr).ok());
+  ErrorMetrics lbs_held, helper_held;
+  ASSERT_TRUE(Evaluate(lbs, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &lbs_held).ok());
+  Rig fitted = base;
+  HelperFitOptions options;
+  options.max_helpers = 2;
+  HelperFitSummary summary;
+  ASSERT_TRUE(FitHelpersAuto(&fitted, &ex, options, &summary).ok());
+  ASSERT_FALSE(fitted.helpers.empty());
+  ASSERT_TRUE(Evaluate(fitted, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &helper_held).ok());
+  EXPECT_LT(helper_held.erms, 0.5 * lbs_held.erms) << lbs_held.erms << " -> " << helper_held.erms;
+  RecordProperty("lbs_vs_helpers", testing::Sci(lbs_held.erms) + " -> " + testing::Sci(helper_held.erms));
+  std::string log;
+  for (const std::string& l : summary.log) log += l + "; ";
+  RecordProperty("log", log);
+}
+
+}  // namespace
+}  // namespace skinfit
