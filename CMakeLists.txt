@@ -59,6 +59,7 @@ add_library(skinfit_io STATIC
   io/gltf_internal.cc
   io/gltf_reader.cc
   io/gltf_writer.cc
+  io/helper_json.cc
   io/manifest.cc
   io/obj_io.cc
   io/text_util.cc

@@ -97,7 +97,8 @@ std::vector<double> KeyTimes(const Clip& clip) {
 }
 
 Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, bool dqs) {
-  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, pose);
+  // Helper bones follow their drivers (not their baked channels).
+  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, rig.CompletePose(pose));
   Eigen::Matrix3Xd out;
   if (dqs) {
     SkinDqs(s, rig.weights, rig.mesh.positions, &out);

@@ -50,7 +50,8 @@ struct SynthArgs {
   int random = 0;       // or this many random poses ...
   double max_angle = 45;  // ... turning each joint by up to this many degrees
   uint64_t seed = 1;
-  std::string deform = "lbs";  // lbs | dqs
+  std::string deform = "lbs";  // lbs | dqs | twist | bulge
+  std::string helper_joint;    // twist / bulge: the joint (default: the one carrying most weight)
   double noise = 0;     // Gaussian noise, as a fraction of the bounding-box diagonal
   int holdout_every = 5;  // every N-th example held out (0 = none)
   std::string out;      // a new (or empty) folder
@@ -71,6 +72,7 @@ struct FitArgs {
   std::string lock_vertices;  // comma-separated indices
   int threads = 0;
   std::string weights_format = "float";  // float | u16 | u8
+  std::string helpers = "none";  // none | auto | N (auto placement of at most N)
   CommonFlags common;
 };
 

@@ -17,6 +17,8 @@
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/gltf_writer.h"
+#include "io/helper_json.h"
+#include "solver/helper_fit.h"
 #include "io/manifest.h"
 #include "io/obj_io.h"
 #include "io/text_util.h"
@@ -78,6 +80,8 @@ Status FittedAsset(const LoadedExamples& le, const Rig& fitted, GltfAsset* asset
   if (le.asset) {
     *asset = *le.asset;
     GltfSkinnedMesh& sm = asset->skinned_meshes[le.skinned_mesh];
+    sm.rig.skeleton = fitted.skeleton;  // with any helper joints (new nodes)
+    sm.rig.helpers = fitted.helpers;
     sm.rig.weights = fitted.weights;
     sm.rig.mesh.positions = fitted.mesh.positions;
     return Status::Ok();
@@ -177,7 +181,9 @@ Status ChooseSmoothness(LoadedExamples& le, FitOptions* options, nlohmann::json*
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   const int modes = (!args.clip.empty() ? 1 : 0) + (!args.bvh.empty() ? 1 : 0) + (args.random > 0 ? 1 : 0);
   if (modes != 1) return Usage("give exactly one of --clip, --bvh or --random", err);
-  if (args.deform != "lbs" && args.deform != "dqs") return Usage("--deform must be lbs or dqs", err);
+  if (args.deform != "lbs" && args.deform != "dqs" && args.deform != "twist" && args.deform != "bulge") {
+    return Usage("--deform must be lbs, dqs, twist or bulge", err);
+  }
   if (!(args.noise >= 0)) return Usage("--noise must be >= 0 (a fraction of the bounding-box diagonal)", err);
   if (args.count < 1) return Usage("--count must be >= 1", err);
   if (args.holdout_every < 0) return Usage("--holdout-every must be >= 0", err);
@@ -202,6 +208,16 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   }
   const GltfSkinnedMesh& sm = asset.skinned_meshes[smi];
   const Rig& rig = sm.rig;
+  // The deformer with the known answer: the rig itself, or with a helper.
+  Rig truth_rig = rig;
+  if (args.deform == "twist" || args.deform == "bulge") {
+    int j = -1;
+    if (!args.helper_joint.empty() && (j = rig.skeleton.Find(args.helper_joint)) < 0) {
+      return Fail(Status::BadInput(args.rig + ": no joint '" + args.helper_joint + "'"), err);
+    }
+    s = AddKnownHelper(&truth_rig, args.deform == "twist" ? HelperType::kTwist : HelperType::kBulge, j);
+    if (!s.ok()) return Fail(s.WithPrefix(args.rig), err);
+  }
   // Output folder: built under a temporary name, renamed at the end.
   std::error_code ec;
   if (fs::exists(args.out, ec) && !(fs::is_directory(args.out, ec) && fs::is_empty(args.out, ec))) {
@@ -300,7 +316,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   const Deformer deformer = args.deform == "dqs" ? Deformer::kDqs : Deformer::kLbs;
   ProgressPrinter progress(err, args.common.quiet);
   for (size_t i = 0; i < m.examples.size(); ++i) {
-    const Eigen::Matrix3Xd target = SynthesizeTarget(rig, poses[i], deformer, sigma, &random);
+    const Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
     m.examples[i].target = "targets/" + m.examples[i].name + ".obj";
     s = WriteObj((stage / m.examples[i].target).string(), target, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 9);
     if (!s.ok()) {
@@ -313,15 +329,18 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   // The known answer.
   nlohmann::json truth;
   truth["skinfit_weights"] = 1;
-  truth["joints"] = rig.skeleton.names;
-  truth["max_influences"] = rig.weights.max_influences();
+  truth["joints"] = truth_rig.skeleton.names;
+  truth["max_influences"] = truth_rig.weights.max_influences();
+  nlohmann::json truth_helpers = nlohmann::json::array();
+  for (const HelperBone& h : truth_rig.helpers) truth_helpers.push_back(HelperToJson(h, truth_rig.skeleton));
+  truth["helpers"] = truth_helpers;
   nlohmann::json idx = nlohmann::json::array(), wts = nlohmann::json::array();
-  for (int v = 0; v < rig.weights.vertex_count(); ++v) {
+  for (int v = 0; v < truth_rig.weights.vertex_count(); ++v) {
     nlohmann::json iv = nlohmann::json::array(), wv = nlohmann::json::array();
-    for (int k = 0; k < rig.weights.max_influences(); ++k) {
-      if (rig.weights.weights(k, v) <= 0) continue;
-      iv.push_back(rig.weights.joints(k, v));
-      wv.push_back(rig.weights.weights(k, v));
+    for (int k = 0; k < truth_rig.weights.max_influences(); ++k) {
+      if (truth_rig.weights.weights(k, v) <= 0) continue;
+      iv.push_back(truth_rig.weights.joints(k, v));
+      wv.push_back(truth_rig.weights.weights(k, v));
     }
     idx.push_back(iv);
     wts.push_back(wv);
@@ -412,7 +431,36 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
     s = ChooseSmoothness(le, &options, &smoothing_curve, &progress);
     if (!s.ok()) return Fail(s, err);
   }
-  s = FitWeights(le.rig, le.examples, options, &weights, &rest, &summary);
+  // Helpers: the manifest's own, plus automatic placement when asked.
+  int max_auto = 0;
+  if (args.helpers == "auto") {
+    max_auto = 4;
+  } else if (args.helpers != "none" && (!ParseInt(args.helpers, &max_auto) || max_auto < 0)) {
+    return Usage("--helpers must be none, auto or a count, got '" + args.helpers + "'", err);
+  }
+  Rig fitted = le.rig;
+  for (size_t i = 0; i < le.manifest.helpers.size(); ++i) {
+    HelperBone h;
+    s = HelperFromJson(le.manifest.helpers[i], fitted.skeleton, args.manifest + ": helpers[" + std::to_string(i) + "]", &h);
+    if (s.ok()) s = AddHelperJoint(&h, &fitted.skeleton);
+    if (!s.ok()) return Fail(s, err);
+    fitted.helpers.push_back(h);
+  }
+  HelperFitSummary helper_summary;
+  const bool with_helpers = max_auto > 0 || !fitted.helpers.empty();
+  if (with_helpers) {
+    HelperFitOptions ho;
+    ho.weights = options;
+    ho.weights.progress = nullptr;
+    ho.max_helpers = max_auto;
+    progress("helpers", 0.0);
+    s = max_auto > 0 ? FitHelpersAuto(&fitted, &le.examples, ho, &helper_summary)
+                     : FitWeightsAndHelpers(&fitted, &le.examples, ho, &helper_summary);
+    progress("helpers", 1.0);
+    if (!s.ok()) return Fail(s, err);
+  }
+  // The final weights (with the helpers fixed, when there are any).
+  s = FitWeights(fitted, le.examples, options, &weights, &rest, &summary);
   progress.Finish();
   if (!s.ok()) return Fail(s, err);
   if (args.common.verbose && !args.common.quiet) {
@@ -424,7 +472,6 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   }
   // Write to memory, read back, and evaluate what was written.
   auto t_write = Clock::now();
-  Rig fitted = le.rig;
   fitted.weights = weights;
   fitted.mesh.positions = rest;
   GltfAsset asset;
@@ -443,7 +490,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   // positions), so that `skinfit eval` on the output reports the same numbers.
   // The file may leave out structural joints (BVH End Sites): map by name.
   const Rig& back = written.skinned_meshes[smi].rig;
-  Rig stored = le.rig;
+  Rig stored = fitted;
   stored.mesh.positions = back.mesh.positions;
   std::vector<int> to_rig(back.skeleton.size(), -1);
   for (int j = 0; j < back.skeleton.size(); ++j) {
@@ -510,6 +557,16 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   nlohmann::json timings = {{"load", load_seconds}, {"write", write_seconds}, {"evaluate", eval_seconds}};
   for (const auto& [stage, sec] : summary.timings) timings["fit_" + stage] = sec;
   report["timings_seconds"] = timings;
+  if (with_helpers) {
+    nlohmann::json hj = nlohmann::json::array();
+    for (const HelperBone& h : fitted.helpers) hj.push_back(HelperToJson(h, fitted.skeleton));
+    report["helpers"] = {{"mode", args.helpers},
+                         {"fitted", hj},
+                         {"validation_erms_before", helper_summary.validation_erms_before},
+                         {"validation_erms_after", helper_summary.validation_erms_after},
+                         {"alternations", helper_summary.rounds},
+                         {"log", helper_summary.log}};
+  }
   Warnings all = warnings;
   all.insert(all.end(), summary.warnings.begin(), summary.warnings.end());
   all.insert(all.end(), write_warnings.begin(), write_warnings.end());
@@ -524,7 +581,10 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
         << options.max_influences << "\n";
     PrintMetricsHeader(out);
     if (le.rig.has_weights()) PrintMetricsTable("input weights", base_train, base_held, out);
-    PrintMetricsTable("fitted", train, held, out);
+    PrintMetricsTable(fitted.helpers.empty() ? "fitted" : "fitted+helpers", train, held, out);
+    for (const HelperBone& h : fitted.helpers) {
+      out << "  helper " << h.name << " (" << HelperTypeName(h.type) << " at " << fitted.skeleton.names[h.joint] << ")\n";
+    }
     out << "  smoothness " << options.smoothness << (auto_smooth ? " (chosen on a validation split)" : "") << "\n";
     double fit_seconds = 0;
     for (const auto& t : summary.timings) fit_seconds += t.second;

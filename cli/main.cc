@@ -48,7 +48,9 @@ int main(int argc, char** argv) {
   synth_cmd->add_option("--random", synth.random, "Or this many random poses ...");
   synth_cmd->add_option("--max-angle", synth.max_angle, "... turning every joint by up to DEG degrees (default 45)");
   synth_cmd->add_option("--seed", synth.seed, "Seed of the random poses and noise (default 1)");
-  synth_cmd->add_option("--deform", synth.deform, "lbs or dqs (default lbs)");
+  synth_cmd->add_option("--deform", synth.deform,
+                        "lbs, dqs, or twist / bulge (LBS plus a known helper bone that LBS alone cannot reach)");
+  synth_cmd->add_option("--helper-joint", synth.helper_joint, "twist / bulge: the joint (default: the one with most weight)");
   synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
   synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
   synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")->required();
@@ -69,6 +71,9 @@ int main(int argc, char** argv) {
   fit_cmd->add_option("--lock-vertices", fit.lock_vertices, "Vertices that keep their input weights (comma-separated)");
   fit_cmd->add_option("--threads", fit.threads, "Worker threads (default all cores; results do not depend on it)");
   fit_cmd->add_option("--weights-format", fit.weights_format, "float, u16 or u8 (default float)");
+  fit_cmd->add_option("--helpers", fit.helpers,
+                      "none (default), auto, or N: place up to 4 (or N) helper bones where the residual is largest, "
+                      "each kept only if the validation error drops; the manifest's own helpers are always fitted");
   AddCommon(fit_cmd, &fit.common);
 
   skinfit::EvalArgs eval;

@@ -291,5 +291,43 @@ Status NodeRest(const tinygltf::Model& m, int n, const std::string& file, Trs* t
   return Status::Ok();
 }
 
+nlohmann::json ValueToJson(const tinygltf::Value& v) {
+  if (v.IsObject()) {
+    nlohmann::json o = nlohmann::json::object();
+    for (const std::string& k : v.Keys()) o[k] = ValueToJson(v.Get(k));
+    return o;
+  }
+  if (v.IsArray()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (size_t i = 0; i < v.ArrayLen(); ++i) a.push_back(ValueToJson(v.Get(static_cast<int>(i))));
+    return a;
+  }
+  if (v.IsBool()) return v.Get<bool>();
+  if (v.IsInt()) return v.Get<int>();
+  if (v.IsNumber()) return v.GetNumberAsDouble();
+  if (v.IsString()) return v.Get<std::string>();
+  return nullptr;
+}
+
+tinygltf::Value JsonToValue(const nlohmann::json& j) {
+  if (j.is_object()) {
+    tinygltf::Value::Object o;
+    for (const auto& [k, v] : j.items()) o[k] = JsonToValue(v);
+    return tinygltf::Value(std::move(o));
+  }
+  if (j.is_array()) {
+    tinygltf::Value::Array a;
+    for (const auto& v : j) a.push_back(JsonToValue(v));
+    return tinygltf::Value(std::move(a));
+  }
+  if (j.is_boolean()) return tinygltf::Value(j.get<bool>());
+  if (j.is_number_integer() && j.get<long long>() >= INT32_MIN && j.get<long long>() <= INT32_MAX) {
+    return tinygltf::Value(static_cast<int>(j.get<long long>()));
+  }
+  if (j.is_number()) return tinygltf::Value(j.get<double>());
+  if (j.is_string()) return tinygltf::Value(j.get<std::string>());
+  return tinygltf::Value();
+}
+
 }  // namespace gltf_internal
 }  // namespace skinfit

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <tiny_gltf.h>
 
 #include "model/status.h"
@@ -44,6 +45,10 @@ std::string NodeLabel(const tinygltf::Model& model, int node);
 // `file` and the node.
 Status NodeRest(const tinygltf::Model& model, int node, const std::string& file, Trs* trs,
                 Warnings* warnings, int* non_unit);
+
+// tinygltf values <-> JSON (for extras).
+nlohmann::json ValueToJson(const tinygltf::Value& value);
+tinygltf::Value JsonToValue(const nlohmann::json& json);
 
 }  // namespace gltf_internal
 }  // namespace skinfit

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "io/gltf_internal.h"
+#include "io/helper_json.h"
 #include "io/text_util.h"
 
 namespace skinfit {
@@ -566,6 +567,18 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
       joint_of_node[n] = sk.AddJoint(joint_name[n], p, rest[n], bind, slot >= 0);
       sm.joint_nodes.push_back(n);
       sm.skin_slot.push_back(slot);
+    }
+    // Helper bones written by skinfit: their definitions are node extras.
+    for (int j = 0; j < sk.size(); ++j) {
+      const tinygltf::Value& extras = m.nodes[sm.joint_nodes[j]].extras;
+      if (!extras.IsObject() || !extras.Has("skinfit_helper")) continue;
+      HelperBone h;
+      s = HelperFromJson(gltf_internal::ValueToJson(extras.Get("skinfit_helper")), sk,
+                         name + ": " + NodeLabel(m, sm.joint_nodes[j]) + " extras.skinfit_helper", &h);
+      if (!s.ok()) return s;
+      h.helper_joint = j;
+      h.name = sk.names[j];
+      sm.rig.helpers.push_back(h);
     }
     std::vector<int> slot_to_joint(skin.joints.size());
     for (size_t k = 0; k < skin.joints.size(); ++k) slot_to_joint[k] = joint_of_node[skin.joints[k]];

@@ -9,6 +9,8 @@
 
 #include "io/atomic_file.h"
 #include "io/gltf_internal.h"
+#include "io/helper_json.h"
+#include "model/animation.h"
 
 namespace skinfit {
 
@@ -129,24 +131,6 @@ int HeatmapMaterial(tinygltf::Model* m) {
   mat.doubleSided = true;
   m->materials.push_back(mat);
   return static_cast<int>(m->materials.size()) - 1;
-}
-
-tinygltf::Value ToValue(const nlohmann::json& j) {
-  if (j.is_object()) {
-    tinygltf::Value::Object o;
-    for (const auto& [k, v] : j.items()) o[k] = ToValue(v);
-    return tinygltf::Value(std::move(o));
-  }
-  if (j.is_array()) {
-    tinygltf::Value::Array a;
-    for (const auto& v : j) a.push_back(ToValue(v));
-    return tinygltf::Value(std::move(a));
-  }
-  if (j.is_boolean()) return tinygltf::Value(j.get<bool>());
-  if (j.is_number_integer()) return tinygltf::Value(static_cast<int>(j.get<long long>()));
-  if (j.is_number()) return tinygltf::Value(j.get<double>());
-  if (j.is_string()) return tinygltf::Value(j.get<std::string>());
-  return tinygltf::Value();
 }
 
 Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, const GltfWriteOptions& options,
@@ -311,6 +295,56 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
         }
       }
       prim.attributes["WEIGHTS_" + std::to_string(set)] = wa;
+    }
+  }
+  // Helper bones: their definition in the node's extras, and their motion
+  // baked into every animation so that any viewer plays the deformation.
+  for (const HelperBone& h : sm.rig.helpers) {
+    m->nodes[node_of[h.helper_joint]].extras = gltf_internal::JsonToValue({{"skinfit_helper", HelperToJson(h, sk)}});
+  }
+  for (size_t a = 0; a < sm.clips.size() && a < m->animations.size() && !sm.rig.helpers.empty(); ++a) {
+    const Clip& clip = sm.clips[a];
+    tinygltf::Animation& anim = m->animations[a];
+    for (const HelperBone& h : sm.rig.helpers) {
+      std::vector<int> drivers = {h.joint};
+      if (h.driver >= 0) drivers.push_back(h.driver);
+      drivers.insert(drivers.end(), h.drivers.begin(), h.drivers.end());
+      std::vector<double> times;
+      for (const Channel& ch : clip.channels) {
+        if (std::find(drivers.begin(), drivers.end(), ch.joint) != drivers.end()) {
+          times.insert(times.end(), ch.times.begin(), ch.times.end());
+        }
+      }
+      if (times.empty()) times.push_back(clip.StartTime());
+      std::sort(times.begin(), times.end());
+      times.erase(std::unique(times.begin(), times.end()), times.end());
+      std::vector<float> input(times.begin(), times.end()), t_out, r_out, s_out;
+      for (double t : times) {
+        const Pose pose = sm.rig.CompletePose(PoseAt(sk, clip, t));
+        const Trs& l = pose.local[h.helper_joint];
+        for (int c = 0; c < 3; ++c) {
+          t_out.push_back(static_cast<float>(l.translation[c]));
+          s_out.push_back(static_cast<float>(l.scale[c]));
+        }
+        const Eigen::Quaterniond q = l.rotation.normalized();
+        for (double c : {q.x(), q.y(), q.z(), q.w()}) r_out.push_back(static_cast<float>(c));
+      }
+      const int in_acc = builder->Add(input, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, input.size(), false, true);
+      const std::pair<const char*, std::vector<float>*> outputs[] = {{"translation", &t_out}, {"rotation", &r_out}, {"scale", &s_out}};
+      for (const auto& [path, data] : outputs) {
+        const bool rot = std::string(path) == "rotation";
+        tinygltf::AnimationSampler sampler;
+        sampler.input = in_acc;
+        sampler.output = builder->Add(*data, TINYGLTF_COMPONENT_TYPE_FLOAT, rot ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
+                                      input.size(), false, false);
+        sampler.interpolation = "LINEAR";
+        anim.samplers.push_back(sampler);
+        tinygltf::AnimationChannel channel;
+        channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
+        channel.target_node = node_of[h.helper_joint];
+        channel.target_path = path;
+        anim.channels.push_back(channel);
+      }
     }
   }
   return Status::Ok();
@@ -570,7 +604,7 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
     if (m.asset.extras.IsObject()) {
       for (const std::string& k : m.asset.extras.Keys()) extras[k] = m.asset.extras.Get(k);
     }
-    extras["skinfit"] = ToValue(options.extras);
+    extras["skinfit"] = gltf_internal::JsonToValue(options.extras);
     m.asset.extras = tinygltf::Value(std::move(extras));
   }
   if (m.asset.version.empty()) m.asset.version = "2.0";

@@ -249,6 +249,10 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     }
     m.examples.push_back(std::move(ex));
   }
+  if (j.contains("helpers")) {
+    if (!j["helpers"].is_array()) return Status::BadInput(path + ": field 'helpers' must be an array");
+    m.helpers = j["helpers"];
+  }
   if (j.contains("holdout")) {
     const json& h = j["holdout"];
     const std::string where = path + ": holdout";
@@ -325,6 +329,7 @@ json ManifestToJson(const Manifest& m) {
     examples.push_back(x);
   }
   j["examples"] = examples;
+  if (!m.helpers.empty()) j["helpers"] = m.helpers;
   switch (m.holdout.kind) {
     case HoldoutRule::Kind::kNone: break;
     case HoldoutRule::Kind::kNames: j["holdout"] = {{"names", m.holdout.names}}; break;

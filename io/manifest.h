@@ -55,6 +55,8 @@ struct Manifest {
   std::string pose_source;  // default pose source
   std::vector<ManifestExample> examples;
   HoldoutRule holdout;
+  // Explicit helper bones to fit (io/helper_json.h), as written.
+  nlohmann::json helpers = nlohmann::json::array();
 
   // `relative` resolved against the manifest's folder (absolute paths kept).
   std::string Resolve(const std::string& relative) const;

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Sets up, builds and runs every test. The glTF-Validator (npm) is installed
-# into build/npm so that every glTF the tests write is validated.
+# Sets up, builds and runs every test. The glTF-Validator and three.js (npm)
+# are installed into build/npm: every glTF the tests write is validated, and
+# three.js plays the fitted rigs with baked helper bones.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export DEBIAN_FRONTEND=noninteractive
@@ -9,15 +10,16 @@ if ! command -v npm >/dev/null 2>&1; then
   apt-get install -y -qq --no-install-recommends nodejs npm
 fi
 validator=build/npm/node_modules/gltf-validator
-if [ ! -f "$validator/index.js" ]; then
+if [ ! -f "$validator/index.js" ] || [ ! -d build/npm/node_modules/three ]; then
   mkdir -p build/npm
   for attempt in 1 2 3; do
-    npm install --prefix build/npm --no-audit --no-fund --loglevel=error gltf-validator@2.0.0-dev.3.10 && break
+    npm install --prefix build/npm --no-audit --no-fund --loglevel=error gltf-validator@2.0.0-dev.3.10 three@0.187.0 && break
     echo "npm install failed (attempt $attempt)" >&2
     sleep 5
   done
 fi
-[ -f "$validator/index.js" ] || { echo "error: could not install gltf-validator" >&2; exit 1; }
+[ -f "$validator/index.js" ] && [ -d build/npm/node_modules/three ] ||
+  { echo "error: could not install gltf-validator and three" >&2; exit 1; }
 bash scripts/setup.sh -DSKINFIT_GLTF_VALIDATOR_MODULES="$PWD/build/npm/node_modules"
 cd build
 ctest --output-on-failure -j2

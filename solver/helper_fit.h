@@ -19,7 +19,7 @@ struct HelperFitOptions {
   // The weight fit used in every alternation.
   FitOptions weights;
   // Alternations of weights and helper parameters, >= 1.
-  int max_rounds = 6;
+  int max_rounds = 20;
   // An alternation counts as progress when the validation erms drops by more
   // than this fraction, > 0 ...
   double tolerance = 1e-3;

@@ -9,7 +9,9 @@
 #include <Eigen/Core>
 
 #include "model/pose.h"
+#include "model/helper_bone.h"
 #include "model/rig.h"
+#include "model/status.h"
 #include "solver/evaluation.h"
 
 namespace skinfit {
@@ -38,6 +40,15 @@ std::vector<Pose> RandomPoses(const Skeleton& skeleton, int count, double max_an
 // Gaussian noise of standard deviation `noise` (scene units) per coordinate.
 Eigen::Matrix3Xd SynthesizeTarget(const Rig& rig, const Pose& pose, Deformer deformer, double noise,
                                   SeededRandom* random);
+
+// A known answer that LBS cannot reach: adds to `rig` a helper of `type`
+// (kTwist: half the twist of `joint` about its bone; kBulge: scale by
+// 1 + 0.5 (1 - cos theta) of the child's bend, across the bone at its middle)
+// and moves part of the weight of `joint`'s vertices to it (twist: 0.6 (1 - t),
+// bulge: 0.6 (1 - |2t - 1|), t the position along the bone from `joint` to its
+// child). `joint` must deform and have a child. joint < 0 picks the
+// deforming joint with a child that carries the most weight.
+Status AddKnownHelper(Rig* rig, HelperType type, int joint);
 
 }  // namespace skinfit
 

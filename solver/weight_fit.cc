@@ -278,8 +278,8 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
 // without weight when the set is full) and the problem is solved again.
 // Finally sparsifies to K and stores the weights; returns the data cost.
 double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall, const Eigen::Vector4d& uh,
-                                  double bnorm, const double* tie_joint, int* cand, int* n_io, double* r, int v,
-                                  SkinWeights* out) {
+                                  double bnorm, const double* tie_joint, bool tie_is_input, int* cand, int* n_io,
+                                  double* r, int v, SkinWeights* out) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
   const Outer z = MakeOuter(uh);
@@ -327,7 +327,34 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
     Eigen::Map<Eigen::Vector4d>(r + 4 * slot) = rall.segment<4>(4 * best);
   }
   *n_io = n;
-  return SparsifyAndStore(p, cand, n, h, g, hr, gr, bnorm, v, w, out);
+  const double cost = SparsifyAndStore(p, cand, n, h, g, hr, gr, bnorm, v, w, out);
+  if (!tie_is_input) return cost;
+  // Greedy sparsification is not monotone: never return weights that fit the
+  // training examples worse than the (K-sparse) input weights do.
+  VecC w_in(n);
+  int nnz = 0;
+  double sum = 0;
+  for (int a = 0; a < n; ++a) {
+    w_in[a] = tie_joint[cand[a]];
+    nnz += w_in[a] > 0 ? 1 : 0;
+    sum += w_in[a];
+  }
+  double total = 0;
+  for (int a = 0; a < static_cast<int>(p.eligible.size()); ++a) total += tie_joint[a];
+  if (nnz > p.k || std::abs(sum - total) > 1e-12 || !(sum > 0)) return cost;  // not all among the candidates
+  w_in /= sum;
+  const double cost_in = std::max(0.0, w_in.dot(h * w_in) - 2 * g.dot(w_in) + bnorm / p.norm);
+  if (!(cost_in < cost)) return cost;
+  std::pair<double, int> inf[kMaxCand];
+  int m = 0;
+  for (int a = 0; a < n; ++a)
+    if (w_in[a] > 0) inf[m++] = {w_in[a], p.eligible[cand[a]]};
+  std::sort(inf, inf + m, [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
+  for (int s = 0; s < p.k; ++s) {
+    out->joints(s, v) = s < m ? inf[s].second : 0;
+    out->weights(s, v) = s < m ? inf[s].first : 0;
+  }
+  return cost_in;
 }
 
 }  // namespace
@@ -598,7 +625,8 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
             }
             double* r = later_passes ? d.r.col(v).data() : scratch_r.data();
             for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
-            cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), cand, &n, r, v, &w);
+            cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0, cand, &n,
+                                                 r, v, &w);
             if (later_passes) {
               for (int a = 0; a < n; ++a) tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
             }

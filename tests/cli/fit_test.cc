@@ -4,6 +4,8 @@
 
 #include "io/bvh_reader.h"
 #include "io/obj_io.h"
+#include "io/reference_json.h"
+#include "model/mesh.h"
 #include "io/text_util.h"
 #include "model/lbs.h"
 #include "tests/cli/cli_fixture.h"
@@ -185,6 +187,104 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
   EXPECT_LT(Report("again.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
 }
 
+// Examples made with a known helper bone (twist, bulge): helpers placed by
+// --helpers cut the held-out erms by at least half against LBS alone with the
+// same K (5: the known answer's own influence count).
+TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
+  for (const std::string& deform : {std::string("twist"), std::string("bulge")}) {
+    ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --random 30 --max-angle 50 --deform " + deform +
+                  " --out " + Path(deform)),
+              0)
+        << out_;
+    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --out " + Path("lbs.glb") + " --report " + Path("lbs.json")), 0)
+        << out_;
+    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --helpers 2 --out " + Path("h.glb") + " --report " +
+                  Path("h.json")),
+              0)
+        << out_;
+    const nlohmann::json lbs = Report("lbs.json"), h = Report("h.json");
+    EXPECT_FALSE(h["helpers"]["fitted"].empty()) << deform;
+    EXPECT_LE(HeldErms(h), 0.5 * HeldErms(lbs)) << deform;
+    RecordProperty(deform + "_lbs_vs_helpers", testing::Sci(HeldErms(lbs)) + " -> " + testing::Sci(HeldErms(h)));
+    // The file holds the helpers: eval reads them back and agrees.
+    ASSERT_EQ(Run("eval -q " + Path(deform + "/manifest.json") + " --rig " + Path("h.glb") + " --report " + Path("e.json")), 0)
+        << out_;
+    EXPECT_NEAR(Report("e.json")["fitted"]["holdout"]["erms"].get<double>(), HeldErms(h), 1e-9 + 1e-9 * HeldErms(h));
+    if (testing::HaveGltfValidator()) {
+      std::string out;
+      EXPECT_EQ(testing::ValidateGltf({Path("h.glb")}, &out), 0) << out;
+    }
+  }
+}
+
+// A helper given in the manifest is fitted (its parameter recovered).
+TEST_F(FitCliTest, ManifestHelpersAreFitted) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 30 --max-angle 50 --deform twist --out " + Path("set")),
+            0);
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Path("set/truth_weights.json"), &text).ok());
+  const nlohmann::json truth = nlohmann::json::parse(text)["helpers"][0];
+  ASSERT_TRUE(ReadFileToString(Path("set/manifest.json"), &text).ok());
+  nlohmann::json m = nlohmann::json::parse(text);
+  m["helpers"] = {{{"type", "twist"}, {"joint", truth["joint"]}, {"alpha", 0.2}, {"name", "my_twist"}}};
+  Write("set/with_helper.json", m.dump());
+  ASSERT_EQ(Run("fit -q " + Path("set/with_helper.json") + " -k 5 --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0)
+      << out_;
+  const nlohmann::json r = Report("fit.json");
+  ASSERT_EQ(r["helpers"]["fitted"].size(), 1u);
+  EXPECT_EQ(r["helpers"]["fitted"][0]["name"], "my_twist");
+  EXPECT_NEAR(r["helpers"]["fitted"][0]["alpha"].get<double>(), truth["alpha"].get<double>(), 1e-4);
+  EXPECT_LT(HeldErms(r), 1e-3);
+  m["helpers"] = {{{"type", "twist"}, {"joint", "NoSuchJoint"}}};
+  Write("set/bad_helper.json", m.dump());
+  EXPECT_EQ(Run("fit " + Path("set/bad_helper.json") + " --out " + Path("bad.glb")), 2);
+  EXPECT_NE(out_.find("helpers[0]: unknown joint 'NoSuchJoint'"), std::string::npos) << out_;
+  EXPECT_FALSE(Exists(Path("bad.glb")));
+}
+
+// The helpers' motion is baked into every animation: three.js plays the
+// fitted file (not knowing skinfit) as skinfit evaluates it, at key times.
+TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
+  if (!testing::HaveThree()) GTEST_SKIP() << "three.js not installed (scripts/test.sh installs it)";
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " + Path("set")),
+            0);
+  // K = 4: three.js reads JOINTS_0/WEIGHTS_0 only.
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 4 --helpers 1 --out " + Path("fit.glb") + " --report " + Path("fit.json")),
+            0)
+      << out_;
+  ASSERT_FALSE(Report("fit.json")["helpers"]["fitted"].empty());
+  for (const char* clip : {"1", "2"}) {
+    ASSERT_EQ(Run("pose -q --rig " + Path("fit.glb") + " --clip " + clip + " --out " + Path("ours.json")), 0) << out_;
+    std::string text;
+    ASSERT_TRUE(ReadFileToString(Path("ours.json"), &text).ok());
+    std::vector<PosedSample> ours;
+    ASSERT_TRUE(ParseSkinSamplesJson(text, "ours", &ours).ok());
+    std::string times;
+    for (const PosedSample& sample : ours) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%s%.17g", times.empty() ? "" : ",", sample.t);
+      times += buf;
+    }
+    std::string out;
+    ASSERT_EQ(testing::RunThreeSkin("'" + Path("fit.glb") + "' --clip " + clip + " --times " + times + " --out '" +
+                                        Path("three.json") + "'",
+                                    &out),
+              0)
+        << out;
+    ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
+    std::vector<PosedSample> three;
+    ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
+    ASSERT_EQ(three.size(), ours.size());
+    double worst = 0;
+    for (size_t i = 0; i < ours.size(); ++i) {
+      const double diag = BoundingBoxDiagonal(three[i].meshes[0].positions);
+      worst = std::max(worst, testing::MaxDistance(ours[i].meshes[0].positions, three[i].meshes[0].positions) / diag);
+    }
+    EXPECT_LT(worst, 2e-6) << "clip " << clip;
+    RecordProperty(std::string("clip") + clip + "_worst_relative", testing::Sci(worst));
+  }
+}
+
 TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {
   ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + Path("set")), 0);
   std::string text;
@@ -209,6 +309,7 @@ TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {
   EXPECT_FALSE(Exists(Path("s2/manifest.json")));
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --out " + Path("set")), 4);
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --random 3 --out " + Path("s3")), 1);
+  EXPECT_EQ(Run("fit " + Path("set/manifest.json") + " --out " + Path("x.glb") + " --helpers many"), 1);
 }
 
 }  // namespace

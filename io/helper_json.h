@@ -1,0 +1,33 @@
+// Helper bone definitions as JSON, with joints by name: the "helpers" of a
+// manifest and the "skinfit_helper" extras of a helper's glTF node.
+//
+//   {"type": "interpolated" | "twist" | "bulge" | "pose_driven",
+//    "name": "...", "joint": "forearm_L",
+//    "alpha": 0.5,                                  interpolated, twist
+//    "axis": [x, y, z],                              twist, bulge (joint frame)
+//    "driver": "hand_L", "beta": 0.2, "offset": [x, y, z],   bulge
+//    "drivers": ["a", "b"], "coefficients": [[...6 rows of 4 per driver...]],
+//    "bias": [6 numbers]}                            pose_driven
+#ifndef SKINFIT_IO_HELPER_JSON_H_
+#define SKINFIT_IO_HELPER_JSON_H_
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "model/helper_bone.h"
+#include "model/skeleton.h"
+#include "model/status.h"
+
+namespace skinfit {
+
+nlohmann::json HelperToJson(const HelperBone& helper, const Skeleton& skeleton);
+
+// Reads a definition; absent parameters keep their defaults (twist axis: the
+// bone axis; bulge driver: the joint's first child, offset: mid-bone, axis:
+// across the bone). `where` prefixes errors. helper_joint is not set.
+Status HelperFromJson(const nlohmann::json& j, const Skeleton& skeleton, const std::string& where, HelperBone* helper);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_HELPER_JSON_H_
