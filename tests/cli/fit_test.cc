@@ -217,6 +217,21 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
   }
 }
 
+// DQS-made examples: a helper lowers the held-out error of the LBS fit.
+TEST_F(FitCliTest, HelpersLowerTheErrorOnDqsExamples) {
+  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Run")}) {
+    ASSERT_EQ(Run("synth -q --rig " + Fixture(rig) + " --count 30 --deform dqs --out " + Path("set")), 0) << out_;
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")), 0);
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers 1 --out " + Path("b.glb") + " --report " + Path("b.json")),
+              0);
+    const double without = HeldErms(Report("a.json")), with = HeldErms(Report("b.json"));
+    EXPECT_LT(with, without) << rig;
+    RecordProperty(rig.substr(5, 3) + "_without_with", testing::Sci(without) + " -> " + testing::Sci(with));
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+  }
+}
+
 // A helper given in the manifest is fitted (its parameter recovered).
 TEST_F(FitCliTest, ManifestHelpersAreFitted) {
   ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 30 --max-angle 50 --deform twist --out " + Path("set")),
