@@ -33,6 +33,7 @@ add_library(skinfit_model STATIC
   model/helper_bone.cc
   model/lbs.cc
   model/mesh.cc
+  model/mwe.cc
   model/pose.cc
   model/rig.cc
   model/skeleton.cc
@@ -73,6 +74,7 @@ add_library(skinfit::io ALIAS skinfit_io)
 add_library(skinfit_solver STATIC
   solver/evaluation.cc
   solver/helper_fit.cc
+  solver/mwe_fit.cc
   solver/parallel.cc
   solver/simplex_qp.cc
   solver/synthesis.cc

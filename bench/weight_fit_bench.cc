@@ -16,6 +16,7 @@
 #include <benchmark/benchmark.h>
 
 #include "solver/evaluation.h"
+#include "solver/mwe_fit.h"
 #include "solver/weight_fit.h"
 #include "tests/solver/synthetic_rig.h"
 
@@ -46,6 +47,29 @@ void BM_FitWeights(benchmark::State& state) {
 }
 
 BENCHMARK(BM_FitWeights)->Args({10000, 100, 1})->Args({10000, 100, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Multi-weight enveloping on the same data, 2 threads: one ridge value, and
+// FitMwe as `fit --mode mwe` runs it (10 ridge values on a validation split,
+// then the final fit).
+void BM_FitMwe(benchmark::State& state) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(kJoints, 10000, 100, 0, 4, 1.0, 42);
+  FitOptions fo;
+  fo.threads = 2;
+  Rig rig = s.rig;
+  FitWeights(s.rig, s.examples, fo, &rig.weights, nullptr, nullptr);
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      std::vector<MweWeights> out;
+      FitMweForLambdas(rig, s.examples, {1e-3}, 1e-8, 2, &out);
+      benchmark::DoNotOptimize(out.data());
+    } else {
+      MweFitOptions mo;
+      mo.threads = 2;
+      FitMwe(rig, &s.examples, mo, &rig.mwe, nullptr);
+    }
+  }
+}
+BENCHMARK(BM_FitMwe)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 long PeakRssKb() {
   rusage u;

@@ -73,6 +73,7 @@ struct FitArgs {
   int threads = 0;
   std::string weights_format = "float";  // float | u16 | u8
   std::string helpers = "none";  // none | auto | N (auto placement of at most N)
+  std::string mode = "lbs";      // lbs | mwe (multi-weight enveloping on top of the LBS fit)
   CommonFlags common;
 };
 

@@ -19,6 +19,7 @@
 #include "io/gltf_writer.h"
 #include "io/helper_json.h"
 #include "solver/helper_fit.h"
+#include "solver/mwe_fit.h"
 #include "io/manifest.h"
 #include "io/obj_io.h"
 #include "io/text_util.h"
@@ -83,6 +84,7 @@ Status FittedAsset(const LoadedExamples& le, const Rig& fitted, GltfAsset* asset
     sm.rig.skeleton = fitted.skeleton;  // with any helper joints (new nodes)
     sm.rig.helpers = fitted.helpers;
     sm.rig.weights = fitted.weights;
+    sm.rig.mwe = fitted.mwe;
     sm.rig.mesh.positions = fitted.mesh.positions;
     return Status::Ok();
   }
@@ -375,6 +377,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   if (!IsGltfOut(args.out)) return Usage("--out must end in .glb or .gltf", err);
   if (!args.report.empty() && !EndsWith(args.report, ".json")) return Usage("--report must end in .json", err);
   if (!args.heatmap.empty() && !IsGltfOut(args.heatmap)) return Usage("--heatmap must end in .glb or .gltf", err);
+  if (args.mode != "lbs" && args.mode != "mwe") return Usage("--mode must be lbs or mwe", err);
   GltfWriteOptions write_options;
   if (args.weights_format == "float") {
     write_options.weights_format = WeightsFormat::kFloat;
@@ -474,6 +477,16 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   auto t_write = Clock::now();
   fitted.weights = weights;
   fitted.mesh.positions = rest;
+  MweFitSummary mwe_summary;
+  if (args.mode == "mwe") {
+    MweFitOptions mo;
+    mo.threads = args.threads;
+    progress("multi-weight enveloping", 0.0);
+    s = FitMwe(fitted, &le.examples, mo, &fitted.mwe, &mwe_summary);
+    progress("multi-weight enveloping", 1.0);
+    progress.Finish();
+    if (!s.ok()) return Fail(s, err);
+  }
   GltfAsset asset;
   s = FittedAsset(le, fitted, &asset);
   if (!s.ok()) return Fail(s, err);
@@ -503,12 +516,20 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   stored.weights = back.weights;
   for (int v = 0; v < stored.weights.vertex_count(); ++v)
     for (int k = 0; k < stored.weights.max_influences(); ++k) stored.weights.joints(k, v) = to_rig[stored.weights.joints(k, v)];
+  stored.mwe = back.mwe;
+  for (int v = 0; v < stored.mwe.vertex_count(); ++v)
+    for (int k = 0; k < stored.mwe.max_influences(); ++k) stored.mwe.joints(k, v) = to_rig[stored.mwe.joints(k, v)];
   const double write_seconds = Seconds(t_write);
   auto t_eval = Clock::now();
   ErrorMetrics train, held, base_train, base_held;
   const ExampleSet& ex = le.examples;
   s = Evaluate(stored, ex, ex.TrainingIndices(), Deformer::kLbs, args.threads, &train);
   if (s.ok()) s = Evaluate(stored, ex, ex.HoldoutIndices(), Deformer::kLbs, args.threads, &held);
+  ErrorMetrics mwe_train, mwe_held;
+  if (s.ok() && !stored.mwe.empty()) {
+    s = Evaluate(stored, ex, ex.TrainingIndices(), Deformer::kMwe, args.threads, &mwe_train);
+    if (s.ok()) s = Evaluate(stored, ex, ex.HoldoutIndices(), Deformer::kMwe, args.threads, &mwe_held);
+  }
   if (s.ok() && le.rig.has_weights()) {
     s = Evaluate(le.rig, ex, ex.TrainingIndices(), Deformer::kLbs, args.threads, &base_train);
     if (s.ok()) s = Evaluate(le.rig, ex, ex.HoldoutIndices(), Deformer::kLbs, args.threads, &base_held);
@@ -554,6 +575,15 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   report["fitted"] = SetsJson(train, held, ex);
   if (le.rig.has_weights()) report["baseline_input_weights"] = SetsJson(base_train, base_held, ex);
   if (auto_smooth) report["smoothness_curve"] = smoothing_curve;
+  if (!stored.mwe.empty()) {
+    report["fitted_mwe"] = SetsJson(mwe_train, mwe_held, ex);
+    nlohmann::json curve = nlohmann::json::array();
+    for (const MweCurvePoint& c : mwe_summary.curve) {
+      curve.push_back({{"lambda", c.lambda}, {"training_erms", c.training_erms}, {"validation_erms", c.validation_erms}});
+    }
+    report["mwe"] = {{"lambda", mwe_summary.lambda}, {"validation", mwe_summary.validation}, {"curve", curve},
+                     {"seconds", mwe_summary.seconds}};
+  }
   nlohmann::json timings = {{"load", load_seconds}, {"write", write_seconds}, {"evaluate", eval_seconds}};
   for (const auto& [stage, sec] : summary.timings) timings["fit_" + stage] = sec;
   report["timings_seconds"] = timings;
@@ -585,6 +615,10 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
     for (const HelperBone& h : fitted.helpers) {
       out << "  helper " << h.name << " (" << HelperTypeName(h.type) << " at " << fitted.skeleton.names[h.joint] << ")\n";
     }
+    if (!stored.mwe.empty()) {
+      PrintMetricsTable("fitted MWE", mwe_train, mwe_held, out);
+      out << "  MWE ridge " << mwe_summary.lambda << " (chosen by " << mwe_summary.validation << ")\n";
+    }
     out << "  smoothness " << options.smoothness << (auto_smooth ? " (chosen on a validation split)" : "") << "\n";
     double fit_seconds = 0;
     for (const auto& t : summary.timings) fit_seconds += t.second;
@@ -609,6 +643,11 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   ErrorMetrics train, held;
   s = Evaluate(le.rig, ex, ex.TrainingIndices(), Deformer::kLbs, args.threads, &train);
   if (s.ok()) s = Evaluate(le.rig, ex, ex.HoldoutIndices(), Deformer::kLbs, args.threads, &held);
+  ErrorMetrics mwe_train, mwe_held;
+  if (s.ok() && !le.rig.mwe.empty()) {
+    s = Evaluate(le.rig, ex, ex.TrainingIndices(), Deformer::kMwe, args.threads, &mwe_train);
+    if (s.ok()) s = Evaluate(le.rig, ex, ex.HoldoutIndices(), Deformer::kMwe, args.threads, &mwe_held);
+  }
   if (!s.ok()) return Fail(s, err);
   // Baseline: the manifest's own rig, when it is a glTF with weights and the
   // same skeleton (the poses then apply unchanged).
@@ -642,6 +681,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     report["rig"] = args.rig;
     report["normalization"] = kErmsNote;
     report["fitted"] = SetsJson(train, held, ex);
+    if (!le.rig.mwe.empty()) report["fitted_mwe"] = SetsJson(mwe_train, mwe_held, ex);
     if (have_base) report["baseline_input_weights"] = SetsJson(base_train, base_held, ex);
     report["warnings"] = warnings;
     s = WriteFileAtomically(args.report, report.dump(2));
@@ -653,6 +693,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     PrintMetricsHeader(out);
     if (have_base) PrintMetricsTable("input weights", base_train, base_held, out);
     PrintMetricsTable(args.rig, train, held, out);
+    if (!le.rig.mwe.empty()) PrintMetricsTable("  as MWE", mwe_train, mwe_held, out);
   }
   return kExitOk;
 }

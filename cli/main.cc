@@ -74,6 +74,9 @@ int main(int argc, char** argv) {
   fit_cmd->add_option("--helpers", fit.helpers,
                       "none (default), auto, or N: place up to 4 (or N) helper bones where the residual is largest, "
                       "each kept only if the validation error drops; the manifest's own helpers are always fitted");
+  fit_cmd->add_option("--mode", fit.mode,
+                      "lbs (default) or mwe: also fit multi-weight enveloping, regularized toward the LBS fit by "
+                      "a ridge chosen on a validation split; JOINTS_0/WEIGHTS_0 keep the LBS skin");
   AddCommon(fit_cmd, &fit.common);
 
   skinfit::EvalArgs eval;

@@ -621,6 +621,47 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
       }
       sm.clips.push_back(std::move(clip));
     }
+    // Multi-weight enveloping coefficients written by skinfit.
+    const tinygltf::Value& mesh_extras = m.meshes[node.mesh].extras;
+    if (mesh_extras.IsObject() && mesh_extras.Has("skinfit_mwe")) {
+      const nlohmann::json x = gltf_internal::ValueToJson(mesh_extras.Get("skinfit_mwe"));
+      const std::string where = name + ": mesh " + std::to_string(node.mesh) + " extras.skinfit_mwe";
+      const int k = x.value("influences", 0), nv = x.value("vertices", -1);
+      if (k < 1 || k > 8 || nv != sm.rig.mesh.vertex_count()) {
+        return Status::BadInput(where + ": 'influences' must be 1 to 8 and 'vertices' the mesh's vertex count");
+      }
+      std::vector<double> js, cs;
+      int comps = 0;
+      size_t n = 0;
+      s = ReadAccessor(m, x.value("joints", -1), where + " joints", &js, &comps, &n);
+      if (s.ok()) s = ReadAccessor(m, x.value("coefficients", -1), where + " coefficients", &cs, &comps, &n);
+      if (!s.ok()) return s;
+      if (js.size() != static_cast<size_t>(k) * nv || cs.size() != 12 * js.size()) {
+        return Status::BadInput(where + ": accessor sizes do not match " + std::to_string(nv) + " vertices x " +
+                                std::to_string(k) + " influences");
+      }
+      MweWeights& mwe = sm.rig.mwe;
+      mwe.joints.resize(k, nv);
+      mwe.coefficients = std::move(cs);
+      for (int v = 0; v < nv; ++v) {
+        for (int i = 0; i < k; ++i) {
+          const double slot = js[static_cast<size_t>(v) * k + i];
+          if (!(slot >= 0) || slot >= static_cast<double>(slot_to_joint.size())) {
+            return Status::BadInput(where + ": vertex " + std::to_string(v) + " refers to a joint the skin lacks");
+          }
+          mwe.joints(i, v) = slot_to_joint[static_cast<size_t>(slot)];
+        }
+      }
+      // Coefficients are stored relative to the (normalized) LBS weights.
+      for (int v = 0; v < nv; ++v) {
+        for (int i = 0; i < k; ++i) {
+          double lbs = 0;
+          for (int s2 = 0; s2 < sm.rig.weights.max_influences(); ++s2)
+            if (sm.rig.weights.joints(s2, v) == mwe.joints(i, v)) lbs += sm.rig.weights.weights(s2, v);
+          for (int c = 0; c < 12; ++c) mwe.At(v, i)[c] += lbs;
+        }
+      }
+    }
     s = sm.rig.Validate();
     if (!s.ok()) return s.WithPrefix(name + ": " + NodeLabel(m, node_index));
     asset->skinned_meshes.push_back(std::move(sm));

@@ -11,6 +11,7 @@
 #include "io/gltf_internal.h"
 #include "io/helper_json.h"
 #include "model/animation.h"
+#include "model/mwe.h"
 
 namespace skinfit {
 
@@ -297,6 +298,42 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
       prim.attributes["WEIGHTS_" + std::to_string(set)] = wa;
     }
   }
+  // Multi-weight enveloping: two accessors named from the mesh's extras
+  // (joint slots, then 12 coefficients per influence, row major).
+  if (!sm.rig.mwe.empty()) {
+    const MweWeights& mwe = sm.rig.mwe;
+    std::vector<uint16_t> js;
+    std::vector<float> cs;
+    for (int v = 0; v < mwe.vertex_count(); ++v) {
+      for (int k = 0; k < mwe.max_influences(); ++k) {
+        int j = mwe.joints(k, v);
+        if (slot_of[j] < 0) {
+          // A padded slot (no weight) on a joint outside the skin: any skin
+          // joint will do, as long as the difference is taken against it.
+          j = static_cast<int>(std::find(slot_of.begin(), slot_of.end(), 0) - slot_of.begin());
+        }
+        js.push_back(static_cast<uint16_t>(slot_of[j]));
+        // Stored as the difference from the LBS weight of the same joint, so
+        // that float storage costs nothing where MWE stays at LBS.
+        double lbs = 0;
+        for (int s2 = 0; s2 < w.max_influences(); ++s2)
+          if (w.joints(s2, v) == j) lbs += w.weights(s2, v);
+        for (int i = 0; i < 12; ++i) cs.push_back(static_cast<float>(mwe.At(v, k)[i] - lbs));
+      }
+    }
+    const int ja = builder->Add(js, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, js.size(), false, false);
+    const int ca = builder->Add(cs, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, cs.size(), false, false);
+    nlohmann::json extras = mesh.extras.IsObject() ? gltf_internal::ValueToJson(mesh.extras) : nlohmann::json::object();
+    extras["skinfit_mwe"] = {{"version", 1},
+                             {"vertices", mwe.vertex_count()},
+                             {"influences", mwe.max_influences()},
+                             {"joints", ja},
+                             {"coefficients", ca},
+                             {"layout", "per vertex (primitives in order), per influence: a skin joint index in 'joints'; "
+                                        "12 numbers in 'coefficients': W (3 x 4, row major) minus the vertex's LBS weight of that joint; "
+                                        "v' = sum_k (W_k o S_k) [u; 1], S_k = joint world matrix * inverse bind matrix"}};
+    mesh.extras = gltf_internal::JsonToValue(extras);
+  }
   // Helper bones: their definition in the node's extras, and their motion
   // baked into every animation so that any viewer plays the deformation.
   for (const HelperBone& h : sm.rig.helpers) {
@@ -368,6 +405,16 @@ Status Repack(tinygltf::Model* m) {
     }
   }
   for (const tinygltf::Skin& skin : m->skins) use(skin.inverseBindMatrices, 0);
+  auto mwe_of = [](const tinygltf::Mesh& mesh) -> const tinygltf::Value* {
+    if (!mesh.extras.IsObject() || !mesh.extras.Has("skinfit_mwe")) return nullptr;
+    return &mesh.extras.Get("skinfit_mwe");
+  };
+  for (const tinygltf::Mesh& mesh : m->meshes) {
+    if (const tinygltf::Value* x = mwe_of(mesh)) {
+      if (x->Has("joints") && x->Get("joints").IsInt()) use(x->Get("joints").Get<int>(), 0);
+      if (x->Has("coefficients") && x->Get("coefficients").IsInt()) use(x->Get("coefficients").Get<int>(), 0);
+    }
+  }
   for (const tinygltf::Animation& anim : m->animations) {
     for (const tinygltf::AnimationSampler& s : anim.samplers) {
       use(s.input, 0);
@@ -442,6 +489,15 @@ Status Repack(tinygltf::Model* m) {
   }
   for (tinygltf::Skin& skin : m->skins)
     if (skin.inverseBindMatrices >= 0) skin.inverseBindMatrices = remap[skin.inverseBindMatrices];
+  for (tinygltf::Mesh& mesh : m->meshes) {
+    if (!mwe_of(mesh)) continue;
+    nlohmann::json extras = gltf_internal::ValueToJson(mesh.extras);
+    for (const char* key : {"joints", "coefficients"}) {
+      const int a = extras["skinfit_mwe"].value(key, -1);
+      extras["skinfit_mwe"][key] = a >= 0 && a < na ? remap[a] : -1;
+    }
+    mesh.extras = gltf_internal::JsonToValue(extras);
+  }
   for (tinygltf::Animation& anim : m->animations) {
     for (tinygltf::AnimationSampler& s : anim.samplers) {
       s.input = remap[s.input];

@@ -22,6 +22,11 @@ Status Rig::Validate() const {
       return Status::BadInput("helper '" + h.name + "' has no joint of its own after its joint");
     }
   }
+  if (!mwe.empty()) {
+    if (mwe.vertex_count() != mesh.vertex_count()) return Status::BadInput("multi-weight coefficients for another mesh");
+    s = mwe.Validate(skeleton.size());
+    if (!s.ok()) return s;
+  }
   if (!has_weights()) return Status::Ok();
   if (weights.vertex_count() != mesh.vertex_count()) {
     return Status::BadInput("skin weights for " +

@@ -6,6 +6,7 @@
 
 #include "model/helper_bone.h"
 #include "model/mesh.h"
+#include "model/mwe.h"
 #include "model/skeleton.h"
 #include "model/skin_weights.h"
 
@@ -19,6 +20,8 @@ struct Rig {
   // Helper bones; their joints are in the skeleton (after the joints they
   // depend on) and their local transforms are functions of the pose.
   std::vector<HelperBone> helpers;
+  // Multi-weight enveloping coefficients (empty unless fitted with MWE).
+  MweWeights mwe;
 
   bool has_weights() const { return !weights.empty(); }
 

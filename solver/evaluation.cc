@@ -5,6 +5,7 @@
 
 #include "model/dqs.h"
 #include "model/lbs.h"
+#include "model/mwe.h"
 #include "solver/parallel.h"
 
 namespace skinfit {
@@ -14,6 +15,8 @@ Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, Deformer deformer) {
   Eigen::Matrix3Xd out;
   if (deformer == Deformer::kDqs) {
     SkinDqs(s, rig.weights, rig.mesh.positions, &out);
+  } else if (deformer == Deformer::kMwe) {
+    SkinMwe(s, rig.mwe, rig.mesh.positions, &out);
   } else {
     SkinLbs(s, rig.weights, rig.mesh.positions, &out);
   }
@@ -25,6 +28,9 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   ErrorMetrics m;
   const int v_count = rig.mesh.vertex_count();
   if (!rig.has_weights()) return Status::BadInput("the rig has no weights to evaluate");
+  if (deformer == Deformer::kMwe && rig.mwe.vertex_count() != v_count) {
+    return Status::BadInput("the rig has no multi-weight coefficients to evaluate");
+  }
   if (ex.vertex_count() != v_count) {
     return Status::BadInput("examples have " + std::to_string(ex.vertex_count()) + " vertices, the rig has " +
                             std::to_string(v_count));

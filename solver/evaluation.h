@@ -33,7 +33,8 @@ struct ErrorMetrics {
   Eigen::VectorXd per_vertex_rmse;       // V: RMS over the evaluated examples
 };
 
-enum class Deformer { kLbs, kDqs };
+// kMwe uses the rig's multi-weight coefficients (rig.mwe).
+enum class Deformer { kLbs, kDqs, kMwe };
 
 // Evaluates rig (its skeleton, rest mesh and weights) at the poses of the
 // listed examples and compares with their targets. `threads` as in

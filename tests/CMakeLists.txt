@@ -41,6 +41,7 @@ skinfit_test(io_test
 
 skinfit_test(solver_test
   solver/helper_fit_test.cc
+  solver/mwe_fit_test.cc
   solver/weight_fit_test.cc)
 
 skinfit_test(cli_test cli/cli_test.cc cli/fit_test.cc)

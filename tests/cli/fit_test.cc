@@ -232,6 +232,42 @@ TEST_F(FitCliTest, HelpersLowerTheErrorOnDqsExamples) {
   }
 }
 
+// Multi-weight enveloping: no worse than LBS on LBS-made examples (up to the
+// float storage of both), better on DQS-made ones; stored in the glTF, read
+// back by eval with the same numbers; the file stays valid.
+TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
+  struct {
+    std::string synth;
+    bool lbs_made;
+  } cases[] = {{"--rig " + Fixture("gltf/Fox.glb") + " --clip Survey --count 30 --deform lbs", true},
+               {"--rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs", false}};
+  for (const auto& c : cases) {
+    ASSERT_EQ(Run("synth -q " + c.synth + " --out " + Path("set")), 0) << out_;
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --mode mwe --out " + Path("m.glb") + " --report " + Path("m.json")),
+              0)
+        << out_;
+    const nlohmann::json r = Report("m.json");
+    const double lbs = HeldErms(r), mwe = r["fitted_mwe"]["holdout"]["erms"].get<double>();
+    if (c.lbs_made) {
+      EXPECT_LE(mwe, lbs * 1.05 + 1e-7) << "LBS-made";
+    } else {
+      EXPECT_LT(mwe, lbs) << "DQS-made";
+    }
+    EXPECT_FALSE(r["mwe"]["curve"].empty());
+    RecordProperty(c.lbs_made ? "lbs_made" : "dqs_made", testing::Sci(lbs) + " -> " + testing::Sci(mwe));
+    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + Path("m.glb") + " --report " + Path("e.json")), 0)
+        << out_;
+    EXPECT_NEAR(Report("e.json")["fitted_mwe"]["holdout"]["erms"].get<double>(), mwe, 1e-12 + 1e-9 * mwe);
+    if (testing::HaveGltfValidator()) {
+      std::string out;
+      EXPECT_EQ(testing::ValidateGltf({Path("m.glb")}, &out), 0) << out;
+    }
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+  }
+  EXPECT_EQ(Run("fit " + Fixture("gltf/Fox.glb") + " --out " + Path("x.glb") + " --mode cubic"), 1);
+}
+
 // A helper given in the manifest is fitted (its parameter recovered).
 TEST_F(FitCliTest, ManifestHelpersAreFitted) {
   ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 30 --max-angle 50 --deform twist --out " + Path("set")),

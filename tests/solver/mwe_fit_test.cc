@@ -1,0 +1,94 @@
+#include "solver/mwe_fit.h"
+
+#include <gtest/gtest.h>
+
+#include "model/lbs.h"
+#include "solver/evaluation.h"
+#include "solver/synthesis.h"
+#include "solver/weight_fit.h"
+#include "tests/solver/synthetic_rig.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+TEST(MweTest, LbsIsTheSpecialCaseOfEqualEntries) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 3, 0, 4, 1.0, 2);
+  const MweWeights mwe = MweWeights::FromLbs(s.rig.weights);
+  ASSERT_TRUE(mwe.Validate(s.rig.skeleton.size()).ok());
+  for (const Example& e : s.examples.examples) {
+    const std::vector<Eigen::Affine3d> m = SkinningMatrices(s.rig.skeleton, e.pose);
+    Eigen::Matrix3Xd a, b;
+    SkinLbs(m, s.rig.weights, s.rig.mesh.positions, &a);
+    SkinMwe(m, mwe, s.rig.mesh.positions, &b);
+    EXPECT_LT(testing::MaxDistance(a, b), 1e-12);
+  }
+}
+
+// Targets of a synthetic rig made by `deformer` (+ noise, scene units); the
+// rig's weights are then refitted by LBS (the MWE support and prior).
+struct Case {
+  Rig rig;  // fitted LBS weights
+  ExampleSet examples;
+};
+
+Case MakeCase(int training, int holdout, Deformer deformer, double noise, unsigned seed) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(8, 800, training, holdout, 3, 1.2, seed);
+  SeededRandom random(seed);
+  for (int e = 0; e < s.examples.size(); ++e) {
+    s.examples.Target(e) = SynthesizeTarget(s.rig, s.examples.examples[e].pose, deformer, noise, &random);
+  }
+  Case c;
+  c.rig = s.rig;
+  c.examples = s.examples;
+  EXPECT_TRUE(FitWeights(s.rig, c.examples, FitOptions(), &c.rig.weights, nullptr, nullptr).ok());
+  return c;
+}
+
+double Held(const Rig& rig, const ExampleSet& ex, Deformer d) {
+  ErrorMetrics m;
+  EXPECT_TRUE(Evaluate(rig, ex, ex.HoldoutIndices(), d, 0, &m).ok());
+  return m.erms;
+}
+
+TEST(MweFitTest, ReproducesLbsOnLbsMadeExamples) {
+  Case c = MakeCase(20, 10, Deformer::kLbs, 0, 3);
+  MweFitSummary summary;
+  ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+  EXPECT_LE(Held(c.rig, c.examples, Deformer::kMwe), Held(c.rig, c.examples, Deformer::kLbs) + 1e-6);
+  EXPECT_LT(Held(c.rig, c.examples, Deformer::kMwe), 1e-6);
+}
+
+TEST(MweFitTest, BeatsLbsOnDqsMadeExamples) {
+  Case c = MakeCase(40, 10, Deformer::kDqs, 0, 4);
+  MweFitSummary summary;
+  ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+  const double lbs = Held(c.rig, c.examples, Deformer::kLbs), mwe = Held(c.rig, c.examples, Deformer::kMwe);
+  EXPECT_LT(mwe, lbs);
+  RecordProperty("lbs_vs_mwe", testing::Sci(lbs) + " -> " + testing::Sci(mwe) + " lambda " + testing::Sci(summary.lambda));
+}
+
+// With few examples the chosen regularization keeps MWE within 5% of the LBS
+// fit on held-out poses, while the unregularized fit is worse than LBS.
+TEST(MweFitTest, TheRegularizationGuardsAgainstOverfitting) {
+  for (int e : {3, 5, 10}) {
+    Case c = MakeCase(e, 20, Deformer::kDqs, 0.002, 10 + e);
+    const double lbs = Held(c.rig, c.examples, Deformer::kLbs);
+    MweFitSummary summary;
+    ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+    const double guarded = Held(c.rig, c.examples, Deformer::kMwe);
+    std::vector<MweWeights> raw;
+    ASSERT_TRUE(FitMweForLambdas(c.rig, c.examples, {0.0}, 0.0, 0, &raw).ok());
+    Rig unreg = c.rig;
+    unreg.mwe = raw[0];
+    const double unguarded = Held(unreg, c.examples, Deformer::kMwe);
+    EXPECT_LE(guarded, 1.05 * lbs) << "E = " << e;
+    EXPECT_GT(unguarded, lbs) << "E = " << e;
+    RecordProperty("E" + std::to_string(e), "lbs " + testing::Sci(lbs) + ", mwe chosen " + testing::Sci(guarded) +
+                                                " (lambda " + testing::Sci(summary.lambda) + "), unregularized " +
+                                                testing::Sci(unguarded));
+  }
+}
+
+}  // namespace
+}  // namespace skinfit
