@@ -13,16 +13,32 @@ option(SKINFIT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SKINFIT_BUILD_BENCH "Build the Google Benchmark executable" ON)
 # Off by default: a binary built for this processor may not run on another
 # (a render farm of mixed machines). On, fits run about 1.3x faster.
+# A libFuzzer build (clang): the readers and the fuzz/ harnesses only, with
+# AddressSanitizer and UBSan.
+option(SKINFIT_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
+# AddressSanitizer + UBSan for everything (a second build tree for the tests).
+option(SKINFIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SKINFIT_NATIVE "Optimize for the building machine's processor (-march=native)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(Ceres 2 REQUIRED)
+if(NOT SKINFIT_FUZZ)
+  find_package(Ceres 2 REQUIRED)
+endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(SKINFIT_NATIVE)
   add_compile_options(-march=native)
+endif()
+if(SKINFIT_SANITIZE OR SKINFIT_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(SKINFIT_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  set(SKINFIT_BUILD_TESTS OFF)
+  set(SKINFIT_BUILD_BENCH OFF)
 endif()
 
 # model: plain value types and the evaluators.
@@ -69,6 +85,11 @@ add_library(skinfit_io STATIC
 target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
                       PRIVATE skinfit_tinygltf)
 add_library(skinfit::io ALIAS skinfit_io)
+
+if(SKINFIT_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 # solver: the fitting.
 add_library(skinfit_solver STATIC

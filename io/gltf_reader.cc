@@ -626,15 +626,18 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     if (mesh_extras.IsObject() && mesh_extras.Has("skinfit_mwe")) {
       const nlohmann::json x = gltf_internal::ValueToJson(mesh_extras.Get("skinfit_mwe"));
       const std::string where = name + ": mesh " + std::to_string(node.mesh) + " extras.skinfit_mwe";
-      const int k = x.value("influences", 0), nv = x.value("vertices", -1);
+      auto int_field = [&x](const char* key, int fallback) {
+        return x.is_object() && x.contains(key) && x[key].is_number_integer() ? x[key].get<int>() : fallback;
+      };
+      const int k = int_field("influences", 0), nv = int_field("vertices", -1);
       if (k < 1 || k > 8 || nv != sm.rig.mesh.vertex_count()) {
         return Status::BadInput(where + ": 'influences' must be 1 to 8 and 'vertices' the mesh's vertex count");
       }
       std::vector<double> js, cs;
       int comps = 0;
       size_t n = 0;
-      s = ReadAccessor(m, x.value("joints", -1), where + " joints", &js, &comps, &n);
-      if (s.ok()) s = ReadAccessor(m, x.value("coefficients", -1), where + " coefficients", &cs, &comps, &n);
+      s = ReadAccessor(m, int_field("joints", -1), where + " joints", &js, &comps, &n);
+      if (s.ok()) s = ReadAccessor(m, int_field("coefficients", -1), where + " coefficients", &cs, &comps, &n);
       if (!s.ok()) return s;
       if (js.size() != static_cast<size_t>(k) * nv || cs.size() != 12 * js.size()) {
         return Status::BadInput(where + ": accessor sizes do not match " + std::to_string(nv) + " vertices x " +

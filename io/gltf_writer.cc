@@ -493,8 +493,11 @@ Status Repack(tinygltf::Model* m) {
     if (!mwe_of(mesh)) continue;
     nlohmann::json extras = gltf_internal::ValueToJson(mesh.extras);
     for (const char* key : {"joints", "coefficients"}) {
-      const int a = extras["skinfit_mwe"].value(key, -1);
-      extras["skinfit_mwe"][key] = a >= 0 && a < na ? remap[a] : -1;
+      const nlohmann::json& f = extras["skinfit_mwe"].is_object() && extras["skinfit_mwe"].contains(key)
+                                    ? extras["skinfit_mwe"][key]
+                                    : nlohmann::json();
+      const int a = f.is_number_integer() ? f.get<int>() : -1;
+      if (extras["skinfit_mwe"].is_object()) extras["skinfit_mwe"][key] = a >= 0 && a < na ? remap[a] : -1;
     }
     mesh.extras = gltf_internal::JsonToValue(extras);
   }

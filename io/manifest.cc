@@ -139,6 +139,9 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     std::string what = e.what();
     const size_t colon = what.find("syntax error");
     return Status::BadInput(AtLine(path, line, "invalid JSON: " + (colon == std::string::npos ? what : what.substr(colon))));
+  } catch (const json::exception& e) {
+    // Numbers out of range (1e999) and other conversion errors.
+    return Status::BadInput(path + ": invalid JSON: " + e.what());
   }
   if (!j.is_object()) return Status::BadInput(path + ": the manifest must be a JSON object");
   if (!j.contains("skinfit_examples") || !j["skinfit_examples"].is_number_integer()) {

@@ -44,5 +44,5 @@ skinfit_test(solver_test
   solver/mwe_fit_test.cc
   solver/weight_fit_test.cc)
 
-skinfit_test(cli_test cli/cli_test.cc cli/fit_test.cc)
+skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)

@@ -23,6 +23,7 @@ class CliTest : public ::testing::Test {
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "'", &ignored);
   }
+ public:
   int Run(const std::string& args) { return testing::RunCommand(std::string(SKINFIT_BINARY) + " " + args, &out_); }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }
   static bool Exists(const std::string& path) { return std::ifstream(path).good(); }

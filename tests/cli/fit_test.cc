@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/bvh_reader.h"
+#include "io/gltf_reader.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
 #include "model/mesh.h"
@@ -334,6 +335,33 @@ TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
     EXPECT_LT(worst, 2e-6) << "clip " << clip;
     RecordProperty(std::string("clip") + clip + "_worst_relative", testing::Sci(worst));
   }
+}
+
+// A fit killed at any point leaves either the old output or the complete new
+// one (outputs are written to a temporary name and renamed).
+TEST_F(FitCliTest, AKilledFitLeavesTheOldFileOrTheNewOne) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --out " + Path("set")), 0);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 2 --out " + Path("out.glb")), 0);
+  std::string old_bytes, bytes;
+  ASSERT_TRUE(ReadFileToString(Path("out.glb"), &old_bytes).ok());
+  int saw_old = 0, saw_new = 0;
+  for (int delay_ms : {5, 20, 50, 100, 150, 200, 300, 400, 600, 900}) {
+    std::string ignored;
+    testing::RunCommand("(" + std::string(SKINFIT_BINARY) + " fit -q " + Path("set/manifest.json") + " --out " + Path("out.glb") +
+                            " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill -9 $pid; wait $pid) 2>/dev/null",
+                        &ignored);
+    ASSERT_TRUE(ReadFileToString(Path("out.glb"), &bytes).ok()) << delay_ms;
+    if (bytes == old_bytes) {
+      ++saw_old;
+      continue;
+    }
+    GltfAsset asset;
+    ASSERT_TRUE(ParseGltf(bytes, "out.glb", ".", &asset, nullptr).ok()) << "a partial file after " << delay_ms << " ms";
+    EXPECT_EQ(asset.skinned_meshes[0].rig.weights.max_influences(), 4);  // the new fit (K = 4)
+    ++saw_new;
+    old_bytes = bytes;
+  }
+  RecordProperty("old_new", std::to_string(saw_old) + "/" + std::to_string(saw_new));
 }
 
 TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {

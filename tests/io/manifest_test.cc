@@ -163,6 +163,18 @@ INSTANTIATE_TEST_SUITE_P(
         BadManifest{"no rig", [](nlohmann::json* m) { m->erase("rig"); }, "missing field 'rig'"},
         BadManifest{"rig file missing", [](nlohmann::json* m) { (*m)["rig"] = "nope.glb"; }, "nope.glb: cannot open"}));
 
+// Regression (found by the manifest fuzzer): a number beyond double's range
+// made the JSON parser throw an exception that terminated the process.
+TEST(ManifestParseTest, OutOfRangeNumbersAreBadInputNotACrash) {
+  Manifest m;
+  for (const char* text : {"{\"skinfit_examples\": 1e999}", "{\"skinfit_examples\": 1, \"rig\": \"a.glb\", \"examples\": "
+                                                            "[{\"name\": \"a\", \"time\": -1e400, \"target\": \"t.obj\"}]}"}) {
+    Status s = ParseManifest(text, "big.json", &m);
+    EXPECT_EQ(s.code(), StatusCode::kBadInput) << text;
+    EXPECT_NE(s.message().find("big.json: invalid JSON"), std::string::npos) << s.message();
+  }
+}
+
 TEST_F(ManifestTest, SyntaxErrorsNameTheLineAndShortTargetsTheCounts) {
   const std::string path = dir_ + "/broken.json";
   std::ofstream(path) << "{\n  \"skinfit_examples\": 1,\n  \"rig\": \"rig.glb\"\n  \"examples\": []\n}\n";

@@ -1,0 +1,30 @@
+// libFuzzer harness: glTF / GLB bytes through skinfit's reader (tinygltf and
+// everything skinfit derives from it), then posing and writing what was read.
+#include <cstdint>
+#include <string>
+
+#include "io/gltf_reader.h"
+#include "io/gltf_writer.h"
+#include "model/animation.h"
+#include "model/lbs.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  skinfit::GltfAsset asset;
+  skinfit::Warnings warnings;
+  // No base folder: external buffers and images cannot be read.
+  if (!skinfit::ParseGltf(std::string(reinterpret_cast<const char*>(data), size), "fuzz.glb", "/nonexistent", &asset,
+                          &warnings)
+           .ok()) {
+    return 0;
+  }
+  for (const skinfit::GltfSkinnedMesh& sm : asset.skinned_meshes) {
+    for (const skinfit::Clip& clip : sm.clips) {
+      const skinfit::Pose pose = skinfit::PoseAt(sm.rig.skeleton, clip, 0.5 * clip.EndTime());
+      Eigen::Matrix3Xd out;
+      skinfit::SkinLbs(skinfit::SkinningMatrices(sm.rig.skeleton, pose), sm.rig.weights, sm.rig.mesh.positions, &out);
+    }
+  }
+  std::string bytes;
+  (void)skinfit::WriteGltfToString(asset, true, skinfit::GltfWriteOptions(), &bytes, &warnings);
+  return 0;
+}

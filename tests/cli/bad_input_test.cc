@@ -1,0 +1,249 @@
+// The bad-input catalogue (docs/bad_inputs.md): one row per class of bad
+// input, each run through the command line. Every row asserts the exit code,
+// that the message names the file and the place, and that no output exists.
+#include <functional>
+#include <regex>
+
+#include <nlohmann/json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "io/text_util.h"
+#include "tests/cli/cli_fixture.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+using testing::Fixture;
+
+std::string Read(const std::string& path) {
+  std::string s;
+  EXPECT_TRUE(ReadFileToString(path, &s).ok()) << path;
+  return s;
+}
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const size_t at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+
+struct Row {
+  const char* name;
+  // Writes the bad files into the folder (Path) and returns the command line
+  // (after `skinfit`); outputs go to Path("out.*").
+  std::function<std::string(CliTest*, const std::function<std::string(const std::string&)>&)> setup;
+  int exit_code;
+  std::string message;  // a regular expression the stderr must match
+};
+
+std::ostream& operator<<(std::ostream& os, const Row& r) { return os << r.name; }
+
+class BadInputTest : public CliTest, public ::testing::WithParamInterface<Row> {};
+
+TEST_P(BadInputTest, ExitsWithTheCodeNamesThePlaceAndWritesNothing) {
+  const Row& row = GetParam();
+  auto path = [this](const std::string& n) { return Path(n); };
+  const std::string cmd = row.setup(this, path);
+  EXPECT_EQ(Run(cmd), row.exit_code) << row.name << ": " << out_;
+  EXPECT_TRUE(std::regex_search(out_, std::regex(row.message))) << row.name << ": " << out_;
+  for (const char* out : {"out.glb", "out.json", "out.obj", "out_dir/manifest.json", "report.json"}) {
+    EXPECT_FALSE(Exists(Path(out))) << row.name << " left " << out;
+  }
+  // No temporary files either.
+  std::string listing;
+  testing::RunCommand("ls -a '" + Path("") + "'", &listing);
+  EXPECT_EQ(listing.find(".tmp"), std::string::npos) << listing;
+}
+
+std::string Pose(const std::string& rig) { return "pose --rig '" + rig + "' --out '"; }
+
+// A synthetic example set (RiggedSimple, 6 clip poses) whose manifest a row edits.
+std::string SynthSet(CliTest* t, const std::function<std::string(const std::string&)>& path) {
+  t->Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + path("set"));
+  return Read(path("set/manifest.json"));
+}
+
+// The synthetic set's manifest with `edit` applied to its JSON.
+std::string EditedManifest(CliTest* t, const std::function<std::string(const std::string&)>& path,
+                           const std::function<void(nlohmann::json*)>& edit) {
+  nlohmann::json m = nlohmann::json::parse(SynthSet(t, path));
+  edit(&m);
+  return m.dump(2);
+}
+
+std::string FitManifest(CliTest* t, const std::function<std::string(const std::string&)>& path, const std::string& m) {
+  std::ofstream(path("set/bad.json")) << m;
+  return "fit '" + path("set/bad.json") + "' --out '" + path("out.glb") + "' --report '" + path("report.json") + "'";
+}
+
+const std::string kSimple = "gltf/SimpleSkin.gltf";
+
+INSTANTIATE_TEST_SUITE_P(
+    Catalogue, BadInputTest,
+    ::testing::Values(
+        Row{"truncated GLB",
+            [](CliTest* t, auto path) {
+              const std::string g = Read(Fixture("gltf/Fox.glb"));
+              std::ofstream(path("cut.glb"), std::ios::binary) << g.substr(0, g.size() / 3);
+              return Pose(path("cut.glb")) + path("out.json") + "'";
+            },
+            2, "cut.glb: not a valid glTF file"},
+        Row{"malformed glTF JSON",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("bad.gltf")) << Read(Fixture(kSimple)).substr(0, 300);
+              return Pose(path("bad.gltf")) + path("out.json") + "'";
+            },
+            2, "bad.gltf: not a valid glTF file"},
+        Row{"glTF accessor claiming 10^9 elements",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("huge.gltf")) << Replace(Read(Fixture(kSimple)), "\"count\" : 10", "\"count\" : 1000000000");
+              return Pose(path("huge.gltf")) + path("out.json") + "'";
+            },
+            2, "huge.gltf: .*1000000000 elements do not fit in bufferView"},
+        Row{"glTF node cycle",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("cycle.gltf")) << Replace(Read(Fixture(kSimple)), "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ]",
+                                                           "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ], \"children\" : [ 1 ]");
+              return Pose(path("cycle.gltf")) + path("out.json") + "'";
+            },
+            2, "cycle.gltf: .*(cycle|more than one parent)"},
+        Row{"glTF skin joint that does not exist",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("skin.gltf")) << Replace(Read(Fixture(kSimple)), "\"joints\" : [ 1, 2 ]", "\"joints\" : [ 1, 7 ]");
+              return Pose(path("skin.gltf")) + path("out.json") + "'";
+            },
+            2, "skin.gltf: skin 0 joint 1 refers to node 7, which does not exist"},
+        Row{"glTF with no skinned mesh",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("noskin.gltf")) << Replace(Read(Fixture(kSimple)), "\"skin\" : 0,", "");
+              return Pose(path("noskin.gltf")) + path("out.json") + "'";
+            },
+            2, "noskin.gltf: has no skinned mesh"},
+        Row{"BVH missing brace",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("brace.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
+              return Pose(path("brace.bvh")) + path("out.json") + "'";
+            },
+            2, "brace.bvh:6: missing '\\}' for joint 'A'"},
+        Row{"BVH wrong channel count",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("chan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0 0\n";
+              return Pose(path("chan.bvh")) + path("out.json") + "'";
+            },
+            2, "chan.bvh:6: CHANNELS says 3 channels for joint 'A' but '\\}' is not a channel name"},
+        Row{"BVH frame with too few numbers",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("few.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\nFrame Time: 1\n0 0\n5\n";
+              return Pose(path("few.bvh")) + path("out.json") + "'";
+            },
+            2, "few.bvh:11: frame 1 has 1 numbers, expected 2"},
+        Row{"BVH value that is not a number",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("nan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\nNaN\n";
+              return Pose(path("nan.bvh")) + path("out.json") + "'";
+            },
+            2, "nan.bvh:10: frame 0: 'NaN' is not a number"},
+        Row{"BVH claiming 10^9 frames",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("huge.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1000000000\nFrame Time: 1\n0\n";
+              return Pose(path("huge.bvh")) + path("out.json") + "'";
+            },
+            2, "huge.bvh:10: file declares 1000000000 frames but has only 1 lines of motion"},
+        Row{"BVH duplicate joint names",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("dup.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nJOINT A\n{\nOFFSET 0 1 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
+              return Pose(path("dup.bvh")) + path("out.json") + "'";
+            },
+            2, "dup.bvh:6: duplicate joint name 'A'"},
+        Row{"BVH frames out of range",
+            [](CliTest* t, auto path) { return Pose(Fixture("bvh/bvhpython_test_freebvh.bvh")) + path("out.json") + "' --frames 10:100"; },
+            2, "bvhpython_test_freebvh.bvh: frames '10:100' are not a range within 0:69"},
+        Row{"OBJ face index out of range",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("bad.obj")) << "v 0 0 0\nv 1 0 0\nf 1 2 3\n";
+              return "inspect '" + path("bad.obj") + "'";
+            },
+            2, "bad.obj:3: face refers to vertex '3' but 2 vertices are defined"},
+        Row{"OBJ Inf coordinate",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("inf.obj")) << "v 0 0 0\nv 1 inf 0\n";
+              return "inspect '" + path("inf.obj") + "'";
+            },
+            2, "inf.obj:2: 'inf' is not a finite number"},
+        Row{"missing input file",
+            [](CliTest* t, auto path) { return Pose(path("nowhere.glb")) + path("out.json") + "'"; }, 2,
+            "nowhere.glb: cannot open"},
+        Row{"unknown animation",
+            [](CliTest* t, auto path) { return Pose(Fixture("gltf/Fox.glb")) + path("out.json") + "' --clip Swim"; }, 2,
+            "Fox.glb: no animation 'Swim'"},
+        Row{"manifest with invalid JSON",
+            [](CliTest* t, auto path) { return FitManifest(t, path, SynthSet(t, path).substr(0, 200)); }, 2,
+            "bad.json:[0-9]+: invalid JSON"},
+        Row{"manifest target with the wrong vertex count",
+            [](CliTest* t, auto path) {
+              const std::string m = SynthSet(t, path);
+              std::ofstream(path("set/targets/clip0_002.obj")) << "v 0 0 0\n";
+              return FitManifest(t, path, m);
+            },
+            2, "bad.json: example 'clip0_002': target .*clip0_002.obj has 1 vertices, the rig has 96"},
+        Row{"manifest target with NaN",
+            [](CliTest* t, auto path) {
+              const std::string m = SynthSet(t, path);
+              std::ofstream(path("set/targets/clip0_001.obj")) << "v 0 nan 0\n";
+              return FitManifest(t, path, m);
+            },
+            2, "example 'clip0_001': .*clip0_001.obj:1: 'nan' is not a finite number"},
+        Row{"manifest with an unknown joint",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   nlohmann::json& e = (*m)["examples"][0];
+                                   e.erase("clip");
+                                   e.erase("time");
+                                   e["pose"] = {{"Elbow", {{"rotation", {0, 0, 0, 1}}}}};
+                                 }));
+            },
+            2, "example 'clip0_000': unknown joint 'Elbow'"},
+        Row{"manifest with a missing clip",
+            [](CliTest* t, auto path) { return FitManifest(t, path, Replace(SynthSet(t, path), "\"clip\": 0,", "\"clip\": 4,")); }, 2,
+            "example 'clip0_000': .* has no animation '4'"},
+        Row{"manifest time out of range",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) { (*m)["examples"][0]["time"] = 99.0; }));
+            },
+            2, "example 'clip0_000': time 99.000000 is outside animation"},
+        Row{"manifest frame out of range",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   nlohmann::json& e = (*m)["examples"][0];
+                                   e.erase("clip");
+                                   e.erase("time");
+                                   e["pose_source"] = Fixture("bvh/bvhpython_test_freebvh.bvh");
+                                   e["frame"] = 500;
+                                 }));
+            },
+            2, "example 'clip0_000': frame 500 is out of range"},
+        Row{"manifest duplicate example names",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"name\": \"clip0_001\"", "\"name\": \"clip0_000\""));
+            },
+            2, "examples\\[1\\] 'clip0_000': duplicate example name"},
+        Row{"output path equal to an input path",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              std::string ignored;
+              testing::RunCommand("cp '" + Fixture("gltf/RiggedSimple.glb") + "' '" + path("rig.glb") + "'", &ignored);
+              std::string m = Read(path("set/manifest.json"));
+              std::ofstream(path("set/manifest.json")) << std::regex_replace(m, std::regex("\"rig\": \"[^\"]*\""),
+                                                                               "\"rig\": \"" + path("rig.glb") + "\"");
+              return "fit -q '" + path("set/manifest.json") + "' --out '" + path("rig.glb") + "'";
+            },
+            4, "rig.glb: is an input of this fit"},
+        Row{"unwritable output folder",
+            [](CliTest* t, auto path) { return Pose(Fixture(kSimple)) + "/nonexistent-dir/out.json'"; }, 4,
+            "error: /nonexistent-dir/out.json: cannot create a file"}));
+
+}  // namespace
+}  // namespace skinfit
