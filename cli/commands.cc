@@ -40,21 +40,6 @@ FileKind KindOf(const std::string& path) {
   return FileKind::kUnknown;
 }
 
-void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err) {
-  if (common.quiet) return;
-  for (const std::string& w : warnings) err << "warning: " << w << "\n";
-}
-
-int Fail(const Status& s, std::ostream& err) {
-  err << "error: " << s.message() << "\n";
-  return ExitCodeFor(s);
-}
-
-int Usage(const std::string& message, std::ostream& err) {
-  err << "error: " << message << "\n";
-  return kExitUsage;
-}
-
 // "1,2.5,3" -> numbers.
 bool ParseList(const std::string& text, std::vector<double>* values) {
   values->clear();
@@ -413,6 +398,21 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
 }
 
 }  // namespace
+
+void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err) {
+  if (common.quiet) return;
+  for (const std::string& w : warnings) err << "warning: " << w << "\n";
+}
+
+int Fail(const Status& s, std::ostream& err) {
+  err << "error: " << s.message() << "\n";
+  return ExitCodeFor(s);
+}
+
+int Usage(const std::string& message, std::ostream& err) {
+  err << "error: " << message << "\n";
+  return kExitUsage;
+}
 
 int ExitCodeFor(const Status& status) {
   switch (status.code()) {

@@ -18,10 +18,18 @@ enum ExitCode { kExitOk = 0, kExitUsage = 1, kExitBadInput = 2, kExitFitFailed =
 // The exit code for a failed status.
 int ExitCodeFor(const Status& status);
 
+// Prints "error: MESSAGE" and returns the status's exit code.
+int Fail(const Status& status, std::ostream& err);
+// Prints "error: MESSAGE" and returns kExitUsage.
+int Usage(const std::string& message, std::ostream& err);
+
 struct CommonFlags {
   bool quiet = false;    // no warnings or progress on stderr
   bool verbose = false;  // more detail on stderr
 };
+
+// Prints each warning as "warning: ..." unless quiet.
+void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);
 
 struct InspectArgs {
   std::string file;

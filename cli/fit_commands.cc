@@ -36,21 +36,6 @@ namespace fs = std::filesystem;
 
 double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
-int Fail(const Status& s, std::ostream& err) {
-  err << "error: " << s.message() << "\n";
-  return ExitCodeFor(s);
-}
-
-int Usage(const std::string& message, std::ostream& err) {
-  err << "error: " << message << "\n";
-  return kExitUsage;
-}
-
-void PrintWarnings(const Warnings& w, const CommonFlags& common, std::ostream& err) {
-  if (common.quiet) return;
-  for (const std::string& x : w) err << "warning: " << x << "\n";
-}
-
 bool EndsWith(const std::string& s, const char* suffix) {
   const std::string x(suffix);
   return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;

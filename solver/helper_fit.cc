@@ -225,6 +225,19 @@ Status Alternate(Rig* rig, const ExampleSet& ex, const std::vector<int>& val, co
   return Status::Ok();
 }
 
+// The weights of `fitted` (helpers fixed) refitted on all training examples;
+// the result and the summary go to the outputs.
+Status FinishOnAllTraining(const Rig& fitted, const ExampleSet& ex, const HelperFitOptions& o, Clock::time_point t0,
+                           HelperFitSummary* sum, Rig* rig, HelperFitSummary* summary) {
+  Rig final_rig = fitted;
+  Status s = FitWeights(fitted, ex, o.weights, &final_rig.weights, nullptr, nullptr);
+  if (!s.ok()) return s;
+  *rig = final_rig;
+  sum->timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
+  if (summary) *summary = *sum;
+  return Status::Ok();
+}
+
 }  // namespace
 
 bool HelperFitOptions::IsValid(std::string* error) const {
@@ -377,13 +390,7 @@ Status FitWeightsAndHelpers(Rig* rig, ExampleSet* ex, const HelperFitOptions& o,
   sum.validation_erms_after = best;
   UndoSplit(ex, perm, all);
   if (!s.ok()) return s;
-  Rig final_rig = *rig;
-  s = FitWeights(*rig, *ex, o.weights, &final_rig.weights, nullptr, nullptr);
-  if (!s.ok()) return s;
-  *rig = final_rig;
-  sum.timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
-  if (summary) *summary = sum;
-  return Status::Ok();
+  return FinishOnAllTraining(*rig, *ex, o, t0, &sum, rig, summary);
 }
 
 Status FitHelpersAuto(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, HelperFitSummary* summary) {
@@ -478,13 +485,7 @@ Status FitHelpersAuto(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, Helpe
   }
   sum.validation_erms_after = current_erms;
   UndoSplit(ex, perm, all);
-  Rig final_rig = current;
-  s = FitWeights(current, *ex, o.weights, &final_rig.weights, nullptr, nullptr);
-  if (!s.ok()) return s;
-  *rig = final_rig;
-  sum.timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
-  if (summary) *summary = sum;
-  return Status::Ok();
+  return FinishOnAllTraining(current, *ex, o, t0, &sum, rig, summary);
 }
 
 }  // namespace skinfit

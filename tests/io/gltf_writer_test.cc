@@ -218,6 +218,14 @@ TEST(GltfValidatorTest, WrittenFilesHaveNoErrors) {
   EXPECT_EQ(status, 0) << out;
   EXPECT_NE(out.find("errors 0"), std::string::npos) << out;
   RecordProperty("validator", out);
+  // ... and three.js loads every one of them.
+  if (testing::HaveThree()) {
+    for (const std::string& f : files) {
+      std::string three;
+      EXPECT_EQ(testing::RunThreeSkin("'" + f + "' --list", &three), 0) << f << ": " << three;
+      EXPECT_NE(three.find("skinned meshes 1"), std::string::npos) << f << ": " << three;
+    }
+  }
   for (const std::string& f : files) std::remove(f.c_str());
 }
 
