@@ -421,6 +421,29 @@ Status Repack(tinygltf::Model* m) {
       use(s.output, 0);
     }
   }
+  // Every reference must name an accessor (parts of the file the reader does
+  // not use, such as unskinned meshes, were never checked).
+  auto valid = [&](int a) { return a >= 0 && a < na; };
+  for (size_t mi = 0; mi < m->meshes.size(); ++mi) {
+    for (const tinygltf::Primitive& prim : m->meshes[mi].primitives) {
+      bool ok = prim.indices < 0 || valid(prim.indices);
+      for (const auto& [name, a] : prim.attributes) ok = ok && valid(a);
+      for (const auto& target : prim.targets)
+        for (const auto& [name, a] : target) ok = ok && valid(a);
+      if (!ok) return Status::BadInput("mesh " + std::to_string(mi) + " refers to an accessor that does not exist");
+    }
+  }
+  for (size_t si = 0; si < m->skins.size(); ++si) {
+    const int a = m->skins[si].inverseBindMatrices;
+    if (a >= 0 && !valid(a)) return Status::BadInput("skin " + std::to_string(si) + " refers to an accessor that does not exist");
+  }
+  for (size_t ai = 0; ai < m->animations.size(); ++ai) {
+    for (const tinygltf::AnimationSampler& smp : m->animations[ai].samplers) {
+      if (!valid(smp.input) || !valid(smp.output)) {
+        return Status::BadInput("animation " + std::to_string(ai) + " refers to an accessor that does not exist");
+      }
+    }
+  }
   std::vector<int> remap(na, -1);
   std::vector<tinygltf::Accessor> accessors;
   std::vector<tinygltf::BufferView> views;

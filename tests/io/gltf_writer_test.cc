@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "io/text_util.h"
 #include "model/lbs.h"
 #include "tests/test_util.h"
 
@@ -227,6 +228,19 @@ TEST(GltfValidatorTest, WrittenFilesHaveNoErrors) {
     }
   }
   for (const std::string& f : files) std::remove(f.c_str());
+}
+
+// Regressions found by the glTF fuzzer: a file whose unskinned mesh refers
+// to an accessor that does not exist read fine and then indexed out of range
+// while being written.
+TEST(GltfFuzzRegressionTest, UnknownAccessorReferencesAreRefusedWhenWriting) {
+  std::string data;
+  ASSERT_TRUE(ReadFileToString(testing::Fixture("fuzz/gltf_unknown_accessor_reference.glb"), &data).ok());
+  GltfAsset asset;
+  if (!ParseGltf(data, "fuzz.glb", "/nonexistent", &asset, nullptr).ok()) return;  // refused on reading: fine too
+  std::string out;
+  const Status s = WriteGltfToString(asset, true, GltfWriteOptions(), &out, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput) << s.message();
 }
 
 TEST(QuantizeWeightsTest, SumsExactlyAndStaysWithinOneStep) {
