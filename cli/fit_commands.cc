@@ -22,6 +22,7 @@
 #include "solver/mwe_fit.h"
 #include "io/manifest.h"
 #include "io/obj_io.h"
+#include "io/rig_reader.h"
 #include "io/text_util.h"
 #include "solver/evaluation.h"
 #include "solver/synthesis.h"
@@ -268,15 +269,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
       e.pose_source = ec || rel.empty() ? fs::absolute(args.bvh).string() : rel;
       e.frame = f;
       m.examples.push_back(e);
-      Pose p = RestPose(rig.skeleton);
-      const Pose bp = bvh.FramePose(f);
-      for (int j = 0; j < bvh.skeleton.size(); ++j) {
-        const int rj = rig.skeleton.Find(bvh.skeleton.names[j]);
-        if (rj < 0) continue;
-        p.local[rj].translation = bp.local[j].translation;
-        p.local[rj].rotation = bp.local[j].rotation;
-      }
-      poses.push_back(p);
+      poses.push_back(BvhFramePoseFor(bvh, f, rig.skeleton, nullptr));
     }
   } else {
     poses = RandomPoses(rig.skeleton, args.random, args.max_angle, args.seed);

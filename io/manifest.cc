@@ -462,15 +462,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
           return Status::BadInput(where + ": frame " + std::to_string(me.frame) + " is out of range (" + source +
                                   " has " + std::to_string(bvh->frame_count) + " frames)");
         }
-        const Pose bp = bvh->FramePose(me.frame);
         int matched = 0;
-        for (int j = 0; j < bvh->skeleton.size(); ++j) {
-          const int rj = sk.Find(bvh->skeleton.names[j]);
-          if (rj < 0) continue;
-          ex.pose.local[rj].translation = bp.local[j].translation;
-          ex.pose.local[rj].rotation = bp.local[j].rotation;
-          ++matched;
-        }
+        ex.pose = BvhFramePoseFor(*bvh, me.frame, sk, &matched);
         if (matched == 0) {
           return Status::BadInput(where + ": no joint of " + source + " has the name of a rig joint");
         }

@@ -24,4 +24,19 @@ Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, R
   return rig->Validate().WithPrefix(obj_path);
 }
 
+Pose BvhFramePoseFor(const Bvh& bvh, int frame, const Skeleton& skeleton, int* matched) {
+  Pose pose = RestPose(skeleton);
+  const Pose bp = bvh.FramePose(frame);
+  int n = 0;
+  for (int j = 0; j < bvh.skeleton.size(); ++j) {
+    const int rj = skeleton.Find(bvh.skeleton.names[j]);
+    if (rj < 0) continue;
+    pose.local[rj].translation = bp.local[j].translation;
+    pose.local[rj].rotation = bp.local[j].rotation;
+    ++n;
+  }
+  if (matched) *matched = n;
+  return pose;
+}
+
 }  // namespace skinfit

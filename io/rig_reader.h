@@ -20,6 +20,12 @@ Rig MakeBvhObjRig(const Bvh& bvh, const Mesh& mesh, const std::string& name);
 Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, Rig* rig, Bvh* bvh,
                      Warnings* warnings);
 
+// The pose of `skeleton` for BVH frame f: every joint named like a BVH joint
+// takes that joint's local translation and rotation (position channels
+// replace OFFSETs); the others keep their rest transform. *matched (if not
+// null) receives the number of joints matched.
+Pose BvhFramePoseFor(const Bvh& bvh, int frame, const Skeleton& skeleton, int* matched);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_IO_RIG_READER_H_
