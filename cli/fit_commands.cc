@@ -77,9 +77,10 @@ Status FittedAsset(const LoadedExamples& le, const Rig& fitted, GltfAsset* asset
   return MakeGltfAsset(fitted, asset);
 }
 
-// Writes the heatmap of per-vertex errors (3 x V colours from `errors`).
-Status WriteHeatmap(const GltfAsset& fitted, int skinned_mesh, const Eigen::VectorXd& errors, double diagonal,
-                    const std::string& quantity, const std::string& path, Warnings* warnings) {
+// Stages the heatmap of per-vertex errors (3 x V colours from `errors`) for
+// `path` in `outputs`.
+Status StageHeatmap(const GltfAsset& fitted, int skinned_mesh, const Eigen::VectorXd& errors, double diagonal,
+                    const std::string& quantity, const std::string& path, OutputSet* outputs) {
   GltfAsset heat = fitted;
   GltfSkinnedMesh& sm = heat.skinned_meshes[skinned_mesh];
   const double saturation = 0.01 * diagonal;
@@ -92,7 +93,10 @@ Status WriteHeatmap(const GltfAsset& fitted, int skinned_mesh, const Eigen::Vect
                       {"saturation", saturation},
                       {"saturation_relative_to_diagonal", 0.01},
                       {"max_error", errors.size() ? errors.maxCoeff() : 0.0}}}};
-  return WriteGltf(heat, path, options, warnings);
+  std::string bytes;
+  Status s = WriteGltfToString(heat, EndsWith(path, ".glb"), options, &bytes, nullptr);
+  if (!s.ok()) return s.WithPrefix(path);
+  return outputs->Add(path, bytes);
 }
 
 void PrintMetricsTable(const std::string& label, const ErrorMetrics& train, const ErrorMetrics& held, std::ostream& out) {
@@ -211,10 +215,12 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (fs::exists(args.out, ec) && !(fs::is_directory(args.out, ec) && fs::is_empty(args.out, ec))) {
     return Fail(Status::WriteFailed(args.out + ": exists and is not an empty folder"), err);
   }
-  const fs::path out_abs = fs::absolute(args.out);
+  fs::path out_abs = fs::absolute(args.out).lexically_normal();
+  if (out_abs.filename().empty()) out_abs = out_abs.parent_path();  // "DIR/"
   const fs::path parent = out_abs.parent_path();
   fs::create_directories(parent, ec);
-  std::string tmpl = (parent / ("." + out_abs.filename().string() + ".tmp-XXXXXX")).string();
+  RemoveStaleTemporaries(out_abs.string());
+  std::string tmpl = TemporaryTemplate(out_abs.string());
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
   if (!mkdtemp(buf.data())) return Fail(Status::WriteFailed(args.out + ": cannot create a folder next to it"), err);
@@ -514,14 +520,15 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   }
   if (!s.ok()) return Fail(s, err);
   const double eval_seconds = Seconds(t_eval);
-  // Outputs.
-  s = WriteFileAtomically(args.out, bytes);
+  // Outputs: staged together, renamed into place once all are written.
+  OutputSet outputs;
+  s = outputs.Add(args.out, bytes);
   if (!s.ok()) return Fail(s, err);
   if (!args.heatmap.empty()) {
     const bool use_held = held.examples > 0;
-    s = WriteHeatmap(asset, smi, use_held ? held.per_vertex_rmse : train.per_vertex_rmse, train.diagonal,
+    s = StageHeatmap(asset, smi, use_held ? held.per_vertex_rmse : train.per_vertex_rmse, train.diagonal,
                      use_held ? "per-vertex RMS error over the held-out examples" : "per-vertex RMS error over the training examples",
-                     args.heatmap, nullptr);
+                     args.heatmap, &outputs);
     if (!s.ok()) return Fail(s, err);
   }
   nlohmann::json report;
@@ -580,9 +587,11 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   all.insert(all.end(), write_warnings.begin(), write_warnings.end());
   report["warnings"] = all;
   if (!args.report.empty()) {
-    s = WriteFileAtomically(args.report, report.dump(2));
+    s = outputs.Add(args.report, report.dump(2));
     if (!s.ok()) return Fail(s, err);
   }
+  s = outputs.Commit();
+  if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
     out << "skinfit fit: " << summary.vertices << " vertices, " << summary.eligible_joints << " joints, "
         << ex.training << " training + " << ex.size() - ex.training << " held-out examples, K = "
@@ -644,11 +653,12 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
       }
     }
   }
+  OutputSet outputs;
   if (!args.heatmap.empty()) {
     const bool use_held = held.examples > 0;
-    s = WriteHeatmap(*le.asset, le.skinned_mesh, use_held ? held.per_vertex_rmse : train.per_vertex_rmse, train.diagonal,
+    s = StageHeatmap(*le.asset, le.skinned_mesh, use_held ? held.per_vertex_rmse : train.per_vertex_rmse, train.diagonal,
                      use_held ? "per-vertex RMS error over the held-out examples" : "per-vertex RMS error over the training examples",
-                     args.heatmap, nullptr);
+                     args.heatmap, &outputs);
     if (!s.ok()) return Fail(s, err);
   }
   if (!args.report.empty()) {
@@ -662,9 +672,11 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     if (!le.rig.mwe.empty()) report["fitted_mwe"] = SetsJson(mwe_train, mwe_held, ex);
     if (have_base) report["baseline_input_weights"] = SetsJson(base_train, base_held, ex);
     report["warnings"] = warnings;
-    s = WriteFileAtomically(args.report, report.dump(2));
+    s = outputs.Add(args.report, report.dump(2));
     if (!s.ok()) return Fail(s, err);
   }
+  s = outputs.Commit();
+  if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
     out << "skinfit eval: " << le.rig.mesh.vertex_count() << " vertices, " << ex.training << " training + "
         << ex.size() - ex.training << " held-out examples\n";

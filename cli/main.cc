@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.h"
+#include "io/atomic_file.h"
 
 namespace {
 
@@ -15,6 +16,7 @@ void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  skinfit::RemoveTemporaryFileOnSignals();
   CLI::App app{"skinfit: example-based skin fitting (LBS weights, helper bones, multi-weight enveloping)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "skinfit 0.1.0");

@@ -1,20 +1,65 @@
 // Atomic output: a file is written under a temporary name in the destination
 // folder and renamed over the destination, so a failed or killed run leaves
 // either the old file or the complete new one, never a half-written file.
+//
+// Temporary names are ".BASE.tmp.HOST.PID.XXXXXX" next to the destination.
+// A run killed by SIGINT, SIGTERM or SIGHUP removes the file it was writing
+// (once RemoveTemporaryFileOnSignals has been called); one killed by SIGKILL
+// or a power cut cannot, so every write first removes the temporaries of the
+// same destination left by processes of this host that no longer exist.
 #ifndef SKINFIT_IO_ATOMIC_FILE_H_
 #define SKINFIT_IO_ATOMIC_FILE_H_
 
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "model/status.h"
 
 namespace skinfit {
 
+// The outputs of one run, committed together: each is staged under its
+// temporary name (written and fsynced) and only when every one is staged are
+// they renamed into place, so a run that fails to write any of them changes
+// none of them. What is staged and not committed is removed on destruction.
+// Signals (see RemoveTemporaryFileOnSignals) remove what is staged.
+class OutputSet {
+ public:
+  OutputSet() = default;
+  OutputSet(const OutputSet&) = delete;
+  OutputSet& operator=(const OutputSet&) = delete;
+  ~OutputSet();
+
+  // Stages `contents` for `path`; kWriteFailed naming the path on failure.
+  Status Add(const std::string& path, std::string_view contents);
+  // Renames everything staged into place, in the order added.
+  Status Commit();
+
+ private:
+  struct Staged {
+    std::string tmp, path;
+    int slot;  // in the signal handler's table, or -1
+  };
+  std::vector<Staged> staged_;
+};
+
 // Writes `contents` to `path` atomically (temporary file, fsync, rename).
 // Returns kWriteFailed naming the path on any failure, and removes the
 // temporary file.
 Status WriteFileAtomically(const std::string& path, std::string_view contents);
+
+// The mkstemp / mkdtemp template of this process's temporary for `path` (a
+// file or a folder): ".BASE.tmp.HOST.PID.XXXXXX" in path's folder.
+std::string TemporaryTemplate(const std::string& path);
+
+// Removes the temporaries of `path` (files or folders) that processes of this
+// host which have since died left behind. Returns how many were removed.
+int RemoveStaleTemporaries(const std::string& path);
+
+// Installs handlers for SIGINT, SIGTERM and SIGHUP that remove the temporary
+// files being written or staged, then let the signal end the process as it
+// would have.
+void RemoveTemporaryFileOnSignals();
 
 }  // namespace skinfit
 

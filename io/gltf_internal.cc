@@ -3,6 +3,7 @@
 #include <cmath>
 #include <algorithm>
 #include <cstring>
+#include <limits>
 
 namespace skinfit {
 namespace gltf_internal {
@@ -112,7 +113,8 @@ Status ViewSpan(const tinygltf::Model& model, int view_index, const std::string&
 // Applies fn(element index, pointer to element bytes) to every element of the
 // accessor (after sparse substitution), with every offset checked first.
 template <typename Fn>
-Status ForEachElement(const tinygltf::Model& model, int index, const std::string& what, Fn fn) {
+Status ForEachElement(const tinygltf::Model& model, int index, const std::string& what, ReadBudget* budget,
+                      Fn fn) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
     return Status::BadInput(what + ": accessor " + std::to_string(index) + " does not exist");
   }
@@ -121,11 +123,10 @@ Status ForEachElement(const tinygltf::Model& model, int index, const std::string
   const size_t elem = ElementSize(acc.type, acc.componentType);
   if (elem == 0) return Status::BadInput(where + ": unknown type or component type");
   const size_t count = acc.count;
-  std::vector<unsigned char> zeros(elem, 0);
-  std::vector<const unsigned char*> ptr;
+  const unsigned char* data = nullptr;
+  size_t stride = 0;
   if (acc.bufferView >= 0) {
-    const unsigned char* data;
-    size_t length, stride;
+    size_t length;
     Status s = ViewSpan(model, acc.bufferView, where, &data, &length, &stride);
     if (!s.ok()) return s;
     if (stride == 0) stride = elem;
@@ -138,17 +139,20 @@ Status ForEachElement(const tinygltf::Model& model, int index, const std::string
                                 std::to_string(acc.bufferView));
       }
     }
-    ptr.resize(count);
+  } else if (!acc.sparse.isSparse) {
+    return Status::BadInput(where + ": has neither a bufferView nor sparse values");
+  }
+  // Charged before anything of `count` size is allocated (a sparse accessor
+  // without a bufferView is all zeros and can claim any count).
+  const size_t components = static_cast<size_t>(ComponentCount(acc.type));
+  const size_t values = count > std::numeric_limits<size_t>::max() / components ? std::numeric_limits<size_t>::max() : count * components;
+  ReadBudget own = ReadBudget::ForModel(model, 0);
+  Status taken = (budget ? budget : &own)->Take(values, where);
+  if (!taken.ok()) return taken;
+  std::vector<unsigned char> zeros(elem, 0);
+  std::vector<const unsigned char*> ptr(count, zeros.data());
+  if (data) {
     for (size_t i = 0; i < count; ++i) ptr[i] = data + acc.byteOffset + i * stride;
-  } else {
-    // No bufferView: all zeros (then sparse values), bounded by the sparse data.
-    if (!acc.sparse.isSparse) {
-      return Status::BadInput(where + ": has neither a bufferView nor sparse values");
-    }
-    if (count > (static_cast<size_t>(1) << 24)) {
-      return Status::BadInput(where + ": element count " + std::to_string(count) + " is too large");
-    }
-    ptr.assign(count, zeros.data());
   }
   if (acc.sparse.isSparse) {
     const size_t n = static_cast<size_t>(std::max(acc.sparse.count, 0));
@@ -196,7 +200,7 @@ size_t ElementSize(int type, int component_type) {
 }
 
 Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what,
-                    std::vector<double>* values, int* components, size_t* count) {
+                    std::vector<double>* values, int* components, size_t* count, ReadBudget* budget) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
     return Status::BadInput(what + ": accessor " + std::to_string(index) + " does not exist");
   }
@@ -207,7 +211,7 @@ Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& 
   values->clear();
   // Do not trust the count before ForEachElement has checked it against the data.
   std::vector<double> out;
-  Status s = ForEachElement(model, index, what, [&](size_t i, const unsigned char* p) {
+  Status s = ForEachElement(model, index, what, budget, [&](size_t i, const unsigned char* p) {
     if (i == 0) out.resize(acc.count * n);
     for (int c = 0; c < n; ++c) {
       out[i * n + c] = ReadComponent(p + ComponentOffset(acc.type, acc.componentType, c),
@@ -219,17 +223,39 @@ Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& 
   return Status::Ok();
 }
 
-Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes) {
+Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes,
+                     ReadBudget* budget) {
   const tinygltf::Accessor& acc = model.accessors[index];
   const size_t elem = ElementSize(acc.type, acc.componentType);
   bytes->clear();
   std::vector<unsigned char> out;
-  Status s = ForEachElement(model, index, "accessor", [&](size_t i, const unsigned char* p) {
+  Status s = ForEachElement(model, index, "accessor", budget, [&](size_t i, const unsigned char* p) {
     if (i == 0) out.resize(acc.count * elem);
     std::memcpy(out.data() + i * elem, p, elem);
   });
   if (!s.ok()) return s;
   *bytes = std::move(out);
+  return Status::Ok();
+}
+
+ReadBudget::ReadBudget(size_t input_bytes)
+    : input_bytes_(input_bytes),
+      left_(kBase + std::min(input_bytes, (std::numeric_limits<size_t>::max() - kBase) / kPerByte) * kPerByte) {}
+
+ReadBudget ReadBudget::ForModel(const tinygltf::Model& model, size_t json_bytes) {
+  size_t bytes = json_bytes;
+  for (const tinygltf::Buffer& b : model.buffers) bytes += b.data.size();
+  return ReadBudget(bytes);
+}
+
+Status ReadBudget::Take(size_t n, const std::string& what) {
+  if (n > left_) {
+    return Status::BadInput(what + ": needs " + std::to_string(n) + " more values than a file of " +
+                            std::to_string(input_bytes_) + " bytes can justify (" + std::to_string(left_) +
+                            " left of " + std::to_string(kBase) + " + " + std::to_string(kPerByte) +
+                            " per byte); the file claims far more data than it holds");
+  }
+  left_ -= n;
   return Status::Ok();
 }
 

@@ -25,16 +25,42 @@ namespace gltf_internal {
 // for 1- and 2-byte matrices. 0 for an unknown type or component type.
 size_t ElementSize(int type, int component_type);
 
+// What reading one file may materialize, in values (one component of one
+// element, or one node visited per skinned mesh), in proportion to the bytes
+// the file really holds: a sparse accessor without a bufferView can claim any
+// count, and one large accessor can be referenced from thousands of channels
+// or primitives, so without a bound a few kilobytes of JSON could make the
+// reader allocate without limit. The bound is kBase values plus kPerByte per
+// byte of JSON and buffers: a file read once needs at most about one value
+// per byte (one per byte of u8 JOINTS, one per four of float data).
+class ReadBudget {
+ public:
+  static constexpr size_t kBase = size_t(1) << 24;
+  static constexpr size_t kPerByte = 2;
+  // The budget for `model`, parsed from `json_bytes` of JSON (or GLB).
+  static ReadBudget ForModel(const tinygltf::Model& model, size_t json_bytes);
+  // Takes n values, or returns an error naming `what` when the file does not
+  // hold enough data to justify them.
+  Status Take(size_t n, const std::string& what);
+
+ private:
+  explicit ReadBudget(size_t input_bytes);
+  size_t input_bytes_;
+  size_t left_;
+};
+
 // Reads accessor `index` into count * components doubles (row per element),
 // converting normalized integers to [0, 1] or [-1, 1] as glTF says, applying
 // sparse substitution, and checking every offset against the buffers. `what`
 // names the accessor's role in messages.
+// Every value is taken from *budget (nullptr: a budget for this model alone).
 Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what,
-                    std::vector<double>* values, int* components, size_t* count);
+                    std::vector<double>* values, int* components, size_t* count, ReadBudget* budget);
 
 // The raw bytes of every element of an accessor, densely packed (sparse
 // substitution applied), for repacking. Checks bounds like ReadAccessor.
-Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes);
+Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes,
+                     ReadBudget* budget);
 
 // "node 3 'Hips'" for messages.
 std::string NodeLabel(const tinygltf::Model& model, int node);

@@ -16,12 +16,28 @@ namespace skinfit {
 using gltf_internal::NodeLabel;
 using gltf_internal::NodeRest;
 using gltf_internal::ReadAccessor;
+using gltf_internal::ReadBudget;
 
 namespace {
 
-// Keeps image bytes as they are (skinfit never decodes images).
-bool KeepImageBytes(tinygltf::Image* image, const int, std::string*, std::string*, int, int,
-                    const unsigned char* bytes, int size, void*) {
+// Keeps image bytes as they are (skinfit never decodes images). `model` is
+// the model being loaded: tinygltf hands over an image's bufferView bytes
+// without checking that the view lies inside its buffer (it has checked that
+// the view and the buffer exist), so that is checked here before reading.
+bool KeepImageBytes(tinygltf::Image* image, const int index, std::string* err, std::string*, int, int,
+                    const unsigned char* bytes, int size, void* model) {
+  const tinygltf::Model& m = *static_cast<const tinygltf::Model*>(model);
+  bool inside = size >= 0;
+  if (image->bufferView >= 0) {
+    const tinygltf::BufferView& view = m.bufferViews[image->bufferView];
+    const size_t n = m.buffers[view.buffer].data.size();
+    inside = inside && view.byteOffset <= n && view.byteLength <= n - view.byteOffset &&
+             static_cast<size_t>(size) == view.byteLength;
+  }
+  if (!inside) {
+    if (err) *err += "image " + std::to_string(index) + ": its bufferView runs past the end of its buffer";
+    return false;
+  }
   image->image.assign(bytes, bytes + size);
   image->as_is = true;
   return true;
@@ -35,7 +51,7 @@ struct NodeChannel {
 
 Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
                       std::vector<std::vector<NodeChannel>>* out, std::vector<GltfClipInfo>* infos,
-                      Warnings* warnings) {
+                      ReadBudget* budget, Warnings* warnings) {
   int non_unit_keys = 0;
   double worst_norm_error = 0;
   out->resize(m.animations.size());
@@ -86,7 +102,7 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
       std::vector<double> times;
       int comps = 0;
       size_t n = 0;
-      Status s = ReadAccessor(m, sampler.input, where + " input", &times, &comps, &n);
+      Status s = ReadAccessor(m, sampler.input, where + " input", &times, &comps, &n, budget);
       if (!s.ok()) return s;
       if (comps != 1) return Status::BadInput(where + ": input accessor is not SCALAR");
       if (n == 0) return Status::BadInput(where + ": has no keys");
@@ -100,7 +116,7 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
       }
       std::vector<double> values;
       size_t nv = 0;
-      s = ReadAccessor(m, sampler.output, where + " output", &values, &comps, &nv);
+      s = ReadAccessor(m, sampler.output, where + " output", &values, &comps, &nv, budget);
       if (!s.ok()) return s;
       const int want = path == ChannelPath::kRotation ? 4 : 3;
       if (comps != want) {
@@ -153,7 +169,8 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
 // Reads the primitives of a skinned mesh into rig.mesh and raw weights.
 Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, int node_index,
                              const std::vector<int>& slot_to_joint, GltfSkinnedMesh* out,
-                             MatrixXi* raw_joints, Eigen::MatrixXd* raw_weights, Warnings* warnings) {
+                             MatrixXi* raw_joints, Eigen::MatrixXd* raw_weights, ReadBudget* budget,
+                             Warnings* warnings) {
   const tinygltf::Mesh& mesh = m.meshes[out->mesh];
   struct PrimData {
     std::vector<double> pos, nrm;
@@ -178,7 +195,7 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
     int comps = 0;
     const int pos_acc = attr("POSITION");
     if (pos_acc < 0) return Status::BadInput(where + ": has no POSITION");
-    Status s = ReadAccessor(m, pos_acc, where + " POSITION", &d.pos, &comps, &d.count);
+    Status s = ReadAccessor(m, pos_acc, where + " POSITION", &d.pos, &comps, &d.count, budget);
     if (!s.ok()) return s;
     if (comps != 3) return Status::BadInput(where + ": POSITION is not VEC3");
     for (size_t i = 0; i < d.pos.size(); ++i) {
@@ -189,7 +206,7 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
     const int nrm_acc = attr("NORMAL");
     if (nrm_acc >= 0) {
       size_t n = 0;
-      s = ReadAccessor(m, nrm_acc, where + " NORMAL", &d.nrm, &comps, &n);
+      s = ReadAccessor(m, nrm_acc, where + " NORMAL", &d.nrm, &comps, &n, budget);
       if (!s.ok()) return s;
       if (comps != 3 || n != d.count) return Status::BadInput(where + ": NORMAL is not one VEC3 per vertex");
     } else {
@@ -207,9 +224,9 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
       std::vector<double> jv, wv;
       size_t nj = 0, nw = 0;
       int cj = 0, cw = 0;
-      s = ReadAccessor(m, ja, where + " JOINTS_" + std::to_string(set), &jv, &cj, &nj);
+      s = ReadAccessor(m, ja, where + " JOINTS_" + std::to_string(set), &jv, &cj, &nj, budget);
       if (!s.ok()) return s;
-      s = ReadAccessor(m, wa, where + " WEIGHTS_" + std::to_string(set), &wv, &cw, &nw);
+      s = ReadAccessor(m, wa, where + " WEIGHTS_" + std::to_string(set), &wv, &cw, &nw, budget);
       if (!s.ok()) return s;
       if (cj != 4 || cw != 4 || nj != d.count || nw != d.count) {
         return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + "/WEIGHTS_" +
@@ -232,7 +249,7 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
     std::vector<double> idx;
     if (prim.indices >= 0) {
       size_t n = 0;
-      s = ReadAccessor(m, prim.indices, where + " indices", &idx, &comps, &n);
+      s = ReadAccessor(m, prim.indices, where + " indices", &idx, &comps, &n, budget);
       if (!s.ok()) return s;
       if (comps != 1) return Status::BadInput(where + ": indices are not SCALAR");
       for (size_t i = 0; i < idx.size(); ++i) {
@@ -348,7 +365,7 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
   tinygltf::Model& m = source->model;
   {
     tinygltf::TinyGLTF loader;
-    loader.SetImageLoader(&KeepImageBytes, nullptr);
+    loader.SetImageLoader(&KeepImageBytes, &m);
     std::string err, warn;
     bool ok;
     const bool binary = data.size() >= 4 && data.compare(0, 4, "glTF") == 0;
@@ -436,7 +453,9 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
                         " node rotations were not unit quaternions; normalized");
   }
   std::vector<std::vector<NodeChannel>> animations;
-  Status s = ReadAnimations(m, name, &animations, &asset->clips, warnings);
+  // Everything below is charged to one budget in proportion to the input size.
+  ReadBudget budget = ReadBudget::ForModel(m, data.size());
+  Status s = ReadAnimations(m, name, &animations, &asset->clips, &budget, warnings);
   if (!s.ok()) return s;
 
   // Unique joint names: the node's name, or "node<i>" when empty or taken.
@@ -497,6 +516,10 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     const std::string skin_label = name + ": skin " + std::to_string(node.skin) +
                                    (skin.name.empty() ? "" : " '" + skin.name + "'");
     if (skin.joints.empty()) return Status::BadInput(skin_label + " has no joints");
+    // Each skinned mesh node costs a pass over all nodes; thousands of nodes
+    // sharing one mesh and skin must not cost node_count^2 for free.
+    s = budget.Take(4 * static_cast<size_t>(node_count), name + ": " + NodeLabel(m, node_index));
+    if (!s.ok()) return s;
     GltfSkinnedMesh sm;
     sm.node = node_index;
     sm.mesh = node.mesh;
@@ -544,7 +567,7 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     if (skin.inverseBindMatrices >= 0) {
       int comps = 0;
       size_t n = 0;
-      s = ReadAccessor(m, skin.inverseBindMatrices, skin_label + " inverseBindMatrices", &ibm, &comps, &n);
+      s = ReadAccessor(m, skin.inverseBindMatrices, skin_label + " inverseBindMatrices", &ibm, &comps, &n, &budget);
       if (!s.ok()) return s;
       if (comps != 16 || n < skin.joints.size()) {
         return Status::BadInput(skin_label + ": inverseBindMatrices must be one MAT4 per joint");
@@ -585,7 +608,7 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
 
     MatrixXi raw_joints;
     Eigen::MatrixXd raw_weights;
-    s = ReadSkinnedPrimitives(m, name, node_index, slot_to_joint, &sm, &raw_joints, &raw_weights, warnings);
+    s = ReadSkinnedPrimitives(m, name, node_index, slot_to_joint, &sm, &raw_joints, &raw_weights, &budget, warnings);
     if (!s.ok()) return s;
     const int k_out = std::min(8, std::max(1, sm.source_influences));
     sm.rig.weights = NormalizeRawWeights(raw_joints, raw_weights, k_out, &sm.weight_stats);
@@ -615,6 +638,9 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
       for (const NodeChannel& nc : animations[a]) {
         const int j = joint_of_node[nc.node];
         if (j < 0) continue;
+        s = budget.Take(nc.channel.times.size() + nc.channel.values.size(), name + ": " + NodeLabel(m, node_index) +
+                        " animation " + std::to_string(a));
+        if (!s.ok()) return s;
         Channel ch = nc.channel;
         ch.joint = j;
         clip.channels.push_back(std::move(ch));
@@ -636,8 +662,8 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
       std::vector<double> js, cs;
       int comps = 0;
       size_t n = 0;
-      s = ReadAccessor(m, int_field("joints", -1), where + " joints", &js, &comps, &n);
-      if (s.ok()) s = ReadAccessor(m, int_field("coefficients", -1), where + " coefficients", &cs, &comps, &n);
+      s = ReadAccessor(m, int_field("joints", -1), where + " joints", &js, &comps, &n, &budget);
+      if (s.ok()) s = ReadAccessor(m, int_field("coefficients", -1), where + " coefficients", &cs, &comps, &n, &budget);
       if (!s.ok()) return s;
       if (js.size() != static_cast<size_t>(k) * nv || cs.size() != 12 * js.size()) {
         return Status::BadInput(where + ": accessor sizes do not match " + std::to_string(nv) + " vertices x " +

@@ -112,7 +112,7 @@ bool AccessorEquals(const tinygltf::Model& m, int accessor, const std::vector<fl
   std::vector<double> v;
   int comps = 0;
   size_t n = 0;
-  if (!ReadAccessor(m, accessor, "", &v, &comps, &n).ok() || v.size() != data.size()) return false;
+  if (!ReadAccessor(m, accessor, "", &v, &comps, &n, nullptr).ok() || v.size() != data.size()) return false;
   for (size_t i = 0; i < v.size(); ++i)
     if (static_cast<float>(v[i]) != data[i]) return false;
   return true;
@@ -444,6 +444,8 @@ Status Repack(tinygltf::Model* m) {
       }
     }
   }
+  // The source buffers bound what the repacked one may hold.
+  gltf_internal::ReadBudget budget = gltf_internal::ReadBudget::ForModel(*m, 0);
   std::vector<int> remap(na, -1);
   std::vector<tinygltf::Accessor> accessors;
   std::vector<tinygltf::BufferView> views;
@@ -463,7 +465,7 @@ Status Repack(tinygltf::Model* m) {
   for (int a = 0; a < na; ++a) {
     if (role[a] < 0) continue;
     std::vector<unsigned char> bytes;
-    Status s = AccessorBytes(*m, a, &bytes);
+    Status s = AccessorBytes(*m, a, &bytes, &budget);
     if (!s.ok()) return s.WithPrefix("accessor " + std::to_string(a));
     tinygltf::Accessor acc = m->accessors[a];
     const size_t elem = ElementSize(acc.type, acc.componentType);

@@ -32,6 +32,7 @@ skinfit_test(model_test
   model/transform_test.cc)
 
 skinfit_test(io_test
+  io/atomic_file_test.cc
   io/bvh_reader_test.cc
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc

@@ -49,7 +49,7 @@ TEST_P(BadInputTest, ExitsWithTheCodeNamesThePlaceAndWritesNothing) {
   const std::string cmd = row.setup(this, path);
   EXPECT_EQ(Run(cmd), row.exit_code) << row.name << ": " << out_;
   EXPECT_TRUE(std::regex_search(out_, std::regex(row.message))) << row.name << ": " << out_;
-  for (const char* out : {"out.glb", "out.json", "out.obj", "out_dir/manifest.json", "report.json"}) {
+  for (const char* out : {"out.glb", "out.json", "out.obj", "out_dir/manifest.json", "report.json", "heat.glb"}) {
     EXPECT_FALSE(Exists(Path(out))) << row.name << " left " << out;
   }
   // No temporary files either.
@@ -103,6 +103,60 @@ INSTANTIATE_TEST_SUITE_P(
               return Pose(path("huge.gltf")) + path("out.json") + "'";
             },
             2, "huge.gltf: .*1000000000 elements do not fit in bufferView"},
+        Row{"glTF image whose bufferView runs past its buffer (found by fuzzing)",
+            [](CliTest* t, auto path) {
+              nlohmann::json g = nlohmann::json::parse(Read(Fixture(kSimple)));
+              g["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 100}, {"byteLength", 100000}});
+              g["images"] = {{{"bufferView", g["bufferViews"].size() - 1}, {"mimeType", "image/png"}}};
+              std::ofstream(path("image.gltf")) << g.dump();
+              return Pose(path("image.gltf")) + path("out.json") + "'";
+            },
+            2, "image.gltf: not a valid glTF file: image 0: its bufferView runs past the end of its buffer"},
+        Row{"glTF sparse accessor without data claiming 10^9 elements",
+            [](CliTest* t, auto path) {
+              nlohmann::json g = nlohmann::json::parse(Read(Fixture(kSimple)));
+              nlohmann::json& a = g["accessors"][1];  // POSITION
+              a.erase("bufferView");
+              a["count"] = 1000000000;
+              a["sparse"] = {{"count", 1},
+                             {"indices", {{"bufferView", 0}, {"componentType", 5123}}},
+                             {"values", {{"bufferView", 1}}}};
+              std::ofstream(path("sparse.gltf")) << g.dump();
+              return Pose(path("sparse.gltf")) + path("out.json") + "'";
+            },
+            2, "sparse.gltf: mesh 0 primitive 0 POSITION \\(accessor 1\\): needs 3000000000 more values than a file "
+               "of \\d+ bytes can justify"},
+        Row{"glTF with one large accessor read by many channels (memory beyond the file's size)",
+            [](CliTest* t, auto path) {
+              const size_t keys = 100000;
+              std::vector<float> data(5 * keys, 0.0f);
+              for (size_t k = 0; k < keys; ++k) {
+                data[k] = static_cast<float>(k);
+                data[keys + 4 * k + 3] = 1;  // identity rotations
+              }
+              std::ofstream(path("keys.bin"), std::ios::binary)
+                  .write(reinterpret_cast<const char*>(data.data()), data.size() * sizeof(float));
+              nlohmann::json g = nlohmann::json::parse(Read(Fixture(kSimple)));
+              const int b = static_cast<int>(g["buffers"].size()), v = static_cast<int>(g["bufferViews"].size());
+              const int acc = static_cast<int>(g["accessors"].size());
+              g["buffers"].push_back({{"uri", "keys.bin"}, {"byteLength", data.size() * sizeof(float)}});
+              g["bufferViews"].push_back({{"buffer", b}, {"byteOffset", 0}, {"byteLength", 4 * keys}});
+              g["bufferViews"].push_back({{"buffer", b}, {"byteOffset", 4 * keys}, {"byteLength", 16 * keys}});
+              g["accessors"].push_back({{"bufferView", v}, {"componentType", 5126}, {"count", keys}, {"type", "SCALAR"},
+                                        {"min", {0}}, {"max", {keys - 1}}});
+              g["accessors"].push_back({{"bufferView", v + 1}, {"componentType", 5126}, {"count", keys}, {"type", "VEC4"}});
+              nlohmann::json anim = {{"samplers", {{{"input", acc}, {"output", acc + 1}}}}, {"channels", nlohmann::json::array()}};
+              for (int c = 0; c < 64; ++c) {
+                g["nodes"].push_back({{"name", "extra" + std::to_string(c)}});
+                anim["channels"].push_back({{"sampler", 0}, {"target", {{"node", g["nodes"].size() - 1}, {"path", "rotation"}}}});
+              }
+              g["animations"].push_back(anim);
+              std::ofstream(path("many.gltf")) << g.dump();
+              return Pose(path("many.gltf")) + path("out.json") + "'";
+            },
+            // 16777216 + 2 per byte of a 2 MB file: 41 channels of 500000 values fit, the 42nd does not.
+            2, "many.gltf: animation 1 channel 41 output \\(accessor 8\\): needs 400000 more values than a file of "
+               "\\d+ bytes can justify .* the file claims far more data than it holds"},
         Row{"glTF node cycle",
             [](CliTest* t, auto path) {
               std::ofstream(path("cycle.gltf")) << Replace(Read(Fixture(kSimple)), "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ]",
@@ -243,7 +297,14 @@ INSTANTIATE_TEST_SUITE_P(
             4, "rig.glb: is an input of this fit"},
         Row{"unwritable output folder",
             [](CliTest* t, auto path) { return Pose(Fixture(kSimple)) + "/nonexistent-dir/out.json'"; }, 4,
-            "error: /nonexistent-dir/out.json: cannot create a file"}));
+            "error: /nonexistent-dir/out.json: cannot create a file"},
+        Row{"one output of a fit unwritable (the others are not written either)",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' -k 2 --out '" + path("out.glb") + "' --heatmap '" +
+                     path("heat.glb") + "' --report /nonexistent-dir/report.json";
+            },
+            4, "error: /nonexistent-dir/report.json: cannot create a file in '/nonexistent-dir'"}));
 
 }  // namespace
 }  // namespace skinfit

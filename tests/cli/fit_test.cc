@@ -1,4 +1,6 @@
 // skinfit synth -> fit -> eval, through the command line, on the bundled assets.
+#include <filesystem>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -344,12 +346,24 @@ TEST_F(FitCliTest, AKilledFitLeavesTheOldFileOrTheNewOne) {
   ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 2 --out " + Path("out.glb")), 0);
   std::string old_bytes, bytes;
   ASSERT_TRUE(ReadFileToString(Path("out.glb"), &old_bytes).ok());
+  auto temporaries = [&]() {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator(Path("")))
+      n += e.path().filename().string().rfind(".out.glb.tmp.", 0) == 0;
+    return n;
+  };
   int saw_old = 0, saw_new = 0;
-  for (int delay_ms : {5, 20, 50, 100, 150, 200, 300, 400, 600, 900}) {
+  int i = 0;
+  for (int delay_ms : {5, 20, 50, 100, 150, 200, 300, 400, 600, 900, 10, 40, 120, 250, 500, 800}) {
+    // SIGKILL and SIGTERM in turn; a run killed by SIGTERM removes its own
+    // temporary file.
+    const std::string signal = i++ % 2 ? "-TERM" : "-KILL";
     std::string ignored;
     testing::RunCommand("(" + std::string(SKINFIT_BINARY) + " fit -q " + Path("set/manifest.json") + " --out " + Path("out.glb") +
-                            " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill -9 $pid; wait $pid) 2>/dev/null",
+                            " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill " + signal +
+                            " $pid; wait $pid) 2>/dev/null",
                         &ignored);
+    if (signal == "-TERM") EXPECT_EQ(temporaries(), 0) << delay_ms;
     ASSERT_TRUE(ReadFileToString(Path("out.glb"), &bytes).ok()) << delay_ms;
     if (bytes == old_bytes) {
       ++saw_old;
@@ -362,6 +376,9 @@ TEST_F(FitCliTest, AKilledFitLeavesTheOldFileOrTheNewOne) {
     old_bytes = bytes;
   }
   RecordProperty("old_new", std::to_string(saw_old) + "/" + std::to_string(saw_new));
+  // Whatever SIGKILL left behind, the next fit writing the same file removes.
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 2 --out " + Path("out.glb")), 0);
+  EXPECT_EQ(temporaries(), 0);
 }
 
 TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {

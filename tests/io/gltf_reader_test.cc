@@ -330,8 +330,61 @@ INSTANTIATE_TEST_SUITE_P(
                 "unknown interpolation 'SMOOTH'"},
         BadGltf{"weights without joints", [](TestAsset* t) { t->b.json["meshes"][1]["primitives"][0]["attributes"].erase("JOINTS_0"); },
                 "has WEIGHTS_0 without its JOINTS_0"},
+        BadGltf{"image bufferView past the end of its buffer (found by fuzzing)",
+                [](TestAsset* t) {
+                  t->b.json["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", 8}, {"byteLength", 1 << 20}});
+                  const int view = static_cast<int>(t->b.json["bufferViews"].size()) - 1;
+                  t->b.json["images"] = {{{"bufferView", view}, {"mimeType", "image/png"}}};
+                },
+                "image 0: its bufferView runs past the end of its buffer"},
+        BadGltf{"sparse accessor without a bufferView claiming 10^9 elements",
+                [](TestAsset* t) {
+                  const int p1 = t->b.json["meshes"][0]["primitives"][1]["attributes"]["POSITION"].get<int>();
+                  t->b.json["accessors"][p1].erase("bufferView");
+                  t->b.json["accessors"][p1]["count"] = 1000000000;
+                },
+                "primitive 1 POSITION (accessor 5): needs 3000000000 more values than a file of"},
         BadGltf{"float joints", [](TestAsset* t) { t->b.json["accessors"][2]["componentType"] = 5126; t->b.json["accessors"][2]["count"] = 0; },
                 "JOINTS_0/WEIGHTS_0 are not one VEC4 per vertex"}));
+
+// One large sampler referenced by many channels: each channel materializes
+// the keys again, so a few kilobytes of JSON could otherwise make the reader
+// allocate far beyond the size of the file.
+TEST(GltfReaderTest, MemoryStaysBoundedByTheInputWhenOneAccessorIsReadManyTimes) {
+  TestAsset t = MakeAsset();
+  const size_t keys = 100000;
+  std::vector<float> times(keys), rotations(4 * keys, 0.0f);
+  for (size_t k = 0; k < keys; ++k) {
+    times[k] = static_cast<float>(k);
+    rotations[4 * k + 3] = 1;
+  }
+  const int in = t.b.AddFloats(times, "SCALAR", keys);
+  const int out = t.b.AddFloats(rotations, "VEC4", keys);
+  nlohmann::json anim;
+  anim["samplers"] = {{{"input", in}, {"output", out}}};
+  anim["channels"] = nlohmann::json::array();
+  const int first_extra = static_cast<int>(t.b.json["nodes"].size());
+  const int channels = 64;
+  for (int c = 0; c < channels; ++c) {
+    t.b.json["nodes"].push_back({{"name", "extra" + std::to_string(c)}});
+    anim["channels"].push_back({{"sampler", 0}, {"target", {{"node", first_extra + c}, {"path", "rotation"}}}});
+  }
+  t.b.json["animations"].push_back(anim);
+  const std::string glb = t.b.Glb();
+  // 5 values per key and channel: far more than 2 per byte of the file.
+  ASSERT_GT(5.0 * keys * channels, 2.0 * 2 * glb.size() + (1 << 24));
+  GltfAsset asset;
+  Status s = ParseGltf(glb, "many.glb", ".", &asset, nullptr);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("many.glb: animation 1 channel "), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("the file claims far more data than it holds"), std::string::npos) << s.message();
+  // A few channels on the same sampler are within the budget.
+  while (t.b.json["animations"][1]["channels"].size() > 8) t.b.json["animations"][1]["channels"].erase(8);
+  ASSERT_EQ(t.b.json["animations"][1]["channels"].size(), 8u);
+  s = ParseGltf(t.b.Glb(), "few.glb", ".", &asset, nullptr);
+  EXPECT_TRUE(s.ok()) << s.message();
+}
 
 TEST(GltfReaderTest, TruncatedAndMalformedFilesFailCleanly) {
   TestAsset t = MakeAsset();
