@@ -1,7 +1,10 @@
 #include "io/gltf_reader.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <limits>
@@ -41,6 +44,28 @@ bool KeepImageBytes(tinygltf::Image* image, const int index, std::string* err, s
   image->image.assign(bytes, bytes + size);
   image->as_is = true;
   return true;
+}
+
+// External buffers: regular files only. tinygltf opens whatever a uri names,
+// and a FIFO or a device there would block the read or never end.
+// (tinygltf's own existence check opens the file, which blocks on a FIFO.)
+bool Exists(const std::string& path, void*) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0;
+}
+
+bool ReadRegularFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+    if (err) *err += path + ": not a regular file\n";
+    return false;
+  }
+  return tinygltf::ReadWholeFile(out, err, path, nullptr);
+}
+
+bool RefuseToWrite(std::string* err, const std::string& path, const std::vector<unsigned char>&, void*) {
+  if (err) *err += path + ": the reader does not write\n";
+  return false;
 }
 
 // An animation channel in node terms, read once and retargeted to each rig.
@@ -364,8 +389,14 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
   auto source = std::make_shared<GltfSourceModel>();
   tinygltf::Model& m = source->model;
   {
+    // glTF cannot address 4 GiB (GLB lengths are 32-bit) and tinygltf takes
+    // the size as a 32-bit count: refuse rather than read a truncated prefix.
+    if (data.size() >= (uint64_t(1) << 32)) {
+      return Status::BadInput(name + ": " + std::to_string(data.size()) + " bytes is more than glTF allows (4 GiB)");
+    }
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(&KeepImageBytes, &m);
+    loader.SetFsCallbacks({&Exists, &tinygltf::ExpandFilePath, &ReadRegularFile, &RefuseToWrite, nullptr});
     std::string err, warn;
     bool ok;
     const bool binary = data.size() >= 4 && data.compare(0, 4, "glTF") == 0;

@@ -1,6 +1,8 @@
 // The bad-input catalogue (docs/bad_inputs.md): one row per class of bad
 // input, each run through the command line. Every row asserts the exit code,
 // that the message names the file and the place, and that no output exists.
+#include <sys/stat.h>
+
 #include <functional>
 #include <regex>
 
@@ -157,6 +159,15 @@ INSTANTIATE_TEST_SUITE_P(
             // 16777216 + 2 per byte of a 2 MB file: 41 channels of 500000 values fit, the 42nd does not.
             2, "many.gltf: animation 1 channel 41 output \\(accessor 8\\): needs 400000 more values than a file of "
                "\\d+ bytes can justify .* the file claims far more data than it holds"},
+        Row{"glTF buffer uri naming a FIFO (reading it would block forever)",
+            [](CliTest* t, auto path) {
+              mkfifo(path("pipe.bin").c_str(), 0600);
+              nlohmann::json g = nlohmann::json::parse(Read(Fixture(kSimple)));
+              g["buffers"][0]["uri"] = "pipe.bin";
+              std::ofstream(path("fifo.gltf")) << g.dump();
+              return Pose(path("fifo.gltf")) + path("out.json") + "'";
+            },
+            2, "fifo.gltf: not a valid glTF file: .*pipe.bin: not a regular file"},
         Row{"glTF node cycle",
             [](CliTest* t, auto path) {
               std::ofstream(path("cycle.gltf")) << Replace(Read(Fixture(kSimple)), "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ]",
@@ -250,6 +261,14 @@ INSTANTIATE_TEST_SUITE_P(
               return FitManifest(t, path, m);
             },
             2, "example 'clip0_001': .*clip0_001.obj:1: 'nan' is not a finite number"},
+        Row{"manifest target that is a device or a folder (/dev/zero would never end)",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   (*m)["examples"][1]["target"] = "/dev/zero";
+                                   (*m)["examples"][2]["target"] = "targets";
+                                 }));
+            },
+            2, "bad.json: example 'clip0_001': /dev/zero: not a regular file \\(a pipe or a device\\)"},
         Row{"manifest with an unknown joint",
             [](CliTest* t, auto path) {
               return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
