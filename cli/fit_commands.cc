@@ -225,6 +225,10 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   buf.push_back('\0');
   if (!mkdtemp(buf.data())) return Fail(Status::WriteFailed(args.out + ": cannot create a folder next to it"), err);
   const fs::path stage(buf.data());
+  // mkdtemp creates 0700; the folder gets the usual permissions.
+  const mode_t mask = umask(0);
+  umask(mask);
+  chmod(stage.c_str(), 0777 & ~mask);
   auto cleanup = [&]() { fs::remove_all(stage, ec); };
   fs::create_directories(stage / "targets", ec);
 

@@ -1,4 +1,6 @@
 // skinfit synth -> fit -> eval, through the command line, on the bundled assets.
+#include <sys/stat.h>
+
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -29,6 +31,10 @@ class FitCliTest : public CliTest {
   // synth then fit; returns the fit report.
   nlohmann::json SynthFit(const std::string& synth_args, const std::string& fit_args = "") {
     EXPECT_EQ(Run("synth -q " + synth_args + " --out " + Path("set")), 0) << out_;
+    // The folder has the usual permissions, not those of its temporary name.
+    const mode_t mask = umask(0);
+    umask(mask);
+    EXPECT_EQ(std::filesystem::status(Path("set")).permissions(), std::filesystem::perms(0777 & ~mask));
     EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json") +
                   " " + fit_args),
               0)
