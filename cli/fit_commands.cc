@@ -219,16 +219,10 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (out_abs.filename().empty()) out_abs = out_abs.parent_path();  // "DIR/"
   const fs::path parent = out_abs.parent_path();
   fs::create_directories(parent, ec);
-  RemoveStaleTemporaries(out_abs.string());
-  std::string tmpl = TemporaryTemplate(out_abs.string());
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  if (!mkdtemp(buf.data())) return Fail(Status::WriteFailed(args.out + ": cannot create a folder next to it"), err);
-  const fs::path stage(buf.data());
-  // mkdtemp creates 0700; the folder gets the usual permissions.
-  const mode_t mask = umask(0);
-  umask(mask);
-  chmod(stage.c_str(), 0777 & ~mask);
+  std::string stage_name;
+  s = MakeTemporaryFolder(out_abs.string(), &stage_name);
+  if (!s.ok()) return Fail(s, err);
+  const fs::path stage(stage_name);
   auto cleanup = [&]() { fs::remove_all(stage, ec); };
   fs::create_directories(stage / "targets", ec);
 

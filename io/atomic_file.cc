@@ -81,6 +81,13 @@ std::string HostTag() {
   return tag;
 }
 
+// `full` less the process's umask: what open(2) and mkdir(2) would give.
+mode_t UsualMode(mode_t full) {
+  const mode_t mask = umask(0);
+  umask(mask);
+  return full & ~mask;
+}
+
 void SplitPath(const std::string& path, std::string* dir, std::string* base) {
   const size_t slash = path.find_last_of('/');
   *dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
@@ -121,6 +128,19 @@ int RemoveStaleTemporaries(const std::string& path) {
     if (fs::remove_all(p, ec) > 0 && !ec) ++removed;
   }
   return removed;
+}
+
+Status MakeTemporaryFolder(const std::string& path, std::string* folder) {
+  RemoveStaleTemporaries(path);
+  const std::string tmpl = TemporaryTemplate(path);
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  if (!mkdtemp(name.data())) {
+    return Status::WriteFailed(path + ": cannot create a folder next to it (" + std::strerror(errno) + ")");
+  }
+  chmod(name.data(), UsualMode(0777));  // mkdtemp creates 0700
+  *folder = name.data();
+  return Status::Ok();
 }
 
 void RemoveTemporaryFileOnSignals() {
@@ -185,10 +205,7 @@ Status OutputSet::Add(const std::string& path, std::string_view contents) {
     written += static_cast<size_t>(n);
   }
   if (fsync(fd) != 0) return fail("fsync failed", errno);
-  // mkstemp creates 0600; give the file the usual permissions.
-  const mode_t mask = umask(0);
-  umask(mask);
-  fchmod(fd, 0666 & ~mask);
+  fchmod(fd, UsualMode(0666));  // mkstemp creates 0600
   const int closed = close(fd);
   fd = -1;
   if (closed != 0) return fail("close failed", errno);

@@ -52,6 +52,11 @@ Status WriteFileAtomically(const std::string& path, std::string_view contents);
 // file or a folder): ".BASE.tmp.HOST.PID.XXXXXX" in path's folder.
 std::string TemporaryTemplate(const std::string& path);
 
+// Creates this process's temporary folder for `path` (a folder built under
+// it and renamed into place when complete), with the usual permissions,
+// after removing stale temporaries of `path`.
+Status MakeTemporaryFolder(const std::string& path, std::string* folder);
+
 // Removes the temporaries of `path` (files or folders) that processes of this
 // host which have since died left behind. Returns how many were removed.
 int RemoveStaleTemporaries(const std::string& path);

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 namespace skinfit {
 namespace gltf_internal {
@@ -145,9 +146,11 @@ Status ForEachElement(const tinygltf::Model& model, int index, const std::string
   // Charged before anything of `count` size is allocated (a sparse accessor
   // without a bufferView is all zeros and can claim any count).
   const size_t components = static_cast<size_t>(ComponentCount(acc.type));
-  const size_t values = count > std::numeric_limits<size_t>::max() / components ? std::numeric_limits<size_t>::max() : count * components;
-  ReadBudget own = ReadBudget::ForModel(model, 0);
-  Status taken = (budget ? budget : &own)->Take(values, where);
+  const size_t most = std::numeric_limits<size_t>::max();
+  const size_t values = count > most / components ? most : count * components;
+  std::optional<ReadBudget> own;
+  if (!budget) budget = &own.emplace(ReadBudget::ForModel(model, 0));
+  Status taken = budget->Take(values, where);
   if (!taken.ok()) return taken;
   std::vector<unsigned char> zeros(elem, 0);
   std::vector<const unsigned char*> ptr(count, zeros.data());

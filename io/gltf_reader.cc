@@ -55,9 +55,9 @@ bool Exists(const std::string& path, void*) {
 }
 
 bool ReadRegularFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
-  struct stat st;
-  if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
-    if (err) *err += path + ": not a regular file\n";
+  const Status regular = RequireRegularFile(path);
+  if (!regular.ok()) {
+    if (err) *err += regular.message() + "\n";
     return false;
   }
   return tinygltf::ReadWholeFile(out, err, path, nullptr);

@@ -70,14 +70,18 @@ std::vector<TextLine> SplitLines(std::string_view text) {
   return lines;
 }
 
-Status ReadFileToString(const std::string& path, std::string* contents) {
-  // Regular files only: a folder reads as nothing, and a FIFO or a device
-  // (/dev/zero) could block or never end.
+Status RequireRegularFile(const std::string& path) {
   struct stat st;
   if (stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
     return Status::BadInput(path + (S_ISDIR(st.st_mode) ? ": is a folder, not a file"
                                                         : ": not a regular file (a pipe or a device)"));
   }
+  return Status::Ok();
+}
+
+Status ReadFileToString(const std::string& path, std::string* contents) {
+  Status regular = RequireRegularFile(path);
+  if (!regular.ok()) return regular;
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     return Status::BadInput(path + ": cannot open (" + std::strerror(errno) + ")");

@@ -33,6 +33,11 @@ std::vector<TextLine> SplitLines(std::string_view text);
 // Reads a whole file. The error names the file.
 Status ReadFileToString(const std::string& path, std::string* contents);
 
+// Ok unless `path` exists and is not a regular file: inputs are read from
+// regular files only, since a folder reads as nothing and a FIFO or a device
+// (/dev/zero) could block or never end. A missing path is left to the opener.
+Status RequireRegularFile(const std::string& path);
+
 // "file:line: message" for reader errors.
 std::string AtLine(const std::string& file, int line, const std::string& message);
 

@@ -172,7 +172,12 @@ Eigen::Affine3d BindInverse(const Skeleton& sk, int j) {
   return g[j].inverse();
 }
 
-Status ValidationSplit(ExampleSet* ex, std::vector<int>* perm, std::vector<int>* validation, int* all_training) {
+// Checks the options and moves every 4th training example to the end of the
+// training range, as the validation split.
+Status ValidationSplit(const HelperFitOptions& o, ExampleSet* ex, std::vector<int>* perm,
+                       std::vector<int>* validation, int* all_training) {
+  std::string error;
+  if (!o.IsValid(&error)) return Status::BadInput("helper fit options: " + error);
   *all_training = ex->training;
   if (ex->training < 4) return Status::BadInput("helpers need at least 4 training examples (every 4th validates)");
   std::vector<int> val;
@@ -377,12 +382,10 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const Help
 }
 
 Status FitWeightsAndHelpers(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, HelperFitSummary* summary) {
-  std::string error;
-  if (!o.IsValid(&error)) return Status::BadInput("helper fit options: " + error);
   const auto t0 = Clock::now();
   std::vector<int> perm, val;
   int all = 0;
-  Status s = ValidationSplit(ex, &perm, &val, &all);
+  Status s = ValidationSplit(o, ex, &perm, &val, &all);
   if (!s.ok()) return s;
   HelperFitSummary sum;
   double best = 0;
@@ -394,12 +397,10 @@ Status FitWeightsAndHelpers(Rig* rig, ExampleSet* ex, const HelperFitOptions& o,
 }
 
 Status FitHelpersAuto(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, HelperFitSummary* summary) {
-  std::string error;
-  if (!o.IsValid(&error)) return Status::BadInput("helper fit options: " + error);
   const auto t0 = Clock::now();
   std::vector<int> perm, val;
   int all = 0;
-  Status s = ValidationSplit(ex, &perm, &val, &all);
+  Status s = ValidationSplit(o, ex, &perm, &val, &all);
   if (!s.ok()) return s;
   HelperFitSummary sum;
   // The fit without (new) helpers.

@@ -369,7 +369,9 @@ TEST_F(FitCliTest, AKilledFitLeavesTheOldFileOrTheNewOne) {
                             " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill " + signal +
                             " $pid; wait $pid) 2>/dev/null",
                         &ignored);
-    if (signal == "-TERM") EXPECT_EQ(temporaries(), 0) << delay_ms;
+    if (signal == "-TERM") {
+      EXPECT_EQ(temporaries(), 0) << delay_ms;
+    }
     ASSERT_TRUE(ReadFileToString(Path("out.glb"), &bytes).ok()) << delay_ms;
     if (bytes == old_bytes) {
       ++saw_old;

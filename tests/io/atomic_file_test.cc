@@ -128,7 +128,9 @@ TEST_F(AtomicFileTest, ASignalDuringTheWriteRemovesTheTemporary) {
     EXPECT_EQ(after, std::set<std::string>{"big.bin"});
     RecordProperty("killed_mid_write", "no");
   }
-  if (after.count("big.bin")) EXPECT_EQ(fs::file_size(path), size_t(128) << 20);
+  if (after.count("big.bin")) {
+    EXPECT_EQ(fs::file_size(path), size_t(128) << 20);
+  }
 }
 
 // The outputs of one run appear together or not at all.
