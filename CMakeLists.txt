@@ -44,6 +44,7 @@ endif()
 # model: plain value types and the evaluators.
 add_library(skinfit_model STATIC
   model/animation.cc
+  model/deformer.cc
   model/dqs.cc
   model/example_set.cc
   model/helper_bone.cc
@@ -73,6 +74,7 @@ target_compile_definitions(skinfit_tinygltf PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLT
 add_library(skinfit_io STATIC
   io/atomic_file.cc
   io/bvh_reader.cc
+  io/file_kind.cc
   io/gltf_internal.cc
   io/gltf_reader.cc
   io/gltf_writer.cc
@@ -98,16 +100,24 @@ add_library(skinfit_solver STATIC
   solver/mwe_fit.cc
   solver/parallel.cc
   solver/simplex_qp.cc
+  solver/smoothness.cc
+  solver/stage_summary.cc
   solver/synthesis.cc
+  solver/validation.cc
   solver/weight_fit.cc)
 target_link_libraries(skinfit_solver PUBLIC skinfit_model)
 find_package(Threads REQUIRED)
 target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
+# pipeline: the whole fit and evaluation as library calls, and their report.
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/report.cc)
+target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)
+add_library(skinfit::pipeline ALIAS skinfit_pipeline)
+
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/commands.cc cli/fit_commands.cc cli/report.cc)
-target_link_libraries(skinfit_cli PUBLIC skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
+add_library(skinfit_cli STATIC cli/commands.cc cli/fit_commands.cc cli/progress.cc)
+target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)
 

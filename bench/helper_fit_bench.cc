@@ -68,7 +68,7 @@ void BM_FitWeightsAndHelpers(benchmark::State& state) {
   HelperFitSummary summary;
   for (auto _ : state) {
     rig = c.start;
-    Status st = FitWeightsAndHelpers(&rig, &c.examples, o, &summary);
+    Status st = FitWeightsAndHelpers(&rig, c.examples, c.examples.TrainingIndices(), o, &summary);
     if (!st.ok()) state.SkipWithError(st.message().c_str());
   }
   ErrorMetrics m;
@@ -98,7 +98,7 @@ void BM_HelperParameters(benchmark::State& state) {
   for (auto _ : state) {
     for (size_t h = 0; h < rig.helpers.size(); ++h) {
       rig.helpers[h].alpha = 0.2;
-      FitHelperParameters(&rig, static_cast<int>(h), c.examples, o);
+      FitHelperParameters(&rig, static_cast<int>(h), c.examples, c.examples.TrainingIndices(), o);
     }
   }
 }

@@ -60,12 +60,12 @@ void BM_FitMwe(benchmark::State& state) {
   for (auto _ : state) {
     if (state.range(0) == 0) {
       std::vector<MweWeights> out;
-      FitMweForLambdas(rig, s.examples, {1e-3}, 1e-8, 2, &out);
+      FitMweForLambdas(rig, s.examples, s.examples.TrainingIndices(), {1e-3}, 1e-8, 2, &out);
       benchmark::DoNotOptimize(out.data());
     } else {
       MweFitOptions mo;
       mo.threads = 2;
-      FitMwe(rig, &s.examples, mo, &rig.mwe, nullptr);
+      FitMwe(rig, s.examples, s.examples.TrainingIndices(), mo, &rig.mwe, nullptr);
     }
   }
 }

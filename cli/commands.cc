@@ -9,11 +9,13 @@
 
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
+#include "io/file_kind.h"
 #include "io/gltf_reader.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
 #include "io/text_util.h"
 #include "model/animation.h"
+#include "model/deformer.h"
 #include "model/dqs.h"
 #include "model/lbs.h"
 #include "model/pose.h"
@@ -22,23 +24,12 @@ namespace skinfit {
 
 namespace {
 
-enum class FileKind { kGltf, kBvh, kObj, kUnknown };
-
 std::string Lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
 }
 
-bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && Lower(s.substr(s.size() - suffix.size())) == suffix;
-}
-
-FileKind KindOf(const std::string& path) {
-  if (EndsWith(path, ".gltf") || EndsWith(path, ".glb")) return FileKind::kGltf;
-  if (EndsWith(path, ".bvh")) return FileKind::kBvh;
-  if (EndsWith(path, ".obj")) return FileKind::kObj;
-  return FileKind::kUnknown;
-}
+bool HasKind(const std::string& path, FileKind kind) { return KindOfFile(path) == kind; }
 
 // "1,2.5,3" -> numbers.
 bool ParseList(const std::string& text, std::vector<double>* values) {
@@ -79,18 +70,6 @@ std::vector<double> KeyTimes(const Clip& clip) {
   std::sort(t.begin(), t.end());
   t.erase(std::unique(t.begin(), t.end()), t.end());
   return t;
-}
-
-Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, bool dqs) {
-  // Helper bones follow their drivers (not their baked channels).
-  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, rig.CompletePose(pose));
-  Eigen::Matrix3Xd out;
-  if (dqs) {
-    SkinDqs(s, rig.weights, rig.mesh.positions, &out);
-  } else {
-    SkinLbs(s, rig.weights, rig.mesh.positions, &out);
-  }
-  return out;
 }
 
 std::string Histogram(const SkinWeights& w) {
@@ -262,7 +241,7 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.times.empty() || !args.clip.empty() || !args.mesh.empty()) {
     return Usage("--times, --clip and --mesh are for glTF rigs; a BVH takes --frames", err);
   }
-  if (!EndsWith(args.out, ".json")) return Usage("a BVH is posed into joint positions: --out must be .json", err);
+  if (!HasKind(args.out, FileKind::kJson)) return Usage("a BVH is posed into joint positions: --out must be .json", err);
   Bvh bvh;
   Warnings warnings;
   Status s = ReadBvh(args.rig, &bvh, &warnings);
@@ -297,9 +276,10 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
 
 int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.frames.empty()) return Usage("--frames is for BVH files; a glTF rig takes --clip and --times", err);
-  const bool to_obj = EndsWith(args.out, ".obj");
-  if (!to_obj && !EndsWith(args.out, ".json")) return Usage("--out must end in .json or .obj", err);
-  if (args.deform != "lbs" && args.deform != "dqs") return Usage("--deform must be lbs or dqs", err);
+  const bool to_obj = HasKind(args.out, FileKind::kObj);
+  if (!to_obj && !HasKind(args.out, FileKind::kJson)) return Usage("--out must end in .json or .obj", err);
+  Deformer deformer;
+  if (!ParseDeformer(args.deform, &deformer)) return Usage("--deform must be lbs, dqs or mwe, got '" + args.deform + "'", err);
   GltfAsset asset;
   Warnings warnings;
   Status s = ReadGltf(args.rig, &asset, &warnings);
@@ -347,13 +327,22 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
     times = {0.0};
   }
   if (to_obj && times.size() != 1) return Usage("an .obj output holds one pose: give exactly one --times value", err);
+  if (deformer == Deformer::kMwe) {
+    for (const GltfSkinnedMesh* sm : chosen) {
+      if (sm->rig.mwe.empty()) {
+        return Fail(Status::BadInput(args.rig + ": skinned mesh '" + sm->rig.name +
+                                     "' has no multi-weight coefficients (fit it with --mode mwe)"),
+                    err);
+      }
+    }
+  }
   std::vector<PosedSample> samples;
   for (double t : times) {
     PosedSample sample;
     sample.t = t;
     for (const GltfSkinnedMesh* sm : chosen) {
       const Pose pose = clip >= 0 ? PoseAt(sm->rig.skeleton, sm->clips[clip], t) : RestPose(sm->rig.skeleton);
-      const Eigen::Matrix3Xd world = Deform(sm->rig, pose, args.deform == "dqs");
+      const Eigen::Matrix3Xd world = Deform(sm->rig, pose, deformer);
       for (const MeshPart& part : sm->rig.mesh.parts) {
         PosedPart p;
         p.name = part.name;
@@ -426,18 +415,20 @@ int ExitCodeFor(const Status& status) {
 }
 
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
-  switch (KindOf(args.file)) {
-    case FileKind::kGltf: return InspectGltf(args, out, err);
+  switch (KindOfFile(args.file)) {
+    case FileKind::kGltfText:
+    case FileKind::kGltfBinary: return InspectGltf(args, out, err);
     case FileKind::kBvh: return InspectBvh(args, out, err);
     case FileKind::kObj: return InspectObj(args, out, err);
-    case FileKind::kUnknown: break;
+    default: break;
   }
   return Fail(Status::BadInput(args.file + ": unknown file type (expected .gltf, .glb, .bvh or .obj)"), err);
 }
 
 int RunPose(const PoseArgs& args, std::ostream& out, std::ostream& err) {
-  switch (KindOf(args.rig)) {
-    case FileKind::kGltf: return PoseGltf(args, out, err);
+  switch (KindOfFile(args.rig)) {
+    case FileKind::kGltfText:
+    case FileKind::kGltfBinary: return PoseGltf(args, out, err);
     case FileKind::kBvh: return PoseBvh(args, out, err);
     default: break;
   }

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   pose_cmd->add_option("--times", pose.times, "Comma-separated times in seconds (glTF; default the clip's key times)");
   pose_cmd->add_option("--frames", pose.frames, "Frames a:b, half-open, 0-based (BVH; default all)");
   pose_cmd->add_option("--mesh", pose.mesh, "Skinned mesh node name or index (default all)");
-  pose_cmd->add_option("--deform", pose.deform, "lbs or dqs (default lbs)");
+  pose_cmd->add_option("--deform", pose.deform, "lbs, dqs or mwe (default lbs)");
   pose_cmd->add_option("--out", pose.out, "OUT.json (reference layout) or OUT.obj (one time)")->required();
   AddCommon(pose_cmd, &pose.common);
 

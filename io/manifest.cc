@@ -5,6 +5,7 @@
 #include <random>
 #include <set>
 
+#include "io/file_kind.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
 #include "io/text_util.h"
@@ -19,19 +20,6 @@ using json = nlohmann::json;
 std::string Dir(const std::string& path) {
   const size_t slash = path.find_last_of('/');
   return slash == std::string::npos ? "." : path.substr(0, slash);
-}
-
-bool IsGltfPath(const std::string& p) {
-  auto ends = [&](const char* s) {
-    const std::string x(s);
-    return p.size() >= x.size() && std::equal(x.rbegin(), x.rend(), p.rbegin(),
-                                               [](char a, char b) { return std::tolower(a) == std::tolower(b); });
-  };
-  return ends(".gltf") || ends(".glb");
-}
-
-bool IsBvhPath(const std::string& p) {
-  return p.size() >= 4 && (p.compare(p.size() - 4, 4, ".bvh") == 0 || p.compare(p.size() - 4, 4, ".BVH") == 0);
 }
 
 // Reads a field that must be a string / number / integer; `where` names it.
@@ -154,7 +142,7 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   if (!j.contains("rig")) return Status::BadInput(path + ": missing field 'rig'");
   if (j["rig"].is_string()) {
     m.rig_gltf = j["rig"].get<std::string>();
-    if (!IsGltfPath(m.rig_gltf)) {
+    if (!IsGltfFile(m.rig_gltf)) {
       return Status::BadInput(path + ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
     }
   } else if (j["rig"].is_object()) {
@@ -426,7 +414,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
       }
       if (!me.clip.empty()) {
-        if (!IsGltfPath(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
+        if (!IsGltfFile(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
         auto& asset = gltf_sources[source];
         if (!asset) {
           asset = std::make_shared<GltfAsset>();
@@ -451,7 +439,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         }
         SampleClip(clips[key], me.time, &ex.pose);
       } else {
-        if (!IsBvhPath(source)) return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
+        if (!(KindOfFile(source) == FileKind::kBvh)) return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
         auto& bvh = bvh_sources[source];
         if (!bvh) {
           bvh = std::make_shared<Bvh>();

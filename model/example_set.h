@@ -34,12 +34,6 @@ struct ExampleSet {
   // Example e's 3 x V target positions.
   auto Target(int e) const { return targets.middleRows(3 * e, 3); }
   auto Target(int e) { return targets.middleRows(3 * e, 3); }
-  // Reorders the training examples so that those listed (indices below
-  // `training`) come last, keeping the order within each part; returns the
-  // permutation applied (new position -> old index) for RestoreOrder.
-  std::vector<int> MoveToEndOfTraining(const std::vector<int>& which);
-  // Undoes MoveToEndOfTraining.
-  void RestoreOrder(const std::vector<int>& permutation);
   // Indices of the training / held-out examples.
   std::vector<int> TrainingIndices() const;
   std::vector<int> HoldoutIndices() const;

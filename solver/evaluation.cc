@@ -3,25 +3,9 @@
 #include <cmath>
 #include <limits>
 
-#include "model/dqs.h"
-#include "model/lbs.h"
-#include "model/mwe.h"
 #include "solver/parallel.h"
 
 namespace skinfit {
-
-Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, Deformer deformer) {
-  const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, rig.CompletePose(pose));
-  Eigen::Matrix3Xd out;
-  if (deformer == Deformer::kDqs) {
-    SkinDqs(s, rig.weights, rig.mesh.positions, &out);
-  } else if (deformer == Deformer::kMwe) {
-    SkinMwe(s, rig.mwe, rig.mesh.positions, &out);
-  } else {
-    SkinLbs(s, rig.weights, rig.mesh.positions, &out);
-  }
-  return out;
-}
 
 Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& which, Deformer deformer, int threads,
                 ErrorMetrics* metrics) {
@@ -69,6 +53,7 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
     }
   });
   const double total = sq.sum();
+  m.sum_squared_error = total;
   m.rmse = std::sqrt(total / (static_cast<double>(n) * v_count));
   m.erms = m.diagonal > 0 ? 1000 * std::sqrt(total) / (std::sqrt(3.0 * n * v_count) * m.diagonal) : 0;
   for (int i = 0; i < n; ++i) {
@@ -90,6 +75,21 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   m.distortion_percent = dev > 0 ? 100 * std::sqrt(total / dev) : std::numeric_limits<double>::quiet_NaN();
   *metrics = std::move(m);
   return Status::Ok();
+}
+
+Status EvaluateSets(const Rig& rig, const ExampleSet& ex, Deformer deformer, int threads, SetMetrics* metrics) {
+  Status s = Evaluate(rig, ex, ex.TrainingIndices(), deformer, threads, &metrics->training);
+  if (s.ok()) s = Evaluate(rig, ex, ex.HoldoutIndices(), deformer, threads, &metrics->holdout);
+  return s;
+}
+
+Status EvaluateRig(const Rig& rig, const ExampleSet& ex, int threads, RigMetrics* metrics) {
+  RigMetrics m;
+  Status s = EvaluateSets(rig, ex, Deformer::kLbs, threads, &m.lbs);
+  m.has_mwe = !rig.mwe.empty();
+  if (s.ok() && m.has_mwe) s = EvaluateSets(rig, ex, Deformer::kMwe, threads, &m.mwe);
+  if (s.ok()) *metrics = std::move(m);
+  return s;
 }
 
 }  // namespace skinfit

@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include "model/deformer.h"
 #include "model/example_set.h"
 #include "model/rig.h"
 #include "model/status.h"
@@ -29,12 +30,10 @@ struct ErrorMetrics {
   // 100 ||A - Â||_F / ||A - mean_e(A)||_F (Karni & Gotsman); NaN when the
   // examples do not differ (e.g. a single example).
   double distortion_percent = 0;
+  double sum_squared_error = 0;          // sum ||a - â||^2 (pools errors across validation folds)
   std::vector<double> per_example_rmse;  // one per evaluated example, in order
   Eigen::VectorXd per_vertex_rmse;       // V: RMS over the evaluated examples
 };
-
-// kMwe uses the rig's multi-weight coefficients (rig.mwe).
-enum class Deformer { kLbs, kDqs, kMwe };
 
 // Evaluates rig (its skeleton, rest mesh and weights) at the poses of the
 // listed examples and compares with their targets. `threads` as in
@@ -42,8 +41,25 @@ enum class Deformer { kLbs, kDqs, kMwe };
 Status Evaluate(const Rig& rig, const ExampleSet& examples, const std::vector<int>& which, Deformer deformer,
                 int threads, ErrorMetrics* metrics);
 
-// The positions the rig's skin gives for example e (3 x V, world space).
-Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, Deformer deformer);
+// The metrics of one deformer on the training and on the held-out examples.
+struct SetMetrics {
+  ErrorMetrics training;
+  ErrorMetrics holdout;
+};
+
+// What a fitted rig scores: LBS always, MWE when the rig has coefficients.
+struct RigMetrics {
+  SetMetrics lbs;
+  bool has_mwe = false;
+  SetMetrics mwe;
+};
+
+// Evaluate() on examples.TrainingIndices() and examples.HoldoutIndices().
+Status EvaluateSets(const Rig& rig, const ExampleSet& examples, Deformer deformer, int threads, SetMetrics* metrics);
+
+// EvaluateSets() with LBS, and with MWE when rig.mwe is not empty: what `fit`
+// reports for the rig it wrote and what `eval` reports for a rig it reads.
+Status EvaluateRig(const Rig& rig, const ExampleSet& examples, int threads, RigMetrics* metrics);
 
 }  // namespace skinfit
 

@@ -5,11 +5,13 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <sstream>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
 #include "solver/evaluation.h"
+#include "solver/validation.h"
 
 namespace skinfit {
 
@@ -172,26 +174,19 @@ Eigen::Affine3d BindInverse(const Skeleton& sk, int j) {
   return g[j].inverse();
 }
 
-// Checks the options and moves every 4th training example to the end of the
-// training range, as the validation split.
-Status ValidationSplit(const HelperFitOptions& o, ExampleSet* ex, std::vector<int>* perm,
-                       std::vector<int>* validation, int* all_training) {
+// Checks the options and makes the validation split of `training`.
+Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, ValidationFold* fold,
+                   HelperFitSummary* sum) {
   std::string error;
   if (!o.IsValid(&error)) return Status::BadInput("helper fit options: " + error);
-  *all_training = ex->training;
-  if (ex->training < 4) return Status::BadInput("helpers need at least 4 training examples (every 4th validates)");
-  std::vector<int> val;
-  for (int e = 3; e < ex->training; e += 4) val.push_back(e);
-  *perm = ex->MoveToEndOfTraining(val);
-  ex->training = *all_training - static_cast<int>(val.size());
-  validation->clear();
-  for (int e = ex->training; e < *all_training; ++e) validation->push_back(e);
+  const ValidationPlan plan = MakeValidationPlan(training);
+  sum->validation = plan.Description();
+  if (plan.scheme != ValidationPlan::Scheme::kEveryNth) {
+    return Status::BadInput("helpers need at least " + std::to_string(kMinTrainingForSplit) + " training examples (every " +
+                            std::to_string(kValidationEvery) + "th validates), got " + std::to_string(training.size()));
+  }
+  *fold = plan.folds[0];
   return Status::Ok();
-}
-
-void UndoSplit(ExampleSet* ex, const std::vector<int>& perm, int all_training) {
-  ex->training = all_training;
-  ex->RestoreOrder(perm);
 }
 
 double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<int>& val, int threads) {
@@ -202,14 +197,15 @@ double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<in
 
 // Alternation on an already split set: weights, then every helper's
 // parameters, while the validation erms improves. Leaves the best state.
-Status Alternate(Rig* rig, const ExampleSet& ex, const std::vector<int>& val, const HelperFitOptions& o, int* rounds,
+Status Alternate(Rig* rig, const ExampleSet& ex, const ValidationFold& fold, const HelperFitOptions& o, int* rounds,
                  double* best_erms) {
+  const std::vector<int>& val = fold.validation;
   Rig best = *rig;
   *best_erms = std::numeric_limits<double>::infinity();
   int stale = 0;
   for (int round = 0; round < o.max_rounds; ++round) {
     Rig trial = *rig;
-    Status s = FitWeights(*rig, ex, o.weights, &trial.weights, nullptr, nullptr);
+    Status s = FitWeights(*rig, ex, fold.fit, o.weights, &trial.weights, nullptr, nullptr);
     if (!s.ok()) return s;
     *rig = trial;
     const double erms = ValidationErms(*rig, ex, val, o.weights.threads);
@@ -222,7 +218,7 @@ Status Alternate(Rig* rig, const ExampleSet& ex, const std::vector<int>& val, co
       break;
     }
     for (size_t h = 0; h < rig->helpers.size(); ++h) {
-      s = FitHelperParameters(rig, static_cast<int>(h), ex, o);
+      s = FitHelperParameters(rig, static_cast<int>(h), ex, fold.fit, o);
       if (!s.ok()) return s;
     }
   }
@@ -230,40 +226,61 @@ Status Alternate(Rig* rig, const ExampleSet& ex, const std::vector<int>& val, co
   return Status::Ok();
 }
 
-// The weights of `fitted` (helpers fixed) refitted on all training examples;
-// the result and the summary go to the outputs.
-Status FinishOnAllTraining(const Rig& fitted, const ExampleSet& ex, const HelperFitOptions& o, Clock::time_point t0,
-                           HelperFitSummary* sum, Rig* rig, HelperFitSummary* summary) {
+// The weights of `fitted` (helpers fixed) refitted on all training examples.
+Status FinishOnAllTraining(const Rig& fitted, const ExampleSet& ex, const std::vector<int>& training,
+                           const HelperFitOptions& o, Rig* rig) {
   Rig final_rig = fitted;
-  Status s = FitWeights(fitted, ex, o.weights, &final_rig.weights, nullptr, nullptr);
+  Status s = FitWeights(fitted, ex, training, o.weights, &final_rig.weights, nullptr, nullptr);
   if (!s.ok()) return s;
   *rig = final_rig;
-  sum->timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
-  if (summary) *summary = *sum;
   return Status::Ok();
+}
+
+// Runs `stages` with the summary, then closes it with the outcome and the time.
+template <typename Fn>
+Status RunHelperStage(HelperFitSummary* summary, Fn stages) {
+  const auto t0 = Clock::now();
+  HelperFitSummary sum;
+  const Status s = stages(&sum);
+  sum.timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
+  sum.Close(s);
+  if (summary) *summary = std::move(sum);
+  return s;
 }
 
 }  // namespace
 
 bool HelperFitOptions::IsValid(std::string* error) const {
-  auto fail = [&](const char* m) {
+  auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
   if (!weights.IsValid(error)) return false;
-  if (max_rounds < 1) return fail("max_rounds must be >= 1");
-  if (!(tolerance > 0)) return fail("tolerance must be > 0");
-  if (patience < 1) return fail("patience must be >= 1");
-  if (ceres_iterations < 1) return fail("ceres_iterations must be >= 1");
-  if (!(ridge >= 0)) return fail("ridge must be >= 0");
-  if (max_helpers < 0) return fail("max_helpers must be >= 0");
-  if (!(keep_threshold > 0)) return fail("keep_threshold must be > 0");
-  if (joints_per_step < 1) return fail("joints_per_step must be >= 1");
+  if (max_rounds < 1) return fail("max_rounds must be >= 1, got " + std::to_string(max_rounds));
+  if (!(tolerance > 0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0, got " + NumberText(tolerance));
+  if (patience < 1) return fail("patience must be >= 1, got " + std::to_string(patience));
+  if (ceres_iterations < 1) return fail("ceres_iterations must be >= 1, got " + std::to_string(ceres_iterations));
+  if (!(ridge >= 0) || !std::isfinite(ridge)) return fail("ridge must be >= 0, got " + NumberText(ridge));
+  if (max_helpers < 0) return fail("max_helpers must be >= 0, got " + std::to_string(max_helpers));
+  if (!(keep_threshold > 0) || !std::isfinite(keep_threshold)) {
+    return fail("keep_threshold must be > 0, got " + NumberText(keep_threshold));
+  }
+  if (joints_per_step < 1) return fail("joints_per_step must be >= 1, got " + std::to_string(joints_per_step));
   if (types.empty()) return fail("types must not be empty");
   return true;
 }
 
-Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const HelperFitOptions& options) {
+std::string HelperFitSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("helper fit");
+  ss << "  " << rounds << " alternations, validation (" << validation << ") erms " << validation_erms_before << " -> "
+     << validation_erms_after << "\n";
+  for (const std::string& line : log) ss << "  " << line << "\n";
+  return ss.str();
+}
+
+Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& training,
+                           const HelperFitOptions& options) {
   HelperBone& h = rig->helpers[index];
   const Skeleton& sk = rig->skeleton;
   const int hj = h.helper_joint;
@@ -290,7 +307,7 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const Help
   }
   const int j = h.joint;
   const Eigen::Affine3d bind_inv = BindInverse(sk, j);
-  for (int e = 0; e < ex.training; ++e) {
+  for (int e : training) {
     const Pose pose = rig->CompletePose(ex.examples[e].pose);
     std::vector<Eigen::Affine3d> g, s;
     ComputeGlobalTransforms(sk, pose, &g);
@@ -381,112 +398,145 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const Help
   return Status::Ok();
 }
 
-Status FitWeightsAndHelpers(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, HelperFitSummary* summary) {
-  const auto t0 = Clock::now();
-  std::vector<int> perm, val;
-  int all = 0;
-  Status s = ValidationSplit(o, ex, &perm, &val, &all);
-  if (!s.ok()) return s;
-  HelperFitSummary sum;
-  double best = 0;
-  s = Alternate(rig, *ex, val, o, &sum.rounds, &best);
-  sum.validation_erms_after = best;
-  UndoSplit(ex, perm, all);
-  if (!s.ok()) return s;
-  return FinishOnAllTraining(*rig, *ex, o, t0, &sum, rig, summary);
+Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<int>& training,
+                            const HelperFitOptions& o, HelperFitSummary* summary) {
+  return RunHelperStage(summary, [&](HelperFitSummary* sum) {
+    ValidationFold fold;
+    Status s = HelperSplit(o, training, &fold, sum);
+    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
+    if (!s.ok()) return s;
+    double best = 0;
+    s = Alternate(rig, ex, fold, o, &sum->rounds, &best);
+    sum->validation_erms_after = best;
+    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.9);
+    if (s.ok()) s = FinishOnAllTraining(*rig, ex, training, o, rig);
+    if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
+    return s;
+  });
 }
 
-Status FitHelpersAuto(Rig* rig, ExampleSet* ex, const HelperFitOptions& o, HelperFitSummary* summary) {
-  const auto t0 = Clock::now();
-  std::vector<int> perm, val;
-  int all = 0;
-  Status s = ValidationSplit(o, ex, &perm, &val, &all);
-  if (!s.ok()) return s;
-  HelperFitSummary sum;
-  // The fit without (new) helpers.
-  Rig current = *rig;
-  double current_erms = 0;
-  s = Alternate(&current, *ex, val, o, &sum.rounds, &current_erms);
-  if (!s.ok()) {
-    UndoSplit(ex, perm, all);
-    return s;
+namespace {
+
+// The helpers placement may try at joint j of `current` (named, bound and
+// started so that the weight fit sees them move).
+std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperFitOptions& o) {
+  std::vector<HelperBone> out;
+  for (HelperType type : o.types) {
+    HelperBone h;
+    h.type = type;
+    h.joint = j;
+    h.name = std::string("skinfit_") + HelperTypeName(type) + "_" + current.skeleton.names[j];
+    if (current.skeleton.Find(h.name) >= 0) continue;
+    h.axis = BoneAxis(current.skeleton, j);
+    if (type == HelperType::kBulge) {
+      int child = -1;
+      for (int c = j + 1; c < current.skeleton.size() && child < 0; ++c)
+        if (current.skeleton.parents[c] == j) child = c;
+      if (child < 0) continue;
+      h.driver = child;
+      h.offset = 0.5 * current.skeleton.rest[child].translation;
+      h.axis = h.axis.unitOrthogonal();
+      h.beta = 0.1;
+    }
+    if (type == HelperType::kPoseDriven) {
+      h.drivers = {j};
+      h.coefficients = Eigen::MatrixXd::Zero(6, 4);
+    }
+    out.push_back(h);
   }
-  sum.validation_erms_before = current_erms;
-  sum.log.push_back("no new helper: validation erms " + std::to_string(current_erms));
-  for (int step = 0; step < o.max_helpers; ++step) {
-    // Residual carried by each joint's vertices on the fitting split.
-    ErrorMetrics m;
-    s = Evaluate(current, *ex, ex->TrainingIndices(), Deformer::kLbs, o.weights.threads, &m);
-    if (!s.ok()) break;
-    std::vector<std::pair<double, int>> load;
-    for (int j = 0; j < current.skeleton.size(); ++j) load.emplace_back(0.0, j);
-    for (int v = 0; v < current.weights.vertex_count(); ++v)
-      for (int k = 0; k < current.weights.max_influences(); ++k)
-        load[current.weights.joints(k, v)].first += current.weights.weights(k, v) * m.per_vertex_rmse[v] * m.per_vertex_rmse[v];
-    std::sort(load.begin(), load.end(), [](const auto& a, const auto& b) {
-      return a.first != b.first ? a.first > b.first : a.second < b.second;
-    });
-    Rig best_trial;
-    double best_erms = current_erms;
-    std::string best_name;
-    int tried_joints = 0;
-    for (const auto& [res, j] : load) {
-      if (tried_joints >= o.joints_per_step || res <= 0) break;
-      bool is_helper = false;
-      for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
-      if (is_helper || !current.skeleton.deforms[j]) continue;
-      ++tried_joints;
-      for (HelperType type : o.types) {
-        HelperBone h;
-        h.type = type;
-        h.joint = j;
-        h.name = std::string("skinfit_") + HelperTypeName(type) + "_" + current.skeleton.names[j];
-        if (current.skeleton.Find(h.name) >= 0) continue;
-        h.axis = BoneAxis(current.skeleton, j);
-        if (type == HelperType::kBulge) {
-          int child = -1;
-          for (int c = j + 1; c < current.skeleton.size() && child < 0; ++c)
-            if (current.skeleton.parents[c] == j) child = c;
-          if (child < 0) continue;
-          h.driver = child;
-          h.offset = 0.5 * current.skeleton.rest[child].translation;
-          h.axis = h.axis.unitOrthogonal();
-          h.beta = 0.1;
-        }
-        if (type == HelperType::kPoseDriven) {
-          h.drivers = {j};
-          h.coefficients = Eigen::MatrixXd::Zero(6, 4);
-        }
-        Rig trial = current;
-        // Not the identity with no weight: the helper starts moving (alpha
-        // 0.5, beta 0.1) and joins the candidates of the weight fit.
-        if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
-        trial.helpers.push_back(h);
-        int rounds = 0;
-        double erms = 0;
-        s = Alternate(&trial, *ex, val, o, &rounds, &erms);
-        sum.rounds += rounds;
-        if (!s.ok()) continue;
-        sum.log.push_back("try " + h.name + ": validation erms " + std::to_string(erms));
-        if (erms < best_erms) {
-          best_erms = erms;
-          best_trial = trial;
-          best_name = h.name;
+  return out;
+}
+
+// The deforming, non-helper joints of `current`, by the squared residual
+// their vertices carry on the fit examples (weighted by the weights), largest
+// first.
+Status JointsByResidual(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit, int threads,
+                        std::vector<std::pair<double, int>>* load) {
+  ErrorMetrics m;
+  Status s = Evaluate(current, ex, fit, Deformer::kLbs, threads, &m);
+  if (!s.ok()) return s;
+  load->clear();
+  for (int j = 0; j < current.skeleton.size(); ++j) load->emplace_back(0.0, j);
+  for (int v = 0; v < current.weights.vertex_count(); ++v)
+    for (int k = 0; k < current.weights.max_influences(); ++k)
+      (*load)[current.weights.joints(k, v)].first +=
+          current.weights.weights(k, v) * m.per_vertex_rmse[v] * m.per_vertex_rmse[v];
+  std::sort(load->begin(), load->end(),
+            [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; });
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
+                      HelperFitSummary* summary) {
+  return RunHelperStage(summary, [&](HelperFitSummary* sum) {
+    ValidationFold fold;
+    Status s = HelperSplit(o, training, &fold, sum);
+    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
+    if (!s.ok()) return s;
+    // The fit without (new) helpers.
+    Rig current = *rig;
+    double current_erms = 0;
+    s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
+    if (!s.ok()) return s;
+    sum->validation_erms_before = current_erms;
+    sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
+    for (int step = 0; step < o.max_helpers; ++step) {
+      std::vector<std::pair<double, int>> load;
+      if (!JointsByResidual(current, ex, fold.fit, o.weights.threads, &load).ok()) break;
+      Rig best_trial;
+      double best_erms = current_erms;
+      std::string best_name;
+      int tried_joints = 0;
+      for (const auto& [res, j] : load) {
+        if (tried_joints >= o.joints_per_step || res <= 0) break;
+        bool is_helper = false;
+        for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
+        if (is_helper || !current.skeleton.deforms[j]) continue;
+        ++tried_joints;
+        s = ReportProgress(o.progress, "helpers",
+                           (step + static_cast<double>(tried_joints - 1) / o.joints_per_step) / (o.max_helpers + 1));
+        if (!s.ok()) return s;
+        for (HelperBone h : ProposedHelpers(current, j, o)) {
+          Rig trial = current;
+          // Not the identity with no weight: the helper starts moving (alpha
+          // 0.5, beta 0.1) and joins the candidates of the weight fit.
+          if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
+          trial.helpers.push_back(h);
+          int rounds = 0;
+          double erms = 0;
+          const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
+          sum->rounds += rounds;
+          if (!ts.ok()) {
+            sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
+            sum->log.push_back("try " + h.name + ": failed (" + ts.message() + ")");
+            continue;
+          }
+          sum->log.push_back("try " + h.name + ": validation erms " + std::to_string(erms));
+          if (erms < best_erms) {
+            best_erms = erms;
+            best_trial = trial;
+            best_name = h.name;
+          }
         }
       }
+      // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
+      if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) || current_erms - best_erms < 1e-6) {
+        sum->log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) +
+                           "%");
+        break;
+      }
+      sum->log.push_back("keep " + best_name);
+      current = best_trial;
+      current_erms = best_erms;
     }
-    // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-    if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) || current_erms - best_erms < 1e-6) {
-      sum.log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) + "%");
-      break;
-    }
-    sum.log.push_back("keep " + best_name);
-    current = best_trial;
-    current_erms = best_erms;
-  }
-  sum.validation_erms_after = current_erms;
-  UndoSplit(ex, perm, all);
-  return FinishOnAllTraining(current, *ex, o, t0, &sum, rig, summary);
+    sum->validation_erms_after = current_erms;
+    s = ReportProgress(o.progress, "helpers", 0.95);
+    if (s.ok()) s = FinishOnAllTraining(current, ex, training, o, rig);
+    if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
+    return s;
+  });
 }
 
 }  // namespace skinfit

@@ -37,36 +37,50 @@ struct HelperFitOptions {
   int joints_per_step = 3;
   // Which helper types placement tries.
   std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge};
+  // Optional progress ("helpers") and cancellation, checked between
+  // alternations and placement trials. (weights.progress is not used.)
+  ProgressCallback progress;
 
+  // True if every field is in range; otherwise false with *error naming the
+  // field and its value.
   bool IsValid(std::string* error) const;
 };
 
-struct HelperFitSummary {
+// Filled whatever the outcome.
+struct HelperFitSummary : StageSummary {
   int rounds = 0;
-  // Validation erms (every 4th training example) before helpers and at the end.
+  // Validation erms (solver/validation.h) before helpers and at the end.
   double validation_erms_before = 0;
   double validation_erms_after = 0;
+  std::string validation;        // the validation plan
   std::vector<std::string> log;  // one line per placement trial / round
-  std::vector<std::pair<std::string, double>> timings;
+
+  // A few lines for humans.
+  std::string BriefReport() const;
 };
 
 // Fits the parameters of helper `index` of rig->helpers with the weights
-// fixed (Ceres, Levenberg-Marquardt, automatic derivatives), on the training
-// examples. Updates the helper (and, for kBulge, its rest and bind matrix).
-Status FitHelperParameters(Rig* rig, int index, const ExampleSet& examples, const HelperFitOptions& options);
+// fixed (Ceres, Levenberg-Marquardt, automatic derivatives), on the examples
+// listed in `training`. Updates the helper (and, for kBulge, its rest and
+// bind matrix).
+Status FitHelperParameters(Rig* rig, int index, const ExampleSet& examples, const std::vector<int>& training,
+                           const HelperFitOptions& options);
 
-// Alternates the weight fit and the helpers' parameters, on the training
-// examples less every 4th one (the validation split, never the held-out
-// set), until the validation erms stops improving; then fits the weights on
-// all training examples. rig->helpers (with their joints in the skeleton) are
-// the helpers to fit; rig->weights are the input weights (may be empty).
-Status FitWeightsAndHelpers(Rig* rig, ExampleSet* examples, const HelperFitOptions& options, HelperFitSummary* summary);
+// Alternates the weight fit and the helpers' parameters on the fit part of
+// the validation split of `training` (solver/validation.h; never the
+// held-out set; it needs kMinTrainingForSplit training examples) until the
+// validation erms stops improving; then fits the weights on all of
+// `training`. rig->helpers (with their joints in the skeleton) are the
+// helpers to fit; rig->weights are the input weights (may be empty).
+Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& examples, const std::vector<int>& training,
+                            const HelperFitOptions& options, HelperFitSummary* summary);
 
 // Greedy placement: proposes helpers of options.types at the joints whose
 // vertices carry the largest residual after the current fit, keeps each only
 // if the validation erms drops by options.keep_threshold, up to
 // options.max_helpers. The rig gets the kept helpers and the final weights.
-Status FitHelpersAuto(Rig* rig, ExampleSet* examples, const HelperFitOptions& options, HelperFitSummary* summary);
+Status FitHelpersAuto(Rig* rig, const ExampleSet& examples, const std::vector<int>& training,
+                      const HelperFitOptions& options, HelperFitSummary* summary);
 
 }  // namespace skinfit
 

@@ -4,9 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "solver/evaluation.h"
 #include "solver/parallel.h"
+#include "solver/validation.h"
 
 namespace skinfit {
 
@@ -14,46 +16,61 @@ namespace {
 
 constexpr int kBlock = 64;
 
-double ErmsOf(const Rig& rig, const MweWeights& mwe, const ExampleSet& ex, const std::vector<int>& which, int threads,
-              double* sq_sum = nullptr) {
+Status MweMetrics(const Rig& rig, const MweWeights& mwe, const ExampleSet& ex, const std::vector<int>& which,
+                  int threads, ErrorMetrics* m) {
   Rig r = rig;
   r.mwe = mwe;
-  ErrorMetrics m;
-  if (!Evaluate(r, ex, which, Deformer::kMwe, threads, &m).ok()) return std::numeric_limits<double>::infinity();
-  if (sq_sum) *sq_sum = m.rmse * m.rmse * m.examples * m.vertices;
-  return m.erms;
+  return Evaluate(r, ex, which, Deformer::kMwe, threads, m);
 }
 
 }  // namespace
 
 bool MweFitOptions::IsValid(std::string* error) const {
-  if (lambdas.empty()) {
-    if (error) *error = "lambdas must not be empty";
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
     return false;
-  }
-  for (double l : lambdas) {
-    if (!(l >= 0) || !std::isfinite(l)) {
-      if (error) *error = "lambdas must be >= 0";
-      return false;
+  };
+  if (lambdas.empty()) return fail("lambdas must not be empty");
+  for (size_t i = 0; i < lambdas.size(); ++i) {
+    if (!(lambdas[i] >= 0) || !std::isfinite(lambdas[i])) {
+      return fail("lambdas must be >= 0, got " + NumberText(lambdas[i]) + " at " + std::to_string(i));
+    }
+    if (i > 0 && !(lambdas[i] > lambdas[i - 1])) {
+      return fail("lambdas must increase, got " + NumberText(lambdas[i]) + " after " + NumberText(lambdas[i - 1]));
     }
   }
   if (!(truncation >= 0) || !std::isfinite(truncation)) {
-    if (error) *error = "truncation must be >= 0";
-    return false;
+    return fail("truncation must be >= 0, got " + NumberText(truncation));
   }
-  if (threads < 0) {
-    if (error) *error = "threads must be >= 0";
-    return false;
-  }
+  if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
   return true;
 }
 
-Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<double>& lambdas, double truncation,
-                        int threads, std::vector<MweWeights>* out) {
+std::string MweFitSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("multi-weight enveloping");
+  ss << "  ridge " << lambda << " (validation: " << validation << ")\n";
+  return ss.str();
+}
+
+Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                        const std::vector<double>& lambdas, double truncation, int threads,
+                        std::vector<MweWeights>* out, const ProgressCallback& progress) {
   if (!rig.has_weights()) return Status::BadInput("multi-weight enveloping starts from LBS weights; the rig has none");
   const int v_count = rig.mesh.vertex_count();
-  const int e_count = ex.training;
+  const int e_count = static_cast<int>(training.size());
   if (e_count < 1) return Status::BadInput("no training examples");
+  if (ex.vertex_count() != v_count) {
+    return Status::BadInput("examples have " + std::to_string(ex.vertex_count()) + " vertices, the rig has " +
+                            std::to_string(v_count));
+  }
+  for (int e : training) {
+    if (e < 0 || e >= ex.size()) return Status::BadInput("training example index " + std::to_string(e) + " out of range");
+  }
+  // The training examples as one contiguous range of the set, or -1.
+  int first = training[0];
+  for (int e = 1; e < e_count && first >= 0; ++e)
+    if (training[e] != training[0] + e) first = -1;
   const SkinWeights& w = rig.weights;
   const int k_max = w.max_influences();
   const Skeleton& sk = rig.skeleton;
@@ -71,15 +88,15 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
   double ew = 0;
   Eigen::VectorXd sw(e_count);
   for (int e = 0; e < e_count; ++e) {
-    ew += ex.examples[e].weight;
-    sw[e] = std::sqrt(ex.examples[e].weight);
+    ew += ex.examples[training[e]].weight;
+    sw[e] = std::sqrt(ex.examples[training[e]].weight);
   }
   const Eigen::Vector3d centroid = rig.mesh.positions.rowwise().mean();
   const double norm =
       std::max((rig.mesh.positions.colwise() - centroid).squaredNorm() / v_count, 1e-300) * ew;
   std::vector<Eigen::MatrixXd> mr(3, Eigen::MatrixXd(e_count, 4 * ju));
   for (int e = 0; e < e_count; ++e) {
-    const std::vector<Eigen::Affine3d> s = SkinningMatrices(sk, rig.CompletePose(ex.examples[e].pose));
+    const std::vector<Eigen::Affine3d> s = SkinningMatrices(sk, rig.CompletePose(ex.examples[training[e]].pose));
     for (int a = 0; a < ju; ++a)
       for (int r = 0; r < 3; ++r) mr[r].block<1, 4>(e, 4 * a) = sw[e] * s[used[a]].matrix().row(r);
   }
@@ -96,14 +113,22 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
   const int n_blocks = (v_count + kBlock - 1) / kBlock;
   const double* t = ex.targets.data();
   const Eigen::Index ld = ex.targets.rows();
-  ParallelFor(n_blocks, 1, threads, [&](int b0, int b1) {
-    Eigen::MatrixXd z;
+  using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+  const bool ok = ParallelFor(n_blocks, 1, threads, [&](int b0, int b1) {
+    Eigen::MatrixXd z, gathered;
     for (int blk = b0; blk < b1; ++blk) {
       const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
       for (int r = 0; r < 3; ++r) {
-        // Row r of every training example's targets: stride 3 inside a column.
-        const Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>> br(
-            t + static_cast<size_t>(v0) * ld + r, e_count, nb, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3));
+        // Row r of every training example's targets (E x nb): stride 3 inside
+        // a column of the set, or gathered when the examples are scattered.
+        if (first < 0) {
+          gathered.resize(e_count, nb);
+          for (int e = 0; e < e_count; ++e) gathered.row(e) = ex.targets.block(3 * training[e] + r, v0, 1, nb);
+        }
+        const Strided br = first >= 0 ? Strided(t + static_cast<size_t>(v0) * ld + 3 * first + r, e_count, nb,
+                                                Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3))
+                                      : Strided(gathered.data(), e_count, nb,
+                                                Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(e_count, 1));
         z.noalias() = ntr[r] * br;
         for (int i = 0; i < nb; ++i) {
           const int v = v0 + i;
@@ -142,79 +167,68 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
         }
       }
     }
-  });
+  }, [&](double f) { return !progress || progress("multi-weight enveloping", f); });
+  if (!ok) return Status::Cancelled("multi-weight enveloping cancelled");
   return Status::Ok();
 }
 
-Status FitMwe(const Rig& rig, ExampleSet* ex, const MweFitOptions& options, MweWeights* out, MweFitSummary* summary) {
+namespace {
+
+Status FitMweStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                    const MweFitOptions& options, MweWeights* out, MweFitSummary* sum) {
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("multi-weight options: " + error);
   const auto t0 = std::chrono::steady_clock::now();
-  MweFitSummary sum;
-  const int all = ex->training;
   const std::vector<double>& lambdas = options.lambdas;
-  std::vector<double> val_sq(lambdas.size(), 0.0), fit_erms(lambdas.size(), 0.0), val_erms(lambdas.size(), 0.0);
-  Status s;
-  if (all >= 8) {
-    sum.validation = "every 4th training example";
-    std::vector<int> val;
-    for (int e = 3; e < all; e += 4) val.push_back(e);
-    const std::vector<int> perm = ex->MoveToEndOfTraining(val);
-    ex->training = all - static_cast<int>(val.size());
-    std::vector<int> val_idx;
-    for (int e = ex->training; e < all; ++e) val_idx.push_back(e);
+  const ValidationPlan plan = MakeValidationPlan(training);
+  sum->validation = plan.Description();
+  const int steps = static_cast<int>(plan.folds.size()) + 1;  // the folds, then the final fit
+  int step = 0;
+  const ProgressCallback progress = [&](const std::string& stage, double f) {
+    return !options.progress || options.progress(stage, (step + f) / steps);
+  };
+  ValidationCurve curve(static_cast<int>(lambdas.size()));
+  for (const ValidationFold& fold : plan.folds) {
     std::vector<MweWeights> fits;
-    s = FitMweForLambdas(rig, *ex, lambdas, options.truncation, options.threads, &fits);
-    if (s.ok()) {
-      for (size_t i = 0; i < lambdas.size(); ++i) {
-        fit_erms[i] = ErmsOf(rig, fits[i], *ex, ex->TrainingIndices(), options.threads);
-        val_erms[i] = ErmsOf(rig, fits[i], *ex, val_idx, options.threads);
-      }
+    Status s = FitMweForLambdas(rig, ex, fold.fit, lambdas, options.truncation, options.threads, &fits, progress);
+    for (size_t i = 0; i < lambdas.size() && s.ok(); ++i) {
+      ErrorMetrics fit, val;
+      s = MweMetrics(rig, fits[i], ex, fold.fit, options.threads, &fit);
+      if (s.ok()) s = MweMetrics(rig, fits[i], ex, fold.validation, options.threads, &val);
+      if (s.ok()) curve.Add(static_cast<int>(i), fit, val);
     }
-    ex->training = all;
-    ex->RestoreOrder(perm);
-  } else if (all >= 2) {
-    sum.validation = "leave-one-out";
-    for (int held = 0; held < all && s.ok(); ++held) {
-      const std::vector<int> perm = ex->MoveToEndOfTraining({held});
-      ex->training = all - 1;
-      std::vector<MweWeights> fits;
-      s = FitMweForLambdas(rig, *ex, lambdas, options.truncation, options.threads, &fits);
-      if (s.ok()) {
-        for (size_t i = 0; i < lambdas.size(); ++i) {
-          double sq = 0;
-          ErmsOf(rig, fits[i], *ex, {all - 1}, options.threads, &sq);
-          val_sq[i] += sq;
-          fit_erms[i] += ErmsOf(rig, fits[i], *ex, ex->TrainingIndices(), options.threads) / all;
-        }
-      }
-      ex->training = all;
-      ex->RestoreOrder(perm);
-    }
-    // erms over all held-out folds together.
-    const double d = rig.mesh.BoundingBoxDiagonal();
+    if (!s.ok()) return s;
+    ++step;
+  }
+  size_t best = lambdas.size() - 1;
+  if (!plan.folds.empty()) {
+    best = curve.Choose();
     for (size_t i = 0; i < lambdas.size(); ++i) {
-      val_erms[i] = 1000 * std::sqrt(val_sq[i]) / (std::sqrt(3.0 * all * rig.mesh.vertex_count()) * d);
+      sum->curve.push_back({lambdas[i], curve.FitErms(static_cast<int>(i)), curve.ValidationErms(static_cast<int>(i))});
     }
   } else {
-    sum.validation = "none (one training example: the largest lambda)";
+    sum->validation += " (fewer than 2 training examples: the largest lambda)";
   }
-  if (!s.ok()) return s;
-  size_t best = lambdas.size() - 1;
-  if (all >= 2) {
-    for (size_t i = 0; i < lambdas.size(); ++i) {
-      if (val_erms[i] < val_erms[best] || (val_erms[i] == val_erms[best] && lambdas[i] > lambdas[best])) best = i;
-    }
-    for (size_t i = 0; i < lambdas.size(); ++i) sum.curve.push_back({lambdas[i], fit_erms[i], val_erms[i]});
-  }
-  sum.lambda = lambdas[best];
+  sum->lambda = lambdas[best];
   std::vector<MweWeights> final_fit;
-  s = FitMweForLambdas(rig, *ex, {sum.lambda}, options.truncation, options.threads, &final_fit);
+  Status s = FitMweForLambdas(rig, ex, training, {sum->lambda}, options.truncation, options.threads, &final_fit,
+                              progress);
   if (!s.ok()) return s;
   *out = std::move(final_fit[0]);
-  sum.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (summary) *summary = sum;
+  sum->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  sum->timings.emplace_back("mwe", sum->seconds);
   return Status::Ok();
+}
+
+}  // namespace
+
+Status FitMwe(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const MweFitOptions& options,
+              MweWeights* out, MweFitSummary* summary) {
+  MweFitSummary sum;
+  const Status s = FitMweStages(rig, ex, training, options, out, &sum);
+  sum.Close(s);
+  if (summary) *summary = std::move(sum);
+  return s;
 }
 
 }  // namespace skinfit

@@ -16,16 +16,24 @@
 #include "model/mwe.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "solver/stage_summary.h"
 
 namespace skinfit {
 
 struct MweFitOptions {
-  // The ridge weights tried, each >= 0; the one with the least validation
-  // error is kept (ties: the larger).
+  // The ridge weights tried, in increasing order, each >= 0; the one with the
+  // least validation error is kept (solver/validation.h: ties go to the
+  // larger).
   std::vector<double> lambdas = {0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1, 10, 100};
   // Relative eigenvalue below which a direction keeps the LBS value, >= 0.
   double truncation = 1e-8;
+  // Worker threads; 0 = all cores. Results do not depend on it.
   int threads = 0;
+  // Optional progress ("multi-weight enveloping") and cancellation.
+  ProgressCallback progress;
+
+  // True if every field is in range; otherwise false with *error naming the
+  // field and its value.
   bool IsValid(std::string* error) const;
 };
 
@@ -35,23 +43,29 @@ struct MweCurvePoint {
   double validation_erms = 0;  // on the validation examples
 };
 
-struct MweFitSummary {
+// Filled whatever the outcome.
+struct MweFitSummary : StageSummary {
   double lambda = 0;            // chosen
-  std::string validation;       // "every 4th training example" or "leave-one-out"
+  std::string validation;       // the validation plan (solver/validation.h)
   std::vector<MweCurvePoint> curve;
   double seconds = 0;
+
+  // A few lines for humans.
+  std::string BriefReport() const;
 };
 
-// Coefficients for each lambda, fitted on training examples [0, training) of
-// `examples`, on the support of rig.weights (the LBS fit).
-Status FitMweForLambdas(const Rig& rig, const ExampleSet& examples, const std::vector<double>& lambdas,
-                        double truncation, int threads, std::vector<MweWeights>* out);
+// Coefficients for each lambda, fitted on the examples listed in `training`
+// (indices into `examples`), on the support of rig.weights (the LBS fit).
+// `progress` (may be empty) can cancel between vertex blocks.
+Status FitMweForLambdas(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
+                        const std::vector<double>& lambdas, double truncation, int threads,
+                        std::vector<MweWeights>* out, const ProgressCallback& progress = nullptr);
 
-// Chooses lambda by the error on every 4th training example (leave-one-out
-// cross-validation below 8 training examples; never the held-out set), then
-// fits on all training examples. `examples` is reordered and restored.
-Status FitMwe(const Rig& rig, ExampleSet* examples, const MweFitOptions& options, MweWeights* out,
-              MweFitSummary* summary);
+// Chooses lambda by validation inside `training` (solver/validation.h; never
+// the held-out set), then fits on all of `training`. With fewer than two
+// training examples nothing validates and the largest lambda is used.
+Status FitMwe(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
+              const MweFitOptions& options, MweWeights* out, MweFitSummary* summary);
 
 }  // namespace skinfit
 

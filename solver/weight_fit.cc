@@ -27,6 +27,8 @@ double Seconds(Clock::time_point since) {
 struct Problem {
   int v_count = 0;
   int e_count = 0;                 // training examples
+  std::vector<int> train;          // E: the ExampleSet index of each training example
+  int first_train = -1;            // train[0] when train is a contiguous range, else -1
   std::vector<int> eligible;       // skeleton joints that may take weight
   std::vector<int> slot_of_joint;  // skeleton joint -> index in eligible, or -1
   Eigen::MatrixXd q;               // 4Je x 4Je: block (a, b) = sum_e w_e S_a^eT S_b^e
@@ -78,7 +80,7 @@ struct Welding {
   std::vector<std::pair<int, int>> seams;   // coincident rest positions with different targets
 };
 
-Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, int e_count, double tol) {
+Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const std::vector<int>& train, double tol) {
   Welding w;
   const int v_count = static_cast<int>(rest.cols());
   w.rep.resize(v_count);
@@ -97,7 +99,8 @@ Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, int e_count, do
       bool merged = false;
       for (int r : reps) {
         bool same = true;
-        for (int e = 0; e < e_count && same; ++e) {
+        for (size_t i = 0; i < train.size() && same; ++i) {
+          const int e = train[i];
           same = (ex.targets.block<3, 1>(3 * e, v) - ex.targets.block<3, 1>(3 * e, r)).squaredNorm() <= tol2;
         }
         if (same) {
@@ -154,7 +157,8 @@ Adjacency BuildAdjacency(const Rig& rig, const Eigen::Matrix3Xd& rest, const Exa
       const double l0 = std::max((rest.col(a) - rest.col(b)).norm(), floor_len);
       double sum = 0, wsum = 0;
       for (int e = 0; e < p.e_count; ++e) {
-        const double l = (ex.targets.block<3, 1>(3 * e, a) - ex.targets.block<3, 1>(3 * e, b)).norm();
+        const int t = p.train[e];
+        const double l = (ex.targets.block<3, 1>(3 * t, a) - ex.targets.block<3, 1>(3 * t, b)).norm();
         const double strain = (l - l0) / l0;
         sum += p.row_weight[3 * e] * strain * strain;
         wsum += p.row_weight[3 * e];
@@ -357,68 +361,43 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
   return cost_in;
 }
 
-}  // namespace
 
-bool FitOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& m) {
-    if (error) *error = m;
-    return false;
-  };
-  if (max_influences < 1 || max_influences > 8) return fail("max_influences must be 1 to 8");
-  if (candidates != 0 && (candidates < max_influences || candidates > 64)) {
-    return fail("candidates must be 0 (automatic) or from max_influences to 64");
-  }
-  if (!(smoothness >= 0) || !std::isfinite(smoothness)) return fail("smoothness must be >= 0");
-  if (smoothing_passes < 0) return fail("smoothing_passes must be >= 0");
-  if (!(rigidity_strain > 0) || !std::isfinite(rigidity_strain)) return fail("rigidity_strain must be > 0");
-  if (rest_refinement_iterations < 0) return fail("rest_refinement_iterations must be >= 0");
-  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) return fail("weld_tolerance must be >= 0");
-  if (!(still_joint_degrees >= 0)) return fail("still_joint_degrees must be >= 0");
-  if (threads < 0) return fail("threads must be >= 0");
-  for (int v : locked_vertices) {
-    if (v < 0) return fail("locked_vertices must be vertex indices >= 0");
-  }
-  return true;
+// The training targets of vertices [v0, v0 + nb): 3E x nb, rows in training
+// order. A view into the example set when the training examples are one
+// contiguous range (the usual case), else gathered into *buffer.
+Eigen::Ref<const Eigen::MatrixXd, 0, Eigen::OuterStride<>> TrainingTargets(const Problem& p, const ExampleSet& ex,
+                                                                           int v0, int nb, Eigen::MatrixXd* buffer) {
+  if (p.first_train >= 0) return ex.targets.block(3 * p.first_train, v0, 3 * p.e_count, nb);
+  buffer->resize(3 * p.e_count, nb);
+  for (int e = 0; e < p.e_count; ++e) buffer->middleRows(3 * e, 3) = ex.targets.block(3 * p.train[e], v0, 3, nb);
+  return *buffer;
 }
 
-std::string FitSummary::BriefReport() const {
-  std::ostringstream ss;
-  ss << (termination == FitTermination::kSuccess ? "fit succeeded" : termination == FitTermination::kCancelled ? "fit cancelled" : "fit failed");
-  if (!message.empty()) ss << ": " << message;
-  ss << "\n  " << vertices << " vertices (" << solved_vertices << " solved after welding), " << training_examples
-     << " training examples, " << eligible_joints << " eligible joints, " << candidates << " candidates per vertex\n";
-  ss << "  normalized cost " << initial_cost << " -> " << final_cost << "\n";
-  double total = 0;
-  for (const auto& t : timings) total += t.second;
-  ss << "  time " << total << " s:";
-  for (const auto& t : timings) ss << " " << t.first << " " << t.second;
-  ss << "\n";
-  for (const std::string& w : warnings) ss << "  warning: " << w << "\n";
-  return ss.str();
-}
-
-Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& options, SkinWeights* weights_out,
-                  Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
-  FitSummary summary;
+Status CheckInputs(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("fit options: " + error);
   Status s = rig.Validate();
   if (!s.ok()) return s.WithPrefix("rig");
-  const Skeleton& sk = rig.skeleton;
   const int v_count = rig.mesh.vertex_count();
   if (v_count == 0) return Status::BadInput("the rig's mesh has no vertices");
   if (ex.vertex_count() != v_count) {
     return Status::BadInput("examples have " + std::to_string(ex.vertex_count()) + " vertices, the rig has " +
                             std::to_string(v_count));
   }
-  if (ex.training < 1) return Status::BadInput("no training examples");
+  if (training.empty()) return Status::BadInput("no training examples");
   if (ex.targets.rows() != 3 * ex.size()) return Status::BadInput("example targets have the wrong shape");
-  if (!ex.targets.topRows(3 * ex.training).allFinite()) return Status::BadInput("example targets are not finite");
-  for (int e = 0; e < ex.training; ++e) {
+  std::vector<char> seen(ex.size(), 0);
+  for (int e : training) {
+    if (e < 0 || e >= ex.size()) {
+      return Status::BadInput("training example index " + std::to_string(e) + " is not in the example set (" +
+                              std::to_string(ex.size()) + " examples)");
+    }
+    if (seen[e]++) return Status::BadInput("example '" + ex.examples[e].name + "' is listed twice for training");
+    if (!ex.Target(e).allFinite()) return Status::BadInput("example targets are not finite");
     if (!(ex.examples[e].weight > 0) || !std::isfinite(ex.examples[e].weight)) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a weight that is not positive");
     }
-    if (static_cast<int>(ex.examples[e].pose.local.size()) > sk.size()) {
+    if (static_cast<int>(ex.examples[e].pose.local.size()) > rig.skeleton.size()) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a pose for another skeleton");
     }
   }
@@ -428,12 +407,22 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   for (int v : options.locked_vertices) {
     if (v >= v_count) return Status::BadInput("locked vertex " + std::to_string(v) + " is not a vertex of the rig");
   }
-  auto t_setup = Clock::now();
-  auto report = [&](const std::string& stage, double f) { return !options.progress || options.progress(stage, f); };
+  return Status::Ok();
+}
 
-  Problem p;
-  p.v_count = v_count;
-  p.e_count = ex.training;
+// Everything the per-vertex solves share: eligible joints, the
+// normalization, Q (and its symmetric form) and Mt. *c receives the number
+// of ranked candidates per vertex.
+Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
+                    Problem* out, int* c, FitSummary* summary) {
+  const Skeleton& sk = rig.skeleton;
+  Problem& p = *out;
+  p.v_count = rig.mesh.vertex_count();
+  p.train = training;
+  p.e_count = static_cast<int>(training.size());
+  p.first_train = training[0];
+  for (int e = 1; e < p.e_count && p.first_train >= 0; ++e)
+    if (training[e] != training[0] + e) p.first_train = -1;
   p.k = options.max_influences;
   p.slot_of_joint.assign(sk.size(), -1);
   std::vector<char> locked(sk.size(), 0);
@@ -451,29 +440,27 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   const int je = static_cast<int>(p.eligible.size());
   if (je == 0) return Status::BadInput("no joint may take weight (all are locked or structural)");
   const int c_auto = std::max(8, 2 * p.k);
-  const int c = std::min(je, options.candidates > 0 ? options.candidates : c_auto);
+  *c = std::min(je, options.candidates > 0 ? options.candidates : c_auto);
   // Room for the input weights' joints and for joints the optimality check adds.
-  p.cmax = std::min(je, c + (rig.has_weights() ? rig.weights.max_influences() : 0) + 4);
-  summary.vertices = v_count;
-  summary.training_examples = p.e_count;
-  summary.eligible_joints = je;
-  summary.candidates = c;
+  p.cmax = std::min(je, *c + (rig.has_weights() ? rig.weights.max_influences() : 0) + 4);
+  summary->eligible_joints = je;
+  summary->candidates = *c;
 
   // Rest scale s and the normalization s^2 E_W.
   const Eigen::Matrix3Xd& rest0 = rig.mesh.positions;
   const Eigen::Vector3d centroid = rest0.rowwise().mean();
-  const double s2 = std::max((rest0.colwise() - centroid).squaredNorm() / v_count, 1e-300);
+  const double s2 = std::max((rest0.colwise() - centroid).squaredNorm() / p.v_count, 1e-300);
   double ew = 0;
   p.row_weight.resize(3 * p.e_count);
   for (int e = 0; e < p.e_count; ++e) {
-    ew += ex.examples[e].weight;
-    p.row_weight.segment<3>(3 * e).setConstant(ex.examples[e].weight);
+    ew += ex.examples[p.train[e]].weight;
+    p.row_weight.segment<3>(3 * e).setConstant(ex.examples[p.train[e]].weight);
   }
   p.norm = s2 * ew;
   // Skinning matrices of the training examples -> M (3E x 4Je), Q and Mt.
   Eigen::MatrixXd m(3 * p.e_count, 4 * je);
   for (int e = 0; e < p.e_count; ++e) {
-    const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(ex.examples[e].pose));
+    const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(ex.examples[p.train[e]].pose));
     for (int a = 0; a < je; ++a) m.block<3, 4>(3 * e, 4 * a) = sm[p.eligible[a]].matrix().topRows<3>();
   }
   if (!m.allFinite()) return Status::BadInput("an example pose gives non-finite joint transforms");
@@ -483,102 +470,117 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
   for (int a = 0; a < je; ++a) {
     for (int b = 0; b < je; ++b) {
       const auto qab = p.q.block<4, 4>(4 * a, 4 * b);
-      double* c = &p.qsym[(static_cast<size_t>(a) * je + b) * 10];
+      double* cf = &p.qsym[(static_cast<size_t>(a) * je + b) * 10];
       int k = 0;
       for (int i = 0; i < 4; ++i)
-        for (int j2 = i; j2 < 4; ++j2) c[k++] = i == j2 ? qab(i, i) : qab(i, j2) + qab(j2, i);
+        for (int j2 = i; j2 < 4; ++j2) cf[k++] = i == j2 ? qab(i, i) : qab(i, j2) + qab(j2, i);
     }
   }
   p.joint_position.resize(je);
   for (int a = 0; a < je; ++a) p.joint_position[a] = sk.inverse_bind[p.eligible[a]].inverse().translation();
+  return Status::Ok();
+}
 
-  // Warnings about what the examples cannot determine.
-  {
-    std::vector<std::string> still;
-    for (int a = 0; a < je; ++a) {
-      const int j = p.eligible[a];
-      double max_deg = 0;
-      for (int e = 0; e < p.e_count; ++e) {
-        if (j >= static_cast<int>(ex.examples[e].pose.local.size())) continue;  // a helper
-        const Eigen::Quaterniond d = sk.rest[j].rotation.conjugate() * ex.examples[e].pose.local[j].rotation;
-        max_deg = std::max(max_deg, 2 * std::acos(std::min(1.0, std::abs(d.w()))) * 180 / M_PI);
+// Warnings about what the examples cannot determine: joints that barely
+// rotate, joints that move identically, fewer equations than unknowns.
+void WarnUndetermined(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, const FitOptions& options,
+                      FitSummary* summary) {
+  const Skeleton& sk = rig.skeleton;
+  const int je = static_cast<int>(p.eligible.size());
+  std::vector<std::string> still;
+  for (int a = 0; a < je; ++a) {
+    const int j = p.eligible[a];
+    double max_deg = 0;
+    for (int e : p.train) {
+      if (j >= static_cast<int>(ex.examples[e].pose.local.size())) continue;  // a helper
+      const Eigen::Quaterniond d = sk.rest[j].rotation.conjugate() * ex.examples[e].pose.local[j].rotation;
+      max_deg = std::max(max_deg, 2 * std::acos(std::min(1.0, std::abs(d.w()))) * 180 / M_PI);
+    }
+    if (max_deg < options.still_joint_degrees) still.push_back(sk.names[j]);
+  }
+  if (!still.empty()) {
+    std::string list;
+    for (size_t i = 0; i < still.size() && i < 12; ++i) list += (i ? ", " : "") + still[i];
+    if (still.size() > 12) list += ", ...";
+    summary->warnings.push_back(std::to_string(still.size()) + " joints rotate less than " +
+                                std::to_string(static_cast<int>(options.still_joint_degrees)) +
+                                " degrees from rest in every training example (" + list +
+                                "): their weights are poorly determined");
+  }
+  int identical = 0;
+  std::string first_pair;
+  for (int a = 0; a < je; ++a) {
+    for (int b = a + 1; b < je; ++b) {
+      // ||S_a - S_b||^2 summed over examples, from Q, relative to the motion.
+      const double diff = (p.q.block<4, 4>(4 * a, 4 * a) + p.q.block<4, 4>(4 * b, 4 * b) -
+                           p.q.block<4, 4>(4 * a, 4 * b) - p.q.block<4, 4>(4 * b, 4 * a))
+                              .trace();
+      const double scale = p.q.block<4, 4>(4 * a, 4 * a).trace() + p.q.block<4, 4>(4 * b, 4 * b).trace();
+      if (diff <= 1e-12 * scale) {
+        if (identical++ == 0) first_pair = sk.names[p.eligible[a]] + " and " + sk.names[p.eligible[b]];
       }
-      if (max_deg < options.still_joint_degrees) still.push_back(sk.names[j]);
-    }
-    if (!still.empty()) {
-      std::string list;
-      for (size_t i = 0; i < still.size() && i < 12; ++i) list += (i ? ", " : "") + still[i];
-      if (still.size() > 12) list += ", ...";
-      summary.warnings.push_back(std::to_string(still.size()) + " joints rotate less than " +
-                                 std::to_string(static_cast<int>(options.still_joint_degrees)) +
-                                 " degrees from rest in every training example (" + list +
-                                 "): their weights are poorly determined");
-    }
-    int identical = 0;
-    std::string first_pair;
-    for (int a = 0; a < je; ++a) {
-      for (int b = a + 1; b < je; ++b) {
-        // ||S_a - S_b||^2 summed over examples, from Q, relative to the motion.
-        const double diff = (p.q.block<4, 4>(4 * a, 4 * a) + p.q.block<4, 4>(4 * b, 4 * b) -
-                             p.q.block<4, 4>(4 * a, 4 * b) - p.q.block<4, 4>(4 * b, 4 * a))
-                                .trace();
-        const double scale = p.q.block<4, 4>(4 * a, 4 * a).trace() + p.q.block<4, 4>(4 * b, 4 * b).trace();
-        if (diff <= 1e-12 * scale) {
-          if (identical++ == 0) first_pair = sk.names[p.eligible[a]] + " and " + sk.names[p.eligible[b]];
-        }
-      }
-    }
-    if (identical > 0) {
-      summary.warnings.push_back(std::to_string(identical) + " pairs of joints move identically in every training example (" +
-                                 first_pair + (identical > 1 ? ", ..." : "") +
-                                 "): the split of weight between them follows smoothness, then the input weights, then the nearer joint");
-    }
-    if (3 * p.e_count < c) {
-      summary.warnings.push_back("only " + std::to_string(p.e_count) + " training examples (" +
-                                 std::to_string(3 * p.e_count) + " equations per vertex) for " + std::to_string(c) +
-                                 " candidate weights: the tie-break and smoothness decide the rest");
     }
   }
-  const Welding weld = Weld(rest0, ex, p.e_count, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
-  std::vector<int> reps;
-  for (int v = 0; v < v_count; ++v)
-    if (weld.rep[v] == v) reps.push_back(v);
-  summary.solved_vertices = static_cast<int>(reps.size());
-  summary.timings.emplace_back("setup", Seconds(t_setup));
+  if (identical > 0) {
+    summary->warnings.push_back(
+        std::to_string(identical) + " pairs of joints move identically in every training example (" + first_pair +
+        (identical > 1 ? ", ..." : "") +
+        "): the split of weight between them follows smoothness, then the input weights, then the nearer joint");
+  }
+  if (3 * p.e_count < c) {
+    summary->warnings.push_back("only " + std::to_string(p.e_count) + " training examples (" +
+                                std::to_string(3 * p.e_count) + " equations per vertex) for " + std::to_string(c) +
+                                " candidate weights: the tie-break and smoothness decide the rest");
+  }
+}
 
-  // Pass A: r_a for every eligible joint (one read of the targets), the
-  // candidates, and ||b||^2.
-  auto t_cand = Clock::now();
+// The state the passes share and refine.
+struct FitState {
   VertexData d;
+  std::vector<int> reps;       // representatives of the solve groups
+  std::vector<double> tie;     // V x cmax tie-break targets (kept for later passes)
+  std::vector<double> smooth;  // V x cmax: w~ over candidates (smoothing passes)
+  std::vector<double> cost;    // V: data cost of each representative
+  SkinWeights w;
+  Eigen::Matrix3Xd rest;
+  bool later_passes = false;   // smoothing or rest refinement follows pass A
+};
+
+// Pass A: r_a for every eligible joint (one read of the targets), the
+// candidates, ||b||^2, and the unsmoothed solve while r_j of every joint is
+// at hand (the candidates are completed by the optimality check).
+// Tie-break targets per candidate: the input weights where they exist, else
+// the nearest joint.
+Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, const Welding& weld,
+             const FitOptions& options, const ProgressCallback& report, FitState* st, FitSummary* summary) {
+  const int v_count = p.v_count;
+  const int je = static_cast<int>(p.eligible.size());
+  const Eigen::Matrix3Xd& rest0 = rig.mesh.positions;
+  VertexData& d = st->d;
   d.cand.assign(static_cast<size_t>(v_count) * p.cmax, -1);
   // The candidates' r and tie-break targets are kept only for passes after
   // the first (smoothing, rest refinement); otherwise they live in scratch.
-  const bool later_passes = (options.smoothness > 0 && options.smoothing_passes > 0) ||
-                            options.rest_refinement_iterations > 0;
+  const bool later_passes = st->later_passes;
   if (later_passes) d.r.setZero(4 * p.cmax, v_count);
   d.bnorm.setZero(v_count);
   d.undetermined.assign(v_count, 0);
   const int n_blocks = (v_count + kBlock - 1) / kBlock;
-  // Pass A also solves: the candidates are completed by the optimality check
-  // and the unsmoothed problem is solved while r_j of every joint is at hand.
-  // Tie-break targets (per candidate, kept for the later passes): the input
-  // weights where they exist, else the nearest joint.
-  std::vector<double> tie(later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
-  SkinWeights w;
-  w.joints.setZero(p.k, v_count);
-  w.weights.setZero(p.k, v_count);
-  std::vector<double> cost(v_count, 0.0), start_cost(v_count, 0.0);
-  Eigen::Matrix3Xd rest = rest0;
+  st->tie.assign(later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
+  st->w.joints.setZero(p.k, v_count);
+  st->w.weights.setZero(p.k, v_count);
+  st->cost.assign(v_count, 0.0);
+  std::vector<double> start_cost(v_count, 0.0);
+  st->rest = rest0;
   const bool ok = ParallelFor(
       n_blocks, 1, options.threads,
       [&](int b0, int b1) {
-        Eigen::MatrixXd rblock;
+        Eigen::MatrixXd rblock, gathered;
         std::vector<std::pair<double, int>> ranked(je);
         std::vector<double> tie_joint(je);
         std::vector<double> scratch_r(later_passes ? 0 : 4 * p.cmax);
         for (int blk = b0; blk < b1; ++blk) {
           const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
-          const auto tb = ex.targets.block(0, v0, 3 * p.e_count, nb);
+          const auto tb = TrainingTargets(p, ex, v0, nb, &gathered);
           rblock.noalias() = p.mt * tb;
           for (int i = 0; i < nb; ++i) {
             const int v = v0 + i;
@@ -620,122 +622,131 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
               }
               tie_joint[nearest] = 1;
               if (std::find(cand, cand + n, nearest) == cand + n) {
-                if (n < p.cmax) cand[n++] = nearest; else cand[n - 1] = nearest;
+                if (n < p.cmax) {
+                  cand[n++] = nearest;
+                } else {
+                  cand[n - 1] = nearest;
+                }
               }
             }
             double* r = later_passes ? d.r.col(v).data() : scratch_r.data();
             for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
-            cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0, cand, &n,
-                                                 r, v, &w);
+            st->cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0,
+                                                     cand, &n, r, v, &st->w);
             if (later_passes) {
-              for (int a = 0; a < n; ++a) tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
+              for (int a = 0; a < n; ++a) st->tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
             }
           }
         }
       },
       [&](double f) { return report("weights", f); });
   if (!ok) return Status::Cancelled("fit cancelled");
-  for (int v : reps) summary.undetermined_vertices += d.undetermined[v];
-  {
-    double total = 0;
-    for (int v : reps) total += start_cost[v];
-    summary.initial_cost = total / reps.size();
-  }
-  summary.timings.emplace_back("weights", Seconds(t_cand));
-
-  std::vector<double> smooth;  // w~ over candidates, per vertex
-  auto solve_pass = [&](const std::string& stage, double lambda) {
-    const bool use_smooth = lambda > 0 && !smooth.empty();
-    return ParallelFor(
-        static_cast<int>(reps.size()), 256, options.threads,
-        [&](int i0, int i1) {
-          for (int i = i0; i < i1; ++i) {
-            const int v = reps[i];
-            const size_t off = static_cast<size_t>(v) * p.cmax;
-            cost[v] = SolveVertex(p, d, v, rest.col(v), &tie[off], use_smooth ? &smooth[off] : nullptr,
-                                  use_smooth ? lambda : 0.0, &w);
-          }
-        },
-        [&](double f) { return report(stage, f); });
-  };
-  // Smoothing passes: w~ = rigidity-weighted mean of the neighbours' weights.
-  if (options.smoothness > 0 && options.smoothing_passes > 0) {
-    auto t_smooth = Clock::now();
-    const Adjacency adj = BuildAdjacency(rig, rest, ex, p, weld, options.rigidity_strain, options.threads);
-    smooth.assign(static_cast<size_t>(v_count) * p.cmax, 0.0);
-    for (int pass = 0; pass < options.smoothing_passes; ++pass) {
-      ParallelFor(static_cast<int>(reps.size()), 256, options.threads, [&](int i0, int i1) {
-        std::vector<double> dense(je, 0.0);
-        for (int i = i0; i < i1; ++i) {
-          const int v = reps[i];
-          std::fill(dense.begin(), dense.end(), 0.0);
-          double wsum = 0;
-          for (int k = adj.start[v]; k < adj.start[v + 1]; ++k) {
-            Scatter(w, adj.nbr[k], p, adj.weight[k], &dense);
-            wsum += adj.weight[k];
-          }
-          if (wsum <= 0) {
-            Scatter(w, v, p, 1.0, &dense);
-            wsum = 1;
-          }
-          const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
-          double* out = &smooth[static_cast<size_t>(v) * p.cmax];
-          for (int a = 0; a < p.cmax; ++a) out[a] = cand[a] >= 0 ? dense[cand[a]] / wsum : 0.0;
-        }
-      });
-      // Smoothing is the tie-break from here on.
-      tie = smooth;
-      if (!solve_pass("smoothing", options.smoothness)) return Status::Cancelled("fit cancelled");
-    }
-    summary.timings.emplace_back("smoothing", Seconds(t_smooth));
-  }
-
-  // Rest-position refinement: with the weights fixed, each rest position is
-  // the minimizer of a 3 x 3 least-squares problem built from Q and r.
-  if (options.rest_refinement_iterations > 0) {
-    auto t_rest = Clock::now();
-    for (int it = 0; it < options.rest_refinement_iterations; ++it) {
-      ParallelFor(static_cast<int>(reps.size()), 256, options.threads, [&](int i0, int i1) {
-        for (int i = i0; i < i1; ++i) {
-          const int v = reps[i];
-          const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
-          Eigen::Matrix4d pm = Eigen::Matrix4d::Zero();
-          Eigen::Vector4d qv = Eigen::Vector4d::Zero();
-          std::vector<std::pair<int, double>> sup;  // candidate position, weight
-          for (int s2i = 0; s2i < p.k; ++s2i) {
-            if (w.weights(s2i, v) <= 0) continue;
-            const int slot = p.slot_of_joint[w.joints(s2i, v)];
-            const int a = static_cast<int>(std::find(cand, cand + p.cmax, slot) - cand);
-            sup.emplace_back(a, w.weights(s2i, v));
-          }
-          for (const auto& [a, wa] : sup) {
-            qv += wa * d.r.block<4, 1>(4 * a, v);
-            for (const auto& [b, wb] : sup) pm += wa * wb * p.q.block<4, 4>(4 * cand[a], 4 * cand[b]);
-          }
-          const Eigen::Matrix3d a3 = pm.topLeftCorner<3, 3>();
-          const Eigen::Vector3d rhs = qv.head<3>() - pm.topRightCorner<3, 1>();
-          const Eigen::Vector3d u = a3.ldlt().solve(rhs);
-          if (u.allFinite()) rest.col(v) = u;
-        }
-      });
-      if (!solve_pass("rest refinement", options.smoothness > 0 && !smooth.empty() ? options.smoothness : 0.0)) {
-        return Status::Cancelled("fit cancelled");
-      }
-    }
-    summary.timings.emplace_back("rest refinement", Seconds(t_rest));
-  }
-
-  // Welded vertices take their representative's result; locked vertices keep
-  // their input weights.
+  for (int v : st->reps) summary->undetermined_vertices += d.undetermined[v];
   double total = 0;
-  for (int v : reps) total += cost[v];
-  summary.final_cost = total / reps.size();
-  for (int v = 0; v < v_count; ++v) {
+  for (int v : st->reps) total += start_cost[v];
+  summary->initial_cost = total / st->reps.size();
+  return Status::Ok();
+}
+
+// Solves every representative again with its stored candidates, with the
+// smoothing pull `lambda` when w~ exists.
+bool SolvePass(const Problem& p, const std::string& stage, double lambda, const FitOptions& options,
+               const ProgressCallback& report, FitState* st) {
+  const bool use_smooth = lambda > 0 && !st->smooth.empty();
+  return ParallelFor(
+      static_cast<int>(st->reps.size()), 256, options.threads,
+      [&](int i0, int i1) {
+        for (int i = i0; i < i1; ++i) {
+          const int v = st->reps[i];
+          const size_t off = static_cast<size_t>(v) * p.cmax;
+          st->cost[v] = SolveVertex(p, st->d, v, st->rest.col(v), &st->tie[off],
+                                    use_smooth ? &st->smooth[off] : nullptr, use_smooth ? lambda : 0.0, &st->w);
+        }
+      },
+      [&](double f) { return report(stage, f); });
+}
+
+// Smoothing passes: w~ = rigidity-weighted mean of the neighbours' weights,
+// then a solve pulled toward it; w~ is the tie-break from the first pass on.
+Status SmoothingPasses(const Rig& rig, const ExampleSet& ex, const Problem& p, const Welding& weld,
+                       const FitOptions& options, const ProgressCallback& report, FitState* st) {
+  const int je = static_cast<int>(p.eligible.size());
+  const Adjacency adj = BuildAdjacency(rig, st->rest, ex, p, weld, options.rigidity_strain, options.threads);
+  st->smooth.assign(static_cast<size_t>(p.v_count) * p.cmax, 0.0);
+  for (int pass = 0; pass < options.smoothing_passes; ++pass) {
+    ParallelFor(static_cast<int>(st->reps.size()), 256, options.threads, [&](int i0, int i1) {
+      std::vector<double> dense(je, 0.0);
+      for (int i = i0; i < i1; ++i) {
+        const int v = st->reps[i];
+        std::fill(dense.begin(), dense.end(), 0.0);
+        double wsum = 0;
+        for (int k = adj.start[v]; k < adj.start[v + 1]; ++k) {
+          Scatter(st->w, adj.nbr[k], p, adj.weight[k], &dense);
+          wsum += adj.weight[k];
+        }
+        if (wsum <= 0) {
+          Scatter(st->w, v, p, 1.0, &dense);
+          wsum = 1;
+        }
+        const int* cand = &st->d.cand[static_cast<size_t>(v) * p.cmax];
+        double* out = &st->smooth[static_cast<size_t>(v) * p.cmax];
+        for (int a = 0; a < p.cmax; ++a) out[a] = cand[a] >= 0 ? dense[cand[a]] / wsum : 0.0;
+      }
+    });
+    st->tie = st->smooth;
+    if (!SolvePass(p, "smoothing", options.smoothness, options, report, st)) return Status::Cancelled("fit cancelled");
+  }
+  return Status::Ok();
+}
+
+// Rest-position refinement: with the weights fixed, each rest position is
+// the minimizer of a 3 x 3 least-squares problem built from Q and r; then the
+// weights are solved again.
+Status RefineRest(const Problem& p, const FitOptions& options, const ProgressCallback& report, FitState* st) {
+  for (int it = 0; it < options.rest_refinement_iterations; ++it) {
+    ParallelFor(static_cast<int>(st->reps.size()), 256, options.threads, [&](int i0, int i1) {
+      for (int i = i0; i < i1; ++i) {
+        const int v = st->reps[i];
+        const int* cand = &st->d.cand[static_cast<size_t>(v) * p.cmax];
+        Eigen::Matrix4d pm = Eigen::Matrix4d::Zero();
+        Eigen::Vector4d qv = Eigen::Vector4d::Zero();
+        std::vector<std::pair<int, double>> sup;  // candidate position, weight
+        for (int s2i = 0; s2i < p.k; ++s2i) {
+          if (st->w.weights(s2i, v) <= 0) continue;
+          const int slot = p.slot_of_joint[st->w.joints(s2i, v)];
+          const int a = static_cast<int>(std::find(cand, cand + p.cmax, slot) - cand);
+          sup.emplace_back(a, st->w.weights(s2i, v));
+        }
+        for (const auto& [a, wa] : sup) {
+          qv += wa * st->d.r.block<4, 1>(4 * a, v);
+          for (const auto& [b, wb] : sup) pm += wa * wb * p.q.block<4, 4>(4 * cand[a], 4 * cand[b]);
+        }
+        const Eigen::Matrix3d a3 = pm.topLeftCorner<3, 3>();
+        const Eigen::Vector3d rhs = qv.head<3>() - pm.topRightCorner<3, 1>();
+        const Eigen::Vector3d u = a3.ldlt().solve(rhs);
+        if (u.allFinite()) st->rest.col(v) = u;
+      }
+    });
+    const double lambda = options.smoothness > 0 && !st->smooth.empty() ? options.smoothness : 0.0;
+    if (!SolvePass(p, "rest refinement", lambda, options, report, st)) return Status::Cancelled("fit cancelled");
+  }
+  return Status::Ok();
+}
+
+// Welded vertices take their representative's result; locked vertices keep
+// their input weights.
+void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const FitOptions& options, FitState* st,
+                    FitSummary* summary) {
+  double total = 0;
+  for (int v : st->reps) total += st->cost[v];
+  summary->final_cost = total / st->reps.size();
+  SkinWeights& w = st->w;
+  for (int v = 0; v < p.v_count; ++v) {
     const int r = weld.rep[v];
     if (r == v) continue;
     w.joints.col(v) = w.joints.col(r);
     w.weights.col(v) = w.weights.col(r);
-    rest.col(v) = rest.col(r);
+    st->rest.col(v) = st->rest.col(r);
   }
   if (!options.locked_vertices.empty()) {
     int truncated = 0;
@@ -752,23 +763,124 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& option
         w.joints(s2i, v) = have ? inf[s2i].second : 0;
         w.weights(s2i, v) = have ? inf[s2i].first / sum : 0;
       }
-      rest.col(v) = rest0.col(v);
+      st->rest.col(v) = rig.mesh.positions.col(v);
     }
-    summary.locked_vertices = static_cast<int>(options.locked_vertices.size());
+    summary->locked_vertices = static_cast<int>(options.locked_vertices.size());
     if (truncated > 0) {
-      summary.warnings.push_back(std::to_string(truncated) + " locked vertices had more than K influences; their K largest were kept");
+      summary->warnings.push_back(std::to_string(truncated) +
+                                  " locked vertices had more than K influences; their K largest were kept");
     }
   }
-  if (summary.undetermined_vertices > 0) {
-    summary.warnings.push_back(std::to_string(summary.undetermined_vertices) +
-                               " vertices move the same way under every candidate joint in the training examples "
-                               "(for instance, no example moves them): their weights come from the tie-break");
+  if (summary->undetermined_vertices > 0) {
+    summary->warnings.push_back(std::to_string(summary->undetermined_vertices) +
+                                " vertices move the same way under every candidate joint in the training examples "
+                                "(for instance, no example moves them): their weights come from the tie-break");
   }
-  summary.termination = FitTermination::kSuccess;
-  *weights_out = std::move(w);
-  if (rest_out) *rest_out = std::move(rest);
-  if (summary_out) *summary_out = std::move(summary);
+}
+
+Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                        const FitOptions& options, SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out,
+                        FitSummary* summary) {
+  summary->vertices = rig.mesh.vertex_count();
+  summary->training_examples = static_cast<int>(training.size());
+  Status s = CheckInputs(rig, ex, training, options);
+  if (!s.ok()) return s;
+  auto t_setup = Clock::now();
+  const ProgressCallback report = [&](const std::string& stage, double f) {
+    return !options.progress || options.progress(stage, f);
+  };
+  Problem p;
+  int c = 0;
+  s = BuildProblem(rig, ex, training, options, &p, &c, summary);
+  if (!s.ok()) return s;
+  WarnUndetermined(rig, ex, p, c, options, summary);
+  const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
+  FitState st;
+  for (int v = 0; v < p.v_count; ++v)
+    if (weld.rep[v] == v) st.reps.push_back(v);
+  summary->solved_vertices = static_cast<int>(st.reps.size());
+  summary->timings.emplace_back("setup", Seconds(t_setup));
+
+  auto t_cand = Clock::now();
+  const bool smoothing = options.smoothness > 0 && options.smoothing_passes > 0;
+  st.later_passes = smoothing || options.rest_refinement_iterations > 0;
+  s = PassA(rig, ex, p, c, weld, options, report, &st, summary);
+  if (!s.ok()) return s;
+  summary->timings.emplace_back("weights", Seconds(t_cand));
+  if (smoothing) {
+    auto t_smooth = Clock::now();
+    s = SmoothingPasses(rig, ex, p, weld, options, report, &st);
+    if (!s.ok()) return s;
+    summary->timings.emplace_back("smoothing", Seconds(t_smooth));
+  }
+  if (options.rest_refinement_iterations > 0) {
+    auto t_rest = Clock::now();
+    s = RefineRest(p, options, report, &st);
+    if (!s.ok()) return s;
+    summary->timings.emplace_back("rest refinement", Seconds(t_rest));
+  }
+  FinishVertices(rig, p, weld, options, &st, summary);
+  *weights_out = std::move(st.w);
+  if (rest_out) *rest_out = std::move(st.rest);
   return Status::Ok();
+}
+
+}  // namespace
+
+bool FitOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_influences < 1 || max_influences > 8) {
+    return fail("max_influences must be 1 to 8, got " + std::to_string(max_influences));
+  }
+  if (candidates != 0 && (candidates < max_influences || candidates > 64)) {
+    return fail("candidates must be 0 (automatic) or from max_influences (" + std::to_string(max_influences) +
+                ") to 64, got " + std::to_string(candidates));
+  }
+  if (!(smoothness >= 0) || !std::isfinite(smoothness)) {
+    return fail("smoothness must be >= 0, got " + NumberText(smoothness));
+  }
+  if (smoothing_passes < 0) return fail("smoothing_passes must be >= 0, got " + std::to_string(smoothing_passes));
+  if (!(rigidity_strain > 0) || !std::isfinite(rigidity_strain)) {
+    return fail("rigidity_strain must be > 0, got " + NumberText(rigidity_strain));
+  }
+  if (rest_refinement_iterations < 0) {
+    return fail("rest_refinement_iterations must be >= 0, got " + std::to_string(rest_refinement_iterations));
+  }
+  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
+    return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
+  }
+  if (!(still_joint_degrees >= 0)) return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
+  if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
+  for (int v : locked_vertices) {
+    if (v < 0) return fail("locked_vertices must be vertex indices >= 0, got " + std::to_string(v));
+  }
+  return true;
+}
+
+std::string FitSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("weight fit");
+  ss << "  " << vertices << " vertices (" << solved_vertices << " solved after welding), " << training_examples
+     << " training examples, " << eligible_joints << " eligible joints, " << candidates << " candidates per vertex\n";
+  ss << "  normalized cost " << initial_cost << " -> " << final_cost << "\n";
+  return ss.str();
+}
+
+Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
+                  SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
+  FitSummary summary;
+  const Status s = FitWeightsStages(rig, ex, training, options, weights_out, rest_out, &summary);
+  summary.Close(s);
+  if (summary_out) *summary_out = std::move(summary);
+  return s;
+}
+
+Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& options, SkinWeights* weights_out,
+                  Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
+  return FitWeights(rig, ex, ex.TrainingIndices(), options, weights_out, rest_out, summary_out);
 }
 
 }  // namespace skinfit

@@ -26,13 +26,9 @@
 #include "model/rig.h"
 #include "model/skin_weights.h"
 #include "model/status.h"
+#include "solver/stage_summary.h"
 
 namespace skinfit {
-
-// Called between units of work with a stage name and the fraction of it done;
-// returning false cancels the fit (FitWeights then returns kCancelled). Always
-// called on the thread that called FitWeights.
-using ProgressCallback = std::function<bool(const std::string& stage, double fraction)>;
 
 struct FitOptions {
   // K: the most influences a vertex may have, 1 to 8.
@@ -74,11 +70,9 @@ struct FitOptions {
   bool IsValid(std::string* error) const;
 };
 
-enum class FitTermination { kSuccess, kCancelled, kFailed };
-
-struct FitSummary {
-  FitTermination termination = FitTermination::kFailed;
-  std::string message;
+// Filled whatever the outcome (termination, message and the counts known
+// when the fit stopped).
+struct FitSummary : StageSummary {
   // Mean over vertices of the normalized data term ||A w - b||^2 / (s^2 E_W):
   // at the solver's start (each vertex on its single best joint) and at the end.
   double initial_cost = 0;
@@ -90,19 +84,24 @@ struct FitSummary {
   int candidates = 0;          // per vertex (before adding input joints)
   int undetermined_vertices = 0;  // every candidate explains them equally
   int locked_vertices = 0;
-  std::vector<std::string> warnings;
-  std::vector<std::pair<std::string, double>> timings;  // stage, seconds
 
   // A few lines for humans.
   std::string BriefReport() const;
 };
 
-// Fits weights for every vertex of `rig` to the training examples of
-// `examples` (rig.weights, when present, are the input weights: they join the
-// candidates, break ties and serve locked vertices). On success *weights is
-// K x V and *rest_positions (if not null) receives the (possibly refined) 3 x V
-// rest positions. Errors: kBadInput for inconsistent inputs or options,
+// Fits weights for every vertex of `rig` to the examples listed in
+// `training` (indices into `examples`, each at most once; the fit reads only
+// those). rig.weights, when present, are the input weights: they join the
+// candidates, break ties and serve locked vertices. On success *weights is
+// K x V and *rest_positions (if not null) receives the (possibly refined)
+// 3 x V rest positions. Errors: kBadInput for inconsistent inputs or options,
 // kCancelled if the progress callback asked to stop (outputs untouched).
+// *summary (if not null) is filled in every case.
+Status FitWeights(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
+                  const FitOptions& options, SkinWeights* weights, Eigen::Matrix3Xd* rest_positions,
+                  FitSummary* summary);
+
+// The same on examples.TrainingIndices().
 Status FitWeights(const Rig& rig, const ExampleSet& examples, const FitOptions& options, SkinWeights* weights,
                   Eigen::Matrix3Xd* rest_positions, FitSummary* summary);
 

@@ -12,7 +12,7 @@ set(SKINFIT_GLTF_VALIDATOR_MODULES "" CACHE PATH "node_modules folder containing
 function(skinfit_test name)
   add_executable(${name} ${ARGN})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main skinfit_io skinfit_solver skinfit_model)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main skinfit_pipeline skinfit_io skinfit_solver skinfit_model)
   target_compile_definitions(${name} PRIVATE
     SKINFIT_FIXTURES_DIR="${PROJECT_SOURCE_DIR}/fixtures"
     SKINFIT_BINARY="$<TARGET_FILE:skinfit>"

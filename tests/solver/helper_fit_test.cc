@@ -76,7 +76,7 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
     HelperFitOptions options;
     options.ridge = 0;
     options.ceres_iterations = 100;
-    ASSERT_TRUE(FitHelperParameters(&s.rig, 0, s.examples, options).ok()) << HelperTypeName(type);
+    ASSERT_TRUE(FitHelperParameters(&s.rig, 0, s.examples, s.examples.TrainingIndices(), options).ok()) << HelperTypeName(type);
     const HelperBone& got = s.rig.helpers[0];
     switch (type) {
       case HelperType::kInterpolated:
@@ -124,7 +124,7 @@ TEST(HelperFitTest, AutoPlacementHalvesTheHeldOutErrorOnHelperMadeExamples) {
   HelperFitOptions options;
   options.max_helpers = 2;
   HelperFitSummary summary;
-  ASSERT_TRUE(FitHelpersAuto(&fitted, &ex, options, &summary).ok());
+  ASSERT_TRUE(FitHelpersAuto(&fitted, ex, ex.TrainingIndices(), options, &summary).ok());
   ASSERT_FALSE(fitted.helpers.empty());
   ASSERT_TRUE(Evaluate(fitted, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &helper_held).ok());
   EXPECT_LT(helper_held.erms, 0.5 * lbs_held.erms) << lbs_held.erms << " -> " << helper_held.erms;

@@ -54,7 +54,7 @@ double Held(const Rig& rig, const ExampleSet& ex, Deformer d) {
 TEST(MweFitTest, ReproducesLbsOnLbsMadeExamples) {
   Case c = MakeCase(20, 10, Deformer::kLbs, 0, 3);
   MweFitSummary summary;
-  ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+  ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), MweFitOptions(), &c.rig.mwe, &summary).ok());
   EXPECT_LE(Held(c.rig, c.examples, Deformer::kMwe), Held(c.rig, c.examples, Deformer::kLbs) + 1e-6);
   EXPECT_LT(Held(c.rig, c.examples, Deformer::kMwe), 1e-6);
 }
@@ -62,7 +62,7 @@ TEST(MweFitTest, ReproducesLbsOnLbsMadeExamples) {
 TEST(MweFitTest, BeatsLbsOnDqsMadeExamples) {
   Case c = MakeCase(40, 10, Deformer::kDqs, 0, 4);
   MweFitSummary summary;
-  ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+  ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), MweFitOptions(), &c.rig.mwe, &summary).ok());
   const double lbs = Held(c.rig, c.examples, Deformer::kLbs), mwe = Held(c.rig, c.examples, Deformer::kMwe);
   EXPECT_LT(mwe, lbs);
   RecordProperty("lbs_vs_mwe", testing::Sci(lbs) + " -> " + testing::Sci(mwe) + " lambda " + testing::Sci(summary.lambda));
@@ -75,10 +75,10 @@ TEST(MweFitTest, TheRegularizationGuardsAgainstOverfitting) {
     Case c = MakeCase(e, 20, Deformer::kDqs, 0.002, 10 + e);
     const double lbs = Held(c.rig, c.examples, Deformer::kLbs);
     MweFitSummary summary;
-    ASSERT_TRUE(FitMwe(c.rig, &c.examples, MweFitOptions(), &c.rig.mwe, &summary).ok());
+    ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), MweFitOptions(), &c.rig.mwe, &summary).ok());
     const double guarded = Held(c.rig, c.examples, Deformer::kMwe);
     std::vector<MweWeights> raw;
-    ASSERT_TRUE(FitMweForLambdas(c.rig, c.examples, {0.0}, 0.0, 0, &raw).ok());
+    ASSERT_TRUE(FitMweForLambdas(c.rig, c.examples, c.examples.TrainingIndices(), {0.0}, 0.0, 0, &raw).ok());
     Rig unreg = c.rig;
     unreg.mwe = raw[0];
     const double unguarded = Held(unreg, c.examples, Deformer::kMwe);

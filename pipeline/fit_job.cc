@@ -1,0 +1,208 @@
+#include "pipeline/fit_job.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "io/helper_json.h"
+
+namespace skinfit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+// The job's options as each stage takes them.
+FitOptions WeightOptions(const FitJobOptions& o) {
+  FitOptions w = o.weights;
+  w.threads = o.threads;
+  w.progress = o.progress;
+  return w;
+}
+
+// Stage 2: the manifest's helpers joined to the rig, then fitted with the
+// weights (and more placed when asked).
+Status FitHelperStage(const LoadedExamples& in, const FitJobOptions& o, const FitOptions& weights,
+                      FitJobResult* r) {
+  for (size_t i = 0; i < in.manifest.helpers.size(); ++i) {
+    HelperBone h;
+    Status s = HelperFromJson(in.manifest.helpers[i], r->fitted.skeleton,
+                              in.manifest.path + ": helpers[" + std::to_string(i) + "]", &h);
+    if (s.ok()) s = AddHelperJoint(&h, &r->fitted.skeleton);
+    if (!s.ok()) return s;
+    r->fitted.helpers.push_back(h);
+  }
+  r->with_helpers = o.auto_helpers > 0 || !r->fitted.helpers.empty();
+  if (!r->with_helpers) return Status::Ok();
+  HelperFitOptions ho = o.helpers;
+  ho.weights = weights;
+  ho.weights.progress = nullptr;
+  ho.max_helpers = o.auto_helpers;
+  ho.progress = o.progress;
+  const std::vector<int> training = in.examples.TrainingIndices();
+  return o.auto_helpers > 0 ? FitHelpersAuto(&r->fitted, in.examples, training, ho, &r->helpers)
+                            : FitWeightsAndHelpers(&r->fitted, in.examples, training, ho, &r->helpers);
+}
+
+// Stage 5: the fitted asset (the input glTF with the new skin, or a new glTF
+// for a BVH + OBJ rig), in memory.
+Status WriteStage(const LoadedExamples& in, const FitJobOptions& o, FitJobResult* r) {
+  if (in.asset) {
+    r->asset = *in.asset;
+    r->skinned_mesh = in.skinned_mesh;
+    GltfSkinnedMesh& sm = r->asset.skinned_meshes[in.skinned_mesh];
+    sm.rig.skeleton = r->fitted.skeleton;  // with any helper joints (new nodes)
+    sm.rig.helpers = r->fitted.helpers;
+    sm.rig.weights = r->fitted.weights;
+    sm.rig.mwe = r->fitted.mwe;
+    sm.rig.mesh.positions = r->fitted.mesh.positions;
+  } else {
+    Status s = MakeGltfAsset(r->fitted, &r->asset);
+    if (!s.ok()) return s;
+    r->skinned_mesh = 0;
+  }
+  return WriteGltfToString(r->asset, o.binary, o.write, &r->gltf, &r->warnings);
+}
+
+// The rig as the written file holds it (float weights, bind matrices and
+// positions), on the fitted rig's joints: the file may leave out structural
+// joints (BVH End Sites), so joints map by name.
+Status ReadBackStage(FitJobResult* r) {
+  GltfAsset written;
+  Status s = ParseGltf(r->gltf, "the fitted glTF", ".", &written, nullptr);
+  if (!s.ok()) return Status::FitFailed("the written glTF does not read back: " + s.message());
+  const Rig& back = written.skinned_meshes[r->skinned_mesh].rig;
+  Rig& stored = r->stored;
+  stored = r->fitted;
+  stored.mesh.positions = back.mesh.positions;
+  std::vector<int> to_rig(back.skeleton.size(), -1);
+  for (int j = 0; j < back.skeleton.size(); ++j) {
+    const int rj = stored.skeleton.Find(back.skeleton.names[j]);
+    if (rj < 0) return Status::FitFailed("the written glTF has a joint the rig lacks: " + back.skeleton.names[j]);
+    to_rig[j] = rj;
+    stored.skeleton.inverse_bind[rj] = back.skeleton.inverse_bind[j];
+    stored.skeleton.rest[rj] = back.skeleton.rest[j];
+  }
+  auto remap = [&](MatrixXi* joints) {
+    for (int v = 0; v < joints->cols(); ++v)
+      for (int k = 0; k < joints->rows(); ++k) (*joints)(k, v) = to_rig[(*joints)(k, v)];
+  };
+  stored.weights = back.weights;
+  remap(&stored.weights.joints);
+  stored.mwe = back.mwe;
+  remap(&stored.mwe.joints);
+  return Status::Ok();
+}
+
+Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult* r) {
+  std::string error;
+  if (!o.IsValid(&error)) return Status::BadInput("fit options: " + error);
+  const ExampleSet& ex = in.examples;
+  const std::vector<int> training = ex.TrainingIndices();
+  FitOptions weights = WeightOptions(o);
+  // 1. Smoothness.
+  if (o.choose_smoothness) {
+    Status s = ChooseSmoothness(in.rig, ex, training, weights, o.smoothness_grid, &r->smoothness);
+    r->timings.emplace_back("choose smoothness", r->smoothness.TotalSeconds());
+    if (!s.ok()) return s;
+    weights.smoothness = r->smoothness.smoothness;
+  }
+  r->smoothness_used = weights.smoothness;
+  // 2. Helpers.
+  r->fitted = in.rig;
+  auto t = Clock::now();
+  Status s = FitHelperStage(in, o, weights, r);
+  if (r->with_helpers) r->timings.emplace_back("helpers", Seconds(t));
+  if (!s.ok()) return s;
+  // 3. The final weights (with the helpers fixed, when there are any).
+  t = Clock::now();
+  SkinWeights w;
+  Eigen::Matrix3Xd rest;
+  s = FitWeights(r->fitted, ex, training, weights, &w, &rest, &r->weights);
+  r->timings.emplace_back("weights", Seconds(t));
+  r->warnings.insert(r->warnings.end(), r->weights.warnings.begin(), r->weights.warnings.end());
+  if (!s.ok()) return s;
+  r->fitted.weights = std::move(w);
+  r->fitted.mesh.positions = std::move(rest);
+  // 4. Multi-weight enveloping.
+  if (o.mwe) {
+    MweFitOptions mo = o.mwe_options;
+    mo.threads = o.threads;
+    mo.progress = o.progress;
+    s = FitMwe(r->fitted, ex, training, mo, &r->fitted.mwe, &r->mwe);
+    r->timings.emplace_back("mwe", r->mwe.TotalSeconds());
+    if (!s.ok()) return s;
+  }
+  // 5. Write and read back.
+  t = Clock::now();
+  s = WriteStage(in, o, r);
+  if (s.ok()) s = ReadBackStage(r);
+  r->timings.emplace_back("write", Seconds(t));
+  if (!s.ok()) return s;
+  // 6. Evaluate what was written, and the input weights.
+  t = Clock::now();
+  s = EvaluateRig(r->stored, ex, o.threads, &r->metrics);
+  r->has_baseline = s.ok() && in.rig.has_weights();
+  if (r->has_baseline) s = EvaluateSets(in.rig, ex, Deformer::kLbs, o.threads, &r->baseline);
+  r->timings.emplace_back("evaluate", Seconds(t));
+  return s;
+}
+
+}  // namespace
+
+bool FitJobOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!weights.IsValid(error)) return false;
+  if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
+  if (auto_helpers < 0) return fail("auto_helpers must be >= 0, got " + std::to_string(auto_helpers));
+  if (choose_smoothness && smoothness_grid.empty()) return fail("smoothness_grid must not be empty");
+  HelperFitOptions h = helpers;
+  h.weights = weights;
+  h.max_helpers = auto_helpers;
+  if (!h.IsValid(error)) return false;
+  if (mwe && !mwe_options.IsValid(error)) return false;
+  return true;
+}
+
+std::string FitJobResult::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("fit");
+  if (!smoothness.curve.empty()) {
+    ss << "  smoothness " << smoothness.smoothness << " (validation: " << smoothness.validation << ")\n";
+  }
+  if (with_helpers) ss << helpers.BriefReport();
+  ss << weights.BriefReport();
+  if (!mwe.validation.empty()) ss << mwe.BriefReport();
+  return ss.str();
+}
+
+Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJobResult* result) {
+  *result = FitJobResult();
+  const Status s = RunStages(input, options, result);
+  result->Close(s);
+  return s;
+}
+
+Status RunEvalJob(const LoadedExamples& in, int threads, EvalJobResult* result) {
+  *result = EvalJobResult();
+  Status s = EvaluateRig(in.rig, in.examples, threads, &result->metrics);
+  if (!s.ok() || in.manifest.rig_gltf.empty()) return s;
+  // Baseline: the manifest's own rig, when it is a glTF with weights and the
+  // same skeleton (the poses then apply unchanged).
+  GltfAsset original;
+  if (!ReadGltf(in.manifest.Resolve(in.manifest.rig_gltf), &original, nullptr).ok()) return Status::Ok();
+  for (const GltfSkinnedMesh& sm : original.skinned_meshes) {
+    if (sm.rig.skeleton.names == in.rig.skeleton.names && sm.rig.mesh.vertex_count() == in.rig.mesh.vertex_count() &&
+        (in.manifest.mesh.empty() || sm.rig.name == in.manifest.mesh || original.skinned_meshes.size() == 1)) {
+      result->has_baseline = EvaluateSets(sm.rig, in.examples, Deformer::kLbs, threads, &result->baseline).ok();
+      break;
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace skinfit

@@ -1,0 +1,108 @@
+// The whole fit as one library call: a rig and its examples in; the fitted
+// rig, the glTF that holds it, every stage's summary and the metrics of what
+// was written out. The CLI (`skinfit fit`, `skinfit eval`) is a thin layer
+// over RunFitJob / RunEvalJob; so is anything else that fits in process.
+//
+// The stages, in order (each optional stage as its options say):
+//   1. choose the smoothness by validation inside the training set;
+//   2. helper bones: the manifest's own, plus automatic placement;
+//   3. the final LBS weights (with the helpers fixed);
+//   4. multi-weight enveloping on the LBS fit's influences;
+//   5. write the glTF in memory and read it back;
+//   6. evaluate the rig as read back (quantized weights and float32 data
+//      included), so `skinfit eval` on the file reports the same numbers,
+//      next to the input weights when the rig has them.
+// Nothing here touches the file system except reading the manifest's rig
+// again for the eval baseline.
+#ifndef SKINFIT_PIPELINE_FIT_JOB_H_
+#define SKINFIT_PIPELINE_FIT_JOB_H_
+
+#include <string>
+#include <vector>
+
+#include "io/gltf_reader.h"
+#include "io/gltf_writer.h"
+#include "io/manifest.h"
+#include "model/rig.h"
+#include "model/status.h"
+#include "solver/evaluation.h"
+#include "solver/helper_fit.h"
+#include "solver/mwe_fit.h"
+#include "solver/smoothness.h"
+#include "solver/stage_summary.h"
+#include "solver/weight_fit.h"
+
+namespace skinfit {
+
+struct FitJobOptions {
+  // The weight fit. Its smoothness is used as given when choose_smoothness is
+  // false; its threads and progress fields are replaced by the ones below.
+  FitOptions weights;
+  // Choose lambda_s by validation (solver/smoothness.h) from smoothness_grid.
+  bool choose_smoothness = true;
+  std::vector<double> smoothness_grid = DefaultSmoothnessGrid();
+  // Automatic helper placement: at most this many helpers, >= 0 (0: none).
+  // Helpers listed in the manifest are fitted whatever this says.
+  int auto_helpers = 0;
+  // The helper fit's other settings (its weights, max_helpers and progress
+  // fields are set from this job).
+  HelperFitOptions helpers;
+  // Multi-weight enveloping on top of the LBS fit.
+  bool mwe = false;
+  MweFitOptions mwe_options;  // its threads and progress are set from this job
+  // The output: binary (.glb) or text (.gltf), and how weights are stored.
+  bool binary = true;
+  GltfWriteOptions write;
+  // Worker threads for every stage; 0 = all cores. Results do not depend on it.
+  int threads = 0;
+  // Progress of every stage, by stage name; returning false cancels the job.
+  ProgressCallback progress;
+
+  // True if every field (and every stage's options) is in range; otherwise
+  // false with *error naming the field and its value.
+  bool IsValid(std::string* error) const;
+};
+
+// The whole fit's summary (termination, message, warnings, timings per
+// stage) and its results. Filled as far as the job got, whatever the outcome.
+struct FitJobResult : StageSummary {
+  SmoothnessChoice smoothness;  // when options.choose_smoothness
+  double smoothness_used = 0;   // the lambda_s of the final fit
+  bool with_helpers = false;
+  HelperFitSummary helpers;     // when with_helpers
+  FitSummary weights;           // the final weight fit
+  MweFitSummary mwe;            // when options.mwe
+
+  Rig fitted;                   // as fitted, in double precision
+  GltfAsset asset;              // the fitted asset as written
+  int skinned_mesh = -1;        // the fitted rig's index in asset.skinned_meshes
+  std::string gltf;             // the file's bytes (.glb or .gltf)
+  Rig stored;                   // the rig as the file holds it, on fitted's joints
+  RigMetrics metrics;           // of `stored`
+  bool has_baseline = false;    // the input rig had weights ...
+  SetMetrics baseline;          // ... and this is how they do
+
+  // A few lines for humans (every stage that ran).
+  std::string BriefReport() const;
+};
+
+// Runs the whole fit on `input` (LoadExamples' result, or one built in
+// memory: rig, examples with training first, and optionally the glTF asset
+// the rig came from, which the output then extends). Errors: kBadInput for
+// bad options or inputs, kFitFailed, kCancelled; *result is filled either way.
+Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJobResult* result);
+
+struct EvalJobResult {
+  RigMetrics metrics;           // of input.rig
+  bool has_baseline = false;    // the manifest's own rig, with the same skeleton, has weights ...
+  SetMetrics baseline;          // ... and this is how they do
+};
+
+// Evaluates input.rig (LoadExamples with a rig override: a fitted rig) on the
+// training and held-out examples, with the manifest's own glTF rig as the
+// baseline when it has weights on the same skeleton and mesh.
+Status RunEvalJob(const LoadedExamples& input, int threads, EvalJobResult* result);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_PIPELINE_FIT_JOB_H_

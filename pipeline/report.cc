@@ -1,0 +1,203 @@
+#include "pipeline/report.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "io/gltf_writer.h"
+#include "io/helper_json.h"
+
+namespace skinfit {
+
+namespace {
+
+nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+nlohmann::json StageJson(const StageSummary& s) {
+  return {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"seconds", s.TotalSeconds()}};
+}
+
+nlohmann::json OptionsJson(const FitJobResult& r, const FitJobOptions& o, const ReportContext& c) {
+  const FitOptions& w = o.weights;
+  return {{"max_influences", w.max_influences},
+          {"candidates", r.weights.candidates},
+          {"smoothness", r.smoothness_used},
+          {"smoothness_chosen_by", o.choose_smoothness ? "validation" : "user"},
+          {"smoothing_passes", w.smoothing_passes},
+          {"rigidity_strain", w.rigidity_strain},
+          {"rest_refinement_iterations", w.rest_refinement_iterations},
+          {"locked_joints", w.locked_joints},
+          {"locked_vertices", w.locked_vertices.size()},
+          {"weights_format", c.weights_format},
+          {"threads", o.threads}};
+}
+
+nlohmann::json SummaryJson(const FitJobResult& r, const ExampleSet& ex) {
+  const FitSummary& w = r.weights;
+  return {{"termination", TerminationName(r.termination)},
+          {"message", r.message},
+          {"vertices", w.vertices},
+          {"solved_vertices", w.solved_vertices},
+          {"training_examples", w.training_examples},
+          {"holdout_examples", ex.size() - ex.training},
+          {"eligible_joints", w.eligible_joints},
+          {"undetermined_vertices", w.undetermined_vertices},
+          {"initial_cost", w.initial_cost},
+          {"final_cost", w.final_cost}};
+}
+
+nlohmann::json MweJson(const MweFitSummary& m) {
+  nlohmann::json curve = nlohmann::json::array();
+  for (const MweCurvePoint& c : m.curve) {
+    curve.push_back({{"lambda", c.lambda}, {"training_erms", c.training_erms}, {"validation_erms", c.validation_erms}});
+  }
+  return {{"lambda", m.lambda}, {"validation", m.validation}, {"curve", curve}, {"seconds", m.seconds}};
+}
+
+nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
+  nlohmann::json fitted = nlohmann::json::array();
+  for (const HelperBone& h : r.fitted.helpers) fitted.push_back(HelperToJson(h, r.fitted.skeleton));
+  return {{"mode", c.helpers_mode},
+          {"fitted", fitted},
+          {"validation", r.helpers.validation},
+          {"validation_erms_before", r.helpers.validation_erms_before},
+          {"validation_erms_after", r.helpers.validation_erms_after},
+          {"alternations", r.helpers.rounds},
+          {"log", r.helpers.log}};
+}
+
+nlohmann::json TimingsJson(const FitJobResult& r, const ReportContext& c) {
+  nlohmann::json t = {{"load", c.load_seconds}};
+  for (const auto& [stage, sec] : r.timings) {
+    std::string key = stage;
+    std::replace(key.begin(), key.end(), ' ', '_');
+    t[key] = sec;
+  }
+  for (const auto& [stage, sec] : r.weights.timings) {
+    std::string key = "fit_" + stage;
+    std::replace(key.begin(), key.end(), ' ', '_');
+    t[key] = sec;
+  }
+  return t;
+}
+
+}  // namespace
+
+const char* const kErmsNote =
+    "erms = 1000 * ||A - A_fit||_F / (sqrt(3 E V) * d), d = the full diagonal of the rest mesh's bounding box; "
+    "rmse = sqrt(sum ||a - a_fit||^2 / (E V)) in scene units";
+
+nlohmann::json MetricsJson(const ErrorMetrics& m, const ExampleSet& ex, const std::vector<int>& which) {
+  nlohmann::json j;
+  j["examples"] = m.examples;
+  j["vertices"] = m.vertices;
+  if (m.examples == 0) return j;
+  j["rmse"] = Number(m.rmse);
+  j["erms"] = Number(m.erms);
+  j["max_error"] = Number(m.max_error);
+  j["max_error_relative"] = Number(m.max_error_relative);
+  j["max_error_example"] = m.max_example >= 0 ? nlohmann::json(ex.examples[m.max_example].name) : nlohmann::json(nullptr);
+  j["max_error_vertex"] = m.max_vertex;
+  j["distortion_percent"] = Number(m.distortion_percent);
+  nlohmann::json per = nlohmann::json::array();
+  for (size_t i = 0; i < which.size() && i < m.per_example_rmse.size(); ++i) {
+    per.push_back({{"name", ex.examples[which[i]].name}, {"rmse", Number(m.per_example_rmse[i])}});
+  }
+  j["per_example"] = per;
+  return j;
+}
+
+nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& ex) {
+  return {{"training", MetricsJson(m.training, ex, ex.TrainingIndices())},
+          {"holdout", MetricsJson(m.holdout, ex, ex.HoldoutIndices())}};
+}
+
+nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, const LoadedExamples& in,
+                             const ReportContext& c) {
+  const ExampleSet& ex = in.examples;
+  nlohmann::json report;
+  report["skinfit_report"] = 1;
+  report["command"] = "fit";
+  report["manifest"] = c.manifest;
+  report["output"] = c.output;
+  report["options"] = OptionsJson(r, o, c);
+  report["summary"] = SummaryJson(r, ex);
+  report["normalization"] = kErmsNote;
+  report["fitted"] = SetsJson(r.metrics.lbs, ex);
+  if (r.has_baseline) report["baseline_input_weights"] = SetsJson(r.baseline, ex);
+  if (o.choose_smoothness) {
+    nlohmann::json curve = nlohmann::json::array();
+    for (const SmoothnessPoint& p : r.smoothness.curve) {
+      curve.push_back(
+          {{"smoothness", p.smoothness}, {"fit_erms", p.fit_erms}, {"validation_erms", p.validation_erms}});
+    }
+    report["smoothness_curve"] = curve;
+    report["smoothness_validation"] = r.smoothness.validation;
+  }
+  if (r.metrics.has_mwe) {
+    report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
+    report["mwe"] = MweJson(r.mwe);
+  }
+  report["timings_seconds"] = TimingsJson(r, c);
+  nlohmann::json stages = {{"weights", StageJson(r.weights)}};
+  if (o.choose_smoothness) stages["choose_smoothness"] = StageJson(r.smoothness);
+  if (r.with_helpers) {
+    report["helpers"] = HelpersJson(r, c);
+    stages["helpers"] = StageJson(r.helpers);
+  }
+  if (o.mwe) stages["mwe"] = StageJson(r.mwe);
+  report["stages"] = stages;
+  Warnings all = c.load_warnings;
+  if (r.with_helpers) all.insert(all.end(), r.helpers.warnings.begin(), r.helpers.warnings.end());
+  all.insert(all.end(), r.warnings.begin(), r.warnings.end());
+  report["warnings"] = all;
+  return report;
+}
+
+nlohmann::json EvalReportJson(const EvalJobResult& r, const LoadedExamples& in, const ReportContext& c) {
+  const ExampleSet& ex = in.examples;
+  nlohmann::json report;
+  report["skinfit_report"] = 1;
+  report["command"] = "eval";
+  report["manifest"] = c.manifest;
+  report["rig"] = c.output;
+  report["normalization"] = kErmsNote;
+  report["fitted"] = SetsJson(r.metrics.lbs, ex);
+  if (r.metrics.has_mwe) report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
+  if (r.has_baseline) report["baseline_input_weights"] = SetsJson(r.baseline, ex);
+  report["warnings"] = c.load_warnings;
+  return report;
+}
+
+Eigen::Vector3d HeatmapColor(double t) {
+  if (!(t >= 0)) t = 0;  // NaN too
+  t = std::min(t, 1.0);
+  static const Eigen::Vector3d stops[5] = {{0, 0, 1}, {0, 1, 1}, {0, 1, 0}, {1, 1, 0}, {1, 0, 0}};
+  const double x = t * 4;
+  const int i = std::min(3, static_cast<int>(x));
+  const double f = x - i;
+  return (1 - f) * stops[i] + f * stops[i + 1];
+}
+
+Status MakeHeatmap(const GltfAsset& asset, int skinned_mesh, const SetMetrics& metrics, bool binary,
+                   std::string* bytes) {
+  const bool use_held = metrics.holdout.examples > 0;
+  const Eigen::VectorXd& errors = use_held ? metrics.holdout.per_vertex_rmse : metrics.training.per_vertex_rmse;
+  const double diagonal = metrics.training.diagonal;
+  GltfAsset heat = asset;
+  GltfSkinnedMesh& sm = heat.skinned_meshes[skinned_mesh];
+  const double saturation = 0.01 * diagonal;
+  sm.vertex_colors.resize(3, errors.size());
+  for (int v = 0; v < errors.size(); ++v) sm.vertex_colors.col(v) = HeatmapColor(errors[v] / saturation);
+  GltfWriteOptions options;
+  options.extras = {
+      {"heatmap",
+       {{"quantity", use_held ? "per-vertex RMS error over the held-out examples"
+                              : "per-vertex RMS error over the training examples"},
+        {"colors", "COLOR_0 = ramp(error / saturation): 0 blue, 0.25 cyan, 0.5 green, 0.75 yellow, 1 red"},
+        {"saturation", saturation},
+        {"saturation_relative_to_diagonal", 0.01},
+        {"max_error", errors.size() ? errors.maxCoeff() : 0.0}}}};
+  return WriteGltfToString(heat, binary, options, bytes, nullptr);
+}
+
+}  // namespace skinfit

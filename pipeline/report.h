@@ -1,0 +1,64 @@
+// What a fit or an evaluation tells people and programs: the report JSON
+// (one place builds it, from RunFitJob / RunEvalJob results) and the
+// per-vertex error heatmap glTF.
+#ifndef SKINFIT_PIPELINE_REPORT_H_
+#define SKINFIT_PIPELINE_REPORT_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "io/gltf_reader.h"
+#include "io/manifest.h"
+#include "pipeline/fit_job.h"
+#include "solver/evaluation.h"
+
+namespace skinfit {
+
+// How erms and rmse are normalized, as the report states it.
+extern const char* const kErmsNote;
+
+// Metrics as JSON: rmse, erms, max error with the example and vertex where it
+// happens, distortion (null when undefined), per-example rmse. `which` lists
+// the examples the metrics cover, in order.
+nlohmann::json MetricsJson(const ErrorMetrics& m, const ExampleSet& examples, const std::vector<int>& which);
+
+// {"training": ..., "holdout": ...}.
+nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& examples);
+
+// What the report says of the run besides the results.
+struct ReportContext {
+  std::string manifest;        // as given on the command line
+  std::string output;          // fit: the fitted glTF; eval: the rig evaluated
+  std::string weights_format;  // fit: float | u16 | u8
+  std::string helpers_mode;    // fit: none | auto | N
+  double load_seconds = 0;
+  Warnings load_warnings;      // from reading the inputs
+};
+
+// The `skinfit fit` report (version 1): options, summary, normalization,
+// fitted / baseline_input_weights / fitted_mwe metrics, the smoothness and
+// MWE curves, helpers, timings_seconds, stages and warnings.
+nlohmann::json FitReportJson(const FitJobResult& result, const FitJobOptions& options, const LoadedExamples& input,
+                             const ReportContext& context);
+
+// The `skinfit eval` report.
+nlohmann::json EvalReportJson(const EvalJobResult& result, const LoadedExamples& input, const ReportContext& context);
+
+// The heatmap colour ramp: t = error / saturation clamped to [0, 1], mapped
+// linearly through blue (0), cyan (0.25), green (0.5), yellow (0.75) and red
+// (1). Linear RGB.
+Eigen::Vector3d HeatmapColor(double t);
+
+// The heatmap glTF: `asset` with skinned mesh `skinned_mesh` coloured
+// (COLOR_0) by the per-vertex RMS error of `metrics` over the held-out
+// examples (the training examples when none are held out), saturating at 1%
+// of the diagonal; the scale is in asset.extras.skinfit.heatmap.
+Status MakeHeatmap(const GltfAsset& asset, int skinned_mesh, const SetMetrics& metrics, bool binary,
+                   std::string* bytes);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_PIPELINE_REPORT_H_
