@@ -274,6 +274,21 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
+// The skinned meshes `pose` evaluates: all, or the one named or numbered.
+Status ChooseMeshes(const PoseArgs& args, const GltfAsset& asset, std::vector<const GltfSkinnedMesh*>* chosen) {
+  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
+    const GltfSkinnedMesh& sm = asset.skinned_meshes[i];
+    int index = -1;
+    if (args.mesh.empty() || sm.rig.name == args.mesh || (ParseInt(args.mesh, &index) && index == static_cast<int>(i))) {
+      chosen->push_back(&sm);
+    }
+  }
+  if (!chosen->empty()) return Status::Ok();
+  std::string names;
+  for (const GltfSkinnedMesh& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
+  return Status::BadInput(args.rig + ": no skinned mesh '" + args.mesh + "' (has " + names + ")");
+}
+
 int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.frames.empty()) return Usage("--frames is for BVH files; a glTF rig takes --clip and --times", err);
   const bool to_obj = HasKind(args.out, FileKind::kObj);
@@ -286,20 +301,9 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (asset.skinned_meshes.empty()) return Fail(Status::BadInput(args.rig + ": has no skinned mesh"), err);
-  // Which skinned meshes.
   std::vector<const GltfSkinnedMesh*> chosen;
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
-    const GltfSkinnedMesh& sm = asset.skinned_meshes[i];
-    int index = -1;
-    if (args.mesh.empty() || sm.rig.name == args.mesh || (ParseInt(args.mesh, &index) && index == static_cast<int>(i))) {
-      chosen.push_back(&sm);
-    }
-  }
-  if (chosen.empty()) {
-    std::string names;
-    for (const GltfSkinnedMesh& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
-    return Fail(Status::BadInput(args.rig + ": no skinned mesh '" + args.mesh + "' (has " + names + ")"), err);
-  }
+  s = ChooseMeshes(args, asset, &chosen);
+  if (!s.ok()) return Fail(s, err);
   int clip = -1;
   if (!args.clip.empty()) {
     if (Lower(args.clip) != "none") {

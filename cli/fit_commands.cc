@@ -51,13 +51,24 @@ bool SameFile(const std::string& a, const std::string& b) {
 
 // --- synth ---------------------------------------------------------------
 
+// synth --deform twist|bulge: LBS of the rig with one known helper.
+bool WithKnownHelper(const SynthArgs& args) { return args.deform == "twist" || args.deform == "bulge"; }
+
+// The deformer that makes the targets.
+bool SynthDeformer(const SynthArgs& args, Deformer* deformer) {
+  if (WithKnownHelper(args)) {
+    *deformer = Deformer::kLbs;
+    return true;
+  }
+  return ParseDeformer(args.deform, deformer) && *deformer != Deformer::kMwe;
+}
+
 // Usage errors of `synth`, or "" when the flags make sense.
 std::string SynthUsageError(const SynthArgs& args) {
   const int modes = (!args.clip.empty() ? 1 : 0) + (!args.bvh.empty() ? 1 : 0) + (args.random > 0 ? 1 : 0);
   if (modes != 1) return "give exactly one of --clip, --bvh or --random";
-  if (args.deform != "lbs" && args.deform != "dqs" && args.deform != "twist" && args.deform != "bulge") {
-    return "--deform must be lbs, dqs, twist or bulge";
-  }
+  Deformer deformer;
+  if (!SynthDeformer(args, &deformer)) return "--deform must be lbs, dqs, twist or bulge, got '" + args.deform + "'";
   if (!(args.noise >= 0)) return "--noise must be >= 0 (a fraction of the bounding-box diagonal)";
   if (args.count < 1) return "--count must be >= 1";
   if (args.holdout_every < 0) return "--holdout-every must be >= 0";
@@ -88,7 +99,7 @@ int ChooseSkinnedMesh(const SynthArgs& args, const GltfAsset& asset, int* exit_c
 // The deformer with the known answer: the rig itself, or with a helper.
 Status KnownAnswerRig(const SynthArgs& args, const Rig& rig, Rig* truth) {
   *truth = rig;
-  if (args.deform != "twist" && args.deform != "bulge") return Status::Ok();
+  if (!WithKnownHelper(args)) return Status::Ok();
   int j = -1;
   if (!args.helper_joint.empty() && (j = rig.skeleton.Find(args.helper_joint)) < 0) {
     return Status::BadInput(args.rig + ": no joint '" + args.helper_joint + "'");
@@ -201,7 +212,8 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
   fs::create_directories(stage / "targets", ec);
   const double sigma = args.noise * rig.mesh.BoundingBoxDiagonal();
   SeededRandom random(args.seed ^ 0x5EEDull);
-  const Deformer deformer = args.deform == "dqs" ? Deformer::kDqs : Deformer::kLbs;
+  Deformer deformer = Deformer::kLbs;
+  SynthDeformer(args, &deformer);
   for (size_t i = 0; i < m->examples.size(); ++i) {
     const Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
     m->examples[i].target = "targets/" + m->examples[i].name + ".obj";

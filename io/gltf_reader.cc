@@ -382,54 +382,59 @@ int GltfAsset::FindClip(const std::string& name) const {
   return -1;
 }
 
-Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir,
-                 GltfAsset* asset, Warnings* warnings) {
-  *asset = GltfAsset();
-  asset->path = name;
-  auto source = std::make_shared<GltfSourceModel>();
-  tinygltf::Model& m = source->model;
-  {
-    // glTF cannot address 4 GiB (GLB lengths are 32-bit) and tinygltf takes
-    // the size as a 32-bit count: refuse rather than read a truncated prefix.
-    if (data.size() >= (uint64_t(1) << 32)) {
-      return Status::BadInput(name + ": " + std::to_string(data.size()) + " bytes is more than glTF allows (4 GiB)");
-    }
-    tinygltf::TinyGLTF loader;
-    loader.SetImageLoader(&KeepImageBytes, &m);
-    loader.SetFsCallbacks({&Exists, &tinygltf::ExpandFilePath, &ReadRegularFile, &RefuseToWrite, nullptr});
-    std::string err, warn;
-    bool ok;
-    const bool binary = data.size() >= 4 && data.compare(0, 4, "glTF") == 0;
-    if (binary) {
-      ok = loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(data.data()),
-                                       static_cast<unsigned int>(data.size()), base_dir);
-    } else {
-      ok = loader.LoadASCIIFromString(&m, &err, &warn, data.data(), static_cast<unsigned int>(data.size()),
-                                      base_dir);
-    }
-    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
-    if (!ok) return Status::BadInput(name + ": not a valid glTF file: " + (err.empty() ? "parse error" : err));
-    if (!warn.empty() && warnings) {
-      while (!warn.empty() && warn.back() == '\n') warn.pop_back();
-      warnings->push_back(name + ": " + warn);
-    }
-  }
-  const int node_count = static_cast<int>(m.nodes.size());
-  asset->node_count = node_count;
-  asset->mesh_count = static_cast<int>(m.meshes.size());
-  asset->skin_count = static_cast<int>(m.skins.size());
+namespace {
 
-  // Parents, checking that the node graph is a forest.
-  std::vector<int> parent(node_count, -1);
+// Stage 1: tinygltf parses the bytes (external buffers through skinfit's
+// file-system callbacks).
+Status LoadModel(const std::string& data, const std::string& name, const std::string& base_dir, tinygltf::Model* m,
+                 Warnings* warnings) {
+  // glTF cannot address 4 GiB (GLB lengths are 32-bit) and tinygltf takes
+  // the size as a 32-bit count: refuse rather than read a truncated prefix.
+  if (data.size() >= (uint64_t(1) << 32)) {
+    return Status::BadInput(name + ": " + std::to_string(data.size()) + " bytes is more than glTF allows (4 GiB)");
+  }
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(&KeepImageBytes, m);
+  loader.SetFsCallbacks({&Exists, &tinygltf::ExpandFilePath, &ReadRegularFile, &RefuseToWrite, nullptr});
+  std::string err, warn;
+  bool ok;
+  const bool binary = data.size() >= 4 && data.compare(0, 4, "glTF") == 0;
+  if (binary) {
+    ok = loader.LoadBinaryFromMemory(m, &err, &warn, reinterpret_cast<const unsigned char*>(data.data()),
+                                     static_cast<unsigned int>(data.size()), base_dir);
+  } else {
+    ok = loader.LoadASCIIFromString(m, &err, &warn, data.data(), static_cast<unsigned int>(data.size()), base_dir);
+  }
+  while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+  if (!ok) return Status::BadInput(name + ": not a valid glTF file: " + (err.empty() ? "parse error" : err));
+  if (!warn.empty() && warnings) {
+    while (!warn.empty() && warn.back() == '\n') warn.pop_back();
+    warnings->push_back(name + ": " + warn);
+  }
+  return Status::Ok();
+}
+
+// The node graph as the skinned meshes need it.
+struct NodeGraph {
+  std::vector<int> parent;              // per node, -1 for roots
+  std::vector<int> order;               // the scene's nodes, depth first, parents before children
+  std::vector<Trs> rest;                // per node
+  std::vector<std::string> joint_name;  // per node, unique
+};
+
+// Stage 2: parents (checking that the nodes form a forest), the scene read
+// (the default scene, else scene 0, else all roots) in depth-first order.
+Status ReadHierarchy(const tinygltf::Model& m, const std::string& name, int* scene, NodeGraph* g) {
+  const int node_count = static_cast<int>(m.nodes.size());
+  std::vector<int>& parent = g->parent;
+  parent.assign(node_count, -1);
   for (int n = 0; n < node_count; ++n) {
     for (int c : m.nodes[n].children) {
       if (c < 0 || c >= node_count) {
         return Status::BadInput(name + ": " + NodeLabel(m, n) + " has child " + std::to_string(c) +
                                 ", which does not exist");
       }
-      if (parent[c] >= 0 || c == n) {
-        return Status::BadInput(name + ": " + NodeLabel(m, c) + " has more than one parent");
-      }
+      if (parent[c] >= 0 || c == n) return Status::BadInput(name + ": " + NodeLabel(m, c) + " has more than one parent");
       parent[c] = n;
     }
   }
@@ -439,18 +444,17 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
       if (++steps > node_count) return Status::BadInput(name + ": the node hierarchy has a cycle at " + NodeLabel(m, n));
     }
   }
-  // Nodes of the scene read (the default scene, else scene 0, else all roots).
   std::vector<int> roots;
   if (!m.scenes.empty()) {
-    asset->scene = m.defaultScene >= 0 && m.defaultScene < static_cast<int>(m.scenes.size()) ? m.defaultScene : 0;
-    for (int r : m.scenes[asset->scene].nodes) {
+    *scene = m.defaultScene >= 0 && m.defaultScene < static_cast<int>(m.scenes.size()) ? m.defaultScene : 0;
+    for (int r : m.scenes[*scene].nodes) {
       if (r < 0 || r >= node_count) {
-        return Status::BadInput(name + ": scene " + std::to_string(asset->scene) + " refers to node " +
-                                std::to_string(r) + ", which does not exist");
+        return Status::BadInput(name + ": scene " + std::to_string(*scene) + " refers to node " + std::to_string(r) +
+                                ", which does not exist");
       }
       if (parent[r] >= 0) {
-        return Status::BadInput(name + ": scene " + std::to_string(asset->scene) + " lists " +
-                                NodeLabel(m, r) + ", which is not a root");
+        return Status::BadInput(name + ": scene " + std::to_string(*scene) + " lists " + NodeLabel(m, r) +
+                                ", which is not a root");
       }
       roots.push_back(r);
     }
@@ -458,25 +462,302 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     for (int n = 0; n < node_count; ++n)
       if (parent[n] < 0) roots.push_back(n);
   }
-  // Depth-first order of the scene's nodes, parents before children.
-  std::vector<int> order;
-  std::vector<char> in_scene(node_count, 0);
-  {
-    std::vector<int> stack(roots.rbegin(), roots.rend());
+  std::vector<int> stack(roots.rbegin(), roots.rend());
+  while (!stack.empty()) {
+    const int n = stack.back();
+    stack.pop_back();
+    g->order.push_back(n);
+    const std::vector<int>& ch = m.nodes[n].children;
+    for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(*it);
+  }
+  return Status::Ok();
+}
+
+// Unique joint names: the node's name, or "node<i>" when empty, NAME#INDEX
+// when taken.
+std::vector<std::string> UniqueJointNames(const tinygltf::Model& m, const std::string& name, Warnings* warnings) {
+  const int node_count = static_cast<int>(m.nodes.size());
+  std::vector<std::string> joint_name(node_count);
+  std::map<std::string, int> uses;
+  for (int n = 0; n < node_count; ++n) uses[m.nodes[n].name]++;
+  int renamed = 0;
+  std::set<std::string> taken;
+  for (int n = 0; n < node_count; ++n) {
+    const std::string& nm = m.nodes[n].name;
+    if (!nm.empty() && uses[nm] == 1) taken.insert(nm);
+  }
+  for (int n = 0; n < node_count; ++n) {
+    const std::string& nm = m.nodes[n].name;
+    if (!nm.empty() && uses[nm] == 1) {
+      joint_name[n] = nm;
+      continue;
+    }
+    std::string candidate = nm.empty() ? "node" + std::to_string(n) : nm + "#" + std::to_string(n);
+    while (taken.count(candidate)) candidate += "_";
+    taken.insert(candidate);
+    joint_name[n] = candidate;
+    if (!nm.empty()) ++renamed;
+  }
+  if (renamed > 0 && warnings) {
+    warnings->push_back(name + ": " + std::to_string(renamed) +
+                        " nodes share their name with another node; they are called NAME#INDEX");
+  }
+  return joint_name;
+}
+
+// What reading one skinned mesh node shares with the rest of the file.
+struct SkinContext {
+  const tinygltf::Model& m;
+  const std::string& name;
+  const NodeGraph& graph;
+  const std::vector<std::vector<NodeChannel>>& animations;
+  ReadBudget* budget;
+  Warnings* warnings;
+};
+
+// The skin's joints and their ancestors, in the scene's depth-first order,
+// then those outside the scene in the same manner from their own roots.
+// *slot_of_node receives each node's index in skin.joints (or -1).
+Status SkinJointOrder(const SkinContext& c, const tinygltf::Skin& skin, const std::string& skin_label,
+                      std::vector<int>* joint_order, std::vector<int>* slot_of_node) {
+  const int node_count = static_cast<int>(c.m.nodes.size());
+  std::vector<char> wanted(node_count, 0);
+  slot_of_node->assign(node_count, -1);
+  for (size_t k = 0; k < skin.joints.size(); ++k) {
+    const int j = skin.joints[k];
+    if (j < 0 || j >= node_count) {
+      return Status::BadInput(skin_label + " joint " + std::to_string(k) + " refers to node " + std::to_string(j) +
+                              ", which does not exist");
+    }
+    if ((*slot_of_node)[j] >= 0) return Status::BadInput(skin_label + " lists " + NodeLabel(c.m, j) + " twice");
+    (*slot_of_node)[j] = static_cast<int>(k);
+    for (int a = j; a >= 0 && !wanted[a]; a = c.graph.parent[a]) wanted[a] = 1;
+  }
+  std::vector<char> placed(node_count, 0);
+  for (int n : c.graph.order) {
+    if (wanted[n]) {
+      joint_order->push_back(n);
+      placed[n] = 1;
+    }
+  }
+  for (int n = 0; n < node_count; ++n) {
+    if (!wanted[n] || placed[n] || c.graph.parent[n] >= 0) continue;
+    std::vector<int> stack{n};
     while (!stack.empty()) {
-      const int n = stack.back();
+      const int x = stack.back();
       stack.pop_back();
-      order.push_back(n);
-      in_scene[n] = 1;
-      const std::vector<int>& ch = m.nodes[n].children;
+      if (!wanted[x]) continue;
+      joint_order->push_back(x);
+      placed[x] = 1;
+      const std::vector<int>& ch = c.m.nodes[x].children;
       for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(*it);
     }
   }
-  // Rest transforms of all nodes.
-  std::vector<Trs> rest(node_count);
+  return Status::Ok();
+}
+
+// The skeleton of the skin (joints with their bind matrices) and the helper
+// bones skinfit wrote into node extras. *joint_of_node maps nodes to joints.
+Status ReadSkeleton(const SkinContext& c, const tinygltf::Skin& skin, const std::string& skin_label,
+                    GltfSkinnedMesh* sm, std::vector<int>* joint_of_node) {
+  std::vector<int> joint_order, slot_of_node;
+  Status s = SkinJointOrder(c, skin, skin_label, &joint_order, &slot_of_node);
+  if (!s.ok()) return s;
+  std::vector<double> ibm;
+  if (skin.inverseBindMatrices >= 0) {
+    int comps = 0;
+    size_t n = 0;
+    s = ReadAccessor(c.m, skin.inverseBindMatrices, skin_label + " inverseBindMatrices", &ibm, &comps, &n, c.budget);
+    if (!s.ok()) return s;
+    if (comps != 16 || n < skin.joints.size()) {
+      return Status::BadInput(skin_label + ": inverseBindMatrices must be one MAT4 per joint");
+    }
+  }
+  joint_of_node->assign(c.m.nodes.size(), -1);
+  Skeleton& sk = sm->rig.skeleton;
+  for (int n : joint_order) {
+    const int p = c.graph.parent[n] >= 0 ? (*joint_of_node)[c.graph.parent[n]] : -1;
+    Eigen::Affine3d bind = Eigen::Affine3d::Identity();
+    const int slot = slot_of_node[n];
+    if (slot >= 0 && !ibm.empty()) {
+      for (int col = 0; col < 4; ++col)
+        for (int r = 0; r < 4; ++r) bind.matrix()(r, col) = ibm[16 * slot + 4 * col + r];
+      if (!bind.matrix().allFinite()) {
+        return Status::BadInput(skin_label + ": inverse bind matrix of joint " + std::to_string(slot) +
+                                " is not finite");
+      }
+    }
+    (*joint_of_node)[n] = sk.AddJoint(c.graph.joint_name[n], p, c.graph.rest[n], bind, slot >= 0);
+    sm->joint_nodes.push_back(n);
+    sm->skin_slot.push_back(slot);
+  }
+  for (int j = 0; j < sk.size(); ++j) {
+    const tinygltf::Value& extras = c.m.nodes[sm->joint_nodes[j]].extras;
+    if (!extras.IsObject() || !extras.Has("skinfit_helper")) continue;
+    HelperBone h;
+    s = HelperFromJson(gltf_internal::ValueToJson(extras.Get("skinfit_helper")), sk,
+                       c.name + ": " + NodeLabel(c.m, sm->joint_nodes[j]) + " extras.skinfit_helper", &h);
+    if (!s.ok()) return s;
+    h.helper_joint = j;
+    h.name = sk.names[j];
+    sm->rig.helpers.push_back(h);
+  }
+  return Status::Ok();
+}
+
+// Says what weight normalization did.
+void WarnAboutWeights(const SkinContext& c, int node_index, const GltfSkinnedMesh& sm) {
+  const WeightNormalizationStats& ws = sm.weight_stats;
+  if (!c.warnings) return;
+  if (ws.rows_rescaled > 0 || ws.zero_rows > 0) {
+    c.warnings->push_back(
+        c.name + ": " + NodeLabel(c.m, node_index) + ": weights of " + std::to_string(ws.rows_rescaled + ws.zero_rows) +
+        " of " + std::to_string(sm.rig.weights.vertex_count()) + " vertices did not sum to 1 (sums from " +
+        std::to_string(ws.min_sum) + " to " + std::to_string(ws.max_sum) + "); normalized" +
+        (ws.zero_rows ? " (" + std::to_string(ws.zero_rows) + " with no weight were bound to their first joint)" : ""));
+  }
+  if (ws.rows_truncated > 0) {
+    c.warnings->push_back(c.name + ": " + NodeLabel(c.m, node_index) + ": " + std::to_string(ws.rows_truncated) +
+                          " vertices have more than 8 influences; the 8 largest are kept");
+  }
+}
+
+// The file's clips retargeted to this skeleton.
+Status RetargetClips(const SkinContext& c, int node_index, const std::vector<int>& joint_of_node,
+                     GltfSkinnedMesh* sm) {
+  for (size_t a = 0; a < c.animations.size(); ++a) {
+    Clip clip;
+    clip.name = c.m.animations[a].name;
+    for (const NodeChannel& nc : c.animations[a]) {
+      const int j = joint_of_node[nc.node];
+      if (j < 0) continue;
+      Status s = c.budget->Take(nc.channel.times.size() + nc.channel.values.size(),
+                                c.name + ": " + NodeLabel(c.m, node_index) + " animation " + std::to_string(a));
+      if (!s.ok()) return s;
+      Channel ch = nc.channel;
+      ch.joint = j;
+      clip.channels.push_back(std::move(ch));
+    }
+    sm->clips.push_back(std::move(clip));
+  }
+  return Status::Ok();
+}
+
+// Multi-weight enveloping coefficients written by skinfit (mesh extras).
+Status ReadMwe(const SkinContext& c, int mesh, const std::vector<int>& slot_to_joint, GltfSkinnedMesh* sm) {
+  const tinygltf::Value& mesh_extras = c.m.meshes[mesh].extras;
+  if (!mesh_extras.IsObject() || !mesh_extras.Has("skinfit_mwe")) return Status::Ok();
+  const nlohmann::json x = gltf_internal::ValueToJson(mesh_extras.Get("skinfit_mwe"));
+  const std::string where = c.name + ": mesh " + std::to_string(mesh) + " extras.skinfit_mwe";
+  auto int_field = [&x](const char* key, int fallback) {
+    return x.is_object() && x.contains(key) && x[key].is_number_integer() ? x[key].get<int>() : fallback;
+  };
+  const int k = int_field("influences", 0), nv = int_field("vertices", -1);
+  if (k < 1 || k > 8 || nv != sm->rig.mesh.vertex_count()) {
+    return Status::BadInput(where + ": 'influences' must be 1 to 8 and 'vertices' the mesh's vertex count");
+  }
+  std::vector<double> js, cs;
+  int comps = 0;
+  size_t n = 0;
+  Status s = ReadAccessor(c.m, int_field("joints", -1), where + " joints", &js, &comps, &n, c.budget);
+  if (s.ok()) s = ReadAccessor(c.m, int_field("coefficients", -1), where + " coefficients", &cs, &comps, &n, c.budget);
+  if (!s.ok()) return s;
+  if (js.size() != static_cast<size_t>(k) * nv || cs.size() != 12 * js.size()) {
+    return Status::BadInput(where + ": accessor sizes do not match " + std::to_string(nv) + " vertices x " +
+                            std::to_string(k) + " influences");
+  }
+  MweWeights& mwe = sm->rig.mwe;
+  mwe.joints.resize(k, nv);
+  mwe.coefficients = std::move(cs);
+  for (int v = 0; v < nv; ++v) {
+    for (int i = 0; i < k; ++i) {
+      const double slot = js[static_cast<size_t>(v) * k + i];
+      if (!(slot >= 0) || slot >= static_cast<double>(slot_to_joint.size())) {
+        return Status::BadInput(where + ": vertex " + std::to_string(v) + " refers to a joint the skin lacks");
+      }
+      mwe.joints(i, v) = slot_to_joint[static_cast<size_t>(slot)];
+    }
+  }
+  // Coefficients are stored relative to the (normalized) LBS weights.
+  const SkinWeights& w = sm->rig.weights;
+  for (int v = 0; v < nv; ++v) {
+    for (int i = 0; i < k; ++i) {
+      double lbs = 0;
+      for (int s2 = 0; s2 < w.max_influences(); ++s2)
+        if (w.joints(s2, v) == mwe.joints(i, v)) lbs += w.weights(s2, v);
+      for (int col = 0; col < 12; ++col) mwe.At(v, i)[col] += lbs;
+    }
+  }
+  return Status::Ok();
+}
+
+// Stage 4, per skinned mesh node: its skeleton, primitives, weights, clips
+// and MWE coefficients, as one rig.
+Status ReadSkinnedMeshNode(const SkinContext& c, int node_index, GltfSkinnedMesh* sm) {
+  const tinygltf::Model& m = c.m;
+  const tinygltf::Node& node = m.nodes[node_index];
+  if (node.mesh >= static_cast<int>(m.meshes.size())) {
+    return Status::BadInput(c.name + ": " + NodeLabel(m, node_index) + " refers to mesh " + std::to_string(node.mesh) +
+                            ", which does not exist");
+  }
+  if (node.skin >= static_cast<int>(m.skins.size())) {
+    return Status::BadInput(c.name + ": " + NodeLabel(m, node_index) + " refers to skin " + std::to_string(node.skin) +
+                            ", which does not exist");
+  }
+  const tinygltf::Skin& skin = m.skins[node.skin];
+  const std::string skin_label =
+      c.name + ": skin " + std::to_string(node.skin) + (skin.name.empty() ? "" : " '" + skin.name + "'");
+  if (skin.joints.empty()) return Status::BadInput(skin_label + " has no joints");
+  // Each skinned mesh node costs a pass over all nodes; thousands of nodes
+  // sharing one mesh and skin must not cost node_count^2 for free.
+  Status s = c.budget->Take(4 * m.nodes.size(), c.name + ": " + NodeLabel(m, node_index));
+  if (!s.ok()) return s;
+  sm->node = node_index;
+  sm->mesh = node.mesh;
+  sm->skin = node.skin;
+  sm->rig.name = node.name.empty() ? m.meshes[node.mesh].name : node.name;
+  std::vector<int> joint_of_node;
+  s = ReadSkeleton(c, skin, skin_label, sm, &joint_of_node);
+  if (!s.ok()) return s;
+  std::vector<int> slot_to_joint(skin.joints.size());
+  for (size_t k = 0; k < skin.joints.size(); ++k) slot_to_joint[k] = joint_of_node[skin.joints[k]];
+  MatrixXi raw_joints;
+  Eigen::MatrixXd raw_weights;
+  s = ReadSkinnedPrimitives(m, c.name, node_index, slot_to_joint, sm, &raw_joints, &raw_weights, c.budget,
+                            c.warnings);
+  if (!s.ok()) return s;
+  const int k_out = std::min(8, std::max(1, sm->source_influences));
+  sm->rig.weights = NormalizeRawWeights(raw_joints, raw_weights, k_out, &sm->weight_stats);
+  WarnAboutWeights(c, node_index, *sm);
+  s = RetargetClips(c, node_index, joint_of_node, sm);
+  if (s.ok()) s = ReadMwe(c, node.mesh, slot_to_joint, sm);
+  if (!s.ok()) return s;
+  s = sm->rig.Validate();
+  return s.WithPrefix(c.name + ": " + NodeLabel(m, node_index));
+}
+
+}  // namespace
+
+Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir,
+                 GltfAsset* asset, Warnings* warnings) {
+  *asset = GltfAsset();
+  asset->path = name;
+  auto source = std::make_shared<GltfSourceModel>();
+  tinygltf::Model& m = source->model;
+  Status s = LoadModel(data, name, base_dir, &m, warnings);
+  if (!s.ok()) return s;
+  const int node_count = static_cast<int>(m.nodes.size());
+  asset->node_count = node_count;
+  asset->mesh_count = static_cast<int>(m.meshes.size());
+  asset->skin_count = static_cast<int>(m.skins.size());
+  NodeGraph graph;
+  s = ReadHierarchy(m, name, &asset->scene, &graph);
+  if (!s.ok()) return s;
+  // Stage 3: rest transforms, animations and names of all nodes.
+  graph.rest.resize(node_count);
   int non_unit_rotations = 0;
   for (int n = 0; n < node_count; ++n) {
-    Status s = NodeRest(m, n, name, &rest[n], warnings, &non_unit_rotations);
+    s = NodeRest(m, n, name, &graph.rest[n], warnings, &non_unit_rotations);
     if (!s.ok()) return s;
   }
   if (non_unit_rotations > 0 && warnings) {
@@ -486,40 +767,11 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
   std::vector<std::vector<NodeChannel>> animations;
   // Everything below is charged to one budget in proportion to the input size.
   ReadBudget budget = ReadBudget::ForModel(m, data.size());
-  Status s = ReadAnimations(m, name, &animations, &asset->clips, &budget, warnings);
+  s = ReadAnimations(m, name, &animations, &asset->clips, &budget, warnings);
   if (!s.ok()) return s;
-
-  // Unique joint names: the node's name, or "node<i>" when empty or taken.
-  std::vector<std::string> joint_name(node_count);
-  {
-    std::map<std::string, int> uses;
-    for (int n = 0; n < node_count; ++n) uses[m.nodes[n].name]++;
-    int renamed = 0;
-    std::set<std::string> taken;
-    for (int n = 0; n < node_count; ++n) {
-      const std::string& nm = m.nodes[n].name;
-      if (!nm.empty() && uses[nm] == 1) taken.insert(nm);
-    }
-    for (int n = 0; n < node_count; ++n) {
-      const std::string& nm = m.nodes[n].name;
-      if (!nm.empty() && uses[nm] == 1) {
-        joint_name[n] = nm;
-        continue;
-      }
-      std::string candidate = nm.empty() ? "node" + std::to_string(n) : nm + "#" + std::to_string(n);
-      while (taken.count(candidate)) candidate += "_";
-      taken.insert(candidate);
-      joint_name[n] = candidate;
-      if (!nm.empty()) ++renamed;
-    }
-    if (renamed > 0 && warnings) {
-      warnings->push_back(name + ": " + std::to_string(renamed) +
-                          " nodes share their name with another node; they are called NAME#INDEX");
-    }
-  }
-
-  asset->node_names = joint_name;
-  asset->node_rest = rest;
+  graph.joint_name = UniqueJointNames(m, name, warnings);
+  asset->node_names = graph.joint_name;
+  asset->node_rest = graph.rest;
   for (size_t a = 0; a < animations.size(); ++a) {
     Clip clip;
     clip.name = m.animations[a].name;
@@ -530,200 +782,18 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
     }
     asset->node_clips.push_back(std::move(clip));
   }
-
+  // Stage 4: every skinned mesh node of the scene.
+  const SkinContext context{m, name, graph, animations, &budget, warnings};
   bool morph_warned = false;
-  for (int node_index : order) {
-    const tinygltf::Node& node = m.nodes[node_index];
-    if (node.mesh < 0 || node.skin < 0) continue;
-    if (node.mesh >= static_cast<int>(m.meshes.size())) {
-      return Status::BadInput(name + ": " + NodeLabel(m, node_index) + " refers to mesh " +
-                              std::to_string(node.mesh) + ", which does not exist");
-    }
-    if (node.skin >= static_cast<int>(m.skins.size())) {
-      return Status::BadInput(name + ": " + NodeLabel(m, node_index) + " refers to skin " +
-                              std::to_string(node.skin) + ", which does not exist");
-    }
-    const tinygltf::Skin& skin = m.skins[node.skin];
-    const std::string skin_label = name + ": skin " + std::to_string(node.skin) +
-                                   (skin.name.empty() ? "" : " '" + skin.name + "'");
-    if (skin.joints.empty()) return Status::BadInput(skin_label + " has no joints");
-    // Each skinned mesh node costs a pass over all nodes; thousands of nodes
-    // sharing one mesh and skin must not cost node_count^2 for free.
-    s = budget.Take(4 * static_cast<size_t>(node_count), name + ": " + NodeLabel(m, node_index));
-    if (!s.ok()) return s;
+  for (int node_index : graph.order) {
+    if (m.nodes[node_index].mesh < 0 || m.nodes[node_index].skin < 0) continue;
     GltfSkinnedMesh sm;
-    sm.node = node_index;
-    sm.mesh = node.mesh;
-    sm.skin = node.skin;
-    sm.rig.name = node.name.empty() ? m.meshes[node.mesh].name : node.name;
-    // Joints and their ancestors.
-    std::vector<char> wanted(node_count, 0);
-    std::vector<int> slot_of_node(node_count, -1);
-    for (size_t k = 0; k < skin.joints.size(); ++k) {
-      const int j = skin.joints[k];
-      if (j < 0 || j >= node_count) {
-        return Status::BadInput(skin_label + " joint " + std::to_string(k) + " refers to node " +
-                                std::to_string(j) + ", which does not exist");
-      }
-      if (slot_of_node[j] >= 0) {
-        return Status::BadInput(skin_label + " lists " + NodeLabel(m, j) + " twice");
-      }
-      slot_of_node[j] = static_cast<int>(k);
-      for (int a = j; a >= 0 && !wanted[a]; a = parent[a]) wanted[a] = 1;
-    }
-    // Order: the scene's depth-first order, then joints outside the scene in
-    // the same depth-first manner from their own roots.
-    std::vector<int> joint_order;
-    std::vector<char> placed(node_count, 0);
-    for (int n : order) {
-      if (wanted[n]) {
-        joint_order.push_back(n);
-        placed[n] = 1;
-      }
-    }
-    for (int n = 0; n < node_count; ++n) {
-      if (!wanted[n] || placed[n] || parent[n] >= 0) continue;
-      std::vector<int> stack{n};
-      while (!stack.empty()) {
-        const int x = stack.back();
-        stack.pop_back();
-        if (!wanted[x]) continue;
-        joint_order.push_back(x);
-        placed[x] = 1;
-        const std::vector<int>& ch = m.nodes[x].children;
-        for (auto it = ch.rbegin(); it != ch.rend(); ++it) stack.push_back(*it);
-      }
-    }
-    std::vector<double> ibm;
-    if (skin.inverseBindMatrices >= 0) {
-      int comps = 0;
-      size_t n = 0;
-      s = ReadAccessor(m, skin.inverseBindMatrices, skin_label + " inverseBindMatrices", &ibm, &comps, &n, &budget);
-      if (!s.ok()) return s;
-      if (comps != 16 || n < skin.joints.size()) {
-        return Status::BadInput(skin_label + ": inverseBindMatrices must be one MAT4 per joint");
-      }
-    }
-    std::vector<int> joint_of_node(node_count, -1);
-    Skeleton& sk = sm.rig.skeleton;
-    for (int n : joint_order) {
-      const int p = parent[n] >= 0 ? joint_of_node[parent[n]] : -1;
-      Eigen::Affine3d bind = Eigen::Affine3d::Identity();
-      const int slot = slot_of_node[n];
-      if (slot >= 0 && !ibm.empty()) {
-        for (int c = 0; c < 4; ++c)
-          for (int r = 0; r < 4; ++r) bind.matrix()(r, c) = ibm[16 * slot + 4 * c + r];
-        if (!bind.matrix().allFinite()) {
-          return Status::BadInput(skin_label + ": inverse bind matrix of joint " + std::to_string(slot) +
-                                  " is not finite");
-        }
-      }
-      joint_of_node[n] = sk.AddJoint(joint_name[n], p, rest[n], bind, slot >= 0);
-      sm.joint_nodes.push_back(n);
-      sm.skin_slot.push_back(slot);
-    }
-    // Helper bones written by skinfit: their definitions are node extras.
-    for (int j = 0; j < sk.size(); ++j) {
-      const tinygltf::Value& extras = m.nodes[sm.joint_nodes[j]].extras;
-      if (!extras.IsObject() || !extras.Has("skinfit_helper")) continue;
-      HelperBone h;
-      s = HelperFromJson(gltf_internal::ValueToJson(extras.Get("skinfit_helper")), sk,
-                         name + ": " + NodeLabel(m, sm.joint_nodes[j]) + " extras.skinfit_helper", &h);
-      if (!s.ok()) return s;
-      h.helper_joint = j;
-      h.name = sk.names[j];
-      sm.rig.helpers.push_back(h);
-    }
-    std::vector<int> slot_to_joint(skin.joints.size());
-    for (size_t k = 0; k < skin.joints.size(); ++k) slot_to_joint[k] = joint_of_node[skin.joints[k]];
-
-    MatrixXi raw_joints;
-    Eigen::MatrixXd raw_weights;
-    s = ReadSkinnedPrimitives(m, name, node_index, slot_to_joint, &sm, &raw_joints, &raw_weights, &budget, warnings);
+    s = ReadSkinnedMeshNode(context, node_index, &sm);
     if (!s.ok()) return s;
-    const int k_out = std::min(8, std::max(1, sm.source_influences));
-    sm.rig.weights = NormalizeRawWeights(raw_joints, raw_weights, k_out, &sm.weight_stats);
-    const WeightNormalizationStats& ws = sm.weight_stats;
-    if (warnings && (ws.rows_rescaled > 0 || ws.zero_rows > 0)) {
-      warnings->push_back(name + ": " + NodeLabel(m, node_index) + ": weights of " +
-                          std::to_string(ws.rows_rescaled + ws.zero_rows) + " of " +
-                          std::to_string(sm.rig.weights.vertex_count()) +
-                          " vertices did not sum to 1 (sums from " + std::to_string(ws.min_sum) + " to " +
-                          std::to_string(ws.max_sum) + "); normalized" +
-                          (ws.zero_rows ? " (" + std::to_string(ws.zero_rows) +
-                                              " with no weight were bound to their first joint)"
-                                        : ""));
-    }
-    if (warnings && ws.rows_truncated > 0) {
-      warnings->push_back(name + ": " + NodeLabel(m, node_index) + ": " + std::to_string(ws.rows_truncated) +
-                          " vertices have more than 8 influences; the 8 largest are kept");
-    }
     if (sm.has_morph_targets && !morph_warned && warnings) {
       warnings->push_back(name + ": morph targets are not applied");
       morph_warned = true;
     }
-    // Clips retargeted to this skeleton.
-    for (size_t a = 0; a < animations.size(); ++a) {
-      Clip clip;
-      clip.name = m.animations[a].name;
-      for (const NodeChannel& nc : animations[a]) {
-        const int j = joint_of_node[nc.node];
-        if (j < 0) continue;
-        s = budget.Take(nc.channel.times.size() + nc.channel.values.size(), name + ": " + NodeLabel(m, node_index) +
-                        " animation " + std::to_string(a));
-        if (!s.ok()) return s;
-        Channel ch = nc.channel;
-        ch.joint = j;
-        clip.channels.push_back(std::move(ch));
-      }
-      sm.clips.push_back(std::move(clip));
-    }
-    // Multi-weight enveloping coefficients written by skinfit.
-    const tinygltf::Value& mesh_extras = m.meshes[node.mesh].extras;
-    if (mesh_extras.IsObject() && mesh_extras.Has("skinfit_mwe")) {
-      const nlohmann::json x = gltf_internal::ValueToJson(mesh_extras.Get("skinfit_mwe"));
-      const std::string where = name + ": mesh " + std::to_string(node.mesh) + " extras.skinfit_mwe";
-      auto int_field = [&x](const char* key, int fallback) {
-        return x.is_object() && x.contains(key) && x[key].is_number_integer() ? x[key].get<int>() : fallback;
-      };
-      const int k = int_field("influences", 0), nv = int_field("vertices", -1);
-      if (k < 1 || k > 8 || nv != sm.rig.mesh.vertex_count()) {
-        return Status::BadInput(where + ": 'influences' must be 1 to 8 and 'vertices' the mesh's vertex count");
-      }
-      std::vector<double> js, cs;
-      int comps = 0;
-      size_t n = 0;
-      s = ReadAccessor(m, int_field("joints", -1), where + " joints", &js, &comps, &n, &budget);
-      if (s.ok()) s = ReadAccessor(m, int_field("coefficients", -1), where + " coefficients", &cs, &comps, &n, &budget);
-      if (!s.ok()) return s;
-      if (js.size() != static_cast<size_t>(k) * nv || cs.size() != 12 * js.size()) {
-        return Status::BadInput(where + ": accessor sizes do not match " + std::to_string(nv) + " vertices x " +
-                                std::to_string(k) + " influences");
-      }
-      MweWeights& mwe = sm.rig.mwe;
-      mwe.joints.resize(k, nv);
-      mwe.coefficients = std::move(cs);
-      for (int v = 0; v < nv; ++v) {
-        for (int i = 0; i < k; ++i) {
-          const double slot = js[static_cast<size_t>(v) * k + i];
-          if (!(slot >= 0) || slot >= static_cast<double>(slot_to_joint.size())) {
-            return Status::BadInput(where + ": vertex " + std::to_string(v) + " refers to a joint the skin lacks");
-          }
-          mwe.joints(i, v) = slot_to_joint[static_cast<size_t>(slot)];
-        }
-      }
-      // Coefficients are stored relative to the (normalized) LBS weights.
-      for (int v = 0; v < nv; ++v) {
-        for (int i = 0; i < k; ++i) {
-          double lbs = 0;
-          for (int s2 = 0; s2 < sm.rig.weights.max_influences(); ++s2)
-            if (sm.rig.weights.joints(s2, v) == mwe.joints(i, v)) lbs += sm.rig.weights.weights(s2, v);
-          for (int c = 0; c < 12; ++c) mwe.At(v, i)[c] += lbs;
-        }
-      }
-    }
-    s = sm.rig.Validate();
-    if (!s.ok()) return s.WithPrefix(name + ": " + NodeLabel(m, node_index));
     asset->skinned_meshes.push_back(std::move(sm));
   }
   asset->source = std::move(source);

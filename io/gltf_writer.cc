@@ -134,12 +134,11 @@ int HeatmapMaterial(tinygltf::Model* m) {
   return static_cast<int>(m->materials.size()) - 1;
 }
 
-Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, const GltfWriteOptions& options,
-                         tinygltf::Model* m, AccessorBuilder* builder, std::set<int>* meshes_done,
-                         std::set<int>* skins_done) {
+// The node of every joint: existing ones (their TRS updated), new nodes for
+// joints added after reading (helpers).
+std::vector<int> JointNodes(const GltfAsset& asset, const GltfSkinnedMesh& sm, tinygltf::Model* m) {
   const Skeleton& sk = sm.rig.skeleton;
   const int scene = asset.scene >= 0 ? asset.scene : -1;
-  // Nodes of the joints: existing ones, new ones for joints added later.
   std::vector<int> node_of(sk.size(), -1);
   for (int j = 0; j < sk.size(); ++j) {
     if (j < static_cast<int>(sm.joint_nodes.size())) {
@@ -163,22 +162,31 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
       m->scenes[scene].nodes.push_back(node_of[j]);
     }
   }
-  // Skin: a copy when another skinned mesh already rewrote this one.
-  int skin_index = sm.skin;
-  if (skins_done->count(skin_index)) {
-    m->skins.push_back(m->skins[skin_index]);
-    skin_index = static_cast<int>(m->skins.size()) - 1;
+  return node_of;
+}
+
+// The skin (a copy when another skinned mesh already rewrote it): deforming
+// joints added, inverse bind matrices rewritten. *slot_of receives each
+// joint's index in skin.joints (or -1); *skin_index the skin.
+Status RewriteSkin(const GltfAsset& asset, const GltfSkinnedMesh& sm, const std::vector<int>& node_of,
+                   tinygltf::Model* m, AccessorBuilder* builder, std::set<int>* skins_done, std::vector<int>* slot_of,
+                   int* skin_index) {
+  const Skeleton& sk = sm.rig.skeleton;
+  *skin_index = sm.skin;
+  if (skins_done->count(*skin_index)) {
+    m->skins.push_back(m->skins[*skin_index]);
+    *skin_index = static_cast<int>(m->skins.size()) - 1;
   }
-  skins_done->insert(skin_index);
-  m->nodes[sm.node].skin = skin_index;
-  tinygltf::Skin& skin = m->skins[skin_index];
-  std::vector<int> slot_of(sk.size(), -1);
+  skins_done->insert(*skin_index);
+  m->nodes[sm.node].skin = *skin_index;
+  tinygltf::Skin& skin = m->skins[*skin_index];
+  slot_of->assign(sk.size(), -1);
   for (int j = 0; j < sk.size(); ++j) {
-    if (j < static_cast<int>(sm.skin_slot.size()) && sm.skin_slot[j] >= 0) slot_of[j] = sm.skin_slot[j];
+    if (j < static_cast<int>(sm.skin_slot.size()) && sm.skin_slot[j] >= 0) (*slot_of)[j] = sm.skin_slot[j];
   }
   for (int j = 0; j < sk.size(); ++j) {
-    if (sk.deforms[j] && slot_of[j] < 0) {
-      slot_of[j] = static_cast<int>(skin.joints.size());
+    if (sk.deforms[j] && (*slot_of)[j] < 0) {
+      (*slot_of)[j] = static_cast<int>(skin.joints.size());
       skin.joints.push_back(node_of[j]);
     }
   }
@@ -187,155 +195,153 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
     for (int c = 0; c < 4; ++c) ibm[16 * s + 5 * c] = 1.0f;
   }
   for (int j = 0; j < sk.size(); ++j) {
-    if (slot_of[j] < 0) continue;
+    if ((*slot_of)[j] < 0) continue;
     const Eigen::Matrix4d& b = sk.inverse_bind[j].matrix();
     for (int c = 0; c < 4; ++c)
-      for (int r = 0; r < 4; ++r) ibm[16 * slot_of[j] + 4 * c + r] = static_cast<float>(b(r, c));
+      for (int r = 0; r < 4; ++r) ibm[16 * (*slot_of)[j] + 4 * c + r] = static_cast<float>(b(r, c));
   }
   skin.inverseBindMatrices =
       builder->Add(ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, skin.joints.size(), false, false);
-  if (skin.joints.size() > 65535) {
-    return Status::BadInput(asset.path + ": skin has more than 65535 joints");
-  }
-  // Mesh: a copy when another skinned mesh already rewrote this one.
-  int mesh_index = sm.mesh;
-  if (meshes_done->count(mesh_index)) {
-    m->meshes.push_back(m->meshes[mesh_index]);
-    mesh_index = static_cast<int>(m->meshes.size()) - 1;
-  }
-  meshes_done->insert(mesh_index);
-  m->nodes[sm.node].mesh = mesh_index;
-  tinygltf::Mesh& mesh = m->meshes[mesh_index];
+  if (skin.joints.size() > 65535) return Status::BadInput(asset.path + ": skin has more than 65535 joints");
+  return Status::Ok();
+}
+
+// POSITION and NORMAL (new accessors only where they changed) and COLOR_0
+// (the heatmap) of one primitive.
+void WriteVertexAttributes(const GltfSkinnedMesh& sm, const MeshPart& part, tinygltf::Model* m,
+                           AccessorBuilder* builder, tinygltf::Primitive* prim) {
   const Mesh& rm = sm.rig.mesh;
-  const SkinWeights& w = sm.rig.weights;
-  if (rm.parts.size() != mesh.primitives.size()) {
-    return Status::BadInput(asset.path + ": rig '" + sm.rig.name + "' has " + std::to_string(rm.parts.size()) +
-                            " mesh parts but the glTF mesh has " + std::to_string(mesh.primitives.size()) +
-                            " primitives");
+  const auto pos_it = prim->attributes.find("POSITION");
+  const std::vector<float> pos = FloatColumns(rm.positions, part.first_vertex, part.vertex_count);
+  if (pos_it == prim->attributes.end() || !AccessorEquals(*m, pos_it->second, pos)) {
+    prim->attributes["POSITION"] =
+        builder->Add(pos, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, part.vertex_count, false, true);
   }
+  if (rm.has_normals()) {
+    const std::vector<float> nrm = FloatColumns(rm.normals, part.first_vertex, part.vertex_count);
+    const auto it = prim->attributes.find("NORMAL");
+    if (it == prim->attributes.end() || !AccessorEquals(*m, it->second, nrm)) {
+      prim->attributes["NORMAL"] =
+          builder->Add(nrm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, part.vertex_count, false, false);
+    }
+  }
+  if (sm.vertex_colors.cols() == rm.vertex_count() && rm.vertex_count() > 0) {
+    std::vector<float> col = FloatColumns(sm.vertex_colors, part.first_vertex, part.vertex_count);
+    for (float& x : col) x = std::min(1.0f, std::max(0.0f, x));
+    prim->attributes["COLOR_0"] =
+        builder->Add(col, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, part.vertex_count, false, false);
+    prim->material = HeatmapMaterial(m);
+  }
+}
+
+// The WEIGHTS_<set> accessor of one primitive in the chosen format.
+int WeightsAccessor(const SkinWeights& w, const MeshPart& part, int set, int sets, const std::vector<double>& wv,
+                    const GltfWriteOptions& options, AccessorBuilder* builder) {
+  if (options.weights_format == WeightsFormat::kFloat) {
+    std::vector<float> wf(wv.begin(), wv.end());
+    return builder->Add(wf, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, part.vertex_count, false, false);
+  }
+  // Quantize each vertex over all its K slots at once, so the sum over every
+  // set is exact; this set stores its four.
+  const uint32_t max_value = options.weights_format == WeightsFormat::kUnsignedShort ? 65535u : 255u;
+  std::vector<uint32_t> q(4 * static_cast<size_t>(part.vertex_count));
+  std::vector<double> all(8 * static_cast<size_t>(sets));
+  std::vector<uint32_t> qall(all.size());
+  for (int i = 0; i < part.vertex_count; ++i) {
+    const int v = part.first_vertex + i;
+    for (int s = 0; s < 4 * sets; ++s) all[s] = s < w.max_influences() ? w.weights(s, v) : 0.0;
+    QuantizeWeights(all.data(), 4 * sets, max_value, qall.data());
+    for (int c = 0; c < 4; ++c) q[4 * i + c] = qall[4 * set + c];
+  }
+  if (max_value == 65535u) {
+    std::vector<uint16_t> qs(q.begin(), q.end());
+    return builder->Add(qs, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, true, false);
+  }
+  std::vector<uint8_t> qb(q.begin(), q.end());
+  return builder->Add(qb, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, true, false);
+}
+
+// JOINTS_n / WEIGHTS_n of one primitive (the old sets removed first).
+void WriteSkinAttributes(const SkinWeights& w, const MeshPart& part, const std::vector<int>& slot_of, bool use_u16,
+                         const GltfWriteOptions& options, AccessorBuilder* builder, tinygltf::Primitive* prim) {
   const int k = std::max(1, w.max_influences());
   const int sets = (k + 3) / 4;
-  const bool use_u16 = skin.joints.size() > 256;
-  for (size_t p = 0; p < mesh.primitives.size(); ++p) {
-    tinygltf::Primitive& prim = mesh.primitives[p];
-    const MeshPart& part = rm.parts[p];
-    const auto pos_it = prim.attributes.find("POSITION");
-    const std::vector<float> pos = FloatColumns(rm.positions, part.first_vertex, part.vertex_count);
-    if (pos_it == prim.attributes.end() || !AccessorEquals(*m, pos_it->second, pos)) {
-      prim.attributes["POSITION"] = builder->Add(pos, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
-                                                 part.vertex_count, false, true);
-    }
-    if (rm.has_normals()) {
-      const std::vector<float> nrm = FloatColumns(rm.normals, part.first_vertex, part.vertex_count);
-      const auto it = prim.attributes.find("NORMAL");
-      if (it == prim.attributes.end() || !AccessorEquals(*m, it->second, nrm)) {
-        prim.attributes["NORMAL"] = builder->Add(nrm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
-                                                 part.vertex_count, false, false);
+  for (int set = 0;; ++set) {
+    const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
+    if (!prim->attributes.count(js) && !prim->attributes.count(ws) && set >= sets) break;
+    prim->attributes.erase(js);
+    prim->attributes.erase(ws);
+  }
+  for (int set = 0; set < sets; ++set) {
+    std::vector<uint16_t> j16(4 * static_cast<size_t>(part.vertex_count), 0);
+    std::vector<double> wv(4 * static_cast<size_t>(part.vertex_count), 0.0);
+    for (int i = 0; i < part.vertex_count; ++i) {
+      const int v = part.first_vertex + i;
+      for (int c = 0; c < 4; ++c) {
+        const int slot = 4 * set + c;
+        if (slot >= w.max_influences() || w.weights(slot, v) == 0) continue;
+        j16[4 * i + c] = static_cast<uint16_t>(slot_of[w.joints(slot, v)]);
+        wv[4 * i + c] = w.weights(slot, v);
       }
     }
-    if (sm.vertex_colors.cols() == rm.vertex_count() && rm.vertex_count() > 0) {
-      std::vector<float> col = FloatColumns(sm.vertex_colors, part.first_vertex, part.vertex_count);
-      for (float& x : col) x = std::min(1.0f, std::max(0.0f, x));
-      prim.attributes["COLOR_0"] =
-          builder->Add(col, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, part.vertex_count, false, false);
-      prim.material = HeatmapMaterial(m);
+    int ja;
+    if (use_u16) {
+      ja = builder->Add(j16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, false,
+                        false);
+    } else {
+      std::vector<uint8_t> j8(j16.begin(), j16.end());
+      ja = builder->Add(j8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, false, false);
     }
-    for (int set = 0;; ++set) {
-      const std::string js = "JOINTS_" + std::to_string(set), ws = "WEIGHTS_" + std::to_string(set);
-      if (!prim.attributes.count(js) && !prim.attributes.count(ws) && set >= sets) break;
-      prim.attributes.erase(js);
-      prim.attributes.erase(ws);
-    }
-    for (int set = 0; set < sets; ++set) {
-      std::vector<uint16_t> j16(4 * static_cast<size_t>(part.vertex_count), 0);
-      std::vector<double> wv(4 * static_cast<size_t>(part.vertex_count), 0.0);
-      for (int i = 0; i < part.vertex_count; ++i) {
-        const int v = part.first_vertex + i;
-        for (int c = 0; c < 4; ++c) {
-          const int slot = 4 * set + c;
-          if (slot >= w.max_influences() || w.weights(slot, v) == 0) continue;
-          j16[4 * i + c] = static_cast<uint16_t>(slot_of[w.joints(slot, v)]);
-          wv[4 * i + c] = w.weights(slot, v);
-        }
+    prim->attributes["JOINTS_" + std::to_string(set)] = ja;
+    prim->attributes["WEIGHTS_" + std::to_string(set)] = WeightsAccessor(w, part, set, sets, wv, options, builder);
+  }
+}
+
+// Multi-weight enveloping: two accessors named from the mesh's extras (joint
+// slots, then 12 coefficients per influence, row major).
+void WriteMwe(const GltfSkinnedMesh& sm, const std::vector<int>& slot_of, AccessorBuilder* builder,
+              tinygltf::Mesh* out_mesh) {
+  tinygltf::Mesh& mesh = *out_mesh;
+  const SkinWeights& w = sm.rig.weights;
+  const MweWeights& mwe = sm.rig.mwe;
+  std::vector<uint16_t> js;
+  std::vector<float> cs;
+  for (int v = 0; v < mwe.vertex_count(); ++v) {
+    for (int k = 0; k < mwe.max_influences(); ++k) {
+      int j = mwe.joints(k, v);
+      if (slot_of[j] < 0) {
+        // A padded slot (no weight) on a joint outside the skin: any skin
+        // joint will do, as long as the difference is taken against it.
+        j = static_cast<int>(std::find(slot_of.begin(), slot_of.end(), 0) - slot_of.begin());
       }
-      int ja;
-      if (use_u16) {
-        ja = builder->Add(j16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, false,
-                          false);
-      } else {
-        std::vector<uint8_t> j8(j16.begin(), j16.end());
-        ja = builder->Add(j8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, false,
-                          false);
-      }
-      prim.attributes["JOINTS_" + std::to_string(set)] = ja;
-      int wa;
-      if (options.weights_format == WeightsFormat::kFloat) {
-        std::vector<float> wf(wv.begin(), wv.end());
-        wa = builder->Add(wf, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, part.vertex_count, false, false);
-      } else {
-        // Quantize each vertex over all its K slots at once, so the sum over
-        // every set is exact; this set stores its four.
-        const uint32_t max_value = options.weights_format == WeightsFormat::kUnsignedShort ? 65535u : 255u;
-        std::vector<uint32_t> q(4 * static_cast<size_t>(part.vertex_count));
-        std::vector<double> all(8 * static_cast<size_t>(sets));
-        std::vector<uint32_t> qall(all.size());
-        for (int i = 0; i < part.vertex_count; ++i) {
-          const int v = part.first_vertex + i;
-          for (int s = 0; s < 4 * sets; ++s) all[s] = s < w.max_influences() ? w.weights(s, v) : 0.0;
-          QuantizeWeights(all.data(), 4 * sets, max_value, qall.data());
-          for (int c = 0; c < 4; ++c) q[4 * i + c] = qall[4 * set + c];
-        }
-        if (max_value == 65535u) {
-          std::vector<uint16_t> qs(q.begin(), q.end());
-          wa = builder->Add(qs, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, part.vertex_count, true,
-                            false);
-        } else {
-          std::vector<uint8_t> qb(q.begin(), q.end());
-          wa = builder->Add(qb, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, part.vertex_count, true,
-                            false);
-        }
-      }
-      prim.attributes["WEIGHTS_" + std::to_string(set)] = wa;
+      js.push_back(static_cast<uint16_t>(slot_of[j]));
+      // Stored as the difference from the LBS weight of the same joint, so
+      // that float storage costs nothing where MWE stays at LBS.
+      double lbs = 0;
+      for (int s2 = 0; s2 < w.max_influences(); ++s2)
+        if (w.joints(s2, v) == j) lbs += w.weights(s2, v);
+      for (int i = 0; i < 12; ++i) cs.push_back(static_cast<float>(mwe.At(v, k)[i] - lbs));
     }
   }
-  // Multi-weight enveloping: two accessors named from the mesh's extras
-  // (joint slots, then 12 coefficients per influence, row major).
-  if (!sm.rig.mwe.empty()) {
-    const MweWeights& mwe = sm.rig.mwe;
-    std::vector<uint16_t> js;
-    std::vector<float> cs;
-    for (int v = 0; v < mwe.vertex_count(); ++v) {
-      for (int k = 0; k < mwe.max_influences(); ++k) {
-        int j = mwe.joints(k, v);
-        if (slot_of[j] < 0) {
-          // A padded slot (no weight) on a joint outside the skin: any skin
-          // joint will do, as long as the difference is taken against it.
-          j = static_cast<int>(std::find(slot_of.begin(), slot_of.end(), 0) - slot_of.begin());
-        }
-        js.push_back(static_cast<uint16_t>(slot_of[j]));
-        // Stored as the difference from the LBS weight of the same joint, so
-        // that float storage costs nothing where MWE stays at LBS.
-        double lbs = 0;
-        for (int s2 = 0; s2 < w.max_influences(); ++s2)
-          if (w.joints(s2, v) == j) lbs += w.weights(s2, v);
-        for (int i = 0; i < 12; ++i) cs.push_back(static_cast<float>(mwe.At(v, k)[i] - lbs));
-      }
-    }
-    const int ja = builder->Add(js, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, js.size(), false, false);
-    const int ca = builder->Add(cs, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, cs.size(), false, false);
-    nlohmann::json extras = mesh.extras.IsObject() ? gltf_internal::ValueToJson(mesh.extras) : nlohmann::json::object();
-    extras["skinfit_mwe"] = {{"version", 1},
-                             {"vertices", mwe.vertex_count()},
-                             {"influences", mwe.max_influences()},
-                             {"joints", ja},
-                             {"coefficients", ca},
-                             {"layout", "per vertex (primitives in order), per influence: a skin joint index in 'joints'; "
-                                        "12 numbers in 'coefficients': W (3 x 4, row major) minus the vertex's LBS weight of that joint; "
-                                        "v' = sum_k (W_k o S_k) [u; 1], S_k = joint world matrix * inverse bind matrix"}};
-    mesh.extras = gltf_internal::JsonToValue(extras);
-  }
-  // Helper bones: their definition in the node's extras, and their motion
-  // baked into every animation so that any viewer plays the deformation.
+  const int ja = builder->Add(js, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, js.size(), false, false);
+  const int ca = builder->Add(cs, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, cs.size(), false, false);
+  nlohmann::json extras = mesh.extras.IsObject() ? gltf_internal::ValueToJson(mesh.extras) : nlohmann::json::object();
+  extras["skinfit_mwe"] = {{"version", 1},
+                           {"vertices", mwe.vertex_count()},
+                           {"influences", mwe.max_influences()},
+                           {"joints", ja},
+                           {"coefficients", ca},
+                           {"layout", "per vertex (primitives in order), per influence: a skin joint index in 'joints'; "
+                                      "12 numbers in 'coefficients': W (3 x 4, row major) minus the vertex's LBS weight of that joint; "
+                                      "v' = sum_k (W_k o S_k) [u; 1], S_k = joint world matrix * inverse bind matrix"}};
+  mesh.extras = gltf_internal::JsonToValue(extras);
+}
+
+// Helper bones: their definition in the node's extras, and their motion
+// baked into every animation so that any viewer plays the deformation.
+void WriteHelpers(const GltfSkinnedMesh& sm, const std::vector<int>& node_of, tinygltf::Model* m,
+                  AccessorBuilder* builder) {
+  const Skeleton& sk = sm.rig.skeleton;
   for (const HelperBone& h : sm.rig.helpers) {
     m->nodes[node_of[h.helper_joint]].extras = gltf_internal::JsonToValue({{"skinfit_helper", HelperToJson(h, sk)}});
   }
@@ -384,6 +390,39 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
       }
     }
   }
+}
+
+Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, const GltfWriteOptions& options,
+                         tinygltf::Model* m, AccessorBuilder* builder, std::set<int>* meshes_done,
+                         std::set<int>* skins_done) {
+  const std::vector<int> node_of = JointNodes(asset, sm, m);
+  std::vector<int> slot_of;
+  int skin_index = -1;
+  Status s = RewriteSkin(asset, sm, node_of, m, builder, skins_done, &slot_of, &skin_index);
+  if (!s.ok()) return s;
+  // Mesh: a copy when another skinned mesh already rewrote this one.
+  int mesh_index = sm.mesh;
+  if (meshes_done->count(mesh_index)) {
+    m->meshes.push_back(m->meshes[mesh_index]);
+    mesh_index = static_cast<int>(m->meshes.size()) - 1;
+  }
+  meshes_done->insert(mesh_index);
+  m->nodes[sm.node].mesh = mesh_index;
+  const Mesh& rm = sm.rig.mesh;
+  if (rm.parts.size() != m->meshes[mesh_index].primitives.size()) {
+    return Status::BadInput(asset.path + ": rig '" + sm.rig.name + "' has " + std::to_string(rm.parts.size()) +
+                            " mesh parts but the glTF mesh has " +
+                            std::to_string(m->meshes[mesh_index].primitives.size()) + " primitives");
+  }
+  const bool use_u16 = m->skins[skin_index].joints.size() > 256;
+  for (size_t p = 0; p < rm.parts.size(); ++p) {
+    // HeatmapMaterial may grow m->materials, never m->meshes: the reference stays valid.
+    tinygltf::Primitive& prim = m->meshes[mesh_index].primitives[p];
+    WriteVertexAttributes(sm, rm.parts[p], m, builder, &prim);
+    WriteSkinAttributes(sm.rig.weights, rm.parts[p], slot_of, use_u16, options, builder, &prim);
+  }
+  if (!sm.rig.mwe.empty()) WriteMwe(sm, slot_of, builder, &m->meshes[mesh_index]);
+  WriteHelpers(sm, node_of, m, builder);
   return Status::Ok();
 }
 
