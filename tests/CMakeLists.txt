@@ -43,7 +43,11 @@ skinfit_test(io_test
 skinfit_test(solver_test
   solver/helper_fit_test.cc
   solver/mwe_fit_test.cc
+  solver/validation_test.cc
   solver/weight_fit_test.cc)
+
+skinfit_test(pipeline_test pipeline/fit_job_test.cc)
+add_dependencies(pipeline_test skinfit)
 
 skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)

@@ -1,0 +1,150 @@
+// The whole fit in process (RunFitJob): the same numbers and bytes as
+// `skinfit fit`, cancellation and bad options reported in the summary.
+#include "pipeline/fit_job.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "io/text_util.h"
+#include "pipeline/report.h"
+#include "tests/cli/cli_fixture.h"
+
+namespace skinfit {
+namespace {
+
+using testing::Fixture;
+
+class FitJobTest : public CliTest {
+ protected:
+  // The README's main job: 30 poses of CesiumMan's walk made by DQS, every
+  // 5th held out.
+  void MakeDemoSet() {
+    ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs --out " +
+                  Path("set")),
+              0)
+        << out_;
+    Warnings w;
+    ASSERT_TRUE(LoadExamples(Path("set/manifest.json"), "", &le_, &w).ok());
+  }
+  nlohmann::json ReadJson(const std::string& name) {
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path(name), &text).ok());
+    return nlohmann::json::parse(text);
+  }
+  LoadedExamples le_;
+};
+
+// Every number of two reports agrees to 1e-12 relative (timings aside).
+void ExpectSameNumbers(const nlohmann::json& a, const nlohmann::json& b, const std::string& path, int* compared) {
+  if (path.find("timings") != std::string::npos || path.find("seconds") != std::string::npos) return;
+  if (a.is_object()) {
+    for (auto it = a.begin(); it != a.end(); ++it) {
+      ASSERT_TRUE(b.contains(it.key())) << path << "/" << it.key();
+      ExpectSameNumbers(it.value(), b[it.key()], path + "/" + it.key(), compared);
+    }
+  } else if (a.is_array()) {
+    ASSERT_EQ(a.size(), b.size()) << path;
+    for (size_t i = 0; i < a.size(); ++i) ExpectSameNumbers(a[i], b[i], path + "[" + std::to_string(i) + "]", compared);
+  } else if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    EXPECT_NEAR(x, y, 1e-12 * std::abs(x)) << path;
+    ++*compared;
+  }
+}
+
+TEST_F(FitJobTest, SameNumbersAndBytesAsTheCommandLine) {
+  MakeDemoSet();
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("cli.glb") + " --report " + Path("cli.json")),
+            0)
+      << out_;
+  FitJobOptions options;  // the CLI's defaults
+  FitJobResult result;
+  ASSERT_TRUE(RunFitJob(le_, options, &result).ok()) << result.message;
+  EXPECT_EQ(result.termination, FitTermination::kSuccess);
+  std::string cli_bytes;
+  ASSERT_TRUE(ReadFileToString(Path("cli.glb"), &cli_bytes).ok());
+  EXPECT_TRUE(result.gltf == cli_bytes) << "the in-process glTF differs from the CLI's";
+  const nlohmann::json cli = ReadJson("cli.json");
+  ReportContext context;
+  const nlohmann::json lib = FitReportJson(result, options, le_, context);
+  int compared = 0;
+  for (const char* key : {"fitted", "baseline_input_weights", "smoothness_curve", "summary", "options"}) {
+    ExpectSameNumbers(cli[key], lib[key], key, &compared);
+  }
+  EXPECT_GT(compared, 100);
+  // The fit improves on CesiumMan's own weights on the held-out poses
+  // (0.4934 against 0.6223 erms when this was written).
+  EXPECT_LT(result.metrics.lbs.holdout.erms, 0.9 * result.baseline.holdout.erms);
+  EXPECT_EQ(result.smoothness.validation, "every 4th training example");
+  EXPECT_EQ(result.smoothness.curve.size(), DefaultSmoothnessGrid().size());
+  // eval of the written rig in process: the same evaluation code, the same numbers.
+  LoadedExamples fitted;
+  Warnings w;
+  ASSERT_TRUE(LoadExamples(Path("set/manifest.json"), Path("cli.glb"), &fitted, &w).ok());
+  EvalJobResult eval;
+  ASSERT_TRUE(RunEvalJob(fitted, 0, &eval).ok());
+  EXPECT_NEAR(eval.metrics.lbs.holdout.erms, result.metrics.lbs.holdout.erms, 1e-12 * result.metrics.lbs.holdout.erms);
+  ASSERT_TRUE(eval.has_baseline);
+  EXPECT_NEAR(eval.baseline.holdout.erms, result.baseline.holdout.erms, 1e-12 * result.baseline.holdout.erms);
+  RecordProperty("held_out_erms", testing::Sci(result.metrics.lbs.holdout.erms) + " (input weights " +
+                                      testing::Sci(result.baseline.holdout.erms) + ")");
+}
+
+// Cancelled in the final weight fit, after the smoothness was chosen: each
+// stage says how it ended.
+TEST_F(FitJobTest, CancellationMidwayLeavesAFilledSummary) {
+  MakeDemoSet();
+  FitJobOptions options;
+  int calls = 0;
+  options.progress = [&](const std::string& stage, double) {
+    ++calls;
+    return stage != "weights";
+  };
+  FitJobResult result;
+  const Status s = RunFitJob(le_, options, &result);
+  EXPECT_EQ(s.code(), StatusCode::kCancelled);
+  EXPECT_EQ(result.termination, FitTermination::kCancelled);
+  EXPECT_EQ(result.message, s.message());
+  EXPECT_EQ(result.smoothness.termination, FitTermination::kSuccess);
+  EXPECT_EQ(result.smoothness.curve.size(), DefaultSmoothnessGrid().size());
+  EXPECT_EQ(result.weights.termination, FitTermination::kCancelled);
+  EXPECT_EQ(result.weights.vertices, le_.rig.mesh.vertex_count());
+  ASSERT_FALSE(result.timings.empty());
+  EXPECT_EQ(result.timings.front().first, "choose smoothness");
+  EXPECT_TRUE(result.gltf.empty());
+  EXPECT_GT(calls, 6);
+  EXPECT_NE(result.BriefReport().find("fit was cancelled"), std::string::npos) << result.BriefReport();
+  // Cancelled while choosing: nothing after it ran.
+  FitJobResult early;
+  options.progress = [](const std::string& stage, double f) { return !(stage == "choosing smoothness" && f > 0.5); };
+  EXPECT_EQ(RunFitJob(le_, options, &early).code(), StatusCode::kCancelled);
+  EXPECT_EQ(early.smoothness.termination, FitTermination::kCancelled);
+  EXPECT_EQ(early.weights.termination, FitTermination::kFailed);  // never started
+  EXPECT_EQ(early.weights.vertices, 0);
+}
+
+TEST_F(FitJobTest, AnInvalidOptionFailsWithAMessageNamingTheValue) {
+  MakeDemoSet();
+  FitJobOptions options;
+  options.choose_smoothness = false;
+  options.weights.smoothness = -0.25;
+  FitJobResult result;
+  Status s = RunFitJob(le_, options, &result);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("smoothness must be >= 0, got -0.25"), std::string::npos) << s.message();
+  EXPECT_EQ(result.termination, FitTermination::kFailed);
+  EXPECT_EQ(result.message, s.message());
+  options = FitJobOptions();
+  options.auto_helpers = -2;
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("auto_helpers must be >= 0, got -2"), std::string::npos) << s.message();
+  options = FitJobOptions();
+  options.mwe = true;
+  options.mwe_options.truncation = -1e-3;
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("truncation must be >= 0, got -0.001"), std::string::npos) << s.message();
+}
+
+}  // namespace
+}  // namespace skinfit
