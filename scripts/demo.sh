@@ -6,7 +6,8 @@
 # heatmap of the held-out error, and prints the summary.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+# Only the skinfit executable: the tests and the benchmark are not needed here.
+SKINFIT_TARGETS=skinfit bash scripts/setup.sh
 out=${SKINFIT_DEMO_OUT:-build/demo}
 rm -rf "$out/cesium_dqs"
 mkdir -p "$out"
