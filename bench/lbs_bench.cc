@@ -1,10 +1,10 @@
 // Throughput of the LBS evaluators: 100k vertices, 4 influences, one thread.
 // The `ns_per_vertex` counter is the figure to compare with the targets
 // (3.3 ns/vertex for positions, 4.3 with normals).
+#include <benchmark/benchmark.h>
+
 #include <random>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "model/lbs.h"
 #include "model/pose.h"
@@ -62,9 +62,8 @@ Data MakeData(int k) {
 
 void Report(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * kVertices);
-  state.counters["ns_per_vertex"] =
-      benchmark::Counter(static_cast<double>(kVertices) * state.iterations(),
-                         benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_vertex"] = benchmark::Counter(static_cast<double>(kVertices) * state.iterations(),
+                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void BM_LbsJob(benchmark::State& state, bool normals, LbsKernel kernel) {
@@ -142,5 +141,3 @@ BENCHMARK(BM_LbsReferenceDouble)->Arg(4)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace skinfit
-
-

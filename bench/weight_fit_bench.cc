@@ -5,6 +5,7 @@
 //
 // The table runs each configuration in a child process so that its peak
 // resident memory (getrusage) belongs to that configuration alone.
+#include <benchmark/benchmark.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -12,8 +13,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-
-#include <benchmark/benchmark.h>
 
 #include "solver/evaluation.h"
 #include "solver/mwe_fit.h"
@@ -106,8 +105,8 @@ void ScalingRow(int v_count, int e_count, int threads, FILE* out) {
 
 int RunScaling(int threads) {
   std::printf("weights-only fit, %d joints, K = 4, noise-free LBS data, %d threads, best of 3\n", kJoints, threads);
-  std::printf("%7s %4s %9s %10s %10s %8s %8s %10s %12s\n", "V", "E", "data MB", "before MB", "peak MB",
-              "fit/data", "peak/data", "fit ms", "rmse/diag");
+  std::printf("%7s %4s %9s %10s %10s %8s %8s %10s %12s\n", "V", "E", "data MB", "before MB", "peak MB", "fit/data",
+              "peak/data", "fit ms", "rmse/diag");
   std::fflush(stdout);
   for (int v : {1000, 10000, 100000}) {
     for (int e : {10, 100, 300}) {

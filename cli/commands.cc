@@ -130,8 +130,12 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     j["skinned_meshes"] = sms;
     nlohmann::json clips = nlohmann::json::array();
     for (const GltfClipInfo& c : asset.clips) {
-      clips.push_back({{"name", c.name}, {"start", c.start}, {"end", c.end}, {"duration", c.end - c.start},
-                       {"channels", c.channel_count}, {"max_keys", c.max_keys}});
+      clips.push_back({{"name", c.name},
+                       {"start", c.start},
+                       {"end", c.end},
+                       {"duration", c.end - c.start},
+                       {"channels", c.channel_count},
+                       {"max_keys", c.max_keys}});
     }
     j["clips"] = clips;
     j["warnings"] = warnings;
@@ -139,8 +143,8 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     return kExitOk;
   }
   out << args.file << ": glTF 2.0, " << asset.node_count << " nodes, " << asset.mesh_count << " meshes, "
-      << asset.skin_count << " skins, " << asset.skinned_meshes.size() << " skinned mesh nodes, "
-      << asset.clips.size() << " animations\n";
+      << asset.skin_count << " skins, " << asset.skinned_meshes.size() << " skinned mesh nodes, " << asset.clips.size()
+      << " animations\n";
   for (const GltfSkinnedMesh& sm : asset.skinned_meshes) {
     const Rig& r = sm.rig;
     int deforming = 0;
@@ -163,20 +167,25 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   for (size_t c = 0; c < asset.clips.size(); ++c) {
     const GltfClipInfo& info = asset.clips[c];
     out << "animation " << c << " '" << info.name << "': " << info.start << " to " << info.end << " s ("
-        << info.end - info.start << " s), " << info.channel_count << " channels, up to " << info.max_keys
-        << " keys\n";
+        << info.end - info.start << " s), " << info.channel_count << " channels, up to " << info.max_keys << " keys\n";
   }
   return kExitOk;
 }
 
 const char* ChannelName(BvhChannel c) {
   switch (c) {
-    case BvhChannel::kXposition: return "Xposition";
-    case BvhChannel::kYposition: return "Yposition";
-    case BvhChannel::kZposition: return "Zposition";
-    case BvhChannel::kXrotation: return "Xrotation";
-    case BvhChannel::kYrotation: return "Yrotation";
-    case BvhChannel::kZrotation: return "Zrotation";
+    case BvhChannel::kXposition:
+      return "Xposition";
+    case BvhChannel::kYposition:
+      return "Yposition";
+    case BvhChannel::kZposition:
+      return "Zposition";
+    case BvhChannel::kXrotation:
+      return "Xrotation";
+    case BvhChannel::kYrotation:
+      return "Yrotation";
+    case BvhChannel::kZrotation:
+      return "Zrotation";
   }
   return "?";
 }
@@ -194,13 +203,20 @@ int InspectBvh(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     for (int j = 0; j < bvh.skeleton.size(); ++j) {
       nlohmann::json ch = nlohmann::json::array();
       for (BvhChannel c : bvh.channels[j]) ch.push_back(ChannelName(c));
-      joints.push_back({{"name", bvh.skeleton.names[j]}, {"parent", bvh.skeleton.parents[j]},
-                        {"endsite", static_cast<bool>(bvh.end_site[j])}, {"channels", ch}});
+      joints.push_back({{"name", bvh.skeleton.names[j]},
+                        {"parent", bvh.skeleton.parents[j]},
+                        {"endsite", static_cast<bool>(bvh.end_site[j])},
+                        {"channels", ch}});
     }
-    nlohmann::json j = {{"file", args.file}, {"format", "bvh"}, {"joints", joints},
-                        {"joint_count", bvh.skeleton.size() - end_sites}, {"end_sites", end_sites},
-                        {"channels", bvh.channel_count}, {"frames", bvh.frame_count},
-                        {"frame_time", bvh.frame_time}, {"duration", bvh.frame_count * bvh.frame_time},
+    nlohmann::json j = {{"file", args.file},
+                        {"format", "bvh"},
+                        {"joints", joints},
+                        {"joint_count", bvh.skeleton.size() - end_sites},
+                        {"end_sites", end_sites},
+                        {"channels", bvh.channel_count},
+                        {"frames", bvh.frame_count},
+                        {"frame_time", bvh.frame_time},
+                        {"duration", bvh.frame_count * bvh.frame_time},
                         {"warnings", warnings}};
     out << j.dump(2) << "\n";
     return kExitOk;
@@ -225,9 +241,13 @@ int InspectObj(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (args.json) {
-    nlohmann::json j = {{"file", args.file}, {"format", "obj"}, {"vertices", mesh.vertex_count()},
-                        {"triangles", mesh.triangles.cols()}, {"normals", mesh.has_normals()},
-                        {"bbox_diagonal", mesh.BoundingBoxDiagonal()}, {"warnings", warnings}};
+    nlohmann::json j = {{"file", args.file},
+                        {"format", "obj"},
+                        {"vertices", mesh.vertex_count()},
+                        {"triangles", mesh.triangles.cols()},
+                        {"normals", mesh.has_normals()},
+                        {"bbox_diagonal", mesh.BoundingBoxDiagonal()},
+                        {"warnings", warnings}};
     out << j.dump(2) << "\n";
     return kExitOk;
   }
@@ -241,7 +261,8 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.times.empty() || !args.clip.empty() || !args.mesh.empty()) {
     return Usage("--times, --clip and --mesh are for glTF rigs; a BVH takes --frames", err);
   }
-  if (!HasKind(args.out, FileKind::kJson)) return Usage("a BVH is posed into joint positions: --out must be .json", err);
+  if (!HasKind(args.out, FileKind::kJson))
+    return Usage("a BVH is posed into joint positions: --out must be .json", err);
   Bvh bvh;
   Warnings warnings;
   Status s = ReadBvh(args.rig, &bvh, &warnings);
@@ -249,8 +270,8 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s, err);
   int first = 0, last = bvh.frame_count;
   if (!args.frames.empty() && !ParseFrameRange(args.frames, bvh.frame_count, &first, &last)) {
-    return Fail(Status::BadInput(args.rig + ": frames '" + args.frames + "' are not a range within 0:" +
-                                 std::to_string(bvh.frame_count)),
+    return Fail(Status::BadInput(args.rig + ": frames '" + args.frames +
+                                 "' are not a range within 0:" + std::to_string(bvh.frame_count)),
                 err);
   }
   std::vector<JointInfo> joints;
@@ -279,7 +300,8 @@ Status ChooseMeshes(const PoseArgs& args, const GltfAsset& asset, std::vector<co
   for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
     const GltfSkinnedMesh& sm = asset.skinned_meshes[i];
     int index = -1;
-    if (args.mesh.empty() || sm.rig.name == args.mesh || (ParseInt(args.mesh, &index) && index == static_cast<int>(i))) {
+    if (args.mesh.empty() || sm.rig.name == args.mesh ||
+        (ParseInt(args.mesh, &index) && index == static_cast<int>(i))) {
       chosen->push_back(&sm);
     }
   }
@@ -294,7 +316,8 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   const bool to_obj = HasKind(args.out, FileKind::kObj);
   if (!to_obj && !HasKind(args.out, FileKind::kJson)) return Usage("--out must end in .json or .obj", err);
   Deformer deformer;
-  if (!ParseDeformer(args.deform, &deformer)) return Usage("--deform must be lbs, dqs or mwe, got '" + args.deform + "'", err);
+  if (!ParseDeformer(args.deform, &deformer))
+    return Usage("--deform must be lbs, dqs or mwe, got '" + args.deform + "'", err);
   GltfAsset asset;
   Warnings warnings;
   Status s = ReadGltf(args.rig, &asset, &warnings);
@@ -409,11 +432,16 @@ int Usage(const std::string& message, std::ostream& err) {
 
 int ExitCodeFor(const Status& status) {
   switch (status.code()) {
-    case StatusCode::kOk: return kExitOk;
-    case StatusCode::kBadInput: return kExitBadInput;
-    case StatusCode::kFitFailed: return kExitFitFailed;
-    case StatusCode::kCancelled: return kExitFitFailed;
-    case StatusCode::kWriteFailed: return kExitWriteFailed;
+    case StatusCode::kOk:
+      return kExitOk;
+    case StatusCode::kBadInput:
+      return kExitBadInput;
+    case StatusCode::kFitFailed:
+      return kExitFitFailed;
+    case StatusCode::kCancelled:
+      return kExitFitFailed;
+    case StatusCode::kWriteFailed:
+      return kExitWriteFailed;
   }
   return kExitFitFailed;
 }
@@ -421,10 +449,14 @@ int ExitCodeFor(const Status& status) {
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   switch (KindOfFile(args.file)) {
     case FileKind::kGltfText:
-    case FileKind::kGltfBinary: return InspectGltf(args, out, err);
-    case FileKind::kBvh: return InspectBvh(args, out, err);
-    case FileKind::kObj: return InspectObj(args, out, err);
-    default: break;
+    case FileKind::kGltfBinary:
+      return InspectGltf(args, out, err);
+    case FileKind::kBvh:
+      return InspectBvh(args, out, err);
+    case FileKind::kObj:
+      return InspectObj(args, out, err);
+    default:
+      break;
   }
   return Fail(Status::BadInput(args.file + ": unknown file type (expected .gltf, .glb, .bvh or .obj)"), err);
 }
@@ -432,9 +464,12 @@ int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
 int RunPose(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   switch (KindOfFile(args.rig)) {
     case FileKind::kGltfText:
-    case FileKind::kGltfBinary: return PoseGltf(args, out, err);
-    case FileKind::kBvh: return PoseBvh(args, out, err);
-    default: break;
+    case FileKind::kGltfBinary:
+      return PoseGltf(args, out, err);
+    case FileKind::kBvh:
+      return PoseBvh(args, out, err);
+    default:
+      break;
   }
   return Fail(Status::BadInput(args.rig + ": a rig to pose must be .gltf, .glb or .bvh"), err);
 }

@@ -38,39 +38,39 @@ struct InspectArgs {
 };
 
 struct PoseArgs {
-  std::string rig;         // .gltf/.glb, or .bvh (joint positions only)
-  std::string clip;        // name or index; empty: the first clip (glTF)
-  std::string times;       // "t1,t2,..."; empty: the clip's key times
-  std::string frames;      // "a:b" (half-open), "a:" or "a" (BVH); empty: all
-  std::string mesh;        // skinned mesh node name or index; empty: all
+  std::string rig;             // .gltf/.glb, or .bvh (joint positions only)
+  std::string clip;            // name or index; empty: the first clip (glTF)
+  std::string times;           // "t1,t2,..."; empty: the clip's key times
+  std::string frames;          // "a:b" (half-open), "a:" or "a" (BVH); empty: all
+  std::string mesh;            // skinned mesh node name or index; empty: all
   std::string deform = "lbs";  // lbs | dqs
-  std::string out;         // .json or .obj
+  std::string out;             // .json or .obj
   CommonFlags common;
 };
 
 struct SynthArgs {
-  std::string rig;      // a skinned glTF (its weights are the known answer)
-  std::string mesh;     // skinned mesh node name or index ("" = the only one)
-  std::string clip;     // poses from this animation ...
-  int count = 20;       // ... at this many evenly spaced times
-  std::string bvh;      // or from these BVH frames ...
-  std::string frames;   // ... "a:b"
-  int random = 0;       // or this many random poses ...
+  std::string rig;        // a skinned glTF (its weights are the known answer)
+  std::string mesh;       // skinned mesh node name or index ("" = the only one)
+  std::string clip;       // poses from this animation ...
+  int count = 20;         // ... at this many evenly spaced times
+  std::string bvh;        // or from these BVH frames ...
+  std::string frames;     // ... "a:b"
+  int random = 0;         // or this many random poses ...
   double max_angle = 45;  // ... turning each joint by up to this many degrees
   uint64_t seed = 1;
   std::string deform = "lbs";  // lbs | dqs | twist | bulge
   std::string helper_joint;    // twist / bulge: the joint (default: the one carrying most weight)
-  double noise = 0;     // Gaussian noise, as a fraction of the bounding-box diagonal
-  int holdout_every = 5;  // every N-th example held out (0 = none)
-  std::string out;      // a new (or empty) folder
+  double noise = 0;            // Gaussian noise, as a fraction of the bounding-box diagonal
+  int holdout_every = 5;       // every N-th example held out (0 = none)
+  std::string out;             // a new (or empty) folder
   CommonFlags common;
 };
 
 struct FitArgs {
   std::string manifest;
-  std::string out;       // FITTED.glb / .gltf
-  std::string report;    // REPORT.json (optional)
-  std::string heatmap;   // HEAT.glb (optional)
+  std::string out;      // FITTED.glb / .gltf
+  std::string report;   // REPORT.json (optional)
+  std::string heatmap;  // HEAT.glb (optional)
   int max_influences = 4;
   std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
   int smoothing_passes = -1;
@@ -80,14 +80,14 @@ struct FitArgs {
   std::string lock_vertices;  // comma-separated indices
   int threads = 0;
   std::string weights_format = "float";  // float | u16 | u8
-  std::string helpers = "none";  // none | auto | N (auto placement of at most N)
-  std::string mode = "lbs";      // lbs | mwe (multi-weight enveloping on top of the LBS fit)
+  std::string helpers = "none";          // none | auto | N (auto placement of at most N)
+  std::string mode = "lbs";              // lbs | mwe (multi-weight enveloping on top of the LBS fit)
   CommonFlags common;
 };
 
 struct EvalArgs {
   std::string manifest;
-  std::string rig;      // the fitted rig (glTF)
+  std::string rig;  // the fitted rig (glTF)
   std::string report;
   std::string heatmap;
   int threads = 0;

@@ -149,8 +149,8 @@ Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const 
     const size_t colon = args.frames.find(':');
     if (colon == std::string::npos || !ParseInt(args.frames.substr(0, colon), &a) ||
         !ParseInt(args.frames.substr(colon + 1), &b) || a < 0 || b > bvh.frame_count || a >= b) {
-      return Status::BadInput(args.bvh + ": frames '" + args.frames + "' are not a range within 0:" +
-                              std::to_string(bvh.frame_count));
+      return Status::BadInput(args.bvh + ": frames '" + args.frames +
+                              "' are not a range within 0:" + std::to_string(bvh.frame_count));
     }
     const std::string source = RelativeTo(args.bvh, out_abs);
     for (int f = a; f < b; ++f) {
@@ -217,14 +217,15 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
   for (size_t i = 0; i < m->examples.size(); ++i) {
     const Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
     m->examples[i].target = "targets/" + m->examples[i].name + ".obj";
-    Status s = WriteObj((stage / m->examples[i].target).string(), target, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 9);
+    Status s =
+        WriteObj((stage / m->examples[i].target).string(), target, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 9);
     if (!s.ok()) return s;
     (*progress)("targets", static_cast<double>(i + 1) / m->examples.size());
   }
   progress->Finish();
   nlohmann::json mj = ManifestToJson(*m);
-  mj["synth"] = {{"rig", args.rig}, {"deform", args.deform}, {"noise_fraction", args.noise}, {"noise_sigma", sigma},
-                 {"seed", args.seed}, {"truth_weights", "truth_weights.json"}};
+  mj["synth"] = {{"rig", args.rig},      {"deform", args.deform}, {"noise_fraction", args.noise},
+                 {"noise_sigma", sigma}, {"seed", args.seed},     {"truth_weights", "truth_weights.json"}};
   Status s = WriteFileAtomically((stage / "truth_weights.json").string(), TruthJson(args, truth_rig, sigma).dump());
   if (s.ok()) s = WriteFileAtomically((stage / "manifest.json").string(), mj.dump(2));
   return s;
@@ -305,8 +306,8 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const nlohman
 void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobResult& r, const ExampleSet& ex,
                      std::ostream& out) {
   out << "skinfit fit: " << r.weights.vertices << " vertices, " << r.weights.eligible_joints << " joints, "
-      << ex.training << " training + " << ex.size() - ex.training << " held-out examples, K = "
-      << o.weights.max_influences << "\n";
+      << ex.training << " training + " << ex.size() - ex.training
+      << " held-out examples, K = " << o.weights.max_influences << "\n";
   PrintMetricsHeader(out);
   if (r.has_baseline) PrintMetricsRow("input weights", r.baseline, out);
   PrintMetricsRow(r.fitted.helpers.empty() ? "fitted" : "fitted+helpers", r.metrics.lbs, out);
@@ -318,8 +319,7 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
     PrintMetricsRow("fitted MWE", r.metrics.mwe, out);
     out << "  MWE ridge " << r.mwe.lambda << " (chosen by " << r.mwe.validation << ")\n";
   }
-  out << "  smoothness " << r.smoothness_used << (o.choose_smoothness ? " (chosen on a validation split)" : "")
-      << "\n";
+  out << "  smoothness " << r.smoothness_used << (o.choose_smoothness ? " (chosen on a validation split)" : "") << "\n";
   out << "  fit " << std::setprecision(3) << r.weights.TotalSeconds() << " s; wrote " << args.out;
   if (!args.report.empty()) out << ", " << args.report;
   if (!args.heatmap.empty()) out << ", " << args.heatmap;
@@ -419,7 +419,8 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
 }
 
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
-  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return Usage("--report must end in .json", err);
+  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson)
+    return Usage("--report must end in .json", err);
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return Usage("--heatmap must end in .glb or .gltf", err);
   LoadedExamples le;
   ReportContext context;
@@ -433,8 +434,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   OutputSet outputs;
   if (!args.heatmap.empty()) {
     std::string bytes;
-    s = MakeHeatmap(*le.asset, le.skinned_mesh, result.metrics.lbs,
-                    KindOfFile(args.heatmap) == FileKind::kGltfBinary, &bytes);
+    s = MakeHeatmap(*le.asset, le.skinned_mesh, result.metrics.lbs, KindOfFile(args.heatmap) == FileKind::kGltfBinary,
+                    &bytes);
     s = s.ok() ? outputs.Add(args.heatmap, bytes) : s.WithPrefix(args.heatmap);
   }
   context.manifest = args.manifest;

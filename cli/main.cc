@@ -1,7 +1,6 @@
 // skinfit: fits skins from examples. See README.md and `skinfit --help`.
-#include <iostream>
-
 #include <CLI/CLI.hpp>
+#include <iostream>
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
@@ -52,10 +51,12 @@ int main(int argc, char** argv) {
   synth_cmd->add_option("--seed", synth.seed, "Seed of the random poses and noise (default 1)");
   synth_cmd->add_option("--deform", synth.deform,
                         "lbs, dqs, or twist / bulge (LBS plus a known helper bone that LBS alone cannot reach)");
-  synth_cmd->add_option("--helper-joint", synth.helper_joint, "twist / bulge: the joint (default: the one with most weight)");
+  synth_cmd->add_option("--helper-joint", synth.helper_joint,
+                        "twist / bulge: the joint (default: the one with most weight)");
   synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
   synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
-  synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")->required();
+  synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")
+      ->required();
   AddCommon(synth_cmd, &synth.common);
 
   skinfit::FitArgs fit;
@@ -65,7 +66,9 @@ int main(int argc, char** argv) {
   fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
   fit_cmd->add_option("--heatmap", fit.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
   fit_cmd->add_option("--max-influences,-k", fit.max_influences, "K, the most influences per vertex, 1-8 (default 4)");
-  fit_cmd->add_option("--smooth", fit.smooth, "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error on every 4th training example");
+  fit_cmd->add_option("--smooth", fit.smooth,
+                      "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error "
+                      "on every 4th training example");
   fit_cmd->add_option("--smoothing-passes", fit.smoothing_passes, "Smoothing passes (default 2)");
   fit_cmd->add_option("--candidates", fit.candidates, "Candidate joints per vertex (default max(8, 2K))");
   fit_cmd->add_option("--refine-rest", fit.refine_rest, "Rest-position refinement iterations (default 0)");

@@ -55,8 +55,8 @@ void PrintMetricsRow(const std::string& label, const SetMetrics& m, std::ostream
   const ErrorMetrics& train = m.training;
   const ErrorMetrics& held = m.holdout;
   out << "  " << std::left << std::setw(16) << label << std::right << std::setw(14) << cell(train, train.erms)
-      << std::setw(14) << cell(held, held.erms) << std::setw(16) << cell(held, held.max_error_relative)
-      << std::setw(14) << cell(held, held.distortion_percent) << "\n";
+      << std::setw(14) << cell(held, held.erms) << std::setw(16) << cell(held, held.max_error_relative) << std::setw(14)
+      << cell(held, held.distortion_percent) << "\n";
 }
 
 }  // namespace skinfit

@@ -1,8 +1,8 @@
 #include "io/atomic_file.h"
 
 #include <fcntl.h>
-#include <pthread.h>
 #include <limits.h>
+#include <pthread.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -184,8 +184,7 @@ Status OutputSet::Add(const std::string& path, std::string_view contents) {
     if (fd >= 0) slot = ClaimSlot(name.data());
   }
   if (fd < 0) {
-    return Status::WriteFailed(path + ": cannot create a file in '" + dir + "' (" + std::strerror(mkstemp_errno) +
-                               ")");
+    return Status::WriteFailed(path + ": cannot create a file in '" + dir + "' (" + std::strerror(mkstemp_errno) + ")");
   }
   const std::string tmp(name.data());
   auto fail = [&](const char* what, int err) {

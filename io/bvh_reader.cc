@@ -1,9 +1,9 @@
 #include "io/bvh_reader.h"
 
-#include <algorithm>
-#include <cmath>
 #include <strings.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "io/text_util.h"
@@ -37,14 +37,9 @@ bool ParseChannel(std::string_view s, BvhChannel* c) {
 // Walks the tokens of the HIERARCHY section, line by line.
 class TokenCursor {
  public:
-  TokenCursor(const std::vector<TextLine>& lines, const std::string& name)
-      : lines_(lines), name_(name) {
-    Load(0);
-  }
+  TokenCursor(const std::vector<TextLine>& lines, const std::string& name) : lines_(lines), name_(name) { Load(0); }
   bool AtEnd() const { return line_ >= lines_.size(); }
-  int line_number() const {
-    return AtEnd() ? (lines_.empty() ? 1 : lines_.back().number) : lines_[line_].number;
-  }
+  int line_number() const { return AtEnd() ? (lines_.empty() ? 1 : lines_.back().number) : lines_[line_].number; }
   size_t line_index() const { return line_; }
   std::string_view Peek() const { return AtEnd() ? std::string_view() : tokens_[tok_]; }
   std::string_view Next() {
@@ -63,9 +58,7 @@ class TokenCursor {
     return s;
   }
   Status Error(const std::string& message) const { return ErrorAt(line_number(), message); }
-  Status ErrorAt(int line, const std::string& message) const {
-    return Status::BadInput(AtLine(name_, line, message));
-  }
+  Status ErrorAt(int line, const std::string& message) const { return Status::BadInput(AtLine(name_, line, message)); }
 
  private:
   void Load(size_t from) {
@@ -145,8 +138,8 @@ class HierarchyParser {
         t = c_->Next();
         BvhChannel ch;
         if (!ParseChannel(t, &ch)) {
-          return c_->ErrorAt(line, "CHANNELS says " + std::to_string(n) + " channels for joint '" + name +
-                           "' but '" + std::string(t) + "' is not a channel name");
+          return c_->ErrorAt(line, "CHANNELS says " + std::to_string(n) + " channels for joint '" + name + "' but '" +
+                                       std::string(t) + "' is not a channel name");
         }
         bvh_->channels[j].push_back(ch);
       }
@@ -204,8 +197,7 @@ class HierarchyParser {
 };
 
 // "Frames: 12" or "Frame Time: 0.03": the number after the label.
-Status ParseHeaderNumber(const TextLine& line, const std::string& name, const char* label,
-                         double* value) {
+Status ParseHeaderNumber(const TextLine& line, const std::string& name, const char* label, double* value) {
   std::vector<std::string_view> tok = SplitWhitespace(line.text);
   // Accept "Frames:" "12", "Frame" "Time:" "0.03" and "Frames:12".
   std::string joined;
@@ -227,8 +219,8 @@ Status ParseHeaderNumber(const TextLine& line, const std::string& name, const ch
 Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh, Warnings* warnings) {
   *bvh = Bvh();
   bvh->path = name;
-  if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF &&
-      static_cast<unsigned char>(text[1]) == 0xBB && static_cast<unsigned char>(text[2]) == 0xBF) {
+  if (text.size() >= 3 && static_cast<unsigned char>(text[0]) == 0xEF && static_cast<unsigned char>(text[1]) == 0xBB &&
+      static_cast<unsigned char>(text[2]) == 0xBF) {
     text.remove_prefix(3);  // UTF-8 byte order mark
   }
   const std::vector<TextLine> lines = SplitLines(text);
@@ -271,9 +263,9 @@ Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh, Warnin
   const int f_count = static_cast<int>(frames);
   // A claimed count is believed only as far as the file has lines for it.
   if (static_cast<size_t>(f_count) > lines.size() - li) {
-    return Status::BadInput(AtLine(name, last_line, "file declares " + std::to_string(f_count) +
-                                   " frames but has only " + std::to_string(lines.size() - li) +
-                                   " lines of motion"));
+    return Status::BadInput(AtLine(name, last_line,
+                                   "file declares " + std::to_string(f_count) + " frames but has only " +
+                                       std::to_string(lines.size() - li) + " lines of motion"));
   }
   const int cc = bvh->channel_count;
   bvh->frame_count = f_count;
@@ -289,16 +281,15 @@ Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh, Warnin
     }
     for (int k = 0; k < cc; ++k) {
       if (!ParseDouble(tok[k], &bvh->motion[static_cast<size_t>(f) * cc + k])) {
-        return Status::BadInput(AtLine(name, lines[li].number,
-                                       "frame " + std::to_string(f) + ": '" + std::string(tok[k]) +
-                                           "' is not a number"));
+        return Status::BadInput(AtLine(
+            name, lines[li].number, "frame " + std::to_string(f) + ": '" + std::string(tok[k]) + "' is not a number"));
       }
     }
     ++f;
   }
   if (f < f_count) {
-    return Status::BadInput(AtLine(name, last_line, "file declares " + std::to_string(f_count) +
-                                   " frames but has " + std::to_string(f)));
+    return Status::BadInput(
+        AtLine(name, last_line, "file declares " + std::to_string(f_count) + " frames but has " + std::to_string(f)));
   }
   for (; li < lines.size(); ++li) {
     if (!SplitWhitespace(lines[li].text).empty()) {
@@ -337,9 +328,18 @@ Pose Bvh::FramePose(int f) const {
     bool has_position = false;
     for (size_t i = 0; i < chans.size(); ++i) {
       switch (chans[i]) {
-        case BvhChannel::kXposition: t.x() = v[i]; has_position = true; break;
-        case BvhChannel::kYposition: t.y() = v[i]; has_position = true; break;
-        case BvhChannel::kZposition: t.z() = v[i]; has_position = true; break;
+        case BvhChannel::kXposition:
+          t.x() = v[i];
+          has_position = true;
+          break;
+        case BvhChannel::kYposition:
+          t.y() = v[i];
+          has_position = true;
+          break;
+        case BvhChannel::kZposition:
+          t.z() = v[i];
+          has_position = true;
+          break;
         case BvhChannel::kXrotation:
           q = q * Eigen::AngleAxisd(v[i] * kDeg, Eigen::Vector3d::UnitX());
           break;

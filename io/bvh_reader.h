@@ -41,8 +41,7 @@ struct Bvh {
 // Parses BVH text; `name` is used in messages ("name:line: ..."). Accepts any
 // channel order, position channels on any joint, several roots, CRLF or LF,
 // tabs, and numbers in any C locale. Errors name the line.
-Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh,
-                Warnings* warnings);
+Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh, Warnings* warnings);
 
 // Reads and parses a BVH file.
 Status ReadBvh(const std::string& path, Bvh* bvh, Warnings* warnings);

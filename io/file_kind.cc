@@ -8,7 +8,8 @@ FileKind KindOfFile(const std::string& path) {
   const size_t dot = path.find_last_of("./");
   if (dot == std::string::npos || path[dot] != '.') return FileKind::kUnknown;
   std::string ext;
-  for (size_t i = dot + 1; i < path.size(); ++i) ext += static_cast<char>(std::tolower(static_cast<unsigned char>(path[i])));
+  for (size_t i = dot + 1; i < path.size(); ++i)
+    ext += static_cast<char>(std::tolower(static_cast<unsigned char>(path[i])));
   if (ext == "gltf") return FileKind::kGltfText;
   if (ext == "glb") return FileKind::kGltfBinary;
   if (ext == "bvh") return FileKind::kBvh;

@@ -1,7 +1,7 @@
 #include "io/gltf_internal.h"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <optional>
@@ -29,14 +29,22 @@ int ComponentSize(int component_type) {
 
 int ComponentCount(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT2:
+      return 4;
+    case TINYGLTF_TYPE_MAT3:
+      return 9;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
@@ -89,21 +97,19 @@ double ReadComponent(const unsigned char* p, int component_type, bool normalized
 }
 
 // Where the bytes of a bufferView are, checked against its buffer.
-Status ViewSpan(const tinygltf::Model& model, int view_index, const std::string& what,
-                const unsigned char** data, size_t* length, size_t* stride) {
+Status ViewSpan(const tinygltf::Model& model, int view_index, const std::string& what, const unsigned char** data,
+                size_t* length, size_t* stride) {
   if (view_index < 0 || view_index >= static_cast<int>(model.bufferViews.size())) {
     return Status::BadInput(what + ": bufferView " + std::to_string(view_index) + " does not exist");
   }
   const tinygltf::BufferView& view = model.bufferViews[view_index];
   if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size())) {
-    return Status::BadInput(what + ": bufferView " + std::to_string(view_index) +
-                            " refers to a missing buffer");
+    return Status::BadInput(what + ": bufferView " + std::to_string(view_index) + " refers to a missing buffer");
   }
   const std::vector<unsigned char>& buf = model.buffers[view.buffer].data;
   if (view.byteOffset > buf.size() || view.byteLength > buf.size() - view.byteOffset) {
-    return Status::BadInput(what + ": bufferView " + std::to_string(view_index) +
-                            " runs past the end of buffer " + std::to_string(view.buffer) + " (" +
-                            std::to_string(buf.size()) + " bytes)");
+    return Status::BadInput(what + ": bufferView " + std::to_string(view_index) + " runs past the end of buffer " +
+                            std::to_string(view.buffer) + " (" + std::to_string(buf.size()) + " bytes)");
   }
   *data = buf.data() + view.byteOffset;
   *length = view.byteLength;
@@ -114,8 +120,7 @@ Status ViewSpan(const tinygltf::Model& model, int view_index, const std::string&
 // Applies fn(element index, pointer to element bytes) to every element of the
 // accessor (after sparse substitution), with every offset checked first.
 template <typename Fn>
-Status ForEachElement(const tinygltf::Model& model, int index, const std::string& what, ReadBudget* budget,
-                      Fn fn) {
+Status ForEachElement(const tinygltf::Model& model, int index, const std::string& what, ReadBudget* budget, Fn fn) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
     return Status::BadInput(what + ": accessor " + std::to_string(index) + " does not exist");
   }
@@ -135,8 +140,7 @@ Status ForEachElement(const tinygltf::Model& model, int index, const std::string
     if (count > 0) {
       if (acc.byteOffset > length || (count - 1) > (length - acc.byteOffset) / stride ||
           (count - 1) * stride + elem > length - acc.byteOffset) {
-        return Status::BadInput(where + ": " + std::to_string(count) +
-                                " elements do not fit in bufferView " +
+        return Status::BadInput(where + ": " + std::to_string(count) + " elements do not fit in bufferView " +
                                 std::to_string(acc.bufferView));
       }
     }
@@ -177,8 +181,8 @@ Status ForEachElement(const tinygltf::Model& model, int index, const std::string
       return Status::BadInput(where + ": sparse data runs past its bufferView");
     }
     for (size_t k = 0; k < n; ++k) {
-      const size_t target = static_cast<size_t>(
-          ReadComponent(idata + ioff + k * ics, acc.sparse.indices.componentType, false));
+      const size_t target =
+          static_cast<size_t>(ReadComponent(idata + ioff + k * ics, acc.sparse.indices.componentType, false));
       if (target >= count) {
         return Status::BadInput(where + ": sparse index " + std::to_string(target) + " is out of range");
       }
@@ -202,8 +206,8 @@ size_t ElementSize(int type, int component_type) {
   return static_cast<size_t>(cs) * n;
 }
 
-Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what,
-                    std::vector<double>* values, int* components, size_t* count, ReadBudget* budget) {
+Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what, std::vector<double>* values,
+                    int* components, size_t* count, ReadBudget* budget) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size())) {
     return Status::BadInput(what + ": accessor " + std::to_string(index) + " does not exist");
   }
@@ -217,8 +221,8 @@ Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& 
   Status s = ForEachElement(model, index, what, budget, [&](size_t i, const unsigned char* p) {
     if (i == 0) out.resize(acc.count * n);
     for (int c = 0; c < n; ++c) {
-      out[i * n + c] = ReadComponent(p + ComponentOffset(acc.type, acc.componentType, c),
-                                     acc.componentType, acc.normalized);
+      out[i * n + c] =
+          ReadComponent(p + ComponentOffset(acc.type, acc.componentType, c), acc.componentType, acc.normalized);
     }
   });
   if (!s.ok()) return s;
@@ -226,8 +230,7 @@ Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& 
   return Status::Ok();
 }
 
-Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes,
-                     ReadBudget* budget) {
+Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes, ReadBudget* budget) {
   const tinygltf::Accessor& acc = model.accessors[index];
   const size_t elem = ElementSize(acc.type, acc.componentType);
   bytes->clear();
@@ -268,8 +271,7 @@ std::string NodeLabel(const tinygltf::Model& m, int n) {
   return s;
 }
 
-Status NodeRest(const tinygltf::Model& m, int n, const std::string& file, Trs* trs,
-                Warnings* warnings, int* non_unit) {
+Status NodeRest(const tinygltf::Model& m, int n, const std::string& file, Trs* trs, Warnings* warnings, int* non_unit) {
   *trs = Trs();
   const tinygltf::Node& node = m.nodes[n];
   if (node.matrix.size() == 16) {
@@ -290,8 +292,8 @@ Status NodeRest(const tinygltf::Model& m, int n, const std::string& file, Trs* t
     return Status::Ok();
   }
   if (!node.matrix.empty()) {
-    return Status::BadInput(file + ": " + NodeLabel(m, n) + " has a matrix of " +
-                            std::to_string(node.matrix.size()) + " numbers");
+    return Status::BadInput(file + ": " + NodeLabel(m, n) + " has a matrix of " + std::to_string(node.matrix.size()) +
+                            " numbers");
   }
   if (node.translation.size() == 3) {
     trs->translation = Eigen::Vector3d(node.translation[0], node.translation[1], node.translation[2]);

@@ -4,11 +4,11 @@
 #ifndef SKINFIT_IO_GLTF_INTERNAL_H_
 #define SKINFIT_IO_GLTF_INTERNAL_H_
 
-#include <string>
-#include <vector>
+#include <tiny_gltf.h>
 
 #include <nlohmann/json.hpp>
-#include <tiny_gltf.h>
+#include <string>
+#include <vector>
 
 #include "model/status.h"
 #include "model/transform.h"
@@ -54,13 +54,12 @@ class ReadBudget {
 // sparse substitution, and checking every offset against the buffers. `what`
 // names the accessor's role in messages.
 // Every value is taken from *budget (nullptr: a budget for this model alone).
-Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what,
-                    std::vector<double>* values, int* components, size_t* count, ReadBudget* budget);
+Status ReadAccessor(const tinygltf::Model& model, int index, const std::string& what, std::vector<double>* values,
+                    int* components, size_t* count, ReadBudget* budget);
 
 // The raw bytes of every element of an accessor, densely packed (sparse
 // substitution applied), for repacking. Checks bounds like ReadAccessor.
-Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes,
-                     ReadBudget* budget);
+Status AccessorBytes(const tinygltf::Model& model, int index, std::vector<unsigned char>* bytes, ReadBudget* budget);
 
 // "node 3 'Hips'" for messages.
 std::string NodeLabel(const tinygltf::Model& model, int node);
@@ -69,8 +68,8 @@ std::string NodeLabel(const tinygltf::Model& model, int node);
 // (glTF requires node matrices to be decomposable; a matrix with shear gets a
 // warning). Counts non-unit rotations in *non_unit when given. Errors name
 // `file` and the node.
-Status NodeRest(const tinygltf::Model& model, int node, const std::string& file, Trs* trs,
-                Warnings* warnings, int* non_unit);
+Status NodeRest(const tinygltf::Model& model, int node, const std::string& file, Trs* trs, Warnings* warnings,
+                int* non_unit);
 
 // tinygltf values <-> JSON (for extras).
 nlohmann::json ValueToJson(const tinygltf::Value& value);

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
-#include <map>
 #include <limits>
+#include <map>
 #include <set>
 
 #include "io/gltf_internal.h"
@@ -74,17 +74,16 @@ struct NodeChannel {
   Channel channel;  // channel.joint unused here
 };
 
-Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
-                      std::vector<std::vector<NodeChannel>>* out, std::vector<GltfClipInfo>* infos,
-                      ReadBudget* budget, Warnings* warnings) {
+Status ReadAnimations(const tinygltf::Model& m, const std::string& file, std::vector<std::vector<NodeChannel>>* out,
+                      std::vector<GltfClipInfo>* infos, ReadBudget* budget, Warnings* warnings) {
   int non_unit_keys = 0;
   double worst_norm_error = 0;
   out->resize(m.animations.size());
   infos->resize(m.animations.size());
   for (size_t a = 0; a < m.animations.size(); ++a) {
     const tinygltf::Animation& anim = m.animations[a];
-    const std::string label = file + ": animation " + std::to_string(a) +
-                              (anim.name.empty() ? "" : " '" + anim.name + "'");
+    const std::string label =
+        file + ": animation " + std::to_string(a) + (anim.name.empty() ? "" : " '" + anim.name + "'");
     Clip summary;
     summary.name = anim.name;
     for (size_t c = 0; c < anim.channels.size(); ++c) {
@@ -105,8 +104,7 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
       }
       if (ch.target_node < 0) continue;  // targets an extension object
       if (ch.target_node >= static_cast<int>(m.nodes.size())) {
-        return Status::BadInput(where + ": target node " + std::to_string(ch.target_node) +
-                                " does not exist");
+        return Status::BadInput(where + ": target node " + std::to_string(ch.target_node) + " does not exist");
       }
       if (ch.sampler < 0 || ch.sampler >= static_cast<int>(anim.samplers.size())) {
         return Status::BadInput(where + ": sampler " + std::to_string(ch.sampler) + " does not exist");
@@ -145,14 +143,13 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
       if (!s.ok()) return s;
       const int want = path == ChannelPath::kRotation ? 4 : 3;
       if (comps != want) {
-        return Status::BadInput(where + ": output accessor has " + std::to_string(comps) +
-                                " components, " + ch.target_path + " needs " + std::to_string(want));
+        return Status::BadInput(where + ": output accessor has " + std::to_string(comps) + " components, " +
+                                ch.target_path + " needs " + std::to_string(want));
       }
       const size_t groups = nc.channel.interpolation == Interpolation::kCubicSpline ? 3 : 1;
       if (nv != groups * n) {
-        return Status::BadInput(where + ": " + std::to_string(nv) + " output values for " +
-                                std::to_string(n) + " keys" +
-                                (groups == 3 ? " (CUBICSPLINE needs 3 per key)" : ""));
+        return Status::BadInput(where + ": " + std::to_string(nv) + " output values for " + std::to_string(n) +
+                                " keys" + (groups == 3 ? " (CUBICSPLINE needs 3 per key)" : ""));
       }
       for (double v : values) {
         if (!std::isfinite(v)) return Status::BadInput(where + ": an output value is not finite");
@@ -193,9 +190,8 @@ Status ReadAnimations(const tinygltf::Model& m, const std::string& file,
 
 // Reads the primitives of a skinned mesh into rig.mesh and raw weights.
 Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, int node_index,
-                             const std::vector<int>& slot_to_joint, GltfSkinnedMesh* out,
-                             MatrixXi* raw_joints, Eigen::MatrixXd* raw_weights, ReadBudget* budget,
-                             Warnings* warnings) {
+                             const std::vector<int>& slot_to_joint, GltfSkinnedMesh* out, MatrixXi* raw_joints,
+                             Eigen::MatrixXd* raw_weights, ReadBudget* budget, Warnings* warnings) {
   const tinygltf::Mesh& mesh = m.meshes[out->mesh];
   struct PrimData {
     std::vector<double> pos, nrm;
@@ -210,8 +206,7 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
   for (size_t p = 0; p < mesh.primitives.size(); ++p) {
     const tinygltf::Primitive& prim = mesh.primitives[p];
     const std::string where = file + ": mesh " + std::to_string(out->mesh) +
-                              (mesh.name.empty() ? "" : " '" + mesh.name + "'") + " primitive " +
-                              std::to_string(p);
+                              (mesh.name.empty() ? "" : " '" + mesh.name + "'") + " primitive " + std::to_string(p);
     PrimData& d = prims[p];
     auto attr = [&](const std::string& name) {
       auto it = prim.attributes.find(name);
@@ -242,9 +237,8 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
       const int wa = attr("WEIGHTS_" + std::to_string(set));
       if (ja < 0 && wa < 0) break;
       if (ja < 0 || wa < 0) {
-        return Status::BadInput(where + ": has " + (ja < 0 ? "WEIGHTS_" : "JOINTS_") +
-                                std::to_string(set) + " without its " + (ja < 0 ? "JOINTS_" : "WEIGHTS_") +
-                                std::to_string(set));
+        return Status::BadInput(where + ": has " + (ja < 0 ? "WEIGHTS_" : "JOINTS_") + std::to_string(set) +
+                                " without its " + (ja < 0 ? "JOINTS_" : "WEIGHTS_") + std::to_string(set));
       }
       std::vector<double> jv, wv;
       size_t nj = 0, nw = 0;
@@ -254,13 +248,12 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
       s = ReadAccessor(m, wa, where + " WEIGHTS_" + std::to_string(set), &wv, &cw, &nw, budget);
       if (!s.ok()) return s;
       if (cj != 4 || cw != 4 || nj != d.count || nw != d.count) {
-        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + "/WEIGHTS_" +
-                                std::to_string(set) + " are not one VEC4 per vertex");
+        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + "/WEIGHTS_" + std::to_string(set) +
+                                " are not one VEC4 per vertex");
       }
       const int jct = m.accessors[ja].componentType;
       if (jct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && jct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
-        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) +
-                                " must be unsigned byte or unsigned short");
+        return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + " must be unsigned byte or unsigned short");
       }
       d.joints.push_back(std::move(jv));
       d.weights.push_back(std::move(wv));
@@ -280,8 +273,7 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
       for (size_t i = 0; i < idx.size(); ++i) {
         if (idx[i] >= static_cast<double>(d.count)) {
           return Status::BadInput(where + ": index " + std::to_string(i) + " refers to vertex " +
-                                  std::to_string(static_cast<long long>(idx[i])) + " of " +
-                                  std::to_string(d.count));
+                                  std::to_string(static_cast<long long>(idx[i])) + " of " + std::to_string(d.count));
         }
       }
     } else {
@@ -298,7 +290,10 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
       for (size_t i = 0; i + 2 < idx.size(); i += 3) tri(i, i + 1, i + 2);
     } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
       for (size_t i = 0; i + 2 < idx.size(); ++i) {
-        if (i % 2 == 0) tri(i, i + 1, i + 2); else tri(i + 1, i, i + 2);
+        if (i % 2 == 0)
+          tri(i, i + 1, i + 2);
+        else
+          tri(i + 1, i, i + 2);
       }
     } else if (mode == TINYGLTF_MODE_TRIANGLE_FAN) {
       for (size_t i = 1; i + 1 < idx.size(); ++i) tri(0, i, i + 1);
@@ -340,8 +335,8 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
         for (int c = 0; c < 4; ++c) {
           double w = d.weights[set][4 * i + c];
           if (!std::isfinite(w) || w < -1e-6) {
-            return Status::BadInput(where + ": WEIGHTS_" + std::to_string(set) + " of vertex " +
-                                    std::to_string(i) + " is negative or not finite");
+            return Status::BadInput(where + ": WEIGHTS_" + std::to_string(set) + " of vertex " + std::to_string(i) +
+                                    " is negative or not finite");
           }
           if (w < 0) {
             w = 0;
@@ -350,10 +345,9 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
           if (w == 0) continue;
           const double slot = d.joints[set][4 * i + c];
           if (slot >= static_cast<double>(slot_to_joint.size())) {
-            return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + " of vertex " +
-                                    std::to_string(i) + " refers to joint " +
-                                    std::to_string(static_cast<long long>(slot)) + " but the skin has " +
-                                    std::to_string(slot_to_joint.size()));
+            return Status::BadInput(where + ": JOINTS_" + std::to_string(set) + " of vertex " + std::to_string(i) +
+                                    " refers to joint " + std::to_string(static_cast<long long>(slot)) +
+                                    " but the skin has " + std::to_string(slot_to_joint.size()));
           }
           (*raw_joints)(4 * set + c, v) = slot_to_joint[static_cast<size_t>(slot)];
           (*raw_weights)(4 * set + c, v) = w;
@@ -434,14 +428,16 @@ Status ReadHierarchy(const tinygltf::Model& m, const std::string& name, int* sce
         return Status::BadInput(name + ": " + NodeLabel(m, n) + " has child " + std::to_string(c) +
                                 ", which does not exist");
       }
-      if (parent[c] >= 0 || c == n) return Status::BadInput(name + ": " + NodeLabel(m, c) + " has more than one parent");
+      if (parent[c] >= 0 || c == n)
+        return Status::BadInput(name + ": " + NodeLabel(m, c) + " has more than one parent");
       parent[c] = n;
     }
   }
   for (int n = 0; n < node_count; ++n) {
     int steps = 0;
     for (int p = parent[n]; p >= 0; p = parent[p]) {
-      if (++steps > node_count) return Status::BadInput(name + ": the node hierarchy has a cycle at " + NodeLabel(m, n));
+      if (++steps > node_count)
+        return Status::BadInput(name + ": the node hierarchy has a cycle at " + NodeLabel(m, n));
     }
   }
   std::vector<int> roots;
@@ -623,8 +619,7 @@ void WarnAboutWeights(const SkinContext& c, int node_index, const GltfSkinnedMes
 }
 
 // The file's clips retargeted to this skeleton.
-Status RetargetClips(const SkinContext& c, int node_index, const std::vector<int>& joint_of_node,
-                     GltfSkinnedMesh* sm) {
+Status RetargetClips(const SkinContext& c, int node_index, const std::vector<int>& joint_of_node, GltfSkinnedMesh* sm) {
   for (size_t a = 0; a < c.animations.size(); ++a) {
     Clip clip;
     clip.name = c.m.animations[a].name;
@@ -723,8 +718,7 @@ Status ReadSkinnedMeshNode(const SkinContext& c, int node_index, GltfSkinnedMesh
   for (size_t k = 0; k < skin.joints.size(); ++k) slot_to_joint[k] = joint_of_node[skin.joints[k]];
   MatrixXi raw_joints;
   Eigen::MatrixXd raw_weights;
-  s = ReadSkinnedPrimitives(m, c.name, node_index, slot_to_joint, sm, &raw_joints, &raw_weights, c.budget,
-                            c.warnings);
+  s = ReadSkinnedPrimitives(m, c.name, node_index, slot_to_joint, sm, &raw_joints, &raw_weights, c.budget, c.warnings);
   if (!s.ok()) return s;
   const int k_out = std::min(8, std::max(1, sm->source_influences));
   sm->rig.weights = NormalizeRawWeights(raw_joints, raw_weights, k_out, &sm->weight_stats);
@@ -738,8 +732,8 @@ Status ReadSkinnedMeshNode(const SkinContext& c, int node_index, GltfSkinnedMesh
 
 }  // namespace
 
-Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir,
-                 GltfAsset* asset, Warnings* warnings) {
+Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir, GltfAsset* asset,
+                 Warnings* warnings) {
   *asset = GltfAsset();
   asset->path = name;
   auto source = std::make_shared<GltfSourceModel>();

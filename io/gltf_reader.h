@@ -25,9 +25,9 @@ struct GltfSourceModel;  // the parsed file, kept for the writer (io/ only)
 // order, in the mesh's (bind) space.
 struct GltfSkinnedMesh {
   Rig rig;
-  int node = -1;  // glTF node index of the skinned mesh node
-  int mesh = -1;  // glTF mesh index
-  int skin = -1;  // glTF skin index
+  int node = -1;                 // glTF node index of the skinned mesh node
+  int mesh = -1;                 // glTF mesh index
+  int skin = -1;                 // glTF skin index
   std::vector<int> joint_nodes;  // J: glTF node of each skeleton joint
   std::vector<int> skin_slot;    // J: index in skin.joints, or -1
   std::vector<Clip> clips;       // one per glTF animation (possibly empty)
@@ -41,9 +41,9 @@ struct GltfSkinnedMesh {
 
 // Summary of one glTF animation.
 struct GltfClipInfo {
-  std::string name;  // the animation's name (may be empty)
-  double start = 0;  // earliest key time, seconds
-  double end = 0;    // latest key time
+  std::string name;       // the animation's name (may be empty)
+  double start = 0;       // earliest key time, seconds
+  double end = 0;         // latest key time
   int channel_count = 0;  // translation / rotation / scale channels
   int max_keys = 0;       // largest key count of a channel
 };
@@ -77,8 +77,8 @@ Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings);
 
 // Parses glTF or GLB bytes; `name` is used in messages and `base_dir` to
 // resolve external buffers.
-Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir,
-                 GltfAsset* asset, Warnings* warnings);
+Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir, GltfAsset* asset,
+                 Warnings* warnings);
 
 }  // namespace skinfit
 

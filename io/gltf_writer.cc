@@ -45,8 +45,7 @@ class AccessorBuilder {
   int staging() const { return staging_; }
 
   template <typename T>
-  int Add(const std::vector<T>& data, int component_type, int type, size_t count, bool normalized,
-          bool with_min_max) {
+  int Add(const std::vector<T>& data, int component_type, int type, size_t count, bool normalized, bool with_min_max) {
     tinygltf::Buffer& buf = m_->buffers[staging_];
     while (buf.data.size() % 4) buf.data.push_back(0);
     tinygltf::BufferView view;
@@ -323,17 +322,20 @@ void WriteMwe(const GltfSkinnedMesh& sm, const std::vector<int>& slot_of, Access
       for (int i = 0; i < 12; ++i) cs.push_back(static_cast<float>(mwe.At(v, k)[i] - lbs));
     }
   }
-  const int ja = builder->Add(js, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, js.size(), false, false);
+  const int ja =
+      builder->Add(js, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, js.size(), false, false);
   const int ca = builder->Add(cs, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, cs.size(), false, false);
   nlohmann::json extras = mesh.extras.IsObject() ? gltf_internal::ValueToJson(mesh.extras) : nlohmann::json::object();
-  extras["skinfit_mwe"] = {{"version", 1},
-                           {"vertices", mwe.vertex_count()},
-                           {"influences", mwe.max_influences()},
-                           {"joints", ja},
-                           {"coefficients", ca},
-                           {"layout", "per vertex (primitives in order), per influence: a skin joint index in 'joints'; "
-                                      "12 numbers in 'coefficients': W (3 x 4, row major) minus the vertex's LBS weight of that joint; "
-                                      "v' = sum_k (W_k o S_k) [u; 1], S_k = joint world matrix * inverse bind matrix"}};
+  extras["skinfit_mwe"] = {
+      {"version", 1},
+      {"vertices", mwe.vertex_count()},
+      {"influences", mwe.max_influences()},
+      {"joints", ja},
+      {"coefficients", ca},
+      {"layout",
+       "per vertex (primitives in order), per influence: a skin joint index in 'joints'; "
+       "12 numbers in 'coefficients': W (3 x 4, row major) minus the vertex's LBS weight of that joint; "
+       "v' = sum_k (W_k o S_k) [u; 1], S_k = joint world matrix * inverse bind matrix"}};
   mesh.extras = gltf_internal::JsonToValue(extras);
 }
 
@@ -372,14 +374,16 @@ void WriteHelpers(const GltfSkinnedMesh& sm, const std::vector<int>& node_of, ti
         const Eigen::Quaterniond q = l.rotation.normalized();
         for (double c : {q.x(), q.y(), q.z(), q.w()}) r_out.push_back(static_cast<float>(c));
       }
-      const int in_acc = builder->Add(input, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, input.size(), false, true);
-      const std::pair<const char*, std::vector<float>*> outputs[] = {{"translation", &t_out}, {"rotation", &r_out}, {"scale", &s_out}};
+      const int in_acc =
+          builder->Add(input, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, input.size(), false, true);
+      const std::pair<const char*, std::vector<float>*> outputs[] = {
+          {"translation", &t_out}, {"rotation", &r_out}, {"scale", &s_out}};
       for (const auto& [path, data] : outputs) {
         const bool rot = std::string(path) == "rotation";
         tinygltf::AnimationSampler sampler;
         sampler.input = in_acc;
-        sampler.output = builder->Add(*data, TINYGLTF_COMPONENT_TYPE_FLOAT, rot ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
-                                      input.size(), false, false);
+        sampler.output = builder->Add(*data, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                      rot ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, input.size(), false, false);
         sampler.interpolation = "LINEAR";
         anim.samplers.push_back(sampler);
         tinygltf::AnimationChannel channel;
@@ -474,7 +478,8 @@ Status Repack(tinygltf::Model* m) {
   }
   for (size_t si = 0; si < m->skins.size(); ++si) {
     const int a = m->skins[si].inverseBindMatrices;
-    if (a >= 0 && !valid(a)) return Status::BadInput("skin " + std::to_string(si) + " refers to an accessor that does not exist");
+    if (a >= 0 && !valid(a))
+      return Status::BadInput("skin " + std::to_string(si) + " refers to an accessor that does not exist");
   }
   for (size_t ai = 0; ai < m->animations.size(); ++ai) {
     for (const tinygltf::AnimationSampler& smp : m->animations[ai].samplers) {
@@ -516,8 +521,9 @@ Status Repack(tinygltf::Model* m) {
       for (size_t i = 0; i < acc.count; ++i) std::memcpy(&padded[i * stride], &bytes[i * elem], elem);
       bytes.swap(padded);
     }
-    const int target = role[a] == 1 ? TINYGLTF_TARGET_ARRAY_BUFFER
-                                    : role[a] == 2 ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER : 0;
+    const int target = role[a] == 1   ? TINYGLTF_TARGET_ARRAY_BUFFER
+                       : role[a] == 2 ? TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER
+                                      : 0;
     acc.bufferView = add_view(bytes.data(), bytes.size(), target, stride);
     acc.byteOffset = 0;
     acc.sparse.isSparse = false;
@@ -747,10 +753,9 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
   return Status::Ok();
 }
 
-Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options,
-                 Warnings* warnings) {
-  const bool binary = path.size() >= 4 && (path.compare(path.size() - 4, 4, ".glb") == 0 ||
-                                           path.compare(path.size() - 4, 4, ".GLB") == 0);
+Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options, Warnings* warnings) {
+  const bool binary = path.size() >= 4 &&
+                      (path.compare(path.size() - 4, 4, ".glb") == 0 || path.compare(path.size() - 4, 4, ".GLB") == 0);
   std::string data;
   Status s = WriteGltfToString(asset, binary, options, &data, warnings);
   if (!s.ok()) return s;

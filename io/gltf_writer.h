@@ -3,9 +3,8 @@
 #define SKINFIT_IO_GLTF_WRITER_H_
 
 #include <cstdint>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "io/gltf_reader.h"
 #include "model/status.h"
@@ -32,12 +31,11 @@ struct GltfWriteOptions {
 // WEIGHTS_0, plus _1 for K > 4) replace the source's; everything else
 // (materials, textures, images, animations, other nodes, extras) is carried
 // over. All binary data is repacked into one buffer, unused accessors dropped.
-Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options,
-                 Warnings* warnings);
+Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options, Warnings* warnings);
 
 // The same, into memory.
-Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOptions& options,
-                         std::string* out, Warnings* warnings);
+Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOptions& options, std::string* out,
+                         Warnings* warnings);
 
 // A glTF asset made from a rig that did not come from glTF (a BVH skeleton
 // with an OBJ mesh): one node per joint (names, rest TRS, hierarchy), one mesh

@@ -41,7 +41,9 @@ Status ReadNumber(const nlohmann::json& j, const char* key, const std::string& w
 nlohmann::json HelperToJson(const HelperBone& h, const Skeleton& sk) {
   nlohmann::json j = {{"type", HelperTypeName(h.type)}, {"name", h.name}, {"joint", sk.names[h.joint]}};
   switch (h.type) {
-    case HelperType::kInterpolated: j["alpha"] = h.alpha; break;
+    case HelperType::kInterpolated:
+      j["alpha"] = h.alpha;
+      break;
     case HelperType::kTwist:
       j["alpha"] = h.alpha;
       j["axis"] = Vec(h.axis);
@@ -78,8 +80,9 @@ Status HelperFromJson(const nlohmann::json& j, const Skeleton& sk, const std::st
   if (!j.contains("joint")) return Status::BadInput(where + ": missing 'joint'");
   Status s = ReadJoint(j, "joint", sk, where, &h.joint);
   if (!s.ok()) return s;
-  h.name = j.contains("name") && j["name"].is_string() ? j["name"].get<std::string>()
-                                                       : std::string("helper_") + HelperTypeName(h.type) + "_" + sk.names[h.joint];
+  h.name = j.contains("name") && j["name"].is_string()
+               ? j["name"].get<std::string>()
+               : std::string("helper_") + HelperTypeName(h.type) + "_" + sk.names[h.joint];
   int child = -1;
   for (int c = h.joint + 1; c < sk.size() && child < 0; ++c)
     if (sk.parents[c] == h.joint && sk.rest[c].translation.norm() > 0) child = c;
@@ -96,7 +99,8 @@ Status HelperFromJson(const nlohmann::json& j, const Skeleton& sk, const std::st
   if (s.ok()) s = ReadVec(j, "offset", where, &h.offset);
   if (s.ok()) s = ReadJoint(j, "driver", sk, where, &h.driver);
   if (!s.ok()) return s;
-  if (h.type == HelperType::kBulge && h.driver < 0) return Status::BadInput(where + ": a bulge helper needs a 'driver' joint");
+  if (h.type == HelperType::kBulge && h.driver < 0)
+    return Status::BadInput(where + ": a bulge helper needs a 'driver' joint");
   if (!(h.axis.norm() > 0)) return Status::BadInput(where + ": 'axis' is zero");
   h.axis.normalize();
   if (h.type == HelperType::kPoseDriven) {

@@ -11,9 +11,8 @@
 #ifndef SKINFIT_IO_HELPER_JSON_H_
 #define SKINFIT_IO_HELPER_JSON_H_
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "model/helper_bone.h"
 #include "model/skeleton.h"

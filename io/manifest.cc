@@ -126,7 +126,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + (byte > 0 ? byte - 1 : 0), '\n'));
     std::string what = e.what();
     const size_t colon = what.find("syntax error");
-    return Status::BadInput(AtLine(path, line, "invalid JSON: " + (colon == std::string::npos ? what : what.substr(colon))));
+    return Status::BadInput(
+        AtLine(path, line, "invalid JSON: " + (colon == std::string::npos ? what : what.substr(colon))));
   } catch (const json::exception& e) {
     // Numbers out of range (1e999) and other conversion errors.
     return Status::BadInput(path + ": invalid JSON: " + e.what());
@@ -143,7 +144,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   if (j["rig"].is_string()) {
     m.rig_gltf = j["rig"].get<std::string>();
     if (!IsGltfFile(m.rig_gltf)) {
-      return Status::BadInput(path + ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
+      return Status::BadInput(path +
+                              ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
     }
   } else if (j["rig"].is_object()) {
     Status s = GetString(j["rig"], "skeleton", path + ": rig", &m.rig_skeleton, true);
@@ -300,7 +302,10 @@ json ManifestToJson(const Manifest& m) {
     if (!e.pose_source.empty()) x["pose_source"] = e.pose_source;
     if (!e.clip.empty()) {
       int index = -1;
-      if (ParseInt(e.clip, &index)) x["clip"] = index; else x["clip"] = e.clip;
+      if (ParseInt(e.clip, &index))
+        x["clip"] = index;
+      else
+        x["clip"] = e.clip;
       x["time"] = e.time;
     } else if (e.frame >= 0) {
       x["frame"] = e.frame;
@@ -322,9 +327,14 @@ json ManifestToJson(const Manifest& m) {
   j["examples"] = examples;
   if (!m.helpers.empty()) j["helpers"] = m.helpers;
   switch (m.holdout.kind) {
-    case HoldoutRule::Kind::kNone: break;
-    case HoldoutRule::Kind::kNames: j["holdout"] = {{"names", m.holdout.names}}; break;
-    case HoldoutRule::Kind::kEvery: j["holdout"] = {{"every", m.holdout.every}}; break;
+    case HoldoutRule::Kind::kNone:
+      break;
+    case HoldoutRule::Kind::kNames:
+      j["holdout"] = {{"names", m.holdout.names}};
+      break;
+    case HoldoutRule::Kind::kEvery:
+      j["holdout"] = {{"every", m.holdout.every}};
+      break;
     case HoldoutRule::Kind::kFraction:
       j["holdout"] = {{"fraction", m.holdout.fraction}, {"seed", m.holdout.seed}};
       break;
@@ -367,10 +377,12 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   const int e_count = static_cast<int>(m.examples.size());
   std::vector<char> held(e_count, 0);
   switch (m.holdout.kind) {
-    case HoldoutRule::Kind::kNone: break;
+    case HoldoutRule::Kind::kNone:
+      break;
     case HoldoutRule::Kind::kNames:
       for (int e = 0; e < e_count; ++e) {
-        held[e] = std::find(m.holdout.names.begin(), m.holdout.names.end(), m.examples[e].name) != m.holdout.names.end();
+        held[e] =
+            std::find(m.holdout.names.begin(), m.holdout.names.end(), m.examples[e].name) != m.holdout.names.end();
       }
       break;
     case HoldoutRule::Kind::kEvery:
@@ -414,7 +426,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
       }
       if (!me.clip.empty()) {
-        if (!IsGltfFile(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
+        if (!IsGltfFile(source))
+          return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
         auto& asset = gltf_sources[source];
         if (!asset) {
           asset = std::make_shared<GltfAsset>();
@@ -439,7 +452,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         }
         SampleClip(clips[key], me.time, &ex.pose);
       } else {
-        if (!(KindOfFile(source) == FileKind::kBvh)) return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
+        if (!(KindOfFile(source) == FileKind::kBvh))
+          return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
         auto& bvh = bvh_sources[source];
         if (!bvh) {
           bvh = std::make_shared<Bvh>();

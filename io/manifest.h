@@ -5,11 +5,10 @@
 
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
@@ -31,9 +30,9 @@ struct ManifestExample {
   std::string pose_source;  // path as written (relative to the manifest); "" = the manifest's
   std::string clip;         // glTF pose source: name or index ("" when not a clip pose)
   double time = 0;
-  int frame = -1;           // BVH pose source: 0-based frame (-1 when not a frame pose)
+  int frame = -1;                             // BVH pose source: 0-based frame (-1 when not a frame pose)
   std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
-  std::string target;       // OBJ path as written
+  std::string target;                         // OBJ path as written
   double weight = 1.0;
 };
 
@@ -73,12 +72,12 @@ nlohmann::json ManifestToJson(const Manifest& manifest);
 // A manifest with everything loaded.
 struct LoadedExamples {
   Manifest manifest;
-  Rig rig;                              // the rig (its weights are the input weights, if any)
-  std::shared_ptr<GltfAsset> asset;     // the rig's glTF asset, when the rig is glTF
-  int skinned_mesh = -1;                // index into asset->skinned_meshes
-  std::shared_ptr<Bvh> rig_bvh;         // the rig's BVH, when the rig is BVH + OBJ
-  ExampleSet examples;                  // training first, then held out
-  std::vector<int> manifest_index;      // per example: its index in manifest.examples
+  Rig rig;                           // the rig (its weights are the input weights, if any)
+  std::shared_ptr<GltfAsset> asset;  // the rig's glTF asset, when the rig is glTF
+  int skinned_mesh = -1;             // index into asset->skinned_meshes
+  std::shared_ptr<Bvh> rig_bvh;      // the rig's BVH, when the rig is BVH + OBJ
+  ExampleSet examples;               // training first, then held out
+  std::vector<int> manifest_index;   // per example: its index in manifest.examples
 };
 
 // Reads the manifest, the rig, every pose source and every target. With

@@ -41,8 +41,7 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
       for (int i = 1; i <= 3; ++i) {
         double x;
         if (!ParseDouble(tok[i], &x)) {
-          return Status::BadInput(
-              AtLine(name, line.number, "'" + std::string(tok[i]) + "' is not a finite number"));
+          return Status::BadInput(AtLine(name, line.number, "'" + std::string(tok[i]) + "' is not a finite number"));
         }
         dst.push_back(x);
       }
@@ -59,19 +58,18 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
         std::string_view vs = c.substr(0, s1);
         int vi, ni = -1;
         if (!ResolveIndex(vs, nv, &vi)) {
-          return Status::BadInput(AtLine(name, line.number, "face refers to vertex '" + std::string(vs) +
-                                                                "' but " + std::to_string(nv) +
-                                                                " vertices are defined"));
+          return Status::BadInput(AtLine(
+              name, line.number,
+              "face refers to vertex '" + std::string(vs) + "' but " + std::to_string(nv) + " vertices are defined"));
         }
         if (s1 != std::string_view::npos) {
           const size_t s2 = c.find('/', s1 + 1);
           if (s2 != std::string_view::npos && s2 + 1 < c.size()) {
             std::string_view ns = c.substr(s2 + 1);
             if (!ResolveIndex(ns, nn, &ni)) {
-              return Status::BadInput(AtLine(name, line.number, "face refers to normal '" +
-                                                                    std::string(ns) + "' but " +
-                                                                    std::to_string(nn) +
-                                                                    " normals are defined"));
+              return Status::BadInput(AtLine(name, line.number,
+                                             "face refers to normal '" + std::string(ns) + "' but " +
+                                                 std::to_string(nn) + " normals are defined"));
             }
           }
         }
@@ -129,15 +127,15 @@ std::string FormatObj(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd&
   char buf[128];
   out += "# skinfit\n";
   for (int v = 0; v < positions.cols(); ++v) {
-    std::snprintf(buf, sizeof buf, "v %.*g %.*g %.*g\n", digits, positions(0, v), digits,
-                  positions(1, v), digits, positions(2, v));
+    std::snprintf(buf, sizeof buf, "v %.*g %.*g %.*g\n", digits, positions(0, v), digits, positions(1, v), digits,
+                  positions(2, v));
     out += buf;
   }
   const bool with_normals = normals.cols() == positions.cols() && normals.cols() > 0;
   if (with_normals) {
     for (int v = 0; v < normals.cols(); ++v) {
-      std::snprintf(buf, sizeof buf, "vn %.*g %.*g %.*g\n", digits, normals(0, v), digits,
-                    normals(1, v), digits, normals(2, v));
+      std::snprintf(buf, sizeof buf, "vn %.*g %.*g %.*g\n", digits, normals(0, v), digits, normals(1, v), digits,
+                    normals(2, v));
       out += buf;
     }
   }
@@ -153,8 +151,8 @@ std::string FormatObj(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd&
   return out;
 }
 
-Status WriteObj(const std::string& path, const Eigen::Matrix3Xd& positions,
-                const Eigen::Matrix3Xd& normals, const Eigen::Matrix3Xi& triangles, int digits) {
+Status WriteObj(const std::string& path, const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd& normals,
+                const Eigen::Matrix3Xi& triangles, int digits) {
   return WriteFileAtomically(path, FormatObj(positions, normals, triangles, digits));
 }
 

@@ -2,10 +2,9 @@
 #ifndef SKINFIT_IO_OBJ_IO_H_
 #define SKINFIT_IO_OBJ_IO_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <string_view>
-
-#include <Eigen/Core>
 
 #include "model/mesh.h"
 #include "model/status.h"
@@ -29,9 +28,8 @@ std::string FormatObj(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd&
                       const Eigen::Matrix3Xi& triangles, int digits = 9);
 
 // Writes FormatObj's text atomically.
-Status WriteObj(const std::string& path, const Eigen::Matrix3Xd& positions,
-                const Eigen::Matrix3Xd& normals, const Eigen::Matrix3Xi& triangles,
-                int digits = 9);
+Status WriteObj(const std::string& path, const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd& normals,
+                const Eigen::Matrix3Xi& triangles, int digits = 9);
 
 }  // namespace skinfit
 

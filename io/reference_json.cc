@@ -26,8 +26,8 @@ Eigen::Matrix3Xd Unflatten(const nlohmann::json& a) {
 
 }  // namespace
 
-nlohmann::json SkinSamplesJson(const std::string& source, int clip_index, const std::string& clip_name,
-                               double duration, const std::vector<PosedSample>& samples) {
+nlohmann::json SkinSamplesJson(const std::string& source, int clip_index, const std::string& clip_name, double duration,
+                               const std::vector<PosedSample>& samples) {
   nlohmann::json j;
   j["source"] = source;
   j["generator"] = "skinfit";

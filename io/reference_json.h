@@ -5,11 +5,10 @@
 #ifndef SKINFIT_IO_REFERENCE_JSON_H_
 #define SKINFIT_IO_REFERENCE_JSON_H_
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "model/status.h"
 
@@ -32,8 +31,8 @@ struct PosedSample {
 // {"source", "generator", "clip": {index, name, duration} | null,
 //  "samples": [{"t", "meshes": [{name, gltf_node, gltf_mesh, gltf_primitive,
 //  vertex_count, positions}]}]}. clip_index < 0 writes "clip": null.
-nlohmann::json SkinSamplesJson(const std::string& source, int clip_index, const std::string& clip_name,
-                               double duration, const std::vector<PosedSample>& samples);
+nlohmann::json SkinSamplesJson(const std::string& source, int clip_index, const std::string& clip_name, double duration,
+                               const std::vector<PosedSample>& samples);
 
 struct JointFrame {
   int frame = 0;

@@ -12,8 +12,7 @@ Rig MakeBvhObjRig(const Bvh& bvh, const Mesh& mesh, const std::string& name) {
   return rig;
 }
 
-Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, Rig* rig, Bvh* bvh,
-                     Warnings* warnings) {
+Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, Rig* rig, Bvh* bvh, Warnings* warnings) {
   Status s = ReadBvh(bvh_path, bvh, warnings);
   if (!s.ok()) return s;
   Mesh mesh;

@@ -17,8 +17,7 @@ namespace skinfit {
 Rig MakeBvhObjRig(const Bvh& bvh, const Mesh& mesh, const std::string& name);
 
 // Reads the BVH and the OBJ and makes the rig. Errors name the file at fault.
-Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, Rig* rig, Bvh* bvh,
-                     Warnings* warnings);
+Status ReadBvhObjRig(const std::string& bvh_path, const std::string& obj_path, Rig* rig, Bvh* bvh, Warnings* warnings);
 
 // The pose of `skeleton` for BVH frame f: every joint named like a BVH joint
 // takes that joint's local translation and rotation (position channels

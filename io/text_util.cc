@@ -40,13 +40,13 @@ std::vector<std::string_view> SplitWhitespace(std::string_view line) {
   std::vector<std::string_view> out;
   size_t i = 0;
   while (i < line.size()) {
-    while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r' ||
-                               line[i] == '\f' || line[i] == '\v')) {
+    while (i < line.size() &&
+           (line[i] == ' ' || line[i] == '\t' || line[i] == '\r' || line[i] == '\f' || line[i] == '\v')) {
       ++i;
     }
     size_t j = i;
-    while (j < line.size() && !(line[j] == ' ' || line[j] == '\t' || line[j] == '\r' ||
-                                line[j] == '\f' || line[j] == '\v')) {
+    while (j < line.size() &&
+           !(line[j] == ' ' || line[j] == '\t' || line[j] == '\r' || line[j] == '\f' || line[j] == '\v')) {
       ++j;
     }
     if (j > i) out.push_back(line.substr(i, j - i));
@@ -73,8 +73,8 @@ std::vector<TextLine> SplitLines(std::string_view text) {
 Status RequireRegularFile(const std::string& path) {
   struct stat st;
   if (stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
-    return Status::BadInput(path + (S_ISDIR(st.st_mode) ? ": is a folder, not a file"
-                                                        : ": not a regular file (a pipe or a device)"));
+    return Status::BadInput(
+        path + (S_ISDIR(st.st_mode) ? ": is a folder, not a file" : ": not a regular file (a pipe or a device)"));
   }
   return Status::Ok();
 }

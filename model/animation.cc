@@ -11,8 +11,7 @@ namespace {
 // tangents already scaled by the key interval (glTF Appendix C).
 double Hermite(double p0, double m0, double p1, double m1, double s) {
   const double s2 = s * s, s3 = s2 * s;
-  return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 +
-         (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1;
+  return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1;
 }
 
 void Apply(const Channel& ch, const double* v, Pose* pose) {
@@ -46,8 +45,7 @@ void SampleChannel(const Channel& ch, double t, Pose* pose) {
     return;
   }
   // First key with time > t; the interval is [k0, k1].
-  const int k1 = static_cast<int>(
-      std::upper_bound(ch.times.begin(), ch.times.end(), t) - ch.times.begin());
+  const int k1 = static_cast<int>(std::upper_bound(ch.times.begin(), ch.times.end(), t) - ch.times.begin());
   const int k0 = k1 - 1;
   const double t0 = ch.times[k0], t1 = ch.times[k1];
   const double dt = t1 - t0;
@@ -115,33 +113,28 @@ int Clip::MaxKeyCount() const {
 Status Clip::Validate(int joint_count) const {
   for (size_t i = 0; i < channels.size(); ++i) {
     const Channel& ch = channels[i];
-    const std::string where =
-        "clip '" + name + "' channel " + std::to_string(i);
+    const std::string where = "clip '" + name + "' channel " + std::to_string(i);
     if (ch.joint < 0 || ch.joint >= joint_count) {
       return Status::BadInput(where + ": joint index out of range");
     }
     if (ch.times.empty()) return Status::BadInput(where + ": no keys");
     for (size_t k = 0; k < ch.times.size(); ++k) {
       if (!std::isfinite(ch.times[k])) {
-        return Status::BadInput(where + ": key time " + std::to_string(k) +
-                                " is not finite");
+        return Status::BadInput(where + ": key time " + std::to_string(k) + " is not finite");
       }
       if (k > 0 && !(ch.times[k] > ch.times[k - 1])) {
-        return Status::BadInput(where + ": key times are not increasing at key " +
-                                std::to_string(k));
+        return Status::BadInput(where + ": key times are not increasing at key " + std::to_string(k));
       }
     }
-    const size_t per_key = static_cast<size_t>(ch.components()) *
-                           (ch.interpolation == Interpolation::kCubicSpline ? 3 : 1);
+    const size_t per_key =
+        static_cast<size_t>(ch.components()) * (ch.interpolation == Interpolation::kCubicSpline ? 3 : 1);
     if (ch.values.size() != per_key * ch.times.size()) {
-      return Status::BadInput(where + ": " + std::to_string(ch.values.size()) +
-                              " values for " + std::to_string(ch.times.size()) +
-                              " keys");
+      return Status::BadInput(where + ": " + std::to_string(ch.values.size()) + " values for " +
+                              std::to_string(ch.times.size()) + " keys");
     }
     for (size_t k = 0; k < ch.values.size(); ++k) {
       if (!std::isfinite(ch.values[k])) {
-        return Status::BadInput(where + ": value of key " +
-                                std::to_string(k / per_key) + " is not finite");
+        return Status::BadInput(where + ": value of key " + std::to_string(k / per_key) + " is not finite");
       }
     }
   }

@@ -10,9 +10,12 @@ namespace skinfit {
 
 const char* DeformerName(Deformer deformer) {
   switch (deformer) {
-    case Deformer::kLbs: return "lbs";
-    case Deformer::kDqs: return "dqs";
-    case Deformer::kMwe: return "mwe";
+    case Deformer::kLbs:
+      return "lbs";
+    case Deformer::kDqs:
+      return "dqs";
+    case Deformer::kMwe:
+      return "mwe";
   }
   return "lbs";
 }
@@ -33,9 +36,15 @@ Eigen::Matrix3Xd Deform(const Rig& rig, const Pose& pose, Deformer deformer) {
   const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, rig.CompletePose(pose));
   Eigen::Matrix3Xd out;
   switch (deformer) {
-    case Deformer::kDqs: SkinDqs(s, rig.weights, rig.mesh.positions, &out); break;
-    case Deformer::kMwe: SkinMwe(s, rig.mwe, rig.mesh.positions, &out); break;
-    case Deformer::kLbs: SkinLbs(s, rig.weights, rig.mesh.positions, &out); break;
+    case Deformer::kDqs:
+      SkinDqs(s, rig.weights, rig.mesh.positions, &out);
+      break;
+    case Deformer::kMwe:
+      SkinMwe(s, rig.mwe, rig.mesh.positions, &out);
+      break;
+    case Deformer::kLbs:
+      SkinLbs(s, rig.weights, rig.mesh.positions, &out);
+      break;
   }
   return out;
 }

@@ -3,9 +3,8 @@
 #ifndef SKINFIT_MODEL_DEFORMER_H_
 #define SKINFIT_MODEL_DEFORMER_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "model/pose.h"
 #include "model/rig.h"

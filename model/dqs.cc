@@ -4,8 +4,7 @@
 
 namespace skinfit {
 
-DualQuaternion DualQuaternion::FromRigid(const Eigen::Quaterniond& rotation,
-                                         const Eigen::Vector3d& translation) {
+DualQuaternion DualQuaternion::FromRigid(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation) {
   DualQuaternion dq;
   dq.real = rotation;
   const Eigen::Quaterniond t(0, translation.x(), translation.y(), translation.z());
@@ -18,8 +17,7 @@ Eigen::Vector3d DualQuaternion::Translation() const {
   return 2.0 * t.vec();
 }
 
-std::vector<DqsJointTransform> DecomposeForDqs(
-    const std::vector<Eigen::Affine3d>& skinning) {
+std::vector<DqsJointTransform> DecomposeForDqs(const std::vector<Eigen::Affine3d>& skinning) {
   std::vector<DqsJointTransform> out(skinning.size());
   for (size_t j = 0; j < skinning.size(); ++j) {
     const Eigen::Matrix3d a = skinning[j].linear();
@@ -29,14 +27,12 @@ std::vector<DqsJointTransform> DecomposeForDqs(
     if ((u * v.transpose()).determinant() < 0) u.col(2) = -u.col(2);
     const Eigen::Matrix3d r = u * v.transpose();
     out[j].stretch = r.transpose() * a;  // symmetric: V S' V^T
-    out[j].rigid = DualQuaternion::FromRigid(Eigen::Quaterniond(r).normalized(),
-                                             skinning[j].translation());
+    out[j].rigid = DualQuaternion::FromRigid(Eigen::Quaterniond(r).normalized(), skinning[j].translation());
   }
   return out;
 }
 
-void SkinDqs(const std::vector<Eigen::Affine3d>& skinning,
-             const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
+void SkinDqs(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
              Eigen::Matrix3Xd* out) {
   assert(weights.vertex_count() == rest.cols());
   const std::vector<DqsJointTransform> joints = DecomposeForDqs(skinning);

@@ -3,19 +3,18 @@
 #ifndef SKINFIT_MODEL_EXAMPLE_SET_H_
 #define SKINFIT_MODEL_EXAMPLE_SET_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/pose.h"
 
 namespace skinfit {
 
 struct Example {
-  std::string name;     // unique within the set
-  Pose pose;            // local transforms of every skeleton joint
-  double weight = 1.0;  // scales the example's residuals in the fit; > 0
+  std::string name;      // unique within the set
+  Pose pose;             // local transforms of every skeleton joint
+  double weight = 1.0;   // scales the example's residuals in the fit; > 0
   bool holdout = false;  // never used for fitting, only for evaluation
 };
 

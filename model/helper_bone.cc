@@ -15,10 +15,14 @@ Eigen::Quaterniond AxisFrame(const Eigen::Vector3d& axis) {
 
 const char* HelperTypeName(HelperType type) {
   switch (type) {
-    case HelperType::kInterpolated: return "interpolated";
-    case HelperType::kTwist: return "twist";
-    case HelperType::kBulge: return "bulge";
-    case HelperType::kPoseDriven: return "pose_driven";
+    case HelperType::kInterpolated:
+      return "interpolated";
+    case HelperType::kTwist:
+      return "twist";
+    case HelperType::kBulge:
+      return "bulge";
+    case HelperType::kPoseDriven:
+      return "pose_driven";
   }
   return "?";
 }
@@ -143,16 +147,17 @@ Trs HelperLocal(const HelperBone& h, const Skeleton& skeleton, const Pose& pose)
     case HelperType::kInterpolated: {
       out = pose.local[j];
       const Eigen::AngleAxisd rel(RelativeRotation(skeleton, pose, j));
-      out.rotation = (skeleton.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(h.alpha * rel.angle(), rel.axis())))
-                         .normalized();
+      out.rotation =
+          (skeleton.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(h.alpha * rel.angle(), rel.axis())))
+              .normalized();
       break;
     }
     case HelperType::kTwist: {
       out = pose.local[j];
       const double angle = TwistAngle(RelativeRotation(skeleton, pose, j), h.axis);
-      out.rotation = (skeleton.rest[j].rotation *
-                      Eigen::Quaterniond(Eigen::AngleAxisd(h.alpha * angle, h.axis.normalized())))
-                         .normalized();
+      out.rotation =
+          (skeleton.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(h.alpha * angle, h.axis.normalized())))
+              .normalized();
       break;
     }
     case HelperType::kBulge: {
@@ -175,7 +180,8 @@ Trs HelperLocal(const HelperBone& h, const Skeleton& skeleton, const Pose& pose)
       out.translation = rest.translation + y.head<3>();
       const Eigen::Vector3d rv = y.tail<3>();
       const double angle = rv.norm();
-      if (angle > 0) out.rotation = (rest.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle))).normalized();
+      if (angle > 0)
+        out.rotation = (rest.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle))).normalized();
       break;
     }
   }

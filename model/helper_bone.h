@@ -4,11 +4,10 @@
 #ifndef SKINFIT_MODEL_HELPER_BONE_H_
 #define SKINFIT_MODEL_HELPER_BONE_H_
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
+#include <vector>
 
 #include "model/pose.h"
 #include "model/skeleton.h"
@@ -39,16 +38,16 @@ bool ParseHelperType(const std::string& name, HelperType* type);
 
 struct HelperBone {
   HelperType type = HelperType::kInterpolated;
-  std::string name;        // the helper joint's name in the skeleton
-  int joint = -1;          // j (skeleton index)
-  int helper_joint = -1;   // the helper's own skeleton index (set by AddHelperJoint)
+  std::string name;       // the helper joint's name in the skeleton
+  int joint = -1;         // j (skeleton index)
+  int helper_joint = -1;  // the helper's own skeleton index (set by AddHelperJoint)
   // kInterpolated, kTwist: the fraction alpha (any real; 0.5 typical).
   double alpha = 0.5;
   // kTwist: the bone axis in j's frame (unit). kBulge: the scale axis in j's
   // frame (unit).
   Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
   // kBulge.
-  int driver = -1;         // the joint whose bend drives the scale
+  int driver = -1;  // the joint whose bend drives the scale
   double beta = 0.0;
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in j's frame
   // kPoseDriven: 6 x (4 drivers) coefficients, rows translation (3) then

@@ -12,9 +12,8 @@ namespace skinfit {
 namespace {
 
 // The blended 3 x 4 matrix of vertex v.
-Eigen::Matrix<double, 3, 4> BlendedMatrix(
-    const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights,
-    int v) {
+Eigen::Matrix<double, 3, 4> BlendedMatrix(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights,
+                                          int v) {
   Eigen::Matrix<double, 3, 4> m = Eigen::Matrix<double, 3, 4>::Zero();
   for (int k = 0; k < weights.max_influences(); ++k) {
     const double w = weights.weights(k, v);
@@ -26,8 +25,7 @@ Eigen::Matrix<double, 3, 4> BlendedMatrix(
 
 }  // namespace
 
-void SkinLbs(const std::vector<Eigen::Affine3d>& skinning,
-             const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
+void SkinLbs(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
              Eigen::Matrix3Xd* out) {
   assert(weights.vertex_count() == rest.cols());
   out->resize(3, rest.cols());
@@ -37,10 +35,8 @@ void SkinLbs(const std::vector<Eigen::Affine3d>& skinning,
   }
 }
 
-void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning,
-                    const SkinWeights& weights,
-                    const Eigen::Matrix3Xd& rest_normals,
-                    Eigen::Matrix3Xd* out_normals) {
+void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights,
+                    const Eigen::Matrix3Xd& rest_normals, Eigen::Matrix3Xd* out_normals) {
   assert(weights.vertex_count() == rest_normals.cols());
   out_normals->resize(3, rest_normals.cols());
   for (int v = 0; v < rest_normals.cols(); ++v) {
@@ -58,8 +54,7 @@ void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning,
   }
 }
 
-void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning,
-                          std::vector<SkinMatrixF>* packed) {
+void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning, std::vector<SkinMatrixF>* packed) {
   packed->resize(skinning.size());
   for (size_t j = 0; j < skinning.size(); ++j) {
     const Eigen::Matrix4d& m = skinning[j].matrix();
@@ -79,8 +74,7 @@ LbsKernel AutoLbsKernel() {
 bool LbsJob::Validate() const {
   if (vertex_count < 0 || influences < 1 || influences > 8) return false;
   if (vertex_count == 0) return true;
-  if (!matrices || matrix_count <= 0 || !joint_indices || !weights ||
-      !in_positions || !out_positions) {
+  if (!matrices || matrix_count <= 0 || !joint_indices || !weights || !in_positions || !out_positions) {
     return false;
   }
   if ((in_normals == nullptr) != (out_normals == nullptr)) return false;
@@ -119,8 +113,8 @@ void RunPortable(const LbsJob& job) {
 // out = [c0|c1] * [x..|y..] + [c2|c3] * [z..|w..], halves added, where w
 // comes from `w_lane` (1 for positions, 0 for normals). Stores exactly three
 // floats, so out may alias in.
-__attribute__((target("avx2,fma"))) inline void TransformAvx2(__m256 a01, __m256 a23, const float* in,
-                                                              __m256 w_lane, float* out) {
+__attribute__((target("avx2,fma"))) inline void TransformAvx2(__m256 a01, __m256 a23, const float* in, __m256 w_lane,
+                                                              float* out) {
   const __m256 xy = _mm256_blend_ps(_mm256_broadcast_ss(in), _mm256_broadcast_ss(in + 1), 0xF0);
   const __m256 zw = _mm256_blend_ps(_mm256_broadcast_ss(in + 2), w_lane, 0xF0);
   const __m256 s = _mm256_fmadd_ps(a23, zw, _mm256_mul_ps(a01, xy));
@@ -177,8 +171,10 @@ bool LbsKernelSupported(LbsKernel kernel) {
   static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   switch (kernel) {
     case LbsKernel::kAuto:
-    case LbsKernel::kPortable: return true;
-    case LbsKernel::kAvx2: return avx2;
+    case LbsKernel::kPortable:
+      return true;
+    case LbsKernel::kAvx2:
+      return avx2;
   }
   return false;
 #else
@@ -191,14 +187,30 @@ bool LbsJob::Run() const {
   if (vertex_count == 0) return true;
   const LbsKernel k = kernel == LbsKernel::kAuto ? AutoLbsKernel() : kernel;
   switch (influences) {
-    case 1: Dispatch<1>(*this, k); break;
-    case 2: Dispatch<2>(*this, k); break;
-    case 3: Dispatch<3>(*this, k); break;
-    case 4: Dispatch<4>(*this, k); break;
-    case 5: Dispatch<5>(*this, k); break;
-    case 6: Dispatch<6>(*this, k); break;
-    case 7: Dispatch<7>(*this, k); break;
-    case 8: Dispatch<8>(*this, k); break;
+    case 1:
+      Dispatch<1>(*this, k);
+      break;
+    case 2:
+      Dispatch<2>(*this, k);
+      break;
+    case 3:
+      Dispatch<3>(*this, k);
+      break;
+    case 4:
+      Dispatch<4>(*this, k);
+      break;
+    case 5:
+      Dispatch<5>(*this, k);
+      break;
+    case 6:
+      Dispatch<6>(*this, k);
+      break;
+    case 7:
+      Dispatch<7>(*this, k);
+      break;
+    case 8:
+      Dispatch<8>(*this, k);
+      break;
   }
   return true;
 }

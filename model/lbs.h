@@ -5,11 +5,10 @@
 #ifndef SKINFIT_MODEL_LBS_H_
 #define SKINFIT_MODEL_LBS_H_
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <vector>
 
 #include "model/skin_weights.h"
 
@@ -19,17 +18,14 @@ namespace skinfit {
 // space (see ComputeSkinningMatrices). rest is 3 x V bind-space positions,
 // *out receives 3 x V world positions. Every weights.joints entry must index
 // skinning.
-void SkinLbs(const std::vector<Eigen::Affine3d>& skinning,
-             const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
+void SkinLbs(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
              Eigen::Matrix3Xd* out);
 
 // Reference LBS of unit normals: each normal is transformed by the inverse
 // transpose of the blended 3 x 3 matrix and renormalized (exact under
 // non-uniform scale).
-void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning,
-                    const SkinWeights& weights,
-                    const Eigen::Matrix3Xd& rest_normals,
-                    Eigen::Matrix3Xd* out_normals);
+void SkinLbsNormals(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights,
+                    const Eigen::Matrix3Xd& rest_normals, Eigen::Matrix3Xd* out_normals);
 
 // A skinning matrix for the fast path: the 3 x 4 matrix [A | t] stored as
 // four columns of four floats, (a00 a10 a20 0), (a01 ...), (a02 ...),
@@ -39,8 +35,7 @@ struct alignas(32) SkinMatrixF {
 };
 
 // Converts double skinning matrices to the fast path's layout.
-void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning,
-                          std::vector<SkinMatrixF>* packed);
+void PackSkinningMatrices(const std::vector<Eigen::Affine3d>& skinning, std::vector<SkinMatrixF>* packed);
 
 // Which code LbsJob runs. kAuto picks the fastest the processor supports;
 // the others exist for tests and benchmarks (a kernel the processor lacks
@@ -58,8 +53,8 @@ bool LbsKernelSupported(LbsKernel kernel);
 // faster: at 100k vertices the job is bound by memory traffic, see
 // bench/lbs_bench.cc.)
 struct LbsJob {
-  int vertex_count = 0;          // V >= 0
-  int influences = 0;            // K in [1, 8]
+  int vertex_count = 0;                   // V >= 0
+  int influences = 0;                     // K in [1, 8]
   const SkinMatrixF* matrices = nullptr;  // matrix_count entries
   int matrix_count = 0;
   const uint16_t* joint_indices = nullptr;  // V * K, each < matrix_count

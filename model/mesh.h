@@ -2,10 +2,9 @@
 #ifndef SKINFIT_MODEL_MESH_H_
 #define SKINFIT_MODEL_MESH_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/status.h"
 
@@ -26,9 +25,9 @@ struct MeshPart {
 // V vertices, parts concatenated in order. Triangles index the concatenated
 // vertices.
 struct Mesh {
-  Eigen::Matrix3Xd positions;  // 3 x V, bind space
-  Eigen::Matrix3Xd normals;    // 3 x V unit normals, or 3 x 0 when absent
-  Eigen::Matrix3Xi triangles;  // 3 x T vertex indices
+  Eigen::Matrix3Xd positions;   // 3 x V, bind space
+  Eigen::Matrix3Xd normals;     // 3 x V unit normals, or 3 x 0 when absent
+  Eigen::Matrix3Xi triangles;   // 3 x T vertex indices
   std::vector<MeshPart> parts;  // cover [0, V) in order; may be empty
 
   int vertex_count() const { return static_cast<int>(positions.cols()); }

@@ -4,10 +4,9 @@
 #ifndef SKINFIT_MODEL_MWE_H_
 #define SKINFIT_MODEL_MWE_H_
 
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 #include "model/skin_weights.h"
 #include "model/status.h"

@@ -6,8 +6,7 @@ namespace skinfit {
 
 Pose RestPose(const Skeleton& skeleton) { return Pose{skeleton.rest}; }
 
-void ComputeGlobalTransforms(const Skeleton& skeleton, const Pose& pose,
-                             std::vector<Eigen::Affine3d>* global) {
+void ComputeGlobalTransforms(const Skeleton& skeleton, const Pose& pose, std::vector<Eigen::Affine3d>* global) {
   assert(static_cast<int>(pose.local.size()) == skeleton.size());
   global->resize(skeleton.size());
   for (int j = 0; j < skeleton.size(); ++j) {
@@ -17,8 +16,7 @@ void ComputeGlobalTransforms(const Skeleton& skeleton, const Pose& pose,
   }
 }
 
-void ComputeSkinningMatrices(const Skeleton& skeleton,
-                             const std::vector<Eigen::Affine3d>& global,
+void ComputeSkinningMatrices(const Skeleton& skeleton, const std::vector<Eigen::Affine3d>& global,
                              std::vector<Eigen::Affine3d>* skinning) {
   skinning->resize(skeleton.size());
   for (int j = 0; j < skeleton.size(); ++j) {
@@ -26,8 +24,7 @@ void ComputeSkinningMatrices(const Skeleton& skeleton,
   }
 }
 
-std::vector<Eigen::Affine3d> SkinningMatrices(const Skeleton& skeleton,
-                                              const Pose& pose) {
+std::vector<Eigen::Affine3d> SkinningMatrices(const Skeleton& skeleton, const Pose& pose) {
   std::vector<Eigen::Affine3d> global, skinning;
   ComputeGlobalTransforms(skeleton, pose, &global);
   ComputeSkinningMatrices(skeleton, global, &skinning);

@@ -23,15 +23,14 @@ Status Rig::Validate() const {
     }
   }
   if (!mwe.empty()) {
-    if (mwe.vertex_count() != mesh.vertex_count()) return Status::BadInput("multi-weight coefficients for another mesh");
+    if (mwe.vertex_count() != mesh.vertex_count())
+      return Status::BadInput("multi-weight coefficients for another mesh");
     s = mwe.Validate(skeleton.size());
     if (!s.ok()) return s;
   }
   if (!has_weights()) return Status::Ok();
   if (weights.vertex_count() != mesh.vertex_count()) {
-    return Status::BadInput("skin weights for " +
-                            std::to_string(weights.vertex_count()) +
-                            " vertices, mesh has " +
+    return Status::BadInput("skin weights for " + std::to_string(weights.vertex_count()) + " vertices, mesh has " +
                             std::to_string(mesh.vertex_count()));
   }
   s = weights.Validate(skeleton.size(), 1e-6);
@@ -39,9 +38,8 @@ Status Rig::Validate() const {
   for (int v = 0; v < weights.vertex_count(); ++v) {
     for (int k = 0; k < weights.max_influences(); ++k) {
       if (weights.weights(k, v) > 0 && !skeleton.deforms[weights.joints(k, v)]) {
-        return Status::BadInput(
-            "vertex " + std::to_string(v) + " is weighted to joint '" +
-            skeleton.names[weights.joints(k, v)] + "', which is not in the skin");
+        return Status::BadInput("vertex " + std::to_string(v) + " is weighted to joint '" +
+                                skeleton.names[weights.joints(k, v)] + "', which is not in the skin");
       }
     }
   }

@@ -11,10 +11,8 @@ int Skeleton::Find(const std::string& name) const {
   return -1;
 }
 
-int Skeleton::AddJoint(const std::string& name, int parent,
-                       const Trs& rest_local,
-                       const Eigen::Affine3d& inverse_bind_matrix,
-                       bool deforming) {
+int Skeleton::AddJoint(const std::string& name, int parent, const Trs& rest_local,
+                       const Eigen::Affine3d& inverse_bind_matrix, bool deforming) {
   names.push_back(name);
   parents.push_back(parent);
   rest.push_back(rest_local);
@@ -25,8 +23,7 @@ int Skeleton::AddJoint(const std::string& name, int parent,
 
 Status Skeleton::Validate() const {
   const size_t n = names.size();
-  if (parents.size() != n || rest.size() != n || inverse_bind.size() != n ||
-      deforms.size() != n) {
+  if (parents.size() != n || rest.size() != n || inverse_bind.size() != n || deforms.size() != n) {
     return Status::BadInput("skeleton arrays have different lengths");
   }
   std::unordered_set<std::string> seen;
@@ -38,22 +35,17 @@ Status Skeleton::Validate() const {
       return Status::BadInput("duplicate joint name '" + names[j] + "'");
     }
     if (parents[j] < -1 || parents[j] >= j) {
-      return Status::BadInput("joint '" + names[j] +
-                              "' is not stored after its parent");
+      return Status::BadInput("joint '" + names[j] + "' is not stored after its parent");
     }
     const Trs& t = rest[j];
-    if (!t.translation.allFinite() || !t.rotation.coeffs().allFinite() ||
-        !t.scale.allFinite()) {
-      return Status::BadInput("joint '" + names[j] +
-                              "' has a non-finite rest transform");
+    if (!t.translation.allFinite() || !t.rotation.coeffs().allFinite() || !t.scale.allFinite()) {
+      return Status::BadInput("joint '" + names[j] + "' has a non-finite rest transform");
     }
     if (!inverse_bind[j].matrix().allFinite()) {
-      return Status::BadInput("joint '" + names[j] +
-                              "' has a non-finite inverse bind matrix");
+      return Status::BadInput("joint '" + names[j] + "' has a non-finite inverse bind matrix");
     }
     if (deforms[j] && std::abs(inverse_bind[j].linear().determinant()) < 1e-300) {
-      return Status::BadInput("joint '" + names[j] +
-                              "' has a singular inverse bind matrix");
+      return Status::BadInput("joint '" + names[j] + "' has a singular inverse bind matrix");
     }
   }
   return Status::Ok();

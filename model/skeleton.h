@@ -2,10 +2,9 @@
 #ifndef SKINFIT_MODEL_SKELETON_H_
 #define SKINFIT_MODEL_SKELETON_H_
 
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "model/status.h"
 #include "model/transform.h"
@@ -20,11 +19,11 @@ namespace skinfit {
 // structural (an ancestor node of the skin's joints, or a BVH End Site), in which
 // case inverse_bind[j] is the identity and no weight may refer to it.
 struct Skeleton {
-  std::vector<std::string> names;          // unique, non-empty
-  std::vector<int> parents;                // -1 or < own index
-  std::vector<Trs> rest;                   // rest local transform, parent space
+  std::vector<std::string> names;             // unique, non-empty
+  std::vector<int> parents;                   // -1 or < own index
+  std::vector<Trs> rest;                      // rest local transform, parent space
   std::vector<Eigen::Affine3d> inverse_bind;  // world -> joint bind space
-  std::vector<bool> deforms;               // an influence of the skin
+  std::vector<bool> deforms;                  // an influence of the skin
 
   int size() const { return static_cast<int>(names.size()); }
 
@@ -33,9 +32,7 @@ struct Skeleton {
 
   // Appends a joint; returns its index. `parent` must be < size().
   int AddJoint(const std::string& name, int parent, const Trs& rest_local,
-               const Eigen::Affine3d& inverse_bind_matrix =
-                   Eigen::Affine3d::Identity(),
-               bool deforming = true);
+               const Eigen::Affine3d& inverse_bind_matrix = Eigen::Affine3d::Identity(), bool deforming = true);
 
   // Checks sizes, parent order, unique non-empty names, finite transforms and
   // invertible bind matrices of deforming joints.

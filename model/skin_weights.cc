@@ -12,8 +12,7 @@ namespace {
 
 // Sorts influences by descending weight (ties: lower joint first), keeps the
 // first k and writes them, normalized, into column v.
-void StoreSorted(std::vector<std::pair<int, double>>* inf, int k, int v,
-                 SkinWeights* out) {
+void StoreSorted(std::vector<std::pair<int, double>>* inf, int k, int v, SkinWeights* out) {
   std::sort(inf->begin(), inf->end(), [](const auto& a, const auto& b) {
     if (a.second != b.second) return a.second > b.second;
     return a.first < b.first;
@@ -50,23 +49,19 @@ Status SkinWeights::Validate(int joint_count, double tolerance) const {
       const double w = weights(s, v);
       const int j = joints(s, v);
       if (!std::isfinite(w) || w < 0) {
-        return Status::BadInput("vertex " + std::to_string(v) +
-                                " has an invalid weight");
+        return Status::BadInput("vertex " + std::to_string(v) + " has an invalid weight");
       }
       if (j < 0 || j >= joint_count) {
-        return Status::BadInput("vertex " + std::to_string(v) +
-                                " refers to joint " + std::to_string(j) +
-                                " of " + std::to_string(joint_count));
+        return Status::BadInput("vertex " + std::to_string(v) + " refers to joint " + std::to_string(j) + " of " +
+                                std::to_string(joint_count));
       }
       if (s > 0 && w > weights(s - 1, v)) {
-        return Status::BadInput("vertex " + std::to_string(v) +
-                                " has influences out of order");
+        return Status::BadInput("vertex " + std::to_string(v) + " has influences out of order");
       }
       sum += w;
     }
     if (std::abs(sum - 1.0) > tolerance) {
-      return Status::BadInput("vertex " + std::to_string(v) +
-                              " has weights summing to " + std::to_string(sum));
+      return Status::BadInput("vertex " + std::to_string(v) + " has weights summing to " + std::to_string(sum));
     }
   }
   return Status::Ok();
@@ -82,8 +77,7 @@ Eigen::MatrixXd SkinWeights::ToDense(int joint_count) const {
   return dense;
 }
 
-SkinWeights SkinWeights::FromDense(const Eigen::MatrixXd& dense,
-                                   int max_influences) {
+SkinWeights SkinWeights::FromDense(const Eigen::MatrixXd& dense, int max_influences) {
   SkinWeights out;
   const int v_count = static_cast<int>(dense.rows());
   out.joints.setZero(max_influences, v_count);
@@ -100,9 +94,7 @@ SkinWeights SkinWeights::FromDense(const Eigen::MatrixXd& dense,
   return out;
 }
 
-SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints,
-                                const Eigen::MatrixXd& raw_weights,
-                                int max_influences,
+SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints, const Eigen::MatrixXd& raw_weights, int max_influences,
                                 WeightNormalizationStats* stats) {
   SkinWeights out;
   const int v_count = static_cast<int>(raw_weights.cols());
@@ -121,8 +113,7 @@ SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints,
       sum += w;
       if (!(w > 0)) continue;
       const int j = raw_joints(s, v);
-      auto it = std::find_if(inf.begin(), inf.end(),
-                             [j](const auto& p) { return p.first == j; });
+      auto it = std::find_if(inf.begin(), inf.end(), [j](const auto& p) { return p.first == j; });
       if (it != inf.end()) {
         it->second += w;
       } else {

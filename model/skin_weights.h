@@ -15,7 +15,7 @@ using MatrixXi = Eigen::Matrix<int, Eigen::Dynamic, Eigen::Dynamic>;
 // >= 0 and each column sums to 1. Joint indices refer to Skeleton joints.
 // K = 4 maps onto glTF JOINTS_0/WEIGHTS_0; K = 8 adds JOINTS_1/WEIGHTS_1.
 struct SkinWeights {
-  MatrixXi joints;        // K x V
+  MatrixXi joints;          // K x V
   Eigen::MatrixXd weights;  // K x V
 
   int max_influences() const { return static_cast<int>(weights.rows()); }
@@ -40,8 +40,8 @@ struct SkinWeights {
 
 // What normalizing raw input weights did, for the warnings of the reader.
 struct WeightNormalizationStats {
-  int rows_rescaled = 0;  // rows whose sum differed from 1 by more than 1e-6
-  int zero_rows = 0;      // rows with no positive weight
+  int rows_rescaled = 0;   // rows whose sum differed from 1 by more than 1e-6
+  int zero_rows = 0;       // rows with no positive weight
   int rows_truncated = 0;  // rows with more than K non-zero influences
   double min_sum = 0;      // smallest raw row sum (before normalization)
   double max_sum = 0;      // largest raw row sum
@@ -53,9 +53,7 @@ struct WeightNormalizationStats {
 // and the row divided by its sum. A row with no positive weight gets weight 1
 // on its first slot's joint (what three.js does). Raw weights must be finite
 // and >= 0 (callers reject the rest with a message naming the file).
-SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints,
-                                const Eigen::MatrixXd& raw_weights,
-                                int max_influences,
+SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints, const Eigen::MatrixXd& raw_weights, int max_influences,
                                 WeightNormalizationStats* stats);
 
 }  // namespace skinfit

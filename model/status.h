@@ -26,18 +26,10 @@ class Status {
  public:
   Status() = default;
   static Status Ok() { return Status(); }
-  static Status BadInput(std::string message) {
-    return Status(StatusCode::kBadInput, std::move(message));
-  }
-  static Status FitFailed(std::string message) {
-    return Status(StatusCode::kFitFailed, std::move(message));
-  }
-  static Status WriteFailed(std::string message) {
-    return Status(StatusCode::kWriteFailed, std::move(message));
-  }
-  static Status Cancelled(std::string message) {
-    return Status(StatusCode::kCancelled, std::move(message));
-  }
+  static Status BadInput(std::string message) { return Status(StatusCode::kBadInput, std::move(message)); }
+  static Status FitFailed(std::string message) { return Status(StatusCode::kFitFailed, std::move(message)); }
+  static Status WriteFailed(std::string message) { return Status(StatusCode::kWriteFailed, std::move(message)); }
+  static Status Cancelled(std::string message) { return Status(StatusCode::kCancelled, std::move(message)); }
 
   bool ok() const { return code_ == StatusCode::kOk; }
   StatusCode code() const { return code_; }
@@ -50,8 +42,7 @@ class Status {
   }
 
  private:
-  Status(StatusCode code, std::string message)
-      : code_(code), message_(std::move(message)) {}
+  Status(StatusCode code, std::string message) : code_(code), message_(std::move(message)) {}
   StatusCode code_ = StatusCode::kOk;
   std::string message_;
 };

@@ -39,8 +39,7 @@ Trs Trs::FromAffine(const Eigen::Affine3d& m, double* residual) {
   return trs;
 }
 
-Eigen::Quaterniond SlerpShortest(const Eigen::Quaterniond& a,
-                                 const Eigen::Quaterniond& b, double t) {
+Eigen::Quaterniond SlerpShortest(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b, double t) {
   double d = a.dot(b);
   Eigen::Vector4d bc = b.coeffs();
   if (d < 0) {

@@ -28,15 +28,13 @@ struct Trs {
   static Trs FromAffine(const Eigen::Affine3d& m, double* residual = nullptr);
 
   bool operator==(const Trs& o) const {
-    return translation == o.translation &&
-           rotation.coeffs() == o.rotation.coeffs() && scale == o.scale;
+    return translation == o.translation && rotation.coeffs() == o.rotation.coeffs() && scale == o.scale;
   }
 };
 
 // Spherical linear interpolation along the shorter arc (the glTF LINEAR rule
 // for rotations). a and b must be unit; the result is unit. t in [0, 1].
-Eigen::Quaterniond SlerpShortest(const Eigen::Quaterniond& a,
-                                 const Eigen::Quaterniond& b, double t);
+Eigen::Quaterniond SlerpShortest(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b, double t);
 
 }  // namespace skinfit
 

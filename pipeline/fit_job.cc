@@ -23,8 +23,7 @@ FitOptions WeightOptions(const FitJobOptions& o) {
 
 // Stage 2: the manifest's helpers joined to the rig, then fitted with the
 // weights (and more placed when asked).
-Status FitHelperStage(const LoadedExamples& in, const FitJobOptions& o, const FitOptions& weights,
-                      FitJobResult* r) {
+Status FitHelperStage(const LoadedExamples& in, const FitJobOptions& o, const FitOptions& weights, FitJobResult* r) {
   for (size_t i = 0; i < in.manifest.helpers.size(); ++i) {
     HelperBone h;
     Status s = HelperFromJson(in.manifest.helpers[i], r->fitted.skeleton,

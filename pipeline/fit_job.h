@@ -69,18 +69,18 @@ struct FitJobResult : StageSummary {
   SmoothnessChoice smoothness;  // when options.choose_smoothness
   double smoothness_used = 0;   // the lambda_s of the final fit
   bool with_helpers = false;
-  HelperFitSummary helpers;     // when with_helpers
-  FitSummary weights;           // the final weight fit
-  MweFitSummary mwe;            // when options.mwe
+  HelperFitSummary helpers;  // when with_helpers
+  FitSummary weights;        // the final weight fit
+  MweFitSummary mwe;         // when options.mwe
 
-  Rig fitted;                   // as fitted, in double precision
-  GltfAsset asset;              // the fitted asset as written
-  int skinned_mesh = -1;        // the fitted rig's index in asset.skinned_meshes
-  std::string gltf;             // the file's bytes (.glb or .gltf)
-  Rig stored;                   // the rig as the file holds it, on fitted's joints
-  RigMetrics metrics;           // of `stored`
-  bool has_baseline = false;    // the input rig had weights ...
-  SetMetrics baseline;          // ... and this is how they do
+  Rig fitted;                 // as fitted, in double precision
+  GltfAsset asset;            // the fitted asset as written
+  int skinned_mesh = -1;      // the fitted rig's index in asset.skinned_meshes
+  std::string gltf;           // the file's bytes (.glb or .gltf)
+  Rig stored;                 // the rig as the file holds it, on fitted's joints
+  RigMetrics metrics;         // of `stored`
+  bool has_baseline = false;  // the input rig had weights ...
+  SetMetrics baseline;        // ... and this is how they do
 
   // A few lines for humans (every stage that ran).
   std::string BriefReport() const;
@@ -93,9 +93,9 @@ struct FitJobResult : StageSummary {
 Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJobResult* result);
 
 struct EvalJobResult {
-  RigMetrics metrics;           // of input.rig
-  bool has_baseline = false;    // the manifest's own rig, with the same skeleton, has weights ...
-  SetMetrics baseline;          // ... and this is how they do
+  RigMetrics metrics;         // of input.rig
+  bool has_baseline = false;  // the manifest's own rig, with the same skeleton, has weights ...
+  SetMetrics baseline;        // ... and this is how they do
 };
 
 // Evaluates input.rig (LoadExamples with a rig override: a fitted rig) on the

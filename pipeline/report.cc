@@ -95,7 +95,8 @@ nlohmann::json MetricsJson(const ErrorMetrics& m, const ExampleSet& ex, const st
   j["erms"] = Number(m.erms);
   j["max_error"] = Number(m.max_error);
   j["max_error_relative"] = Number(m.max_error_relative);
-  j["max_error_example"] = m.max_example >= 0 ? nlohmann::json(ex.examples[m.max_example].name) : nlohmann::json(nullptr);
+  j["max_error_example"] =
+      m.max_example >= 0 ? nlohmann::json(ex.examples[m.max_example].name) : nlohmann::json(nullptr);
   j["max_error_vertex"] = m.max_vertex;
   j["distortion_percent"] = Number(m.distortion_percent);
   nlohmann::json per = nlohmann::json::array();
@@ -127,8 +128,7 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   if (o.choose_smoothness) {
     nlohmann::json curve = nlohmann::json::array();
     for (const SmoothnessPoint& p : r.smoothness.curve) {
-      curve.push_back(
-          {{"smoothness", p.smoothness}, {"fit_erms", p.fit_erms}, {"validation_erms", p.validation_erms}});
+      curve.push_back({{"smoothness", p.smoothness}, {"fit_erms", p.fit_erms}, {"validation_erms", p.validation_erms}});
     }
     report["smoothness_curve"] = curve;
     report["smoothness_validation"] = r.smoothness.validation;

@@ -4,11 +4,10 @@
 #ifndef SKINFIT_PIPELINE_REPORT_H_
 #define SKINFIT_PIPELINE_REPORT_H_
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "io/gltf_reader.h"
 #include "io/manifest.h"
@@ -35,7 +34,7 @@ struct ReportContext {
   std::string weights_format;  // fit: float | u16 | u8
   std::string helpers_mode;    // fit: none | auto | N
   double load_seconds = 0;
-  Warnings load_warnings;      // from reading the inputs
+  Warnings load_warnings;  // from reading the inputs
 };
 
 // The `skinfit fit` report (version 1): options, summary, normalization,

@@ -3,10 +3,9 @@
 #ifndef SKINFIT_SOLVER_EVALUATION_H_
 #define SKINFIT_SOLVER_EVALUATION_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/deformer.h"
 #include "model/example_set.h"
@@ -20,12 +19,12 @@ namespace skinfit {
 struct ErrorMetrics {
   int examples = 0;
   int vertices = 0;
-  double diagonal = 0;       // d
-  double rmse = 0;           // sqrt(sum ||a - â||^2 / (E V)), scene units
-  double erms = 0;           // 1000 ||A - Â||_F / (sqrt(3 E V) d)
-  double max_error = 0;      // largest ||a - â||
+  double diagonal = 0;            // d
+  double rmse = 0;                // sqrt(sum ||a - â||^2 / (E V)), scene units
+  double erms = 0;                // 1000 ||A - Â||_F / (sqrt(3 E V) d)
+  double max_error = 0;           // largest ||a - â||
   double max_error_relative = 0;  // max_error / d
-  int max_example = -1;      // index into ExampleSet::examples
+  int max_example = -1;           // index into ExampleSet::examples
   int max_vertex = -1;
   // 100 ||A - Â||_F / ||A - mean_e(A)||_F (Karni & Gotsman); NaN when the
   // examples do not differ (e.g. a single example).

@@ -1,14 +1,14 @@
 #include "solver/helper_fit.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <sstream>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include "solver/evaluation.h"
 #include "solver/validation.h"
@@ -35,8 +35,8 @@ struct ExampleTerm {
 struct HelperData {
   HelperType type;
   std::vector<int> vertices;
-  Eigen::VectorXd wh;         // the helper's weight at each vertex
-  Eigen::Matrix4Xd rest;      // homogeneous rest positions
+  Eigen::VectorXd wh;     // the helper's weight at each vertex
+  Eigen::Matrix4Xd rest;  // homogeneous rest positions
   std::vector<ExampleTerm> terms;
 };
 
@@ -119,9 +119,12 @@ struct Ridge {
 int ParameterCount(const HelperBone& h) {
   switch (h.type) {
     case HelperType::kInterpolated:
-    case HelperType::kTwist: return 1;
-    case HelperType::kBulge: return 7;
-    case HelperType::kPoseDriven: return 6 * 4 * static_cast<int>(h.drivers.size()) + 6;
+    case HelperType::kTwist:
+      return 1;
+    case HelperType::kBulge:
+      return 7;
+    case HelperType::kPoseDriven:
+      return 6 * 4 * static_cast<int>(h.drivers.size()) + 6;
   }
   return 0;
 }
@@ -130,7 +133,9 @@ void ToParameters(const HelperBone& h, std::vector<double>* p) {
   p->assign(ParameterCount(h), 0.0);
   switch (h.type) {
     case HelperType::kInterpolated:
-    case HelperType::kTwist: (*p)[0] = h.alpha; break;
+    case HelperType::kTwist:
+      (*p)[0] = h.alpha;
+      break;
     case HelperType::kBulge:
       (*p)[0] = h.beta;
       for (int i = 0; i < 3; ++i) (*p)[1 + i] = h.axis[i], (*p)[4 + i] = h.offset[i];
@@ -149,7 +154,9 @@ void ToParameters(const HelperBone& h, std::vector<double>* p) {
 void FromParameters(const std::vector<double>& p, HelperBone* h) {
   switch (h->type) {
     case HelperType::kInterpolated:
-    case HelperType::kTwist: h->alpha = p[0]; break;
+    case HelperType::kTwist:
+      h->alpha = p[0];
+      break;
     case HelperType::kBulge:
       h->beta = p[0];
       h->axis = Eigen::Vector3d(p[1], p[2], p[3]).normalized();
@@ -182,8 +189,9 @@ Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, 
   const ValidationPlan plan = MakeValidationPlan(training);
   sum->validation = plan.Description();
   if (plan.scheme != ValidationPlan::Scheme::kEveryNth) {
-    return Status::BadInput("helpers need at least " + std::to_string(kMinTrainingForSplit) + " training examples (every " +
-                            std::to_string(kValidationEvery) + "th validates), got " + std::to_string(training.size()));
+    return Status::BadInput("helpers need at least " + std::to_string(kMinTrainingForSplit) +
+                            " training examples (every " + std::to_string(kValidationEvery) + "th validates), got " +
+                            std::to_string(training.size()));
   }
   *fold = plan.folds[0];
   return Status::Ok();
@@ -398,8 +406,8 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
   return Status::Ok();
 }
 
-Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<int>& training,
-                            const HelperFitOptions& o, HelperFitSummary* summary) {
+Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
+                            HelperFitSummary* summary) {
   return RunHelperStage(summary, [&](HelperFitSummary* sum) {
     ValidationFold fold;
     Status s = HelperSplit(o, training, &fold, sum);
@@ -522,7 +530,8 @@ Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& tr
         }
       }
       // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-      if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) || current_erms - best_erms < 1e-6) {
+      if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
+          current_erms - best_erms < 1e-6) {
         sum->log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) +
                            "%");
         break;

@@ -65,7 +65,8 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
                             std::to_string(v_count));
   }
   for (int e : training) {
-    if (e < 0 || e >= ex.size()) return Status::BadInput("training example index " + std::to_string(e) + " out of range");
+    if (e < 0 || e >= ex.size())
+      return Status::BadInput("training example index " + std::to_string(e) + " out of range");
   }
   // The training examples as one contiguous range of the set, or -1.
   int first = training[0];
@@ -92,8 +93,7 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
     sw[e] = std::sqrt(ex.examples[training[e]].weight);
   }
   const Eigen::Vector3d centroid = rig.mesh.positions.rowwise().mean();
-  const double norm =
-      std::max((rig.mesh.positions.colwise() - centroid).squaredNorm() / v_count, 1e-300) * ew;
+  const double norm = std::max((rig.mesh.positions.colwise() - centroid).squaredNorm() / v_count, 1e-300) * ew;
   std::vector<Eigen::MatrixXd> mr(3, Eigen::MatrixXd(e_count, 4 * ju));
   for (int e = 0; e < e_count; ++e) {
     const std::vector<Eigen::Affine3d> s = SkinningMatrices(sk, rig.CompletePose(ex.examples[training[e]].pose));
@@ -114,60 +114,65 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
   const double* t = ex.targets.data();
   const Eigen::Index ld = ex.targets.rows();
   using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
-  const bool ok = ParallelFor(n_blocks, 1, threads, [&](int b0, int b1) {
-    Eigen::MatrixXd z, gathered;
-    for (int blk = b0; blk < b1; ++blk) {
-      const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
-      for (int r = 0; r < 3; ++r) {
-        // Row r of every training example's targets (E x nb): stride 3 inside
-        // a column of the set, or gathered when the examples are scattered.
-        if (first < 0) {
-          gathered.resize(e_count, nb);
-          for (int e = 0; e < e_count; ++e) gathered.row(e) = ex.targets.block(3 * training[e] + r, v0, 1, nb);
-        }
-        const Strided br = first >= 0 ? Strided(t + static_cast<size_t>(v0) * ld + 3 * first + r, e_count, nb,
-                                                Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3))
-                                      : Strided(gathered.data(), e_count, nb,
-                                                Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(e_count, 1));
-        z.noalias() = ntr[r] * br;
-        for (int i = 0; i < nb; ++i) {
-          const int v = v0 + i;
-          const Eigen::Vector4d u(rig.mesh.positions(0, v), rig.mesh.positions(1, v), rig.mesh.positions(2, v), 1.0);
-          int sup[8], n = 0;
-          for (int k = 0; k < k_max; ++k)
-            if (w.weights(k, v) > 0) sup[n++] = k;
-          const int m = 4 * n;
-          Eigen::MatrixXd g(m, m);
-          Eigen::VectorXd h(m), x0(m);
-          for (int a = 0; a < n; ++a) {
-            const int ja = slot[w.joints(sup[a], v)];
-            for (int c = 0; c < 4; ++c) {
-              h[4 * a + c] = u[c] * z(4 * ja + c, i) / norm;
-              x0[4 * a + c] = w.weights(sup[a], v);
-              for (int b = 0; b < n; ++b) {
-                const int jb = slot[w.joints(sup[b], v)];
-                for (int d = 0; d < 4; ++d) g(4 * a + c, 4 * b + d) = u[c] * u[d] * pr[r](4 * ja + c, 4 * jb + d) / norm;
+  const bool ok = ParallelFor(
+      n_blocks, 1, threads,
+      [&](int b0, int b1) {
+        Eigen::MatrixXd z, gathered;
+        for (int blk = b0; blk < b1; ++blk) {
+          const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
+          for (int r = 0; r < 3; ++r) {
+            // Row r of every training example's targets (E x nb): stride 3 inside
+            // a column of the set, or gathered when the examples are scattered.
+            if (first < 0) {
+              gathered.resize(e_count, nb);
+              for (int e = 0; e < e_count; ++e) gathered.row(e) = ex.targets.block(3 * training[e] + r, v0, 1, nb);
+            }
+            const Strided br = first >= 0 ? Strided(t + static_cast<size_t>(v0) * ld + 3 * first + r, e_count, nb,
+                                                    Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3))
+                                          : Strided(gathered.data(), e_count, nb,
+                                                    Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(e_count, 1));
+            z.noalias() = ntr[r] * br;
+            for (int i = 0; i < nb; ++i) {
+              const int v = v0 + i;
+              const Eigen::Vector4d u(rig.mesh.positions(0, v), rig.mesh.positions(1, v), rig.mesh.positions(2, v),
+                                      1.0);
+              int sup[8], n = 0;
+              for (int k = 0; k < k_max; ++k)
+                if (w.weights(k, v) > 0) sup[n++] = k;
+              const int m = 4 * n;
+              Eigen::MatrixXd g(m, m);
+              Eigen::VectorXd h(m), x0(m);
+              for (int a = 0; a < n; ++a) {
+                const int ja = slot[w.joints(sup[a], v)];
+                for (int c = 0; c < 4; ++c) {
+                  h[4 * a + c] = u[c] * z(4 * ja + c, i) / norm;
+                  x0[4 * a + c] = w.weights(sup[a], v);
+                  for (int b = 0; b < n; ++b) {
+                    const int jb = slot[w.joints(sup[b], v)];
+                    for (int d = 0; d < 4; ++d)
+                      g(4 * a + c, 4 * b + d) = u[c] * u[d] * pr[r](4 * ja + c, 4 * jb + d) / norm;
+                  }
+                }
+              }
+              const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(g);
+              const Eigen::VectorXd& sv = eig.eigenvalues();
+              const double top = std::max(sv.maxCoeff(), 1e-300);
+              const Eigen::VectorXd proj = eig.eigenvectors().transpose() * (h - g * x0);
+              for (size_t li = 0; li < lambdas.size(); ++li) {
+                Eigen::VectorXd x = x0;
+                for (int q = 0; q < m; ++q) {
+                  if (sv[q] > truncation * top && sv[q] + lambdas[li] > 0) {
+                    x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambdas[li]));
+                  }
+                }
+                for (int a = 0; a < n; ++a)
+                  for (int c = 0; c < 4; ++c) (*out)[li].At(v, sup[a])[4 * r + c] = x[4 * a + c];
               }
             }
           }
-          const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(g);
-          const Eigen::VectorXd& sv = eig.eigenvalues();
-          const double top = std::max(sv.maxCoeff(), 1e-300);
-          const Eigen::VectorXd proj = eig.eigenvectors().transpose() * (h - g * x0);
-          for (size_t li = 0; li < lambdas.size(); ++li) {
-            Eigen::VectorXd x = x0;
-            for (int q = 0; q < m; ++q) {
-              if (sv[q] > truncation * top && sv[q] + lambdas[li] > 0) {
-                x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambdas[li]));
-              }
-            }
-            for (int a = 0; a < n; ++a)
-              for (int c = 0; c < 4; ++c) (*out)[li].At(v, sup[a])[4 * r + c] = x[4 * a + c];
-          }
         }
-      }
-    }
-  }, [&](double f) { return !progress || progress("multi-weight enveloping", f); });
+      },
+      [&](double f) { return !progress || progress("multi-weight enveloping", f); });
   if (!ok) return Status::Cancelled("multi-weight enveloping cancelled");
   return Status::Ok();
 }
@@ -211,8 +216,8 @@ Status FitMweStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>
   }
   sum->lambda = lambdas[best];
   std::vector<MweWeights> final_fit;
-  Status s = FitMweForLambdas(rig, ex, training, {sum->lambda}, options.truncation, options.threads, &final_fit,
-                              progress);
+  Status s =
+      FitMweForLambdas(rig, ex, training, {sum->lambda}, options.truncation, options.threads, &final_fit, progress);
   if (!s.ok()) return s;
   *out = std::move(final_fit[0]);
   sum->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -45,8 +45,8 @@ struct MweCurvePoint {
 
 // Filled whatever the outcome.
 struct MweFitSummary : StageSummary {
-  double lambda = 0;            // chosen
-  std::string validation;       // the validation plan (solver/validation.h)
+  double lambda = 0;       // chosen
+  std::string validation;  // the validation plan (solver/validation.h)
   std::vector<MweCurvePoint> curve;
   double seconds = 0;
 

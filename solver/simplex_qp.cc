@@ -11,7 +11,8 @@ using VecN = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMax, 1>;
 }  // namespace
 
 int SolveSimplexQp(const Eigen::Ref<const Eigen::MatrixXd>& h, const Eigen::Ref<const Eigen::VectorXd>& g,
-                   const Eigen::Ref<const Eigen::Array<bool, Eigen::Dynamic, 1>>& allowed, Eigen::Ref<Eigen::VectorXd> w_out) {
+                   const Eigen::Ref<const Eigen::Array<bool, Eigen::Dynamic, 1>>& allowed,
+                   Eigen::Ref<Eigen::VectorXd> w_out) {
   const int n = static_cast<int>(g.size());
   if (n > kMax) return -1;
   VecN w_store = VecN::Zero(n);

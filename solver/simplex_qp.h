@@ -16,7 +16,8 @@ namespace skinfit {
 // At most kMaxSimplexQpSize unknowns; nothing is allocated on the heap.
 constexpr int kMaxSimplexQpSize = 64;
 int SolveSimplexQp(const Eigen::Ref<const Eigen::MatrixXd>& h, const Eigen::Ref<const Eigen::VectorXd>& g,
-                   const Eigen::Ref<const Eigen::Array<bool, Eigen::Dynamic, 1>>& allowed, Eigen::Ref<Eigen::VectorXd> w);
+                   const Eigen::Ref<const Eigen::Array<bool, Eigen::Dynamic, 1>>& allowed,
+                   Eigen::Ref<Eigen::VectorXd> w);
 
 }  // namespace skinfit
 

@@ -6,15 +6,18 @@ namespace skinfit {
 
 const char* TerminationName(FitTermination termination) {
   switch (termination) {
-    case FitTermination::kSuccess: return "success";
-    case FitTermination::kCancelled: return "cancelled";
-    case FitTermination::kFailed: return "failed";
+    case FitTermination::kSuccess:
+      return "success";
+    case FitTermination::kCancelled:
+      return "cancelled";
+    case FitTermination::kFailed:
+      return "failed";
   }
   return "failed";
 }
 
 void StageSummary::Close(const Status& status) {
-  termination = status.ok() ? FitTermination::kSuccess
+  termination = status.ok()                               ? FitTermination::kSuccess
                 : status.code() == StatusCode::kCancelled ? FitTermination::kCancelled
                                                           : FitTermination::kFailed;
   message = status.ok() ? std::string() : status.message();
@@ -28,9 +31,10 @@ double StageSummary::TotalSeconds() const {
 
 std::string StageSummary::BriefCommon(const std::string& what) const {
   std::ostringstream ss;
-  ss << what << " " << (termination == FitTermination::kSuccess     ? "succeeded"
-                        : termination == FitTermination::kCancelled ? "was cancelled"
-                                                                    : "failed");
+  ss << what << " "
+     << (termination == FitTermination::kSuccess     ? "succeeded"
+         : termination == FitTermination::kCancelled ? "was cancelled"
+                                                     : "failed");
   if (!message.empty()) ss << ": " << message;
   ss << "\n  time " << TotalSeconds() << " s:";
   for (const auto& t : timings) ss << " " << t.first << " " << t.second;

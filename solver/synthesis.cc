@@ -43,7 +43,8 @@ std::vector<Pose> RandomPoses(const Skeleton& skeleton, int count, double max_an
       if (!skeleton.deforms[j]) continue;
       const Eigen::Vector3d axis = random.UnitVector();
       const double angle = max_angle_degrees * M_PI / 180 * random.Uniform();
-      p.local[j].rotation = (skeleton.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis))).normalized();
+      p.local[j].rotation =
+          (skeleton.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis))).normalized();
     }
     poses.push_back(std::move(p));
   }

@@ -3,13 +3,12 @@
 #ifndef SKINFIT_SOLVER_SYNTHESIS_H_
 #define SKINFIT_SOLVER_SYNTHESIS_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
-#include <Eigen/Core>
-
-#include "model/pose.h"
 #include "model/helper_bone.h"
+#include "model/pose.h"
 #include "model/rig.h"
 #include "model/status.h"
 #include "solver/evaluation.h"
@@ -21,9 +20,9 @@ namespace skinfit {
 class SeededRandom {
  public:
   explicit SeededRandom(uint64_t seed) : state_(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull) {}
-  uint64_t Next();        // splitmix64
-  double Uniform();       // [0, 1)
-  double Gaussian();      // standard normal (Box-Muller)
+  uint64_t Next();    // splitmix64
+  double Uniform();   // [0, 1)
+  double Gaussian();  // standard normal (Box-Muller)
   Eigen::Vector3d UnitVector();
 
  private:

@@ -7,9 +7,12 @@ namespace skinfit {
 
 std::string ValidationPlan::Description() const {
   switch (scheme) {
-    case Scheme::kEveryNth: return "every " + std::to_string(kValidationEvery) + "th training example";
-    case Scheme::kLeaveOneOut: return "leave-one-out";
-    case Scheme::kNone: break;
+    case Scheme::kEveryNth:
+      return "every " + std::to_string(kValidationEvery) + "th training example";
+    case Scheme::kLeaveOneOut:
+      return "leave-one-out";
+    case Scheme::kNone:
+      break;
   }
   return "none";
 }

@@ -19,9 +19,7 @@ constexpr int kBlock = 64;  // vertices per GEMM block (fixed: results do not de
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
+double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
 // Everything the per-vertex solves share.
 struct Problem {
@@ -44,9 +42,9 @@ struct Problem {
 // Per-vertex data kept between passes: the candidates, their r_a (4 each)
 // and the weighted squared norm of the targets.
 struct VertexData {
-  std::vector<int> cand;   // V x cmax, -1 padded
-  Eigen::MatrixXd r;       // 4 cmax x V
-  Eigen::VectorXd bnorm;   // V
+  std::vector<int> cand;           // V x cmax, -1 padded
+  Eigen::MatrixXd r;               // 4 cmax x V
+  Eigen::VectorXd bnorm;           // V
   std::vector<char> undetermined;  // V
 };
 
@@ -76,8 +74,8 @@ using BoolC = Eigen::Array<bool, Eigen::Dynamic, 1, 0, kMaxCand, 1>;
 // Weld groups: vertices with (nearly) equal rest positions share a cell; a
 // cell splits into solve groups of vertices whose targets also agree.
 struct Welding {
-  std::vector<int> rep;                     // V: representative vertex of each vertex's solve group
-  std::vector<std::pair<int, int>> seams;   // coincident rest positions with different targets
+  std::vector<int> rep;                    // V: representative vertex of each vertex's solve group
+  std::vector<std::pair<int, int>> seams;  // coincident rest positions with different targets
 };
 
 Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const std::vector<int>& train, double tol) {
@@ -121,7 +119,7 @@ Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const std::vect
 // Adjacency between solve groups (CSR over representatives) with rigidity
 // weights.
 struct Adjacency {
-  std::vector<int> start;   // V + 1 (only representatives have entries)
+  std::vector<int> start;  // V + 1 (only representatives have entries)
   std::vector<int> nbr;
   std::vector<double> weight;
 };
@@ -198,8 +196,8 @@ void Scatter(const SkinWeights& w, int v, const Problem& p, double scale, std::v
 
 // The normalized data term of one vertex over its n candidates: H, g (from
 // the candidates' r, 4 x n columns) and the constant ||b||^2 / norm.
-void BuildSystem(const Problem& p, const int* cand, int n, const Outer& z, const Eigen::Vector4d& uh,
-                 const double* r, MatC* h, VecC* g) {
+void BuildSystem(const Problem& p, const int* cand, int n, const Outer& z, const Eigen::Vector4d& uh, const double* r,
+                 MatC* h, VecC* g) {
   h->resize(n, n);
   g->resize(n);
   for (int a = 0; a < n; ++a) {
@@ -212,8 +210,8 @@ void BuildSystem(const Problem& p, const int* cand, int n, const Outer& z, const
 // smoothing pull (lambda toward smooth) and a vanishing pull toward the
 // tie-break target that makes the minimizer unique where the examples cannot
 // tell joints apart (at no measurable cost). Writes the unsparsified solution.
-void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const double* smooth, double lambda,
-                       MatC* hr, VecC* gr, Eigen::Ref<Eigen::VectorXd> w) {
+void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const double* smooth, double lambda, MatC* hr,
+                       VecC* gr, Eigen::Ref<Eigen::VectorXd> w) {
   const int n = static_cast<int>(g.size());
   *hr = h;
   *gr = g;
@@ -247,9 +245,8 @@ double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h,
   int m = 0;
   for (int a = 0; a < n; ++a)
     if (w[a] > 0) inf[m++] = {w[a], p.eligible[cand[a]]};
-  std::sort(inf, inf + m, [](const auto& x, const auto& y) {
-    return x.first != y.first ? x.first > y.first : x.second < y.second;
-  });
+  std::sort(inf, inf + m,
+            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
   double sum = 0;
   for (int i = 0; i < m; ++i) sum += inf[i].first;
   for (int s = 0; s < p.k; ++s) {
@@ -281,9 +278,9 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
 // joins the candidates (taking the place of the lowest-ranked candidate
 // without weight when the set is full) and the problem is solved again.
 // Finally sparsifies to K and stores the weights; returns the data cost.
-double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall, const Eigen::Vector4d& uh,
-                                  double bnorm, const double* tie_joint, bool tie_is_input, int* cand, int* n_io,
-                                  double* r, int v, SkinWeights* out) {
+double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall,
+                                  const Eigen::Vector4d& uh, double bnorm, const double* tie_joint, bool tie_is_input,
+                                  int* cand, int* n_io, double* r, int v, SkinWeights* out) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
   const Outer z = MakeOuter(uh);
@@ -353,14 +350,14 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
   int m = 0;
   for (int a = 0; a < n; ++a)
     if (w_in[a] > 0) inf[m++] = {w_in[a], p.eligible[cand[a]]};
-  std::sort(inf, inf + m, [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
+  std::sort(inf, inf + m,
+            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
   for (int s = 0; s < p.k; ++s) {
     out->joints(s, v) = s < m ? inf[s].second : 0;
     out->weights(s, v) = s < m ? inf[s].first : 0;
   }
   return cost_in;
 }
-
 
 // The training targets of vertices [v0, v0 + nb): 3E x nb, rows in training
 // order. A view into the example set when the training examples are one
@@ -543,7 +540,7 @@ struct FitState {
   std::vector<double> cost;    // V: data cost of each representative
   SkinWeights w;
   Eigen::Matrix3Xd rest;
-  bool later_passes = false;   // smoothing or rest refinement follows pass A
+  bool later_passes = false;  // smoothing or rest refinement follows pass A
 };
 
 // Pass A: r_a for every eligible joint (one read of the targets), the
@@ -852,7 +849,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
     return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
   }
-  if (!(still_joint_degrees >= 0)) return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
+  if (!(still_joint_degrees >= 0))
+    return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
   if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
   for (int v : locked_vertices) {
     if (v < 0) return fail("locked_vertices must be vertex indices >= 0, got " + std::to_string(v));

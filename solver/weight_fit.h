@@ -15,12 +15,11 @@
 #ifndef SKINFIT_SOLVER_WEIGHT_FIT_H_
 #define SKINFIT_SOLVER_WEIGHT_FIT_H_
 
+#include <Eigen/Core>
 #include <functional>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "model/example_set.h"
 #include "model/rig.h"
@@ -81,7 +80,7 @@ struct FitSummary : StageSummary {
   int solved_vertices = 0;  // after welding coincident vertices with equal data
   int training_examples = 0;
   int eligible_joints = 0;
-  int candidates = 0;          // per vertex (before adding input joints)
+  int candidates = 0;             // per vertex (before adding input joints)
   int undetermined_vertices = 0;  // every candidate explains them equally
   int locked_vertices = 0;
 

@@ -2,15 +2,15 @@
 #ifndef SKINFIT_TESTS_TEST_UTIL_H_
 #define SKINFIT_TESTS_TEST_UTIL_H_
 
-#include <cmath>
-#include <cstdio>
 #include <sys/wait.h>
-#include <random>
-#include <string>
-#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
 
 #include "model/skeleton.h"
 
@@ -24,9 +24,7 @@ inline std::string Sci(double x) {
   return buf;
 }
 
-inline std::string Fixture(const std::string& relative) {
-  return std::string(SKINFIT_FIXTURES_DIR) + "/" + relative;
-}
+inline std::string Fixture(const std::string& relative) { return std::string(SKINFIT_FIXTURES_DIR) + "/" + relative; }
 
 // Largest distance between corresponding columns, ignoring columns where
 // either side has a NaN.

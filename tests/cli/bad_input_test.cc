@@ -1,14 +1,12 @@
 // The bad-input catalogue (docs/bad_inputs.md): one row per class of bad
 // input, each run through the command line. Every row asserts the exit code,
 // that the message names the file and the place, and that no output exists.
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 
 #include <functional>
-#include <regex>
-
 #include <nlohmann/json.hpp>
-
-#include <gtest/gtest.h>
+#include <regex>
 
 #include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
@@ -101,7 +99,8 @@ INSTANTIATE_TEST_SUITE_P(
             2, "bad.gltf: not a valid glTF file"},
         Row{"glTF accessor claiming 10^9 elements",
             [](CliTest* t, auto path) {
-              std::ofstream(path("huge.gltf")) << Replace(Read(Fixture(kSimple)), "\"count\" : 10", "\"count\" : 1000000000");
+              std::ofstream(path("huge.gltf"))
+                  << Replace(Read(Fixture(kSimple)), "\"count\" : 10", "\"count\" : 1000000000");
               return Pose(path("huge.gltf")) + path("out.json") + "'";
             },
             2, "huge.gltf: .*1000000000 elements do not fit in bufferView"},
@@ -126,8 +125,9 @@ INSTANTIATE_TEST_SUITE_P(
               std::ofstream(path("sparse.gltf")) << g.dump();
               return Pose(path("sparse.gltf")) + path("out.json") + "'";
             },
-            2, "sparse.gltf: mesh 0 primitive 0 POSITION \\(accessor 1\\): needs 3000000000 more values than a file "
-               "of \\d+ bytes can justify"},
+            2,
+            "sparse.gltf: mesh 0 primitive 0 POSITION \\(accessor 1\\): needs 3000000000 more values than a file "
+            "of \\d+ bytes can justify"},
         Row{"glTF with one large accessor read by many channels (memory beyond the file's size)",
             [](CliTest* t, auto path) {
               const size_t keys = 100000;
@@ -144,21 +144,29 @@ INSTANTIATE_TEST_SUITE_P(
               g["buffers"].push_back({{"uri", "keys.bin"}, {"byteLength", data.size() * sizeof(float)}});
               g["bufferViews"].push_back({{"buffer", b}, {"byteOffset", 0}, {"byteLength", 4 * keys}});
               g["bufferViews"].push_back({{"buffer", b}, {"byteOffset", 4 * keys}, {"byteLength", 16 * keys}});
-              g["accessors"].push_back({{"bufferView", v}, {"componentType", 5126}, {"count", keys}, {"type", "SCALAR"},
-                                        {"min", {0}}, {"max", {keys - 1}}});
-              g["accessors"].push_back({{"bufferView", v + 1}, {"componentType", 5126}, {"count", keys}, {"type", "VEC4"}});
-              nlohmann::json anim = {{"samplers", {{{"input", acc}, {"output", acc + 1}}}}, {"channels", nlohmann::json::array()}};
+              g["accessors"].push_back({{"bufferView", v},
+                                        {"componentType", 5126},
+                                        {"count", keys},
+                                        {"type", "SCALAR"},
+                                        {"min", {0}},
+                                        {"max", {keys - 1}}});
+              g["accessors"].push_back(
+                  {{"bufferView", v + 1}, {"componentType", 5126}, {"count", keys}, {"type", "VEC4"}});
+              nlohmann::json anim = {{"samplers", {{{"input", acc}, {"output", acc + 1}}}},
+                                     {"channels", nlohmann::json::array()}};
               for (int c = 0; c < 64; ++c) {
                 g["nodes"].push_back({{"name", "extra" + std::to_string(c)}});
-                anim["channels"].push_back({{"sampler", 0}, {"target", {{"node", g["nodes"].size() - 1}, {"path", "rotation"}}}});
+                anim["channels"].push_back(
+                    {{"sampler", 0}, {"target", {{"node", g["nodes"].size() - 1}, {"path", "rotation"}}}});
               }
               g["animations"].push_back(anim);
               std::ofstream(path("many.gltf")) << g.dump();
               return Pose(path("many.gltf")) + path("out.json") + "'";
             },
             // 16777216 + 2 per byte of a 2 MB file: 41 channels of 500000 values fit, the 42nd does not.
-            2, "many.gltf: animation 1 channel 41 output \\(accessor 8\\): needs 400000 more values than a file of "
-               "\\d+ bytes can justify .* the file claims far more data than it holds"},
+            2,
+            "many.gltf: animation 1 channel 41 output \\(accessor 8\\): needs 400000 more values than a file of "
+            "\\d+ bytes can justify .* the file claims far more data than it holds"},
         Row{"glTF buffer uri naming a FIFO (reading it would block forever)",
             [](CliTest* t, auto path) {
               mkfifo(path("pipe.bin").c_str(), 0600);
@@ -170,14 +178,16 @@ INSTANTIATE_TEST_SUITE_P(
             2, "fifo.gltf: not a valid glTF file: .*pipe.bin: not a regular file"},
         Row{"glTF node cycle",
             [](CliTest* t, auto path) {
-              std::ofstream(path("cycle.gltf")) << Replace(Read(Fixture(kSimple)), "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ]",
-                                                           "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ], \"children\" : [ 1 ]");
+              std::ofstream(path("cycle.gltf"))
+                  << Replace(Read(Fixture(kSimple)), "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ]",
+                             "\"rotation\" : [ 0.0, 0.0, 0.0, 1.0 ], \"children\" : [ 1 ]");
               return Pose(path("cycle.gltf")) + path("out.json") + "'";
             },
             2, "cycle.gltf: .*(cycle|more than one parent)"},
         Row{"glTF skin joint that does not exist",
             [](CliTest* t, auto path) {
-              std::ofstream(path("skin.gltf")) << Replace(Read(Fixture(kSimple)), "\"joints\" : [ 1, 2 ]", "\"joints\" : [ 1, 7 ]");
+              std::ofstream(path("skin.gltf"))
+                  << Replace(Read(Fixture(kSimple)), "\"joints\" : [ 1, 2 ]", "\"joints\" : [ 1, 7 ]");
               return Pose(path("skin.gltf")) + path("out.json") + "'";
             },
             2, "skin.gltf: skin 0 joint 1 refers to node 7, which does not exist"},
@@ -189,42 +199,51 @@ INSTANTIATE_TEST_SUITE_P(
             2, "noskin.gltf: has no skinned mesh"},
         Row{"BVH missing brace",
             [](CliTest* t, auto path) {
-              std::ofstream(path("brace.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
+              std::ofstream(path("brace.bvh"))
+                  << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
               return Pose(path("brace.bvh")) + path("out.json") + "'";
             },
             2, "brace.bvh:6: missing '\\}' for joint 'A'"},
         Row{"BVH wrong channel count",
             [](CliTest* t, auto path) {
-              std::ofstream(path("chan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0 0\n";
+              std::ofstream(path("chan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation "
+                                                 "Yrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0 0\n";
               return Pose(path("chan.bvh")) + path("out.json") + "'";
             },
             2, "chan.bvh:6: CHANNELS says 3 channels for joint 'A' but '\\}' is not a channel name"},
         Row{"BVH frame with too few numbers",
             [](CliTest* t, auto path) {
-              std::ofstream(path("few.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\nFrame Time: 1\n0 0\n5\n";
+              std::ofstream(path("few.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation "
+                                                "Yrotation\n}\nMOTION\nFrames: 2\nFrame Time: 1\n0 0\n5\n";
               return Pose(path("few.bvh")) + path("out.json") + "'";
             },
             2, "few.bvh:11: frame 1 has 1 numbers, expected 2"},
         Row{"BVH value that is not a number",
             [](CliTest* t, auto path) {
-              std::ofstream(path("nan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\nNaN\n";
+              std::ofstream(path("nan.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 "
+                                                "Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\nNaN\n";
               return Pose(path("nan.bvh")) + path("out.json") + "'";
             },
             2, "nan.bvh:10: frame 0: 'NaN' is not a number"},
         Row{"BVH claiming 10^9 frames",
             [](CliTest* t, auto path) {
-              std::ofstream(path("huge.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1000000000\nFrame Time: 1\n0\n";
+              std::ofstream(path("huge.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 "
+                                                 "Xrotation\n}\nMOTION\nFrames: 1000000000\nFrame Time: 1\n0\n";
               return Pose(path("huge.bvh")) + path("out.json") + "'";
             },
             2, "huge.bvh:10: file declares 1000000000 frames but has only 1 lines of motion"},
         Row{"BVH duplicate joint names",
             [](CliTest* t, auto path) {
-              std::ofstream(path("dup.bvh")) << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nJOINT A\n{\nOFFSET 0 1 0\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
+              std::ofstream(path("dup.bvh"))
+                  << "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nJOINT A\n{\nOFFSET 0 1 0\nEnd "
+                     "Site\n{\nOFFSET 0 1 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 1\n0\n";
               return Pose(path("dup.bvh")) + path("out.json") + "'";
             },
             2, "dup.bvh:6: duplicate joint name 'A'"},
         Row{"BVH frames out of range",
-            [](CliTest* t, auto path) { return Pose(Fixture("bvh/bvhpython_test_freebvh.bvh")) + path("out.json") + "' --frames 10:100"; },
+            [](CliTest* t, auto path) {
+              return Pose(Fixture("bvh/bvhpython_test_freebvh.bvh")) + path("out.json") + "' --frames 10:100";
+            },
             2, "bvhpython_test_freebvh.bvh: frames '10:100' are not a range within 0:69"},
         Row{"OBJ face index out of range",
             [](CliTest* t, auto path) {
@@ -280,11 +299,14 @@ INSTANTIATE_TEST_SUITE_P(
             },
             2, "example 'clip0_000': unknown joint 'Elbow'"},
         Row{"manifest with a missing clip",
-            [](CliTest* t, auto path) { return FitManifest(t, path, Replace(SynthSet(t, path), "\"clip\": 0,", "\"clip\": 4,")); }, 2,
-            "example 'clip0_000': .* has no animation '4'"},
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"clip\": 0,", "\"clip\": 4,"));
+            },
+            2, "example 'clip0_000': .* has no animation '4'"},
         Row{"manifest time out of range",
             [](CliTest* t, auto path) {
-              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) { (*m)["examples"][0]["time"] = 99.0; }));
+              return FitManifest(
+                  t, path, EditedManifest(t, path, [](nlohmann::json* m) { (*m)["examples"][0]["time"] = 99.0; }));
             },
             2, "example 'clip0_000': time 99.000000 is outside animation"},
         Row{"manifest frame out of range",
@@ -300,7 +322,8 @@ INSTANTIATE_TEST_SUITE_P(
             2, "example 'clip0_000': frame 500 is out of range"},
         Row{"manifest duplicate example names",
             [](CliTest* t, auto path) {
-              return FitManifest(t, path, Replace(SynthSet(t, path), "\"name\": \"clip0_001\"", "\"name\": \"clip0_000\""));
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"name\": \"clip0_001\"", "\"name\": \"clip0_000\""));
             },
             2, "examples\\[1\\] 'clip0_000': duplicate example name"},
         Row{"output path equal to an input path",
@@ -309,8 +332,8 @@ INSTANTIATE_TEST_SUITE_P(
               std::string ignored;
               testing::RunCommand("cp '" + Fixture("gltf/RiggedSimple.glb") + "' '" + path("rig.glb") + "'", &ignored);
               std::string m = Read(path("set/manifest.json"));
-              std::ofstream(path("set/manifest.json")) << std::regex_replace(m, std::regex("\"rig\": \"[^\"]*\""),
-                                                                               "\"rig\": \"" + path("rig.glb") + "\"");
+              std::ofstream(path("set/manifest.json"))
+                  << std::regex_replace(m, std::regex("\"rig\": \"[^\"]*\""), "\"rig\": \"" + path("rig.glb") + "\"");
               return "fit -q '" + path("set/manifest.json") + "' --out '" + path("rig.glb") + "'";
             },
             4, "rig.glb: is an input of this fit"},

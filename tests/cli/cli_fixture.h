@@ -2,10 +2,10 @@
 #ifndef SKINFIT_TESTS_CLI_CLI_FIXTURE_H_
 #define SKINFIT_TESTS_CLI_CLI_FIXTURE_H_
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "tests/test_util.h"
 
@@ -14,8 +14,7 @@ namespace skinfit {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "/skinfit_cli_" +
-           ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = ::testing::TempDir() + "/skinfit_cli_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "'", &ignored);
   }
@@ -23,6 +22,7 @@ class CliTest : public ::testing::Test {
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "'", &ignored);
   }
+
  public:
   int Run(const std::string& args) { return testing::RunCommand(std::string(SKINFIT_BINARY) + " " + args, &out_); }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }

@@ -1,11 +1,11 @@
 // The CLI contract: exit codes, messages and outputs of `skinfit`, run as a
 // separate process.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "io/obj_io.h"
 #include "io/reference_json.h"
@@ -125,7 +125,9 @@ TEST_F(CliTest, BadInputsExitWith2NameTheFileAndWriteNothing) {
       {"garbage.gltf", "{\"asset\": {\"version\": ", ": not a valid glTF file"},
       {"brace.bvh", "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 1\n0\n",
        ":6: missing '}' for joint 'A' before MOTION"},
-      {"short.bvh", "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\nFrame Time: 1\n0 0\n0\n",
+      {"short.bvh",
+       "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Xrotation Yrotation\n}\nMOTION\nFrames: 2\nFrame Time: 1\n0 "
+       "0\n0\n",
        ":11: frame 1 has 1 numbers, expected 2"},
   };
   for (const BadFile& c : cases) {

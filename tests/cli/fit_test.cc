@@ -1,18 +1,17 @@
 // skinfit synth -> fit -> eval, through the command line, on the bundled assets.
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 
 #include <filesystem>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
-#include "model/mesh.h"
 #include "io/text_util.h"
 #include "model/lbs.h"
+#include "model/mesh.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 
@@ -35,8 +34,8 @@ class FitCliTest : public CliTest {
     const mode_t mask = umask(0);
     umask(mask);
     EXPECT_EQ(std::filesystem::status(Path("set")).permissions(), std::filesystem::perms(0777 & ~mask));
-    EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json") +
-                  " " + fit_args),
+    EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb") + " --report " +
+                  Path("fit.json") + " " + fit_args),
               0)
         << out_;
     return Report("fit.json");
@@ -49,7 +48,8 @@ class FitCliTest : public CliTest {
 // Examples made by LBS from the asset's own weights (float32 OBJ files): the
 // fit recovers them, held-out erms <= 1e-3.
 TEST_F(FitCliTest, ExactRecoveryOnCesiumManAndFox) {
-  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Survey")}) {
+  for (const std::string& rig :
+       {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Survey")}) {
     const nlohmann::json r = SynthFit("--rig " + Fixture(rig) + " --count 30 --deform lbs");
     EXPECT_EQ(r["summary"]["training_examples"], 24);
     EXPECT_EQ(r["summary"]["holdout_examples"], 6);
@@ -87,8 +87,8 @@ TEST_F(FitCliTest, OnDqsExamplesTheFitBeatsTheInputWeights) {
 // fit -> write -> read -> eval gives the numbers the fit reported, for
 // float and quantized weights; every written glTF passes the validator.
 TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedFigure.glb") + " --random 20 --max-angle 30 --noise 0.001 --out " +
-                Path("set")),
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedFigure.glb") +
+                " --random 20 --max-angle 30 --noise 0.001 --out " + Path("set")),
             0)
       << out_;
   std::vector<std::string> files;
@@ -98,7 +98,8 @@ TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {
                   " --heatmap " + Path(std::string("heat_") + format + ".glb") + " --weights-format " + format),
               0)
         << out_;
-    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + glb + " --report " + Path("eval.json")), 0) << out_;
+    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + glb + " --report " + Path("eval.json")), 0)
+        << out_;
     const nlohmann::json f = Report("fit.json"), e = Report("eval.json");
     for (const char* set : {"training", "holdout"}) {
       EXPECT_NEAR(f["fitted"][set]["erms"].get<double>(), e["fitted"][set]["erms"].get<double>(),
@@ -115,10 +116,15 @@ TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {
 }
 
 TEST_F(FitCliTest, ThreadCountDoesNotChangeTheOutput) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --clip Walk --count 15 --noise 0.002 --out " + Path("set")),
+  ASSERT_EQ(
+      Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --clip Walk --count 15 --noise 0.002 --out " + Path("set")),
+      0);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 1 --out " + Path("a.glb") + " --report " +
+                Path("a.json")),
             0);
-  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 1 --out " + Path("a.glb") + " --report " + Path("a.json")), 0);
-  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 2 --out " + Path("b.glb") + " --report " + Path("b.json")), 0);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --threads 2 --out " + Path("b.glb") + " --report " +
+                Path("b.json")),
+            0);
   std::string a, b;
   ASSERT_TRUE(ReadFileToString(Path("a.glb"), &a).ok());
   ASSERT_TRUE(ReadFileToString(Path("b.glb"), &b).ok());
@@ -169,7 +175,8 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
     m["examples"].push_back({{"name", name}, {"frame", f}, {"target", name + ".obj"}});
   }
   Write("manifest.json", m.dump());
-  ASSERT_EQ(Run("fit -q " + Path("manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0) << out_;
+  ASSERT_EQ(Run("fit -q " + Path("manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0)
+      << out_;
   const nlohmann::json r = Report("fit.json");
   // Exact up to the float32 weights of the file (this rig sits ~200 units
   // from the origin, so float weights alone cost ~4e-5 erms).
@@ -177,8 +184,8 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
   EXPECT_FALSE(r.contains("baseline_input_weights"));
   ASSERT_EQ(Run("eval -q " + Path("manifest.json") + " --rig " + Path("fit.glb") + " --report " + Path("eval.json")), 0)
       << out_;
-  EXPECT_NEAR(Report("eval.json")["fitted"]["holdout"]["erms"].get<double>(), r["fitted"]["holdout"]["erms"].get<double>(),
-              1e-9);
+  EXPECT_NEAR(Report("eval.json")["fitted"]["holdout"]["erms"].get<double>(),
+              r["fitted"]["holdout"]["erms"].get<double>(), 1e-9);
   if (testing::HaveGltfValidator()) {
     std::string out;
     EXPECT_EQ(testing::ValidateGltf({Path("fit.glb")}, &out), 0) << out;
@@ -189,8 +196,9 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
                 " --frames 100:160 --out " + Path("again")),
             0)
       << out_;
-  ASSERT_EQ(Run("fit -v " + Path("again/manifest.json") + " --out " + Path("again.glb") + " --report " + Path("again.json")),
-            0)
+  ASSERT_EQ(
+      Run("fit -v " + Path("again/manifest.json") + " --out " + Path("again.glb") + " --report " + Path("again.json")),
+      0)
       << out_;
   EXPECT_NE(out_.find("fit succeeded"), std::string::npos) << out_;  // --verbose prints the solver's report
   EXPECT_LT(Report("again.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
@@ -205,10 +213,12 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
                   " --out " + Path(deform)),
               0)
         << out_;
-    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --out " + Path("lbs.glb") + " --report " + Path("lbs.json")), 0)
+    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --out " + Path("lbs.glb") + " --report " +
+                  Path("lbs.json")),
+              0)
         << out_;
-    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --helpers 2 --out " + Path("h.glb") + " --report " +
-                  Path("h.json")),
+    ASSERT_EQ(Run("fit -q " + Path(deform + "/manifest.json") + " -k 5 --helpers 2 --out " + Path("h.glb") +
+                  " --report " + Path("h.json")),
               0)
         << out_;
     const nlohmann::json lbs = Report("lbs.json"), h = Report("h.json");
@@ -216,7 +226,9 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
     EXPECT_LE(HeldErms(h), 0.5 * HeldErms(lbs)) << deform;
     RecordProperty(deform + "_lbs_vs_helpers", testing::Sci(HeldErms(lbs)) + " -> " + testing::Sci(HeldErms(h)));
     // The file holds the helpers: eval reads them back and agrees.
-    ASSERT_EQ(Run("eval -q " + Path(deform + "/manifest.json") + " --rig " + Path("h.glb") + " --report " + Path("e.json")), 0)
+    ASSERT_EQ(
+        Run("eval -q " + Path(deform + "/manifest.json") + " --rig " + Path("h.glb") + " --report " + Path("e.json")),
+        0)
         << out_;
     EXPECT_NEAR(Report("e.json")["fitted"]["holdout"]["erms"].get<double>(), HeldErms(h), 1e-9 + 1e-9 * HeldErms(h));
     if (testing::HaveGltfValidator()) {
@@ -230,8 +242,10 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
 TEST_F(FitCliTest, HelpersLowerTheErrorOnDqsExamples) {
   for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Run")}) {
     ASSERT_EQ(Run("synth -q --rig " + Fixture(rig) + " --count 30 --deform dqs --out " + Path("set")), 0) << out_;
-    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")), 0);
-    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers 1 --out " + Path("b.glb") + " --report " + Path("b.json")),
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")),
+              0);
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers 1 --out " + Path("b.glb") + " --report " +
+                  Path("b.json")),
               0);
     const double without = HeldErms(Report("a.json")), with = HeldErms(Report("b.json"));
     EXPECT_LT(with, without) << rig;
@@ -252,7 +266,8 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
                {"--rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs", false}};
   for (const auto& c : cases) {
     ASSERT_EQ(Run("synth -q " + c.synth + " --out " + Path("set")), 0) << out_;
-    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --mode mwe --out " + Path("m.glb") + " --report " + Path("m.json")),
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --mode mwe --out " + Path("m.glb") + " --report " +
+                  Path("m.json")),
               0)
         << out_;
     const nlohmann::json r = Report("m.json");
@@ -264,7 +279,8 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
     }
     EXPECT_FALSE(r["mwe"]["curve"].empty());
     RecordProperty(c.lbs_made ? "lbs_made" : "dqs_made", testing::Sci(lbs) + " -> " + testing::Sci(mwe));
-    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + Path("m.glb") + " --report " + Path("e.json")), 0)
+    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + Path("m.glb") + " --report " + Path("e.json")),
+              0)
         << out_;
     EXPECT_NEAR(Report("e.json")["fitted_mwe"]["holdout"]["erms"].get<double>(), mwe, 1e-12 + 1e-9 * mwe);
     if (testing::HaveGltfValidator()) {
@@ -279,7 +295,8 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
 
 // A helper given in the manifest is fitted (its parameter recovered).
 TEST_F(FitCliTest, ManifestHelpersAreFitted) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 30 --max-angle 50 --deform twist --out " + Path("set")),
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 30 --max-angle 50 --deform twist --out " +
+                Path("set")),
             0);
   std::string text;
   ASSERT_TRUE(ReadFileToString(Path("set/truth_weights.json"), &text).ok());
@@ -288,7 +305,9 @@ TEST_F(FitCliTest, ManifestHelpersAreFitted) {
   nlohmann::json m = nlohmann::json::parse(text);
   m["helpers"] = {{{"type", "twist"}, {"joint", truth["joint"]}, {"alpha", 0.2}, {"name", "my_twist"}}};
   Write("set/with_helper.json", m.dump());
-  ASSERT_EQ(Run("fit -q " + Path("set/with_helper.json") + " -k 5 --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0)
+  ASSERT_EQ(Run("fit -q " + Path("set/with_helper.json") + " -k 5 --out " + Path("fit.glb") + " --report " +
+                Path("fit.json")),
+            0)
       << out_;
   const nlohmann::json r = Report("fit.json");
   ASSERT_EQ(r["helpers"]["fitted"].size(), 1u);
@@ -306,10 +325,12 @@ TEST_F(FitCliTest, ManifestHelpersAreFitted) {
 // fitted file (not knowing skinfit) as skinfit evaluates it, at key times.
 TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
   if (!testing::HaveThree()) GTEST_SKIP() << "three.js not installed (scripts/test.sh installs it)";
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " + Path("set")),
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " +
+                Path("set")),
             0);
   // K = 4: three.js reads JOINTS_0/WEIGHTS_0 only.
-  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 4 --helpers 1 --out " + Path("fit.glb") + " --report " + Path("fit.json")),
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 4 --helpers 1 --out " + Path("fit.glb") + " --report " +
+                Path("fit.json")),
             0)
       << out_;
   ASSERT_FALSE(Report("fit.json")["helpers"]["fitted"].empty());
@@ -365,9 +386,9 @@ TEST_F(FitCliTest, AKilledFitLeavesTheOldFileOrTheNewOne) {
     // temporary file.
     const std::string signal = i++ % 2 ? "-TERM" : "-KILL";
     std::string ignored;
-    testing::RunCommand("(" + std::string(SKINFIT_BINARY) + " fit -q " + Path("set/manifest.json") + " --out " + Path("out.glb") +
-                            " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill " + signal +
-                            " $pid; wait $pid) 2>/dev/null",
+    testing::RunCommand("(" + std::string(SKINFIT_BINARY) + " fit -q " + Path("set/manifest.json") + " --out " +
+                            Path("out.glb") + " & pid=$!; sleep " + std::to_string(delay_ms / 1000.0) + "; kill " +
+                            signal + " $pid; wait $pid) 2>/dev/null",
                         &ignored);
     if (signal == "-TERM") {
       EXPECT_EQ(temporaries(), 0) << delay_ms;

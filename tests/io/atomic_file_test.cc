@@ -1,5 +1,6 @@
 #include "io/atomic_file.h"
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,8 +9,6 @@
 #include <fstream>
 #include <set>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "io/text_util.h"
 
@@ -71,9 +70,9 @@ TEST_F(AtomicFileTest, TheNextWriteRemovesTemporariesOfDeadProcessesOnly) {
   const std::string path = dir_ + "/out.glb";
   const std::string tmpl = TemporaryTemplate(path);
   const std::string prefix = ".out.glb.tmp.";
-  const std::string host = tmpl.substr(tmpl.find(prefix) + prefix.size(),
-                                       tmpl.rfind("." + std::to_string(getpid()) + ".") -
-                                           (tmpl.find(prefix) + prefix.size()));
+  const std::string host =
+      tmpl.substr(tmpl.find(prefix) + prefix.size(),
+                  tmpl.rfind("." + std::to_string(getpid()) + ".") - (tmpl.find(prefix) + prefix.size()));
   const long dead = DeadPid();
   const std::string stale = Temporary("out.glb", host, dead);
   const std::string live = Temporary("out.glb", host, getppid());

@@ -1,12 +1,11 @@
 #include "io/bvh_reader.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 
 #include "io/rig_reader.h"
 #include "model/lbs.h"
-
-#include <gtest/gtest.h>
-
 #include "tests/test_util.h"
 
 namespace skinfit {
@@ -74,7 +73,10 @@ TEST(BvhReaderTest, CrlfTabsAndSeveralRoots) {
   text.insert(motion, "ROOT Prop\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nEnd Site\n{\nOFFSET 1 0 0\n}\n}\n");
   std::string crlf;
   for (char c : text) {
-    if (c == '\n') crlf += "\r\n"; else crlf += c;
+    if (c == '\n')
+      crlf += "\r\n";
+    else
+      crlf += c;
   }
   crlf.replace(crlf.find("10 20 30 30 40 50 60 7 70 80"), 28, "10 20 30 30 40 50 60 7 70 80 90");
   crlf.replace(crlf.find("0 0 0 0 0 0 0 0 0 0\r\n"), 19, "0 0 0 0 0 0 0 0 0 0 0");
@@ -134,13 +136,15 @@ TEST_P(BadBvhTest, GivesALineAndAReason) {
 INSTANTIATE_TEST_SUITE_P(
     Cases, BadBvhTest,
     ::testing::Values(
-        BadBvh{"missing closing brace", "\t}\n}\nMOTION", "\t}\nMOTION", "test.bvh:15: missing '}' for joint 'Hips' before MOTION"},
+        BadBvh{"missing closing brace", "\t}\n}\nMOTION", "\t}\nMOTION",
+               "test.bvh:15: missing '}' for joint 'Hips' before MOTION"},
         BadBvh{"missing opening brace", "ROOT Hips\n{\n", "ROOT Hips\n", "test.bvh:3: expected '{'"},
         BadBvh{"too few channel names", "CHANNELS 4 Yrotation Xposition Zrotation Xrotation",
                "CHANNELS 4 Yrotation Xposition Zrotation", "test.bvh:10:"},
         BadBvh{"channel count out of range", "CHANNELS 4", "CHANNELS 9", "test.bvh:9: CHANNELS count '9'"},
         BadBvh{"unknown channel", "Zrotation Xrotation\n", "Zrotation Wrotation\n", "'Wrotation' is not a channel"},
-        BadBvh{"too few numbers in a frame", "60 7 70 80", "60 7 70", "test.bvh:19: frame 0 has 9 numbers, expected 10"},
+        BadBvh{"too few numbers in a frame", "60 7 70 80", "60 7 70",
+               "test.bvh:19: frame 0 has 9 numbers, expected 10"},
         BadBvh{"not a number", "60 7 70 80", "60 7 seventy 80", "test.bvh:19: frame 0: 'seventy' is not a number"},
         BadBvh{"nan", "60 7 70 80", "60 7 nan 80", "'nan' is not a number"},
         BadBvh{"more frames declared than given", "Frames: 2", "Frames: 3", "declares 3 frames"},

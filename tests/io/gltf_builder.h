@@ -5,10 +5,9 @@
 
 #include <cstdint>
 #include <cstring>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace skinfit {
 namespace testing {
@@ -60,8 +59,8 @@ class GltfBuilder {
   // The .gltf text with the buffer embedded as a data URI.
   std::string Gltf() const {
     nlohmann::json j = json;
-    j["buffers"] = nlohmann::json::array({{{"byteLength", bin.size()},
-                                           {"uri", "data:application/octet-stream;base64," + Base64(bin)}}});
+    j["buffers"] = nlohmann::json::array(
+        {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + Base64(bin)}}});
     return j.dump();
   }
 

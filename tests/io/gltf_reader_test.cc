@@ -1,10 +1,10 @@
 #include "io/gltf_reader.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <functional>
-
-#include <gtest/gtest.h>
 
 #include "model/lbs.h"
 #include "tests/io/gltf_builder.h"
@@ -100,7 +100,8 @@ TestAsset MakeAsset() {
   nlohmann::json prim0, prim1, prim2;
   prim0["attributes"] = {{"POSITION", p0}, {"JOINTS_0", j0}, {"WEIGHTS_0", w0}};
   prim0["indices"] = i0;
-  prim1["attributes"] = {{"POSITION", p1}, {"JOINTS_0", j1a}, {"WEIGHTS_0", w1a}, {"JOINTS_1", j1b}, {"WEIGHTS_1", w1b}};
+  prim1["attributes"] = {
+      {"POSITION", p1}, {"JOINTS_0", j1a}, {"WEIGHTS_0", w1a}, {"JOINTS_1", j1b}, {"WEIGHTS_1", w1b}};
   prim2["attributes"] = {{"POSITION", p2}, {"JOINTS_0", j2}, {"WEIGHTS_0", w2}};
   prim2["indices"] = i2;
   prim2["mode"] = 5;
@@ -176,8 +177,9 @@ TEST(GltfReaderTest, SkinsPrimitivesAncestorsAndWeights) {
     EXPECT_TRUE(b.rig.skeleton.inverse_bind[b.rig.skeleton.Find("Other")].matrix().isIdentity(0));
     EXPECT_EQ(b.rig.mesh.triangles.cols(), 2);  // strip of 4 indices
     const Trs& other = b.rig.skeleton.rest[b.rig.skeleton.Find("Other")];
-    EXPECT_LT((other.ToAffine().matrix() - (T(1, 0, 0) * R(45, Eigen::Vector3d::UnitY())).matrix()).cwiseAbs().maxCoeff(),
-              1e-12);
+    EXPECT_LT(
+        (other.ToAffine().matrix() - (T(1, 0, 0) * R(45, Eigen::Vector3d::UnitY())).matrix()).cwiseAbs().maxCoeff(),
+        1e-12);
     // Clips: MeshA's channel is not a joint of either skeleton.
     ASSERT_EQ(asset.clips.size(), 1u);
     EXPECT_EQ(asset.clips[0].name, "move");
@@ -295,11 +297,10 @@ INSTANTIATE_TEST_SUITE_P(
         BadGltf{"accessor longer than its view", [](TestAsset* t) { t->b.json["accessors"][1]["count"] = 300; },
                 "mesh 0 'A' primitive 0 POSITION (accessor 1): 300 elements do not fit in bufferView 1"},
         BadGltf{"joint index beyond the skin",
-                [](TestAsset* t) {
-                  t->b.bin[t->b.json["bufferViews"][2]["byteOffset"].get<size_t>()] = 7;
-                },
+                [](TestAsset* t) { t->b.bin[t->b.json["bufferViews"][2]["byteOffset"].get<size_t>()] = 7; },
                 "JOINTS_0 of vertex 0 refers to joint 7 but the skin has 2"},
-        BadGltf{"no POSITION", [](TestAsset* t) { t->b.json["meshes"][0]["primitives"][0]["attributes"].erase("POSITION"); },
+        BadGltf{"no POSITION",
+                [](TestAsset* t) { t->b.json["meshes"][0]["primitives"][0]["attributes"].erase("POSITION"); },
                 "mesh 0 'A' primitive 0: has no POSITION"},
         BadGltf{"NaN position",
                 [](TestAsset* t) {
@@ -317,18 +318,28 @@ INSTANTIATE_TEST_SUITE_P(
                 "node 2 'Knee' has more than one parent"},
         BadGltf{"skin joint missing", [](TestAsset* t) { t->b.json["skins"][0]["joints"][1] = 17; },
                 "skin 0 joint 1 refers to node 17, which does not exist"},
-        BadGltf{"output count", [](TestAsset* t) { t->b.json["accessors"][t->b.json["animations"][0]["samplers"][1]["output"].get<int>()]["count"] = 5; },
+        BadGltf{"output count",
+                [](TestAsset* t) {
+                  t->b.json["accessors"][t->b.json["animations"][0]["samplers"][1]["output"].get<int>()]["count"] = 5;
+                },
                 "animation 0 'move' channel 1: 5 output values for 2 keys (CUBICSPLINE needs 3 per key)"},
         BadGltf{"decreasing times",
                 [](TestAsset* t) {
                   const float late = 5;
-                  std::memcpy(&t->b.bin[t->b.json["bufferViews"][t->b.json["accessors"][t->b.json["animations"][0]["samplers"][0]["input"].get<int>()]["bufferView"].get<int>()]["byteOffset"].get<size_t>()],
-                              &late, 4);
+                  std::memcpy(
+                      &t->b.bin[t->b.json["bufferViews"]
+                                         [t->b.json["accessors"][t->b.json["animations"][0]["samplers"][0]["input"]
+                                                                     .get<int>()]["bufferView"]
+                                              .get<int>()]["byteOffset"]
+                                             .get<size_t>()],
+                      &late, 4);
                 },
                 "key times decrease at key 1"},
-        BadGltf{"bad interpolation", [](TestAsset* t) { t->b.json["animations"][0]["samplers"][0]["interpolation"] = "SMOOTH"; },
+        BadGltf{"bad interpolation",
+                [](TestAsset* t) { t->b.json["animations"][0]["samplers"][0]["interpolation"] = "SMOOTH"; },
                 "unknown interpolation 'SMOOTH'"},
-        BadGltf{"weights without joints", [](TestAsset* t) { t->b.json["meshes"][1]["primitives"][0]["attributes"].erase("JOINTS_0"); },
+        BadGltf{"weights without joints",
+                [](TestAsset* t) { t->b.json["meshes"][1]["primitives"][0]["attributes"].erase("JOINTS_0"); },
                 "has WEIGHTS_0 without its JOINTS_0"},
         BadGltf{"image bufferView past the end of its buffer (found by fuzzing)",
                 [](TestAsset* t) {
@@ -344,7 +355,11 @@ INSTANTIATE_TEST_SUITE_P(
                   t->b.json["accessors"][p1]["count"] = 1000000000;
                 },
                 "primitive 1 POSITION (accessor 5): needs 3000000000 more values than a file of"},
-        BadGltf{"float joints", [](TestAsset* t) { t->b.json["accessors"][2]["componentType"] = 5126; t->b.json["accessors"][2]["count"] = 0; },
+        BadGltf{"float joints",
+                [](TestAsset* t) {
+                  t->b.json["accessors"][2]["componentType"] = 5126;
+                  t->b.json["accessors"][2]["count"] = 0;
+                },
                 "JOINTS_0/WEIGHTS_0 are not one VEC4 per vertex"}));
 
 // One large sampler referenced by many channels: each channel materializes

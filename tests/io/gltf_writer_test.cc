@@ -1,9 +1,9 @@
 #include "io/gltf_writer.h"
 
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "io/text_util.h"
 #include "model/lbs.h"

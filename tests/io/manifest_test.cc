@@ -1,9 +1,9 @@
 #include "io/manifest.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <functional>
-
-#include <gtest/gtest.h>
 
 #include "io/obj_io.h"
 #include "model/lbs.h"
@@ -17,7 +17,8 @@ namespace {
 class ManifestTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "/skinfit_manifest_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ =
+        ::testing::TempDir() + "/skinfit_manifest_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "/targets'", &ignored);
     testing::RunCommand("cp '" + testing::Fixture("gltf/RiggedSimple.glb") + "' '" + dir_ + "/rig.glb'", &ignored);
@@ -25,7 +26,8 @@ class ManifestTest : public ::testing::Test {
                         &ignored);
     ASSERT_TRUE(ReadGltf(dir_ + "/rig.glb", &asset_, nullptr).ok());
     const GltfSkinnedMesh& sm = asset_.skinned_meshes[0];
-    for (double t : {0.5, 1.0, 1.5}) WriteTarget("t" + std::to_string(int(t * 10)), PoseAt(sm.rig.skeleton, sm.clips[0], t));
+    for (double t : {0.5, 1.0, 1.5})
+      WriteTarget("t" + std::to_string(int(t * 10)), PoseAt(sm.rig.skeleton, sm.clips[0], t));
   }
   void TearDown() override {
     std::string ignored;
@@ -135,16 +137,17 @@ INSTANTIATE_TEST_SUITE_P(
                     "example 'b': "},
         BadManifest{"unknown joint",
                     [](nlohmann::json* m) {
-                      (*m)["examples"][0] = nlohmann::json::parse(R"({"name": "a", "pose": {"Elbow": {"rotation": [0,0,0,1]}}, "target": "targets/t5.obj"})");
+                      (*m)["examples"][0] = nlohmann::json::parse(
+                          R"({"name": "a", "pose": {"Elbow": {"rotation": [0,0,0,1]}}, "target": "targets/t5.obj"})");
                     },
                     "example 'a': unknown joint 'Elbow'"},
-        BadManifest{"missing clip", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; },
-                    "example 'a': " },
+        BadManifest{"missing clip", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; }, "example 'a': "},
         BadManifest{"time out of range", [](nlohmann::json* m) { (*m)["examples"][2]["time"] = 9.0; },
                     "example 'c': time 9.000000 is outside animation"},
         BadManifest{"frame out of range",
                     [](nlohmann::json* m) {
-                      (*m)["examples"][0] = nlohmann::json::parse(R"({"name": "a", "pose_source": "take.bvh", "frame": 455, "target": "targets/t5.obj"})");
+                      (*m)["examples"][0] = nlohmann::json::parse(
+                          R"({"name": "a", "pose_source": "take.bvh", "frame": 455, "target": "targets/t5.obj"})");
                     },
                     "example 'a': frame 455 is out of range"},
         BadManifest{"duplicate name", [](nlohmann::json* m) { (*m)["examples"][2]["name"] = "a"; },
@@ -156,9 +159,15 @@ INSTANTIATE_TEST_SUITE_P(
         BadManifest{"zero weight", [](nlohmann::json* m) { (*m)["examples"][0]["weight"] = 0; },
                     "examples[0] 'a': field 'weight' must be > 0"},
         BadManifest{"version", [](nlohmann::json* m) { (*m)["skinfit_examples"] = 2; }, "this skinfit reads version 1"},
-        BadManifest{"holdout name", [](nlohmann::json* m) { (*m)["holdout"] = {{"names", {"zz"}}}; },
+        BadManifest{"holdout name",
+                    [](nlohmann::json* m) {
+                      (*m)["holdout"] = {{"names", {"zz"}}};
+                    },
                     "holdout: no example named 'zz'"},
-        BadManifest{"holdout everything", [](nlohmann::json* m) { (*m)["holdout"] = {{"every", 1}}; },
+        BadManifest{"holdout everything",
+                    [](nlohmann::json* m) {
+                      (*m)["holdout"] = {{"every", 1}};
+                    },
                     "leaves no training example"},
         BadManifest{"no rig", [](nlohmann::json* m) { m->erase("rig"); }, "missing field 'rig'"},
         BadManifest{"rig file missing", [](nlohmann::json* m) { (*m)["rig"] = "nope.glb"; }, "nope.glb: cannot open"}));
@@ -167,8 +176,9 @@ INSTANTIATE_TEST_SUITE_P(
 // made the JSON parser throw an exception that terminated the process.
 TEST(ManifestParseTest, OutOfRangeNumbersAreBadInputNotACrash) {
   Manifest m;
-  for (const char* text : {"{\"skinfit_examples\": 1e999}", "{\"skinfit_examples\": 1, \"rig\": \"a.glb\", \"examples\": "
-                                                            "[{\"name\": \"a\", \"time\": -1e400, \"target\": \"t.obj\"}]}"}) {
+  for (const char* text : {"{\"skinfit_examples\": 1e999}",
+                           "{\"skinfit_examples\": 1, \"rig\": \"a.glb\", \"examples\": "
+                           "[{\"name\": \"a\", \"time\": -1e400, \"target\": \"t.obj\"}]}"}) {
     Status s = ParseManifest(text, "big.json", &m);
     EXPECT_EQ(s.code(), StatusCode::kBadInput) << text;
     EXPECT_NE(s.message().find("big.json: invalid JSON"), std::string::npos) << s.message();

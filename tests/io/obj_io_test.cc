@@ -1,8 +1,8 @@
 #include "io/obj_io.h"
 
-#include <cstdio>
-
 #include <gtest/gtest.h>
+
+#include <cstdio>
 
 #include "tests/test_util.h"
 

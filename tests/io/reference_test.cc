@@ -77,21 +77,20 @@ TEST_P(SkinReferenceTest, WorstVertexWithin2e6OfTheDiagonal) {
 
 // SimpleSkin is checked against Blender only: three.js does not normalize its
 // non-unit keyframe quaternions (fixtures/README.md).
-INSTANTIATE_TEST_SUITE_P(
-    Assets, SkinReferenceTest,
-    ::testing::Values(SkinCase{"SimpleSkin.gltf", "0", "blender_SimpleSkin_keys.json"},
-                      SkinCase{"RiggedSimple.glb", "0", "three_RiggedSimple_mid.json"},
-                      SkinCase{"RiggedSimple.glb", "0", "blender_RiggedSimple_keys.json"},
-                      SkinCase{"RiggedFigure.glb", "0", "three_RiggedFigure_mid.json"},
-                      SkinCase{"RiggedFigure.glb", "0", "blender_RiggedFigure_keys.json"},
-                      SkinCase{"CesiumMan.glb", "0", "three_CesiumMan_mid.json"},
-                      SkinCase{"CesiumMan.glb", "0", "blender_CesiumMan_keys.json"},
-                      SkinCase{"Fox.glb", "Survey", "three_Fox_Survey_mid.json"},
-                      SkinCase{"Fox.glb", "Survey", "blender_Fox_Survey_keys.json"},
-                      SkinCase{"Fox.glb", "Walk", "three_Fox_Walk_mid.json"},
-                      SkinCase{"Fox.glb", "Walk", "blender_Fox_Walk_keys.json"},
-                      SkinCase{"Fox.glb", "Run", "three_Fox_Run_mid.json"},
-                      SkinCase{"Fox.glb", "Run", "blender_Fox_Run_keys.json"}));
+INSTANTIATE_TEST_SUITE_P(Assets, SkinReferenceTest,
+                         ::testing::Values(SkinCase{"SimpleSkin.gltf", "0", "blender_SimpleSkin_keys.json"},
+                                           SkinCase{"RiggedSimple.glb", "0", "three_RiggedSimple_mid.json"},
+                                           SkinCase{"RiggedSimple.glb", "0", "blender_RiggedSimple_keys.json"},
+                                           SkinCase{"RiggedFigure.glb", "0", "three_RiggedFigure_mid.json"},
+                                           SkinCase{"RiggedFigure.glb", "0", "blender_RiggedFigure_keys.json"},
+                                           SkinCase{"CesiumMan.glb", "0", "three_CesiumMan_mid.json"},
+                                           SkinCase{"CesiumMan.glb", "0", "blender_CesiumMan_keys.json"},
+                                           SkinCase{"Fox.glb", "Survey", "three_Fox_Survey_mid.json"},
+                                           SkinCase{"Fox.glb", "Survey", "blender_Fox_Survey_keys.json"},
+                                           SkinCase{"Fox.glb", "Walk", "three_Fox_Walk_mid.json"},
+                                           SkinCase{"Fox.glb", "Walk", "blender_Fox_Walk_keys.json"},
+                                           SkinCase{"Fox.glb", "Run", "three_Fox_Run_mid.json"},
+                                           SkinCase{"Fox.glb", "Run", "blender_Fox_Run_keys.json"}));
 
 class BvhReferenceTest : public ::testing::TestWithParam<const char*> {};
 

@@ -26,9 +26,9 @@ double SampleX(const Channel& ch, double t) {
 
 TEST(AnimationTest, LinearInterpolatesAndClampsOutsideTheKeys) {
   const Channel ch = Translation(Interpolation::kLinear, {1, 2}, {0, 0, 0, 10, 0, 0});
-  EXPECT_DOUBLE_EQ(SampleX(ch, 0.0), 0);    // before the first key
+  EXPECT_DOUBLE_EQ(SampleX(ch, 0.0), 0);  // before the first key
   EXPECT_DOUBLE_EQ(SampleX(ch, 1.25), 2.5);
-  EXPECT_DOUBLE_EQ(SampleX(ch, 5.0), 10);   // after the last key
+  EXPECT_DOUBLE_EQ(SampleX(ch, 5.0), 10);  // after the last key
 }
 
 TEST(AnimationTest, StepHoldsTheEarlierKey) {
@@ -45,8 +45,8 @@ TEST(AnimationTest, CubicSplineFollowsTheGltfHermiteForm) {
                                  {/*in*/ 9, 9, 9, /*v*/ 0, 0, 0, /*out*/ 0.5, 0, 0,
                                   /*in*/ 0.25, 0, 0, /*v*/ 1, 0, 0, /*out*/ 9, 9, 9});
   const double s = 0.3, dt = 2;
-  const double expected = (s * s * s - 2 * s * s + s) * dt * 0.5 + (-2 * s * s * s + 3 * s * s) * 1 +
-                          (s * s * s - s * s) * dt * 0.25;
+  const double expected =
+      (s * s * s - 2 * s * s + s) * dt * 0.5 + (-2 * s * s * s + 3 * s * s) * 1 + (s * s * s - s * s) * dt * 0.25;
   EXPECT_NEAR(SampleX(ch, 0.6), expected, 1e-15);
   EXPECT_DOUBLE_EQ(SampleX(ch, 2.0), 1);  // the value, not a tangent
 }

@@ -15,7 +15,7 @@ TEST(SwingTwistTest, SplitsIntoATwistAboutTheAxisAndASwingOrthogonalToIt) {
     Eigen::Quaterniond swing, twist;
     SwingTwist(q, axis, &swing, &twist);
     EXPECT_LT((swing * twist).angularDistance(q), 1e-12);
-    EXPECT_LT(twist.vec().cross(axis).norm(), 1e-12);  // twist turns about the axis
+    EXPECT_LT(twist.vec().cross(axis).norm(), 1e-12);   // twist turns about the axis
     EXPECT_LT(std::abs(swing.vec().dot(axis)), 1e-12);  // swing has no part about it
   }
   const Eigen::Quaterniond pure(Eigen::AngleAxisd(0.7, axis));

@@ -1,9 +1,9 @@
 #include "model/lbs.h"
 
+#include <gtest/gtest.h>
+
 #include <limits>
 #include <tuple>
-
-#include <gtest/gtest.h>
 
 #include "model/mesh.h"
 #include "model/pose.h"
@@ -88,9 +88,12 @@ TEST(LbsTest, NormalsUseTheInverseTransposeUnderNonUniformScale) {
 
 const char* KernelName(LbsKernel k) {
   switch (k) {
-    case LbsKernel::kAuto: return "Auto";
-    case LbsKernel::kPortable: return "Portable";
-    case LbsKernel::kAvx2: return "Avx2";
+    case LbsKernel::kAuto:
+      return "Auto";
+    case LbsKernel::kPortable:
+      return "Portable";
+    case LbsKernel::kAvx2:
+      return "Avx2";
   }
   return "?";
 }
@@ -170,9 +173,11 @@ TEST_P(LbsJobTest, FastPathMatchesTheReference) {
 
 INSTANTIATE_TEST_SUITE_P(AllInfluenceCountsAndKernels, LbsJobTest,
                          ::testing::Combine(::testing::Range(1, 9),
-                                            ::testing::Values(LbsKernel::kAuto, LbsKernel::kPortable, LbsKernel::kAvx2)),
+                                            ::testing::Values(LbsKernel::kAuto, LbsKernel::kPortable,
+                                                              LbsKernel::kAvx2)),
                          [](const auto& info) {
-                           return "K" + std::to_string(std::get<0>(info.param)) + "_" + KernelName(std::get<1>(info.param));
+                           return "K" + std::to_string(std::get<0>(info.param)) + "_" +
+                                  KernelName(std::get<1>(info.param));
                          });
 
 TEST(LbsJobValidateTest, RejectsInconsistentJobs) {

@@ -26,7 +26,8 @@ testing::SyntheticSet WithHelper(HelperBone truth, unsigned seed) {
     dense(v, truth.helper_joint) += w;
   }
   rig.weights = SkinWeights::FromDense(dense, 4);
-  for (int e = 0; e < s.examples.size(); ++e) s.examples.Target(e) = Deform(rig, s.examples.examples[e].pose, Deformer::kLbs);
+  for (int e = 0; e < s.examples.size(); ++e)
+    s.examples.Target(e) = Deform(rig, s.examples.examples[e].pose, Deformer::kLbs);
   return s;
 }
 
@@ -76,11 +77,14 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
     HelperFitOptions options;
     options.ridge = 0;
     options.ceres_iterations = 100;
-    ASSERT_TRUE(FitHelperParameters(&s.rig, 0, s.examples, s.examples.TrainingIndices(), options).ok()) << HelperTypeName(type);
+    ASSERT_TRUE(FitHelperParameters(&s.rig, 0, s.examples, s.examples.TrainingIndices(), options).ok())
+        << HelperTypeName(type);
     const HelperBone& got = s.rig.helpers[0];
     switch (type) {
       case HelperType::kInterpolated:
-      case HelperType::kTwist: EXPECT_NEAR(got.alpha, truth.alpha, 1e-6) << HelperTypeName(type); break;
+      case HelperType::kTwist:
+        EXPECT_NEAR(got.alpha, truth.alpha, 1e-6) << HelperTypeName(type);
+        break;
       case HelperType::kBulge:
         EXPECT_NEAR(got.beta, truth.beta, 1e-6);
         EXPECT_LT(std::min((got.axis - truth.axis).norm(), (got.axis + truth.axis).norm()), 1e-6);

@@ -65,7 +65,8 @@ TEST(MweFitTest, BeatsLbsOnDqsMadeExamples) {
   ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), MweFitOptions(), &c.rig.mwe, &summary).ok());
   const double lbs = Held(c.rig, c.examples, Deformer::kLbs), mwe = Held(c.rig, c.examples, Deformer::kMwe);
   EXPECT_LT(mwe, lbs);
-  RecordProperty("lbs_vs_mwe", testing::Sci(lbs) + " -> " + testing::Sci(mwe) + " lambda " + testing::Sci(summary.lambda));
+  RecordProperty("lbs_vs_mwe",
+                 testing::Sci(lbs) + " -> " + testing::Sci(mwe) + " lambda " + testing::Sci(summary.lambda));
 }
 
 // With few examples the chosen regularization keeps MWE within 5% of the LBS

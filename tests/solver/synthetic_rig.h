@@ -18,12 +18,12 @@ namespace testing {
 // rotations of up to `max_angle` radians at every joint, targets made by LBS
 // in double precision (plus Gaussian noise of `noise` scene units).
 struct SyntheticSet {
-  Rig rig;            // rig.weights are the true weights
+  Rig rig;  // rig.weights are the true weights
   ExampleSet examples;
 };
 
-inline SyntheticSet MakeSyntheticSet(int joints, int vertices, int examples, int holdout, int max_k,
-                                     double max_angle, unsigned seed, double noise = 0) {
+inline SyntheticSet MakeSyntheticSet(int joints, int vertices, int examples, int holdout, int max_k, double max_angle,
+                                     unsigned seed, double noise = 0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1);
   SyntheticSet s;
@@ -65,8 +65,8 @@ inline SyntheticSet MakeSyntheticSet(int joints, int vertices, int examples, int
     ex.name = "pose" + std::to_string(e);
     ex.pose = RestPose(sk);
     for (int j = 0; j < joints; ++j) {
-      ex.pose.local[j].rotation =
-          Eigen::Quaterniond(Eigen::AngleAxisd(max_angle * std::abs(u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
+      ex.pose.local[j].rotation = Eigen::Quaterniond(
+          Eigen::AngleAxisd(max_angle * std::abs(u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized()));
     }
     ex.holdout = e >= examples;
     Eigen::Matrix3Xd out;

@@ -136,39 +136,75 @@ TEST(OptionsTest, DefaultsAreValidAndEachRuleFailsOnItsOwn) {
   EXPECT_TRUE(HelperFitOptions().IsValid(&error)) << error;
   EXPECT_TRUE(MweFitOptions().IsValid(&error)) << error;
   const FitOptions f;
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->max_influences = 9; }, "max_influences", "9");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->candidates = 2; }, "candidates", "2");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->smoothness = -0.5; }, "smoothness", "-0.5");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->smoothing_passes = -3; }, "smoothing_passes", "-3");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->rigidity_strain = 0; }, "rigidity_strain", "0");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->rest_refinement_iterations = -1; }, "rest_refinement", "-1");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->weld_tolerance = -2e-7; }, "weld_tolerance", "-2e-07");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->still_joint_degrees = -4; }, "still_joint_degrees", "-4");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->threads = -2; }, "threads", "-2");
-  ExpectRule<FitOptions>(f, [](FitOptions* o) { o->locked_vertices = {3, -7}; }, "locked_vertices", "-7");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->max_influences = 9; }, "max_influences", "9");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->candidates = 2; }, "candidates", "2");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->smoothness = -0.5; }, "smoothness", "-0.5");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->smoothing_passes = -3; }, "smoothing_passes", "-3");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->rigidity_strain = 0; }, "rigidity_strain", "0");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->rest_refinement_iterations = -1; }, "rest_refinement", "-1");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->weld_tolerance = -2e-7; }, "weld_tolerance", "-2e-07");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->still_joint_degrees = -4; }, "still_joint_degrees", "-4");
+  ExpectRule<FitOptions>(
+      f, [](FitOptions* o) { o->threads = -2; }, "threads", "-2");
+  ExpectRule<FitOptions>(
+      f,
+      [](FitOptions* o) {
+        o->locked_vertices = {3, -7};
+      },
+      "locked_vertices", "-7");
   const HelperFitOptions h;
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->max_rounds = 0; }, "max_rounds", "0");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->tolerance = -1; }, "tolerance", "-1");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->patience = 0; }, "patience", "0");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->ceres_iterations = 0; }, "ceres_iterations", "0");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->ridge = -3; }, "ridge", "-3");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->max_helpers = -1; }, "max_helpers", "-1");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->keep_threshold = 0; }, "keep_threshold", "0");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->joints_per_step = 0; }, "joints_per_step", "0");
-  ExpectRule<HelperFitOptions>(h, [](HelperFitOptions* o) { o->weights.max_influences = 0; }, "max_influences", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->max_rounds = 0; }, "max_rounds", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->tolerance = -1; }, "tolerance", "-1");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->patience = 0; }, "patience", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->ceres_iterations = 0; }, "ceres_iterations", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->ridge = -3; }, "ridge", "-3");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->max_helpers = -1; }, "max_helpers", "-1");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->keep_threshold = 0; }, "keep_threshold", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->joints_per_step = 0; }, "joints_per_step", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->weights.max_influences = 0; }, "max_influences", "0");
   const MweFitOptions m;
-  ExpectRule<MweFitOptions>(m, [](MweFitOptions* o) { o->lambdas = {0, -1}; }, "lambdas", "-1");
-  ExpectRule<MweFitOptions>(m, [](MweFitOptions* o) { o->lambdas = {1, 0.5}; }, "lambdas", "0.5");
-  ExpectRule<MweFitOptions>(m, [](MweFitOptions* o) { o->truncation = -1; }, "truncation", "-1");
-  ExpectRule<MweFitOptions>(m, [](MweFitOptions* o) { o->threads = -1; }, "threads", "-1");
+  ExpectRule<MweFitOptions>(
+      m,
+      [](MweFitOptions* o) {
+        o->lambdas = {0, -1};
+      },
+      "lambdas", "-1");
+  ExpectRule<MweFitOptions>(
+      m,
+      [](MweFitOptions* o) {
+        o->lambdas = {1, 0.5};
+      },
+      "lambdas", "0.5");
+  ExpectRule<MweFitOptions>(
+      m, [](MweFitOptions* o) { o->truncation = -1; }, "truncation", "-1");
+  ExpectRule<MweFitOptions>(
+      m, [](MweFitOptions* o) { o->threads = -1; }, "threads", "-1");
 }
 
 // Every stage's summary says how it ended, failures and cancellations too.
 TEST(StageSummaryTest, FilledOnFailureAndCancellation) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(6, 400, 12, 0, 3, 0.8, 43, 0.002);
-  // Weights: cancelled in the first pass.
+  // Weights: cancelled as the first pass starts (ParallelFor reports 0 before
+  // any work, on the calling thread: no timing involved).
   FitOptions o;
-  o.progress = [](const std::string&, double f) { return f < 0.3; };
+  o.progress = [](const std::string& stage, double) { return stage != "weights"; };
   SkinWeights w;
   FitSummary fs;
   EXPECT_EQ(FitWeights(s.rig, s.examples, o, &w, nullptr, &fs).code(), StatusCode::kCancelled);

@@ -149,7 +149,8 @@ TEST(WeightFitTest, FewerExamplesThanUnknownsIsReportedAndStaysFinite) {
   ASSERT_TRUE(FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, &summary).ok());
   EXPECT_TRUE(AllFinite(w));
   bool warned = false;
-  for (const std::string& m : summary.warnings) warned = warned || m.find("only 1 training examples") != std::string::npos;
+  for (const std::string& m : summary.warnings)
+    warned = warned || m.find("only 1 training examples") != std::string::npos;
   EXPECT_TRUE(warned);
 }
 
