@@ -311,6 +311,17 @@ Status ChooseMeshes(const PoseArgs& args, const GltfAsset& asset, std::vector<co
   return Status::BadInput(args.rig + ": no skinned mesh '" + args.mesh + "' (has " + names + ")");
 }
 
+// Every chosen mesh has what `deformer` needs.
+Status CheckDeformable(const PoseArgs& args, const std::vector<const GltfSkinnedMesh*>& chosen, Deformer deformer) {
+  for (const GltfSkinnedMesh* sm : chosen) {
+    if (deformer == Deformer::kMwe && sm->rig.mwe.empty()) {
+      return Status::BadInput(args.rig + ": skinned mesh '" + sm->rig.name +
+                              "' has no multi-weight coefficients (fit it with --mode mwe)");
+    }
+  }
+  return Status::Ok();
+}
+
 int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.frames.empty()) return Usage("--frames is for BVH files; a glTF rig takes --clip and --times", err);
   const bool to_obj = HasKind(args.out, FileKind::kObj);
@@ -354,15 +365,8 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
     times = {0.0};
   }
   if (to_obj && times.size() != 1) return Usage("an .obj output holds one pose: give exactly one --times value", err);
-  if (deformer == Deformer::kMwe) {
-    for (const GltfSkinnedMesh* sm : chosen) {
-      if (sm->rig.mwe.empty()) {
-        return Fail(Status::BadInput(args.rig + ": skinned mesh '" + sm->rig.name +
-                                     "' has no multi-weight coefficients (fit it with --mode mwe)"),
-                    err);
-      }
-    }
-  }
+  s = CheckDeformable(args, chosen, deformer);
+  if (!s.ok()) return Fail(s, err);
   std::vector<PosedSample> samples;
   for (double t : times) {
     PosedSample sample;

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "io/atomic_file.h"
+#include "io/file_kind.h"
 #include "io/gltf_internal.h"
 #include "io/helper_json.h"
 #include "model/animation.h"
@@ -754,8 +755,7 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
 }
 
 Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options, Warnings* warnings) {
-  const bool binary = path.size() >= 4 &&
-                      (path.compare(path.size() - 4, 4, ".glb") == 0 || path.compare(path.size() - 4, 4, ".GLB") == 0);
+  const bool binary = KindOfFile(path) == FileKind::kGltfBinary;
   std::string data;
   Status s = WriteGltfToString(asset, binary, options, &data, warnings);
   if (!s.ok()) return s;

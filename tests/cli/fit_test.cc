@@ -283,6 +283,25 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
               0)
         << out_;
     EXPECT_NEAR(Report("e.json")["fitted_mwe"]["holdout"]["erms"].get<double>(), mwe, 1e-12 + 1e-9 * mwe);
+    // `pose --deform mwe` evaluates the same deformation: at the last held-out
+    // example its distance to the target is the report's rmse there.
+    const nlohmann::json manifest = Report("set/manifest.json");
+    const nlohmann::json& last = manifest["examples"].back();
+    const nlohmann::json& per = r["fitted_mwe"]["holdout"]["per_example"].back();
+    ASSERT_EQ(per["name"], last["name"]);
+    ASSERT_EQ(Run("pose -q --rig " + Path("m.glb") + " --clip " + (last["clip"].is_string() ? last["clip"].get<std::string>() : last["clip"].dump()) + " --times " +
+                  nlohmann::json(last["time"].get<double>()).dump() + " --deform mwe --out " + Path("p.obj")),
+              0)
+        << out_;
+    Mesh posed, target;
+    ASSERT_TRUE(ReadObj(Path("p.obj"), &posed, nullptr).ok());
+    ASSERT_TRUE(ReadObj(Path("set/" + last["target"].get<std::string>()), &target, nullptr).ok());
+    const double rmse = std::sqrt((posed.positions - target.positions).squaredNorm() / posed.vertex_count());
+    // The OBJ holds 9 significant digits: agreement to 1e-8 of the diagonal
+    // (d from the report: erms = 1000 rmse / (sqrt(3) d)).
+    const nlohmann::json& held = r["fitted"]["holdout"];
+    const double d = 1000 * held["rmse"].get<double>() / (std::sqrt(3.0) * held["erms"].get<double>());
+    EXPECT_NEAR(rmse, per["rmse"].get<double>(), 1e-8 * d) << "d = " << d;
     if (testing::HaveGltfValidator()) {
       std::string out;
       EXPECT_EQ(testing::ValidateGltf({Path("m.glb")}, &out), 0) << out;
@@ -291,6 +310,10 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
     testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
   }
   EXPECT_EQ(Run("fit " + Fixture("gltf/Fox.glb") + " --out " + Path("x.glb") + " --mode cubic"), 1);
+  // A rig without coefficients cannot be posed by MWE.
+  EXPECT_EQ(Run("pose --rig " + Fixture("gltf/Fox.glb") + " --deform mwe --out " + Path("fox.json")), 2);
+  EXPECT_NE(out_.find("has no multi-weight coefficients"), std::string::npos) << out_;
+  EXPECT_FALSE(Exists(Path("fox.json")));
 }
 
 // A helper given in the manifest is fitted (its parameter recovered).
