@@ -62,6 +62,7 @@ struct SynthArgs {
   std::string helper_joint;    // twist / bulge: the joint (default: the one carrying most weight)
   double noise = 0;            // Gaussian noise, as a fraction of the bounding-box diagonal
   int holdout_every = 5;       // every N-th example held out (0 = none)
+  std::string holdout_clips;   // with --clip: "A,B": --count examples of each clip too, all held out
   std::string out;             // a new (or empty) folder
   CommonFlags common;
 };

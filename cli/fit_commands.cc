@@ -73,6 +73,7 @@ std::string SynthUsageError(const SynthArgs& args) {
   if (args.count < 1) return "--count must be >= 1";
   if (args.holdout_every < 0) return "--holdout-every must be >= 0";
   if (!args.bvh.empty() && args.frames.empty()) return "--bvh needs --frames a:b";
+  if (!args.holdout_clips.empty() && args.clip.empty()) return "--holdout-clips goes with --clip";
   if (args.out.empty()) return "--out DIR is required";
   return "";
 }
@@ -121,6 +122,13 @@ std::string NumberedName(const char* format, int a, int b) {
   return name;
 }
 
+// " (has 'A', 'B')": the clips of `asset`, for error messages.
+std::string ClipList(const GltfAsset& asset) {
+  std::string names;
+  for (size_t c = 0; c < asset.clips.size(); ++c) names += (c ? ", '" : "'") + asset.clips[c].name + "'";
+  return " (has " + (names.empty() ? std::string("none") : names) + ")";
+}
+
 // The examples' poses and their manifest entries, from a clip, BVH frames or
 // random rotations.
 Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const fs::path& out_abs, Manifest* m,
@@ -128,16 +136,21 @@ Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const 
   const GltfSkinnedMesh& sm = asset.skinned_meshes[smi];
   const Skeleton& sk = sm.rig.skeleton;
   if (!args.clip.empty()) {
-    const int c = asset.FindClip(args.clip);
-    if (c < 0) return Status::BadInput(args.rig + ": no animation '" + args.clip + "'");
-    const GltfClipInfo& info = asset.clips[c];
-    for (int i = 0; i < args.count; ++i) {
-      ManifestExample e;
-      e.name = NumberedName("clip%d_%03d", c, i);
-      e.clip = std::to_string(c);
-      e.time = args.count == 1 ? info.start : info.start + (info.end - info.start) * i / (args.count - 1);
-      m->examples.push_back(e);
-      poses->push_back(PoseAt(sk, sm.clips[c], e.time));
+    std::vector<std::string> clips = {args.clip};
+    for (const std::string& c : SplitCommas(args.holdout_clips)) clips.push_back(c);
+    for (size_t k = 0; k < clips.size(); ++k) {
+      const int c = asset.FindClip(clips[k]);
+      if (c < 0) return Status::BadInput(args.rig + ": no animation '" + clips[k] + "'" + ClipList(asset));
+      if (k > 0) m->holdout.clips.push_back(std::to_string(c));
+      const GltfClipInfo& info = asset.clips[c];
+      for (int i = 0; i < args.count; ++i) {
+        ManifestExample e;
+        e.name = NumberedName("clip%d_%03d", c, i);
+        e.clip = std::to_string(c);
+        e.time = args.count == 1 ? info.start : info.start + (info.end - info.start) * i / (args.count - 1);
+        m->examples.push_back(e);
+        poses->push_back(PoseAt(sk, sm.clips[c], e.time));
+      }
     }
     return Status::Ok();
   }
@@ -356,7 +369,9 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   std::vector<Pose> poses;
   s = SynthPoses(args, asset, smi, out_abs, &m, &poses, &warnings);
   if (!s.ok()) return Fail(s, err);
-  if (args.holdout_every > 0 && static_cast<int>(m.examples.size()) >= args.holdout_every) {
+  if (!m.holdout.clips.empty()) {
+    m.holdout.kind = HoldoutRule::Kind::kClips;
+  } else if (args.holdout_every > 0 && static_cast<int>(m.examples.size()) >= args.holdout_every) {
     m.holdout.kind = HoldoutRule::Kind::kEvery;
     m.holdout.every = args.holdout_every;
   }

@@ -55,6 +55,9 @@ int main(int argc, char** argv) {
                         "twist / bulge: the joint (default: the one with most weight)");
   synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
   synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
+  synth_cmd->add_option("--holdout-clips", synth.holdout_clips,
+                        "With --clip: also make --count examples of each of these clips (comma-separated), held out "
+                        "instead of every N-th: a test on motions the fit never sees");
   synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")
       ->required();
   AddCommon(synth_cmd, &synth.common);

@@ -1,5 +1,7 @@
 #include "io/manifest.h"
 
+#include <fnmatch.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -277,8 +279,32 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
         if (!h["seed"].is_number_integer()) return Status::BadInput(where + ": 'seed' must be a whole number");
         m.holdout.seed = static_cast<unsigned>(h["seed"].get<long long>());
       }
+    } else if (h.contains("clips")) {
+      if (!h["clips"].is_array() || h["clips"].empty()) {
+        return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
+      }
+      m.holdout.kind = HoldoutRule::Kind::kClips;
+      for (const json& c : h["clips"]) {
+        if (c.is_string()) {
+          m.holdout.clips.push_back(c.get<std::string>());
+        } else if (c.is_number_integer() && c.get<long long>() >= 0) {
+          m.holdout.clips.push_back(std::to_string(c.get<long long>()));
+        } else {
+          return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
+        }
+      }
+    } else if (h.contains("pattern")) {
+      if (!h["pattern"].is_string() || h["pattern"].get<std::string>().empty()) {
+        return Status::BadInput(where + ": 'pattern' must be a non-empty string (shell-style, e.g. \"walk_*\")");
+      }
+      m.holdout.kind = HoldoutRule::Kind::kPattern;
+      m.holdout.pattern = h["pattern"].get<std::string>();
+      bool any = false;
+      for (const ManifestExample& e : m.examples)
+        any = any || fnmatch(m.holdout.pattern.c_str(), e.name.c_str(), 0) == 0;
+      if (!any) return Status::BadInput(where + ": no example name matches the pattern '" + m.holdout.pattern + "'");
     } else {
-      return Status::BadInput(where + ": expected 'names', 'every' or 'fraction'");
+      return Status::BadInput(where + ": expected 'names', 'every', 'fraction', 'clips' or 'pattern'");
     }
   }
   *out = std::move(m);
@@ -338,9 +364,53 @@ json ManifestToJson(const Manifest& m) {
     case HoldoutRule::Kind::kFraction:
       j["holdout"] = {{"fraction", m.holdout.fraction}, {"seed", m.holdout.seed}};
       break;
+    case HoldoutRule::Kind::kClips:
+      j["holdout"] = {{"clips", m.holdout.clips}};
+      break;
+    case HoldoutRule::Kind::kPattern:
+      j["holdout"] = {{"pattern", m.holdout.pattern}};
+      break;
   }
   return j;
 }
+
+namespace {
+
+// holdout {"clips": [...]}: the examples posed from a listed clip. A clip
+// matches as written, or, for examples posed from the rig's own glTF, when
+// both name the same animation (by name or index).
+Status HeldOutClips(const Manifest& m, const GltfAsset* rig_asset, const std::string& manifest_path,
+                    std::vector<char>* held) {
+  auto same_clip = [&](const ManifestExample& e, const std::string& c) {
+    if (e.clip == c) return true;
+    const bool from_rig = e.pose_source.empty() && (m.pose_source.empty() || m.pose_source == m.rig_gltf);
+    if (!from_rig || !rig_asset) return false;
+    const int a = rig_asset->FindClip(e.clip), b = rig_asset->FindClip(c);
+    return a >= 0 && a == b;
+  };
+  for (const std::string& c : m.holdout.clips) {
+    bool used = false;
+    for (size_t e = 0; e < m.examples.size(); ++e) {
+      if (m.examples[e].clip.empty() || !same_clip(m.examples[e], c)) continue;
+      (*held)[e] = 1;
+      used = true;
+    }
+    if (!used) {
+      std::string names;
+      if (rig_asset) {
+        for (size_t i = 0; i < rig_asset->clips.size(); ++i) {
+          const std::string& name = rig_asset->clips[i].name;
+          names += (i ? ", " : " (the rig has ") + (name.empty() ? std::to_string(i) + " (unnamed)" : "'" + name + "'");
+        }
+        if (!names.empty()) names += ")";
+      }
+      return Status::BadInput(manifest_path + ": holdout: no example is posed from clip '" + c + "'" + names);
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
 
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
                     Warnings* warnings) {
@@ -394,6 +464,15 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       for (int i = 0; i < n; ++i) held[perm[i]] = 1;
       break;
     }
+    case HoldoutRule::Kind::kClips: {
+      Status s = HeldOutClips(m, le.asset.get(), manifest_path, &held);
+      if (!s.ok()) return s;
+      break;
+    }
+    case HoldoutRule::Kind::kPattern:
+      for (int e = 0; e < e_count; ++e)
+        held[e] = fnmatch(m.holdout.pattern.c_str(), m.examples[e].name.c_str(), 0) == 0;
+      break;
   }
   std::vector<int> order;
   for (int e = 0; e < e_count; ++e)

@@ -36,9 +36,15 @@ struct ManifestExample {
   double weight = 1.0;
 };
 
+// Which examples are held out: by name, every N-th, a seeded random
+// fraction, every example posed from one of the listed clips (a whole motion
+// the fit never sees), or every example whose name matches a shell-style
+// pattern ("walk_*", "run_??").
 struct HoldoutRule {
-  enum class Kind { kNone, kNames, kEvery, kFraction } kind = Kind::kNone;
+  enum class Kind { kNone, kNames, kEvery, kFraction, kClips, kPattern } kind = Kind::kNone;
   std::vector<std::string> names;
+  std::vector<std::string> clips;  // kClips: clip names or indices, as examples write them
+  std::string pattern;             // kPattern: fnmatch(3) pattern on example names
   int every = 0;
   double fraction = 0;
   unsigned seed = 0;

@@ -346,7 +346,21 @@ INSTANTIATE_TEST_SUITE_P(
               return "fit '" + path("set/manifest.json") + "' -k 2 --out '" + path("out.glb") + "' --heatmap '" +
                      path("heat.glb") + "' --report /nonexistent-dir/report.json";
             },
-            4, "error: /nonexistent-dir/report.json: cannot create a file in '/nonexistent-dir'"}));
+            4, "error: /nonexistent-dir/report.json: cannot create a file in '/nonexistent-dir'"},
+        Row{"holdout of a clip no example uses",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   (*m)["holdout"] = {{"clips", {"Swim"}}};
+                                 }));
+            },
+            2, "bad.json: holdout: no example is posed from clip 'Swim' \\(the rig has"},
+        Row{"holdout pattern that matches no example",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   (*m)["holdout"] = {{"pattern", "walk_*"}};
+                                 }));
+            },
+            2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"}));
 
 }  // namespace
 }  // namespace skinfit

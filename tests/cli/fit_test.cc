@@ -289,7 +289,8 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
     const nlohmann::json& last = manifest["examples"].back();
     const nlohmann::json& per = r["fitted_mwe"]["holdout"]["per_example"].back();
     ASSERT_EQ(per["name"], last["name"]);
-    ASSERT_EQ(Run("pose -q --rig " + Path("m.glb") + " --clip " + (last["clip"].is_string() ? last["clip"].get<std::string>() : last["clip"].dump()) + " --times " +
+    ASSERT_EQ(Run("pose -q --rig " + Path("m.glb") + " --clip " +
+                  (last["clip"].is_string() ? last["clip"].get<std::string>() : last["clip"].dump()) + " --times " +
                   nlohmann::json(last["time"].get<double>()).dump() + " --deform mwe --out " + Path("p.obj")),
               0)
         << out_;
@@ -314,6 +315,31 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
   EXPECT_EQ(Run("pose --rig " + Fixture("gltf/Fox.glb") + " --deform mwe --out " + Path("fox.json")), 2);
   EXPECT_NE(out_.find("has no multi-weight coefficients"), std::string::npos) << out_;
   EXPECT_FALSE(Exists(Path("fox.json")));
+}
+
+// synth --holdout-clips: training on one motion, held out on others, so the
+// report's held-out numbers are those of motions the fit never saw.
+TEST_F(FitCliTest, SynthHoldsOutWholeClips) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") +
+                " --clip Survey --holdout-clips Walk,2 --count 10 --out " + Path("set")),
+            0)
+      << out_;
+  const nlohmann::json m = Report("set/manifest.json");
+  EXPECT_EQ(m["examples"].size(), 30u);
+  EXPECT_EQ(m["holdout"]["clips"], nlohmann::json({"1", "2"}));
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("f.glb") + " --report " + Path("f.json")), 0)
+      << out_;
+  const nlohmann::json r = Report("f.json");
+  EXPECT_EQ(r["summary"]["training_examples"], 10);
+  EXPECT_EQ(r["summary"]["holdout_examples"], 20);
+  for (const nlohmann::json& e : r["fitted"]["holdout"]["per_example"]) {
+    EXPECT_NE(e["name"].get<std::string>().rfind("clip0_", 0), 0u) << e["name"];
+  }
+  EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --random 5 --holdout-clips Walk --out " + Path("s2")), 1);
+  EXPECT_NE(out_.find("--holdout-clips goes with --clip"), std::string::npos) << out_;
+  EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --clip 0 --holdout-clips Swim --out " + Path("s3")), 2);
+  EXPECT_NE(out_.find("no animation 'Swim' (has 'Survey', 'Walk', 'Run')"), std::string::npos) << out_;
+  EXPECT_FALSE(Exists(Path("s3/manifest.json")));
 }
 
 // A helper given in the manifest is fitted (its parameter recovered).

@@ -109,6 +109,52 @@ TEST_F(ManifestTest, ExplicitPosesAndHoldoutRules) {
   EXPECT_EQ(a.manifest_index, b.manifest_index);
 }
 
+// Holding out whole motions and name patterns.
+TEST_F(ManifestTest, HoldoutByClipAndByPattern) {
+  const Rig& rig = asset_.skinned_meshes[0].rig;
+  Pose pose = RestPose(rig.skeleton);
+  pose.local[rig.skeleton.Find("node3")].rotation = Eigen::Quaterniond(0.9238795, 0, 0, 0.3826834).normalized();
+  WriteTarget("explicit", pose);
+  nlohmann::json m = Base();
+  m["examples"].push_back(nlohmann::json::parse(
+      R"({"name": "d", "pose": {"node3": {"rotation": [0, 0, 0.3826834, 0.9238795]}}, "target": "targets/explicit.obj"})"));
+  // Clip 0 by index: "a" (0), "b" ("0") and "c" (no clip: the first) are held out.
+  m["holdout"] = {{"clips", {0}}};
+  LoadedExamples le;
+  Status s = LoadExamples(Write(m), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(le.examples.training, 1);
+  EXPECT_EQ(le.examples.examples[0].name, "d");
+  EXPECT_EQ(le.manifest_index, (std::vector<int>{3, 0, 1, 2}));
+  // By the clip's name as the rig's glTF has it: the same examples.
+  const std::string clip_name = asset_.clips[0].name.empty() ? "0" : asset_.clips[0].name;
+  m["holdout"] = {{"clips", {clip_name}}};
+  ASSERT_TRUE(LoadExamples(Write(m), "", &le, nullptr).ok());
+  EXPECT_EQ(le.examples.training, 1);
+  // A clip no example uses is an error that lists the rig's clips.
+  m["holdout"] = {{"clips", {"Swim"}}};
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("holdout: no example is posed from clip 'Swim' (the rig has"), std::string::npos)
+      << s.message();
+  // Patterns match example names, shell-style.
+  m["holdout"] = {{"pattern", "[bd]"}};
+  ASSERT_TRUE(LoadExamples(Write(m), "", &le, nullptr).ok());
+  EXPECT_EQ(le.manifest_index, (std::vector<int>{0, 2, 1, 3}));
+  EXPECT_EQ(le.examples.training, 2);
+  m["holdout"] = {{"pattern", "zz*"}};
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_NE(s.message().find("no example name matches the pattern 'zz*'"), std::string::npos) << s.message();
+  m["holdout"] = {{"clips", nlohmann::json::array()}};
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_NE(s.message().find("'clips' must be a non-empty array"), std::string::npos) << s.message();
+  // Written back as read.
+  Manifest parsed;
+  m["holdout"] = {{"clips", {"0"}}};
+  ASSERT_TRUE(ParseManifest(m.dump(), "m.json", &parsed).ok());
+  EXPECT_EQ(ManifestToJson(parsed)["holdout"], m["holdout"]);
+}
+
 struct BadManifest {
   const char* what;
   std::function<void(nlohmann::json*)> edit;
