@@ -65,6 +65,14 @@ nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
           {"log", r.helpers.log}};
 }
 
+nlohmann::json ReportHeader(const char* command, const ReportContext& c) {
+  nlohmann::json report;
+  report["skinfit_report"] = 1;
+  report["command"] = command;
+  report["manifest"] = c.manifest;
+  return report;
+}
+
 nlohmann::json TimingsJson(const FitJobResult& r, const ReportContext& c) {
   nlohmann::json t = {{"load", c.load_seconds}};
   for (const auto& [stage, sec] : r.timings) {
@@ -115,10 +123,7 @@ nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& ex) {
 nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, const LoadedExamples& in,
                              const ReportContext& c) {
   const ExampleSet& ex = in.examples;
-  nlohmann::json report;
-  report["skinfit_report"] = 1;
-  report["command"] = "fit";
-  report["manifest"] = c.manifest;
+  nlohmann::json report = ReportHeader("fit", c);
   report["output"] = c.output;
   report["options"] = OptionsJson(r, o, c);
   report["summary"] = SummaryJson(r, ex);
@@ -155,10 +160,7 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
 
 nlohmann::json EvalReportJson(const EvalJobResult& r, const LoadedExamples& in, const ReportContext& c) {
   const ExampleSet& ex = in.examples;
-  nlohmann::json report;
-  report["skinfit_report"] = 1;
-  report["command"] = "eval";
-  report["manifest"] = c.manifest;
+  nlohmann::json report = ReportHeader("eval", c);
   report["rig"] = c.output;
   report["normalization"] = kErmsNote;
   report["fitted"] = SetsJson(r.metrics.lbs, ex);

@@ -244,12 +244,23 @@ Status FinishOnAllTraining(const Rig& fitted, const ExampleSet& ex, const std::v
   return Status::Ok();
 }
 
-// Runs `stages` with the summary, then closes it with the outcome and the time.
+// A helper fit: the validation split of `training`, then `body(fold, sum,
+// &fitted)` (which alternates and places helpers on the split), then the
+// weights of `fitted` refitted on all training examples into *rig, and the
+// summary closed with the outcome and the time. *rig changes only on success.
 template <typename Fn>
-Status RunHelperStage(HelperFitSummary* summary, Fn stages) {
+Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o, Rig* rig,
+                      HelperFitSummary* summary, Fn body) {
   const auto t0 = Clock::now();
   HelperFitSummary sum;
-  const Status s = stages(&sum);
+  ValidationFold fold;
+  Rig fitted = *rig;
+  Status s = HelperSplit(o, training, &fold, &sum);
+  if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
+  if (s.ok()) s = body(fold, &sum, &fitted);
+  if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.95);
+  if (s.ok()) s = FinishOnAllTraining(fitted, ex, training, o, rig);
+  if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
   sum.timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
   sum.Close(s);
   if (summary) *summary = std::move(sum);
@@ -408,19 +419,13 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
 
 Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
                             HelperFitSummary* summary) {
-  return RunHelperStage(summary, [&](HelperFitSummary* sum) {
-    ValidationFold fold;
-    Status s = HelperSplit(o, training, &fold, sum);
-    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
-    if (!s.ok()) return s;
-    double best = 0;
-    s = Alternate(rig, ex, fold, o, &sum->rounds, &best);
-    sum->validation_erms_after = best;
-    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.9);
-    if (s.ok()) s = FinishOnAllTraining(*rig, ex, training, o, rig);
-    if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
-    return s;
-  });
+  return RunHelperStage(ex, training, o, rig, summary,
+                        [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
+                          double best = 0;
+                          const Status s = Alternate(fitted, ex, fold, o, &sum->rounds, &best);
+                          sum->validation_erms_after = best;
+                          return s;
+                        });
 }
 
 namespace {
@@ -478,74 +483,69 @@ Status JointsByResidual(const Rig& current, const ExampleSet& ex, const std::vec
 
 Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
                       HelperFitSummary* summary) {
-  return RunHelperStage(summary, [&](HelperFitSummary* sum) {
-    ValidationFold fold;
-    Status s = HelperSplit(o, training, &fold, sum);
-    if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
-    if (!s.ok()) return s;
-    // The fit without (new) helpers.
-    Rig current = *rig;
-    double current_erms = 0;
-    s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
-    if (!s.ok()) return s;
-    sum->validation_erms_before = current_erms;
-    sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
-    for (int step = 0; step < o.max_helpers; ++step) {
-      std::vector<std::pair<double, int>> load;
-      if (!JointsByResidual(current, ex, fold.fit, o.weights.threads, &load).ok()) break;
-      Rig best_trial;
-      double best_erms = current_erms;
-      std::string best_name;
-      int tried_joints = 0;
-      for (const auto& [res, j] : load) {
-        if (tried_joints >= o.joints_per_step || res <= 0) break;
-        bool is_helper = false;
-        for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
-        if (is_helper || !current.skeleton.deforms[j]) continue;
-        ++tried_joints;
-        s = ReportProgress(o.progress, "helpers",
-                           (step + static_cast<double>(tried_joints - 1) / o.joints_per_step) / (o.max_helpers + 1));
+  return RunHelperStage(
+      ex, training, o, rig, summary, [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
+        // The fit without (new) helpers.
+        Rig& current = *fitted;
+        double current_erms = 0;
+        Status s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
         if (!s.ok()) return s;
-        for (HelperBone h : ProposedHelpers(current, j, o)) {
-          Rig trial = current;
-          // Not the identity with no weight: the helper starts moving (alpha
-          // 0.5, beta 0.1) and joins the candidates of the weight fit.
-          if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
-          trial.helpers.push_back(h);
-          int rounds = 0;
-          double erms = 0;
-          const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
-          sum->rounds += rounds;
-          if (!ts.ok()) {
-            sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
-            sum->log.push_back("try " + h.name + ": failed (" + ts.message() + ")");
-            continue;
+        sum->validation_erms_before = current_erms;
+        sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
+        for (int step = 0; step < o.max_helpers; ++step) {
+          std::vector<std::pair<double, int>> load;
+          if (!JointsByResidual(current, ex, fold.fit, o.weights.threads, &load).ok()) break;
+          Rig best_trial;
+          double best_erms = current_erms;
+          std::string best_name;
+          int tried_joints = 0;
+          for (const auto& [res, j] : load) {
+            if (tried_joints >= o.joints_per_step || res <= 0) break;
+            bool is_helper = false;
+            for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
+            if (is_helper || !current.skeleton.deforms[j]) continue;
+            ++tried_joints;
+            s = ReportProgress(
+                o.progress, "helpers",
+                (step + static_cast<double>(tried_joints - 1) / o.joints_per_step) / (o.max_helpers + 1));
+            if (!s.ok()) return s;
+            for (HelperBone h : ProposedHelpers(current, j, o)) {
+              Rig trial = current;
+              // Not the identity with no weight: the helper starts moving (alpha
+              // 0.5, beta 0.1) and joins the candidates of the weight fit.
+              if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
+              trial.helpers.push_back(h);
+              int rounds = 0;
+              double erms = 0;
+              const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
+              sum->rounds += rounds;
+              if (!ts.ok()) {
+                sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
+                sum->log.push_back("try " + h.name + ": failed (" + ts.message() + ")");
+                continue;
+              }
+              sum->log.push_back("try " + h.name + ": validation erms " + std::to_string(erms));
+              if (erms < best_erms) {
+                best_erms = erms;
+                best_trial = trial;
+                best_name = h.name;
+              }
+            }
           }
-          sum->log.push_back("try " + h.name + ": validation erms " + std::to_string(erms));
-          if (erms < best_erms) {
-            best_erms = erms;
-            best_trial = trial;
-            best_name = h.name;
+          // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
+          if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
+              current_erms - best_erms < 1e-6) {
+            sum->log.push_back("stop: no helper lowers the validation erms by " +
+                               std::to_string(o.keep_threshold * 100) + "%");
+            break;
           }
+          sum->log.push_back("keep " + best_name);
+          current = best_trial;
+          current_erms = best_erms;
         }
-      }
-      // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-      if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
-          current_erms - best_erms < 1e-6) {
-        sum->log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) +
-                           "%");
-        break;
-      }
-      sum->log.push_back("keep " + best_name);
-      current = best_trial;
-      current_erms = best_erms;
-    }
-    sum->validation_erms_after = current_erms;
-    s = ReportProgress(o.progress, "helpers", 0.95);
-    if (s.ok()) s = FinishOnAllTraining(current, ex, training, o, rig);
-    if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
-    return s;
-  });
+        sum->validation_erms_after = current_erms;
+        return Status::Ok();
+      });
 }
 
 }  // namespace skinfit

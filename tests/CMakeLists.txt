@@ -18,6 +18,7 @@ function(skinfit_test name)
     SKINFIT_BINARY="$<TARGET_FILE:skinfit>"
     SKINFIT_NODE="${SKINFIT_NODE}"
     SKINFIT_VALIDATOR_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs"
+    SKINFIT_THREE_SKIN_SCRIPT="${PROJECT_SOURCE_DIR}/tools/reference/three_skin.mjs"
     SKINFIT_VALIDATOR_MODULES="${SKINFIT_GLTF_VALIDATOR_MODULES}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()

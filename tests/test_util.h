@@ -93,14 +93,13 @@ inline bool HaveThree() {
   return RunCommand("test -d '" + std::string(SKINFIT_VALIDATOR_MODULES) + "/three'", &out) == 0;
 }
 
-// Runs tests/tools/three_skin.mjs (copied next to node_modules so that it
-// finds three) with the given arguments.
+// Runs tools/reference/three_skin.mjs, the three.js client that made the
+// reference files (copied next to node_modules so that it finds three), with
+// the given arguments.
 inline int RunThreeSkin(const std::string& args, std::string* output) {
   const std::string dir = std::string(SKINFIT_VALIDATOR_MODULES) + "/..";
-  const std::string script = std::string(SKINFIT_VALIDATOR_SCRIPT);
-  const std::string tools = script.substr(0, script.find_last_of('/'));
   std::string ignored;
-  RunCommand("cp '" + tools + "/three_skin.mjs' '" + dir + "/three_skin.mjs'", &ignored);
+  RunCommand("cp '" + std::string(SKINFIT_THREE_SKIN_SCRIPT) + "' '" + dir + "/three_skin.mjs'", &ignored);
   return RunCommand(std::string(SKINFIT_NODE) + " '" + dir + "/three_skin.mjs' " + args, output);
 }
 

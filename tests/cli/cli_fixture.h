@@ -3,6 +3,7 @@
 #define SKINFIT_TESTS_CLI_CLI_FIXTURE_H_
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <string>
@@ -14,7 +15,8 @@ namespace skinfit {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = ::testing::TempDir() + "/skinfit_cli_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = ::testing::TempDir() + "/skinfit_cli_" + std::to_string(getpid()) + "_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "'", &ignored);
   }

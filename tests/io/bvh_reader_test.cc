@@ -1,6 +1,7 @@
 #include "io/bvh_reader.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <fstream>
 
@@ -158,7 +159,9 @@ INSTANTIATE_TEST_SUITE_P(
 // A BVH skeleton with an OBJ rest mesh is a rig: bound at rest, so with all
 // weight on one joint the mesh follows that joint rigidly.
 TEST(BvhObjRigTest, RestMeshFollowsItsJoint) {
-  const std::string dir = ::testing::TempDir();
+  const std::string dir = ::testing::TempDir() + "/skinfit_bvh_obj_" + std::to_string(getpid());
+  std::string ignored;
+  testing::RunCommand("mkdir -p '" + dir + "'", &ignored);
   std::ofstream(dir + "/rig.bvh") << kTwoJoints;
   std::ofstream(dir + "/rest.obj") << "v 0 8 3\nv 1 8 3\nv 0 9 3\nf 1 2 3\n";
   Rig rig;

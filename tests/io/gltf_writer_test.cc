@@ -1,6 +1,7 @@
 #include "io/gltf_writer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -184,7 +185,7 @@ TEST(GltfWriterTest, FailedWritesLeaveNothingBehind) {
   EXPECT_EQ(s.code(), StatusCode::kWriteFailed);
   EXPECT_NE(s.message().find("/nonexistent-dir/out.glb"), std::string::npos);
   // An invalid rig is refused before anything is written.
-  const std::string path = ::testing::TempDir() + "/skinfit_writer_invalid.glb";
+  const std::string path = ::testing::TempDir() + "/skinfit_writer_invalid_" + std::to_string(getpid()) + ".glb";
   std::remove(path.c_str());
   asset.skinned_meshes[0].rig.weights.weights(0, 0) = 7;
   s = WriteGltf(asset, path, GltfWriteOptions(), nullptr);
@@ -208,7 +209,8 @@ TEST(GltfValidatorTest, WrittenFilesHaveNoErrors) {
       for (const char* ext : {".glb", ".gltf"}) {
         GltfWriteOptions options;
         options.weights_format = f;
-        const std::string path = ::testing::TempDir() + "/skinfit_valid_" + name + std::to_string(variant++) + ext;
+        const std::string path = ::testing::TempDir() + "/skinfit_valid_" + std::to_string(getpid()) + "_" + name +
+                                 std::to_string(variant++) + ext;
         ASSERT_TRUE(WriteGltf(asset, path, options, nullptr).ok());
         files.push_back(path);
       }

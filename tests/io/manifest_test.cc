@@ -1,6 +1,7 @@
 #include "io/manifest.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <functional>
@@ -17,8 +18,8 @@ namespace {
 class ManifestTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ =
-        ::testing::TempDir() + "/skinfit_manifest_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = ::testing::TempDir() + "/skinfit_manifest_" + std::to_string(getpid()) + "_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
     std::string ignored;
     testing::RunCommand("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "/targets'", &ignored);
     testing::RunCommand("cp '" + testing::Fixture("gltf/RiggedSimple.glb") + "' '" + dir_ + "/rig.glb'", &ignored);

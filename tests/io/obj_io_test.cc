@@ -1,6 +1,7 @@
 #include "io/obj_io.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdio>
 
@@ -88,7 +89,7 @@ TEST(ObjTest, WriteIsAtomicAndReportsUnwritableFolders) {
   Status s = WriteObj("/nonexistent-dir/out.obj", p, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0));
   EXPECT_EQ(s.code(), StatusCode::kWriteFailed);
   EXPECT_NE(s.message().find("/nonexistent-dir/out.obj"), std::string::npos);
-  const std::string path = ::testing::TempDir() + "/skinfit_obj_test.obj";
+  const std::string path = ::testing::TempDir() + "/skinfit_obj_test_" + std::to_string(getpid()) + ".obj";
   ASSERT_TRUE(WriteObj(path, p, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0)).ok());
   Mesh mesh;
   ASSERT_TRUE(ReadObj(path, &mesh, nullptr).ok());
