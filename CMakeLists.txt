@@ -95,6 +95,7 @@ endif()
 
 # solver: the fitting.
 add_library(skinfit_solver STATIC
+  solver/bind.cc
   solver/evaluation.cc
   solver/helper_fit.cc
   solver/mwe_fit.cc
@@ -116,7 +117,7 @@ target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/commands.cc cli/fit_commands.cc cli/progress.cc)
+add_library(skinfit_cli STATIC cli/bind_command.cc cli/commands.cc cli/fit_commands.cc cli/progress.cc)
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)

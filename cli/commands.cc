@@ -450,6 +450,25 @@ int ExitCodeFor(const Status& status) {
   return kExitFitFailed;
 }
 
+int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
+                      std::ostream& err) {
+  if (asset.skinned_meshes.empty()) {
+    *exit_code = Fail(Status::BadInput(rig + ": has no skinned mesh"), err);
+    return -1;
+  }
+  if (mesh.empty()) {
+    if (asset.skinned_meshes.size() == 1) return 0;
+    *exit_code = Usage(rig + " has several skinned meshes; choose one with --mesh", err);
+    return -1;
+  }
+  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i)
+    if (asset.skinned_meshes[i].rig.name == mesh) return static_cast<int>(i);
+  int smi = -1;
+  if (ParseInt(mesh, &smi) && smi >= 0 && smi < static_cast<int>(asset.skinned_meshes.size())) return smi;
+  *exit_code = Fail(Status::BadInput(rig + ": no skinned mesh '" + mesh + "'"), err);
+  return -1;
+}
+
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   switch (KindOfFile(args.file)) {
     case FileKind::kGltfText:

@@ -31,6 +31,14 @@ struct CommonFlags {
 // Prints each warning as "warning: ..." unless quiet.
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);
 
+struct GltfAsset;
+
+// The skinned mesh of `asset` (read from `rig`) that `mesh` names (a node
+// name or an index; "" = the only one). -1 after printing the error, with
+// *exit_code set, when there is none or the choice is ambiguous.
+int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
+                      std::ostream& err);
+
 struct InspectArgs {
   std::string file;
   bool json = false;  // machine-readable summary on stdout
@@ -95,7 +103,21 @@ struct EvalArgs {
   CommonFlags common;
 };
 
+struct BindArgs {
+  std::string rig;       // a glTF rig (its skeleton and mesh; its weights are replaced) ...
+  std::string mesh;      // ... its skinned mesh node name or index ("" = the only one)
+  std::string skeleton;  // or a BVH skeleton ...
+  std::string rest;      // ... with an OBJ rest mesh
+  std::string out;       // BOUND.glb / .gltf
+  std::string report;    // REPORT.json (optional)
+  int max_influences = 4;
+  double heat = 1.0;
+  std::string weights_format = "float";  // float | u16 | u8
+  CommonFlags common;
+};
+
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err);
+int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err);
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err);
 int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err);
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);

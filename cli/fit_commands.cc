@@ -78,25 +78,6 @@ std::string SynthUsageError(const SynthArgs& args) {
   return "";
 }
 
-// The skinned mesh `synth` makes examples of; -1 (after printing) if none.
-int ChooseSkinnedMesh(const SynthArgs& args, const GltfAsset& asset, int* exit_code, std::ostream& err) {
-  if (asset.skinned_meshes.empty()) {
-    *exit_code = Fail(Status::BadInput(args.rig + ": has no skinned mesh"), err);
-    return -1;
-  }
-  if (args.mesh.empty()) {
-    if (asset.skinned_meshes.size() == 1) return 0;
-    *exit_code = Usage(args.rig + " has several skinned meshes; choose one with --mesh", err);
-    return -1;
-  }
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i)
-    if (asset.skinned_meshes[i].rig.name == args.mesh) return static_cast<int>(i);
-  int smi = -1;
-  if (ParseInt(args.mesh, &smi) && smi >= 0 && smi < static_cast<int>(asset.skinned_meshes.size())) return smi;
-  *exit_code = Fail(Status::BadInput(args.rig + ": no skinned mesh '" + args.mesh + "'"), err);
-  return -1;
-}
-
 // The deformer with the known answer: the rig itself, or with a helper.
 Status KnownAnswerRig(const SynthArgs& args, const Rig& rig, Rig* truth) {
   *truth = rig;
@@ -254,13 +235,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
   o->mwe = args.mode == "mwe";
   o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
-  if (args.weights_format == "float") {
-    o->write.weights_format = WeightsFormat::kFloat;
-  } else if (args.weights_format == "u16") {
-    o->write.weights_format = WeightsFormat::kUnsignedShort;
-  } else if (args.weights_format == "u8") {
-    o->write.weights_format = WeightsFormat::kUnsignedByte;
-  } else {
+  if (!ParseWeightsFormat(args.weights_format, &o->write.weights_format)) {
     return "--weights-format must be float, u16 or u8";
   }
   FitOptions& w = o->weights;
@@ -350,7 +325,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   int code = kExitOk;
-  const int smi = ChooseSkinnedMesh(args, asset, &code, err);
+  const int smi = ChooseSkinnedMesh(args.rig, args.mesh, asset, &code, err);
   if (smi < 0) return code;
   const Rig& rig = asset.skinned_meshes[smi].rig;
   Rig truth_rig;

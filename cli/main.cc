@@ -96,6 +96,20 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--threads", eval.threads, "Worker threads (default all cores)");
   AddCommon(eval_cmd, &eval.common);
 
+  skinfit::BindArgs bind;
+  CLI::App* bind_cmd = app.add_subcommand(
+      "bind", "Initial skin weights from the skeleton and the rest mesh alone (heat diffusion), written as a glTF");
+  bind_cmd->add_option("--rig", bind.rig, "A glTF rig (its weights, if any, are replaced)");
+  bind_cmd->add_option("--mesh", bind.mesh, "Skinned mesh node name or index (default: the only one)");
+  bind_cmd->add_option("--skeleton", bind.skeleton, "Or a BVH skeleton ...");
+  bind_cmd->add_option("--rest", bind.rest, "... with this OBJ rest mesh");
+  bind_cmd->add_option("--out", bind.out, "BOUND.glb or .gltf")->required();
+  bind_cmd->add_option("--report", bind.report, "Write a summary (JSON) here");
+  bind_cmd->add_option("-k,--max-influences", bind.max_influences, "Influences per vertex, 1-8 (default 4)");
+  bind_cmd->add_option("--heat", bind.heat, "Heat constant c of H = c / d^2 (default 1)");
+  bind_cmd->add_option("--weights-format", bind.weights_format, "float, u16 or u8 (default float)");
+  AddCommon(bind_cmd, &bind.common);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -107,5 +121,6 @@ int main(int argc, char** argv) {
   if (synth_cmd->parsed()) return skinfit::RunSynth(synth, std::cout, std::cerr);
   if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
   if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
+  if (bind_cmd->parsed()) return skinfit::RunBind(bind, std::cout, std::cerr);
   return skinfit::kExitUsage;
 }

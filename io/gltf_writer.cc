@@ -754,6 +754,19 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
   return Status::Ok();
 }
 
+bool ParseWeightsFormat(const std::string& name, WeightsFormat* format) {
+  if (name == "float") {
+    *format = WeightsFormat::kFloat;
+  } else if (name == "u16") {
+    *format = WeightsFormat::kUnsignedShort;
+  } else if (name == "u8") {
+    *format = WeightsFormat::kUnsignedByte;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options, Warnings* warnings) {
   const bool binary = KindOfFile(path) == FileKind::kGltfBinary;
   std::string data;

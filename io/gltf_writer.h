@@ -16,6 +16,9 @@ namespace skinfit {
 // exactly to one, as glTF asks).
 enum class WeightsFormat { kFloat, kUnsignedShort, kUnsignedByte };
 
+// "float", "u16", "u8" -> the format; false for anything else.
+bool ParseWeightsFormat(const std::string& name, WeightsFormat* format);
+
 struct GltfWriteOptions {
   WeightsFormat weights_format = WeightsFormat::kFloat;
   // Written as asset.generator.

@@ -42,6 +42,7 @@ skinfit_test(io_test
   io/reference_test.cc)
 
 skinfit_test(solver_test
+  solver/bind_test.cc
   solver/helper_fit_test.cc
   solver/mwe_fit_test.cc
   solver/validation_test.cc

@@ -1,0 +1,242 @@
+#include "solver/bind.h"
+
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <sstream>
+#include <tuple>
+
+#include "model/pose.h"
+
+namespace skinfit {
+
+namespace {
+
+struct Bone {
+  int slot;  // the deforming joint's index among the eligible joints
+  Eigen::Vector3d a, b;
+};
+
+double SegmentDistance(const Eigen::Vector3d& p, const Bone& bone) {
+  const Eigen::Vector3d ab = bone.b - bone.a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - bone.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (bone.a + t * ab)).norm();
+}
+
+// The bones in the mesh's (bind) space: from each deforming joint to each of
+// its children, or its own point when it has none. A joint's frame is its
+// inverse bind matrix inverted; a structural joint hangs from its parent's.
+std::vector<Bone> Bones(const Skeleton& sk, const std::vector<int>& slot_of_joint) {
+  std::vector<Eigen::Affine3d> frame(sk.size());
+  for (int j = 0; j < sk.size(); ++j) {
+    if (sk.deforms[j]) {
+      frame[j] = sk.inverse_bind[j].inverse();
+    } else {
+      frame[j] = (sk.parents[j] >= 0 ? frame[sk.parents[j]] : Eigen::Affine3d::Identity()) * sk.rest[j].ToAffine();
+    }
+  }
+  std::vector<Bone> bones;
+  for (int j = 0; j < sk.size(); ++j) {
+    if (slot_of_joint[j] < 0) continue;
+    const Eigen::Vector3d a = frame[j].translation();
+    bool child = false;
+    for (int c = j + 1; c < sk.size(); ++c) {
+      if (sk.parents[c] != j) continue;
+      const Eigen::Vector3d b = sk.deforms[c] ? Eigen::Vector3d(frame[c].translation())
+                                              : Eigen::Vector3d((frame[j] * sk.rest[c].ToAffine()).translation());
+      bones.push_back({slot_of_joint[j], a, b});
+      child = true;
+    }
+    if (!child) bones.push_back({slot_of_joint[j], a, a});
+  }
+  return bones;
+}
+
+// Representative of each vertex after welding coincident rest positions.
+std::vector<int> WeldPositions(const Eigen::Matrix3Xd& x, double tol) {
+  const int n = static_cast<int>(x.cols());
+  std::vector<int> rep(n);
+  std::iota(rep.begin(), rep.end(), 0);
+  if (tol <= 0) return rep;
+  std::map<std::tuple<long long, long long, long long>, std::vector<int>> cells;
+  for (int v = 0; v < n; ++v) {
+    const Eigen::Vector3d p = x.col(v) / tol;
+    std::vector<int>& cell = cells[{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}];
+    for (int r : cell) {
+      if ((x.col(r) - x.col(v)).norm() <= tol) {
+        rep[v] = r;
+        break;
+      }
+    }
+    if (rep[v] == v) cell.push_back(v);
+  }
+  return rep;
+}
+
+int Find(std::vector<int>* parent, int v) {
+  while ((*parent)[v] != v) v = (*parent)[v] = (*parent)[(*parent)[v]];
+  return v;
+}
+
+Status BindStages(const Rig& rig, const BindOptions& options, SkinWeights* out, BindSummary* sum) {
+  std::string error;
+  if (!options.IsValid(&error)) return Status::BadInput("bind options: " + error);
+  Status s = rig.mesh.Validate();
+  if (!s.ok()) return s.WithPrefix("rig mesh");
+  const Skeleton& sk = rig.skeleton;
+  const Eigen::Matrix3Xd& x = rig.mesh.positions;
+  const int v_count = static_cast<int>(x.cols());
+  sum->vertices = v_count;
+  if (v_count == 0) return Status::BadInput("the rig's mesh has no vertices");
+  std::vector<int> slot_of_joint(sk.size(), -1), eligible;
+  for (int j = 0; j < sk.size(); ++j) {
+    if (!sk.deforms[j]) continue;
+    slot_of_joint[j] = static_cast<int>(eligible.size());
+    eligible.push_back(j);
+  }
+  if (eligible.empty()) return Status::BadInput("the skeleton has no deforming joint to bind to");
+  const std::vector<Bone> bones = Bones(sk, slot_of_joint);
+  sum->bones = static_cast<int>(bones.size());
+  const int je = static_cast<int>(eligible.size());
+  const double diagonal = rig.mesh.BoundingBoxDiagonal();
+  // Welded vertices, numbered 0..R-1.
+  const std::vector<int> rep = WeldPositions(x, options.weld_tolerance * diagonal);
+  std::vector<int> index(v_count, -1), rep_vertex;
+  for (int v = 0; v < v_count; ++v) {
+    if (rep[v] != v) continue;
+    index[v] = static_cast<int>(rep_vertex.size());
+    rep_vertex.push_back(v);
+  }
+  const int r_count = static_cast<int>(rep_vertex.size());
+  sum->welded_vertices = r_count;
+  // Cotangent stiffness (clamped at 0) and lumped areas.
+  std::map<std::pair<int, int>, double> edge;
+  Eigen::VectorXd mass = Eigen::VectorXd::Zero(r_count);
+  std::vector<int> piece(r_count);
+  std::iota(piece.begin(), piece.end(), 0);
+  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
+  for (int f = 0; f < t.cols(); ++f) {
+    const int i[3] = {index[rep[t(0, f)]], index[rep[t(1, f)]], index[rep[t(2, f)]]};
+    if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
+    const Eigen::Vector3d p[3] = {x.col(rep_vertex[i[0]]), x.col(rep_vertex[i[1]]), x.col(rep_vertex[i[2]])};
+    const double area2 = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    if (!(area2 > 1e-300)) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int a = (k + 1) % 3, b = (k + 2) % 3;  // the edge opposite corner k
+      const double cot = (p[a] - p[k]).dot(p[b] - p[k]) / area2;
+      edge[{std::min(i[a], i[b]), std::max(i[a], i[b])}] += 0.5 * cot;
+      mass[i[k]] += area2 / 6;
+      piece[Find(&piece, i[a])] = Find(&piece, i[b]);
+    }
+  }
+  // Heat and the nearest bones.
+  Eigen::VectorXd heat(r_count);
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(r_count, je);
+  std::vector<double> dist(bones.size());
+  for (int r = 0; r < r_count; ++r) {
+    const Eigen::Vector3d p = x.col(rep_vertex[r]);
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t b = 0; b < bones.size(); ++b) best = std::min(best, dist[b] = SegmentDistance(p, bones[b]));
+    int nearest = 0;
+    for (size_t b = 0; b < bones.size(); ++b) nearest += dist[b] <= best * (1 + 1e-9) + 1e-300 ? 1 : 0;
+    for (size_t b = 0; b < bones.size(); ++b) {
+      if (dist[b] <= best * (1 + 1e-9) + 1e-300) rhs(r, bones[b].slot) += 1.0 / nearest;
+    }
+    const double d = std::max(best, 1e-6 * diagonal);
+    heat[r] = options.heat / (d * d);
+  }
+  // (L + M H) w = M H p; a vertex without area keeps p.
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::VectorXd diag = Eigen::VectorXd::Zero(r_count);
+  for (const auto& [e, w] : edge) {
+    const double c = std::max(w, 0.0);
+    if (c == 0) continue;
+    entries.emplace_back(e.first, e.second, -c);
+    entries.emplace_back(e.second, e.first, -c);
+    diag[e.first] += c;
+    diag[e.second] += c;
+  }
+  for (int r = 0; r < r_count; ++r) {
+    if (mass[r] > 0) {
+      diag[r] += mass[r] * heat[r];
+      rhs.row(r) *= mass[r] * heat[r];
+    } else {
+      diag[r] = 1;
+      ++sum->unreferenced_vertices;
+    }
+    entries.emplace_back(r, r, diag[r]);
+  }
+  Eigen::SparseMatrix<double> a(r_count, r_count);
+  a.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
+  if (solver.info() != Eigen::Success) return Status::FitFailed("the heat diffusion system could not be factored");
+  const Eigen::MatrixXd w = solver.solve(rhs);
+  if (solver.info() != Eigen::Success || !w.allFinite()) return Status::FitFailed("the heat diffusion did not solve");
+  for (int r = 0; r < r_count; ++r) sum->pieces += Find(&piece, r) == r && mass[r] > 0 ? 1 : 0;
+  // The K largest of each vertex, normalized.
+  const int k = options.max_influences;
+  out->joints.setZero(k, v_count);
+  out->weights.setZero(k, v_count);
+  std::vector<std::pair<double, int>> ranked(je);
+  for (int v = 0; v < v_count; ++v) {
+    const int r = index[rep[v]];
+    for (int a2 = 0; a2 < je; ++a2) ranked[a2] = {std::max(0.0, w(r, a2)), a2};
+    std::partial_sort(ranked.begin(), ranked.begin() + std::min(k, je), ranked.end(), [](const auto& p, const auto& q) {
+      return p.first != q.first ? p.first > q.first : p.second < q.second;
+    });
+    double total = 0;
+    for (int i = 0; i < std::min(k, je); ++i) total += ranked[i].first;
+    if (!(total > 0)) return Status::FitFailed("vertex " + std::to_string(v) + " received no weight");
+    for (int i = 0; i < std::min(k, je); ++i) {
+      if (ranked[i].first <= 0) break;
+      out->joints(i, v) = eligible[ranked[i].second];
+      out->weights(i, v) = ranked[i].first / total;
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+bool BindOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_influences < 1 || max_influences > 8) {
+    return fail("max_influences must be 1 to 8, got " + std::to_string(max_influences));
+  }
+  if (!(heat > 0) || !std::isfinite(heat)) return fail("heat must be > 0, got " + NumberText(heat));
+  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
+    return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
+  }
+  return true;
+}
+
+std::string BindSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("bind");
+  ss << "  " << vertices << " vertices (" << welded_vertices << " after welding), " << pieces << " pieces, "
+     << unreferenced_vertices << " without triangles, " << bones << " bones\n";
+  return ss.str();
+}
+
+Status BindWeights(const Rig& rig, const BindOptions& options, SkinWeights* weights, BindSummary* summary) {
+  const auto t0 = std::chrono::steady_clock::now();
+  BindSummary sum;
+  SkinWeights w;
+  const Status s = BindStages(rig, options, &w, &sum);
+  sum.timings.emplace_back("bind", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  sum.Close(s);
+  if (s.ok()) *weights = std::move(w);
+  if (summary) *summary = std::move(sum);
+  return s;
+}
+
+}  // namespace skinfit
