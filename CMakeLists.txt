@@ -100,6 +100,7 @@ add_library(skinfit_solver STATIC
   solver/helper_fit.cc
   solver/mwe_fit.cc
   solver/parallel.cc
+  solver/range_of_motion.cc
   solver/simplex_qp.cc
   solver/smoothness.cc
   solver/stage_summary.cc

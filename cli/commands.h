@@ -91,6 +91,7 @@ struct FitArgs {
   std::string weights_format = "float";  // float | u16 | u8
   std::string helpers = "none";          // none | auto | N (auto placement of at most N)
   std::string mode = "lbs";              // lbs | mwe (multi-weight enveloping on top of the LBS fit)
+  bool rom = false;  // range-of-motion check against the input weights
   CommonFlags common;
 };
 
@@ -100,6 +101,7 @@ struct EvalArgs {
   std::string report;
   std::string heatmap;
   int threads = 0;
+  bool rom = false;  // range-of-motion check against the manifest's rig
   CommonFlags common;
 };
 

@@ -261,6 +261,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   } else if (args.helpers != "none" && (!ParseInt(args.helpers, &o->auto_helpers) || o->auto_helpers < 0)) {
     return "--helpers must be none, auto or a count, got '" + args.helpers + "'";
   }
+  o->check_range_of_motion = args.rom;
   o->threads = args.threads;
   std::string error;
   if (!o->IsValid(&error)) return error;
@@ -291,6 +292,19 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const nlohman
   return s;
 }
 
+// One line on the range-of-motion check.
+void PrintRangeOfMotion(const RangeOfMotionReport& r, const Skeleton& sk, std::ostream& out) {
+  int flagged = 0, worst = -1;
+  for (size_t i = 0; i < r.joints.size(); ++i) {
+    flagged += r.joints[i].flagged ? 1 : 0;
+    if (worst < 0 || r.joints[i].max_relative > r.joints[worst].max_relative) worst = static_cast<int>(i);
+  }
+  out << "  range of motion (no ground truth): up to " << std::setprecision(3) << 100 * r.max_relative
+      << "% of the diagonal from the input weights";
+  if (worst >= 0) out << ", most at " << sk.names[r.joints[worst].joint];
+  out << "; " << flagged << " joints flagged\n";
+}
+
 void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobResult& r, const ExampleSet& ex,
                      std::ostream& out) {
   out << "skinfit fit: " << r.weights.vertices << " vertices, " << r.weights.eligible_joints << " joints, "
@@ -308,6 +322,7 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
     out << "  MWE ridge " << r.mwe.lambda << " (chosen by " << r.mwe.validation << ")\n";
   }
   out << "  smoothness " << r.smoothness_used << (o.choose_smoothness ? " (chosen on a validation split)" : "") << "\n";
+  if (r.has_range_of_motion) PrintRangeOfMotion(r.range_of_motion, r.fitted.skeleton, out);
   out << "  fit " << std::setprecision(3) << r.weights.TotalSeconds() << " s; wrote " << args.out;
   if (!args.report.empty()) out << ", " << args.report;
   if (!args.heatmap.empty()) out << ", " << args.heatmap;
@@ -395,6 +410,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   } else {
     PrintWarnings(result.weights.warnings, args.common, err);
   }
+  if (result.has_range_of_motion) PrintWarnings(result.range_of_motion.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;
@@ -419,7 +435,11 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s, err);
   if (!le.rig.has_weights()) return Fail(Status::BadInput(args.rig + ": the skinned mesh has no weights"), err);
   EvalJobResult result;
-  s = RunEvalJob(le, args.threads, &result);
+  EvalJobOptions eval_options;
+  eval_options.threads = args.threads;
+  eval_options.check_range_of_motion = args.rom;
+  s = RunEvalJob(le, eval_options, &result);
+  if (s.ok() && result.has_range_of_motion) PrintWarnings(result.range_of_motion.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   OutputSet outputs;
   if (!args.heatmap.empty()) {
@@ -430,7 +450,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   }
   context.manifest = args.manifest;
   context.output = args.rig;
-  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, EvalReportJson(result, le, context).dump(2));
+  if (s.ok() && !args.report.empty())
+    s = outputs.Add(args.report, EvalReportJson(result, eval_options, le, context).dump(2));
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
@@ -441,6 +462,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     if (result.has_baseline) PrintMetricsRow("input weights", result.baseline, out);
     PrintMetricsRow(args.rig, result.metrics.lbs, out);
     if (result.metrics.has_mwe) PrintMetricsRow("  as MWE", result.metrics.mwe, out);
+    if (result.has_range_of_motion) PrintRangeOfMotion(result.range_of_motion, le.rig.skeleton, out);
   }
   return kExitOk;
 }

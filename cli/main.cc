@@ -85,6 +85,9 @@ int main(int argc, char** argv) {
   fit_cmd->add_option("--mode", fit.mode,
                       "lbs (default) or mwe: also fit multi-weight enveloping, regularized toward the LBS fit by "
                       "a ridge chosen on a validation split; JOINTS_0/WEIGHTS_0 keep the LBS skin");
+  fit_cmd->add_flag("--rom", fit.rom,
+                    "Range-of-motion check: compare with the input weights with each joint turned +-45 degrees alone "
+                    "and in random poses (a guard, no ground truth)");
   AddCommon(fit_cmd, &fit.common);
 
   skinfit::EvalArgs eval;
@@ -94,6 +97,9 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
   eval_cmd->add_option("--heatmap", eval.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
   eval_cmd->add_option("--threads", eval.threads, "Worker threads (default all cores)");
+  eval_cmd->add_flag("--rom", eval.rom,
+                     "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "
+                     "and in random poses (a guard, no ground truth)");
   AddCommon(eval_cmd, &eval.common);
 
   skinfit::BindArgs bind;

@@ -145,6 +145,16 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   r->has_baseline = s.ok() && in.rig.has_weights();
   if (r->has_baseline) s = EvaluateSets(in.rig, ex, Deformer::kLbs, o.threads, &r->baseline);
   r->timings.emplace_back("evaluate", Seconds(t));
+  // 7. The range of motion, against the input weights.
+  if (s.ok() && o.check_range_of_motion && in.rig.has_weights()) {
+    t = Clock::now();
+    RangeOfMotionOptions ro = o.range_of_motion;
+    ro.threads = o.threads;
+    s = CheckRangeOfMotion(r->stored, in.rig, ex, ro, &r->range_of_motion);
+    r->has_range_of_motion = s.ok();
+    r->warnings.insert(r->warnings.end(), r->range_of_motion.warnings.begin(), r->range_of_motion.warnings.end());
+    r->timings.emplace_back("range of motion", Seconds(t));
+  }
   return s;
 }
 
@@ -164,6 +174,7 @@ bool FitJobOptions::IsValid(std::string* error) const {
   h.max_helpers = auto_helpers;
   if (!h.IsValid(error)) return false;
   if (mwe && !mwe_options.IsValid(error)) return false;
+  if (check_range_of_motion && !range_of_motion.IsValid(error)) return false;
   return true;
 }
 
@@ -186,9 +197,13 @@ Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJ
   return s;
 }
 
-Status RunEvalJob(const LoadedExamples& in, int threads, EvalJobResult* result) {
+Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJobResult* result) {
   *result = EvalJobResult();
-  Status s = EvaluateRig(in.rig, in.examples, threads, &result->metrics);
+  std::string error;
+  if (options.check_range_of_motion && !options.range_of_motion.IsValid(&error)) {
+    return Status::BadInput("range of motion options: " + error);
+  }
+  Status s = EvaluateRig(in.rig, in.examples, options.threads, &result->metrics);
   if (!s.ok() || in.manifest.rig_gltf.empty()) return s;
   // Baseline: the manifest's own rig, when it is a glTF with weights and the
   // same skeleton (the poses then apply unchanged).
@@ -197,11 +212,17 @@ Status RunEvalJob(const LoadedExamples& in, int threads, EvalJobResult* result) 
   for (const GltfSkinnedMesh& sm : original.skinned_meshes) {
     if (sm.rig.skeleton.names == in.rig.skeleton.names && sm.rig.mesh.vertex_count() == in.rig.mesh.vertex_count() &&
         (in.manifest.mesh.empty() || sm.rig.name == in.manifest.mesh || original.skinned_meshes.size() == 1)) {
-      result->has_baseline = EvaluateSets(sm.rig, in.examples, Deformer::kLbs, threads, &result->baseline).ok();
+      result->has_baseline = EvaluateSets(sm.rig, in.examples, Deformer::kLbs, options.threads, &result->baseline).ok();
+      if (result->has_baseline && options.check_range_of_motion) {
+        RangeOfMotionOptions ro = options.range_of_motion;
+        ro.threads = options.threads;
+        s = CheckRangeOfMotion(in.rig, sm.rig, in.examples, ro, &result->range_of_motion);
+        result->has_range_of_motion = s.ok();
+      }
       break;
     }
   }
-  return Status::Ok();
+  return s;
 }
 
 }  // namespace skinfit

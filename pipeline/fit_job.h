@@ -28,6 +28,7 @@
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
 #include "solver/mwe_fit.h"
+#include "solver/range_of_motion.h"
 #include "solver/smoothness.h"
 #include "solver/stage_summary.h"
 #include "solver/weight_fit.h"
@@ -53,6 +54,11 @@ struct FitJobOptions {
   // The output: binary (.glb) or text (.gltf), and how weights are stored.
   bool binary = true;
   GltfWriteOptions write;
+  // Compare the fitted rig with the input weights in a range of motion
+  // (solver/range_of_motion.h; needs input weights). Its threads are set
+  // from this job.
+  bool check_range_of_motion = false;
+  RangeOfMotionOptions range_of_motion;
   // Worker threads for every stage; 0 = all cores. Results do not depend on it.
   int threads = 0;
   // Progress of every stage, by stage name; returning false cancels the job.
@@ -73,14 +79,16 @@ struct FitJobResult : StageSummary {
   FitSummary weights;        // the final weight fit
   MweFitSummary mwe;         // when options.mwe
 
-  Rig fitted;                 // as fitted, in double precision
-  GltfAsset asset;            // the fitted asset as written
-  int skinned_mesh = -1;      // the fitted rig's index in asset.skinned_meshes
-  std::string gltf;           // the file's bytes (.glb or .gltf)
-  Rig stored;                 // the rig as the file holds it, on fitted's joints
-  RigMetrics metrics;         // of `stored`
-  bool has_baseline = false;  // the input rig had weights ...
-  SetMetrics baseline;        // ... and this is how they do
+  Rig fitted;                           // as fitted, in double precision
+  GltfAsset asset;                      // the fitted asset as written
+  int skinned_mesh = -1;                // the fitted rig's index in asset.skinned_meshes
+  std::string gltf;                     // the file's bytes (.glb or .gltf)
+  Rig stored;                           // the rig as the file holds it, on fitted's joints
+  RigMetrics metrics;                   // of `stored`
+  bool has_baseline = false;            // the input rig had weights ...
+  SetMetrics baseline;                  // ... and this is how they do
+  bool has_range_of_motion = false;     // checked (options and input weights) ...
+  RangeOfMotionReport range_of_motion;  // ... the stored rig against the input weights
 
   // A few lines for humans (every stage that ran).
   std::string BriefReport() const;
@@ -92,16 +100,26 @@ struct FitJobResult : StageSummary {
 // bad options or inputs, kFitFailed, kCancelled; *result is filled either way.
 Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJobResult* result);
 
+struct EvalJobOptions {
+  int threads = 0;  // 0 = all cores
+  // Compare input.rig with the baseline in a range of motion (needs the
+  // baseline).
+  bool check_range_of_motion = false;
+  RangeOfMotionOptions range_of_motion;
+};
+
 struct EvalJobResult {
   RigMetrics metrics;         // of input.rig
   bool has_baseline = false;  // the manifest's own rig, with the same skeleton, has weights ...
   SetMetrics baseline;        // ... and this is how they do
+  bool has_range_of_motion = false;
+  RangeOfMotionReport range_of_motion;  // input.rig against the baseline
 };
 
 // Evaluates input.rig (LoadExamples with a rig override: a fitted rig) on the
 // training and held-out examples, with the manifest's own glTF rig as the
 // baseline when it has weights on the same skeleton and mesh.
-Status RunEvalJob(const LoadedExamples& input, int threads, EvalJobResult* result);
+Status RunEvalJob(const LoadedExamples& input, const EvalJobOptions& options, EvalJobResult* result);
 
 }  // namespace skinfit
 

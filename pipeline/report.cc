@@ -120,6 +120,30 @@ nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& ex) {
           {"holdout", MetricsJson(m.holdout, ex, ex.HoldoutIndices())}};
 }
 
+nlohmann::json RangeOfMotionJson(const RangeOfMotionReport& r, const RangeOfMotionOptions& o, const Skeleton& sk) {
+  nlohmann::json joints = nlohmann::json::array(), flagged = nlohmann::json::array();
+  for (const JointMotionCheck& c : r.joints) {
+    joints.push_back({{"joint", sk.names[c.joint]},
+                      {"max_relative", c.max_relative},
+                      {"vertex", c.vertex},
+                      {"vertices_over", c.vertices_over},
+                      {"trained_degrees", c.trained_degrees},
+                      {"flagged", c.flagged}});
+    if (c.flagged) flagged.push_back(sk.names[c.joint]);
+  }
+  return {{"note",
+           "no ground truth: distances between the fitted rig and the input weights (LBS) in poses that turn each "
+           "joint alone by +-angle_degrees about its local axes, and in random poses; a guard, not a score"},
+          {"angle_degrees", o.angle_degrees},
+          {"random_poses", o.random_poses},
+          {"warn_relative", o.warn_relative},
+          {"max_relative", r.max_relative},
+          {"random_max_relative", r.random_max_relative},
+          {"random_vertex", r.random_vertex},
+          {"flagged", flagged},
+          {"joints", joints}};
+}
+
 nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, const LoadedExamples& in,
                              const ReportContext& c) {
   const ExampleSet& ex = in.examples;
@@ -142,6 +166,9 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
     report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
     report["mwe"] = MweJson(r.mwe);
   }
+  if (r.has_range_of_motion) {
+    report["range_of_motion"] = RangeOfMotionJson(r.range_of_motion, o.range_of_motion, in.rig.skeleton);
+  }
   report["timings_seconds"] = TimingsJson(r, c);
   nlohmann::json stages = {{"weights", StageJson(r.weights)}};
   if (o.choose_smoothness) stages["choose_smoothness"] = StageJson(r.smoothness);
@@ -158,7 +185,8 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   return report;
 }
 
-nlohmann::json EvalReportJson(const EvalJobResult& r, const LoadedExamples& in, const ReportContext& c) {
+nlohmann::json EvalReportJson(const EvalJobResult& r, const EvalJobOptions& o, const LoadedExamples& in,
+                              const ReportContext& c) {
   const ExampleSet& ex = in.examples;
   nlohmann::json report = ReportHeader("eval", c);
   report["rig"] = c.output;
@@ -166,7 +194,12 @@ nlohmann::json EvalReportJson(const EvalJobResult& r, const LoadedExamples& in, 
   report["fitted"] = SetsJson(r.metrics.lbs, ex);
   if (r.metrics.has_mwe) report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
   if (r.has_baseline) report["baseline_input_weights"] = SetsJson(r.baseline, ex);
-  report["warnings"] = c.load_warnings;
+  Warnings warnings = c.load_warnings;
+  if (r.has_range_of_motion) {
+    report["range_of_motion"] = RangeOfMotionJson(r.range_of_motion, o.range_of_motion, in.rig.skeleton);
+    warnings.insert(warnings.end(), r.range_of_motion.warnings.begin(), r.range_of_motion.warnings.end());
+  }
+  report["warnings"] = warnings;
   return report;
 }
 

@@ -44,7 +44,12 @@ nlohmann::json FitReportJson(const FitJobResult& result, const FitJobOptions& op
                              const ReportContext& context);
 
 // The `skinfit eval` report.
-nlohmann::json EvalReportJson(const EvalJobResult& result, const LoadedExamples& input, const ReportContext& context);
+nlohmann::json EvalReportJson(const EvalJobResult& result, const EvalJobOptions& options, const LoadedExamples& input,
+                              const ReportContext& context);
+
+// The range-of-motion check as JSON (with its "no ground truth" note).
+nlohmann::json RangeOfMotionJson(const RangeOfMotionReport& report, const RangeOfMotionOptions& options,
+                                 const Skeleton& skeleton);
 
 // The heatmap colour ramp: t = error / saturation clamped to [0, 1], mapped
 // linearly through blue (0), cyan (0.25), green (0.5), yellow (0.75) and red

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -381,7 +382,7 @@ TEST_F(FitCliTest, BindWritesASkinnedGltf) {
 // report's held-out numbers are those of motions the fit never saw.
 TEST_F(FitCliTest, SynthHoldsOutWholeClips) {
   ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") +
-                " --clip Survey --holdout-clips Walk,2 --count 10 --out " + Path("set")),
+                " --clip Survey --holdout-clips Walk,2 --count 10 --deform dqs --out " + Path("set")),
             0)
       << out_;
   const nlohmann::json m = Report("set/manifest.json");
@@ -395,6 +396,23 @@ TEST_F(FitCliTest, SynthHoldsOutWholeClips) {
   for (const nlohmann::json& e : r["fitted"]["holdout"]["per_example"]) {
     EXPECT_NE(e["name"].get<std::string>().rfind("clip0_", 0), 0u) << e["name"];
   }
+  // The range-of-motion guard finds the joints Survey never turns (Fox's
+  // legs turn less than 5 degrees in it) whose weights the fit moved, in fit
+  // and in eval alike.
+  ASSERT_EQ(
+      Run("fit -q " + Path("set/manifest.json") + " --rom --out " + Path("r.glb") + " --report " + Path("r.json")), 0)
+      << out_;
+  const nlohmann::json rom = Report("r.json")["range_of_motion"];
+  EXPECT_NE(rom["note"].get<std::string>().find("no ground truth"), std::string::npos);
+  const std::vector<std::string> flagged = rom["flagged"];
+  EXPECT_NE(std::find(flagged.begin(), flagged.end(), "b_LeftLeg01_015"), flagged.end()) << rom["flagged"];
+  EXPECT_GT(rom["max_relative"].get<double>(), 0.01);
+  ASSERT_EQ(
+      Run("eval -q " + Path("set/manifest.json") + " --rig " + Path("r.glb") + " --rom --report " + Path("re.json")), 0)
+      << out_;
+  EXPECT_NEAR(Report("re.json")["range_of_motion"]["max_relative"].get<double>(), rom["max_relative"].get<double>(),
+              1e-12);
+  EXPECT_EQ(Report("re.json")["range_of_motion"]["flagged"], rom["flagged"]);
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --random 5 --holdout-clips Walk --out " + Path("s2")), 1);
   EXPECT_NE(out_.find("--holdout-clips goes with --clip"), std::string::npos) << out_;
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --clip 0 --holdout-clips Swim --out " + Path("s3")), 2);

@@ -83,7 +83,7 @@ TEST_F(FitJobTest, SameNumbersAndBytesAsTheCommandLine) {
   Warnings w;
   ASSERT_TRUE(LoadExamples(Path("set/manifest.json"), Path("cli.glb"), &fitted, &w).ok());
   EvalJobResult eval;
-  ASSERT_TRUE(RunEvalJob(fitted, 0, &eval).ok());
+  ASSERT_TRUE(RunEvalJob(fitted, EvalJobOptions(), &eval).ok());
   EXPECT_NEAR(eval.metrics.lbs.holdout.erms, result.metrics.lbs.holdout.erms, 1e-12 * result.metrics.lbs.holdout.erms);
   ASSERT_TRUE(eval.has_baseline);
   EXPECT_NEAR(eval.baseline.holdout.erms, result.baseline.holdout.erms, 1e-12 * result.baseline.holdout.erms);

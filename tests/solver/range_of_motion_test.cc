@@ -1,0 +1,76 @@
+#include "solver/range_of_motion.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/solver/synthetic_rig.h"
+
+namespace skinfit {
+namespace {
+
+// The same rig: no distance anywhere, nothing flagged.
+TEST(RangeOfMotionTest, IdenticalRigsDoNotDiffer) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 8, 0, 3, 0.8, 51);
+  RangeOfMotionReport r;
+  ASSERT_TRUE(CheckRangeOfMotion(s.rig, s.rig, s.examples, RangeOfMotionOptions(), &r).ok());
+  EXPECT_EQ(r.max_relative, 0.0);
+  EXPECT_EQ(r.joints.size(), 6u);
+  for (const JointMotionCheck& c : r.joints) EXPECT_FALSE(c.flagged);
+  EXPECT_TRUE(r.warnings.empty());
+}
+
+// Weights moved off a joint the examples never turn are flagged at that
+// joint, and only there; moved off a joint the examples turn fully, they show
+// in the distances but are not flagged (the examples cover those poses).
+TEST(RangeOfMotionTest, FlagsWeightsMovedOffAJointTheExamplesNeverTurn) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 600, 12, 0, 1, 0.9, 53);
+  const Skeleton& sk = s.rig.skeleton;
+  const int still = 5, moving = 4;  // leaves of the random tree may differ; both have a parent
+  ASSERT_GE(sk.parents[still], 0);
+  ASSERT_GE(sk.parents[moving], 0);
+  for (Example& e : s.examples.examples) {
+    e.pose.local[still].rotation = sk.rest[still].rotation;
+    // The moving joint turns by 50 degrees in one example at least.
+    e.pose.local[moving].rotation =
+        sk.rest[moving].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(0.9, Eigen::Vector3d::UnitZ()));
+  }
+  Rig fitted = s.rig;
+  int moved = 0;
+  for (int v = 0; v < fitted.weights.vertex_count(); ++v) {
+    const int j = fitted.weights.joints(0, v);
+    if (j == still || j == moving) {
+      fitted.weights.joints(0, v) = sk.parents[j];
+      ++moved;
+    }
+  }
+  ASSERT_GT(moved, 0);
+  RangeOfMotionReport r;
+  ASSERT_TRUE(CheckRangeOfMotion(fitted, s.rig, s.examples, RangeOfMotionOptions(), &r).ok());
+  for (const JointMotionCheck& c : r.joints) {
+    if (c.joint == still) {
+      EXPECT_TRUE(c.flagged);
+      EXPECT_GT(c.max_relative, 0.01);
+      EXPECT_EQ(c.trained_degrees, 0);
+      EXPECT_GT(c.vertices_over, 0);
+    } else if (c.joint == moving) {
+      EXPECT_GT(c.max_relative, 0.01);
+      EXPECT_NEAR(c.trained_degrees, 0.9 * 180 / M_PI, 1e-9);
+      EXPECT_FALSE(c.flagged);  // 51.6 degrees in training covers the 45-degree check
+    }
+  }
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("turning " + sk.names[still] + " by 45 degrees"), std::string::npos) << r.warnings[0];
+  EXPECT_GT(r.random_max_relative, 0);
+  // Bad options and mismatched rigs.
+  RangeOfMotionOptions o;
+  o.angle_degrees = 0;
+  std::string error;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_NE(error.find("angle_degrees must be > 0, got 0"), std::string::npos) << error;
+  Rig other = s.rig;
+  other.skeleton.names[2] = "renamed";
+  EXPECT_NE(CheckRangeOfMotion(other, s.rig, s.examples, RangeOfMotionOptions(), &r).message().find("'renamed'"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace skinfit
