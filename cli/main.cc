@@ -12,22 +12,18 @@ void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
   cmd->add_flag("-v,--verbose", common->verbose, "More detail on stderr");
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  skinfit::RemoveTemporaryFileOnSignals();
-  CLI::App app{"skinfit: example-based skin fitting (LBS weights, helper bones, multi-weight enveloping)"};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", "skinfit 0.1.0");
-
-  skinfit::InspectArgs inspect;
-  CLI::App* inspect_cmd = app.add_subcommand("inspect", "Summarize a glTF, BVH or OBJ file");
+// `skinfit inspect`: its flags into *inspect.
+CLI::App* AddInspect(CLI::App* app, skinfit::InspectArgs& inspect) {
+  CLI::App* inspect_cmd = app->add_subcommand("inspect", "Summarize a glTF, BVH or OBJ file");
   inspect_cmd->add_option("file", inspect.file, "The file (.gltf, .glb, .bvh, .obj)")->required();
   inspect_cmd->add_flag("--json", inspect.json, "Print the summary as JSON");
   AddCommon(inspect_cmd, &inspect.common);
+  return inspect_cmd;
+}
 
-  skinfit::PoseArgs pose;
-  CLI::App* pose_cmd = app.add_subcommand(
+// `skinfit pose`: its flags into *pose.
+CLI::App* AddPose(CLI::App* app, skinfit::PoseArgs& pose) {
+  CLI::App* pose_cmd = app->add_subcommand(
       "pose", "Evaluate a rig at given times (glTF: skinned world positions; BVH: joint world positions)");
   pose_cmd->add_option("--rig", pose.rig, "The rig (.gltf, .glb or .bvh)")->required();
   pose_cmd->add_option("--clip", pose.clip, "Animation name or index (glTF; default the first, 'none' for rest)");
@@ -37,9 +33,12 @@ int main(int argc, char** argv) {
   pose_cmd->add_option("--deform", pose.deform, "lbs, dqs or mwe (default lbs)");
   pose_cmd->add_option("--out", pose.out, "OUT.json (reference layout) or OUT.obj (one time)")->required();
   AddCommon(pose_cmd, &pose.common);
+  return pose_cmd;
+}
 
-  skinfit::SynthArgs synth;
-  CLI::App* synth_cmd = app.add_subcommand("synth", "Make an example set with a known answer from a skinned glTF");
+// `skinfit synth`: its flags into *synth.
+CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
+  CLI::App* synth_cmd = app->add_subcommand("synth", "Make an example set with a known answer from a skinned glTF");
   synth_cmd->add_option("--rig", synth.rig, "A skinned glTF; its weights are the known answer")->required();
   synth_cmd->add_option("--mesh", synth.mesh, "Skinned mesh node name or index (when there are several)");
   synth_cmd->add_option("--clip", synth.clip, "Poses from this animation (name or index) ...");
@@ -61,9 +60,12 @@ int main(int argc, char** argv) {
   synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")
       ->required();
   AddCommon(synth_cmd, &synth.common);
+  return synth_cmd;
+}
 
-  skinfit::FitArgs fit;
-  CLI::App* fit_cmd = app.add_subcommand("fit", "Fit skinning weights to the examples of a manifest");
+// `skinfit fit`: its flags into *fit.
+CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
+  CLI::App* fit_cmd = app->add_subcommand("fit", "Fit skinning weights to the examples of a manifest");
   fit_cmd->add_option("manifest", fit.manifest, "The examples manifest (JSON)")->required();
   fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb or .gltf)")->required();
   fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
@@ -89,9 +91,12 @@ int main(int argc, char** argv) {
                     "Range-of-motion check: compare with the input weights with each joint turned +-45 degrees alone "
                     "and in random poses (a guard, no ground truth)");
   AddCommon(fit_cmd, &fit.common);
+  return fit_cmd;
+}
 
-  skinfit::EvalArgs eval;
-  CLI::App* eval_cmd = app.add_subcommand("eval", "Evaluate a fitted rig on the examples of a manifest");
+// `skinfit eval`: its flags into *eval.
+CLI::App* AddEval(CLI::App* app, skinfit::EvalArgs& eval) {
+  CLI::App* eval_cmd = app->add_subcommand("eval", "Evaluate a fitted rig on the examples of a manifest");
   eval_cmd->add_option("manifest", eval.manifest, "The examples manifest (JSON)")->required();
   eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb or .gltf)")->required();
   eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
@@ -101,9 +106,12 @@ int main(int argc, char** argv) {
                      "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "
                      "and in random poses (a guard, no ground truth)");
   AddCommon(eval_cmd, &eval.common);
+  return eval_cmd;
+}
 
-  skinfit::BindArgs bind;
-  CLI::App* bind_cmd = app.add_subcommand(
+// `skinfit bind`: its flags into *bind.
+CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
+  CLI::App* bind_cmd = app->add_subcommand(
       "bind", "Initial skin weights from the skeleton and the rest mesh alone (heat diffusion), written as a glTF");
   bind_cmd->add_option("--rig", bind.rig, "A glTF rig (its weights, if any, are replaced)");
   bind_cmd->add_option("--mesh", bind.mesh, "Skinned mesh node name or index (default: the only one)");
@@ -115,6 +123,34 @@ int main(int argc, char** argv) {
   bind_cmd->add_option("--heat", bind.heat, "Heat constant c of H = c / d^2 (default 1)");
   bind_cmd->add_option("--weights-format", bind.weights_format, "float, u16 or u8 (default float)");
   AddCommon(bind_cmd, &bind.common);
+  return bind_cmd;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  skinfit::RemoveTemporaryFileOnSignals();
+  CLI::App app{"skinfit: example-based skin fitting (LBS weights, helper bones, multi-weight enveloping)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "skinfit 0.1.0");
+
+  skinfit::InspectArgs inspect;
+  CLI::App* inspect_cmd = AddInspect(&app, inspect);
+
+  skinfit::PoseArgs pose;
+  CLI::App* pose_cmd = AddPose(&app, pose);
+
+  skinfit::SynthArgs synth;
+  CLI::App* synth_cmd = AddSynth(&app, synth);
+
+  skinfit::FitArgs fit;
+  CLI::App* fit_cmd = AddFit(&app, fit);
+
+  skinfit::EvalArgs eval;
+  CLI::App* eval_cmd = AddEval(&app, eval);
+
+  skinfit::BindArgs bind;
+  CLI::App* bind_cmd = AddBind(&app, bind);
 
   try {
     app.parse(argc, argv);

@@ -84,6 +84,138 @@ int Find(std::vector<int>* parent, int v) {
   return v;
 }
 
+// The welded mesh: vertices numbered 0..R-1 by their representative.
+struct WeldedMesh {
+  std::vector<int> rep;         // V: the representative vertex
+  std::vector<int> index;       // V: the welded number of a representative, else -1
+  std::vector<int> rep_vertex;  // R: the representative of each welded vertex
+  int size() const { return static_cast<int>(rep_vertex.size()); }
+  int Of(int v) const { return index[rep[v]]; }
+};
+
+WeldedMesh Weld(const Eigen::Matrix3Xd& x, double tol) {
+  WeldedMesh w;
+  w.rep = WeldPositions(x, tol);
+  w.index.assign(x.cols(), -1);
+  for (int v = 0; v < x.cols(); ++v) {
+    if (w.rep[v] != v) continue;
+    w.index[v] = w.size();
+    w.rep_vertex.push_back(v);
+  }
+  return w;
+}
+
+// The diffusion's geometry: cotangent stiffness per edge (clamped at 0 when
+// assembled), lumped vertex areas and the connected pieces.
+struct Stiffness {
+  std::map<std::pair<int, int>, double> edge;
+  Eigen::VectorXd mass;
+  std::vector<int> piece;  // union-find parents
+};
+
+Stiffness CotangentStiffness(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xi& t, const WeldedMesh& w) {
+  Stiffness st;
+  st.mass = Eigen::VectorXd::Zero(w.size());
+  st.piece.resize(w.size());
+  std::iota(st.piece.begin(), st.piece.end(), 0);
+  for (int f = 0; f < t.cols(); ++f) {
+    const int i[3] = {w.Of(t(0, f)), w.Of(t(1, f)), w.Of(t(2, f))};
+    if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
+    const Eigen::Vector3d p[3] = {x.col(w.rep_vertex[i[0]]), x.col(w.rep_vertex[i[1]]), x.col(w.rep_vertex[i[2]])};
+    const double area2 = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    if (!(area2 > 1e-300)) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int a = (k + 1) % 3, b = (k + 2) % 3;  // the edge opposite corner k
+      const double cot = (p[a] - p[k]).dot(p[b] - p[k]) / area2;
+      st.edge[{std::min(i[a], i[b]), std::max(i[a], i[b])}] += 0.5 * cot;
+      st.mass[i[k]] += area2 / 6;
+      st.piece[Find(&st.piece, i[a])] = Find(&st.piece, i[b]);
+    }
+  }
+  return st;
+}
+
+// p_j (R x J: the share of each welded vertex's nearest bones) and the heat
+// c / d^2 of each welded vertex.
+void NearestBones(const Eigen::Matrix3Xd& x, const WeldedMesh& w, const std::vector<Bone>& bones, int je,
+                  double heat_constant, double diagonal, Eigen::MatrixXd* p, Eigen::VectorXd* heat) {
+  p->setZero(w.size(), je);
+  heat->resize(w.size());
+  std::vector<double> dist(bones.size());
+  for (int r = 0; r < w.size(); ++r) {
+    const Eigen::Vector3d q = x.col(w.rep_vertex[r]);
+    double best = std::numeric_limits<double>::infinity();
+    for (size_t b = 0; b < bones.size(); ++b) best = std::min(best, dist[b] = SegmentDistance(q, bones[b]));
+    const double tie = best * (1 + 1e-9) + 1e-300;
+    int nearest = 0;
+    for (size_t b = 0; b < bones.size(); ++b) nearest += dist[b] <= tie ? 1 : 0;
+    for (size_t b = 0; b < bones.size(); ++b) {
+      if (dist[b] <= tie) (*p)(r, bones[b].slot) += 1.0 / nearest;
+    }
+    const double d = std::max(best, 1e-6 * diagonal);
+    (*heat)[r] = heat_constant / (d * d);
+  }
+}
+
+// Solves (L + M H) w = M H p for every joint at once; a welded vertex without
+// area keeps p. *unreferenced counts those.
+Status Diffuse(const Stiffness& st, const Eigen::VectorXd& heat, Eigen::MatrixXd rhs, Eigen::MatrixXd* w,
+               int* unreferenced) {
+  const int r_count = static_cast<int>(heat.size());
+  std::vector<Eigen::Triplet<double>> entries;
+  Eigen::VectorXd diag = Eigen::VectorXd::Zero(r_count);
+  for (const auto& [e, weight] : st.edge) {
+    const double c = std::max(weight, 0.0);
+    if (c == 0) continue;
+    entries.emplace_back(e.first, e.second, -c);
+    entries.emplace_back(e.second, e.first, -c);
+    diag[e.first] += c;
+    diag[e.second] += c;
+  }
+  for (int r = 0; r < r_count; ++r) {
+    if (st.mass[r] > 0) {
+      diag[r] += st.mass[r] * heat[r];
+      rhs.row(r) *= st.mass[r] * heat[r];
+    } else {
+      diag[r] = 1;
+      ++*unreferenced;
+    }
+    entries.emplace_back(r, r, diag[r]);
+  }
+  Eigen::SparseMatrix<double> a(r_count, r_count);
+  a.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
+  if (solver.info() != Eigen::Success) return Status::FitFailed("the heat diffusion system could not be factored");
+  *w = solver.solve(rhs);
+  if (solver.info() != Eigen::Success || !w->allFinite()) return Status::FitFailed("the heat diffusion did not solve");
+  return Status::Ok();
+}
+
+// The K largest weights of each vertex (its welded vertex's), normalized.
+Status KeepLargest(const Eigen::MatrixXd& w, const WeldedMesh& welded, const std::vector<int>& eligible, int k,
+                   SkinWeights* out) {
+  const int v_count = static_cast<int>(welded.rep.size()), je = static_cast<int>(eligible.size());
+  const int keep = std::min(k, je);
+  out->joints.setZero(k, v_count);
+  out->weights.setZero(k, v_count);
+  std::vector<std::pair<double, int>> ranked(je);
+  for (int v = 0; v < v_count; ++v) {
+    const int r = welded.Of(v);
+    for (int a = 0; a < je; ++a) ranked[a] = {std::max(0.0, w(r, a)), a};
+    std::partial_sort(ranked.begin(), ranked.begin() + keep, ranked.end(), [](const auto& p, const auto& q) {
+      return p.first != q.first ? p.first > q.first : p.second < q.second;
+    });
+    double total = 0;
+    for (int i = 0; i < keep; ++i) total += ranked[i].first;
+    if (!(total > 0)) return Status::FitFailed("vertex " + std::to_string(v) + " received no weight");
+    for (int i = 0; i < keep && ranked[i].first > 0; ++i) {
+      out->joints(i, v) = eligible[ranked[i].second];
+      out->weights(i, v) = ranked[i].first / total;
+    }
+  }
+  return Status::Ok();
+}
+
 Status BindStages(const Rig& rig, const BindOptions& options, SkinWeights* out, BindSummary* sum) {
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("bind options: " + error);
@@ -91,9 +223,8 @@ Status BindStages(const Rig& rig, const BindOptions& options, SkinWeights* out, 
   if (!s.ok()) return s.WithPrefix("rig mesh");
   const Skeleton& sk = rig.skeleton;
   const Eigen::Matrix3Xd& x = rig.mesh.positions;
-  const int v_count = static_cast<int>(x.cols());
-  sum->vertices = v_count;
-  if (v_count == 0) return Status::BadInput("the rig's mesh has no vertices");
+  sum->vertices = static_cast<int>(x.cols());
+  if (x.cols() == 0) return Status::BadInput("the rig's mesh has no vertices");
   std::vector<int> slot_of_joint(sk.size(), -1), eligible;
   for (int j = 0; j < sk.size(); ++j) {
     if (!sk.deforms[j]) continue;
@@ -103,103 +234,18 @@ Status BindStages(const Rig& rig, const BindOptions& options, SkinWeights* out, 
   if (eligible.empty()) return Status::BadInput("the skeleton has no deforming joint to bind to");
   const std::vector<Bone> bones = Bones(sk, slot_of_joint);
   sum->bones = static_cast<int>(bones.size());
-  const int je = static_cast<int>(eligible.size());
   const double diagonal = rig.mesh.BoundingBoxDiagonal();
-  // Welded vertices, numbered 0..R-1.
-  const std::vector<int> rep = WeldPositions(x, options.weld_tolerance * diagonal);
-  std::vector<int> index(v_count, -1), rep_vertex;
-  for (int v = 0; v < v_count; ++v) {
-    if (rep[v] != v) continue;
-    index[v] = static_cast<int>(rep_vertex.size());
-    rep_vertex.push_back(v);
-  }
-  const int r_count = static_cast<int>(rep_vertex.size());
-  sum->welded_vertices = r_count;
-  // Cotangent stiffness (clamped at 0) and lumped areas.
-  std::map<std::pair<int, int>, double> edge;
-  Eigen::VectorXd mass = Eigen::VectorXd::Zero(r_count);
-  std::vector<int> piece(r_count);
-  std::iota(piece.begin(), piece.end(), 0);
-  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
-  for (int f = 0; f < t.cols(); ++f) {
-    const int i[3] = {index[rep[t(0, f)]], index[rep[t(1, f)]], index[rep[t(2, f)]]};
-    if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
-    const Eigen::Vector3d p[3] = {x.col(rep_vertex[i[0]]), x.col(rep_vertex[i[1]]), x.col(rep_vertex[i[2]])};
-    const double area2 = (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    if (!(area2 > 1e-300)) continue;
-    for (int k = 0; k < 3; ++k) {
-      const int a = (k + 1) % 3, b = (k + 2) % 3;  // the edge opposite corner k
-      const double cot = (p[a] - p[k]).dot(p[b] - p[k]) / area2;
-      edge[{std::min(i[a], i[b]), std::max(i[a], i[b])}] += 0.5 * cot;
-      mass[i[k]] += area2 / 6;
-      piece[Find(&piece, i[a])] = Find(&piece, i[b]);
-    }
-  }
-  // Heat and the nearest bones.
-  Eigen::VectorXd heat(r_count);
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(r_count, je);
-  std::vector<double> dist(bones.size());
-  for (int r = 0; r < r_count; ++r) {
-    const Eigen::Vector3d p = x.col(rep_vertex[r]);
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t b = 0; b < bones.size(); ++b) best = std::min(best, dist[b] = SegmentDistance(p, bones[b]));
-    int nearest = 0;
-    for (size_t b = 0; b < bones.size(); ++b) nearest += dist[b] <= best * (1 + 1e-9) + 1e-300 ? 1 : 0;
-    for (size_t b = 0; b < bones.size(); ++b) {
-      if (dist[b] <= best * (1 + 1e-9) + 1e-300) rhs(r, bones[b].slot) += 1.0 / nearest;
-    }
-    const double d = std::max(best, 1e-6 * diagonal);
-    heat[r] = options.heat / (d * d);
-  }
-  // (L + M H) w = M H p; a vertex without area keeps p.
-  std::vector<Eigen::Triplet<double>> entries;
-  Eigen::VectorXd diag = Eigen::VectorXd::Zero(r_count);
-  for (const auto& [e, w] : edge) {
-    const double c = std::max(w, 0.0);
-    if (c == 0) continue;
-    entries.emplace_back(e.first, e.second, -c);
-    entries.emplace_back(e.second, e.first, -c);
-    diag[e.first] += c;
-    diag[e.second] += c;
-  }
-  for (int r = 0; r < r_count; ++r) {
-    if (mass[r] > 0) {
-      diag[r] += mass[r] * heat[r];
-      rhs.row(r) *= mass[r] * heat[r];
-    } else {
-      diag[r] = 1;
-      ++sum->unreferenced_vertices;
-    }
-    entries.emplace_back(r, r, diag[r]);
-  }
-  Eigen::SparseMatrix<double> a(r_count, r_count);
-  a.setFromTriplets(entries.begin(), entries.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
-  if (solver.info() != Eigen::Success) return Status::FitFailed("the heat diffusion system could not be factored");
-  const Eigen::MatrixXd w = solver.solve(rhs);
-  if (solver.info() != Eigen::Success || !w.allFinite()) return Status::FitFailed("the heat diffusion did not solve");
-  for (int r = 0; r < r_count; ++r) sum->pieces += Find(&piece, r) == r && mass[r] > 0 ? 1 : 0;
-  // The K largest of each vertex, normalized.
-  const int k = options.max_influences;
-  out->joints.setZero(k, v_count);
-  out->weights.setZero(k, v_count);
-  std::vector<std::pair<double, int>> ranked(je);
-  for (int v = 0; v < v_count; ++v) {
-    const int r = index[rep[v]];
-    for (int a2 = 0; a2 < je; ++a2) ranked[a2] = {std::max(0.0, w(r, a2)), a2};
-    std::partial_sort(ranked.begin(), ranked.begin() + std::min(k, je), ranked.end(), [](const auto& p, const auto& q) {
-      return p.first != q.first ? p.first > q.first : p.second < q.second;
-    });
-    double total = 0;
-    for (int i = 0; i < std::min(k, je); ++i) total += ranked[i].first;
-    if (!(total > 0)) return Status::FitFailed("vertex " + std::to_string(v) + " received no weight");
-    for (int i = 0; i < std::min(k, je); ++i) {
-      if (ranked[i].first <= 0) break;
-      out->joints(i, v) = eligible[ranked[i].second];
-      out->weights(i, v) = ranked[i].first / total;
-    }
-  }
-  return Status::Ok();
+  const WeldedMesh welded = Weld(x, options.weld_tolerance * diagonal);
+  sum->welded_vertices = welded.size();
+  const Stiffness st = CotangentStiffness(x, rig.mesh.triangles, welded);
+  Eigen::MatrixXd p, w;
+  Eigen::VectorXd heat;
+  NearestBones(x, welded, bones, static_cast<int>(eligible.size()), options.heat, diagonal, &p, &heat);
+  s = Diffuse(st, heat, std::move(p), &w, &sum->unreferenced_vertices);
+  if (!s.ok()) return s;
+  std::vector<int> piece = st.piece;
+  for (int r = 0; r < welded.size(); ++r) sum->pieces += Find(&piece, r) == r && st.mass[r] > 0 ? 1 : 0;
+  return KeepLargest(w, welded, eligible, options.max_influences, out);
 }
 
 }  // namespace
