@@ -349,16 +349,12 @@ INSTANTIATE_TEST_SUITE_P(
             4, "error: /nonexistent-dir/report.json: cannot create a file in '/nonexistent-dir'"},
         Row{"holdout of a clip no example uses",
             [](CliTest* t, auto path) {
-              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
-                                   (*m)["holdout"] = {{"clips", {"Swim"}}};
-                                 }));
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"every\": 5", "\"clips\": [\"Swim\"]"));
             },
             2, "bad.json: holdout: no example is posed from clip 'Swim' \\(the rig has"},
         Row{"holdout pattern that matches no example",
             [](CliTest* t, auto path) {
-              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
-                                   (*m)["holdout"] = {{"pattern", "walk_*"}};
-                                 }));
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"every\": 5", "\"pattern\": \"walk_*\""));
             },
             2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"}));
 
