@@ -30,8 +30,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
 std::vector<std::string> SplitCommas(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream ss(s);
@@ -399,7 +397,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(context.load_warnings, args.common, err);
   if (s.ok()) s = CheckOutputsAreNotInputs(args, le);
   if (!s.ok()) return Fail(s, err);
-  context.load_seconds = Seconds(t_load);
+  context.load_seconds = SecondsSince(t_load);
   ProgressPrinter progress(err, args.common.quiet);
   options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
   FitJobResult result;
@@ -414,7 +412,6 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;
-  context.weights_format = args.weights_format;
   context.helpers_mode = args.helpers;
   OutputSet outputs;
   s = StageFitOutputs(args, result, FitReportJson(result, options, le, context), &outputs);

@@ -754,17 +754,26 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
   return Status::Ok();
 }
 
-bool ParseWeightsFormat(const std::string& name, WeightsFormat* format) {
-  if (name == "float") {
-    *format = WeightsFormat::kFloat;
-  } else if (name == "u16") {
-    *format = WeightsFormat::kUnsignedShort;
-  } else if (name == "u8") {
-    *format = WeightsFormat::kUnsignedByte;
-  } else {
-    return false;
+const char* WeightsFormatName(WeightsFormat format) {
+  switch (format) {
+    case WeightsFormat::kUnsignedShort:
+      return "u16";
+    case WeightsFormat::kUnsignedByte:
+      return "u8";
+    case WeightsFormat::kFloat:
+      break;
   }
-  return true;
+  return "float";
+}
+
+bool ParseWeightsFormat(const std::string& name, WeightsFormat* format) {
+  for (WeightsFormat f : {WeightsFormat::kFloat, WeightsFormat::kUnsignedShort, WeightsFormat::kUnsignedByte}) {
+    if (name == WeightsFormatName(f)) {
+      *format = f;
+      return true;
+    }
+  }
+  return false;
 }
 
 Status WriteGltf(const GltfAsset& asset, const std::string& path, const GltfWriteOptions& options, Warnings* warnings) {

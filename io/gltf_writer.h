@@ -16,7 +16,8 @@ namespace skinfit {
 // exactly to one, as glTF asks).
 enum class WeightsFormat { kFloat, kUnsignedShort, kUnsignedByte };
 
-// "float", "u16", "u8" -> the format; false for anything else.
+// "float", "u16", "u8" and back; ParseWeightsFormat is false for anything else.
+const char* WeightsFormatName(WeightsFormat format);
 bool ParseWeightsFormat(const std::string& name, WeightsFormat* format);
 
 struct GltfWriteOptions {

@@ -11,8 +11,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
 // The job's options as each stage takes them.
 FitOptions WeightOptions(const FitJobOptions& o) {
   FitOptions w = o.weights;
@@ -112,14 +110,14 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   r->fitted = in.rig;
   auto t = Clock::now();
   Status s = FitHelperStage(in, o, weights, r);
-  if (r->with_helpers) r->timings.emplace_back("helpers", Seconds(t));
+  if (r->with_helpers) r->timings.emplace_back("helpers", SecondsSince(t));
   if (!s.ok()) return s;
   // 3. The final weights (with the helpers fixed, when there are any).
   t = Clock::now();
   SkinWeights w;
   Eigen::Matrix3Xd rest;
   s = FitWeights(r->fitted, ex, training, weights, &w, &rest, &r->weights);
-  r->timings.emplace_back("weights", Seconds(t));
+  r->timings.emplace_back("weights", SecondsSince(t));
   r->warnings.insert(r->warnings.end(), r->weights.warnings.begin(), r->weights.warnings.end());
   if (!s.ok()) return s;
   r->fitted.weights = std::move(w);
@@ -137,14 +135,14 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   t = Clock::now();
   s = WriteStage(in, o, r);
   if (s.ok()) s = ReadBackStage(r);
-  r->timings.emplace_back("write", Seconds(t));
+  r->timings.emplace_back("write", SecondsSince(t));
   if (!s.ok()) return s;
   // 6. Evaluate what was written, and the input weights.
   t = Clock::now();
   s = EvaluateRig(r->stored, ex, o.threads, &r->metrics);
   r->has_baseline = s.ok() && in.rig.has_weights();
   if (r->has_baseline) s = EvaluateSets(in.rig, ex, Deformer::kLbs, o.threads, &r->baseline);
-  r->timings.emplace_back("evaluate", Seconds(t));
+  r->timings.emplace_back("evaluate", SecondsSince(t));
   // 7. The range of motion, against the input weights.
   if (s.ok() && o.check_range_of_motion && in.rig.has_weights()) {
     t = Clock::now();
@@ -153,7 +151,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     s = CheckRangeOfMotion(r->stored, in.rig, ex, ro, &r->range_of_motion);
     r->has_range_of_motion = s.ok();
     r->warnings.insert(r->warnings.end(), r->range_of_motion.warnings.begin(), r->range_of_motion.warnings.end());
-    r->timings.emplace_back("range of motion", Seconds(t));
+    r->timings.emplace_back("range of motion", SecondsSince(t));
   }
   return s;
 }

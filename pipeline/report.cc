@@ -27,7 +27,7 @@ nlohmann::json OptionsJson(const FitJobResult& r, const FitJobOptions& o, const 
           {"rest_refinement_iterations", w.rest_refinement_iterations},
           {"locked_joints", w.locked_joints},
           {"locked_vertices", w.locked_vertices.size()},
-          {"weights_format", c.weights_format},
+          {"weights_format", WeightsFormatName(o.write.weights_format)},
           {"threads", o.threads}};
 }
 
@@ -50,7 +50,7 @@ nlohmann::json MweJson(const MweFitSummary& m) {
   for (const MweCurvePoint& c : m.curve) {
     curve.push_back({{"lambda", c.lambda}, {"training_erms", c.training_erms}, {"validation_erms", c.validation_erms}});
   }
-  return {{"lambda", m.lambda}, {"validation", m.validation}, {"curve", curve}, {"seconds", m.seconds}};
+  return {{"lambda", m.lambda}, {"validation", m.validation}, {"curve", curve}, {"seconds", m.TotalSeconds()}};
 }
 
 nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {

@@ -29,10 +29,9 @@ nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& examples);
 
 // What the report says of the run besides the results.
 struct ReportContext {
-  std::string manifest;        // as given on the command line
-  std::string output;          // fit: the fitted glTF; eval: the rig evaluated
-  std::string weights_format;  // fit: float | u16 | u8
-  std::string helpers_mode;    // fit: none | auto | N
+  std::string manifest;      // as given on the command line
+  std::string output;        // fit: the fitted glTF; eval: the rig evaluated
+  std::string helpers_mode;  // fit: none | auto | N
   double load_seconds = 0;
   Warnings load_warnings;  // from reading the inputs
 };

@@ -278,7 +278,7 @@ Status BindWeights(const Rig& rig, const BindOptions& options, SkinWeights* weig
   BindSummary sum;
   SkinWeights w;
   const Status s = BindStages(rig, options, &w, &sum);
-  sum.timings.emplace_back("bind", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  sum.timings.emplace_back("bind", SecondsSince(t0));
   sum.Close(s);
   if (s.ok()) *weights = std::move(w);
   if (summary) *summary = std::move(sum);

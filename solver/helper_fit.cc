@@ -261,7 +261,7 @@ Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, co
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.95);
   if (s.ok()) s = FinishOnAllTraining(fitted, ex, training, o, rig);
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
-  sum.timings.emplace_back("helpers", std::chrono::duration<double>(Clock::now() - t0).count());
+  sum.timings.emplace_back("helpers", SecondsSince(t0));
   sum.Close(s);
   if (summary) *summary = std::move(sum);
   return s;

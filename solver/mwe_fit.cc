@@ -220,8 +220,7 @@ Status FitMweStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>
       FitMweForLambdas(rig, ex, training, {sum->lambda}, options.truncation, options.threads, &final_fit, progress);
   if (!s.ok()) return s;
   *out = std::move(final_fit[0]);
-  sum->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  sum->timings.emplace_back("mwe", sum->seconds);
+  sum->timings.emplace_back("mwe", SecondsSince(t0));
   return Status::Ok();
 }
 

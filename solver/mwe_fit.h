@@ -48,7 +48,6 @@ struct MweFitSummary : StageSummary {
   double lambda = 0;       // chosen
   std::string validation;  // the validation plan (solver/validation.h)
   std::vector<MweCurvePoint> curve;
-  double seconds = 0;
 
   // A few lines for humans.
   std::string BriefReport() const;

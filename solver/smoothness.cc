@@ -60,8 +60,7 @@ Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<
   const auto t0 = std::chrono::steady_clock::now();
   SmoothnessChoice out;
   const Status s = ChooseSmoothnessStages(rig, ex, training, options, grid, &out);
-  out.timings.emplace_back("choose smoothness",
-                           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  out.timings.emplace_back("choose smoothness", SecondsSince(t0));
   out.Close(s);
   if (choice) *choice = std::move(out);
   return s;

@@ -43,6 +43,10 @@ std::string StageSummary::BriefCommon(const std::string& what) const {
   return ss.str();
 }
 
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 std::string NumberText(double value) {
   std::ostringstream ss;
   ss << value;

@@ -4,6 +4,7 @@
 #ifndef SKINFIT_SOLVER_STAGE_SUMMARY_H_
 #define SKINFIT_SOLVER_STAGE_SUMMARY_H_
 
+#include <chrono>
 #include <functional>
 #include <string>
 #include <utility>
@@ -36,6 +37,9 @@ struct StageSummary {
   // warnings, a line each: the part of BriefReport() every stage shares.
   std::string BriefCommon(const std::string& what) const;
 };
+
+// Seconds of wall time since `start` (steady clock): every stage's timings.
+double SecondsSince(std::chrono::steady_clock::time_point start);
 
 // A number as option messages quote it ("0.5", "1e-07", "nan").
 std::string NumberText(double value);

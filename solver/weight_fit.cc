@@ -19,8 +19,6 @@ constexpr int kBlock = 64;  // vertices per GEMM block (fixed: results do not de
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
 // Everything the per-vertex solves share.
 struct Problem {
   int v_count = 0;
@@ -796,25 +794,25 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   for (int v = 0; v < p.v_count; ++v)
     if (weld.rep[v] == v) st.reps.push_back(v);
   summary->solved_vertices = static_cast<int>(st.reps.size());
-  summary->timings.emplace_back("setup", Seconds(t_setup));
+  summary->timings.emplace_back("setup", SecondsSince(t_setup));
 
   auto t_cand = Clock::now();
   const bool smoothing = options.smoothness > 0 && options.smoothing_passes > 0;
   st.later_passes = smoothing || options.rest_refinement_iterations > 0;
   s = PassA(rig, ex, p, c, weld, options, report, &st, summary);
   if (!s.ok()) return s;
-  summary->timings.emplace_back("weights", Seconds(t_cand));
+  summary->timings.emplace_back("weights", SecondsSince(t_cand));
   if (smoothing) {
     auto t_smooth = Clock::now();
     s = SmoothingPasses(rig, ex, p, weld, options, report, &st);
     if (!s.ok()) return s;
-    summary->timings.emplace_back("smoothing", Seconds(t_smooth));
+    summary->timings.emplace_back("smoothing", SecondsSince(t_smooth));
   }
   if (options.rest_refinement_iterations > 0) {
     auto t_rest = Clock::now();
     s = RefineRest(p, options, report, &st);
     if (!s.ok()) return s;
-    summary->timings.emplace_back("rest refinement", Seconds(t_rest));
+    summary->timings.emplace_back("rest refinement", SecondsSince(t_rest));
   }
   FinishVertices(rig, p, weld, options, &st, summary);
   *weights_out = std::move(st.w);
