@@ -102,7 +102,7 @@ add_library(skinfit_solver STATIC
   solver/parallel.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
-  solver/smoothness.cc
+  solver/option_choice.cc
   solver/stage_summary.cc
   solver/synthesis.cc
   solver/validation.cc

@@ -248,6 +248,8 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (args.smoothing_passes >= 0) w.smoothing_passes = args.smoothing_passes;
   w.candidates = args.candidates;
   w.rest_refinement_iterations = args.refine_rest;
+  w.prior_threshold = args.prior_threshold;
+  w.prior_strength = args.prior_strength;
   w.locked_joints = SplitCommas(args.lock_joints);
   for (const std::string& v : SplitCommas(args.lock_vertices)) {
     int i = -1;

@@ -77,6 +77,13 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   fit_cmd->add_option("--smoothing-passes", fit.smoothing_passes, "Smoothing passes (default 2)");
   fit_cmd->add_option("--candidates", fit.candidates, "Candidate joints per vertex (default max(8, 2K))");
   fit_cmd->add_option("--refine-rest", fit.refine_rest, "Rest-position refinement iterations (default 0)");
+  fit_cmd->add_option("--prior-strength", fit.prior_strength,
+                      "How hard the input weights (the prior) pull where the examples leave the weights "
+                      "undetermined: the cost of departing from them with each joint turned +-45 degrees, relative "
+                      "to the examples' (default 1e-3; 0 = the examples decide everything)");
+  fit_cmd->add_option("--prior-threshold", fit.prior_threshold,
+                      "Directions of a vertex's weights that the examples move at least this fraction as much as "
+                      "turning the joints +-45 degrees does are fitted free of the prior (default 0.05)");
   fit_cmd->add_option("--lock-joints", fit.lock_joints, "Joints that may not receive weight (comma-separated)");
   fit_cmd->add_option("--lock-vertices", fit.lock_vertices, "Vertices that keep their input weights (comma-separated)");
   fit_cmd->add_option("--threads", fit.threads, "Worker threads (default all cores; results do not depend on it)");

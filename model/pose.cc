@@ -1,10 +1,32 @@
 #include "model/pose.h"
 
 #include <cassert>
+#include <cmath>
 
 namespace skinfit {
 
 Pose RestPose(const Skeleton& skeleton) { return Pose{skeleton.rest}; }
+
+std::vector<Pose> JointTurnPoses(const Skeleton& skeleton, const std::vector<bool>& turn, double angle_degrees,
+                                 std::vector<int>* pose_joint) {
+  std::vector<Pose> poses;
+  if (pose_joint) pose_joint->clear();
+  const double angle = angle_degrees * M_PI / 180;
+  for (int j = 0; j < skeleton.size(); ++j) {
+    if (!turn[j]) continue;
+    for (int axis = 0; axis < 3; ++axis) {
+      for (double sign : {-1.0, 1.0}) {
+        Pose p = RestPose(skeleton);
+        p.local[j].rotation = (skeleton.rest[j].rotation *
+                               Eigen::Quaterniond(Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::Unit(axis))))
+                                  .normalized();
+        poses.push_back(std::move(p));
+        if (pose_joint) pose_joint->push_back(j);
+      }
+    }
+  }
+  return poses;
+}
 
 void ComputeGlobalTransforms(const Skeleton& skeleton, const Pose& pose, std::vector<Eigen::Affine3d>* global) {
   assert(static_cast<int>(pose.local.size()) == skeleton.size());

@@ -18,6 +18,13 @@ struct Pose {
 // The skeleton's rest pose (its rest local transforms).
 Pose RestPose(const Skeleton& skeleton);
 
+// Poses that turn one joint at a time: for each joint j with turn[j] set,
+// the rest pose with j's local rotation turned by -angle and +angle about its
+// local x, y and z axes (six poses, in that order). *pose_joint (if not
+// null) receives the turned joint of each pose.
+std::vector<Pose> JointTurnPoses(const Skeleton& skeleton, const std::vector<bool>& turn, double angle_degrees,
+                                 std::vector<int>* pose_joint);
+
 // Forward kinematics: global[j] = global[parent(j)] * local[j], roots in world
 // space. `global` is resized to J. pose.local must have J entries.
 void ComputeGlobalTransforms(const Skeleton& skeleton, const Pose& pose, std::vector<Eigen::Affine3d>* global);

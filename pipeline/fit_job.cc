@@ -98,16 +98,43 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   const ExampleSet& ex = in.examples;
   const std::vector<int> training = ex.TrainingIndices();
   FitOptions weights = WeightOptions(o);
-  // 1. Smoothness.
+  // 0. The prior: the input weights, or bound ones when the rig has none.
+  Rig prior = in.rig;
+  const bool prior_rule = weights.prior_strength > 0 && weights.prior_threshold > 0;
+  if (prior.has_weights()) {
+    r->prior = "input weights";
+  } else if (o.bind_prior && prior_rule) {
+    auto t_bind = Clock::now();
+    BindOptions bo = o.bind;
+    bo.max_influences = weights.max_influences;
+    Status s = BindWeights(prior, bo, &prior.weights, &r->bind);
+    r->timings.emplace_back("bind", SecondsSince(t_bind));
+    if (!s.ok()) return s.WithPrefix("binding the prior");
+    r->prior = "bind";
+  }
+  if (!r->prior.empty()) r->prior_weights = prior.weights;
+  // 1. Smoothness, then the prior's strength (with that smoothness).
   if (o.choose_smoothness) {
-    Status s = ChooseSmoothness(in.rig, ex, training, weights, o.smoothness_grid, &r->smoothness);
+    Status s = ChooseSmoothness(prior, ex, training, weights, o.smoothness_grid, &r->smoothness);
     r->timings.emplace_back("choose smoothness", r->smoothness.TotalSeconds());
     if (!s.ok()) return s;
-    weights.smoothness = r->smoothness.smoothness;
+    weights.smoothness = r->smoothness.value;
   }
   r->smoothness_used = weights.smoothness;
+  if (o.choose_prior_strength && prior_rule && prior.has_weights()) {
+    // A bound prior is a guess from the geometry alone, not an artist's
+    // intent: the examples may overrule it entirely (strength 0) if the
+    // validation says so.
+    std::vector<double> grid = o.prior_strength_grid;
+    if (r->prior == "bind" && grid.front() > 0) grid.insert(grid.begin(), 0.0);
+    Status s = ChoosePriorStrength(prior, ex, training, weights, grid, &r->prior_strength);
+    r->timings.emplace_back("choose prior strength", r->prior_strength.TotalSeconds());
+    if (!s.ok()) return s;
+    weights.prior_strength = r->prior_strength.value;
+  }
+  r->prior_strength_used = prior.has_weights() && prior_rule ? weights.prior_strength : 0;
   // 2. Helpers.
-  r->fitted = in.rig;
+  r->fitted = prior;
   auto t = Clock::now();
   Status s = FitHelperStage(in, o, weights, r);
   if (r->with_helpers) r->timings.emplace_back("helpers", SecondsSince(t));
@@ -140,15 +167,15 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   // 6. Evaluate what was written, and the input weights.
   t = Clock::now();
   s = EvaluateRig(r->stored, ex, o.threads, &r->metrics);
-  r->has_baseline = s.ok() && in.rig.has_weights();
-  if (r->has_baseline) s = EvaluateSets(in.rig, ex, Deformer::kLbs, o.threads, &r->baseline);
+  r->has_baseline = s.ok() && prior.has_weights();
+  if (r->has_baseline) s = EvaluateSets(prior, ex, Deformer::kLbs, o.threads, &r->baseline);
   r->timings.emplace_back("evaluate", SecondsSince(t));
-  // 7. The range of motion, against the input weights.
-  if (s.ok() && o.check_range_of_motion && in.rig.has_weights()) {
+  // 7. The range of motion, against the prior.
+  if (s.ok() && o.check_range_of_motion && prior.has_weights()) {
     t = Clock::now();
     RangeOfMotionOptions ro = o.range_of_motion;
     ro.threads = o.threads;
-    s = CheckRangeOfMotion(r->stored, in.rig, ex, ro, &r->range_of_motion);
+    s = CheckRangeOfMotion(r->stored, prior, ex, ro, &r->range_of_motion);
     r->has_range_of_motion = s.ok();
     r->warnings.insert(r->warnings.end(), r->range_of_motion.warnings.begin(), r->range_of_motion.warnings.end());
     r->timings.emplace_back("range of motion", SecondsSince(t));
@@ -167,6 +194,8 @@ bool FitJobOptions::IsValid(std::string* error) const {
   if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
   if (auto_helpers < 0) return fail("auto_helpers must be >= 0, got " + std::to_string(auto_helpers));
   if (choose_smoothness && smoothness_grid.empty()) return fail("smoothness_grid must not be empty");
+  if (choose_prior_strength && prior_strength_grid.empty()) return fail("prior_strength_grid must not be empty");
+  if (bind_prior && !bind.IsValid(error)) return false;
   HelperFitOptions h = helpers;
   h.weights = weights;
   h.max_helpers = auto_helpers;
@@ -180,7 +209,12 @@ std::string FitJobResult::BriefReport() const {
   std::ostringstream ss;
   ss << BriefCommon("fit");
   if (!smoothness.curve.empty()) {
-    ss << "  smoothness " << smoothness.smoothness << " (validation: " << smoothness.validation << ")\n";
+    ss << "  smoothness " << smoothness.value << " (validation: " << smoothness.validation << ")\n";
+  }
+  if (!prior.empty()) ss << "  prior: " << prior << ", strength " << prior_strength_used << "\n";
+  if (prior == "bind") ss << bind.BriefReport();
+  if (!prior_strength.curve.empty()) {
+    ss << "  prior strength " << prior_strength.value << " (validation: " << prior_strength.validation << ")\n";
   }
   if (with_helpers) ss << helpers.BriefReport();
   ss << weights.BriefReport();

@@ -25,11 +25,12 @@
 #include "io/manifest.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "solver/bind.h"
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
 #include "solver/mwe_fit.h"
+#include "solver/option_choice.h"
 #include "solver/range_of_motion.h"
-#include "solver/smoothness.h"
 #include "solver/stage_summary.h"
 #include "solver/weight_fit.h"
 
@@ -39,9 +40,17 @@ struct FitJobOptions {
   // The weight fit. Its smoothness is used as given when choose_smoothness is
   // false; its threads and progress fields are replaced by the ones below.
   FitOptions weights;
-  // Choose lambda_s by validation (solver/smoothness.h) from smoothness_grid.
+  // Choose lambda_s by validation (solver/option_choice.h) from smoothness_grid.
   bool choose_smoothness = true;
   std::vector<double> smoothness_grid = DefaultSmoothnessGrid();
+  // The prior rule (weights.prior_*): when the rig has no weights, bind some
+  // (solver/bind.h; its max_influences is the fit's K) to serve as the prior;
+  // choose weights.prior_strength by blocked validation from the grid (with
+  // 0 added in front for a bound prior: the examples may overrule a guess).
+  bool bind_prior = true;
+  BindOptions bind;
+  bool choose_prior_strength = true;
+  std::vector<double> prior_strength_grid = DefaultPriorStrengthGrid();
   // Automatic helper placement: at most this many helpers, >= 0 (0: none).
   // Helpers listed in the manifest are fitted whatever this says.
   int auto_helpers = 0;
@@ -72,8 +81,13 @@ struct FitJobOptions {
 // The whole fit's summary (termination, message, warnings, timings per
 // stage) and its results. Filled as far as the job got, whatever the outcome.
 struct FitJobResult : StageSummary {
-  SmoothnessChoice smoothness;  // when options.choose_smoothness
-  double smoothness_used = 0;   // the lambda_s of the final fit
+  OptionChoice smoothness;         // when options.choose_smoothness
+  double smoothness_used = 0;      // the lambda_s of the final fit
+  std::string prior;               // "input weights", "bind" (bound: the rig had none) or "" (no prior)
+  SkinWeights prior_weights;       // the prior's weights (when prior is not "")
+  BindSummary bind;                // when prior == "bind"
+  OptionChoice prior_strength;     // when chosen
+  double prior_strength_used = 0;  // of the final fit (0: no prior rule)
   bool with_helpers = false;
   HelperFitSummary helpers;  // when with_helpers
   FitSummary weights;        // the final weight fit
@@ -85,10 +99,10 @@ struct FitJobResult : StageSummary {
   std::string gltf;                     // the file's bytes (.glb or .gltf)
   Rig stored;                           // the rig as the file holds it, on fitted's joints
   RigMetrics metrics;                   // of `stored`
-  bool has_baseline = false;            // the input rig had weights ...
-  SetMetrics baseline;                  // ... and this is how they do
+  bool has_baseline = false;            // there is a prior (input or bound weights) ...
+  SetMetrics baseline;                  // ... and this is how it does
   bool has_range_of_motion = false;     // checked (options and input weights) ...
-  RangeOfMotionReport range_of_motion;  // ... the stored rig against the input weights
+  RangeOfMotionReport range_of_motion;  // ... the stored rig against the prior
 
   // A few lines for humans (every stage that ran).
   std::string BriefReport() const;

@@ -144,6 +144,62 @@ nlohmann::json RangeOfMotionJson(const RangeOfMotionReport& r, const RangeOfMoti
           {"joints", joints}};
 }
 
+nlohmann::json CurveJson(const OptionChoice& c, const std::string& name) {
+  nlohmann::json curve = nlohmann::json::array();
+  for (const OptionPoint& p : c.curve) {
+    curve.push_back({{name, p.value}, {"fit_erms", p.fit_erms}, {"validation_erms", p.validation_erms}});
+  }
+  return curve;
+}
+
+// The prior rule: where the examples determined the weights and where the
+// prior held, per vertex (summarized) and per joint.
+nlohmann::json PriorJson(const FitJobResult& r, const FitJobOptions& o) {
+  const FitSummary& w = r.weights;
+  nlohmann::json j = {
+      {"source", r.prior},
+      {"note",
+       "per vertex, the directions in which its weights can move are determined by the examples in the share "
+       "sigma / (sigma + strength) (1 when sigma >= threshold), sigma being how much the training examples move "
+       "the skin along them relative to turning each joint alone by +-turn_degrees; the weights move from the "
+       "prior only as far as that share allows"},
+      {"strength", r.prior_strength_used},
+      {"threshold", o.weights.prior_threshold},
+      {"turn_degrees", o.weights.prior_turn_degrees}};
+  if (!r.prior_strength.curve.empty()) {
+    j["strength_validation"] = r.prior_strength.validation;
+    j["strength_curve"] = CurveJson(r.prior_strength, "strength");
+  }
+  if (!w.prior_rule) return j;
+  j["vertices_pulled"] = w.pulled_vertices;
+  j["mean_determined"] = w.determined.size() ? static_cast<double>(w.determined.mean()) : 1.0;
+  // Per joint: the vertices' determined shares, weighted by the joint's
+  // weight in the fit and in the prior together.
+  const Skeleton& sk = r.fitted.skeleton;
+  std::vector<double> sum(sk.size(), 0.0), wsum(sk.size(), 0.0);
+  std::vector<int> count(sk.size(), 0);
+  for (int v = 0; v < w.determined.size(); ++v) {
+    std::vector<std::pair<int, double>> inf;
+    for (const SkinWeights* sw : {&r.fitted.weights, &r.prior_weights}) {
+      for (int k = 0; k < sw->max_influences(); ++k)
+        if (sw->weights(k, v) > 0) inf.emplace_back(sw->joints(k, v), sw->weights(k, v));
+    }
+    std::vector<char> seen(sk.size(), 0);
+    for (const auto& [joint, weight] : inf) {
+      sum[joint] += weight * w.determined[v];
+      wsum[joint] += weight;
+      if (!seen[joint]++) ++count[joint];
+    }
+  }
+  nlohmann::json joints = nlohmann::json::array();
+  for (int k = 0; k < sk.size(); ++k) {
+    if (count[k] == 0) continue;
+    joints.push_back({{"joint", sk.names[k]}, {"determined", sum[k] / wsum[k]}, {"vertices", count[k]}});
+  }
+  j["joints"] = joints;
+  return j;
+}
+
 nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, const LoadedExamples& in,
                              const ReportContext& c) {
   const ExampleSet& ex = in.examples;
@@ -155,13 +211,10 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   report["fitted"] = SetsJson(r.metrics.lbs, ex);
   if (r.has_baseline) report["baseline_input_weights"] = SetsJson(r.baseline, ex);
   if (o.choose_smoothness) {
-    nlohmann::json curve = nlohmann::json::array();
-    for (const SmoothnessPoint& p : r.smoothness.curve) {
-      curve.push_back({{"smoothness", p.smoothness}, {"fit_erms", p.fit_erms}, {"validation_erms", p.validation_erms}});
-    }
-    report["smoothness_curve"] = curve;
+    report["smoothness_curve"] = CurveJson(r.smoothness, "smoothness");
     report["smoothness_validation"] = r.smoothness.validation;
   }
+  if (!r.prior.empty()) report["prior"] = PriorJson(r, o);
   if (r.metrics.has_mwe) {
     report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
     report["mwe"] = MweJson(r.mwe);
@@ -172,6 +225,8 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   report["timings_seconds"] = TimingsJson(r, c);
   nlohmann::json stages = {{"weights", StageJson(r.weights)}};
   if (o.choose_smoothness) stages["choose_smoothness"] = StageJson(r.smoothness);
+  if (!r.prior_strength.curve.empty()) stages["choose_prior_strength"] = StageJson(r.prior_strength);
+  if (r.prior == "bind") stages["bind"] = StageJson(r.bind);
   if (r.with_helpers) {
     report["helpers"] = HelpersJson(r, c);
     stages["helpers"] = StageJson(r.helpers);

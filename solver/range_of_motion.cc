@@ -76,22 +76,8 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
   }
   const double diagonal = std::max(reference.mesh.BoundingBoxDiagonal(), 1e-300);
   // The poses: each deforming joint alone about each local axis, then random.
-  std::vector<Pose> poses;
   std::vector<int> pose_joint;
-  const double angle = options.angle_degrees * M_PI / 180;
-  for (int j = 0; j < sk.size(); ++j) {
-    if (!sk.deforms[j]) continue;
-    for (int axis = 0; axis < 3; ++axis) {
-      for (double sign : {-1.0, 1.0}) {
-        Pose p = RestPose(sk);
-        p.local[j].rotation =
-            (sk.rest[j].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::Unit(axis))))
-                .normalized();
-        poses.push_back(std::move(p));
-        pose_joint.push_back(j);
-      }
-    }
-  }
+  std::vector<Pose> poses = JointTurnPoses(sk, sk.deforms, options.angle_degrees, &pose_joint);
   for (Pose& p : RandomPoses(sk, options.random_poses, options.angle_degrees, options.seed)) {
     poses.push_back(std::move(p));
     pose_joint.push_back(-1);

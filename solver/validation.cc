@@ -9,6 +9,8 @@ std::string ValidationPlan::Description() const {
   switch (scheme) {
     case Scheme::kEveryNth:
       return "every " + std::to_string(kValidationEvery) + "th training example";
+    case Scheme::kBlocks:
+      return std::to_string(kValidationBlocks) + " contiguous blocks of the training examples";
     case Scheme::kLeaveOneOut:
       return "leave-one-out";
     case Scheme::kNone:
@@ -32,6 +34,20 @@ ValidationPlan MakeValidationPlan(const std::vector<int>& training) {
       for (int i = 0; i < n; ++i) (i == held ? fold.validation : fold.fit).push_back(training[i]);
       plan.folds.push_back(std::move(fold));
     }
+  }
+  return plan;
+}
+
+ValidationPlan MakeBlockedValidationPlan(const std::vector<int>& training) {
+  const int n = static_cast<int>(training.size());
+  if (n < kMinTrainingForSplit) return MakeValidationPlan(training);
+  ValidationPlan plan;
+  plan.scheme = ValidationPlan::Scheme::kBlocks;
+  for (int b = 0; b < kValidationBlocks; ++b) {
+    const int b0 = b * n / kValidationBlocks, b1 = (b + 1) * n / kValidationBlocks;
+    ValidationFold fold;
+    for (int i = 0; i < n; ++i) (i >= b0 && i < b1 ? fold.validation : fold.fit).push_back(training[i]);
+    plan.folds.push_back(std::move(fold));
   }
   return plan;
 }

@@ -27,16 +27,26 @@ struct ValidationFold {
 };
 
 struct ValidationPlan {
-  enum class Scheme { kNone, kEveryNth, kLeaveOneOut };
+  enum class Scheme { kNone, kEveryNth, kBlocks, kLeaveOneOut };
   Scheme scheme = Scheme::kNone;
-  std::vector<ValidationFold> folds;  // one for kEveryNth, one per example for kLeaveOneOut
+  // One for kEveryNth, kValidationBlocks for kBlocks, one per example for
+  // kLeaveOneOut.
+  std::vector<ValidationFold> folds;
 
-  // "every 4th training example", "leave-one-out", "none".
+  // "every 4th training example", "4 contiguous blocks", "leave-one-out", "none".
   std::string Description() const;
 };
 
 // The plan for these training examples (see above).
 ValidationPlan MakeValidationPlan(const std::vector<int>& training);
+
+// Blocked validation, for choices about poses the fit has not seen: with at
+// least kMinTrainingForSplit training examples, kValidationBlocks folds, each
+// validating one contiguous block (in training order: by clip and time for
+// clip-made examples) with the fit on the rest; below that, as
+// MakeValidationPlan.
+constexpr int kValidationBlocks = 4;
+ValidationPlan MakeBlockedValidationPlan(const std::vector<int>& training);
 
 // The curve of a choice: for each candidate value, the errors of the fits
 // made with it, pooled over the folds of a plan (squared errors summed, then

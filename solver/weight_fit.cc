@@ -1,5 +1,8 @@
 #include "solver/weight_fit.h"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -29,10 +32,15 @@ struct Problem {
   std::vector<int> slot_of_joint;  // skeleton joint -> index in eligible, or -1
   Eigen::MatrixXd q;               // 4Je x 4Je: block (a, b) = sum_e w_e S_a^eT S_b^e
   std::vector<double> qsym;        // Je x Je x 10: u^T Q_ab u = qsym[ab] . Outer(u)
-  Eigen::MatrixXd mt;              // 4Je x 3E: row 4a+c, col 3e+k = w_e S_a^e(k, c)
-  Eigen::VectorXd row_weight;      // 3E: w_e per target row
-  double norm = 1;                 // s^2 E_W
-  int cmax = 0;                    // stored candidates per vertex
+  // The prior rule: the same for the joint-turn poses ((S_a - I)^T (S_b - I)
+  // summed over them, / 6 s^2), and its threshold; empty / 0 when inactive.
+  std::vector<double> qsym_turn;
+  double prior_threshold = 0;
+  double prior_strength = 0;
+  Eigen::MatrixXd mt;          // 4Je x 3E: row 4a+c, col 3e+k = w_e S_a^e(k, c)
+  Eigen::VectorXd row_weight;  // 3E: w_e per target row
+  double norm = 1;             // s^2 E_W
+  int cmax = 0;                // stored candidates per vertex
   int k = 4;
   std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
 };
@@ -56,12 +64,30 @@ Outer MakeOuter(const Eigen::Vector4d& u) {
   return z;
 }
 
-// u^T Q_ab u from the symmetrized coefficients.
-inline double QuadForm(const Problem& p, int a, int b, const Outer& z) {
-  const double* c = &p.qsym[(static_cast<size_t>(a) * p.eligible.size() + b) * 10];
+// u^T Q_ab u from the symmetrized coefficients of Q (Je x Je blocks).
+inline double QuadForm(const std::vector<double>& qsym, size_t je, int a, int b, const Outer& z) {
+  const double* c = &qsym[(static_cast<size_t>(a) * je + b) * 10];
   double s = 0;
   for (int k = 0; k < 10; ++k) s += c[k] * z[k];
   return s;
+}
+inline double QuadForm(const Problem& p, int a, int b, const Outer& z) {
+  return QuadForm(p.qsym, p.eligible.size(), a, b, z);
+}
+
+// The symmetrized coefficients of a 4Je x 4Je matrix of 4 x 4 blocks.
+std::vector<double> SymmetricCoefficients(const Eigen::MatrixXd& q, int je) {
+  std::vector<double> out(static_cast<size_t>(je) * je * 10);
+  for (int a = 0; a < je; ++a) {
+    for (int b = 0; b < je; ++b) {
+      const auto qab = q.block<4, 4>(4 * a, 4 * b);
+      double* cf = &out[(static_cast<size_t>(a) * je + b) * 10];
+      int k = 0;
+      for (int i = 0; i < 4; ++i)
+        for (int j = i; j < 4; ++j) cf[k++] = i == j ? qab(i, i) : qab(i, j) + qab(j, i);
+    }
+  }
+  return out;
 }
 
 constexpr int kMaxCand = kMaxSimplexQpSize;
@@ -221,12 +247,12 @@ void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const do
   SolveSimplexQp(*hr, *gr, BoolC::Constant(n, true), w);
 }
 
-// From the unsparsified solution: backward elimination down to K influences
-// (re-solving exactly each time), then the weights of column v of *out,
-// sorted. Returns the data cost.
+// From the unsparsified solution (over the `allowed` entries): backward
+// elimination down to K influences (re-solving exactly each time), then the
+// weights of column v of *out, sorted. Returns the data cost.
 double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h, const VecC& g, const MatC& hr,
-                        const VecC& gr, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w, SkinWeights* out) {
-  BoolC allowed = BoolC::Constant(n, true);
+                        const VecC& gr, BoolC allowed, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w,
+                        SkinWeights* out) {
   for (;;) {
     int nnz = 0, smallest = -1;
     for (int a = 0; a < n; ++a) {
@@ -254,19 +280,112 @@ double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h,
   return std::max(0.0, w.head(n).dot(h * w.head(n)) - 2 * g.dot(w.head(n)) + bnorm / p.norm);
 }
 
-// One vertex with its stored candidates (later passes).
+// What the prior rule found for one vertex: the share of its weight
+// directions the examples determine (sum of sigma / (sigma + mu) over its
+// directions, 1 each where sigma >= threshold, divided by their number; 1
+// with no direction), and whether the prior pulled on any of them.
+struct Coverage {
+  float determined = 1;
+  bool pulled = false;
+};
+
+// The prior rule for one vertex, after the solve without it (*w, over the n
+// candidates; `prior` over the same candidates, summing to one). Support: the
+// joints of *w and of the prior. Its directions on the plane sum(w) = 1 (a
+// Helmert basis P) split by the generalized eigenproblem
+//   P^T H P x = sigma P^T T P x
+// (H the data term, T the joint-turn poses' term): sigma is how strongly the
+// training examples move the skin along P x relative to the range of motion.
+// Along the directions with sigma below the threshold the fit pays mu times
+// the range-of-motion departure from the prior, mu (w - prior)^T T (w - prior)
+// restricted to them (added to *hr and *gr); the others stay free, so what the
+// examples determine is fitted as exactly as before. Then the problem is
+// solved again on the support, which becomes *allowed. Where the solve
+// without the rule reproduces the vertex's targets exactly (residual below
+// kExactResidual of their norm: noise-free LBS data), the examples show no
+// noise or mismatch to guard against and the rule stays out.
+constexpr double kExactResidual = 1e-14;
+Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& z, const MatC& h, const VecC& g,
+                         double bnorm, const double* prior, MatC* hr, VecC* gr, BoolC* allowed,
+                         Eigen::Ref<Eigen::VectorXd> w) {
+  Coverage coverage;
+  const double residual = w.head(n).dot(h * w.head(n)) - 2 * g.dot(w.head(n)) + bnorm / p.norm;
+  if (residual <= kExactResidual * bnorm / p.norm) return coverage;
+  int idx[kMaxCand];
+  int m = 0;
+  for (int a = 0; a < n; ++a)
+    if (w[a] > 0 || prior[a] > 0) idx[m++] = a;
+  if (m < 2) return coverage;
+  MatC basis = MatC::Zero(m, m - 1);  // Helmert: orthonormal columns, each summing to zero
+  for (int k = 0; k < m - 1; ++k) {
+    const double c = 1.0 / std::sqrt((k + 1.0) * (k + 2.0));
+    for (int i = 0; i <= k; ++i) basis(i, k) = c;
+    basis(k + 1, k) = -(k + 1) * c;
+  }
+  MatC hs(m, m), ts(m, m);
+  const size_t je = p.eligible.size();
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < m; ++j) {
+      hs(i, j) = h(idx[i], idx[j]);
+      ts(i, j) = QuadForm(p.qsym_turn, je, cand[idx[i]], cand[idx[j]], z);
+    }
+  }
+  const MatC a = basis.transpose() * hs * basis;
+  MatC t = basis.transpose() * ts * basis;
+  t.diagonal().array() += 1e-12 * std::max({a.trace(), t.trace(), 1e-300});
+  // With T = L L^T: L^-1 A L^-T = X diag(sigma) X^T; the T-orthonormal
+  // directions are P L^-T x_k, and mu sum_weak (x_k^T L^T P^T d)^2 is the
+  // pull on d = w - prior.
+  const Eigen::LLT<MatC> llt(t);
+  MatC c = llt.matrixL().solve(a);
+  c = llt.matrixL().solve(MatC(c.transpose()));
+  const Eigen::SelfAdjointEigenSolver<MatC> eig(c);
+  const MatC lx = llt.matrixL() * eig.eigenvectors();
+  MatC weak = MatC::Zero(n, m - 1);
+  int k_weak = 0;
+  double determined = 0;
+  for (int k = 0; k < m - 1; ++k) {
+    const double sigma = std::max(0.0, eig.eigenvalues()[k]);
+    if (sigma >= p.prior_threshold) {
+      determined += 1;
+      continue;
+    }
+    determined += sigma / (sigma + p.prior_strength);
+    const VecC col = basis * lx.col(k);
+    for (int i = 0; i < m; ++i) weak(idx[i], k_weak) = col[i];
+    ++k_weak;
+  }
+  coverage.determined = static_cast<float>(determined / (m - 1));
+  coverage.pulled = k_weak > 0;
+  if (k_weak == 0) return coverage;
+  const auto zw = weak.leftCols(k_weak);
+  VecC prior_c(n);
+  for (int a2 = 0; a2 < n; ++a2) prior_c[a2] = prior[a2];
+  hr->noalias() += p.prior_strength * zw * zw.transpose();
+  gr->noalias() += p.prior_strength * zw * (zw.transpose() * prior_c);
+  *allowed = BoolC::Constant(n, false);
+  for (int i = 0; i < m; ++i) (*allowed)[idx[i]] = true;
+  SolveSimplexQp(*hr, *gr, *allowed, w);
+  return coverage;
+}
+
+// One vertex with its stored candidates (later passes); `prior` (null when
+// the prior rule is off) over the same candidates.
 double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
-                   const double* smooth, double lambda, SkinWeights* out) {
+                   const double* smooth, double lambda, const double* prior, Coverage* coverage, SkinWeights* out) {
   const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
   int n = 0;
   while (n < p.cmax && cand[n] >= 0) ++n;
   const Eigen::Vector4d uh(u.x(), u.y(), u.z(), 1.0);
+  const Outer z = MakeOuter(uh);
   MatC h, hr;
   VecC g, gr;
-  BuildSystem(p, cand, n, MakeOuter(uh), uh, d.r.col(v).data(), &h, &g);
+  BuildSystem(p, cand, n, z, uh, d.r.col(v).data(), &h, &g);
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w(n);
   SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w);
-  return SparsifyAndStore(p, cand, n, h, g, hr, gr, d.bnorm[v], v, w, out);
+  BoolC allowed = BoolC::Constant(n, true);
+  if (prior) *coverage = PullTowardPrior(p, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
+  return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out);
 }
 
 // Pass A's solve of one vertex, whose candidate set it makes complete for
@@ -275,10 +394,14 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
 // from the r_j of all joints (rall, 4 Je). A joint that would lower the cost
 // joins the candidates (taking the place of the lowest-ranked candidate
 // without weight when the set is full) and the problem is solved again.
-// Finally sparsifies to K and stores the weights; returns the data cost.
+// The input weights' joints are never replaced. Then the prior rule (when
+// active and the tie-break is the input weights: *prior_out, if not null,
+// receives them over the candidates), finally sparsifies to K and stores the
+// weights; returns the data cost.
 double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall,
                                   const Eigen::Vector4d& uh, double bnorm, const double* tie_joint, bool tie_is_input,
-                                  int* cand, int* n_io, double* r, int v, SkinWeights* out) {
+                                  int* cand, int* n_io, double* r, int v, Coverage* coverage, double* prior_out,
+                                  SkinWeights* out) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
   const Outer z = MakeOuter(uh);
@@ -319,14 +442,22 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
       slot = n++;
     } else {
       for (int a = n - 1; a >= 0 && slot < 0; --a)
-        if (w[a] == 0) slot = a;
+        if (w[a] == 0 && !(tie_is_input && tie_joint[cand[a]] > 0)) slot = a;
       if (slot < 0) break;
     }
     cand[slot] = best;
     Eigen::Map<Eigen::Vector4d>(r + 4 * slot) = rall.segment<4>(4 * best);
   }
   *n_io = n;
-  const double cost = SparsifyAndStore(p, cand, n, h, g, hr, gr, bnorm, v, w, out);
+  BoolC allowed = BoolC::Constant(n, true);
+  if (tie_is_input && !p.qsym_turn.empty()) {
+    double prior[kMaxCand], sum = 0;
+    for (int a = 0; a < n; ++a) sum += prior[a] = tie_joint[cand[a]];
+    for (int a = 0; a < n; ++a) prior[a] /= sum;
+    *coverage = PullTowardPrior(p, cand, n, z, h, g, bnorm, prior, &hr, &gr, &allowed, w);
+    if (prior_out) std::copy(prior, prior + n, prior_out);
+  }
+  const double cost = SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, w, out);
   if (!tie_is_input) return cost;
   // Greedy sparsification is not monotone: never return weights that fit the
   // training examples worse than the (K-sparse) input weights do.
@@ -461,15 +592,25 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
   if (!m.allFinite()) return Status::BadInput("an example pose gives non-finite joint transforms");
   p.mt = (p.row_weight.asDiagonal() * m).transpose();
   p.q = p.mt * m;
-  p.qsym.resize(static_cast<size_t>(je) * je * 10);
-  for (int a = 0; a < je; ++a) {
-    for (int b = 0; b < je; ++b) {
-      const auto qab = p.q.block<4, 4>(4 * a, 4 * b);
-      double* cf = &p.qsym[(static_cast<size_t>(a) * je + b) * 10];
-      int k = 0;
-      for (int i = 0; i < 4; ++i)
-        for (int j2 = i; j2 < 4; ++j2) cf[k++] = i == j2 ? qab(i, i) : qab(i, j2) + qab(j2, i);
+  p.qsym = SymmetricCoefficients(p.q, je);
+  if (rig.has_weights() && options.prior_threshold > 0 && options.prior_strength > 0) {
+    // The prior rule's reference: every joint but the helpers turned alone.
+    std::vector<bool> turn(sk.size(), true);
+    for (const HelperBone& h : rig.helpers) turn[h.helper_joint] = false;
+    const std::vector<Pose> poses = JointTurnPoses(sk, turn, options.prior_turn_degrees, nullptr);
+    Eigen::MatrixXd mr(3 * poses.size(), 4 * je);
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(poses[i]));
+      for (int a = 0; a < je; ++a) {
+        Eigen::Matrix<double, 3, 4> d = sm[p.eligible[a]].matrix().topRows<3>();
+        d.leftCols<3>() -= Eigen::Matrix3d::Identity();  // the same for every joint: cancels on the plane
+        mr.block<3, 4>(3 * i, 4 * a) = d;
+      }
     }
+    // Per joint the mean over its six poses, on the data term's scale.
+    p.qsym_turn = SymmetricCoefficients(mr.transpose() * mr / (6 * s2), je);
+    p.prior_threshold = options.prior_threshold;
+    p.prior_strength = options.prior_strength;
   }
   p.joint_position.resize(je);
   for (int a = 0; a < je; ++a) p.joint_position[a] = sk.inverse_bind[p.eligible[a]].inverse().translation();
@@ -532,10 +673,12 @@ void WarnUndetermined(const Rig& rig, const ExampleSet& ex, const Problem& p, in
 // The state the passes share and refine.
 struct FitState {
   VertexData d;
-  std::vector<int> reps;       // representatives of the solve groups
-  std::vector<double> tie;     // V x cmax tie-break targets (kept for later passes)
-  std::vector<double> smooth;  // V x cmax: w~ over candidates (smoothing passes)
-  std::vector<double> cost;    // V: data cost of each representative
+  std::vector<int> reps;           // representatives of the solve groups
+  std::vector<double> tie;         // V x cmax tie-break targets (kept for later passes)
+  std::vector<double> smooth;      // V x cmax: w~ over candidates (smoothing passes)
+  std::vector<double> cost;        // V: data cost of each representative
+  std::vector<double> prior;       // V x cmax: the prior over candidates (prior rule and later passes)
+  std::vector<Coverage> coverage;  // V: the prior rule's outcome (empty when inactive)
   SkinWeights w;
   Eigen::Matrix3Xd rest;
   bool later_passes = false;  // smoothing or rest refinement follows pass A
@@ -564,6 +707,9 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
   st->w.joints.setZero(p.k, v_count);
   st->w.weights.setZero(p.k, v_count);
   st->cost.assign(v_count, 0.0);
+  const bool prior_rule = !p.qsym_turn.empty();
+  st->coverage.assign(prior_rule ? v_count : 0, Coverage());
+  st->prior.assign(prior_rule && later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
   std::vector<double> start_cost(v_count, 0.0);
   st->rest = rest0;
   const bool ok = ParallelFor(
@@ -626,8 +772,11 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
             }
             double* r = later_passes ? d.r.col(v).data() : scratch_r.data();
             for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
+            Coverage coverage;
+            double* prior = st->prior.empty() ? nullptr : &st->prior[static_cast<size_t>(v) * p.cmax];
             st->cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0,
-                                                     cand, &n, r, v, &st->w);
+                                                     cand, &n, r, v, &coverage, prior, &st->w);
+            if (prior_rule) st->coverage[v] = coverage;
             if (later_passes) {
               for (int a = 0; a < n; ++a) st->tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
             }
@@ -654,8 +803,12 @@ bool SolvePass(const Problem& p, const std::string& stage, double lambda, const 
         for (int i = i0; i < i1; ++i) {
           const int v = st->reps[i];
           const size_t off = static_cast<size_t>(v) * p.cmax;
-          st->cost[v] = SolveVertex(p, st->d, v, st->rest.col(v), &st->tie[off],
-                                    use_smooth ? &st->smooth[off] : nullptr, use_smooth ? lambda : 0.0, &st->w);
+          const double* prior = st->prior.empty() ? nullptr : &st->prior[off];
+          Coverage coverage;
+          st->cost[v] =
+              SolveVertex(p, st->d, v, st->rest.col(v), &st->tie[off], use_smooth ? &st->smooth[off] : nullptr,
+                          use_smooth ? lambda : 0.0, prior, &coverage, &st->w);
+          if (prior) st->coverage[v] = coverage;
         }
       },
       [&](double f) { return report(stage, f); });
@@ -743,6 +896,15 @@ void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const
     w.weights.col(v) = w.weights.col(r);
     st->rest.col(v) = st->rest.col(r);
   }
+  if (!st->coverage.empty()) {
+    summary->prior_rule = true;
+    summary->determined.resize(p.v_count);
+    for (int v = 0; v < p.v_count; ++v) {
+      const Coverage& cv = st->coverage[weld.rep[v]];
+      summary->determined[v] = cv.determined;
+      summary->pulled_vertices += cv.pulled ? 1 : 0;
+    }
+  }
   if (!options.locked_vertices.empty()) {
     int truncated = 0;
     for (int v : options.locked_vertices) {
@@ -759,6 +921,7 @@ void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const
         w.weights(s2i, v) = have ? inf[s2i].first / sum : 0;
       }
       st->rest.col(v) = rig.mesh.positions.col(v);
+      if (summary->prior_rule) summary->determined[v] = 0;
     }
     summary->locked_vertices = static_cast<int>(options.locked_vertices.size());
     if (truncated > 0) {
@@ -847,6 +1010,15 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
     return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
   }
+  if (!(prior_threshold >= 0) || !std::isfinite(prior_threshold)) {
+    return fail("prior_threshold must be >= 0, got " + NumberText(prior_threshold));
+  }
+  if (!(prior_strength >= 0) || !std::isfinite(prior_strength)) {
+    return fail("prior_strength must be >= 0, got " + NumberText(prior_strength));
+  }
+  if (!(prior_turn_degrees > 0 && prior_turn_degrees <= 180)) {
+    return fail("prior_turn_degrees must be in (0, 180], got " + NumberText(prior_turn_degrees));
+  }
   if (!(still_joint_degrees >= 0))
     return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
   if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
@@ -862,6 +1034,10 @@ std::string FitSummary::BriefReport() const {
   ss << "  " << vertices << " vertices (" << solved_vertices << " solved after welding), " << training_examples
      << " training examples, " << eligible_joints << " eligible joints, " << candidates << " candidates per vertex\n";
   ss << "  normalized cost " << initial_cost << " -> " << final_cost << "\n";
+  if (prior_rule) {
+    ss << "  prior rule: the input weights pull on " << pulled_vertices
+       << " vertices where the examples leave directions undetermined\n";
+  }
   return ss.str();
 }
 

@@ -55,6 +55,22 @@ struct FitOptions {
   // are welded: neighbours for smoothing, and solved once when their targets
   // also coincide in every example. >= 0.
   double weld_tolerance = 1e-7;
+  // The prior rule (active when the rig has input weights: they are the
+  // prior). Per vertex, over the joints of its fit and of its prior, the
+  // directions in which the weights can move (keeping their sum) are ranked
+  // by sigma: how much the training examples move the skin along them, in
+  // mean square, relative to turning each joint alone by
+  // +-prior_turn_degrees about its axes. Directions with sigma >=
+  // prior_threshold are fitted freely; along the others the fit also pays
+  // prior_strength times the departure from the prior in those turns, so the
+  // weights move only as far as the examples justify. Vertices whose targets
+  // the fit reproduces exactly (noise-free LBS data) are left to the
+  // examples. prior_strength or prior_threshold 0 turns the rule off. Both
+  // >= 0.
+  double prior_threshold = 0.05;
+  double prior_strength = 1e-3;
+  // The turn that stands for a joint's range of motion, in (0, 180].
+  double prior_turn_degrees = 45;
   // Joints whose local rotation never leaves the rest pose by more than this
   // many degrees in the training examples are reported (their weights are
   // poorly determined). >= 0.
@@ -83,6 +99,14 @@ struct FitSummary : StageSummary {
   int candidates = 0;             // per vertex (before adding input joints)
   int undetermined_vertices = 0;  // every candidate explains them equally
   int locked_vertices = 0;
+  // The prior rule (false / empty when it was not active): per vertex, the
+  // share of its weight directions (over the joints of its fit and of its
+  // prior) that the examples determine, each counted sigma / (sigma +
+  // prior_strength), or 1 when sigma >= prior_threshold; 1 where a single
+  // joint leaves nothing to decide, 0 for locked vertices.
+  bool prior_rule = false;
+  Eigen::VectorXf determined;
+  int pulled_vertices = 0;  // vertices with a direction the prior pulled on
 
   // A few lines for humans.
   std::string BriefReport() const;

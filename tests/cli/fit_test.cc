@@ -182,7 +182,10 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
   // Exact up to the float32 weights of the file (this rig sits ~200 units
   // from the origin, so float weights alone cost ~4e-5 erms).
   EXPECT_LT(r["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
-  EXPECT_FALSE(r.contains("baseline_input_weights"));
+  // The rig has no weights: bound ones were the prior (and the baseline).
+  EXPECT_EQ(r["prior"]["source"], "bind");
+  EXPECT_GT(r["baseline_input_weights"]["holdout"]["erms"].get<double>(),
+            100 * r["fitted"]["holdout"]["erms"].get<double>());
   ASSERT_EQ(Run("eval -q " + Path("manifest.json") + " --rig " + Path("fit.glb") + " --report " + Path("eval.json")), 0)
       << out_;
   EXPECT_NEAR(Report("eval.json")["fitted"]["holdout"]["erms"].get<double>(),
@@ -396,11 +399,13 @@ TEST_F(FitCliTest, SynthHoldsOutWholeClips) {
   for (const nlohmann::json& e : r["fitted"]["holdout"]["per_example"]) {
     EXPECT_NE(e["name"].get<std::string>().rfind("clip0_", 0), 0u) << e["name"];
   }
-  // The range-of-motion guard finds the joints Survey never turns (Fox's
-  // legs turn less than 5 degrees in it) whose weights the fit moved, in fit
-  // and in eval alike.
-  ASSERT_EQ(
-      Run("fit -q " + Path("set/manifest.json") + " --rom --out " + Path("r.glb") + " --report " + Path("r.json")), 0)
+  // Without the prior rule, the range-of-motion guard finds the joints
+  // Survey never turns (Fox's legs turn less than 5 degrees in it) whose
+  // weights the fit moved, in fit and in eval alike; with it, nothing departs
+  // that far.
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --rom --prior-strength 0 --out " + Path("r.glb") +
+                " --report " + Path("r.json")),
+            0)
       << out_;
   const nlohmann::json rom = Report("r.json")["range_of_motion"];
   EXPECT_NE(rom["note"].get<std::string>().find("no ground truth"), std::string::npos);
@@ -413,6 +418,11 @@ TEST_F(FitCliTest, SynthHoldsOutWholeClips) {
   EXPECT_NEAR(Report("re.json")["range_of_motion"]["max_relative"].get<double>(), rom["max_relative"].get<double>(),
               1e-12);
   EXPECT_EQ(Report("re.json")["range_of_motion"]["flagged"], rom["flagged"]);
+  ASSERT_EQ(
+      Run("fit -q " + Path("set/manifest.json") + " --rom --out " + Path("p.glb") + " --report " + Path("p.json")), 0)
+      << out_;
+  EXPECT_EQ(Report("p.json")["range_of_motion"]["flagged"].size(), 0u) << Report("p.json")["range_of_motion"];
+  EXPECT_LT(Report("p.json")["range_of_motion"]["max_relative"].get<double>(), 0.01);
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --random 5 --holdout-clips Walk --out " + Path("s2")), 1);
   EXPECT_NE(out_.find("--holdout-clips goes with --clip"), std::string::npos) << out_;
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/Fox.glb") + " --clip 0 --holdout-clips Swim --out " + Path("s3")), 2);
@@ -562,6 +572,85 @@ TEST_F(FitCliTest, BadManifestsAndOptionsWriteNothing) {
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --out " + Path("set")), 4);
   EXPECT_EQ(Run("synth --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --random 3 --out " + Path("s3")), 1);
   EXPECT_EQ(Run("fit " + Path("set/manifest.json") + " --out " + Path("x.glb") + " --helpers many"), 1);
+}
+
+// The prior rule on the case that motivated it: Fox fitted on DQS-made
+// examples of Survey, then played in Walk and Run, which Survey does not
+// cover (its legs barely turn). The fitted rig must be no worse there than
+// the artist's weights it started from, and keep at least 80% of what the
+// fit gains on held-out Survey poses without the rule.
+TEST_F(FitCliTest, PriorHoldsInMotionsTheExamplesDoNotCover) {
+  const std::string fox = Fixture("gltf/Fox.glb");
+  ASSERT_EQ(Run("synth -q --rig " + fox + " --clip Survey --count 30 --deform dqs --out " + Path("survey")), 0) << out_;
+  for (const std::string clip : {"Walk", "Run"}) {
+    ASSERT_EQ(Run("synth -q --rig " + fox + " --clip " + clip + " --count 30 --deform dqs --holdout-every 0 --out " +
+                  Path(clip)),
+              0)
+        << out_;
+  }
+  // erms of `rig` (and of the input weights) on every example of a set.
+  auto on_clip = [&](const std::string& rig, const std::string& clip, double* fitted, double* input) {
+    ASSERT_EQ(
+        Run("eval -q " + Path(clip + "/manifest.json") + " --rig " + Path(rig) + " --report " + Path(clip + ".json")),
+        0)
+        << out_;
+    const nlohmann::json r = Report(clip + ".json");
+    *fitted = r["fitted"]["training"]["erms"];
+    *input = r["baseline_input_weights"]["training"]["erms"];
+  };
+  ASSERT_EQ(Run("fit -q " + Path("survey/manifest.json") + " --prior-strength 0 --out " + Path("free.glb") +
+                " --report " + Path("free.json")),
+            0)
+      << out_;
+  ASSERT_EQ(
+      Run("fit -q " + Path("survey/manifest.json") + " --out " + Path("prior.glb") + " --report " + Path("prior.json")),
+      0)
+      << out_;
+  const nlohmann::json free = Report("free.json"), prior = Report("prior.json");
+  const double input = prior["baseline_input_weights"]["holdout"]["erms"];
+  const double gain_free = input - free["fitted"]["holdout"]["erms"].get<double>();
+  const double gain_prior = input - prior["fitted"]["holdout"]["erms"].get<double>();
+  EXPECT_GT(gain_free, 0.2 * input);  // the examples do say something about Survey (measured 0.065 -> 0.042)
+  EXPECT_GE(gain_prior, 0.8 * gain_free) << prior["fitted"]["holdout"]["erms"];
+  for (const std::string clip : {"Walk", "Run"}) {
+    double with_free = 0, with_prior = 0, with_input = 0;
+    on_clip("free.glb", clip, &with_free, &with_input);
+    on_clip("prior.glb", clip, &with_prior, &with_input);
+    EXPECT_GT(with_free, 3 * with_input) << clip;  // the failure the rule cures (measured 7.2 vs 0.59 and 1.51)
+    EXPECT_LE(with_prior, with_input) << clip;
+  }
+  // The report says where the prior held.
+  EXPECT_EQ(prior["prior"]["source"], "input weights");
+  EXPECT_GT(prior["prior"]["vertices_pulled"].get<int>(), 0);
+  EXPECT_LT(prior["prior"]["mean_determined"].get<double>(), 1.0);
+}
+
+// The same on CesiumMan, trained on the first quarter of its walk and held
+// out on the rest.
+TEST_F(FitCliTest, PriorHoldsBeyondAPartOfTheWalk) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 40 --deform dqs --out " +
+                Path("walk")),
+            0)
+      << out_;
+  nlohmann::json m = Report("walk/manifest.json");
+  m["holdout"] = nlohmann::json::object();
+  m["holdout"]["pattern"] = "clip0_0[1-3]*";  // examples 10 to 39
+  Write("walk/manifest.json", m.dump());
+  for (const std::string& flags : {std::string("--prior-strength 0"), std::string()}) {
+    ASSERT_EQ(Run("fit -q " + Path("walk/manifest.json") + " " + flags + " --out " + Path("f.glb") + " --report " +
+                  Path("f.json")),
+              0)
+        << out_;
+    const nlohmann::json r = Report("f.json");
+    EXPECT_EQ(r["summary"]["training_examples"], 10);
+    const double input = r["baseline_input_weights"]["holdout"]["erms"];
+    const double fitted = r["fitted"]["holdout"]["erms"];
+    if (flags.empty()) {
+      EXPECT_LE(fitted, input);
+    } else {
+      EXPECT_GT(fitted, 1.1 * input);  // measured 0.765 vs 0.605
+    }
+  }
 }
 
 }  // namespace

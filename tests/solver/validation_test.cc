@@ -4,7 +4,7 @@
 
 #include "solver/helper_fit.h"
 #include "solver/mwe_fit.h"
-#include "solver/smoothness.h"
+#include "solver/option_choice.h"
 #include "solver/weight_fit.h"
 #include "tests/solver/synthetic_rig.h"
 
@@ -234,7 +234,7 @@ TEST(StageSummaryTest, FilledOnFailureAndCancellation) {
   EXPECT_NE(hs.message.find("at least 8 training examples"), std::string::npos) << hs.message;
   EXPECT_EQ(hs.validation, "leave-one-out");
   // Smoothness: cancelled, with the stage's name.
-  SmoothnessChoice sc;
+  OptionChoice sc;
   FitOptions so;
   so.progress = [](const std::string& stage, double) { return stage != "choosing smoothness"; };
   EXPECT_EQ(ChooseSmoothness(s.rig, s.examples, s.examples.TrainingIndices(), so, DefaultSmoothnessGrid(), &sc).code(),

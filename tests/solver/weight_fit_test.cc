@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include "solver/evaluation.h"
+#include "solver/range_of_motion.h"
 #include "solver/simplex_qp.h"
+#include "solver/synthesis.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
 
@@ -48,6 +50,10 @@ TEST(FitOptionsTest, DefaultsAreValidAndEachRuleFailsAlone) {
   EXPECT_TRUE(bad([](FitOptions* o) { o->rest_refinement_iterations = -1; }));
   EXPECT_TRUE(bad([](FitOptions* o) { o->weld_tolerance = -1; }));
   EXPECT_TRUE(bad([](FitOptions* o) { o->still_joint_degrees = -1; }));
+  EXPECT_TRUE(bad([](FitOptions* o) { o->prior_threshold = -1; }));
+  EXPECT_TRUE(bad([](FitOptions* o) { o->prior_strength = -1; }));
+  EXPECT_TRUE(bad([](FitOptions* o) { o->prior_turn_degrees = 0; }));
+  EXPECT_TRUE(bad([](FitOptions* o) { o->prior_turn_degrees = 181; }));
   EXPECT_TRUE(bad([](FitOptions* o) { o->threads = -1; }));
   EXPECT_TRUE(bad([](FitOptions* o) { o->locked_vertices = {-3}; }));
 }
@@ -76,6 +82,83 @@ TEST(WeightFitTest, RecoversExactWeightsInDoublePrecision) {
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6);
   RecordProperty("train_rmse_rel", testing::Sci(train.rmse / train.diagonal));
   RecordProperty("weights_max_diff", testing::Sci((a - b).cwiseAbs().maxCoeff()));
+}
+
+// The prior rule leaves what the examples determine alone: with a wrong
+// prior (every vertex rigid on its largest influence) and examples that turn
+// every joint far, the fit still recovers the true weights exactly, and where
+// no example moves a joint the weights stay at the prior.
+TEST(WeightFitTest, APriorChangesNothingTheExamplesDetermine) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(12, 2000, 30, 10, 4, 1.0, 7);
+  Rig rig = s.rig;
+  const SkinWeights truth = rig.weights;
+  SkinWeights rigid = truth;
+  for (int v = 0; v < rigid.vertex_count(); ++v) {
+    rigid.weights.col(v).setZero();
+    rigid.weights(0, v) = 1;
+  }
+  rig.weights = rigid;
+  FitOptions options;
+  options.smoothness = 0;
+  ASSERT_GT(options.prior_strength, 0);
+  SkinWeights fitted;
+  FitSummary summary;
+  ASSERT_TRUE(FitWeights(rig, s.examples, options, &fitted, nullptr, &summary).ok());
+  EXPECT_TRUE(summary.prior_rule);
+  Rig out = rig;
+  out.weights = fitted;
+  ErrorMetrics train;
+  ASSERT_TRUE(Evaluate(out, s.examples, s.examples.TrainingIndices(), Deformer::kLbs, 0, &train).ok());
+  EXPECT_LT(train.rmse, 1e-9 * train.diagonal);
+  const Eigen::MatrixXd a = truth.ToDense(rig.skeleton.size()), b = fitted.ToDense(rig.skeleton.size());
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_GT(summary.determined.minCoeff(), 0.999f);
+  // The same examples with one leaf joint turned by 1 degree at most, and a
+  // little noise: the leaf's share of its vertices is barely determined.
+  int leaf = -1;
+  for (int j = rig.skeleton.size() - 1; j > 0 && leaf < 0; --j) {
+    bool parent = false;
+    for (int k = 0; k < rig.skeleton.size(); ++k) parent = parent || rig.skeleton.parents[k] == j;
+    if (!parent) leaf = j;
+  }
+  ASSERT_GT(leaf, 0);
+  ExampleSet still = s.examples;
+  SeededRandom random(1);
+  for (int e = 0; e < still.size(); ++e) {
+    const double angle = M_PI / 180 * random.Uniform();
+    still.examples[e].pose.local[leaf].rotation =
+        rig.skeleton.rest[leaf].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, random.UnitVector()));
+    still.targets.middleRows(3 * e, 3) =
+        SynthesizeTarget(s.rig, still.examples[e].pose, Deformer::kLbs, 1e-4 * rig.mesh.BoundingBoxDiagonal(), &random);
+  }
+  // Turning the leaf by 45 degrees, the fit departs from the prior less
+  // than the fit without the rule, which follows the noise; the report marks
+  // the leaf's vertices as undetermined.
+  ASSERT_TRUE(FitWeights(rig, still, options, &fitted, nullptr, &summary).ok());
+  FitOptions free_options = options;
+  free_options.prior_strength = 0;
+  SkinWeights free_fit;
+  ASSERT_TRUE(FitWeights(rig, still, free_options, &free_fit, nullptr, nullptr).ok());
+  RangeOfMotionOptions ro;
+  ro.random_poses = 0;
+  auto departure = [&](const SkinWeights& w) {
+    Rig r = rig;
+    r.weights = w;
+    RangeOfMotionReport report;
+    EXPECT_TRUE(CheckRangeOfMotion(r, rig, ExampleSet(), ro, &report).ok());
+    return report.joints[leaf].max_relative;
+  };
+  const double with_rule = departure(fitted), without = departure(free_fit);
+  std::printf("leaf turns: departure from the prior %.4g with the rule, %.4g without\n", with_rule, without);
+  EXPECT_LT(with_rule, 0.95 * without);  // measured 0.074 vs 0.086 (the true weights depart too)
+  int on_leaf = 0, undetermined = 0;
+  for (int v = 0; v < rig.mesh.vertex_count(); ++v) {
+    if (a(v, leaf) <= 0.05) continue;
+    ++on_leaf;
+    undetermined += summary.determined[v] < 0.99f ? 1 : 0;
+  }
+  ASSERT_GT(on_leaf, 10);
+  EXPECT_GT(undetermined, 0) << undetermined << " of " << on_leaf;
 }
 
 TEST(WeightFitTest, ResultsDoNotDependOnTheThreadCount) {

@@ -1,0 +1,103 @@
+#include "solver/option_choice.h"
+
+#include <chrono>
+#include <cmath>
+#include <functional>
+
+#include "solver/evaluation.h"
+#include "solver/validation.h"
+
+namespace skinfit {
+
+namespace {
+
+struct OptionSpec {
+  std::string name;  // "smoothness", "prior strength"
+  std::function<void(FitOptions*, double)> set;
+  double when_nothing_validates = 0;
+};
+
+Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
+                          const std::vector<double>& grid, const OptionSpec& spec, OptionChoice* out) {
+  for (size_t i = 0; i < grid.size(); ++i) {
+    if (!(grid[i] >= 0) || !std::isfinite(grid[i]) || (i > 0 && !(grid[i] > grid[i - 1]))) {
+      return Status::BadInput(spec.name + " grid must be increasing values >= 0, got " + NumberText(grid[i]) + " at " +
+                              std::to_string(i));
+    }
+  }
+  out->validation = plan.Description();
+  out->value = spec.when_nothing_validates;
+  if (plan.folds.empty() || grid.empty()) return Status::Ok();
+  const int trials = static_cast<int>(plan.folds.size() * grid.size());
+  const std::string stage = "choosing " + spec.name;
+  ValidationCurve curve(static_cast<int>(grid.size()));
+  int trial = 0;
+  for (const ValidationFold& fold : plan.folds) {
+    for (size_t i = 0; i < grid.size(); ++i, ++trial) {
+      FitOptions o = options;
+      spec.set(&o, grid[i]);
+      o.progress = [&](const std::string&, double f) {
+        return !options.progress || options.progress(stage, (trial + f) / trials);
+      };
+      Rig r = rig;
+      Status s = FitWeights(rig, ex, fold.fit, o, &r.weights, &r.mesh.positions, nullptr);
+      ErrorMetrics fit, val;
+      if (s.ok()) s = Evaluate(r, ex, fold.fit, Deformer::kLbs, o.threads, &fit);
+      if (s.ok()) s = Evaluate(r, ex, fold.validation, Deformer::kLbs, o.threads, &val);
+      if (!s.ok()) return s;
+      curve.Add(static_cast<int>(i), fit, val);
+    }
+  }
+  for (size_t i = 0; i < grid.size(); ++i) {
+    out->curve.push_back({grid[i], curve.FitErms(static_cast<int>(i)), curve.ValidationErms(static_cast<int>(i))});
+  }
+  out->value = grid[curve.Choose()];
+  return Status::Ok();
+}
+
+Status ChooseOption(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
+                    const std::vector<double>& grid, const OptionSpec& spec, OptionChoice* choice) {
+  const auto t0 = std::chrono::steady_clock::now();
+  OptionChoice out;
+  const Status s = ChooseOptionStages(rig, ex, plan, options, grid, spec, &out);
+  out.timings.emplace_back("choose " + spec.name, SecondsSince(t0));
+  out.Close(s);
+  if (choice) *choice = std::move(out);
+  return s;
+}
+
+}  // namespace
+
+const std::vector<double>& DefaultSmoothnessGrid() {
+  static const std::vector<double> grid = {0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2};
+  return grid;
+}
+
+// From the weakest pull the prior keeps (1e-3: a weight change may cost the
+// range of motion about 30 times what it gains on the examples, in RMS) up.
+const std::vector<double>& DefaultPriorStrengthGrid() {
+  static const std::vector<double> grid = {1e-3, 3e-3, 1e-2, 3e-2, 1e-1};
+  return grid;
+}
+
+Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                        const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
+  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0};
+  return ChooseOption(rig, ex, MakeValidationPlan(training), options, grid, spec, choice);
+}
+
+Status ChoosePriorStrength(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                           const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
+  const OptionSpec spec{"prior strength", [](FitOptions* o, double v) { o->prior_strength = v; },
+                        grid.empty() ? 0.0 : grid.back()};
+  if (!rig.has_weights()) {
+    OptionChoice out;
+    const Status s = Status::BadInput("choosing the prior strength needs input weights (the prior)");
+    out.Close(s);
+    if (choice) *choice = std::move(out);
+    return s;
+  }
+  return ChooseOption(rig, ex, MakeBlockedValidationPlan(training), options, grid, spec, choice);
+}
+
+}  // namespace skinfit
