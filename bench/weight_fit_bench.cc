@@ -47,6 +47,31 @@ void BM_FitWeights(benchmark::State& state) {
 
 BENCHMARK(BM_FitWeights)->Args({10000, 100, 1})->Args({10000, 100, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same with input weights (the truth) as the prior and noisy targets, so
+// that the prior rule runs at every vertex; the second argument 0 turns the
+// rule off (the rule's cost is the ratio of the two).
+void BM_FitWeightsWithPrior(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  testing::SyntheticSet s = testing::MakeSyntheticSet(kJoints, 10000, 100, 0, 4, 1.0, 42, 1e-3);
+  FitOptions options;
+  options.threads = threads;
+  if (state.range(1) == 0) options.prior_strength = 0;
+  SkinWeights w;
+  FitSummary summary;
+  for (auto _ : state) {
+    Status st = FitWeights(s.rig, s.examples, options, &w, nullptr, &summary);
+    if (!st.ok()) state.SkipWithError(st.message().c_str());
+    benchmark::DoNotOptimize(w.weights.data());
+  }
+  state.counters["vertices_pulled"] = summary.pulled_vertices;
+}
+BENCHMARK(BM_FitWeightsWithPrior)
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 // Multi-weight enveloping on the same data, 2 threads: one ridge value, and
 // FitMwe as `fit --mode mwe` runs it (10 ridge values on a validation split,
 // then the final fit).

@@ -77,9 +77,10 @@ struct SynthArgs {
 
 struct FitArgs {
   std::string manifest;
-  std::string out;      // FITTED.glb / .gltf
-  std::string report;   // REPORT.json (optional)
-  std::string heatmap;  // HEAT.glb (optional)
+  std::string out;           // FITTED.glb / .gltf
+  std::string report;        // REPORT.json (optional)
+  std::string heatmap;       // HEAT.glb (optional)
+  std::string coverage_map;  // COVERAGE.glb (optional): the prior rule's per-vertex share determined
   int max_influences = 4;
   std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
   int smoothing_passes = -1;

@@ -230,6 +230,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!IsGltfFile(args.out)) return "--out must end in .glb or .gltf";
   if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return "--report must end in .json";
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return "--heatmap must end in .glb or .gltf";
+  if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
   if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
   o->mwe = args.mode == "mwe";
   o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
@@ -270,7 +271,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
 
 // An output that would overwrite an input of the fit.
 Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
-  for (const std::string& o : {args.out, args.report, args.heatmap}) {
+  for (const std::string& o : {args.out, args.report, args.heatmap, args.coverage_map}) {
     if (o.empty()) continue;
     if (SameFile(o, args.manifest) ||
         (!le.manifest.rig_gltf.empty() && SameFile(o, le.manifest.Resolve(le.manifest.rig_gltf)))) {
@@ -287,6 +288,17 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const nlohman
     std::string bytes;
     s = MakeHeatmap(r.asset, r.skinned_mesh, r.metrics.lbs, KindOfFile(args.heatmap) == FileKind::kGltfBinary, &bytes);
     s = s.ok() ? outputs->Add(args.heatmap, bytes) : s.WithPrefix(args.heatmap);
+  }
+  if (s.ok() && !args.coverage_map.empty()) {
+    if (!r.weights.prior_rule) {
+      s = Status::BadInput(args.coverage_map +
+                           ": no coverage map: the prior rule did not run (no prior, or strength 0)");
+    } else {
+      std::string bytes;
+      s = MakeCoverageMap(r.asset, r.skinned_mesh, r.weights.determined,
+                          KindOfFile(args.coverage_map) == FileKind::kGltfBinary, &bytes);
+      s = s.ok() ? outputs->Add(args.coverage_map, bytes) : s.WithPrefix(args.coverage_map);
+    }
   }
   if (s.ok() && !args.report.empty()) s = outputs->Add(args.report, report.dump(2));
   return s;

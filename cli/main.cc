@@ -70,6 +70,9 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb or .gltf)")->required();
   fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
   fit_cmd->add_option("--heatmap", fit.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  fit_cmd->add_option("--coverage-map", fit.coverage_map,
+                      "Write where the examples determined the weights (blue) and where the prior held (red) as "
+                      "COLOR_0 here (.glb)");
   fit_cmd->add_option("--max-influences,-k", fit.max_influences, "K, the most influences per vertex, 1-8 (default 4)");
   fit_cmd->add_option("--smooth", fit.smooth,
                       "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error "

@@ -268,26 +268,51 @@ Eigen::Vector3d HeatmapColor(double t) {
   return (1 - f) * stops[i] + f * stops[i + 1];
 }
 
+namespace {
+
+// `asset` with skinned mesh `skinned_mesh` coloured (COLOR_0) by ramp(t[v]),
+// described in asset.extras.skinfit.heatmap.
+Status ColouredAsset(const GltfAsset& asset, int skinned_mesh, const Eigen::VectorXd& t, nlohmann::json description,
+                     bool binary, std::string* bytes) {
+  GltfAsset heat = asset;
+  GltfSkinnedMesh& sm = heat.skinned_meshes[skinned_mesh];
+  sm.vertex_colors.resize(3, t.size());
+  for (int v = 0; v < t.size(); ++v) sm.vertex_colors.col(v) = HeatmapColor(t[v]);
+  GltfWriteOptions options;
+  options.extras = {{"heatmap", std::move(description)}};
+  return WriteGltfToString(heat, binary, options, bytes, nullptr);
+}
+
+}  // namespace
+
 Status MakeHeatmap(const GltfAsset& asset, int skinned_mesh, const SetMetrics& metrics, bool binary,
                    std::string* bytes) {
   const bool use_held = metrics.holdout.examples > 0;
   const Eigen::VectorXd& errors = use_held ? metrics.holdout.per_vertex_rmse : metrics.training.per_vertex_rmse;
-  const double diagonal = metrics.training.diagonal;
-  GltfAsset heat = asset;
-  GltfSkinnedMesh& sm = heat.skinned_meshes[skinned_mesh];
-  const double saturation = 0.01 * diagonal;
-  sm.vertex_colors.resize(3, errors.size());
-  for (int v = 0; v < errors.size(); ++v) sm.vertex_colors.col(v) = HeatmapColor(errors[v] / saturation);
-  GltfWriteOptions options;
-  options.extras = {
-      {"heatmap",
-       {{"quantity", use_held ? "per-vertex RMS error over the held-out examples"
-                              : "per-vertex RMS error over the training examples"},
-        {"colors", "COLOR_0 = ramp(error / saturation): 0 blue, 0.25 cyan, 0.5 green, 0.75 yellow, 1 red"},
-        {"saturation", saturation},
-        {"saturation_relative_to_diagonal", 0.01},
-        {"max_error", errors.size() ? errors.maxCoeff() : 0.0}}}};
-  return WriteGltfToString(heat, binary, options, bytes, nullptr);
+  const double saturation = 0.01 * metrics.training.diagonal;
+  return ColouredAsset(
+      asset, skinned_mesh, errors / saturation,
+      {{"quantity", use_held ? "per-vertex RMS error over the held-out examples"
+                             : "per-vertex RMS error over the training examples"},
+       {"colors", "COLOR_0 = ramp(error / saturation): 0 blue, 0.25 cyan, 0.5 green, 0.75 yellow, 1 red"},
+       {"saturation", saturation},
+       {"saturation_relative_to_diagonal", 0.01},
+       {"max_error", errors.size() ? errors.maxCoeff() : 0.0}},
+      binary, bytes);
+}
+
+Status MakeCoverageMap(const GltfAsset& asset, int skinned_mesh, const Eigen::VectorXf& determined, bool binary,
+                       std::string* bytes) {
+  const Eigen::VectorXd t = 1.0 - determined.cast<double>().array();
+  return ColouredAsset(asset, skinned_mesh, t,
+                       {{"quantity",
+                         "per-vertex share of the weight directions the examples determine (the prior rule); "
+                         "the rest follows the prior"},
+                        {"colors",
+                         "COLOR_0 = ramp(1 - determined): blue = determined by the examples, red = the "
+                         "prior's"},
+                        {"mean_determined", determined.size() ? static_cast<double>(determined.mean()) : 1.0}},
+                       binary, bytes);
 }
 
 }  // namespace skinfit

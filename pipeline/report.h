@@ -62,6 +62,13 @@ Eigen::Vector3d HeatmapColor(double t);
 Status MakeHeatmap(const GltfAsset& asset, int skinned_mesh, const SetMetrics& metrics, bool binary,
                    std::string* bytes);
 
+// The coverage map: the same with COLOR_0 = ramp(1 - determined[v]), the
+// prior rule's per-vertex share of the weights the examples determine
+// (FitSummary::determined): blue where the examples decided, red where the
+// prior did.
+Status MakeCoverageMap(const GltfAsset& asset, int skinned_mesh, const Eigen::VectorXf& determined, bool binary,
+                       std::string* bytes);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_PIPELINE_REPORT_H_

@@ -602,9 +602,9 @@ TEST_F(FitCliTest, PriorHoldsInMotionsTheExamplesDoNotCover) {
                 " --report " + Path("free.json")),
             0)
       << out_;
-  ASSERT_EQ(
-      Run("fit -q " + Path("survey/manifest.json") + " --out " + Path("prior.glb") + " --report " + Path("prior.json")),
-      0)
+  ASSERT_EQ(Run("fit -q " + Path("survey/manifest.json") + " --out " + Path("prior.glb") + " --report " +
+                Path("prior.json") + " --coverage-map " + Path("coverage.glb")),
+            0)
       << out_;
   const nlohmann::json free = Report("free.json"), prior = Report("prior.json");
   const double input = prior["baseline_input_weights"]["holdout"]["erms"];
@@ -623,6 +623,19 @@ TEST_F(FitCliTest, PriorHoldsInMotionsTheExamplesDoNotCover) {
   EXPECT_EQ(prior["prior"]["source"], "input weights");
   EXPECT_GT(prior["prior"]["vertices_pulled"].get<int>(), 0);
   EXPECT_LT(prior["prior"]["mean_determined"].get<double>(), 1.0);
+  GltfAsset coverage;
+  ASSERT_TRUE(ReadGltf(Path("coverage.glb"), &coverage, nullptr).ok());
+  ASSERT_EQ(coverage.skinned_meshes[0].rig.mesh.vertex_count(), 1728);
+  if (testing::HaveGltfValidator()) {
+    std::string out;
+    EXPECT_EQ(testing::ValidateGltf({Path("coverage.glb")}, &out), 0) << out;
+  }
+  // Without a prior there is nothing to map: exit 2, nothing written.
+  EXPECT_EQ(Run("fit -q " + Path("survey/manifest.json") + " --prior-strength 0 --out " + Path("none.glb") +
+                " --coverage-map " + Path("none_cov.glb")),
+            2);
+  EXPECT_FALSE(Exists(Path("none.glb")));
+  EXPECT_FALSE(Exists(Path("none_cov.glb")));
 }
 
 // The same on CesiumMan, trained on the first quarter of its walk and held
