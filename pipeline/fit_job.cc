@@ -131,6 +131,12 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     r->timings.emplace_back("choose prior strength", r->prior_strength.TotalSeconds());
     if (!s.ok()) return s;
     weights.prior_strength = r->prior_strength.value;
+    if (weights.prior_strength == 0) {
+      r->warnings.push_back(
+          "validation chose to let the examples overrule the bound prior (prior strength 0): where they do not turn "
+          "a joint, its weights follow nothing; check with --rom, or keep the bound weights there with "
+          "--prior-strength 1e-3");
+    }
   }
   r->prior_strength_used = prior.has_weights() && prior_rule ? weights.prior_strength : 0;
   // 2. Helpers.

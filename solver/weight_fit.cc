@@ -333,6 +333,9 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
   const MatC a = basis.transpose() * hs * basis;
   MatC t = basis.transpose() * ts * basis;
   t.diagonal().array() += 1e-12 * std::max({a.trace(), t.trace(), 1e-300});
+  // Every sigma >= threshold exactly when A - threshold T is positive
+  // definite: one small Cholesky settles the usual case.
+  if (Eigen::LLT<MatC>(a - p.prior_threshold * t).info() == Eigen::Success) return coverage;
   // With T = L L^T: L^-1 A L^-T = X diag(sigma) X^T; the T-orthonormal
   // directions are P L^-T x_k, and mu sum_weak (x_k^T L^T P^T d)^2 is the
   // pull on d = w - prior.

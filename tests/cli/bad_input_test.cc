@@ -356,7 +356,14 @@ INSTANTIATE_TEST_SUITE_P(
             [](CliTest* t, auto path) {
               return FitManifest(t, path, Replace(SynthSet(t, path), "\"every\": 5", "\"pattern\": \"walk_*\""));
             },
-            2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"}));
+            2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"},
+        Row{"coverage map asked with the prior rule off",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --prior-strength 0 --out '" + path("out.glb") +
+                     "' --coverage-map '" + path("heat.glb") + "'";
+            },
+            2, "heat.glb: no coverage map: the prior rule did not run"}));
 
 }  // namespace
 }  // namespace skinfit

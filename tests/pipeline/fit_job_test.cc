@@ -93,6 +93,34 @@ TEST_F(FitJobTest, SameNumbersAndBytesAsTheCommandLine) {
 
 // Cancelled in the final weight fit, after the smoothness was chosen: each
 // stage says how it ended.
+// A rig without weights gets bound ones as its prior: on DQS-made examples,
+// the fit from them comes within 10% (held-out erms) of the fit from the
+// artist's weights, on CesiumMan's walk and on Fox's Survey.
+TEST_F(FitJobTest, ABoundPriorFitsAsWellAsTheArtistsWeights) {
+  for (const std::string rig : {"gltf/CesiumMan.glb --clip 0", "gltf/Fox.glb --clip Survey"}) {
+    const std::string dir = "set" + std::to_string(rig.size());
+    ASSERT_EQ(Run("synth -q --rig " + Fixture(rig) + " --count 30 --deform dqs --out " + Path(dir)), 0) << out_;
+    LoadedExamples artist;
+    Warnings w;
+    ASSERT_TRUE(LoadExamples(Path(dir + "/manifest.json"), "", &artist, &w).ok());
+    LoadedExamples bare = artist;
+    bare.rig.weights = SkinWeights();
+    FitJobOptions o;
+    FitJobResult from_artist, from_bind;
+    ASSERT_TRUE(RunFitJob(artist, o, &from_artist).ok()) << from_artist.message;
+    ASSERT_TRUE(RunFitJob(bare, o, &from_bind).ok()) << from_bind.message;
+    EXPECT_EQ(from_artist.prior, "input weights");
+    EXPECT_EQ(from_bind.prior, "bind");
+    EXPECT_TRUE(from_bind.prior_weights.Validate(bare.rig.skeleton.size()).ok());
+    const double a = from_artist.metrics.lbs.holdout.erms, b = from_bind.metrics.lbs.holdout.erms;
+    std::printf("%s: held-out erms %.4g from the artist's weights, %.4g from bound ones (strength %g)\n", rig.c_str(),
+                a, b, from_bind.prior_strength_used);
+    EXPECT_LE(b, 1.1 * a) << rig;
+    // The bound weights alone are far from the examples: the fit did the work.
+    EXPECT_GT(from_bind.baseline.holdout.erms, 2 * b) << rig;
+  }
+}
+
 TEST_F(FitJobTest, CancellationMidwayLeavesAFilledSummary) {
   MakeDemoSet();
   FitJobOptions options;

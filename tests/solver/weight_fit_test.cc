@@ -165,15 +165,20 @@ TEST(WeightFitTest, ResultsDoNotDependOnTheThreadCount) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(10, 1500, 20, 0, 4, 0.8, 3, 0.01);
   FitOptions options;
   options.rest_refinement_iterations = 1;
+  options.smoothness = 1e-4;  // smoothing passes, and the prior rule in every pass (the rig has weights)
   SkinWeights w1, w2;
   Eigen::Matrix3Xd r1, r2;
+  FitSummary s1, s2;
   options.threads = 1;
-  ASSERT_TRUE(FitWeights(s.rig, s.examples, options, &w1, &r1, nullptr).ok());
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, options, &w1, &r1, &s1).ok());
   options.threads = 3;
-  ASSERT_TRUE(FitWeights(s.rig, s.examples, options, &w2, &r2, nullptr).ok());
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, options, &w2, &r2, &s2).ok());
   EXPECT_EQ(w1.joints, w2.joints);
   EXPECT_EQ(w1.weights, w2.weights);  // bit for bit
   EXPECT_EQ(r1, r2);
+  ASSERT_TRUE(s1.prior_rule);
+  EXPECT_EQ(s1.determined, s2.determined);
+  EXPECT_EQ(s1.pulled_vertices, s2.pulled_vertices);
 }
 
 TEST(WeightFitTest, CancelsFromTheProgressCallback) {
