@@ -86,10 +86,10 @@ struct FitArgs {
   int smoothing_passes = -1;
   int candidates = 0;
   int refine_rest = 0;
-  double prior_threshold = 0.05;  // the prior rule (FitOptions::prior_*); 0 = off
-  double prior_strength = 1e-3;
-  std::string lock_joints;    // comma-separated names
-  std::string lock_vertices;  // comma-separated indices
+  double prior_threshold = 0.05;        // the prior rule (FitOptions::prior_*); 0 = off
+  std::string prior_strength = "auto";  // mu, or "auto": chosen by blocked validation
+  std::string lock_joints;              // comma-separated names
+  std::string lock_vertices;            // comma-separated indices
   int threads = 0;
   std::string weights_format = "float";  // float | u16 | u8
   std::string helpers = "none";          // none | auto | N (auto placement of at most N)

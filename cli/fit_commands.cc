@@ -250,7 +250,13 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   w.candidates = args.candidates;
   w.rest_refinement_iterations = args.refine_rest;
   w.prior_threshold = args.prior_threshold;
-  w.prior_strength = args.prior_strength;
+  o->choose_prior_strength = args.prior_strength == "auto";
+  if (!o->choose_prior_strength) {
+    std::vector<std::string_view> tok = SplitWhitespace(args.prior_strength);
+    if (tok.size() != 1 || !ParseDouble(tok[0], &w.prior_strength)) {
+      return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
+    }
+  }
   w.locked_joints = SplitCommas(args.lock_joints);
   for (const std::string& v : SplitCommas(args.lock_vertices)) {
     int i = -1;

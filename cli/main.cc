@@ -81,9 +81,9 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   fit_cmd->add_option("--candidates", fit.candidates, "Candidate joints per vertex (default max(8, 2K))");
   fit_cmd->add_option("--refine-rest", fit.refine_rest, "Rest-position refinement iterations (default 0)");
   fit_cmd->add_option("--prior-strength", fit.prior_strength,
-                      "How hard the input weights (the prior) pull where the examples leave the weights "
-                      "undetermined: the cost of departing from them with each joint turned +-45 degrees, relative "
-                      "to the examples' (default 1e-3; 0 = the examples decide everything)");
+                      "mu, how hard the prior (input or bound weights) pulls where the examples leave the weights "
+                      "undetermined, or 'auto' (default): chosen by validation on contiguous blocks of the training "
+                      "examples; 0 = the examples decide everything");
   fit_cmd->add_option("--prior-threshold", fit.prior_threshold,
                       "Directions of a vertex's weights that the examples move at least this fraction as much as "
                       "turning the joints +-45 degrees does are fitted free of the prior (default 0.05)");

@@ -15,6 +15,7 @@ struct OptionSpec {
   std::string name;  // "smoothness", "prior strength"
   std::function<void(FitOptions*, double)> set;
   double when_nothing_validates = 0;
+  bool one_standard_error = false;  // ValidationCurve::ChooseWithinOneStandardError instead of Choose
 };
 
 Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
@@ -51,7 +52,7 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   for (size_t i = 0; i < grid.size(); ++i) {
     out->curve.push_back({grid[i], curve.FitErms(static_cast<int>(i)), curve.ValidationErms(static_cast<int>(i))});
   }
-  out->value = grid[curve.Choose()];
+  out->value = grid[spec.one_standard_error ? curve.ChooseWithinOneStandardError() : curve.Choose()];
   return Status::Ok();
 }
 
@@ -89,7 +90,7 @@ Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<
 Status ChoosePriorStrength(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                            const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
   const OptionSpec spec{"prior strength", [](FitOptions* o, double v) { o->prior_strength = v; },
-                        grid.empty() ? 0.0 : grid.back()};
+                        grid.empty() ? 0.0 : grid.back(), true};
   if (!rig.has_weights()) {
     OptionChoice out;
     const Status s = Status::BadInput("choosing the prior strength needs input weights (the prior)");

@@ -43,7 +43,10 @@ Status ChooseSmoothness(const Rig& rig, const ExampleSet& examples, const std::v
                         const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice);
 
 // The same for options.prior_strength on the folds of
-// MakeBlockedValidationPlan(training) (needs input weights: the prior). With
+// MakeBlockedValidationPlan(training) (needs input weights: the prior), by
+// the paired one-standard-error rule (the blocks differ more from each other
+// than the strengths do; a strength the blocks cannot tell from the best
+// loses to the stronger one). With
 // fewer than two training examples it keeps the grid's largest value.
 // Progress: "choosing prior strength".
 Status ChoosePriorStrength(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,

@@ -52,7 +52,7 @@ ValidationPlan MakeBlockedValidationPlan(const std::vector<int>& training) {
   return plan;
 }
 
-ValidationCurve::ValidationCurve(int values) : fit_(values), validation_(values) {}
+ValidationCurve::ValidationCurve(int values) : fit_(values), validation_(values), per_fold_(values) {}
 
 void ValidationCurve::Add(int value, const ErrorMetrics& fit, const ErrorMetrics& validation) {
   auto add = [](Pool* p, const ErrorMetrics& m) {
@@ -62,6 +62,8 @@ void ValidationCurve::Add(int value, const ErrorMetrics& fit, const ErrorMetrics
   };
   add(&fit_[value], fit);
   add(&validation_[value], validation);
+  const double values = 3.0 * validation.examples * validation.vertices;
+  per_fold_[value].push_back(values > 0 ? validation.sum_squared_error / values : 0.0);
 }
 
 double ValidationCurve::Pool::Erms() const {
@@ -81,6 +83,27 @@ int ValidationCurve::Choose() const {
     if (ValidationErms(i) <= limit) chosen = i;
   }
   return chosen;
+}
+
+int ValidationCurve::ChooseWithinOneStandardError() const {
+  const int chosen = Choose();
+  const size_t folds = per_fold_[chosen].size();
+  if (folds < 2) return chosen;
+  int stronger = chosen;
+  for (int i = chosen + 1; i < size(); ++i) {
+    if (per_fold_[i].size() != folds) continue;
+    double mean = 0;
+    for (size_t f = 0; f < folds; ++f) mean += per_fold_[i][f] - per_fold_[chosen][f];
+    mean /= folds;
+    double var = 0;
+    for (size_t f = 0; f < folds; ++f) {
+      const double d = per_fold_[i][f] - per_fold_[chosen][f] - mean;
+      var += d * d;
+    }
+    const double standard_error = std::sqrt(var / (folds - 1) / folds);
+    if (mean <= standard_error) stronger = i;
+  }
+  return stronger;
 }
 
 }  // namespace skinfit

@@ -66,6 +66,13 @@ class ValidationCurve {
   // strongest regularization, so a tie goes to the stronger one: the choice
   // the data cannot tell apart is the one that trusts the examples less.
   int Choose() const;
+  // The paired one-standard-error rule, for plans whose folds differ more
+  // than the candidates do (blocked validation): from Choose()'s candidate,
+  // the last listed (stronger) candidate whose per-fold validation errors
+  // exceed the chosen one's, on average, by at most the standard error of
+  // those paired differences. Every candidate must have seen the same folds;
+  // with fewer than 2 folds this is Choose().
+  int ChooseWithinOneStandardError() const;
 
   static constexpr double kTieTolerance = 1e-9;
 
@@ -77,6 +84,7 @@ class ValidationCurve {
     double Erms() const;
   };
   std::vector<Pool> fit_, validation_;
+  std::vector<std::vector<double>> per_fold_;  // per candidate: each fold's validation mean squared error
 };
 
 }  // namespace skinfit

@@ -43,6 +43,7 @@ struct Problem {
   int cmax = 0;                // stored candidates per vertex
   int k = 4;
   std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
+  std::vector<int> parent_slot;                 // per eligible joint: its nearest eligible ancestor, or -1
 };
 
 // Per-vertex data kept between passes: the candidates, their r_a (4 each)
@@ -291,7 +292,8 @@ struct Coverage {
 
 // The prior rule for one vertex, after the solve without it (*w, over the n
 // candidates; `prior` over the same candidates, summing to one). Support: the
-// joints of *w and of the prior. Its directions on the plane sum(w) = 1 (a
+// joints of *w and of the prior, and the candidates that are their parents
+// or children in the skeleton. Its directions on the plane sum(w) = 1 (a
 // Helmert basis P) split by the generalized eigenproblem
 //   P^T H P x = sigma P^T T P x
 // (H the data term, T the joint-turn poses' term): sigma is how strongly the
@@ -304,7 +306,7 @@ struct Coverage {
 // without the rule reproduces the vertex's targets exactly (residual below
 // kExactResidual of their norm: noise-free LBS data), the examples show no
 // noise or mismatch to guard against and the rule stays out.
-constexpr double kExactResidual = 1e-14;
+constexpr double kExactResidual = 1e-13;
 Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& z, const MatC& h, const VecC& g,
                          double bnorm, const double* prior, MatC* hr, VecC* gr, BoolC* allowed,
                          Eigen::Ref<Eigen::VectorXd> w) {
@@ -315,6 +317,19 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
   int m = 0;
   for (int a = 0; a < n; ++a)
     if (w[a] > 0 || prior[a] > 0) idx[m++] = a;
+  // With the candidates next to them in the skeleton: weight slides unseen
+  // between a joint and a child that barely turns, so whether the free solve
+  // happened to use one of them must not decide what the rule does.
+  const int m0 = m;
+  for (int a = 0; a < n; ++a) {
+    if (std::find(idx, idx + m0, a) != idx + m0) continue;
+    bool next = false;
+    for (int i = 0; i < m0 && !next; ++i) {
+      next = p.parent_slot[cand[a]] == cand[idx[i]] || p.parent_slot[cand[idx[i]]] == cand[a];
+    }
+    if (next) idx[m++] = a;
+  }
+  std::sort(idx, idx + m);
   if (m < 2) return coverage;
   MatC basis = MatC::Zero(m, m - 1);  // Helmert: orthonormal columns, each summing to zero
   for (int k = 0; k < m - 1; ++k) {
@@ -614,6 +629,12 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
     p.qsym_turn = SymmetricCoefficients(mr.transpose() * mr / (6 * s2), je);
     p.prior_threshold = options.prior_threshold;
     p.prior_strength = options.prior_strength;
+  }
+  p.parent_slot.assign(je, -1);
+  for (int a = 0; a < je; ++a) {
+    int j = sk.parents[p.eligible[a]];
+    while (j >= 0 && p.slot_of_joint[j] < 0) j = sk.parents[j];
+    if (j >= 0) p.parent_slot[a] = p.slot_of_joint[j];
   }
   p.joint_position.resize(je);
   for (int a = 0; a < je; ++a) p.joint_position[a] = sk.inverse_bind[p.eligible[a]].inverse().translation();

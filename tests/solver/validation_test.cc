@@ -56,6 +56,49 @@ TEST(ValidationCurveTest, TiesGoToTheStrongerRegularization) {
   EXPECT_EQ(better.Choose(), 1);
 }
 
+// Blocked validation: 4 folds of contiguous training examples that together
+// validate each once; below 8 examples, as the plain plan.
+TEST(ValidationPlanTest, BlocksAreContiguousQuarters) {
+  std::vector<int> training;
+  for (int i = 0; i < 10; ++i) training.push_back(3 + 2 * i);  // scattered indices, in order
+  const ValidationPlan plan = MakeBlockedValidationPlan(training);
+  EXPECT_EQ(plan.scheme, ValidationPlan::Scheme::kBlocks);
+  ASSERT_EQ(plan.folds.size(), 4u);
+  std::vector<int> seen;
+  for (const ValidationFold& f : plan.folds) {
+    EXPECT_EQ(f.fit.size() + f.validation.size(), training.size());
+    for (size_t i = 1; i < f.validation.size(); ++i) EXPECT_EQ(f.validation[i], f.validation[i - 1] + 2);  // contiguous
+    seen.insert(seen.end(), f.validation.begin(), f.validation.end());
+  }
+  EXPECT_EQ(seen, training);
+  EXPECT_EQ(plan.folds[0].validation, std::vector<int>({3, 5}));
+  EXPECT_EQ(MakeBlockedValidationPlan({1, 2, 3}).scheme, ValidationPlan::Scheme::kLeaveOneOut);
+  EXPECT_EQ(plan.Description(), "4 contiguous blocks of the training examples");
+}
+
+// The paired one-standard-error rule: a stronger candidate whose fold-by-fold
+// differences from the best average less than their standard error wins; one
+// worse on every fold does not; with one fold it is the plain rule.
+TEST(ValidationCurveTest, OneStandardErrorPrefersStrongerCandidatesTheFoldsCannotTellApart) {
+  const ErrorMetrics fit = WithError(1, 10, 100, 2);
+  // Fold difficulty varies far more than the candidates do.
+  const double base[4] = {4.0, 9.0, 1.0, 16.0};
+  const double tied[4] = {+0.25, -0.25, +0.2, -0.05};  // mean +0.0375, standard error 0.11: a tie
+  const double worse[4] = {+0.5, +0.6, +0.4, +0.7};    // worse on every fold
+  ValidationCurve curve(3);
+  for (int f = 0; f < 4; ++f) {
+    curve.Add(0, fit, WithError(base[f], 2, 100, 2));
+    curve.Add(1, fit, WithError(base[f] + tied[f], 2, 100, 2));
+    curve.Add(2, fit, WithError(base[f] + worse[f], 2, 100, 2));
+  }
+  EXPECT_EQ(curve.Choose(), 0);
+  EXPECT_EQ(curve.ChooseWithinOneStandardError(), 1);
+  ValidationCurve one_fold(2);
+  one_fold.Add(0, fit, WithError(4.0, 2, 100, 2));
+  one_fold.Add(1, fit, WithError(4.1, 2, 100, 2));
+  EXPECT_EQ(one_fold.ChooseWithinOneStandardError(), 0);
+}
+
 // Pooling one fold gives Evaluate's erms to the last bit; two folds pool
 // their squared errors.
 TEST(ValidationCurveTest, PoolsSquaredErrorsOverFolds) {

@@ -111,10 +111,13 @@ TEST(WeightFitTest, APriorChangesNothingTheExamplesDetermine) {
   ASSERT_TRUE(Evaluate(out, s.examples, s.examples.TrainingIndices(), Deformer::kLbs, 0, &train).ok());
   EXPECT_LT(train.rmse, 1e-9 * train.diagonal);
   const Eigen::MatrixXd a = truth.ToDense(rig.skeleton.size()), b = fitted.ToDense(rig.skeleton.size());
-  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-7);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-6);  // the limit of RecoversExactWeightsInDoublePrecision
   EXPECT_GT(summary.determined.minCoeff(), 0.999f);
-  // The same examples with one leaf joint turned by 1 degree at most, and a
-  // little noise: the leaf's share of its vertices is barely determined.
+  // The same examples with one leaf joint turned by 1 degree at most and a
+  // little noise, twice (two noise draws): the leaf's share of its vertices is
+  // barely determined. Without the rule the fit follows the noise there, so
+  // the two fits disagree when the leaf turns 45 degrees; with it they agree
+  // far better, and the report marks the leaf's vertices as undetermined.
   int leaf = -1;
   for (int j = rig.skeleton.size() - 1; j > 0 && leaf < 0; --j) {
     bool parent = false;
@@ -122,35 +125,39 @@ TEST(WeightFitTest, APriorChangesNothingTheExamplesDetermine) {
     if (!parent) leaf = j;
   }
   ASSERT_GT(leaf, 0);
-  ExampleSet still = s.examples;
-  SeededRandom random(1);
-  for (int e = 0; e < still.size(); ++e) {
-    const double angle = M_PI / 180 * random.Uniform();
-    still.examples[e].pose.local[leaf].rotation =
-        rig.skeleton.rest[leaf].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, random.UnitVector()));
-    still.targets.middleRows(3 * e, 3) =
-        SynthesizeTarget(s.rig, still.examples[e].pose, Deformer::kLbs, 1e-4 * rig.mesh.BoundingBoxDiagonal(), &random);
-  }
-  // Turning the leaf by 45 degrees, the fit departs from the prior less
-  // than the fit without the rule, which follows the noise; the report marks
-  // the leaf's vertices as undetermined.
-  ASSERT_TRUE(FitWeights(rig, still, options, &fitted, nullptr, &summary).ok());
-  FitOptions free_options = options;
-  free_options.prior_strength = 0;
-  SkinWeights free_fit;
-  ASSERT_TRUE(FitWeights(rig, still, free_options, &free_fit, nullptr, nullptr).ok());
+  auto leaf_still = [&](uint64_t seed) {
+    ExampleSet still = s.examples;
+    SeededRandom random(seed);
+    for (int e = 0; e < still.size(); ++e) {
+      const double angle = M_PI / 180 * random.Uniform();
+      still.examples[e].pose.local[leaf].rotation =
+          rig.skeleton.rest[leaf].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(angle, random.UnitVector()));
+      still.targets.middleRows(3 * e, 3) = SynthesizeTarget(s.rig, still.examples[e].pose, Deformer::kLbs,
+                                                            1e-4 * rig.mesh.BoundingBoxDiagonal(), &random);
+    }
+    return still;
+  };
+  const ExampleSet draw1 = leaf_still(1), draw2 = leaf_still(2);
   RangeOfMotionOptions ro;
   ro.random_poses = 0;
-  auto departure = [&](const SkinWeights& w) {
-    Rig r = rig;
-    r.weights = w;
+  // The largest distance between the fits of the two draws with the leaf turned.
+  auto disagreement = [&](const FitOptions& o) {
+    Rig r1 = rig, r2 = rig;
+    EXPECT_TRUE(FitWeights(rig, draw1, o, &r1.weights, nullptr, nullptr).ok());
+    EXPECT_TRUE(FitWeights(rig, draw2, o, &r2.weights, nullptr, nullptr).ok());
     RangeOfMotionReport report;
-    EXPECT_TRUE(CheckRangeOfMotion(r, rig, ExampleSet(), ro, &report).ok());
+    EXPECT_TRUE(CheckRangeOfMotion(r1, r2, ExampleSet(), ro, &report).ok());
     return report.joints[leaf].max_relative;
   };
-  const double with_rule = departure(fitted), without = departure(free_fit);
-  std::printf("leaf turns: departure from the prior %.4g with the rule, %.4g without\n", with_rule, without);
-  EXPECT_LT(with_rule, 0.95 * without);  // measured 0.074 vs 0.086 (the true weights depart too)
+  FitOptions free_options = options;
+  free_options.prior_strength = 0;
+  const double with_rule = disagreement(options), without = disagreement(free_options);
+  std::printf(
+      "leaf turned 45 degrees: two noise draws' fits differ by %.4g of the diagonal with the rule, %.4g "
+      "without\n",
+      with_rule, without);
+  EXPECT_LT(with_rule, 0.5 * without);
+  ASSERT_TRUE(FitWeights(rig, draw1, options, &fitted, nullptr, &summary).ok());
   int on_leaf = 0, undetermined = 0;
   for (int v = 0; v < rig.mesh.vertex_count(); ++v) {
     if (a(v, leaf) <= 0.05) continue;
