@@ -99,12 +99,9 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   }
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
-  if (!args.common.quiet) {
-    out << "skinfit bind: " << summary.vertices << " vertices (" << summary.welded_vertices << " after welding, "
-        << summary.pieces << " pieces, " << summary.unreferenced_vertices << " without triangles), " << summary.bones
-        << " bones, K = " << options.max_influences << "; " << summary.TotalSeconds() << " s; wrote " << args.out
-        << "\n";
-  }
+  out << "skinfit bind: " << summary.vertices << " vertices (" << summary.welded_vertices << " after welding, "
+      << summary.pieces << " pieces, " << summary.unreferenced_vertices << " without triangles), " << summary.bones
+      << " bones, K = " << options.max_influences << "; " << summary.TotalSeconds() << " s; wrote " << args.out << "\n";
   return kExitOk;
 }
 

@@ -341,9 +341,16 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
   }
   out << "  smoothness " << r.smoothness_used << (o.choose_smoothness ? " (chosen on a validation split)" : "") << "\n";
   if (r.has_range_of_motion) PrintRangeOfMotion(r.range_of_motion, r.fitted.skeleton, out);
-  out << "  fit " << std::setprecision(3) << r.weights.TotalSeconds() << " s; wrote " << args.out;
+  if (!r.prior.empty()) {
+    out << "  prior: " << r.prior << ", strength " << r.prior_strength_used
+        << (r.prior_strength.curve.empty() ? "" : " (chosen on contiguous blocks)");
+    if (r.weights.prior_rule) out << "; it pulls on " << r.weights.pulled_vertices << " vertices";
+    out << "\n";
+  }
+  out << "  fit " << std::setprecision(3) << r.TotalSeconds() << " s (every stage); wrote " << args.out;
   if (!args.report.empty()) out << ", " << args.report;
   if (!args.heatmap.empty()) out << ", " << args.heatmap;
+  if (!args.coverage_map.empty()) out << ", " << args.coverage_map;
   out << "\n";
 }
 
@@ -399,10 +406,8 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
     fs::remove_all(stage, ec);
     return Fail(s, err);
   }
-  if (!args.common.quiet) {
-    out << "wrote " << m.examples.size() << " examples (" << args.deform << ", noise " << args.noise
-        << " of the diagonal) to " << args.out << "/manifest.json\n";
-  }
+  out << "wrote " << m.examples.size() << " examples (" << args.deform << ", noise " << args.noise
+      << " of the diagonal) to " << args.out << "/manifest.json\n";
   return kExitOk;
 }
 
@@ -426,9 +431,9 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   if (args.common.verbose && !args.common.quiet) {
     err << result.BriefReport();
   } else {
-    PrintWarnings(result.weights.warnings, args.common, err);
+    if (result.with_helpers) PrintWarnings(result.helpers.warnings, args.common, err);
+    PrintWarnings(result.warnings, args.common, err);  // the other stages', range of motion included
   }
-  if (result.has_range_of_motion) PrintWarnings(result.range_of_motion.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;
@@ -437,7 +442,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   s = StageFitOutputs(args, result, FitReportJson(result, options, le, context), &outputs);
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
-  if (!args.common.quiet) PrintFitSummary(args, options, result, le.examples, out);
+  PrintFitSummary(args, options, result, le.examples, out);  // the result: on stdout even with -q
   return kExitOk;
 }
 
@@ -471,7 +476,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     s = outputs.Add(args.report, EvalReportJson(result, eval_options, le, context).dump(2));
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
-  if (!args.common.quiet) {
+  {
     const ExampleSet& ex = le.examples;
     out << "skinfit eval: " << le.rig.mesh.vertex_count() << " vertices, " << ex.training << " training + "
         << ex.size() - ex.training << " held-out examples\n";

@@ -1,5 +1,6 @@
 #include "pipeline/fit_job.h"
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -244,17 +245,44 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
   Status s = EvaluateRig(in.rig, in.examples, options.threads, &result->metrics);
   if (!s.ok() || in.manifest.rig_gltf.empty()) return s;
   // Baseline: the manifest's own rig, when it is a glTF with weights and the
-  // same skeleton (the poses then apply unchanged).
+  // same joints by name, or those of the fitted rig without its helper
+  // joints. Its weights move onto the fitted rig's skeleton (the poses are
+  // the fitted rig's), where they give the helpers nothing.
   GltfAsset original;
   if (!ReadGltf(in.manifest.Resolve(in.manifest.rig_gltf), &original, nullptr).ok()) return Status::Ok();
+  const Skeleton& fitted_sk = in.rig.skeleton;
+  auto on_fitted_skeleton = [&](const Rig& base, Rig* out) {
+    std::vector<int> to_fitted(base.skeleton.size(), -1);
+    std::vector<char> matched(fitted_sk.size(), 0);
+    for (int j = 0; j < base.skeleton.size(); ++j) {
+      to_fitted[j] = fitted_sk.Find(base.skeleton.names[j]);
+      if (to_fitted[j] < 0) return false;
+      matched[to_fitted[j]] = 1;
+    }
+    for (int j = 0; j < fitted_sk.size(); ++j) {
+      bool helper = false;
+      for (const HelperBone& h : in.rig.helpers) helper = helper || h.helper_joint == j;
+      if (!matched[j] && !helper) return false;
+    }
+    *out = in.rig;
+    out->mwe = MweWeights();
+    out->mesh.positions = base.mesh.positions;
+    out->weights = base.weights;
+    for (int v = 0; v < out->weights.joints.cols(); ++v)
+      for (int k = 0; k < out->weights.joints.rows(); ++k)
+        out->weights.joints(k, v) = to_fitted[base.weights.joints(k, v)];
+    return true;
+  };
   for (const GltfSkinnedMesh& sm : original.skinned_meshes) {
-    if (sm.rig.skeleton.names == in.rig.skeleton.names && sm.rig.mesh.vertex_count() == in.rig.mesh.vertex_count() &&
+    Rig base;
+    if (sm.rig.has_weights() && sm.rig.mesh.vertex_count() == in.rig.mesh.vertex_count() &&
+        on_fitted_skeleton(sm.rig, &base) &&
         (in.manifest.mesh.empty() || sm.rig.name == in.manifest.mesh || original.skinned_meshes.size() == 1)) {
-      result->has_baseline = EvaluateSets(sm.rig, in.examples, Deformer::kLbs, options.threads, &result->baseline).ok();
+      result->has_baseline = EvaluateSets(base, in.examples, Deformer::kLbs, options.threads, &result->baseline).ok();
       if (result->has_baseline && options.check_range_of_motion) {
         RangeOfMotionOptions ro = options.range_of_motion;
         ro.threads = options.threads;
-        s = CheckRangeOfMotion(in.rig, sm.rig, in.examples, ro, &result->range_of_motion);
+        s = CheckRangeOfMotion(in.rig, base, in.examples, ro, &result->range_of_motion);
         result->has_range_of_motion = s.ok();
       }
       break;

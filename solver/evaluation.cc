@@ -72,6 +72,12 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   mean /= n;
   double dev = 0;
   for (int e : which) dev += (ex.Target(e) - mean).squaredNorm();
+  if (!(dev > 0)) {
+    // One example (or all alike): their mean is themselves; measure against
+    // the motion away from the rest mesh instead.
+    dev = 0;
+    for (int e : which) dev += (ex.Target(e) - rig.mesh.positions).squaredNorm();
+  }
   m.distortion_percent = dev > 0 ? 100 * std::sqrt(total / dev) : std::numeric_limits<double>::quiet_NaN();
   *metrics = std::move(m);
   return Status::Ok();

@@ -26,8 +26,9 @@ struct ErrorMetrics {
   double max_error_relative = 0;  // max_error / d
   int max_example = -1;           // index into ExampleSet::examples
   int max_vertex = -1;
-  // 100 ||A - Â||_F / ||A - mean_e(A)||_F (Karni & Gotsman); NaN when the
-  // examples do not differ (e.g. a single example).
+  // 100 ||A - Â||_F / ||A - mean_e(A)||_F (Karni & Gotsman); when the
+  // examples do not differ (a single example), 100 ||A - Â||_F / ||A - R||_F
+  // with R the rest mesh; NaN when they do not move from it either.
   double distortion_percent = 0;
   double sum_squared_error = 0;          // sum ||a - â||^2 (pools errors across validation folds)
   std::vector<double> per_example_rmse;  // one per evaluated example, in order

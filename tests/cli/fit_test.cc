@@ -235,6 +235,10 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
         0)
         << out_;
     EXPECT_NEAR(Report("e.json")["fitted"]["holdout"]["erms"].get<double>(), HeldErms(h), 1e-9 + 1e-9 * HeldErms(h));
+    // ... and compares it with the manifest's rig, helpers or not.
+    ASSERT_TRUE(Report("e.json").contains("baseline_input_weights")) << deform;
+    EXPECT_NEAR(Report("e.json")["baseline_input_weights"]["holdout"]["erms"].get<double>(),
+                h["baseline_input_weights"]["holdout"]["erms"].get<double>(), 1e-9);
     if (testing::HaveGltfValidator()) {
       std::string out;
       EXPECT_EQ(testing::ValidateGltf({Path("h.glb")}, &out), 0) << out;

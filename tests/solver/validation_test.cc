@@ -5,6 +5,7 @@
 #include "solver/helper_fit.h"
 #include "solver/mwe_fit.h"
 #include "solver/option_choice.h"
+#include "solver/synthesis.h"
 #include "solver/weight_fit.h"
 #include "tests/solver/synthetic_rig.h"
 
@@ -97,6 +98,29 @@ TEST(ValidationCurveTest, OneStandardErrorPrefersStrongerCandidatesTheFoldsCanno
   one_fold.Add(0, fit, WithError(4.0, 2, 100, 2));
   one_fold.Add(1, fit, WithError(4.1, 2, 100, 2));
   EXPECT_EQ(one_fold.ChooseWithinOneStandardError(), 0);
+}
+
+// Karni & Gotsman's distortion against the examples' mean shape; with a
+// single example (its own mean) against its motion from the rest mesh.
+TEST(EvaluateTest, DistortionAgainstTheMeanOrForOneExampleTheRestMesh) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 12, 0, 3, 0.8, 31);
+  Rig off = s.rig;
+  off.mesh.positions.array() += 0.01;  // a rig that misses every target a little
+  const std::vector<Eigen::Matrix3Xd> fitted = {
+      SynthesizeTarget(off, s.examples.examples[2].pose, Deformer::kLbs, 0, nullptr),
+      SynthesizeTarget(off, s.examples.examples[5].pose, Deformer::kLbs, 0, nullptr)};
+  const Eigen::Matrix3Xd a = s.examples.Target(2), b = s.examples.Target(5);
+  const double error = (a - fitted[0]).squaredNorm() + (b - fitted[1]).squaredNorm();
+  const Eigen::Matrix3Xd mean = (a + b) / 2;
+  ErrorMetrics two, one;
+  ASSERT_TRUE(Evaluate(off, s.examples, {2, 5}, Deformer::kLbs, 1, &two).ok());
+  EXPECT_NEAR(two.distortion_percent, 100 * std::sqrt(error / ((a - mean).squaredNorm() + (b - mean).squaredNorm())),
+              1e-9 * two.distortion_percent);
+  ASSERT_TRUE(Evaluate(off, s.examples, {2}, Deformer::kLbs, 1, &one).ok());
+  ASSERT_TRUE(std::isfinite(one.distortion_percent));
+  EXPECT_NEAR(one.distortion_percent,
+              100 * std::sqrt((a - fitted[0]).squaredNorm() / (a - off.mesh.positions).squaredNorm()),
+              1e-9 * one.distortion_percent);
 }
 
 // Pooling one fold gives Evaluate's erms to the last bit; two folds pool
