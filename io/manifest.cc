@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 #include <set>
+#include <sstream>
 
 #include "io/file_kind.h"
 #include "io/obj_io.h"
@@ -53,6 +54,17 @@ Status GetVector(const json& v, size_t n, const std::string& where, std::vector<
     out->push_back(x.get<double>());
   }
   return Status::Ok();
+}
+
+// " (has 'Survey', 'Walk', 'Run')": the clips of an asset, for errors.
+std::string ClipList(const GltfAsset& asset, const std::string& lead = "has ") {
+  if (asset.clips.empty()) return " (it has no animations)";
+  std::string names;
+  for (size_t i = 0; i < asset.clips.size(); ++i) {
+    const std::string& name = asset.clips[i].name;
+    names += (i ? ", " : " (" + lead) + (name.empty() ? std::to_string(i) + " (unnamed)" : "'" + name + "'");
+  }
+  return names + ")";
 }
 
 // A clip of a glTF pose source retargeted to the rig's joints by name.
@@ -168,6 +180,11 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   }
   Status s = GetString(j, "pose_source", path, &m.pose_source, false);
   if (!s.ok()) return s;
+  if (j.contains("fps")) {
+    s = GetNumber(j, "fps", path, &m.fps);
+    if (!s.ok()) return s;
+    if (!(m.fps > 0)) return Status::BadInput(path + ": field 'fps' must be > 0");
+  }
   if (!j.contains("examples") || !j["examples"].is_array() || j["examples"].empty()) {
     return Status::BadInput(path + ": field 'examples' must be a non-empty array");
   }
@@ -186,12 +203,15 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     if (!s.ok()) return s;
     s = GetString(e, "target", where, &ex.target, true);
     if (!s.ok()) return s;
-    const int kinds = (e.contains("clip") || e.contains("time") ? 1 : 0) + (e.contains("frame") ? 1 : 0) +
-                      (e.contains("pose") ? 1 : 0);
+    const bool frame = e.contains("frame");
+    const int kinds =
+        ((e.contains("clip") && !frame) || e.contains("time") ? 1 : 0) + (frame ? 1 : 0) + (e.contains("pose") ? 1 : 0);
     if (kinds != 1) {
-      return Status::BadInput(where + ": give exactly one pose: \"clip\" and \"time\", \"frame\", or \"pose\"");
+      return Status::BadInput(where +
+                              ": give exactly one pose: \"clip\" and \"time\", \"frame\" (with \"clip\" and "
+                              "\"fps\" for a glTF pose source), or \"pose\"");
     }
-    if (e.contains("clip") || e.contains("time")) {
+    if (!frame && (e.contains("clip") || e.contains("time"))) {
       if (!e.contains("time")) return Status::BadInput(where + ": a clip pose needs 'time'");
       if (e.contains("clip")) {
         if (e["clip"].is_string()) {
@@ -212,6 +232,20 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
         return Status::BadInput(where + ": field 'frame' must be a frame number >= 0");
       }
       ex.frame = e["frame"].get<int>();
+      if (e.contains("clip")) {
+        if (e["clip"].is_string()) {
+          ex.clip = e["clip"].get<std::string>();
+        } else if (e["clip"].is_number_integer()) {
+          ex.clip = std::to_string(e["clip"].get<int>());
+        } else {
+          return Status::BadInput(where + ": field 'clip' must be a name or an index");
+        }
+      }
+      if (e.contains("fps")) {
+        s = GetNumber(e, "fps", where, &ex.fps);
+        if (!s.ok()) return s;
+        if (!(ex.fps > 0)) return Status::BadInput(where + ": field 'fps' must be > 0");
+      }
     } else {
       if (!e["pose"].is_object()) return Status::BadInput(where + ": field 'pose' must map joint names to transforms");
       for (const auto& [joint, t] : e["pose"].items()) {
@@ -321,6 +355,7 @@ json ManifestToJson(const Manifest& m) {
   }
   if (!m.mesh.empty()) j["mesh"] = m.mesh;
   if (!m.pose_source.empty()) j["pose_source"] = m.pose_source;
+  if (m.fps != 24) j["fps"] = m.fps;
   json examples = json::array();
   for (const ManifestExample& e : m.examples) {
     json x;
@@ -332,9 +367,12 @@ json ManifestToJson(const Manifest& m) {
         x["clip"] = index;
       else
         x["clip"] = e.clip;
-      x["time"] = e.time;
-    } else if (e.frame >= 0) {
+    }
+    if (e.frame >= 0) {
       x["frame"] = e.frame;
+      if (e.fps > 0) x["fps"] = e.fps;
+    } else if (!e.clip.empty()) {
+      x["time"] = e.time;
     } else {
       json pose = json::object();
       for (const auto& [joint, o] : e.pose) {
@@ -397,13 +435,7 @@ Status HeldOutClips(const Manifest& m, const GltfAsset* rig_asset, const std::st
     }
     if (!used) {
       std::string names;
-      if (rig_asset) {
-        for (size_t i = 0; i < rig_asset->clips.size(); ++i) {
-          const std::string& name = rig_asset->clips[i].name;
-          names += (i ? ", " : " (the rig has ") + (name.empty() ? std::to_string(i) + " (unnamed)" : "'" + name + "'");
-        }
-        if (!names.empty()) names += ")";
-      }
+      if (rig_asset) names = ClipList(*rig_asset, "the rig has ");
       return Status::BadInput(manifest_path + ": holdout: no example is posed from clip '" + c + "'" + names);
     }
   }
@@ -487,6 +519,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   set.targets.resize(3 * e_count, v_count);
   std::map<std::pair<std::string, int>, Clip> clips;  // (source, clip) -> retargeted
   int unmatched_warned = 0;
+  std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
   for (int i = 0; i < e_count; ++i) {
     const int mi = order[i];
     const ManifestExample& me = m.examples[mi];
@@ -498,13 +531,28 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     ex.pose = RestPose(sk);
     const std::string source_rel = !me.pose_source.empty() ? me.pose_source : m.pose_source;
     if (!me.clip.empty() || me.frame >= 0) {
+      std::string clip = me.clip;
+      double time = me.time;
       std::string source = source_rel.empty() ? "" : m.Resolve(source_rel);
       if (source.empty()) {
         // Default: the manifest's own rig file (also when evaluating another
         // rig: its joints are matched by name).
         source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
       }
-      if (!me.clip.empty()) {
+      std::string frame_note;  // how a glTF frame became a time, for errors
+      if (me.frame >= 0 && IsGltfFile(source)) {
+        const double fps = me.fps > 0 ? me.fps : m.fps;
+        if (clip.empty()) clip = "0";
+        time = me.frame / fps;
+        std::ostringstream rate;
+        rate << fps;
+        frame_note = " (frame " + std::to_string(me.frame) + " at " + rate.str() + " fps" +
+                     (me.fps > 0 || m.fps != 24 ? "" : ", the default; set \"fps\"") + ")";
+      } else if (me.frame >= 0 && !me.clip.empty()) {
+        return Status::BadInput(where + ": 'clip' is for glTF pose sources; " + source +
+                                " is a BVH, whose frames need no clip");
+      }
+      if (!clip.empty()) {
         if (!IsGltfFile(source))
           return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
         auto& asset = gltf_sources[source];
@@ -513,12 +561,15 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
           s = ReadGltf(source, asset.get(), warnings);
           if (!s.ok()) return s.WithPrefix(where);
         }
-        const int c = asset->FindClip(me.clip);
-        if (c < 0) return Status::BadInput(where + ": " + source + " has no animation '" + me.clip + "'");
+        const int c = asset->FindClip(clip);
+        if (c < 0) {
+          return Status::BadInput(where + ": " + source + " has no animation '" + clip + "'" + ClipList(*asset));
+        }
         const GltfClipInfo& info = asset->clips[c];
-        if (me.time < info.start - 1e-6 || me.time > info.end + 1e-6) {
-          return Status::BadInput(where + ": time " + std::to_string(me.time) + " is outside animation '" + info.name +
-                                  "' (" + std::to_string(info.start) + " to " + std::to_string(info.end) + " s)");
+        if (time < info.start - 1e-6 || time > info.end + 1e-6) {
+          return Status::BadInput(where + ": time " + std::to_string(time) + frame_note + " is outside animation '" +
+                                  info.name + "' (" + std::to_string(info.start) + " to " + std::to_string(info.end) +
+                                  " s)");
         }
         auto key = std::make_pair(source, c);
         if (!clips.count(key)) {
@@ -529,7 +580,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
                                 " has the name of a rig joint; the pose is the rest pose");
           }
         }
-        SampleClip(clips[key], me.time, &ex.pose);
+        SampleClip(clips[key], time, &ex.pose);
       } else {
         if (!(KindOfFile(source) == FileKind::kBvh))
           return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
@@ -559,9 +610,21 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       }
     }
     const std::string target = m.Resolve(me.target);
+    if (IsGltfFile(target)) {
+      return Status::BadInput(where + ": target " + target +
+                              " is a glTF file; targets are read from OBJ files (glTF targets are not supported yet): "
+                              "export the posed mesh as OBJ");
+    }
     Mesh mesh;
-    s = ReadObj(target, &mesh, warnings);
+    Warnings read_warnings;
+    s = ReadObj(target, &mesh, &read_warnings);
     if (!s.ok()) return s.WithPrefix(where);
+    for (const std::string& w : read_warnings) {
+      // One line per kind of warning, not per file: "FILE: what" -> what.
+      const std::string kind = w.rfind(target + ": ", 0) == 0 ? w.substr(target.size() + 2) : w;
+      auto& [first, count] = target_warnings[kind];
+      if (count++ == 0) first = w;
+    }
     if (mesh.vertex_count() != v_count) {
       return Status::BadInput(where + ": target " + target + " has " + std::to_string(mesh.vertex_count()) +
                               " vertices, the rig has " + std::to_string(v_count));
@@ -569,6 +632,12 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     set.Target(i) = mesh.positions;
     set.examples.push_back(std::move(ex));
     le.manifest_index.push_back(mi);
+  }
+  if (warnings) {
+    for (const auto& [kind, first_count] : target_warnings) {
+      const auto& [first, count] = first_count;
+      warnings->push_back(count > 1 ? first + " (and in " + std::to_string(count - 1) + " more targets)" : first);
+    }
   }
   *out = std::move(le);
   return Status::Ok();

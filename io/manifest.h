@@ -30,7 +30,11 @@ struct ManifestExample {
   std::string pose_source;  // path as written (relative to the manifest); "" = the manifest's
   std::string clip;         // glTF pose source: name or index ("" when not a clip pose)
   double time = 0;
-  int frame = -1;                             // BVH pose source: 0-based frame (-1 when not a frame pose)
+  // 0-based frame (-1 when not a frame pose): of a BVH pose source, or of a
+  // glTF one's clip (`clip`, default the first) at `fps` frames per second
+  // (0 = the manifest's fps).
+  int frame = -1;
+  double fps = 0;
   std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
   std::string target;                         // OBJ path as written
   double weight = 1.0;
@@ -58,6 +62,7 @@ struct Manifest {
   std::string rig_skeleton, rig_mesh;
   std::string mesh;         // skinned mesh node name or index ("" = the only one)
   std::string pose_source;  // default pose source
+  double fps = 24;          // frames per second of glTF frame poses ("fps"; default 24)
   std::vector<ManifestExample> examples;
   HoldoutRule holdout;
   // Explicit helper bones to fit (io/helper_json.h), as written.

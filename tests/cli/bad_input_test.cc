@@ -357,6 +357,23 @@ INSTANTIATE_TEST_SUITE_P(
               return FitManifest(t, path, Replace(SynthSet(t, path), "\"every\": 5", "\"pattern\": \"walk_*\""));
             },
             2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"},
+        Row{"a glTF file as a target",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"targets/clip0_000.obj\"",
+                                         "\"" + Fixture("gltf/RiggedSimple.glb") + "\""));
+            },
+            2, "example 'clip0_000': target .*RiggedSimple.glb is a glTF file; targets are read from OBJ files"},
+        Row{"a glTF frame pose beyond the clip",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"time\": 0.04166661947965622", "\"frame\": 240"));
+            },
+            2, "example 'clip0_000': time 10.000000 \\(frame 240 at 24 fps, the default; set \"fps\"\\) is outside"},
+        Row{"a clip that the pose source lacks",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, Replace(SynthSet(t, path), "\"clip\": 0", "\"clip\": \"Dance\""));
+            },
+            2, "example 'clip0_000': .*RiggedSimple.glb has no animation 'Dance' \\(has "},
         Row{"coverage map asked with the prior rule off",
             [](CliTest* t, auto path) {
               SynthSet(t, path);

@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <functional>
+#include <sstream>
 
 #include "io/obj_io.h"
 #include "model/lbs.h"
@@ -156,6 +157,72 @@ TEST_F(ManifestTest, HoldoutByClipAndByPattern) {
   EXPECT_EQ(ManifestToJson(parsed)["holdout"], m["holdout"]);
 }
 
+// glTF poses by frame: frame / fps seconds into the clip (fps per example,
+// per manifest, or 24), the same poses as by time.
+TEST_F(ManifestTest, GltfPosesByFrameAndFps) {
+  nlohmann::json m = Base();
+  m["examples"][0] = nlohmann::json::parse(R"({"name": "a", "clip": 0, "frame": 12, "target": "targets/t5.obj"})");
+  m["examples"][1] =
+      nlohmann::json::parse(R"({"name": "b", "frame": 30, "fps": 30, "target": "targets/t10.obj", "weight": 2})");
+  LoadedExamples by_frame, by_time;
+  ASSERT_TRUE(LoadExamples(Write(Base()), "", &by_time, nullptr).ok());
+  Status s = LoadExamples(Write(m), "", &by_frame, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  for (int e = 0; e < 3; ++e) {
+    for (size_t j = 0; j < by_time.examples.examples[e].pose.local.size(); ++j) {
+      EXPECT_LT((by_frame.examples.examples[e].pose.local[j].rotation.coeffs() -
+                 by_time.examples.examples[e].pose.local[j].rotation.coeffs())
+                    .norm(),
+                1e-12)
+          << e;
+    }
+  }
+  // A manifest-wide rate.
+  m["fps"] = 12;
+  m["examples"][0]["frame"] = 6;
+  ASSERT_TRUE(LoadExamples(Write(m), "", &by_frame, nullptr).ok());
+  EXPECT_LT((by_frame.examples.examples[0].pose.local[1].rotation.coeffs() -
+             by_time.examples.examples[0].pose.local[1].rotation.coeffs())
+                .norm(),
+            1e-12);
+  Manifest parsed;
+  ASSERT_TRUE(ParseManifest(m.dump(), "m.json", &parsed).ok());
+  const nlohmann::json back = ManifestToJson(parsed);
+  EXPECT_EQ(back["fps"], 12);
+  EXPECT_EQ(back["examples"][1]["fps"], 30);
+  EXPECT_EQ(back["examples"][0]["frame"], 6);
+}
+
+// Blender's OBJ export writes a normal per face corner: the warning that
+// they are ignored comes once for the whole set, not once per target.
+TEST_F(ManifestTest, AWarningComesOncePerKindNotPerTarget) {
+  for (const char* name : {"t5", "t10", "t15"}) {
+    const std::string path = dir_ + "/targets/" + name + ".obj";
+    std::ifstream in(path);
+    std::string line, text = "vn 1 0 0\nvn 0 1 0\n";
+    while (std::getline(in, line)) {
+      if (line.rfind("f ", 0) == 0) {
+        std::istringstream f(line.substr(2));
+        std::string a, b, c;
+        f >> a >> b >> c;
+        line = "f " + a + "//1 " + b + "//2 " + c + "//1";
+      }
+      text += line + "\n";
+    }
+    std::ofstream(path) << text;
+  }
+  Warnings warnings;
+  LoadedExamples le;
+  ASSERT_TRUE(LoadExamples(Write(Base()), "", &le, &warnings).ok());
+  int normals = 0;
+  for (const std::string& w : warnings) {
+    if (w.find("normals are not one per vertex") == std::string::npos) continue;
+    ++normals;
+    EXPECT_NE(w.find("(and in 2 more targets)"), std::string::npos) << w;
+  }
+  EXPECT_EQ(normals, 1);
+}
+
 struct BadManifest {
   const char* what;
   std::function<void(nlohmann::json*)> edit;
@@ -188,7 +255,28 @@ INSTANTIATE_TEST_SUITE_P(
                           R"({"name": "a", "pose": {"Elbow": {"rotation": [0,0,0,1]}}, "target": "targets/t5.obj"})");
                     },
                     "example 'a': unknown joint 'Elbow'"},
-        BadManifest{"missing clip", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; }, "example 'a': "},
+        BadManifest{"missing clip", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; },
+                    "example 'a': " /* then the file, then the clips it has: */},
+        BadManifest{"missing clip lists the clips", [](nlohmann::json* m) { (*m)["examples"][0]["clip"] = "Dance"; },
+                    "has no animation 'Dance' (has "},
+        BadManifest{"glTF frame beyond the clip, default fps",
+                    [](nlohmann::json* m) {
+                      (*m)["examples"][0] =
+                          nlohmann::json::parse(R"({"name": "a", "frame": 240, "target": "targets/t5.obj"})");
+                    },
+                    "(frame 240 at 24 fps, the default; set \"fps\") is outside animation"},
+        BadManifest{
+            "clip with a BVH frame",
+            [](nlohmann::json* m) {
+              (*m)["examples"][0] = nlohmann::json::parse(
+                  R"({"name": "a", "pose_source": "take.bvh", "clip": 1, "frame": 4, "target": "targets/t5.obj"})");
+            },
+            "example 'a': 'clip' is for glTF pose sources"},
+        BadManifest{"glTF target", [](nlohmann::json* m) { (*m)["examples"][0]["target"] = "rig.glb"; },
+                    "example 'a': target " /* path */},
+        BadManifest{"glTF target says what to do", [](nlohmann::json* m) { (*m)["examples"][0]["target"] = "rig.glb"; },
+                    "is a glTF file; targets are read from OBJ files"},
+        BadManifest{"fps not positive", [](nlohmann::json* m) { (*m)["fps"] = 0; }, "field 'fps' must be > 0"},
         BadManifest{"time out of range", [](nlohmann::json* m) { (*m)["examples"][2]["time"] = 9.0; },
                     "example 'c': time 9.000000 is outside animation"},
         BadManifest{"frame out of range",
