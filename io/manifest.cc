@@ -180,6 +180,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   }
   Status s = GetString(j, "pose_source", path, &m.pose_source, false);
   if (!s.ok()) return s;
+  s = GetString(j, "target_object", path, &m.target_object, false);
+  if (!s.ok()) return s;
   if (j.contains("fps")) {
     s = GetNumber(j, "fps", path, &m.fps);
     if (!s.ok()) return s;
@@ -202,6 +204,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     s = GetString(e, "pose_source", where, &ex.pose_source, false);
     if (!s.ok()) return s;
     s = GetString(e, "target", where, &ex.target, true);
+    if (!s.ok()) return s;
+    s = GetString(e, "target_object", where, &ex.target_object, false);
     if (!s.ok()) return s;
     const bool frame = e.contains("frame");
     const int kinds =
@@ -356,11 +360,13 @@ json ManifestToJson(const Manifest& m) {
   if (!m.mesh.empty()) j["mesh"] = m.mesh;
   if (!m.pose_source.empty()) j["pose_source"] = m.pose_source;
   if (m.fps != 24) j["fps"] = m.fps;
+  if (!m.target_object.empty()) j["target_object"] = m.target_object;
   json examples = json::array();
   for (const ManifestExample& e : m.examples) {
     json x;
     x["name"] = e.name;
     if (!e.pose_source.empty()) x["pose_source"] = e.pose_source;
+    if (!e.target_object.empty()) x["target_object"] = e.target_object;
     if (!e.clip.empty()) {
       int index = -1;
       if (ParseInt(e.clip, &index))
@@ -617,7 +623,12 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     }
     Mesh mesh;
     Warnings read_warnings;
-    s = ReadObj(target, &mesh, &read_warnings);
+    std::vector<ObjObject> objects;
+    s = ReadObj(target, &mesh, &read_warnings, &objects);
+    if (!s.ok()) return s.WithPrefix(where);
+    Eigen::Matrix3Xd positions;
+    s = ChooseObjObject(target, mesh, objects, !me.target_object.empty() ? me.target_object : m.target_object,
+                        le.rig.name, v_count, &positions);
     if (!s.ok()) return s.WithPrefix(where);
     for (const std::string& w : read_warnings) {
       // One line per kind of warning, not per file: "FILE: what" -> what.
@@ -625,11 +636,11 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       auto& [first, count] = target_warnings[kind];
       if (count++ == 0) first = w;
     }
-    if (mesh.vertex_count() != v_count) {
-      return Status::BadInput(where + ": target " + target + " has " + std::to_string(mesh.vertex_count()) +
+    if (positions.cols() != v_count) {
+      return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
                               " vertices, the rig has " + std::to_string(v_count));
     }
-    set.Target(i) = mesh.positions;
+    set.Target(i) = positions;
     set.examples.push_back(std::move(ex));
     le.manifest_index.push_back(mi);
   }

@@ -37,6 +37,7 @@ struct ManifestExample {
   double fps = 0;
   std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
   std::string target;                         // OBJ path as written
+  std::string target_object;                  // the OBJ object to read ("" = the manifest's)
   double weight = 1.0;
 };
 
@@ -63,6 +64,9 @@ struct Manifest {
   std::string mesh;         // skinned mesh node name or index ("" = the only one)
   std::string pose_source;  // default pose source
   double fps = 24;          // frames per second of glTF frame poses ("fps"; default 24)
+  // The object of multi-object target OBJs ("" = the one named like the
+  // rig's mesh, else the only one with the rig's vertex count).
+  std::string target_object;
   std::vector<ManifestExample> examples;
   HoldoutRule holdout;
   // Explicit helper bones to fit (io/helper_json.h), as written.

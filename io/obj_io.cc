@@ -22,7 +22,9 @@ bool ResolveIndex(std::string_view token, int count, int* index) {
 
 }  // namespace
 
-Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings) {
+Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings,
+                std::vector<ObjObject>* objects) {
+  std::vector<ObjObject> found;
   std::vector<double> pos, nrm;
   std::vector<int> tris;
   // Face corners: (vertex, normal or -1), resolved after all lines are read
@@ -32,7 +34,15 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
     std::vector<std::string_view> tok = SplitWhitespace(line.text);
     if (tok.empty() || tok[0][0] == '#') continue;
     const std::string_view kw = tok[0];
-    if (kw == "v" || kw == "vn") {
+    if (kw == "o") {
+      const int nv = static_cast<int>(pos.size() / 3);
+      if (found.empty() && nv > 0) found.push_back(ObjObject{"", 0, 0});
+      if (!found.empty()) found.back().vertex_count = nv - found.back().first_vertex;
+      std::string object_name(line.text.substr(line.text.find('o') + 1));
+      object_name.erase(0, object_name.find_first_not_of(" \t"));
+      object_name.erase(object_name.find_last_not_of(" \t\r") + 1);
+      found.push_back(ObjObject{object_name, nv, 0});
+    } else if (kw == "v" || kw == "vn") {
       // "v x y z [w]" (w and vertex colours ignored); "vn x y z".
       if (tok.size() < 4) {
         return Status::BadInput(AtLine(name, line.number, std::string(kw) + " needs 3 numbers"));
@@ -84,6 +94,8 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
     }
   }
   const int v_count = static_cast<int>(pos.size() / 3);
+  if (!found.empty()) found.back().vertex_count = v_count - found.back().first_vertex;
+  if (objects) *objects = std::move(found);
   *mesh = Mesh();
   mesh->positions = Eigen::Map<const Eigen::Matrix3Xd>(pos.data(), 3, v_count);
   mesh->triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<int>(tris.size() / 3));
@@ -113,11 +125,57 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
   return Status::Ok();
 }
 
-Status ReadObj(const std::string& path, Mesh* mesh, Warnings* warnings) {
+Status ReadObj(const std::string& path, Mesh* mesh, Warnings* warnings, std::vector<ObjObject>* objects) {
   std::string text;
   Status s = ReadFileToString(path, &text);
   if (!s.ok()) return s;
-  return ParseObj(text, path, mesh, warnings);
+  return ParseObj(text, path, mesh, warnings, objects);
+}
+
+Status ChooseObjObject(const std::string& path, const Mesh& mesh, const std::vector<ObjObject>& objects,
+                       const std::string& wanted, const std::string& rig_name, int vertex_count,
+                       Eigen::Matrix3Xd* positions) {
+  if (objects.size() <= 1 && wanted.empty()) {
+    *positions = mesh.positions;
+    return Status::Ok();
+  }
+  int chosen = -1;
+  auto find = [&](const std::string& n) {
+    for (size_t i = 0; i < objects.size(); ++i)
+      if (objects[i].name == n) return static_cast<int>(i);
+    return -1;
+  };
+  if (!wanted.empty()) {
+    chosen = find(wanted);
+  } else {
+    if (!rig_name.empty()) chosen = find(rig_name);
+    if (chosen < 0) {
+      for (size_t i = 0; i < objects.size(); ++i) {
+        if (objects[i].vertex_count != vertex_count) continue;
+        if (chosen >= 0) {  // two candidates: say so below
+          chosen = -2;
+          break;
+        }
+        chosen = static_cast<int>(i);
+      }
+    }
+  }
+  if (chosen < 0) {
+    std::string list;
+    for (size_t i = 0; i < objects.size(); ++i) {
+      list += (i ? ", '" : "'") + objects[i].name + "' (" + std::to_string(objects[i].vertex_count) + " vertices)";
+    }
+    const std::string why = !wanted.empty() ? "has no object '" + wanted + "'"
+                            : chosen == -2  ? "has several objects with the rig's " + std::to_string(vertex_count) +
+                                                 " vertices"
+                                            : "has no object named like the rig's mesh ('" + rig_name +
+                                                 "') or with its " + std::to_string(vertex_count) + " vertices";
+    if (list.empty()) return Status::BadInput(path + ": " + why + "; it has no objects ('o' lines)");
+    return Status::BadInput(path + ": " + why + "; it has " + list + ": set \"target_object\" in the manifest");
+  }
+  const ObjObject& o = objects[chosen];
+  *positions = mesh.positions.middleCols(o.first_vertex, o.vertex_count);
+  return Status::Ok();
 }
 
 std::string FormatObj(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xd& normals,

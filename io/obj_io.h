@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "model/mesh.h"
 #include "model/status.h"
@@ -16,11 +17,29 @@ namespace skinfit {
 // (relative) indices resolved. Per-vertex normals are kept when every vertex
 // gets exactly one `vn` through the faces; otherwise the mesh has none (with a
 // warning when some but not all were given). Other statements (vt, g, o, s,
-// usemtl, mtllib, l, p) are accepted and ignored. Errors name the line.
-Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings);
+// usemtl, mtllib, l, p) are accepted and ignored, but `o NAME` lines start
+// objects: *objects (if not null) receives them, each with the range of `v`
+// lines it holds (vertices before the first `o` form an object named "").
+// Errors name the line.
+struct ObjObject {
+  std::string name;
+  int first_vertex = 0;
+  int vertex_count = 0;
+};
+Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings,
+                std::vector<ObjObject>* objects = nullptr);
 
 // Reads and parses an OBJ file.
-Status ReadObj(const std::string& path, Mesh* mesh, Warnings* warnings);
+Status ReadObj(const std::string& path, Mesh* mesh, Warnings* warnings, std::vector<ObjObject>* objects = nullptr);
+
+// The positions of one object of a multi-object OBJ (what DCC exporters
+// write when the scene has other objects): `wanted` by name if not empty,
+// else the object named `rig_name`, else the only object with
+// `vertex_count` vertices. A file with one object (or none) is returned
+// whole. Errors name the file and list its objects with their vertex counts.
+Status ChooseObjObject(const std::string& path, const Mesh& mesh, const std::vector<ObjObject>& objects,
+                       const std::string& wanted, const std::string& rig_name, int vertex_count,
+                       Eigen::Matrix3Xd* positions);
 
 // OBJ text for 3 x V positions, optional 3 x V normals (may be 3 x 0) and
 // 3 x T triangles (may be 3 x 0), numbers with `digits` significant digits.

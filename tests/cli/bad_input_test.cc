@@ -374,6 +374,12 @@ INSTANTIATE_TEST_SUITE_P(
               return FitManifest(t, path, Replace(SynthSet(t, path), "\"clip\": 0", "\"clip\": \"Dance\""));
             },
             2, "example 'clip0_000': .*RiggedSimple.glb has no animation 'Dance' \\(has "},
+        Row{"a target object the OBJ does not have",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"examples\": [", "\"target_object\": \"Lamp\", \"examples\": ["));
+            },
+            2, "example 'clip0_000': .*clip0_000.obj: has no object 'Lamp'; it has no objects"},
         Row{"coverage map asked with the prior rule off",
             [](CliTest* t, auto path) {
               SynthSet(t, path);

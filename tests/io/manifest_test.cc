@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <sstream>
 
 #include "io/obj_io.h"
@@ -221,6 +223,56 @@ TEST_F(ManifestTest, AWarningComesOncePerKindNotPerTarget) {
     EXPECT_NE(w.find("(and in 2 more targets)"), std::string::npos) << w;
   }
   EXPECT_EQ(normals, 1);
+}
+
+// DCC exports write the scene's other objects too: the target is the object
+// named like the rig's mesh, or the one with its vertex count, or the one
+// the manifest names; otherwise the error lists the objects.
+TEST_F(ManifestTest, MultiObjectTargetsPickTheRigsObject) {
+  LoadedExamples plain;
+  ASSERT_TRUE(LoadExamples(Write(Base()), "", &plain, nullptr).ok());
+  const std::string rig_name = asset_.skinned_meshes[0].rig.name;
+  std::map<std::string, std::string> original;  // each target's v lines
+  for (const char* name : {"t5", "t10", "t15"}) {
+    std::ifstream in(dir_ + "/targets/" + name + ".obj");
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind("v ", 0) == 0) original[name] += line + "\n";
+  }
+  auto rewrite = [&](const std::string& first, const std::string& second, bool cube_has_rig_count) {
+    for (const char* name : {"t5", "t10", "t15"}) {
+      const std::string path = dir_ + "/targets/" + name + ".obj";
+      const std::string& v = original[name];
+      const int count = static_cast<int>(std::count(v.begin(), v.end(), '\n'));
+      std::string cube = "o " + first + "\n";
+      for (int i = 0; i < (cube_has_rig_count ? count : 8); ++i) cube += "v 0 0 " + std::to_string(i) + "\n";
+      std::ofstream(path) << cube << "o " << second << "\n" << v;
+    }
+  };
+  rewrite("Cube", rig_name.empty() ? "Body" : rig_name, false);
+  LoadedExamples le;
+  Status s = LoadExamples(Write(Base()), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(le.examples.targets, plain.examples.targets);
+  rewrite("Cube", "Body_export", false);  // not the rig's name: the only one with its vertex count
+  s = LoadExamples(Write(Base()), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(le.examples.targets, plain.examples.targets);
+  nlohmann::json m = Base();
+  m["target_object"] = "Body_export";
+  ASSERT_TRUE(LoadExamples(Write(m), "", &le, nullptr).ok());
+  EXPECT_EQ(le.examples.targets, plain.examples.targets);
+  m["target_object"] = "Lamp";
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("example 'a': "), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("t5.obj: has no object 'Lamp'; it has 'Cube' (8 vertices), 'Body_export' ("),
+            std::string::npos)
+      << s.message();
+  rewrite("Cube", "Body_export", true);  // two objects with the rig's count and neither named like it
+  s = LoadExamples(Write(Base()), "", &le, nullptr);
+  EXPECT_NE(s.message().find("has several objects with the rig's"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("set \"target_object\""), std::string::npos) << s.message();
 }
 
 struct BadManifest {
