@@ -81,6 +81,7 @@ add_library(skinfit_io STATIC
   io/helper_json.cc
   io/manifest.cc
   io/obj_io.cc
+  io/target_map.cc
   io/text_util.cc
   io/reference_json.cc
   io/rig_reader.cc)

@@ -7,10 +7,12 @@
 #include <random>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 #include "io/file_kind.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
+#include "io/target_map.h"
 #include "io/text_util.h"
 #include "model/animation.h"
 
@@ -54,6 +56,21 @@ Status GetVector(const json& v, size_t n, const std::string& where, std::vector<
     out->push_back(x.get<double>());
   }
   return Status::Ok();
+}
+
+// When a target's vertex count is that of the rig's mesh with coincident
+// rest vertices welded, says so and what to do.
+std::string WeldHint(const Mesh& mesh, long long target_vertices) {
+  const double tol = std::max(1e-5 * mesh.BoundingBoxDiagonal(), 2e-6);
+  std::set<std::tuple<long long, long long, long long>> distinct;
+  for (int v = 0; v < mesh.vertex_count(); ++v) {
+    const Eigen::Vector3d p = mesh.positions.col(v) / tol;
+    distinct.insert({std::llround(p.x()), std::llround(p.y()), std::llround(p.z())});
+  }
+  if (static_cast<long long>(distinct.size()) != target_vertices || target_vertices == mesh.vertex_count()) return "";
+  return " at " + std::to_string(distinct.size()) +
+         " distinct rest positions: the target looks welded; give the welded rest mesh as \"target_rest\" to map "
+         "it onto the rig's vertices";
 }
 
 // " (has 'Survey', 'Walk', 'Run')": the clips of an asset, for errors.
@@ -181,6 +198,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   Status s = GetString(j, "pose_source", path, &m.pose_source, false);
   if (!s.ok()) return s;
   s = GetString(j, "target_object", path, &m.target_object, false);
+  if (!s.ok()) return s;
+  s = GetString(j, "target_rest", path, &m.target_rest, false);
   if (!s.ok()) return s;
   if (j.contains("fps")) {
     s = GetNumber(j, "fps", path, &m.fps);
@@ -361,6 +380,7 @@ json ManifestToJson(const Manifest& m) {
   if (!m.pose_source.empty()) j["pose_source"] = m.pose_source;
   if (m.fps != 24) j["fps"] = m.fps;
   if (!m.target_object.empty()) j["target_object"] = m.target_object;
+  if (!m.target_rest.empty()) j["target_rest"] = m.target_rest;
   json examples = json::array();
   for (const ManifestExample& e : m.examples) {
     json x;
@@ -525,6 +545,22 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   set.targets.resize(3 * e_count, v_count);
   std::map<std::pair<std::string, int>, Clip> clips;  // (source, clip) -> retargeted
   int unmatched_warned = 0;
+  // Targets of another topology map through its rest mesh.
+  TargetMap target_map;
+  const bool mapped = !m.target_rest.empty();
+  if (mapped) {
+    const std::string rest_path = m.Resolve(m.target_rest);
+    Mesh rest_mesh;
+    std::vector<ObjObject> objects;
+    s = ReadObj(rest_path, &rest_mesh, warnings, &objects);
+    Eigen::Matrix3Xd rest_positions;
+    if (s.ok()) {
+      s = ChooseObjObject(rest_path, rest_mesh, objects, m.target_object, le.rig.name, -1, &rest_positions);
+    }
+    const double tolerance = std::max(1e-5 * le.rig.mesh.BoundingBoxDiagonal(), 2e-6);
+    if (s.ok()) s = MakeTargetMap(le.rig.mesh.positions, rest_positions, tolerance, rest_path, &target_map);
+    if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
+  }
   std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
   for (int i = 0; i < e_count; ++i) {
     const int mi = order[i];
@@ -628,7 +664,12 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (!s.ok()) return s.WithPrefix(where);
     Eigen::Matrix3Xd positions;
     s = ChooseObjObject(target, mesh, objects, !me.target_object.empty() ? me.target_object : m.target_object,
-                        le.rig.name, v_count, &positions);
+                        le.rig.name, mapped ? target_map.target_vertices : v_count, &positions);
+    if (s.ok() && mapped) {
+      Eigen::Matrix3Xd on_rig;
+      s = target_map.Apply(positions, target, &on_rig);
+      positions = std::move(on_rig);
+    }
     if (!s.ok()) return s.WithPrefix(where);
     for (const std::string& w : read_warnings) {
       // One line per kind of warning, not per file: "FILE: what" -> what.
@@ -638,7 +679,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     }
     if (positions.cols() != v_count) {
       return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
-                              " vertices, the rig has " + std::to_string(v_count));
+                              " vertices, the rig has " + std::to_string(v_count) +
+                              WeldHint(le.rig.mesh, positions.cols()));
     }
     set.Target(i) = positions;
     set.examples.push_back(std::move(ex));

@@ -67,6 +67,10 @@ struct Manifest {
   // The object of multi-object target OBJs ("" = the one named like the
   // rig's mesh, else the only one with the rig's vertex count).
   std::string target_object;
+  // The rest mesh of the targets' topology (OBJ), when it is not the rig's
+  // (welded seams, another vertex order): targets map onto the rig's
+  // vertices by rest position (io/target_map.h).
+  std::string target_rest;
   std::vector<ManifestExample> examples;
   HoldoutRule holdout;
   // Explicit helper bones to fit (io/helper_json.h), as written.

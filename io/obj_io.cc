@@ -166,10 +166,10 @@ Status ChooseObjObject(const std::string& path, const Mesh& mesh, const std::vec
       list += (i ? ", '" : "'") + objects[i].name + "' (" + std::to_string(objects[i].vertex_count) + " vertices)";
     }
     const std::string why = !wanted.empty() ? "has no object '" + wanted + "'"
-                            : chosen == -2  ? "has several objects with the rig's " + std::to_string(vertex_count) +
-                                                 " vertices"
-                                            : "has no object named like the rig's mesh ('" + rig_name +
-                                                 "') or with its " + std::to_string(vertex_count) + " vertices";
+                            : chosen == -2
+                                ? "has several objects with the rig's " + std::to_string(vertex_count) + " vertices"
+                                : "has no object named like the rig's mesh ('" + rig_name + "') or with its " +
+                                      std::to_string(vertex_count) + " vertices";
     if (list.empty()) return Status::BadInput(path + ": " + why + "; it has no objects ('o' lines)");
     return Status::BadInput(path + ": " + why + "; it has " + list + ": set \"target_object\" in the manifest");
   }

@@ -380,6 +380,13 @@ INSTANTIATE_TEST_SUITE_P(
                                  Replace(SynthSet(t, path), "\"examples\": [", "\"target_object\": \"Lamp\", \"examples\": ["));
             },
             2, "example 'clip0_000': .*clip0_000.obj: has no object 'Lamp'; it has no objects"},
+        Row{"a target rest mesh that does not match the rig's rest positions",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"examples\": [",
+                                         "\"target_rest\": \"targets/clip0_003.obj\", \"examples\": ["));
+            },
+            2, "bad.json: target_rest: .*clip0_003.obj: [0-9]+ of the rig's 96 rest vertices have no vertex within"},
         Row{"coverage map asked with the prior rule off",
             [](CliTest* t, auto path) {
               SynthSet(t, path);

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
@@ -668,6 +670,64 @@ TEST_F(FitCliTest, PriorHoldsBeyondAPartOfTheWalk) {
       EXPECT_GT(fitted, 1.1 * input);  // measured 0.765 vs 0.605
     }
   }
+}
+
+// A TD welds the glTF's seam duplicates before exporting (a smoothing
+// deformer on the unwelded mesh tears the seams open): welded targets with
+// their welded rest mesh as "target_rest" give the fit of the unwelded ones;
+// without it, the count mismatch says the targets look welded.
+TEST_F(FitCliTest, WeldedTargetsMapThroughTheirRestMesh) {
+  ASSERT_EQ(
+      Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 12 --deform dqs --out " + Path("set")),
+      0)
+      << out_;
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(Fixture("gltf/CesiumMan.glb"), &asset, nullptr).ok());
+  const Eigen::Matrix3Xd& rest = asset.skinned_meshes[0].rig.mesh.positions;
+  // Weld equal rest positions, keeping the first of each (a DCC's merge).
+  std::map<std::tuple<double, double, double>, int> first;
+  std::vector<int> kept;
+  for (int v = 0; v < rest.cols(); ++v) {
+    if (first.emplace(std::make_tuple(rest(0, v), rest(1, v), rest(2, v)), static_cast<int>(kept.size())).second) {
+      kept.push_back(v);
+    }
+  }
+  ASSERT_LT(kept.size(), static_cast<size_t>(rest.cols()));  // CesiumMan has seams
+  auto welded = [&](const Eigen::Matrix3Xd& p) {
+    Eigen::Matrix3Xd w(3, kept.size());
+    for (size_t i = 0; i < kept.size(); ++i) w.col(i) = p.col(kept[i]);
+    return w;
+  };
+  const Eigen::Matrix3Xi none(3, 0);
+  ASSERT_TRUE(WriteObj(Path("set/welded_rest.obj"), welded(rest), Eigen::Matrix3Xd(3, 0), none, 17).ok());
+  nlohmann::json m = Report("set/manifest.json");
+  for (nlohmann::json& e : m["examples"]) {
+    Mesh target;
+    ASSERT_TRUE(ReadObj(Path("set/" + e["target"].get<std::string>()), &target, nullptr).ok());
+    const std::string name = "targets/welded_" + e["name"].get<std::string>() + ".obj";
+    ASSERT_TRUE(WriteObj(Path("set/" + name), welded(target.positions), Eigen::Matrix3Xd(3, 0), none, 17).ok());
+    e["target"] = name;
+  }
+  Write("set/welded_no_rest.json", m.dump());
+  EXPECT_EQ(Run("fit -q " + Path("set/welded_no_rest.json") + " --out " + Path("x.glb")), 2);
+  EXPECT_NE(out_.find("the target looks welded; give the welded rest mesh as \"target_rest\""), std::string::npos)
+      << out_;
+  m["target_rest"] = "welded_rest.obj";
+  Write("set/welded.json", m.dump());
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")), 0)
+      << out_;
+  ASSERT_EQ(Run("fit -q " + Path("set/welded.json") + " --out " + Path("b.glb") + " --report " + Path("b.json")), 0)
+      << out_;
+  const double a = Report("a.json")["fitted"]["holdout"]["erms"], b = Report("b.json")["fitted"]["holdout"]["erms"];
+  EXPECT_NEAR(a, b, 1e-6 * a);
+  // A rest mesh that is not the targets' (here: shifted) is refused, naming a vertex.
+  Eigen::Matrix3Xd shifted = welded(rest);
+  shifted.row(0).array() += 0.5;
+  ASSERT_TRUE(WriteObj(Path("set/welded_rest.obj"), shifted, Eigen::Matrix3Xd(3, 0), none, 17).ok());
+  EXPECT_EQ(Run("fit -q " + Path("set/welded.json") + " --out " + Path("c.glb")), 2);
+  EXPECT_NE(out_.find("target_rest: "), std::string::npos) << out_;
+  EXPECT_NE(out_.find("rest vertices have no vertex within"), std::string::npos) << out_;
+  EXPECT_FALSE(Exists(Path("c.glb")));
 }
 
 }  // namespace
