@@ -82,6 +82,7 @@ add_library(skinfit_io STATIC
   io/manifest.cc
   io/obj_io.cc
   io/target_map.cc
+  io/target_space.cc
   io/text_util.cc
   io/reference_json.cc
   io/rig_reader.cc)

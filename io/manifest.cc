@@ -15,6 +15,7 @@
 #include "io/target_map.h"
 #include "io/text_util.h"
 #include "model/animation.h"
+#include "model/lbs.h"
 
 namespace skinfit {
 
@@ -71,6 +72,40 @@ std::string WeldHint(const Mesh& mesh, long long target_vertices) {
   return " at " + std::to_string(distinct.size()) +
          " distinct rest positions: the target looks welded; give the welded rest mesh as \"target_rest\" to map "
          "it onto the rig's vertices";
+}
+
+// A target far from the rig's posed mesh (input weights) that an axis swap
+// or a unit scale brings close is refused with the "target_space" to set;
+// one far off that nothing explains is warned about (once per kind).
+Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd& target, const std::string& what,
+                        std::map<std::string, std::pair<std::string, int>>* warned) {
+  if (!rig.has_weights()) return Status::Ok();
+  Eigen::Matrix3Xd posed;
+  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, rig.mesh.positions, &posed);
+  const double diagonal = rig.mesh.BoundingBoxDiagonal();
+  TargetSpace space;
+  double before = 0, after = 0;
+  const bool found = DetectTargetSpace(target, posed, diagonal, &space, &before, &after);
+  std::ostringstream far;
+  far << what << " is far from the rig's posed mesh (RMS distance " << before << ", " << 100 * before / diagonal
+      << "% of the diagonal)";
+  if (found) {
+    const bool z_up = space.axes == (Eigen::Matrix3d() << 1, 0, 0, 0, 0, 1, 0, -1, 0).finished();
+    std::ostringstream fix;
+    fix << far.str() << "; it "
+        << (z_up                      ? "looks Z-up"
+            : space.axes.isIdentity() ? "looks like other units"
+                                      : "looks like other axes")
+        << (space.scale != 1 && !space.axes.isIdentity() ? " and units" : "")
+        << ": with \"target_space\": " << space.ToJson().dump() << " it comes within " << after
+        << "; set that in the manifest";
+    return Status::BadInput(fix.str());
+  }
+  if (before > 0.1 * diagonal) {
+    auto& [first, count] = (*warned)["far from the posed rig"];
+    if (count++ == 0) first = far.str() + ": is it in the rig's space, posed as its example says?";
+  }
+  return Status::Ok();
 }
 
 // " (has 'Survey', 'Walk', 'Run')": the clips of an asset, for errors.
@@ -201,6 +236,10 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   if (!s.ok()) return s;
   s = GetString(j, "target_rest", path, &m.target_rest, false);
   if (!s.ok()) return s;
+  if (j.contains("target_space")) {
+    s = ParseTargetSpace(j["target_space"], path + ": target_space", &m.target_space);
+    if (!s.ok()) return s;
+  }
   if (j.contains("fps")) {
     s = GetNumber(j, "fps", path, &m.fps);
     if (!s.ok()) return s;
@@ -381,6 +420,7 @@ json ManifestToJson(const Manifest& m) {
   if (m.fps != 24) j["fps"] = m.fps;
   if (!m.target_object.empty()) j["target_object"] = m.target_object;
   if (!m.target_rest.empty()) j["target_rest"] = m.target_rest;
+  if (!m.target_space.IsIdentity()) j["target_space"] = m.target_space.ToJson();
   json examples = json::array();
   for (const ManifestExample& e : m.examples) {
     json x;
@@ -682,6 +722,9 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
                               " vertices, the rig has " + std::to_string(v_count) +
                               WeldHint(le.rig.mesh, positions.cols()));
     }
+    m.target_space.Apply(&positions);
+    s = CheckTargetSpace(le.rig, ex.pose, positions, where + ": target " + target, &target_warnings);
+    if (!s.ok()) return s;
     set.Target(i) = positions;
     set.examples.push_back(std::move(ex));
     le.manifest_index.push_back(mi);

@@ -12,6 +12,7 @@
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
+#include "io/target_space.h"
 #include "model/example_set.h"
 #include "model/rig.h"
 #include "model/status.h"
@@ -71,6 +72,9 @@ struct Manifest {
   // (welded seams, another vertex order): targets map onto the rig's
   // vertices by rest position (io/target_map.h).
   std::string target_rest;
+  // A known difference between the targets' space and the rig's
+  // ("target_space": {"axes": [...], "scale": s}); applied to every target.
+  TargetSpace target_space;
   std::vector<ManifestExample> examples;
   HoldoutRule holdout;
   // Explicit helper bones to fit (io/helper_json.h), as written.

@@ -714,9 +714,13 @@ TEST_F(FitCliTest, WeldedTargetsMapThroughTheirRestMesh) {
       << out_;
   m["target_rest"] = "welded_rest.obj";
   Write("set/welded.json", m.dump());
-  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")), 0)
+  ASSERT_EQ(Run("fit -q --smooth 0 --prior-strength 1e-3 " + Path("set/manifest.json") + " --out " + Path("a.glb") +
+                " --report " + Path("a.json")),
+            0)
       << out_;
-  ASSERT_EQ(Run("fit -q " + Path("set/welded.json") + " --out " + Path("b.glb") + " --report " + Path("b.json")), 0)
+  ASSERT_EQ(Run("fit -q --smooth 0 --prior-strength 1e-3 " + Path("set/welded.json") + " --out " + Path("b.glb") +
+                " --report " + Path("b.json")),
+            0)
       << out_;
   const double a = Report("a.json")["fitted"]["holdout"]["erms"], b = Report("b.json")["fitted"]["holdout"]["erms"];
   EXPECT_NEAR(a, b, 1e-6 * a);
@@ -728,6 +732,57 @@ TEST_F(FitCliTest, WeldedTargetsMapThroughTheirRestMesh) {
   EXPECT_NE(out_.find("target_rest: "), std::string::npos) << out_;
   EXPECT_NE(out_.find("rest vertices have no vertex within"), std::string::npos) << out_;
   EXPECT_FALSE(Exists(Path("c.glb")));
+}
+
+// Targets exported Z-up (Blender's own axes) or in centimetres are refused
+// before any fitting, with the "target_space" that explains them; with it
+// set, the fit equals the one on the rig's own space.
+TEST_F(FitCliTest, TargetsInAnotherSpaceAreCaughtAndCanBeStated) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 8 --out " + Path("set")), 0)
+      << out_;
+  ASSERT_EQ(Run("fit -q --smooth 0 --prior-strength 1e-3 " + Path("set/manifest.json") + " --out " + Path("a.glb") +
+                " --report " + Path("a.json")),
+            0)
+      << out_;
+  const nlohmann::json original = Report("set/manifest.json");
+  struct Case {
+    const char* what;
+    Eigen::Matrix3d to_target;  // rig space -> the exported file's
+    double scale;
+    const char* message;
+    const char* space;
+  } cases[] = {
+      {"Z-up", (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished(), 1, "looks Z-up",
+       R"({"axes":["x","z","-y"],"scale":1.0})"},
+      {"centimetres", Eigen::Matrix3d::Identity(), 100, "looks like other units",
+       R"({"axes":["x","y","z"],"scale":0.01})"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json m = original;
+    for (nlohmann::json& e : m["examples"]) {
+      Mesh target;
+      ASSERT_TRUE(ReadObj(Path("set/" + e["target"].get<std::string>()), &target, nullptr).ok());
+      const std::string name = std::string("targets/") + c.what + "_" + e["name"].get<std::string>() + ".obj";
+      const Eigen::Matrix3Xd moved = c.scale * c.to_target * target.positions;
+      ASSERT_TRUE(WriteObj(Path("set/" + name), moved, Eigen::Matrix3Xd(3, 0), Eigen::Matrix3Xi(3, 0), 17).ok());
+      e["target"] = name;
+    }
+    Write("set/moved.json", m.dump());
+    const std::string refused = Path(std::string("refused_") + c.what + ".glb");
+    EXPECT_EQ(Run("fit -q " + Path("set/moved.json") + " --out " + refused), 2) << c.what;
+    EXPECT_NE(out_.find("is far from the rig's posed mesh"), std::string::npos) << out_;
+    EXPECT_NE(out_.find(c.message), std::string::npos) << out_;
+    EXPECT_NE(out_.find(std::string("\"target_space\": ") + c.space), std::string::npos) << out_;
+    EXPECT_FALSE(Exists(refused));
+    m["target_space"] = nlohmann::json::parse(c.space);
+    Write("set/moved.json", m.dump());
+    ASSERT_EQ(Run("fit -q --smooth 0 --prior-strength 1e-3 " + Path("set/moved.json") + " --out " + Path("b.glb") +
+                  " --report " + Path("b.json")),
+              0)
+        << c.what << ": " << out_;
+    const double a = Report("a.json")["fitted"]["holdout"]["erms"], b = Report("b.json")["fitted"]["holdout"]["erms"];
+    EXPECT_NEAR(a, b, 1e-6 * a + 1e-9) << c.what;
+  }
 }
 
 }  // namespace
