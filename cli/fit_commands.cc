@@ -225,6 +225,14 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
 
 // --- fit -----------------------------------------------------------------
 
+// "auto" (*is_auto = true) or one number (*value); false for anything else.
+bool ParseNumberOrAuto(const std::string& text, bool* is_auto, double* value) {
+  *is_auto = text == "auto";
+  if (*is_auto) return true;
+  std::vector<std::string_view> tok = SplitWhitespace(text);
+  return tok.size() == 1 && ParseDouble(tok[0], value);
+}
+
 // FitArgs -> FitJobOptions; "" or the usage error.
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!IsGltfFile(args.out)) return "--out must end in .glb or .gltf";
@@ -239,23 +247,15 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   }
   FitOptions& w = o->weights;
   w.max_influences = args.max_influences;
-  o->choose_smoothness = args.smooth == "auto";
-  if (!o->choose_smoothness) {
-    std::vector<std::string_view> tok = SplitWhitespace(args.smooth);
-    if (tok.size() != 1 || !ParseDouble(tok[0], &w.smoothness)) {
-      return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
-    }
+  if (!ParseNumberOrAuto(args.smooth, &o->choose_smoothness, &w.smoothness)) {
+    return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
   }
   if (args.smoothing_passes >= 0) w.smoothing_passes = args.smoothing_passes;
   w.candidates = args.candidates;
   w.rest_refinement_iterations = args.refine_rest;
   w.prior_threshold = args.prior_threshold;
-  o->choose_prior_strength = args.prior_strength == "auto";
-  if (!o->choose_prior_strength) {
-    std::vector<std::string_view> tok = SplitWhitespace(args.prior_strength);
-    if (tok.size() != 1 || !ParseDouble(tok[0], &w.prior_strength)) {
-      return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
-    }
+  if (!ParseNumberOrAuto(args.prior_strength, &o->choose_prior_strength, &w.prior_strength)) {
+    return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
   }
   w.locked_joints = SplitCommas(args.lock_joints);
   for (const std::string& v : SplitCommas(args.lock_vertices)) {

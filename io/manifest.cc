@@ -45,6 +45,19 @@ Status GetNumber(const json& o, const char* key, const std::string& where, doubl
   return Status::Ok();
 }
 
+// A field holding a name or an index (kept as text: "Walk", "2").
+Status GetNameOrIndex(const json& o, const char* key, const std::string& where, std::string* out) {
+  const json& v = o[key];
+  if (v.is_string()) {
+    *out = v.get<std::string>();
+  } else if (v.is_number_integer()) {
+    *out = std::to_string(v.get<int>());
+  } else {
+    return Status::BadInput(where + ": field '" + key + "' must be a name or an index");
+  }
+  return Status::Ok();
+}
+
 Status GetVector(const json& v, size_t n, const std::string& where, std::vector<double>* out) {
   if (!v.is_array() || v.size() != n) {
     return Status::BadInput(where + " must be an array of " + std::to_string(n) + " numbers");
@@ -222,13 +235,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     return Status::BadInput(path + ": field 'rig' must be a file name or {\"skeleton\": ..., \"mesh\": ...}");
   }
   if (j.contains("mesh")) {
-    if (j["mesh"].is_string()) {
-      m.mesh = j["mesh"].get<std::string>();
-    } else if (j["mesh"].is_number_integer()) {
-      m.mesh = std::to_string(j["mesh"].get<int>());
-    } else {
-      return Status::BadInput(path + ": field 'mesh' must be a name or an index");
-    }
+    Status s = GetNameOrIndex(j, "mesh", path, &m.mesh);
+    if (!s.ok()) return s;
   }
   Status s = GetString(j, "pose_source", path, &m.pose_source, false);
   if (!s.ok()) return s;
@@ -276,13 +284,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     if (!frame && (e.contains("clip") || e.contains("time"))) {
       if (!e.contains("time")) return Status::BadInput(where + ": a clip pose needs 'time'");
       if (e.contains("clip")) {
-        if (e["clip"].is_string()) {
-          ex.clip = e["clip"].get<std::string>();
-        } else if (e["clip"].is_number_integer()) {
-          ex.clip = std::to_string(e["clip"].get<int>());
-        } else {
-          return Status::BadInput(where + ": field 'clip' must be a name or an index");
-        }
+        s = GetNameOrIndex(e, "clip", where, &ex.clip);
+        if (!s.ok()) return s;
       } else {
         ex.clip = "0";
       }
@@ -295,13 +298,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
       }
       ex.frame = e["frame"].get<int>();
       if (e.contains("clip")) {
-        if (e["clip"].is_string()) {
-          ex.clip = e["clip"].get<std::string>();
-        } else if (e["clip"].is_number_integer()) {
-          ex.clip = std::to_string(e["clip"].get<int>());
-        } else {
-          return Status::BadInput(where + ": field 'clip' must be a name or an index");
-        }
+        s = GetNameOrIndex(e, "clip", where, &ex.clip);
+        if (!s.ok()) return s;
       }
       if (e.contains("fps")) {
         s = GetNumber(e, "fps", where, &ex.fps);
