@@ -81,6 +81,7 @@ add_library(skinfit_io STATIC
   io/helper_json.cc
   io/manifest.cc
   io/obj_io.cc
+  io/gltf_target.cc
   io/target_map.cc
   io/target_space.cc
   io/text_util.cc

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "io/gltf_reader.h"
+#include "io/gltf_target.h"
 #include "io/gltf_writer.h"
 #include "model/animation.h"
 #include "model/lbs.h"
@@ -23,6 +24,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       Eigen::Matrix3Xd out;
       skinfit::SkinLbs(skinfit::SkinningMatrices(sm.rig.skeleton, pose), sm.rig.weights, sm.rig.mesh.positions, &out);
     }
+  }
+  // Read as a target too (every mesh node, world transforms, positions).
+  Eigen::Matrix3Xd target;
+  (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", "", "", -1, &target);
+  for (const skinfit::GltfSkinnedMesh& sm : asset.skinned_meshes) {
+    (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", sm.rig.name, "", -1, &target);
   }
   std::string bytes;
   (void)skinfit::WriteGltfToString(asset, true, skinfit::GltfWriteOptions(), &bytes, &warnings);

@@ -10,6 +10,7 @@
 #include <tuple>
 
 #include "io/file_kind.h"
+#include "io/gltf_target.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
 #include "io/target_map.h"
@@ -690,19 +691,18 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       }
     }
     const std::string target = m.Resolve(me.target);
-    if (IsGltfFile(target)) {
-      return Status::BadInput(where + ": target " + target +
-                              " is a glTF file; targets are read from OBJ files (glTF targets are not supported yet): "
-                              "export the posed mesh as OBJ");
-    }
-    Mesh mesh;
+    const std::string object = !me.target_object.empty() ? me.target_object : m.target_object;
+    const int wanted_count = mapped ? target_map.target_vertices : v_count;
     Warnings read_warnings;
-    std::vector<ObjObject> objects;
-    s = ReadObj(target, &mesh, &read_warnings, &objects);
-    if (!s.ok()) return s.WithPrefix(where);
     Eigen::Matrix3Xd positions;
-    s = ChooseObjObject(target, mesh, objects, !me.target_object.empty() ? me.target_object : m.target_object,
-                        le.rig.name, mapped ? target_map.target_vertices : v_count, &positions);
+    if (IsGltfFile(target)) {
+      s = ReadGltfTarget(target, object, le.rig.name, wanted_count, &positions, &read_warnings);
+    } else {
+      Mesh mesh;
+      std::vector<ObjObject> objects;
+      s = ReadObj(target, &mesh, &read_warnings, &objects);
+      if (s.ok()) s = ChooseObjObject(target, mesh, objects, object, le.rig.name, wanted_count, &positions);
+    }
     if (s.ok() && mapped) {
       Eigen::Matrix3Xd on_rig;
       s = target_map.Apply(positions, target, &on_rig);

@@ -357,13 +357,14 @@ INSTANTIATE_TEST_SUITE_P(
               return FitManifest(t, path, Replace(SynthSet(t, path), "\"every\": 5", "\"pattern\": \"walk_*\""));
             },
             2, "bad.json: holdout: no example name matches the pattern 'walk_\\*'"},
-        Row{"a glTF file as a target",
+        Row{"a glTF target without the rig's mesh node",
             [](CliTest* t, auto path) {
               return FitManifest(t, path,
-                                 Replace(SynthSet(t, path), "\"targets/clip0_000.obj\"",
-                                         "\"" + Fixture("gltf/RiggedSimple.glb") + "\""));
+                                 Replace(Replace(SynthSet(t, path), "\"targets/clip0_000.obj\"",
+                                                 "\"" + Fixture("gltf/RiggedSimple.glb") + "\""),
+                                         "\"examples\": [", "\"target_object\": \"Lamp\", \"examples\": ["));
             },
-            2, "example 'clip0_000': target .*RiggedSimple.glb is a glTF file; targets are read from OBJ files"},
+            2, "example 'clip0_000': .*RiggedSimple.glb: no mesh node 'Lamp'; it has '"},
         Row{"a glTF frame pose beyond the clip",
             [](CliTest* t, auto path) {
               return FitManifest(t, path, Replace(SynthSet(t, path), "\"time\": 0.04166661947965622", "\"frame\": 240"));

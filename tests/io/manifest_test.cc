@@ -11,6 +11,7 @@
 
 #include "io/obj_io.h"
 #include "model/lbs.h"
+#include "tests/io/gltf_builder.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
@@ -275,6 +276,53 @@ TEST_F(ManifestTest, MultiObjectTargetsPickTheRigsObject) {
   EXPECT_NE(s.message().find("set \"target_object\""), std::string::npos) << s.message();
 }
 
+// A DCC's glTF export of the posed mesh as a target: the mesh node named like
+// the rig's (or the one the manifest names), in world space; the same targets
+// as the OBJ ones to float precision.
+TEST_F(ManifestTest, GltfTargetsAreThePosedMeshNode) {
+  LoadedExamples plain;
+  ASSERT_TRUE(LoadExamples(Write(Base()), "", &plain, nullptr).ok());
+  const std::string rig_name = asset_.skinned_meshes[0].rig.name;
+  const Eigen::Vector3d offset(1, 2, 3);
+  nlohmann::json m = Base();
+  for (int e = 0; e < 3; ++e) {
+    const std::string obj = m["examples"][e]["target"];
+    Mesh mesh;
+    ASSERT_TRUE(ReadObj(dir_ + "/" + obj, &mesh, nullptr).ok());
+    testing::GltfBuilder b;
+    std::vector<float> cube, body;
+    for (int i = 0; i < 8; ++i) cube.insert(cube.end(), {float(i & 1), float((i >> 1) & 1), float(i >> 2)});
+    for (int v = 0; v < mesh.vertex_count(); ++v) {
+      const Eigen::Vector3d p = mesh.positions.col(v) - offset;  // the node's translation puts it back
+      body.insert(body.end(), {float(p.x()), float(p.y()), float(p.z())});
+    }
+    const int a0 = b.AddFloats(cube, "VEC3", 8), a1 = b.AddFloats(body, "VEC3", mesh.vertex_count());
+    b.json["meshes"] = {{{"name", "CubeMesh"}, {"primitives", {{{"attributes", {{"POSITION", a0}}}}}}},
+                        {{"name", "BodyMesh"}, {"primitives", {{{"attributes", {{"POSITION", a1}}}}}}}};
+    b.json["nodes"] = {{{"name", "Cube"}, {"mesh", 0}},
+                       {{"name", rig_name.empty() ? "Body" : rig_name},
+                        {"mesh", 1},
+                        {"translation", {offset.x(), offset.y(), offset.z()}}}};
+    b.json["scenes"] = {{{"nodes", {0, 1}}}};
+    b.json["scene"] = 0;
+    const std::string glb = "targets/posed" + std::to_string(e) + ".glb";
+    std::ofstream(dir_ + "/" + glb, std::ios::binary) << b.Glb();
+    m["examples"][e]["target"] = glb;
+  }
+  LoadedExamples from_gltf;
+  Status s = LoadExamples(Write(m), "", &from_gltf, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_LT((from_gltf.examples.targets - plain.examples.targets).cwiseAbs().maxCoeff(), 1e-5);
+  m["target_object"] = "BodyMesh";  // by the mesh's name
+  ASSERT_TRUE(LoadExamples(Write(m), "", &from_gltf, nullptr).ok());
+  EXPECT_LT((from_gltf.examples.targets - plain.examples.targets).cwiseAbs().maxCoeff(), 1e-5);
+  m["target_object"] = "Lamp";
+  s = LoadExamples(Write(m), "", &from_gltf, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("posed0.glb: no mesh node 'Lamp'; it has 'Cube' (8 vertices), '"), std::string::npos)
+      << s.message();
+}
+
 struct BadManifest {
   const char* what;
   std::function<void(nlohmann::json*)> edit;
@@ -324,10 +372,18 @@ INSTANTIATE_TEST_SUITE_P(
                   R"({"name": "a", "pose_source": "take.bvh", "clip": 1, "frame": 4, "target": "targets/t5.obj"})");
             },
             "example 'a': 'clip' is for glTF pose sources"},
-        BadManifest{"glTF target", [](nlohmann::json* m) { (*m)["examples"][0]["target"] = "rig.glb"; },
-                    "example 'a': target " /* path */},
-        BadManifest{"glTF target says what to do", [](nlohmann::json* m) { (*m)["examples"][0]["target"] = "rig.glb"; },
-                    "is a glTF file; targets are read from OBJ files"},
+        BadManifest{"glTF target without that mesh node",
+                    [](nlohmann::json* m) {
+                      (*m)["examples"][0]["target"] = "rig.glb";
+                      (*m)["examples"][0]["target_object"] = "Lamp";
+                    },
+                    "example 'a': "},
+        BadManifest{"glTF target without that mesh node lists them",
+                    [](nlohmann::json* m) {
+                      (*m)["examples"][0]["target"] = "rig.glb";
+                      (*m)["examples"][0]["target_object"] = "Lamp";
+                    },
+                    "rig.glb: no mesh node 'Lamp'; it has '"},
         BadManifest{"fps not positive", [](nlohmann::json* m) { (*m)["fps"] = 0; }, "field 'fps' must be > 0"},
         BadManifest{"time out of range", [](nlohmann::json* m) { (*m)["examples"][2]["time"] = 9.0; },
                     "example 'c': time 9.000000 is outside animation"},
