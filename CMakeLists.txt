@@ -83,6 +83,7 @@ add_library(skinfit_io STATIC
   io/obj_io.cc
   io/gltf_target.cc
   io/target_map.cc
+  io/target_pick.cc
   io/target_space.cc
   io/text_util.cc
   io/reference_json.cc

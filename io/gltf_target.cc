@@ -4,6 +4,7 @@
 
 #include "io/gltf_internal.h"
 #include "io/gltf_reader.h"
+#include "io/target_pick.h"
 
 namespace skinfit {
 
@@ -65,30 +66,14 @@ Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, cons
     }
     meshes.push_back(mn);
   }
-  int chosen = -1;
-  auto named = [&](const std::string& name) {
-    for (size_t i = 0; i < meshes.size(); ++i) {
-      const tinygltf::Node& node = m.nodes[meshes[i].node];
-      if (node.name == name || m.meshes[node.mesh].name == name) return static_cast<int>(i);
-    }
-    return -1;
-  };
-  if (!wanted.empty()) {
-    chosen = named(wanted);
-  } else {
-    if (!rig_name.empty()) chosen = named(rig_name);
-    for (size_t i = 0; chosen < 0 && i < meshes.size(); ++i) {
-      if (meshes[i].vertices != vertex_count) continue;
-      int others = 0;
-      for (const MeshNode& o : meshes) others += o.vertices == vertex_count ? 1 : 0;
-      if (others == 1) chosen = static_cast<int>(i);
-    }
+  std::vector<TargetPart> parts;
+  for (const MeshNode& mn : meshes) {
+    const tinygltf::Node& node = m.nodes[mn.node];
+    parts.push_back(TargetPart{{mn.label, node.name, m.meshes[node.mesh].name}, mn.vertices});
   }
+  const int chosen = PickTargetPart(parts, wanted, rig_name, vertex_count);
   if (chosen < 0) {
-    std::string list;
-    for (size_t i = 0; i < meshes.size(); ++i) {
-      list += (i ? ", '" : "'") + meshes[i].label + "' (" + std::to_string(meshes[i].vertices) + " vertices)";
-    }
+    const std::string list = TargetPartList(parts);
     return Status::BadInput(path + ": " +
                             (wanted.empty() ? "no mesh node named like the rig's mesh ('" + rig_name +
                                                   "') or alone with its " + std::to_string(vertex_count) + " vertices"
@@ -99,7 +84,7 @@ Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, cons
   const MeshNode& mn = meshes[chosen];
   // Read (and so check) every primitive's positions before sizing the result:
   // accessor counts are not trusted until read.
-  std::vector<std::vector<double>> parts;
+  std::vector<std::vector<double>> primitives;
   size_t total = 0;
   for (const tinygltf::Primitive& p : m.meshes[m.nodes[mn.node].mesh].primitives) {
     auto it = p.attributes.find("POSITION");
@@ -111,11 +96,11 @@ Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, cons
     if (!s.ok()) return s.WithPrefix(path);
     if (components != 3) return Status::BadInput(path + ": POSITION of node '" + mn.label + "' is not VEC3");
     total += count;
-    parts.push_back(std::move(values));
+    primitives.push_back(std::move(values));
   }
   Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(total));
   Eigen::Index at = 0;
-  for (const std::vector<double>& values : parts) {
+  for (const std::vector<double>& values : primitives) {
     for (size_t v = 0; 3 * v + 2 < values.size(); ++v, ++at) {
       out.col(at) = mn.global * Eigen::Vector3d(values[3 * v], values[3 * v + 1], values[3 * v + 2]);
     }

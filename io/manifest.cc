@@ -76,7 +76,7 @@ Status GetVector(const json& v, size_t n, const std::string& where, std::vector<
 // When a target's vertex count is that of the rig's mesh with coincident
 // rest vertices welded, says so and what to do.
 std::string WeldHint(const Mesh& mesh, long long target_vertices) {
-  const double tol = std::max(1e-5 * mesh.BoundingBoxDiagonal(), 2e-6);
+  const double tol = TargetMatchTolerance(mesh.BoundingBoxDiagonal());
   std::set<std::tuple<long long, long long, long long>> distinct;
   for (int v = 0; v < mesh.vertex_count(); ++v) {
     const Eigen::Vector3d p = mesh.positions.col(v) / tol;
@@ -596,8 +596,10 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (s.ok()) {
       s = ChooseObjObject(rest_path, rest_mesh, objects, m.target_object, le.rig.name, -1, &rest_positions);
     }
-    const double tolerance = std::max(1e-5 * le.rig.mesh.BoundingBoxDiagonal(), 2e-6);
-    if (s.ok()) s = MakeTargetMap(le.rig.mesh.positions, rest_positions, tolerance, rest_path, &target_map);
+    if (s.ok()) {
+      s = MakeTargetMap(le.rig.mesh.positions, rest_positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()),
+                        rest_path, &target_map);
+    }
     if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
   }
   std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "io/atomic_file.h"
+#include "io/target_pick.h"
 #include "io/text_util.h"
 
 namespace skinfit {
@@ -139,34 +140,13 @@ Status ChooseObjObject(const std::string& path, const Mesh& mesh, const std::vec
     *positions = mesh.positions;
     return Status::Ok();
   }
-  int chosen = -1;
-  auto find = [&](const std::string& n) {
-    for (size_t i = 0; i < objects.size(); ++i)
-      if (objects[i].name == n) return static_cast<int>(i);
-    return -1;
-  };
-  if (!wanted.empty()) {
-    chosen = find(wanted);
-  } else {
-    if (!rig_name.empty()) chosen = find(rig_name);
-    if (chosen < 0) {
-      for (size_t i = 0; i < objects.size(); ++i) {
-        if (objects[i].vertex_count != vertex_count) continue;
-        if (chosen >= 0) {  // two candidates: say so below
-          chosen = -2;
-          break;
-        }
-        chosen = static_cast<int>(i);
-      }
-    }
-  }
+  std::vector<TargetPart> parts;
+  for (const ObjObject& o : objects) parts.push_back(TargetPart{{o.name}, o.vertex_count});
+  const int chosen = PickTargetPart(parts, wanted, rig_name, vertex_count);
   if (chosen < 0) {
-    std::string list;
-    for (size_t i = 0; i < objects.size(); ++i) {
-      list += (i ? ", '" : "'") + objects[i].name + "' (" + std::to_string(objects[i].vertex_count) + " vertices)";
-    }
+    const std::string list = TargetPartList(parts);
     const std::string why = !wanted.empty() ? "has no object '" + wanted + "'"
-                            : chosen == -2
+                            : chosen == kSeveralParts
                                 ? "has several objects with the rig's " + std::to_string(vertex_count) + " vertices"
                                 : "has no object named like the rig's mesh ('" + rig_name + "') or with its " +
                                       std::to_string(vertex_count) + " vertices";

@@ -25,6 +25,8 @@ std::string Point(const Eigen::Vector3d& p) {
 
 }  // namespace
 
+double TargetMatchTolerance(double diagonal) { return std::max(1e-5 * diagonal, 2e-6); }
+
 Status MakeTargetMap(const Eigen::Matrix3Xd& rig_rest, const Eigen::Matrix3Xd& target_rest, double tolerance,
                      const std::string& name, TargetMap* out) {
   TargetMap map;

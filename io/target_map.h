@@ -28,6 +28,11 @@ struct TargetMap {
   Status Apply(const Eigen::Matrix3Xd& target, const std::string& name, Eigen::Matrix3Xd* rig_positions) const;
 };
 
+// The distance within which a target vertex's rest position is the rig
+// vertex's: 1e-5 of the rig's bounding-box diagonal (at least 2e-6, what a
+// DCC's 6-decimal OBJ export keeps).
+double TargetMatchTolerance(double diagonal);
+
 // Matches rig rest positions to `target_rest` within `tolerance` (scene
 // units). Errors name `name` and say which rig vertices found no target
 // vertex, and how far the nearest is.

@@ -1,6 +1,5 @@
 #include "pipeline/fit_job.h"
 
-#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -63,6 +62,13 @@ Status WriteStage(const LoadedExamples& in, const FitJobOptions& o, FitJobResult
   return WriteGltfToString(r->asset, o.binary, o.write, &r->gltf, &r->warnings);
 }
 
+// Joint indices of another skeleton moved onto this one: joints(k, v) ->
+// to[joints(k, v)].
+void RemapJoints(const std::vector<int>& to, MatrixXi* joints) {
+  for (int v = 0; v < joints->cols(); ++v)
+    for (int k = 0; k < joints->rows(); ++k) (*joints)(k, v) = to[(*joints)(k, v)];
+}
+
 // The rig as the written file holds it (float weights, bind matrices and
 // positions), on the fitted rig's joints: the file may leave out structural
 // joints (BVH End Sites), so joints map by name.
@@ -82,14 +88,10 @@ Status ReadBackStage(FitJobResult* r) {
     stored.skeleton.inverse_bind[rj] = back.skeleton.inverse_bind[j];
     stored.skeleton.rest[rj] = back.skeleton.rest[j];
   }
-  auto remap = [&](MatrixXi* joints) {
-    for (int v = 0; v < joints->cols(); ++v)
-      for (int k = 0; k < joints->rows(); ++k) (*joints)(k, v) = to_rig[(*joints)(k, v)];
-  };
   stored.weights = back.weights;
-  remap(&stored.weights.joints);
+  RemapJoints(to_rig, &stored.weights.joints);
   stored.mwe = back.mwe;
-  remap(&stored.mwe.joints);
+  RemapJoints(to_rig, &stored.mwe.joints);
   return Status::Ok();
 }
 
@@ -132,7 +134,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     r->timings.emplace_back("choose prior strength", r->prior_strength.TotalSeconds());
     if (!s.ok()) return s;
     weights.prior_strength = r->prior_strength.value;
-    if (weights.prior_strength == 0) {
+    if (r->prior == "bind" && weights.prior_strength == 0) {
       r->warnings.push_back(
           "validation chose to let the examples overrule the bound prior (prior strength 0): where they do not turn "
           "a joint, its weights follow nothing; check with --rom, or keep the bound weights there with "
@@ -268,9 +270,7 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
     out->mwe = MweWeights();
     out->mesh.positions = base.mesh.positions;
     out->weights = base.weights;
-    for (int v = 0; v < out->weights.joints.cols(); ++v)
-      for (int k = 0; k < out->weights.joints.rows(); ++k)
-        out->weights.joints(k, v) = to_fitted[base.weights.joints(k, v)];
+    RemapJoints(to_fitted, &out->weights.joints);
     return true;
   };
   for (const GltfSkinnedMesh& sm : original.skinned_meshes) {

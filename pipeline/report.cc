@@ -177,18 +177,18 @@ nlohmann::json PriorJson(const FitJobResult& r, const FitJobOptions& o) {
   // weight in the fit and in the prior together.
   const Skeleton& sk = r.fitted.skeleton;
   std::vector<double> sum(sk.size(), 0.0), wsum(sk.size(), 0.0);
-  std::vector<int> count(sk.size(), 0);
+  std::vector<int> count(sk.size(), 0), last_vertex(sk.size(), -1);
   for (int v = 0; v < w.determined.size(); ++v) {
-    std::vector<std::pair<int, double>> inf;
     for (const SkinWeights* sw : {&r.fitted.weights, &r.prior_weights}) {
-      for (int k = 0; k < sw->max_influences(); ++k)
-        if (sw->weights(k, v) > 0) inf.emplace_back(sw->joints(k, v), sw->weights(k, v));
-    }
-    std::vector<char> seen(sk.size(), 0);
-    for (const auto& [joint, weight] : inf) {
-      sum[joint] += weight * w.determined[v];
-      wsum[joint] += weight;
-      if (!seen[joint]++) ++count[joint];
+      for (int k = 0; k < sw->max_influences(); ++k) {
+        const double weight = sw->weights(k, v);
+        if (!(weight > 0)) continue;
+        const int joint = sw->joints(k, v);
+        sum[joint] += weight * w.determined[v];
+        wsum[joint] += weight;
+        if (last_vertex[joint] != v) ++count[joint];
+        last_vertex[joint] = v;
+      }
     }
   }
   nlohmann::json joints = nlohmann::json::array();
