@@ -25,11 +25,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       skinfit::SkinLbs(skinfit::SkinningMatrices(sm.rig.skeleton, pose), sm.rig.weights, sm.rig.mesh.positions, &out);
     }
   }
-  // Read as a target too (every mesh node, world transforms, positions).
-  Eigen::Matrix3Xd target;
-  (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", "", "", -1, &target);
+  // Read as a target too (every mesh node, world transforms, positions), and
+  // each skinned mesh's first morph target.
+  skinfit::GltfTarget target;
+  (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", skinfit::GltfTargetQuery(), &target);
   for (const skinfit::GltfSkinnedMesh& sm : asset.skinned_meshes) {
-    (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", sm.rig.name, "", -1, &target);
+    skinfit::GltfTargetQuery query;
+    query.wanted = sm.rig.name;
+    (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", query, &target);
+    query.morph = "0";
+    (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", query, &target);
   }
   std::string bytes;
   (void)skinfit::WriteGltfToString(asset, true, skinfit::GltfWriteOptions(), &bytes, &warnings);

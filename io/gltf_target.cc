@@ -1,5 +1,6 @@
 #include "io/gltf_target.h"
 
+#include <algorithm>
 #include <vector>
 
 #include "io/gltf_internal.h"
@@ -20,18 +21,44 @@ struct MeshNode {
   long long vertices = 0;  // as the accessors claim (for choosing and messages)
 };
 
+// The morph target of mesh `mesh` named (extras.targetNames) or numbered
+// `morph`; -1 with the error in *why.
+int FindMorphTarget(const tinygltf::Model& m, int mesh, const std::string& morph, std::string* why) {
+  const tinygltf::Mesh& me = m.meshes[mesh];
+  size_t count = 0;
+  for (const tinygltf::Primitive& p : me.primitives) count = std::max(count, p.targets.size());
+  std::vector<std::string> names;
+  const tinygltf::Value& extras = me.extras;
+  if (extras.IsObject() && extras.Has("targetNames") && extras.Get("targetNames").IsArray()) {
+    const tinygltf::Value& list = extras.Get("targetNames");
+    for (size_t i = 0; i < list.ArrayLen(); ++i)
+      names.push_back(list.Get(static_cast<int>(i)).IsString() ? list.Get(static_cast<int>(i)).Get<std::string>() : "");
+  }
+  for (size_t i = 0; i < names.size() && i < count; ++i)
+    if (names[i] == morph) return static_cast<int>(i);
+  if (!morph.empty() && morph.find_first_not_of("0123456789") == std::string::npos && morph.size() < 9 &&
+      std::stoul(morph) < count) {
+    return static_cast<int>(std::stoul(morph));
+  }
+  std::string list;
+  for (size_t i = 0; i < count; ++i)
+    list += (i ? ", '" : "'") + (i < names.size() ? names[i] : std::to_string(i)) + "'";
+  *why = "mesh '" + me.name + "' has no morph target '" + morph + "'" +
+         (count == 0 ? " (it has no morph targets)" : " (it has " + list + ")");
+  return -1;
+}
+
 }  // namespace
 
-Status ReadGltfTarget(const std::string& path, const std::string& wanted, const std::string& rig_name, int vertex_count,
-                      Eigen::Matrix3Xd* positions, Warnings* warnings) {
+Status ReadGltfTarget(const std::string& path, const GltfTargetQuery& query, GltfTarget* target, Warnings* warnings) {
   GltfAsset asset;
   Status s = ReadGltf(path, &asset, warnings);
   if (!s.ok()) return s;
-  return GltfTargetFromAsset(asset, path, wanted, rig_name, vertex_count, positions);
+  return GltfTargetFromAsset(asset, path, query, target);
 }
 
-Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, const std::string& wanted,
-                           const std::string& rig_name, int vertex_count, Eigen::Matrix3Xd* positions) {
+Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, const GltfTargetQuery& query,
+                           GltfTarget* target) {
   if (!asset.source) return Status::BadInput(path + ": not read from a glTF file");
   const tinygltf::Model& m = asset.source->model;
   Status s;
@@ -71,42 +98,73 @@ Status GltfTargetFromAsset(const GltfAsset& asset, const std::string& path, cons
     const tinygltf::Node& node = m.nodes[mn.node];
     parts.push_back(TargetPart{{mn.label, node.name, m.meshes[node.mesh].name}, mn.vertices});
   }
-  const int chosen = PickTargetPart(parts, wanted, rig_name, vertex_count);
+  const int chosen = PickTargetPart(parts, query.wanted, query.rig_name, query.vertex_count);
   if (chosen < 0) {
     const std::string list = TargetPartList(parts);
-    return Status::BadInput(path + ": " +
-                            (wanted.empty() ? "no mesh node named like the rig's mesh ('" + rig_name +
-                                                  "') or alone with its " + std::to_string(vertex_count) + " vertices"
-                                            : "no mesh node '" + wanted + "'") +
-                            (list.empty() ? "; it has no mesh nodes" : "; it has " + list) +
-                            ": set \"target_object\" in the manifest");
+    const std::string count =
+        query.vertex_count >= 0 ? "alone with its " + std::to_string(query.vertex_count) + " vertices" : "alone";
+    return Status::BadInput(
+        path + ": " +
+        (query.wanted.empty() ? "no mesh node named like the rig's mesh ('" + query.rig_name + "') or " + count
+                              : "no mesh node '" + query.wanted + "'") +
+        (list.empty() ? "; it has no mesh nodes" : "; it has " + list) + ": set \"target_object\" in the manifest");
   }
   const MeshNode& mn = meshes[chosen];
+  const tinygltf::Node& node = m.nodes[mn.node];
+  int morph = -1;
+  if (!query.morph.empty()) {
+    std::string why;
+    morph = FindMorphTarget(m, node.mesh, query.morph, &why);
+    if (morph < 0) return Status::BadInput(path + ": node '" + mn.label + "': " + why);
+  }
   // Read (and so check) every primitive's positions before sizing the result:
   // accessor counts are not trusted until read.
   std::vector<std::vector<double>> primitives;
   size_t total = 0;
-  for (const tinygltf::Primitive& p : m.meshes[m.nodes[mn.node].mesh].primitives) {
+  const std::string what = "POSITION of node '" + mn.label + "'";
+  for (const tinygltf::Primitive& p : m.meshes[node.mesh].primitives) {
     auto it = p.attributes.find("POSITION");
     if (it == p.attributes.end()) continue;
     std::vector<double> values;
     int components = 0;
     size_t count = 0;
-    s = ReadAccessor(m, it->second, "POSITION of node '" + mn.label + "'", &values, &components, &count, nullptr);
+    s = ReadAccessor(m, it->second, what, &values, &components, &count, nullptr);
     if (!s.ok()) return s.WithPrefix(path);
-    if (components != 3) return Status::BadInput(path + ": POSITION of node '" + mn.label + "' is not VEC3");
+    if (components != 3) return Status::BadInput(path + ": " + what + " is not VEC3");
+    if (morph >= 0) {
+      // A primitive without that target keeps its positions (glTF: every
+      // primitive has the same number of targets; be lenient on reading).
+      const bool has = static_cast<size_t>(morph) < p.targets.size() && p.targets[morph].count("POSITION");
+      if (has) {
+        const int accessor = p.targets[morph].at("POSITION");
+        std::vector<double> delta;
+        int delta_components = 0;
+        size_t delta_count = 0;
+        const std::string dwhat = "morph target " + std::to_string(morph) + " POSITION of node '" + mn.label + "'";
+        s = ReadAccessor(m, accessor, dwhat, &delta, &delta_components, &delta_count, nullptr);
+        if (!s.ok()) return s.WithPrefix(path);
+        if (delta_components != 3 || delta_count != count) {
+          return Status::BadInput(path + ": " + dwhat + " is not VEC3 with one value per vertex");
+        }
+        for (size_t i = 0; i < values.size(); ++i) values[i] += delta[i];
+      }
+    }
     total += count;
     primitives.push_back(std::move(values));
   }
+  // A skinned node's morphed mesh is in bind space: the skin poses it.
+  const bool bind_space = morph >= 0 && node.skin >= 0;
+  const Eigen::Affine3d to_world = bind_space ? Eigen::Affine3d::Identity() : mn.global;
   Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(total));
   Eigen::Index at = 0;
   for (const std::vector<double>& values : primitives) {
     for (size_t v = 0; 3 * v + 2 < values.size(); ++v, ++at) {
-      out.col(at) = mn.global * Eigen::Vector3d(values[3 * v], values[3 * v + 1], values[3 * v + 2]);
+      out.col(at) = to_world * Eigen::Vector3d(values[3 * v], values[3 * v + 1], values[3 * v + 2]);
     }
   }
   if (!out.allFinite()) return Status::BadInput(path + ": positions of node '" + mn.label + "' are not finite");
-  *positions = std::move(out);
+  target->positions = std::move(out);
+  target->bind_space = bind_space;
   return Status::Ok();
 }
 

@@ -122,6 +122,31 @@ Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd
   return Status::Ok();
 }
 
+// One target file, OBJ or glTF: its part chosen by `object`, the rig's mesh
+// name, then `count` vertices (< 0: any; io/target_pick.h); a glTF's morph
+// target when `morph` is not empty.
+Status ReadTargetFile(const std::string& path, const std::string& object, const std::string& rig_name, long long count,
+                      const std::string& morph, GltfTarget* out, Warnings* warnings) {
+  if (IsGltfFile(path)) {
+    GltfTargetQuery query;
+    query.wanted = object;
+    query.rig_name = rig_name;
+    query.vertex_count = count;
+    query.morph = morph;
+    return ReadGltfTarget(path, query, out, warnings);
+  }
+  if (!morph.empty()) {
+    return Status::BadInput(path + ": morph target '" + morph + "': morph targets are read from glTF files");
+  }
+  Mesh mesh;
+  std::vector<ObjObject> objects;
+  Status s = ReadObj(path, &mesh, warnings, &objects);
+  if (!s.ok()) return s;
+  out->bind_space = false;
+  return ChooseObjObject(path, mesh, objects, object, rig_name, static_cast<int>(std::max(count, -1LL)),
+                         &out->positions);
+}
+
 // " (has 'Survey', 'Walk', 'Run')": the clips of an asset, for errors.
 std::string ClipList(const GltfAsset& asset, const std::string& lead = "has ") {
   if (asset.clips.empty()) return " (it has no animations)";
@@ -270,7 +295,11 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     if (!names.insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
     s = GetString(e, "pose_source", where, &ex.pose_source, false);
     if (!s.ok()) return s;
-    s = GetString(e, "target", where, &ex.target, true);
+    if (e.contains("morph")) {
+      s = GetNameOrIndex(e, "morph", where, &ex.morph);
+      if (!s.ok()) return s;
+    }
+    s = GetString(e, "target", where, &ex.target, ex.morph.empty());
     if (!s.ok()) return s;
     s = GetString(e, "target_object", where, &ex.target_object, false);
     if (!s.ok()) return s;
@@ -449,7 +478,14 @@ json ManifestToJson(const Manifest& m) {
       }
       x["pose"] = pose;
     }
-    x["target"] = e.target;
+    if (!e.target.empty()) x["target"] = e.target;
+    if (!e.morph.empty()) {
+      int index = -1;
+      if (ParseInt(e.morph, &index))
+        x["morph"] = index;
+      else
+        x["morph"] = e.morph;
+    }
     if (e.weight != 1.0) x["weight"] = e.weight;
     examples.push_back(x);
   }
@@ -589,15 +625,10 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   const bool mapped = !m.target_rest.empty();
   if (mapped) {
     const std::string rest_path = m.Resolve(m.target_rest);
-    Mesh rest_mesh;
-    std::vector<ObjObject> objects;
-    s = ReadObj(rest_path, &rest_mesh, warnings, &objects);
-    Eigen::Matrix3Xd rest_positions;
+    GltfTarget rest;
+    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", &rest, warnings);
     if (s.ok()) {
-      s = ChooseObjObject(rest_path, rest_mesh, objects, m.target_object, le.rig.name, -1, &rest_positions);
-    }
-    if (s.ok()) {
-      s = MakeTargetMap(le.rig.mesh.positions, rest_positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()),
+      s = MakeTargetMap(le.rig.mesh.positions, rest.positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()),
                         rest_path, &target_map);
     }
     if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
@@ -692,25 +723,38 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         if (o.scale) ex.pose.local[j].scale = *o.scale;
       }
     }
-    const std::string target = m.Resolve(me.target);
+    // A morph target is of the rig's mesh (its topology), in the rig's file
+    // unless the example names another.
+    const bool morph = !me.morph.empty();
+    const std::string target =
+        !me.target.empty() ? m.Resolve(me.target) : m.Resolve(!m.rig_gltf.empty() ? m.rig_gltf : m.rig_mesh);
     const std::string object = !me.target_object.empty() ? me.target_object : m.target_object;
-    const int wanted_count = mapped ? target_map.target_vertices : v_count;
+    const int wanted_count = mapped && !morph ? target_map.target_vertices : v_count;
     Warnings read_warnings;
-    Eigen::Matrix3Xd positions;
-    if (IsGltfFile(target)) {
-      s = ReadGltfTarget(target, object, le.rig.name, wanted_count, &positions, &read_warnings);
-    } else {
-      Mesh mesh;
-      std::vector<ObjObject> objects;
-      s = ReadObj(target, &mesh, &read_warnings, &objects);
-      if (s.ok()) s = ChooseObjObject(target, mesh, objects, object, le.rig.name, wanted_count, &positions);
-    }
-    if (s.ok() && mapped) {
+    GltfTarget read;
+    s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings);
+    Eigen::Matrix3Xd& positions = read.positions;
+    if (s.ok() && mapped && !morph) {
       Eigen::Matrix3Xd on_rig;
       s = target_map.Apply(positions, target, &on_rig);
       positions = std::move(on_rig);
     }
     if (!s.ok()) return s.WithPrefix(where);
+    if (morph && positions.cols() != v_count) {
+      return Status::BadInput(where + ": morph target '" + me.morph + "' of " + target + " is of a mesh with " +
+                              std::to_string(positions.cols()) + " vertices, the rig has " + std::to_string(v_count) +
+                              ": a morph target must be of the rig's mesh");
+    }
+    if (read.bind_space) {
+      // The blend shape at full weight, posed as the rig's own skin poses it.
+      if (!le.rig.has_weights()) {
+        return Status::BadInput(where + ": morph target '" + me.morph + "' is of a skinned mesh, and the rig has no " +
+                                "skin weights to pose it with");
+      }
+      Eigen::Matrix3Xd posed;
+      SkinLbs(SkinningMatrices(sk, le.rig.CompletePose(ex.pose)), le.rig.weights, positions, &posed);
+      positions = std::move(posed);
+    }
     for (const std::string& w : read_warnings) {
       // One line per kind of warning, not per file: "FILE: what" -> what.
       const std::string kind = w.rfind(target + ": ", 0) == 0 ? w.substr(target.size() + 2) : w;
@@ -722,7 +766,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
                               " vertices, the rig has " + std::to_string(v_count) +
                               WeldHint(le.rig.mesh, positions.cols()));
     }
-    m.target_space.Apply(&positions);
+    if (!read.bind_space) m.target_space.Apply(&positions);
     s = CheckTargetSpace(le.rig, ex.pose, positions, where + ": target " + target, &target_warnings);
     if (!s.ok()) return s;
     set.Target(i) = positions;

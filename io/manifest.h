@@ -37,8 +37,11 @@ struct ManifestExample {
   int frame = -1;
   double fps = 0;
   std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
-  std::string target;                         // OBJ path as written
-  std::string target_object;                  // the OBJ object to read ("" = the manifest's)
+  std::string target;                         // OBJ or glTF path as written ("" with `morph`: the rig's file)
+  std::string target_object;                  // the object or mesh node to read ("" = the manifest's)
+  // A morph target (blend shape) of the rig's mesh, by name or index: the
+  // target is the mesh with it at full weight, posed by the rig's own skin.
+  std::string morph;
   double weight = 1.0;
 };
 
@@ -68,7 +71,7 @@ struct Manifest {
   // The object of multi-object target OBJs ("" = the one named like the
   // rig's mesh, else the only one with the rig's vertex count).
   std::string target_object;
-  // The rest mesh of the targets' topology (OBJ), when it is not the rig's
+  // The rest mesh of the targets' topology (OBJ or glTF), when it is not the rig's
   // (welded seams, another vertex order): targets map onto the rig's
   // vertices by rest position (io/target_map.h).
   std::string target_rest;

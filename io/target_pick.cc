@@ -17,7 +17,7 @@ int PickTargetPart(const std::vector<TargetPart>& parts, const std::string& want
   if (!rig_name.empty() && named(rig_name) >= 0) return named(rig_name);
   int chosen = kNoPart;
   for (size_t i = 0; i < parts.size(); ++i) {
-    if (parts[i].vertices != vertex_count) continue;
+    if (vertex_count >= 0 && parts[i].vertices != vertex_count) continue;
     if (chosen >= 0) return kSeveralParts;
     chosen = static_cast<int>(i);
   }

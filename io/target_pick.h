@@ -16,7 +16,8 @@ struct TargetPart {
 };
 
 // The index of the part, or kNoPart / kSeveralParts (several with the
-// vertex count, none named).
+// vertex count, none named). A vertex_count < 0 takes any count: the only
+// part.
 constexpr int kNoPart = -1;
 constexpr int kSeveralParts = -2;
 int PickTargetPart(const std::vector<TargetPart>& parts, const std::string& wanted, const std::string& rig_name,

@@ -388,6 +388,21 @@ INSTANTIATE_TEST_SUITE_P(
                                          "\"target_rest\": \"targets/clip0_003.obj\", \"examples\": ["));
             },
             2, "bad.json: target_rest: .*clip0_003.obj: [0-9]+ of the rig's 96 rest vertices have no vertex within"},
+        Row{"a morph target the glTF does not have",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"target\": \"targets/clip0_000.obj\"",
+                                         "\"morph\": \"Smile\", \"target\": \"" + Fixture("gltf/RiggedSimple.glb") + "\""));
+            },
+            2, "example 'clip0_000': .*RiggedSimple.glb: node '.*': mesh '.*' has no morph target 'Smile' \\(it has no "
+               "morph targets\\)"},
+        Row{"a morph target asked of an OBJ",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"target\": \"targets/clip0_000.obj\"",
+                                         "\"morph\": 0, \"target\": \"targets/clip0_000.obj\""));
+            },
+            2, "example 'clip0_000': .*clip0_000.obj: morph target '0': morph targets are read from glTF files"},
         Row{"coverage map asked with the prior rule off",
             [](CliTest* t, auto path) {
               SynthSet(t, path);

@@ -21,6 +21,24 @@ class GltfBuilder {
     json["accessors"] = nlohmann::json::array();
   }
 
+  // A builder holding an existing .glb (its JSON and its BIN chunk), to
+  // extend it; false if the bytes are not a GLB with one buffer.
+  bool FromGlb(const std::string& glb) {
+    uint32_t json_length = 0, bin_length = 0;
+    if (glb.size() < 20 || glb.compare(0, 4, "glTF") != 0) return false;
+    std::memcpy(&json_length, glb.data() + 12, 4);
+    if (glb.size() < 20 + json_length) return false;
+    json = nlohmann::json::parse(glb.substr(20, json_length));
+    const size_t bin_at = 20 + json_length;
+    bin.clear();
+    if (glb.size() >= bin_at + 8) {
+      std::memcpy(&bin_length, glb.data() + bin_at, 4);
+      if (glb.size() < bin_at + 8 + bin_length) return false;
+      bin.assign(glb.begin() + static_cast<long>(bin_at + 8), glb.begin() + static_cast<long>(bin_at + 8 + bin_length));
+    }
+    return json.contains("buffers") && json["buffers"].size() == 1;
+  }
+
   // Appends raw bytes as a bufferView (4-byte aligned); returns its index.
   int AddView(const void* data, size_t bytes) {
     while (bin.size() % 4) bin.push_back(0);

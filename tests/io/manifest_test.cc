@@ -323,6 +323,93 @@ TEST_F(ManifestTest, GltfTargetsAreThePosedMeshNode) {
       << s.message();
 }
 
+// A blend shape of the rig's mesh is an example: the mesh with the morph
+// target at full weight, posed by the rig's own skin (glTF applies morph
+// targets before skinning).
+TEST_F(ManifestTest, AMorphTargetOfTheRigsMeshIsAnExample) {
+  std::ifstream in(dir_ + "/rig.glb", std::ios::binary);
+  const std::string glb((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  testing::GltfBuilder b;
+  ASSERT_TRUE(b.FromGlb(glb));
+  const Rig& rig = asset_.skinned_meshes[0].rig;
+  const int mesh = asset_.skinned_meshes[0].mesh;
+  Eigen::Matrix3Xd delta = Eigen::Matrix3Xd::Zero(3, rig.mesh.vertex_count());
+  int first = 0;
+  for (auto& primitive : b.json["meshes"][mesh]["primitives"]) {
+    const int count = b.json["accessors"][primitive["attributes"]["POSITION"].get<int>()]["count"];
+    std::vector<float> d;
+    for (int v = first; v < first + count; ++v) {
+      delta.col(v) = Eigen::Vector3d(0.02 * (v % 7), 0.01 * (v % 3), -0.03 * (v % 5));
+      d.insert(d.end(), {float(delta(0, v)), float(delta(1, v)), float(delta(2, v))});
+    }
+    first += count;
+    primitive["targets"] = {{{"POSITION", b.AddFloats(d, "VEC3", count)}}};
+  }
+  ASSERT_EQ(first, rig.mesh.vertex_count());
+  b.json["meshes"][mesh]["extras"] = {{"targetNames", {"Bulge"}}};
+  std::ofstream(dir_ + "/shapes.glb", std::ios::binary) << b.Glb();
+
+  nlohmann::json m = Base();
+  m["examples"].push_back(
+      {{"name", "bulge"}, {"pose", nlohmann::json::object()}, {"morph", "Bulge"}, {"target", "shapes.glb"}});
+  m["examples"].push_back(
+      {{"name", "bulge_posed"}, {"clip", 0}, {"time", 1.0}, {"morph", 0}, {"target", "shapes.glb"}});
+  LoadedExamples le;
+  Status s = LoadExamples(Write(m), "", &le, nullptr);
+  ASSERT_TRUE(s.ok()) << s.message();
+  const Eigen::Matrix3Xd shaped = rig.mesh.positions + delta;
+  for (const auto& [name, pose] :
+       {std::make_pair(std::string("bulge"), RestPose(rig.skeleton)),
+        std::make_pair(std::string("bulge_posed"), PoseAt(rig.skeleton, asset_.skinned_meshes[0].clips[0], 1.0))}) {
+    Eigen::Matrix3Xd expected;
+    SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, shaped, &expected);
+    int i = 0;
+    while (i < le.examples.size() && le.examples.examples[i].name != name) ++i;
+    ASSERT_LT(i, le.examples.size());
+    EXPECT_LT((le.examples.Target(i) - expected).cwiseAbs().maxCoeff(), 1e-5) << name;
+    // It is not the shape without the blend shape.
+    Eigen::Matrix3Xd plain;
+    SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, rig.mesh.positions, &plain);
+    EXPECT_GT((le.examples.Target(i) - plain).cwiseAbs().maxCoeff(), 0.01) << name;
+  }
+  // Errors name the file and list what it has.
+  m["examples"][3]["morph"] = "Smile";
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("shapes.glb: node '"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("has no morph target 'Smile' (it has 'Bulge')"), std::string::npos) << s.message();
+  m["examples"][3].erase("target");  // the rig's own file, which has none
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_NE(s.message().find("rig.glb: node '"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("(it has no morph targets)"), std::string::npos) << s.message();
+  m["examples"][3]["target"] = "targets/t5.obj";
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_NE(s.message().find("t5.obj: morph target 'Smile': morph targets are read from glTF files"), std::string::npos)
+      << s.message();
+  // A morph target of another mesh (a cube named like the rig's mesh).
+  testing::GltfBuilder cube;
+  std::vector<float> corners;
+  for (int i = 0; i < 8; ++i) corners.insert(corners.end(), {float(i & 1), float((i >> 1) & 1), float(i >> 2)});
+  const int position = cube.AddFloats(corners, "VEC3", 8), shift = cube.AddFloats(corners, "VEC3", 8);
+  cube.json["meshes"] = {
+      {{"name", "CubeMesh"},
+       {"primitives", {{{"attributes", {{"POSITION", position}}}, {"targets", {{{"POSITION", shift}}}}}}},
+       {"extras", {{"targetNames", {"Bulge"}}}}}};
+  cube.json["nodes"] = {{{"name", rig.name.empty() ? "Body" : rig.name}, {"mesh", 0}}};
+  cube.json["scenes"] = {{{"nodes", {0}}}};
+  cube.json["scene"] = 0;
+  std::ofstream(dir_ + "/cube.glb", std::ios::binary) << cube.Glb();
+  m["examples"][3]["target"] = "cube.glb";
+  m["examples"][3]["morph"] = "Bulge";
+  s = LoadExamples(Write(m), "", &le, nullptr);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("example 'bulge': morph target 'Bulge' of "), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("cube.glb is of a mesh with 8 vertices, the rig has 96: a morph target must be of the "
+                             "rig's mesh"),
+            std::string::npos)
+      << s.message();
+}
+
 struct BadManifest {
   const char* what;
   std::function<void(nlohmann::json*)> edit;
