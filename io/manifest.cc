@@ -628,8 +628,17 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     GltfTarget rest;
     s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", &rest, warnings);
     if (s.ok()) {
-      s = MakeTargetMap(le.rig.mesh.positions, rest.positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()),
-                        rest_path, &target_map);
+      // The rig's mesh as its rest pose shows it (what the DCC's rest mesh
+      // is): a glTF's bind-space positions skinned at the rest pose, which
+      // is not the identity when the skin's bind matrices hold a transform
+      // (CesiumMan's are Z-up).
+      Eigen::Matrix3Xd rig_rest = le.rig.mesh.positions;
+      if (le.rig.has_weights()) {
+        SkinLbs(SkinningMatrices(sk, le.rig.CompletePose(RestPose(sk))), le.rig.weights, le.rig.mesh.positions,
+                &rig_rest);
+      }
+      s = MakeTargetMap(rig_rest, rest.positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()), rest_path,
+                        &target_map);
     }
     if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
   }

@@ -87,7 +87,9 @@ Status TargetMap::Apply(const Eigen::Matrix3Xd& target, const std::string& name,
                         Eigen::Matrix3Xd* rig_positions) const {
   if (target.cols() != target_vertices) {
     return Status::BadInput(name + ": has " + std::to_string(target.cols()) + " vertices, the target rest mesh has " +
-                            std::to_string(target_vertices));
+                            std::to_string(target_vertices) +
+                            ": every target must have the rest mesh's vertices (an exporter that splits vertices "
+                            "where normals differ writes another mesh for every pose: export without normals)");
   }
   for (const std::vector<int>& group : coincident) {
     for (size_t i = 1; i < group.size(); ++i) {

@@ -1,13 +1,21 @@
 #!/usr/bin/env bash
 # Sets up, builds and runs every test. The glTF-Validator and three.js (npm)
 # are installed into build/npm: every glTF the tests write is validated, and
-# three.js plays the fitted rigs with baked helper bones.
+# three.js plays the fitted rigs with baked helper bones. Blender (Debian's
+# 3.4) runs the Blender-made examples (label "blender"; `ctest -LE blender`
+# in build/ runs the rest).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export DEBIAN_FRONTEND=noninteractive
-if ! command -v npm >/dev/null 2>&1; then
+# npm for the glTF-Validator and three.js; Blender (and the numpy its Python
+# needs) for the Blender-made examples (ctest label "blender").
+missing=()
+command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
+command -v blender >/dev/null 2>&1 || missing+=(blender)
+/usr/bin/python3 -c "import numpy" >/dev/null 2>&1 || missing+=(python3-numpy)
+if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
-  apt-get install -y -qq --no-install-recommends nodejs npm
+  apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 validator=build/npm/node_modules/gltf-validator
 if [ ! -f "$validator/index.js" ] || [ ! -d build/npm/node_modules/three ]; then

@@ -55,3 +55,20 @@ add_dependencies(pipeline_test skinfit)
 
 skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)
+
+# Blender-made examples end to end (tests/blender/blender_test.py in Debian's
+# Blender 3.4: its Armature and Corrective Smooth modifiers, OBJ and glTF
+# exporters, tools/blender/skinfit_blender.py both ways). Label "blender":
+# `ctest -LE blender` runs everything else. scripts/test.sh installs Blender.
+find_program(SKINFIT_BLENDER blender)
+if(SKINFIT_BLENDER)
+  add_test(NAME blender_examples
+    COMMAND ${SKINFIT_BLENDER} -b --factory-startup --python-exit-code 1
+            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.py --
+            --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
+            --work ${CMAKE_CURRENT_BINARY_DIR}/blender_work)
+  set_tests_properties(blender_examples PROPERTIES LABELS blender TIMEOUT 900)
+else()
+  add_test(NAME blender_examples COMMAND ${CMAKE_COMMAND} -E echo "blender not installed: skipped")
+  set_tests_properties(blender_examples PROPERTIES LABELS blender SKIP_REGULAR_EXPRESSION "skipped")
+endif()

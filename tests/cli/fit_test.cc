@@ -699,7 +699,13 @@ TEST_F(FitCliTest, WeldedTargetsMapThroughTheirRestMesh) {
     return w;
   };
   const Eigen::Matrix3Xi none(3, 0);
-  ASSERT_TRUE(WriteObj(Path("set/welded_rest.obj"), welded(rest), Eigen::Matrix3Xd(3, 0), none, 17).ok());
+  // The rest mesh as the DCC shows it: the rig skinned at its rest pose
+  // (CesiumMan's bind matrices turn its Z-up positions Y-up).
+  const Rig& rig = asset.skinned_meshes[0].rig;
+  Eigen::Matrix3Xd shown;
+  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(RestPose(rig.skeleton))), rig.weights, rest, &shown);
+  ASSERT_GT((shown - rest).cwiseAbs().maxCoeff(), 0.1);
+  ASSERT_TRUE(WriteObj(Path("set/welded_rest.obj"), welded(shown), Eigen::Matrix3Xd(3, 0), none, 17).ok());
   nlohmann::json m = Report("set/manifest.json");
   for (nlohmann::json& e : m["examples"]) {
     Mesh target;

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <regex>
 #include <sstream>
 
 #include "io/obj_io.h"
@@ -224,6 +225,42 @@ TEST_F(ManifestTest, AWarningComesOncePerKindNotPerTarget) {
     EXPECT_NE(w.find("(and in 2 more targets)"), std::string::npos) << w;
   }
   EXPECT_EQ(normals, 1);
+}
+
+// A target far from the rig's posed mesh that no axis swap or unit scale
+// explains (here: moved by the rig's size) is loaded with one warning that
+// says how far, not refused; one within reach of the posed rig is not warned.
+TEST_F(ManifestTest, AFarTargetNothingExplainsIsWarnedAboutOnce) {
+  const Rig& rig = asset_.skinned_meshes[0].rig;
+  const double diagonal = rig.mesh.BoundingBoxDiagonal();
+  for (const char* name : {"t5", "t10", "t15"}) {
+    Mesh target;
+    ASSERT_TRUE(ReadObj(dir_ + "/targets/" + name + ".obj", &target, nullptr).ok());
+    target.positions.row(0).array() += diagonal;
+    ASSERT_TRUE(WriteObj(dir_ + "/targets/" + std::string(name) + "_far.obj", target.positions, Eigen::Matrix3Xd(3, 0),
+                         rig.mesh.triangles, 17)
+                    .ok());
+  }
+  auto far_warnings = [&](const nlohmann::json& m) {
+    Warnings warnings;
+    LoadedExamples le;
+    Status s = LoadExamples(Write(m), "", &le, &warnings);
+    EXPECT_TRUE(s.ok()) << s.message();
+    std::vector<std::string> far;
+    for (const std::string& w : warnings)
+      if (w.find("is far from the rig's posed mesh") != std::string::npos) far.push_back(w);
+    return far;
+  };
+  EXPECT_TRUE(far_warnings(Base()).empty());
+  nlohmann::json m = Base();
+  for (auto& e : m["examples"]) e["target"] = std::regex_replace(e["target"].get<std::string>(), std::regex("\\.obj$"), "_far.obj");
+  const std::vector<std::string> far = far_warnings(m);
+  ASSERT_EQ(far.size(), 1u);
+  EXPECT_NE(far[0].find("(RMS distance "), std::string::npos) << far[0];
+  EXPECT_NE(far[0].find(", 100% of the diagonal)"), std::string::npos) << far[0];
+  EXPECT_NE(far[0].find("is it in the rig's space, posed as its example says? (and in 2 more targets)"),
+            std::string::npos)
+      << far[0];
 }
 
 // DCC exports write the scene's other objects too: the target is the object

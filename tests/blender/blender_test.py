@@ -1,0 +1,340 @@
+# Blender-made examples, end to end, run inside Debian's Blender 3.4:
+#
+#   blender -b --factory-startup --python tests/blender/blender_test.py -- \
+#       --skinfit build/skinfit --fixtures fixtures --work DIR
+#
+# CesiumMan (fixtures/gltf) is imported with Blender's glTF importer and deformed
+# by Blender's own Armature modifier with Preserve Volume (dual quaternions) and a
+# Corrective Smooth modifier on top, as a TD's scene would; the TD welds the glTF's
+# seam duplicates (Corrective Smooth tears an unwelded mesh's seams open). The
+# examples are exported as tools/blender/skinfit_blender.py writes them and as
+# Blender's own OBJ and glTF exporters do (a multi-object scene, Z-up), then fitted
+# or evaluated by skinfit. Exit code 0 when every check passes.
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import unittest
+
+import bpy
+import bmesh
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TOOL = os.path.join(HERE, '..', '..', 'tools', 'blender', 'skinfit_blender.py')
+sys.path.insert(0, os.path.dirname(TOOL))
+import skinfit_blender as sb  # noqa: E402  (also restores numpy's np.bool for the glTF importer)
+
+ARGS = {}
+FRAMES = '0:48:2'  # 25 examples of CesiumMan's walk (frames 0 to 48 at 24 fps)
+
+
+def run(cmd, expect=0):
+    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if expect is not None and p.returncode != expect:
+        raise AssertionError('%s: exit %d, expected %d\nstdout:\n%s\nstderr:\n%s' %
+                             (' '.join(cmd), p.returncode, expect, p.stdout[-3000:], p.stderr[-3000:]))
+    return p
+
+
+def work(*parts):
+    path = os.path.join(ARGS['work'], *parts)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    return path
+
+
+def cesium():
+    return os.path.join(ARGS['fixtures'], 'gltf', 'CesiumMan.glb')
+
+
+def make_scene(name, weld, corrective_smooth):
+    """Imports CesiumMan, sets its deformers and saves the scene; returns the .blend path."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_scene.gltf(filepath=cesium())
+    mesh = bpy.data.objects['Cesium_Man']
+    if weld:
+        bm = bmesh.new()
+        bm.from_mesh(mesh.data)
+        bmesh.ops.remove_doubles(bm, verts=bm.verts, dist=1e-6)
+        bm.to_mesh(mesh.data)
+        bm.free()
+    mesh.modifiers['Armature'].use_deform_preserve_volume = True
+    if corrective_smooth:
+        mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
+    path = work('scenes', name + '.blend')
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    return path
+
+
+def open_scene(path):
+    bpy.ops.wm.open_mainfile(filepath=path)
+    return bpy.data.objects['Cesium_Man']
+
+
+def blender_tool(scene, *args, expect=0):
+    return run([bpy.app.binary_path, '-b', '--factory-startup', scene, '--python', TOOL, '--'] + list(args), expect)
+
+
+def skinfit(*args, expect=0):
+    return run([ARGS['skinfit']] + list(args), expect)
+
+
+def write_manifest(path, manifest):
+    with open(path, 'w') as f:
+        json.dump(manifest, f, indent=1)
+    return path
+
+
+def cesium_manifest(folder, frames, targets, target_rest=None, extra=None):
+    """A manifest on the original CesiumMan.glb (its first clip, at 24 fps) with the given target files."""
+    m = {'skinfit_examples': 1, 'rig': cesium(), 'fps': 24,
+         'examples': [{'name': 'f%02d' % f, 'clip': 0, 'frame': f, 'target': t} for f, t in zip(frames, targets)]}
+    if target_rest:
+        m['target_rest'] = target_rest
+    m.update(extra or {})
+    return write_manifest(os.path.join(folder, 'manifest.json'), m)
+
+
+def per_example(report, section, key='baseline_input_weights'):
+    r = json.load(open(report))
+    rows = r[key][section]['per_example'] if section in r[key] else []
+    return {e['name']: e['rmse'] for e in rows}
+
+
+def eval_rmse(manifest, report):
+    """skinfit eval of CesiumMan.glb's own weights on the manifest: per-example rmse."""
+    skinfit('eval', manifest, '--rig', cesium(), '--report', report, '-q')
+    r = json.load(open(report))
+    out = {}
+    for section in ('training', 'holdout'):
+        for e in r['fitted'].get(section, {}).get('per_example', []):
+            out[e['name']] = e['rmse']
+    return out
+
+
+class BlenderExamples(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.welded_cs = make_scene('welded_pv_cs', weld=True, corrective_smooth=True)
+        cls.welded = make_scene('welded_pv', weld=True, corrective_smooth=False)
+        cls.split = make_scene('split_pv', weld=False, corrective_smooth=False)
+        # The tool's targets of the welded Preserve Volume + Corrective Smooth scene,
+        # the reference the other exports are compared with.
+        open_scene(cls.welded_cs)
+        cls.frames = [0, 12, 24, 36]
+        cls.tool_dir = work('tool_cs', 'x')[:-2]
+        sb.export_examples(cls.tool_dir, frames='0:36:12')
+        cls.reference = eval_rmse(cesium_manifest(cls.tool_dir, cls.frames, ['targets/Anim_0_Armature_%04d.obj' % f
+                                                                               for f in cls.frames], 'rest.obj'),
+                                  work('tool_cs', 'eval.json'))
+
+    def test_round_trip_weights_evaluate_to_the_report(self):
+        # Export with the tool (its command line), fit, import back as vertex groups.
+        out = work('round_trip', 'x')[:-2]
+        blender_tool(self.welded_cs, 'export', '--out', out, '--frames', FRAMES, '--holdout-every', '4')
+        report = os.path.join(out, 'report.json')
+        fitted = os.path.join(out, 'fitted.glb')
+        skinfit('fit', os.path.join(out, 'manifest.json'), '--out', fitted, '--report', report, '-q')
+        imported = os.path.join(out, 'imported.blend')
+        p = blender_tool(self.welded_cs, 'import', fitted, '--save', imported)
+        self.assertIn("2338 vertices of 'Cesium_Man' took the weights of", p.stdout)
+        # Blender's Armature modifier, linear (Preserve Volume off, no smoothing), on
+        # the imported groups, at every example's frame, against its target; over
+        # the fitted rig's (split) vertices, as skinfit's report counts them.
+        mesh = open_scene(imported)
+        mesh.modifiers['Armature'].use_deform_preserve_volume = False
+        mesh.modifiers['CorrectiveSmooth'].show_viewport = False
+        rest, _, _ = sb.read_fitted_skin(fitted, mesh.name)
+        ours = sb.world_coords(mesh.data, mesh.matrix_world)
+        nearest = np.array([np.argmin(((ours - p) ** 2).sum(axis=1)) for p in rest])
+        self.assertLess(np.abs(ours[nearest] - rest).max(), 1e-5)
+        manifest = json.load(open(os.path.join(out, 'manifest.json')))
+        frames = {e['name']: e['frame'] for e in manifest['examples']}
+        diagonal = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
+        checked, worst, rows = 0, 0.0, {}
+        for section in ('training', 'holdout'):
+            for name, rmse in per_example(report, section, 'fitted').items():
+                rows[name] = rmse
+                bpy.context.scene.frame_set(frames[name])
+                posed = sb.evaluated_coords(mesh)
+                target = load_obj(os.path.join(out, 'targets', name + '.obj'))
+                ours_rmse = np.sqrt(((posed[nearest] - target[nearest]) ** 2).sum(axis=1).mean())
+                # Blender deforms in single precision: 1e-7 of the diagonal.
+                self.assertLess(abs(ours_rmse - rmse), 1e-7 * diagonal, name)
+                worst = max(worst, abs(ours_rmse - rmse))
+                checked += 1
+        self.assertEqual(checked, 25)
+        print('round trip: 25 examples, Blender rmse vs the report: largest difference %.3g (rmse %.4g to %.4g)' %
+              (worst, min(rows.values()), max(rows.values())))
+
+    def test_welded_and_unwelded_targets_give_the_same_fit(self):
+        fits = {}
+        for label, scene in (('split', self.split), ('welded', self.welded)):
+            open_scene(scene)
+            folder = work('weld_' + label, 'x')[:-2]
+            sb.export_examples(folder, frames=FRAMES)
+            frames = list(range(0, 49, 2))
+            targets = ['targets/Anim_0_Armature_%04d.obj' % f for f in frames]
+            # The unwelded mesh keeps the glTF's vertices in order: no target_rest.
+            rest = 'rest.obj' if label == 'welded' else None
+            manifest = cesium_manifest(folder, frames, targets, rest, {'holdout': {'every': 4}})
+            fitted = os.path.join(folder, 'fitted.glb')
+            report = os.path.join(folder, 'report.json')
+            skinfit('fit', manifest, '--out', fitted, '--report', report, '-q')
+            _, weights, _ = sb.read_fitted_skin(fitted, 'Cesium_Man')
+            fits[label] = (weights, json.load(open(report))['fitted'])
+        (w_split, m_split), (w_weld, m_weld) = fits['split'], fits['welded']
+        self.assertEqual(w_split.shape, (3273, 19))
+        self.assertLess(np.abs(w_split - w_weld).max(), 1e-6)
+        print('welded vs unwelded: largest weight difference %.3g; held-out erms %.6g vs %.6g' %
+              (np.abs(w_split - w_weld).max(), m_split['holdout']['erms'], m_weld['holdout']['erms']))
+        for section in ('training', 'holdout'):
+            self.assertLess(abs(m_split[section]['erms'] - m_weld[section]['erms']), 1e-6 * m_split[section]['erms'])
+
+    def test_blender_obj_export_of_the_whole_scene_picks_the_mesh(self):
+        open_scene(self.welded_cs)
+        bpy.ops.mesh.primitive_cube_add(size=0.3, location=(1, 0, 0))
+        folder = work('multi', 'x')[:-2]
+        targets = []
+        for f in self.frames:
+            bpy.context.scene.frame_set(f)
+            targets.append(os.path.join(folder, 'f%02d.obj' % f))
+            bpy.ops.wm.obj_export(filepath=targets[-1], export_selected_objects=False, apply_modifiers=True,
+                                  export_materials=False)
+        with open(targets[0]) as f:
+            objects = [line.split()[1] for line in f if line.startswith('o ')]
+        self.assertEqual(len(objects), 2, objects)
+        manifest = cesium_manifest(folder, self.frames, targets, os.path.join(self.tool_dir, 'rest.obj'))
+        p = skinfit('eval', manifest, '--rig', cesium(), '--report', os.path.join(folder, 'eval.json'))
+        # Blender writes per-corner normals: said once, not once per file.
+        self.assertEqual(p.stderr.count('normals are not one per vertex'), 1, p.stderr)
+        rmse = eval_rmse(manifest, os.path.join(folder, 'eval.json'))
+        self.assertEqual(sorted(rmse), sorted(self.reference))
+        for name in rmse:  # Blender's OBJ keeps 6 decimals
+            self.assertLess(abs(rmse[name] - self.reference[name]), 1e-6, name)
+        print('multi-object OBJ: rmse vs the tool\'s targets: largest difference %.3g' % largest(rmse, self.reference))
+        # The Z-up export of the same frames is refused with the transform that fits.
+        zup = []
+        for f in self.frames:
+            bpy.context.scene.frame_set(f)
+            zup.append(os.path.join(folder, 'zup_f%02d.obj' % f))
+            bpy.ops.wm.obj_export(filepath=zup[-1], export_selected_objects=False, apply_modifiers=True,
+                                  export_materials=False, forward_axis='Y', up_axis='Z')
+        zdir = work('zup', 'x')[:-2]
+        manifest = cesium_manifest(zdir, self.frames, zup, os.path.join(self.tool_dir, 'rest.obj'))
+        report = os.path.join(zdir, 'eval.json')
+        p = skinfit('eval', manifest, '--rig', cesium(), '--report', report, expect=2)
+        self.assertIn('looks Z-up', p.stderr)
+        self.assertFalse(os.path.exists(report))
+        space = json.loads(p.stderr.split('"target_space": ', 1)[1].split(' it comes', 1)[0])
+        self.assertEqual(space, {'axes': ['x', 'z', '-y'], 'scale': 1.0})
+        manifest = cesium_manifest(zdir, self.frames, zup, os.path.join(self.tool_dir, 'rest.obj'),
+                                   {'target_space': space})
+        rmse = eval_rmse(manifest, report)
+        for name in rmse:
+            self.assertLess(abs(rmse[name] - self.reference[name]), 1e-6, name)
+        print('Z-up OBJ with the suggested target_space: largest difference %.3g' % largest(rmse, self.reference))
+
+    def test_blender_gltf_export_of_the_posed_mesh_equals_the_obj(self):
+        mesh = open_scene(self.welded_cs)
+        folder = work('gltf', 'x')[:-2]
+
+        def export(path):
+            bpy.ops.object.select_all(action='DESELECT')
+            mesh.select_set(True)
+            # Without normals: the exporter splits vertices where normals differ,
+            # which differs from pose to pose (UV seams split the same way in all).
+            bpy.ops.export_scene.gltf(filepath=path, export_format='GLB', use_selection=True, export_apply=True,
+                                      export_skins=False, export_animations=False, export_morph=False,
+                                      export_materials='NONE', export_normals=False, export_current_frame=True,
+                                      export_reset_pose_bones=False)
+
+        armature = bpy.data.objects['Armature']
+        armature.data.pose_position = 'REST'
+        bpy.context.scene.frame_set(0)
+        export(os.path.join(folder, 'rest.glb'))
+        armature.data.pose_position = 'POSE'
+        targets = []
+        for f in self.frames:
+            bpy.context.scene.frame_set(f)
+            targets.append('f%02d.glb' % f)
+            export(os.path.join(folder, targets[-1]))
+        manifest = cesium_manifest(folder, self.frames, targets, 'rest.glb')
+        rmse = eval_rmse(manifest, os.path.join(folder, 'eval.json'))
+        self.assertEqual(sorted(rmse), sorted(self.reference))
+        for name in rmse:  # single precision
+            self.assertLess(abs(rmse[name] - self.reference[name]), 1e-6, name)
+        print('glTF targets: rmse vs the OBJ ones: largest difference %.3g' % largest(rmse, self.reference))
+
+    def test_shape_keys_are_examples_as_obj_and_as_morph_targets(self):
+        mesh = open_scene(self.welded)
+        mesh.shape_key_add(name='Basis')
+        bulge = mesh.shape_key_add(name='Bulge')
+        for v in mesh.data.vertices:
+            bulge.data[v.index].co = v.co + 0.01 * v.normal
+        bulge.value = 0.0
+        scene = work('scenes', 'shapes.blend')
+        bpy.ops.wm.save_as_mainfile(filepath=scene)
+        out = work('shapes', 'x')[:-2]
+        blender_tool(scene, 'export', '--out', out, '--frames', '0:48:4', '--shape-keys')
+        manifest = json.load(open(os.path.join(out, 'manifest.json')))
+        shape = [e for e in manifest['examples'] if e['name'] == 'shape_Bulge']
+        self.assertEqual(shape, [{'name': 'shape_Bulge', 'target': 'targets/shape_Bulge.obj', 'pose': {}}])
+        moved = load_obj(os.path.join(out, 'targets', 'shape_Bulge.obj')) - load_obj(os.path.join(out, 'rest.obj'))
+        self.assertAlmostEqual(float(np.linalg.norm(moved, axis=1).max()), 0.01, places=5)
+        # The same shape as the rig's glTF morph target (Blender's exporter writes it).
+        manifest['examples'].append({'name': 'morph_Bulge', 'morph': 'Bulge', 'pose': {}})
+        write_manifest(os.path.join(out, 'manifest.json'), manifest)
+        report = os.path.join(out, 'eval.json')
+        skinfit('eval', os.path.join(out, 'manifest.json'), '--rig', os.path.join(out, 'rig.glb'), '--report', report,
+                '-q')
+        rows = per_example(report, 'training', 'fitted')
+        self.assertGreater(rows['shape_Bulge'], 1e-3)  # the rig at rest is 1 cm away
+        self.assertLess(abs(rows['shape_Bulge'] - rows['morph_Bulge']), 1e-6)
+        print('shape key: rmse at rest %.9g as OBJ, %.9g as morph target' % (rows['shape_Bulge'], rows['morph_Bulge']))
+        fitted = os.path.join(out, 'fitted.glb')
+        skinfit('fit', os.path.join(out, 'manifest.json'), '--out', fitted, '-q')
+
+    def test_tool_errors_exit_2_and_write_nothing(self):
+        out = work('errors', 'x')[:-2]
+        shutil.rmtree(out, ignore_errors=True)
+        p = blender_tool(self.welded_cs, 'export', '--out', out, '--frames', '0:400', expect=2)
+        self.assertIn("--frames 0:400 is outside action 'Anim_0_Armature' (frames 0 to 48)", p.stderr)
+        p = blender_tool(self.welded_cs, 'export', '--out', out, '--mesh', 'Body', expect=2)
+        self.assertIn("no mesh object 'Body'; the scene has ['Cesium_Man']", p.stderr)
+        self.assertFalse(os.path.exists(out))
+        # Weights of another mesh: no vertex group is touched, nothing saved.
+        other = os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb')
+        saved = os.path.join(out, 'imported.blend')
+        p = blender_tool(self.welded_cs, 'import', other, '--save', saved, expect=2)
+        self.assertIn('Fox.glb: ', p.stderr)
+        self.assertFalse(os.path.exists(saved))
+
+
+def largest(a, b):
+    return max(abs(a[k] - b[k]) for k in a)
+
+
+def load_obj(path):
+    with open(path) as f:
+        return np.array([[float(x) for x in line.split()[1:4]] for line in f if line.startswith('v ')])
+
+
+def main():
+    argv = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else []
+    for key, value in zip(argv[0::2], argv[1::2]):
+        ARGS[key.lstrip('-')] = os.path.abspath(value)
+    missing = [k for k in ('skinfit', 'fixtures', 'work') if k not in ARGS]
+    if missing:
+        print('blender_test: missing --%s' % ', --'.join(missing), file=sys.stderr)
+        os._exit(2)
+    shutil.rmtree(ARGS['work'], ignore_errors=True)
+    suite = unittest.defaultTestLoader.loadTestsFromTestCase(BlenderExamples)
+    result = unittest.TextTestRunner(stream=sys.stdout, verbosity=2).run(suite)
+    sys.stdout.flush()
+    os._exit(0 if result.wasSuccessful() else 1)
+
+
+main()

@@ -1,0 +1,469 @@
+# skinfit's bridge to Blender 3.4 (Debian's blender 3.4.1 and its Python 3.11).
+#
+# Two commands, run headless on a saved scene:
+#
+#   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- export --out DIR
+#       [--armature NAME] [--mesh NAME] [--action NAME] [--frames FIRST:LAST[:STEP]]
+#       [--shape-keys] [--shape-key-frame F] [--holdout-every N]
+#
+#     Writes a skinfit example set from the scene: DIR/rig.glb (the armature and the
+#     mesh at rest, exported by Blender's glTF exporter, the action as the clip named
+#     like it), DIR/rest.obj (the mesh's own vertices at rest: the targets' topology,
+#     welded or not), DIR/targets/*.obj (the mesh as the scene deforms it, every
+#     modifier on, one per frame and, with --shape-keys, one per shape key at full
+#     value) and DIR/manifest.json naming them ("target_rest": rest.obj maps the
+#     targets onto the glTF's split vertices). Then: skinfit fit DIR/manifest.json ...
+#
+#   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- import FITTED.glb
+#       --save OUT.blend [--mesh NAME]
+#
+#     Puts a fitted glTF's skin weights on the scene's mesh as vertex groups (one per
+#     joint, replacing the groups of the armature's bones; other groups are kept), each
+#     Blender vertex taking the weights of the glTF vertices at its rest position (seam
+#     duplicates of a welded mesh carry the same weights), and saves OUT.blend.
+#
+# Coordinates: Blender is Z-up, glTF and skinfit Y-up; files written here are in glTF
+# axes, (x, y, z)_blender -> (x, z, -y). The glTF exporter places animation keys at
+# frame / scene fps (frame 0 is time 0), which is what the manifest's "frame" and "fps"
+# say. Errors print "skinfit_blender: error: ..." and exit 2, before anything is written.
+#
+# Debian's Blender 3.4.1 glTF importer uses numpy's np.bool, which numpy 1.24 removed;
+# importing this module restores the alias (for bpy.ops.import_scene.gltf too).
+
+import json
+import math
+import os
+import struct
+import sys
+
+import bpy
+import numpy as np
+
+if 'bool' not in np.__dict__:
+    np.bool = bool
+
+
+class SkinfitError(Exception):
+    pass
+
+
+# ----------------------------------------------------------------------------- scene
+
+def to_gltf_axes(a):
+    """(N, 3) Blender coordinates -> glTF axes."""
+    return np.stack([a[:, 0], a[:, 2], -a[:, 1]], axis=1)
+
+
+def world_coords(mesh_data, matrix_world):
+    n = len(mesh_data.vertices)
+    co = np.empty(3 * n, dtype=np.float64)
+    mesh_data.vertices.foreach_get('co', co)
+    co = co.reshape(n, 3)
+    m = np.array(matrix_world, dtype=np.float64)
+    return to_gltf_axes(co @ m[:3, :3].T + m[:3, 3])
+
+
+def deforming_armature(obj):
+    for mod in obj.modifiers:
+        if mod.type == 'ARMATURE' and mod.object is not None:
+            return mod.object
+    return None
+
+
+def find_rig(armature_name=None, mesh_name=None):
+    """The (armature, mesh) pair to export or import onto."""
+    if mesh_name:
+        mesh = bpy.data.objects.get(mesh_name)
+        if mesh is None or mesh.type != 'MESH':
+            names = sorted(o.name for o in bpy.data.objects if o.type == 'MESH')
+            raise SkinfitError("no mesh object '%s'; the scene has %s" % (mesh_name, names))
+    else:
+        skinned = [o for o in bpy.data.objects if o.type == 'MESH' and deforming_armature(o) is not None]
+        if armature_name:
+            skinned = [o for o in skinned if deforming_armature(o).name == armature_name]
+        if len(skinned) != 1:
+            raise SkinfitError("%s mesh objects with an Armature modifier (%s): name one with --mesh" %
+                               ('no' if not skinned else len(skinned), sorted(o.name for o in skinned)))
+        mesh = skinned[0]
+    armature = deforming_armature(mesh)
+    if armature_name and (armature is None or armature.name != armature_name):
+        raise SkinfitError("mesh '%s' is not deformed by armature '%s'" % (mesh.name, armature_name))
+    if armature is None:
+        raise SkinfitError("mesh '%s' has no Armature modifier with an armature" % mesh.name)
+    return armature, mesh
+
+
+def evaluated_coords(mesh):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    evaluated = mesh.evaluated_get(depsgraph)
+    data = evaluated.to_mesh()
+    try:
+        if len(data.vertices) != len(mesh.data.vertices):
+            raise SkinfitError("the modifiers of '%s' change its vertex count (%d -> %d): a target must keep the "
+                               "mesh's vertices" % (mesh.name, len(mesh.data.vertices), len(data.vertices)))
+        return world_coords(data, evaluated.matrix_world)
+    finally:
+        evaluated.to_mesh_clear()
+
+
+def faces_of(mesh_data):
+    return [tuple(p.vertices) for p in mesh_data.polygons]
+
+
+def write_obj(path, name, coords, faces):
+    tmp = path + '.part'
+    with open(tmp, 'w') as f:
+        f.write('o %s\n' % name)
+        for x, y, z in coords:
+            f.write('v %.9g %.9g %.9g\n' % (x, y, z))
+        for face in faces:
+            f.write('f %s\n' % ' '.join(str(i + 1) for i in face))
+    os.replace(tmp, path)
+
+
+# ----------------------------------------------------------------------------- export
+
+def parse_frames(text, action):
+    lo, hi = (int(math.floor(action.frame_range[0] + 1e-6)), int(math.floor(action.frame_range[1] + 1e-6)))
+    if not text:
+        return list(range(lo, hi + 1))
+    parts = text.split(':')
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise SkinfitError("--frames '%s': expected FIRST:LAST[:STEP] (integers)" % text)
+    if len(values) not in (2, 3) or (len(values) == 3 and values[2] <= 0) or values[1] < values[0]:
+        raise SkinfitError("--frames '%s': expected FIRST:LAST[:STEP] with FIRST <= LAST and STEP > 0" % text)
+    first, last = values[0], values[1]
+    step = values[2] if len(values) == 3 else 1
+    if first < lo or last > hi:
+        raise SkinfitError("--frames %d:%d is outside action '%s' (frames %d to %d)" % (first, last, action.name, lo, hi))
+    return list(range(first, last + 1, step))
+
+
+def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=None, frames=None, shape_keys=False,
+                    shape_key_frame=None, holdout_every=0):
+    """Writes rig.glb, rest.obj, targets/*.obj and manifest.json into out_dir; returns the manifest (a dict)."""
+    armature, mesh = find_rig(armature_name, mesh_name)
+    scene = bpy.context.scene
+    if action_name:
+        action = bpy.data.actions.get(action_name)
+        if action is None:
+            raise SkinfitError("no action '%s'; the file has %s" % (action_name, sorted(a.name for a in bpy.data.actions)))
+    else:
+        action = armature.animation_data.action if armature.animation_data else None
+        if action is None and not shape_keys:
+            raise SkinfitError("armature '%s' has no active action: name one with --action" % armature.name)
+    frame_list = parse_frames(frames, action) if action is not None else []
+    keys = mesh.data.shape_keys.key_blocks[1:] if (shape_keys and mesh.data.shape_keys) else []
+    if shape_keys and not keys:
+        raise SkinfitError("mesh '%s' has no shape keys besides its basis" % mesh.name)
+    if not frame_list and not keys:
+        raise SkinfitError("nothing to export: no frames and no shape keys")
+    if scene.render.fps_base != 1.0:
+        print("skinfit_blender: warning: the scene's frame rate is %g/%g; the glTF exporter and the manifest use %d "
+              "frames per second" % (scene.render.fps, scene.render.fps_base, scene.render.fps))
+    evaluated_coords(mesh)  # the modifiers keep the vertex count (checked before anything is written)
+    os.makedirs(os.path.join(out_dir, 'targets'), exist_ok=True)
+
+    saved_frame = scene.frame_current
+    if armature.animation_data is None:
+        armature.animation_data_create()
+    saved_action = armature.animation_data.action
+    saved_position = armature.data.pose_position
+    saved_values = [k.value for k in keys]
+    examples = []
+    try:
+        if action is not None:
+            armature.animation_data.action = action
+        faces = faces_of(mesh.data)
+        # The targets' topology at rest: the mesh's own vertices, no modifier.
+        write_obj(os.path.join(out_dir, 'rest.obj'), mesh.name, world_coords(mesh.data, mesh.matrix_world), faces)
+        for k in keys:
+            k.value = 0.0
+        for f in frame_list:
+            scene.frame_set(f)
+            name = '%s_%04d' % (action.name, f)
+            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh), faces)
+            examples.append({'name': name, 'clip': action.name, 'frame': f, 'target': 'targets/%s.obj' % name})
+        for k in keys:
+            if shape_key_frame is None:
+                armature.data.pose_position = 'REST'
+            else:
+                scene.frame_set(shape_key_frame)
+            for other in keys:
+                other.value = 1.0 if other == k else 0.0
+            name = 'shape_%s' % k.name
+            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh), faces)
+            ex = {'name': name, 'target': 'targets/%s.obj' % name}
+            if shape_key_frame is None:
+                ex['pose'] = {}
+            else:
+                ex.update({'clip': action.name, 'frame': shape_key_frame})
+            examples.append(ex)
+            armature.data.pose_position = saved_position
+        for k, v in zip(keys, saved_values):
+            k.value = v
+        # The rig: armature and mesh at rest (the Armature modifier becomes the
+        # skin; no other modifier applied), the action as one clip named like it.
+        scene.frame_set(saved_frame)
+        bpy.ops.object.select_all(action='DESELECT')
+        armature.select_set(True)
+        mesh.select_set(True)
+        bpy.context.view_layer.objects.active = armature
+        bpy.ops.export_scene.gltf(filepath=os.path.join(out_dir, 'rig.glb'), export_format='GLB', use_selection=True,
+                                  export_apply=False, export_yup=True, export_skins=True, export_animations=action is not None,
+                                  export_nla_strips=False,
+                                  export_nla_strips_merged_animation_name=action.name if action else 'Animation',
+                                  export_frame_range=False, export_force_sampling=True, export_frame_step=1)
+    finally:
+        armature.data.pose_position = saved_position
+        armature.animation_data.action = saved_action
+        for k, v in zip(keys, saved_values):
+            k.value = v
+        scene.frame_set(saved_frame)
+
+    manifest = {
+        'skinfit_examples': 1,
+        'rig': 'rig.glb',
+        'mesh': mesh.name,
+        'pose_source': 'rig.glb',
+        'fps': scene.render.fps,
+        'target_rest': 'rest.obj',
+        'examples': examples,
+    }
+    if holdout_every > 0:
+        manifest['holdout'] = {'every': holdout_every}
+    tmp = os.path.join(out_dir, 'manifest.json.part')
+    with open(tmp, 'w') as f:
+        json.dump(manifest, f, indent=1)
+        f.write('\n')
+    os.replace(tmp, os.path.join(out_dir, 'manifest.json'))
+    print("skinfit_blender: wrote %d examples of mesh '%s' (%d vertices) to %s" %
+          (len(examples), mesh.name, len(mesh.data.vertices), os.path.join(out_dir, 'manifest.json')))
+    return manifest
+
+
+# ----------------------------------------------------------------------------- glTF reading
+
+_COMPONENTS = {'SCALAR': 1, 'VEC2': 2, 'VEC3': 3, 'VEC4': 4, 'MAT4': 16}
+_TYPES = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+
+
+def read_gltf(path):
+    """(json, [buffer bytes]) of a .glb or .gltf."""
+    with open(path, 'rb') as f:
+        data = f.read()
+    if data[:4] == b'glTF':
+        if len(data) < 20:
+            raise SkinfitError('%s: truncated GLB header' % path)
+        length = struct.unpack('<I', data[8:12])[0]
+        at, doc, binary = 12, None, b''
+        while at + 8 <= min(length, len(data)):
+            size, kind = struct.unpack('<II', data[at:at + 8])
+            chunk = data[at + 8:at + 8 + size]
+            if kind == 0x4E4F534A:
+                doc = json.loads(chunk.decode('utf-8'))
+            elif kind == 0x004E4942:
+                binary = chunk
+            at += 8 + size
+        if doc is None:
+            raise SkinfitError('%s: no JSON chunk' % path)
+    else:
+        try:
+            doc = json.loads(data.decode('utf-8'))
+        except ValueError as e:
+            raise SkinfitError('%s: not a glTF file (%s)' % (path, e))
+        binary = None
+    buffers = []
+    for i, b in enumerate(doc.get('buffers', [])):
+        uri = b.get('uri')
+        if uri is None:
+            buffers.append(binary or b'')
+        elif uri.startswith('data:'):
+            import base64
+            buffers.append(base64.b64decode(uri.split(',', 1)[1]))
+        else:
+            from urllib.parse import unquote
+            with open(os.path.join(os.path.dirname(path), unquote(uri)), 'rb') as f:
+                buffers.append(f.read())
+    return doc, buffers
+
+
+def read_accessor(doc, buffers, index, path):
+    acc = doc['accessors'][index]
+    if 'sparse' in acc:
+        raise SkinfitError('%s: accessor %d is sparse (not read here)' % (path, index))
+    comps = _COMPONENTS[acc['type']]
+    dtype = np.dtype(_TYPES[acc['componentType']])
+    count = acc['count']
+    view = doc['bufferViews'][acc['bufferView']]
+    buf = buffers[view['buffer']]
+    start = view.get('byteOffset', 0) + acc.get('byteOffset', 0)
+    stride = view.get('byteStride') or comps * dtype.itemsize
+    if count and start + stride * (count - 1) + comps * dtype.itemsize > len(buf):
+        raise SkinfitError('%s: accessor %d runs past its buffer' % (path, index))
+    rows = np.lib.stride_tricks.as_strided(np.frombuffer(buf, np.uint8, offset=start), shape=(count, comps * dtype.itemsize),
+                                           strides=(stride, 1))
+    out = np.frombuffer(np.ascontiguousarray(rows).tobytes(), dtype).reshape(count, comps).astype(np.float64)
+    if acc.get('normalized') and dtype.kind in 'iu':
+        out /= np.iinfo(dtype).max
+    return out
+
+
+def read_fitted_skin(path, mesh_name):
+    """Rest positions (V, 3), weights (V, J) and joint names of the skinned mesh node named mesh_name (or the only one)."""
+    doc, buffers = read_gltf(path)
+    nodes = doc.get('nodes', [])
+    skinned = [i for i, n in enumerate(nodes) if 'mesh' in n and 'skin' in n]
+    named = [i for i in skinned if nodes[i].get('name') == mesh_name or
+             doc['meshes'][nodes[i]['mesh']].get('name') == mesh_name]
+    if len(named) == 1:
+        node = named[0]
+    elif len(skinned) == 1:
+        node = skinned[0]
+    else:
+        raise SkinfitError("%s: no skinned mesh node named '%s' (it has %s)" %
+                           (path, mesh_name, [nodes[i].get('name', i) for i in skinned]))
+    skin = doc['skins'][nodes[node]['skin']]
+    names = [nodes[j].get('name', 'node_%d' % j) for j in skin['joints']]
+    positions, weights = [], []
+    for prim in doc['meshes'][nodes[node]['mesh']]['primitives']:
+        attrs = prim['attributes']
+        p = read_accessor(doc, buffers, attrs['POSITION'], path)
+        w = np.zeros((len(p), len(names)))
+        s = 0
+        while 'JOINTS_%d' % s in attrs:
+            joints = read_accessor(doc, buffers, attrs['JOINTS_%d' % s], path).astype(np.int64)
+            values = read_accessor(doc, buffers, attrs['WEIGHTS_%d' % s], path)
+            if joints.max(initial=0) >= len(names):
+                raise SkinfitError('%s: JOINTS_%d names a joint the skin does not have' % (path, s))
+            for c in range(4):
+                np.add.at(w, (np.arange(len(p)), joints[:, c]), values[:, c])
+            s += 1
+        if s == 0:
+            raise SkinfitError('%s: the mesh has no JOINTS_0/WEIGHTS_0' % path)
+        positions.append(p)
+        weights.append(w)
+    return np.concatenate(positions), np.concatenate(weights), names
+
+
+# ----------------------------------------------------------------------------- import
+
+def import_weights(fitted_path, save_path, mesh_name=None):
+    """Replaces the mesh's bone vertex groups by the fitted weights and saves save_path; returns a summary dict."""
+    from mathutils.kdtree import KDTree
+    armature, mesh = find_rig(None, mesh_name)
+    rest, weights, names = read_fitted_skin(fitted_path, mesh.name)
+    bones = set(b.name for b in armature.data.bones)
+    used = [j for j in range(len(names)) if weights[:, j].max(initial=0) > 0]
+    unknown = [names[j] for j in used if names[j] not in bones]
+    if unknown:
+        raise SkinfitError("%s: joints %s are not bones of armature '%s' (a rig with helper bones cannot become "
+                           "vertex groups)" % (fitted_path, unknown, armature.name))
+    # Each Blender vertex takes the glTF vertices at its rest position.
+    diag = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))) if len(rest) else 0.0
+    tolerance = max(1e-5 * diag, 2e-6)
+    ours = world_coords(mesh.data, mesh.matrix_world)
+    tree = KDTree(len(rest))
+    for i, p in enumerate(rest):
+        tree.insert(p, i)
+    tree.balance()
+    per_vertex = np.zeros((len(ours), len(names)))
+    far, disagree = [], 0.0
+    for v, p in enumerate(ours):
+        found = tree.find_range(p, tolerance)
+        if not found:
+            far.append((v, tree.find(p)[2]))
+            continue
+        rows = weights[[i for _, i, _ in found]]
+        per_vertex[v] = rows.mean(axis=0)
+        disagree = max(disagree, float(np.abs(rows - rows[0]).max()))
+    if far:
+        worst = max(far, key=lambda x: x[1])
+        raise SkinfitError("%s: %d vertices of '%s' have no fitted vertex at their rest position (within %.3g; "
+                           "vertex %d is %.3g away): is this the mesh that was fitted?" %
+                           (fitted_path, len(far), mesh.name, tolerance, worst[0], worst[1]))
+    for group in [g for g in mesh.vertex_groups if g.name in bones]:
+        mesh.vertex_groups.remove(group)
+    for j in used:
+        group = mesh.vertex_groups.get(names[j]) or mesh.vertex_groups.new(name=names[j])
+        column = per_vertex[:, j]
+        for v in np.nonzero(column > 0)[0]:
+            group.add([int(v)], float(column[v]), 'REPLACE')
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(save_path), check_existing=False)
+    summary = {'vertices': len(ours), 'fitted_vertices': len(rest), 'groups': len(used),
+               'largest_disagreement': disagree}
+    print("skinfit_blender: %d vertices of '%s' took the weights of %d fitted vertices (%d vertex groups; seam "
+          "duplicates differ by at most %.3g); saved %s" %
+          (len(ours), mesh.name, len(rest), len(used), disagree, save_path))
+    for mod in mesh.modifiers:
+        if mod.type == 'ARMATURE' and mod.use_deform_preserve_volume:
+            print("skinfit_blender: note: the fitted weights are for linear blend skinning; the Armature modifier "
+                  "has Preserve Volume on")
+    return summary
+
+
+# ----------------------------------------------------------------------------- command line
+
+USAGE = """usage:
+  blender -b SCENE.blend --python skinfit_blender.py -- export --out DIR [--armature NAME] [--mesh NAME]
+      [--action NAME] [--frames FIRST:LAST[:STEP]] [--shape-keys] [--shape-key-frame F] [--holdout-every N]
+  blender -b SCENE.blend --python skinfit_blender.py -- import FITTED.glb --save OUT.blend [--mesh NAME]"""
+
+
+def parse_args(argv):
+    if not argv or argv[0] not in ('export', 'import'):
+        raise SkinfitError('expected a command, export or import\n' + USAGE)
+    command, rest = argv[0], argv[1:]
+    opts = {'command': command, 'positional': []}
+    flags = {'--shape-keys'}
+    valued = {'--out', '--armature', '--mesh', '--action', '--frames', '--shape-key-frame', '--holdout-every', '--save'}
+    i = 0
+    while i < len(rest):
+        a = rest[i]
+        if a in flags:
+            opts[a[2:]] = True
+        elif a in valued:
+            if i + 1 >= len(rest):
+                raise SkinfitError('%s needs a value' % a)
+            opts[a[2:]] = rest[i + 1]
+            i += 1
+        elif a.startswith('--'):
+            raise SkinfitError('unknown option %s\n%s' % (a, USAGE))
+        else:
+            opts['positional'].append(a)
+        i += 1
+    for key in ('shape-key-frame', 'holdout-every'):
+        if key in opts:
+            try:
+                opts[key] = int(opts[key])
+            except ValueError:
+                raise SkinfitError('--%s: expected an integer, got %s' % (key, opts[key]))
+    return opts
+
+
+def main(argv):
+    try:
+        opts = parse_args(argv)
+        if opts['command'] == 'export':
+            if 'out' not in opts or opts['positional']:
+                raise SkinfitError('export needs --out DIR and takes no other argument\n' + USAGE)
+            export_examples(opts['out'], opts.get('armature'), opts.get('mesh'), opts.get('action'), opts.get('frames'),
+                            opts.get('shape-keys', False), opts.get('shape-key-frame'), opts.get('holdout-every', 0))
+        else:
+            if len(opts['positional']) != 1 or 'save' not in opts:
+                raise SkinfitError('import needs FITTED.glb and --save OUT.blend\n' + USAGE)
+            import_weights(opts['positional'][0], opts['save'], opts.get('mesh'))
+    except SkinfitError as e:
+        print('skinfit_blender: error: %s' % e, file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(2)
+    except (OSError, KeyError, ValueError, IndexError) as e:
+        print('skinfit_blender: error: %s: %s' % (type(e).__name__, e), file=sys.stderr)
+        sys.stderr.flush()
+        os._exit(2)
+
+
+if __name__ == '__main__':
+    main(sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else [])
