@@ -297,6 +297,25 @@ class BlenderExamples(unittest.TestCase):
         fitted = os.path.join(out, 'fitted.glb')
         skinfit('fit', os.path.join(out, 'manifest.json'), '--out', fitted, '-q')
 
+    def test_export_of_a_plain_armature_is_reproduced_by_its_own_weights(self):
+        # Fox has three actions; the exported clip must be the one asked for,
+        # sampled at its own frames, so the rig's own weights (a plain Armature
+        # modifier is linear blend skinning) reproduce every target.
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb'))
+        self.assertEqual(sorted(a.name for a in bpy.data.actions), ['Run_root', 'Survey_root', 'Walk_root'])
+        out = work('fox', 'x')[:-2]
+        manifest = sb.export_examples(out, action_name='Walk_root', holdout_every=4)
+        self.assertEqual(len(manifest['examples']), 18)  # Walk: frames 0 to 17
+        report = os.path.join(out, 'report.json')
+        skinfit('fit', os.path.join(out, 'manifest.json'), '--out', os.path.join(out, 'fitted.glb'), '--report', report,
+                '-q')
+        baseline = json.load(open(report))['baseline_input_weights']
+        for section in ('training', 'holdout'):  # single precision: 1e-6 of the diagonal is erms 1e-3
+            self.assertLess(baseline[section]['erms'], 1e-3, section)
+        print('Fox Walk (of three actions), plain Armature: input-weights erms %.3g / %.3g' %
+              (baseline['training']['erms'], baseline['holdout']['erms']))
+
     def test_tool_errors_exit_2_and_write_nothing(self):
         out = work('errors', 'x')[:-2]
         shutil.rmtree(out, ignore_errors=True)

@@ -170,12 +170,15 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
     if armature.animation_data is None:
         armature.animation_data_create()
     saved_action = armature.animation_data.action
+    saved_nla = armature.animation_data.use_nla
     saved_position = armature.data.pose_position
     saved_values = [k.value for k in keys]
     examples = []
     try:
         if action is not None:
             armature.animation_data.action = action
+        # The action alone, as the glTF exporter samples it (NLA off).
+        armature.animation_data.use_nla = False
         faces = faces_of(mesh.data)
         # The targets' topology at rest: the mesh's own vertices, no modifier.
         write_obj(os.path.join(out_dir, 'rest.obj'), mesh.name, world_coords(mesh.data, mesh.matrix_world), faces)
@@ -205,7 +208,9 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
         for k, v in zip(keys, saved_values):
             k.value = v
         # The rig: armature and mesh at rest (the Armature modifier becomes the
-        # skin; no other modifier applied), the action as one clip named like it.
+        # skin; no other modifier applied), the action alone as one clip named
+        # like it (the exporter's defaults would sample every action of the
+        # armature and, merged, over the range of all of them).
         scene.frame_set(saved_frame)
         bpy.ops.object.select_all(action='DESELECT')
         armature.select_set(True)
@@ -213,12 +218,13 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
         bpy.context.view_layer.objects.active = armature
         bpy.ops.export_scene.gltf(filepath=os.path.join(out_dir, 'rig.glb'), export_format='GLB', use_selection=True,
                                   export_apply=False, export_yup=True, export_skins=True, export_animations=action is not None,
-                                  export_nla_strips=False,
+                                  export_nla_strips=False, export_anim_single_armature=False,
                                   export_nla_strips_merged_animation_name=action.name if action else 'Animation',
                                   export_frame_range=False, export_force_sampling=True, export_frame_step=1)
     finally:
         armature.data.pose_position = saved_position
         armature.animation_data.action = saved_action
+        armature.animation_data.use_nla = saved_nla
         for k, v in zip(keys, saved_values):
             k.value = v
         scene.frame_set(saved_frame)
