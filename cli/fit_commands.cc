@@ -52,9 +52,18 @@ bool SameFile(const std::string& a, const std::string& b) {
 // synth --deform twist|bulge: LBS of the rig with one known helper.
 bool WithKnownHelper(const SynthArgs& args) { return args.deform == "twist" || args.deform == "bulge"; }
 
+// synth --deform spread-twist|muscle|arm: LBS of the rig plus deformations
+// no helper models (solver/synthesis.h).
+bool WithSegmentEffects(const SynthArgs& args) {
+  return args.deform == "spread-twist" || args.deform == "muscle" || args.deform == "arm";
+}
+
+// The swell of synth's muscle at a right-angle bend.
+constexpr double kSynthMuscle = 0.3;
+
 // The deformer that makes the targets.
 bool SynthDeformer(const SynthArgs& args, Deformer* deformer) {
-  if (WithKnownHelper(args)) {
+  if (WithKnownHelper(args) || WithSegmentEffects(args)) {
     *deformer = Deformer::kLbs;
     return true;
   }
@@ -66,7 +75,9 @@ std::string SynthUsageError(const SynthArgs& args) {
   const int modes = (!args.clip.empty() ? 1 : 0) + (!args.bvh.empty() ? 1 : 0) + (args.random > 0 ? 1 : 0);
   if (modes != 1) return "give exactly one of --clip, --bvh or --random";
   Deformer deformer;
-  if (!SynthDeformer(args, &deformer)) return "--deform must be lbs, dqs, twist or bulge, got '" + args.deform + "'";
+  if (!SynthDeformer(args, &deformer)) {
+    return "--deform must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + args.deform + "'";
+  }
   if (!(args.noise >= 0)) return "--noise must be >= 0 (a fraction of the bounding-box diagonal)";
   if (args.count < 1) return "--count must be >= 1";
   if (args.holdout_every < 0) return "--holdout-every must be >= 0";
@@ -206,8 +217,23 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
   SeededRandom random(args.seed ^ 0x5EEDull);
   Deformer deformer = Deformer::kLbs;
   SynthDeformer(args, &deformer);
+  SegmentEffects effects;
+  if (WithSegmentEffects(args)) {
+    effects.joint = args.helper_joint.empty() ? -1 : rig.skeleton.Find(args.helper_joint);
+    if (!args.helper_joint.empty() && effects.joint < 0) {
+      return Status::BadInput(args.rig + ": no joint '" + args.helper_joint + "'");
+    }
+    effects.spread_twist = args.deform != "muscle";
+    effects.muscle = args.deform != "spread-twist" ? kSynthMuscle : 0;
+    Status s = PrepareSegmentEffects(rig, &effects);
+    if (!s.ok()) return s.WithPrefix(args.rig);
+  }
   for (size_t i = 0; i < m->examples.size(); ++i) {
-    const Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
+    Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
+    if (WithSegmentEffects(args)) {
+      const Eigen::Matrix3Xd noise = target - Deform(truth_rig, poses[i], deformer);
+      target = SynthesizeSegmentEffects(rig, poses[i], effects) + noise;
+    }
     m->examples[i].target = "targets/" + m->examples[i].name + ".obj";
     Status s =
         WriteObj((stage / m->examples[i].target).string(), target, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 9);
@@ -218,6 +244,11 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
   nlohmann::json mj = ManifestToJson(*m);
   mj["synth"] = {{"rig", args.rig},      {"deform", args.deform}, {"noise_fraction", args.noise},
                  {"noise_sigma", sigma}, {"seed", args.seed},     {"truth_weights", "truth_weights.json"}};
+  if (WithSegmentEffects(args)) {
+    mj["synth"]["effects"] = {{"joint", rig.skeleton.names[effects.joint]},
+                              {"spread_twist", effects.spread_twist},
+                              {"muscle", effects.muscle}};
+  }
   Status s = WriteFileAtomically((stage / "truth_weights.json").string(), TruthJson(args, truth_rig, sigma).dump());
   if (s.ok()) s = WriteFileAtomically((stage / "manifest.json").string(), mj.dump(2));
   return s;

@@ -49,9 +49,12 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   synth_cmd->add_option("--max-angle", synth.max_angle, "... turning every joint by up to DEG degrees (default 45)");
   synth_cmd->add_option("--seed", synth.seed, "Seed of the random poses and noise (default 1)");
   synth_cmd->add_option("--deform", synth.deform,
-                        "lbs, dqs, or twist / bulge (LBS plus a known helper bone that LBS alone cannot reach)");
+                        "lbs, dqs, twist / bulge (LBS plus a known helper bone that LBS alone cannot reach), or "
+                        "spread-twist / muscle / arm (no helper model: the child's twist spread along the joint's "
+                        "bone, the parent segment swelling with the joint's bend, or both)");
   synth_cmd->add_option("--helper-joint", synth.helper_joint,
-                        "twist / bulge: the joint (default: the one with most weight)");
+                        "twist / bulge: the joint; spread-twist / muscle / arm: the elbow-like joint (default: the "
+                        "one with most weight)");
   synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
   synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
   synth_cmd->add_option("--holdout-clips", synth.holdout_clips,

@@ -10,6 +10,7 @@
 #include <memory>
 #include <sstream>
 
+#include "model/lbs.h"
 #include "solver/evaluation.h"
 #include "solver/validation.h"
 
@@ -28,15 +29,17 @@ struct ExampleTerm {
   double angle = 0;                                 // ... and full angle
   double bend = 0;                                  // kBulge: 1 - cos(theta)
   Eigen::VectorXd features;                         // kPoseDriven
-  Eigen::Matrix3Xd c;
-  double scale = 1;  // sqrt(example weight)
+  Eigen::Matrix3Xd c;                               // per vertex: the other joints' blend minus the target
+  Eigen::Matrix<double, 3, 4> q = Eigen::Matrix<double, 3, 4>::Zero();  // ExampleResidual's Q
+  double scale = 1;                                                     // sqrt(example weight)
 };
 
 struct HelperData {
   HelperType type;
   std::vector<int> vertices;
-  Eigen::VectorXd wh;     // the helper's weight at each vertex
-  Eigen::Matrix4Xd rest;  // homogeneous rest positions
+  Eigen::VectorXd wh;                           // the helper's weight at each vertex
+  Eigen::Matrix4Xd rest;                        // homogeneous rest positions
+  Eigen::Matrix4d l = Eigen::Matrix4d::Zero();  // ExampleResidual's L
   std::vector<ExampleTerm> terms;
 };
 
@@ -90,6 +93,11 @@ Mat4<T> HelperX(const HelperData& d, const ExampleTerm& t, const T* p) {
   return x;
 }
 
+// One example's data term, sum_i |w_i M x_i + c_i|^2 with M the top rows
+// of A X(params) B, reduced to 12 residuals whatever the vertex count: with
+// G = sum_i w_i^2 x_i x_i^T = L L^T and Q = (sum_i w_i c_i x_i^T) L^-T, the
+// sum is |M L + Q|_F^2 plus a constant (solver time no longer grows with
+// the helper's vertices).
 struct ExampleResidual {
   const HelperData* d;
   int e;
@@ -97,11 +105,21 @@ struct ExampleResidual {
   bool operator()(T const* const* params, T* residuals) const {
     const ExampleTerm& t = d->terms[e];
     const Mat4<T> m = t.a.cast<T>() * HelperX<T>(*d, t, params[0]) * t.b.cast<T>();
-    for (size_t i = 0; i < d->vertices.size(); ++i) {
-      const Eigen::Matrix<T, 4, 1> p = m * d->rest.col(i).cast<T>();
-      for (int r = 0; r < 3; ++r) residuals[3 * i + r] = T(t.scale) * (T(d->wh[i]) * p[r] + T(t.c(r, i)));
-    }
+    const Eigen::Matrix<T, 3, 4> r = m.template topRows<3>() * d->l.cast<T>() + t.q.cast<T>();
+    for (int c = 0; c < 4; ++c)
+      for (int row = 0; row < 3; ++row) residuals[3 * c + row] = T(t.scale) * r(row, c);
     return true;
+  }
+};
+constexpr int kReducedResiduals = 12;
+
+// ExampleResidual on one parameter block, for ceres::AutoDiffCostFunction.
+struct FixedSizeResidual {
+  ExampleResidual inner;
+  template <typename T>
+  bool operator()(const T* p, T* residuals) const {
+    const T* blocks[1] = {p};
+    return inner(blocks, residuals);
   }
 };
 
@@ -284,8 +302,14 @@ bool HelperFitOptions::IsValid(std::string* error) const {
   if (!(keep_threshold > 0) || !std::isfinite(keep_threshold)) {
     return fail("keep_threshold must be > 0, got " + NumberText(keep_threshold));
   }
-  if (joints_per_step < 1) return fail("joints_per_step must be >= 1, got " + std::to_string(joints_per_step));
   if (types.empty()) return fail("types must not be empty");
+  if (!(alpha_range[0] <= alpha_range[1]) || !std::isfinite(alpha_range[0]) || !std::isfinite(alpha_range[1])) {
+    return fail("alpha_range must be [low, high] with low <= high, got [" + NumberText(alpha_range[0]) + ", " +
+                NumberText(alpha_range[1]) + "]");
+  }
+  if (screen_keep < 1) return fail("screen_keep must be >= 1, got " + std::to_string(screen_keep));
+  if (!(min_motion > 0) || !std::isfinite(min_motion))
+    return fail("min_motion must be > 0, got " + NumberText(min_motion));
   return true;
 }
 
@@ -382,13 +406,43 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
     }
     d.terms.push_back(std::move(t));
   }
+  // The reduced form of every example's term (ExampleResidual).
+  Eigen::Matrix4d gram = Eigen::Matrix4d::Zero();
+  for (int i = 0; i < nv; ++i) gram += d.wh[i] * d.wh[i] * d.rest.col(i) * d.rest.col(i).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(gram);
+  Eigen::Matrix4d l_inv_t = Eigen::Matrix4d::Zero();
+  const double floor = 1e-12 * std::max(eig.eigenvalues().maxCoeff(), 1e-300);
+  for (int k = 0; k < 4; ++k) {
+    const double lambda = eig.eigenvalues()[k];
+    if (!(lambda > floor)) continue;
+    d.l.col(k) = std::sqrt(lambda) * eig.eigenvectors().col(k);
+    l_inv_t.col(k) = eig.eigenvectors().col(k) / std::sqrt(lambda);
+  }
+  for (ExampleTerm& t : d.terms) {
+    Eigen::Matrix<double, 3, 4> cx = Eigen::Matrix<double, 3, 4>::Zero();
+    for (int i = 0; i < nv; ++i) cx += d.wh[i] * t.c.col(i) * d.rest.col(i).transpose();
+    t.q = cx * l_inv_t;
+    t.c.resize(3, 0);
+  }
   std::vector<double> params;
   ToParameters(h, &params);
   ceres::Problem problem;
   for (int e = 0; e < static_cast<int>(d.terms.size()); ++e) {
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<ExampleResidual, 8>(new ExampleResidual{&d, e});
-    cost->AddParameterBlock(static_cast<int>(params.size()));
-    cost->SetNumResiduals(3 * nv);
+    // Fixed-size derivatives where the parameter count is fixed (1 or 7):
+    // the dynamic form carries 8 derivative slots for one parameter.
+    ceres::CostFunction* cost = nullptr;
+    if (params.size() == 1) {
+      cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, 1>(
+          new FixedSizeResidual{ExampleResidual{&d, e}});
+    } else if (params.size() == 7) {
+      cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, 7>(
+          new FixedSizeResidual{ExampleResidual{&d, e}});
+    } else {
+      auto* dynamic = new ceres::DynamicAutoDiffCostFunction<ExampleResidual, 8>(new ExampleResidual{&d, e});
+      dynamic->AddParameterBlock(static_cast<int>(params.size()));
+      dynamic->SetNumResiduals(kReducedResiduals);
+      cost = dynamic;
+    }
     problem.AddResidualBlock(cost, nullptr, params.data());
   }
   if (h.type == HelperType::kPoseDriven && options.ridge > 0) {
@@ -402,9 +456,22 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
     cost->SetNumResiduals(nc);
     problem.AddResidualBlock(cost, nullptr, params.data());
   }
+  // Meaningful ranges: a fraction of the joint's turn in [0, 1] (unless the
+  // options allow more), a bulge that does not fold the mesh over.
+  if (h.type == HelperType::kInterpolated || h.type == HelperType::kTwist) {
+    params[0] = std::clamp(params[0], options.alpha_range[0], options.alpha_range[1]);
+    problem.SetParameterLowerBound(params.data(), 0, options.alpha_range[0]);
+    problem.SetParameterUpperBound(params.data(), 0, options.alpha_range[1]);
+  } else if (h.type == HelperType::kBulge) {
+    params[0] = std::clamp(params[0], -0.5, 4.0);
+    problem.SetParameterLowerBound(params.data(), 0, -0.5);
+    problem.SetParameterUpperBound(params.data(), 0, 4.0);
+  }
   ceres::Solver::Options so;
   so.max_num_iterations = options.ceres_iterations;
-  so.linear_solver_type = ceres::DENSE_QR;
+  // Thousands of residuals, at most a few dozen parameters: the normal
+  // equations are small (QR of the tall Jacobian was most of the time).
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.num_threads = 1;  // results independent of the thread count
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
@@ -430,122 +497,247 @@ Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<in
 
 namespace {
 
-// The helpers placement may try at joint j of `current` (named, bound and
-// started so that the weight fit sees them move).
+// skinfit_<type>_<joint>, then _2, _3, ... (a twist chain is several twist
+// helpers at one joint).
+std::string UniqueHelperName(const Skeleton& sk, HelperType type, int j) {
+  const std::string base = std::string("skinfit_") + HelperTypeName(type) + "_" + sk.names[j];
+  if (sk.Find(base) < 0) return base;
+  for (int i = 2;; ++i) {
+    const std::string name = base + "_" + std::to_string(i);
+    if (sk.Find(name) < 0) return name;
+  }
+}
+
+int FirstChildOf(const Skeleton& sk, int j) {
+  for (int c = j + 1; c < sk.size(); ++c)
+    if (sk.parents[c] == j && sk.rest[c].translation.norm() > 0) return c;
+  return -1;
+}
+
+// The helpers placement screens at joint j of `current`, each with a
+// starting parameter: interpolated and twist at alpha 1/4, 1/2, 3/4, 1 (of
+// the range); a bulge on j's segment (its middle), driven by the child's
+// bend, across the bone on either of two axes, beta 1/4, 1/2, 1; pose-driven
+// from j's rotation.
 std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperFitOptions& o) {
   std::vector<HelperBone> out;
+  const Skeleton& sk = current.skeleton;
   for (HelperType type : o.types) {
     HelperBone h;
     h.type = type;
     h.joint = j;
-    h.name = std::string("skinfit_") + HelperTypeName(type) + "_" + current.skeleton.names[j];
-    if (current.skeleton.Find(h.name) >= 0) continue;
-    h.axis = BoneAxis(current.skeleton, j);
-    if (type == HelperType::kBulge) {
-      int child = -1;
-      for (int c = j + 1; c < current.skeleton.size() && child < 0; ++c)
-        if (current.skeleton.parents[c] == j) child = c;
-      if (child < 0) continue;
-      h.driver = child;
-      h.offset = 0.5 * current.skeleton.rest[child].translation;
-      h.axis = h.axis.unitOrthogonal();
-      h.beta = 0.1;
+    h.name = UniqueHelperName(sk, type, j);
+    h.axis = BoneAxis(sk, j);
+    switch (type) {
+      case HelperType::kInterpolated:
+      case HelperType::kTwist:
+        for (double f : {0.25, 0.5, 0.75, 1.0}) {
+          h.alpha = o.alpha_range[0] + f * (o.alpha_range[1] - o.alpha_range[0]);
+          out.push_back(h);
+        }
+        break;
+      case HelperType::kBulge: {
+        const int child = FirstChildOf(sk, j);
+        if (child < 0) break;
+        h.driver = child;
+        h.offset = 0.5 * sk.rest[child].translation;
+        const Eigen::Vector3d bone = h.axis, across = bone.unitOrthogonal();
+        for (const Eigen::Vector3d& axis : {across, Eigen::Vector3d(bone.cross(across))}) {
+          for (double beta : {0.25, 0.5, 1.0}) {
+            h.axis = axis;
+            h.beta = beta;
+            out.push_back(h);
+          }
+        }
+        break;
+      }
+      case HelperType::kPoseDriven:
+        h.drivers = {j};
+        h.coefficients = Eigen::MatrixXd::Zero(6, 4);
+        out.push_back(h);
+        break;
     }
-    if (type == HelperType::kPoseDriven) {
-      h.drivers = {j};
-      h.coefficients = Eigen::MatrixXd::Zero(6, 4);
-    }
-    out.push_back(h);
   }
   return out;
 }
 
-// The deforming, non-helper joints of `current`, by the squared residual
-// their vertices carry on the fit examples (weighted by the weights), largest
-// first.
-Status JointsByResidual(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit, int threads,
-                        std::vector<std::pair<double, int>>* load) {
-  ErrorMetrics m;
-  Status s = Evaluate(current, ex, fit, Deformer::kLbs, threads, &m);
-  if (!s.ok()) return s;
-  load->clear();
-  for (int j = 0; j < current.skeleton.size(); ++j) load->emplace_back(0.0, j);
-  for (int v = 0; v < current.weights.vertex_count(); ++v)
-    for (int k = 0; k < current.weights.max_influences(); ++k)
-      (*load)[current.weights.joints(k, v)].first +=
-          current.weights.weights(k, v) * m.per_vertex_rmse[v] * m.per_vertex_rmse[v];
-  std::sort(load->begin(), load->end(),
-            [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; });
-  return Status::Ok();
+// The current fit on the fit examples, for screening: skinning matrices and
+// the residual (target minus LBS), weighted by sqrt(example weight).
+struct ScreenData {
+  std::vector<std::vector<Eigen::Affine3d>> skin;
+  Eigen::MatrixXd residual;  // 3 x fit examples rows, V columns
+  std::vector<double> scale;
+};
+
+ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit) {
+  ScreenData d;
+  d.residual.resize(3 * fit.size(), current.mesh.vertex_count());
+  for (size_t i = 0; i < fit.size(); ++i) {
+    const Pose pose = current.CompletePose(ex.examples[fit[i]].pose);
+    d.skin.push_back(SkinningMatrices(current.skeleton, pose));
+    Eigen::Matrix3Xd posed;
+    SkinLbs(d.skin.back(), current.weights, current.mesh.positions, &posed);
+    d.scale.push_back(std::sqrt(ex.examples[fit[i]].weight));
+    d.residual.middleRows(3 * i, 3) = d.scale.back() * (ex.Target(fit[i]) - posed);
+  }
+  return d;
+}
+
+// How much of the fit part's squared residual helper h could take, to first
+// order: each vertex near its joint may move weight from one of its joints k
+// there (j, j's parent, children, the driver) to the helper, which moves it
+// by delta (S_h - S_k) x; the best delta in [0, w_k] per vertex, summed.
+double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex, const std::vector<int>& fit,
+                  HelperBone h) {
+  Rig probe;
+  probe.skeleton = current.skeleton;
+  probe.helpers = current.helpers;
+  if (!AddHelperJoint(&h, &probe.skeleton).ok()) return 0;
+  probe.helpers.push_back(h);
+  const int hj = h.helper_joint;
+  std::vector<Eigen::Affine3d> helper_skin(fit.size());
+  for (size_t i = 0; i < fit.size(); ++i) {
+    helper_skin[i] = SkinningMatrices(probe.skeleton, probe.CompletePose(ex.examples[fit[i]].pose))[hj];
+  }
+  const Skeleton& sk = current.skeleton;
+  std::vector<char> near(sk.size(), 0);
+  near[h.joint] = 1;
+  if (sk.parents[h.joint] >= 0) near[sk.parents[h.joint]] = 1;
+  for (int c = 0; c < sk.size(); ++c)
+    if (sk.parents[c] == h.joint) near[c] = 1;
+  if (h.driver >= 0) near[h.driver] = 1;
+  // Helpers already there carry those joints' vertices too (a twist chain).
+  for (const HelperBone& other : current.helpers)
+    if (near[other.joint] || (sk.parents[other.joint] >= 0 && near[sk.parents[other.joint]]))
+      near[other.helper_joint] = 1;
+  const SkinWeights& w = current.weights;
+  double total = 0;
+  for (int v = 0; v < w.vertex_count(); ++v) {
+    const Eigen::Vector3d x = current.mesh.positions.col(v);
+    double best = 0;
+    for (int k = 0; k < w.max_influences(); ++k) {
+      const int jk = w.joints(k, v);
+      const double wk = w.weights(k, v);
+      if (wk <= 0 || !near[jk]) continue;
+      double a = 0, b = 0;
+      for (size_t i = 0; i < fit.size(); ++i) {
+        const Eigen::Vector3d u = d.scale[i] * (helper_skin[i] * x - d.skin[i][jk] * x);
+        a += u.dot(d.residual.block<3, 1>(3 * i, v));
+        b += u.squaredNorm();
+      }
+      if (!(b > 0)) continue;
+      const double delta = std::clamp(a / b, 0.0, wk);
+      best = std::max(best, 2 * delta * a - delta * delta * b);
+    }
+    total += best;
+  }
+  return total;
+}
+
+// How far the helper's local transform moves over the poses: the largest
+// rotation (radians), relative scale change, or translation relative to the
+// bone, against its transform at the rest pose.
+double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
+  const Trs rest = HelperLocal(h, rig.skeleton, RestPose(rig.skeleton));
+  const double length = std::max(
+      1e-9, BoneAxis(rig.skeleton, h.joint).norm() * std::max(rig.skeleton.rest[h.joint].translation.norm(), 1e-3));
+  double motion = 0;
+  for (int e : which) {
+    const Trs t = HelperLocal(h, rig.skeleton, rig.CompletePose(ex.examples[e].pose));
+    motion = std::max(motion, t.rotation.angularDistance(rest.rotation));
+    motion = std::max(motion, (t.scale - rest.scale).cwiseAbs().maxCoeff());
+    motion = std::max(motion, (t.translation - rest.translation).norm() / length);
+  }
+  return motion;
 }
 
 }  // namespace
 
 Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
                       HelperFitSummary* summary) {
-  return RunHelperStage(
-      ex, training, o, rig, summary, [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
-        // The fit without (new) helpers.
-        Rig& current = *fitted;
-        double current_erms = 0;
-        Status s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
-        if (!s.ok()) return s;
-        sum->validation_erms_before = current_erms;
-        sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
-        for (int step = 0; step < o.max_helpers; ++step) {
-          std::vector<std::pair<double, int>> load;
-          if (!JointsByResidual(current, ex, fold.fit, o.weights.threads, &load).ok()) break;
-          Rig best_trial;
-          double best_erms = current_erms;
-          std::string best_name;
-          int tried_joints = 0;
-          for (const auto& [res, j] : load) {
-            if (tried_joints >= o.joints_per_step || res <= 0) break;
-            bool is_helper = false;
-            for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
-            if (is_helper || !current.skeleton.deforms[j]) continue;
-            ++tried_joints;
-            s = ReportProgress(
-                o.progress, "helpers",
-                (step + static_cast<double>(tried_joints - 1) / o.joints_per_step) / (o.max_helpers + 1));
-            if (!s.ok()) return s;
-            for (HelperBone h : ProposedHelpers(current, j, o)) {
-              Rig trial = current;
-              // Not the identity with no weight: the helper starts moving (alpha
-              // 0.5, beta 0.1) and joins the candidates of the weight fit.
-              if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
-              trial.helpers.push_back(h);
-              int rounds = 0;
-              double erms = 0;
-              const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
-              sum->rounds += rounds;
-              if (!ts.ok()) {
-                sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
-                sum->log.push_back("try " + h.name + ": failed (" + ts.message() + ")");
-                continue;
-              }
-              sum->log.push_back("try " + h.name + ": validation erms " + std::to_string(erms));
-              if (erms < best_erms) {
-                best_erms = erms;
-                best_trial = trial;
-                best_name = h.name;
-              }
-            }
-          }
-          // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-          if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
-              current_erms - best_erms < 1e-6) {
-            sum->log.push_back("stop: no helper lowers the validation erms by " +
-                               std::to_string(o.keep_threshold * 100) + "%");
-            break;
-          }
-          sum->log.push_back("keep " + best_name);
-          current = best_trial;
-          current_erms = best_erms;
-        }
-        sum->validation_erms_after = current_erms;
-        return Status::Ok();
-      });
+  return RunHelperStage(ex, training, o, rig, summary,
+                        [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
+                          // The fit without (new) helpers.
+                          Rig& current = *fitted;
+                          double current_erms = 0;
+                          Status s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
+                          if (!s.ok()) return s;
+                          sum->validation_erms_before = current_erms;
+                          sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
+                          for (int step = 0; step < o.max_helpers; ++step) {
+                            // Screen every candidate cheaply, fit the best few fully.
+                            const ScreenData data = MakeScreenData(current, ex, fold.fit);
+                            std::vector<std::pair<double, HelperBone>> screened;
+                            for (int j = 0; j < current.skeleton.size(); ++j) {
+                              bool is_helper = false;
+                              for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
+                              if (is_helper || !current.skeleton.deforms[j]) continue;
+                              for (const HelperBone& h : ProposedHelpers(current, j, o)) {
+                                const double gain = ScreenGain(current, data, ex, fold.fit, h);
+                                if (gain > 0) screened.emplace_back(gain, h);
+                              }
+                            }
+                            std::stable_sort(screened.begin(), screened.end(),
+                                             [](const auto& a, const auto& b) { return a.first > b.first; });
+                            // One start per helper (type and joint): the best-screened one.
+                            std::vector<std::pair<double, HelperBone>> picked;
+                            for (const auto& c : screened) {
+                              bool seen = false;
+                              for (const auto& p : picked) seen = seen || p.second.name == c.second.name;
+                              if (!seen) picked.push_back(c);
+                              if (static_cast<int>(picked.size()) >= o.screen_keep) break;
+                            }
+                            Rig best_trial;
+                            double best_erms = current_erms;
+                            std::string best_name;
+                            for (size_t t = 0; t < picked.size(); ++t) {
+                              s = ReportProgress(o.progress, "helpers",
+                                                 (step + static_cast<double>(t) / picked.size()) / (o.max_helpers + 1));
+                              if (!s.ok()) return s;
+                              HelperBone h = picked[t].second;
+                              Rig trial = current;
+                              if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
+                              trial.helpers.push_back(h);
+                              int rounds = 0;
+                              double erms = 0;
+                              const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
+                              sum->rounds += rounds;
+                              std::ostringstream start;
+                              start << h.name << " (screened gain " << picked[t].first << ", start "
+                                    << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta)
+                                                                     : "alpha " + std::to_string(h.alpha))
+                                    << ")";
+                              if (!ts.ok()) {
+                                sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
+                                sum->log.push_back("try " + start.str() + ": failed (" + ts.message() + ")");
+                                continue;
+                              }
+                              const double motion = HelperMotion(trial, trial.helpers.back(), ex, fold.fit);
+                              sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(erms) +
+                                                 (motion < o.min_motion ? " (does not move: not kept)" : ""));
+                              if (motion >= o.min_motion && erms < best_erms) {
+                                best_erms = erms;
+                                best_trial = trial;
+                                best_name = h.name;
+                              }
+                            }
+                            // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
+                            if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
+                                current_erms - best_erms < 1e-6) {
+                              sum->log.push_back("stop: no helper lowers the validation erms by " +
+                                                 std::to_string(o.keep_threshold * 100) + "%");
+                              break;
+                            }
+                            std::ostringstream kept;
+                            kept << "keep " << best_name << ": validation erms " << current_erms << " -> " << best_erms
+                                 << " (" << 100 * (best_erms - current_erms) / current_erms << "%)";
+                            sum->log.push_back(kept.str());
+                            current = best_trial;
+                            current_erms = best_erms;
+                          }
+                          sum->validation_erms_after = current_erms;
+                          return Status::Ok();
+                        });
 }
 
 }  // namespace skinfit

@@ -33,8 +33,15 @@ struct HelperFitOptions {
   int max_helpers = 4;
   // ... each kept only if the validation erms drops by this fraction, > 0.
   double keep_threshold = 0.02;
-  // Joints tried per placement step (the ones with the largest residual), >= 1.
-  int joints_per_step = 3;
+  // Placement screens every candidate (type, joint, starting parameter) by
+  // how much of the residual its linearised motion can take, then fully
+  // fits this many of the best per step, >= 1.
+  int screen_keep = 3;
+  // Interpolated and twist helpers' alpha stays in this range (low <= high).
+  double alpha_range[2] = {0.0, 1.0};
+  // A helper whose transform varies less than this over the training poses
+  // (radians, or relative scale) does not move and is not kept, > 0.
+  double min_motion = 1e-3;
   // Which helper types placement tries.
   std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge};
   // Optional progress ("helpers") and cancellation, checked between
@@ -75,10 +82,13 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& examples, cons
 Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& examples, const std::vector<int>& training,
                             const HelperFitOptions& options, HelperFitSummary* summary);
 
-// Greedy placement: proposes helpers of options.types at the joints whose
-// vertices carry the largest residual after the current fit, keeps each only
-// if the validation erms drops by options.keep_threshold, up to
-// options.max_helpers. The rig gets the kept helpers and the final weights.
+// Greedy placement: every step screens helpers of options.types at every
+// deforming joint (several starting parameters each; several helpers of one
+// type per joint, uniquely named) by their linearised gain on the residual,
+// fits the options.screen_keep best fully (weights and parameters
+// alternating), and keeps the best only if it moves and the validation erms
+// drops by options.keep_threshold; up to options.max_helpers. The rig gets
+// the kept helpers and the final weights.
 Status FitHelpersAuto(Rig* rig, const ExampleSet& examples, const std::vector<int>& training,
                       const HelperFitOptions& options, HelperFitSummary* summary);
 

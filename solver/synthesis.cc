@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "model/lbs.h"
+
 namespace skinfit {
 
 uint64_t SeededRandom::Next() {
@@ -120,6 +122,161 @@ Status AddKnownHelper(Rig* rig, HelperType type, int joint) {
   }
   rig->weights = SkinWeights::FromDense(dense, std::min(8, rig->weights.max_influences() + 1));
   return Status::Ok();
+}
+
+namespace {
+
+int FirstChild(const Skeleton& sk, int j) {
+  for (int c = j + 1; c < sk.size(); ++c)
+    if (sk.parents[c] == j && sk.rest[c].translation.norm() > 0) return c;
+  return -1;
+}
+
+// Bind-space geometry of the bone from joint a to its child b: origin and
+// direction (unit) and length, from the bind matrices.
+struct BindBone {
+  Eigen::Vector3d origin, direction;
+  double length = 0;
+};
+BindBone BoneInBind(const Skeleton& sk, int a, int b) {
+  BindBone bone;
+  bone.origin = sk.inverse_bind[a].inverse().translation();
+  const Eigen::Vector3d end = sk.inverse_bind[b].inverse().translation();
+  bone.length = (end - bone.origin).norm();
+  bone.direction = bone.length > 0 ? Eigen::Vector3d((end - bone.origin) / bone.length) : Eigen::Vector3d::UnitX();
+  return bone;
+}
+
+}  // namespace
+
+Status PrepareSegmentEffects(const Rig& rig, SegmentEffects* effects) {
+  const Skeleton& sk = rig.skeleton;
+  if (!rig.has_weights()) return Status::BadInput("the rig has no weights to pose");
+  auto usable = [&](int j) {
+    const int p = j >= 0 ? sk.parents[j] : -1;
+    const int c = j >= 0 ? FirstChild(sk, j) : -1;
+    return j >= 0 && sk.deforms[j] && p >= 0 && sk.deforms[p] && c >= 0 && sk.deforms[c] &&
+           BoneInBind(sk, p, j).length > 0 && BoneInBind(sk, j, c).length > 0;
+  };
+  if (effects->joint < 0) {
+    const Eigen::MatrixXd dense = rig.weights.ToDense(sk.size());
+    double best = 0;
+    for (int j = 0; j < sk.size(); ++j) {
+      if (!usable(j)) continue;
+      const double load = dense.col(j).sum() + dense.col(sk.parents[j]).sum();
+      if (load > best) best = load, effects->joint = j;
+    }
+    if (effects->joint < 0) return Status::BadInput("no deforming joint has a deforming parent and child");
+  }
+  if (!usable(effects->joint)) {
+    return Status::BadInput("joint '" + sk.names[effects->joint] +
+                            "' must deform and have a deforming parent and child (bound apart)");
+  }
+  if (!(effects->muscle >= 0) || !std::isfinite(effects->muscle)) return Status::BadInput("muscle swell must be >= 0");
+  return Status::Ok();
+}
+
+Eigen::Matrix3Xd SynthesizeSegmentEffects(const Rig& rig, const Pose& input, const SegmentEffects& fx) {
+  const Skeleton& sk = rig.skeleton;
+  const int j = fx.joint, parent = sk.parents[j], child = FirstChild(sk, j);
+  const Pose pose = rig.CompletePose(input);
+  const std::vector<Eigen::Affine3d> skin = SkinningMatrices(sk, pose);
+  Eigen::Matrix3Xd out;
+  SkinLbs(skin, rig.weights, rig.mesh.positions, &out);
+  const Eigen::MatrixXd dense = rig.weights.ToDense(sk.size());
+  if (fx.spread_twist) {
+    // The child's twist about the bone (its rest frame), and the bone in bind
+    // space: j's share of a vertex at fraction t turns about it by t times
+    // the twist before j's skinning matrix applies.
+    const Eigen::Vector3d axis_child = (sk.rest[child].rotation.conjugate() * sk.rest[child].translation).normalized();
+    const double twist = TwistAngle(RelativeRotation(sk, pose, child), axis_child);
+    const BindBone bone = BoneInBind(sk, j, child);
+    for (int v = 0; v < out.cols() && twist != 0; ++v) {
+      const double w = dense(v, j);
+      if (w <= 0) continue;
+      const Eigen::Vector3d x = rig.mesh.positions.col(v);
+      const double t = std::clamp((x - bone.origin).dot(bone.direction) / bone.length, 0.0, 1.0);
+      const Eigen::Vector3d turned = bone.origin + Eigen::AngleAxisd(t * twist, bone.direction) * (x - bone.origin);
+      out.col(v) += w * (skin[j] * turned - skin[j] * x);
+    }
+  }
+  if (fx.muscle > 0) {
+    const BindBone bone = BoneInBind(sk, parent, j);
+    const double bend = 1 - std::cos(Eigen::AngleAxisd(RelativeRotation(sk, pose, j)).angle());
+    const Eigen::Matrix3d to_world = skin[parent].linear();
+    for (int v = 0; v < out.cols(); ++v) {
+      const double w = dense(v, parent);
+      if (w <= 0) continue;
+      const Eigen::Vector3d d = rig.mesh.positions.col(v) - bone.origin;
+      const double t = d.dot(bone.direction) / bone.length;
+      if (t <= 0 || t >= 1) continue;
+      const Eigen::Vector3d radial = d - d.dot(bone.direction) * bone.direction;
+      out.col(v) += fx.muscle * bend * std::sin(M_PI * t) * w * (to_world * radial);
+    }
+  }
+  return out;
+}
+
+Rig MakeTubeArm(int rings, int around) {
+  Rig rig;
+  Skeleton& sk = rig.skeleton;
+  const double at[4] = {0.0, 1.0, 2.0, 2.4};
+  const char* names[4] = {"shoulder", "elbow", "wrist", "hand"};
+  for (int j = 0; j < 4; ++j) {
+    Trs t;
+    t.translation = Eigen::Vector3d(j == 0 ? 0.0 : at[j] - at[j - 1], 0, 0);
+    Eigen::Affine3d inverse_bind = Eigen::Affine3d::Identity();
+    inverse_bind.translation() = Eigen::Vector3d(-at[j], 0, 0);
+    sk.AddJoint(names[j], j - 1, t, inverse_bind, j < 3);
+  }
+  const double x0 = -0.1, x1 = 2.4, radius = 0.15;
+  rig.mesh.positions.resize(3, rings * around);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(rings * around, 4);
+  for (int r = 0; r < rings; ++r) {
+    const double x = x0 + (x1 - x0) * r / (rings - 1);
+    // Linear blends 0.2 wide centred on the elbow and the wrist.
+    const double to_elbow = std::clamp((x - 0.9) / 0.2, 0.0, 1.0), to_wrist = std::clamp((x - 1.9) / 0.2, 0.0, 1.0);
+    for (int a = 0; a < around; ++a) {
+      const int v = r * around + a;
+      const double phi = 2 * M_PI * a / around;
+      rig.mesh.positions.col(v) = Eigen::Vector3d(x, radius * std::cos(phi), radius * std::sin(phi));
+      dense(v, 0) = 1 - to_elbow;
+      dense(v, 1) = to_elbow * (1 - to_wrist);
+      dense(v, 2) = to_wrist;
+    }
+  }
+  std::vector<int> tris;
+  for (int r = 0; r + 1 < rings; ++r) {
+    for (int a = 0; a < around; ++a) {
+      const int v00 = r * around + a, v01 = r * around + (a + 1) % around;
+      const int v10 = v00 + around, v11 = v01 + around;
+      tris.insert(tris.end(), {v00, v10, v11, v00, v11, v01});
+    }
+  }
+  rig.mesh.triangles = Eigen::Map<Eigen::Matrix3Xi>(tris.data(), 3, static_cast<Eigen::Index>(tris.size() / 3));
+  rig.mesh.parts.push_back(MeshPart{"arm", 0, rings * around});
+  rig.weights = SkinWeights::FromDense(dense, 4);
+  return rig;
+}
+
+std::vector<Pose> TubeArmPoses(const Skeleton& arm, int count, Eigen::Vector2d bend_degrees, double twist_degrees,
+                               uint64_t seed) {
+  SeededRandom random(seed);
+  const double deg = M_PI / 180;
+  std::vector<Pose> poses;
+  for (int i = 0; i < count; ++i) {
+    Pose p = RestPose(arm);
+    p.local[0].rotation = Eigen::Quaterniond(Eigen::AngleAxisd(45 * deg * random.Uniform(), random.UnitVector()));
+    const double bend = bend_degrees.x() + (bend_degrees.y() - bend_degrees.x()) * random.Uniform();
+    p.local[1].rotation = Eigen::Quaterniond(Eigen::AngleAxisd(bend * deg, Eigen::Vector3d::UnitZ()));
+    const double twist = twist_degrees * (2 * random.Uniform() - 1);
+    Eigen::Vector3d swing_axis(0, random.Uniform() - 0.5, random.Uniform() - 0.5);
+    if (swing_axis.norm() < 1e-6) swing_axis = Eigen::Vector3d::UnitY();
+    p.local[2].rotation = Eigen::Quaterniond(Eigen::AngleAxisd(15 * deg * random.Uniform(), swing_axis.normalized())) *
+                          Eigen::Quaterniond(Eigen::AngleAxisd(twist * deg, Eigen::Vector3d::UnitX()));
+    poses.push_back(std::move(p));
+  }
+  return poses;
 }
 
 }  // namespace skinfit

@@ -49,6 +49,46 @@ Eigen::Matrix3Xd SynthesizeTarget(const Rig& rig, const Pose& pose, Deformer def
 // deforming joint with a child that carries the most weight.
 Status AddKnownHelper(Rig* rig, HelperType type, int joint);
 
+// Deformations that no helper bone reproduces exactly, for measuring helpers
+// the way real targets meet them (made on top of the rig's own LBS):
+//  - spread twist: the twist of `joint`'s child c about the bone joint -> c
+//    spreads continuously along the bone: `joint`'s share of a vertex at
+//    fraction t of it (its bind position projected on the bone, clamped to
+//    [0, 1]) turns about the bone by t times that twist, so the forearm
+//    winds from elbow to wrist (a twist chain of n helpers approximates it
+//    in n steps);
+//  - muscle: the vertices of the segment from `joint`'s parent to `joint`
+//    swell away from that bone, radially (both directions across it), by
+//    `muscle` (1 - cos theta) sin(pi t) of their distance to it, times their
+//    weight on the parent; theta is `joint`'s bend (a biceps driven by the
+//    elbow).
+struct SegmentEffects {
+  int joint = -1;  // the "elbow": deforming, with a deforming parent and a child
+  bool spread_twist = false;
+  double muscle = 0;  // swell at a right-angle bend (0 = none)
+};
+
+// Checks the joint (joint < 0: the deforming joint with a deforming parent
+// and a child whose segment carries the most weight; set in *effects).
+Status PrepareSegmentEffects(const Rig& rig, SegmentEffects* effects);
+
+// The rig's LBS target for `pose` with the effects applied.
+Eigen::Matrix3Xd SynthesizeSegmentEffects(const Rig& rig, const Pose& pose, const SegmentEffects& effects);
+
+// A tube arm with a known artist's skin, where spread twist and muscle show
+// plainly: joints shoulder (root, at the origin) -> elbow (1, 0, 0) -> wrist
+// (2, 0, 0) -> hand (2.4, 0, 0, not weighted), the tube of radius 0.15 along
+// +x from -0.1 to 2.4 (`rings` rings of `around` vertices), each vertex on
+// its segment's joint with linear blends 0.2 wide at the elbow and the wrist.
+Rig MakeTubeArm(int rings = 50, int around = 24);
+
+// Poses of the tube arm: the shoulder turned about a random axis by up to 45
+// degrees, the elbow bent about z by an angle uniform in
+// [bend_degrees.x(), bend_degrees.y()], the wrist twisted about the forearm
+// by up to +-twist_degrees and swung by up to 15 degrees.
+std::vector<Pose> TubeArmPoses(const Skeleton& arm, int count, Eigen::Vector2d bend_degrees, double twist_degrees,
+                               uint64_t seed);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_SOLVER_SYNTHESIS_H_

@@ -243,7 +243,11 @@ TEST(OptionsTest, DefaultsAreValidAndEachRuleFailsOnItsOwn) {
   ExpectRule<HelperFitOptions>(
       h, [](HelperFitOptions* o) { o->keep_threshold = 0; }, "keep_threshold", "0");
   ExpectRule<HelperFitOptions>(
-      h, [](HelperFitOptions* o) { o->joints_per_step = 0; }, "joints_per_step", "0");
+      h, [](HelperFitOptions* o) { o->screen_keep = 0; }, "screen_keep", "0");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->alpha_range[1] = -1; }, "alpha_range", "-1");
+  ExpectRule<HelperFitOptions>(
+      h, [](HelperFitOptions* o) { o->min_motion = 0; }, "min_motion", "0");
   ExpectRule<HelperFitOptions>(
       h, [](HelperFitOptions* o) { o->weights.max_influences = 0; }, "max_influences", "0");
   const MweFitOptions m;
