@@ -152,7 +152,11 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   t = Clock::now();
   SkinWeights w;
   Eigen::Matrix3Xd rest;
-  s = FitWeights(r->fitted, ex, training, weights, &w, &rest, &r->weights);
+  // The prior is still the input (or bound) weights, not the helper stage's
+  // fitted ones.
+  Rig final_input = r->fitted;
+  final_input.weights = prior.weights;
+  s = FitWeights(final_input, ex, training, weights, &w, &rest, &r->weights);
   r->timings.emplace_back("weights", SecondsSince(t));
   r->warnings.insert(r->warnings.end(), r->weights.warnings.begin(), r->weights.warnings.end());
   if (!s.ok()) return s;

@@ -221,17 +221,27 @@ double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<in
   return m.erms;
 }
 
+// The weight fit of `rig` (its skeleton and helpers) with the stage's input
+// weights as the prior: the weights the fit starts from stay the prior in
+// every round (the fitted ones would drift it), and helper joints have none.
+Status FitTowardPrior(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& which,
+                      const FitOptions& options, SkinWeights* out) {
+  Rig input = rig;
+  input.weights = prior;
+  return FitWeights(input, ex, which, options, out, nullptr, nullptr);
+}
+
 // Alternation on an already split set: weights, then every helper's
 // parameters, while the validation erms improves. Leaves the best state.
-Status Alternate(Rig* rig, const ExampleSet& ex, const ValidationFold& fold, const HelperFitOptions& o, int* rounds,
-                 double* best_erms) {
+Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationFold& fold,
+                 const HelperFitOptions& o, int* rounds, double* best_erms) {
   const std::vector<int>& val = fold.validation;
   Rig best = *rig;
   *best_erms = std::numeric_limits<double>::infinity();
   int stale = 0;
   for (int round = 0; round < o.max_rounds; ++round) {
     Rig trial = *rig;
-    Status s = FitWeights(*rig, ex, fold.fit, o.weights, &trial.weights, nullptr, nullptr);
+    Status s = FitTowardPrior(*rig, prior, ex, fold.fit, o.weights, &trial.weights);
     if (!s.ok()) return s;
     *rig = trial;
     const double erms = ValidationErms(*rig, ex, val, o.weights.threads);
@@ -253,16 +263,16 @@ Status Alternate(Rig* rig, const ExampleSet& ex, const ValidationFold& fold, con
 }
 
 // The weights of `fitted` (helpers fixed) refitted on all training examples.
-Status FinishOnAllTraining(const Rig& fitted, const ExampleSet& ex, const std::vector<int>& training,
-                           const HelperFitOptions& o, Rig* rig) {
+Status FinishOnAllTraining(const Rig& fitted, const SkinWeights& prior, const ExampleSet& ex,
+                           const std::vector<int>& training, const HelperFitOptions& o, Rig* rig) {
   Rig final_rig = fitted;
-  Status s = FitWeights(fitted, ex, training, o.weights, &final_rig.weights, nullptr, nullptr);
+  Status s = FitTowardPrior(fitted, prior, ex, training, o.weights, &final_rig.weights);
   if (!s.ok()) return s;
   *rig = final_rig;
   return Status::Ok();
 }
 
-// A helper fit: the validation split of `training`, then `body(fold, sum,
+// A helper fit: the validation split of `training`, then `body(fold, prior, sum,
 // &fitted)` (which alternates and places helpers on the split), then the
 // weights of `fitted` refitted on all training examples into *rig, and the
 // summary closed with the outcome and the time. *rig changes only on success.
@@ -273,11 +283,12 @@ Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, co
   HelperFitSummary sum;
   ValidationFold fold;
   Rig fitted = *rig;
+  const SkinWeights prior = rig->weights;  // the stage's input weights: every weight fit's prior
   Status s = HelperSplit(o, training, &fold, &sum);
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
-  if (s.ok()) s = body(fold, &sum, &fitted);
+  if (s.ok()) s = body(fold, prior, &sum, &fitted);
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.95);
-  if (s.ok()) s = FinishOnAllTraining(fitted, ex, training, o, rig);
+  if (s.ok()) s = FinishOnAllTraining(fitted, prior, ex, training, o, rig);
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
   sum.timings.emplace_back("helpers", SecondsSince(t0));
   sum.Close(s);
@@ -487,9 +498,9 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
 Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
                             HelperFitSummary* summary) {
   return RunHelperStage(ex, training, o, rig, summary,
-                        [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
+                        [&](const ValidationFold& fold, const SkinWeights& prior, HelperFitSummary* sum, Rig* fitted) {
                           double best = 0;
-                          const Status s = Alternate(fitted, ex, fold, o, &sum->rounds, &best);
+                          const Status s = Alternate(fitted, prior, ex, fold, o, &sum->rounds, &best);
                           sum->validation_erms_after = best;
                           return s;
                         });
@@ -651,92 +662,173 @@ double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, c
   return motion;
 }
 
+// The blocked check of a rig's helpers: per fold of a blocked plan (each
+// validating a contiguous block of the training examples), the weights refit
+// on the fold's fit part (helpers fixed) and the erms on its block.
+Status BlockedErrors(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationPlan& plan,
+                     const HelperFitOptions& o, std::vector<double>* errors) {
+  errors->clear();
+  for (const ValidationFold& fold : plan.folds) {
+    Rig refit = rig;
+    Status s = FitTowardPrior(rig, prior, ex, fold.fit, o.weights, &refit.weights);
+    if (!s.ok()) return s;
+    errors->push_back(ValidationErms(refit, ex, fold.validation, o.weights.threads));
+  }
+  return Status::Ok();
+}
+
+// Whether `trial` beats `current` on the blocked folds: by keep_threshold on
+// the mean, and by more than the standard error of the paired differences
+// (a helper that helps one block and hurts another is not kept).
+bool BeatsOnBlocks(const std::vector<double>& current, const std::vector<double>& trial, double keep_threshold,
+                   std::string* why) {
+  const double n = static_cast<double>(current.size());
+  double mean_current = 0, mean_diff = 0;
+  for (size_t f = 0; f < current.size(); ++f) mean_current += current[f] / n, mean_diff += (current[f] - trial[f]) / n;
+  double var = 0;
+  for (size_t f = 0; f < current.size(); ++f)
+    var += std::pow(current[f] - trial[f] - mean_diff, 2) / std::max(1.0, n - 1);
+  const double se = std::sqrt(var / n);
+  std::ostringstream ss;
+  ss << "contiguous blocks " << mean_current << " -> " << mean_current - mean_diff << " (standard error " << se << ")";
+  *why = ss.str();
+  return mean_diff > keep_threshold * mean_current && mean_diff > se;
+}
+
+// The candidates of one placement step: screened at every deforming joint,
+// the best start of each of the screen_keep best helpers.
+std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, const ExampleSet& ex,
+                                                            const std::vector<int>& fit, const HelperFitOptions& o) {
+  const ScreenData data = MakeScreenData(current, ex, fit);
+  std::vector<std::pair<double, HelperBone>> screened;
+  for (int j = 0; j < current.skeleton.size(); ++j) {
+    bool is_helper = false;
+    for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
+    if (is_helper || !current.skeleton.deforms[j]) continue;
+    for (const HelperBone& h : ProposedHelpers(current, j, o)) {
+      const double gain = ScreenGain(current, data, ex, fit, h);
+      if (gain > 0) screened.emplace_back(gain, h);
+    }
+  }
+  std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<std::pair<double, HelperBone>> picked;
+  for (const auto& c : screened) {
+    bool seen = false;
+    for (const auto& p : picked) seen = seen || p.second.name == c.second.name;
+    if (!seen) picked.push_back(c);
+    if (static_cast<int>(picked.size()) >= o.screen_keep) break;
+  }
+  return picked;
+}
+
+// A trial that won on the split: its validation erms, name and rig.
+struct Winner {
+  double erms = 0;
+  std::string name;
+  Rig rig;
+};
+
+// One placement step's full trials; the winners on the split (the helper
+// moves and lowers the validation erms by keep_threshold), best first.
+Status RunTrials(const Rig& current, const SkinWeights& prior, double current_erms, const ExampleSet& ex,
+                 const ValidationFold& fold, const std::vector<std::pair<double, HelperBone>>& picked,
+                 const HelperFitOptions& o, int step, HelperFitSummary* sum, std::vector<Winner>* winners) {
+  for (size_t t = 0; t < picked.size(); ++t) {
+    Status s =
+        ReportProgress(o.progress, "helpers", (step + static_cast<double>(t) / picked.size()) / (o.max_helpers + 1));
+    if (!s.ok()) return s;
+    HelperBone h = picked[t].second;
+    Rig trial = current;
+    if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
+    trial.helpers.push_back(h);
+    int rounds = 0;
+    double erms = 0;
+    const Status ts = Alternate(&trial, prior, ex, fold, o, &rounds, &erms);
+    sum->rounds += rounds;
+    std::ostringstream start;
+    start << h.name << " (screened gain " << picked[t].first << ", start "
+          << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta) : "alpha " + std::to_string(h.alpha))
+          << ")";
+    if (!ts.ok()) {
+      sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
+      sum->log.push_back("try " + start.str() + ": failed (" + ts.message() + ")");
+      continue;
+    }
+    const double motion = HelperMotion(trial, trial.helpers.back(), ex, fold.fit);
+    sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(erms) +
+                       (motion < o.min_motion ? " (does not move: not kept)" : ""));
+    // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
+    if (motion >= o.min_motion && erms < current_erms * (1 - o.keep_threshold) && current_erms - erms >= 1e-6) {
+      winners->push_back(Winner{erms, h.name, std::move(trial)});
+    }
+  }
+  std::stable_sort(winners->begin(), winners->end(), [](const Winner& a, const Winner& b) { return a.erms < b.erms; });
+  return Status::Ok();
+}
+
+// Greedy placement on the split `fold` of `training`, from *current (its
+// helpers fitted) to the kept helpers.
+Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& training,
+                    const ValidationFold& fold, const HelperFitOptions& o, HelperFitSummary* sum, Rig* current) {
+  double current_erms = 0;
+  Status s = Alternate(current, prior, ex, fold, o, &sum->rounds, &current_erms);
+  if (!s.ok()) return s;
+  sum->validation_erms_before = current_erms;
+  sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
+  // Every-Nth validation poses sit between fit poses: a helper that wins
+  // there is also checked on contiguous blocks (poses away from the fit
+  // ones, as those of a new motion are).
+  const ValidationPlan blocks = MakeBlockedValidationPlan(training);
+  const bool blocked = blocks.scheme == ValidationPlan::Scheme::kBlocks;
+  std::vector<double> current_blocks;
+  if (blocked) {
+    s = BlockedErrors(*current, prior, ex, blocks, o, &current_blocks);
+    if (!s.ok()) return s;
+  }
+  for (int step = 0; step < o.max_helpers; ++step) {
+    std::vector<Winner> winners;
+    s = RunTrials(*current, prior, current_erms, ex, fold, ScreenCandidates(*current, ex, fold.fit, o), o, step, sum,
+                  &winners);
+    if (!s.ok()) return s;
+    bool kept = false;
+    for (Winner& w : winners) {
+      std::vector<double> trial_blocks;
+      std::string why;
+      if (blocked) {
+        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks);
+        if (!s.ok()) return s;
+        if (!BeatsOnBlocks(current_blocks, trial_blocks, o.keep_threshold, &why)) {
+          sum->log.push_back("reject " + w.name + ": " + why);
+          continue;
+        }
+      }
+      std::ostringstream line;
+      line << "keep " << w.name << ": validation erms " << current_erms << " -> " << w.erms << " ("
+           << 100 * (w.erms - current_erms) / current_erms << "%)" << (why.empty() ? "" : "; " + why);
+      sum->log.push_back(line.str());
+      *current = std::move(w.rig);
+      current_erms = w.erms;
+      current_blocks = trial_blocks;
+      kept = true;
+      break;
+    }
+    if (!kept) {
+      sum->log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) +
+                         "%" + (blocked ? " on the split and on contiguous blocks" : ""));
+      break;
+    }
+  }
+  sum->validation_erms_after = current_erms;
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
                       HelperFitSummary* summary) {
   return RunHelperStage(ex, training, o, rig, summary,
-                        [&](const ValidationFold& fold, HelperFitSummary* sum, Rig* fitted) {
-                          // The fit without (new) helpers.
-                          Rig& current = *fitted;
-                          double current_erms = 0;
-                          Status s = Alternate(&current, ex, fold, o, &sum->rounds, &current_erms);
-                          if (!s.ok()) return s;
-                          sum->validation_erms_before = current_erms;
-                          sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
-                          for (int step = 0; step < o.max_helpers; ++step) {
-                            // Screen every candidate cheaply, fit the best few fully.
-                            const ScreenData data = MakeScreenData(current, ex, fold.fit);
-                            std::vector<std::pair<double, HelperBone>> screened;
-                            for (int j = 0; j < current.skeleton.size(); ++j) {
-                              bool is_helper = false;
-                              for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
-                              if (is_helper || !current.skeleton.deforms[j]) continue;
-                              for (const HelperBone& h : ProposedHelpers(current, j, o)) {
-                                const double gain = ScreenGain(current, data, ex, fold.fit, h);
-                                if (gain > 0) screened.emplace_back(gain, h);
-                              }
-                            }
-                            std::stable_sort(screened.begin(), screened.end(),
-                                             [](const auto& a, const auto& b) { return a.first > b.first; });
-                            // One start per helper (type and joint): the best-screened one.
-                            std::vector<std::pair<double, HelperBone>> picked;
-                            for (const auto& c : screened) {
-                              bool seen = false;
-                              for (const auto& p : picked) seen = seen || p.second.name == c.second.name;
-                              if (!seen) picked.push_back(c);
-                              if (static_cast<int>(picked.size()) >= o.screen_keep) break;
-                            }
-                            Rig best_trial;
-                            double best_erms = current_erms;
-                            std::string best_name;
-                            for (size_t t = 0; t < picked.size(); ++t) {
-                              s = ReportProgress(o.progress, "helpers",
-                                                 (step + static_cast<double>(t) / picked.size()) / (o.max_helpers + 1));
-                              if (!s.ok()) return s;
-                              HelperBone h = picked[t].second;
-                              Rig trial = current;
-                              if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
-                              trial.helpers.push_back(h);
-                              int rounds = 0;
-                              double erms = 0;
-                              const Status ts = Alternate(&trial, ex, fold, o, &rounds, &erms);
-                              sum->rounds += rounds;
-                              std::ostringstream start;
-                              start << h.name << " (screened gain " << picked[t].first << ", start "
-                                    << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta)
-                                                                     : "alpha " + std::to_string(h.alpha))
-                                    << ")";
-                              if (!ts.ok()) {
-                                sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
-                                sum->log.push_back("try " + start.str() + ": failed (" + ts.message() + ")");
-                                continue;
-                              }
-                              const double motion = HelperMotion(trial, trial.helpers.back(), ex, fold.fit);
-                              sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(erms) +
-                                                 (motion < o.min_motion ? " (does not move: not kept)" : ""));
-                              if (motion >= o.min_motion && erms < best_erms) {
-                                best_erms = erms;
-                                best_trial = trial;
-                                best_name = h.name;
-                              }
-                            }
-                            // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-                            if (best_name.empty() || !(best_erms < current_erms * (1 - o.keep_threshold)) ||
-                                current_erms - best_erms < 1e-6) {
-                              sum->log.push_back("stop: no helper lowers the validation erms by " +
-                                                 std::to_string(o.keep_threshold * 100) + "%");
-                              break;
-                            }
-                            std::ostringstream kept;
-                            kept << "keep " << best_name << ": validation erms " << current_erms << " -> " << best_erms
-                                 << " (" << 100 * (best_erms - current_erms) / current_erms << "%)";
-                            sum->log.push_back(kept.str());
-                            current = best_trial;
-                            current_erms = best_erms;
-                          }
-                          sum->validation_erms_after = current_erms;
-                          return Status::Ok();
+                        [&](const ValidationFold& fold, const SkinWeights& prior, HelperFitSummary* sum, Rig* fitted) {
+                          return PlaceHelpers(prior, ex, training, fold, o, sum, fitted);
                         });
 }
 
