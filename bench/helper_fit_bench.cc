@@ -2,10 +2,17 @@
 //   ./build/bench/bench --benchmark_filter=Helper
 // BM_FitWeightsAndHelpers fits the 4 helpers given (from alpha 0.2);
 // BM_HelperParameters and BM_WeightsWithHelpers time its two parts once each.
+// BM_PlainFit / BM_PlainFitThenHelpersAuto: 5000 vertices, 50 joints, 30
+// examples made by dual quaternion skinning (no helper model), the plain fit
+// as `skinfit fit` runs it (smoothness and prior strength chosen, weights)
+// and the same with auto placement (4 helpers at most) added; their ratio is
+// the cost of --helpers auto (second argument 1: every step keeps a helper,
+// the most work placement does).
 #include <benchmark/benchmark.h>
 
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
+#include "solver/option_choice.h"
 #include "tests/solver/synthetic_rig.h"
 
 namespace skinfit {
@@ -103,6 +110,87 @@ void BM_HelperParameters(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_HelperParameters)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+struct PlacementCase {
+  Rig rig;  // with its weights (the prior)
+  ExampleSet examples;
+};
+
+PlacementCase& Placement() {
+  static PlacementCase c = [] {
+    testing::SyntheticSet s = testing::MakeSyntheticSet(50, 5000, 30, 0, 3, 0.8, 78);
+    PlacementCase p;
+    p.rig = s.rig;
+    p.examples = s.examples;
+    for (int e = 0; e < p.examples.size(); ++e) {
+      p.examples.Target(e) = Deform(p.rig, p.examples.examples[e].pose, Deformer::kDqs);
+    }
+    return p;
+  }();
+  return c;
+}
+
+// What `skinfit fit` does before and after the helper stage.
+Status PlainFit(const PlacementCase& c, int threads, FitOptions* chosen, SkinWeights* w) {
+  FitOptions o;
+  o.threads = threads;
+  const std::vector<int> training = c.examples.TrainingIndices();
+  OptionChoice smooth, prior;
+  Status s = ChooseSmoothness(c.rig, c.examples, training, o, DefaultSmoothnessGrid(), &smooth);
+  if (!s.ok()) return s;
+  o.smoothness = smooth.value;
+  s = ChoosePriorStrength(c.rig, c.examples, training, o, DefaultPriorStrengthGrid(), &prior);
+  if (!s.ok()) return s;
+  o.prior_strength = prior.value;
+  *chosen = o;
+  return FitWeights(c.rig, c.examples, training, o, w, nullptr, nullptr);
+}
+
+void BM_PlainFit(benchmark::State& state) {
+  const PlacementCase& c = Placement();
+  FitOptions chosen;
+  SkinWeights w;
+  for (auto _ : state) {
+    Status s = PlainFit(c, static_cast<int>(state.range(0)), &chosen, &w);
+    if (!s.ok()) state.SkipWithError(s.message().c_str());
+  }
+  Rig fitted = c.rig;
+  fitted.weights = w;
+  ErrorMetrics m;
+  Evaluate(fitted, c.examples, c.examples.TrainingIndices(), Deformer::kLbs, 0, &m);
+  state.counters["erms"] = m.erms;
+}
+BENCHMARK(BM_PlainFit)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+void BM_PlainFitThenHelpersAuto(benchmark::State& state) {
+  const PlacementCase& c = Placement();
+  HelperFitSummary summary;
+  Rig rig;
+  for (auto _ : state) {
+    FitOptions chosen;
+    SkinWeights w;
+    Status s = PlainFit(c, static_cast<int>(state.range(0)), &chosen, &w);
+    HelperFitOptions o;
+    o.weights = chosen;
+    // range(1) = 1: every step keeps its best helper (the most work placement
+    // can do: 4 steps of screening and 3 full trials).
+    if (state.range(1) == 1) o.keep_threshold = 1e-9;
+    rig = c.rig;
+    if (s.ok()) s = FitHelpersAuto(&rig, c.examples, c.examples.TrainingIndices(), o, &summary);
+    if (!s.ok()) state.SkipWithError(s.message().c_str());
+  }
+  ErrorMetrics m;
+  Evaluate(rig, c.examples, c.examples.TrainingIndices(), Deformer::kLbs, 0, &m);
+  state.counters["erms"] = m.erms;
+  state.counters["helpers"] = static_cast<double>(rig.helpers.size());
+  state.counters["alternations"] = summary.rounds;
+}
+BENCHMARK(BM_PlainFitThenHelpersAuto)
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 }  // namespace
 }  // namespace skinfit

@@ -80,9 +80,15 @@ Status HelperFromJson(const nlohmann::json& j, const Skeleton& sk, const std::st
   if (!j.contains("joint")) return Status::BadInput(where + ": missing 'joint'");
   Status s = ReadJoint(j, "joint", sk, where, &h.joint);
   if (!s.ok()) return s;
-  h.name = j.contains("name") && j["name"].is_string()
-               ? j["name"].get<std::string>()
-               : std::string("helper_") + HelperTypeName(h.type) + "_" + sk.names[h.joint];
+  if (j.contains("name") && j["name"].is_string()) {
+    h.name = j["name"].get<std::string>();
+  } else {
+    // helper_<type>_<joint>, then _2, _3, ...: several of one type on a joint
+    // (a twist chain) need no names.
+    const std::string base = std::string("helper_") + HelperTypeName(h.type) + "_" + sk.names[h.joint];
+    h.name = base;
+    for (int i = 2; sk.Find(h.name) >= 0; ++i) h.name = base + "_" + std::to_string(i);
+  }
   int child = -1;
   for (int c = h.joint + 1; c < sk.size() && child < 0; ++c)
     if (sk.parents[c] == h.joint && sk.rest[c].translation.norm() > 0) child = c;

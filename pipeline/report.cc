@@ -56,12 +56,21 @@ nlohmann::json MweJson(const MweFitSummary& m) {
 nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
   nlohmann::json fitted = nlohmann::json::array();
   for (const HelperBone& h : r.fitted.helpers) fitted.push_back(HelperToJson(h, r.fitted.skeleton));
+  nlohmann::json contributions = nlohmann::json::array();
+  for (const HelperFitSummary::Contribution& c : r.helpers.contributions) {
+    contributions.push_back({{"name", c.name},
+                             {"validation_erms_before", c.validation_before},
+                             {"validation_erms_after", c.validation_after},
+                             {"blocks_erms_before", c.blocks_before},
+                             {"blocks_erms_after", c.blocks_after}});
+  }
   return {{"mode", c.helpers_mode},
           {"fitted", fitted},
           {"validation", r.helpers.validation},
           {"validation_erms_before", r.helpers.validation_erms_before},
           {"validation_erms_after", r.helpers.validation_erms_after},
           {"alternations", r.helpers.rounds},
+          {"contributions", contributions},
           {"log", r.helpers.log}};
 }
 

@@ -12,6 +12,7 @@
 
 #include "model/lbs.h"
 #include "solver/evaluation.h"
+#include "solver/parallel.h"
 #include "solver/validation.h"
 
 namespace skinfit {
@@ -234,8 +235,11 @@ Status FitTowardPrior(const Rig& rig, const SkinWeights& prior, const ExampleSet
 // Alternation on an already split set: weights, then every helper's
 // parameters, while the validation erms improves. Leaves the best state.
 Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationFold& fold,
-                 const HelperFitOptions& o, int* rounds, double* best_erms) {
+                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace = nullptr) {
   const std::vector<int>& val = fold.validation;
+  auto record = [&] {
+    if (trace) trace->push_back(ValidationErms(*rig, ex, fold.fit, o.weights.threads));
+  };
   Rig best = *rig;
   *best_erms = std::numeric_limits<double>::infinity();
   int stale = 0;
@@ -244,6 +248,7 @@ Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const
     Status s = FitTowardPrior(*rig, prior, ex, fold.fit, o.weights, &trial.weights);
     if (!s.ok()) return s;
     *rig = trial;
+    record();
     const double erms = ValidationErms(*rig, ex, val, o.weights.threads);
     ++*rounds;
     if (erms < *best_erms * (1 - o.tolerance)) {
@@ -257,6 +262,7 @@ Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const
       s = FitHelperParameters(rig, static_cast<int>(h), ex, fold.fit, o);
       if (!s.ok()) return s;
     }
+    record();
   }
   *rig = best;
   return Status::Ok();
@@ -500,7 +506,8 @@ Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<in
   return RunHelperStage(ex, training, o, rig, summary,
                         [&](const ValidationFold& fold, const SkinWeights& prior, HelperFitSummary* sum, Rig* fitted) {
                           double best = 0;
-                          const Status s = Alternate(fitted, prior, ex, fold, o, &sum->rounds, &best);
+                          const Status s =
+                              Alternate(fitted, prior, ex, fold, o, &sum->rounds, &best, &sum->fit_erms_trace);
                           sum->validation_erms_after = best;
                           return s;
                         });
@@ -645,9 +652,8 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
   return total;
 }
 
-// How far the helper's local transform moves over the poses: the largest
-// rotation (radians), relative scale change, or translation relative to the
-// bone, against its transform at the rest pose.
+}  // namespace
+
 double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
   const Trs rest = HelperLocal(h, rig.skeleton, RestPose(rig.skeleton));
   const double length = std::max(
@@ -661,6 +667,8 @@ double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, c
   }
   return motion;
 }
+
+namespace {
 
 // The blocked check of a rig's helpers: per fold of a blocked plan (each
 // validating a contiguous block of the training examples), the weights refit
@@ -733,33 +741,54 @@ struct Winner {
 Status RunTrials(const Rig& current, const SkinWeights& prior, double current_erms, const ExampleSet& ex,
                  const ValidationFold& fold, const std::vector<std::pair<double, HelperBone>>& picked,
                  const HelperFitOptions& o, int step, HelperFitSummary* sum, std::vector<Winner>* winners) {
-  for (size_t t = 0; t < picked.size(); ++t) {
-    Status s =
-        ReportProgress(o.progress, "helpers", (step + static_cast<double>(t) / picked.size()) / (o.max_helpers + 1));
-    if (!s.ok()) return s;
-    HelperBone h = picked[t].second;
-    Rig trial = current;
-    if (!AddHelperJoint(&h, &trial.skeleton).ok()) continue;
-    trial.helpers.push_back(h);
+  Status s = ReportProgress(o.progress, "helpers", static_cast<double>(step) / (o.max_helpers + 1));
+  if (!s.ok()) return s;
+  // The trials are independent: one per thread (each weight fit on one
+  // thread then; the results do not depend on it), logged in order.
+  struct Outcome {
+    bool added = false;
+    Status status;
+    Rig rig;
     int rounds = 0;
-    double erms = 0;
-    const Status ts = Alternate(&trial, prior, ex, fold, o, &rounds, &erms);
-    sum->rounds += rounds;
+    double erms = 0, motion = 0;
+  };
+  std::vector<Outcome> outcomes(picked.size());
+  const int threads = ResolveThreads(o.weights.threads);
+  HelperFitOptions inner = o;
+  if (threads > 1 && picked.size() > 1) inner.weights.threads = 1;
+  ParallelFor(static_cast<int>(picked.size()), 1, std::min<int>(threads, static_cast<int>(picked.size())),
+              [&](int begin, int end) {
+                for (int t = begin; t < end; ++t) {
+                  Outcome& out = outcomes[t];
+                  HelperBone h = picked[t].second;
+                  out.rig = current;
+                  if (!AddHelperJoint(&h, &out.rig.skeleton).ok()) continue;
+                  out.rig.helpers.push_back(h);
+                  out.added = true;
+                  out.status = Alternate(&out.rig, prior, ex, fold, inner, &out.rounds, &out.erms);
+                  if (out.status.ok()) out.motion = HelperMotion(out.rig, out.rig.helpers.back(), ex, fold.fit);
+                }
+              });
+  for (size_t t = 0; t < picked.size(); ++t) {
+    Outcome& out = outcomes[t];
+    if (!out.added) continue;
+    const HelperBone& h = picked[t].second;
+    sum->rounds += out.rounds;
     std::ostringstream start;
     start << h.name << " (screened gain " << picked[t].first << ", start "
           << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta) : "alpha " + std::to_string(h.alpha))
           << ")";
-    if (!ts.ok()) {
-      sum->warnings.push_back("trial " + h.name + " failed: " + ts.message());
-      sum->log.push_back("try " + start.str() + ": failed (" + ts.message() + ")");
+    if (!out.status.ok()) {
+      sum->warnings.push_back("trial " + h.name + " failed: " + out.status.message());
+      sum->log.push_back("try " + start.str() + ": failed (" + out.status.message() + ")");
       continue;
     }
-    const double motion = HelperMotion(trial, trial.helpers.back(), ex, fold.fit);
-    sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(erms) +
-                       (motion < o.min_motion ? " (does not move: not kept)" : ""));
+    sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(out.erms) +
+                       (out.motion < o.min_motion ? " (does not move: not kept)" : ""));
     // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-    if (motion >= o.min_motion && erms < current_erms * (1 - o.keep_threshold) && current_erms - erms >= 1e-6) {
-      winners->push_back(Winner{erms, h.name, std::move(trial)});
+    if (out.motion >= o.min_motion && out.erms < current_erms * (1 - o.keep_threshold) &&
+        current_erms - out.erms >= 1e-6) {
+      winners->push_back(Winner{out.erms, h.name, std::move(out.rig)});
     }
   }
   std::stable_sort(winners->begin(), winners->end(), [](const Winner& a, const Winner& b) { return a.erms < b.erms; });
@@ -806,6 +835,15 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
       line << "keep " << w.name << ": validation erms " << current_erms << " -> " << w.erms << " ("
            << 100 * (w.erms - current_erms) / current_erms << "%)" << (why.empty() ? "" : "; " + why);
       sum->log.push_back(line.str());
+      HelperFitSummary::Contribution c;
+      c.name = w.name;
+      c.validation_before = current_erms;
+      c.validation_after = w.erms;
+      for (size_t f = 0; f < trial_blocks.size(); ++f) {
+        c.blocks_before += current_blocks[f] / trial_blocks.size();
+        c.blocks_after += trial_blocks[f] / trial_blocks.size();
+      }
+      sum->contributions.push_back(c);
       *current = std::move(w.rig);
       current_erms = w.erms;
       current_blocks = trial_blocks;

@@ -61,6 +61,19 @@ struct HelperFitSummary : StageSummary {
   double validation_erms_after = 0;
   std::string validation;        // the validation plan
   std::vector<std::string> log;  // one line per placement trial / round
+  // FitWeightsAndHelpers: the erms on the split's fit part after each weight
+  // fit and after each round of helper parameters (the alternation's
+  // objective, to check that no step raises it).
+  std::vector<double> fit_erms_trace;
+  // FitHelpersAuto: what each kept helper gained, in the order kept: the
+  // validation erms before and after it, and on the contiguous blocks (0
+  // when there were too few examples for blocks).
+  struct Contribution {
+    std::string name;
+    double validation_before = 0, validation_after = 0;
+    double blocks_before = 0, blocks_after = 0;
+  };
+  std::vector<Contribution> contributions;
 
   // A few lines for humans.
   std::string BriefReport() const;
@@ -91,6 +104,12 @@ Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& examples, const std::vec
 // the kept helpers and the final weights.
 Status FitHelpersAuto(Rig* rig, const ExampleSet& examples, const std::vector<int>& training,
                       const HelperFitOptions& options, HelperFitSummary* summary);
+
+// How far a helper's local transform moves over the listed examples' poses:
+// the largest rotation (radians), relative scale change, or translation
+// relative to its joint's bone, against its transform at the rest pose.
+double HelperMotion(const Rig& rig, const HelperBone& helper, const ExampleSet& examples,
+                    const std::vector<int>& which);
 
 }  // namespace skinfit
 

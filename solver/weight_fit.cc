@@ -646,9 +646,15 @@ void WarnUndetermined(const Rig& rig, const ExampleSet& ex, const Problem& p, in
                       FitSummary* summary) {
   const Skeleton& sk = rig.skeleton;
   const int je = static_cast<int>(p.eligible.size());
+  // Helper joints move as the pose makes them: the user asked for them, and
+  // twin helpers (a twist chain at rest) are not the examples' fault.
+  std::vector<char> helper(sk.size(), 0);
+  for (const HelperBone& h : rig.helpers)
+    if (h.helper_joint >= 0 && h.helper_joint < sk.size()) helper[h.helper_joint] = 1;
   std::vector<std::string> still;
   for (int a = 0; a < je; ++a) {
     const int j = p.eligible[a];
+    if (helper[j]) continue;
     double max_deg = 0;
     for (int e : p.train) {
       if (j >= static_cast<int>(ex.examples[e].pose.local.size())) continue;  // a helper
@@ -669,7 +675,9 @@ void WarnUndetermined(const Rig& rig, const ExampleSet& ex, const Problem& p, in
   int identical = 0;
   std::string first_pair;
   for (int a = 0; a < je; ++a) {
+    if (helper[p.eligible[a]]) continue;
     for (int b = a + 1; b < je; ++b) {
+      if (helper[p.eligible[b]]) continue;
       // ||S_a - S_b||^2 summed over examples, from Q, relative to the motion.
       const double diff = (p.q.block<4, 4>(4 * a, 4 * a) + p.q.block<4, 4>(4 * b, 4 * b) -
                            p.q.block<4, 4>(4 * a, 4 * b) - p.q.block<4, 4>(4 * b, 4 * a))

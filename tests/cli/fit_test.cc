@@ -10,11 +10,13 @@
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
+#include "io/gltf_writer.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
 #include "io/text_util.h"
 #include "model/lbs.h"
 #include "model/mesh.h"
+#include "solver/synthesis.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 
@@ -47,6 +49,48 @@ class FitCliTest : public CliTest {
     return r[which]["holdout"]["erms"].get<double>();
   }
 };
+
+// `synth --deform arm` on the tube arm: a forearm twist spread along the
+// forearm and a biceps swelling with the elbow's bend, which no helper models
+// exactly. `fit --helpers auto` at least halves LBS's held-out error, and the
+// report lists each kept helper's contribution. Two helpers of one type at
+// one joint can be listed without names.
+TEST_F(FitCliTest, HelpersHalveTheErrorOfTheSynthArm) {
+  GltfAsset arm;
+  ASSERT_TRUE(MakeGltfAsset(MakeTubeArm(), &arm).ok());
+  ASSERT_TRUE(WriteGltf(arm, Path("arm.glb"), GltfWriteOptions(), nullptr).ok());
+  const nlohmann::json plain =
+      SynthFit("--rig " + Path("arm.glb") + " --random 40 --max-angle 90 --deform arm --helper-joint elbow");
+  nlohmann::json manifest = Report("set/manifest.json");
+  EXPECT_EQ(manifest["synth"]["effects"]["joint"], "elbow");
+  EXPECT_EQ(manifest["synth"]["effects"]["muscle"], 0.3);
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers auto --out " + Path("h.glb") + " --report " +
+                Path("h.json")),
+            0)
+      << out_;
+  const nlohmann::json helped = Report("h.json");
+  EXPECT_LT(HeldErms(helped), 0.5 * HeldErms(plain)) << HeldErms(plain) << " -> " << HeldErms(helped);
+  const nlohmann::json& kept = helped["helpers"]["contributions"];
+  ASSERT_EQ(kept.size(), helped["helpers"]["fitted"].size());
+  EXPECT_GE(kept.size(), 2u);
+  for (size_t i = 0; i < kept.size(); ++i) {
+    EXPECT_EQ(kept[i]["name"], helped["helpers"]["fitted"][i]["name"]);
+    EXPECT_LT(kept[i]["validation_erms_after"].get<double>(), 0.98 * kept[i]["validation_erms_before"].get<double>());
+    EXPECT_LT(kept[i]["blocks_erms_after"].get<double>(), kept[i]["blocks_erms_before"].get<double>());
+  }
+  RecordProperty("lbs_vs_helpers", testing::Sci(HeldErms(plain)) + " -> " + testing::Sci(HeldErms(helped)));
+  // A twist chain listed by hand.
+  manifest["helpers"] = {{{"type", "twist"}, {"joint", "wrist"}, {"alpha", 0.3}},
+                         {{"type", "twist"}, {"joint", "wrist"}, {"alpha", 0.7}}};
+  Write("set/chain.json", manifest.dump());
+  ASSERT_EQ(Run("fit -q " + Path("set/chain.json") + " --out " + Path("c.glb") + " --report " + Path("c.json")), 0)
+      << out_;
+  const nlohmann::json chain = Report("c.json");
+  ASSERT_EQ(chain["helpers"]["fitted"].size(), 2u);
+  EXPECT_EQ(chain["helpers"]["fitted"][0]["name"], "helper_twist_wrist");
+  EXPECT_EQ(chain["helpers"]["fitted"][1]["name"], "helper_twist_wrist_2");
+  EXPECT_LT(HeldErms(chain), HeldErms(plain));
+}
 
 // Examples made by LBS from the asset's own weights (float32 OBJ files): the
 // fit recovers them, held-out erms <= 1e-3.

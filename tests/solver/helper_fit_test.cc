@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "solver/evaluation.h"
+#include "solver/synthesis.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
 
@@ -136,6 +137,120 @@ TEST(HelperFitTest, AutoPlacementHalvesTheHeldOutErrorOnHelperMadeExamples) {
   std::string log;
   for (const std::string& l : summary.log) log += l + "; ";
   RecordProperty("log", log);
+}
+
+// The tube arm (solver/synthesis.h) posed by `train` poses for training and
+// `held` for held-out examples, its targets made by the spread twist and the
+// muscle (no helper model); the artist's weights are the input.
+ExampleSet ArmExamples(const Rig& arm, const std::vector<Pose>& train, const std::vector<Pose>& held,
+                       const SegmentEffects& fx) {
+  ExampleSet ex;
+  ex.targets.resize(3 * (train.size() + held.size()), arm.mesh.vertex_count());
+  int e = 0;
+  for (const auto* poses : {&train, &held}) {
+    for (const Pose& p : *poses) {
+      Example x;
+      x.name = "pose" + std::to_string(e);
+      x.pose = p;
+      x.holdout = poses == &held;
+      ex.Target(e++) = SynthesizeSegmentEffects(arm, p, fx);
+      ex.examples.push_back(x);
+    }
+  }
+  ex.training = static_cast<int>(train.size());
+  return ex;
+}
+
+SegmentEffects ArmEffects(const Rig& arm, bool twist, double muscle) {
+  SegmentEffects fx;
+  fx.joint = arm.skeleton.Find("elbow");
+  fx.spread_twist = twist;
+  fx.muscle = muscle;
+  EXPECT_TRUE(PrepareSegmentEffects(arm, &fx).ok());
+  return fx;
+}
+
+// Ground truth the helpers do not model: a forearm twist spread from elbow
+// to wrist and a biceps swelling with the elbow's bend. Placement finds a
+// twist chain and bulges, and they beat LBS by far on held-out poses of the
+// same motion and on a motion the examples never showed (larger bends and
+// twists).
+TEST(HelperFitTest, HelpersBeatLbsOnDeformationsTheyDoNotModel) {
+  const Rig arm = MakeTubeArm();
+  const SegmentEffects fx = ArmEffects(arm, true, 0.3);
+  const std::vector<Pose> train = TubeArmPoses(arm.skeleton, 40, Eigen::Vector2d(0, 100), 70, 3);
+  const std::vector<Pose> same = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(0, 100), 70, 4);
+  const std::vector<Pose> other = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(80, 140), 100, 5);
+  for (const auto& [label, held] : {std::make_pair("same motion", same), std::make_pair("other motion", other)}) {
+    const ExampleSet ex = ArmExamples(arm, train, held, fx);
+    Rig lbs = arm;
+    ASSERT_TRUE(FitWeights(arm, ex, FitOptions(), &lbs.weights, nullptr, nullptr).ok());
+    Rig helpers = arm;
+    HelperFitSummary summary;
+    ASSERT_TRUE(FitHelpersAuto(&helpers, ex, ex.TrainingIndices(), HelperFitOptions(), &summary).ok());
+    ErrorMetrics lbs_held, helper_held;
+    ASSERT_TRUE(Evaluate(lbs, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &lbs_held).ok());
+    ASSERT_TRUE(Evaluate(helpers, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &helper_held).ok());
+    int twists = 0, bulges = 0;
+    for (const HelperBone& h : helpers.helpers) {
+      twists += h.type == HelperType::kTwist && arm.skeleton.names[h.joint] == "wrist";
+      bulges += h.type == HelperType::kBulge && arm.skeleton.names[h.joint] == "shoulder";
+      EXPECT_GE(h.alpha, 0);
+      EXPECT_LE(h.alpha, 1);
+    }
+    EXPECT_GE(twists, 1) << label;
+    EXPECT_GE(bulges, 1) << label;
+    EXPECT_LT(helper_held.erms, 0.5 * lbs_held.erms) << label << ": " << lbs_held.erms << " -> " << helper_held.erms;
+    RecordProperty(std::string(label) + " lbs_vs_helpers",
+                   testing::Sci(lbs_held.erms) + " -> " + testing::Sci(helper_held.erms));
+  }
+}
+
+// The alternation is a descent: neither the weight fit nor the helpers'
+// parameters raise the error on the examples they are fitted to.
+TEST(HelperFitTest, TheAlternationNeverRaisesTheFitError) {
+  const Rig arm = MakeTubeArm();
+  const SegmentEffects fx = ArmEffects(arm, true, 0);
+  const ExampleSet ex = ArmExamples(arm, TubeArmPoses(arm.skeleton, 32, Eigen::Vector2d(0, 100), 80, 6), {}, fx);
+  Rig rig = arm;
+  HelperBone h;
+  h.type = HelperType::kTwist;
+  h.name = "twist";
+  h.joint = arm.skeleton.Find("wrist");
+  h.axis = Eigen::Vector3d::UnitX();
+  h.alpha = 0.9;  // far from where the data want it
+  ASSERT_TRUE(AddHelperJoint(&h, &rig.skeleton).ok());
+  rig.helpers.push_back(h);
+  HelperFitOptions o;
+  o.weights.prior_strength = 0;  // the weight step is the plain least-squares fit
+  o.weights.smoothness = 0;
+  o.tolerance = 1e-9;  // run until it stops improving
+  HelperFitSummary summary;
+  ASSERT_TRUE(FitWeightsAndHelpers(&rig, ex, ex.TrainingIndices(), o, &summary).ok());
+  const std::vector<double>& trace = summary.fit_erms_trace;
+  ASSERT_GE(trace.size(), 4u);
+  for (size_t i = 1; i < trace.size(); ++i) EXPECT_LE(trace[i], trace[i - 1] * (1 + 1e-9)) << "step " << i;
+  EXPECT_LT(trace.back(), 0.95 * trace.front());  // one helper takes part of the spread twist
+  EXPECT_GT(rig.helpers[0].alpha, 0.2);
+  EXPECT_LT(rig.helpers[0].alpha, 0.8);
+}
+
+// A helper whose transform never changes does nothing a joint does not do:
+// with no twist in any example, no twist helper is kept, and every kept
+// helper moves.
+TEST(HelperFitTest, AHelperThatDoesNotMoveIsNotKept) {
+  const Rig arm = MakeTubeArm();
+  const SegmentEffects fx = ArmEffects(arm, true, 0.3);
+  const ExampleSet ex = ArmExamples(arm, TubeArmPoses(arm.skeleton, 32, Eigen::Vector2d(0, 100), 0, 7),
+                                    TubeArmPoses(arm.skeleton, 8, Eigen::Vector2d(0, 100), 0, 8), fx);
+  Rig rig = arm;
+  HelperFitSummary summary;
+  ASSERT_TRUE(FitHelpersAuto(&rig, ex, ex.TrainingIndices(), HelperFitOptions(), &summary).ok());
+  ASSERT_FALSE(rig.helpers.empty());
+  for (const HelperBone& h : rig.helpers) {
+    EXPECT_NE(h.type, HelperType::kTwist) << h.name;
+    EXPECT_GE(HelperMotion(rig, h, ex, ex.TrainingIndices()), HelperFitOptions().min_motion) << h.name;
+  }
 }
 
 }  // namespace
