@@ -403,6 +403,12 @@ INSTANTIATE_TEST_SUITE_P(
                                          "\"morph\": 0, \"target\": \"targets/clip0_000.obj\""));
             },
             2, "example 'clip0_000': .*clip0_000.obj: morph target '0': morph targets are read from glTF files"},
+        Row{"synth arm effects at a joint without a deforming parent and child",
+            [](CliTest* t, auto path) {
+              return "synth --rig " + Fixture("gltf/RiggedSimple.glb") +
+                     " --random 10 --deform arm --helper-joint node2 --out '" + path("set") + "'";
+            },
+            2, "RiggedSimple.glb: joint 'node2' must deform and have a deforming parent and child"},
         Row{"coverage map asked with the prior rule off",
             [](CliTest* t, auto path) {
               SynthSet(t, path);

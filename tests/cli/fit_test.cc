@@ -56,11 +56,16 @@ class FitCliTest : public CliTest {
 // report lists each kept helper's contribution. Two helpers of one type at
 // one joint can be listed without names.
 TEST_F(FitCliTest, HelpersHalveTheErrorOfTheSynthArm) {
+  // The bundled fixture is the tube arm skinfit makes.
   GltfAsset arm;
   ASSERT_TRUE(MakeGltfAsset(MakeTubeArm(), &arm).ok());
   ASSERT_TRUE(WriteGltf(arm, Path("arm.glb"), GltfWriteOptions(), nullptr).ok());
-  const nlohmann::json plain =
-      SynthFit("--rig " + Path("arm.glb") + " --random 40 --max-angle 90 --deform arm --helper-joint elbow");
+  std::string made, bundled;
+  ASSERT_TRUE(ReadFileToString(Path("arm.glb"), &made).ok());
+  ASSERT_TRUE(ReadFileToString(Fixture("gltf/TubeArm.glb"), &bundled).ok());
+  EXPECT_EQ(made, bundled) << "fixtures/gltf/TubeArm.glb is not what MakeTubeArm() makes";
+  const nlohmann::json plain = SynthFit("--rig " + Fixture("gltf/TubeArm.glb") +
+                                        " --random 40 --max-angle 90 --deform arm --helper-joint elbow");
   nlohmann::json manifest = Report("set/manifest.json");
   EXPECT_EQ(manifest["synth"]["effects"]["joint"], "elbow");
   EXPECT_EQ(manifest["synth"]["effects"]["muscle"], 0.3);
@@ -129,6 +134,24 @@ TEST_F(FitCliTest, OnDqsExamplesTheFitBeatsTheInputWeights) {
     std::string ignored;
     testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
   }
+}
+
+// Auto placement keeps a helper only if it wins on the validation split and
+// on contiguous blocks of the training motion; on motions the examples never
+// showed (Fox trained on Survey, held out on Walk and Run, DQS-made targets)
+// the fit with helpers is no worse than without.
+TEST_F(FitCliTest, HelpersAreNoWorseOnMotionsTheExamplesNeverShowed) {
+  const nlohmann::json plain =
+      SynthFit("--rig " + Fixture("gltf/Fox.glb") + " --clip Survey --holdout-clips Walk,Run --count 30 --deform dqs");
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers auto --out " + Path("h.glb") + " --report " +
+                Path("h.json")),
+            0)
+      << out_;
+  const nlohmann::json helped = Report("h.json");
+  EXPECT_LE(HeldErms(helped), HeldErms(plain)) << HeldErms(plain) << " -> " << HeldErms(helped);
+  for (const auto& w : helped["warnings"]) EXPECT_EQ(w.get<std::string>().find("skinfit_"), std::string::npos) << w;
+  RecordProperty("fox_walk_run_lbs_vs_helpers",
+                 testing::Sci(HeldErms(plain)) + " -> " + testing::Sci(HeldErms(helped)));
 }
 
 // fit -> write -> read -> eval gives the numbers the fit reported, for
