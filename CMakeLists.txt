@@ -19,12 +19,34 @@ option(SKINFIT_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
 # AddressSanitizer + UBSan for everything (a second build tree for the tests).
 option(SKINFIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SKINFIT_NATIVE "Optimize for the building machine's processor (-march=native)" OFF)
+# The Python module (python/): on where Python 3 with its headers and
+# pybind11 are found (Debian: python3-dev, pybind11-dev; numpy to use it).
+option(SKINFIT_PYTHON "Build the Python module where Python 3 and pybind11 are found" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 if(NOT SKINFIT_FUZZ)
   find_package(Ceres 2 REQUIRED)
+endif()
+
+if(SKINFIT_PYTHON AND NOT SKINFIT_SANITIZE AND NOT SKINFIT_FUZZ)
+  # The system interpreter (the one Debian's numpy, pytest and Blender use),
+  # not a pyenv or virtualenv one that happens to come first on PATH.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(SKINFIT_WITH_PYTHON ON)
+    # The static libraries go into a shared module.
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  else()
+    message(STATUS "Python 3 headers or pybind11 not found: the Python module is not built")
+  endif()
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
@@ -127,6 +149,9 @@ target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_sol
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)
 
+if(SKINFIT_WITH_PYTHON)
+  add_subdirectory(python)
+endif()
 if(SKINFIT_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

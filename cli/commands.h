@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "model/status.h"
+#include "pipeline/fit_job.h"
 
 namespace skinfit {
 
@@ -97,6 +98,10 @@ struct FitArgs {
   bool rom = false;                      // range-of-motion check against the input weights
   CommonFlags common;
 };
+
+// FitArgs -> FitJobOptions (every option of `skinfit fit`); "" or the usage
+// error. (Also the Python module's.)
+std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
 
 struct EvalArgs {
   std::string manifest;

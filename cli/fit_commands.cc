@@ -264,48 +264,6 @@ bool ParseNumberOrAuto(const std::string& text, bool* is_auto, double* value) {
   return tok.size() == 1 && ParseDouble(tok[0], value);
 }
 
-// FitArgs -> FitJobOptions; "" or the usage error.
-std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
-  if (!IsGltfFile(args.out)) return "--out must end in .glb or .gltf";
-  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return "--report must end in .json";
-  if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return "--heatmap must end in .glb or .gltf";
-  if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
-  if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
-  o->mwe = args.mode == "mwe";
-  o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
-  if (!ParseWeightsFormat(args.weights_format, &o->write.weights_format)) {
-    return "--weights-format must be float, u16 or u8";
-  }
-  FitOptions& w = o->weights;
-  w.max_influences = args.max_influences;
-  if (!ParseNumberOrAuto(args.smooth, &o->choose_smoothness, &w.smoothness)) {
-    return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
-  }
-  if (args.smoothing_passes >= 0) w.smoothing_passes = args.smoothing_passes;
-  w.candidates = args.candidates;
-  w.rest_refinement_iterations = args.refine_rest;
-  w.prior_threshold = args.prior_threshold;
-  if (!ParseNumberOrAuto(args.prior_strength, &o->choose_prior_strength, &w.prior_strength)) {
-    return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
-  }
-  w.locked_joints = SplitCommas(args.lock_joints);
-  for (const std::string& v : SplitCommas(args.lock_vertices)) {
-    int i = -1;
-    if (!ParseInt(v, &i) || i < 0) return "--lock-vertices must be vertex indices, got '" + v + "'";
-    w.locked_vertices.push_back(i);
-  }
-  if (args.helpers == "auto") {
-    o->auto_helpers = 4;
-  } else if (args.helpers != "none" && (!ParseInt(args.helpers, &o->auto_helpers) || o->auto_helpers < 0)) {
-    return "--helpers must be none, auto or a count, got '" + args.helpers + "'";
-  }
-  o->check_range_of_motion = args.rom;
-  o->threads = args.threads;
-  std::string error;
-  if (!o->IsValid(&error)) return error;
-  return "";
-}
-
 // An output that would overwrite an input of the fit.
 Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
   for (const std::string& o : {args.out, args.report, args.heatmap, args.coverage_map}) {
@@ -386,6 +344,47 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
 }
 
 }  // namespace
+
+std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
+  if (!IsGltfFile(args.out)) return "--out must end in .glb or .gltf";
+  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return "--report must end in .json";
+  if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return "--heatmap must end in .glb or .gltf";
+  if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
+  if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
+  o->mwe = args.mode == "mwe";
+  o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
+  if (!ParseWeightsFormat(args.weights_format, &o->write.weights_format)) {
+    return "--weights-format must be float, u16 or u8";
+  }
+  FitOptions& w = o->weights;
+  w.max_influences = args.max_influences;
+  if (!ParseNumberOrAuto(args.smooth, &o->choose_smoothness, &w.smoothness)) {
+    return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
+  }
+  if (args.smoothing_passes >= 0) w.smoothing_passes = args.smoothing_passes;
+  w.candidates = args.candidates;
+  w.rest_refinement_iterations = args.refine_rest;
+  w.prior_threshold = args.prior_threshold;
+  if (!ParseNumberOrAuto(args.prior_strength, &o->choose_prior_strength, &w.prior_strength)) {
+    return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
+  }
+  w.locked_joints = SplitCommas(args.lock_joints);
+  for (const std::string& v : SplitCommas(args.lock_vertices)) {
+    int i = -1;
+    if (!ParseInt(v, &i) || i < 0) return "--lock-vertices must be vertex indices, got '" + v + "'";
+    w.locked_vertices.push_back(i);
+  }
+  if (args.helpers == "auto") {
+    o->auto_helpers = 4;
+  } else if (args.helpers != "none" && (!ParseInt(args.helpers, &o->auto_helpers) || o->auto_helpers < 0)) {
+    return "--helpers must be none, auto or a count, got '" + args.helpers + "'";
+  }
+  o->check_range_of_motion = args.rom;
+  o->threads = args.threads;
+  std::string error;
+  if (!o->IsValid(&error)) return error;
+  return "";
+}
 
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   const std::string usage = SynthUsageError(args);

@@ -13,6 +13,10 @@ missing=()
 command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
 command -v blender >/dev/null 2>&1 || missing+=(blender)
 /usr/bin/python3 -c "import numpy" >/dev/null 2>&1 || missing+=(python3-numpy)
+# The Python module (pybind11) and its tests (pytest).
+/usr/bin/python3 -c "import pytest" >/dev/null 2>&1 || missing+=(python3-pytest)
+[ -f /usr/include/pybind11/pybind11.h ] || missing+=(pybind11-dev)
+[ -f /usr/include/python3.11/Python.h ] || missing+=(python3-dev)
 if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"

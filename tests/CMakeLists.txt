@@ -72,3 +72,14 @@ else()
   add_test(NAME blender_examples COMMAND ${CMAKE_COMMAND} -E echo "blender not installed: skipped")
   set_tests_properties(blender_examples PROPERTIES LABELS blender SKIP_REGULAR_EXPRESSION "skipped")
 endif()
+
+# The Python module (python/), with pytest (Debian: python3-pytest,
+# python3-numpy). Label "python".
+if(SKINFIT_WITH_PYTHON)
+  add_test(NAME python_module
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python_module PROPERTIES LABELS python TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SKINFIT_BINARY=$<TARGET_FILE:skinfit>;SKINFIT_FIXTURES=${PROJECT_SOURCE_DIR}/fixtures")
+  add_dependencies(skinfit_python skinfit)
+  set_property(TEST blender_examples APPEND PROPERTY ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SKINFIT_EXPECT_MODULE=1")
+endif()

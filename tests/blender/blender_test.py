@@ -186,7 +186,8 @@ class BlenderExamples(unittest.TestCase):
             _, weights, _ = sb.read_fitted_skin(fitted, 'Cesium_Man')
             fits[label] = (weights, json.load(open(report))['fitted'])
         (w_split, m_split), (w_weld, m_weld) = fits['split'], fits['welded']
-        self.assertEqual(w_split.shape, (3273, 19))
+        self.assertEqual(w_split.shape[0], 3273)
+        self.assertEqual(w_split.shape, w_weld.shape)
         self.assertLess(np.abs(w_split - w_weld).max(), 1e-6)
         print('welded vs unwelded: largest weight difference %.3g; held-out erms %.6g vs %.6g' %
               (np.abs(w_split - w_weld).max(), m_split['holdout']['erms'], m_weld['holdout']['erms']))
@@ -315,6 +316,15 @@ class BlenderExamples(unittest.TestCase):
             self.assertLess(baseline[section]['erms'], 1e-3, section)
         print('Fox Walk (of three actions), plain Armature: input-weights erms %.3g / %.3g' %
               (baseline['training']['erms'], baseline['holdout']['erms']))
+
+    def test_the_tool_uses_the_python_module_when_it_is_built(self):
+        if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
+            self.skipTest('the Python module is not built')
+        self.assertIsNotNone(sb.skinfit_module)
+        rest, weights, names = sb.read_fitted_skin(cesium(), 'Cesium_Man')
+        self.assertEqual(rest.shape, (3273, 3))
+        self.assertEqual(weights.shape, (3273, len(names)))
+        self.assertLess(np.abs(weights.sum(axis=1) - 1).max(), 1e-6)
 
     def test_tool_errors_exit_2_and_write_nothing(self):
         out = work('errors', 'x')[:-2]

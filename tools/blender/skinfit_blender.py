@@ -317,8 +317,22 @@ def read_accessor(doc, buffers, index, path):
     return out
 
 
+try:  # skinfit's Python module, when Blender's Python can import it (PYTHONPATH=build/python)
+    import skinfit as skinfit_module
+except ImportError:
+    skinfit_module = None
+
+
 def read_fitted_skin(path, mesh_name):
     """Rest positions (V, 3), weights (V, J) and joint names of the skinned mesh node named mesh_name (or the only one)."""
+    if skinfit_module is not None:
+        try:
+            rig = skinfit_module.load_rig(path, mesh_name)
+        except skinfit_module.BadInput:
+            rig = skinfit_module.load_rig(path)  # the only skinned mesh, or the error that lists them
+        dense = np.zeros((rig.rest_positions.shape[0], len(rig.joint_names)))
+        np.add.at(dense, (np.arange(dense.shape[0])[:, None], rig.joints), rig.weights)
+        return rig.rest_positions, dense, list(rig.joint_names)
     doc, buffers = read_gltf(path)
     nodes = doc.get('nodes', [])
     skinned = [i for i, n in enumerate(nodes) if 'mesh' in n and 'skin' in n]
@@ -465,7 +479,7 @@ def main(argv):
         print('skinfit_blender: error: %s' % e, file=sys.stderr)
         sys.stderr.flush()
         os._exit(2)
-    except (OSError, KeyError, ValueError, IndexError) as e:
+    except (OSError, KeyError, ValueError, IndexError) as e:  # skinfit.BadInput is a ValueError
         print('skinfit_blender: error: %s: %s' % (type(e).__name__, e), file=sys.stderr)
         sys.stderr.flush()
         os._exit(2)

@@ -1,0 +1,676 @@
+// The `skinfit` Python module: rigs, poses, skinning and the whole fit from
+// numpy arrays, through the same library calls as the command line
+// (pipeline/fit_job.h, cli/commands.h for the options). See docs/python.md.
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Geometry>
+#include <atomic>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli/commands.h"
+#include "io/atomic_file.h"
+#include "io/gltf_reader.h"
+#include "io/helper_json.h"
+#include "io/manifest.h"
+#include "model/animation.h"
+#include "model/dqs.h"
+#include "model/lbs.h"
+#include "model/pose.h"
+#include "pipeline/fit_job.h"
+#include "pipeline/report.h"
+
+namespace py = pybind11;
+
+namespace skinfit {
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using IntArray = py::array_t<int32_t, py::array::c_style | py::array::forcecast>;
+
+// The module's exceptions (set in the module init).
+PyObject* g_bad_input = nullptr;
+PyObject* g_fit_failed = nullptr;
+PyObject* g_cancelled = nullptr;
+
+struct StatusError : std::exception {
+  Status status;
+  explicit StatusError(Status s) : status(std::move(s)) {}
+  const char* what() const noexcept override { return status.message().c_str(); }
+};
+
+void Check(const Status& s) {
+  if (!s.ok()) throw StatusError(s);
+}
+
+[[noreturn]] void BadArgument(const std::string& message) { throw StatusError(Status::BadInput(message)); }
+
+// A float64 array of exactly `shape` (-1: any extent), or BadInput naming
+// `name` and what it got.
+Array Expect(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape) {
+  Array a;
+  try {
+    a = py::cast<Array>(value);
+  } catch (const py::cast_error&) {
+    BadArgument(name + ": expected an array of numbers");
+  }
+  auto describe = [&](const py::array& x) {
+    std::string s = "(";
+    for (py::ssize_t i = 0; i < x.ndim(); ++i) s += (i ? ", " : "") + std::to_string(x.shape(i));
+    return s + (x.ndim() == 1 ? ",)" : ")");
+  };
+  bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
+  for (size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || a.shape(i) == shape[i];
+  if (!ok) {
+    std::string want = "(";
+    for (size_t i = 0; i < shape.size(); ++i)
+      want += (i ? ", " : "") + (shape[i] < 0 ? std::string("n") : std::to_string(shape[i]));
+    BadArgument(name + ": expected shape " + want + (shape.size() == 1 ? ",)" : ")") + ", got " + describe(a));
+  }
+  const double* d = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i)
+    if (!std::isfinite(d[i])) BadArgument(name + ": element " + std::to_string(i) + " is not finite");
+  return a;
+}
+
+Array Matrix3XToArray(const Eigen::Matrix3Xd& m) {
+  Array out({static_cast<py::ssize_t>(m.cols()), static_cast<py::ssize_t>(3)});
+  double* o = out.mutable_data();
+  for (Eigen::Index v = 0; v < m.cols(); ++v)
+    for (int c = 0; c < 3; ++c) o[3 * v + c] = m(c, v);
+  return out;
+}
+
+Array AffinesToArray(const std::vector<Eigen::Affine3d>& m) {
+  Array out({static_cast<py::ssize_t>(m.size()), static_cast<py::ssize_t>(4), static_cast<py::ssize_t>(4)});
+  double* o = out.mutable_data();
+  for (size_t j = 0; j < m.size(); ++j)
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) o[16 * j + 4 * r + c] = m[j].matrix()(r, c);
+  return out;
+}
+
+std::vector<Eigen::Affine3d> ArrayToAffines(const Array& a, size_t first = 0, size_t count = 0) {
+  std::vector<Eigen::Affine3d> out(count);
+  const double* d = a.data() + 16 * first;
+  for (size_t j = 0; j < count; ++j) {
+    Eigen::Matrix4d m;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) m(r, c) = d[16 * j + 4 * r + c];
+    out[j].matrix() = m;
+  }
+  return out;
+}
+
+// A local 4x4 matrix as translation, rotation and scale (scale = column
+// lengths; the rotation the nearest to what is left).
+Trs MatrixToTrs(const Eigen::Matrix4d& m) {
+  Trs t;
+  t.translation = m.block<3, 1>(0, 3);
+  Eigen::Matrix3d l = m.block<3, 3>(0, 0);
+  for (int c = 0; c < 3; ++c) {
+    t.scale[c] = l.col(c).norm();
+    if (t.scale[c] > 0) l.col(c) /= t.scale[c];
+  }
+  if (l.determinant() < 0) {
+    t.scale[0] = -t.scale[0];
+    l.col(0) = -l.col(0);
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(l, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  t.rotation = Eigen::Quaterniond(svd.matrixU() * svd.matrixV().transpose()).normalized();
+  return t;
+}
+
+py::object JsonToPython(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+// ---------------------------------------------------------------------------
+
+// A rig as read from a file: the rig, and the glTF asset it came from (the
+// fit's output extends it).
+struct PyRig {
+  Rig rig;
+  std::shared_ptr<GltfAsset> asset;
+  int skinned_mesh = -1;
+  std::string path;
+  Warnings warnings;
+};
+
+std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh) {
+  auto r = std::make_shared<PyRig>();
+  r->path = path;
+  r->asset = std::make_shared<GltfAsset>();
+  Check(ReadGltf(path, r->asset.get(), &r->warnings));
+  const auto& meshes = r->asset->skinned_meshes;
+  int chosen = -1;
+  std::string list;
+  for (size_t i = 0; i < meshes.size(); ++i) {
+    list += (i ? ", '" : "'") + meshes[i].rig.name + "'";
+    if (!mesh.empty() && (meshes[i].rig.name == mesh || std::to_string(i) == mesh)) chosen = static_cast<int>(i);
+  }
+  if (mesh.empty() && meshes.size() == 1) chosen = 0;
+  if (chosen < 0) {
+    BadArgument(path + ": " +
+                (mesh.empty() ? "several skinned meshes; name one with mesh=" : "no skinned mesh '" + mesh + "'") +
+                " (it has " + list + ")");
+  }
+  r->skinned_mesh = chosen;
+  r->rig = meshes[chosen].rig;
+  return r;
+}
+
+int FindClipIndex(const PyRig& r, py::handle clip) {
+  const std::string name =
+      py::isinstance<py::int_>(clip) ? std::to_string(py::cast<int>(clip)) : py::cast<std::string>(clip);
+  const int c = r.asset->FindClip(name);
+  if (c < 0) {
+    std::string list;
+    for (size_t i = 0; i < r.asset->clips.size(); ++i) list += (i ? ", '" : "'") + r.asset->clips[i].name + "'";
+    BadArgument(r.path + ": no animation '" + name + "' (it has " + (list.empty() ? "none" : list) + ")");
+  }
+  return c;
+}
+
+// Global joint matrices (J, 4, 4) of a clip at a time (clip=None: the rest pose).
+Array PoseMatrices(const PyRig& r, py::object clip, double time) {
+  Pose pose = RestPose(r.rig.skeleton);
+  if (!clip.is_none()) {
+    const int c = FindClipIndex(r, clip);
+    pose = PoseAt(r.rig.skeleton, r.asset->skinned_meshes[r.skinned_mesh].clips[c], time);
+  }
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(r.rig.skeleton, r.rig.CompletePose(pose), &g);
+  return AffinesToArray(g);
+}
+
+// skin(rig, matrices, deformer): global joint matrices (J, 4, 4) -> (V, 3).
+Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& deformer) {
+  if (deformer != "lbs" && deformer != "dqs") BadArgument("deformer: expected 'lbs' or 'dqs', got '" + deformer + "'");
+  Rig rig;
+  std::vector<Eigen::Affine3d> inverse_bind;
+  if (py::isinstance<PyRig>(rig_or_arrays)) {
+    rig = py::cast<PyRig&>(rig_or_arrays).rig;
+    inverse_bind = rig.skeleton.inverse_bind;
+  } else if (py::isinstance<py::dict>(rig_or_arrays)) {
+    py::dict d = rig_or_arrays;
+    for (const char* key : {"rest", "joints", "weights"})
+      if (!d.contains(key)) BadArgument(std::string("rig: a dict needs '") + key + "'");
+    const Array rest = Expect(d["rest"], "rig['rest']", {-1, 3});
+    const py::ssize_t v = rest.shape(0);
+    const Array w = Expect(d["weights"], "rig['weights']", {v, -1});
+    const Array jf = Expect(d["joints"], "rig['joints']", {v, w.shape(1)});
+    rig.mesh.positions.resize(3, v);
+    for (py::ssize_t i = 0; i < v; ++i)
+      for (int c = 0; c < 3; ++c) rig.mesh.positions(c, i) = rest.data()[3 * i + c];
+    const int k = static_cast<int>(w.shape(1));
+    rig.weights.joints.resize(k, v);
+    rig.weights.weights.resize(k, v);
+    for (py::ssize_t i = 0; i < v; ++i)
+      for (int s = 0; s < k; ++s) {
+        rig.weights.joints(s, i) = static_cast<int>(jf.data()[k * i + s]);
+        rig.weights.weights(s, i) = w.data()[k * i + s];
+      }
+    if (d.contains("inverse_binds")) {
+      const Array ib = Expect(d["inverse_binds"], "rig['inverse_binds']", {-1, 4, 4});
+      inverse_bind = ArrayToAffines(ib, 0, ib.shape(0));
+    }
+  } else {
+    BadArgument("rig: expected a skinfit.Rig or a dict of arrays (rest, joints, weights, inverse_binds)");
+  }
+  const Array m = Expect(matrices, "matrices", {-1, 4, 4});
+  const size_t j_count = m.shape(0);
+  if (inverse_bind.empty()) inverse_bind.assign(j_count, Eigen::Affine3d::Identity());
+  if (inverse_bind.size() != j_count) {
+    BadArgument("matrices: " + std::to_string(j_count) + " joints, the rig has " + std::to_string(inverse_bind.size()));
+  }
+  if (rig.weights.empty()) BadArgument("rig: has no skin weights");
+  for (Eigen::Index i = 0; i < rig.weights.joints.size(); ++i) {
+    const int jj = rig.weights.joints.data()[i];
+    if (jj < 0 || jj >= static_cast<int>(j_count)) {
+      BadArgument("rig: weight slot " + std::to_string(i) + " names joint " + std::to_string(jj) + " of " +
+                  std::to_string(j_count));
+    }
+  }
+  std::vector<Eigen::Affine3d> skinning = ArrayToAffines(m, 0, j_count);
+  for (size_t j = 0; j < j_count; ++j) skinning[j] = skinning[j] * inverse_bind[j];
+  Eigen::Matrix3Xd out;
+  {
+    py::gil_scoped_release release;
+    if (deformer == "lbs")
+      SkinLbs(skinning, rig.weights, rig.mesh.positions, &out);
+    else
+      SkinDqs(skinning, rig.weights, rig.mesh.positions, &out);
+  }
+  return Matrix3XToArray(out);
+}
+
+// ---------------------------------------------------------------------------
+
+struct PyExamples {
+  LoadedExamples loaded;
+  std::shared_ptr<PyRig> rig;
+};
+
+std::shared_ptr<PyExamples> LoadManifest(const std::string& path) {
+  auto e = std::make_shared<PyExamples>();
+  Warnings warnings;
+  {
+    py::gil_scoped_release release;
+    Check(LoadExamples(path, "", &e->loaded, &warnings));
+  }
+  e->rig = std::make_shared<PyRig>();
+  e->rig->rig = e->loaded.rig;
+  e->rig->asset = e->loaded.asset;
+  e->rig->skinned_mesh = e->loaded.skinned_mesh;
+  e->rig->path = e->loaded.manifest.path;
+  e->rig->warnings = warnings;
+  return e;
+}
+
+// ---------------------------------------------------------------------------
+
+struct PyFitResult {
+  FitJobResult result;
+  FitJobOptions options;
+  std::shared_ptr<PyExamples> input;
+  nlohmann::json report;
+};
+
+// **options -> FitArgs -> FitJobOptions (the CLI's rules and messages).
+FitJobOptions OptionsFromKwargs(const py::kwargs& kw, std::function<bool(const std::string&, double)>* progress_out,
+                                py::object* progress_fn) {
+  FitArgs args;
+  args.out = "fit.glb";
+  for (auto item : kw) {
+    const std::string key = py::cast<std::string>(item.first);
+    py::handle v = item.second;
+    auto text = [&](std::string* out) {
+      if (py::isinstance<py::str>(v))
+        *out = py::cast<std::string>(v);
+      else if (py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v))
+        *out = py::cast<std::string>(py::str(v));
+      else
+        BadArgument(key + ": expected a number or a string");
+    };
+    try {
+      if (key == "k") {
+        args.max_influences = py::cast<int>(v);
+      } else if (key == "smooth") {
+        text(&args.smooth);
+      } else if (key == "prior_strength") {
+        text(&args.prior_strength);
+      } else if (key == "prior_threshold") {
+        args.prior_threshold = py::cast<double>(v);
+      } else if (key == "helpers") {
+        text(&args.helpers);
+      } else if (key == "mode") {
+        args.mode = py::cast<std::string>(v);
+      } else if (key == "threads") {
+        args.threads = py::cast<int>(v);
+      } else if (key == "weights_format") {
+        args.weights_format = py::cast<std::string>(v);
+      } else if (key == "rom") {
+        args.rom = py::cast<bool>(v);
+      } else if (key == "candidates") {
+        args.candidates = py::cast<int>(v);
+      } else if (key == "smoothing_passes") {
+        args.smoothing_passes = py::cast<int>(v);
+      } else if (key == "refine_rest") {
+        args.refine_rest = py::cast<int>(v);
+      } else if (key == "lock_joints") {
+        for (auto j : v) args.lock_joints += (args.lock_joints.empty() ? "" : ",") + py::cast<std::string>(j);
+      } else if (key == "lock_vertices") {
+        for (auto j : v)
+          args.lock_vertices += (args.lock_vertices.empty() ? "" : ",") + std::to_string(py::cast<int>(j));
+      } else if (key == "format") {
+        const std::string f = py::cast<std::string>(v);
+        if (f != "glb" && f != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + f + "'");
+        args.out = "fit." + f;
+      } else if (key == "progress") {
+        if (!v.is_none() && !PyCallable_Check(v.ptr())) BadArgument("progress: expected a callable(stage, fraction)");
+        *progress_fn = py::reinterpret_borrow<py::object>(v);
+      } else if (key != "holdout" && key != "names" && key != "poses_are") {
+        BadArgument("unknown option '" + key +
+                    "' (k, smooth, prior_strength, prior_threshold, helpers, mode, threads, weights_format, rom, "
+                    "candidates, smoothing_passes, refine_rest, lock_joints, lock_vertices, format, progress, holdout, "
+                    "names, poses_are)");
+      }
+    } catch (const py::cast_error&) {
+      BadArgument(key + ": wrong type");
+    }
+  }
+  FitJobOptions o;
+  const std::string error = FitJobOptionsFromArgs(args, &o);
+  if (!error.empty()) BadArgument(error);
+  (void)progress_out;
+  return o;
+}
+
+// Runs the fit with the GIL released; the progress callback (if any) and
+// Ctrl-C can cancel it.
+std::shared_ptr<PyFitResult> RunFit(std::shared_ptr<PyExamples> input, FitJobOptions o, py::object progress_fn,
+                                    const std::string& helpers_mode) {
+  auto r = std::make_shared<PyFitResult>();
+  r->input = input;
+  std::atomic<bool> interrupted{false};
+  py::object error;  // an exception the callback raised
+  o.progress = [&](const std::string& stage, double fraction) {
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) {
+      interrupted = true;
+      PyErr_Clear();
+      return false;
+    }
+    if (progress_fn.is_none()) return true;
+    try {
+      py::object ret = progress_fn(stage, fraction);
+      return ret.is_none() || py::cast<bool>(ret);
+    } catch (py::error_already_set& e) {
+      error = e.value();
+      return false;
+    }
+  };
+  Status s;
+  {
+    py::gil_scoped_release release;
+    s = RunFitJob(input->loaded, o, &r->result);
+  }
+  o.progress = nullptr;
+  if (interrupted) {
+    PyErr_SetNone(PyExc_KeyboardInterrupt);
+    throw py::error_already_set();
+  }
+  if (error) {
+    PyErr_SetObject(reinterpret_cast<PyObject*>(Py_TYPE(error.ptr())), error.ptr());
+    throw py::error_already_set();
+  }
+  Check(s);
+  r->options = o;
+  ReportContext context;
+  context.manifest = input->loaded.manifest.path;
+  context.helpers_mode = helpers_mode;
+  context.load_warnings = input->rig->warnings;
+  r->report = FitReportJson(r->result, o, input->loaded, context);
+  return r;
+}
+
+std::string HelpersMode(const py::kwargs& kw) {
+  if (!kw.contains("helpers")) return "none";
+  return py::cast<std::string>(py::str(kw["helpers"]));
+}
+
+std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw) {
+  py::object progress = py::none();
+  FitJobOptions o = OptionsFromKwargs(kw, nullptr, &progress);
+  return RunFit(LoadManifest(path), o, progress, HelpersMode(kw));
+}
+
+// fit(rig, poses, targets, poses_are="local", holdout=None, names=None, **options).
+std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle poses_in, py::handle targets_in,
+                                       py::kwargs kw) {
+  py::object progress = py::none();
+  FitJobOptions o = OptionsFromKwargs(kw, nullptr, &progress);
+  const Skeleton& sk = rig->rig.skeleton;
+  const int j_count = sk.size();
+  const int v_count = rig->rig.mesh.vertex_count();
+  const Array poses = Expect(poses_in, "poses", {-1, j_count, 4, 4});
+  const py::ssize_t e_count = poses.shape(0);
+  if (e_count == 0) BadArgument("poses: no examples");
+  const Array targets = Expect(targets_in, "targets", {e_count, v_count, 3});
+  std::string poses_are = kw.contains("poses_are") ? py::cast<std::string>(kw["poses_are"]) : "local";
+  if (poses_are != "local" && poses_are != "global") {
+    BadArgument("poses_are: expected 'local' or 'global', got '" + poses_are + "'");
+  }
+  std::vector<std::string> names;
+  if (kw.contains("names") && !kw["names"].is_none()) names = py::cast<std::vector<std::string>>(kw["names"]);
+  if (!names.empty() && static_cast<py::ssize_t>(names.size()) != e_count) {
+    BadArgument("names: " + std::to_string(names.size()) + " names for " + std::to_string(e_count) + " examples");
+  }
+  std::vector<char> held(e_count, 0);
+  if (kw.contains("holdout") && !kw["holdout"].is_none()) {
+    for (auto h : kw["holdout"]) {
+      const int i = py::cast<int>(h);
+      if (i < 0 || i >= e_count) BadArgument("holdout: index " + std::to_string(i) + " is not an example");
+      held[i] = 1;
+    }
+  }
+  auto input = std::make_shared<PyExamples>();
+  input->rig = rig;
+  LoadedExamples& le = input->loaded;
+  le.rig = rig->rig;
+  le.asset = rig->asset;
+  le.skinned_mesh = rig->skinned_mesh;
+  le.manifest.rig_gltf = rig->path;
+  std::vector<int> order;
+  for (int pass = 0; pass < 2; ++pass)
+    for (py::ssize_t e = 0; e < e_count; ++e)
+      if (held[e] == pass) order.push_back(static_cast<int>(e));
+  ExampleSet& ex = le.examples;
+  ex.targets.resize(3 * e_count, v_count);
+  for (size_t i = 0; i < order.size(); ++i) {
+    const int e = order[i];
+    Example x;
+    x.name = names.empty() ? "example" + std::to_string(e) : names[e];
+    x.holdout = held[e];
+    std::vector<Eigen::Affine3d> m = ArrayToAffines(poses, static_cast<size_t>(e) * j_count, j_count);
+    x.pose = RestPose(sk);
+    for (int j = 0; j < j_count; ++j) {
+      Eigen::Affine3d local = m[j];
+      if (poses_are == "global" && sk.parents[j] >= 0) local = m[sk.parents[j]].inverse() * m[j];
+      x.pose.local[j] = MatrixToTrs(local.matrix());
+    }
+    ex.examples.push_back(x);
+    const double* t = targets.data() + static_cast<size_t>(e) * v_count * 3;
+    for (int v = 0; v < v_count; ++v)
+      for (int c = 0; c < 3; ++c) ex.targets(3 * i + c, v) = t[3 * v + c];
+    le.manifest_index.push_back(e);
+  }
+  ex.training = static_cast<int>(std::count(held.begin(), held.end(), 0));
+  if (ex.training == 0) BadArgument("holdout: no training example left");
+  return RunFit(input, o, progress, HelpersMode(kw));
+}
+
+py::tuple WeightsToArrays(const SkinWeights& w) {
+  const py::ssize_t v = w.vertex_count(), k = w.max_influences();
+  IntArray joints({v, k});
+  Array weights({v, k});
+  for (py::ssize_t i = 0; i < v; ++i)
+    for (py::ssize_t s = 0; s < k; ++s) {
+      joints.mutable_data()[k * i + s] = w.joints(s, i);
+      weights.mutable_data()[k * i + s] = w.weights(s, i);
+    }
+  return py::make_tuple(joints, weights);
+}
+
+py::list HelpersToList(const Rig& rig) {
+  py::list out;
+  for (const HelperBone& h : rig.helpers) out.append(JsonToPython(HelperToJson(h, rig.skeleton)));
+  return out;
+}
+
+}  // namespace
+}  // namespace skinfit
+
+PYBIND11_MODULE(skinfit, m) {
+  using namespace skinfit;
+  m.doc() = "skinfit: example-based skin fitting (LBS weights, helper bones, MWE) from numpy arrays";
+  g_bad_input = PyErr_NewExceptionWithDoc("skinfit.BadInput", "Malformed or inconsistent input (a file, an argument).",
+                                          PyExc_ValueError, nullptr);
+  g_fit_failed = PyErr_NewExceptionWithDoc("skinfit.FitFailed", "The solver could not produce a result.",
+                                           PyExc_RuntimeError, nullptr);
+  g_cancelled = PyErr_NewExceptionWithDoc("skinfit.Cancelled", "The progress callback stopped the fit.",
+                                          PyExc_RuntimeError, nullptr);
+  m.attr("BadInput") = py::handle(g_bad_input);
+  m.attr("FitFailed") = py::handle(g_fit_failed);
+  m.attr("Cancelled") = py::handle(g_cancelled);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const StatusError& e) {
+      PyObject* type = e.status.code() == StatusCode::kBadInput    ? g_bad_input
+                       : e.status.code() == StatusCode::kCancelled ? g_cancelled
+                       : e.status.code() == StatusCode::kFitFailed ? g_fit_failed
+                                                                   : PyExc_OSError;
+      PyErr_SetString(type, e.status.message().c_str());
+    }
+  });
+
+  py::class_<PyRig, std::shared_ptr<PyRig>>(m, "Rig", "A skinned rig read from a glTF file.")
+      .def_property_readonly("path", [](const PyRig& r) { return r.path; })
+      .def_property_readonly("name", [](const PyRig& r) { return r.rig.name; })
+      .def_property_readonly(
+          "rest_positions", [](const PyRig& r) { return Matrix3XToArray(r.rig.mesh.positions); },
+          "(V, 3) float64: bind-space rest positions")
+      .def_property_readonly(
+          "triangles",
+          [](const PyRig& r) {
+            const Eigen::Matrix3Xi& t = r.rig.mesh.triangles;
+            IntArray out({static_cast<py::ssize_t>(t.cols()), static_cast<py::ssize_t>(3)});
+            for (Eigen::Index i = 0; i < t.cols(); ++i)
+              for (int c = 0; c < 3; ++c) out.mutable_data()[3 * i + c] = t(c, i);
+            return out;
+          },
+          "(T, 3) int32")
+      .def_property_readonly("joint_names", [](const PyRig& r) { return r.rig.skeleton.names; })
+      .def_property_readonly(
+          "parents",
+          [](const PyRig& r) {
+            IntArray out(static_cast<py::ssize_t>(r.rig.skeleton.size()));
+            for (int j = 0; j < r.rig.skeleton.size(); ++j) out.mutable_data()[j] = r.rig.skeleton.parents[j];
+            return out;
+          },
+          "(J,) int32: parent index, -1 for roots")
+      .def_property_readonly(
+          "inverse_binds", [](const PyRig& r) { return AffinesToArray(r.rig.skeleton.inverse_bind); },
+          "(J, 4, 4) float64")
+      .def_property_readonly(
+          "rest_local",
+          [](const PyRig& r) {
+            std::vector<Eigen::Affine3d> m;
+            for (const Trs& t : r.rig.skeleton.rest) m.push_back(t.ToAffine());
+            return AffinesToArray(m);
+          },
+          "(J, 4, 4) float64: each joint's rest transform in its parent's space")
+      .def_property_readonly(
+          "joints", [](const PyRig& r) { return py::object(WeightsToArrays(r.rig.weights)[0]); },
+          "(V, K) int32: joint of each weight slot")
+      .def_property_readonly(
+          "weights", [](const PyRig& r) { return py::object(WeightsToArrays(r.rig.weights)[1]); },
+          "(V, K) float64: skin weights (rows sum to 1)")
+      .def_property_readonly("clips",
+                             [](const PyRig& r) {
+                               std::vector<std::string> names;
+                               for (const GltfClipInfo& c : r.asset->clips) names.push_back(c.name);
+                               return names;
+                             })
+      .def_property_readonly("helpers", [](const PyRig& r) { return HelpersToList(r.rig); })
+      .def_property_readonly("warnings", [](const PyRig& r) { return r.warnings; })
+      .def("__repr__", [](const PyRig& r) {
+        return "<skinfit.Rig '" + r.rig.name + "': " + std::to_string(r.rig.mesh.vertex_count()) + " vertices, " +
+               std::to_string(r.rig.skeleton.size()) + " joints>";
+      });
+
+  py::class_<PyExamples, std::shared_ptr<PyExamples>>(m, "Examples", "A manifest with everything loaded.")
+      .def_property_readonly("rig", [](const PyExamples& e) { return e.rig; })
+      .def_property_readonly("names",
+                             [](const PyExamples& e) {
+                               std::vector<std::string> n;
+                               for (const Example& x : e.loaded.examples.examples) n.push_back(x.name);
+                               return n;
+                             })
+      .def_property_readonly(
+          "training", [](const PyExamples& e) { return e.loaded.examples.training; },
+          "the number of training examples (they come first)")
+      .def_property_readonly(
+          "holdout",
+          [](const PyExamples& e) {
+            std::vector<int> idx;
+            for (int i = 0; i < e.loaded.examples.size(); ++i)
+              if (e.loaded.examples.examples[i].holdout) idx.push_back(i);
+            return idx;
+          },
+          "indices of the held-out examples")
+      .def_property_readonly(
+          "targets",
+          [](const PyExamples& e) {
+            const ExampleSet& ex = e.loaded.examples;
+            Array out({static_cast<py::ssize_t>(ex.size()), static_cast<py::ssize_t>(ex.vertex_count()),
+                       static_cast<py::ssize_t>(3)});
+            for (int i = 0; i < ex.size(); ++i)
+              for (int v = 0; v < ex.vertex_count(); ++v)
+                for (int c = 0; c < 3; ++c)
+                  out.mutable_data()[(static_cast<size_t>(i) * ex.vertex_count() + v) * 3 + c] =
+                      ex.targets(3 * i + c, v);
+            return out;
+          },
+          "(E, V, 3) float64")
+      .def_property_readonly(
+          "poses",
+          [](const PyExamples& e) {
+            const ExampleSet& ex = e.loaded.examples;
+            const Skeleton& sk = e.loaded.rig.skeleton;
+            Array out({static_cast<py::ssize_t>(ex.size()), static_cast<py::ssize_t>(sk.size()),
+                       static_cast<py::ssize_t>(4), static_cast<py::ssize_t>(4)});
+            for (int i = 0; i < ex.size(); ++i) {
+              const Pose p = e.loaded.rig.CompletePose(ex.examples[i].pose);
+              for (int j = 0; j < sk.size(); ++j) {
+                const Eigen::Matrix4d mm = p.local[j].ToAffine().matrix();
+                for (int r = 0; r < 4; ++r)
+                  for (int c = 0; c < 4; ++c)
+                    out.mutable_data()[((static_cast<size_t>(i) * sk.size() + j) * 4 + r) * 4 + c] = mm(r, c);
+              }
+            }
+            return out;
+          },
+          "(E, J, 4, 4) float64: local joint matrices of each example's pose");
+
+  py::class_<PyFitResult, std::shared_ptr<PyFitResult>>(m, "FitResult", "What fit() and fit_manifest() return.")
+      .def_property_readonly(
+          "joints", [](const PyFitResult& r) { return py::object(WeightsToArrays(r.result.stored.weights)[0]); },
+          "(V, K) int32: the fitted weights' joints (as written to the glTF)")
+      .def_property_readonly(
+          "weights", [](const PyFitResult& r) { return py::object(WeightsToArrays(r.result.stored.weights)[1]); },
+          "(V, K) float64: the fitted weights (as written to the glTF)")
+      .def_property_readonly("joint_names", [](const PyFitResult& r) { return r.result.fitted.skeleton.names; })
+      .def_property_readonly("helpers", [](const PyFitResult& r) { return HelpersToList(r.result.fitted); })
+      .def_property_readonly("has_mwe", [](const PyFitResult& r) { return !r.result.fitted.mwe.empty(); })
+      .def_property_readonly(
+          "report", [](const PyFitResult& r) { return JsonToPython(r.report); },
+          "the same dict as `skinfit fit --report`")
+      .def_property_readonly("metrics",
+                             [](const PyFitResult& r) {
+                               return JsonToPython(r.report.contains("fitted") ? r.report["fitted"] : nlohmann::json());
+                             })
+      .def_property_readonly(
+          "gltf", [](const PyFitResult& r) { return py::bytes(r.result.gltf); }, "the fitted glTF file's bytes")
+      .def(
+          "write_gltf",
+          [](const PyFitResult& r, const std::string& path) {
+            const bool glb = path.size() >= 4 && path.compare(path.size() - 4, 4, ".glb") == 0;
+            const bool gltf = path.size() >= 5 && path.compare(path.size() - 5, 5, ".gltf") == 0;
+            if (!glb && !gltf) BadArgument("path: must end in .glb or .gltf");
+            if (glb != r.options.binary) {
+              BadArgument(path + ": the fit made a " + (r.options.binary ? ".glb" : ".gltf") + " (pass format='" +
+                          (glb ? "glb" : "gltf") + "' to fit)");
+            }
+            Check(WriteFileAtomically(path, r.result.gltf));
+          },
+          py::arg("path"), "writes the fitted glTF (atomically)");
+
+  m.def("load_rig", &LoadRig, py::arg("path"), py::arg("mesh") = "", "Reads a skinned glTF (.glb / .gltf).");
+  m.def("load_manifest", &LoadManifest, py::arg("path"), "Reads a manifest with its rig, poses and targets.");
+  m.def("pose", &PoseMatrices, py::arg("rig"), py::arg("clip") = py::none(), py::arg("time") = 0.0,
+        "Global joint matrices (J, 4, 4) of a clip (name or index) at a time; clip=None: the rest pose.");
+  m.def("skin", &Skin, py::arg("rig"), py::arg("matrices"), py::arg("deformer") = "lbs",
+        "Skinned positions (V, 3) for global joint matrices (J, 4, 4). rig: a skinfit.Rig, or a dict with rest "
+        "(V, 3), joints (V, K), weights (V, K) and optionally inverse_binds (J, 4, 4). deformer: 'lbs' or 'dqs'.");
+  m.def("fit", &FitArrays, py::arg("rig"), py::arg("poses"), py::arg("targets"),
+        "The whole fit on arrays: poses (E, J, 4, 4) local joint matrices (poses_are='global' for global ones), "
+        "targets (E, V, 3); holdout=[indices], names=[...]; every `skinfit fit` option as a keyword (k, smooth, "
+        "prior_strength, prior_threshold, helpers, mode, threads, weights_format, rom, ...); progress=callable(stage, "
+        "fraction) returning False cancels. Returns a FitResult.");
+  m.def("fit_manifest", &FitManifest, py::arg("path"), "The whole fit of a manifest; options as for fit().");
+}

@@ -1,0 +1,185 @@
+"""The skinfit Python module (python/skinfit_python.cc), with pytest.
+
+Run by ctest (label "python") with PYTHONPATH pointing at the built module,
+SKINFIT_BINARY at the command line and SKINFIT_FIXTURES at fixtures/.
+"""
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import skinfit
+
+FIXTURES = os.environ.get("SKINFIT_FIXTURES", os.path.join(os.path.dirname(__file__), "..", "..", "fixtures"))
+BINARY = os.environ.get("SKINFIT_BINARY", "skinfit")
+
+
+def fixture(name):
+    return os.path.join(FIXTURES, name)
+
+
+def run(*args):
+    p = subprocess.run([BINARY] + list(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.returncode == 0, p.stderr
+    return p
+
+
+def random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def random_transforms(rng, n):
+    m = np.tile(np.eye(4), (n, 1, 1))
+    for j in range(n):
+        m[j, :3, :3] = random_rotation(rng)
+        m[j, :3, 3] = rng.normal(size=3)
+    return m
+
+
+def test_skin_equals_a_numpy_lbs_on_random_data():
+    rng = np.random.default_rng(7)
+    v, j, k = 200, 6, 3
+    rest = rng.normal(size=(v, 3))
+    joints = np.stack([rng.choice(j, size=k, replace=False) for _ in range(v)]).astype(np.int32)
+    weights = rng.random((v, k))
+    weights /= weights.sum(axis=1, keepdims=True)
+    inverse_binds = random_transforms(rng, j)
+    matrices = random_transforms(rng, j)
+    got = skinfit.skin({"rest": rest, "joints": joints, "weights": weights, "inverse_binds": inverse_binds}, matrices)
+    skinning = matrices @ inverse_binds
+    homogeneous = np.concatenate([rest, np.ones((v, 1))], axis=1)
+    expected = np.zeros((v, 3))
+    for s in range(k):
+        expected += weights[:, s:s + 1] * np.einsum("vij,vj->vi", skinning[joints[:, s]], homogeneous)[:, :3]
+    assert got.shape == (v, 3) and got.dtype == np.float64
+    assert np.abs(got - expected).max() < 1e-12
+
+
+def test_pose_and_skin_match_the_command_line(tmp_path):
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    assert rig.rest_positions.shape == (3273, 3)
+    assert rig.joints.shape == rig.weights.shape == (3273, 4)
+    assert rig.inverse_binds.shape == (len(rig.joint_names), 4, 4)
+    assert np.allclose(rig.weights.sum(axis=1), 1)
+    posed = skinfit.skin(rig, skinfit.pose(rig, clip=0, time=0.75))
+    out = tmp_path / "posed.obj"
+    run("pose", "--rig", fixture("gltf/CesiumMan.glb"), "--times", "0.75", "--out", str(out), "-q")
+    cli = np.array([[float(x) for x in line.split()[1:4]] for line in open(out) if line.startswith("v ")])
+    assert np.abs(posed - cli).max() < 1e-6  # the OBJ keeps 9 digits
+    dqs = skinfit.skin(rig, skinfit.pose(rig, clip=0, time=0.75), deformer="dqs")
+    assert 1e-4 < np.abs(dqs - posed).max() < 0.1  # another deformer, the same pose
+
+
+@pytest.fixture(scope="module")
+def synth_set(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("set") / "set"
+    run("synth", "-q", "--rig", fixture("gltf/CesiumMan.glb"), "--clip", "0", "--count", "20", "--deform", "dqs",
+        "--out", str(folder))
+    return folder
+
+
+def test_fit_on_arrays_equals_the_command_line(synth_set, tmp_path):
+    manifest = str(synth_set / "manifest.json")
+    report = tmp_path / "cli.json"
+    run("fit", "-q", manifest, "--out", str(tmp_path / "cli.glb"), "--report", str(report))
+    cli = json.load(open(report))
+    ex = skinfit.load_manifest(manifest)
+    assert ex.targets.shape == (20, 3273, 3) and ex.poses.shape == (20, len(ex.rig.joint_names), 4, 4)
+    result = skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, names=ex.names)
+    from_manifest = skinfit.fit_manifest(manifest)
+    for r in (result, from_manifest):
+        for section in ("training", "holdout"):
+            for key in ("erms", "rmse", "max_error"):
+                a, b = r.report["fitted"][section][key], cli["fitted"][section][key]
+                assert abs(a - b) <= 1e-12 * abs(b), (section, key, a, b)
+        assert r.report["smoothness_used"] == cli["smoothness_used"] if "smoothness_used" in cli else True
+    cli_rig = skinfit.load_rig(str(tmp_path / "cli.glb"))
+    assert np.array_equal(from_manifest.joints, cli_rig.joints)
+    assert np.abs(from_manifest.weights - cli_rig.weights).max() < 1e-7  # float32 in the file
+    # The result writes the same glTF.
+    out = tmp_path / "py.glb"
+    from_manifest.write_gltf(str(out))
+    assert np.abs(skinfit.load_rig(str(out)).weights - from_manifest.weights).max() < 1e-7
+
+
+def test_global_poses_give_the_local_ones_fit(synth_set):
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    parents = ex.rig.parents
+    local = ex.poses
+    glob = local.copy()
+    for j in range(len(parents)):  # parents come first
+        if parents[j] >= 0:
+            glob[:, j] = glob[:, parents[j]] @ local[:, j]
+    a = skinfit.fit(ex.rig, local, ex.targets, holdout=ex.holdout, smooth=0, prior_strength=0.01)
+    b = skinfit.fit(ex.rig, glob, ex.targets, holdout=ex.holdout, smooth=0, prior_strength=0.01, poses_are="global")
+    assert abs(a.report["fitted"]["holdout"]["erms"] - b.report["fitted"]["holdout"]["erms"]) < 1e-9
+
+
+def test_bad_arguments_raise_bad_input_naming_them(synth_set):
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    cases = [
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets[:, :10]), "targets: expected shape (20, 3273, 3), got (20, 10, 3)"),
+        (lambda: skinfit.fit(ex.rig, ex.poses[:, :3], ex.targets), "poses: expected shape (n, 21, 4, 4)"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, k=0), "max_influences"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, smooth="lots"), "--smooth must be a number"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, colour=1), "unknown option 'colour'"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=[99]), "holdout: index 99 is not an example"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets * np.nan), "targets: element 0 is not finite"),
+        (lambda: skinfit.load_rig(fixture("gltf/missing.glb")), "missing.glb"),
+        (lambda: skinfit.pose(ex.rig, clip="Dance"), "no animation 'Dance'"),
+        (lambda: skinfit.skin(ex.rig, skinfit.pose(ex.rig), deformer="mwe"), "deformer: expected 'lbs' or 'dqs'"),
+    ]
+    for call, message in cases:
+        with pytest.raises(skinfit.BadInput) as e:
+            call()
+        assert message in str(e.value), str(e.value)
+        assert isinstance(e.value, ValueError)
+
+
+def test_progress_reports_stages_and_can_cancel(synth_set):
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    stages = []
+    skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, progress=lambda s, f: stages.append((s, f)))
+    assert {"weights"} <= {s for s, _ in stages}
+    assert all(0 <= f <= 1 for _, f in stages)
+    with pytest.raises(skinfit.Cancelled):
+        skinfit.fit(ex.rig, ex.poses, ex.targets, progress=lambda s, f: False)
+    with pytest.raises(ZeroDivisionError):  # the callback's own error comes through
+        skinfit.fit(ex.rig, ex.poses, ex.targets, progress=lambda s, f: 1 / 0)
+
+
+def test_ctrl_c_cancels_a_fit(synth_set):
+    import signal
+    import threading
+    import time
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        # Auto placement takes several seconds here: the interrupt ends it early.
+        skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, helpers="auto", threads=1)
+    timer.cancel()
+    assert time.perf_counter() - start < 3
+
+
+@pytest.mark.skipif(shutil.which("blender") is None, reason="blender is not installed")
+def test_the_module_runs_inside_blender(tmp_path):
+    # Debian's Blender 3.4 runs the system Python 3.11: the same module.
+    script = (
+        "import skinfit, numpy as np, sys\n"
+        "rig = skinfit.load_rig(%r)\n"
+        "p = skinfit.skin(rig, skinfit.pose(rig, clip=0, time=0.5))\n"
+        "sys.exit(0 if p.shape == (3273, 3) and np.isfinite(p).all() else 3)\n" % fixture("gltf/CesiumMan.glb"))
+    env = dict(os.environ)
+    p = subprocess.run(["blender", "-b", "--factory-startup", "--python-exit-code", "4", "--python-expr", script],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
