@@ -144,7 +144,9 @@ target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/bind_command.cc cli/commands.cc cli/fit_commands.cc cli/progress.cc)
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
+  cli/progress.cc)
+target_compile_definitions(skinfit_cli PRIVATE SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)

@@ -103,6 +103,28 @@ struct FitArgs {
 // error. (Also the Python module's.)
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
 
+// skinfit batch: the fits of a job list (JSON lines: {"name", "manifest",
+// "options"}), this task's share of them, in process (cli/batch_command.cc).
+struct BatchArgs {
+  std::string jobs;        // JOBS.jsonl
+  std::string out_dir;     // NAME.glb, NAME.report.json, NAME.status.json per job
+  int task_index = -1;     // -1: $SLURM_ARRAY_TASK_ID, else 0
+  int tasks = 0;           // 0: $SLURM_ARRAY_TASK_COUNT, else 1
+  int chunk = 0;           // > 0: task N runs jobs [N C, (N + 1) C); else every tasks-th job
+  int threads = -1;        // -1: $SLURM_CPUS_PER_TASK, else all cores
+  double max_seconds = 0;  // per job; 0 = no limit
+  CommonFlags common;
+};
+int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err);
+
+// skinfit batch-report: one summary over a batch's out-dir.
+struct BatchReportArgs {
+  std::string out_dir;
+  std::string json;  // the summary's path ("" = DIR/batch_summary.json)
+  CommonFlags common;
+};
+int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream& err);
+
 struct EvalArgs {
   std::string manifest;
   std::string rig;  // the fitted rig (glTF)

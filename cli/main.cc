@@ -139,6 +139,29 @@ CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
   return bind_cmd;
 }
 
+// `skinfit batch` and `skinfit batch-report`.
+CLI::App* AddBatch(CLI::App* app, skinfit::BatchArgs& batch) {
+  CLI::App* cmd = app->add_subcommand(
+      "batch", "Run the fits of a job list (JSON lines: name, manifest, options), this task's share, in process");
+  cmd->add_option("jobs", batch.jobs, "JOBS.jsonl")->required();
+  cmd->add_option("--out-dir", batch.out_dir, "NAME.glb, NAME.report.json and NAME.status.json per job")->required();
+  cmd->add_option("--task-index", batch.task_index, "This task (default $SLURM_ARRAY_TASK_ID, else 0)");
+  cmd->add_option("--tasks", batch.tasks, "Tasks sharing the list (default $SLURM_ARRAY_TASK_COUNT, else 1)");
+  cmd->add_option("--chunk", batch.chunk, "Jobs per task: task N runs jobs N*C to N*C+C-1 (default: every tasks-th)");
+  cmd->add_option("--threads", batch.threads, "Worker threads per fit (default $SLURM_CPUS_PER_TASK, else all cores)");
+  cmd->add_option("--max-seconds", batch.max_seconds, "Cancel a job that runs longer (reported timed_out)");
+  AddCommon(cmd, &batch.common);
+  return cmd;
+}
+
+CLI::App* AddBatchReport(CLI::App* app, skinfit::BatchReportArgs& report) {
+  CLI::App* cmd = app->add_subcommand("batch-report", "Summarize a batch's out-dir (counts, held-out erms, worst)");
+  cmd->add_option("dir", report.out_dir, "The batch's --out-dir")->required();
+  cmd->add_option("--json", report.json, "Write the summary here (default DIR/batch_summary.json)");
+  AddCommon(cmd, &report.common);
+  return cmd;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,6 +188,12 @@ int main(int argc, char** argv) {
   skinfit::BindArgs bind;
   CLI::App* bind_cmd = AddBind(&app, bind);
 
+  skinfit::BatchArgs batch;
+  CLI::App* batch_cmd = AddBatch(&app, batch);
+
+  skinfit::BatchReportArgs batch_report;
+  CLI::App* batch_report_cmd = AddBatchReport(&app, batch_report);
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -177,5 +206,7 @@ int main(int argc, char** argv) {
   if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
   if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
   if (bind_cmd->parsed()) return skinfit::RunBind(bind, std::cout, std::cerr);
+  if (batch_cmd->parsed()) return skinfit::RunBatch(batch, std::cout, std::cerr);
+  if (batch_report_cmd->parsed()) return skinfit::RunBatchReport(batch_report, std::cout, std::cerr);
   return skinfit::kExitUsage;
 }

@@ -154,6 +154,75 @@ TEST_F(FitCliTest, HelpersAreNoWorseOnMotionsTheExamplesNeverShowed) {
                  testing::Sci(HeldErms(plain)) + " -> " + testing::Sci(HeldErms(helped)));
 }
 
+// skinfit batch: a job list fitted in process; a failing job does not stop
+// the others; the exit code says whether to retry; a rerun skips what is
+// done; tasks sharing the list write what one task writes, byte for byte;
+// a job past --max-seconds is cancelled and nothing of it written.
+TEST_F(FitCliTest, BatchFitsSkipsAndSplitsLikeOneTask) {
+  for (const char* set : {"a", "b"}) {
+    ASSERT_EQ(Run(std::string("synth -q --rig ") + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 10 --out " +
+                  Path(set)),
+              0)
+        << out_;
+  }
+  Write("bad.json", "{\"skinfit_examples\": 1, \"rig\": \"missing.glb\", \"examples\": []}");
+  Write("jobs.jsonl",
+        "{\"name\": \"a\", \"manifest\": \"a/manifest.json\", \"options\": {\"smooth\": 0}}\n"
+        "# a comment\n"
+        "{\"name\": \"bad\", \"manifest\": \"bad.json\"}\n"
+        "{\"name\": \"b\", \"manifest\": \"b/manifest.json\", \"options\": {\"max-influences\": 2}}\n"
+        "{\"name\": \"typo\", \"manifest\": \"a/manifest.json\", \"options\": {\"smoooth\": 0}}\n");
+  auto status = [&](const std::string& dir, const std::string& name) {
+    return Report(dir + "/" + name + ".status.json");
+  };
+  EXPECT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("all")), 2) << out_;  // bad input: do not retry
+  EXPECT_EQ(status("all", "a")["status"], "fitted");
+  EXPECT_EQ(status("all", "b")["status"], "fitted");
+  EXPECT_EQ(status("all", "bad")["status"], "bad_input");
+  EXPECT_EQ(status("all", "bad")["exit_class"], "do_not_retry");
+  EXPECT_NE(status("all", "typo")["message"].get<std::string>().find("unknown option 'smoooth'"), std::string::npos);
+  EXPECT_TRUE(Exists(Path("all/a.glb")) && Exists(Path("all/b.report.json")));
+  EXPECT_FALSE(Exists(Path("all/bad.glb")));
+  EXPECT_LT(Report("all/a.report.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
+  std::string first, again;
+  ASSERT_TRUE(ReadFileToString(Path("all/a.glb"), &first).ok());
+  // A rerun fits nothing.
+  EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("all")), 2) << out_;
+  EXPECT_NE(out_.find("a: skipped"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("b: skipped"), std::string::npos) << out_;
+  EXPECT_EQ(out_.find(": fitted"), std::string::npos) << out_;
+  // Two tasks (as a Slurm array sets them) write the same bytes.
+  for (const char* task : {"0", "1"}) {
+    EXPECT_GE(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("split") + " --tasks 2 --task-index " + task),
+              0);
+  }
+  for (const char* name : {"a", "b"}) {
+    std::string one, two;
+    ASSERT_TRUE(ReadFileToString(Path(std::string("all/") + name + ".glb"), &one).ok());
+    ASSERT_TRUE(ReadFileToString(Path(std::string("split/") + name + ".glb"), &two).ok()) << name;
+    EXPECT_EQ(one, two) << name;
+  }
+  // A changed input is fitted again.
+  std::string manifest;
+  ASSERT_TRUE(ReadFileToString(Path("a/manifest.json"), &manifest).ok());
+  Write("a/manifest.json", manifest + "\n");
+  EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("all")), 2) << out_;
+  EXPECT_NE(out_.find("a: fitted"), std::string::npos) << out_;
+  // Over time: cancelled, reported for a retry, nothing written.
+  EXPECT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("slow") + " --max-seconds 1e-9"), 4) << out_;
+  EXPECT_EQ(status("slow", "a")["status"], "timed_out");
+  EXPECT_EQ(status("slow", "a")["exit_class"], "retry");
+  EXPECT_FALSE(Exists(Path("slow/a.glb")) || Exists(Path("slow/a.report.json")));
+  // The summary.
+  ASSERT_EQ(Run("batch-report " + Path("all")), 0) << out_;
+  const nlohmann::json sum = Report("all/batch_summary.json");
+  EXPECT_EQ(sum["jobs"], 4);
+  EXPECT_EQ(sum["counts"]["fitted"], 1);
+  EXPECT_EQ(sum["counts"]["skipped"], 1);
+  EXPECT_EQ(sum["counts"]["bad_input"], 2);
+  EXPECT_EQ(sum["worst"].size(), 2u);
+}
+
 // fit -> write -> read -> eval gives the numbers the fit reported, for
 // float and quantized weights; every written glTF passes the validator.
 TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {

@@ -1,0 +1,396 @@
+// skinfit batch / batch-report: many fits from one job list, in process, as a
+// farm task runs them (docs/batch.md).
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "cli/commands.h"
+#include "io/atomic_file.h"
+#include "io/manifest.h"
+#include "io/text_util.h"
+#include "pipeline/report.h"
+
+namespace skinfit {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+namespace {
+
+volatile std::sig_atomic_t g_terminated = 0;
+void OnTerminate(int) { g_terminated = 1; }
+
+// FNV-1a, 64 bits: a fingerprint of a job's inputs (not a security hash).
+struct Fingerprint {
+  uint64_t h = 1469598103934665603ull;
+  void Add(const std::string& bytes) {
+    for (unsigned char c : bytes) h = (h ^ c) * 1099511628211ull;
+    Add64(bytes.size());
+  }
+  void Add64(uint64_t v) {
+    for (int i = 0; i < 8; ++i) h = (h ^ ((v >> (8 * i)) & 0xff)) * 1099511628211ull;
+  }
+  std::string Hex() const {
+    std::ostringstream ss;
+    ss << std::hex << std::setw(16) << std::setfill('0') << h;
+    return ss.str();
+  }
+};
+
+// Every file a manifest reads (rig, pose sources, targets, target rest mesh).
+std::vector<std::string> ManifestInputs(const Manifest& m) {
+  std::vector<std::string> files;
+  auto add = [&](const std::string& rel) {
+    if (rel.empty()) return;
+    const std::string p = m.Resolve(rel);
+    if (std::find(files.begin(), files.end(), p) == files.end()) files.push_back(p);
+  };
+  add(m.rig_gltf);
+  add(m.rig_skeleton);
+  add(m.rig_mesh);
+  add(m.pose_source);
+  add(m.target_rest);
+  for (const ManifestExample& e : m.examples) {
+    add(e.pose_source);
+    add(e.target);
+  }
+  return files;
+}
+
+// A job line's options (the long names of `skinfit fit`'s flags, without
+// "--") onto FitArgs; "" or the error.
+std::string FitArgsFromJson(const json& o, FitArgs* a) {
+  if (!o.is_object()) return "'options' must be an object";
+  for (const auto& [key, v] : o.items()) {
+    auto text = [&](std::string* out) {
+      if (v.is_string())
+        *out = v.get<std::string>();
+      else if (v.is_number())
+        *out = v.dump();
+      else
+        return false;
+      return true;
+    };
+    bool ok = true;
+    if (key == "max-influences" || key == "k") {
+      ok = v.is_number_integer() && (a->max_influences = v.get<int>(), true);
+    } else if (key == "smooth") {
+      ok = text(&a->smooth);
+    } else if (key == "smoothing-passes") {
+      ok = v.is_number_integer() && (a->smoothing_passes = v.get<int>(), true);
+    } else if (key == "candidates") {
+      ok = v.is_number_integer() && (a->candidates = v.get<int>(), true);
+    } else if (key == "refine-rest") {
+      ok = v.is_number_integer() && (a->refine_rest = v.get<int>(), true);
+    } else if (key == "prior-threshold") {
+      ok = v.is_number() && (a->prior_threshold = v.get<double>(), true);
+    } else if (key == "prior-strength") {
+      ok = text(&a->prior_strength);
+    } else if (key == "lock-joints") {
+      ok = text(&a->lock_joints);
+    } else if (key == "lock-vertices") {
+      ok = text(&a->lock_vertices);
+    } else if (key == "weights-format") {
+      ok = text(&a->weights_format);
+    } else if (key == "helpers") {
+      ok = text(&a->helpers);
+    } else if (key == "mode") {
+      ok = text(&a->mode);
+    } else if (key == "rom") {
+      ok = v.is_boolean() && (a->rom = v.get<bool>(), true);
+    } else {
+      return "unknown option '" + key +
+             "' (max-influences, smooth, smoothing-passes, candidates, refine-rest, prior-threshold, prior-strength, "
+             "lock-joints, lock-vertices, weights-format, helpers, mode, rom)";
+    }
+    if (!ok) return "option '" + key + "' has the wrong type";
+  }
+  return "";
+}
+
+struct Job {
+  int line = 0;
+  std::string name, manifest;
+  json options = json::object();
+  std::string error;  // a malformed line
+};
+
+Status ReadJobs(const std::string& path, std::vector<Job>* jobs) {
+  std::string text;
+  Status s = ReadFileToString(path, &text);
+  if (!s.ok()) return s;
+  std::istringstream in(text);
+  std::string line;
+  std::set<std::string> names;
+  const fs::path dir = fs::path(path).parent_path();
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t\r")] == '#') continue;
+    Job job;
+    job.line = n;
+    json j = json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) {
+      job.name = "line" + std::to_string(n);
+      job.error = path + ":" + std::to_string(n) + ": not a JSON object";
+    } else {
+      job.name = j.value("name", std::string());
+      job.manifest = j.value("manifest", std::string());
+      if (j.contains("options")) job.options = j["options"];
+      if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos || job.name[0] == '.') {
+        job.error = path + ":" + std::to_string(n) + ": 'name' must be a file name (no '/', not starting with '.')";
+        if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos)
+          job.name = "line" + std::to_string(n);
+      } else if (job.manifest.empty()) {
+        job.error = path + ":" + std::to_string(n) + ": job '" + job.name + "' has no 'manifest'";
+      } else if (!names.insert(job.name).second) {
+        job.error = path + ":" + std::to_string(n) + ": job name '" + job.name + "' is used twice";
+        job.name += "#" + std::to_string(n);
+      }
+      if (!job.manifest.empty() && fs::path(job.manifest).is_relative()) job.manifest = (dir / job.manifest).string();
+    }
+    jobs->push_back(std::move(job));
+  }
+  if (jobs->empty()) return Status::BadInput(path + ": no jobs");
+  return Status::Ok();
+}
+
+int EnvInt(const char* name, int fallback) {
+  const char* v = std::getenv(name);
+  int out = 0;
+  return v && ParseInt(v, &out) ? out : fallback;
+}
+
+// The outcome class of a job: what a scheduler should do about it.
+const char* ExitClass(const std::string& status) {
+  if (status == "fitted" || status == "skipped") return "done";
+  if (status == "bad_input" || status == "fit_failed") return "do_not_retry";
+  return "retry";  // write_failed, interrupted, timed_out
+}
+
+struct JobOutcome {
+  std::string status, message;
+  double seconds = 0;
+};
+
+// One job: skip if its inputs and options hash to a finished status, else
+// fit and write NAME.glb, NAME.report.json, then NAME.status.json.
+JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads, std::ostream& err) {
+  const auto t0 = std::chrono::steady_clock::now();
+  JobOutcome out;
+  const fs::path dir(args.out_dir);
+  const std::string status_path = (dir / (job.name + ".status.json")).string();
+  json st = {{"name", job.name}, {"manifest", job.manifest}, {"skinfit_version", SKINFIT_VERSION}};
+  auto finish = [&](const std::string& status, const std::string& message, const std::string& hash) {
+    out.status = status;
+    out.message = message;
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    st["status"] = status;
+    st["exit_class"] = ExitClass(status);
+    st["message"] = message;
+    st["input_hash"] = hash;
+    st["seconds"] = out.seconds;
+    (void)WriteFileAtomically(status_path, st.dump(2));
+    return out;
+  };
+  if (!job.error.empty()) return finish("bad_input", job.error, "");
+  FitArgs fa;
+  std::string error = FitArgsFromJson(job.options, &fa);
+  fa.out = (dir / (job.name + ".glb")).string();
+  fa.manifest = job.manifest;
+  FitJobOptions o;
+  if (error.empty()) error = FitJobOptionsFromArgs(fa, &o);
+  if (!error.empty()) return finish("bad_input", job.manifest + ": options: " + error, "");
+  o.threads = threads;
+  // The fingerprint: version, options, the manifest and every file it reads.
+  std::string text;
+  Status s = ReadFileToString(job.manifest, &text);
+  Manifest m;
+  if (s.ok()) s = ParseManifest(text, job.manifest, &m);
+  if (!s.ok()) return finish("bad_input", s.message(), "");
+  Fingerprint fp;
+  fp.Add(SKINFIT_VERSION);
+  fp.Add(job.options.dump());
+  fp.Add(text);
+  for (const std::string& f : ManifestInputs(m)) {
+    std::string bytes;
+    if (ReadFileToString(f, &bytes).ok()) fp.Add(f + "\n" + bytes);
+  }
+  const std::string hash = fp.Hex();
+  const std::string glb = (dir / (job.name + ".glb")).string(), report = (dir / (job.name + ".report.json")).string();
+  {
+    std::string previous;
+    if (ReadFileToString(status_path, &previous).ok()) {
+      const json p = json::parse(previous, nullptr, false);
+      if (!p.is_discarded() && p.value("input_hash", std::string()) == hash &&
+          (p.value("status", std::string()) == "fitted" || p.value("status", std::string()) == "skipped") &&
+          fs::exists(glb) && fs::exists(report)) {
+        out.status = "skipped";
+        out.message = "inputs and options unchanged since its fit";
+        json again = p;
+        again["status"] = "skipped";
+        again["last_run"] = "skipped";
+        (void)WriteFileAtomically(status_path, again.dump(2));
+        return out;
+      }
+    }
+  }
+  // The fit, cancelled by SIGTERM or the time limit through the progress callback.
+  bool timed_out = false;
+  o.progress = [&](const std::string&, double) {
+    if (g_terminated) return false;
+    if (args.max_seconds > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > args.max_seconds) {
+      timed_out = true;
+      return false;
+    }
+    return true;
+  };
+  LoadedExamples le;
+  Warnings warnings;
+  s = LoadExamples(job.manifest, "", &le, &warnings);
+  if (!s.ok()) return finish("bad_input", s.message(), hash);
+  FitJobResult r;
+  s = RunFitJob(le, o, &r);
+  if (!s.ok()) {
+    if (s.code() == StatusCode::kCancelled) {
+      return finish(timed_out ? "timed_out" : "interrupted",
+                    timed_out ? "exceeded --max-seconds " + NumberText(args.max_seconds) : "stopped by SIGTERM", hash);
+    }
+    return finish(s.code() == StatusCode::kBadInput ? "bad_input" : "fit_failed", s.message(), hash);
+  }
+  ReportContext context;
+  context.manifest = job.manifest;
+  context.output = glb;
+  context.helpers_mode = fa.helpers;
+  context.load_warnings = warnings;
+  const json rep = FitReportJson(r, o, le, context);
+  s = WriteFileAtomically(glb, r.gltf);
+  if (s.ok()) s = WriteFileAtomically(report, rep.dump(2));
+  if (!s.ok()) return finish("write_failed", s.message(), hash);
+  if (rep.contains("fitted") && rep["fitted"].contains("holdout"))
+    st["holdout_erms"] = rep["fitted"]["holdout"]["erms"];
+  st["timings_seconds"] = rep.value("timings_seconds", json::object());
+  st["last_run"] = "fitted";
+  (void)err;
+  return finish("fitted", "wrote " + glb, hash);
+}
+
+}  // namespace
+
+int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
+  std::vector<Job> jobs;
+  Status s = ReadJobs(args.jobs, &jobs);
+  if (!s.ok()) return Fail(s, err);
+  const int tasks = args.tasks > 0 ? args.tasks : EnvInt("SLURM_ARRAY_TASK_COUNT", 1);
+  const int task = args.task_index >= 0 ? args.task_index : EnvInt("SLURM_ARRAY_TASK_ID", 0);
+  const int threads = args.threads >= 0 ? args.threads : EnvInt("SLURM_CPUS_PER_TASK", 0);
+  if (tasks < 1 || task < 0 || (args.chunk <= 0 && task >= tasks)) {
+    return Usage("task " + std::to_string(task) + " of " + std::to_string(tasks) + " does not exist", err);
+  }
+  if (args.out_dir.empty()) return Usage("--out-dir DIR is required", err);
+  std::error_code ec;
+  fs::create_directories(args.out_dir, ec);
+  if (!fs::is_directory(args.out_dir))
+    return Fail(Status::WriteFailed(args.out_dir + ": cannot create the folder"), err);
+  // This task's jobs: a chunk of consecutive jobs, or every tasks-th job.
+  std::vector<int> mine;
+  for (int i = 0; i < static_cast<int>(jobs.size()); ++i) {
+    if (args.chunk > 0 ? i / args.chunk == task : i % tasks == task) mine.push_back(i);
+  }
+  std::signal(SIGTERM, OnTerminate);
+  int worst = kExitOk;
+  std::map<std::string, int> counts;
+  for (int i : mine) {
+    if (g_terminated) break;
+    const JobOutcome o = RunJob(jobs[i], args, threads, err);
+    ++counts[o.status];
+    if (!args.common.quiet) err << "skinfit batch: " << jobs[i].name << ": " << o.status << " (" << o.message << ")\n";
+    const std::string cls = ExitClass(o.status);
+    const int code = cls == "done"              ? kExitOk
+                     : cls == "retry"           ? kExitWriteFailed
+                     : o.status == "fit_failed" ? kExitFitFailed
+                                                : kExitBadInput;
+    // Retry outranks the others: a scheduler retries the task for it.
+    if (code == kExitWriteFailed || (worst != kExitWriteFailed && code > worst)) worst = code;
+  }
+  out << "skinfit batch: task " << task << ": " << mine.size() << " jobs";
+  for (const auto& [k, n] : counts) out << ", " << n << " " << k;
+  out << (g_terminated ? " (stopped by SIGTERM)" : "") << "\n";
+  return g_terminated ? kExitWriteFailed : worst;
+}
+
+int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream& err) {
+  if (!fs::is_directory(args.out_dir)) return Fail(Status::BadInput(args.out_dir + ": not a folder"), err);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(args.out_dir)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() > 12 && n.compare(n.size() - 12, 12, ".status.json") == 0) files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  std::map<std::string, int> counts;
+  std::vector<std::pair<double, std::string>> erms;
+  json assets = json::array();
+  double seconds = 0;
+  for (const fs::path& f : files) {
+    std::string text;
+    if (!ReadFileToString(f.string(), &text).ok()) continue;
+    const json s = json::parse(text, nullptr, false);
+    if (s.is_discarded()) {
+      return Fail(Status::BadInput(f.string() + ": not a status file"), err);
+    }
+    const std::string outcome = s.value("status", std::string("unknown"));
+    ++counts[outcome];
+    seconds += s.value("seconds", 0.0);
+    json a = {{"name", s.value("name", std::string())},
+              {"status", outcome},
+              {"exit_class", ExitClass(outcome)},
+              {"message", s.value("message", std::string())}};
+    if (s.contains("holdout_erms")) {
+      a["holdout_erms"] = s["holdout_erms"];
+      erms.emplace_back(s["holdout_erms"].get<double>(), a["name"]);
+    }
+    assets.push_back(a);
+  }
+  std::sort(erms.begin(), erms.end());
+  json dist = json::object();
+  if (!erms.empty()) {
+    auto q = [&](double p) {
+      return erms[std::min(erms.size() - 1, static_cast<size_t>(p * (erms.size() - 1) + 0.5))].first;
+    };
+    dist = {{"min", erms.front().first}, {"median", q(0.5)}, {"p90", q(0.9)}, {"max", erms.back().first}};
+  }
+  json worst = json::array();
+  for (size_t i = 0; i < erms.size() && i < 5; ++i)
+    worst.push_back({{"name", erms[erms.size() - 1 - i].second}, {"holdout_erms", erms[erms.size() - 1 - i].first}});
+  const json summary = {{"skinfit_batch_summary", 1},
+                        {"jobs", files.size()},
+                        {"counts", counts},
+                        {"holdout_erms", dist},
+                        {"worst", worst},
+                        {"job_seconds", seconds},
+                        {"assets", assets}};
+  const std::string path = args.json.empty() ? (fs::path(args.out_dir) / "batch_summary.json").string() : args.json;
+  Status s = WriteFileAtomically(path, summary.dump(2));
+  if (!s.ok()) return Fail(s, err);
+  out << "skinfit batch-report: " << files.size() << " jobs";
+  for (const auto& [k, n] : counts) out << ", " << n << " " << k;
+  out << "; " << seconds << " s of jobs\n";
+  for (const json& a : assets) {
+    out << "  " << std::left << std::setw(24) << a["name"].get<std::string>() << " " << std::setw(12)
+        << a["status"].get<std::string>();
+    if (a.contains("holdout_erms")) out << " held-out erms " << a["holdout_erms"].get<double>();
+    out << "\n";
+  }
+  out << "wrote " << path << "\n";
+  return kExitOk;
+}
+
+}  // namespace skinfit
