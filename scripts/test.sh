@@ -17,6 +17,8 @@ command -v blender >/dev/null 2>&1 || missing+=(blender)
 /usr/bin/python3 -c "import pytest" >/dev/null 2>&1 || missing+=(python3-pytest)
 [ -f /usr/include/pybind11/pybind11.h ] || missing+=(pybind11-dev)
 [ -f /usr/include/python3.11/Python.h ] || missing+=(python3-dev)
+# A local Slurm for the batch test (label "slurm").
+command -v slurmctld >/dev/null 2>&1 || missing+=(slurmctld slurmd slurm-client munge)
 if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -83,3 +83,10 @@ if(SKINFIT_WITH_PYTHON)
   add_dependencies(skinfit_python skinfit)
   set_property(TEST blender_examples APPEND PROPERTY ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SKINFIT_EXPECT_MODULE=1")
 endif()
+
+# skinfit batch on a real scheduler: a local Slurm (scripts/slurm/), started
+# and stopped by the test; skipped when Slurm is not installed. Label "slurm".
+add_test(NAME slurm_batch
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:skinfit> ${PROJECT_SOURCE_DIR}/fixtures
+          ${CMAKE_CURRENT_BINARY_DIR}/slurm_work)
+set_tests_properties(slurm_batch PROPERTIES LABELS slurm TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
