@@ -70,7 +70,9 @@ std::vector<std::string> ManifestInputs(const Manifest& m) {
 // "--") onto FitArgs; "" or the error.
 std::string FitArgsFromJson(const json& o, FitArgs* a) {
   if (!o.is_object()) return "'options' must be an object";
-  for (const auto& [key, v] : o.items()) {
+  for (const auto& item : o.items()) {
+    const std::string key = item.key();
+    const json& v = item.value();
     auto text = [&](std::string* out) {
       if (v.is_string())
         *out = v.get<std::string>();
