@@ -184,7 +184,7 @@ struct JobOutcome {
 
 // One job: skip if its inputs and options hash to a finished status, else
 // fit and write NAME.glb, NAME.report.json, then NAME.status.json.
-JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads, std::ostream& err) {
+JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   JobOutcome out;
   const fs::path dir(args.out_dir);
@@ -281,7 +281,6 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads, std::ostre
     st["holdout_erms"] = rep["fitted"]["holdout"]["erms"];
   st["timings_seconds"] = rep.value("timings_seconds", json::object());
   st["last_run"] = "fitted";
-  (void)err;
   return finish("fitted", "wrote " + glb, hash);
 }
 
@@ -312,7 +311,7 @@ int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
   std::map<std::string, int> counts;
   for (int i : mine) {
     if (g_terminated) break;
-    const JobOutcome o = RunJob(jobs[i], args, threads, err);
+    const JobOutcome o = RunJob(jobs[i], args, threads);
     ++counts[o.status];
     if (!args.common.quiet) err << "skinfit batch: " << jobs[i].name << ": " << o.status << " (" << o.message << ")\n";
     const std::string cls = ExitClass(o.status);

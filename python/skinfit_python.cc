@@ -280,8 +280,7 @@ struct PyFitResult {
 };
 
 // **options -> FitArgs -> FitJobOptions (the CLI's rules and messages).
-FitJobOptions OptionsFromKwargs(const py::kwargs& kw, std::function<bool(const std::string&, double)>* progress_out,
-                                py::object* progress_fn) {
+FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn) {
   FitArgs args;
   args.out = "fit.glb";
   for (auto item : kw) {
@@ -345,7 +344,6 @@ FitJobOptions OptionsFromKwargs(const py::kwargs& kw, std::function<bool(const s
   FitJobOptions o;
   const std::string error = FitJobOptionsFromArgs(args, &o);
   if (!error.empty()) BadArgument(error);
-  (void)progress_out;
   return o;
 }
 
@@ -404,7 +402,7 @@ std::string HelpersMode(const py::kwargs& kw) {
 
 std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw) {
   py::object progress = py::none();
-  FitJobOptions o = OptionsFromKwargs(kw, nullptr, &progress);
+  FitJobOptions o = OptionsFromKwargs(kw, &progress);
   return RunFit(LoadManifest(path), o, progress, HelpersMode(kw));
 }
 
@@ -412,7 +410,7 @@ std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw)
 std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle poses_in, py::handle targets_in,
                                        py::kwargs kw) {
   py::object progress = py::none();
-  FitJobOptions o = OptionsFromKwargs(kw, nullptr, &progress);
+  FitJobOptions o = OptionsFromKwargs(kw, &progress);
   const Skeleton& sk = rig->rig.skeleton;
   const int j_count = sk.size();
   const int v_count = rig->rig.mesh.vertex_count();

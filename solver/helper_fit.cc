@@ -656,8 +656,7 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
 
 double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
   const Trs rest = HelperLocal(h, rig.skeleton, RestPose(rig.skeleton));
-  const double length = std::max(
-      1e-9, BoneAxis(rig.skeleton, h.joint).norm() * std::max(rig.skeleton.rest[h.joint].translation.norm(), 1e-3));
+  const double length = std::max(rig.skeleton.rest[h.joint].translation.norm(), 1e-3);
   double motion = 0;
   for (int e : which) {
     const Trs t = HelperLocal(h, rig.skeleton, rig.CompletePose(ex.examples[e].pose));

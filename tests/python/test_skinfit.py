@@ -100,7 +100,7 @@ def test_fit_on_arrays_equals_the_command_line(synth_set, tmp_path):
             for key in ("erms", "rmse", "max_error"):
                 a, b = r.report["fitted"][section][key], cli["fitted"][section][key]
                 assert abs(a - b) <= 1e-12 * abs(b), (section, key, a, b)
-        assert r.report["smoothness_used"] == cli["smoothness_used"] if "smoothness_used" in cli else True
+        assert r.report["options"]["smoothness"] == cli["options"]["smoothness"]
     cli_rig = skinfit.load_rig(str(tmp_path / "cli.glb"))
     assert np.array_equal(from_manifest.joints, cli_rig.joints)
     assert np.abs(from_manifest.weights - cli_rig.weights).max() < 1e-7  # float32 in the file
