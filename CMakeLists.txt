@@ -126,6 +126,7 @@ add_library(skinfit_solver STATIC
   solver/helper_fit.cc
   solver/mwe_fit.cc
   solver/parallel.cc
+  solver/product_kernel.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
   solver/option_choice.cc

@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "solver/parallel.h"
+#include "solver/product_kernel.h"
 #include "solver/simplex_qp.h"
 
 namespace skinfit {
@@ -108,14 +109,22 @@ Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const std::vect
   w.rep.resize(v_count);
   std::iota(w.rep.begin(), w.rep.end(), 0);
   if (tol <= 0) tol = 1e-300;
-  std::map<std::tuple<long long, long long, long long>, std::vector<int>> cells;
+  // Cells of the tolerance grid, by sorting the vertices on their cell.
+  using Cell = std::tuple<long long, long long, long long>;
+  std::vector<std::pair<Cell, int>> keyed(v_count);
   for (int v = 0; v < v_count; ++v) {
     const Eigen::Vector3d p = rest.col(v) / tol;
-    cells[{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}].push_back(v);
+    keyed[v] = {{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}, v};
   }
+  std::sort(keyed.begin(), keyed.end());
   const double tol2 = tol * tol;
-  for (auto& [key, members] : cells) {
-    if (members.size() < 2) continue;
+  std::vector<int> members;
+  for (size_t c0 = 0, c1 = 0; c0 < keyed.size(); c0 = c1) {
+    c1 = c0 + 1;
+    while (c1 < keyed.size() && keyed[c1].first == keyed[c0].first) ++c1;
+    if (c1 - c0 < 2) continue;
+    members.clear();
+    for (size_t i = c0; i < c1; ++i) members.push_back(keyed[i].second);
     std::vector<int> reps;
     for (int v : members) {
       bool merged = false;
@@ -235,7 +244,7 @@ void BuildSystem(const Problem& p, const int* cand, int n, const Outer& z, const
 // tie-break target that makes the minimizer unique where the examples cannot
 // tell joints apart (at no measurable cost). Writes the unsparsified solution.
 void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const double* smooth, double lambda, MatC* hr,
-                       VecC* gr, Eigen::Ref<Eigen::VectorXd> w) {
+                       VecC* gr, Eigen::Ref<Eigen::VectorXd> w, bool warm = false) {
   const int n = static_cast<int>(g.size());
   *hr = h;
   *gr = g;
@@ -244,27 +253,30 @@ void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const do
     (*hr)(a, a) += lambda + eps;
     (*gr)[a] += eps * tie[a] + (smooth ? lambda * smooth[a] : 0.0);
   }
-  SolveSimplexQp(*hr, *gr, BoolC::Constant(n, true), w);
+  if (warm) {
+    SolveSimplexQpFrom(*hr, *gr, BoolC::Constant(n, true), w);
+  } else {
+    SolveSimplexQp(*hr, *gr, BoolC::Constant(n, true), w);
+  }
 }
 
-// From the unsparsified solution (over the `allowed` entries): backward
-// elimination down to K influences (re-solving exactly each time), then the
-// weights of column v of *out, sorted. Returns the data cost.
+// QP solves the search for the best K-sparse support may spend per vertex.
+constexpr int kSupportSearchSolves = 96;
+
+// From the unsparsified solution (over the `allowed` entries): the best
+// support of at most K influences (branch and bound; its first try is
+// backward elimination), then the weights of column v of *out, sorted.
+// Where the prior rule pulls on the vertex (`exact` false) the examples do
+// not determine its weights, nor which K joints carry them: the support is
+// the backward elimination's, which drops the smallest weights of the
+// prior-pulled solution. Returns the data cost; *cut (if not null) is set
+// when the search ran out of solves.
 double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h, const VecC& g, const MatC& hr,
-                        const VecC& gr, BoolC allowed, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w,
-                        SkinWeights* out) {
-  for (;;) {
-    int nnz = 0, smallest = -1;
-    for (int a = 0; a < n; ++a) {
-      if (w[a] > 0) {
-        ++nnz;
-        if (smallest < 0 || w[a] < w[smallest]) smallest = a;
-      }
-    }
-    if (nnz <= p.k) break;
-    allowed[smallest] = false;
-    SolveSimplexQp(hr, gr, allowed, w);
-  }
+                        const VecC& gr, const BoolC& allowed, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w,
+                        SkinWeights* out, bool exact, bool* cut) {
+  const SparseQpResult sparse =
+      SolveSparseSimplexQp(hr, gr, allowed, p.k, exact ? kSupportSearchSolves : 0, w);
+  *cut = exact && !sparse.complete;
   std::pair<double, int> inf[kMaxCand];
   int m = 0;
   for (int a = 0; a < n; ++a)
@@ -287,6 +299,7 @@ double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h,
 struct Coverage {
   float determined = 1;
   bool pulled = false;
+  bool search_cut = false;  // the support search ran out of solves
 };
 
 // The prior rule for one vertex, after the solve without it (*w, over the n
@@ -382,7 +395,7 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
   gr->noalias() += p.prior_strength * zw * (zw.transpose() * prior_c);
   *allowed = BoolC::Constant(n, false);
   for (int i = 0; i < m; ++i) (*allowed)[idx[i]] = true;
-  SolveSimplexQp(*hr, *gr, *allowed, w);
+  SolveSimplexQpFrom(*hr, *gr, *allowed, w);
   return coverage;
 }
 
@@ -402,7 +415,8 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
   SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w);
   BoolC allowed = BoolC::Constant(n, true);
   if (prior) *coverage = PullTowardPrior(p, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
-  return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out);
+  return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out, !coverage->pulled,
+                          &coverage->search_cut);
 }
 
 // Pass A's solve of one vertex, whose candidate set it makes complete for
@@ -429,8 +443,11 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
   for (int round = 0;; ++round) {
     for (int a = 0; a < n; ++a) tie[a] = tie_joint[cand[a]];
     BuildSystem(p, cand, n, z, uh, r, &h, &g);
-    w.resize(n);
-    SolveUnsparsified(h, g, tie, nullptr, 0.0, &hr, &gr, w);
+    // Later rounds start from the last solution (a candidate joined at 0).
+    const int n_old = static_cast<int>(w.size());
+    w.conservativeResize(n);
+    for (int a = n_old; a < n; ++a) w[a] = 0;
+    SolveUnsparsified(h, g, tie, nullptr, 0.0, &hr, &gr, w, round > 0);
     if (round >= 8 || n == je) break;
     double nu = 0, wmax = -1;
     for (int a = 0; a < n; ++a) {
@@ -474,7 +491,8 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
     *coverage = PullTowardPrior(p, cand, n, z, h, g, bnorm, prior, &hr, &gr, &allowed, w);
     if (prior_out) std::copy(prior, prior + n, prior_out);
   }
-  const double cost = SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, w, out);
+  const double cost =
+      SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, w, out, !coverage->pulled, &coverage->search_cut);
   if (!tie_is_input) return cost;
   // Greedy sparsification is not monotone: never return weights that fit the
   // training examples worse than the (K-sparse) input weights do.
@@ -536,7 +554,6 @@ Status CheckInputs(const Rig& rig, const ExampleSet& ex, const std::vector<int>&
                               std::to_string(ex.size()) + " examples)");
     }
     if (seen[e]++) return Status::BadInput("example '" + ex.examples[e].name + "' is listed twice for training");
-    if (!ex.Target(e).allFinite()) return Status::BadInput("example targets are not finite");
     if (!(ex.examples[e].weight > 0) || !std::isfinite(ex.examples[e].weight)) {
       return Status::BadInput("example '" + ex.examples[e].name + "' has a weight that is not positive");
     }
@@ -753,7 +770,9 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
         for (int blk = b0; blk < b1; ++blk) {
           const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
           const auto tb = TrainingTargets(p, ex, v0, nb, &gathered);
-          rblock.noalias() = p.mt * tb;
+          rblock.resize(4 * je, nb);
+          MultiplyBlocks(p.mt.data(), static_cast<int>(p.mt.rows()), 4 * je, 3 * p.e_count, tb.data(),
+                         static_cast<int>(tb.outerStride()), nb, rblock.data(), 4 * je);
           for (int i = 0; i < nb; ++i) {
             const int v = v0 + i;
             if (weld.rep[v] != v) continue;
@@ -764,7 +783,17 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
               const double res = QuadForm(p, a, a, z) - 2 * uh.dot(rblock.block<4, 1>(4 * a, i)) + d.bnorm[v];
               ranked[a] = {res, a};
             }
-            std::partial_sort(ranked.begin(), ranked.begin() + c, ranked.end());
+            // The c best (ascending): an insertion into a short sorted list.
+            for (int a = 1; a < je; ++a) {
+              const std::pair<double, int> x = ranked[a];
+              if (a >= c && !(x < ranked[c - 1])) continue;
+              int at = std::min(a, c - 1);
+              while (at > 0 && x < ranked[at - 1]) {
+                ranked[at] = ranked[at - 1];
+                --at;
+              }
+              ranked[at] = x;
+            }
             start_cost[v] = std::max(0.0, ranked[0].first / p.norm);
             int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
             int n = 0;
@@ -816,6 +845,17 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
       },
       [&](double f) { return report("weights", f); });
   if (!ok) return Status::Cancelled("fit cancelled");
+  // ||b||^2 is finite exactly when every training target of the vertex is.
+  for (int v : st->reps) {
+    if (std::isfinite(d.bnorm[v])) continue;
+    for (int e : p.train) {
+      if (!ex.targets.block<3, 1>(3 * e, v).allFinite()) {
+        return Status::BadInput("example '" + ex.examples[e].name + "': the target of vertex " + std::to_string(v) +
+                                " is not finite");
+      }
+    }
+    return Status::BadInput("the targets of vertex " + std::to_string(v) + " are too large to square");
+  }
   for (int v : st->reps) summary->undetermined_vertices += d.undetermined[v];
   double total = 0;
   for (int v : st->reps) total += start_cost[v];

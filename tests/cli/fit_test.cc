@@ -878,9 +878,13 @@ TEST_F(FitCliTest, WeldedTargetsMapThroughTheirRestMesh) {
 
 // Targets exported Z-up (Blender's own axes) or in centimetres are refused
 // before any fitting, with the "target_space" that explains them; with it
-// set, the fit equals the one on the rig's own space.
+// set, the fit equals the one on the rig's own space. (DQS targets: an LBS
+// rig fits noise-free LBS ones to the rounding of the files, where two equal
+// fits differ by that rounding alone.)
 TEST_F(FitCliTest, TargetsInAnotherSpaceAreCaughtAndCanBeStated) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 8 --out " + Path("set")), 0)
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 8 --deform dqs --out " +
+                Path("set")),
+            0)
       << out_;
   ASSERT_EQ(Run("fit -q --smooth 0 --prior-strength 1e-3 " + Path("set/manifest.json") + " --out " + Path("a.glb") +
                 " --report " + Path("a.json")),

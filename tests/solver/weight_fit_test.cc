@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "solver/evaluation.h"
 #include "solver/range_of_motion.h"
 #include "solver/simplex_qp.h"
@@ -205,6 +207,22 @@ TEST(WeightFitTest, CancelsFromTheProgressCallback) {
 }
 
 bool AllFinite(const SkinWeights& w) { return w.weights.allFinite(); }
+
+// A non-finite target (found in the one pass over the targets) is refused
+// with the example and the vertex; nothing is written.
+TEST(WeightFitTest, ANonFiniteTargetNamesItsExampleAndVertex) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 5, 0, 3, 0.8, 11);
+  s.examples.targets(3 * 2 + 1, 123) = std::numeric_limits<double>::quiet_NaN();
+  SkinWeights w;
+  w.joints.setConstant(4, 1, 7);
+  const Status st = FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, nullptr);
+  ASSERT_EQ(st.code(), StatusCode::kBadInput);
+  EXPECT_NE(st.message().find("example 'pose2': the target of vertex 123 is not finite"), std::string::npos)
+      << st.message();
+  EXPECT_EQ(w.joints.cols(), 1);
+  s.examples.targets(3 * 2 + 1, 123) = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, nullptr).code(), StatusCode::kBadInput);
+}
 
 TEST(WeightFitTest, AVertexNoExampleMovesGetsATieBreakNotNaN) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(6, 300, 5, 0, 3, 0.8, 11);
