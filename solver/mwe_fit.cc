@@ -16,13 +16,6 @@ namespace {
 
 constexpr int kBlock = 64;
 
-Status MweMetrics(const Rig& rig, const MweWeights& mwe, const ExampleSet& ex, const std::vector<int>& which,
-                  int threads, ErrorMetrics* m) {
-  Rig r = rig;
-  r.mwe = mwe;
-  return Evaluate(r, ex, which, Deformer::kMwe, threads, m);
-}
-
 }  // namespace
 
 bool MweFitOptions::IsValid(std::string* error) const {
@@ -53,9 +46,46 @@ std::string MweFitSummary::BriefReport() const {
   return ss.str();
 }
 
-Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                        const std::vector<double>& lambdas, double truncation, int threads,
-                        std::vector<MweWeights>* out, const ProgressCallback& progress) {
+namespace {
+
+// Row r of the targets of examples `which` for vertices [v0, v0 + nb):
+// E x nb, a strided view when the examples are one contiguous range, else
+// gathered into *buffer.
+using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+Strided TargetRows(const ExampleSet& ex, const std::vector<int>& which, int r, int v0, int nb,
+                   Eigen::MatrixXd* buffer) {
+  const int e_count = static_cast<int>(which.size());
+  int first = e_count > 0 ? which[0] : -1;
+  for (int e = 1; e < e_count && first >= 0; ++e)
+    if (which[e] != which[0] + e) first = -1;
+  const Eigen::Index ld = ex.targets.rows();
+  if (first >= 0) {
+    return Strided(ex.targets.data() + static_cast<size_t>(v0) * ld + 3 * first + r, e_count, nb,
+                   Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3));
+  }
+  buffer->resize(e_count, nb);
+  for (int e = 0; e < e_count; ++e) buffer->row(e) = ex.targets.block(3 * which[e] + r, v0, 1, nb);
+  return Strided(buffer->data(), e_count, nb, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(e_count, 1));
+}
+
+// A set of examples the curve measures (unweighted, as Evaluate does): per
+// output row, M (E x 4Ju: S_a^e(r, :) of each used joint) and M^T M.
+struct CurveSet {
+  const std::vector<int>* which = nullptr;
+  std::vector<Eigen::MatrixXd> m, p;
+};
+
+// The fit, and (curve_sse not null) for each lambda the squared error of its
+// coefficients on the training examples and on `validation`, without
+// forming them: per vertex and row, the error at the unregularized solution
+// x* is summed directly, and for x = x* + d the error is
+// err(x*) + 2 d^T q + d^T G d with q = sum_e res*_e (S^e(r, :) o u) and G the
+// set's normal matrix (no cancellation: d and res* are the small terms).
+// curve_sse receives 2 x lambdas: [2 i] training, [2 i + 1] validation.
+Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                  const std::vector<int>& validation, const std::vector<double>& lambdas, double truncation,
+                  int threads, std::vector<MweWeights>* out, std::vector<double>* curve_sse,
+                  const ProgressCallback& progress) {
   if (!rig.has_weights()) return Status::BadInput("multi-weight enveloping starts from LBS weights; the rig has none");
   const int v_count = rig.mesh.vertex_count();
   const int e_count = static_cast<int>(training.size());
@@ -105,33 +135,45 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
     pr[r] = mr[r].transpose() * mr[r];
     ntr[r] = (sw.asDiagonal() * mr[r]).transpose();  // 4Ju x E: w_e S(r, :)
   }
-  out->assign(lambdas.size(), MweWeights());
-  for (MweWeights& m : *out) {
-    m.joints = w.joints;
-    m.coefficients.assign(static_cast<size_t>(v_count) * k_max * 12, 0.0);
+  const int n_lambda = static_cast<int>(lambdas.size());
+  if (out) {
+    out->assign(lambdas.size(), MweWeights());
+    for (MweWeights& m : *out) {
+      m.joints = w.joints;
+      m.coefficients.assign(static_cast<size_t>(v_count) * k_max * 12, 0.0);
+    }
+  }
+  CurveSet sets[2];
+  std::vector<double> vertex_sse;  // V x lambdas x 2, summed in vertex order at the end
+  if (curve_sse) {
+    sets[0].which = &training;
+    sets[1].which = &validation;
+    for (CurveSet& cs : sets) {
+      const int n_set = static_cast<int>(cs.which->size());
+      cs.m.assign(3, Eigen::MatrixXd(n_set, 4 * ju));
+      for (int e = 0; e < n_set; ++e) {
+        const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(ex.examples[(*cs.which)[e]].pose));
+        for (int a = 0; a < ju; ++a)
+          for (int r = 0; r < 3; ++r) cs.m[r].block<1, 4>(e, 4 * a) = sm[used[a]].matrix().row(r);
+      }
+      cs.p.resize(3);
+      for (int r = 0; r < 3; ++r) cs.p[r] = cs.m[r].transpose() * cs.m[r];
+    }
+    vertex_sse.assign(static_cast<size_t>(v_count) * n_lambda * 2, 0.0);
   }
   const int n_blocks = (v_count + kBlock - 1) / kBlock;
-  const double* t = ex.targets.data();
-  const Eigen::Index ld = ex.targets.rows();
-  using Strided = Eigen::Map<const Eigen::MatrixXd, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
   const bool ok = ParallelFor(
       n_blocks, 1, threads,
       [&](int b0, int b1) {
-        Eigen::MatrixXd z, gathered;
+        Eigen::MatrixXd z, gathered, set_rows[2], set_buffer[2];
         for (int blk = b0; blk < b1; ++blk) {
           const int v0 = blk * kBlock, nb = std::min(kBlock, v_count - v0);
           for (int r = 0; r < 3; ++r) {
-            // Row r of every training example's targets (E x nb): stride 3 inside
-            // a column of the set, or gathered when the examples are scattered.
-            if (first < 0) {
-              gathered.resize(e_count, nb);
-              for (int e = 0; e < e_count; ++e) gathered.row(e) = ex.targets.block(3 * training[e] + r, v0, 1, nb);
-            }
-            const Strided br = first >= 0 ? Strided(t + static_cast<size_t>(v0) * ld + 3 * first + r, e_count, nb,
-                                                    Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(ld, 3))
-                                          : Strided(gathered.data(), e_count, nb,
-                                                    Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>(e_count, 1));
+            const Strided br = TargetRows(ex, training, r, v0, nb, &gathered);
             z.noalias() = ntr[r] * br;
+            if (curve_sse) {
+              for (int si = 0; si < 2; ++si) set_rows[si] = TargetRows(ex, *sets[si].which, r, v0, nb, &set_buffer[si]);
+            }
             for (int i = 0; i < nb; ++i) {
               const int v = v0 + i;
               const Eigen::Vector4d u(rig.mesh.positions(0, v), rig.mesh.positions(1, v), rig.mesh.positions(2, v),
@@ -158,15 +200,48 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
               const Eigen::VectorXd& sv = eig.eigenvalues();
               const double top = std::max(sv.maxCoeff(), 1e-300);
               const Eigen::VectorXd proj = eig.eigenvectors().transpose() * (h - g * x0);
-              for (size_t li = 0; li < lambdas.size(); ++li) {
+              auto solve = [&](double lambda) {
                 Eigen::VectorXd x = x0;
                 for (int q = 0; q < m; ++q) {
-                  if (sv[q] > truncation * top && sv[q] + lambdas[li] > 0) {
-                    x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambdas[li]));
+                  if (sv[q] > truncation * top && sv[q] + lambda > 0) {
+                    x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambda));
                   }
                 }
+                return x;
+              };
+              if (out) {
+                for (int li = 0; li < n_lambda; ++li) {
+                  const Eigen::VectorXd x = solve(lambdas[li]);
+                  for (int a = 0; a < n; ++a)
+                    for (int c = 0; c < 4; ++c) (*out)[li].At(v, sup[a])[4 * r + c] = x[4 * a + c];
+                }
+              }
+              if (curve_sse) {
+                const Eigen::VectorXd xs = solve(0.0);
+                int col[32];  // the support's columns of M
                 for (int a = 0; a < n; ++a)
-                  for (int c = 0; c < 4; ++c) (*out)[li].At(v, sup[a])[4 * r + c] = x[4 * a + c];
+                  for (int c = 0; c < 4; ++c) col[4 * a + c] = 4 * slot[w.joints(sup[a], v)] + c;
+                double* vs = &vertex_sse[static_cast<size_t>(v) * n_lambda * 2];
+                for (int si = 0; si < 2; ++si) {
+                  const CurveSet& cs = sets[si];
+                  const Eigen::MatrixXd& mm = cs.m[r];
+                  double sse0 = 0;
+                  Eigen::VectorXd q = Eigen::VectorXd::Zero(m);
+                  for (int e = 0; e < mm.rows(); ++e) {
+                    double pred = 0;
+                    for (int i2 = 0; i2 < m; ++i2) pred += mm(e, col[i2]) * u[i2 % 4] * xs[i2];
+                    const double res = pred - set_rows[si](e, i);
+                    sse0 += res * res;
+                    for (int i2 = 0; i2 < m; ++i2) q[i2] += res * mm(e, col[i2]) * u[i2 % 4];
+                  }
+                  Eigen::MatrixXd gs(m, m);
+                  for (int i2 = 0; i2 < m; ++i2)
+                    for (int j2 = 0; j2 < m; ++j2) gs(i2, j2) = u[i2 % 4] * u[j2 % 4] * cs.p[r](col[i2], col[j2]);
+                  for (int li = 0; li < n_lambda; ++li) {
+                    const Eigen::VectorXd d = solve(lambdas[li]) - xs;
+                    vs[2 * li + si] += std::max(0.0, sse0 + 2 * d.dot(q) + d.dot(gs * d));
+                  }
+                }
               }
             }
           }
@@ -174,7 +249,20 @@ Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<
       },
       [&](double f) { return !progress || progress("multi-weight enveloping", f); });
   if (!ok) return Status::Cancelled("multi-weight enveloping cancelled");
+  if (curve_sse) {
+    curve_sse->assign(2 * n_lambda, 0.0);
+    for (int v = 0; v < v_count; ++v)
+      for (int i = 0; i < 2 * n_lambda; ++i) (*curve_sse)[i] += vertex_sse[static_cast<size_t>(v) * 2 * n_lambda + i];
+  }
   return Status::Ok();
+}
+
+}  // namespace
+
+Status FitMweForLambdas(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                        const std::vector<double>& lambdas, double truncation, int threads,
+                        std::vector<MweWeights>* out, const ProgressCallback& progress) {
+  return FitMweImpl(rig, ex, training, {}, lambdas, truncation, threads, out, nullptr, progress);
 }
 
 namespace {
@@ -193,16 +281,23 @@ Status FitMweStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>
     return !options.progress || options.progress(stage, (step + f) / steps);
   };
   ValidationCurve curve(static_cast<int>(lambdas.size()));
+  const double diagonal = rig.mesh.BoundingBoxDiagonal();
   for (const ValidationFold& fold : plan.folds) {
-    std::vector<MweWeights> fits;
-    Status s = FitMweForLambdas(rig, ex, fold.fit, lambdas, options.truncation, options.threads, &fits, progress);
-    for (size_t i = 0; i < lambdas.size() && s.ok(); ++i) {
-      ErrorMetrics fit, val;
-      s = MweMetrics(rig, fits[i], ex, fold.fit, options.threads, &fit);
-      if (s.ok()) s = MweMetrics(rig, fits[i], ex, fold.validation, options.threads, &val);
-      if (s.ok()) curve.Add(static_cast<int>(i), fit, val);
-    }
+    // The curve's errors without forming each lambda's coefficients.
+    std::vector<double> sse;
+    Status s = FitMweImpl(rig, ex, fold.fit, fold.validation, lambdas, options.truncation, options.threads, nullptr,
+                          &sse, progress);
     if (!s.ok()) return s;
+    for (size_t i = 0; i < lambdas.size(); ++i) {
+      ErrorMetrics fit, val;
+      fit.examples = static_cast<int>(fold.fit.size());
+      val.examples = static_cast<int>(fold.validation.size());
+      fit.vertices = val.vertices = rig.mesh.vertex_count();
+      fit.diagonal = val.diagonal = diagonal;
+      fit.sum_squared_error = sse[2 * i];
+      val.sum_squared_error = sse[2 * i + 1];
+      curve.Add(static_cast<int>(i), fit, val);
+    }
     ++step;
   }
   size_t best = lambdas.size() - 1;

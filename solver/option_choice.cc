@@ -16,6 +16,7 @@ struct OptionSpec {
   std::function<void(FitOptions*, double)> set;
   double when_nothing_validates = 0;
   bool one_standard_error = false;  // ValidationCurve::ChooseWithinOneStandardError instead of Choose
+  bool smoothness = false;          // the grid's fits share their first pass (FitWeightsForSmoothness)
 };
 
 Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
@@ -33,20 +34,43 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   const std::string stage = "choosing " + spec.name;
   ValidationCurve curve(static_cast<int>(grid.size()));
   int trial = 0;
+  auto evaluate = [&](int i, const ValidationFold& fold, SkinWeights* w, Eigen::Matrix3Xd* rest) {
+    Rig r = rig;
+    r.weights = std::move(*w);
+    r.mesh.positions = std::move(*rest);
+    ErrorMetrics fit, val;
+    Status s = Evaluate(r, ex, fold.fit, Deformer::kLbs, options.threads, &fit);
+    if (s.ok()) s = Evaluate(r, ex, fold.validation, Deformer::kLbs, options.threads, &val);
+    if (s.ok()) curve.Add(i, fit, val);
+    return s;
+  };
   for (const ValidationFold& fold : plan.folds) {
+    if (spec.smoothness) {
+      // One pass over the fold's targets for every value.
+      FitOptions o = options;
+      const int fold_index = trial / static_cast<int>(grid.size());
+      o.progress = [&](const std::string&, double f) {
+        return !options.progress || options.progress(stage, (fold_index + f) / plan.folds.size());
+      };
+      std::vector<SkinWeights> w;
+      std::vector<Eigen::Matrix3Xd> rest;
+      Status s = FitWeightsForSmoothness(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
+      for (size_t i = 0; i < grid.size() && s.ok(); ++i) s = evaluate(static_cast<int>(i), fold, &w[i], &rest[i]);
+      if (!s.ok()) return s;
+      trial += static_cast<int>(grid.size());
+      continue;
+    }
     for (size_t i = 0; i < grid.size(); ++i, ++trial) {
       FitOptions o = options;
       spec.set(&o, grid[i]);
       o.progress = [&](const std::string&, double f) {
         return !options.progress || options.progress(stage, (trial + f) / trials);
       };
-      Rig r = rig;
-      Status s = FitWeights(rig, ex, fold.fit, o, &r.weights, &r.mesh.positions, nullptr);
-      ErrorMetrics fit, val;
-      if (s.ok()) s = Evaluate(r, ex, fold.fit, Deformer::kLbs, o.threads, &fit);
-      if (s.ok()) s = Evaluate(r, ex, fold.validation, Deformer::kLbs, o.threads, &val);
+      SkinWeights w;
+      Eigen::Matrix3Xd rest;
+      Status s = FitWeights(rig, ex, fold.fit, o, &w, &rest, nullptr);
+      if (s.ok()) s = evaluate(static_cast<int>(i), fold, &w, &rest);
       if (!s.ok()) return s;
-      curve.Add(static_cast<int>(i), fit, val);
     }
   }
   for (size_t i = 0; i < grid.size(); ++i) {
@@ -83,7 +107,7 @@ const std::vector<double>& DefaultPriorStrengthGrid() {
 
 Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                         const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
-  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0};
+  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0, false, true};
   return ChooseOption(rig, ex, MakeValidationPlan(training), options, grid, spec, choice);
 }
 

@@ -411,8 +411,16 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
   MatC h, hr;
   VecC g, gr;
   BuildSystem(p, cand, n, z, uh, d.r.col(v).data(), &h, &g);
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w(n);
-  SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w);
+  // Start from the vertex's weights of the previous pass (a feasible point
+  // near the new minimum).
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w = Eigen::VectorXd::Zero(n);
+  for (int s2i = 0; s2i < p.k; ++s2i) {
+    if (out->weights(s2i, v) <= 0) continue;
+    const int slot = p.slot_of_joint[out->joints(s2i, v)];
+    for (int a = 0; a < n; ++a)
+      if (cand[a] == slot) w[a] = out->weights(s2i, v);
+  }
+  SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w, true);
   BoolC allowed = BoolC::Constant(n, true);
   if (prior) *coverage = PullTowardPrior(p, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
   return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out, !coverage->pulled,
@@ -887,10 +895,9 @@ bool SolvePass(const Problem& p, const std::string& stage, double lambda, const 
 
 // Smoothing passes: w~ = rigidity-weighted mean of the neighbours' weights,
 // then a solve pulled toward it; w~ is the tie-break from the first pass on.
-Status SmoothingPasses(const Rig& rig, const ExampleSet& ex, const Problem& p, const Welding& weld,
-                       const FitOptions& options, const ProgressCallback& report, FitState* st) {
+Status SmoothingPasses(const Problem& p, const Adjacency& adj, const FitOptions& options,
+                       const ProgressCallback& report, FitState* st) {
   const int je = static_cast<int>(p.eligible.size());
-  const Adjacency adj = BuildAdjacency(rig, st->rest, ex, p, weld, options.rigidity_strain, options.threads);
   st->smooth.assign(static_cast<size_t>(p.v_count) * p.cmax, 0.0);
   for (int pass = 0; pass < options.smoothing_passes; ++pass) {
     ParallelFor(static_cast<int>(st->reps.size()), 256, options.threads, [&](int i0, int i1) {
@@ -1007,11 +1014,17 @@ void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const
   }
 }
 
+// The fit for each smoothness value of `lambdas` (options.smoothness is not
+// read): everything before the smoothing passes (the one pass over the
+// targets, the candidates, the unsmoothed solve) does not depend on it and is
+// done once. (*weights_out)[i] etc. receive the fit with lambdas[i].
 Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                        const FitOptions& options, SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out,
-                        FitSummary* summary) {
-  summary->vertices = rig.mesh.vertex_count();
-  summary->training_examples = static_cast<int>(training.size());
+                        const FitOptions& options, const std::vector<double>& lambdas,
+                        std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
+                        std::vector<FitSummary>* summaries) {
+  FitSummary& summary0 = summaries->front();
+  summary0.vertices = rig.mesh.vertex_count();
+  summary0.training_examples = static_cast<int>(training.size());
   Status s = CheckInputs(rig, ex, training, options);
   if (!s.ok()) return s;
   auto t_setup = Clock::now();
@@ -1020,37 +1033,50 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   };
   Problem p;
   int c = 0;
-  s = BuildProblem(rig, ex, training, options, &p, &c, summary);
+  s = BuildProblem(rig, ex, training, options, &p, &c, &summary0);
   if (!s.ok()) return s;
-  WarnUndetermined(rig, ex, p, c, options, summary);
+  WarnUndetermined(rig, ex, p, c, options, &summary0);
   const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
   FitState st;
   for (int v = 0; v < p.v_count; ++v)
     if (weld.rep[v] == v) st.reps.push_back(v);
-  summary->solved_vertices = static_cast<int>(st.reps.size());
-  summary->timings.emplace_back("setup", SecondsSince(t_setup));
+  summary0.solved_vertices = static_cast<int>(st.reps.size());
+  summary0.timings.emplace_back("setup", SecondsSince(t_setup));
 
   auto t_cand = Clock::now();
-  const bool smoothing = options.smoothness > 0 && options.smoothing_passes > 0;
-  st.later_passes = smoothing || options.rest_refinement_iterations > 0;
-  s = PassA(rig, ex, p, c, weld, options, report, &st, summary);
+  bool any_smoothing = false;
+  for (double lambda : lambdas) any_smoothing = any_smoothing || (lambda > 0 && options.smoothing_passes > 0);
+  st.later_passes = any_smoothing || options.rest_refinement_iterations > 0;
+  s = PassA(rig, ex, p, c, weld, options, report, &st, &summary0);
   if (!s.ok()) return s;
-  summary->timings.emplace_back("weights", SecondsSince(t_cand));
-  if (smoothing) {
-    auto t_smooth = Clock::now();
-    s = SmoothingPasses(rig, ex, p, weld, options, report, &st);
-    if (!s.ok()) return s;
-    summary->timings.emplace_back("smoothing", SecondsSince(t_smooth));
+  summary0.timings.emplace_back("weights", SecondsSince(t_cand));
+  Adjacency adj;
+  if (any_smoothing) adj = BuildAdjacency(rig, st.rest, ex, p, weld, options.rigidity_strain, options.threads);
+  for (size_t i = 0; i < lambdas.size(); ++i) {
+    FitSummary& summary = (*summaries)[i];
+    if (i > 0) summary = summary0;
+    const bool last = i + 1 == lambdas.size();
+    FitState copy;
+    if (!last) copy = st;
+    FitState& sti = last ? st : copy;
+    FitOptions o = options;
+    o.smoothness = lambdas[i];
+    if (o.smoothness > 0 && o.smoothing_passes > 0) {
+      auto t_smooth = Clock::now();
+      s = SmoothingPasses(p, adj, o, report, &sti);
+      if (!s.ok()) return s;
+      summary.timings.emplace_back("smoothing", SecondsSince(t_smooth));
+    }
+    if (o.rest_refinement_iterations > 0) {
+      auto t_rest = Clock::now();
+      s = RefineRest(p, o, report, &sti);
+      if (!s.ok()) return s;
+      summary.timings.emplace_back("rest refinement", SecondsSince(t_rest));
+    }
+    FinishVertices(rig, p, weld, o, &sti, &summary);
+    (*weights_out)[i] = std::move(sti.w);
+    if (rest_out) (*rest_out)[i] = std::move(sti.rest);
   }
-  if (options.rest_refinement_iterations > 0) {
-    auto t_rest = Clock::now();
-    s = RefineRest(p, options, report, &st);
-    if (!s.ok()) return s;
-    summary->timings.emplace_back("rest refinement", SecondsSince(t_rest));
-  }
-  FinishVertices(rig, p, weld, options, &st, summary);
-  *weights_out = std::move(st.w);
-  if (rest_out) *rest_out = std::move(st.rest);
   return Status::Ok();
 }
 
@@ -1114,10 +1140,37 @@ std::string FitSummary::BriefReport() const {
 
 Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
                   SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
-  FitSummary summary;
-  const Status s = FitWeightsStages(rig, ex, training, options, weights_out, rest_out, &summary);
-  summary.Close(s);
-  if (summary_out) *summary_out = std::move(summary);
+  std::vector<SkinWeights> w(1);
+  std::vector<Eigen::Matrix3Xd> rest(1);
+  std::vector<FitSummary> summary(1);
+  const Status s = FitWeightsStages(rig, ex, training, options, {options.smoothness}, &w, &rest, &summary);
+  summary[0].Close(s);
+  if (s.ok()) {
+    *weights_out = std::move(w[0]);
+    if (rest_out) *rest_out = std::move(rest[0]);
+  }
+  if (summary_out) *summary_out = std::move(summary[0]);
+  return s;
+}
+
+Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                               const FitOptions& options, const std::vector<double>& lambdas,
+                               std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
+                               std::vector<FitSummary>* summaries_out) {
+  std::vector<FitSummary> summaries(std::max<size_t>(lambdas.size(), 1));
+  Status s = Status::Ok();
+  for (double lambda : lambdas) {
+    if (!(lambda >= 0) || !std::isfinite(lambda)) s = Status::BadInput("smoothness must be >= 0, got " + NumberText(lambda));
+  }
+  std::vector<SkinWeights> w(lambdas.size());
+  std::vector<Eigen::Matrix3Xd> rest(lambdas.size());
+  if (s.ok() && !lambdas.empty()) s = FitWeightsStages(rig, ex, training, options, lambdas, &w, &rest, &summaries);
+  for (FitSummary& summary : summaries) summary.Close(s);
+  if (s.ok()) {
+    *weights_out = std::move(w);
+    if (rest_out) *rest_out = std::move(rest);
+  }
+  if (summaries_out) *summaries_out = std::move(summaries);
   return s;
 }
 

@@ -124,6 +124,17 @@ Status FitWeights(const Rig& rig, const ExampleSet& examples, const std::vector<
                   const FitOptions& options, SkinWeights* weights, Eigen::Matrix3Xd* rest_positions,
                   FitSummary* summary);
 
+// The fits for several smoothness values (options.smoothness is not read;
+// each value >= 0) at the cost of one fit plus the smoothing passes of each:
+// the pass over the targets, the candidates and the unsmoothed solve do not
+// depend on the smoothness and are shared. (*weights)[i], (*rest_positions)[i]
+// and (*summaries)[i] are what FitWeights gives with lambdas[i], exactly.
+// On error the outputs are untouched but *summaries (one per value).
+Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
+                               const FitOptions& options, const std::vector<double>& lambdas,
+                               std::vector<SkinWeights>* weights, std::vector<Eigen::Matrix3Xd>* rest_positions,
+                               std::vector<FitSummary>* summaries);
+
 // The same on examples.TrainingIndices().
 Status FitWeights(const Rig& rig, const ExampleSet& examples, const FitOptions& options, SkinWeights* weights,
                   Eigen::Matrix3Xd* rest_positions, FitSummary* summary);

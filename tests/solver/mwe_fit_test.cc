@@ -5,6 +5,7 @@
 #include "model/lbs.h"
 #include "solver/evaluation.h"
 #include "solver/synthesis.h"
+#include "solver/validation.h"
 #include "solver/weight_fit.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
@@ -88,6 +89,34 @@ TEST(MweFitTest, TheRegularizationGuardsAgainstOverfitting) {
     RecordProperty("E" + std::to_string(e), "lbs " + testing::Sci(lbs) + ", mwe chosen " + testing::Sci(guarded) +
                                                 " (lambda " + testing::Sci(summary.lambda) + "), unregularized " +
                                                 testing::Sci(unguarded));
+  }
+}
+
+// The ridge curve is measured without forming each lambda's coefficients
+// (the error at the unregularized solution plus its quadratic change): it
+// must equal Evaluate() on the coefficients FitMweForLambdas forms.
+TEST(MweFitTest, TheCurveEqualsEvaluatingEachLambdasFit) {
+  for (double noise : {0.0, 0.002}) {
+    Case c = MakeCase(12, 20, Deformer::kDqs, noise, 31);
+    const MweFitOptions options;
+    MweFitSummary summary;
+    MweWeights chosen;
+    ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), options, &chosen, &summary).ok());
+    const ValidationPlan plan = MakeValidationPlan(c.examples.TrainingIndices());
+    ASSERT_EQ(plan.folds.size(), 1u);
+    std::vector<MweWeights> fits;
+    ASSERT_TRUE(FitMweForLambdas(c.rig, c.examples, plan.folds[0].fit, options.lambdas, options.truncation, 0, &fits)
+                    .ok());
+    ASSERT_EQ(summary.curve.size(), options.lambdas.size());
+    for (size_t i = 0; i < fits.size(); ++i) {
+      Rig r = c.rig;
+      r.mwe = fits[i];
+      ErrorMetrics fit, val;
+      ASSERT_TRUE(Evaluate(r, c.examples, plan.folds[0].fit, Deformer::kMwe, 0, &fit).ok());
+      ASSERT_TRUE(Evaluate(r, c.examples, plan.folds[0].validation, Deformer::kMwe, 0, &val).ok());
+      EXPECT_NEAR(summary.curve[i].training_erms, fit.erms, 1e-7 * fit.erms + 1e-9) << noise << " " << i;
+      EXPECT_NEAR(summary.curve[i].validation_erms, val.erms, 1e-7 * val.erms + 1e-9) << noise << " " << i;
+    }
   }
 }
 
