@@ -110,8 +110,9 @@ add_library(skinfit_io STATIC
   io/text_util.cc
   io/reference_json.cc
   io/rig_reader.cc)
+find_package(Threads REQUIRED)
 target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
-                      PRIVATE skinfit_tinygltf)
+                      PRIVATE skinfit_tinygltf Threads::Threads)
 add_library(skinfit::io ALIAS skinfit_io)
 
 if(SKINFIT_FUZZ)

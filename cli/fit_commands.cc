@@ -312,7 +312,8 @@ void PrintRangeOfMotion(const RangeOfMotionReport& r, const Skeleton& sk, std::o
   out << "; " << flagged << " joints flagged\n";
 }
 
-void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobResult& r, const ExampleSet& ex,
+void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobResult& r, double wall_seconds,
+                     const ExampleSet& ex,
                      std::ostream& out) {
   out << "skinfit fit: " << r.weights.vertices << " vertices, " << r.weights.eligible_joints << " joints, "
       << ex.training << " training + " << ex.size() - ex.training
@@ -336,7 +337,7 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
     if (r.weights.prior_rule) out << "; it pulls on " << r.weights.pulled_vertices << " vertices";
     out << "\n";
   }
-  out << "  fit " << std::setprecision(3) << r.TotalSeconds() << " s (every stage); wrote " << args.out;
+  out << "  " << std::setprecision(3) << wall_seconds << " s (reading, fitting, evaluating, writing); wrote " << args.out;
   if (!args.report.empty()) out << ", " << args.report;
   if (!args.heatmap.empty()) out << ", " << args.heatmap;
   if (!args.coverage_map.empty()) out << ", " << args.coverage_map;
@@ -469,10 +470,11 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   context.output = args.out;
   context.helpers_mode = args.helpers;
   OutputSet outputs;
+  context.wall_seconds = SecondsSince(t_load);
   s = StageFitOutputs(args, result, FitReportJson(result, options, le, context), &outputs);
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
-  PrintFitSummary(args, options, result, le.examples, out);  // the result: on stdout even with -q
+  PrintFitSummary(args, options, result, SecondsSince(t_load), le.examples, out);  // on stdout even with -q
   return kExitOk;
 }
 

@@ -3,10 +3,13 @@
 #include <fnmatch.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <map>
 #include <random>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 #include "io/file_kind.h"
@@ -125,8 +128,36 @@ Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd
 // One target file, OBJ or glTF: its part chosen by `object`, the rig's mesh
 // name, then `count` vertices (< 0: any; io/target_pick.h); a glTF's morph
 // target when `morph` is not empty.
+// An OBJ target read ahead of the examples' loop (the files are read in
+// parallel; the loop takes them in example order, so errors and warnings
+// come out as a sequential read gives them).
+struct ReadObjTarget {
+  Status status;
+  Mesh mesh;  // positions only (the faces are not needed)
+  std::vector<ObjObject> objects;
+  Warnings warnings;
+};
+using ObjTargetCache = std::map<std::string, ReadObjTarget>;
+
+void ReadObjTargetsInParallel(const std::vector<std::string>& paths, ObjTargetCache* cache) {
+  std::vector<ReadObjTarget> read(paths.size());
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i; (i = next++) < paths.size();) {
+      read[i].status = ReadObj(paths[i], &read[i].mesh, &read[i].warnings, &read[i].objects);
+      read[i].mesh.triangles.resize(3, 0);
+    }
+  };
+  const size_t threads = std::min<size_t>({paths.size(), std::max(1u, std::thread::hardware_concurrency()), 8});
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  for (size_t i = 0; i < paths.size(); ++i) (*cache)[paths[i]] = std::move(read[i]);
+}
+
 Status ReadTargetFile(const std::string& path, const std::string& object, const std::string& rig_name, long long count,
-                      const std::string& morph, GltfTarget* out, Warnings* warnings) {
+                      const std::string& morph, GltfTarget* out, Warnings* warnings, const ObjTargetCache* cache) {
   if (IsGltfFile(path)) {
     GltfTargetQuery query;
     query.wanted = object;
@@ -137,6 +168,15 @@ Status ReadTargetFile(const std::string& path, const std::string& object, const 
   }
   if (!morph.empty()) {
     return Status::BadInput(path + ": morph target '" + morph + "': morph targets are read from glTF files");
+  }
+  const auto cached = cache ? cache->find(path) : ObjTargetCache::const_iterator();
+  if (cache && cached != cache->end()) {
+    const ReadObjTarget& r = cached->second;
+    if (warnings) warnings->insert(warnings->end(), r.warnings.begin(), r.warnings.end());
+    if (!r.status.ok()) return r.status;
+    out->bind_space = false;
+    return ChooseObjObject(path, r.mesh, r.objects, object, rig_name, static_cast<int>(std::max(count, -1LL)),
+                           &out->positions);
   }
   Mesh mesh;
   std::vector<ObjObject> objects;
@@ -626,7 +666,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   if (mapped) {
     const std::string rest_path = m.Resolve(m.target_rest);
     GltfTarget rest;
-    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", &rest, warnings);
+    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", &rest, warnings, nullptr);
     if (s.ok()) {
       // The rig's mesh as its rest pose shows it (what the DCC's rest mesh
       // is): a glTF's bind-space positions skinned at the rest pose, which
@@ -643,6 +683,19 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
   }
   std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
+  // The examples' OBJ targets, read ahead in parallel.
+  ObjTargetCache obj_targets;
+  {
+    std::vector<std::string> paths;
+    std::set<std::string> seen;
+    for (int i = 0; i < e_count; ++i) {
+      const ManifestExample& me = m.examples[order[i]];
+      if (!me.morph.empty() || me.target.empty()) continue;
+      const std::string target = m.Resolve(me.target);
+      if (KindOfFile(target) == FileKind::kObj && seen.insert(target).second) paths.push_back(target);
+    }
+    ReadObjTargetsInParallel(paths, &obj_targets);
+  }
   for (int i = 0; i < e_count; ++i) {
     const int mi = order[i];
     const ManifestExample& me = m.examples[mi];
@@ -741,7 +794,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     const int wanted_count = mapped && !morph ? target_map.target_vertices : v_count;
     Warnings read_warnings;
     GltfTarget read;
-    s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings);
+    s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings, &obj_targets);
     Eigen::Matrix3Xd& positions = read.positions;
     if (s.ok() && mapped && !morph) {
       Eigen::Matrix3Xd on_rig;

@@ -1,5 +1,8 @@
 #include "io/obj_io.h"
 
+#include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 
@@ -23,46 +26,183 @@ bool ResolveIndex(std::string_view token, int count, int* index) {
 
 }  // namespace
 
+namespace {
+
+inline bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
+// The whitespace-separated tokens of one line into *tok (cleared; its
+// capacity is kept, so a file's lines allocate nothing after the first).
+void Tokens(std::string_view line, std::vector<std::string_view>* tok) {
+  tok->clear();
+  const char* p = line.data();
+  const char* end = p + line.size();
+  while (p < end) {
+    while (p < end && IsBlank(*p)) ++p;
+    const char* q = p;
+    while (q < end && !IsBlank(*q)) ++q;
+    if (q > p) tok->emplace_back(p, static_cast<size_t>(q - p));
+    p = q;
+  }
+}
+
+// A number at *p (a leading '+' allowed, as ParseDouble), then blanks;
+// false (and *p unchanged) if there is none or it is not finite.
+inline bool Number(const char** p, const char* end, double* x) {
+  const char* q = *p;
+  if (q < end && *q == '+') {
+    ++q;
+    if (q == end || *q == '+' || *q == '-') return false;
+  }
+  const auto r = std::from_chars(q, end, *x, std::chars_format::general);
+  if (r.ec != std::errc() || !std::isfinite(*x)) return false;
+  q = r.ptr;
+  if (q < end && !IsBlank(*q) && *q != '\n') return false;  // "1.5x": let the careful path name it
+  while (q < end && IsBlank(*q) && *q != '\r') ++q;
+  *p = q;
+  return true;
+}
+
+// The common "v x y z" line (p after "v "): the three numbers and the line's
+// end, or false to leave the line to the careful path (which words the
+// error, or reads what this one does not, such as a w or vertex colours).
+inline bool FastVertex(const char* p, const char* end, std::vector<double>* pos, const char** next) {
+  double x[3];
+  for (double& xi : x)
+    if (!Number(&p, end, &xi)) return false;
+  if (p < end && *p != '\n' && *p != '\r') return false;
+  pos->insert(pos->end(), x, x + 3);
+  *next = p;
+  return true;
+}
+
+// An OBJ index at *p resolved against `count` (1-based or negative), or
+// false.
+inline bool FastIndex(const char** p, const char* end, int count, int* index) {
+  int i = 0;
+  const auto r = std::from_chars(*p, end, i);
+  if (r.ec != std::errc() || i == 0) return false;
+  const long long resolved = i > 0 ? static_cast<long long>(i) - 1 : static_cast<long long>(count) + i;
+  if (resolved < 0 || resolved >= count) return false;
+  *index = static_cast<int>(resolved);
+  *p = r.ptr;
+  return true;
+}
+
+// The common face line (p after "f "): corners "v", "v/t", "v//n" or
+// "v/t/n" with indices in range, fan-triangulated into *tris, corners with
+// a normal into *corners; false leaves the line to the careful path.
+inline bool FastFace(const char* p, const char* end, int nv, int nn, std::vector<int>* face,
+                     std::vector<std::pair<int, int>>* corners, std::vector<int>* tris, const char** next) {
+  face->clear();
+  const size_t corners_before = corners->size();
+  while (p < end && *p != '\n' && *p != '\r') {
+    int vi = 0, ni = -1;
+    if (!FastIndex(&p, end, nv, &vi)) break;
+    if (p < end && *p == '/') {
+      ++p;
+      if (p < end && *p != '/') {  // a texture index: skipped
+        int ti = 0;
+        const auto r = std::from_chars(p, end, ti);
+        if (r.ec != std::errc()) break;
+        p = r.ptr;
+      }
+      if (p < end && *p == '/') {
+        ++p;
+        if (!FastIndex(&p, end, nn, &ni)) break;
+      }
+    }
+    if (p < end && !IsBlank(*p) && *p != '\n') break;
+    while (p < end && IsBlank(*p) && *p != '\r') ++p;
+    face->push_back(vi);
+    if (ni >= 0) corners->emplace_back(vi, ni);
+  }
+  if ((p < end && *p != '\n' && *p != '\r') || face->size() < 3) {
+    corners->resize(corners_before);
+    return false;
+  }
+  for (size_t i = 1; i + 1 < face->size(); ++i) {
+    tris->push_back((*face)[0]);
+    tris->push_back((*face)[i]);
+    tris->push_back((*face)[i + 1]);
+  }
+  *next = p;
+  return true;
+}
+
+}  // namespace
+
 Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings,
                 std::vector<ObjObject>* objects) {
   std::vector<ObjObject> found;
   std::vector<double> pos, nrm;
   std::vector<int> tris;
+  // A vertex line is at least "v a b c\n": a bound for the positions.
+  pos.reserve(std::min<size_t>(text.size() / 4, 3 * (text.size() / 8 + 1)));
   // Face corners: (vertex, normal or -1), resolved after all lines are read
   // so that a vn after the face is still an error rather than a crash.
   std::vector<std::pair<int, int>> corner_normals;
-  for (const TextLine& line : SplitLines(text)) {
-    std::vector<std::string_view> tok = SplitWhitespace(line.text);
-    if (tok.empty() || tok[0][0] == '#') continue;
+  std::vector<std::string_view> tok;
+  std::vector<int> face;
+  int line_number = 0;
+  const char* const begin = text.data();
+  const char* const end = begin + text.size();
+  for (size_t at = 0; at < text.size();) {
+    if ((text[at] == 'v' || text[at] == 'f') && at + 1 < text.size() && text[at + 1] == ' ') {
+      const char* next = nullptr;
+      const bool done =
+          text[at] == 'v' ? FastVertex(begin + at + 2, end, &pos, &next)
+                          : FastFace(begin + at + 2, end, static_cast<int>(pos.size() / 3),
+                                     static_cast<int>(nrm.size() / 3), &face, &corner_normals, &tris, &next);
+      if (done) {
+        ++line_number;
+        at = static_cast<size_t>(next - begin);
+        if (at < text.size()) at += (text[at] == '\r' && at + 1 < text.size() && text[at + 1] == '\n') ? 2 : 1;
+        continue;
+      }
+    }
+    // One line: up to \n, \r or \r\n (as SplitLines counts them).
+    size_t eol = at;
+    while (eol < text.size() && text[eol] != '\n' && text[eol] != '\r') ++eol;
+    const std::string_view line = text.substr(at, eol - at);
+    ++line_number;
+    at = eol + 1;
+    if (eol < text.size() && text[eol] == '\r' && at < text.size() && text[at] == '\n') ++at;
+    size_t first = 0;
+    while (first < line.size() && IsBlank(line[first])) ++first;
+    if (first == line.size() || line[first] == '#') continue;
+    // Only the statements read below need their tokens.
+    const char c0 = line[first];
+    if (c0 != 'v' && c0 != 'f' && c0 != 'o') continue;
+    Tokens(line, &tok);
     const std::string_view kw = tok[0];
     if (kw == "o") {
       const int nv = static_cast<int>(pos.size() / 3);
       if (found.empty() && nv > 0) found.push_back(ObjObject{"", 0, 0});
       if (!found.empty()) found.back().vertex_count = nv - found.back().first_vertex;
-      std::string object_name(line.text.substr(line.text.find('o') + 1));
+      std::string object_name(line.substr(line.find('o') + 1));
       object_name.erase(0, object_name.find_first_not_of(" \t"));
       object_name.erase(object_name.find_last_not_of(" \t\r") + 1);
       found.push_back(ObjObject{object_name, nv, 0});
     } else if (kw == "v" || kw == "vn") {
       // "v x y z [w]" (w and vertex colours ignored); "vn x y z".
       if (tok.size() < 4) {
-        return Status::BadInput(AtLine(name, line.number, std::string(kw) + " needs 3 numbers"));
+        return Status::BadInput(AtLine(name, line_number, std::string(kw) + " needs 3 numbers"));
       }
       std::vector<double>& dst = kw == "v" ? pos : nrm;
       for (int i = 1; i <= 3; ++i) {
         double x;
         if (!ParseDouble(tok[i], &x)) {
-          return Status::BadInput(AtLine(name, line.number, "'" + std::string(tok[i]) + "' is not a finite number"));
+          return Status::BadInput(AtLine(name, line_number, "'" + std::string(tok[i]) + "' is not a finite number"));
         }
         dst.push_back(x);
       }
     } else if (kw == "f") {
       if (tok.size() < 4) {
-        return Status::BadInput(AtLine(name, line.number, "a face needs at least 3 vertices"));
+        return Status::BadInput(AtLine(name, line_number, "a face needs at least 3 vertices"));
       }
       const int nv = static_cast<int>(pos.size() / 3);
       const int nn = static_cast<int>(nrm.size() / 3);
-      std::vector<int> face;
+      face.clear();
       for (size_t i = 1; i < tok.size(); ++i) {
         std::string_view c = tok[i];
         const size_t s1 = c.find('/');
@@ -70,7 +210,7 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
         int vi, ni = -1;
         if (!ResolveIndex(vs, nv, &vi)) {
           return Status::BadInput(AtLine(
-              name, line.number,
+              name, line_number,
               "face refers to vertex '" + std::string(vs) + "' but " + std::to_string(nv) + " vertices are defined"));
         }
         if (s1 != std::string_view::npos) {
@@ -78,14 +218,14 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
           if (s2 != std::string_view::npos && s2 + 1 < c.size()) {
             std::string_view ns = c.substr(s2 + 1);
             if (!ResolveIndex(ns, nn, &ni)) {
-              return Status::BadInput(AtLine(name, line.number,
+              return Status::BadInput(AtLine(name, line_number,
                                              "face refers to normal '" + std::string(ns) + "' but " +
                                                  std::to_string(nn) + " normals are defined"));
             }
           }
         }
         face.push_back(vi);
-        corner_normals.emplace_back(vi, ni);
+        if (ni >= 0) corner_normals.emplace_back(vi, ni);
       }
       for (size_t i = 1; i + 1 < face.size(); ++i) {
         tris.push_back(face[0]);

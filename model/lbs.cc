@@ -23,12 +23,62 @@ Eigen::Matrix<double, 3, 4> BlendedMatrix(const std::vector<Eigen::Affine3d>& sk
   return m;
 }
 
+#if defined(__x86_64__) || defined(__i386__)
+// Double-precision LBS with AVX2 + FMA: each joint's matrix as four padded
+// columns [c0 c1 c2 t] (16 doubles); per vertex the weighted columns are
+// summed, then applied to (x, y, z, 1).
+__attribute__((target("avx2,fma"))) void SkinLbsAvx2(const std::vector<Eigen::Affine3d>& skinning,
+                                                    const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
+                                                    Eigen::Matrix3Xd* out) {
+  std::vector<double> cols(16 * skinning.size() + 4);
+  for (size_t j = 0; j < skinning.size(); ++j) {
+    const Eigen::Matrix4d& m = skinning[j].matrix();
+    for (int c = 0; c < 4; ++c) {
+      for (int r = 0; r < 3; ++r) cols[16 * j + 4 * c + r] = m(r, c);
+      cols[16 * j + 4 * c + 3] = 0;
+    }
+  }
+  const int k_max = weights.max_influences();
+  const int v_count = static_cast<int>(rest.cols());
+  double* o = out->data();
+  for (int v = 0; v < v_count; ++v) {
+    __m256d a0 = _mm256_setzero_pd(), a1 = a0, a2 = a0, a3 = a0;
+    for (int k = 0; k < k_max; ++k) {
+      const double w = weights.weights(k, v);
+      if (w == 0) continue;
+      const double* m = &cols[16 * static_cast<size_t>(weights.joints(k, v))];
+      const __m256d wv = _mm256_set1_pd(w);
+      a0 = _mm256_fmadd_pd(wv, _mm256_loadu_pd(m), a0);
+      a1 = _mm256_fmadd_pd(wv, _mm256_loadu_pd(m + 4), a1);
+      a2 = _mm256_fmadd_pd(wv, _mm256_loadu_pd(m + 8), a2);
+      a3 = _mm256_fmadd_pd(wv, _mm256_loadu_pd(m + 12), a3);
+    }
+    const double* p = rest.data() + 3 * static_cast<size_t>(v);
+    __m256d r = _mm256_fmadd_pd(a0, _mm256_set1_pd(p[0]), a3);
+    r = _mm256_fmadd_pd(a1, _mm256_set1_pd(p[1]), r);
+    r = _mm256_fmadd_pd(a2, _mm256_set1_pd(p[2]), r);
+    alignas(32) double res[4];
+    _mm256_store_pd(res, r);
+    o[3 * static_cast<size_t>(v)] = res[0];
+    o[3 * static_cast<size_t>(v) + 1] = res[1];
+    o[3 * static_cast<size_t>(v) + 2] = res[2];
+  }
+}
+#endif
+
 }  // namespace
 
 void SkinLbs(const std::vector<Eigen::Affine3d>& skinning, const SkinWeights& weights, const Eigen::Matrix3Xd& rest,
              Eigen::Matrix3Xd* out) {
   assert(weights.vertex_count() == rest.cols());
   out->resize(3, rest.cols());
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2 && out->data() != rest.data()) {
+    SkinLbsAvx2(skinning, weights, rest, out);
+    return;
+  }
+#endif
   for (int v = 0; v < rest.cols(); ++v) {
     const Eigen::Matrix<double, 3, 4> m = BlendedMatrix(skinning, weights, v);
     out->col(v) = m.leftCols<3>() * rest.col(v) + m.col(3);

@@ -82,17 +82,28 @@ nlohmann::json ReportHeader(const char* command, const ReportContext& c) {
   return report;
 }
 
+// The job's stages, each once (they do not overlap), so that they sum to
+// the wall time; "other" is what lies between them.
 nlohmann::json TimingsJson(const FitJobResult& r, const ReportContext& c) {
   nlohmann::json t = {{"load", c.load_seconds}};
+  double sum = c.load_seconds;
   for (const auto& [stage, sec] : r.timings) {
     std::string key = stage;
     std::replace(key.begin(), key.end(), ' ', '_');
-    t[key] = sec;
+    t[key] = t.value(key, 0.0) + sec;
+    sum += sec;
   }
-  for (const auto& [stage, sec] : r.weights.timings) {
-    std::string key = "fit_" + stage;
+  if (c.wall_seconds > 0) t["other"] = std::max(0.0, c.wall_seconds - sum);
+  return t;
+}
+
+// A stage's own breakdown, as {"setup": s, ...}.
+nlohmann::json StageTimingsJson(const StageSummary& s) {
+  nlohmann::json t = nlohmann::json::object();
+  for (const auto& [stage, sec] : s.timings) {
+    std::string key = stage;
     std::replace(key.begin(), key.end(), ' ', '_');
-    t[key] = sec;
+    t[key] = t.value(key, 0.0) + sec;
   }
   return t;
 }
@@ -232,7 +243,9 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
     report["range_of_motion"] = RangeOfMotionJson(r.range_of_motion, o.range_of_motion, in.rig.skeleton);
   }
   report["timings_seconds"] = TimingsJson(r, c);
+  if (c.wall_seconds > 0) report["wall_seconds"] = c.wall_seconds;
   nlohmann::json stages = {{"weights", StageJson(r.weights)}};
+  stages["weights"]["timings_seconds"] = StageTimingsJson(r.weights);
   if (o.choose_smoothness) stages["choose_smoothness"] = StageJson(r.smoothness);
   if (!r.prior_strength.curve.empty()) stages["choose_prior_strength"] = StageJson(r.prior_strength);
   if (r.prior == "bind") stages["bind"] = StageJson(r.bind);

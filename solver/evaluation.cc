@@ -83,6 +83,34 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   return Status::Ok();
 }
 
+Status SquaredError(const Rig& rig, const ExampleSet& ex, const std::vector<int>& which, Deformer deformer,
+                    int threads, double* sum_squared_error) {
+  const int v_count = rig.mesh.vertex_count();
+  if (!rig.has_weights()) return Status::BadInput("the rig has no weights to evaluate");
+  if (deformer == Deformer::kMwe && rig.mwe.vertex_count() != v_count) {
+    return Status::BadInput("the rig has no multi-weight coefficients to evaluate");
+  }
+  if (ex.vertex_count() != v_count) return Status::BadInput("examples and rig differ in vertex count");
+  for (int e : which) {
+    if (e < 0 || e >= ex.size()) return Status::BadInput("example index out of range");
+    if (static_cast<int>(ex.examples[e].pose.local.size()) > rig.skeleton.size()) {
+      return Status::BadInput("example '" + ex.examples[e].name + "' has a pose for another skeleton");
+    }
+  }
+  const int n = static_cast<int>(which.size());
+  std::vector<double> per_example(n, 0.0);
+  ParallelFor(n, 1, threads, [&](int i0, int i1) {
+    for (int i = i0; i < i1; ++i) {
+      const int e = which[i];
+      per_example[i] = (Deform(rig, ex.examples[e].pose, deformer) - ex.Target(e)).squaredNorm();
+    }
+  });
+  double total = 0;
+  for (double x : per_example) total += x;
+  *sum_squared_error = total;
+  return Status::Ok();
+}
+
 Status EvaluateSets(const Rig& rig, const ExampleSet& ex, Deformer deformer, int threads, SetMetrics* metrics) {
   Status s = Evaluate(rig, ex, ex.TrainingIndices(), deformer, threads, &metrics->training);
   if (s.ok()) s = Evaluate(rig, ex, ex.HoldoutIndices(), deformer, threads, &metrics->holdout);

@@ -41,6 +41,13 @@ struct ErrorMetrics {
 Status Evaluate(const Rig& rig, const ExampleSet& examples, const std::vector<int>& which, Deformer deformer,
                 int threads, ErrorMetrics* metrics);
 
+// Only the sum of squared errors, sum ||a - â||^2 over the listed examples
+// and every vertex (Evaluate's sum_squared_error up to rounding), at the
+// cost of deforming the mesh: what choosing an option by validation needs.
+// `threads` as in FitOptions; results do not depend on it.
+Status SquaredError(const Rig& rig, const ExampleSet& examples, const std::vector<int>& which, Deformer deformer,
+                    int threads, double* sum_squared_error);
+
 // The metrics of one deformer on the training and on the held-out examples.
 struct SetMetrics {
   ErrorMetrics training;

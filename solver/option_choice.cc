@@ -34,13 +34,19 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   const std::string stage = "choosing " + spec.name;
   ValidationCurve curve(static_cast<int>(grid.size()));
   int trial = 0;
+  // A trial's errors: the curve pools sums of squared errors.
+  const double diagonal = rig.mesh.BoundingBoxDiagonal();
   auto evaluate = [&](int i, const ValidationFold& fold, SkinWeights* w, Eigen::Matrix3Xd* rest) {
     Rig r = rig;
     r.weights = std::move(*w);
     r.mesh.positions = std::move(*rest);
     ErrorMetrics fit, val;
-    Status s = Evaluate(r, ex, fold.fit, Deformer::kLbs, options.threads, &fit);
-    if (s.ok()) s = Evaluate(r, ex, fold.validation, Deformer::kLbs, options.threads, &val);
+    fit.examples = static_cast<int>(fold.fit.size());
+    val.examples = static_cast<int>(fold.validation.size());
+    fit.vertices = val.vertices = r.mesh.vertex_count();
+    fit.diagonal = val.diagonal = diagonal;
+    Status s = SquaredError(r, ex, fold.fit, Deformer::kLbs, options.threads, &fit.sum_squared_error);
+    if (s.ok()) s = SquaredError(r, ex, fold.validation, Deformer::kLbs, options.threads, &val.sum_squared_error);
     if (s.ok()) curve.Add(i, fit, val);
     return s;
   };

@@ -37,6 +37,71 @@ TEST(ObjTest, ReadsVerticesInFileOrderFacesAndNormals) {
   EXPECT_TRUE(w.empty());
 }
 
+// The reader's fast path (a line that starts "v " or "f ") and its careful
+// path (any other line: here the same lines with a leading blank) read the
+// same mesh from every form a DCC writes: signs, exponents, a w or vertex
+// colours, tabs, CRLF and lone CR line ends, v/t/n, v//n and negative
+// indices, polygons, comments and other statements between.
+TEST(ObjTest, TheFastPathReadsWhatTheCarefulPathReads) {
+  const std::string lines[] = {
+      "# header",
+      "mtllib x.mtl",
+      "o Body",
+      "v 1 2 3",
+      "v +1.5e-3 -2.25E+2 .5",
+      "v 0.1\t0.2   0.3   ",
+      "v 1 1 1 1.0",
+      "v 0.5 0.5 0.5 0.9 0.8 0.7",
+      "vn 0 0 1",
+      "vn 0 1 0",
+      "vt 0.5 0.5",
+      "s off",
+      "f 1 2 3",
+      "f 1/1/1 2/1/1 3/1/1",
+      "f -1//2 -2//2 -3//2 -4//2",
+      "usemtl skin",
+      "f 1/1 2/1 4/1 5/1 3/1",
+      "o Other",
+      "v 7 8 9",
+      "f\t6 5 4",
+  };
+  for (const char* eol : {"\n", "\r\n", "\r"}) {
+    std::string fast, careful;
+    for (const std::string& l : lines) {
+      fast += l + eol;
+      careful += " " + l + eol;
+    }
+    Mesh a, b;
+    Warnings wa, wb;
+    std::vector<ObjObject> oa, ob;
+    ASSERT_TRUE(ParseObj(fast, "fast.obj", &a, &wa, &oa).ok());
+    ASSERT_TRUE(ParseObj(careful, "careful.obj", &b, &wb, &ob).ok());
+    ASSERT_EQ(a.vertex_count(), 6);
+    EXPECT_EQ(a.positions, b.positions);
+    EXPECT_EQ(a.positions(1, 1), -225.0);
+    EXPECT_EQ(a.positions(0, 1), 1.5e-3);
+    EXPECT_EQ(a.triangles, b.triangles);
+    EXPECT_EQ(a.triangles.cols(), 1 + 1 + 2 + 3 + 1);
+    EXPECT_EQ(a.normals.cols(), b.normals.cols());
+    EXPECT_EQ(wa.size(), wb.size());
+    ASSERT_EQ(oa.size(), 2u);
+    ASSERT_EQ(ob.size(), 2u);
+    EXPECT_EQ(oa[1].first_vertex, 5);
+    EXPECT_EQ(ob[1].first_vertex, 5);
+  }
+  // Errors name the same line either way.
+  for (const std::string& bad : {std::string("v 1 2 x"), std::string("f 1 2 9"), std::string("v 1 2 nan"),
+                                 std::string("f 1 2"), std::string("v 1 2 3e999")}) {
+    const std::string fast = "v 0 0 0\nv 1 0 0\nv 0 1 0\n" + bad + "\n";
+    const std::string careful = "v 0 0 0\nv 1 0 0\nv 0 1 0\n " + bad + "\n";
+    Mesh m;
+    const Status sa = ParseObj(fast, "t.obj", &m, nullptr), sb = ParseObj(careful, "t.obj", &m, nullptr);
+    EXPECT_FALSE(sa.ok()) << bad;
+    EXPECT_EQ(sa.message(), sb.message()) << bad;
+    EXPECT_EQ(sa.message().rfind("t.obj:4: ", 0), 0u) << sa.message();
+  }
+}
+
 TEST(ObjTest, FormatAndParseRoundTrip) {
   Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Random(3, 50) * 100;
   Eigen::Matrix3Xi t(3, 2);
