@@ -102,6 +102,7 @@ add_library(skinfit_io STATIC
   io/gltf_writer.cc
   io/helper_json.cc
   io/manifest.cc
+  io/npy.cc
   io/obj_io.cc
   io/gltf_target.cc
   io/target_map.cc

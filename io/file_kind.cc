@@ -15,6 +15,7 @@ FileKind KindOfFile(const std::string& path) {
   if (ext == "bvh") return FileKind::kBvh;
   if (ext == "obj") return FileKind::kObj;
   if (ext == "json") return FileKind::kJson;
+  if (ext == "npy") return FileKind::kNpy;
   return FileKind::kUnknown;
 }
 

@@ -13,6 +13,7 @@ enum class FileKind {
   kBvh,         // .bvh
   kObj,         // .obj
   kJson,        // .json
+  kNpy,         // .npy
   kUnknown,
 };
 

@@ -14,6 +14,7 @@
 
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
+#include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
 #include "io/target_map.h"
@@ -343,6 +344,17 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     if (!s.ok()) return s;
     s = GetString(e, "target_object", where, &ex.target_object, false);
     if (!s.ok()) return s;
+    if (e.contains("target_index")) {
+      const json& ti = e["target_index"];
+      if (!ti.is_number_integer() || ti.get<long long>() < 0) {
+        return Status::BadInput(where + ": 'target_index' must be an integer >= 0 (which target of a .npy array)");
+      }
+      if (KindOfFile(ex.target) != FileKind::kNpy) {
+        return Status::BadInput(where + ": 'target_index' picks a target of a .npy array; the target is " +
+                                (ex.target.empty() ? std::string("the rig's file") : ex.target));
+      }
+      ex.target_index = ti.get<long long>();
+    }
     const bool frame = e.contains("frame");
     const int kinds =
         ((e.contains("clip") && !frame) || e.contains("time") ? 1 : 0) + (frame ? 1 : 0) + (e.contains("pose") ? 1 : 0);
@@ -495,6 +507,7 @@ json ManifestToJson(const Manifest& m) {
     x["name"] = e.name;
     if (!e.pose_source.empty()) x["pose_source"] = e.pose_source;
     if (!e.target_object.empty()) x["target_object"] = e.target_object;
+    if (e.target_index >= 0) x["target_index"] = e.target_index;
     if (!e.clip.empty()) {
       int index = -1;
       if (ParseInt(e.clip, &index))
@@ -683,7 +696,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
   }
   std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
-  // The examples' OBJ targets, read ahead in parallel.
+  // The examples' OBJ targets, read ahead in parallel; .npy arrays once each.
+  std::map<std::string, std::shared_ptr<NpyArray>> npy_targets;
   ObjTargetCache obj_targets;
   {
     std::vector<std::string> paths;
@@ -794,7 +808,25 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     const int wanted_count = mapped && !morph ? target_map.target_vertices : v_count;
     Warnings read_warnings;
     GltfTarget read;
-    s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings, &obj_targets);
+    if (KindOfFile(target) == FileKind::kNpy && !morph) {
+      auto& array = npy_targets[target];
+      if (!array) {
+        array = std::make_shared<NpyArray>();
+        s = ReadNpy(target, array.get());
+        if (!s.ok()) return s.WithPrefix(where);
+      }
+      long long index = me.target_index;
+      if (index < 0) {
+        if (array->targets() > 1) {
+          return Status::BadInput(where + ": " + target + " holds " + std::to_string(array->targets()) +
+                                  " targets: give 'target_index'");
+        }
+        index = 0;
+      }
+      s = NpyTarget(*array, target, index, &read.positions);
+    } else {
+      s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings, &obj_targets);
+    }
     Eigen::Matrix3Xd& positions = read.positions;
     if (s.ok() && mapped && !morph) {
       Eigen::Matrix3Xd on_rig;

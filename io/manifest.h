@@ -37,11 +37,14 @@ struct ManifestExample {
   int frame = -1;
   double fps = 0;
   std::map<std::string, JointOverride> pose;  // explicit pose (when neither clip nor frame)
-  std::string target;                         // OBJ or glTF path as written ("" with `morph`: the rig's file)
+  std::string target;                         // OBJ, glTF or .npy path as written ("" with `morph`: the rig's file)
   std::string target_object;                  // the object or mesh node to read ("" = the manifest's)
   // A morph target (blend shape) of the rig's mesh, by name or index: the
   // target is the mesh with it at full weight, posed by the rig's own skin.
   std::string morph;
+  // A .npy target holding several (shape (N, V, 3)): which one, 0-based
+  // (-1 when not given).
+  long long target_index = -1;
   double weight = 1.0;
 };
 

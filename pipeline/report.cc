@@ -41,6 +41,8 @@ nlohmann::json SummaryJson(const FitJobResult& r, const ExampleSet& ex) {
           {"holdout_examples", ex.size() - ex.training},
           {"eligible_joints", w.eligible_joints},
           {"undetermined_vertices", w.undetermined_vertices},
+          {"support_search", {{"method", w.exact_support ? "exact where determined" : "backward elimination"},
+                              {"vertices_cut_short", w.support_search_cut}}},
           {"initial_cost", w.initial_cost},
           {"final_cost", w.final_cost}};
 }

@@ -33,7 +33,7 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   const int trials = static_cast<int>(plan.folds.size() * grid.size());
   const std::string stage = "choosing " + spec.name;
   ValidationCurve curve(static_cast<int>(grid.size()));
-  int trial = 0;
+  int trial_index = 0;
   // A trial's errors: the curve pools sums of squared errors.
   const double diagonal = rig.mesh.BoundingBoxDiagonal();
   auto evaluate = [&](int i, const ValidationFold& fold, SkinWeights* w, Eigen::Matrix3Xd* rest) {
@@ -50,11 +50,18 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
     if (s.ok()) curve.Add(i, fit, val);
     return s;
   };
+  // The trial fits sparsify by backward elimination: the exact support
+  // search (FitOptions::exact_support) costs 2-5x on noisy data, and what
+  // the trials compare is the regularization (measured: the same choices on
+  // CesiumMan and Fox sets; on noisy synthetic sets, whose curves are flat to
+  // the fifth digit, sometimes a neighbouring value).
+  FitOptions trial = options;
+  trial.exact_support = false;
   for (const ValidationFold& fold : plan.folds) {
     if (spec.smoothness) {
       // One pass over the fold's targets for every value.
-      FitOptions o = options;
-      const int fold_index = trial / static_cast<int>(grid.size());
+      FitOptions o = trial;
+      const int fold_index = trial_index / static_cast<int>(grid.size());
       o.progress = [&](const std::string&, double f) {
         return !options.progress || options.progress(stage, (fold_index + f) / plan.folds.size());
       };
@@ -63,14 +70,14 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
       Status s = FitWeightsForSmoothness(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
       for (size_t i = 0; i < grid.size() && s.ok(); ++i) s = evaluate(static_cast<int>(i), fold, &w[i], &rest[i]);
       if (!s.ok()) return s;
-      trial += static_cast<int>(grid.size());
+      trial_index += static_cast<int>(grid.size());
       continue;
     }
-    for (size_t i = 0; i < grid.size(); ++i, ++trial) {
-      FitOptions o = options;
+    for (size_t i = 0; i < grid.size(); ++i, ++trial_index) {
+      FitOptions o = trial;
       spec.set(&o, grid[i]);
       o.progress = [&](const std::string&, double f) {
-        return !options.progress || options.progress(stage, (trial + f) / trials);
+        return !options.progress || options.progress(stage, (trial_index + f) / trials);
       };
       SkinWeights w;
       Eigen::Matrix3Xd rest;

@@ -40,6 +40,7 @@ struct Problem {
   Eigen::MatrixXd mt;          // 4Je x 3E: row 4a+c, col 3e+k = w_e S_a^e(k, c)
   Eigen::VectorXd row_weight;  // 3E: w_e per target row
   double norm = 1;             // s^2 E_W
+  bool exact_support = true;   // FitOptions::exact_support
   int cmax = 0;                // stored candidates per vertex
   int k = 4;
   std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
@@ -274,8 +275,8 @@ constexpr int kSupportSearchSolves = 96;
 double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h, const VecC& g, const MatC& hr,
                         const VecC& gr, const BoolC& allowed, double bnorm, int v, Eigen::Ref<Eigen::VectorXd> w,
                         SkinWeights* out, bool exact, bool* cut) {
-  const SparseQpResult sparse =
-      SolveSparseSimplexQp(hr, gr, allowed, p.k, exact ? kSupportSearchSolves : 0, w);
+  exact = exact && p.exact_support;
+  const SparseQpResult sparse = SolveSparseSimplexQp(hr, gr, allowed, p.k, exact ? kSupportSearchSolves : 0, w);
   *cut = exact && !sparse.complete;
   std::pair<double, int> inf[kMaxCand];
   int m = 0;
@@ -402,7 +403,8 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
 // One vertex with its stored candidates (later passes); `prior` (null when
 // the prior rule is off) over the same candidates.
 double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
-                   const double* smooth, double lambda, const double* prior, Coverage* coverage, SkinWeights* out) {
+                   const double* smooth, double lambda, const double* prior, bool exact, Coverage* coverage,
+                   SkinWeights* out) {
   const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
   int n = 0;
   while (n < p.cmax && cand[n] >= 0) ++n;
@@ -423,8 +425,41 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
   SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w, true);
   BoolC allowed = BoolC::Constant(n, true);
   if (prior) *coverage = PullTowardPrior(p, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
-  return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out, !coverage->pulled,
+  return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out, exact && !coverage->pulled,
                           &coverage->search_cut);
+}
+
+// Backward elimination is not monotone: never return weights that fit the
+// training examples worse than the (K-sparse) input weights do, when they
+// are the tie-break (`tie_is_input`). Returns the cost of what *out holds.
+double GuardWithInputWeights(const Problem& p, const int* cand, int n, const MatC& h, const VecC& g, double bnorm,
+                             const double* tie_joint, bool tie_is_input, double cost, int v, SkinWeights* out) {
+  if (!tie_is_input) return cost;
+  VecC w_in(n);
+  int nnz = 0;
+  double sum = 0;
+  for (int a = 0; a < n; ++a) {
+    w_in[a] = tie_joint[cand[a]];
+    nnz += w_in[a] > 0 ? 1 : 0;
+    sum += w_in[a];
+  }
+  double total = 0;
+  for (int a = 0; a < static_cast<int>(p.eligible.size()); ++a) total += tie_joint[a];
+  if (nnz > p.k || std::abs(sum - total) > 1e-12 || !(sum > 0)) return cost;  // not all among the candidates
+  w_in /= sum;
+  const double cost_in = std::max(0.0, w_in.dot(h * w_in) - 2 * g.dot(w_in) + bnorm / p.norm);
+  if (!(cost_in < cost)) return cost;
+  std::pair<double, int> inf[kMaxCand];
+  int m = 0;
+  for (int a = 0; a < n; ++a)
+    if (w_in[a] > 0) inf[m++] = {w_in[a], p.eligible[cand[a]]};
+  std::sort(inf, inf + m,
+            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
+  for (int s = 0; s < p.k; ++s) {
+    out->joints(s, v) = s < m ? inf[s].second : 0;
+    out->weights(s, v) = s < m ? inf[s].first : 0;
+  }
+  return cost_in;
 }
 
 // Pass A's solve of one vertex, whose candidate set it makes complete for
@@ -436,11 +471,13 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
 // The input weights' joints are never replaced. Then the prior rule (when
 // active and the tie-break is the input weights: *prior_out, if not null,
 // receives them over the candidates), finally sparsifies to K and stores the
-// weights; returns the data cost.
+// weights (the exact support search when `exact`; *exact_out, if not null,
+// receives the exactly sparsified weights as well, their cost in
+// *exact_cost); returns the data cost of *out.
 double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall,
                                   const Eigen::Vector4d& uh, double bnorm, const double* tie_joint, bool tie_is_input,
                                   int* cand, int* n_io, double* r, int v, Coverage* coverage, double* prior_out,
-                                  SkinWeights* out) {
+                                  bool exact, SkinWeights* out, SkinWeights* exact_out, double* exact_cost) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
   const Outer z = MakeOuter(uh);
@@ -499,36 +536,17 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
     *coverage = PullTowardPrior(p, cand, n, z, h, g, bnorm, prior, &hr, &gr, &allowed, w);
     if (prior_out) std::copy(prior, prior + n, prior_out);
   }
-  const double cost =
-      SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, w, out, !coverage->pulled, &coverage->search_cut);
-  if (!tie_is_input) return cost;
-  // Greedy sparsification is not monotone: never return weights that fit the
-  // training examples worse than the (K-sparse) input weights do.
-  VecC w_in(n);
-  int nnz = 0;
-  double sum = 0;
-  for (int a = 0; a < n; ++a) {
-    w_in[a] = tie_joint[cand[a]];
-    nnz += w_in[a] > 0 ? 1 : 0;
-    sum += w_in[a];
-  }
-  double total = 0;
-  for (int a = 0; a < static_cast<int>(p.eligible.size()); ++a) total += tie_joint[a];
-  if (nnz > p.k || std::abs(sum - total) > 1e-12 || !(sum > 0)) return cost;  // not all among the candidates
-  w_in /= sum;
-  const double cost_in = std::max(0.0, w_in.dot(h * w_in) - 2 * g.dot(w_in) + bnorm / p.norm);
-  if (!(cost_in < cost)) return cost;
-  std::pair<double, int> inf[kMaxCand];
-  int m = 0;
-  for (int a = 0; a < n; ++a)
-    if (w_in[a] > 0) inf[m++] = {w_in[a], p.eligible[cand[a]]};
-  std::sort(inf, inf + m,
-            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
-  for (int s = 0; s < p.k; ++s) {
-    out->joints(s, v) = s < m ? inf[s].second : 0;
-    out->weights(s, v) = s < m ? inf[s].first : 0;
-  }
-  return cost_in;
+  // The support search (exact where the examples determine the weights and
+  // `exact` asks for it), then the guard below; into *out, and with the
+  // exact search into *exact_out too when that is asked for.
+  auto finish = [&](bool search, VecC wv, SkinWeights* dst) {
+    bool cut = false;
+    const double c = SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, wv, dst, search, &cut);
+    if (search) coverage->search_cut = cut;
+    return GuardWithInputWeights(p, cand, n, h, g, bnorm, tie_joint, tie_is_input, c, v, dst);
+  };
+  if (exact_out) *exact_cost = finish(!coverage->pulled, w, exact_out);
+  return finish(exact && !coverage->pulled, w, out);
 }
 
 // The training targets of vertices [v0, v0 + nb): 3E x nb, rows in training
@@ -592,6 +610,7 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
   for (int e = 1; e < p.e_count && p.first_train >= 0; ++e)
     if (training[e] != training[0] + e) p.first_train = -1;
   p.k = options.max_influences;
+  p.exact_support = options.exact_support;
   p.slot_of_joint.assign(sk.size(), -1);
   std::vector<char> locked(sk.size(), 0);
   for (const std::string& name : options.locked_joints) {
@@ -738,6 +757,14 @@ struct FitState {
   SkinWeights w;
   Eigen::Matrix3Xd rest;
   bool later_passes = false;  // smoothing or rest refinement follows pass A
+  // The exact support search runs in the pass whose weights are the result;
+  // the passes before it use backward elimination (their weights only feed
+  // the smoothing target). With later passes, pass A can also keep its
+  // exactly sparsified weights (exact_copy): the result for a smoothness of 0.
+  bool exact_copy = false;
+  SkinWeights w_exact;
+  std::vector<double> cost_exact;
+  std::vector<char> search_cut;  // V: the search ran out of solves
 };
 
 // Pass A: r_a for every eligible joint (one read of the targets), the
@@ -763,6 +790,9 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
   st->w.joints.setZero(p.k, v_count);
   st->w.weights.setZero(p.k, v_count);
   st->cost.assign(v_count, 0.0);
+  st->search_cut.assign(v_count, 0);
+  if (st->exact_copy) st->w_exact = st->w;
+  st->cost_exact.assign(v_count, 0.0);
   const bool prior_rule = !p.qsym_turn.empty();
   st->coverage.assign(prior_rule ? v_count : 0, Coverage());
   st->prior.assign(prior_rule && later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
@@ -842,9 +872,11 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
             for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
             Coverage coverage;
             double* prior = st->prior.empty() ? nullptr : &st->prior[static_cast<size_t>(v) * p.cmax];
-            st->cost[v] = SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0,
-                                                     cand, &n, r, v, &coverage, prior, &st->w);
+            st->cost[v] = SolveAndCompleteCandidates(
+                p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0, cand, &n, r, v, &coverage, prior,
+                !later_passes, &st->w, st->exact_copy ? &st->w_exact : nullptr, &st->cost_exact[v]);
             if (prior_rule) st->coverage[v] = coverage;
+            st->search_cut[v] = coverage.search_cut;
             if (later_passes) {
               for (int a = 0; a < n; ++a) st->tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
             }
@@ -873,7 +905,7 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
 
 // Solves every representative again with its stored candidates, with the
 // smoothing pull `lambda` when w~ exists.
-bool SolvePass(const Problem& p, const std::string& stage, double lambda, const FitOptions& options,
+bool SolvePass(const Problem& p, const std::string& stage, double lambda, bool exact, const FitOptions& options,
                const ProgressCallback& report, FitState* st) {
   const bool use_smooth = lambda > 0 && !st->smooth.empty();
   return ParallelFor(
@@ -886,8 +918,9 @@ bool SolvePass(const Problem& p, const std::string& stage, double lambda, const 
           Coverage coverage;
           st->cost[v] =
               SolveVertex(p, st->d, v, st->rest.col(v), &st->tie[off], use_smooth ? &st->smooth[off] : nullptr,
-                          use_smooth ? lambda : 0.0, prior, &coverage, &st->w);
+                          use_smooth ? lambda : 0.0, prior, exact, &coverage, &st->w);
           if (prior) st->coverage[v] = coverage;
+          st->search_cut[v] = coverage.search_cut;
         }
       },
       [&](double f) { return report(stage, f); });
@@ -920,7 +953,10 @@ Status SmoothingPasses(const Problem& p, const Adjacency& adj, const FitOptions&
       }
     });
     st->tie = st->smooth;
-    if (!SolvePass(p, "smoothing", options.smoothness, options, report, st)) return Status::Cancelled("fit cancelled");
+    const bool last = pass + 1 == options.smoothing_passes && options.rest_refinement_iterations == 0;
+    if (!SolvePass(p, "smoothing", options.smoothness, last, options, report, st)) {
+      return Status::Cancelled("fit cancelled");
+    }
   }
   return Status::Ok();
 }
@@ -954,7 +990,8 @@ Status RefineRest(const Problem& p, const FitOptions& options, const ProgressCal
       }
     });
     const double lambda = options.smoothness > 0 && !st->smooth.empty() ? options.smoothness : 0.0;
-    if (!SolvePass(p, "rest refinement", lambda, options, report, st)) return Status::Cancelled("fit cancelled");
+    const bool last = it + 1 == options.rest_refinement_iterations;
+    if (!SolvePass(p, "rest refinement", lambda, last, options, report, st)) return Status::Cancelled("fit cancelled");
   }
   return Status::Ok();
 }
@@ -966,6 +1003,7 @@ void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const
   double total = 0;
   for (int v : st->reps) total += st->cost[v];
   summary->final_cost = total / st->reps.size();
+  for (int v : st->reps) summary->support_search_cut += st->search_cut[v];
   SkinWeights& w = st->w;
   for (int v = 0; v < p.v_count; ++v) {
     const int r = weld.rep[v];
@@ -1025,6 +1063,7 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   FitSummary& summary0 = summaries->front();
   summary0.vertices = rig.mesh.vertex_count();
   summary0.training_examples = static_cast<int>(training.size());
+  summary0.exact_support = options.exact_support;
   Status s = CheckInputs(rig, ex, training, options);
   if (!s.ok()) return s;
   auto t_setup = Clock::now();
@@ -1047,6 +1086,10 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   bool any_smoothing = false;
   for (double lambda : lambdas) any_smoothing = any_smoothing || (lambda > 0 && options.smoothing_passes > 0);
   st.later_passes = any_smoothing || options.rest_refinement_iterations > 0;
+  bool any_plain = false;  // a value whose result is pass A's
+  for (double lambda : lambdas)
+    any_plain = any_plain || !((lambda > 0 && options.smoothing_passes > 0) || options.rest_refinement_iterations > 0);
+  st.exact_copy = st.later_passes && any_plain;
   s = PassA(rig, ex, p, c, weld, options, report, &st, &summary0);
   if (!s.ok()) return s;
   summary0.timings.emplace_back("weights", SecondsSince(t_cand));
@@ -1061,6 +1104,11 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
     FitState& sti = last ? st : copy;
     FitOptions o = options;
     o.smoothness = lambdas[i];
+    const bool plain = !((o.smoothness > 0 && o.smoothing_passes > 0) || o.rest_refinement_iterations > 0);
+    if (plain && st.exact_copy) {
+      sti.w = st.w_exact;
+      sti.cost = st.cost_exact;
+    }
     if (o.smoothness > 0 && o.smoothing_passes > 0) {
       auto t_smooth = Clock::now();
       s = SmoothingPasses(p, adj, o, report, &sti);

@@ -8,6 +8,8 @@
 //   min_w  ||A_i w - b_i||^2_W / (s^2 E_W)  +  lambda_s ||w - w~_i||^2
 //   s.t.   w >= 0,  1^T w = 1,  nnz(w) <= K
 //
+// (the cardinality limit exactly, by a search over supports: see
+// FitOptions::exact_support)
 // where W holds the example weights (E_W their sum), s is the RMS distance
 // of the rest vertices to their centroid (so lambda_s means the same on every
 // asset) and w~_i is the weights of the vertex's neighbours averaged with
@@ -75,6 +77,13 @@ struct FitOptions {
   // many degrees in the training examples are reported (their weights are
   // poorly determined). >= 0.
   double still_joint_degrees = 5.0;
+  // The K joints of a vertex: true finds the support that minimizes the
+  // vertex's objective exactly (a branch and bound whose first branch is
+  // backward elimination; at most 96 QP solves per vertex), where the
+  // examples determine its weights (where the prior rule pulls, the
+  // elimination's support is kept). false: backward elimination alone
+  // (faster on noisy data; what the option choices' trial fits use).
+  bool exact_support = true;
   // Worker threads; 0 = all cores. Results do not depend on it.
   int threads = 0;
   // Optional progress and cancellation.
@@ -107,6 +116,11 @@ struct FitSummary : StageSummary {
   bool prior_rule = false;
   Eigen::VectorXf determined;
   int pulled_vertices = 0;  // vertices with a direction the prior pulled on
+  // Vertices whose search for the best K joints ran out of its QP solves
+  // (their weights are the best support found, at least backward
+  // elimination's).
+  int support_search_cut = 0;
+  bool exact_support = true;  // FitOptions::exact_support of the fit
 
   // A few lines for humans.
   std::string BriefReport() const;

@@ -4,10 +4,15 @@
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
+#include <cstring>
+#include <fstream>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <regex>
 
+#include "io/npy.h"
+#include "io/obj_io.h"
 #include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
@@ -80,6 +85,28 @@ std::string FitManifest(CliTest* t, const std::function<std::string(const std::s
 }
 
 const std::string kSimple = "gltf/SimpleSkin.gltf";
+
+// The synthetic set with its targets in one stacked .npy array (float64),
+// the bytes passed through `edit` before they are written, and the
+// manifest's examples pointing at it (`with_index`: each with its
+// target_index).
+std::string NpyManifest(CliTest* t, const std::function<std::string(const std::string&)>& path,
+                        const std::function<void(std::string*)>& edit, bool with_index = true) {
+  nlohmann::json m = nlohmann::json::parse(SynthSet(t, path));
+  std::vector<Eigen::Matrix3Xd> targets;
+  long long i = 0;
+  for (nlohmann::json& e : m["examples"]) {
+    Mesh mesh;
+    EXPECT_TRUE(ReadObj(path("set/" + e["target"].get<std::string>()), &mesh, nullptr).ok());
+    targets.push_back(mesh.positions);
+    e["target"] = "targets.npy";
+    if (with_index) e["target_index"] = i++;
+  }
+  std::string bytes = FormatNpy(targets, false, true);
+  edit(&bytes);
+  std::ofstream(path("set/targets.npy"), std::ios::binary) << bytes;
+  return m.dump(2);
+}
 
 INSTANTIATE_TEST_SUITE_P(
     Catalogue, BadInputTest,
@@ -403,6 +430,55 @@ INSTANTIATE_TEST_SUITE_P(
                                          "\"morph\": 0, \"target\": \"targets/clip0_000.obj\""));
             },
             2, "example 'clip0_000': .*clip0_000.obj: morph target '0': morph targets are read from glTF files"},
+        Row{"a .npy target that is not a .npy file",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, NpyManifest(t, path, [](std::string* b) { *b = "v 1 2 3\n"; }));
+            },
+            2, "example 'clip0_000': .*targets.npy: not a .npy file"},
+        Row{"a .npy target of integers",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 NpyManifest(t, path, [](std::string* b) { *b = Replace(*b, "'<f8'", "'<i8'"); }));
+            },
+            2, "targets.npy: dtype '<i8' is not supported: write little-endian float32 or float64"},
+        Row{"a .npy target of the wrong shape",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 NpyManifest(t, path, [](std::string* b) { *b = Replace(*b, ", 3)", ", 2)"); }));
+            },
+            2, "targets.npy: shape \\(6, 96, 2\\) is not \\(vertices, 3\\) or \\(targets, vertices, 3\\)"},
+        Row{"a truncated .npy target",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, NpyManifest(t, path, [](std::string* b) { b->resize(b->size() - 8); }));
+            },
+            2, "targets.npy: holds 1727 values, its shape needs 1728 \\(truncated\\)"},
+        Row{"a .npy array of several targets without target_index",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, NpyManifest(t, path, [](std::string*) {}, false));
+            },
+            2, "example 'clip0_000': .*targets.npy holds 6 targets: give 'target_index'"},
+        Row{"a target_index beyond the .npy array",
+            [](CliTest* t, auto path) {
+              return FitManifest(
+                  t, path, Replace(NpyManifest(t, path, [](std::string*) {}), "\"target_index\": 5", "\"target_index\": 9"));
+            },
+            2, "example 'clip0_005': .*targets.npy: target_index 9 is out of range \\(the array holds 6 targets\\)"},
+        Row{"a target_index on an OBJ target",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 Replace(SynthSet(t, path), "\"target\": \"targets/clip0_000.obj\"",
+                                         "\"target\": \"targets/clip0_000.obj\", \"target_index\": 0"));
+            },
+            2, "examples\\[0\\] 'clip0_000': 'target_index' picks a target of a .npy array; the target is "
+               "targets/clip0_000.obj"},
+        Row{"a non-finite value in a .npy target",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, NpyManifest(t, path, [](std::string* b) {
+                                   const double nan = std::numeric_limits<double>::quiet_NaN();
+                                   std::memcpy(&(*b)[b->size() - 8 * 3 * 96 + 8 * 16], &nan, 8);
+                                 }));
+            },
+            2, "example 'clip0_005': .*targets.npy: target 5, vertex 5 is not finite"},
         Row{"synth arm effects at a joint without a deforming parent and child",
             [](CliTest* t, auto path) {
               return "synth --rig " + Fixture("gltf/RiggedSimple.glb") +

@@ -11,6 +11,7 @@
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
+#include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
 #include "io/text_util.h"
@@ -928,6 +929,52 @@ TEST_F(FitCliTest, TargetsInAnotherSpaceAreCaughtAndCanBeStated) {
         << c.what << ": " << out_;
     const double a = Report("a.json")["fitted"]["holdout"]["erms"], b = Report("b.json")["fitted"]["holdout"]["erms"];
     EXPECT_NEAR(a, b, 1e-6 * a + 1e-9) << c.what;
+  }
+}
+
+// Targets as .npy arrays (one float64 array for the whole set, or a float32
+// file per example) fit as the OBJ targets do: the same weights from the
+// same numbers, and within float32's rounding from float32 ones.
+TEST_F(FitCliTest, NpyTargetsFitAsTheirObjTargetsDo) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 12 --deform dqs --out " +
+                Path("set")),
+            0)
+      << out_;
+  ASSERT_EQ(Run("fit -q --smooth 0 " + Path("set/manifest.json") + " --out " + Path("obj.glb") + " --report " +
+                Path("obj.json")),
+            0)
+      << out_;
+  nlohmann::json stacked = Report("set/manifest.json"), single = stacked;
+  std::vector<Eigen::Matrix3Xd> targets;
+  for (size_t i = 0; i < stacked["examples"].size(); ++i) {
+    Mesh mesh;
+    ASSERT_TRUE(ReadObj(Path("set/" + stacked["examples"][i]["target"].get<std::string>()), &mesh, nullptr).ok());
+    targets.push_back(mesh.positions);
+    stacked["examples"][i]["target"] = "all.npy";
+    stacked["examples"][i]["target_index"] = i;
+    const std::string one = "t" + std::to_string(i) + ".npy";
+    Write("set/" + one, FormatNpy({mesh.positions}, true, false));
+    single["examples"][i]["target"] = one;
+  }
+  Write("set/all.npy", FormatNpy(targets, false, true));
+  Write("set/stacked.json", stacked.dump());
+  Write("set/single.json", single.dump());
+  for (const char* which : {"stacked", "single"}) {
+    ASSERT_EQ(Run("fit -q --smooth 0 " + Path(std::string("set/") + which + ".json") + " --out " + Path("npy.glb") +
+                  " --report " + Path("npy.json")),
+              0)
+        << which << ": " << out_;
+    const double a = Report("obj.json")["fitted"]["holdout"]["erms"];
+    const double b = Report("npy.json")["fitted"]["holdout"]["erms"];
+    if (std::string(which) == "stacked") {
+      EXPECT_EQ(a, b);
+      std::string ga, gb;
+      ASSERT_TRUE(ReadFileToString(Path("obj.glb"), &ga).ok());
+      ASSERT_TRUE(ReadFileToString(Path("npy.glb"), &gb).ok());
+      EXPECT_EQ(ga, gb);
+    } else {
+      EXPECT_NEAR(a, b, 1e-3 * a) << "float32 targets";  // measured: relative difference ~1e-6
+    }
   }
 }
 

@@ -1,0 +1,136 @@
+// The whole `skinfit fit` job in process, the target readers and the lambda
+// curves.
+//
+//   ./build/bench/bench --benchmark_filter='Job|ReadTargets|Curve'
+//
+// BM_FitJob: Fox with 100 random LBS examples (synthesised once), `fit` with
+// its defaults (smoothness and prior strength chosen by validation), wall
+// time per job; the counter `stages_sum_over_wall` is the report's
+// timings_seconds summed over its wall_seconds.
+// BM_ReadTargets: the 100 OBJ targets (7.6 MB) parsed, and the same as one
+// float64 .npy array, in MB/s of file read.
+// BM_SmoothnessCurve: the smoothness choice (6 values) over one fit with the
+// chosen value; BM_MweCurve is in weight_fit_bench.cc.
+#include <benchmark/benchmark.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "cli/commands.h"
+#include "io/npy.h"
+#include "io/obj_io.h"
+#include "io/text_util.h"
+#include "solver/option_choice.h"
+#include "solver/weight_fit.h"
+#include "tests/solver/synthetic_rig.h"
+
+namespace skinfit {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Fox, 100 random poses, synthesised once per process into a temporary folder.
+const std::string& FoxSet() {
+  static const std::string dir = [] {
+    const fs::path root = fs::temp_directory_path() / ("skinfit_bench_" + std::to_string(getpid()));
+    fs::remove_all(root);
+    fs::create_directories(root);
+    SynthArgs a;
+    a.rig = std::string(SKINFIT_SOURCE_DIR) + "/fixtures/gltf/Fox.glb";
+    a.random = 100;
+    a.out = (root / "fox100").string();
+    a.common.quiet = true;
+    std::ostringstream out, err;
+    if (RunSynth(a, out, err) != 0) std::fprintf(stderr, "synth failed: %s\n", err.str().c_str());
+    return a.out;
+  }();
+  return dir;
+}
+
+void BM_FitJob(benchmark::State& state) {
+  FitArgs a;
+  a.manifest = FoxSet() + "/manifest.json";
+  a.out = FoxSet() + "/../fitted.glb";
+  a.report = FoxSet() + "/../report.json";
+  a.threads = static_cast<int>(state.range(0));
+  a.common.quiet = true;
+  for (auto _ : state) {
+    std::ostringstream out, err;
+    if (RunFit(a, out, err) != 0) state.SkipWithError(err.str().c_str());
+  }
+  std::string text;
+  if (ReadFileToString(a.report, &text).ok()) {
+    const nlohmann::json r = nlohmann::json::parse(text);
+    double sum = 0;
+    for (const auto& [k, v] : r["timings_seconds"].items()) sum += v.get<double>();
+    state.counters["stages_sum_over_wall"] = sum / r["wall_seconds"].get<double>();
+    for (const auto& [k, v] : r["timings_seconds"].items()) state.counters[k + "_ms"] = 1e3 * v.get<double>();
+  }
+}
+BENCHMARK(BM_FitJob)->Arg(2)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_ReadTargets(benchmark::State& state) {
+  const bool npy = state.range(0) == 1;
+  std::vector<std::string> files;
+  for (int i = 0; i < 100; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/targets/random_%03d.obj", i);
+    files.push_back(FoxSet() + name);
+  }
+  const std::string npy_path = FoxSet() + "/../all.npy";
+  if (npy) {
+    std::vector<Eigen::Matrix3Xd> all;
+    for (const std::string& f : files) {
+      Mesh m;
+      if (!ReadObj(f, &m, nullptr).ok()) state.SkipWithError(("cannot read " + f).c_str());
+      all.push_back(m.positions);
+    }
+    std::ofstream(npy_path, std::ios::binary) << FormatNpy(all, false, true);
+  }
+  double bytes = 0;
+  for (auto _ : state) {
+    bytes = 0;
+    if (npy) {
+      NpyArray a;
+      if (!ReadNpy(npy_path, &a).ok()) state.SkipWithError("npy");
+      Eigen::Matrix3Xd p;
+      for (long long i = 0; i < a.targets(); ++i) NpyTarget(a, npy_path, i, &p);
+      bytes = static_cast<double>(a.bytes.size());
+    } else {
+      for (const std::string& f : files) {
+        Mesh m;
+        ReadObj(f, &m, nullptr);
+        bytes += static_cast<double>(fs::file_size(f));
+      }
+    }
+  }
+  state.counters["MB_per_s"] = benchmark::Counter(bytes / 1e6, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_ReadTargets)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The smoothness choice (6 values, every 4th example validating) against
+// one fit with a smoothness > 0; noisy DQS-like data so smoothing matters.
+void BM_SmoothnessCurve(benchmark::State& state) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(16, 10000, 100, 0, 4, 1.0, 42, 1e-3);
+  Rig rig = s.rig;
+  rig.weights = SkinWeights();
+  FitOptions o;
+  o.threads = 2;
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      o.smoothness = 1e-4;
+      SkinWeights w;
+      FitWeights(rig, s.examples, o, &w, nullptr, nullptr);
+    } else {
+      OptionChoice c;
+      ChooseSmoothness(rig, s.examples, s.examples.TrainingIndices(), o, DefaultSmoothnessGrid(), &c);
+    }
+  }
+}
+BENCHMARK(BM_SmoothnessCurve)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace skinfit
