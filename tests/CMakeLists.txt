@@ -38,6 +38,7 @@ skinfit_test(io_test
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc
   io/manifest_test.cc
+  io/npy_test.cc
   io/obj_io_test.cc
   io/target_map_test.cc
   io/reference_test.cc)
