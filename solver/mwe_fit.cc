@@ -15,6 +15,10 @@ namespace skinfit {
 namespace {
 
 constexpr int kBlock = 64;
+// Per vertex and output row: 4 coefficients per influence, at most 8.
+using MatM = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 32, 32>;
+using VecM = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 32, 1>;
+constexpr int kMaxLambdas = 64;
 
 }  // namespace
 
@@ -24,6 +28,9 @@ bool MweFitOptions::IsValid(std::string* error) const {
     return false;
   };
   if (lambdas.empty()) return fail("lambdas must not be empty");
+  if (lambdas.size() > static_cast<size_t>(kMaxLambdas)) {
+    return fail("at most " + std::to_string(kMaxLambdas) + " lambdas, got " + std::to_string(lambdas.size()));
+  }
   for (size_t i = 0; i < lambdas.size(); ++i) {
     if (!(lambdas[i] >= 0) || !std::isfinite(lambdas[i])) {
       return fail("lambdas must be >= 0, got " + NumberText(lambdas[i]) + " at " + std::to_string(i));
@@ -136,6 +143,9 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
     ntr[r] = (sw.asDiagonal() * mr[r]).transpose();  // 4Ju x E: w_e S(r, :)
   }
   const int n_lambda = static_cast<int>(lambdas.size());
+  if (curve_sse && n_lambda > kMaxLambdas) {
+    return Status::BadInput("at most " + std::to_string(kMaxLambdas) + " ridge values per curve");
+  }
   if (out) {
     out->assign(lambdas.size(), MweWeights());
     for (MweWeights& m : *out) {
@@ -182,8 +192,8 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
               for (int k = 0; k < k_max; ++k)
                 if (w.weights(k, v) > 0) sup[n++] = k;
               const int m = 4 * n;
-              Eigen::MatrixXd g(m, m);
-              Eigen::VectorXd h(m), x0(m);
+              MatM g(m, m);
+              VecM h(m), x0(m);
               for (int a = 0; a < n; ++a) {
                 const int ja = slot[w.joints(sup[a], v)];
                 for (int c = 0; c < 4; ++c) {
@@ -196,12 +206,12 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
                   }
                 }
               }
-              const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(g);
-              const Eigen::VectorXd& sv = eig.eigenvalues();
+              const Eigen::SelfAdjointEigenSolver<MatM> eig(g);
+              const VecM& sv = eig.eigenvalues();
               const double top = std::max(sv.maxCoeff(), 1e-300);
-              const Eigen::VectorXd proj = eig.eigenvectors().transpose() * (h - g * x0);
+              const VecM proj = eig.eigenvectors().transpose() * (h - g * x0);
               auto solve = [&](double lambda) {
-                Eigen::VectorXd x = x0;
+                VecM x = x0;
                 for (int q = 0; q < m; ++q) {
                   if (sv[q] > truncation * top && sv[q] + lambda > 0) {
                     x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambda));
@@ -211,13 +221,15 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
               };
               if (out) {
                 for (int li = 0; li < n_lambda; ++li) {
-                  const Eigen::VectorXd x = solve(lambdas[li]);
+                  const VecM x = solve(lambdas[li]);
                   for (int a = 0; a < n; ++a)
                     for (int c = 0; c < 4; ++c) (*out)[li].At(v, sup[a])[4 * r + c] = x[4 * a + c];
                 }
               }
               if (curve_sse) {
-                const Eigen::VectorXd xs = solve(0.0);
+                const VecM xs = solve(0.0);
+                VecM ds[kMaxLambdas];
+                for (int li = 0; li < n_lambda; ++li) ds[li] = solve(lambdas[li]) - xs;
                 int col[32];  // the support's columns of M
                 for (int a = 0; a < n; ++a)
                   for (int c = 0; c < 4; ++c) col[4 * a + c] = 4 * slot[w.joints(sup[a], v)] + c;
@@ -226,7 +238,7 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
                   const CurveSet& cs = sets[si];
                   const Eigen::MatrixXd& mm = cs.m[r];
                   double sse0 = 0;
-                  Eigen::VectorXd q = Eigen::VectorXd::Zero(m);
+                  VecM q = VecM::Zero(m);
                   for (int e = 0; e < mm.rows(); ++e) {
                     double pred = 0;
                     for (int i2 = 0; i2 < m; ++i2) pred += mm(e, col[i2]) * u[i2 % 4] * xs[i2];
@@ -234,11 +246,11 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
                     sse0 += res * res;
                     for (int i2 = 0; i2 < m; ++i2) q[i2] += res * mm(e, col[i2]) * u[i2 % 4];
                   }
-                  Eigen::MatrixXd gs(m, m);
+                  MatM gs(m, m);
                   for (int i2 = 0; i2 < m; ++i2)
                     for (int j2 = 0; j2 < m; ++j2) gs(i2, j2) = u[i2 % 4] * u[j2 % 4] * cs.p[r](col[i2], col[j2]);
                   for (int li = 0; li < n_lambda; ++li) {
-                    const Eigen::VectorXd d = solve(lambdas[li]) - xs;
+                    const VecM& d = ds[li];
                     vs[2 * li + si] += std::max(0.0, sse0 + 2 * d.dot(q) + d.dot(gs * d));
                   }
                 }

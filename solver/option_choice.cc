@@ -16,7 +16,12 @@ struct OptionSpec {
   std::function<void(FitOptions*, double)> set;
   double when_nothing_validates = 0;
   bool one_standard_error = false;  // ValidationCurve::ChooseWithinOneStandardError instead of Choose
-  bool smoothness = false;          // the grid's fits share their first pass (FitWeightsForSmoothness)
+  // The grid's fits on one fold, sharing their first pass
+  // (FitWeightsForSmoothness, FitWeightsForPriorStrengths).
+  std::function<Status(const Rig&, const ExampleSet&, const std::vector<int>&, const FitOptions&,
+                       const std::vector<double>&, std::vector<SkinWeights>*, std::vector<Eigen::Matrix3Xd>*,
+                       std::vector<FitSummary>*)>
+      fit_grid;
 };
 
 Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
@@ -58,7 +63,7 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   FitOptions trial = options;
   trial.exact_support = false;
   for (const ValidationFold& fold : plan.folds) {
-    if (spec.smoothness) {
+    if (spec.fit_grid) {
       // One pass over the fold's targets for every value.
       FitOptions o = trial;
       const int fold_index = trial_index / static_cast<int>(grid.size());
@@ -67,7 +72,7 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
       };
       std::vector<SkinWeights> w;
       std::vector<Eigen::Matrix3Xd> rest;
-      Status s = FitWeightsForSmoothness(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
+      Status s = spec.fit_grid(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
       for (size_t i = 0; i < grid.size() && s.ok(); ++i) s = evaluate(static_cast<int>(i), fold, &w[i], &rest[i]);
       if (!s.ok()) return s;
       trial_index += static_cast<int>(grid.size());
@@ -120,14 +125,15 @@ const std::vector<double>& DefaultPriorStrengthGrid() {
 
 Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                         const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
-  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0, false, true};
+  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0, false,
+                        FitWeightsForSmoothness};
   return ChooseOption(rig, ex, MakeValidationPlan(training), options, grid, spec, choice);
 }
 
 Status ChoosePriorStrength(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                            const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
   const OptionSpec spec{"prior strength", [](FitOptions* o, double v) { o->prior_strength = v; },
-                        grid.empty() ? 0.0 : grid.back(), true};
+                        grid.empty() ? 0.0 : grid.back(), true, FitWeightsForPriorStrengths};
   if (!rig.has_weights()) {
     OptionChoice out;
     const Status s = Status::BadInput("choosing the prior strength needs input weights (the prior)");

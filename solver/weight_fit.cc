@@ -320,8 +320,8 @@ struct Coverage {
 // kExactResidual of their norm: noise-free LBS data), the examples show no
 // noise or mismatch to guard against and the rule stays out.
 constexpr double kExactResidual = 1e-13;
-Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& z, const MatC& h, const VecC& g,
-                         double bnorm, const double* prior, MatC* hr, VecC* gr, BoolC* allowed,
+Coverage PullTowardPrior(const Problem& p, double mu, const int* cand, int n, const Outer& z, const MatC& h,
+                         const VecC& g, double bnorm, const double* prior, MatC* hr, VecC* gr, BoolC* allowed,
                          Eigen::Ref<Eigen::VectorXd> w) {
   Coverage coverage;
   const double residual = w.head(n).dot(h * w.head(n)) - 2 * g.dot(w.head(n)) + bnorm / p.norm;
@@ -381,7 +381,7 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
       determined += 1;
       continue;
     }
-    determined += sigma / (sigma + p.prior_strength);
+    determined += sigma / (sigma + mu);
     const VecC col = basis * lx.col(k);
     for (int i = 0; i < m; ++i) weak(idx[i], k_weak) = col[i];
     ++k_weak;
@@ -392,8 +392,8 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
   const auto zw = weak.leftCols(k_weak);
   VecC prior_c(n);
   for (int a2 = 0; a2 < n; ++a2) prior_c[a2] = prior[a2];
-  hr->noalias() += p.prior_strength * zw * zw.transpose();
-  gr->noalias() += p.prior_strength * zw * (zw.transpose() * prior_c);
+  hr->noalias() += mu * zw * zw.transpose();
+  gr->noalias() += mu * zw * (zw.transpose() * prior_c);
   *allowed = BoolC::Constant(n, false);
   for (int i = 0; i < m; ++i) (*allowed)[idx[i]] = true;
   SolveSimplexQpFrom(*hr, *gr, *allowed, w);
@@ -403,7 +403,7 @@ Coverage PullTowardPrior(const Problem& p, const int* cand, int n, const Outer& 
 // One vertex with its stored candidates (later passes); `prior` (null when
 // the prior rule is off) over the same candidates.
 double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Vector3d& u, const double* tie,
-                   const double* smooth, double lambda, const double* prior, bool exact, Coverage* coverage,
+                   const double* smooth, double lambda, const double* prior, double mu, bool exact, Coverage* coverage,
                    SkinWeights* out) {
   const int* cand = &d.cand[static_cast<size_t>(v) * p.cmax];
   int n = 0;
@@ -424,7 +424,7 @@ double SolveVertex(const Problem& p, const VertexData& d, int v, const Eigen::Ve
   }
   SolveUnsparsified(h, g, tie, smooth, lambda, &hr, &gr, w, true);
   BoolC allowed = BoolC::Constant(n, true);
-  if (prior) *coverage = PullTowardPrior(p, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
+  if (prior) *coverage = PullTowardPrior(p, mu, cand, n, z, h, g, d.bnorm[v], prior, &hr, &gr, &allowed, w);
   return SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, d.bnorm[v], v, w, out, exact && !coverage->pulled,
                           &coverage->search_cut);
 }
@@ -462,6 +462,20 @@ double GuardWithInputWeights(const Problem& p, const int* cand, int n, const Mat
   return cost_in;
 }
 
+// Where pass A stores one vertex's results, one per prior strength mu[s]
+// (the candidates and the unsparsified solve are shared; the prior rule and
+// the cut to K are not).
+constexpr int kMaxStrengths = 16;
+struct VertexOutputs {
+  int count = 0;
+  double mu[kMaxStrengths];
+  SkinWeights* out[kMaxStrengths];
+  SkinWeights* exact_out[kMaxStrengths];  // null: not asked for
+  double cost[kMaxStrengths];
+  double exact_cost[kMaxStrengths];
+  Coverage coverage[kMaxStrengths];
+};
+
 // Pass A's solve of one vertex, whose candidate set it makes complete for
 // the unsparsified problem: solves on the candidates, then checks the
 // optimality (KKT) multiplier of every other eligible joint, (H w - g)_j - nu,
@@ -476,8 +490,8 @@ double GuardWithInputWeights(const Problem& p, const int* cand, int n, const Mat
 // *exact_cost); returns the data cost of *out.
 double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen::VectorXd>& rall,
                                   const Eigen::Vector4d& uh, double bnorm, const double* tie_joint, bool tie_is_input,
-                                  int* cand, int* n_io, double* r, int v, Coverage* coverage, double* prior_out,
-                                  bool exact, SkinWeights* out, SkinWeights* exact_out, double* exact_cost) {
+                                  int* cand, int* n_io, double* r, int v, double* prior_out, bool exact,
+                                  VertexOutputs& outs) {
   int n = *n_io;
   const int je = static_cast<int>(p.eligible.size());
   const Outer z = MakeOuter(uh);
@@ -528,25 +542,39 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
     Eigen::Map<Eigen::Vector4d>(r + 4 * slot) = rall.segment<4>(4 * best);
   }
   *n_io = n;
-  BoolC allowed = BoolC::Constant(n, true);
-  if (tie_is_input && !p.qsym_turn.empty()) {
-    double prior[kMaxCand], sum = 0;
+  double prior[kMaxCand];
+  const bool have_prior = tie_is_input && !p.qsym_turn.empty();
+  if (have_prior) {
+    double sum = 0;
     for (int a = 0; a < n; ++a) sum += prior[a] = tie_joint[cand[a]];
     for (int a = 0; a < n; ++a) prior[a] /= sum;
-    *coverage = PullTowardPrior(p, cand, n, z, h, g, bnorm, prior, &hr, &gr, &allowed, w);
     if (prior_out) std::copy(prior, prior + n, prior_out);
   }
-  // The support search (exact where the examples determine the weights and
-  // `exact` asks for it), then the guard below; into *out, and with the
-  // exact search into *exact_out too when that is asked for.
-  auto finish = [&](bool search, VecC wv, SkinWeights* dst) {
-    bool cut = false;
-    const double c = SparsifyAndStore(p, cand, n, h, g, hr, gr, allowed, bnorm, v, wv, dst, search, &cut);
-    if (search) coverage->search_cut = cut;
-    return GuardWithInputWeights(p, cand, n, h, g, bnorm, tie_joint, tie_is_input, c, v, dst);
-  };
-  if (exact_out) *exact_cost = finish(!coverage->pulled, w, exact_out);
-  return finish(exact && !coverage->pulled, w, out);
+  // Per prior strength: the prior rule, then the support search (exact where
+  // the examples determine the weights and `exact` asks for it) and the
+  // guard; into *out, and with the exact search into *exact_out too when
+  // that is asked for.
+  double first_cost = 0;
+  for (int s = 0; s < outs.count; ++s) {
+    MatC hs = hr;
+    VecC gs = gr, ws = w;
+    BoolC allowed = BoolC::Constant(n, true);
+    Coverage& coverage = outs.coverage[s];
+    coverage = Coverage();
+    if (have_prior && outs.mu[s] > 0) {
+      coverage = PullTowardPrior(p, outs.mu[s], cand, n, z, h, g, bnorm, prior, &hs, &gs, &allowed, ws);
+    }
+    auto finish = [&](bool search, VecC wv, SkinWeights* dst) {
+      bool cut = false;
+      const double c = SparsifyAndStore(p, cand, n, h, g, hs, gs, allowed, bnorm, v, wv, dst, search, &cut);
+      if (search) coverage.search_cut = cut;
+      return GuardWithInputWeights(p, cand, n, h, g, bnorm, tie_joint, tie_is_input, c, v, dst);
+    };
+    if (outs.exact_out[s]) outs.exact_cost[s] = finish(!coverage.pulled, ws, outs.exact_out[s]);
+    outs.cost[s] = finish(exact && !coverage.pulled, ws, outs.out[s]);
+    if (s == 0) first_cost = outs.cost[s];
+  }
+  return first_cost;
 }
 
 // The training targets of vertices [v0, v0 + nb): 3E x nb, rows in training
@@ -765,6 +793,7 @@ struct FitState {
   SkinWeights w_exact;
   std::vector<double> cost_exact;
   std::vector<char> search_cut;  // V: the search ran out of solves
+  double mu = 0;                 // the prior rule's strength (0: off)
 };
 
 // Pass A: r_a for every eligible joint (one read of the targets), the
@@ -772,8 +801,13 @@ struct FitState {
 // at hand (the candidates are completed by the optimality check).
 // Tie-break targets per candidate: the input weights where they exist, else
 // the nearest joint.
+// With several states (one per prior strength, st->mu), states[0] receives
+// the shared data (candidates, r, tie-break, prior) and each state its own
+// weights, costs and coverage; the others are completed from states[0] after.
 Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, const Welding& weld,
-             const FitOptions& options, const ProgressCallback& report, FitState* st, FitSummary* summary) {
+             const FitOptions& options, const ProgressCallback& report, const std::vector<FitState*>& states,
+             FitSummary* summary) {
+  FitState* st = states[0];
   const int v_count = p.v_count;
   const int je = static_cast<int>(p.eligible.size());
   const Eigen::Matrix3Xd& rest0 = rig.mesh.positions;
@@ -787,14 +821,17 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
   d.undetermined.assign(v_count, 0);
   const int n_blocks = (v_count + kBlock - 1) / kBlock;
   st->tie.assign(later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
-  st->w.joints.setZero(p.k, v_count);
-  st->w.weights.setZero(p.k, v_count);
-  st->cost.assign(v_count, 0.0);
-  st->search_cut.assign(v_count, 0);
-  if (st->exact_copy) st->w_exact = st->w;
-  st->cost_exact.assign(v_count, 0.0);
+  for (FitState* sti : states) {
+    sti->w.joints.setZero(p.k, v_count);
+    sti->w.weights.setZero(p.k, v_count);
+    sti->cost.assign(v_count, 0.0);
+    sti->search_cut.assign(v_count, 0);
+    sti->exact_copy = st->exact_copy;
+    if (sti->exact_copy) sti->w_exact = sti->w;
+    sti->cost_exact.assign(v_count, 0.0);
+    sti->coverage.assign(!p.qsym_turn.empty() && sti->mu > 0 ? v_count : 0, Coverage());
+  }
   const bool prior_rule = !p.qsym_turn.empty();
-  st->coverage.assign(prior_rule ? v_count : 0, Coverage());
   st->prior.assign(prior_rule && later_passes ? static_cast<size_t>(v_count) * p.cmax : 0, 0.0);
   std::vector<double> start_cost(v_count, 0.0);
   st->rest = rest0;
@@ -870,13 +907,23 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
             }
             double* r = later_passes ? d.r.col(v).data() : scratch_r.data();
             for (int a = 0; a < n; ++a) Eigen::Map<Eigen::Vector4d>(r + 4 * a) = rblock.block<4, 1>(4 * cand[a], i);
-            Coverage coverage;
             double* prior = st->prior.empty() ? nullptr : &st->prior[static_cast<size_t>(v) * p.cmax];
-            st->cost[v] = SolveAndCompleteCandidates(
-                p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0, cand, &n, r, v, &coverage, prior,
-                !later_passes, &st->w, st->exact_copy ? &st->w_exact : nullptr, &st->cost_exact[v]);
-            if (prior_rule) st->coverage[v] = coverage;
-            st->search_cut[v] = coverage.search_cut;
+            VertexOutputs outs;
+            outs.count = static_cast<int>(states.size());
+            for (int s = 0; s < outs.count; ++s) {
+              outs.mu[s] = states[s]->mu;
+              outs.out[s] = &states[s]->w;
+              outs.exact_out[s] = states[s]->exact_copy ? &states[s]->w_exact : nullptr;
+            }
+            SolveAndCompleteCandidates(p, rblock.col(i), uh, d.bnorm[v], tie_joint.data(), tie_sum > 0, cand, &n, r,
+                                       v, prior, !later_passes, outs);
+            for (int s = 0; s < outs.count; ++s) {
+              FitState* sti = states[s];
+              sti->cost[v] = outs.cost[s];
+              sti->cost_exact[v] = outs.exact_cost[s];
+              if (!sti->coverage.empty()) sti->coverage[v] = outs.coverage[s];
+              sti->search_cut[v] = outs.coverage[s].search_cut;
+            }
             if (later_passes) {
               for (int a = 0; a < n; ++a) st->tie[static_cast<size_t>(v) * p.cmax + a] = tie_joint[cand[a]];
             }
@@ -900,6 +947,15 @@ Status PassA(const Rig& rig, const ExampleSet& ex, const Problem& p, int c, cons
   double total = 0;
   for (int v : st->reps) total += start_cost[v];
   summary->initial_cost = total / st->reps.size();
+  for (size_t s = 1; s < states.size(); ++s) {
+    FitState* sti = states[s];
+    sti->d = st->d;
+    sti->reps = st->reps;
+    sti->tie = st->tie;
+    sti->prior = sti->mu > 0 ? st->prior : std::vector<double>();
+    sti->rest = st->rest;
+    sti->later_passes = st->later_passes;
+  }
   return Status::Ok();
 }
 
@@ -914,11 +970,11 @@ bool SolvePass(const Problem& p, const std::string& stage, double lambda, bool e
         for (int i = i0; i < i1; ++i) {
           const int v = st->reps[i];
           const size_t off = static_cast<size_t>(v) * p.cmax;
-          const double* prior = st->prior.empty() ? nullptr : &st->prior[off];
+          const double* prior = st->prior.empty() || !(st->mu > 0) ? nullptr : &st->prior[off];
           Coverage coverage;
           st->cost[v] =
               SolveVertex(p, st->d, v, st->rest.col(v), &st->tie[off], use_smooth ? &st->smooth[off] : nullptr,
-                          use_smooth ? lambda : 0.0, prior, exact, &coverage, &st->w);
+                          use_smooth ? lambda : 0.0, prior, st->mu, exact, &coverage, &st->w);
           if (prior) st->coverage[v] = coverage;
           st->search_cut[v] = coverage.search_cut;
         }
@@ -1052,19 +1108,39 @@ void FinishVertices(const Rig& rig, const Problem& p, const Welding& weld, const
   }
 }
 
-// The fit for each smoothness value of `lambdas` (options.smoothness is not
-// read): everything before the smoothing passes (the one pass over the
-// targets, the candidates, the unsmoothed solve) does not depend on it and is
-// done once. (*weights_out)[i] etc. receive the fit with lambdas[i].
+// One fit of a set that shares its first pass: smoothness and prior strength.
+struct Variant {
+  double smoothness = 0;
+  double prior_strength = 0;
+};
+
+// The fit for each variant (options.smoothness and prior_strength are not
+// read): the pass over the targets, the candidates and the unsmoothed solve
+// depend on neither and are done once; the prior rule and the cut to K once
+// per distinct prior strength, the smoothing passes per variant.
+// (*weights_out)[i] etc. receive the fit with variants[i].
 Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                        const FitOptions& options, const std::vector<double>& lambdas,
+                        const FitOptions& options, const std::vector<Variant>& variants,
                         std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
                         std::vector<FitSummary>* summaries) {
   FitSummary& summary0 = summaries->front();
   summary0.vertices = rig.mesh.vertex_count();
   summary0.training_examples = static_cast<int>(training.size());
   summary0.exact_support = options.exact_support;
-  Status s = CheckInputs(rig, ex, training, options);
+  std::vector<double> mus;  // distinct prior strengths, in order of first use
+  std::vector<int> state_of(variants.size());
+  for (size_t i = 0; i < variants.size(); ++i) {
+    const auto at = std::find(mus.begin(), mus.end(), variants[i].prior_strength);
+    state_of[i] = static_cast<int>(at - mus.begin());
+    if (at == mus.end()) mus.push_back(variants[i].prior_strength);
+  }
+  if (mus.size() > static_cast<size_t>(kMaxStrengths)) {
+    return Status::BadInput("at most " + std::to_string(kMaxStrengths) + " prior strengths share a pass");
+  }
+  FitOptions checked = options;
+  checked.prior_strength = *std::max_element(mus.begin(), mus.end());
+  checked.smoothness = 0;
+  Status s = CheckInputs(rig, ex, training, checked);
   if (!s.ok()) return s;
   auto t_setup = Clock::now();
   const ProgressCallback report = [&](const std::string& stage, double f) {
@@ -1072,42 +1148,53 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   };
   Problem p;
   int c = 0;
-  s = BuildProblem(rig, ex, training, options, &p, &c, &summary0);
+  s = BuildProblem(rig, ex, training, checked, &p, &c, &summary0);
   if (!s.ok()) return s;
   WarnUndetermined(rig, ex, p, c, options, &summary0);
   const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
-  FitState st;
+  std::vector<FitState> states(mus.size());
+  for (size_t m = 0; m < mus.size(); ++m) states[m].mu = p.qsym_turn.empty() ? 0.0 : mus[m];
+  FitState& st = states[0];
   for (int v = 0; v < p.v_count; ++v)
     if (weld.rep[v] == v) st.reps.push_back(v);
   summary0.solved_vertices = static_cast<int>(st.reps.size());
   summary0.timings.emplace_back("setup", SecondsSince(t_setup));
 
   auto t_cand = Clock::now();
-  bool any_smoothing = false;
-  for (double lambda : lambdas) any_smoothing = any_smoothing || (lambda > 0 && options.smoothing_passes > 0);
+  auto later = [&](const Variant& x) {
+    return (x.smoothness > 0 && options.smoothing_passes > 0) || options.rest_refinement_iterations > 0;
+  };
+  bool any_smoothing = false, any_plain = false;  // plain: the result is pass A's
+  for (const Variant& x : variants) {
+    any_smoothing = any_smoothing || (x.smoothness > 0 && options.smoothing_passes > 0);
+    any_plain = any_plain || !later(x);
+  }
   st.later_passes = any_smoothing || options.rest_refinement_iterations > 0;
-  bool any_plain = false;  // a value whose result is pass A's
-  for (double lambda : lambdas)
-    any_plain = any_plain || !((lambda > 0 && options.smoothing_passes > 0) || options.rest_refinement_iterations > 0);
   st.exact_copy = st.later_passes && any_plain;
-  s = PassA(rig, ex, p, c, weld, options, report, &st, &summary0);
+  std::vector<FitState*> pointers;
+  for (FitState& x : states) pointers.push_back(&x);
+  s = PassA(rig, ex, p, c, weld, options, report, pointers, &summary0);
   if (!s.ok()) return s;
   summary0.timings.emplace_back("weights", SecondsSince(t_cand));
   Adjacency adj;
   if (any_smoothing) adj = BuildAdjacency(rig, st.rest, ex, p, weld, options.rigidity_strain, options.threads);
-  for (size_t i = 0; i < lambdas.size(); ++i) {
+  const FitSummary after_pass_a = summary0;
+  for (size_t i = 0; i < variants.size(); ++i) {
     FitSummary& summary = (*summaries)[i];
-    if (i > 0) summary = summary0;
-    const bool last = i + 1 == lambdas.size();
+    if (i > 0) summary = after_pass_a;
+    FitState& shared = states[state_of[i]];
+    // The state is moved into the variant that uses it last.
+    bool last = true;
+    for (size_t j = i + 1; j < variants.size(); ++j) last = last && state_of[j] != state_of[i];
     FitState copy;
-    if (!last) copy = st;
-    FitState& sti = last ? st : copy;
+    if (!last) copy = shared;
+    FitState& sti = last ? shared : copy;
     FitOptions o = options;
-    o.smoothness = lambdas[i];
-    const bool plain = !((o.smoothness > 0 && o.smoothing_passes > 0) || o.rest_refinement_iterations > 0);
-    if (plain && st.exact_copy) {
-      sti.w = st.w_exact;
-      sti.cost = st.cost_exact;
+    o.smoothness = variants[i].smoothness;
+    o.prior_strength = variants[i].prior_strength;
+    if (!later(variants[i]) && sti.exact_copy) {
+      sti.w = sti.w_exact;
+      sti.cost = sti.cost_exact;
     }
     if (o.smoothness > 0 && o.smoothing_passes > 0) {
       auto t_smooth = Clock::now();
@@ -1191,7 +1278,12 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
   std::vector<SkinWeights> w(1);
   std::vector<Eigen::Matrix3Xd> rest(1);
   std::vector<FitSummary> summary(1);
-  const Status s = FitWeightsStages(rig, ex, training, options, {options.smoothness}, &w, &rest, &summary);
+  std::string error;
+  Status s = options.IsValid(&error) ? Status::Ok() : Status::BadInput("fit options: " + error);
+  if (s.ok()) {
+    s = FitWeightsStages(rig, ex, training, options, {Variant{options.smoothness, options.prior_strength}}, &w, &rest,
+                         &summary);
+  }
   summary[0].Close(s);
   if (s.ok()) {
     *weights_out = std::move(w[0]);
@@ -1201,18 +1293,27 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
   return s;
 }
 
-Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                               const FitOptions& options, const std::vector<double>& lambdas,
-                               std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
-                               std::vector<FitSummary>* summaries_out) {
-  std::vector<FitSummary> summaries(std::max<size_t>(lambdas.size(), 1));
-  Status s = Status::Ok();
-  for (double lambda : lambdas) {
-    if (!(lambda >= 0) || !std::isfinite(lambda)) s = Status::BadInput("smoothness must be >= 0, got " + NumberText(lambda));
+namespace {
+
+// FitWeights for several values of one option, sharing the first pass.
+Status FitWeightsForValues(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                           const FitOptions& options, const std::vector<double>& values, bool smoothness,
+                           std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
+                           std::vector<FitSummary>* summaries_out) {
+  std::vector<FitSummary> summaries(std::max<size_t>(values.size(), 1));
+  std::string error;
+  Status s = options.IsValid(&error) ? Status::Ok() : Status::BadInput("fit options: " + error);
+  std::vector<Variant> variants;
+  for (double x : values) {
+    if (!(x >= 0) || !std::isfinite(x)) {
+      s = Status::BadInput(std::string(smoothness ? "smoothness" : "prior strength") + " must be >= 0, got " +
+                           NumberText(x));
+    }
+    variants.push_back(smoothness ? Variant{x, options.prior_strength} : Variant{options.smoothness, x});
   }
-  std::vector<SkinWeights> w(lambdas.size());
-  std::vector<Eigen::Matrix3Xd> rest(lambdas.size());
-  if (s.ok() && !lambdas.empty()) s = FitWeightsStages(rig, ex, training, options, lambdas, &w, &rest, &summaries);
+  std::vector<SkinWeights> w(values.size());
+  std::vector<Eigen::Matrix3Xd> rest(values.size());
+  if (s.ok() && !values.empty()) s = FitWeightsStages(rig, ex, training, options, variants, &w, &rest, &summaries);
   for (FitSummary& summary : summaries) summary.Close(s);
   if (s.ok()) {
     *weights_out = std::move(w);
@@ -1220,6 +1321,22 @@ Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& ex, const std::
   }
   if (summaries_out) *summaries_out = std::move(summaries);
   return s;
+}
+
+}  // namespace
+
+Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                               const FitOptions& options, const std::vector<double>& lambdas,
+                               std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
+                               std::vector<FitSummary>* summaries_out) {
+  return FitWeightsForValues(rig, ex, training, options, lambdas, true, weights_out, rest_out, summaries_out);
+}
+
+Status FitWeightsForPriorStrengths(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                                   const FitOptions& options, const std::vector<double>& strengths,
+                                   std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
+                                   std::vector<FitSummary>* summaries_out) {
+  return FitWeightsForValues(rig, ex, training, options, strengths, false, weights_out, rest_out, summaries_out);
 }
 
 Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& options, SkinWeights* weights_out,

@@ -362,5 +362,48 @@ TEST(WeightFitTest, CoincidentVerticesWithEqualDataShareWeights) {
   EXPECT_EQ(w.weights.col(200), w.weights.col(7));
 }
 
+// The grids the option choices fit share their first pass; each value's
+// result is exactly FitWeights' with that value (noisy examples, input
+// weights as the prior, smoothing on: every stage runs).
+TEST(WeightFitTest, SharedPassGridsEqualSeparateFits) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(12, 600, 6, 0, 4, 0.5, 17, 3e-3);
+  for (int v = 0; v < 600; v += 7) s.rig.weights.joints(0, v) = (s.rig.weights.joints(0, v) + 1) % 12;
+  FitOptions o;
+  o.threads = 2;
+  o.smoothness = 1e-4;
+  const std::vector<double> strengths = {1e-3, 1e-2, 1e-1, 0.0};
+  std::vector<SkinWeights> w;
+  std::vector<FitSummary> sums;
+  ASSERT_TRUE(FitWeightsForPriorStrengths(s.rig, s.examples, s.examples.TrainingIndices(), o, strengths, &w, nullptr,
+                                          &sums)
+                  .ok());
+  int pulled = 0;
+  for (size_t i = 0; i < strengths.size(); ++i) {
+    FitOptions one = o;
+    one.prior_strength = strengths[i];
+    SkinWeights alone;
+    FitSummary sum;
+    ASSERT_TRUE(FitWeights(s.rig, s.examples, one, &alone, nullptr, &sum).ok());
+    EXPECT_EQ(alone.joints, w[i].joints) << strengths[i];
+    EXPECT_EQ(alone.weights, w[i].weights) << strengths[i];
+    EXPECT_EQ(sum.pulled_vertices, sums[i].pulled_vertices) << strengths[i];
+    EXPECT_EQ(sum.prior_rule, sums[i].prior_rule) << strengths[i];
+    pulled += sum.pulled_vertices;
+  }
+  EXPECT_GT(pulled, 0);  // the rule ran
+  const std::vector<double> lambdas = {0.0, 1e-5, 1e-3};
+  o.prior_strength = 1e-2;
+  ASSERT_TRUE(FitWeightsForSmoothness(s.rig, s.examples, s.examples.TrainingIndices(), o, lambdas, &w, nullptr, &sums)
+                  .ok());
+  for (size_t i = 0; i < lambdas.size(); ++i) {
+    FitOptions one = o;
+    one.smoothness = lambdas[i];
+    SkinWeights alone;
+    ASSERT_TRUE(FitWeights(s.rig, s.examples, one, &alone, nullptr, nullptr).ok());
+    EXPECT_EQ(alone.joints, w[i].joints) << lambdas[i];
+    EXPECT_EQ(alone.weights, w[i].weights) << lambdas[i];
+  }
+}
+
 }  // namespace
 }  // namespace skinfit
