@@ -109,6 +109,7 @@ add_library(skinfit_io STATIC
   io/target_pick.cc
   io/target_space.cc
   io/text_util.cc
+  io/uri_rule.cc
   io/reference_json.cc
   io/rig_reader.cc)
 find_package(Threads REQUIRED)

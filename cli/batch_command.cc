@@ -146,8 +146,14 @@ Status ReadJobs(const std::string& path, std::vector<Job>* jobs) {
       job.name = j.value("name", std::string());
       job.manifest = j.value("manifest", std::string());
       if (j.contains("options")) job.options = j["options"];
-      if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos || job.name[0] == '.') {
-        job.error = path + ":" + std::to_string(n) + ": 'name' must be a file name (no '/', not starting with '.')";
+      // A plain file name: the job writes NAME.glb etc. inside --out-dir only.
+      const bool control = std::any_of(job.name.begin(), job.name.end(),
+                                       [](char ch) { return static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f; });
+      if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos || job.name[0] == '.' || control) {
+        job.error = path + ":" + std::to_string(n) +
+                    ": 'name' must be a file name (no '/' or '\\', not starting with '.', no control characters): "
+                    "a job writes inside --out-dir only";
+        if (control) job.name = "line" + std::to_string(n);
         if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos)
           job.name = "line" + std::to_string(n);
       } else if (job.manifest.empty()) {
@@ -257,7 +263,7 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   };
   LoadedExamples le;
   Warnings warnings;
-  s = LoadExamples(job.manifest, "", &le, &warnings);
+  s = LoadExamples(job.manifest, "", &le, &warnings, args.common.Uris());
   if (!s.ok()) return finish("bad_input", s.message(), hash);
   FitJobResult r;
   s = RunFitJob(le, o, &r);
@@ -273,6 +279,7 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   context.output = glb;
   context.helpers_mode = fa.helpers;
   context.load_warnings = warnings;
+  context.allow_external_uris = args.common.allow_external_uris;
   const json rep = FitReportJson(r, o, le, context);
   s = WriteFileAtomically(glb, r.gltf);
   if (s.ok()) s = WriteFileAtomically(report, rep.dump(2));

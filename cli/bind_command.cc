@@ -20,7 +20,7 @@ int LoadBindRig(const BindArgs& args, GltfAsset* asset, int* skinned_mesh, Rig* 
   Warnings warnings;
   Status s;
   if (!args.rig.empty()) {
-    s = ReadGltf(args.rig, asset, &warnings);
+    s = ReadGltf(args.rig, asset, &warnings, args.common.Uris());
     PrintWarnings(warnings, args.common, err);
     if (!s.ok()) return Fail(s, err);
     int code = kExitOk;

@@ -83,7 +83,7 @@ std::string Histogram(const SkinWeights& w) {
 int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.file, &asset, &warnings);
+  Status s = ReadGltf(args.file, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (args.json) {
@@ -331,7 +331,7 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
     return Usage("--deform must be lbs, dqs or mwe, got '" + args.deform + "'", err);
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.rig, &asset, &warnings);
+  Status s = ReadGltf(args.rig, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (asset.skinned_meshes.empty()) return Fail(Status::BadInput(args.rig + ": has no skinned mesh"), err);

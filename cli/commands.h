@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "io/uri_rule.h"
 #include "model/status.h"
 #include "pipeline/fit_job.h"
 
@@ -27,6 +28,10 @@ int Usage(const std::string& message, std::ostream& err);
 struct CommonFlags {
   bool quiet = false;    // no warnings or progress on stderr
   bool verbose = false;  // more detail on stderr
+  // Let glTF files reference buffers and images outside their own folder
+  // (io/uri_rule.h): for trusted pipelines only.
+  bool allow_external_uris = false;
+  ExternalUris Uris() const { return allow_external_uris ? ExternalUris::kAllow : ExternalUris::kInsideAssetFolder; }
 };
 
 // Prints each warning as "warning: ..." unless quiet.

@@ -392,7 +392,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (!usage.empty()) return Usage(usage, err);
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.rig, &asset, &warnings);
+  Status s = ReadGltf(args.rig, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   int code = kExitOk;
@@ -449,7 +449,8 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   const auto t_load = Clock::now();
   LoadedExamples le;
   ReportContext context;
-  Status s = LoadExamples(args.manifest, "", &le, &context.load_warnings);
+  Status s = LoadExamples(args.manifest, "", &le, &context.load_warnings, args.common.Uris());
+  context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (s.ok()) s = CheckOutputsAreNotInputs(args, le);
   if (!s.ok()) return Fail(s, err);
@@ -484,7 +485,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return Usage("--heatmap must end in .glb or .gltf", err);
   LoadedExamples le;
   ReportContext context;
-  Status s = LoadExamples(args.manifest, args.rig, &le, &context.load_warnings);
+  Status s = LoadExamples(args.manifest, args.rig, &le, &context.load_warnings, args.common.Uris());
+  context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (!le.rig.has_weights()) return Fail(Status::BadInput(args.rig + ": the skinned mesh has no weights"), err);

@@ -10,6 +10,8 @@ namespace {
 void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
   cmd->add_flag("-q,--quiet", common->quiet, "No warnings or progress on stderr");
   cmd->add_flag("-v,--verbose", common->verbose, "More detail on stderr");
+  cmd->add_flag("--allow-external-uris", common->allow_external_uris,
+                "Let glTF files read buffers and images outside their own folder (trusted assets only)");
 }
 
 // `skinfit inspect`: its flags into *inspect.

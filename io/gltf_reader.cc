@@ -381,11 +381,24 @@ namespace {
 // Stage 1: tinygltf parses the bytes (external buffers through skinfit's
 // file-system callbacks).
 Status LoadModel(const std::string& data, const std::string& name, const std::string& base_dir, tinygltf::Model* m,
-                 Warnings* warnings) {
+                 Warnings* warnings, ExternalUris uris) {
   // glTF cannot address 4 GiB (GLB lengths are 32-bit) and tinygltf takes
   // the size as a 32-bit count: refuse rather than read a truncated prefix.
   if (data.size() >= (uint64_t(1) << 32)) {
     return Status::BadInput(name + ": " + std::to_string(data.size()) + " bytes is more than glTF allows (4 GiB)");
+  }
+  // The uri rule, before tinygltf opens anything: on the .gltf text, or on
+  // a GLB's JSON chunk (header 12 bytes, then its length and type).
+  {
+    const bool glb = data.size() >= 20 && data.compare(0, 4, "glTF") == 0;
+    std::string json = data;
+    if (glb) {
+      uint32_t length = 0;
+      for (int i = 0; i < 4; ++i) length |= static_cast<uint32_t>(static_cast<unsigned char>(data[12 + i])) << (8 * i);
+      json = data.substr(20, std::min<size_t>(length, data.size() - 20));
+    }
+    const Status rule = CheckGltfUris(json, name, base_dir, uris);
+    if (!rule.ok()) return rule;
   }
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&KeepImageBytes, m);
@@ -733,12 +746,12 @@ Status ReadSkinnedMeshNode(const SkinContext& c, int node_index, GltfSkinnedMesh
 }  // namespace
 
 Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir, GltfAsset* asset,
-                 Warnings* warnings) {
+                 Warnings* warnings, ExternalUris uris) {
   *asset = GltfAsset();
   asset->path = name;
   auto source = std::make_shared<GltfSourceModel>();
   tinygltf::Model& m = source->model;
-  Status s = LoadModel(data, name, base_dir, &m, warnings);
+  Status s = LoadModel(data, name, base_dir, &m, warnings, uris);
   if (!s.ok()) return s;
   const int node_count = static_cast<int>(m.nodes.size());
   asset->node_count = node_count;
@@ -794,13 +807,13 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
   return Status::Ok();
 }
 
-Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings) {
+Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings, ExternalUris uris) {
   std::string data;
   Status s = ReadFileToString(path, &data);
   if (!s.ok()) return s;
   const size_t slash = path.find_last_of('/');
-  const std::string base_dir = slash == std::string::npos ? "." : path.substr(0, slash);
-  return ParseGltf(data, path, base_dir, asset, warnings);
+  const std::string base_dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  return ParseGltf(data, path, base_dir, asset, warnings, uris);
 }
 
 }  // namespace skinfit

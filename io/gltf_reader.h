@@ -9,6 +9,7 @@
 
 #include "model/animation.h"
 #include "model/rig.h"
+#include "io/uri_rule.h"
 #include "model/status.h"
 
 namespace skinfit {
@@ -73,12 +74,15 @@ struct GltfAsset {
 // Errors name the file and the node, mesh, primitive, accessor, skin or
 // animation at fault. Warnings report normalized weights and quaternions,
 // renamed joints and ignored features.
-Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings);
+// External buffers and images must lie inside the file's folder
+// (io/uri_rule.h) unless `uris` is ExternalUris::kAllow.
+Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings,
+                ExternalUris uris = ExternalUris::kInsideAssetFolder);
 
 // Parses glTF or GLB bytes; `name` is used in messages and `base_dir` to
-// resolve external buffers.
+// resolve external buffers (and as the folder they must lie in).
 Status ParseGltf(const std::string& data, const std::string& name, const std::string& base_dir, GltfAsset* asset,
-                 Warnings* warnings);
+                 Warnings* warnings, ExternalUris uris = ExternalUris::kInsideAssetFolder);
 
 }  // namespace skinfit
 

@@ -52,7 +52,7 @@ int FindMorphTarget(const tinygltf::Model& m, int mesh, const std::string& morph
 
 Status ReadGltfTarget(const std::string& path, const GltfTargetQuery& query, GltfTarget* target, Warnings* warnings) {
   GltfAsset asset;
-  Status s = ReadGltf(path, &asset, warnings);
+  Status s = ReadGltf(path, &asset, warnings, query.uris);
   if (!s.ok()) return s;
   return GltfTargetFromAsset(asset, path, query, target);
 }

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "io/uri_rule.h"
 #include "model/status.h"
 
 namespace skinfit {
@@ -23,6 +24,8 @@ struct GltfTargetQuery {
   // A morph target of that mesh, by name (the mesh's extras.targetNames, as
   // DCCs write them) or index; "" for the node's own positions.
   std::string morph;
+  // The rule for the file's external buffers (io/uri_rule.h).
+  ExternalUris uris = ExternalUris::kInsideAssetFolder;
 };
 
 struct GltfTarget {

@@ -432,7 +432,8 @@ Status UpdateSkinnedMesh(const GltfAsset& asset, const GltfSkinnedMesh& sm, cons
 }
 
 // Rebuilds buffers and bufferViews: one buffer, one view per accessor (and per
-// image), unused accessors dropped.
+// image), unused accessors, buffers and images dropped: the output carries no
+// byte that nothing in it references.
 Status Repack(tinygltf::Model* m) {
   // Accessors in use and the role that decides their view's target.
   const int na = static_cast<int>(m->accessors.size());
@@ -531,6 +532,22 @@ Status Repack(tinygltf::Model* m) {
     acc.sparse.count = 0;
     remap[a] = static_cast<int>(accessors.size());
     accessors.push_back(std::move(acc));
+  }
+  // Images no texture uses are dropped (their bytes are not the output's to
+  // carry), the others renumbered.
+  {
+    std::vector<int> image_remap(m->images.size(), -1);
+    for (const tinygltf::Texture& t : m->textures)
+      if (t.source >= 0 && t.source < static_cast<int>(m->images.size())) image_remap[t.source] = 0;
+    std::vector<tinygltf::Image> kept;
+    for (size_t i = 0; i < m->images.size(); ++i) {
+      if (image_remap[i] < 0) continue;
+      image_remap[i] = static_cast<int>(kept.size());
+      kept.push_back(std::move(m->images[i]));
+    }
+    for (tinygltf::Texture& t : m->textures)
+      t.source = t.source >= 0 && t.source < static_cast<int>(image_remap.size()) ? image_remap[t.source] : -1;
+    m->images = std::move(kept);
   }
   for (tinygltf::Image& img : m->images) {
     if (img.bufferView >= 0) {

@@ -158,13 +158,15 @@ void ReadObjTargetsInParallel(const std::vector<std::string>& paths, ObjTargetCa
 }
 
 Status ReadTargetFile(const std::string& path, const std::string& object, const std::string& rig_name, long long count,
-                      const std::string& morph, GltfTarget* out, Warnings* warnings, const ObjTargetCache* cache) {
+                      const std::string& morph, ExternalUris uris, GltfTarget* out, Warnings* warnings,
+                      const ObjTargetCache* cache) {
   if (IsGltfFile(path)) {
     GltfTargetQuery query;
     query.wanted = object;
     query.rig_name = rig_name;
     query.vertex_count = count;
     query.morph = morph;
+    query.uris = uris;
     return ReadGltfTarget(path, query, out, warnings);
   }
   if (!morph.empty()) {
@@ -599,7 +601,7 @@ Status HeldOutClips(const Manifest& m, const GltfAsset* rig_asset, const std::st
 }  // namespace
 
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
-                    Warnings* warnings) {
+                    Warnings* warnings, ExternalUris uris) {
   LoadedExamples le;
   std::string text;
   Status s = ReadFileToString(manifest_path, &text);
@@ -613,7 +615,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   const std::string rig_gltf = !rig_override.empty() ? rig_override : (m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf));
   if (!rig_gltf.empty()) {
     auto asset = std::make_shared<GltfAsset>();
-    s = ReadGltf(rig_gltf, asset.get(), warnings);
+    s = ReadGltf(rig_gltf, asset.get(), warnings, uris);
     if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
     s = ChooseSkinnedMesh(*asset, m.mesh, rig_gltf, &le.skinned_mesh);
     if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
@@ -679,7 +681,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   if (mapped) {
     const std::string rest_path = m.Resolve(m.target_rest);
     GltfTarget rest;
-    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", &rest, warnings, nullptr);
+    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", uris, &rest, warnings, nullptr);
     if (s.ok()) {
       // The rig's mesh as its rest pose shows it (what the DCC's rest mesh
       // is): a glTF's bind-space positions skinned at the rest pose, which
@@ -748,7 +750,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
         auto& asset = gltf_sources[source];
         if (!asset) {
           asset = std::make_shared<GltfAsset>();
-          s = ReadGltf(source, asset.get(), warnings);
+          s = ReadGltf(source, asset.get(), warnings, uris);
           if (!s.ok()) return s.WithPrefix(where);
         }
         const int c = asset->FindClip(clip);
@@ -825,7 +827,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       }
       s = NpyTarget(*array, target, index, &read.positions);
     } else {
-      s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, &read, &read_warnings, &obj_targets);
+      s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, uris, &read, &read_warnings,
+                         &obj_targets);
     }
     Eigen::Matrix3Xd& positions = read.positions;
     if (s.ok() && mapped && !morph) {

@@ -13,6 +13,7 @@
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
 #include "io/target_space.h"
+#include "io/uri_rule.h"
 #include "model/example_set.h"
 #include "model/rig.h"
 #include "model/status.h"
@@ -115,8 +116,12 @@ struct LoadedExamples {
 // by joint name. Every mismatch (vertex count, unknown joint, missing clip,
 // frame or time out of range, duplicate name, bad file) is an error naming the
 // example and the file.
+//
+// Paths in the manifest are the user's own words and are read as written;
+// the glTF files they name may reference external files only inside their
+// own folders (io/uri_rule.h) unless `uris` is ExternalUris::kAllow.
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
-                    Warnings* warnings);
+                    Warnings* warnings, ExternalUris uris = ExternalUris::kInsideAssetFolder);
 
 }  // namespace skinfit
 

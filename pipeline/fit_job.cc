@@ -74,7 +74,7 @@ void RemapJoints(const std::vector<int>& to, MatrixXi* joints) {
 // joints (BVH End Sites), so joints map by name.
 Status ReadBackStage(FitJobResult* r) {
   GltfAsset written;
-  Status s = ParseGltf(r->gltf, "the fitted glTF", ".", &written, nullptr);
+  Status s = ParseGltf(r->gltf, "the fitted glTF", ".", &written, nullptr, ExternalUris::kAllow);  // our own output
   if (!s.ok()) return Status::FitFailed("the written glTF does not read back: " + s.message());
   const Rig& back = written.skinned_meshes[r->skinned_mesh].rig;
   Rig& stored = r->stored;

@@ -228,6 +228,7 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   nlohmann::json report = ReportHeader("fit", c);
   report["output"] = c.output;
   report["options"] = OptionsJson(r, o, c);
+  report["options"]["allow_external_uris"] = c.allow_external_uris;
   report["summary"] = SummaryJson(r, ex);
   report["normalization"] = kErmsNote;
   report["fitted"] = SetsJson(r.metrics.lbs, ex);
@@ -269,6 +270,7 @@ nlohmann::json EvalReportJson(const EvalJobResult& r, const EvalJobOptions& o, c
   const ExampleSet& ex = in.examples;
   nlohmann::json report = ReportHeader("eval", c);
   report["rig"] = c.output;
+  report["allow_external_uris"] = c.allow_external_uris;
   report["normalization"] = kErmsNote;
   report["fitted"] = SetsJson(r.metrics.lbs, ex);
   if (r.metrics.has_mwe) report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);

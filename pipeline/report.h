@@ -33,6 +33,7 @@ struct ReportContext {
   std::string output;        // fit: the fitted glTF; eval: the rig evaluated
   std::string helpers_mode;  // fit: none | auto | N
   double load_seconds = 0;
+  bool allow_external_uris = false;  // --allow-external-uris: the uri rule was lifted
   // From the start of reading the inputs to the report (0: not measured);
   // timings_seconds then gets "other", the time between the stages.
   double wall_seconds = 0;

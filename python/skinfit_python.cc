@@ -139,11 +139,13 @@ struct PyRig {
   Warnings warnings;
 };
 
-std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh) {
+ExternalUris Uris(bool allow) { return allow ? ExternalUris::kAllow : ExternalUris::kInsideAssetFolder; }
+
+std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh, bool allow_external_uris) {
   auto r = std::make_shared<PyRig>();
   r->path = path;
   r->asset = std::make_shared<GltfAsset>();
-  Check(ReadGltf(path, r->asset.get(), &r->warnings));
+  Check(ReadGltf(path, r->asset.get(), &r->warnings, Uris(allow_external_uris)));
   const auto& meshes = r->asset->skinned_meshes;
   int chosen = -1;
   std::string list;
@@ -254,12 +256,12 @@ struct PyExamples {
   std::shared_ptr<PyRig> rig;
 };
 
-std::shared_ptr<PyExamples> LoadManifest(const std::string& path) {
+std::shared_ptr<PyExamples> LoadManifest(const std::string& path, bool allow_external_uris) {
   auto e = std::make_shared<PyExamples>();
   Warnings warnings;
   {
     py::gil_scoped_release release;
-    Check(LoadExamples(path, "", &e->loaded, &warnings));
+    Check(LoadExamples(path, "", &e->loaded, &warnings, Uris(allow_external_uris)));
   }
   e->rig = std::make_shared<PyRig>();
   e->rig->rig = e->loaded.rig;
@@ -401,9 +403,14 @@ std::string HelpersMode(const py::kwargs& kw) {
 }
 
 std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw) {
+  bool allow = false;
+  if (kw.contains("allow_external_uris")) {
+    allow = py::cast<bool>(kw["allow_external_uris"]);
+    PyDict_DelItemString(kw.ptr(), "allow_external_uris");
+  }
   py::object progress = py::none();
   FitJobOptions o = OptionsFromKwargs(kw, &progress);
-  return RunFit(LoadManifest(path), o, progress, HelpersMode(kw));
+  return RunFit(LoadManifest(path, allow), o, progress, HelpersMode(kw));
 }
 
 // fit(rig, poses, targets, poses_are="local", holdout=None, names=None, **options).
@@ -658,8 +665,11 @@ PYBIND11_MODULE(skinfit, m) {
           },
           py::arg("path"), "writes the fitted glTF (atomically)");
 
-  m.def("load_rig", &LoadRig, py::arg("path"), py::arg("mesh") = "", "Reads a skinned glTF (.glb / .gltf).");
-  m.def("load_manifest", &LoadManifest, py::arg("path"), "Reads a manifest with its rig, poses and targets.");
+  m.def("load_rig", &LoadRig, py::arg("path"), py::arg("mesh") = "", py::arg("allow_external_uris") = false,
+        "Reads a skinned glTF (.glb / .gltf); its buffers and images must lie in its folder unless "
+        "allow_external_uris.");
+  m.def("load_manifest", &LoadManifest, py::arg("path"), py::arg("allow_external_uris") = false,
+        "Reads a manifest with its rig, poses and targets.");
   m.def("pose", &PoseMatrices, py::arg("rig"), py::arg("clip") = py::none(), py::arg("time") = 0.0,
         "Global joint matrices (J, 4, 4) of a clip (name or index) at a time; clip=None: the rest pose.");
   m.def("skin", &Skin, py::arg("rig"), py::arg("matrices"), py::arg("deformer") = "lbs",

@@ -41,6 +41,7 @@ skinfit_test(io_test
   io/npy_test.cc
   io/obj_io_test.cc
   io/target_map_test.cc
+  io/uri_rule_test.cc
   io/reference_test.cc)
 
 skinfit_test(solver_test

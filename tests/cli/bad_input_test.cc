@@ -5,12 +5,15 @@
 #include <sys/stat.h>
 
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <regex>
 
+#include "io/gltf_internal.h"
+#include "io/gltf_reader.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/text_util.h"
@@ -85,6 +88,34 @@ std::string FitManifest(CliTest* t, const std::function<std::string(const std::s
 }
 
 const std::string kSimple = "gltf/SimpleSkin.gltf";
+
+// SimpleSkin as a .gltf in path("asset") whose first buffer is the file
+// `uri` (relative to the asset's folder; the bytes are written to
+// path("outside/buf0.bin") and path("asset/buf0.bin")), or with an image of
+// that uri when `image`. Returns the asset's path.
+std::string UriAsset(const std::function<std::string(const std::string&)>& path, const std::string& uri,
+                     bool image = false) {
+  GltfAsset original;
+  EXPECT_TRUE(ReadGltf(Fixture("gltf/SimpleSkin.gltf"), &original, nullptr).ok());
+  const std::vector<unsigned char>& bytes = original.source->model.buffers[0].data;
+  std::filesystem::create_directories(path("asset"));
+  std::filesystem::create_directories(path("outside"));
+  for (const char* f : {"outside/buf0.bin", "asset/buf0.bin"}) {
+    std::ofstream(path(f), std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  }
+  nlohmann::json j = nlohmann::json::parse(Read(Fixture("gltf/SimpleSkin.gltf")));
+  j["buffers"][0]["uri"] = image ? "buf0.bin" : uri;
+  if (image) {
+    j["images"] = nlohmann::json::array({{{"uri", uri}}});
+    j["textures"] = nlohmann::json::array({{{"source", 0}}});
+  }
+  std::ofstream(path("asset/x.gltf")) << j.dump();
+  return path("asset/x.gltf");
+}
+
+std::string SynthFrom(const std::string& rig, const std::function<std::string(const std::string&)>& path) {
+  return "synth --rig '" + rig + "' --random 3 --out '" + path("out_dir") + "'";
+}
 
 // The synthetic set with its targets in one stacked .npy array (float64),
 // the bytes passed through `edit` before they are written, and the
@@ -479,6 +510,37 @@ INSTANTIATE_TEST_SUITE_P(
                                  }));
             },
             2, "example 'clip0_005': .*targets.npy: target 5, vertex 5 is not finite"},
+        Row{"a glTF buffer uri that leaves the asset's folder",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, "../outside/buf0.bin"), path); }, 2,
+            "asset/x.gltf: buffers\\[0\\].uri '../outside/buf0.bin' leaves the asset's folder: an asset may "
+            "reference only files inside its own folder \\(--allow-external-uris lifts this rule"},
+        Row{"a glTF buffer uri that leaves the folder percent-encoded",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, "%2e%2e/outside/buf0.bin"), path); }, 2,
+            "buffers\\[0\\].uri '%2e%2e/outside/buf0.bin' leaves the asset's folder"},
+        Row{"a glTF buffer uri that is an absolute path",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, path("outside/buf0.bin")), path); }, 2,
+            "buffers\\[0\\].uri '.*outside/buf0.bin' is an absolute path"},
+        Row{"a glTF buffer uri with the file: scheme",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, "file://" + path("outside/buf0.bin")), path); },
+            2, "buffers\\[0\\].uri 'file://.*' is a 'file:' uri"},
+        Row{"a glTF buffer reached through a symbolic link to outside",
+            [](CliTest*, auto path) {
+              const std::string rig = UriAsset(path, "link.bin");
+              std::filesystem::create_symlink(path("outside/buf0.bin"), path("asset/link.bin"));
+              return SynthFrom(rig, path);
+            },
+            2, "buffers\\[0\\].uri 'link.bin' resolves through a symbolic link to .*outside/buf0.bin, outside "
+               "the asset's folder"},
+        Row{"a glTF image uri that leaves the asset's folder",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, "../outside/buf0.bin", true), path); }, 2,
+            "asset/x.gltf: images\\[0\\].uri '../outside/buf0.bin' leaves the asset's folder"},
+        Row{"a batch job name that is a path",
+            [](CliTest*, auto path) {
+              std::ofstream(path("jobs.jsonl")) << "{\"name\": \"../escape\", \"manifest\": \"m.json\"}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "jobs.jsonl:1: 'name' must be a file name \\(no '/' or '\\\\', not starting with '.', no control "
+               "characters\\): a job writes inside --out-dir only"},
         Row{"synth arm effects at a joint without a deforming parent and child",
             [](CliTest* t, auto path) {
               return "synth --rig " + Fixture("gltf/RiggedSimple.glb") +

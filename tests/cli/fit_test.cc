@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "io/bvh_reader.h"
+#include "io/gltf_internal.h"
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
 #include "io/npy.h"
@@ -976,6 +977,51 @@ TEST_F(FitCliTest, NpyTargetsFitAsTheirObjTargetsDo) {
       EXPECT_NEAR(a, b, 1e-3 * a) << "float32 targets";  // measured: relative difference ~1e-6
     }
   }
+}
+
+// The uri rule end to end: an asset whose buffer lies outside its folder is
+// refused by every command that reads it, read with --allow-external-uris
+// (and the report says so); a fitted output carries no byte of a buffer or
+// image that nothing references.
+TEST_F(FitCliTest, ExternalUrisNeedTheFlagAndUnreferencedBytesAreDropped) {
+  GltfAsset original;
+  ASSERT_TRUE(ReadGltf(Fixture("gltf/SimpleSkin.gltf"), &original, nullptr).ok());
+  const std::vector<unsigned char>& bytes = original.source->model.buffers[0].data;
+  std::filesystem::create_directories(Path("asset"));
+  std::filesystem::create_directories(Path("outside"));
+  Write("outside/buf0.bin", std::string(bytes.begin(), bytes.end()));
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Fixture("gltf/SimpleSkin.gltf"), &text).ok());
+  nlohmann::json j = nlohmann::json::parse(text);
+  j["buffers"][0]["uri"] = "../outside/buf0.bin";
+  // An unreferenced buffer and an image no texture uses, each holding a token.
+  const std::string token = "SKINFIT-SECRET-TOKEN-0123456789";
+  std::string b64 = "U0tJTkZJVC1TRUNSRVQtVE9LRU4tMDEyMzQ1Njc4OQ==";  // base64 of the token
+  j["buffers"].push_back({{"uri", "data:application/octet-stream;base64," + b64}, {"byteLength", token.size()}});
+  j["images"] = nlohmann::json::array({{{"uri", "data:image/png;base64," + b64}}});
+  Write("asset/x.gltf", j.dump());
+  const std::string rig = Path("asset/x.gltf");
+  EXPECT_EQ(Run("inspect " + rig), 2) << out_;
+  EXPECT_NE(out_.find("leaves the asset's folder"), std::string::npos) << out_;
+  EXPECT_EQ(Run("inspect --allow-external-uris " + rig), 0) << out_;
+  EXPECT_EQ(Run("synth -q --rig " + rig + " --random 6 --out " + Path("set")), 2) << out_;
+  EXPECT_FALSE(Exists(Path("set")));
+  ASSERT_EQ(Run("synth -q --allow-external-uris --rig " + rig + " --random 6 --out " + Path("set")), 0) << out_;
+  EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("f.glb")), 2) << out_;
+  EXPECT_FALSE(Exists(Path("f.glb")));
+  ASSERT_EQ(Run("fit -q --allow-external-uris " + Path("set/manifest.json") + " --out " + Path("f.glb") +
+                " --report " + Path("f.json")),
+            0)
+      << out_;
+  EXPECT_EQ(Report("f.json")["options"]["allow_external_uris"], true);
+  std::string written;
+  ASSERT_TRUE(ReadFileToString(Path("f.glb"), &written).ok());
+  EXPECT_EQ(written.find(token), std::string::npos);
+  EXPECT_EQ(written.find(b64), std::string::npos);
+  GltfAsset fitted;
+  ASSERT_TRUE(ReadGltf(Path("f.glb"), &fitted, nullptr).ok());
+  EXPECT_EQ(fitted.source->model.buffers.size(), 1u);
+  EXPECT_TRUE(fitted.source->model.images.empty());
 }
 
 }  // namespace

@@ -183,3 +183,21 @@ def test_the_module_runs_inside_blender(tmp_path):
     p = subprocess.run(["blender", "-b", "--factory-startup", "--python-exit-code", "4", "--python-expr", script],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+
+
+def test_external_uris_need_allow_external_uris(tmp_path):
+    # SimpleSkin with its first buffer moved next to, not inside, the asset's folder.
+    import base64
+    gltf = json.load(open(fixture("gltf/SimpleSkin.gltf")))
+    data = gltf["buffers"][0]["uri"].split(",", 1)[1]
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "asset").mkdir()
+    (tmp_path / "outside" / "buf0.bin").write_bytes(base64.b64decode(data))
+    gltf["buffers"][0]["uri"] = "../outside/buf0.bin"
+    path = str(tmp_path / "asset" / "x.gltf")
+    json.dump(gltf, open(path, "w"))
+    with pytest.raises(skinfit.BadInput, match=r"buffers\[0\]\.uri '\.\./outside/buf0\.bin' leaves the asset's folder"):
+        skinfit.load_rig(path)
+    rig = skinfit.load_rig(path, allow_external_uris=True)
+    same = skinfit.load_rig(fixture("gltf/SimpleSkin.gltf"))
+    assert np.array_equal(rig.rest_positions, same.rest_positions)
