@@ -226,6 +226,9 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   Fingerprint fp;
   fp.Add(SKINFIT_VERSION);
   fp.Add(job.options.dump());
+  // A job fitted with the uri rule lifted is not a finished job for a run
+  // that keeps it.
+  fp.Add(args.common.allow_external_uris ? "external uris allowed" : "uris inside the asset's folder");
   fp.Add(text);
   for (const std::string& f : ManifestInputs(m)) {
     std::string bytes;
