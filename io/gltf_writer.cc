@@ -534,8 +534,13 @@ Status Repack(tinygltf::Model* m) {
     accessors.push_back(std::move(acc));
   }
   // Images no texture uses are dropped (their bytes are not the output's to
-  // carry), the others renumbered.
-  {
+  // carry), the others renumbered; kept as they are when a texture names its
+  // image in an extension (KHR_texture_basisu, EXT_texture_webp: "source"),
+  // whose index the renumbering would not reach.
+  bool extension_sources = false;
+  for (const tinygltf::Texture& t : m->textures)
+    for (const auto& [name, value] : t.extensions) extension_sources = extension_sources || value.Has("source");
+  if (!extension_sources) {
     std::vector<int> image_remap(m->images.size(), -1);
     for (const tinygltf::Texture& t : m->textures)
       if (t.source >= 0 && t.source < static_cast<int>(m->images.size())) image_remap[t.source] = 0;
