@@ -5,7 +5,9 @@
 
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 
+#include "io/gltf_internal.h"
 #include "io/text_util.h"
 #include "model/lbs.h"
 #include "tests/test_util.h"
@@ -243,6 +245,40 @@ TEST(GltfFuzzRegressionTest, UnknownAccessorReferencesAreRefusedWhenWriting) {
   std::string out;
   const Status s = WriteGltfToString(asset, true, GltfWriteOptions(), &out, nullptr);
   EXPECT_EQ(s.code(), StatusCode::kBadInput) << s.message();
+}
+
+// Images no texture uses are not carried into the output; the used ones are
+// renumbered; with a texture that names its image in an extension, all are
+// kept as they are.
+TEST(GltfWriterTest, UnusedImagesAreDroppedAndUsedOnesRenumbered) {
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(testing::Fixture("gltf/SimpleSkin.gltf"), &text).ok());
+  const std::string png = "data:image/png;base64,iVBORw0KGgo=";
+  for (bool extension : {false, true}) {
+    nlohmann::json j = nlohmann::json::parse(text);
+    j["images"] = nlohmann::json::array({{{"uri", png}, {"name", "a"}}, {{"uri", png}, {"name", "b"}},
+                                         {{"uri", png}, {"name", "c"}}});
+    j["textures"] = nlohmann::json::array({{{"source", 1}}});
+    if (extension) {
+      j["textures"].push_back({{"extensions", {{"EXT_texture_webp", {{"source", 2}}}}}});
+      j["extensionsUsed"] = nlohmann::json::array({"EXT_texture_webp"});
+    }
+    GltfAsset asset;
+    ASSERT_TRUE(ParseGltf(j.dump(), "images.gltf", ".", &asset, nullptr).ok());
+    std::string out;
+    ASSERT_TRUE(WriteGltfToString(asset, true, GltfWriteOptions(), &out, nullptr).ok());
+    GltfAsset back;
+    ASSERT_TRUE(ParseGltf(out, "out.glb", ".", &back, nullptr).ok());
+    const tinygltf::Model& m = back.source->model;
+    if (extension) {
+      ASSERT_EQ(m.images.size(), 3u);
+      EXPECT_EQ(m.textures[0].source, 1);
+    } else {
+      ASSERT_EQ(m.images.size(), 1u);
+      EXPECT_EQ(m.images[0].name, "b");
+      EXPECT_EQ(m.textures[0].source, 0);
+    }
+  }
 }
 
 TEST(QuantizeWeightsTest, SumsExactlyAndStaysWithinOneStep) {
