@@ -154,6 +154,8 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
     }
   }
   CurveSet sets[2];
+  bool unit_weights = true;  // every training example of weight 1
+  for (int e = 0; e < e_count; ++e) unit_weights = unit_weights && sw[e] == 1.0;
   std::vector<double> vertex_sse;  // V x lambdas x 2, summed in vertex order at the end
   if (curve_sse) {
     sets[0].which = &training;
@@ -210,12 +212,15 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
               const VecM& sv = eig.eigenvalues();
               const double top = std::max(sv.maxCoeff(), 1e-300);
               const VecM proj = eig.eigenvectors().transpose() * (h - g * x0);
+              // The solution's coordinate along eigenvector q for a lambda.
+              auto step = [&](int q, double lambda) {
+                return sv[q] > truncation * top && sv[q] + lambda > 0 ? proj[q] / (sv[q] + lambda) : 0.0;
+              };
               auto solve = [&](double lambda) {
                 VecM x = x0;
                 for (int q = 0; q < m; ++q) {
-                  if (sv[q] > truncation * top && sv[q] + lambda > 0) {
-                    x += eig.eigenvectors().col(q) * (proj[q] / (sv[q] + lambda));
-                  }
+                  const double c = step(q, lambda);
+                  if (c != 0) x += eig.eigenvectors().col(q) * c;
                 }
                 return x;
               };
@@ -245,6 +250,20 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
                     const double res = pred - set_rows[si](e, i);
                     sse0 += res * res;
                     for (int i2 = 0; i2 < m; ++i2) q[i2] += res * mm(e, col[i2]) * u[i2 % 4];
+                  }
+                  if (si == 0 && unit_weights) {
+                    // The fit's own examples, unweighted: their normal matrix is
+                    // norm * g, diagonal in g's eigenbasis, where d has the
+                    // coordinates step(lambda) - step(0).
+                    for (int li = 0; li < n_lambda; ++li) {
+                      double quad = 0;
+                      for (int qi = 0; qi < m; ++qi) {
+                        const double t = step(qi, lambdas[li]) - step(qi, 0.0);
+                        quad += sv[qi] * t * t;
+                      }
+                      vs[2 * li] += std::max(0.0, sse0 + 2 * ds[li].dot(q) + norm * quad);
+                    }
+                    continue;
                   }
                   MatM gs(m, m);
                   for (int i2 = 0; i2 < m; ++i2)
