@@ -93,11 +93,16 @@ Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
   }
   a.data_offset = header_at + header_len;
   const size_t item = a.float32 ? 4 : 8;
-  const double values = static_cast<double>(a.targets()) * a.vertices() * 3;
-  const double have = static_cast<double>(bytes.size() - a.data_offset) / item;
-  if (have < values) {
-    return fail("holds " + std::to_string(static_cast<long long>(have)) + " values, its shape needs " +
-                std::to_string(static_cast<long long>(values)) + " (truncated)");
+  // Values the shape needs, without overflow (each dimension is below 2^31).
+  const unsigned long long have = (bytes.size() - a.data_offset) / item;
+  unsigned long long values = 0;
+  const bool too_many =
+      __builtin_mul_overflow(static_cast<unsigned long long>(a.targets()),
+                             static_cast<unsigned long long>(a.vertices()), &values) ||
+      __builtin_mul_overflow(values, 3ULL, &values);
+  if (too_many || have < values) {
+    return fail("holds " + std::to_string(have) + " values, its shape needs " +
+                (too_many ? std::string("more than 2^64") : std::to_string(values)) + " (truncated)");
   }
   a.bytes = std::move(bytes);
   *out = std::move(a);

@@ -72,6 +72,11 @@ TEST(NpyTest, RefusesWhatItCannotRead) {
   EXPECT_NE(message(fortran).find("fortran_order must be False"), std::string::npos);
   std::string short_header = good.substr(0, 20);
   EXPECT_NE(message(short_header).find("truncated header"), std::string::npos);
+  // A shape whose value count does not fit a 64-bit signed integer.
+  std::string huge = good;
+  huge.replace(huge.find("(2, 3)"), 6, "(2000000000, 2000000000, 3)");
+  EXPECT_NE(message(huge).find("its shape needs 12000000000000000000 (truncated)"), std::string::npos)
+      << message(huge);
   std::string shape = good;
   shape.replace(shape.find("(2, 3)"), 6, "(2, x)");
   EXPECT_NE(message(shape).find("no readable 'shape'"), std::string::npos);
