@@ -261,6 +261,24 @@ void SolveUnsparsified(const MatC& h, const VecC& g, const double* tie, const do
   }
 }
 
+// Column v of *out: the positive entries of w (over the n candidates),
+// largest first (ties: the lower joint), divided by their sum if `normalize`.
+void StoreInfluences(const Problem& p, const int* cand, int n, const Eigen::Ref<const Eigen::VectorXd>& w,
+                     bool normalize, int v, SkinWeights* out) {
+  std::pair<double, int> inf[kMaxCand];
+  int m = 0;
+  for (int a = 0; a < n; ++a)
+    if (w[a] > 0) inf[m++] = {w[a], p.eligible[cand[a]]};
+  std::sort(inf, inf + m,
+            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
+  double sum = 0;
+  for (int i = 0; i < m; ++i) sum += inf[i].first;
+  for (int s = 0; s < p.k; ++s) {
+    out->joints(s, v) = s < m ? inf[s].second : 0;
+    out->weights(s, v) = s < m ? (normalize ? inf[s].first / sum : inf[s].first) : 0;
+  }
+}
+
 // QP solves the search for the best K-sparse support may spend per vertex.
 constexpr int kSupportSearchSolves = 96;
 
@@ -278,18 +296,7 @@ double SparsifyAndStore(const Problem& p, const int* cand, int n, const MatC& h,
   exact = exact && p.exact_support;
   const SparseQpResult sparse = SolveSparseSimplexQp(hr, gr, allowed, p.k, exact ? kSupportSearchSolves : 0, w);
   *cut = exact && !sparse.complete;
-  std::pair<double, int> inf[kMaxCand];
-  int m = 0;
-  for (int a = 0; a < n; ++a)
-    if (w[a] > 0) inf[m++] = {w[a], p.eligible[cand[a]]};
-  std::sort(inf, inf + m,
-            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
-  double sum = 0;
-  for (int i = 0; i < m; ++i) sum += inf[i].first;
-  for (int s = 0; s < p.k; ++s) {
-    out->joints(s, v) = s < m ? inf[s].second : 0;
-    out->weights(s, v) = s < m ? inf[s].first / sum : 0;
-  }
+  StoreInfluences(p, cand, n, w, true, v, out);
   return std::max(0.0, w.head(n).dot(h * w.head(n)) - 2 * g.dot(w.head(n)) + bnorm / p.norm);
 }
 
@@ -449,16 +456,7 @@ double GuardWithInputWeights(const Problem& p, const int* cand, int n, const Mat
   w_in /= sum;
   const double cost_in = std::max(0.0, w_in.dot(h * w_in) - 2 * g.dot(w_in) + bnorm / p.norm);
   if (!(cost_in < cost)) return cost;
-  std::pair<double, int> inf[kMaxCand];
-  int m = 0;
-  for (int a = 0; a < n; ++a)
-    if (w_in[a] > 0) inf[m++] = {w_in[a], p.eligible[cand[a]]};
-  std::sort(inf, inf + m,
-            [](const auto& x, const auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
-  for (int s = 0; s < p.k; ++s) {
-    out->joints(s, v) = s < m ? inf[s].second : 0;
-    out->weights(s, v) = s < m ? inf[s].first : 0;
-  }
+  StoreInfluences(p, cand, n, w_in, false, v, out);
   return cost_in;
 }
 
