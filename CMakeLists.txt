@@ -143,8 +143,38 @@ target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
-add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/report.cc)
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/html_report.cc pipeline/report.cc
+  pipeline/viewer_assets.cc)
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)
+# The HTML report inlines three.js: the npm package `three` (its build/
+# three.core.js and three.module.js are compiled into the library). Found in
+# SKINFIT_THREE_DIR, else in the node_modules the tests' glTF-Validator uses,
+# else in build/npm (scripts/setup.sh installs it there). Without it, `--html`
+# says so.
+set(SKINFIT_THREE_DIR "" CACHE PATH "the npm package three (a folder with build/three.module.js)")
+set(_skinfit_three "${SKINFIT_THREE_DIR}")
+foreach(candidate "${SKINFIT_GLTF_VALIDATOR_MODULES}/three" "${CMAKE_BINARY_DIR}/npm/node_modules/three"
+                  "${PROJECT_SOURCE_DIR}/build/npm/node_modules/three")
+  if(NOT _skinfit_three AND EXISTS "${candidate}/build/three.module.js")
+    set(_skinfit_three "${candidate}")
+  endif()
+endforeach()
+set(_skinfit_viewer_files "${PROJECT_SOURCE_DIR}/pipeline/viewer/viewer.js"
+                          "${PROJECT_SOURCE_DIR}/pipeline/viewer/viewer.css")
+target_compile_definitions(skinfit_pipeline PRIVATE SKINFIT_VIEWER_DIR="${PROJECT_SOURCE_DIR}/pipeline/viewer")
+if(_skinfit_three AND EXISTS "${_skinfit_three}/build/three.core.js")
+  file(READ "${_skinfit_three}/package.json" _skinfit_three_package)
+  string(JSON _skinfit_three_version GET "${_skinfit_three_package}" version)
+  message(STATUS "three.js ${_skinfit_three_version} for the HTML report: ${_skinfit_three}")
+  target_compile_definitions(skinfit_pipeline PRIVATE SKINFIT_THREE_DIR="${_skinfit_three}"
+                             SKINFIT_THREE_VERSION="${_skinfit_three_version}")
+  list(APPEND _skinfit_viewer_files "${_skinfit_three}/build/three.core.js" "${_skinfit_three}/build/three.module.js")
+  set(SKINFIT_HAVE_THREE ON)
+else()
+  message(STATUS "three.js not found (SKINFIT_THREE_DIR): skinfit is built without the HTML report")
+  set(SKINFIT_HAVE_THREE OFF)
+endif()
+set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS "${_skinfit_viewer_files}")
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.

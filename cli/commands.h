@@ -87,6 +87,8 @@ struct FitArgs {
   std::string report;        // REPORT.json (optional)
   std::string heatmap;       // HEAT.glb (optional)
   std::string coverage_map;  // COVERAGE.glb (optional): the prior rule's per-vertex share determined
+  std::string html;          // REPORT.html (optional): the page (pipeline/html_report.h)
+  bool html_embed_rig = false;  // the page embeds the fitted glTF (else links to it)
   int max_influences = 4;
   std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
   int smoothing_passes = -1;
@@ -135,6 +137,8 @@ struct EvalArgs {
   std::string rig;  // the fitted rig (glTF)
   std::string report;
   std::string heatmap;
+  std::string html;
+  bool html_embed_rig = false;
   int threads = 0;
   bool rom = false;  // range-of-motion check against the manifest's rig
   CommonFlags common;

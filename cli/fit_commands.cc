@@ -20,6 +20,7 @@
 #include "io/rig_reader.h"
 #include "io/text_util.h"
 #include "pipeline/fit_job.h"
+#include "pipeline/html_report.h"
 #include "pipeline/report.h"
 #include "solver/synthesis.h"
 
@@ -266,7 +267,7 @@ bool ParseNumberOrAuto(const std::string& text, bool* is_auto, double* value) {
 
 // An output that would overwrite an input of the fit.
 Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
-  for (const std::string& o : {args.out, args.report, args.heatmap, args.coverage_map}) {
+  for (const std::string& o : {args.out, args.report, args.heatmap, args.coverage_map, args.html}) {
     if (o.empty()) continue;
     if (SameFile(o, args.manifest) ||
         (!le.manifest.rig_gltf.empty() && SameFile(o, le.manifest.Resolve(le.manifest.rig_gltf)))) {
@@ -276,8 +277,19 @@ Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
   return Status::Ok();
 }
 
-// The heatmap (when asked) and the report, staged next to the fitted glTF.
-Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const nlohmann::json& report, OutputSet* outputs) {
+// `target` as the page at `page` links to it: relative to the page's folder
+// (both made absolute first), '/'-separated.
+std::string PathFromPage(const std::string& page, const std::string& target) {
+  std::error_code ec;
+  const fs::path base = fs::absolute(page, ec).parent_path();
+  const fs::path rel = fs::absolute(target, ec).lexically_normal().lexically_relative(base.lexically_normal());
+  return rel.empty() ? target : rel.generic_string();
+}
+
+// The heatmap, coverage map, page and report (each when asked), staged next
+// to the fitted glTF.
+Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const ExampleSet& examples,
+                       const nlohmann::json& report, OutputSet* outputs) {
   Status s = outputs->Add(args.out, r.gltf);
   if (s.ok() && !args.heatmap.empty()) {
     std::string bytes;
@@ -294,6 +306,21 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const nlohman
                           KindOfFile(args.coverage_map) == FileKind::kGltfBinary, &bytes);
       s = s.ok() ? outputs->Add(args.coverage_map, bytes) : s.WithPrefix(args.coverage_map);
     }
+  }
+  if (s.ok() && !args.html.empty()) {
+    HtmlReportInput page;
+    page.title = args.out;
+    page.report = &report;
+    page.rig = &r.stored;
+    page.examples = &examples;
+    page.metrics = &r.metrics;
+    page.baseline = r.has_baseline ? &r.baseline : nullptr;
+    page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
+    page.gltf_link = PathFromPage(args.html, args.out);
+    page.gltf_bytes = args.html_embed_rig ? &r.gltf : nullptr;
+    std::string html;
+    s = MakeHtmlReport(page, &html);
+    s = s.ok() ? outputs->Add(args.html, html) : s.WithPrefix(args.html);
   }
   if (s.ok() && !args.report.empty()) s = outputs->Add(args.report, report.dump(2));
   return s;
@@ -342,6 +369,7 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
   if (!args.heatmap.empty()) out << ", " << args.heatmap;
   if (!args.coverage_map.empty()) out << ", " << args.coverage_map;
   out << "\n";
+  if (!args.html.empty()) out << "  report page: " << fs::absolute(args.html).lexically_normal().string() << "\n";
 }
 
 }  // namespace
@@ -351,6 +379,8 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return "--report must end in .json";
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return "--heatmap must end in .glb or .gltf";
   if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
+  if (!args.html.empty() && !IsHtmlFile(args.html)) return "--html must end in .html";
+  if (args.html_embed_rig && args.html.empty()) return "--html-embed-rig needs --html";
   if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
   o->mwe = args.mode == "mwe";
   o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
@@ -472,7 +502,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   context.helpers_mode = args.helpers;
   OutputSet outputs;
   context.wall_seconds = SecondsSince(t_load);
-  s = StageFitOutputs(args, result, FitReportJson(result, options, le, context), &outputs);
+  s = StageFitOutputs(args, result, le.examples, FitReportJson(result, options, le, context), &outputs);
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   PrintFitSummary(args, options, result, SecondsSince(t_load), le.examples, out);  // on stdout even with -q
@@ -483,6 +513,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson)
     return Usage("--report must end in .json", err);
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return Usage("--heatmap must end in .glb or .gltf", err);
+  if (!args.html.empty() && !IsHtmlFile(args.html)) return Usage("--html must end in .html", err);
+  if (args.html_embed_rig && args.html.empty()) return Usage("--html-embed-rig needs --html", err);
   LoadedExamples le;
   ReportContext context;
   Status s = LoadExamples(args.manifest, args.rig, &le, &context.load_warnings, args.common.Uris());
@@ -506,8 +538,25 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   }
   context.manifest = args.manifest;
   context.output = args.rig;
-  if (s.ok() && !args.report.empty())
-    s = outputs.Add(args.report, EvalReportJson(result, eval_options, le, context).dump(2));
+  const nlohmann::json report = EvalReportJson(result, eval_options, le, context);
+  if (s.ok() && !args.html.empty()) {
+    HtmlReportInput page;
+    page.title = args.rig;
+    page.report = &report;
+    page.rig = &le.rig;
+    page.examples = &le.examples;
+    page.metrics = &result.metrics;
+    page.baseline = result.has_baseline ? &result.baseline : nullptr;
+    page.gltf_link = PathFromPage(args.html, args.rig);
+    std::string rig_bytes, html;
+    if (args.html_embed_rig) {
+      s = ReadFileToString(args.rig, &rig_bytes);
+      page.gltf_bytes = &rig_bytes;
+    }
+    if (s.ok()) s = MakeHtmlReport(page, &html);
+    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  }
+  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   {
@@ -519,6 +568,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     PrintMetricsRow(args.rig, result.metrics.lbs, out);
     if (result.metrics.has_mwe) PrintMetricsRow("  as MWE", result.metrics.mwe, out);
     if (result.has_range_of_motion) PrintRangeOfMotion(result.range_of_motion, le.rig.skeleton, out);
+    if (!args.html.empty()) out << "  report page: " << fs::absolute(args.html).lexically_normal().string() << "\n";
   }
   return kExitOk;
 }

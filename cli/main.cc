@@ -78,6 +78,11 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   fit_cmd->add_option("--coverage-map", fit.coverage_map,
                       "Write where the examples determined the weights (blue) and where the prior held (red) as "
                       "COLOR_0 here (.glb)");
+  fit_cmd->add_option("--html", fit.html,
+                      "Write the report as one self-contained web page here (.html): the rig in 3D coloured by its "
+                      "error, every example with its target, the curves and the numbers");
+  fit_cmd->add_flag("--html-embed-rig", fit.html_embed_rig,
+                    "Embed the fitted glTF in the page (a download link) instead of linking to --out");
   fit_cmd->add_option("--max-influences,-k", fit.max_influences, "K, the most influences per vertex, 1-8 (default 4)");
   fit_cmd->add_option("--smooth", fit.smooth,
                       "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error "
@@ -116,6 +121,10 @@ CLI::App* AddEval(CLI::App* app, skinfit::EvalArgs& eval) {
   eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb or .gltf)")->required();
   eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
   eval_cmd->add_option("--heatmap", eval.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  eval_cmd->add_option("--html", eval.html,
+                       "Write the evaluation as one self-contained web page here (.html): the rig in 3D coloured by "
+                       "its error, every example with its target and the numbers");
+  eval_cmd->add_flag("--html-embed-rig", eval.html_embed_rig, "Embed the rig's glTF in the page instead of linking to it");
   eval_cmd->add_option("--threads", eval.threads, "Worker threads (default all cores)");
   eval_cmd->add_flag("--rom", eval.rom,
                      "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "

@@ -16,6 +16,7 @@ FileKind KindOfFile(const std::string& path) {
   if (ext == "obj") return FileKind::kObj;
   if (ext == "json") return FileKind::kJson;
   if (ext == "npy") return FileKind::kNpy;
+  if (ext == "html" || ext == "htm") return FileKind::kHtml;
   return FileKind::kUnknown;
 }
 
@@ -23,5 +24,7 @@ bool IsGltfFile(const std::string& path) {
   const FileKind k = KindOfFile(path);
   return k == FileKind::kGltfText || k == FileKind::kGltfBinary;
 }
+
+bool IsHtmlFile(const std::string& path) { return KindOfFile(path) == FileKind::kHtml; }
 
 }  // namespace skinfit

@@ -14,6 +14,7 @@ enum class FileKind {
   kObj,         // .obj
   kJson,        // .json
   kNpy,         // .npy
+  kHtml,        // .html, .htm (written only: the HTML report)
   kUnknown,
 };
 
@@ -22,6 +23,9 @@ FileKind KindOfFile(const std::string& path);
 
 // kGltfText or kGltfBinary.
 bool IsGltfFile(const std::string& path);
+
+// .html or .htm.
+bool IsHtmlFile(const std::string& path);
 
 }  // namespace skinfit
 

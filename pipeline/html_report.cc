@@ -1,0 +1,275 @@
+#include "pipeline/html_report.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "model/pose.h"
+#include "pipeline/viewer_assets.h"
+
+namespace skinfit {
+
+std::string Base64(const void* bytes, size_t size) {
+  static const char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const auto* p = static_cast<const unsigned char*>(bytes);
+  std::string out;
+  out.reserve((size + 2) / 3 * 4);
+  size_t i = 0;
+  for (; i + 3 <= size; i += 3) {
+    const uint32_t n = (uint32_t{p[i]} << 16) | (uint32_t{p[i + 1]} << 8) | p[i + 2];
+    out += kAlphabet[n >> 18];
+    out += kAlphabet[(n >> 12) & 63];
+    out += kAlphabet[(n >> 6) & 63];
+    out += kAlphabet[n & 63];
+  }
+  if (i < size) {
+    uint32_t n = uint32_t{p[i]} << 16;
+    if (i + 1 < size) n |= uint32_t{p[i + 1]} << 8;
+    out += kAlphabet[n >> 18];
+    out += kAlphabet[(n >> 12) & 63];
+    out += i + 1 < size ? kAlphabet[(n >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+namespace {
+
+template <typename T>
+std::string Encode(const std::vector<T>& values) {
+  return Base64(values.data(), values.size() * sizeof(T));
+}
+
+// Column-major 3 x V doubles as float32 x0 y0 z0 x1 ...
+std::vector<float> Floats(const Eigen::Matrix3Xd& m) {
+  std::vector<float> out(static_cast<size_t>(m.size()));
+  for (Eigen::Index i = 0; i < m.size(); ++i) out[i] = static_cast<float>(m.data()[i]);
+  return out;
+}
+
+nlohmann::json Field(const std::string& label, const Eigen::VectorXd& values, double saturation,
+                     const std::string& unit) {
+  std::vector<float> f(static_cast<size_t>(values.size()));
+  for (Eigen::Index i = 0; i < values.size(); ++i) f[i] = static_cast<float>(values[i]);
+  return {{"label", label}, {"data", Encode(f)}, {"saturation", saturation}, {"unit", unit},
+          {"max", values.size() ? values.maxCoeff() : 0.0}};
+}
+
+// The per-vertex RMS error field of one deformer's metrics: held-out
+// examples when there are any, else training.
+nlohmann::json ErrorField(const std::string& what, const SetMetrics& m, double saturation) {
+  const bool held = m.holdout.examples > 0;
+  return Field(what + (held ? " error, held-out examples" : " error, training examples"),
+               held ? m.holdout.per_vertex_rmse : m.training.per_vertex_rmse, saturation, "length");
+}
+
+bool AllFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
+
+}  // namespace
+
+Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
+  if (!in.report || !in.rig || !in.examples || !in.metrics) return Status::BadInput("HTML report: missing input");
+  const Rig& rig = *in.rig;
+  const ExampleSet& ex = *in.examples;
+  const int V = rig.mesh.vertex_count();
+  const int J = rig.skeleton.size();
+  const int K = rig.weights.max_influences();
+  if (!rig.has_weights() || rig.weights.vertex_count() != V) {
+    return Status::BadInput("HTML report: the rig has no weights for its " + std::to_string(V) + " vertices");
+  }
+  if (ex.vertex_count() != V) {
+    return Status::BadInput("HTML report: the examples have " + std::to_string(ex.vertex_count()) +
+                            " vertices, the rig " + std::to_string(V));
+  }
+  if (J > std::numeric_limits<uint16_t>::max()) return Status::BadInput("HTML report: more than 65535 joints");
+  nlohmann::json& d = *data;
+  d = nlohmann::json::object();
+  d["skinfit_page"] = 1;
+  d["title"] = in.title;
+  d["three_version"] = std::string(GetViewerAssets().three_version);
+  d["report"] = *in.report;
+  d["vertices"] = V;
+  d["rest"] = Encode(Floats(rig.mesh.positions));
+  std::vector<uint32_t> tri(static_cast<size_t>(rig.mesh.triangles.size()));
+  for (Eigen::Index i = 0; i < rig.mesh.triangles.size(); ++i) tri[i] = static_cast<uint32_t>(rig.mesh.triangles.data()[i]);
+  d["triangles"] = Encode(tri);
+  d["joints"] = rig.skeleton.names;
+  d["parents"] = rig.skeleton.parents;
+  // Influences vertex by vertex: joint k of vertex v at v K + k.
+  std::vector<uint16_t> wj(static_cast<size_t>(K) * V);
+  std::vector<float> ww(static_cast<size_t>(K) * V);
+  for (int v = 0; v < V; ++v) {
+    for (int k = 0; k < K; ++k) {
+      wj[static_cast<size_t>(v) * K + k] = static_cast<uint16_t>(std::max(0, rig.weights.joints(k, v)));
+      ww[static_cast<size_t>(v) * K + k] = static_cast<float>(rig.weights.weights(k, v));
+    }
+  }
+  d["influences"] = K;
+  d["weight_joints"] = Encode(wj);
+  d["weights"] = Encode(ww);
+  if (!rig.mwe.empty()) {
+    const int KM = rig.mwe.max_influences();
+    std::vector<uint16_t> mj(static_cast<size_t>(KM) * V);
+    for (int v = 0; v < V; ++v)
+      for (int k = 0; k < KM; ++k) mj[static_cast<size_t>(v) * KM + k] = static_cast<uint16_t>(std::max(0, rig.mwe.joints(k, v)));
+    std::vector<float> mc(rig.mwe.coefficients.begin(), rig.mwe.coefficients.end());
+    d["mwe"] = {{"influences", KM}, {"joints", Encode(mj)}, {"coefficients", Encode(mc)}};
+  }
+  // Per example: its skinning matrices (3 x 4 row major, every joint, the
+  // helpers following their drivers) and its target, quantized.
+  const int E = ex.size();
+  // The rest pose comes after the examples (entry E).
+  std::vector<float> skinning(static_cast<size_t>(E + 1) * J * 12);
+  for (int e = 0; e <= E; ++e) {
+    const Pose pose = rig.CompletePose(e < E ? ex.examples[e].pose : RestPose(rig.skeleton));
+    const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, pose);
+    for (int j = 0; j < J; ++j) {
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c)
+          skinning[(static_cast<size_t>(e) * J + j) * 12 + 4 * r + c] = static_cast<float>(s[j].matrix()(r, c));
+    }
+  }
+  nlohmann::json examples = nlohmann::json::array();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (int e = 0; e < E; ++e) {
+    const auto t = ex.Target(e);
+    if (!AllFinite(t)) return Status::BadInput("HTML report: example " + ex.examples[e].name + " is not finite");
+    lo = lo.cwiseMin(t.rowwise().minCoeff());
+    hi = hi.cwiseMax(t.rowwise().maxCoeff());
+    examples.push_back({{"name", ex.examples[e].name}, {"holdout", ex.examples[e].holdout},
+                        {"weight", ex.examples[e].weight}});
+  }
+  d["examples"] = examples;
+  d["skinning"] = Encode(skinning);
+  Eigen::Vector3d step = Eigen::Vector3d::Zero();
+  if (E > 0) step = ((hi - lo) / 65535.0).cwiseMax(1e-30);
+  std::vector<uint16_t> q(static_cast<size_t>(E) * 3 * V);
+  for (int e = 0; e < E; ++e) {
+    const auto t = ex.Target(e);
+    for (int v = 0; v < V; ++v)
+      for (int a = 0; a < 3; ++a) {
+        const double x = std::round((t(a, v) - lo[a]) / step[a]);
+        q[(static_cast<size_t>(e) * V + v) * 3 + a] = static_cast<uint16_t>(std::clamp(x, 0.0, 65535.0));
+      }
+  }
+  if (E == 0) lo.setZero();
+  d["targets"] = {{"min", {lo[0], lo[1], lo[2]}}, {"step", {step[0], step[1], step[2]}}, {"data", Encode(q)}};
+  // The colour fields, on the heatmap's scale (1% of the diagonal).
+  const double diagonal = in.metrics->lbs.training.examples > 0 ? in.metrics->lbs.training.diagonal
+                                                                : rig.mesh.BoundingBoxDiagonal();
+  const double saturation = 0.01 * diagonal;
+  d["diagonal"] = diagonal;
+  d["saturation"] = saturation;
+  nlohmann::json fields = nlohmann::json::object();
+  fields["error"] = ErrorField(rig.helpers.empty() ? "fitted LBS" : "fitted LBS + helpers", in.metrics->lbs, saturation);
+  if (in.metrics->has_mwe) fields["mwe_error"] = ErrorField("fitted MWE", in.metrics->mwe, saturation);
+  if (in.baseline) fields["baseline_error"] = ErrorField("input weights", *in.baseline, saturation);
+  if (in.determined && in.determined->size() == V) {
+    fields["undetermined"] = Field("share of the weights the prior set (1 - determined by the examples)",
+                                   1.0 - in.determined->cast<double>().array(), 1.0, "fraction");
+  }
+  d["fields"] = fields;
+  if (in.gltf_bytes) {
+    d["gltf"] = {{"name", in.gltf_link},
+                 {"data_uri", "data:model/gltf-binary;base64," + Base64(in.gltf_bytes->data(), in.gltf_bytes->size())}};
+  } else if (!in.gltf_link.empty()) {
+    d["gltf"] = {{"name", in.gltf_link}, {"href", in.gltf_link}};
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// Text that may sit inside a <script> element: "</script" and "<!--", which
+// the HTML parser would act on, get a backslash (the same text inside a JS
+// string, regular expression or comment; the viewer has them nowhere else).
+std::string ForScriptElement(std::string_view js) {
+  std::string out;
+  out.reserve(js.size());
+  for (size_t i = 0; i < js.size(); ++i) {
+    if (js[i] == '<' && js.compare(i, 4, "<!--") == 0) {
+      out += "<\\";
+      continue;
+    }
+    if (js[i] == '<' && i + 7 < js.size() && js[i + 1] == '/') {
+      std::string tag(js.substr(i + 2, 6));
+      for (char& c : tag) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      if (tag == "script") {
+        out += "<\\";
+        continue;
+      }
+    }
+    out += js[i];
+  }
+  return out;
+}
+
+std::string JsonForScript(const nlohmann::json& j) {
+  const std::string text = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  std::string out;
+  out.reserve(text.size() + 64);
+  for (char c : text) {
+    if (c == '<') {
+      out += "\\u003c";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string EscapeHtml(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+Status MakeHtmlReport(const HtmlReportInput& in, std::string* html) {
+  if (!ViewerAssetsAvailable()) {
+    return Status::BadInput(
+        "this skinfit was built without three.js, which the HTML report inlines: configure with "
+        "-DSKINFIT_THREE_DIR=<the npm package three> (scripts/setup.sh installs it)");
+  }
+  nlohmann::json data;
+  Status s = HtmlReportData(in, &data);
+  if (!s.ok()) return s;
+  const ViewerAssets& a = GetViewerAssets();
+  std::string error;
+  const std::string three = BundleThree(a.three_core, a.three_module, &error);
+  if (three.empty()) return Status::WriteFailed("HTML report: three.js " + std::string(a.three_version) + ": " + error);
+  std::string& out = *html;
+  out.clear();
+  out.reserve(three.size() + 4 * 1024 * 1024);
+  out += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
+  out += "<meta name=\"generator\" content=\"skinfit\">\n";
+  out += "<title>skinfit: " + EscapeHtml(in.title) + "</title>\n<style>\n";
+  out += ForScriptElement(a.viewer_css);
+  out += "</style>\n</head>\n<body>\n<noscript>This report needs JavaScript.</noscript>\n";
+  out += "<script type=\"application/json\" id=\"skinfit-data\">";
+  out += JsonForScript(data);
+  out += "</script>\n";
+  // three.js (MIT licence; its licence header is kept) and the viewer, as
+  // one module script: nothing is imported or fetched.
+  out += "<script type=\"module\">\n";
+  out += ForScriptElement(three);
+  out += "\n";
+  out += ForScriptElement(a.viewer_js);
+  out += "\n</script>\n</body>\n</html>\n";
+  return Status::Ok();
+}
+
+}  // namespace skinfit

@@ -1,0 +1,666 @@
+// skinfit's HTML report viewer. It runs after three.js in the same module
+// script (THREE is defined) and reads everything from the page's
+// #skinfit-data block (pipeline/html_report.cc writes both): the rig (rest
+// mesh, weights, optional MWE coefficients), every example's skinning
+// matrices and quantized target, the per-vertex fields and the JSON report.
+// The fitted skin of an example is computed here, by the same LBS (or MWE)
+// sum the evaluator uses. Nothing is fetched.
+//
+// For tests and scripts: window.skinfitState holds what is on screen; with
+// "#selftest" in the address the page also drives its own example picker to
+// the first held-out example and writes the state as JSON into
+// <pre id="skinfit-state">, where `chromium --headless --dump-dom` sees it.
+
+const T0 = performance.now();
+const DATA = JSON.parse(document.getElementById('skinfit-data').textContent);
+const REPORT = DATA.report || {};
+
+// ---- data ---------------------------------------------------------------
+
+function decode(b64, Type) {
+  const bin = atob(b64 || '');
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; ++i) bytes[i] = bin.charCodeAt(i);
+  return new Type(bytes.buffer);
+}
+
+const V = DATA.vertices;
+const REST = decode(DATA.rest, Float32Array);
+const TRIS = decode(DATA.triangles, Uint32Array);
+const K = DATA.influences;
+const WJ = decode(DATA.weight_joints, Uint16Array);
+const WW = decode(DATA.weights, Float32Array);
+const J = DATA.joints.length;
+const EXAMPLES = DATA.examples;
+const E = EXAMPLES.length;
+const SKIN = decode(DATA.skinning, Float32Array);  // (E + 1) x J x 12: the examples, then the rest pose
+const TQ = decode(DATA.targets.data, Uint16Array);
+const TMIN = DATA.targets.min, TSTEP = DATA.targets.step;
+const MWE = DATA.mwe ? {
+  K: DATA.mwe.influences,
+  joints: decode(DATA.mwe.joints, Uint16Array),
+  coefficients: decode(DATA.mwe.coefficients, Float32Array),
+} : null;
+const FIELDS = {};
+for (const [key, f] of Object.entries(DATA.fields || {})) {
+  FIELDS[key] = Object.assign({}, f, {values: decode(f.data, Float32Array)});
+}
+const SATURATION = DATA.saturation;
+const REST_INDEX = E;
+
+// The skin of pose p (an example index, or REST_INDEX) into out (3V).
+function skinLbs(p, out) {
+  const base = p * J * 12;
+  for (let v = 0; v < V; ++v) {
+    const ux = REST[3 * v], uy = REST[3 * v + 1], uz = REST[3 * v + 2];
+    let x = 0, y = 0, z = 0;
+    for (let k = 0; k < K; ++k) {
+      const w = WW[v * K + k];
+      if (w === 0) continue;
+      const m = base + WJ[v * K + k] * 12;
+      x += w * (SKIN[m] * ux + SKIN[m + 1] * uy + SKIN[m + 2] * uz + SKIN[m + 3]);
+      y += w * (SKIN[m + 4] * ux + SKIN[m + 5] * uy + SKIN[m + 6] * uz + SKIN[m + 7]);
+      z += w * (SKIN[m + 8] * ux + SKIN[m + 9] * uy + SKIN[m + 10] * uz + SKIN[m + 11]);
+    }
+    out[3 * v] = x; out[3 * v + 1] = y; out[3 * v + 2] = z;
+  }
+}
+
+// v' = sum_k (W_vk o S_k) [u; 1], W_vk 3 x 4 row major.
+function skinMwe(p, out) {
+  const base = p * J * 12;
+  const KM = MWE.K, C = MWE.coefficients;
+  for (let v = 0; v < V; ++v) {
+    const u = [REST[3 * v], REST[3 * v + 1], REST[3 * v + 2], 1];
+    let x = 0, y = 0, z = 0;
+    for (let k = 0; k < KM; ++k) {
+      const m = base + MWE.joints[v * KM + k] * 12;
+      const c = (v * KM + k) * 12;
+      for (let col = 0; col < 4; ++col) {
+        x += C[c + col] * SKIN[m + col] * u[col];
+        y += C[c + 4 + col] * SKIN[m + 4 + col] * u[col];
+        z += C[c + 8 + col] * SKIN[m + 8 + col] * u[col];
+      }
+    }
+    out[3 * v] = x; out[3 * v + 1] = y; out[3 * v + 2] = z;
+  }
+}
+
+function target(e, out) {
+  const o = e * 3 * V;
+  for (let i = 0; i < 3 * V; ++i) out[i] = TMIN[i % 3] + TQ[o + i] * TSTEP[i % 3];
+}
+
+// The heatmap's ramp (pipeline/report.cc HeatmapColor): blue, cyan, green,
+// yellow, red at 0, 0.25, 0.5, 0.75, 1; linear RGB.
+const STOPS = [[0, 0, 1], [0, 1, 1], [0, 1, 0], [1, 1, 0], [1, 0, 0]];
+function ramp(t, out, o) {
+  if (!(t >= 0)) t = 0;
+  t = Math.min(t, 1);
+  const x = t * 4, i = Math.min(3, Math.floor(x)), f = x - i;
+  for (let c = 0; c < 3; ++c) out[o + c] = (1 - f) * STOPS[i][c] + f * STOPS[i + 1][c];
+}
+
+function jointColor(j) {
+  const c = new THREE.Color();
+  c.setHSL((j * 0.6180339887) % 1, 0.7, 0.5);
+  return c;
+}
+
+const DOMINANT = new Uint16Array(V);
+for (let v = 0; v < V; ++v) {
+  let best = 0;
+  for (let k = 1; k < K; ++k) if (WW[v * K + k] > WW[v * K + best]) best = k;
+  DOMINANT[v] = WJ[v * K + best];
+}
+
+// ---- page ---------------------------------------------------------------
+
+function el(tag, attrs, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (k === 'class') e.className = v; else e.setAttribute(k, v);
+  }
+  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  return e;
+}
+function fmt(x, digits = 4) {
+  if (x === null || x === undefined) return '–';
+  if (typeof x !== 'number') return String(x);
+  if (x === 0) return '0';
+  return Math.abs(x) >= 1e-3 && Math.abs(x) < 1e5 ? String(Number(x.toPrecision(digits))) : x.toExponential(digits - 1);
+}
+function section(title, id) {
+  const s = el('section', {id});
+  s.append(el('h2', {}, title));
+  document.getElementById('panels').append(s);
+  return s;
+}
+function table(head, rows) {
+  const t = el('table');
+  t.append(el('tr', {}, ...head.map((h) => el('th', {}, h))));
+  for (const r of rows) t.append(el('tr', {}, ...r.map((c) => el('td', {}, c instanceof Node ? c : fmt(c)))));
+  return t;
+}
+
+document.body.append(
+  el('header', {},
+    el('h1', {}, 'skinfit ' + (REPORT.command || 'fit') + ': ' + DATA.title),
+    el('p', {id: 'summary-line'})),
+  el('main', {},
+    el('div', {id: 'view'},
+      el('div', {id: 'viewport'}),
+      el('div', {id: 'controls'},
+        el('label', {}, 'example ', el('select', {id: 'example'})),
+        el('label', {}, 'colour ', el('select', {id: 'colour'})),
+        el('label', {}, 'skin ', el('select', {id: 'deformer'})),
+        el('label', {}, el('input', {type: 'checkbox', id: 'wire', checked: ''}), ' target wire'),
+        el('button', {id: 'reset-view', type: 'button'}, 'reset view')),
+      el('div', {id: 'legend'}),
+      el('p', {id: 'view-note'})),
+    el('div', {id: 'panels'})),
+  el('pre', {id: 'skinfit-state', hidden: ''}));
+
+const state = {
+  ready: false, webgl: false, vertices: 0, triangles: TRIS.length / 3, example: -1, colour: 'error',
+  deformer: 'lbs', three: DATA.three_version, error: null,
+};
+window.skinfitState = state;
+
+// ---- 3D -----------------------------------------------------------------
+
+const viewport = document.getElementById('viewport');
+let renderer = null;
+try {
+  renderer = new THREE.WebGLRenderer({antialias: true, preserveDrawingBuffer: true});
+  state.webgl = true;
+} catch (err) {
+  state.error = 'WebGL is not available: ' + err.message;
+  viewport.append(el('p', {class: 'error'}, state.error + '. The plots and tables below still hold.'));
+}
+
+const scene = new THREE.Scene();
+scene.background = new THREE.Color(0x20242a);
+const camera = new THREE.PerspectiveCamera(35, 1, 0.001, 1000);
+scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 1.6));
+const headLight = new THREE.DirectionalLight(0xffffff, 1.4);
+camera.add(headLight);
+headLight.position.set(0.3, 0.6, 1);
+scene.add(camera);
+
+const positions = new Float32Array(3 * V);
+const colors = new Float32Array(3 * V);
+const targetPositions = new Float32Array(3 * V);
+const geometry = new THREE.BufferGeometry();
+geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
+geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+geometry.setIndex(new THREE.BufferAttribute(TRIS, 1));
+const mesh = new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({vertexColors: true, side: THREE.DoubleSide}));
+scene.add(mesh);
+state.vertices = geometry.getAttribute('position').count;
+
+// The target's wire: every triangle edge once.
+const edgeSet = new Set();
+const edges = [];
+for (let t = 0; t < TRIS.length; t += 3) {
+  for (let a = 0; a < 3; ++a) {
+    const i = TRIS[t + a], j = TRIS[t + (a + 1) % 3];
+    const key = i < j ? i * V + j : j * V + i;
+    if (!edgeSet.has(key)) { edgeSet.add(key); edges.push(i, j); }
+  }
+}
+const wireGeometry = new THREE.BufferGeometry();
+wireGeometry.setAttribute('position', new THREE.BufferAttribute(targetPositions, 3));
+wireGeometry.setIndex(new THREE.BufferAttribute(new Uint32Array(edges), 1));
+const wire = new THREE.LineSegments(wireGeometry,
+  new THREE.LineBasicMaterial({color: 0xffffff, transparent: true, opacity: 0.35, depthWrite: false}));
+wire.visible = false;
+scene.add(wire);
+
+// Orbit: left drag turns, right (or shift) drag pans, the wheel zooms.
+const orbit = {center: new THREE.Vector3(), radius: 1, theta: 0, phi: Math.PI / 2};
+let frame = {center: new THREE.Vector3(), radius: 1};
+function placeCamera() {
+  const s = Math.sin(orbit.phi);
+  camera.position.set(orbit.center.x + orbit.radius * s * Math.sin(orbit.theta),
+                      orbit.center.y + orbit.radius * Math.cos(orbit.phi),
+                      orbit.center.z + orbit.radius * s * Math.cos(orbit.theta));
+  camera.near = orbit.radius / 100;
+  camera.far = orbit.radius * 100;
+  camera.updateProjectionMatrix();
+  camera.lookAt(orbit.center);
+}
+function resetView() {
+  orbit.center.copy(frame.center);
+  orbit.radius = frame.radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2)) * 1.05;
+  orbit.theta = 0.6;  // a three-quarter view from +z, slightly above
+  orbit.phi = 1.35;
+  placeCamera();
+  render();
+}
+if (renderer) {
+  viewport.append(renderer.domElement);
+  const c = renderer.domElement;
+  let drag = null;
+  c.addEventListener('contextmenu', (ev) => ev.preventDefault());
+  c.addEventListener('pointerdown', (ev) => {
+    drag = {x: ev.clientX, y: ev.clientY, pan: ev.button !== 0 || ev.shiftKey};
+    c.setPointerCapture(ev.pointerId);
+  });
+  c.addEventListener('pointerup', () => { drag = null; });
+  c.addEventListener('pointermove', (ev) => {
+    if (!drag) return;
+    const dx = ev.clientX - drag.x, dy = ev.clientY - drag.y;
+    drag.x = ev.clientX; drag.y = ev.clientY;
+    if (drag.pan) {
+      const scale = 2 * orbit.radius * Math.tan(THREE.MathUtils.degToRad(camera.fov / 2)) / c.clientHeight;
+      const right = new THREE.Vector3().setFromMatrixColumn(camera.matrixWorld, 0);
+      const up = new THREE.Vector3().setFromMatrixColumn(camera.matrixWorld, 1);
+      orbit.center.addScaledVector(right, -dx * scale).addScaledVector(up, dy * scale);
+    } else {
+      orbit.theta -= dx * 0.01;
+      orbit.phi = Math.min(Math.PI - 1e-3, Math.max(1e-3, orbit.phi - dy * 0.01));
+    }
+    placeCamera();
+    render();
+  });
+  c.addEventListener('wheel', (ev) => {
+    ev.preventDefault();
+    orbit.radius *= Math.exp(ev.deltaY * 0.001);
+    placeCamera();
+    render();
+  }, {passive: false});
+  new ResizeObserver(() => resize()).observe(viewport);
+}
+function resize() {
+  if (!renderer) return;
+  const w = viewport.clientWidth, h = viewport.clientHeight;
+  renderer.setPixelRatio(window.devicePixelRatio || 1);
+  renderer.setSize(w, h, true);
+  camera.aspect = w / Math.max(1, h);
+  camera.updateProjectionMatrix();
+  render();
+}
+function render() {
+  if (renderer) renderer.render(scene, camera);
+}
+
+// ---- what is shown --------------------------------------------------------
+
+const exampleSelect = document.getElementById('example');
+const colourSelect = document.getElementById('colour');
+const deformerSelect = document.getElementById('deformer');
+const wireBox = document.getElementById('wire');
+exampleSelect.append(el('option', {value: '-1'}, 'rest pose (all held-out examples)'));
+for (let e = 0; e < E; ++e) {
+  exampleSelect.append(el('option', {value: String(e)},
+    (EXAMPLES[e].holdout ? '[held out] ' : '[training] ') + EXAMPLES[e].name));
+}
+const COLOUR_MODES = [['error', 'error']];
+if (FIELDS.mwe_error) COLOUR_MODES.push(['mwe_error', 'error of the MWE skin']);
+if (FIELDS.baseline_error) COLOUR_MODES.push(['baseline_error', 'error of the input weights']);
+if (FIELDS.undetermined) COLOUR_MODES.push(['undetermined', 'coverage: what the prior set']);
+COLOUR_MODES.push(['dominant', 'dominant joint']);
+for (const [v, label] of COLOUR_MODES) colourSelect.append(el('option', {value: v}, label));
+deformerSelect.append(el('option', {value: 'lbs'}, 'LBS'));
+if (MWE) deformerSelect.append(el('option', {value: 'mwe'}, 'MWE'));
+deformerSelect.disabled = !MWE;
+
+const scratch = new Float32Array(3 * V);
+function showExample() {
+  const e = Number(exampleSelect.value);
+  const mode = colourSelect.value;
+  const useMwe = deformerSelect.value === 'mwe' && MWE;
+  state.example = e;
+  state.colour = mode;
+  state.deformer = useMwe ? 'mwe' : 'lbs';
+  (useMwe ? skinMwe : skinLbs)(e >= 0 ? e : REST_INDEX, positions);
+  const note = document.getElementById('view-note');
+  let legend = null;
+  if (e >= 0) {
+    target(e, targetPositions);
+    wireGeometry.getAttribute('position').needsUpdate = true;
+    wireGeometry.computeBoundingSphere();
+  }
+  wire.visible = e >= 0 && wireBox.checked;
+  if (mode === 'dominant') {
+    const counts = new Map();
+    for (let v = 0; v < V; ++v) {
+      const c = jointColor(DOMINANT[v]);
+      colors[3 * v] = c.r; colors[3 * v + 1] = c.g; colors[3 * v + 2] = c.b;
+      counts.set(DOMINANT[v], (counts.get(DOMINANT[v]) || 0) + 1);
+    }
+    legend = {joints: [...counts.entries()].sort((a, b) => b[1] - a[1])};
+    note.textContent = 'Colour: the joint with the largest weight at each vertex.';
+  } else if (e >= 0 && (mode === 'error' || mode === 'mwe_error')) {
+    // This example's error: |fitted - target| per vertex.
+    let sum = 0;
+    for (let v = 0; v < V; ++v) {
+      const dx = positions[3 * v] - targetPositions[3 * v];
+      const dy = positions[3 * v + 1] - targetPositions[3 * v + 1];
+      const dz = positions[3 * v + 2] - targetPositions[3 * v + 2];
+      const d2 = dx * dx + dy * dy + dz * dz;
+      sum += d2;
+      scratch[v] = Math.sqrt(d2);
+      ramp(scratch[v] / SATURATION, colors, 3 * v);
+    }
+    state.example_rmse = Math.sqrt(sum / V);
+    let worst = 0;
+    for (let v = 0; v < V; ++v) worst = Math.max(worst, scratch[v]);
+    state.example_max_error = worst;
+    legend = {saturation: SATURATION, unit: 'length'};
+    note.textContent = 'Colour: distance from the ' + state.deformer.toUpperCase() + ' skin to the target in ' +
+      EXAMPLES[e].name + (EXAMPLES[e].holdout ? ' (held out)' : ' (training)') + '; rmse ' +
+      fmt(state.example_rmse) + ', max ' + fmt(state.example_max_error) + '. Wire: the target.';
+  } else {
+    const key = mode === 'error' && state.deformer === 'mwe' && FIELDS.mwe_error ? 'mwe_error' : mode;
+    const f = FIELDS[key];
+    for (let v = 0; v < V; ++v) ramp(f.values[v] / f.saturation, colors, 3 * v);
+    legend = {saturation: f.saturation, unit: f.unit};
+    note.textContent = 'Colour: ' + f.label + (f.unit === 'length' ? ' (per-vertex RMS, max ' + fmt(f.max) + ')' : '') +
+      (e >= 0 ? '; shown on ' + EXAMPLES[e].name : '; shown in the rest pose') + '.';
+  }
+  if (e < 0) { delete state.example_rmse; delete state.example_max_error; }
+  state.holdout = e >= 0 ? EXAMPLES[e].holdout : null;
+  state.example_name = e >= 0 ? EXAMPLES[e].name : null;
+  geometry.getAttribute('position').needsUpdate = true;
+  geometry.getAttribute('color').needsUpdate = true;
+  geometry.computeVertexNormals();
+  geometry.computeBoundingSphere();
+  drawLegend(legend);
+  render();
+}
+
+function drawLegend(l) {
+  const box = document.getElementById('legend');
+  box.replaceChildren();
+  if (l.joints) {
+    for (const [j, n] of l.joints.slice(0, 12)) {
+      const c = jointColor(j).getStyle();
+      box.append(el('span', {class: 'swatch-row'}, el('span', {class: 'swatch', style: 'background:' + c}),
+        DATA.joints[j] + ' (' + n + ')'));
+    }
+    if (l.joints.length > 12) box.append(el('span', {class: 'swatch-row'}, '… ' + (l.joints.length - 12) + ' more'));
+    return;
+  }
+  const bar = el('div', {class: 'ramp'});
+  const labels = el('div', {class: 'ramp-labels'});
+  for (const t of [0, 0.25, 0.5, 0.75, 1]) {
+    const v = t * l.saturation;
+    labels.append(el('span', {}, (t === 1 ? '≥ ' : '') + (l.unit === 'length' ? fmt(v, 3) : fmt(t, 2))));
+  }
+  box.append(bar, labels, el('div', {class: 'ramp-note'},
+    l.unit === 'length' ? 'scene units; red = 1% of the diagonal (' + fmt(DATA.diagonal) + '), as the heatmap'
+      : 'blue = the examples decided, red = the prior did'));
+}
+
+for (const s of [exampleSelect, colourSelect, deformerSelect, wireBox]) s.addEventListener('change', showExample);
+document.getElementById('reset-view').addEventListener('click', resetView);
+
+// Frame the rest pose and every target.
+{
+  const box = new THREE.Box3();
+  skinLbs(REST_INDEX, positions);
+  for (let v = 0; v < V; ++v) box.expandByPoint(new THREE.Vector3(positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]));
+  if (E > 0) {
+    box.expandByPoint(new THREE.Vector3(...TMIN));
+    box.expandByPoint(new THREE.Vector3(TMIN[0] + 65535 * TSTEP[0], TMIN[1] + 65535 * TSTEP[1], TMIN[2] + 65535 * TSTEP[2]));
+  }
+  const sphere = box.getBoundingSphere(new THREE.Sphere());
+  frame = {center: sphere.center, radius: Math.max(sphere.radius, 1e-6)};
+}
+
+// ---- numbers and plots --------------------------------------------------
+
+function metricsRows() {
+  const rows = [];
+  const add = (name, m) => {
+    if (!m) return;
+    rows.push([name, m.training ? m.training.erms : null, m.holdout ? m.holdout.erms : null,
+      m.holdout ? m.holdout.rmse : null, m.holdout ? m.holdout.max_error_relative : null,
+      m.holdout ? m.holdout.distortion_percent : null]);
+  };
+  add('input weights', REPORT.baseline_input_weights);
+  add(REPORT.helpers && REPORT.helpers.fitted && REPORT.helpers.fitted.length ? 'fitted + helpers' : 'fitted', REPORT.fitted);
+  add('fitted MWE', REPORT.fitted_mwe);
+  return rows;
+}
+{
+  const rows = metricsRows();
+  const fitted = REPORT.fitted || {};
+  const held = fitted.holdout || {}, train = fitted.training || {};
+  document.getElementById('summary-line').textContent =
+    V + ' vertices, ' + J + ' joints, ' + (train.examples || 0) + ' training + ' + (held.examples || 0) +
+    ' held-out examples; held-out erms ' + fmt(held.erms) + (REPORT.baseline_input_weights ?
+      ' (input weights ' + fmt(REPORT.baseline_input_weights.holdout.erms) + ')' : '') + '.';
+  const s = section('Summary', 'summary');
+  s.append(table(['skin', 'train erms', 'held-out erms', 'held-out rmse', 'held max / diag', 'held distortion %'], rows));
+  s.append(el('p', {class: 'note'}, REPORT.normalization || ''));
+  const facts = [];
+  if (REPORT.summary) {
+    facts.push(['vertices solved', REPORT.summary.solved_vertices], ['eligible joints', REPORT.summary.eligible_joints],
+      ['termination', REPORT.summary.termination]);
+  }
+  if (REPORT.options) {
+    facts.push(['K (max influences)', REPORT.options.max_influences], ['smoothness', REPORT.options.smoothness],
+      ['smoothness chosen by', REPORT.options.smoothness_chosen_by]);
+  }
+  if (REPORT.prior) facts.push(['prior', REPORT.prior.source], ['prior strength', REPORT.prior.strength],
+    ['vertices the prior pulls', REPORT.prior.vertices_pulled], ['mean determined', REPORT.prior.mean_determined]);
+  if (REPORT.mwe) facts.push(['MWE ridge', REPORT.mwe.lambda]);
+  if (REPORT.wall_seconds) facts.push(['wall seconds', REPORT.wall_seconds]);
+  if (facts.length) s.append(table(['', ''], facts));
+  if (DATA.gltf) {
+    const a = el('a', {href: DATA.gltf.data_uri || DATA.gltf.href}, DATA.gltf.name);
+    if (DATA.gltf.data_uri) a.setAttribute('download', DATA.gltf.name.split('/').pop());
+    s.append(el('p', {}, 'Fitted rig: ', a, DATA.gltf.data_uri ? ' (embedded)' : ' (beside this page)'));
+  }
+}
+{
+  const w = REPORT.warnings || [];
+  const s = section('Warnings (' + w.length + ')', 'warnings');
+  const ul = el('ul');
+  for (const x of w) ul.append(el('li', {}, x));
+  s.append(w.length ? ul : el('p', {}, 'none'));
+}
+
+const SVGNS = 'http://www.w3.org/2000/svg';
+function svg(tag, attrs, text) {
+  const e = document.createElementNS(SVGNS, tag);
+  for (const [k, v] of Object.entries(attrs || {})) e.setAttribute(k, v);
+  if (text !== undefined) e.textContent = text;
+  return e;
+}
+function niceMax(x) {
+  if (!(x > 0)) return 1;
+  const p = Math.pow(10, Math.floor(Math.log10(x)));
+  for (const m of [1, 2, 2.5, 5, 10]) if (m * p >= x) return m * p;
+  return 10 * p;
+}
+
+// Bars: groups of {label, values: [..]} with one colour class per series.
+function barChart(title, groups, series, ylabel) {
+  const W = 720, H = 240, L = 60, R = 10, Tp = 24, B = 60;
+  const s = svg('svg', {viewBox: `0 0 ${W} ${H}`, class: 'chart'});
+  s.append(svg('text', {x: L, y: 16, class: 'chart-title'}, title));
+  const ymax = niceMax(Math.max(0, ...groups.flatMap((g) => g.values.filter((x) => x !== null))));
+  const y = (v) => Tp + (H - Tp - B) * (1 - v / ymax);
+  for (const t of [0, 0.5, 1]) {
+    s.append(svg('line', {x1: L, x2: W - R, y1: y(t * ymax), y2: y(t * ymax), class: 'grid'}));
+    s.append(svg('text', {x: L - 4, y: y(t * ymax) + 4, class: 'tick', 'text-anchor': 'end'}, fmt(t * ymax, 3)));
+  }
+  const gw = (W - L - R) / Math.max(1, groups.length), bw = Math.max(1, gw * 0.8 / series.length);
+  groups.forEach((g, i) => {
+    g.values.forEach((v, k) => {
+      if (v === null) return;
+      const r = svg('rect', {x: L + i * gw + gw * 0.1 + k * bw, y: y(v), width: bw, height: y(0) - y(v),
+        class: g.classes ? g.classes[k] : series[k].cls});
+      r.append(svg('title', {}, g.label + ' ' + series[k].name + ': ' + fmt(v)));
+      s.append(r);
+    });
+    if (groups.length <= 40 || i % Math.ceil(groups.length / 40) === 0) {
+      s.append(svg('text', {x: L + (i + 0.5) * gw, y: H - B + 10, class: 'tick', 'text-anchor': 'end',
+        transform: `rotate(-60 ${L + (i + 0.5) * gw} ${H - B + 10})`}, g.label));
+    }
+  });
+  s.append(svg('text', {x: 12, y: Tp + (H - Tp - B) / 2, class: 'tick', transform: `rotate(-90 12 ${Tp + (H - Tp - B) / 2})`,
+    'text-anchor': 'middle'}, ylabel));
+  return s;
+}
+
+// Lines on a log x axis (x = 0 drawn at the left end, labelled 0).
+function curveChart(title, series, chosen, xlabel, ylabel) {
+  const W = 720, H = 220, L = 60, R = 10, Tp = 24, B = 36;
+  const s = svg('svg', {viewBox: `0 0 ${W} ${H}`, class: 'chart'});
+  s.append(svg('text', {x: L, y: 16, class: 'chart-title'}, title));
+  const xs = series.flatMap((c) => c.points.map((p) => p[0]));
+  const pos = xs.filter((x) => x > 0);
+  const lo = pos.length ? Math.log10(Math.min(...pos)) - 1 : -1, hi = pos.length ? Math.log10(Math.max(...pos)) : 0;
+  const xv = (x) => L + (W - L - R) * ((x > 0 ? Math.log10(x) : lo) - lo) / Math.max(1e-9, hi - lo);
+  const ys = series.flatMap((c) => c.points.map((p) => p[1])).filter((v) => v !== null && isFinite(v));
+  const ymin = Math.min(...ys), ymax = Math.max(...ys), pad = (ymax - ymin) * 0.1 || Math.abs(ymax) * 0.1 || 1;
+  const y0 = ymin - pad, y1 = ymax + pad;
+  const yv = (v) => Tp + (H - Tp - B) * (1 - (v - y0) / (y1 - y0));
+  for (const t of [0, 0.5, 1]) {
+    const v = y0 + t * (y1 - y0);
+    s.append(svg('line', {x1: L, x2: W - R, y1: yv(v), y2: yv(v), class: 'grid'}));
+    s.append(svg('text', {x: L - 4, y: yv(v) + 4, class: 'tick', 'text-anchor': 'end'}, fmt(v, 3)));
+  }
+  for (const x of [...new Set(xs)]) {
+    s.append(svg('text', {x: xv(x), y: H - B + 14, class: 'tick', 'text-anchor': 'middle'}, x === 0 ? '0' : fmt(x, 2)));
+  }
+  s.append(svg('text', {x: (L + W) / 2, y: H - 4, class: 'tick', 'text-anchor': 'middle'}, xlabel));
+  s.append(svg('text', {x: 12, y: Tp + (H - Tp - B) / 2, class: 'tick', transform: `rotate(-90 12 ${Tp + (H - Tp - B) / 2})`,
+    'text-anchor': 'middle'}, ylabel));
+  if (chosen !== undefined && chosen !== null) {
+    s.append(svg('line', {x1: xv(chosen), x2: xv(chosen), y1: Tp, y2: H - B, class: 'chosen'}));
+    s.append(svg('text', {x: xv(chosen) + 4, y: Tp + 10, class: 'tick'}, 'chosen ' + fmt(chosen, 3)));
+  }
+  series.forEach((c, k) => {
+    const pts = c.points.filter((p) => p[1] !== null && isFinite(p[1])).sort((a, b) => a[0] - b[0]);
+    s.append(svg('polyline', {points: pts.map((p) => xv(p[0]) + ',' + yv(p[1])).join(' '), class: 'series s' + k}));
+    for (const p of pts) s.append(svg('circle', {cx: xv(p[0]), cy: yv(p[1]), r: 3, class: 'dot s' + k}));
+    s.append(svg('text', {x: W - R - 200, y: Tp + 12 + 14 * k, class: 'tick s' + k + '-text'}, '— ' + c.name));
+  });
+  return s;
+}
+
+function perExample(m) {
+  const out = new Map();
+  for (const set of ['training', 'holdout']) for (const p of ((m || {})[set] || {}).per_example || []) out.set(p.name, p.rmse);
+  return out;
+}
+{
+  const fitted = perExample(REPORT.fitted);
+  const s = section('Per-example rmse', 'per-example');
+  const groups = EXAMPLES.map((x) => ({label: x.name, values: [fitted.has(x.name) ? fitted.get(x.name) : null],
+    classes: [x.holdout ? 'bar-held' : 'bar-train']}));
+  s.append(barChart('fitted skin, per example (blue: training, orange: held out)', groups,
+    [{name: 'rmse', cls: 'bar-train'}], 'rmse'));
+  if (REPORT.baseline_input_weights) {
+    const base = perExample(REPORT.baseline_input_weights);
+    const mwe = REPORT.fitted_mwe ? perExample(REPORT.fitted_mwe) : null;
+    const series = [{name: 'input weights', cls: 'bar-base'}, {name: 'fitted', cls: 'bar-train'}];
+    if (mwe) series.push({name: 'fitted MWE', cls: 'bar-mwe'});
+    const g2 = EXAMPLES.map((x) => ({label: (x.holdout ? '* ' : '') + x.name,
+      values: [base.get(x.name) ?? null, fitted.get(x.name) ?? null].concat(mwe ? [mwe.get(x.name) ?? null] : [])}));
+    s.append(barChart('input weights (grey) vs fitted (blue)' + (mwe ? ' vs MWE (green)' : '') +
+      ', per example; * held out', g2, series, 'rmse'));
+  }
+}
+{
+  const s = section('Validation curves', 'curves');
+  let any = false;
+  if (REPORT.smoothness_curve && REPORT.smoothness_curve.length) {
+    s.append(curveChart('smoothness (lambda_s), ' + (REPORT.smoothness_validation || ''), [
+      {name: 'validation erms', points: REPORT.smoothness_curve.map((p) => [p.smoothness, p.validation_erms])},
+      {name: 'fit erms', points: REPORT.smoothness_curve.map((p) => [p.smoothness, p.fit_erms])}],
+    REPORT.options ? REPORT.options.smoothness : null, 'smoothness', 'erms'));
+    any = true;
+  }
+  if (REPORT.prior && REPORT.prior.strength_curve && REPORT.prior.strength_curve.length) {
+    s.append(curveChart('prior strength, ' + (REPORT.prior.strength_validation || ''), [
+      {name: 'validation erms', points: REPORT.prior.strength_curve.map((p) => [p.strength, p.validation_erms])},
+      {name: 'fit erms', points: REPORT.prior.strength_curve.map((p) => [p.strength, p.fit_erms])}],
+    REPORT.prior.strength, 'prior strength', 'erms'));
+    any = true;
+  }
+  if (REPORT.mwe && REPORT.mwe.curve && REPORT.mwe.curve.length) {
+    s.append(curveChart('MWE ridge, ' + (REPORT.mwe.validation || ''), [
+      {name: 'validation erms', points: REPORT.mwe.curve.map((p) => [p.lambda, p.validation_erms])},
+      {name: 'training erms', points: REPORT.mwe.curve.map((p) => [p.lambda, p.training_erms])}],
+    REPORT.mwe.lambda, 'ridge lambda', 'erms'));
+    any = true;
+  }
+  if (!any) s.append(el('p', {}, 'No option was chosen by validation in this run.'));
+}
+if (REPORT.helpers) {
+  const h = REPORT.helpers;
+  const s = section('Helper bones', 'helpers');
+  const params = (x) => Object.entries(x).filter(([k]) => !['name', 'type', 'joint'].includes(k))
+    .map(([k, v]) => k + ' ' + (Array.isArray(v) ? '[' + v.map((t) => fmt(t, 3)).join(', ') + ']' : fmt(v))).join('; ');
+  s.append(table(['helper', 'type', 'joint', 'parameters'], (h.fitted || []).map((x) => [x.name, x.type, x.joint, params(x)])));
+  if (h.contributions && h.contributions.length) {
+    s.append(el('h3', {}, 'what each helper gained (' + (h.validation || '') + ')'));
+    s.append(table(['helper', 'validation erms before', 'after', 'blocks erms before', 'after'],
+      h.contributions.map((c) => [c.name, c.validation_erms_before, c.validation_erms_after, c.blocks_erms_before, c.blocks_erms_after])));
+  }
+  if (h.log && h.log.length) {
+    s.append(el('h3', {}, 'placement log'));
+    s.append(table(['step', 'what happened'], h.log.map((x, i) => [String(i + 1), x])));
+  }
+}
+if (REPORT.timings_seconds) {
+  const s = section('Timings (seconds)', 'timings');
+  s.append(table(['stage', 'seconds'], Object.entries(REPORT.timings_seconds)));
+}
+{
+  const s = section('The JSON report', 'report');
+  const d = el('details', {}, el('summary', {}, 'show'), el('pre', {}, JSON.stringify(REPORT, null, 2)));
+  s.append(d);
+}
+
+// ---- start ----------------------------------------------------------------
+
+const hash = new URLSearchParams(location.hash.slice(1));
+if (hash.has('example')) exampleSelect.value = hash.get('example');
+resize();
+resetView();
+showExample();
+state.ready = true;
+state.ready_ms = performance.now();  // since the navigation started: reading the page included
+state.script_ms = performance.now() - T0;
+const canvasRect = renderer ? renderer.domElement.getBoundingClientRect() : null;
+state.canvas = canvasRect ? {x: canvasRect.x, y: canvasRect.y, width: canvasRect.width, height: canvasRect.height} : null;
+
+// What a test compares: the colour and value of evenly spaced vertices.
+function sample() {
+  const out = [];
+  const n = Math.min(64, V);
+  for (let i = 0; i < n; ++i) {
+    const v = Math.floor(i * (V - 1) / Math.max(1, n - 1));
+    out.push({vertex: v, color: [colors[3 * v], colors[3 * v + 1], colors[3 * v + 2]],
+      position: [positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]]});
+  }
+  return out;
+}
+if (hash.has('selftest')) {
+  const rest = Object.assign({}, state, {sample: sample()});
+  const held = EXAMPLES.findIndex((x) => x.holdout);
+  exampleSelect.value = String(held);
+  exampleSelect.dispatchEvent(new Event('change'));
+  const picked = Object.assign({}, state, {sample: sample()});
+  let dominant = null;
+  if (DOMINANT.length) {
+    colourSelect.value = 'dominant';
+    colourSelect.dispatchEvent(new Event('change'));
+    dominant = {sample: sample().map((s) => Object.assign(s, {joint: DOMINANT[s.vertex]}))};
+    colourSelect.value = 'error';
+    colourSelect.dispatchEvent(new Event('change'));
+  }
+  const out = {rest, picked, dominant, options: [...exampleSelect.options].map((o) => o.textContent),
+    colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
+    charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms};
+  document.getElementById('skinfit-state').textContent = JSON.stringify(out);
+}
+document.body.dataset.ready = '1';
