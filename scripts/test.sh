@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up, builds and runs every test. The glTF-Validator and three.js (npm)
 # are installed into build/npm: every glTF the tests write is validated, and
-# three.js plays the fitted rigs with baked helper bones. Blender (Debian's
+# three.js plays the fitted rigs with baked helper bones (and is inlined in
+# the HTML report, which headless Chromium opens: label "browser"). Blender (Debian's
 # 3.4) runs the Blender-made examples (label "blender"; `ctest -LE blender`
 # in build/ runs the rest).
 set -euo pipefail
@@ -12,6 +13,8 @@ export DEBIAN_FRONTEND=noninteractive
 missing=()
 command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
 command -v blender >/dev/null 2>&1 || missing+=(blender)
+# Chromium opens the HTML report (ctest label "browser").
+command -v chromium >/dev/null 2>&1 || missing+=(chromium)
 /usr/bin/python3 -c "import numpy" >/dev/null 2>&1 || missing+=(python3-numpy)
 # The Python module (pybind11) and its tests (pytest).
 /usr/bin/python3 -c "import pytest" >/dev/null 2>&1 || missing+=(python3-pytest)

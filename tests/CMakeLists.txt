@@ -76,6 +76,23 @@ else()
   set_tests_properties(blender_examples PROPERTIES LABELS blender SKIP_REGULAR_EXPRESSION "skipped")
 endif()
 
+# The HTML report in a real browser (tests/browser/browser_test.py: Debian's
+# chromium, headless, WebGL on SwiftShader). Label "browser"; scripts/test.sh
+# installs chromium. The screenshot is kept in browser_artifacts/.
+find_program(SKINFIT_CHROMIUM NAMES chromium chromium-browser)
+if(SKINFIT_CHROMIUM AND SKINFIT_HAVE_THREE AND EXISTS /usr/bin/python3)
+  add_test(NAME browser_report
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
+            --skinfit $<TARGET_FILE:skinfit> --chromium ${SKINFIT_CHROMIUM}
+            --fixtures ${PROJECT_SOURCE_DIR}/fixtures --work ${CMAKE_CURRENT_BINARY_DIR}/browser_work
+            --reference ${CMAKE_CURRENT_SOURCE_DIR}/browser/reference/cesium_report.png
+            --artifacts ${CMAKE_CURRENT_BINARY_DIR}/browser_artifacts)
+  set_tests_properties(browser_report PROPERTIES LABELS browser TIMEOUT 600)
+else()
+  add_test(NAME browser_report COMMAND ${CMAKE_COMMAND} -E echo "chromium or three.js not found: skipped")
+  set_tests_properties(browser_report PROPERTIES LABELS browser SKIP_REGULAR_EXPRESSION "skipped")
+endif()
+
 # The Python module (python/), with pytest (Debian: python3-pytest,
 # python3-numpy). Label "python".
 if(SKINFIT_WITH_PYTHON)

@@ -1,0 +1,288 @@
+"""The HTML report in a real browser (Debian's chromium, headless, WebGL on
+SwiftShader): the README's main job (CesiumMan's walk made by dual quaternion
+skinning, every 5th pose held out) fitted with --html, --heatmap and
+--report, then the page opened from file://.
+
+What is asserted comes from the page's own state (#skinfit-state, written when
+the address has #selftest, after the page drove its own example picker) and is
+checked against what other code wrote:
+  - the mesh has the rig's vertex count (the report's);
+  - the rest view's colours are the heatmap glTF's COLOR_0 (written by the C++
+    heatmap writer) at evenly spaced vertices;
+  - the picker switches to the first held-out example; the page's rmse for it
+    (its own skinning against its quantized target) is the report's, to within
+    what the 16-bit quantization allows, and its colours are the documented
+    ramp of the distance to the example's OBJ target;
+  - the default view's screenshot (kept in --artifacts) resembles the
+    reference image loosely: the share of the 3D view the figure covers and
+    the dominant hue of each part of it.
+
+Run by ctest (label "browser"):
+  python3 browser_test.py --skinfit BIN --chromium chromium --fixtures DIR
+      --work DIR --reference PNG --artifacts DIR [--write-reference]
+"""
+import argparse
+import colorsys
+import html
+import json
+import math
+import os
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import zlib
+
+WINDOW = (1280, 800)
+
+
+def run(cmd, **kw):
+    print("+", " ".join(cmd), flush=True)
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw)
+
+
+def chromium(args, binary, url, extra):
+    profile = tempfile.mkdtemp(prefix="skinfit_chromium_")
+    try:
+        cmd = [binary, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+               "--enable-unsafe-swiftshader", "--no-first-run", "--disable-extensions",
+               "--user-data-dir=" + profile, "--window-size=%d,%d" % WINDOW,
+               "--virtual-time-budget=30000"] + extra + [url]
+        print("+", " ".join(cmd), flush=True)
+        return subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300).stdout
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+# ---- a PNG reader (8-bit RGB / RGBA, not interlaced: what Chromium writes) ----
+
+def read_png(path):
+    data = open(path, "rb").read()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", path + ": not a PNG"
+    pos, idat, width = 8, b"", 0
+    while pos < len(data):
+        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        body = data[pos + 8:pos + 8 + n]
+        if kind == b"IHDR":
+            width, height, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", body)
+            assert depth == 8 and ctype in (2, 6) and interlace == 0, (path, depth, ctype, interlace)
+            channels = 3 if ctype == 2 else 4
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw = zlib.decompress(idat)
+    stride = width * channels
+    rows, prev = [], bytearray(stride)
+    for y in range(height):
+        f = raw[y * (stride + 1)]
+        line = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
+        for i in range(stride):
+            a = line[i - channels] if i >= channels else 0
+            b = prev[i]
+            c = prev[i - channels] if i >= channels else 0
+            if f == 1:
+                line[i] = (line[i] + a) & 255
+            elif f == 2:
+                line[i] = (line[i] + b) & 255
+            elif f == 3:
+                line[i] = (line[i] + (a + b) // 2) & 255
+            elif f == 4:
+                p = a + b - c
+                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
+                line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
+        rows.append(line)
+        prev = line
+    return width, height, channels, rows
+
+
+def view_features(path, rect, grid=4):
+    """Share of non-background pixels in the 3D view and in each cell of a
+    grid x grid split, and each cell's dominant hue (12 bins) among its
+    saturated pixels."""
+    width, height, ch, rows = read_png(path)
+    x0, y0 = int(rect["x"]) + 2, int(rect["y"]) + 2
+    x1, y1 = min(width, int(rect["x"] + rect["width"]) - 2), min(height, int(rect["y"] + rect["height"]) - 2)
+    bg = tuple(rows[y0][x0 * ch:x0 * ch + 3])
+    cells = [[0, 0, [0] * 12] for _ in range(grid * grid)]
+    covered = total = 0
+    for y in range(y0, y1, 2):
+        row = rows[y]
+        gy = min(grid - 1, (y - y0) * grid // (y1 - y0))
+        for x in range(x0, x1, 2):
+            r, g, b = row[x * ch], row[x * ch + 1], row[x * ch + 2]
+            cell = cells[gy * grid + min(grid - 1, (x - x0) * grid // (x1 - x0))]
+            cell[1] += 1
+            total += 1
+            if max(abs(r - bg[0]), abs(g - bg[1]), abs(b - bg[2])) <= 24:
+                continue
+            covered += 1
+            cell[0] += 1
+            h, s, v = colorsys.rgb_to_hsv(r / 255, g / 255, b / 255)
+            if s > 0.35 and v > 0.2:
+                cell[2][int(h * 12) % 12] += 1
+    return {"coverage": covered / total,
+            "cells": [{"coverage": c[0] / max(1, c[1]),
+                       "hue": max(range(12), key=lambda i: c[2][i]) if sum(c[2]) else None} for c in cells]}
+
+
+# ---- the heatmap's COLOR_0 and the targets ----
+
+def glb_colors(path):
+    data = open(path, "rb").read()
+    n = struct.unpack("<I", data[12:16])[0]
+    gltf = json.loads(data[20:20 + n])
+    binary = data[20 + n + 8:]
+    out = []
+    for node in gltf["nodes"]:
+        if "skin" not in node or "mesh" not in node:
+            continue
+        for prim in gltf["meshes"][node["mesh"]]["primitives"]:
+            acc = gltf["accessors"][prim["attributes"]["COLOR_0"]]
+            assert acc["componentType"] == 5126 and acc["type"] in ("VEC3", "VEC4"), acc
+            comps = 3 if acc["type"] == "VEC3" else 4
+            view = gltf["bufferViews"][acc["bufferView"]]
+            start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+            stride = view.get("byteStride", 4 * comps)
+            for i in range(acc["count"]):
+                out.append(struct.unpack_from("<3f", binary, start + i * stride))
+        break
+    return out
+
+
+def obj_positions(path):
+    return [tuple(float(t) for t in line.split()[1:4]) for line in open(path) if line.startswith("v ")]
+
+
+def ramp(t):
+    stops = [(0, 0, 1), (0, 1, 1), (0, 1, 0), (1, 1, 0), (1, 0, 0)]
+    t = min(1.0, max(0.0, t)) if t == t else 0.0
+    x = t * 4
+    i = min(3, int(x))
+    f = x - i
+    return tuple((1 - f) * stops[i][c] + f * stops[i + 1][c] for c in range(3))
+
+
+def page_data(page):
+    text = open(page, encoding="utf-8").read()
+    m = re.search(r'<script type="application/json" id="skinfit-data">(.*?)</script>', text, re.S)
+    return json.loads(m.group(1))
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    for a in ("--skinfit", "--chromium", "--fixtures", "--work", "--reference", "--artifacts"):
+        ap.add_argument(a, required=True)
+    ap.add_argument("--write-reference", action="store_true")
+    args = ap.parse_args()
+    work = args.work
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.makedirs(args.artifacts, exist_ok=True)
+    run([args.skinfit, "synth", "--rig", os.path.join(args.fixtures, "gltf", "CesiumMan.glb"), "--clip", "0",
+         "--count", "30", "--deform", "dqs", "--out", os.path.join(work, "set"), "--quiet"])
+    page = os.path.join(work, "cesium_report.html")
+    fit = run([args.skinfit, "fit", os.path.join(work, "set", "manifest.json"), "--out",
+               os.path.join(work, "cesium_fitted.glb"), "--report", os.path.join(work, "cesium_report.json"),
+               "--heatmap", os.path.join(work, "cesium_heatmap.glb"), "--html", page, "-q"])
+    assert "report page: " + os.path.abspath(page) in fit.stdout, fit.stdout
+    report = json.load(open(os.path.join(work, "cesium_report.json")))
+    data = page_data(page)
+    failures = []
+
+    def check(ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
+    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
+    check(m is not None, "the page wrote its state")
+    if m is None:
+        print(dom[-3000:])
+        return 1
+    st = json.loads(html.unescape(m.group(1)))
+    rest, picked = st["rest"], st["picked"]
+    print("page: ready after %.0f ms (script %.0f ms), three.js %s, webgl %s" %
+          (st["ready_ms"], st["script_ms"], rest["three"], rest["webgl"]))
+    check(rest["webgl"] and rest["error"] is None, "WebGL ran (%s)" % rest["error"])
+    V = report["summary"]["vertices"]
+    check(rest["vertices"] == V == 3273, "the mesh has the rig's %d vertices (page: %d)" % (V, rest["vertices"]))
+    check(rest["triangles"] > 0, "the mesh has triangles (%d)" % rest["triangles"])
+
+    # Rest view: the heatmap's colours.
+    heat = glb_colors(os.path.join(work, "cesium_heatmap.glb"))
+    check(len(heat) == V, "the heatmap has %d colours" % len(heat))
+    worst = max(max(abs(a - b) for a, b in zip(s["color"], heat[s["vertex"]])) for s in rest["sample"])
+    check(len(rest["sample"]) >= 32 and worst <= 1e-5,
+          "rest view: %d sampled colours equal the heatmap's COLOR_0 (largest difference %.2g)" %
+          (len(rest["sample"]), worst))
+    check(len({tuple(round(c, 3) for c in s["color"]) for s in rest["sample"]}) > 8,
+          "rest view: the sampled colours vary")
+
+    # The picker, on the first held-out example.
+    held = [p["name"] for p in report["fitted"]["holdout"]["per_example"]]
+    first = next(e for e in data["examples"] if e["holdout"])["name"]
+    check(picked["example"] >= 0 and picked["holdout"] is True and picked["example_name"] == first == held[0],
+          "the picker switched to held-out example %s (page: %s, held out %s)" %
+          (first, picked["example_name"], picked["holdout"]))
+    check(sum("[held out]" in o for o in st["options"]) == len(held) and len(st["options"]) == 31,
+          "the picker lists 30 examples and the rest pose, %d marked held out" % len(held))
+    step = max(data["targets"]["step"])
+    quant = math.sqrt(3) / 2 * step
+    bound = quant + 1e-6 * data["diagonal"]
+    want = report["fitted"]["holdout"]["per_example"][0]["rmse"]
+    check(abs(picked["example_rmse"] - want) <= bound,
+          "its rmse %.9g is the report's %.9g to %.2g (bound %.2g: 16-bit targets, float32 skinning)" %
+          (picked["example_rmse"], want, abs(picked["example_rmse"] - want), bound))
+    target = obj_positions(os.path.join(work, "set", "targets", first + ".obj"))
+    sat = data["saturation"]
+    worst = 0
+    for s in picked["sample"]:
+        err = math.dist(s["position"], target[s["vertex"]])
+        worst = max(worst, max(abs(a - b) for a, b in zip(s["color"], ramp(err / sat))))
+    cbound = 4 / sat * bound + 1e-6
+    check(worst <= cbound, "its colours are the ramp of the distance to %s.obj (largest difference %.2g, bound %.2g)" %
+          (first, worst, cbound))
+    if st["dominant"]:
+        d = st["dominant"]["sample"]
+        joints = {s["joint"] for s in d}
+        colours = {tuple(round(c, 4) for c in s["color"]) for s in d}
+        check(len(joints) > 3 and len(colours) == len(joints),
+              "dominant joint: one colour per joint (%d joints, %d colours)" % (len(joints), len(colours)))
+    for sec in ("summary", "warnings", "per-example", "curves"):
+        check(sec in st["sections"], "the page has its %s section" % sec)
+    check(st["charts"] >= 4, "the page draws %d charts (per-example rmse, input vs fitted, smoothness, prior)" %
+          st["charts"])
+
+    # The default view, against the reference image.
+    shot = os.path.join(args.artifacts, "cesium_report.png")
+    chromium(args, args.chromium, "file://" + os.path.abspath(page), ["--screenshot=" + shot])
+    got = view_features(shot, rest["canvas"])
+    if args.write_reference:
+        shutil.copy(shot, args.reference)
+        print("wrote the reference", args.reference)
+    ref = view_features(args.reference, rest["canvas"])
+    print("screenshot: figure covers %.3f of the view (reference %.3f)" % (got["coverage"], ref["coverage"]))
+    check(ref["coverage"] > 0.02 and abs(got["coverage"] - ref["coverage"]) <= 0.3 * ref["coverage"],
+          "the figure covers %.3f of the view, the reference %.3f (within 30%%)" % (got["coverage"], ref["coverage"]))
+    compared = bad = 0
+    for g, r in zip(got["cells"], ref["cells"]):
+        if abs(g["coverage"] - r["coverage"]) > 0.15:
+            bad += 1
+        if g["coverage"] > 0.05 and r["coverage"] > 0.05 and r["hue"] is not None:
+            compared += 1
+            if g["hue"] is None or min((g["hue"] - r["hue"]) % 12, (r["hue"] - g["hue"]) % 12) > 1:
+                bad += 1
+    check(compared >= 2 and bad == 0, "each part of the view: coverage within 0.15 and the same dominant hue "
+          "(+-30 degrees) as the reference (%d parts compared, %d differ)" % (compared, bad))
+    if failures:
+        print("%d checks failed" % len(failures))
+        return 1
+    print("all checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
