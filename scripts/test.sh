@@ -13,8 +13,12 @@ export DEBIAN_FRONTEND=noninteractive
 missing=()
 command -v npm >/dev/null 2>&1 || missing+=(nodejs npm)
 command -v blender >/dev/null 2>&1 || missing+=(blender)
-# Chromium opens the HTML report (ctest label "browser").
+# Chromium (headless) and Firefox (on a virtual X display, Mesa's software
+# OpenGL) open the HTML report (ctest label "browser").
 command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+command -v firefox-esr >/dev/null 2>&1 || missing+=(firefox-esr)
+command -v xvfb-run >/dev/null 2>&1 || missing+=(xvfb xauth)
+dpkg -s libgl1-mesa-dri >/dev/null 2>&1 || missing+=(libgl1-mesa-dri)
 /usr/bin/python3 -c "import numpy" >/dev/null 2>&1 || missing+=(python3-numpy)
 # The Python module (pybind11) and its tests (pytest).
 /usr/bin/python3 -c "import pytest" >/dev/null 2>&1 || missing+=(python3-pytest)

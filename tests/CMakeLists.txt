@@ -76,14 +76,22 @@ else()
   set_tests_properties(blender_examples PROPERTIES LABELS blender SKIP_REGULAR_EXPRESSION "skipped")
 endif()
 
-# The HTML report in a real browser (tests/browser/browser_test.py: Debian's
+# The HTML report in real browsers (tests/browser/browser_test.py: Debian's
 # chromium, headless, WebGL on SwiftShader). Label "browser"; scripts/test.sh
-# installs chromium. The screenshot is kept in browser_artifacts/.
+# installs chromium, firefox-esr and xvfb. The screenshot is kept in browser_artifacts/.
+# Firefox ESR too where it and xvfb-run are installed (its headless mode has
+# no WebGL here: it runs on a virtual X display).
 find_program(SKINFIT_CHROMIUM NAMES chromium chromium-browser)
+find_program(SKINFIT_FIREFOX NAMES firefox-esr firefox)
+find_program(SKINFIT_XVFB_RUN xvfb-run)
+set(_skinfit_firefox_args "")
+if(SKINFIT_FIREFOX AND SKINFIT_XVFB_RUN)
+  set(_skinfit_firefox_args --firefox ${SKINFIT_FIREFOX})
+endif()
 if(SKINFIT_CHROMIUM AND SKINFIT_HAVE_THREE AND EXISTS /usr/bin/python3)
   add_test(NAME browser_report
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/browser/browser_test.py
-            --skinfit $<TARGET_FILE:skinfit> --chromium ${SKINFIT_CHROMIUM}
+            --skinfit $<TARGET_FILE:skinfit> --chromium ${SKINFIT_CHROMIUM} ${_skinfit_firefox_args}
             --fixtures ${PROJECT_SOURCE_DIR}/fixtures --work ${CMAKE_CURRENT_BINARY_DIR}/browser_work
             --reference ${CMAKE_CURRENT_SOURCE_DIR}/browser/reference/cesium_report.png
             --artifacts ${CMAKE_CURRENT_BINARY_DIR}/browser_artifacts)

@@ -9,7 +9,8 @@
 // For tests and scripts: window.skinfitState holds what is on screen; with
 // "#selftest" in the address the page also drives its own example picker to
 // the first held-out example and writes the state as JSON into
-// <pre id="skinfit-state">, where `chromium --headless --dump-dom` sees it.
+// <pre id="skinfit-state">, where `chromium --headless --dump-dom` sees it,
+// and on the console.
 
 const T0 = performance.now();
 const DATA = JSON.parse(document.getElementById('skinfit-data').textContent);
@@ -662,5 +663,8 @@ if (hash.has('selftest')) {
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
     charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms};
   document.getElementById('skinfit-state').textContent = JSON.stringify(out);
+  // Also on the console: Firefox prints it on stdout with the preference
+  // devtools.console.stdout.content (it has no --dump-dom).
+  console.log('skinfit-state ' + JSON.stringify(out));
 }
 document.body.dataset.ready = '1';

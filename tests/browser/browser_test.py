@@ -1,5 +1,6 @@
-"""The HTML report in a real browser (Debian's chromium, headless, WebGL on
-SwiftShader): the README's main job (CesiumMan's walk made by dual quaternion
+"""The HTML report in real browsers (Debian's chromium, headless, WebGL on
+SwiftShader; with --firefox also Debian's Firefox ESR on a virtual X display,
+WebGL on Mesa): the README's main job (CesiumMan's walk made by dual quaternion
 skinning, every 5th pose held out) fitted with --html, --heatmap and
 --report, then the page opened from file://.
 
@@ -13,13 +14,14 @@ checked against what other code wrote:
     (its own skinning against its quantized target) is the report's, to within
     what the 16-bit quantization allows, and its colours are the documented
     ramp of the distance to the example's OBJ target;
-  - the default view's screenshot (kept in --artifacts) resembles the
+  - (Firefox) the same, and the same rmse as Chromium's;
+  - the default view's Chromium screenshot (kept in --artifacts) resembles the
     reference image loosely: the share of the 3D view the figure covers and
     the dominant hue of each part of it.
 
 Run by ctest (label "browser"):
   python3 browser_test.py --skinfit BIN --chromium chromium --fixtures DIR
-      --work DIR --reference PNG --artifacts DIR [--write-reference]
+      --work DIR --reference PNG --artifacts DIR [--firefox firefox-esr] [--write-reference]
 """
 import argparse
 import colorsys
@@ -29,10 +31,12 @@ import math
 import os
 import re
 import shutil
+import signal
 import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import zlib
 
 WINDOW = (1280, 800)
@@ -54,6 +58,43 @@ def chromium(args, binary, url, extra):
         return subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300).stdout
     finally:
         shutil.rmtree(profile, ignore_errors=True)
+
+
+def firefox_state(binary, url):
+    """Firefox (not headless: its headless mode has no WebGL) on a virtual X
+    display; the page's #selftest state from its console on stdout."""
+    profile = tempfile.mkdtemp(prefix="skinfit_firefox_")
+    with open(os.path.join(profile, "user.js"), "w") as f:
+        for pref in ('"devtools.console.stdout.content", true', '"browser.shell.checkDefaultBrowser", false',
+                     '"browser.startup.homepage_override.mstone", "ignore"', '"startup.homepage_welcome_url", ""',
+                     '"datareporting.policy.dataSubmissionEnabled", false', '"app.update.enabled", false'):
+            f.write("user_pref(%s);\n" % pref)
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 %dx%dx24" % WINDOW, binary, "--profile", profile, "--no-remote",
+           "--new-instance", "--width", str(WINDOW[0]), "--height", str(WINDOW[1]), url]
+    print("+", " ".join(cmd), flush=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    timer = threading.Timer(180, lambda: os.killpg(proc.pid, signal.SIGKILL))
+    timer.start()
+    state, tail = None, []
+    try:
+        for line in proc.stdout:
+            if "skinfit-state " in line:
+                # console.log: "skinfit-state {...}", the message as a JSON string.
+                quoted = line[line.index('"skinfit-state '):].strip()
+                state = json.loads(json.loads(quoted).split("skinfit-state ", 1)[1])
+                break
+            tail = (tail + [line])[-20:]
+    finally:
+        timer.cancel()
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+        shutil.rmtree(profile, ignore_errors=True)
+    if state is None:
+        print("".join(tail))
+    return state
 
 
 # ---- a PNG reader (8-bit RGB / RGBA, not interlaced: what Chromium writes) ----
@@ -170,42 +211,16 @@ def page_data(page):
     return json.loads(m.group(1))
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    for a in ("--skinfit", "--chromium", "--fixtures", "--work", "--reference", "--artifacts"):
-        ap.add_argument(a, required=True)
-    ap.add_argument("--write-reference", action="store_true")
-    args = ap.parse_args()
-    work = args.work
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
-    os.makedirs(args.artifacts, exist_ok=True)
-    run([args.skinfit, "synth", "--rig", os.path.join(args.fixtures, "gltf", "CesiumMan.glb"), "--clip", "0",
-         "--count", "30", "--deform", "dqs", "--out", os.path.join(work, "set"), "--quiet"])
-    page = os.path.join(work, "cesium_report.html")
-    fit = run([args.skinfit, "fit", os.path.join(work, "set", "manifest.json"), "--out",
-               os.path.join(work, "cesium_fitted.glb"), "--report", os.path.join(work, "cesium_report.json"),
-               "--heatmap", os.path.join(work, "cesium_heatmap.glb"), "--html", page, "-q"])
-    assert "report page: " + os.path.abspath(page) in fit.stdout, fit.stdout
-    report = json.load(open(os.path.join(work, "cesium_report.json")))
-    data = page_data(page)
-    failures = []
+def check_state(browser, st, report, data, work, check_outer):
+    """The page's #selftest state against the report, the heatmap and the
+    OBJ targets."""
+    rest, picked = st["rest"], st["picked"]
 
     def check(ok, what):
-        print(("ok   " if ok else "FAIL ") + what, flush=True)
-        if not ok:
-            failures.append(what)
+        check_outer(ok, browser + ": " + what)
 
-    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
-    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
-    check(m is not None, "the page wrote its state")
-    if m is None:
-        print(dom[-3000:])
-        return 1
-    st = json.loads(html.unescape(m.group(1)))
-    rest, picked = st["rest"], st["picked"]
-    print("page: ready after %.0f ms (script %.0f ms), three.js %s, webgl %s" %
-          (st["ready_ms"], st["script_ms"], rest["three"], rest["webgl"]))
+    print("%s: page ready after %.0f ms (script %.0f ms), three.js %s, webgl %s" %
+          (browser, st["ready_ms"], st["script_ms"], rest["three"], rest["webgl"]))
     check(rest["webgl"] and rest["error"] is None, "WebGL ran (%s)" % rest["error"])
     V = report["summary"]["vertices"]
     check(rest["vertices"] == V == 3273, "the mesh has the rig's %d vertices (page: %d)" % (V, rest["vertices"]))
@@ -255,6 +270,54 @@ def main():
         check(sec in st["sections"], "the page has its %s section" % sec)
     check(st["charts"] >= 4, "the page draws %d charts (per-example rmse, input vs fitted, smoothness, prior)" %
           st["charts"])
+
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    for a in ("--skinfit", "--chromium", "--fixtures", "--work", "--reference", "--artifacts"):
+        ap.add_argument(a, required=True)
+    ap.add_argument("--write-reference", action="store_true")
+    ap.add_argument("--firefox", help="also open the page in this Firefox (on a virtual X display: xvfb-run)")
+    args = ap.parse_args()
+    work = args.work
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.makedirs(args.artifacts, exist_ok=True)
+    run([args.skinfit, "synth", "--rig", os.path.join(args.fixtures, "gltf", "CesiumMan.glb"), "--clip", "0",
+         "--count", "30", "--deform", "dqs", "--out", os.path.join(work, "set"), "--quiet"])
+    page = os.path.join(work, "cesium_report.html")
+    fit = run([args.skinfit, "fit", os.path.join(work, "set", "manifest.json"), "--out",
+               os.path.join(work, "cesium_fitted.glb"), "--report", os.path.join(work, "cesium_report.json"),
+               "--heatmap", os.path.join(work, "cesium_heatmap.glb"), "--html", page, "-q"])
+    assert "report page: " + os.path.abspath(page) in fit.stdout, fit.stdout
+    report = json.load(open(os.path.join(work, "cesium_report.json")))
+    data = page_data(page)
+    failures = []
+
+    def check(ok, what):
+        print(("ok   " if ok else "FAIL ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
+    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
+    check(m is not None, "the page wrote its state")
+    if m is None:
+        print(dom[-3000:])
+        return 1
+    st = json.loads(html.unescape(m.group(1)))
+    check_state("chromium", st, report, data, work, check)
+    if args.firefox:
+        fst = firefox_state(args.firefox, "file://" + os.path.abspath(page) + "#selftest")
+        check(fst is not None, "firefox: the page wrote its state")
+        if fst is not None:
+            check_state("firefox", fst, report, data, work, check)
+            check(fst["picked"]["example_rmse"] == st["picked"]["example_rmse"] or
+                  abs(fst["picked"]["example_rmse"] - st["picked"]["example_rmse"]) <= 1e-12,
+                  "firefox and chromium compute the same rmse (%.12g, %.12g)" %
+                  (fst["picked"]["example_rmse"], st["picked"]["example_rmse"]))
+    rest = st["rest"]
 
     # The default view, against the reference image.
     shot = os.path.join(args.artifacts, "cesium_report.png")
