@@ -189,7 +189,8 @@ struct JobOutcome {
 };
 
 // One job: skip if its inputs and options hash to a finished status, else
-// fit and write NAME.glb, NAME.report.json, then NAME.status.json.
+// fit and write NAME.glb, NAME.report.json (and NAME.html with --html), then
+// NAME.status.json.
 JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   JobOutcome out;
@@ -236,13 +237,14 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   }
   const std::string hash = fp.Hex();
   const std::string glb = (dir / (job.name + ".glb")).string(), report = (dir / (job.name + ".report.json")).string();
+  const std::string page = (dir / (job.name + ".html")).string();
   {
     std::string previous;
     if (ReadFileToString(status_path, &previous).ok()) {
       const json p = json::parse(previous, nullptr, false);
       if (!p.is_discarded() && p.value("input_hash", std::string()) == hash &&
           (p.value("status", std::string()) == "fitted" || p.value("status", std::string()) == "skipped") &&
-          fs::exists(glb) && fs::exists(report)) {
+          fs::exists(glb) && fs::exists(report) && (!args.html || fs::exists(page))) {
         out.status = "skipped";
         out.message = "inputs and options unchanged since its fit";
         json again = p;
@@ -284,8 +286,14 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   context.load_warnings = warnings;
   context.allow_external_uris = args.common.allow_external_uris;
   const json rep = FitReportJson(r, o, le, context);
+  std::string html;
+  if (args.html) {
+    s = MakeFitPage(r, le.examples, rep, page, glb, false, &html);
+    if (!s.ok()) return finish("write_failed", page + ": " + s.message(), hash);
+  }
   s = WriteFileAtomically(glb, r.gltf);
   if (s.ok()) s = WriteFileAtomically(report, rep.dump(2));
+  if (s.ok() && args.html) s = WriteFileAtomically(page, html);
   if (!s.ok()) return finish("write_failed", s.message(), hash);
   if (rep.contains("fitted") && rep["fitted"].contains("holdout"))
     st["holdout_erms"] = rep["fitted"]["holdout"]["erms"];

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <iosfwd>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -110,11 +111,18 @@ struct FitArgs {
 // error. (Also the Python module's.)
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
 
+// The HTML report of a fit (pipeline/html_report.h) that will be written at
+// page_path, linking to (or, embed_gltf, embedding) the fitted glTF written
+// at gltf_path. `fit --html` and `batch --html`.
+Status MakeFitPage(const FitJobResult& result, const ExampleSet& examples, const nlohmann::json& report,
+                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html);
+
 // skinfit batch: the fits of a job list (JSON lines: {"name", "manifest",
 // "options"}), this task's share of them, in process (cli/batch_command.cc).
 struct BatchArgs {
   std::string jobs;        // JOBS.jsonl
   std::string out_dir;     // NAME.glb, NAME.report.json, NAME.status.json per job
+  bool html = false;       // and NAME.html (the HTML report)
   int task_index = -1;     // -1: $SLURM_ARRAY_TASK_ID, else 0
   int tasks = 0;           // 0: $SLURM_ARRAY_TASK_COUNT, else 1
   int chunk = 0;           // > 0: task N runs jobs [N C, (N + 1) C); else every tasks-th job

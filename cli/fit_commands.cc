@@ -286,6 +286,25 @@ std::string PathFromPage(const std::string& page, const std::string& target) {
   return rel.empty() ? target : rel.generic_string();
 }
 
+}  // namespace
+
+Status MakeFitPage(const FitJobResult& r, const ExampleSet& examples, const nlohmann::json& report,
+                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {
+  HtmlReportInput page;
+  page.title = gltf_path;
+  page.report = &report;
+  page.rig = &r.stored;
+  page.examples = &examples;
+  page.metrics = &r.metrics;
+  page.baseline = r.has_baseline ? &r.baseline : nullptr;
+  page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
+  page.gltf_link = PathFromPage(page_path, gltf_path);
+  page.gltf_bytes = embed_gltf ? &r.gltf : nullptr;
+  return MakeHtmlReport(page, html);
+}
+
+namespace {
+
 // The heatmap, coverage map, page and report (each when asked), staged next
 // to the fitted glTF.
 Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const ExampleSet& examples,
@@ -308,18 +327,8 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const Example
     }
   }
   if (s.ok() && !args.html.empty()) {
-    HtmlReportInput page;
-    page.title = args.out;
-    page.report = &report;
-    page.rig = &r.stored;
-    page.examples = &examples;
-    page.metrics = &r.metrics;
-    page.baseline = r.has_baseline ? &r.baseline : nullptr;
-    page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
-    page.gltf_link = PathFromPage(args.html, args.out);
-    page.gltf_bytes = args.html_embed_rig ? &r.gltf : nullptr;
     std::string html;
-    s = MakeHtmlReport(page, &html);
+    s = MakeFitPage(r, examples, report, args.html, args.out, args.html_embed_rig, &html);
     s = s.ok() ? outputs->Add(args.html, html) : s.WithPrefix(args.html);
   }
   if (s.ok() && !args.report.empty()) s = outputs->Add(args.report, report.dump(2));

@@ -156,6 +156,7 @@ CLI::App* AddBatch(CLI::App* app, skinfit::BatchArgs& batch) {
       "batch", "Run the fits of a job list (JSON lines: name, manifest, options), this task's share, in process");
   cmd->add_option("jobs", batch.jobs, "JOBS.jsonl")->required();
   cmd->add_option("--out-dir", batch.out_dir, "NAME.glb, NAME.report.json and NAME.status.json per job")->required();
+  cmd->add_flag("--html", batch.html, "Also write NAME.html per job, the fit's HTML report (as fit --html)");
   cmd->add_option("--task-index", batch.task_index, "This task (default $SLURM_ARRAY_TASK_ID, else 0)");
   cmd->add_option("--tasks", batch.tasks, "Tasks sharing the list (default $SLURM_ARRAY_TASK_COUNT, else 1)");
   cmd->add_option("--chunk", batch.chunk, "Jobs per task: task N runs jobs N*C to N*C+C-1 (default: every tasks-th)");

@@ -22,6 +22,7 @@
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "pipeline/fit_job.h"
+#include "io/file_kind.h"
 #include "pipeline/report.h"
 
 namespace py = pybind11;
@@ -663,7 +664,19 @@ PYBIND11_MODULE(skinfit, m) {
             }
             Check(WriteFileAtomically(path, r.result.gltf));
           },
-          py::arg("path"), "writes the fitted glTF (atomically)");
+          py::arg("path"), "writes the fitted glTF (atomically)")
+      .def(
+          "write_html",
+          [](const PyFitResult& r, const std::string& path, const std::string& gltf_path) {
+            if (!IsHtmlFile(path)) BadArgument("path: must end in .html");
+            std::string html;
+            Check(MakeFitPage(r.result, r.input->loaded.examples, r.report, path,
+                              gltf_path.empty() ? "fitted.glb" : gltf_path, gltf_path.empty(), &html));
+            Check(WriteFileAtomically(path, html));
+          },
+          py::arg("path"), py::arg("gltf_path") = "",
+          "writes the fit's HTML report (as `skinfit fit --html`), atomically: the page links to gltf_path "
+          "(where write_gltf wrote it), or embeds the fitted glTF when it is not given");
 
   m.def("load_rig", &LoadRig, py::arg("path"), py::arg("mesh") = "", py::arg("allow_external_uris") = false,
         "Reads a skinned glTF (.glb / .gltf); its buffers and images must lie in its folder unless "

@@ -18,6 +18,7 @@
 #include "io/text_util.h"
 #include "model/lbs.h"
 #include "model/mesh.h"
+#include "pipeline/viewer_assets.h"
 #include "solver/synthesis.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
@@ -193,6 +194,20 @@ TEST_F(FitCliTest, BatchFitsSkipsAndSplitsLikeOneTask) {
   EXPECT_NE(out_.find("a: skipped"), std::string::npos) << out_;
   EXPECT_NE(out_.find("b: skipped"), std::string::npos) << out_;
   EXPECT_EQ(out_.find(": fitted"), std::string::npos) << out_;
+  if (ViewerAssetsAvailable()) {
+    // --html: the pages are missing, so the jobs are fitted again (the same
+    // bytes) and write them; then skipped again.
+    EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("all") + " --html"), 2) << out_;
+    EXPECT_NE(out_.find("a: fitted"), std::string::npos) << out_;
+    std::string page, refit;
+    ASSERT_TRUE(ReadFileToString(Path("all/a.html"), &page).ok());
+    EXPECT_NE(page.find("\"href\":\"a.glb\""), std::string::npos);
+    ASSERT_TRUE(ReadFileToString(Path("all/a.glb"), &refit).ok());
+    EXPECT_EQ(refit, first);
+    EXPECT_FALSE(Exists(Path("all/bad.html")));
+    EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("all") + " --html"), 2) << out_;
+    EXPECT_NE(out_.find("a: skipped"), std::string::npos) << out_;
+  }
   // Two tasks (as a Slurm array sets them) write the same bytes.
   for (const char* task : {"0", "1"}) {
     EXPECT_GE(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("split") + " --tasks 2 --task-index " + task),

@@ -108,6 +108,21 @@ def test_fit_on_arrays_equals_the_command_line(synth_set, tmp_path):
     out = tmp_path / "py.glb"
     from_manifest.write_gltf(str(out))
     assert np.abs(skinfit.load_rig(str(out)).weights - from_manifest.weights).max() < 1e-7
+    # And the HTML report: the page's data block holds the rig and the report.
+    page = tmp_path / "pages" / "py.html"
+    page.parent.mkdir()
+    from_manifest.write_html(str(page), gltf_path=str(out))
+    text = page.read_text(encoding="utf-8")
+    start = text.index('id="skinfit-data">') + len('id="skinfit-data">')
+    data = json.loads(text[start:text.index("</script>", start)])
+    assert data["vertices"] == 3273 and len(data["examples"]) == 20
+    assert data["gltf"]["href"] == "../py.glb"
+    assert data["report"]["fitted"]["holdout"]["erms"] == from_manifest.report["fitted"]["holdout"]["erms"]
+    embedded = tmp_path / "embedded.html"
+    from_manifest.write_html(str(embedded))
+    assert "data:model/gltf-binary;base64," in embedded.read_text(encoding="utf-8")
+    with pytest.raises(ValueError):
+        from_manifest.write_html(str(tmp_path / "page.txt"))
 
 
 def test_global_poses_give_the_local_ones_fit(synth_set):
