@@ -246,7 +246,7 @@ if (renderer) {
   c.addEventListener('contextmenu', (ev) => ev.preventDefault());
   c.addEventListener('pointerdown', (ev) => {
     drag = {x: ev.clientX, y: ev.clientY, pan: ev.button !== 0 || ev.shiftKey};
-    c.setPointerCapture(ev.pointerId);
+    try { c.setPointerCapture(ev.pointerId); } catch (err) { /* a synthetic event has no pointer */ }
   });
   c.addEventListener('pointerup', () => { drag = null; });
   c.addEventListener('pointermove', (ev) => {
@@ -659,7 +659,30 @@ if (hash.has('selftest')) {
     colourSelect.value = 'error';
     colourSelect.dispatchEvent(new Event('change'));
   }
-  const out = {rest, picked, dominant, options: [...exampleSelect.options].map((o) => o.textContent),
+  let mwe = null;
+  if (MWE) {
+    deformerSelect.value = 'mwe';
+    deformerSelect.dispatchEvent(new Event('change'));
+    mwe = Object.assign({}, state, {sample: sample()});
+    deformerSelect.value = 'lbs';
+    deformerSelect.dispatchEvent(new Event('change'));
+  }
+  // The orbit: a drag turns the camera about the centre, the wheel zooms.
+  let orbitTest = null;
+  if (renderer) {
+    const c = renderer.domElement, r = c.getBoundingClientRect();
+    const before = camera.position.clone(), distance = camera.position.distanceTo(orbit.center);
+    const at = (type, dx) => c.dispatchEvent(new PointerEvent(type, {bubbles: true, button: 0, buttons: 1,
+      pointerId: 1, clientX: r.x + r.width / 2 + dx, clientY: r.y + r.height / 2}));
+    at('pointerdown', 0); at('pointermove', 60); at('pointerup', 60);
+    const turned = camera.position.clone();
+    c.dispatchEvent(new WheelEvent('wheel', {bubbles: true, cancelable: true, deltaY: 200,
+      clientX: r.x + r.width / 2, clientY: r.y + r.height / 2}));
+    orbitTest = {turned_by: before.distanceTo(turned), distance_before: distance,
+      distance_after_turn: turned.distanceTo(orbit.center), distance_after_wheel: camera.position.distanceTo(orbit.center)};
+    resetView();
+  }
+  const out = {rest, picked, dominant, mwe, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
     charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms};
   document.getElementById('skinfit-state').textContent = JSON.stringify(out);

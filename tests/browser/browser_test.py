@@ -14,7 +14,11 @@ checked against what other code wrote:
     (its own skinning against its quantized target) is the report's, to within
     what the 16-bit quantization allows, and its colours are the documented
     ramp of the distance to the example's OBJ target;
+  - a drag turns the camera about its centre, the wheel zooms;
   - (Firefox) the same, and the same rmse as Chromium's;
+  - a fit with helper bones and MWE: the page's rmse of the held-out example
+    with the helpers' skinning matrices, and with the MWE coefficients, is
+    the report's;
   - the default view's Chromium screenshot (kept in --artifacts) resembles the
     reference image loosely: the share of the 3D view the figure covers and
     the dominant hue of each part of it.
@@ -266,11 +270,45 @@ def check_state(browser, st, report, data, work, check_outer):
         colours = {tuple(round(c, 4) for c in s["color"]) for s in d}
         check(len(joints) > 3 and len(colours) == len(joints),
               "dominant joint: one colour per joint (%d joints, %d colours)" % (len(joints), len(colours)))
+    o = st["orbit"]
+    check(o is not None and o["turned_by"] > 0.1 * o["distance_before"] and
+          abs(o["distance_after_turn"] - o["distance_before"]) <= 1e-6 * o["distance_before"] and
+          abs(o["distance_after_wheel"] / o["distance_before"] - math.exp(0.2)) <= 1e-6,
+          "a drag turns the camera about the centre, the wheel zooms by exp(0.2): %s" % o)
     for sec in ("summary", "warnings", "per-example", "curves"):
         check(sec in st["sections"], "the page has its %s section" % sec)
     check(st["charts"] >= 4, "the page draws %d charts (per-example rmse, input vs fitted, smoothness, prior)" %
           st["charts"])
 
+
+
+def check_helpers_and_mwe(args, work, check):
+    """A fit with helper bones and MWE: the page skins with the helpers'
+    matrices and with the MWE coefficients, and gets the report's rmse."""
+    page = os.path.join(work, "helpers_mwe.html")
+    run([args.skinfit, "fit", os.path.join(work, "set", "manifest.json"), "--out", os.path.join(work, "hm.glb"),
+         "--report", os.path.join(work, "hm.json"), "--helpers", "auto", "--mode", "mwe", "--html", page, "-q"])
+    report = json.load(open(os.path.join(work, "hm.json")))
+    data = page_data(page)
+    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
+    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
+    check(m is not None, "helpers + MWE: the page wrote its state")
+    if m is None:
+        return
+    st = json.loads(html.unescape(m.group(1)))
+    helpers = report["helpers"]["fitted"]
+    bound = math.sqrt(3) / 2 * max(data["targets"]["step"]) + 1e-6 * data["diagonal"]
+    lbs_want = report["fitted"]["holdout"]["per_example"][0]["rmse"]
+    mwe_want = report["fitted_mwe"]["holdout"]["per_example"][0]["rmse"]
+    got = st["picked"]["example_rmse"]
+    check(len(helpers) >= 1 and all(h["name"] in data["joints"] for h in helpers) and abs(got - lbs_want) <= bound,
+          "helpers + MWE: with %d helper bones the page's LBS rmse %.9g is the report's %.9g (bound %.2g)" %
+          (len(helpers), got, lbs_want, bound))
+    got = st["mwe"]["example_rmse"] if st["mwe"] else float("nan")
+    check(st["mwe"] is not None and st["mwe"]["deformer"] == "mwe" and abs(got - mwe_want) <= bound,
+          "helpers + MWE: the page's MWE rmse %.9g is the report's %.9g (bound %.2g)" % (got, mwe_want, bound))
+    check("helpers" in st["sections"] and st["charts"] >= 5 and "mwe_error" in st["colour_modes"],
+          "helpers + MWE: the helpers section, the MWE curve (%d charts) and the MWE colour mode" % st["charts"])
 
 
 def main():
@@ -317,6 +355,7 @@ def main():
                   abs(fst["picked"]["example_rmse"] - st["picked"]["example_rmse"]) <= 1e-12,
                   "firefox and chromium compute the same rmse (%.12g, %.12g)" %
                   (fst["picked"]["example_rmse"], st["picked"]["example_rmse"]))
+    check_helpers_and_mwe(args, work, check)
     rest = st["rest"]
 
     # The default view, against the reference image.
