@@ -28,8 +28,10 @@ seconds() {
   echo "$end - $start" | bc
 }
 for i in 1 2 3 4 5; do
-  ready=$(browse --dump-dom "file://$(realpath "$page")#selftest" | grep -o '"ready_ms":[0-9.]*' | tail -1 | cut -d: -f2)
+  dom=$(browse --dump-dom "file://$(realpath "$page")#selftest")
+  ready=$(grep -o '"ready_ms":[0-9.]*' <<<"$dom" | tail -1 | cut -d: -f2)
   echo "open $i: scene drawn ${ready:-?} ms after navigation; screenshot $(seconds "file://$(realpath "$page")") s" \
        "(empty page $(seconds "file://$empty") s)"
+  echo "        $(grep -o '"timings_ms":{[^}]*}' <<<"$dom" | tail -1)"
 done
 rm -rf "$profile" "$empty"

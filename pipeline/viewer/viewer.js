@@ -14,15 +14,21 @@
 
 const T0 = performance.now();
 const DATA = JSON.parse(document.getElementById('skinfit-data').textContent);
+const T_PARSED = performance.now();
 const REPORT = DATA.report || {};
 
 // ---- data ---------------------------------------------------------------
 
 function decode(b64, Type) {
-  const bin = atob(b64 || '');
-  const bytes = new Uint8Array(bin.length);
-  for (let i = 0; i < bin.length; ++i) bytes[i] = bin.charCodeAt(i);
-  return new Type(bytes.buffer);
+  let bytes;
+  if (typeof Uint8Array.fromBase64 === 'function') {
+    bytes = Uint8Array.fromBase64(b64 || '');
+  } else {
+    const bin = atob(b64 || '');
+    bytes = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; ++i) bytes[i] = bin.charCodeAt(i);
+  }
+  return new Type(bytes.buffer, bytes.byteOffset, bytes.byteLength / Type.BYTES_PER_ELEMENT);
 }
 
 const V = DATA.vertices;
@@ -47,6 +53,7 @@ for (const [key, f] of Object.entries(DATA.fields || {})) {
   FIELDS[key] = Object.assign({}, f, {values: decode(f.data, Float32Array)});
 }
 const SATURATION = DATA.saturation;
+const T_DECODED = performance.now();
 const REST_INDEX = E;
 
 // The skin of pose p (an example index, or REST_INDEX) into out (3V).
@@ -217,6 +224,8 @@ const wire = new THREE.LineSegments(wireGeometry,
   new THREE.LineBasicMaterial({color: 0xffffff, transparent: true, opacity: 0.35, depthWrite: false}));
 wire.visible = false;
 scene.add(wire);
+
+const T_SCENE = performance.now();
 
 // Orbit: left drag turns, right (or shift) drag pans, the wheel zooms.
 const orbit = {center: new THREE.Vector3(), radius: 1, theta: 0, phi: Math.PI / 2};
@@ -623,6 +632,7 @@ if (REPORT.timings_seconds) {
 
 // ---- start ----------------------------------------------------------------
 
+const T_PANELS = performance.now();
 const hash = new URLSearchParams(location.hash.slice(1));
 if (hash.has('example')) exampleSelect.value = hash.get('example');
 resize();
@@ -631,6 +641,13 @@ showExample();
 state.ready = true;
 state.ready_ms = performance.now();  // since the navigation started: reading the page included
 state.script_ms = performance.now() - T0;
+// Where the time goes: until the script starts (reading and parsing the
+// page, compiling the script), the data block's JSON.parse, the base64
+// decoding, the renderer and the mesh with its wire, the page's sections and
+// plots, and the first view (skinning, colours, normals, the first render
+// with its shader compilation).
+state.timings_ms = {before_script: T0, json_parse: T_PARSED - T0, base64_decode: T_DECODED - T_PARSED,
+  scene: T_SCENE - T_DECODED, panels: T_PANELS - T_SCENE, first_view: state.ready_ms - T_PANELS};
 const canvasRect = renderer ? renderer.domElement.getBoundingClientRect() : null;
 state.canvas = canvasRect ? {x: canvasRect.x, y: canvasRect.y, width: canvasRect.width, height: canvasRect.height} : null;
 
@@ -684,7 +701,8 @@ if (hash.has('selftest')) {
   }
   const out = {rest, picked, dominant, mwe, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
-    charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms};
+    charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms,
+    timings_ms: state.timings_ms};
   document.getElementById('skinfit-state').textContent = JSON.stringify(out);
   // Also on the console: Firefox prints it on stdout with the preference
   // devtools.console.stdout.content (it has no --dump-dom).
