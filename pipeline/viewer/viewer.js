@@ -202,8 +202,11 @@ const targetPositions = new Float32Array(3 * V);
 const geometry = new THREE.BufferGeometry();
 geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
 geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
-geometry.setIndex(new THREE.BufferAttribute(TRIS, 1));
-const mesh = new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({vertexColors: true, side: THREE.DoubleSide}));
+// A mesh without triangles (an OBJ of points) is drawn as points.
+if (TRIS.length) geometry.setIndex(new THREE.BufferAttribute(TRIS, 1));
+const mesh = TRIS.length
+  ? new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({vertexColors: true, side: THREE.DoubleSide}))
+  : new THREE.Points(geometry, new THREE.PointsMaterial({vertexColors: true, size: 4, sizeAttenuation: false}));
 scene.add(mesh);
 state.vertices = geometry.getAttribute('position').count;
 
@@ -375,7 +378,7 @@ function showExample() {
   state.example_name = e >= 0 ? EXAMPLES[e].name : null;
   geometry.getAttribute('position').needsUpdate = true;
   geometry.getAttribute('color').needsUpdate = true;
-  geometry.computeVertexNormals();
+  if (TRIS.length) geometry.computeVertexNormals();
   geometry.computeBoundingSphere();
   drawLegend(legend);
   render();

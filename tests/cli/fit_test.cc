@@ -331,8 +331,12 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
     m["examples"].push_back({{"name", name}, {"frame", f}, {"target", name + ".obj"}});
   }
   Write("manifest.json", m.dump());
-  ASSERT_EQ(Run("fit -q " + Path("manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json")), 0)
+  // (With the HTML report: a rig from BVH + OBJ, without triangles, has one too.)
+  const std::string page = ViewerAssetsAvailable() ? " --html " + Path("fit.html") : "";
+  ASSERT_EQ(Run("fit -q " + Path("manifest.json") + " --out " + Path("fit.glb") + " --report " + Path("fit.json") + page),
+            0)
       << out_;
+  EXPECT_EQ(Exists(Path("fit.html")), ViewerAssetsAvailable());
   const nlohmann::json r = Report("fit.json");
   // Exact up to the float32 weights of the file (this rig sits ~200 units
   // from the origin, so float weights alone cost ~4e-5 erms).
