@@ -15,8 +15,10 @@
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
+#include "io/file_kind.h"
 #include "io/manifest.h"
 #include "io/text_util.h"
+#include "pipeline/html_report.h"
 #include "pipeline/report.h"
 
 namespace skinfit {
@@ -346,8 +348,55 @@ int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
   return g_terminated ? kExitWriteFailed : worst;
 }
 
+namespace {
+
+// The batch's index page: counts, the held-out erms spread, and every job
+// (worst held-out erms first, then those without one) with links to what it
+// wrote. Plain HTML: no script.
+std::string BatchIndexPage(const json& summary, const BatchReportArgs& args) {
+  auto link = [&](const std::string& file, const std::string& text) {
+    const fs::path target = fs::path(args.out_dir) / file;
+    if (!fs::exists(target)) return std::string();
+    return "<a href=\"" + EscapeHtml(EscapeUriPath(PathFromPage(args.html, target.string()))) + "\">" + text + "</a> ";
+  };
+  std::vector<json> jobs(summary["assets"].begin(), summary["assets"].end());
+  std::stable_sort(jobs.begin(), jobs.end(), [](const json& a, const json& b) {
+    const bool ha = a.contains("holdout_erms"), hb = b.contains("holdout_erms");
+    if (ha != hb) return ha;
+    return ha && a["holdout_erms"].get<double>() > b["holdout_erms"].get<double>();
+  });
+  std::ostringstream o;
+  o << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>skinfit batch: "
+    << EscapeHtml(args.out_dir) << "</title>\n<style>body{font:14px/1.4 system-ui,sans-serif;margin:16px}"
+    << "table{border-collapse:collapse}td,th{padding:2px 10px 2px 0;border-bottom:1px solid #ddd;text-align:left}"
+    << ".retry{color:#b35c00}.do_not_retry{color:#b00020}</style>\n</head>\n<body>\n<h1>skinfit batch: "
+    << EscapeHtml(args.out_dir) << "</h1>\n<p>" << summary["jobs"].get<size_t>() << " jobs:";
+  for (const auto& [k, n] : summary["counts"].items()) o << " " << n.get<int>() << " " << EscapeHtml(k) << ";";
+  o << " " << summary["job_seconds"].get<double>() << " s of jobs.";
+  if (!summary["holdout_erms"].empty()) {
+    const json& d = summary["holdout_erms"];
+    o << " Held-out erms: min " << d["min"].get<double>() << ", median " << d["median"].get<double>() << ", p90 "
+      << d["p90"].get<double>() << ", max " << d["max"].get<double>() << ".";
+  }
+  o << "</p>\n<table>\n<tr><th>job</th><th>status</th><th>held-out erms</th><th>outputs</th><th>message</th></tr>\n";
+  for (const json& a : jobs) {
+    const std::string name = a["name"].get<std::string>();
+    o << "<tr><td>" << EscapeHtml(name) << "</td><td class=\"" << a["exit_class"].get<std::string>() << "\">"
+      << EscapeHtml(a["status"].get<std::string>()) << "</td><td>";
+    if (a.contains("holdout_erms")) o << a["holdout_erms"].get<double>();
+    o << "</td><td>" << link(name + ".html", "page") << link(name + ".glb", "glTF")
+      << link(name + ".report.json", "report") << link(name + ".status.json", "status") << "</td><td>"
+      << EscapeHtml(a["message"].get<std::string>()) << "</td></tr>\n";
+  }
+  o << "</table>\n</body>\n</html>\n";
+  return o.str();
+}
+
+}  // namespace
+
 int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream& err) {
   if (!fs::is_directory(args.out_dir)) return Fail(Status::BadInput(args.out_dir + ": not a folder"), err);
+  if (!args.html.empty() && !IsHtmlFile(args.html)) return Usage("--html must end in .html", err);
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(args.out_dir)) {
     const std::string n = e.path().filename().string();
@@ -398,6 +447,7 @@ int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream&
                         {"assets", assets}};
   const std::string path = args.json.empty() ? (fs::path(args.out_dir) / "batch_summary.json").string() : args.json;
   Status s = WriteFileAtomically(path, summary.dump(2));
+  if (s.ok() && !args.html.empty()) s = WriteFileAtomically(args.html, BatchIndexPage(summary, args));
   if (!s.ok()) return Fail(s, err);
   out << "skinfit batch-report: " << files.size() << " jobs";
   for (const auto& [k, n] : counts) out << ", " << n << " " << k;
@@ -408,7 +458,7 @@ int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream&
     if (a.contains("holdout_erms")) out << " held-out erms " << a["holdout_erms"].get<double>();
     out << "\n";
   }
-  out << "wrote " << path << "\n";
+  out << "wrote " << path << (args.html.empty() ? "" : ", " + args.html) << "\n";
   return kExitOk;
 }
 

@@ -111,6 +111,10 @@ struct FitArgs {
 // error. (Also the Python module's.)
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
 
+// `target` as a page at `page` links to it: relative to the page's folder
+// (both made absolute first), '/'-separated.
+std::string PathFromPage(const std::string& page, const std::string& target);
+
 // The HTML report of a fit (pipeline/html_report.h) that will be written at
 // page_path, linking to (or, embed_gltf, embedding) the fitted glTF written
 // at gltf_path. `fit --html` and `batch --html`.
@@ -136,6 +140,7 @@ int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err);
 struct BatchReportArgs {
   std::string out_dir;
   std::string json;  // the summary's path ("" = DIR/batch_summary.json)
+  std::string html;  // an index page of the jobs ("" = none)
   CommonFlags common;
 };
 int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream& err);

@@ -277,16 +277,14 @@ Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
   return Status::Ok();
 }
 
-// `target` as the page at `page` links to it: relative to the page's folder
-// (both made absolute first), '/'-separated.
+}  // namespace
+
 std::string PathFromPage(const std::string& page, const std::string& target) {
   std::error_code ec;
   const fs::path base = fs::absolute(page, ec).parent_path();
   const fs::path rel = fs::absolute(target, ec).lexically_normal().lexically_relative(base.lexically_normal());
   return rel.empty() ? target : rel.generic_string();
 }
-
-}  // namespace
 
 Status MakeFitPage(const FitJobResult& r, const ExampleSet& examples, const nlohmann::json& report,
                    const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {

@@ -170,6 +170,9 @@ CLI::App* AddBatchReport(CLI::App* app, skinfit::BatchReportArgs& report) {
   CLI::App* cmd = app->add_subcommand("batch-report", "Summarize a batch's out-dir (counts, held-out erms, worst)");
   cmd->add_option("dir", report.out_dir, "The batch's --out-dir")->required();
   cmd->add_option("--json", report.json, "Write the summary here (default DIR/batch_summary.json)");
+  cmd->add_option("--html", report.html,
+                  "Also write an index page here (.html): every job, worst held-out erms first, with links to its "
+                  "HTML report (batch --html) and its glTF");
   AddCommon(cmd, &report.common);
   return cmd;
 }

@@ -121,17 +121,23 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   // Per example: its skinning matrices (3 x 4 row major, every joint, the
   // helpers following their drivers) and its target, quantized.
   const int E = ex.size();
-  // The rest pose comes after the examples (entry E).
-  std::vector<float> skinning(static_cast<size_t>(E + 1) * J * 12);
+  // The rest pose comes after the examples (entry E). With the matrices, the
+  // joints' world positions (the skeleton overlay).
+  std::vector<float> skinning(static_cast<size_t>(E + 1) * J * 12), joint_positions(static_cast<size_t>(E + 1) * J * 3);
+  std::vector<Eigen::Affine3d> global, s;
   for (int e = 0; e <= E; ++e) {
     const Pose pose = rig.CompletePose(e < E ? ex.examples[e].pose : RestPose(rig.skeleton));
-    const std::vector<Eigen::Affine3d> s = SkinningMatrices(rig.skeleton, pose);
+    ComputeGlobalTransforms(rig.skeleton, pose, &global);
+    ComputeSkinningMatrices(rig.skeleton, global, &s);
     for (int j = 0; j < J; ++j) {
-      for (int r = 0; r < 3; ++r)
+      for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 4; ++c)
           skinning[(static_cast<size_t>(e) * J + j) * 12 + 4 * r + c] = static_cast<float>(s[j].matrix()(r, c));
+        joint_positions[(static_cast<size_t>(e) * J + j) * 3 + r] = static_cast<float>(global[j].translation()[r]);
+      }
     }
   }
+  d["joint_positions"] = Encode(joint_positions);
   nlohmann::json examples = nlohmann::json::array();
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   Eigen::Vector3d hi = -lo;
@@ -177,7 +183,7 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
     d["gltf"] = {{"name", in.gltf_link},
                  {"data_uri", "data:model/gltf-binary;base64," + Base64(in.gltf_bytes->data(), in.gltf_bytes->size())}};
   } else if (!in.gltf_link.empty()) {
-    d["gltf"] = {{"name", in.gltf_link}, {"href", in.gltf_link}};
+    d["gltf"] = {{"name", in.gltf_link}, {"href", EscapeUriPath(in.gltf_link)}};
   }
   return Status::Ok();
 }
@@ -222,6 +228,8 @@ std::string JsonForScript(const nlohmann::json& j) {
   return out;
 }
 
+}  // namespace
+
 std::string EscapeHtml(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -236,7 +244,20 @@ std::string EscapeHtml(const std::string& s) {
   return out;
 }
 
-}  // namespace
+std::string EscapeUriPath(const std::string& path) {
+  static const char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : path) {
+    if (std::isalnum(c) || c == '-' || c == '.' || c == '_' || c == '~' || c == '/') {
+      out += static_cast<char>(c);
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  return out;
+}
 
 Status MakeHtmlReport(const HtmlReportInput& in, std::string* html) {
   if (!ViewerAssetsAvailable()) {

@@ -45,6 +45,13 @@ Status MakeHtmlReport(const HtmlReportInput& in, std::string* html);
 // Standard base64 (with padding) of `size` bytes.
 std::string Base64(const void* bytes, size_t size);
 
+// `text` with & < > " as HTML character references.
+std::string EscapeHtml(const std::string& text);
+
+// A relative path as a URI reference: every byte but A-Z a-z 0-9 - . _ ~ /
+// percent-encoded ("my rig#2.glb" -> "my%20rig%232.glb").
+std::string EscapeUriPath(const std::string& path);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_PIPELINE_HTML_REPORT_H_

@@ -41,6 +41,7 @@ const J = DATA.joints.length;
 const EXAMPLES = DATA.examples;
 const E = EXAMPLES.length;
 const SKIN = decode(DATA.skinning, Float32Array);  // (E + 1) x J x 12: the examples, then the rest pose
+const JOINT_POS = decode(DATA.joint_positions, Float32Array);  // (E + 1) x J x 3 world positions
 const TQ = decode(DATA.targets.data, Uint16Array);
 const TMIN = DATA.targets.min, TSTEP = DATA.targets.step;
 const MWE = DATA.mwe ? {
@@ -163,9 +164,11 @@ document.body.append(
         el('label', {}, 'colour ', el('select', {id: 'colour'})),
         el('label', {}, 'skin ', el('select', {id: 'deformer'})),
         el('label', {}, el('input', {type: 'checkbox', id: 'wire', checked: ''}), ' target wire'),
+        el('label', {}, el('input', {type: 'checkbox', id: 'bones'}), ' skeleton'),
         el('button', {id: 'reset-view', type: 'button'}, 'reset view')),
       el('div', {id: 'legend'}),
-      el('p', {id: 'view-note'})),
+      el('p', {id: 'view-note'}),
+      el('p', {id: 'inspect'}, 'Click the mesh to see a vertex: its error and its influences.')),
     el('div', {id: 'panels'})),
   el('pre', {id: 'skinfit-state', hidden: ''}));
 
@@ -228,6 +231,22 @@ const wire = new THREE.LineSegments(wireGeometry,
 wire.visible = false;
 scene.add(wire);
 
+// The skeleton: a line from every joint to its parent, and the joints.
+const bonePositions = new Float32Array(3 * J);
+const boneIndex = [];
+DATA.parents.forEach((p, j) => { if (p >= 0) boneIndex.push(p, j); });
+const boneGeometry = new THREE.BufferGeometry();
+boneGeometry.setAttribute('position', new THREE.BufferAttribute(bonePositions, 3));
+boneGeometry.setIndex(boneIndex);
+const bones = new THREE.Group();
+bones.add(new THREE.LineSegments(boneGeometry,
+  new THREE.LineBasicMaterial({color: 0xffd24a, depthTest: false, transparent: true})));
+bones.add(new THREE.Points(boneGeometry,
+  new THREE.PointsMaterial({color: 0xffd24a, size: 5, sizeAttenuation: false, depthTest: false, transparent: true})));
+bones.renderOrder = 2;
+bones.visible = false;
+scene.add(bones);
+
 const T_SCENE = performance.now();
 
 // Orbit: left drag turns, right (or shift) drag pans, the wheel zooms.
@@ -257,10 +276,13 @@ if (renderer) {
   let drag = null;
   c.addEventListener('contextmenu', (ev) => ev.preventDefault());
   c.addEventListener('pointerdown', (ev) => {
-    drag = {x: ev.clientX, y: ev.clientY, pan: ev.button !== 0 || ev.shiftKey};
+    drag = {x: ev.clientX, y: ev.clientY, x0: ev.clientX, y0: ev.clientY, pan: ev.button !== 0 || ev.shiftKey};
     try { c.setPointerCapture(ev.pointerId); } catch (err) { /* a synthetic event has no pointer */ }
   });
-  c.addEventListener('pointerup', () => { drag = null; });
+  c.addEventListener('pointerup', (ev) => {
+    if (drag && Math.abs(ev.clientX - drag.x0) + Math.abs(ev.clientY - drag.y0) < 3) inspectAt(ev.clientX, ev.clientY);
+    drag = null;
+  });
   c.addEventListener('pointermove', (ev) => {
     if (!drag) return;
     const dx = ev.clientX - drag.x, dy = ev.clientY - drag.y;
@@ -304,6 +326,7 @@ const exampleSelect = document.getElementById('example');
 const colourSelect = document.getElementById('colour');
 const deformerSelect = document.getElementById('deformer');
 const wireBox = document.getElementById('wire');
+const bonesBox = document.getElementById('bones');
 exampleSelect.append(el('option', {value: '-1'}, 'rest pose (all held-out examples)'));
 for (let e = 0; e < E; ++e) {
   exampleSelect.append(el('option', {value: String(e)},
@@ -336,6 +359,10 @@ function showExample() {
     wireGeometry.computeBoundingSphere();
   }
   wire.visible = e >= 0 && wireBox.checked;
+  bonePositions.set(JOINT_POS.subarray((e >= 0 ? e : REST_INDEX) * J * 3, ((e >= 0 ? e : REST_INDEX) + 1) * J * 3));
+  boneGeometry.getAttribute('position').needsUpdate = true;
+  boneGeometry.computeBoundingSphere();
+  bones.visible = bonesBox.checked;
   if (mode === 'dominant') {
     const counts = new Map();
     for (let v = 0; v < V; ++v) {
@@ -407,7 +434,37 @@ function drawLegend(l) {
       : 'blue = the examples decided, red = the prior did'));
 }
 
-for (const s of [exampleSelect, colourSelect, deformerSelect, wireBox]) s.addEventListener('change', showExample);
+for (const s of [exampleSelect, colourSelect, deformerSelect, wireBox, bonesBox]) s.addEventListener('change', showExample);
+
+// The vertex under a click: the nearest corner of the triangle hit (or the
+// point hit), with what is shown there and its influences.
+const raycaster = new THREE.Raycaster();
+function inspectAt(clientX, clientY) {
+  const r = renderer.domElement.getBoundingClientRect();
+  raycaster.setFromCamera(new THREE.Vector2((clientX - r.left) / r.width * 2 - 1, -(clientY - r.top) / r.height * 2 + 1), camera);
+  raycaster.params.Points.threshold = frame.radius / 100;
+  const hit = raycaster.intersectObject(mesh, false)[0];
+  const box = document.getElementById('inspect');
+  if (!hit) { box.textContent = 'No vertex there.'; state.inspected = null; return; }
+  let v = hit.index;
+  if (hit.face) {
+    let best = Infinity;
+    for (const i of [hit.face.a, hit.face.b, hit.face.c]) {
+      const d = hit.point.distanceToSquared(new THREE.Vector3(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]));
+      if (d < best) { best = d; v = i; }
+    }
+  }
+  const influences = [];
+  for (let k = 0; k < K; ++k) if (WW[v * K + k] > 0) influences.push([DATA.joints[WJ[v * K + k]], WW[v * K + k]]);
+  influences.sort((a, b) => b[1] - a[1]);
+  const e = state.example;
+  const shown = colourSelect.value === 'dominant' ? null : (e >= 0 && (colourSelect.value === 'error' || colourSelect.value === 'mwe_error'))
+    ? scratch[v] : FIELDS[colourSelect.value === 'error' && state.deformer === 'mwe' && FIELDS.mwe_error ? 'mwe_error' : colourSelect.value].values[v];
+  state.inspected = {vertex: v, value: shown, influences, example: e,
+    position: [positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]]};
+  box.textContent = 'vertex ' + v + (shown === null ? '' : ': ' + fmt(shown) + (e >= 0 ? ' in ' + EXAMPLES[e].name : '')) +
+    '; influences ' + influences.map(([n, w]) => n + ' ' + fmt(w, 3)).join(', ') + '.';
+}
 document.getElementById('reset-view').addEventListener('click', resetView);
 
 // Frame the rest pose and every target.
@@ -701,6 +758,8 @@ if (hash.has('selftest')) {
     orbitTest = {turned_by: before.distanceTo(turned), distance_before: distance,
       distance_after_turn: turned.distanceTo(orbit.center), distance_after_wheel: camera.position.distanceTo(orbit.center)};
     resetView();
+    at('pointerdown', 0); at('pointerup', 0);  // a click at the centre: the figure is there
+    orbitTest.inspected = state.inspected;
   }
   const out = {rest, picked, dominant, mwe, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),

@@ -14,7 +14,9 @@ checked against what other code wrote:
     (its own skinning against its quantized target) is the report's, to within
     what the 16-bit quantization allows, and its colours are the documented
     ramp of the distance to the example's OBJ target;
-  - a drag turns the camera about its centre, the wheel zooms;
+  - a drag turns the camera about its centre, the wheel zooms; a click on the
+    mesh shows that vertex's error (its distance to the OBJ target) and its
+    influences;
   - (Firefox) the same, and the same rmse as Chromium's;
   - a fit with helper bones and MWE: the page's rmse of the held-out example
     with the helpers' skinning matrices, and with the MWE coefficients, is
@@ -275,6 +277,16 @@ def check_state(browser, st, report, data, work, check_outer):
           abs(o["distance_after_turn"] - o["distance_before"]) <= 1e-6 * o["distance_before"] and
           abs(o["distance_after_wheel"] / o["distance_before"] - math.exp(0.2)) <= 1e-6,
           "a drag turns the camera about the centre, the wheel zooms by exp(0.2): %s" % o)
+    ins = o["inspected"] if o else None
+    if ins:
+        d = math.dist(ins["position"], target[ins["vertex"]])
+        wsum = sum(w for _, w in ins["influences"])
+        check(ins["example"] == picked["example"] and abs(ins["value"] - d) <= bound and abs(wsum - 1) <= 1e-6 and
+              all(n in data["joints"] for n, _ in ins["influences"]),
+              "a click on the mesh shows vertex %d: its error %.6g (distance to the OBJ target %.6g), influences %s" %
+              (ins["vertex"], ins["value"], d, ins["influences"]))
+    else:
+        check(False, "a click on the mesh shows a vertex")
     for sec in ("summary", "warnings", "per-example", "curves"):
         check(sec in st["sections"], "the page has its %s section" % sec)
     check(st["charts"] >= 4, "the page draws %d charts (per-example rmse, input vs fitted, smoothness, prior)" %

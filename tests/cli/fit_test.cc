@@ -207,6 +207,21 @@ TEST_F(FitCliTest, BatchFitsSkipsAndSplitsLikeOneTask) {
     EXPECT_FALSE(Exists(Path("all/bad.html")));
     EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("all") + " --html"), 2) << out_;
     EXPECT_NE(out_.find("a: skipped"), std::string::npos) << out_;
+    // The index page: worst held-out erms first, links to each job's page.
+    ASSERT_EQ(Run("batch-report " + Path("all") + " --json " + Path("summary.json") + " --html " +
+                  Path("index.html")),
+              0)
+        << out_;
+    std::string index;
+    ASSERT_TRUE(ReadFileToString(Path("index.html"), &index).ok());
+    EXPECT_NE(index.find("<a href=\"all/a.html\">page</a>"), std::string::npos) << index;
+    EXPECT_EQ(index.find("all/bad.glb"), std::string::npos);  // nothing that is not there
+    const nlohmann::json sum = Report("summary.json");
+    const double ea = Report("all/a.report.json")["fitted"]["holdout"]["erms"], eb =
+        Report("all/b.report.json")["fitted"]["holdout"]["erms"];
+    EXPECT_EQ(index.find("<td>a</td>") < index.find("<td>b</td>"), ea >= eb) << ea << " " << eb;  // ties: file order
+    EXPECT_LT(std::max(index.find("<td>a</td>"), index.find("<td>b</td>")), index.find("<td>bad</td>"));
+    EXPECT_EQ(sum["jobs"], 4);
   }
   // Two tasks (as a Slurm array sets them) write the same bytes.
   for (const char* task : {"0", "1"}) {

@@ -62,6 +62,12 @@ TEST(Base64, MatchesTheRfc4648TestVectors) {
   EXPECT_EQ(DecodeBase64(Base64(all.data(), all.size())), all);
 }
 
+TEST(HtmlText, EscapesMarkupAndUriBytes) {
+  EXPECT_EQ(EscapeHtml("a<b> & \"c\""), "a&lt;b&gt; &amp; &quot;c&quot;");
+  EXPECT_EQ(EscapeUriPath("../my rig#2%.glb"), "../my%20rig%232%25.glb");
+  EXPECT_EQ(EscapeUriPath("caf\xc3\xa9.glb"), "caf%C3%A9.glb");  // UTF-8 bytes one by one
+}
+
 // Runs `script` with node (when the tests have it); its stdout.
 bool RunNode(const std::string& dir, const std::string& script, std::string* out) {
   if (std::string(SKINFIT_NODE).empty()) return false;
@@ -163,6 +169,15 @@ TEST_F(HtmlReportDataTest, HoldsTheRigTheExamplesAndTheErrors) {
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 4; ++c)
           EXPECT_NEAR(skin[(e * J + j) * 12 + 4 * r + c], s[j].matrix()(r, c), 1e-6 * (1 + std::abs(s[j].matrix()(r, c))));
+  }
+  // The joints' world positions (the skeleton overlay), every example and the rest pose.
+  const std::vector<float> jp = Decode<float>(d["joint_positions"]);
+  ASSERT_EQ(jp.size(), static_cast<size_t>(E + 1) * J * 3);
+  for (int e = 0; e <= E; ++e) {
+    std::vector<Eigen::Affine3d> g;
+    ComputeGlobalTransforms(rig.skeleton, rig.CompletePose(e < E ? ex.examples[e].pose : RestPose(rig.skeleton)), &g);
+    for (int j = 0; j < J; ++j)
+      for (int a = 0; a < 3; ++a) EXPECT_NEAR(jp[(e * J + j) * 3 + a], g[j].translation()[a], 1e-6 * (1 + std::abs(g[j].translation()[a])));
   }
   // Targets to within half a quantization step.
   const std::vector<uint16_t> q = Decode<uint16_t>(d["targets"]["data"]);
