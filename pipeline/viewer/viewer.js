@@ -695,6 +695,8 @@ if (REPORT.timings_seconds) {
 const T_PANELS = performance.now();
 const hash = new URLSearchParams(location.hash.slice(1));
 if (hash.has('example')) exampleSelect.value = hash.get('example');
+if (hash.has('colour')) colourSelect.value = hash.get('colour');
+if (hash.has('skeleton')) bonesBox.checked = true;
 resize();
 resetView();
 showExample();
