@@ -290,7 +290,7 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   const json rep = FitReportJson(r, o, le, context);
   std::string html;
   if (args.html) {
-    s = MakeFitPage(r, le.examples, rep, page, glb, false, &html);
+    s = MakeFitPage(r, le, rep, page, glb, false, &html);
     if (!s.ok()) return finish("write_failed", page + ": " + s.message(), hash);
   }
   s = WriteFileAtomically(glb, r.gltf);

@@ -118,7 +118,7 @@ std::string PathFromPage(const std::string& page, const std::string& target);
 // The HTML report of a fit (pipeline/html_report.h) that will be written at
 // page_path, linking to (or, embed_gltf, embedding) the fitted glTF written
 // at gltf_path. `fit --html` and `batch --html`.
-Status MakeFitPage(const FitJobResult& result, const ExampleSet& examples, const nlohmann::json& report,
+Status MakeFitPage(const FitJobResult& result, const LoadedExamples& input, const nlohmann::json& report,
                    const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html);
 
 // skinfit batch: the fits of a job list (JSON lines: {"name", "manifest",

@@ -286,15 +286,18 @@ std::string PathFromPage(const std::string& page, const std::string& target) {
   return rel.empty() ? target : rel.generic_string();
 }
 
-Status MakeFitPage(const FitJobResult& r, const ExampleSet& examples, const nlohmann::json& report,
+Status MakeFitPage(const FitJobResult& r, const LoadedExamples& input, const nlohmann::json& report,
                    const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {
   HtmlReportInput page;
   page.title = gltf_path;
   page.report = &report;
   page.rig = &r.stored;
-  page.examples = &examples;
+  page.examples = &input.examples;
   page.metrics = &r.metrics;
   page.baseline = r.has_baseline ? &r.baseline : nullptr;
+  page.baseline_weights = r.has_baseline ? &r.prior_weights : nullptr;
+  page.baseline_skeleton = &input.rig.skeleton;  // the prior's joints
+  page.baseline_label = r.prior == "bind" ? "bound weights" : "input weights";
   page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
   page.gltf_link = PathFromPage(page_path, gltf_path);
   page.gltf_bytes = embed_gltf ? &r.gltf : nullptr;
@@ -305,7 +308,7 @@ namespace {
 
 // The heatmap, coverage map, page and report (each when asked), staged next
 // to the fitted glTF.
-Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const ExampleSet& examples,
+Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const LoadedExamples& input,
                        const nlohmann::json& report, OutputSet* outputs) {
   Status s = outputs->Add(args.out, r.gltf);
   if (s.ok() && !args.heatmap.empty()) {
@@ -326,7 +329,7 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const Example
   }
   if (s.ok() && !args.html.empty()) {
     std::string html;
-    s = MakeFitPage(r, examples, report, args.html, args.out, args.html_embed_rig, &html);
+    s = MakeFitPage(r, input, report, args.html, args.out, args.html_embed_rig, &html);
     s = s.ok() ? outputs->Add(args.html, html) : s.WithPrefix(args.html);
   }
   if (s.ok() && !args.report.empty()) s = outputs->Add(args.report, report.dump(2));
@@ -509,7 +512,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   context.helpers_mode = args.helpers;
   OutputSet outputs;
   context.wall_seconds = SecondsSince(t_load);
-  s = StageFitOutputs(args, result, le.examples, FitReportJson(result, options, le, context), &outputs);
+  s = StageFitOutputs(args, result, le, FitReportJson(result, options, le, context), &outputs);
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   PrintFitSummary(args, options, result, SecondsSince(t_load), le.examples, out);  // on stdout even with -q
@@ -554,6 +557,7 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
     page.examples = &le.examples;
     page.metrics = &result.metrics;
     page.baseline = result.has_baseline ? &result.baseline : nullptr;
+    page.baseline_weights = result.has_baseline ? &result.baseline_weights : nullptr;
     page.gltf_link = PathFromPage(args.html, args.rig);
     std::string rig_bytes, html;
     if (args.html_embed_rig) {

@@ -283,6 +283,7 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
         on_fitted_skeleton(sm.rig, &base) &&
         (in.manifest.mesh.empty() || sm.rig.name == in.manifest.mesh || original.skinned_meshes.size() == 1)) {
       result->has_baseline = EvaluateSets(base, in.examples, Deformer::kLbs, options.threads, &result->baseline).ok();
+      if (result->has_baseline) result->baseline_weights = base.weights;
       if (result->has_baseline && options.check_range_of_motion) {
         RangeOfMotionOptions ro = options.range_of_motion;
         ro.threads = options.threads;

@@ -126,6 +126,7 @@ struct EvalJobResult {
   RigMetrics metrics;         // of input.rig
   bool has_baseline = false;  // the manifest's own rig, with the same skeleton, has weights ...
   SetMetrics baseline;        // ... and this is how they do
+  SkinWeights baseline_weights;  // ... and these are they (on input.rig's skeleton)
   bool has_range_of_motion = false;
   RangeOfMotionReport range_of_motion;  // input.rig against the baseline
 };

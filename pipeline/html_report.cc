@@ -110,6 +110,28 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   d["influences"] = K;
   d["weight_joints"] = Encode(wj);
   d["weights"] = Encode(ww);
+  if (in.baseline_weights && in.baseline_weights->vertex_count() == V) {
+    const SkinWeights& b = *in.baseline_weights;
+    const Skeleton& bs = in.baseline_skeleton ? *in.baseline_skeleton : rig.skeleton;
+    const int KB = b.max_influences();
+    std::vector<uint16_t> bj(static_cast<size_t>(KB) * V);
+    std::vector<float> bw(static_cast<size_t>(KB) * V);
+    bool matched = true;
+    for (int v = 0; v < V && matched; ++v) {
+      for (int k = 0; k < KB; ++k) {
+        const double w = b.weights(k, v);
+        const int j = b.joints(k, v);
+        const int to = w > 0 && j >= 0 && j < bs.size() ? rig.skeleton.Find(bs.names[j]) : 0;
+        if (to < 0) matched = false;  // a joint the rig does not have: no such skin on the page
+        bj[static_cast<size_t>(v) * KB + k] = static_cast<uint16_t>(std::max(0, to));
+        bw[static_cast<size_t>(v) * KB + k] = w > 0 ? static_cast<float>(w) : 0.0f;
+      }
+    }
+    if (matched) {
+      d["baseline_skin"] = {{"label", in.baseline_label}, {"influences", KB}, {"joints", Encode(bj)},
+                            {"weights", Encode(bw)}};
+    }
+  }
   if (!rig.mwe.empty()) {
     const int KM = rig.mwe.max_influences();
     std::vector<uint16_t> mj(static_cast<size_t>(KM) * V);
@@ -173,7 +195,7 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   nlohmann::json fields = nlohmann::json::object();
   fields["error"] = ErrorField(rig.helpers.empty() ? "fitted LBS" : "fitted LBS + helpers", in.metrics->lbs, saturation);
   if (in.metrics->has_mwe) fields["mwe_error"] = ErrorField("fitted MWE", in.metrics->mwe, saturation);
-  if (in.baseline) fields["baseline_error"] = ErrorField("input weights", *in.baseline, saturation);
+  if (in.baseline) fields["baseline_error"] = ErrorField(in.baseline_label, *in.baseline, saturation);
   if (in.determined && in.determined->size() == V) {
     fields["undetermined"] = Field("share of the weights the prior set (1 - determined by the examples)",
                                    1.0 - in.determined->cast<double>().array(), 1.0, "fraction");

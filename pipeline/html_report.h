@@ -24,6 +24,12 @@ struct HtmlReportInput {
   const ExampleSet* examples = nullptr;
   const RigMetrics* metrics = nullptr;  // of `rig` on `examples`
   const SetMetrics* baseline = nullptr;  // the input weights' metrics, or null
+  // The input weights themselves (the page can skin with them), on the
+  // joints of baseline_skeleton (null: rig's skeleton), matched to the rig's
+  // joints by name; or null. baseline_label names them ("input weights").
+  const SkinWeights* baseline_weights = nullptr;
+  const Skeleton* baseline_skeleton = nullptr;
+  std::string baseline_label = "input weights";
   // The prior rule's per-vertex share of weights the examples determine
   // (FitSummary::determined), or null when it did not run.
   const Eigen::VectorXf* determined = nullptr;

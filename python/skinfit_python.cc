@@ -670,7 +670,7 @@ PYBIND11_MODULE(skinfit, m) {
           [](const PyFitResult& r, const std::string& path, const std::string& gltf_path) {
             if (!IsHtmlFile(path)) BadArgument("path: must end in .html");
             std::string html;
-            Check(MakeFitPage(r.result, r.input->loaded.examples, r.report, path,
+            Check(MakeFitPage(r.result, r.input->loaded, r.report, path,
                               gltf_path.empty() ? "fitted.glb" : gltf_path, gltf_path.empty(), &html));
             Check(WriteFileAtomically(path, html));
           },

@@ -57,16 +57,24 @@ const SATURATION = DATA.saturation;
 const T_DECODED = performance.now();
 const REST_INDEX = E;
 
-// The skin of pose p (an example index, or REST_INDEX) into out (3V).
-function skinLbs(p, out) {
+// The input (or bound) weights, when the page has them: a third skin.
+const BASE_SKIN = DATA.baseline_skin ? {
+  label: DATA.baseline_skin.label, K: DATA.baseline_skin.influences,
+  joints: decode(DATA.baseline_skin.joints, Uint16Array), weights: decode(DATA.baseline_skin.weights, Float32Array),
+} : null;
+
+// The LBS skin of pose p (an example index, or REST_INDEX) into out (3V),
+// with the fitted weights or (skin) other ones.
+function skinLbs(p, out, skin) {
   const base = p * J * 12;
+  const K_ = skin ? skin.K : K, WJ_ = skin ? skin.joints : WJ, WW_ = skin ? skin.weights : WW;
   for (let v = 0; v < V; ++v) {
     const ux = REST[3 * v], uy = REST[3 * v + 1], uz = REST[3 * v + 2];
     let x = 0, y = 0, z = 0;
-    for (let k = 0; k < K; ++k) {
-      const w = WW[v * K + k];
+    for (let k = 0; k < K_; ++k) {
+      const w = WW_[v * K_ + k];
       if (w === 0) continue;
-      const m = base + WJ[v * K + k] * 12;
+      const m = base + WJ_[v * K_ + k] * 12;
       x += w * (SKIN[m] * ux + SKIN[m + 1] * uy + SKIN[m + 2] * uz + SKIN[m + 3]);
       y += w * (SKIN[m + 4] * ux + SKIN[m + 5] * uy + SKIN[m + 6] * uz + SKIN[m + 7]);
       z += w * (SKIN[m + 8] * ux + SKIN[m + 9] * uy + SKIN[m + 10] * uz + SKIN[m + 11]);
@@ -165,6 +173,7 @@ document.body.append(
         el('label', {}, 'skin ', el('select', {id: 'deformer'})),
         el('label', {}, el('input', {type: 'checkbox', id: 'wire', checked: ''}), ' target wire'),
         el('label', {}, el('input', {type: 'checkbox', id: 'bones'}), ' skeleton'),
+        el('label', {}, 'up ', el('select', {id: 'up'}, el('option', {value: 'y'}, 'y'), el('option', {value: 'z'}, 'z'))),
         el('button', {id: 'reset-view', type: 'button'}, 'reset view')),
       el('div', {id: 'legend'}),
       el('p', {id: 'view-note'}),
@@ -210,7 +219,10 @@ if (TRIS.length) geometry.setIndex(new THREE.BufferAttribute(TRIS, 1));
 const mesh = TRIS.length
   ? new THREE.Mesh(geometry, new THREE.MeshLambertMaterial({vertexColors: true, side: THREE.DoubleSide}))
   : new THREE.Points(geometry, new THREE.PointsMaterial({vertexColors: true, size: 4, sizeAttenuation: false}));
-scene.add(mesh);
+// The rig's world, turned when the user says its up axis is z.
+const world = new THREE.Group();
+scene.add(world);
+world.add(mesh);
 state.vertices = geometry.getAttribute('position').count;
 
 // The target's wire: every triangle edge once.
@@ -229,7 +241,7 @@ wireGeometry.setIndex(new THREE.BufferAttribute(new Uint32Array(edges), 1));
 const wire = new THREE.LineSegments(wireGeometry,
   new THREE.LineBasicMaterial({color: 0xffffff, transparent: true, opacity: 0.35, depthWrite: false}));
 wire.visible = false;
-scene.add(wire);
+world.add(wire);
 
 // The skeleton: a line from every joint to its parent, and the joints.
 const bonePositions = new Float32Array(3 * J);
@@ -245,7 +257,7 @@ bones.add(new THREE.Points(boneGeometry,
   new THREE.PointsMaterial({color: 0xffd24a, size: 5, sizeAttenuation: false, depthTest: false, transparent: true})));
 bones.renderOrder = 2;
 bones.visible = false;
-scene.add(bones);
+world.add(bones);
 
 const T_SCENE = performance.now();
 
@@ -263,7 +275,8 @@ function placeCamera() {
   camera.lookAt(orbit.center);
 }
 function resetView() {
-  orbit.center.copy(frame.center);
+  world.updateMatrixWorld(true);
+  orbit.center.copy(frame.center).applyMatrix4(world.matrixWorld);
   orbit.radius = frame.radius / Math.sin(THREE.MathUtils.degToRad(camera.fov / 2)) * 1.05;
   orbit.theta = 0.6;  // a three-quarter view from +z, slightly above
   orbit.phi = 1.35;
@@ -332,25 +345,36 @@ for (let e = 0; e < E; ++e) {
   exampleSelect.append(el('option', {value: String(e)},
     (EXAMPLES[e].holdout ? '[held out] ' : '[training] ') + EXAMPLES[e].name));
 }
-const COLOUR_MODES = [['error', 'error']];
-if (FIELDS.mwe_error) COLOUR_MODES.push(['mwe_error', 'error of the MWE skin']);
-if (FIELDS.baseline_error) COLOUR_MODES.push(['baseline_error', 'error of the input weights']);
+const COLOUR_MODES = [['error', 'error of the skin shown']];
+if (FIELDS.mwe_error) COLOUR_MODES.push(['mwe_error', 'error of the fitted MWE skin']);
+if (FIELDS.baseline_error) COLOUR_MODES.push(['baseline_error', 'error of the ' + (BASE_SKIN ? BASE_SKIN.label : 'input weights')]);
 if (FIELDS.undetermined) COLOUR_MODES.push(['undetermined', 'coverage: what the prior set']);
 COLOUR_MODES.push(['dominant', 'dominant joint']);
 for (const [v, label] of COLOUR_MODES) colourSelect.append(el('option', {value: v}, label));
-deformerSelect.append(el('option', {value: 'lbs'}, 'LBS'));
-if (MWE) deformerSelect.append(el('option', {value: 'mwe'}, 'MWE'));
-deformerSelect.disabled = !MWE;
+deformerSelect.append(el('option', {value: 'lbs'}, 'fitted LBS'));
+if (MWE) deformerSelect.append(el('option', {value: 'mwe'}, 'fitted MWE'));
+if (BASE_SKIN) deformerSelect.append(el('option', {value: 'base'}, BASE_SKIN.label));
+deformerSelect.disabled = deformerSelect.options.length < 2;
 
 const scratch = new Float32Array(3 * V);
+const errorPositions = new Float32Array(3 * V);
+const SKIN_NAMES = {lbs: 'fitted LBS', mwe: 'fitted MWE', base: BASE_SKIN ? BASE_SKIN.label : ''};
+// The aggregate error field of the skin shown.
+function errorField(mode) {
+  if (mode !== 'error') return mode;
+  if (state.deformer === 'mwe' && FIELDS.mwe_error) return 'mwe_error';
+  if (state.deformer === 'base' && FIELDS.baseline_error) return 'baseline_error';
+  return 'error';
+}
 function showExample() {
   const e = Number(exampleSelect.value);
   const mode = colourSelect.value;
-  const useMwe = deformerSelect.value === 'mwe' && MWE;
   state.example = e;
   state.colour = mode;
-  state.deformer = useMwe ? 'mwe' : 'lbs';
-  (useMwe ? skinMwe : skinLbs)(e >= 0 ? e : REST_INDEX, positions);
+  state.deformer = deformerSelect.value === 'mwe' && MWE ? 'mwe' : deformerSelect.value === 'base' && BASE_SKIN ? 'base' : 'lbs';
+  const pose = e >= 0 ? e : REST_INDEX;
+  if (state.deformer === 'mwe') skinMwe(pose, positions);
+  else skinLbs(pose, positions, state.deformer === 'base' ? BASE_SKIN : null);
   const note = document.getElementById('view-note');
   let legend = null;
   if (e >= 0) {
@@ -372,13 +396,21 @@ function showExample() {
     }
     legend = {joints: [...counts.entries()].sort((a, b) => b[1] - a[1])};
     note.textContent = 'Colour: the joint with the largest weight at each vertex.';
-  } else if (e >= 0 && (mode === 'error' || mode === 'mwe_error')) {
-    // This example's error: |fitted - target| per vertex.
+  } else if (e >= 0 && (mode === 'error' || mode === 'mwe_error' || mode === 'baseline_error')) {
+    // This example's error: |skin - target| per vertex, of the skin shown
+    // ('error') or of the one the mode names.
+    const which = mode === 'mwe_error' ? 'mwe' : mode === 'baseline_error' && BASE_SKIN ? 'base' : state.deformer;
+    let p = positions;
+    if (which !== state.deformer) {
+      p = errorPositions;
+      if (which === 'mwe') skinMwe(e, p); else skinLbs(e, p, which === 'base' ? BASE_SKIN : null);
+    }
+    state.error_skin = which;
     let sum = 0;
     for (let v = 0; v < V; ++v) {
-      const dx = positions[3 * v] - targetPositions[3 * v];
-      const dy = positions[3 * v + 1] - targetPositions[3 * v + 1];
-      const dz = positions[3 * v + 2] - targetPositions[3 * v + 2];
+      const dx = p[3 * v] - targetPositions[3 * v];
+      const dy = p[3 * v + 1] - targetPositions[3 * v + 1];
+      const dz = p[3 * v + 2] - targetPositions[3 * v + 2];
       const d2 = dx * dx + dy * dy + dz * dz;
       sum += d2;
       scratch[v] = Math.sqrt(d2);
@@ -389,18 +421,17 @@ function showExample() {
     for (let v = 0; v < V; ++v) worst = Math.max(worst, scratch[v]);
     state.example_max_error = worst;
     legend = {saturation: SATURATION, unit: 'length'};
-    note.textContent = 'Colour: distance from the ' + state.deformer.toUpperCase() + ' skin to the target in ' +
+    note.textContent = 'Colour: distance from the ' + SKIN_NAMES[which] + ' skin to the target in ' +
       EXAMPLES[e].name + (EXAMPLES[e].holdout ? ' (held out)' : ' (training)') + '; rmse ' +
       fmt(state.example_rmse) + ', max ' + fmt(state.example_max_error) + '. Wire: the target.';
   } else {
-    const key = mode === 'error' && state.deformer === 'mwe' && FIELDS.mwe_error ? 'mwe_error' : mode;
-    const f = FIELDS[key];
+    const f = FIELDS[errorField(mode)];
     for (let v = 0; v < V; ++v) ramp(f.values[v] / f.saturation, colors, 3 * v);
     legend = {saturation: f.saturation, unit: f.unit};
     note.textContent = 'Colour: ' + f.label + (f.unit === 'length' ? ' (per-vertex RMS, max ' + fmt(f.max) + ')' : '') +
       (e >= 0 ? '; shown on ' + EXAMPLES[e].name : '; shown in the rest pose') + '.';
   }
-  if (e < 0) { delete state.example_rmse; delete state.example_max_error; }
+  if (e < 0) { delete state.example_rmse; delete state.example_max_error; delete state.error_skin; }
   state.holdout = e >= 0 ? EXAMPLES[e].holdout : null;
   state.example_name = e >= 0 ? EXAMPLES[e].name : null;
   geometry.getAttribute('position').needsUpdate = true;
@@ -449,8 +480,9 @@ function inspectAt(clientX, clientY) {
   let v = hit.index;
   if (hit.face) {
     let best = Infinity;
+    const local = world.worldToLocal(hit.point.clone());
     for (const i of [hit.face.a, hit.face.b, hit.face.c]) {
-      const d = hit.point.distanceToSquared(new THREE.Vector3(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]));
+      const d = local.distanceToSquared(new THREE.Vector3(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]));
       if (d < best) { best = d; v = i; }
     }
   }
@@ -459,13 +491,20 @@ function inspectAt(clientX, clientY) {
   influences.sort((a, b) => b[1] - a[1]);
   const e = state.example;
   const shown = colourSelect.value === 'dominant' ? null : (e >= 0 && (colourSelect.value === 'error' || colourSelect.value === 'mwe_error'))
-    ? scratch[v] : FIELDS[colourSelect.value === 'error' && state.deformer === 'mwe' && FIELDS.mwe_error ? 'mwe_error' : colourSelect.value].values[v];
+    ? scratch[v] : FIELDS[errorField(colourSelect.value)].values[v];
   state.inspected = {vertex: v, value: shown, influences, example: e,
     position: [positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]]};
   box.textContent = 'vertex ' + v + (shown === null ? '' : ': ' + fmt(shown) + (e >= 0 ? ' in ' + EXAMPLES[e].name : '')) +
     '; influences ' + influences.map(([n, w]) => n + ' ' + fmt(w, 3)).join(', ') + '.';
 }
 document.getElementById('reset-view').addEventListener('click', resetView);
+const upSelect = document.getElementById('up');
+function setUp() {
+  world.rotation.x = upSelect.value === 'z' ? -Math.PI / 2 : 0;  // z up: the rig's +z along the view's +y
+  state.up = upSelect.value;
+  resetView();
+}
+upSelect.addEventListener('change', setUp);
 
 // Frame the rest pose and every target.
 {
@@ -697,8 +736,9 @@ const hash = new URLSearchParams(location.hash.slice(1));
 if (hash.has('example')) exampleSelect.value = hash.get('example');
 if (hash.has('colour')) colourSelect.value = hash.get('colour');
 if (hash.has('skeleton')) bonesBox.checked = true;
+if (hash.get('up') === 'z') upSelect.value = 'z';
 resize();
-resetView();
+setUp();
 showExample();
 state.ready = true;
 state.ready_ms = performance.now();  // since the navigation started: reading the page included
@@ -746,6 +786,14 @@ if (hash.has('selftest')) {
     deformerSelect.value = 'lbs';
     deformerSelect.dispatchEvent(new Event('change'));
   }
+  let base = null;
+  if (BASE_SKIN) {
+    deformerSelect.value = 'base';
+    deformerSelect.dispatchEvent(new Event('change'));
+    base = Object.assign({}, state, {sample: sample()});
+    deformerSelect.value = 'lbs';
+    deformerSelect.dispatchEvent(new Event('change'));
+  }
   // The orbit: a drag turns the camera about the centre, the wheel zooms.
   let orbitTest = null;
   if (renderer) {
@@ -763,7 +811,7 @@ if (hash.has('selftest')) {
     at('pointerdown', 0); at('pointerup', 0);  // a click at the centre: the figure is there
     orbitTest.inspected = state.inspected;
   }
-  const out = {rest, picked, dominant, mwe, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
+  const out = {rest, picked, dominant, mwe, base, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
     charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms,
     timings_ms: state.timings_ms};

@@ -14,6 +14,8 @@ checked against what other code wrote:
     (its own skinning against its quantized target) is the report's, to within
     what the 16-bit quantization allows, and its colours are the documented
     ramp of the distance to the example's OBJ target;
+  - skinned with the rig's own weights, the held-out example's rmse is the
+    report's for the input weights;
   - a drag turns the camera about its centre, the wheel zooms; a click on the
     mesh shows that vertex's error (its distance to the OBJ target) and its
     influences;
@@ -277,6 +279,12 @@ def check_state(browser, st, report, data, work, check_outer):
           abs(o["distance_after_turn"] - o["distance_before"]) <= 1e-6 * o["distance_before"] and
           abs(o["distance_after_wheel"] / o["distance_before"] - math.exp(0.2)) <= 1e-6,
           "a drag turns the camera about the centre, the wheel zooms by exp(0.2): %s" % o)
+    b = st.get("base")
+    bwant = report["baseline_input_weights"]["holdout"]["per_example"][0]["rmse"]
+    check(b is not None and b["deformer"] == "base" and b["example_name"] == first and
+          abs(b["example_rmse"] - bwant) <= bound,
+          "skinned with CesiumMan's own weights, the page's rmse %.9g is the report's input-weights %.9g (bound %.2g)"
+          % (b["example_rmse"] if b else float("nan"), bwant, bound))
     ins = o["inspected"] if o else None
     if ins:
         d = math.dist(ins["position"], target[ins["vertex"]])

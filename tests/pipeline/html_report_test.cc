@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -198,6 +199,37 @@ TEST_F(HtmlReportDataTest, HoldsTheRigTheExamplesAndTheErrors) {
   EXPECT_DOUBLE_EQ(d["saturation"], 0.01 * metrics_.lbs.training.diagonal);
   EXPECT_FALSE(d.contains("mwe"));
   EXPECT_FALSE(d["fields"].contains("undetermined"));
+  EXPECT_FALSE(d.contains("baseline_skin"));
+}
+
+TEST_F(HtmlReportDataTest, TheInputWeightsAreMatchedToTheRigsJointsByName) {
+  // The input weights on a skeleton whose joints come in another order.
+  Skeleton reversed = s_.rig.skeleton;
+  std::reverse(reversed.names.begin(), reversed.names.end());
+  SkinWeights base = s_.rig.weights;
+  const int J = s_.rig.skeleton.size();
+  for (int v = 0; v < base.vertex_count(); ++v)
+    for (int k = 0; k < base.max_influences(); ++k) base.joints(k, v) = J - 1 - base.joints(k, v);
+  in_.baseline_weights = &base;
+  in_.baseline_skeleton = &reversed;
+  in_.baseline_label = "bound weights";
+  nlohmann::json d;
+  ASSERT_TRUE(HtmlReportData(in_, &d).ok());
+  ASSERT_TRUE(d.contains("baseline_skin"));
+  EXPECT_EQ(d["baseline_skin"]["label"], "bound weights");
+  const std::vector<uint16_t> bj = Decode<uint16_t>(d["baseline_skin"]["joints"]);
+  const std::vector<float> bw = Decode<float>(d["baseline_skin"]["weights"]);
+  const SkinWeights& w = s_.rig.weights;
+  const int K = w.max_influences();
+  for (int v = 0; v < w.vertex_count(); ++v)
+    for (int k = 0; k < K; ++k) {
+      EXPECT_FLOAT_EQ(bw[v * K + k], w.weights(k, v));
+      if (w.weights(k, v) > 0) EXPECT_EQ(bj[v * K + k], w.joints(k, v));
+    }
+  // A joint the rig does not have: the page has no such skin.
+  reversed.names[0] = "elsewhere";
+  ASSERT_TRUE(HtmlReportData(in_, &d).ok());
+  EXPECT_FALSE(d.contains("baseline_skin"));
 }
 
 TEST_F(HtmlReportDataTest, RefusesExamplesOfAnotherMesh) {
