@@ -371,6 +371,7 @@ function showExample() {
   const mode = colourSelect.value;
   state.example = e;
   state.colour = mode;
+  delete state.error_skin;  // set below when the colours are this example's error
   state.deformer = deformerSelect.value === 'mwe' && MWE ? 'mwe' : deformerSelect.value === 'base' && BASE_SKIN ? 'base' : 'lbs';
   const pose = e >= 0 ? e : REST_INDEX;
   if (state.deformer === 'mwe') skinMwe(pose, positions);
@@ -396,10 +397,10 @@ function showExample() {
     }
     legend = {joints: [...counts.entries()].sort((a, b) => b[1] - a[1])};
     note.textContent = 'Colour: the joint with the largest weight at each vertex.';
-  } else if (e >= 0 && (mode === 'error' || mode === 'mwe_error' || mode === 'baseline_error')) {
+  } else if (e >= 0 && (mode === 'error' || (mode === 'mwe_error' && MWE) || (mode === 'baseline_error' && BASE_SKIN))) {
     // This example's error: |skin - target| per vertex, of the skin shown
     // ('error') or of the one the mode names.
-    const which = mode === 'mwe_error' ? 'mwe' : mode === 'baseline_error' && BASE_SKIN ? 'base' : state.deformer;
+    const which = mode === 'mwe_error' ? 'mwe' : mode === 'baseline_error' ? 'base' : state.deformer;
     let p = positions;
     if (which !== state.deformer) {
       p = errorPositions;
@@ -431,7 +432,7 @@ function showExample() {
     note.textContent = 'Colour: ' + f.label + (f.unit === 'length' ? ' (per-vertex RMS, max ' + fmt(f.max) + ')' : '') +
       (e >= 0 ? '; shown on ' + EXAMPLES[e].name : '; shown in the rest pose') + '.';
   }
-  if (e < 0) { delete state.example_rmse; delete state.example_max_error; delete state.error_skin; }
+  if (e < 0) { delete state.example_rmse; delete state.example_max_error; }
   state.holdout = e >= 0 ? EXAMPLES[e].holdout : null;
   state.example_name = e >= 0 ? EXAMPLES[e].name : null;
   geometry.getAttribute('position').needsUpdate = true;
@@ -490,7 +491,7 @@ function inspectAt(clientX, clientY) {
   for (let k = 0; k < K; ++k) if (WW[v * K + k] > 0) influences.push([DATA.joints[WJ[v * K + k]], WW[v * K + k]]);
   influences.sort((a, b) => b[1] - a[1]);
   const e = state.example;
-  const shown = colourSelect.value === 'dominant' ? null : (e >= 0 && (colourSelect.value === 'error' || colourSelect.value === 'mwe_error'))
+  const shown = colourSelect.value === 'dominant' ? null : (e >= 0 && state.error_skin !== undefined)
     ? scratch[v] : FIELDS[errorField(colourSelect.value)].values[v];
   state.inspected = {vertex: v, value: shown, influences, example: e,
     position: [positions[3 * v], positions[3 * v + 1], positions[3 * v + 2]]};
