@@ -43,8 +43,9 @@ std::string Encode(const std::vector<T>& values) {
   return Base64(values.data(), values.size() * sizeof(T));
 }
 
-// Column-major 3 x V doubles as float32 x0 y0 z0 x1 ...
-std::vector<float> Floats(const Eigen::Matrix3Xd& m) {
+// Doubles in storage order (3 x V column-major: x0 y0 z0 x1 ...) as float32.
+template <typename Derived>
+std::vector<float> Floats(const Eigen::PlainObjectBase<Derived>& m) {
   std::vector<float> out(static_cast<size_t>(m.size()));
   for (Eigen::Index i = 0; i < m.size(); ++i) out[i] = static_cast<float>(m.data()[i]);
   return out;
@@ -52,9 +53,7 @@ std::vector<float> Floats(const Eigen::Matrix3Xd& m) {
 
 nlohmann::json Field(const std::string& label, const Eigen::VectorXd& values, double saturation,
                      const std::string& unit) {
-  std::vector<float> f(static_cast<size_t>(values.size()));
-  for (Eigen::Index i = 0; i < values.size(); ++i) f[i] = static_cast<float>(values[i]);
-  return {{"label", label}, {"data", Encode(f)}, {"saturation", saturation}, {"unit", unit},
+  return {{"label", label}, {"data", Encode(Floats(values))}, {"saturation", saturation}, {"unit", unit},
           {"max", values.size() ? values.maxCoeff() : 0.0}};
 }
 
@@ -65,8 +64,6 @@ nlohmann::json ErrorField(const std::string& what, const SetMetrics& m, double s
   return Field(what + (held ? " error, held-out examples" : " error, training examples"),
                held ? m.holdout.per_vertex_rmse : m.training.per_vertex_rmse, saturation, "length");
 }
-
-bool AllFinite(const Eigen::MatrixXd& m) { return m.allFinite(); }
 
 }  // namespace
 
@@ -165,7 +162,7 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   Eigen::Vector3d hi = -lo;
   for (int e = 0; e < E; ++e) {
     const auto t = ex.Target(e);
-    if (!AllFinite(t)) return Status::BadInput("HTML report: example " + ex.examples[e].name + " is not finite");
+    if (!t.allFinite()) return Status::BadInput("HTML report: example " + ex.examples[e].name + " is not finite");
     lo = lo.cwiseMin(t.rowwise().minCoeff());
     hi = hi.cwiseMax(t.rowwise().maxCoeff());
     examples.push_back({{"name", ex.examples[e].name}, {"holdout", ex.examples[e].holdout},
@@ -250,6 +247,22 @@ std::string JsonForScript(const nlohmann::json& j) {
   return out;
 }
 
+// The module script, the same in every page (three.js bundled, then the
+// viewer, escaped for a <script> element): made once per process.
+struct ModuleScript {
+  std::string text, error;  // text empty: error says why
+};
+const ModuleScript& TheModuleScript() {
+  static const ModuleScript script = [] {
+    ModuleScript m;
+    const ViewerAssets& a = GetViewerAssets();
+    const std::string three = BundleThree(a.three_core, a.three_module, &m.error);
+    if (!three.empty()) m.text = ForScriptElement(three) + "\n" + ForScriptElement(a.viewer_js);
+    return m;
+  }();
+  return script;
+}
+
 }  // namespace
 
 std::string EscapeHtml(const std::string& s) {
@@ -291,12 +304,13 @@ Status MakeHtmlReport(const HtmlReportInput& in, std::string* html) {
   Status s = HtmlReportData(in, &data);
   if (!s.ok()) return s;
   const ViewerAssets& a = GetViewerAssets();
-  std::string error;
-  const std::string three = BundleThree(a.three_core, a.three_module, &error);
-  if (three.empty()) return Status::WriteFailed("HTML report: three.js " + std::string(a.three_version) + ": " + error);
+  const ModuleScript& script = TheModuleScript();
+  if (script.text.empty()) {
+    return Status::WriteFailed("HTML report: three.js " + std::string(a.three_version) + ": " + script.error);
+  }
   std::string& out = *html;
   out.clear();
-  out.reserve(three.size() + 4 * 1024 * 1024);
+  out.reserve(script.text.size() + 4 * 1024 * 1024);
   out += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   out += "<meta name=\"generator\" content=\"skinfit\">\n";
   out += "<title>skinfit: " + EscapeHtml(in.title) + "</title>\n<style>\n";
@@ -308,9 +322,7 @@ Status MakeHtmlReport(const HtmlReportInput& in, std::string* html) {
   // three.js (MIT licence; its licence header is kept) and the viewer, as
   // one module script: nothing is imported or fetched.
   out += "<script type=\"module\">\n";
-  out += ForScriptElement(three);
-  out += "\n";
-  out += ForScriptElement(a.viewer_js);
+  out += script.text;
   out += "\n</script>\n</body>\n</html>\n";
   return Status::Ok();
 }

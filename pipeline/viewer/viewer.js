@@ -771,30 +771,20 @@ if (hash.has('selftest')) {
   exampleSelect.value = String(held);
   exampleSelect.dispatchEvent(new Event('change'));
   const picked = Object.assign({}, state, {sample: sample()});
-  let dominant = null;
-  if (DOMINANT.length) {
-    colourSelect.value = 'dominant';
-    colourSelect.dispatchEvent(new Event('change'));
-    dominant = {sample: sample().map((s) => Object.assign(s, {joint: DOMINANT[s.vertex]}))};
-    colourSelect.value = 'error';
-    colourSelect.dispatchEvent(new Event('change'));
-  }
-  let mwe = null;
-  if (MWE) {
-    deformerSelect.value = 'mwe';
-    deformerSelect.dispatchEvent(new Event('change'));
-    mwe = Object.assign({}, state, {sample: sample()});
-    deformerSelect.value = 'lbs';
-    deformerSelect.dispatchEvent(new Event('change'));
-  }
-  let base = null;
-  if (BASE_SKIN) {
-    deformerSelect.value = 'base';
-    deformerSelect.dispatchEvent(new Event('change'));
-    base = Object.assign({}, state, {sample: sample()});
-    deformerSelect.value = 'lbs';
-    deformerSelect.dispatchEvent(new Event('change'));
-  }
+  // The state with one control set as a user would set it, then set back.
+  const stateWith = (select, value) => {
+    const old = select.value;
+    select.value = value;
+    select.dispatchEvent(new Event('change'));
+    const out = Object.assign({}, state, {sample: sample()});
+    select.value = old;
+    select.dispatchEvent(new Event('change'));
+    return out;
+  };
+  const dominant = stateWith(colourSelect, 'dominant');
+  for (const s of dominant.sample) s.joint = DOMINANT[s.vertex];
+  const mwe = MWE ? stateWith(deformerSelect, 'mwe') : null;
+  const base = BASE_SKIN ? stateWith(deformerSelect, 'base') : null;
   // The orbit: a drag turns the camera about the centre, the wheel zooms.
   let orbitTest = null;
   if (renderer) {

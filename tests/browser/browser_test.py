@@ -55,7 +55,7 @@ def run(cmd, **kw):
     return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw)
 
 
-def chromium(args, binary, url, extra):
+def chromium(binary, url, extra):
     profile = tempfile.mkdtemp(prefix="skinfit_chromium_")
     try:
         cmd = [binary, "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
@@ -66,6 +66,16 @@ def chromium(args, binary, url, extra):
         return subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300).stdout
     finally:
         shutil.rmtree(profile, ignore_errors=True)
+
+
+def chromium_state(binary, page):
+    """The page's #selftest state, from the DOM headless Chromium dumps."""
+    dom = chromium(binary, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
+    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
+    if m is None:
+        print(dom[-3000:])
+        return None
+    return json.loads(html.unescape(m.group(1)))
 
 
 def firefox_state(binary, url):
@@ -310,12 +320,10 @@ def check_helpers_and_mwe(args, work, check):
          "--report", os.path.join(work, "hm.json"), "--helpers", "auto", "--mode", "mwe", "--html", page, "-q"])
     report = json.load(open(os.path.join(work, "hm.json")))
     data = page_data(page)
-    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
-    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
-    check(m is not None, "helpers + MWE: the page wrote its state")
-    if m is None:
+    st = chromium_state(args.chromium, page)
+    check(st is not None, "helpers + MWE: the page wrote its state")
+    if st is None:
         return
-    st = json.loads(html.unescape(m.group(1)))
     helpers = report["helpers"]["fitted"]
     bound = math.sqrt(3) / 2 * max(data["targets"]["step"]) + 1e-6 * data["diagonal"]
     lbs_want = report["fitted"]["holdout"]["per_example"][0]["rmse"]
@@ -358,13 +366,10 @@ def main():
         if not ok:
             failures.append(what)
 
-    dom = chromium(args, args.chromium, "file://" + os.path.abspath(page) + "#selftest", ["--dump-dom"])
-    m = re.search(r'<pre id="skinfit-state" hidden="">(.*?)</pre>', dom, re.S)
-    check(m is not None, "the page wrote its state")
-    if m is None:
-        print(dom[-3000:])
+    st = chromium_state(args.chromium, page)
+    check(st is not None, "the page wrote its state")
+    if st is None:
         return 1
-    st = json.loads(html.unescape(m.group(1)))
     check_state("chromium", st, report, data, work, check)
     if args.firefox:
         fst = firefox_state(args.firefox, "file://" + os.path.abspath(page) + "#selftest")
@@ -380,7 +385,7 @@ def main():
 
     # The default view, against the reference image.
     shot = os.path.join(args.artifacts, "cesium_report.png")
-    chromium(args, args.chromium, "file://" + os.path.abspath(page), ["--screenshot=" + shot])
+    chromium(args.chromium, "file://" + os.path.abspath(page), ["--screenshot=" + shot])
     got = view_features(shot, rest["canvas"])
     if args.write_reference:
         shutil.copy(shot, args.reference)
