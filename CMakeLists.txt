@@ -77,7 +77,8 @@ add_library(skinfit_model STATIC
   model/rig.cc
   model/skeleton.cc
   model/skin_weights.cc
-  model/transform.cc)
+  model/transform.cc
+  model/weld.cc)
 target_include_directories(skinfit_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(skinfit_model PUBLIC Eigen3::Eigen)
 add_library(skinfit::model ALIAS skinfit_model)
@@ -178,7 +179,7 @@ set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS 
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/batch_jobs.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
   cli/progress.cc)
 target_compile_definitions(skinfit_cli PRIVATE SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)

@@ -2,22 +2,26 @@
 // farm task runs them (docs/batch.md).
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
+#include "cli/batch_jobs.h"
 #include "cli/commands.h"
 #include "io/atomic_file.h"
 #include "io/file_kind.h"
 #include "io/manifest.h"
 #include "io/text_util.h"
+#include "io/uri_rule.h"
 #include "pipeline/html_report.h"
 #include "pipeline/report.h"
 
@@ -48,141 +52,10 @@ struct Fingerprint {
   }
 };
 
-// Every file a manifest reads (rig, pose sources, targets, target rest mesh).
-std::vector<std::string> ManifestInputs(const Manifest& m) {
-  std::vector<std::string> files;
-  auto add = [&](const std::string& rel) {
-    if (rel.empty()) return;
-    const std::string p = m.Resolve(rel);
-    if (std::find(files.begin(), files.end(), p) == files.end()) files.push_back(p);
-  };
-  add(m.rig_gltf);
-  add(m.rig_skeleton);
-  add(m.rig_mesh);
-  add(m.pose_source);
-  add(m.target_rest);
-  for (const ManifestExample& e : m.examples) {
-    add(e.pose_source);
-    add(e.target);
-  }
-  return files;
-}
-
-// A job line's options (the long names of `skinfit fit`'s flags, without
-// "--") onto FitArgs; "" or the error.
-std::string FitArgsFromJson(const json& o, FitArgs* a) {
-  if (!o.is_object()) return "'options' must be an object";
-  for (const auto& item : o.items()) {
-    const std::string key = item.key();
-    const json& v = item.value();
-    auto text = [&](std::string* out) {
-      if (v.is_string())
-        *out = v.get<std::string>();
-      else if (v.is_number())
-        *out = v.dump();
-      else
-        return false;
-      return true;
-    };
-    bool ok = true;
-    if (key == "max-influences" || key == "k") {
-      ok = v.is_number_integer() && (a->max_influences = v.get<int>(), true);
-    } else if (key == "smooth") {
-      ok = text(&a->smooth);
-    } else if (key == "smoothing-passes") {
-      ok = v.is_number_integer() && (a->smoothing_passes = v.get<int>(), true);
-    } else if (key == "candidates") {
-      ok = v.is_number_integer() && (a->candidates = v.get<int>(), true);
-    } else if (key == "refine-rest") {
-      ok = v.is_number_integer() && (a->refine_rest = v.get<int>(), true);
-    } else if (key == "prior-threshold") {
-      ok = v.is_number() && (a->prior_threshold = v.get<double>(), true);
-    } else if (key == "prior-strength") {
-      ok = text(&a->prior_strength);
-    } else if (key == "lock-joints") {
-      ok = text(&a->lock_joints);
-    } else if (key == "lock-vertices") {
-      ok = text(&a->lock_vertices);
-    } else if (key == "weights-format") {
-      ok = text(&a->weights_format);
-    } else if (key == "helpers") {
-      ok = text(&a->helpers);
-    } else if (key == "mode") {
-      ok = text(&a->mode);
-    } else if (key == "rom") {
-      ok = v.is_boolean() && (a->rom = v.get<bool>(), true);
-    } else {
-      return "unknown option '" + key +
-             "' (max-influences, smooth, smoothing-passes, candidates, refine-rest, prior-threshold, prior-strength, "
-             "lock-joints, lock-vertices, weights-format, helpers, mode, rom)";
-    }
-    if (!ok) return "option '" + key + "' has the wrong type";
-  }
-  return "";
-}
-
-struct Job {
-  int line = 0;
-  std::string name, manifest;
-  json options = json::object();
-  std::string error;  // a malformed line
-};
-
-Status ReadJobs(const std::string& path, std::vector<Job>* jobs) {
-  std::string text;
-  Status s = ReadFileToString(path, &text);
-  if (!s.ok()) return s;
-  std::istringstream in(text);
-  std::string line;
-  std::set<std::string> names;
-  const fs::path dir = fs::path(path).parent_path();
-  for (int n = 1; std::getline(in, line); ++n) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos || line[line.find_first_not_of(" \t\r")] == '#') continue;
-    Job job;
-    job.line = n;
-    json j = json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.is_object()) {
-      job.name = "line" + std::to_string(n);
-      job.error = path + ":" + std::to_string(n) + ": not a JSON object";
-    } else {
-      job.name = j.value("name", std::string());
-      job.manifest = j.value("manifest", std::string());
-      if (j.contains("options")) job.options = j["options"];
-      // A plain file name: the job writes NAME.glb etc. inside --out-dir only.
-      const bool control = std::any_of(job.name.begin(), job.name.end(),
-                                       [](char ch) { return static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f; });
-      if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos || job.name[0] == '.' || control) {
-        job.error = path + ":" + std::to_string(n) +
-                    ": 'name' must be a file name (no '/' or '\\', not starting with '.', no control characters): "
-                    "a job writes inside --out-dir only";
-        if (control) job.name = "line" + std::to_string(n);
-        if (job.name.empty() || job.name.find_first_of("/\\") != std::string::npos)
-          job.name = "line" + std::to_string(n);
-      } else if (job.manifest.empty()) {
-        job.error = path + ":" + std::to_string(n) + ": job '" + job.name + "' has no 'manifest'";
-      } else if (!names.insert(job.name).second) {
-        job.error = path + ":" + std::to_string(n) + ": job name '" + job.name + "' is used twice";
-        job.name += "#" + std::to_string(n);
-      }
-      if (!job.manifest.empty() && fs::path(job.manifest).is_relative()) job.manifest = (dir / job.manifest).string();
-    }
-    jobs->push_back(std::move(job));
-  }
-  if (jobs->empty()) return Status::BadInput(path + ": no jobs");
-  return Status::Ok();
-}
-
 int EnvInt(const char* name, int fallback) {
   const char* v = std::getenv(name);
   int out = 0;
   return v && ParseInt(v, &out) ? out : fallback;
-}
-
-// The outcome class of a job: what a scheduler should do about it.
-const char* ExitClass(const std::string& status) {
-  if (status == "fitted" || status == "skipped") return "done";
-  if (status == "bad_input" || status == "fit_failed") return "do_not_retry";
-  return "retry";  // write_failed, interrupted, timed_out
 }
 
 struct JobOutcome {
@@ -193,7 +66,7 @@ struct JobOutcome {
 // One job: skip if its inputs and options hash to a finished status, else
 // fit and write NAME.glb, NAME.report.json (and NAME.html with --html), then
 // NAME.status.json.
-JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
+JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   JobOutcome out;
   const fs::path dir(args.out_dir);
@@ -233,9 +106,16 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   // that keeps it.
   fp.Add(args.common.allow_external_uris ? "external uris allowed" : "uris inside the asset's folder");
   fp.Add(text);
-  for (const std::string& f : ManifestInputs(m)) {
+  for (const std::string& f : ManifestInputFiles(m)) {
     std::string bytes;
-    if (ReadFileToString(f, &bytes).ok()) fp.Add(f + "\n" + bytes);
+    if (!ReadFileToString(f, &bytes).ok()) continue;
+    fp.Add(f + "\n" + bytes);
+    // A glTF's external buffers and images are inputs too.
+    if (!IsGltfFile(f)) continue;
+    for (const std::string& r : GltfReferencedFiles(GltfJsonText(bytes), fs::path(f).parent_path().string())) {
+      std::string referenced;
+      fp.Add(r + "\n" + (ReadFileToString(r, &referenced).ok() ? referenced : std::string("(unreadable)")));
+    }
   }
   const std::string hash = fp.Hex();
   const std::string glb = (dir / (job.name + ".glb")).string(), report = (dir / (job.name + ".report.json")).string();
@@ -243,13 +123,10 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
   {
     std::string previous;
     if (ReadFileToString(status_path, &previous).ok()) {
-      const json p = json::parse(previous, nullptr, false);
-      if (!p.is_discarded() && p.value("input_hash", std::string()) == hash &&
-          (p.value("status", std::string()) == "fitted" || p.value("status", std::string()) == "skipped") &&
-          fs::exists(glb) && fs::exists(report) && (!args.html || fs::exists(page))) {
+      if (FinishedWith(previous, hash) && fs::exists(glb) && fs::exists(report) && (!args.html || fs::exists(page))) {
         out.status = "skipped";
         out.message = "inputs and options unchanged since its fit";
-        json again = p;
+        json again = json::parse(previous);
         again["status"] = "skipped";
         again["last_run"] = "skipped";
         (void)WriteFileAtomically(status_path, again.dump(2));
@@ -307,8 +184,10 @@ JobOutcome RunJob(const Job& job, const BatchArgs& args, int threads) {
 }  // namespace
 
 int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
-  std::vector<Job> jobs;
-  Status s = ReadJobs(args.jobs, &jobs);
+  std::vector<BatchJob> jobs;
+  std::string text;
+  Status s = ReadFileToString(args.jobs, &text);
+  if (s.ok()) s = ParseJobList(text, args.jobs, &jobs);
   if (!s.ok()) return Fail(s, err);
   const int tasks = args.tasks > 0 ? args.tasks : EnvInt("SLURM_ARRAY_TASK_COUNT", 1);
   const int task = args.task_index >= 0 ? args.task_index : EnvInt("SLURM_ARRAY_TASK_ID", 0);
@@ -408,23 +287,12 @@ int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream&
   json assets = json::array();
   double seconds = 0;
   for (const fs::path& f : files) {
-    std::string text;
-    if (!ReadFileToString(f.string(), &text).ok()) continue;
-    const json s = json::parse(text, nullptr, false);
-    if (s.is_discarded()) {
-      return Fail(Status::BadInput(f.string() + ": not a status file"), err);
-    }
-    const std::string outcome = s.value("status", std::string("unknown"));
-    ++counts[outcome];
-    seconds += s.value("seconds", 0.0);
-    json a = {{"name", s.value("name", std::string())},
-              {"status", outcome},
-              {"exit_class", ExitClass(outcome)},
-              {"message", s.value("message", std::string())}};
-    if (s.contains("holdout_erms")) {
-      a["holdout_erms"] = s["holdout_erms"];
-      erms.emplace_back(s["holdout_erms"].get<double>(), a["name"]);
-    }
+    std::string text;  // an unreadable file summarizes as "unreadable"
+    if (!ReadFileToString(f.string(), &text).ok()) text.clear();
+    const json a = StatusSummaryEntry(text, f.string());
+    ++counts[a["status"].get<std::string>()];
+    seconds += a["seconds"].get<double>();
+    if (a.contains("holdout_erms")) erms.emplace_back(a["holdout_erms"].get<double>(), a["name"]);
     assets.push_back(a);
   }
   std::sort(erms.begin(), erms.end());

@@ -78,6 +78,7 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s.WithPrefix(args.out), err);
   PrintWarnings(write_warnings, args.common, err);
   OutputSet outputs;
+  outputs.AddInputs({args.rig, args.skeleton, args.rest});
   s = outputs.Add(args.out, bytes);
   if (s.ok() && !args.report.empty()) {
     const nlohmann::json report = {{"skinfit_report", 1},

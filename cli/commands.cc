@@ -419,6 +419,18 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
 
 }  // namespace
 
+std::string ApplyCommonFlags(const CommonFlags& common) {
+  if (common.max_input_mb == 0) return "";
+  if (!(common.max_input_mb >= 1 && common.max_input_mb <= 1048576)) {
+    return "--max-input-mb must be from 1 to 1048576 (MiB)";
+  }
+  InputLimits limits;
+  limits.text_bytes = static_cast<uint64_t>(common.max_input_mb * 1048576.0);
+  limits.binary_bytes = std::max(limits.binary_bytes, limits.text_bytes);
+  SetInputLimits(limits);
+  return "";
+}
+
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err) {
   if (common.quiet) return;
   for (const std::string& w : warnings) err << "warning: " << w << "\n";

@@ -11,6 +11,7 @@
 
 #include "io/uri_rule.h"
 #include "model/status.h"
+#include "model/work_limits.h"
 #include "pipeline/fit_job.h"
 
 namespace skinfit {
@@ -32,8 +33,14 @@ struct CommonFlags {
   // Let glTF files reference buffers and images outside their own folder
   // (io/uri_rule.h): for trusted pipelines only.
   bool allow_external_uris = false;
+  // The limit on a text input's size in MiB (0: the default, 512; io/text_util.h).
+  double max_input_mb = 0;
   ExternalUris Uris() const { return allow_external_uris ? ExternalUris::kAllow : ExternalUris::kInsideAssetFolder; }
 };
+
+// Applies what the flags set for the whole process (the input size limit);
+// "" or the usage error.
+std::string ApplyCommonFlags(const CommonFlags& common);
 
 // Prints each warning as "warning: ..." unless quiet.
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);
@@ -92,7 +99,7 @@ struct FitArgs {
   bool html_embed_rig = false;  // the page embeds the fitted glTF (else links to it)
   int max_influences = 4;
   std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
-  int smoothing_passes = -1;
+  int smoothing_passes = FitOptions().smoothing_passes;
   int candidates = 0;
   int refine_rest = 0;
   double prior_threshold = 0.05;        // the prior rule (FitOptions::prior_*); 0 = off
@@ -104,6 +111,7 @@ struct FitArgs {
   std::string helpers = "none";          // none | auto | N (auto placement of at most N)
   std::string mode = "lbs";              // lbs | mwe (multi-weight enveloping on top of the LBS fit)
   bool rom = false;                      // range-of-motion check against the input weights
+  int max_joints = kDefaultMaxJoints;    // joints (helpers included) a fit takes (model/work_limits.h)
   CommonFlags common;
 };
 

@@ -41,13 +41,6 @@ std::vector<std::string> SplitCommas(const std::string& s) {
   return out;
 }
 
-// Two paths that name the same file (both must exist to compare by inode).
-bool SameFile(const std::string& a, const std::string& b) {
-  struct stat sa, sb;
-  if (stat(a.c_str(), &sa) != 0 || stat(b.c_str(), &sb) != 0) return false;
-  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
-}
-
 // --- synth ---------------------------------------------------------------
 
 // synth --deform twist|bulge: LBS of the rig with one known helper.
@@ -265,18 +258,6 @@ bool ParseNumberOrAuto(const std::string& text, bool* is_auto, double* value) {
   return tok.size() == 1 && ParseDouble(tok[0], value);
 }
 
-// An output that would overwrite an input of the fit.
-Status CheckOutputsAreNotInputs(const FitArgs& args, const LoadedExamples& le) {
-  for (const std::string& o : {args.out, args.report, args.heatmap, args.coverage_map, args.html}) {
-    if (o.empty()) continue;
-    if (SameFile(o, args.manifest) ||
-        (!le.manifest.rig_gltf.empty() && SameFile(o, le.manifest.Resolve(le.manifest.rig_gltf)))) {
-      return Status::WriteFailed(o + ": is an input of this fit; choose another output");
-    }
-  }
-  return Status::Ok();
-}
-
 }  // namespace
 
 std::string PathFromPage(const std::string& page, const std::string& target) {
@@ -402,7 +383,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!ParseNumberOrAuto(args.smooth, &o->choose_smoothness, &w.smoothness)) {
     return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
   }
-  if (args.smoothing_passes >= 0) w.smoothing_passes = args.smoothing_passes;
+  w.smoothing_passes = args.smoothing_passes;
   w.candidates = args.candidates;
   w.rest_refinement_iterations = args.refine_rest;
   w.prior_threshold = args.prior_threshold;
@@ -422,6 +403,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   }
   o->check_range_of_motion = args.rom;
   o->threads = args.threads;
+  o->max_joints = args.max_joints;
   std::string error;
   if (!o->IsValid(&error)) return error;
   return "";
@@ -492,7 +474,6 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   Status s = LoadExamples(args.manifest, "", &le, &context.load_warnings, args.common.Uris());
   context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
-  if (s.ok()) s = CheckOutputsAreNotInputs(args, le);
   if (!s.ok()) return Fail(s, err);
   context.load_seconds = SecondsSince(t_load);
   ProgressPrinter progress(err, args.common.quiet);
@@ -511,6 +492,8 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   context.output = args.out;
   context.helpers_mode = args.helpers;
   OutputSet outputs;
+  outputs.AddInput(args.manifest);
+  outputs.AddInputs(ManifestInputFiles(le.manifest));
   context.wall_seconds = SecondsSince(t_load);
   s = StageFitOutputs(args, result, le, FitReportJson(result, options, le, context), &outputs);
   if (s.ok()) s = outputs.Commit();
@@ -540,6 +523,9 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   if (s.ok() && result.has_range_of_motion) PrintWarnings(result.range_of_motion.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   OutputSet outputs;
+  outputs.AddInput(args.manifest);
+  outputs.AddInput(args.rig);
+  outputs.AddInputs(ManifestInputFiles(le.manifest));
   if (!args.heatmap.empty()) {
     std::string bytes;
     s = MakeHeatmap(*le.asset, le.skinned_mesh, result.metrics.lbs, KindOfFile(args.heatmap) == FileKind::kGltfBinary,

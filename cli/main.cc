@@ -12,6 +12,8 @@ void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
   cmd->add_flag("-v,--verbose", common->verbose, "More detail on stderr");
   cmd->add_flag("--allow-external-uris", common->allow_external_uris,
                 "Let glTF files read buffers and images outside their own folder (trusted assets only)");
+  cmd->add_option("--max-input-mb", common->max_input_mb,
+                  "Refuse text inputs (OBJ, BVH, JSON, .gltf) larger than this many MiB (default 512)");
 }
 
 // `skinfit inspect`: its flags into *inspect.
@@ -107,6 +109,9 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   fit_cmd->add_option("--mode", fit.mode,
                       "lbs (default) or mwe: also fit multi-weight enveloping, regularized toward the LBS fit by "
                       "a ridge chosen on a validation split; JOINTS_0/WEIGHTS_0 keep the LBS skin");
+  fit_cmd->add_option("--max-joints", fit.max_joints,
+                      "The most joints (helpers included) the fit takes, up to 16384 (default 1024: memory grows "
+                      "with the square of the joint count)");
   fit_cmd->add_flag("--rom", fit.rom,
                     "Range-of-motion check: compare with the input weights with each joint turned +-45 degrees alone "
                     "and in random poses (a guard, no ground truth)");
@@ -214,6 +219,11 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? skinfit::kExitOk : skinfit::kExitUsage;
+  }
+  for (const skinfit::CommonFlags* c : {&inspect.common, &pose.common, &synth.common, &fit.common, &eval.common,
+                                        &bind.common, &batch.common, &batch_report.common}) {
+    const std::string usage = skinfit::ApplyCommonFlags(*c);
+    if (!usage.empty()) return skinfit::Usage(usage, std::cerr);
   }
   if (inspect_cmd->parsed()) return skinfit::RunInspect(inspect, std::cout, std::cerr);
   if (pose_cmd->parsed()) return skinfit::RunPose(pose, std::cout, std::cerr);

@@ -6,3 +6,8 @@ foreach(name bvh obj manifest gltf npy)
   target_link_libraries(${name}_fuzzer PRIVATE skinfit_io skinfit_model)
   target_link_options(${name}_fuzzer PRIVATE -fsanitize=fuzzer)
 endforeach()
+
+# The batch's job list and status files (cli/batch_jobs.h).
+add_executable(batch_fuzzer batch_fuzzer.cc)
+target_link_libraries(batch_fuzzer PRIVATE skinfit_cli)
+target_link_options(batch_fuzzer PRIVATE -fsanitize=fuzzer)

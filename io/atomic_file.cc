@@ -161,10 +161,34 @@ OutputSet::~OutputSet() {
   }
 }
 
+bool SameFile(const std::string& a, const std::string& b) {
+  struct stat sa, sb;
+  if (stat(a.c_str(), &sa) != 0 || stat(b.c_str(), &sb) != 0) return false;
+  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+void OutputSet::AddInput(const std::string& path) {
+  struct stat st;
+  if (path.empty() || stat(path.c_str(), &st) != 0) return;
+  inputs_.push_back({path, {static_cast<unsigned long>(st.st_dev), static_cast<unsigned long>(st.st_ino)}});
+}
+
 Status OutputSet::Add(const std::string& path, std::string_view contents) {
   std::string dir, base;
   SplitPath(path, &dir, &base);
   if (base.empty()) return Status::WriteFailed(path + ": not a file name");
+  if (path.find('\0') != std::string::npos) {
+    return Status::BadInput(path.substr(0, path.find('\0')) + "...: the path holds a NUL character");
+  }
+  struct stat target;
+  if (stat(path.c_str(), &target) == 0) {
+    for (const auto& [input, id] : inputs_) {
+      if (id.first == static_cast<unsigned long>(target.st_dev) && id.second == static_cast<unsigned long>(target.st_ino)) {
+        return Status::BadInput(path + ": is an input of this run" + (input == path ? "" : " (" + input + ")") +
+                                "; choose another output");
+      }
+    }
+  }
   for (const Staged& st : staged_) {
     if (st.path == path) return Status::WriteFailed(path + ": is written twice by this run");
   }

@@ -30,7 +30,16 @@ class OutputSet {
   OutputSet& operator=(const OutputSet&) = delete;
   ~OutputSet();
 
-  // Stages `contents` for `path`; kWriteFailed naming the path on failure.
+  // Marks a file this run reads: Add refuses to write over it (kBadInput
+  // naming both; compared by device and inode, so through symbolic and hard
+  // links too). Missing inputs are ignored.
+  void AddInput(const std::string& path);
+  void AddInputs(const std::vector<std::string>& paths) {
+    for (const std::string& p : paths) AddInput(p);
+  }
+
+  // Stages `contents` for `path`; kWriteFailed naming the path on failure,
+  // kBadInput when `path` is an input of this run.
   Status Add(const std::string& path, std::string_view contents);
   // Renames everything staged into place, in the order added.
   Status Commit();
@@ -41,7 +50,11 @@ class OutputSet {
     int slot;  // in the signal handler's table, or -1
   };
   std::vector<Staged> staged_;
+  std::vector<std::pair<std::string, std::pair<unsigned long, unsigned long>>> inputs_;  // path, (device, inode)
 };
+
+// Two paths that name the same existing file (by device and inode).
+bool SameFile(const std::string& a, const std::string& b);
 
 // Writes `contents` to `path` atomically (temporary file, fsync, rename).
 // Returns kWriteFailed naming the path on any failure, and removes the

@@ -390,14 +390,7 @@ Status LoadModel(const std::string& data, const std::string& name, const std::st
   // The uri rule, before tinygltf opens anything: on the .gltf text, or on
   // a GLB's JSON chunk (header 12 bytes, then its length and type).
   {
-    const bool glb = data.size() >= 20 && data.compare(0, 4, "glTF") == 0;
-    std::string json = data;
-    if (glb) {
-      uint32_t length = 0;
-      for (int i = 0; i < 4; ++i) length |= static_cast<uint32_t>(static_cast<unsigned char>(data[12 + i])) << (8 * i);
-      json = data.substr(20, std::min<size_t>(length, data.size() - 20));
-    }
-    const Status rule = CheckGltfUris(json, name, base_dir, uris);
+    const Status rule = CheckGltfUris(GltfJsonText(data), name, base_dir, uris);
     if (!rule.ok()) return rule;
   }
   tinygltf::TinyGLTF loader;
@@ -808,8 +801,21 @@ Status ParseGltf(const std::string& data, const std::string& name, const std::st
 }
 
 Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings, ExternalUris uris) {
+  // A GLB's header declares its length: checked before reading the rest.
+  std::string header;
+  uint64_t size = 0;
+  Status s = ReadFilePrefix(path, 12, &header, &size);
+  if (!s.ok()) return s;
+  if (header.size() >= 12 && header.compare(0, 4, "glTF") == 0) {
+    uint32_t length = 0;
+    for (int i = 0; i < 4; ++i) length |= static_cast<uint32_t>(static_cast<unsigned char>(header[8 + i])) << (8 * i);
+    if (length != size) {
+      return Status::BadInput(path + ": the GLB header declares " + std::to_string(length) + " bytes, the file has " +
+                              std::to_string(size) + (length > size ? " (truncated)" : ""));
+    }
+  }
   std::string data;
-  Status s = ReadFileToString(path, &data);
+  s = ReadFileToString(path, &data, InputKind::kBinary);
   if (!s.ok()) return s;
   const size_t slash = path.find_last_of('/');
   const std::string base_dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);

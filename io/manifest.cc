@@ -21,6 +21,8 @@
 #include "io/text_util.h"
 #include "model/animation.h"
 #include "model/lbs.h"
+#include "model/weld.h"
+#include "model/work_limits.h"
 
 namespace skinfit {
 
@@ -80,12 +82,10 @@ Status GetVector(const json& v, size_t n, const std::string& where, std::vector<
 // When a target's vertex count is that of the rig's mesh with coincident
 // rest vertices welded, says so and what to do.
 std::string WeldHint(const Mesh& mesh, long long target_vertices) {
-  const double tol = TargetMatchTolerance(mesh.BoundingBoxDiagonal());
-  std::set<std::tuple<long long, long long, long long>> distinct;
-  for (int v = 0; v < mesh.vertex_count(); ++v) {
-    const Eigen::Vector3d p = mesh.positions.col(v) / tol;
-    distinct.insert({std::llround(p.x()), std::llround(p.y()), std::llround(p.z())});
-  }
+  const std::vector<int> rep = WeldRepresentatives(mesh.positions, TargetMatchTolerance(mesh.BoundingBoxDiagonal()));
+  std::vector<int> distinct;
+  for (int v = 0; v < mesh.vertex_count(); ++v)
+    if (rep[v] == v) distinct.push_back(v);
   if (static_cast<long long>(distinct.size()) != target_vertices || target_vertices == mesh.vertex_count()) return "";
   return " at " + std::to_string(distinct.size()) +
          " distinct rest positions: the target looks welded; give the welded rest mesh as \"target_rest\" to map "
@@ -213,34 +213,6 @@ Clip Retarget(const GltfAsset& source, int clip, const Skeleton& rig) {
     out.channels.push_back(std::move(c));
   }
   return out;
-}
-
-// Chooses the skinned mesh of an asset: by node/rig name or index; the only
-// one when `selector` is empty.
-Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index) {
-  if (asset.skinned_meshes.empty()) return Status::BadInput(file + ": has no skinned mesh");
-  if (selector.empty()) {
-    if (asset.skinned_meshes.size() > 1) {
-      return Status::BadInput(file + ": has " + std::to_string(asset.skinned_meshes.size()) +
-                              " skinned meshes; say which with \"mesh\"");
-    }
-    *index = 0;
-    return Status::Ok();
-  }
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
-    if (asset.skinned_meshes[i].rig.name == selector) {
-      *index = static_cast<int>(i);
-      return Status::Ok();
-    }
-  }
-  int n = -1;
-  if (ParseInt(selector, &n) && n >= 0 && n < static_cast<int>(asset.skinned_meshes.size())) {
-    *index = n;
-    return Status::Ok();
-  }
-  std::string names;
-  for (const auto& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
-  return Status::BadInput(file + ": no skinned mesh '" + selector + "' (has " + names + ")");
 }
 
 // Deterministic across standard libraries: Fisher-Yates on raw mt19937 output.
@@ -424,6 +396,10 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   }
   if (j.contains("helpers")) {
     if (!j["helpers"].is_array()) return Status::BadInput(path + ": field 'helpers' must be an array");
+    if (j["helpers"].size() > static_cast<size_t>(kMaxHelpers)) {
+      return Status::BadInput(path + ": field 'helpers' lists " + std::to_string(j["helpers"].size()) +
+                              " helpers; a fit takes at most " + std::to_string(kMaxHelpers));
+    }
     m.helpers = j["helpers"];
   }
   if (j.contains("holdout")) {
@@ -487,6 +463,105 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   }
   *out = std::move(m);
   return Status::Ok();
+}
+
+Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index) {
+  if (asset.skinned_meshes.empty()) return Status::BadInput(file + ": has no skinned mesh");
+  if (selector.empty()) {
+    if (asset.skinned_meshes.size() > 1) {
+      return Status::BadInput(file + ": has " + std::to_string(asset.skinned_meshes.size()) +
+                              " skinned meshes; say which with \"mesh\"");
+    }
+    *index = 0;
+    return Status::Ok();
+  }
+  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
+    if (asset.skinned_meshes[i].rig.name == selector) {
+      *index = static_cast<int>(i);
+      return Status::Ok();
+    }
+  }
+  int n = -1;
+  if (ParseInt(selector, &n) && n >= 0 && n < static_cast<int>(asset.skinned_meshes.size())) {
+    *index = n;
+    return Status::Ok();
+  }
+  std::string names;
+  for (const auto& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
+  return Status::BadInput(file + ": no skinned mesh '" + selector + "' (has " + names + ")");
+}
+
+Status ValidateLoadedExamples(const LoadedExamples& in) {
+  Status s = in.rig.Validate();
+  if (!s.ok()) return s.WithPrefix("rig");
+  const int v_count = in.rig.mesh.vertex_count();
+  if (v_count == 0) return Status::BadInput("rig: the mesh has no vertices");
+  if (in.asset) {
+    if (in.skinned_mesh < 0 || in.skinned_mesh >= static_cast<int>(in.asset->skinned_meshes.size())) {
+      return Status::BadInput("skinned_mesh " + std::to_string(in.skinned_mesh) + " is not a skinned mesh of the asset (" +
+                              std::to_string(in.asset->skinned_meshes.size()) + ")");
+    }
+    if (in.asset->skinned_meshes[in.skinned_mesh].rig.mesh.vertex_count() != v_count) {
+      return Status::BadInput("the asset's skinned mesh has " +
+                              std::to_string(in.asset->skinned_meshes[in.skinned_mesh].rig.mesh.vertex_count()) +
+                              " vertices, the rig " + std::to_string(v_count));
+    }
+  }
+  const ExampleSet& ex = in.examples;
+  if (ex.size() == 0) return Status::BadInput("no examples");
+  if (ex.targets.rows() != 3 * ex.size() || ex.targets.cols() != v_count) {
+    return Status::BadInput("example targets are " + std::to_string(ex.targets.rows()) + " x " +
+                            std::to_string(ex.targets.cols()) + ", not 3E x V = " + std::to_string(3 * ex.size()) +
+                            " x " + std::to_string(v_count));
+  }
+  if (ex.training < 1 || ex.training > ex.size()) {
+    return Status::BadInput("training is " + std::to_string(ex.training) + " of " + std::to_string(ex.size()) +
+                            " examples; at least one must train");
+  }
+  for (int e = 0; e < ex.size(); ++e) {
+    const Example& x = ex.examples[e];
+    if (x.holdout != (e >= ex.training)) {
+      return Status::BadInput("example '" + x.name + "': training examples must come first, then the held-out ones");
+    }
+    if (!(x.weight > 0) || !std::isfinite(x.weight)) {
+      return Status::BadInput("example '" + x.name + "' has a weight that is not positive");
+    }
+    if (static_cast<int>(x.pose.local.size()) > in.rig.skeleton.size()) {
+      return Status::BadInput("example '" + x.name + "' has a pose of " + std::to_string(x.pose.local.size()) +
+                              " joints; the rig has " + std::to_string(in.rig.skeleton.size()));
+    }
+    for (const Trs& t : x.pose.local) {
+      if (!t.translation.allFinite() || !t.scale.allFinite() || !t.rotation.coeffs().allFinite()) {
+        return Status::BadInput("example '" + x.name + "' has a pose that is not finite");
+      }
+    }
+  }
+  if (!ex.targets.allFinite()) return Status::BadInput("example targets are not finite");
+  if (!in.manifest_index.empty() && in.manifest_index.size() != static_cast<size_t>(ex.size())) {
+    return Status::BadInput("manifest_index has " + std::to_string(in.manifest_index.size()) + " entries for " +
+                            std::to_string(ex.size()) + " examples");
+  }
+  return Status::Ok();
+}
+
+std::vector<std::string> ManifestInputFiles(const Manifest& m) {
+  std::vector<std::string> files;
+  std::set<std::string> seen;
+  auto add = [&](const std::string& rel) {
+    if (rel.empty()) return;
+    const std::string p = m.Resolve(rel);
+    if (seen.insert(p).second) files.push_back(p);
+  };
+  add(m.rig_gltf);
+  add(m.rig_skeleton);
+  add(m.rig_mesh);
+  add(m.pose_source);
+  add(m.target_rest);
+  for (const ManifestExample& e : m.examples) {
+    add(e.pose_source);
+    add(e.target);
+  }
+  return files;
 }
 
 json ManifestToJson(const Manifest& m) {

@@ -96,6 +96,11 @@ struct Manifest {
 // Errors name the file and the field or example (and the line for JSON syntax).
 Status ParseManifest(const std::string& text, const std::string& path, Manifest* manifest);
 
+// Every file a manifest reads (rig, pose sources, targets, target rest
+// mesh), resolved, each once; a glTF's external buffers and images are
+// listed by GltfReferencedFiles (io/uri_rule.h).
+std::vector<std::string> ManifestInputFiles(const Manifest& manifest);
+
 // The manifest as JSON (for `skinfit synth`).
 nlohmann::json ManifestToJson(const Manifest& manifest);
 
@@ -109,6 +114,20 @@ struct LoadedExamples {
   ExampleSet examples;               // training first, then held out
   std::vector<int> manifest_index;   // per example: its index in manifest.examples
 };
+
+// Checks what a fit or an evaluation takes from a LoadedExamples, for one
+// built in memory as for LoadExamples' result: the rig (io/rig.h Validate),
+// the asset and its skinned mesh index when an asset is given (its rig's
+// vertex count equal to the rig's), the examples (at least one, training
+// first, targets 3E x V for the rig's V vertices, finite, poses of the rig's
+// skeleton, weights > 0), and manifest_index (empty or one per example).
+// Required: rig, examples. Optional: asset with skinned_mesh, manifest
+// (path, helpers, rig_gltf for the report), rig_bvh.
+Status ValidateLoadedExamples(const LoadedExamples& input);
+
+// Chooses the skinned mesh of an asset by the manifest's rule: "" the only
+// one; else a node (rig) name, or an index. BadInput naming `file`.
+Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index);
 
 // Reads the manifest, the rig, every pose source and every target. With
 // `rig_override` non-empty, that glTF file is the rig instead of the

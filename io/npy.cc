@@ -1,6 +1,7 @@
 #include "io/npy.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 #include "io/text_util.h"
@@ -50,9 +51,9 @@ bool ParseShape(std::string_view text, std::vector<long long>* shape) {
   return true;
 }
 
-}  // namespace
-
-Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
+// The header of a .npy file from its first bytes (`bytes`, the whole file
+// or a prefix of it) and the file's size: everything but the data.
+Status ParseNpyHeader(const std::string& bytes, uint64_t file_size, const std::string& path, NpyArray* out) {
   auto fail = [&](const std::string& what) { return Status::BadInput(path + ": " + what); };
   if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0) {
     return fail("not a .npy file (no \\x93NUMPY magic)");
@@ -69,8 +70,21 @@ Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
   } else {
     return fail(".npy version " + std::to_string(major) + " is not supported (1, 2 or 3)");
   }
-  if (header_len > bytes.size() - header_at) return fail("truncated header");
+  if (header_len > bytes.size() - header_at) {
+    return fail(header_at + header_len > file_size ? "truncated header"
+                                                   : "a header of " + std::to_string(header_len) +
+                                                         " bytes (numpy writes less than 64 KiB)");
+  }
   const std::string_view header(bytes.data() + header_at, header_len);
+  // A Python dict literal, padded with spaces and a newline.
+  {
+    size_t end = header.size();
+    while (end > 0 && (header[end - 1] == ' ' || header[end - 1] == '\n' || header[end - 1] == '\0')) --end;
+    const size_t begin = header.find_first_not_of(' ');
+    if (begin == std::string_view::npos || header[begin] != '{' || end == 0 || header[end - 1] != '}') {
+      return fail("the header is not a dict literal ({...}): not a NumPy header");
+    }
+  }
   NpyArray a;
   const std::string_view descr = DictValue(header, "descr");
   if (descr == "'<f4'") {
@@ -94,7 +108,7 @@ Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
   a.data_offset = header_at + header_len;
   const size_t item = a.float32 ? 4 : 8;
   // Values the shape needs, without overflow (each dimension is below 2^31).
-  const unsigned long long have = (bytes.size() - a.data_offset) / item;
+  const unsigned long long have = (file_size - std::min<uint64_t>(file_size, a.data_offset)) / item;
   unsigned long long values = 0;
   const bool too_many =
       __builtin_mul_overflow(static_cast<unsigned long long>(a.targets()),
@@ -104,14 +118,33 @@ Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
     return fail("holds " + std::to_string(have) + " values, its shape needs " +
                 (too_many ? std::string("more than 2^64") : std::to_string(values)) + " (truncated)");
   }
+  *out = std::move(a);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ParseNpy(std::string bytes, const std::string& path, NpyArray* out) {
+  NpyArray a;
+  Status s = ParseNpyHeader(bytes, bytes.size(), path, &a);
+  if (!s.ok()) return s;
   a.bytes = std::move(bytes);
   *out = std::move(a);
   return Status::Ok();
 }
 
 Status ReadNpy(const std::string& path, NpyArray* out) {
+  // The header first: a file that is not a .npy, or whose shape does not
+  // match its size, is refused without reading the rest.
+  std::string prefix;
+  uint64_t size = 0;
+  Status s = ReadFilePrefix(path, 65536 + 12, &prefix, &size);
+  if (!s.ok()) return s;
+  NpyArray header;
+  s = ParseNpyHeader(prefix, size, path, &header);
+  if (!s.ok()) return s;
   std::string bytes;
-  Status s = ReadFileToString(path, &bytes);
+  s = ReadFileToString(path, &bytes, InputKind::kBinary);
   if (!s.ok()) return s;
   return ParseNpy(std::move(bytes), path, out);
 }

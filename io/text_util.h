@@ -2,6 +2,7 @@
 #ifndef SKINFIT_IO_TEXT_UTIL_H_
 #define SKINFIT_IO_TEXT_UTIL_H_
 
+#include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,13 +31,36 @@ struct TextLine {
 // Splits text into lines (the last line need not end with a newline).
 std::vector<TextLine> SplitLines(std::string_view text);
 
-// Reads a whole file. The error names the file.
-Status ReadFileToString(const std::string& path, std::string* contents);
+// The largest input file read (process-wide; `--max-input-mb` sets it):
+// text inputs (OBJ, BVH, manifests, job lists, .gltf) and binary ones
+// (.glb, .npy). A file over its limit is refused before it is read, with
+// its size, the limit and the flag that raises it.
+struct InputLimits {
+  uint64_t text_bytes = uint64_t(512) << 20;    // 512 MiB
+  uint64_t binary_bytes = uint64_t(4096) << 20;  // 4 GiB (no glTF is larger)
+};
+void SetInputLimits(const InputLimits& limits);
+InputLimits GetInputLimits();
+
+enum class InputKind { kText, kBinary };
+
+// Reads a whole file (a regular file within its kind's limit). The error
+// names the file.
+Status ReadFileToString(const std::string& path, std::string* contents, InputKind kind = InputKind::kText);
+
+// Reads at most `count` bytes from the start of a regular file within the
+// binary limit (a header to check before reading the rest), and its size.
+Status ReadFilePrefix(const std::string& path, size_t count, std::string* prefix, uint64_t* file_size);
 
 // Ok unless `path` exists and is not a regular file: inputs are read from
 // regular files only, since a folder reads as nothing and a FIFO or a device
 // (/dev/zero) could block or never end. A missing path is left to the opener.
 Status RequireRegularFile(const std::string& path);
+
+// " (did you mean 'X'?)" for the known word nearest to `word` when it is
+// near enough to be a typo (an edit distance of at most a third of its
+// length, at least 1), else "". For unknown keys and options.
+std::string NearestKnown(const std::string& word, const std::vector<std::string>& known);
 
 // "file:line: message" for reader errors.
 std::string AtLine(const std::string& file, int line, const std::string& message);

@@ -1,6 +1,8 @@
 #include "io/uri_rule.h"
 
+#include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <climits>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
@@ -101,6 +103,31 @@ Status CheckGltfUris(const std::string& json, const std::string& asset_name, con
     }
   }
   return Status::Ok();
+}
+
+std::string GltfJsonText(const std::string& data) {
+  if (data.size() < 20 || data.compare(0, 4, "glTF") != 0) return data;
+  uint32_t length = 0;
+  for (int i = 0; i < 4; ++i) length |= static_cast<uint32_t>(static_cast<unsigned char>(data[12 + i])) << (8 * i);
+  return data.substr(20, std::min<size_t>(length, data.size() - 20));
+}
+
+std::vector<std::string> GltfReferencedFiles(const std::string& json, const std::string& folder) {
+  std::vector<std::string> files;
+  const nlohmann::json j = nlohmann::json::parse(json, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return files;
+  for (const char* list : {"buffers", "images"}) {
+    if (!j.contains(list) || !j[list].is_array()) continue;
+    for (const nlohmann::json& item : j[list]) {
+      if (!item.is_object() || !item.contains("uri") || !item["uri"].is_string()) continue;
+      const std::string uri = item["uri"].get<std::string>();
+      std::string path;
+      if (uri.rfind("data:", 0) == 0 || !PercentDecode(uri, &path) || path.empty()) continue;
+      const std::string file = path[0] == '/' ? path : (folder.empty() ? "." : folder) + "/" + path;
+      if (std::find(files.begin(), files.end(), file) == files.end()) files.push_back(file);
+    }
+  }
+  return files;
 }
 
 }  // namespace skinfit

@@ -10,6 +10,7 @@
 #define SKINFIT_IO_URI_RULE_H_
 
 #include <string>
+#include <vector>
 
 #include "model/status.h"
 
@@ -33,6 +34,15 @@ Status CheckAssetUri(const std::string& asset_name, const std::string& folder, c
 // the glTF reader to refuse.
 Status CheckGltfUris(const std::string& json, const std::string& asset_name, const std::string& folder,
                      ExternalUris rule);
+
+// The JSON text of a glTF file's bytes: the whole text of a .gltf, or a
+// GLB's JSON chunk (as far as the bytes hold it).
+std::string GltfJsonText(const std::string& data);
+
+// The files a glTF's JSON references (buffer and image uris that are not
+// data: uris), percent-decoded and joined to `folder`, in order, each once.
+// For fingerprints of everything a job reads (skinfit batch).
+std::vector<std::string> GltfReferencedFiles(const std::string& json, const std::string& folder);
 
 }  // namespace skinfit
 

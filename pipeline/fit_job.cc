@@ -95,9 +95,34 @@ Status ReadBackStage(FitJobResult* r) {
   return Status::Ok();
 }
 
+// The joint and helper budget (model/work_limits.h), before any work.
+Status CheckWorkLimits(const LoadedExamples& in, const FitJobOptions& o) {
+  const std::string where = in.manifest.path.empty() ? std::string("the rig") : in.manifest.path;
+  const size_t listed = in.manifest.helpers.size();
+  if (listed > static_cast<size_t>(kMaxHelpers)) {
+    return Status::BadInput(where + ": " + std::to_string(listed) + " helpers; a fit takes at most " +
+                            std::to_string(kMaxHelpers));
+  }
+  const long long joints = static_cast<long long>(in.rig.skeleton.size()) + static_cast<long long>(listed) +
+                           o.auto_helpers;
+  if (joints > o.max_joints) {
+    return Status::BadInput(where + ": the fit would have " + std::to_string(joints) + " joints (" +
+                            std::to_string(in.rig.skeleton.size()) + " in the rig, " + std::to_string(listed) +
+                            " listed helpers, up to " + std::to_string(o.auto_helpers) +
+                            " placed ones); the limit is " + std::to_string(o.max_joints) +
+                            " (--max-joints raises it, up to " + std::to_string(kMaxJointsCeiling) +
+                            "; the weight fit's memory grows with the square of the joint count, about 220 MB at "
+                            "1024)");
+  }
+  return Status::Ok();
+}
+
 Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult* r) {
   std::string error;
   if (!o.IsValid(&error)) return Status::BadInput("fit options: " + error);
+  Status valid = ValidateLoadedExamples(in);
+  if (valid.ok()) valid = CheckWorkLimits(in, o);
+  if (!valid.ok()) return valid;
   const ExampleSet& ex = in.examples;
   const std::vector<int> training = ex.TrainingIndices();
   FitOptions weights = WeightOptions(o);
@@ -204,10 +229,29 @@ bool FitJobOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!weights.IsValid(error)) return false;
-  if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
-  if (auto_helpers < 0) return fail("auto_helpers must be >= 0, got " + std::to_string(auto_helpers));
+  if (threads < 0 || threads > kMaxThreads) {
+    return fail("threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) + ", got " +
+                std::to_string(threads));
+  }
+  if (auto_helpers < 0 || auto_helpers > kMaxHelpers) {
+    return fail("auto_helpers must be from 0 to " + std::to_string(kMaxHelpers) + ", got " +
+                std::to_string(auto_helpers));
+  }
+  if (max_joints < 1 || max_joints > kMaxJointsCeiling) {
+    return fail("max_joints must be from 1 to " + std::to_string(kMaxJointsCeiling) + ", got " +
+                std::to_string(max_joints));
+  }
   if (choose_smoothness && smoothness_grid.empty()) return fail("smoothness_grid must not be empty");
   if (choose_prior_strength && prior_strength_grid.empty()) return fail("prior_strength_grid must not be empty");
+  if (smoothness_grid.size() > static_cast<size_t>(kMaxGridValues)) {
+    return fail("smoothness_grid has " + std::to_string(smoothness_grid.size()) + " values; at most " +
+                std::to_string(kMaxGridValues));
+  }
+  // The grid shares its first pass (FitWeightsForPriorStrengths), which
+  // carries at most 16 strengths: a bound prior's 0 is put in front.
+  if (prior_strength_grid.size() > 15) {
+    return fail("prior_strength_grid has " + std::to_string(prior_strength_grid.size()) + " values; at most 15");
+  }
   if (bind_prior && !bind.IsValid(error)) return false;
   HelperFitOptions h = helpers;
   h.weights = weights;
@@ -248,7 +292,14 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
   if (options.check_range_of_motion && !options.range_of_motion.IsValid(&error)) {
     return Status::BadInput("range of motion options: " + error);
   }
-  Status s = EvaluateRig(in.rig, in.examples, options.threads, &result->metrics);
+  if (options.threads < 0 || options.threads > kMaxThreads) {
+    return Status::BadInput("eval options: threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) +
+                            ", got " + std::to_string(options.threads));
+  }
+  Status s = ValidateLoadedExamples(in);
+  if (!s.ok()) return s;
+  if (!in.rig.has_weights()) return Status::BadInput("the rig has no skin weights to evaluate");
+  s = EvaluateRig(in.rig, in.examples, options.threads, &result->metrics);
   if (!s.ok() || in.manifest.rig_gltf.empty()) return s;
   // Baseline: the manifest's own rig, when it is a glTF with weights and the
   // same joints by name, or those of the fitted rig without its helper
@@ -277,11 +328,14 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
     RemapJoints(to_fitted, &out->weights.joints);
     return true;
   };
-  for (const GltfSkinnedMesh& sm : original.skinned_meshes) {
+  // The manifest's mesh, chosen by the manifest's rule (a name or an index).
+  int chosen = -1;
+  if (!ChooseSkinnedMesh(original, in.manifest.mesh, in.manifest.rig_gltf, &chosen).ok()) return s;
+  {
+    const GltfSkinnedMesh& sm = original.skinned_meshes[chosen];
     Rig base;
     if (sm.rig.has_weights() && sm.rig.mesh.vertex_count() == in.rig.mesh.vertex_count() &&
-        on_fitted_skeleton(sm.rig, &base) &&
-        (in.manifest.mesh.empty() || sm.rig.name == in.manifest.mesh || original.skinned_meshes.size() == 1)) {
+        on_fitted_skeleton(sm.rig, &base)) {
       result->has_baseline = EvaluateSets(base, in.examples, Deformer::kLbs, options.threads, &result->baseline).ok();
       if (result->has_baseline) result->baseline_weights = base.weights;
       if (result->has_baseline && options.check_range_of_motion) {
@@ -290,7 +344,6 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
         s = CheckRangeOfMotion(in.rig, base, in.examples, ro, &result->range_of_motion);
         result->has_range_of_motion = s.ok();
       }
-      break;
     }
   }
   return s;

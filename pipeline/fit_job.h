@@ -33,6 +33,7 @@
 #include "solver/range_of_motion.h"
 #include "solver/stage_summary.h"
 #include "solver/weight_fit.h"
+#include "model/work_limits.h"
 
 namespace skinfit {
 
@@ -70,6 +71,10 @@ struct FitJobOptions {
   RangeOfMotionOptions range_of_motion;
   // Worker threads for every stage; 0 = all cores. Results do not depend on it.
   int threads = 0;
+  // The most joints (helpers included) a fit takes (model/work_limits.h):
+  // the weight fit's memory grows with their square. Beyond it the job is
+  // refused (kBadInput naming the count and this limit) before any work.
+  int max_joints = kDefaultMaxJoints;
   // Progress of every stage, by stage name; returning false cancels the job.
   ProgressCallback progress;
 

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <string>
 #include <vector>
@@ -166,6 +167,10 @@ std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh,
 }
 
 int FindClipIndex(const PyRig& r, py::handle clip) {
+  if (!r.asset) {
+    BadArgument(r.path + ": the rig is a BVH skeleton with an OBJ mesh: it has no glTF animations (pose it with "
+                "matrices and skin(), or by BVH frames in a manifest)");
+  }
   const std::string name =
       py::isinstance<py::int_>(clip) ? std::to_string(py::cast<int>(clip)) : py::cast<std::string>(clip);
   const int c = r.asset->FindClip(name);
@@ -179,6 +184,7 @@ int FindClipIndex(const PyRig& r, py::handle clip) {
 
 // Global joint matrices (J, 4, 4) of a clip at a time (clip=None: the rest pose).
 Array PoseMatrices(const PyRig& r, py::object clip, double time) {
+  if (!std::isfinite(time)) BadArgument("time: must be a finite number of seconds");
   Pose pose = RestPose(r.rig.skeleton);
   if (!clip.is_none()) {
     const int c = FindClipIndex(r, clip);
@@ -322,11 +328,26 @@ FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn) {
         args.smoothing_passes = py::cast<int>(v);
       } else if (key == "refine_rest") {
         args.refine_rest = py::cast<int>(v);
+      } else if (key == "max_joints") {
+        args.max_joints = py::cast<int>(v);
       } else if (key == "lock_joints") {
-        for (auto j : v) args.lock_joints += (args.lock_joints.empty() ? "" : ",") + py::cast<std::string>(j);
+        // One name (a str is not a list of one-letter names) or a list of names.
+        if (py::isinstance<py::str>(v)) {
+          args.lock_joints = py::cast<std::string>(v);
+        } else {
+          for (auto j : v) {
+            const std::string name = py::cast<std::string>(j);
+            if (name.find(',') != std::string::npos) BadArgument("lock_joints: joint name '" + name + "' holds a ','");
+            args.lock_joints += (args.lock_joints.empty() ? "" : ",") + name;
+          }
+        }
       } else if (key == "lock_vertices") {
-        for (auto j : v)
-          args.lock_vertices += (args.lock_vertices.empty() ? "" : ",") + std::to_string(py::cast<int>(j));
+        if (py::isinstance<py::int_>(v)) {
+          args.lock_vertices = std::to_string(py::cast<int>(v));
+        } else {
+          for (auto j : v)
+            args.lock_vertices += (args.lock_vertices.empty() ? "" : ",") + std::to_string(py::cast<int>(j));
+        }
       } else if (key == "format") {
         const std::string f = py::cast<std::string>(v);
         if (f != "glb" && f != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + f + "'");
@@ -337,8 +358,8 @@ FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn) {
       } else if (key != "holdout" && key != "names" && key != "poses_are") {
         BadArgument("unknown option '" + key +
                     "' (k, smooth, prior_strength, prior_threshold, helpers, mode, threads, weights_format, rom, "
-                    "candidates, smoothing_passes, refine_rest, lock_joints, lock_vertices, format, progress, holdout, "
-                    "names, poses_are)");
+                    "candidates, smoothing_passes, refine_rest, max_joints, lock_joints, lock_vertices, format, progress, "
+                    "holdout, names, poses_are)");
       }
     } catch (const py::cast_error&) {
       BadArgument(key + ": wrong type");
@@ -521,6 +542,10 @@ PYBIND11_MODULE(skinfit, m) {
                        : e.status.code() == StatusCode::kFitFailed ? g_fit_failed
                                                                    : PyExc_OSError;
       PyErr_SetString(type, e.status.message().c_str());
+    } catch (const py::cast_error& e) {
+      // An argument pybind11 could not convert (a Python int beyond C++'s
+      // int, a str for a number): the caller's input, not skinfit's failure.
+      PyErr_SetString(g_bad_input, (std::string("an argument is of the wrong type or out of range: ") + e.what()).c_str());
     }
   });
 
@@ -568,8 +593,9 @@ PYBIND11_MODULE(skinfit, m) {
           "(V, K) float64: skin weights (rows sum to 1)")
       .def_property_readonly("clips",
                              [](const PyRig& r) {
-                               std::vector<std::string> names;
-                               for (const GltfClipInfo& c : r.asset->clips) names.push_back(c.name);
+                               std::vector<std::string> names;  // none for a BVH + OBJ rig
+                               if (r.asset)
+                                 for (const GltfClipInfo& c : r.asset->clips) names.push_back(c.name);
                                return names;
                              })
       .def_property_readonly("helpers", [](const PyRig& r) { return HelpersToList(r.rig); })

@@ -12,6 +12,7 @@
 #include <tuple>
 
 #include "model/pose.h"
+#include "model/weld.h"
 
 namespace skinfit {
 
@@ -58,27 +59,6 @@ std::vector<Bone> Bones(const Skeleton& sk, const std::vector<int>& slot_of_join
   return bones;
 }
 
-// Representative of each vertex after welding coincident rest positions.
-std::vector<int> WeldPositions(const Eigen::Matrix3Xd& x, double tol) {
-  const int n = static_cast<int>(x.cols());
-  std::vector<int> rep(n);
-  std::iota(rep.begin(), rep.end(), 0);
-  if (tol <= 0) return rep;
-  std::map<std::tuple<long long, long long, long long>, std::vector<int>> cells;
-  for (int v = 0; v < n; ++v) {
-    const Eigen::Vector3d p = x.col(v) / tol;
-    std::vector<int>& cell = cells[{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}];
-    for (int r : cell) {
-      if ((x.col(r) - x.col(v)).norm() <= tol) {
-        rep[v] = r;
-        break;
-      }
-    }
-    if (rep[v] == v) cell.push_back(v);
-  }
-  return rep;
-}
-
 int Find(std::vector<int>* parent, int v) {
   while ((*parent)[v] != v) v = (*parent)[v] = (*parent)[(*parent)[v]];
   return v;
@@ -95,7 +75,7 @@ struct WeldedMesh {
 
 WeldedMesh Weld(const Eigen::Matrix3Xd& x, double tol) {
   WeldedMesh w;
-  w.rep = WeldPositions(x, tol);
+  w.rep = WeldRepresentatives(x, tol);
   w.index.assign(x.cols(), -1);
   for (int v = 0; v < x.cols(); ++v) {
     if (w.rep[v] != v) continue;
@@ -259,8 +239,9 @@ bool BindOptions::IsValid(std::string* error) const {
     return fail("max_influences must be 1 to 8, got " + std::to_string(max_influences));
   }
   if (!(heat > 0) || !std::isfinite(heat)) return fail("heat must be > 0, got " + NumberText(heat));
-  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
-    return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
+  if (!(weld_tolerance >= 0 && weld_tolerance <= 0.01)) {
+    return fail("weld_tolerance must be from 0 (identical positions only) to 0.01 of the diagonal, got " +
+                NumberText(weld_tolerance));
   }
   return true;
 }

@@ -31,7 +31,7 @@ struct BindOptions {
   // binds each vertex more to its nearest bone.
   double heat = 1.0;
   // Rest positions closer than this, relative to the bounding-box diagonal,
-  // are one vertex for the diffusion, >= 0.
+  // are one vertex for the diffusion, 0 to 0.01 (0: identical positions only).
   double weld_tolerance = 1e-7;
 
   // True if every field is in range; otherwise false with *error naming the

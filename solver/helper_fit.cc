@@ -1,3 +1,4 @@
+#include "model/work_limits.h"
 #include "solver/helper_fit.h"
 
 #include <ceres/ceres.h>
@@ -310,12 +311,16 @@ bool HelperFitOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!weights.IsValid(error)) return false;
-  if (max_rounds < 1) return fail("max_rounds must be >= 1, got " + std::to_string(max_rounds));
+  if (max_rounds < 1 || max_rounds > 1000) return fail("max_rounds must be from 1 to 1000, got " + std::to_string(max_rounds));
   if (!(tolerance > 0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0, got " + NumberText(tolerance));
   if (patience < 1) return fail("patience must be >= 1, got " + std::to_string(patience));
-  if (ceres_iterations < 1) return fail("ceres_iterations must be >= 1, got " + std::to_string(ceres_iterations));
+  if (ceres_iterations < 1 || ceres_iterations > 10000) {
+    return fail("ceres_iterations must be from 1 to 10000, got " + std::to_string(ceres_iterations));
+  }
   if (!(ridge >= 0) || !std::isfinite(ridge)) return fail("ridge must be >= 0, got " + NumberText(ridge));
-  if (max_helpers < 0) return fail("max_helpers must be >= 0, got " + std::to_string(max_helpers));
+  if (max_helpers < 0 || max_helpers > kMaxHelpers) {
+    return fail("max_helpers must be from 0 to " + std::to_string(kMaxHelpers) + ", got " + std::to_string(max_helpers));
+  }
   if (!(keep_threshold > 0) || !std::isfinite(keep_threshold)) {
     return fail("keep_threshold must be > 0, got " + NumberText(keep_threshold));
   }
@@ -324,7 +329,7 @@ bool HelperFitOptions::IsValid(std::string* error) const {
     return fail("alpha_range must be [low, high] with low <= high, got [" + NumberText(alpha_range[0]) + ", " +
                 NumberText(alpha_range[1]) + "]");
   }
-  if (screen_keep < 1) return fail("screen_keep must be >= 1, got " + std::to_string(screen_keep));
+  if (screen_keep < 1 || screen_keep > 64) return fail("screen_keep must be from 1 to 64, got " + std::to_string(screen_keep));
   if (!(min_motion > 0) || !std::isfinite(min_motion))
     return fail("min_motion must be > 0, got " + NumberText(min_motion));
   return true;

@@ -10,9 +10,11 @@
 #include <sstream>
 #include <tuple>
 
+#include "model/weld.h"
 #include "solver/parallel.h"
 #include "solver/product_kernel.h"
 #include "solver/simplex_qp.h"
+#include "model/work_limits.h"
 
 namespace skinfit {
 
@@ -109,25 +111,19 @@ Welding Weld(const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const std::vect
   const int v_count = static_cast<int>(rest.cols());
   w.rep.resize(v_count);
   std::iota(w.rep.begin(), w.rep.end(), 0);
-  if (tol <= 0) tol = 1e-300;
-  // Cells of the tolerance grid, by sorting the vertices on their cell.
-  using Cell = std::tuple<long long, long long, long long>;
-  std::vector<std::pair<Cell, int>> keyed(v_count);
-  for (int v = 0; v < v_count; ++v) {
-    const Eigen::Vector3d p = rest.col(v) / tol;
-    keyed[v] = {{std::llround(p.x()), std::llround(p.y()), std::llround(p.z())}, v};
-  }
-  std::sort(keyed.begin(), keyed.end());
+  // Rest-coincident groups (model/weld.h), each split into solve groups of
+  // vertices whose training targets also agree within the tolerance.
+  const std::vector<int> cell = WeldRepresentatives(rest, tol);
+  std::vector<std::vector<int>> members(v_count);
+  for (int v = 0; v < v_count; ++v)
+    if (cell[v] != v) members[cell[v]].push_back(v);
   const double tol2 = tol * tol;
-  std::vector<int> members;
-  for (size_t c0 = 0, c1 = 0; c0 < keyed.size(); c0 = c1) {
-    c1 = c0 + 1;
-    while (c1 < keyed.size() && keyed[c1].first == keyed[c0].first) ++c1;
-    if (c1 - c0 < 2) continue;
-    members.clear();
-    for (size_t i = c0; i < c1; ++i) members.push_back(keyed[i].second);
+  for (int root = 0; root < v_count; ++root) {
+    if (members[root].empty()) continue;
+    std::vector<int> group = {root};
+    group.insert(group.end(), members[root].begin(), members[root].end());
     std::vector<int> reps;
-    for (int v : members) {
+    for (int v : group) {
       bool merged = false;
       for (int r : reps) {
         bool same = true;
@@ -1230,15 +1226,20 @@ bool FitOptions::IsValid(std::string* error) const {
   if (!(smoothness >= 0) || !std::isfinite(smoothness)) {
     return fail("smoothness must be >= 0, got " + NumberText(smoothness));
   }
-  if (smoothing_passes < 0) return fail("smoothing_passes must be >= 0, got " + std::to_string(smoothing_passes));
+  if (smoothing_passes < 0 || smoothing_passes > kMaxSmoothingPasses) {
+    return fail("smoothing_passes must be from 0 to " + std::to_string(kMaxSmoothingPasses) + ", got " +
+                std::to_string(smoothing_passes));
+  }
   if (!(rigidity_strain > 0) || !std::isfinite(rigidity_strain)) {
     return fail("rigidity_strain must be > 0, got " + NumberText(rigidity_strain));
   }
-  if (rest_refinement_iterations < 0) {
-    return fail("rest_refinement_iterations must be >= 0, got " + std::to_string(rest_refinement_iterations));
+  if (rest_refinement_iterations < 0 || rest_refinement_iterations > kMaxRestRefinementIterations) {
+    return fail("rest_refinement_iterations must be from 0 to " + std::to_string(kMaxRestRefinementIterations) +
+                ", got " + std::to_string(rest_refinement_iterations));
   }
-  if (!(weld_tolerance >= 0) || !std::isfinite(weld_tolerance)) {
-    return fail("weld_tolerance must be >= 0, got " + NumberText(weld_tolerance));
+  if (!(weld_tolerance >= 0 && weld_tolerance <= 0.01)) {
+    return fail("weld_tolerance must be from 0 (identical positions only) to 0.01 of the diagonal, got " +
+                NumberText(weld_tolerance));
   }
   if (!(prior_threshold >= 0) || !std::isfinite(prior_threshold)) {
     return fail("prior_threshold must be >= 0, got " + NumberText(prior_threshold));
@@ -1251,7 +1252,10 @@ bool FitOptions::IsValid(std::string* error) const {
   }
   if (!(still_joint_degrees >= 0))
     return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
-  if (threads < 0) return fail("threads must be >= 0, got " + std::to_string(threads));
+  if (threads < 0 || threads > kMaxThreads) {
+    return fail("threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) + ", got " +
+                std::to_string(threads));
+  }
   for (int v : locked_vertices) {
     if (v < 0) return fail("locked_vertices must be vertex indices >= 0, got " + std::to_string(v));
   }

@@ -51,11 +51,13 @@ struct FitOptions {
   // Vertices whose input weights are kept as they are (needs input weights).
   std::vector<int> locked_vertices;
   // Alternations of rest-position refinement and weight fitting after the
-  // weight passes (Mohr & Gleicher), >= 0. 0 keeps the rest mesh.
+  // weight passes (Mohr & Gleicher), 0 to kMaxRestRefinementIterations. 0
+  // keeps the rest mesh.
   int rest_refinement_iterations = 0;
   // Rest positions closer than this (relative to the bounding-box diagonal)
   // are welded: neighbours for smoothing, and solved once when their targets
-  // also coincide in every example. >= 0.
+  // also coincide in every example. 0 to 0.01; 0 welds identical positions
+  // only (model/weld.h).
   double weld_tolerance = 1e-7;
   // The prior rule (active when the rig has input weights: they are the
   // prior). Per vertex, over the joints of its fit and of its prior, the

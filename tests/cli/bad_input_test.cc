@@ -148,7 +148,7 @@ INSTANTIATE_TEST_SUITE_P(
               std::ofstream(path("cut.glb"), std::ios::binary) << g.substr(0, g.size() / 3);
               return Pose(path("cut.glb")) + path("out.json") + "'";
             },
-            2, "cut.glb: not a valid glTF file"},
+            2, "cut.glb: the GLB header declares [0-9]+ bytes, the file has [0-9]+ \\(truncated\\)"},
         Row{"malformed glTF JSON",
             [](CliTest* t, auto path) {
               std::ofstream(path("bad.gltf")) << Read(Fixture(kSimple)).substr(0, 300);
@@ -394,7 +394,7 @@ INSTANTIATE_TEST_SUITE_P(
                   << std::regex_replace(m, std::regex("\"rig\": \"[^\"]*\""), "\"rig\": \"" + path("rig.glb") + "\"");
               return "fit -q '" + path("set/manifest.json") + "' --out '" + path("rig.glb") + "'";
             },
-            4, "rig.glb: is an input of this fit"},
+            2, "rig.glb: is an input of this run.*; choose another output"},
         Row{"unwritable output folder",
             [](CliTest* t, auto path) { return Pose(Fixture(kSimple)) + "/nonexistent-dir/out.json'"; }, 4,
             "error: /nonexistent-dir/out.json: cannot create a file"},
@@ -539,8 +539,8 @@ INSTANTIATE_TEST_SUITE_P(
               std::ofstream(path("jobs.jsonl")) << "{\"name\": \"../escape\", \"manifest\": \"m.json\"}\n";
               return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
             },
-            2, "jobs.jsonl:1: 'name' must be a file name \\(no '/' or '\\\\', not starting with '.', no control "
-               "characters\\): a job writes inside --out-dir only"},
+            2, "jobs.jsonl:1: 'name' must be a file name \\(no '/', '\\\\' or '#', not starting with '.', no "
+               "control characters\\): a job writes inside --out-dir only"},
         Row{"synth arm effects at a joint without a deforming parent and child",
             [](CliTest* t, auto path) {
               return "synth --rig " + Fixture("gltf/RiggedSimple.glb") +

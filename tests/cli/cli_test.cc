@@ -121,7 +121,7 @@ TEST_F(CliTest, BadInputsExitWith2NameTheFileAndWriteNothing) {
   std::string glb;
   ASSERT_TRUE(ReadFileToString(Fixture("gltf/CesiumMan.glb"), &glb).ok());
   const std::vector<BadFile> cases = {
-      {"cut.glb", glb.substr(0, glb.size() / 2), ": not a valid glTF file"},
+      {"cut.glb", glb.substr(0, glb.size() / 2), ": the GLB header declares "},
       {"garbage.gltf", "{\"asset\": {\"version\": ", ": not a valid glTF file"},
       {"brace.bvh", "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 1\n0\n",
        ":6: missing '}' for joint 'A' before MOTION"},

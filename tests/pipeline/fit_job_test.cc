@@ -166,7 +166,7 @@ TEST_F(FitJobTest, AnInvalidOptionFailsWithAMessageNamingTheValue) {
   options = FitJobOptions();
   options.auto_helpers = -2;
   s = RunFitJob(le_, options, &result);
-  EXPECT_NE(s.message().find("auto_helpers must be >= 0, got -2"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("auto_helpers must be from 0 to 256, got -2"), std::string::npos) << s.message();
   options = FitJobOptions();
   options.mwe = true;
   options.mwe_options.truncation = -1e-3;
