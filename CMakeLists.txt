@@ -100,6 +100,7 @@ add_library(skinfit_io STATIC
   io/file_kind.cc
   io/gltf_internal.cc
   io/gltf_reader.cc
+  io/gltf_schema.cc
   io/gltf_writer.cc
   io/helper_json.cc
   io/manifest.cc
@@ -136,6 +137,7 @@ add_library(skinfit_solver STATIC
   solver/option_choice.cc
   solver/stage_summary.cc
   solver/synthesis.cc
+  solver/turn_gram.cc
   solver/validation.cc
   solver/weight_fit.cc)
 target_link_libraries(skinfit_solver PUBLIC skinfit_model)

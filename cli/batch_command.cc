@@ -11,6 +11,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -210,7 +211,18 @@ int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
   std::map<std::string, int> counts;
   for (int i : mine) {
     if (g_terminated) break;
-    const JobOutcome o = RunJob(jobs[i], args, threads);
+    JobOutcome o;
+    try {
+      o = RunJob(jobs[i], args, threads);
+    } catch (const std::bad_alloc&) {
+      // This job alone: its status says so and the task goes on.
+      o.status = "fit_failed";
+      o.message = "out of memory (reading or fitting the job's inputs)";
+      json st = {{"name", jobs[i].name}, {"manifest", jobs[i].manifest}, {"skinfit_version", SKINFIT_VERSION},
+                 {"status", o.status}, {"exit_class", ExitClass(o.status)}, {"message", o.message},
+                 {"input_hash", ""}};
+      (void)WriteFileAtomically((fs::path(args.out_dir) / (jobs[i].name + ".status.json")).string(), st.dump(2));
+    }
     ++counts[o.status];
     if (!args.common.quiet) err << "skinfit batch: " << jobs[i].name << ": " << o.status << " (" << o.message << ")\n";
     const std::string cls = ExitClass(o.status);

@@ -225,13 +225,24 @@ int main(int argc, char** argv) {
     const std::string usage = skinfit::ApplyCommonFlags(*c);
     if (!usage.empty()) return skinfit::Usage(usage, std::cerr);
   }
-  if (inspect_cmd->parsed()) return skinfit::RunInspect(inspect, std::cout, std::cerr);
-  if (pose_cmd->parsed()) return skinfit::RunPose(pose, std::cout, std::cerr);
-  if (synth_cmd->parsed()) return skinfit::RunSynth(synth, std::cout, std::cerr);
-  if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
-  if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
-  if (bind_cmd->parsed()) return skinfit::RunBind(bind, std::cout, std::cerr);
-  if (batch_cmd->parsed()) return skinfit::RunBatch(batch, std::cout, std::cerr);
-  if (batch_report_cmd->parsed()) return skinfit::RunBatchReport(batch_report, std::cout, std::cerr);
-  return skinfit::kExitUsage;
+  auto Dispatch = [&]() -> int {
+    if (inspect_cmd->parsed()) return skinfit::RunInspect(inspect, std::cout, std::cerr);
+    if (pose_cmd->parsed()) return skinfit::RunPose(pose, std::cout, std::cerr);
+    if (synth_cmd->parsed()) return skinfit::RunSynth(synth, std::cout, std::cerr);
+    if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
+    if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
+    if (bind_cmd->parsed()) return skinfit::RunBind(bind, std::cout, std::cerr);
+    if (batch_cmd->parsed()) return skinfit::RunBatch(batch, std::cout, std::cerr);
+    if (batch_report_cmd->parsed()) return skinfit::RunBatchReport(batch_report, std::cout, std::cerr);
+    return skinfit::kExitUsage;
+  };
+  // An allocation that fails outside a fit (reading a huge input) ends the
+  // command with exit 3 and a message, not an abort (the fit itself reports
+  // the stage: pipeline/fit_job.h).
+  try {
+    return Dispatch();
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory (the inputs are too large for this machine's memory)\n";
+    return skinfit::kExitFitFailed;
+  }
 }

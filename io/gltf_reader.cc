@@ -11,6 +11,7 @@
 #include <set>
 
 #include "io/gltf_internal.h"
+#include "io/gltf_schema.h"
 #include "io/helper_json.h"
 #include "io/text_util.h"
 
@@ -390,7 +391,9 @@ Status LoadModel(const std::string& data, const std::string& name, const std::st
   // The uri rule, before tinygltf opens anything: on the .gltf text, or on
   // a GLB's JSON chunk (header 12 bytes, then its length and type).
   {
-    const Status rule = CheckGltfUris(GltfJsonText(data), name, base_dir, uris);
+    const std::string json = GltfJsonText(data);
+    Status rule = CheckGltfUris(json, name, base_dir, uris);
+    if (rule.ok()) rule = CheckGltfJson(json, name);
     if (!rule.ok()) return rule;
   }
   tinygltf::TinyGLTF loader;

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <map>
+#include <new>
 #include <random>
 #include <set>
 #include <sstream>
@@ -79,6 +80,21 @@ Status GetVector(const json& v, size_t n, const std::string& where, std::vector<
   return Status::Ok();
 }
 
+// Unknown keys are errors, naming the key and the nearest known one (a
+// typo like "holdout_evry" must not pass silently). "extras" (and a
+// synth-made manifest's "synth") hold whatever the user or tool likes.
+Status CheckKeys(const json& o, const std::vector<std::string>& known, const std::string& where) {
+  for (const auto& item : o.items()) {
+    const std::string& key = item.key();
+    if (key == "extras" || std::find(known.begin(), known.end(), key) != known.end()) continue;
+    std::string list;
+    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+    return Status::BadInput(where + ": unknown field '" + key + "'" + NearestKnown(key, known) + " (known: " + list +
+                            ", extras)");
+  }
+  return Status::Ok();
+}
+
 // When a target's vertex count is that of the rig's mesh with coincident
 // rest vertices welded, says so and what to do.
 std::string WeldHint(const Mesh& mesh, long long target_vertices) {
@@ -145,8 +161,13 @@ void ReadObjTargetsInParallel(const std::vector<std::string>& paths, ObjTargetCa
   std::atomic<size_t> next{0};
   auto work = [&] {
     for (size_t i; (i = next++) < paths.size();) {
-      read[i].status = ReadObj(paths[i], &read[i].mesh, &read[i].warnings, &read[i].objects);
-      read[i].mesh.triangles.resize(3, 0);
+      try {
+        read[i].status = ReadObj(paths[i], &read[i].mesh, &read[i].warnings, &read[i].objects);
+        read[i].mesh.triangles.resize(3, 0);
+      } catch (const std::bad_alloc&) {
+        read[i] = ReadObjTarget();
+        read[i].status = Status::FitFailed(paths[i] + ": out of memory reading the target");
+      }
     }
   };
   const size_t threads = std::min<size_t>({paths.size(), std::max(1u, std::thread::hardware_concurrency()), 8});
@@ -253,6 +274,11 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     return Status::BadInput(path + ": invalid JSON: " + e.what());
   }
   if (!j.is_object()) return Status::BadInput(path + ": the manifest must be a JSON object");
+  Status keys = CheckKeys(j,
+                          {"skinfit_examples", "rig", "mesh", "pose_source", "fps", "target_object", "target_rest",
+                           "target_space", "examples", "helpers", "holdout", "synth"},
+                          path);
+  if (!keys.ok()) return keys;
   if (!j.contains("skinfit_examples") || !j["skinfit_examples"].is_number_integer()) {
     return Status::BadInput(path + ": missing field 'skinfit_examples' (the format version, 1)");
   }
@@ -268,7 +294,9 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
                               ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
     }
   } else if (j["rig"].is_object()) {
-    Status s = GetString(j["rig"], "skeleton", path + ": rig", &m.rig_skeleton, true);
+    Status s = CheckKeys(j["rig"], {"skeleton", "mesh"}, path + ": rig");
+    if (!s.ok()) return s;
+    s = GetString(j["rig"], "skeleton", path + ": rig", &m.rig_skeleton, true);
     if (!s.ok()) return s;
     s = GetString(j["rig"], "mesh", path + ": rig", &m.rig_mesh, true);
     if (!s.ok()) return s;
@@ -306,6 +334,11 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     s = GetString(e, "name", where, &ex.name, true);
     if (!s.ok()) return s;
     where += " '" + ex.name + "'";
+    s = CheckKeys(e,
+                  {"name", "pose_source", "clip", "time", "frame", "fps", "pose", "target", "target_object",
+                   "target_index", "morph", "weight"},
+                  where);
+    if (!s.ok()) return s;
     if (ex.name.empty()) return Status::BadInput(where + ": empty name");
     if (!names.insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
     s = GetString(e, "pose_source", where, &ex.pose_source, false);
@@ -406,6 +439,16 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     const json& h = j["holdout"];
     const std::string where = path + ": holdout";
     if (!h.is_object() || h.size() == 0) return Status::BadInput(where + " must be an object");
+    s = CheckKeys(h, {"names", "every", "fraction", "seed", "clips", "pattern"}, where);
+    if (!s.ok()) return s;
+    int rules = 0;
+    for (const char* k : {"names", "every", "fraction", "clips", "pattern"}) rules += h.contains(k) ? 1 : 0;
+    if (rules != 1) {
+      return Status::BadInput(where + ": give exactly one of 'names', 'every', 'fraction', 'clips' or 'pattern'");
+    }
+    if (h.contains("seed") && !h.contains("fraction")) {
+      return Status::BadInput(where + ": 'seed' goes with 'fraction'");
+    }
     if (h.contains("names")) {
       if (!h["names"].is_array()) return Status::BadInput(where + ": 'names' must be an array of example names");
       m.holdout.kind = HoldoutRule::Kind::kNames;

@@ -7,8 +7,9 @@
 namespace skinfit {
 
 // Joints of the skeleton a fit takes, helpers included (FitJobOptions::
-// max_joints, `--max-joints`). The weight fit's data term holds a 4J x 4J
-// matrix and its coefficients: 1024 joints take about 220 MB.
+// max_joints, `--max-joints`). The weight fit's data term holds 4J x 4J
+// matrices and their coefficients: a fit of 1002 joints peaked at 552 MB and
+// 10.5 s (4 vertices, 10 examples), one of 502 at 160 MB and 2.4 s.
 constexpr int kDefaultMaxJoints = 1024;
 constexpr int kMaxJointsCeiling = 16384;
 // Helper bones in a manifest plus those placed automatically.

@@ -1,6 +1,7 @@
 #include "pipeline/fit_job.h"
 
 #include <chrono>
+#include <new>
 #include <sstream>
 
 #include "io/helper_json.h"
@@ -111,8 +112,8 @@ Status CheckWorkLimits(const LoadedExamples& in, const FitJobOptions& o) {
                             " listed helpers, up to " + std::to_string(o.auto_helpers) +
                             " placed ones); the limit is " + std::to_string(o.max_joints) +
                             " (--max-joints raises it, up to " + std::to_string(kMaxJointsCeiling) +
-                            "; the weight fit's memory grows with the square of the joint count, about 220 MB at "
-                            "1024)");
+                            "; the weight fit's memory grows with the square of the joint count: about 550 MB at "
+                            "1000 joints)");
   }
   return Status::Ok();
 }
@@ -281,7 +282,24 @@ std::string FitJobResult::BriefReport() const {
 
 Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJobResult* result) {
   *result = FitJobResult();
-  const Status s = RunStages(input, options, result);
+  // An allocation that fails anywhere ends this job, not the process: the
+  // stage is the last one the progress callback heard of.
+  std::string stage = "setting up";
+  FitJobOptions o = options;
+  o.progress = [&stage, &options](const std::string& name, double fraction) {
+    stage = name;
+    return options.progress ? options.progress(name, fraction) : true;
+  };
+  Status s;
+  try {
+    s = RunStages(input, o, result);
+  } catch (const std::bad_alloc&) {
+    const std::string last = stage;
+    *result = FitJobResult();
+    s = Status::FitFailed("out of memory in the stage '" + last + "' (" + std::to_string(input.rig.skeleton.size()) +
+                          " joints, " + std::to_string(input.rig.mesh.vertex_count()) + " vertices, " +
+                          std::to_string(input.examples.size()) + " examples)");
+  }
   result->Close(s);
   return s;
 }

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <exception>
+#include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -22,19 +25,35 @@ bool ParallelFor(int count, int chunk, int threads, const std::function<void(int
   const int workers = std::min(ResolveThreads(threads), chunks);
   std::atomic<int> next{0}, done{0};
   std::atomic<bool> stop{false};
+  // An exception in any worker (std::bad_alloc above all) stops the others
+  // and is rethrown here, in the caller's thread, once all have joined: it
+  // must not end the process from a worker thread.
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
   auto work = [&](bool main) {
-    while (!stop.load(std::memory_order_relaxed)) {
-      const int c = next.fetch_add(1);
-      if (c >= chunks) break;
-      fn(c * chunk, std::min(count, (c + 1) * chunk));
-      const int finished = done.fetch_add(1) + 1;
-      if (main && progress && !progress(static_cast<double>(finished) / chunks)) stop = true;
+    try {
+      while (!stop.load(std::memory_order_relaxed)) {
+        const int c = next.fetch_add(1);
+        if (c >= chunks) break;
+        fn(c * chunk, std::min(count, (c + 1) * chunk));
+        const int finished = done.fetch_add(1) + 1;
+        if (main && progress && !progress(static_cast<double>(finished) / chunks)) stop = true;
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      stop = true;
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < workers; ++t) pool.emplace_back(work, false);
+  try {
+    for (int t = 1; t < workers; ++t) pool.emplace_back(work, false);
+  } catch (const std::system_error&) {
+    // No more threads to be had: the ones started and this one do the work.
+  }
   work(true);
   for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
   return !stop.load();
 }
 

@@ -14,6 +14,7 @@
 #include "solver/parallel.h"
 #include "solver/product_kernel.h"
 #include "solver/simplex_qp.h"
+#include "solver/turn_gram.h"
 #include "model/work_limits.h"
 
 namespace skinfit {
@@ -677,21 +678,10 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
   p.q = p.mt * m;
   p.qsym = SymmetricCoefficients(p.q, je);
   if (rig.has_weights() && options.prior_threshold > 0 && options.prior_strength > 0) {
-    // The prior rule's reference: every joint but the helpers turned alone.
-    std::vector<bool> turn(sk.size(), true);
-    for (const HelperBone& h : rig.helpers) turn[h.helper_joint] = false;
-    const std::vector<Pose> poses = JointTurnPoses(sk, turn, options.prior_turn_degrees, nullptr);
-    Eigen::MatrixXd mr(3 * poses.size(), 4 * je);
-    for (size_t i = 0; i < poses.size(); ++i) {
-      const std::vector<Eigen::Affine3d> sm = SkinningMatrices(sk, rig.CompletePose(poses[i]));
-      for (int a = 0; a < je; ++a) {
-        Eigen::Matrix<double, 3, 4> d = sm[p.eligible[a]].matrix().topRows<3>();
-        d.leftCols<3>() -= Eigen::Matrix3d::Identity();  // the same for every joint: cancels on the plane
-        mr.block<3, 4>(3 * i, 4 * a) = d;
-      }
-    }
-    // Per joint the mean over its six poses, on the data term's scale.
-    p.qsym_turn = SymmetricCoefficients(mr.transpose() * mr / (6 * s2), je);
+    // The prior rule's reference: every joint but the helpers turned alone
+    // (solver/turn_gram.h); per joint the mean over its six poses, on the
+    // data term's scale.
+    p.qsym_turn = SymmetricCoefficients(JointTurnGram(rig, p.eligible, options.prior_turn_degrees) / (6 * s2), je);
     p.prior_threshold = options.prior_threshold;
     p.prior_strength = options.prior_strength;
   }

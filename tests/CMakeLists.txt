@@ -50,6 +50,7 @@ skinfit_test(solver_test
   solver/mwe_fit_test.cc
   solver/range_of_motion_test.cc
   solver/simplex_qp_test.cc
+  solver/turn_gram_test.cc
   solver/validation_test.cc
   solver/weight_fit_test.cc)
 

@@ -248,7 +248,7 @@ INSTANTIATE_TEST_SUITE_P(
                   << Replace(Read(Fixture(kSimple)), "\"joints\" : [ 1, 2 ]", "\"joints\" : [ 1, 7 ]");
               return Pose(path("skin.gltf")) + path("out.json") + "'";
             },
-            2, "skin.gltf: skin 0 joint 1 refers to node 7, which does not exist"},
+            2, "skin.gltf: skins\\[0\\].joints\\[1\\] is 7; it must be an index of nodes \\(3 elements\\)"},
         Row{"glTF with no skinned mesh",
             [](CliTest* t, auto path) {
               std::ofstream(path("noskin.gltf")) << Replace(Read(Fixture(kSimple)), "\"skin\" : 0,", "");

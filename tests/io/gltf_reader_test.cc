@@ -317,7 +317,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadGltf{"two parents", [](TestAsset* t) { t->b.json["nodes"][3]["children"] = nlohmann::json::array({2}); },
                 "node 2 'Knee' has more than one parent"},
         BadGltf{"skin joint missing", [](TestAsset* t) { t->b.json["skins"][0]["joints"][1] = 17; },
-                "skin 0 joint 1 refers to node 17, which does not exist"},
+                "skins[0].joints[1] is 17; it must be an index of nodes"},
         BadGltf{"output count",
                 [](TestAsset* t) {
                   t->b.json["accessors"][t->b.json["animations"][0]["samplers"][1]["output"].get<int>()]["count"] = 5;
