@@ -108,6 +108,25 @@ std::string WeldHint(const Mesh& mesh, long long target_vertices) {
          "it onto the rig's vertices";
 }
 
+// A target whose positions are not finite, or so far from the rig's mesh
+// (over 1e6 of its diagonals) that it cannot be a pose of it: squared
+// distances would overflow, and no unit or axis convention explains it.
+Status CheckTargetRange(const Mesh& mesh, const Eigen::Matrix3Xd& target, const std::string& what) {
+  const Eigen::Vector3d center = 0.5 * (mesh.positions.rowwise().minCoeff() + mesh.positions.rowwise().maxCoeff());
+  const double reach = 1e6 * std::max(mesh.BoundingBoxDiagonal(), 1e-300);
+  for (Eigen::Index v = 0; v < target.cols(); ++v) {
+    const Eigen::Vector3d p = target.col(v);
+    if (!p.allFinite()) return Status::BadInput(what + ": vertex " + std::to_string(v) + " is not finite");
+    if ((p - center).cwiseAbs().maxCoeff() > reach) {
+      std::ostringstream o;
+      o << what << ": vertex " << v << " is at (" << p.x() << ", " << p.y() << ", " << p.z()
+        << "), more than 1e6 times the rig's size from it: not a pose of this rig";
+      return Status::BadInput(o.str());
+    }
+  }
+  return Status::Ok();
+}
+
 // A target far from the rig's posed mesh (input weights) that an axis swap
 // or a unit scale brings close is refused with the "target_space" to set;
 // one far off that nothing explains is warned about (once per kind).
@@ -982,6 +1001,8 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
                               WeldHint(le.rig.mesh, positions.cols()));
     }
     if (!read.bind_space) m.target_space.Apply(&positions);
+    s = CheckTargetRange(le.rig.mesh, positions, where + ": target " + target);
+    if (!s.ok()) return s;
     s = CheckTargetSpace(le.rig, ex.pose, positions, where + ": target " + target, &target_warnings);
     if (!s.ok()) return s;
     set.Target(i) = positions;

@@ -81,6 +81,7 @@ Status CheckAssetUri(const std::string& asset_name, const std::string& folder, c
   // Symbolic links: where the file really is.
   const std::string root = RealPath(folder.empty() ? "." : folder);
   const std::string target = RealPath((folder.empty() ? "." : folder) + "/" + path);
+  if (path.empty() || (!root.empty() && target == root)) return refuse("names the asset's folder, not a file");
   if (!root.empty() && !target.empty() && target.rfind(root + "/", 0) != 0) {
     return refuse("resolves through a symbolic link to " + target + ", outside the asset's folder");
   }

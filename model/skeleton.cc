@@ -1,6 +1,7 @@
 #include "model/skeleton.h"
 
 #include <unordered_set>
+#include <vector>
 
 namespace skinfit {
 
@@ -46,6 +47,17 @@ Status Skeleton::Validate() const {
     }
     if (deforms[j] && std::abs(inverse_bind[j].linear().determinant()) < 1e-300) {
       return Status::BadInput("joint '" + names[j] + "' has a singular inverse bind matrix");
+    }
+  }
+  // The rest pose's world transforms (and so every skinning matrix) must be
+  // finite: a finite but huge translation or scale (1e308) overflows there.
+  std::vector<Eigen::Affine3d> global(size());
+  for (int j = 0; j < size(); ++j) {
+    global[j] = parents[j] < 0 ? rest[j].ToAffine() : global[parents[j]] * rest[j].ToAffine();
+    if (!global[j].matrix().allFinite() || !(global[j] * inverse_bind[j]).matrix().allFinite()) {
+      return Status::BadInput("joint '" + names[j] +
+                              "': its rest world transform is not finite (a translation or scale on its path from "
+                              "the root is too large)");
     }
   }
   return Status::Ok();

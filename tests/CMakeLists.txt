@@ -8,6 +8,30 @@ include(GoogleTest)
 find_program(SKINFIT_NODE node)
 set(SKINFIT_GLTF_VALIDATOR_MODULES "" CACHE PATH "node_modules folder containing gltf-validator")
 
+# Where every optional tool must be there (CI: .ci/run exports
+# SKINFIT_REQUIRE_TOOLS=1), a test that needs a missing one (the glTF-Validator,
+# three.js, node, Blender, a browser, Python with pybind11, Slurm) fails;
+# elsewhere it is a visible skip (gtest / ctest "Skipped"), never a pass.
+if("$ENV{SKINFIT_REQUIRE_TOOLS}" STREQUAL "1")
+  set(SKINFIT_REQUIRE_TOOLS ON)
+else()
+  set(SKINFIT_REQUIRE_TOOLS OFF)
+endif()
+message(STATUS "skinfit tests: every optional tool required: ${SKINFIT_REQUIRE_TOOLS}")
+
+# A stand-in for a suite whose tool is missing: skipped, or failed where
+# every tool is required.
+function(skinfit_missing_tool_test name label why)
+  if(SKINFIT_REQUIRE_TOOLS)
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E false)
+    set_tests_properties(${name} PROPERTIES LABELS ${label})
+    message(WARNING "${name}: ${why}; SKINFIT_REQUIRE_TOOLS=1 makes it fail")
+  else()
+    add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E echo "${why}: skipped")
+    set_tests_properties(${name} PROPERTIES LABELS ${label} SKIP_REGULAR_EXPRESSION "skipped")
+  endif()
+endfunction()
+
 # One test executable per module; each test is registered with CTest.
 function(skinfit_test name)
   add_executable(${name} ${ARGN})
@@ -19,7 +43,8 @@ function(skinfit_test name)
     SKINFIT_NODE="${SKINFIT_NODE}"
     SKINFIT_VALIDATOR_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/tools/validate_gltf.mjs"
     SKINFIT_THREE_SKIN_SCRIPT="${PROJECT_SOURCE_DIR}/tools/reference/three_skin.mjs"
-    SKINFIT_VALIDATOR_MODULES="${SKINFIT_GLTF_VALIDATOR_MODULES}")
+    SKINFIT_VALIDATOR_MODULES="${SKINFIT_GLTF_VALIDATOR_MODULES}"
+    SKINFIT_REQUIRE_TOOLS=$<BOOL:${SKINFIT_REQUIRE_TOOLS}>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()
 
@@ -72,9 +97,14 @@ if(SKINFIT_BLENDER)
             --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
             --work ${CMAKE_CURRENT_BINARY_DIR}/blender_work)
   set_tests_properties(blender_examples PROPERTIES LABELS blender TIMEOUT 900)
+  if(SKINFIT_REQUIRE_TOOLS)
+    set_tests_properties(blender_examples PROPERTIES ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
+  else()
+    # A test of the suite that skipped (the Python module not built) shows.
+    set_tests_properties(blender_examples PROPERTIES SKIP_REGULAR_EXPRESSION "skipped=")
+  endif()
 else()
-  add_test(NAME blender_examples COMMAND ${CMAKE_COMMAND} -E echo "blender not installed: skipped")
-  set_tests_properties(blender_examples PROPERTIES LABELS blender SKIP_REGULAR_EXPRESSION "skipped")
+  skinfit_missing_tool_test(blender_examples blender "blender not installed")
 endif()
 
 # The HTML report in real browsers (tests/browser/browser_test.py: Debian's
@@ -97,9 +127,12 @@ if(SKINFIT_CHROMIUM AND SKINFIT_HAVE_THREE AND EXISTS /usr/bin/python3)
             --reference ${CMAKE_CURRENT_SOURCE_DIR}/browser/reference/cesium_report.png
             --artifacts ${CMAKE_CURRENT_BINARY_DIR}/browser_artifacts)
   set_tests_properties(browser_report PROPERTIES LABELS browser TIMEOUT 600)
+  if(SKINFIT_REQUIRE_TOOLS AND NOT _skinfit_firefox_args)
+    message(WARNING "browser_report: firefox-esr or xvfb-run not found; SKINFIT_REQUIRE_TOOLS=1 wants both browsers")
+    set_property(TEST browser_report PROPERTY ENVIRONMENT "SKINFIT_MISSING_FIREFOX=1")
+  endif()
 else()
-  add_test(NAME browser_report COMMAND ${CMAKE_COMMAND} -E echo "chromium or three.js not found: skipped")
-  set_tests_properties(browser_report PROPERTIES LABELS browser SKIP_REGULAR_EXPRESSION "skipped")
+  skinfit_missing_tool_test(browser_report browser "chromium or three.js not found")
 endif()
 
 # The Python module (python/), with pytest (Debian: python3-pytest,
@@ -111,6 +144,14 @@ if(SKINFIT_WITH_PYTHON)
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SKINFIT_BINARY=$<TARGET_FILE:skinfit>;SKINFIT_FIXTURES=${PROJECT_SOURCE_DIR}/fixtures")
   add_dependencies(skinfit_python skinfit)
   set_property(TEST blender_examples APPEND PROPERTY ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SKINFIT_EXPECT_MODULE=1")
+  if(SKINFIT_REQUIRE_TOOLS)
+    set_property(TEST python_module APPEND PROPERTY ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
+  else()
+    # pytest's summary counts skips ("1 passed, 1 skipped"): the suite shows as skipped.
+    set_tests_properties(python_module PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped")
+  endif()
+elseif(SKINFIT_PYTHON AND NOT SKINFIT_SANITIZE)
+  skinfit_missing_tool_test(python_module python "Python 3 headers or pybind11 not found: the Python module is not built")
 endif()
 
 # skinfit batch on a real scheduler: a local Slurm (scripts/slurm/), started
@@ -119,3 +160,6 @@ add_test(NAME slurm_batch
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:skinfit> ${PROJECT_SOURCE_DIR}/fixtures
           ${CMAKE_CURRENT_BINARY_DIR}/slurm_work)
 set_tests_properties(slurm_batch PROPERTIES LABELS slurm TIMEOUT 600 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+if(SKINFIT_REQUIRE_TOOLS)
+  set_property(TEST slurm_batch PROPERTY ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
+endif()

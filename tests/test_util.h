@@ -73,6 +73,21 @@ inline int RunCommand(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// Whether every optional tool must be there (SKINFIT_REQUIRE_TOOLS=1 when
+// the tests were configured: CI).
+inline bool ToolsRequired() { return SKINFIT_REQUIRE_TOOLS; }
+
+// In a test: when `present` is false, skip visibly (gtest reports it
+// skipped), or fail where every tool is required. A test that checked other
+// things first keeps their failures either way.
+#define SKINFIT_SKIP_UNLESS(present, what)                                                     \
+  do {                                                                                         \
+    if (!(present)) {                                                                          \
+      if (::skinfit::testing::ToolsRequired()) FAIL() << (what) << " (required: CI)";           \
+      GTEST_SKIP() << (what);                                                                  \
+    }                                                                                          \
+  } while (0)
+
 // Whether the glTF-Validator is configured for the tests.
 inline bool HaveGltfValidator() {
   return std::string(SKINFIT_NODE).size() > 0 && std::string(SKINFIT_NODE).find("NOTFOUND") == std::string::npos &&

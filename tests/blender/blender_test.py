@@ -363,6 +363,10 @@ def main():
     suite = unittest.defaultTestLoader.loadTestsFromTestCase(BlenderExamples)
     result = unittest.TextTestRunner(stream=sys.stdout, verbosity=2).run(suite)
     sys.stdout.flush()
+    if result.skipped and os.environ.get('SKINFIT_REQUIRE_TOOLS') == '1':
+        print('blender_test: %d tests skipped where every tool is required (SKINFIT_REQUIRE_TOOLS=1)' %
+              len(result.skipped))
+        os._exit(1)
     os._exit(0 if result.wasSuccessful() else 1)
 
 

@@ -346,6 +346,9 @@ def main():
     ap.add_argument("--write-reference", action="store_true")
     ap.add_argument("--firefox", help="also open the page in this Firefox (on a virtual X display: xvfb-run)")
     args = ap.parse_args()
+    if os.environ.get("SKINFIT_MISSING_FIREFOX") == "1":
+        print("browser_test: firefox-esr or xvfb-run is missing where every tool is required (SKINFIT_REQUIRE_TOOLS=1)")
+        sys.exit(1)
     work = args.work
     shutil.rmtree(work, ignore_errors=True)
     os.makedirs(work)

@@ -284,6 +284,8 @@ TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {
     std::string out;
     EXPECT_EQ(testing::ValidateGltf(files, &out), 0) << out;
   }
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 TEST_F(FitCliTest, ThreadCountDoesNotChangeTheOutput) {
@@ -380,6 +382,8 @@ TEST_F(FitCliTest, FitsABvhAndObjRig) {
       << out_;
   EXPECT_NE(out_.find("fit succeeded"), std::string::npos) << out_;  // --verbose prints the solver's report
   EXPECT_LT(Report("again.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-3);
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 // Examples made with a known helper bone (twist, bulge): helpers placed by
@@ -418,6 +422,8 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
       EXPECT_EQ(testing::ValidateGltf({Path("h.glb")}, &out), 0) << out;
     }
   }
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 // DQS-made examples: a helper lowers the held-out error of the LBS fit.
@@ -497,6 +503,8 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
   EXPECT_EQ(Run("pose --rig " + Fixture("gltf/Fox.glb") + " --deform mwe --out " + Path("fox.json")), 2);
   EXPECT_NE(out_.find("has no multi-weight coefficients"), std::string::npos) << out_;
   EXPECT_FALSE(Exists(Path("fox.json")));
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 // skinfit bind: a glTF rig rebound (valid file, weights that sum to one), and
@@ -557,6 +565,8 @@ TEST_F(FitCliTest, BindWritesASkinnedGltf) {
   EXPECT_NE(out_.find("max_influences must be 1 to 8, got 9"), std::string::npos) << out_;
   EXPECT_EQ(Run("bind --rig " + Path("missing.glb") + " --out " + Path("x.glb")), 2);
   EXPECT_FALSE(Exists(Path("x.glb")));
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 // synth --holdout-clips: training on one motion, held out on others, so the
@@ -639,7 +649,7 @@ TEST_F(FitCliTest, ManifestHelpersAreFitted) {
 // The helpers' motion is baked into every animation: three.js plays the
 // fitted file (not knowing skinfit) as skinfit evaluates it, at key times.
 TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
-  if (!testing::HaveThree()) GTEST_SKIP() << "three.js not installed (scripts/test.sh installs it)";
+  SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed (scripts/test.sh installs it)");
   ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " +
                 Path("set")),
             0);
@@ -814,6 +824,8 @@ TEST_F(FitCliTest, PriorHoldsInMotionsTheExamplesDoNotCover) {
             2);
   EXPECT_FALSE(Exists(Path("none.glb")));
   EXPECT_FALSE(Exists(Path("none_cov.glb")));
+  // Last: a missing validator skips the test visibly after its other checks.
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
 // The same on CesiumMan, trained on the first quarter of its walk and held

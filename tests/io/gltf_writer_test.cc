@@ -199,9 +199,7 @@ TEST(GltfWriterTest, FailedWritesLeaveNothingBehind) {
 // errors: each asset as .glb and .gltf, float and quantized weights, and a rig
 // with an added joint and 8 influences.
 TEST(GltfValidatorTest, WrittenFilesHaveNoErrors) {
-  if (!testing::HaveGltfValidator()) {
-    GTEST_SKIP() << "glTF-Validator not configured (SKINFIT_GLTF_VALIDATOR_MODULES)";
-  }
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured (SKINFIT_GLTF_VALIDATOR_MODULES)");
   std::vector<std::string> files;
   for (const char* name : {"SimpleSkin.gltf", "RiggedSimple.glb", "RiggedFigure.glb", "CesiumMan.glb", "Fox.glb"}) {
     GltfAsset asset;

@@ -92,7 +92,7 @@ TEST_F(BundleTest, TwoModulesBecomeOneScriptWithTheirExports) {
   for (const char* s : {"\nimport", "\nexport"}) EXPECT_EQ(js.find(s), std::string::npos) << s;
   std::string out;
   if (!RunNode(Path(""), js + "console.log(JSON.stringify([THREE.Baz(), THREE.Bar, typeof THREE.Foo]));\n", &out)) {
-    GTEST_SKIP() << "node not found: the bundle was not run";
+    SKINFIT_SKIP_UNLESS(false, "node not found: the bundle was not run");
   }
   EXPECT_EQ(out, "[43,2,\"function\"]\n");
 }
@@ -106,7 +106,7 @@ TEST(Bundle, AnExportItDoesNotKnowIsAnError) {
 }
 
 TEST_F(BundleTest, TheBundledThreeRunsAndHasWhatTheViewerUses) {
-  if (!ViewerAssetsAvailable()) GTEST_SKIP() << "built without three.js";
+  SKINFIT_SKIP_UNLESS(ViewerAssetsAvailable(), "built without three.js");
   const ViewerAssets& a = GetViewerAssets();
   std::string error;
   const std::string js = BundleThree(a.three_core, a.three_module, &error);
@@ -116,7 +116,7 @@ TEST_F(BundleTest, TheBundledThreeRunsAndHasWhatTheViewerUses) {
                js + "console.log([THREE.REVISION, typeof THREE.WebGLRenderer, typeof THREE.BufferGeometry, "
                     "typeof THREE.MeshLambertMaterial, typeof THREE.LineSegments].join(' '));\n",
                &out)) {
-    GTEST_SKIP() << "node not found: the bundle was not run";
+    SKINFIT_SKIP_UNLESS(false, "node not found: the bundle was not run");
   }
   const std::string version(a.three_version);
   EXPECT_EQ(out, version.substr(version.find('.') + 1, version.rfind('.') - version.find('.') - 1) +
@@ -277,7 +277,7 @@ class HtmlCliTest : public CliTest {
 };
 
 TEST_F(HtmlCliTest, FitAndEvalWriteThePageAndSayWhere) {
-  if (!ViewerAssetsAvailable()) GTEST_SKIP() << "built without three.js";
+  SKINFIT_SKIP_UNLESS(ViewerAssetsAvailable(), "built without three.js");
   ASSERT_EQ(Run("synth -q --rig " + testing::Fixture("gltf/CesiumMan.glb") +
                 " --clip 0 --count 10 --deform dqs --out " + Path("set")),
             0)

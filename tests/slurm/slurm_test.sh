@@ -8,7 +8,12 @@
 set -euo pipefail
 skinfit=$1 fixtures=$2 work=$3
 here=$(cd "$(dirname "$0")/../.." && pwd)
-for p in slurmctld slurmd munged sbatch; do command -v $p >/dev/null || { echo "no $p: skipped"; exit 77; }; done
+# Where every tool is required (SKINFIT_REQUIRE_TOOLS=1: CI), a missing one fails.
+for p in slurmctld slurmd munged sbatch; do
+  command -v $p >/dev/null && continue
+  if [ "${SKINFIT_REQUIRE_TOOLS:-}" = 1 ]; then echo "no $p: Slurm is required (SKINFIT_REQUIRE_TOOLS=1)"; exit 1; fi
+  echo "no $p: skipped"; exit 77
+done
 rm -rf "$work" && mkdir -p "$work"
 cluster="$work/cluster"
 trap 'bash "$here/scripts/slurm/local_cluster.sh" stop "$cluster"' EXIT
