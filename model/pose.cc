@@ -7,19 +7,24 @@ namespace skinfit {
 
 Pose RestPose(const Skeleton& skeleton) { return Pose{skeleton.rest}; }
 
+Trs TurnedRestLocal(const Skeleton& skeleton, int joint, int axis, double sign, double angle_degrees) {
+  Trs t = skeleton.rest[joint];
+  t.rotation = (skeleton.rest[joint].rotation *
+                Eigen::Quaterniond(Eigen::AngleAxisd(sign * angle_degrees * M_PI / 180, Eigen::Vector3d::Unit(axis))))
+                   .normalized();
+  return t;
+}
+
 std::vector<Pose> JointTurnPoses(const Skeleton& skeleton, const std::vector<bool>& turn, double angle_degrees,
                                  std::vector<int>* pose_joint) {
   std::vector<Pose> poses;
   if (pose_joint) pose_joint->clear();
-  const double angle = angle_degrees * M_PI / 180;
   for (int j = 0; j < skeleton.size(); ++j) {
     if (!turn[j]) continue;
     for (int axis = 0; axis < 3; ++axis) {
       for (double sign : {-1.0, 1.0}) {
         Pose p = RestPose(skeleton);
-        p.local[j].rotation = (skeleton.rest[j].rotation *
-                               Eigen::Quaterniond(Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::Unit(axis))))
-                                  .normalized();
+        p.local[j] = TurnedRestLocal(skeleton, j, axis, sign, angle_degrees);
         poses.push_back(std::move(p));
         if (pose_joint) pose_joint->push_back(j);
       }

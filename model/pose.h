@@ -18,10 +18,16 @@ struct Pose {
 // The skeleton's rest pose (its rest local transforms).
 Pose RestPose(const Skeleton& skeleton);
 
+// Joint j's rest local transform turned by sign * angle about its local
+// axis (0 x, 1 y, 2 z): the one joint a joint-turn pose changes.
+Trs TurnedRestLocal(const Skeleton& skeleton, int joint, int axis, double sign, double angle_degrees);
+
 // Poses that turn one joint at a time: for each joint j with turn[j] set,
 // the rest pose with j's local rotation turned by -angle and +angle about its
 // local x, y and z axes (six poses, in that order). *pose_joint (if not
-// null) receives the turned joint of each pose.
+// null) receives the turned joint of each pose. 6J poses of J joints each:
+// O(J^2) memory; the fit and the range-of-motion check make them one at a
+// time (TurnedRestLocal).
 std::vector<Pose> JointTurnPoses(const Skeleton& skeleton, const std::vector<bool>& turn, double angle_degrees,
                                  std::vector<int>* pose_joint);
 

@@ -77,6 +77,7 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   if (!rig.has_weights() || rig.weights.vertex_count() != V) {
     return Status::BadInput("HTML report: the rig has no weights for its " + std::to_string(V) + " vertices");
   }
+  if (Status valid = rig.Validate(); !valid.ok()) return valid.WithPrefix("HTML report: rig");
   if (ex.vertex_count() != V) {
     return Status::BadInput("HTML report: the examples have " + std::to_string(ex.vertex_count()) +
                             " vertices, the rig " + std::to_string(V));

@@ -12,6 +12,7 @@ Status Evaluate(const Rig& rig, const ExampleSet& ex, const std::vector<int>& wh
   ErrorMetrics m;
   const int v_count = rig.mesh.vertex_count();
   if (!rig.has_weights()) return Status::BadInput("the rig has no weights to evaluate");
+  if (Status valid = rig.Validate(); !valid.ok()) return valid.WithPrefix("rig");
   if (deformer == Deformer::kMwe && rig.mwe.vertex_count() != v_count) {
     return Status::BadInput("the rig has no multi-weight coefficients to evaluate");
   }

@@ -94,6 +94,7 @@ Status FitMweImpl(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
                   int threads, std::vector<MweWeights>* out, std::vector<double>* curve_sse,
                   const ProgressCallback& progress) {
   if (!rig.has_weights()) return Status::BadInput("multi-weight enveloping starts from LBS weights; the rig has none");
+  if (Status valid = rig.Validate(); !valid.ok()) return valid.WithPrefix("rig");
   const int v_count = rig.mesh.vertex_count();
   const int e_count = static_cast<int>(training.size());
   if (e_count < 1) return Status::BadInput("no training examples");

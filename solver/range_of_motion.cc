@@ -64,6 +64,8 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
   if (!options.IsValid(&error)) return Status::BadInput("range of motion options: " + error);
   const Skeleton& sk = reference.skeleton;
   if (!fitted.has_weights() || !reference.has_weights()) return Status::BadInput("both rigs need weights");
+  if (Status valid = fitted.Validate(); !valid.ok()) return valid.WithPrefix("fitted rig");
+  if (Status valid = reference.Validate(); !valid.ok()) return valid.WithPrefix("reference rig");
   if (fitted.mesh.vertex_count() != reference.mesh.vertex_count()) {
     return Status::BadInput("the rigs have different vertex counts");
   }
@@ -75,22 +77,15 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
     }
   }
   const double diagonal = std::max(reference.mesh.BoundingBoxDiagonal(), 1e-300);
-  // The poses: each deforming joint alone about each local axis, then random.
-  std::vector<int> pose_joint;
-  std::vector<Pose> poses = JointTurnPoses(sk, sk.deforms, options.angle_degrees, &pose_joint);
-  for (Pose& p : RandomPoses(sk, options.random_poses, options.angle_degrees, options.seed)) {
-    poses.push_back(std::move(p));
-    pose_joint.push_back(-1);
-  }
-  std::vector<PoseResult> results(poses.size());
-  ParallelFor(static_cast<int>(poses.size()), 1, options.threads, [&](int i0, int i1) {
-    for (int i = i0; i < i1; ++i) results[i] = Compare(fitted, reference, poses[i]);
-  });
+  // The poses: each deforming joint alone about each local axis (made one
+  // at a time: 6J poses of J joints would take O(J^2) memory), then random.
+  // Per joint its six poses in order, reduced in the task: the result does
+  // not depend on the threads.
   RangeOfMotionReport r;
-  std::vector<int> slot(sk.size(), -1);
+  std::vector<int> turned;
   for (int j = 0; j < sk.size(); ++j) {
     if (!sk.deforms[j]) continue;
-    slot[j] = static_cast<int>(r.joints.size());
+    turned.push_back(j);
     JointMotionCheck c;
     c.joint = j;
     for (int e : examples.TrainingIndices()) {
@@ -101,29 +96,46 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
     }
     r.joints.push_back(c);
   }
-  std::vector<Eigen::Array<bool, Eigen::Dynamic, 1>> over(r.joints.size());
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const double rel = results[i].max_distance / diagonal;
-    r.max_relative = std::max(r.max_relative, rel);
-    if (pose_joint[i] < 0) {
-      if (rel > r.random_max_relative) {
-        r.random_max_relative = rel;
-        r.random_vertex = results[i].vertex;
+  ParallelFor(static_cast<int>(turned.size()), 1, options.threads, [&](int s0, int s1) {
+    for (int s = s0; s < s1; ++s) {
+      JointMotionCheck& c = r.joints[s];
+      Pose pose = RestPose(sk);
+      Eigen::Array<bool, Eigen::Dynamic, 1> over;
+      for (int axis = 0; axis < 3; ++axis) {
+        for (double sign : {-1.0, 1.0}) {
+          pose.local[c.joint] = TurnedRestLocal(sk, c.joint, axis, sign, options.angle_degrees);
+          const PoseResult res = Compare(fitted, reference, pose);
+          const double rel = res.max_distance / diagonal;
+          if (rel > c.max_relative) {
+            c.max_relative = rel;
+            c.vertex = res.vertex;
+          }
+          const Eigen::Array<bool, Eigen::Dynamic, 1> beyond = res.distance.array() > options.warn_relative * diagonal;
+          over = over.size() ? (over || beyond).eval() : beyond;
+        }
       }
-      continue;
+      c.vertices_over = over.size() ? static_cast<int>(over.count()) : 0;
     }
-    const int s = slot[pose_joint[i]];
-    JointMotionCheck& c = r.joints[s];
-    if (rel > c.max_relative) {
-      c.max_relative = rel;
-      c.vertex = results[i].vertex;
+  });
+  const std::vector<Pose> random = RandomPoses(sk, options.random_poses, options.angle_degrees, options.seed);
+  std::vector<PoseResult> random_results(random.size());
+  ParallelFor(static_cast<int>(random.size()), 1, options.threads, [&](int i0, int i1) {
+    for (int i = i0; i < i1; ++i) {
+      random_results[i] = Compare(fitted, reference, random[i]);
+      random_results[i].distance.resize(0);
     }
-    const Eigen::Array<bool, Eigen::Dynamic, 1> beyond = results[i].distance.array() > options.warn_relative * diagonal;
-    over[s] = over[s].size() ? (over[s] || beyond).eval() : beyond;
+  });
+  for (const JointMotionCheck& c : r.joints) r.max_relative = std::max(r.max_relative, c.max_relative);
+  for (const PoseResult& res : random_results) {
+    const double rel = res.max_distance / diagonal;
+    r.max_relative = std::max(r.max_relative, rel);
+    if (rel > r.random_max_relative) {
+      r.random_max_relative = rel;
+      r.random_vertex = res.vertex;
+    }
   }
   for (size_t s = 0; s < r.joints.size(); ++s) {
     JointMotionCheck& c = r.joints[s];
-    c.vertices_over = over[s].size() ? static_cast<int>(over[s].count()) : 0;
     c.flagged = c.max_relative > options.warn_relative && c.trained_degrees < options.angle_degrees;
     if (!c.flagged) continue;
     r.warnings.push_back("range of motion: turning " + sk.names[c.joint] + " by " + Short(options.angle_degrees) +

@@ -55,7 +55,6 @@ Eigen::MatrixXd JointTurnGram(const Rig& rig, const std::vector<int>& eligible, 
   const Skeleton& sk = rig.skeleton;
   const int n = sk.size();
   const int je = static_cast<int>(eligible.size());
-  const double angle = angle_degrees * M_PI / 180;
   const Pose rest = rig.CompletePose(RestPose(sk));
   std::vector<Eigen::Affine3d> g0, s0;
   ComputeGlobalTransforms(sk, rest, &g0);
@@ -90,10 +89,7 @@ Eigen::MatrixXd JointTurnGram(const Rig& rig, const std::vector<int>& eligible, 
     for (int axis = 0; axis < 3; ++axis) {
       for (double sign : {-1.0, 1.0}) {
         ++poses;
-        Trs local = sk.rest[t];
-        local.rotation =
-            (sk.rest[t].rotation * Eigen::Quaterniond(Eigen::AngleAxisd(sign * angle, Eigen::Vector3d::Unit(axis))))
-                .normalized();
+        const Trs local = TurnedRestLocal(sk, t, axis, sign, angle_degrees);
         const Eigen::Affine3d gt = (sk.parents[t] < 0 ? Eigen::Affine3d::Identity() : g0[sk.parents[t]]) * local.ToAffine();
         Eigen::Matrix4d mi = (gt * g0[t].inverse()).matrix();
         mi.topRows<3>() -= Eigen::Matrix<double, 3, 4>::Identity();
