@@ -94,7 +94,7 @@ Status CheckGltfJson(const std::string& json_text, const std::string& name) {
     return Status::Ok();
   };
   Status s = root.contains("scene") ? c.IndexValue(root["scene"], "scenes", "scene") : Status::Ok();
-  s = each("scenes", [&](const json& o, const std::string& w) { return c.Indices(o, "nodes", "nodes", w); });
+  if (s.ok()) s = each("scenes", [&](const json& o, const std::string& w) { return c.Indices(o, "nodes", "nodes", w); });
   if (s.ok()) {
     s = each("nodes", [&](const json& o, const std::string& w) {
       Status r = c.Indices(o, "children", "nodes", w);

@@ -174,8 +174,14 @@ std::string NearestKnown(const std::string& word, const std::vector<std::string>
       best_d = d;
     }
   }
-  if (!best || best_d > std::max<size_t>(1, word.size() / 3)) return "";
-  return " (did you mean '" + *best + "'?)";
+  if (best && best_d <= std::max<size_t>(1, word.size() / 3)) return " (did you mean '" + *best + "'?)";
+  // A known key with something appended ("holdout_evry" for "holdout").
+  for (const std::string& k : known) {
+    if (k.size() >= 4 && word.size() > k.size() && word.compare(0, k.size(), k) == 0) {
+      return " (did you mean '" + k + "'?)";
+    }
+  }
+  return "";
 }
 
 std::string AtLine(const std::string& file, int line, const std::string& message) {

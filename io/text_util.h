@@ -59,7 +59,8 @@ Status RequireRegularFile(const std::string& path);
 
 // " (did you mean 'X'?)" for the known word nearest to `word` when it is
 // near enough to be a typo (an edit distance of at most a third of its
-// length, at least 1), else "". For unknown keys and options.
+// length, at least 1; or the known word with something appended), else "".
+// For unknown keys and options.
 std::string NearestKnown(const std::string& word, const std::vector<std::string>& known);
 
 // "file:line: message" for reader errors.

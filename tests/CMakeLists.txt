@@ -55,7 +55,8 @@ skinfit_test(model_test
   model/lbs_test.cc
   model/pose_test.cc
   model/skin_weights_test.cc
-  model/transform_test.cc)
+  model/transform_test.cc
+  model/weld_test.cc)
 
 skinfit_test(io_test
   io/atomic_file_test.cc
@@ -73,6 +74,7 @@ skinfit_test(solver_test
   solver/bind_test.cc
   solver/helper_fit_test.cc
   solver/mwe_fit_test.cc
+  solver/parallel_test.cc
   solver/range_of_motion_test.cc
   solver/simplex_qp_test.cc
   solver/turn_gram_test.cc

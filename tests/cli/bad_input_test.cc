@@ -541,6 +541,171 @@ INSTANTIATE_TEST_SUITE_P(
             },
             2, "jobs.jsonl:1: 'name' must be a file name \\(no '/', '\\\\' or '#', not starting with '.', no "
                "control characters\\): a job writes inside --out-dir only"},
+        Row{"a batch job whose name is not a string",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              std::ofstream(path("jobs.jsonl")) << "{\"name\": 5, \"manifest\": \"set/manifest.json\"}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "#line1: bad_input \\(.*jobs.jsonl:1: 'name' must be a string"},
+        Row{"a batch job whose manifest is not a string",
+            [](CliTest*, auto path) {
+              std::ofstream(path("jobs.jsonl")) << "\n{\"name\": \"a\", \"manifest\": [\"m.json\"]}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "jobs.jsonl:2: job 'a': 'manifest' must be a non-empty string"},
+        Row{"a batch job line with an unknown key",
+            [](CliTest*, auto path) {
+              std::ofstream(path("jobs.jsonl")) << "{\"name\": \"a\", \"manifets\": \"m.json\"}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "jobs.jsonl:1: job 'a': unknown key 'manifets' \\(did you mean 'manifest'\\?\\)"},
+        Row{"a batch job name longer than a file name allows",
+            [](CliTest*, auto path) {
+              std::ofstream(path("jobs.jsonl")) << "{\"name\": \"" << std::string(300, 'n') << "\", \"manifest\": \"m\"}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "jobs.jsonl:1: 'name' is 300 bytes long; at most 128"},
+        Row{"a batch option beyond its integer type",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              std::ofstream(path("jobs.jsonl"))
+                  << "{\"name\": \"k\", \"manifest\": \"set/manifest.json\", \"options\": {\"max-influences\": 4294967300}}\n";
+              return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
+            },
+            2, "option 'max-influences' has the wrong type or is out of range \\(4294967300\\)"},
+        Row{"eval's heatmap onto its rig",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              std::string ignored;
+              testing::RunCommand("cp '" + Fixture("gltf/RiggedSimple.glb") + "' '" + path("r.glb") + "'", &ignored);
+              return "eval '" + path("set/manifest.json") + "' --rig '" + path("r.glb") + "' --heatmap '" +
+                     path("r.glb") + "'";
+            },
+            2, "r.glb: is an input of this run; choose another output"},
+        Row{"eval's report onto its manifest",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "eval '" + path("set/manifest.json") + "' --rig " + Fixture("gltf/RiggedSimple.glb") +
+                     " --report '" + path("set/manifest.json") + "'";
+            },
+            2, "set/manifest.json: is an input of this run; choose another output"},
+        Row{"bind's output onto its rig (through a symbolic link)",
+            [](CliTest* t, auto path) {
+              std::string ignored;
+              testing::RunCommand("cp '" + Fixture("gltf/RiggedSimple.glb") + "' '" + path("r.glb") + "'", &ignored);
+              std::filesystem::create_symlink(path("r.glb"), path("link.glb"));
+              return "bind --rig '" + path("r.glb") + "' --out '" + path("link.glb") + "'";
+            },
+            2, "link.glb: is an input of this run \\(.*r.glb\\); choose another output"},
+        Row{"more joints than the fit takes",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --max-joints 3 --out '" + path("out.glb") + "'";
+            },
+            2, "set/manifest.json: the fit would have 4 joints \\(4 in the rig, 0 listed helpers, up to 0 placed "
+               "ones\\); the limit is 3 \\(--max-joints raises it, up to 16384"},
+        Row{"more helpers in a manifest than a fit takes",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) {
+                                   (*m)["helpers"] = nlohmann::json::array();
+                                   for (int i = 0; i < 257; ++i) (*m)["helpers"].push_back(nlohmann::json::object());
+                                 }));
+            },
+            2, "bad.json: field 'helpers' lists 257 helpers; a fit takes at most 256"},
+        Row{"smoothing passes below zero",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --smoothing-passes -1 --out '" + path("out.glb") + "'";
+            },
+            1, "smoothing_passes must be from 0 to 100, got -1"},
+        Row{"a billion smoothing passes",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --smoothing-passes 1000000000 --out '" + path("out.glb") +
+                     "'";
+            },
+            1, "smoothing_passes must be from 0 to 100, got 1000000000"},
+        Row{"a billion rest refinements",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --refine-rest 1000000000 --out '" + path("out.glb") + "'";
+            },
+            1, "rest_refinement_iterations must be from 0 to 100, got 1000000000"},
+        Row{"a text input over the size limit",
+            [](CliTest* t, auto path) {
+              const std::string m = SynthSet(t, path);
+              std::ofstream obj(path("set/targets/clip0_000.obj"), std::ios::app);
+              for (int i = 0; i < 40000; ++i) obj << "# padding to pass one mebibyte\n";
+              obj.close();
+              return "fit '" + path("set/manifest.json") + "' --max-input-mb 1 --out '" + path("out.glb") + "'";
+            },
+            2, "clip0_000.obj: [0-9]+ bytes, over the 1 MiB limit on text inputs \\(--max-input-mb raises it\\)"},
+        Row{"a .npy target whose header is not a dict",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, NpyManifest(t, path, [](std::string* b) {
+                                   const size_t close = b->find('}');
+                                   (*b)[close] = ' ';
+                                 }));
+            },
+            2, "targets.npy: the header is not a dict literal \\(\\{...\\}\\): not a NumPy header"},
+        Row{"an unknown manifest key",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path, EditedManifest(t, path, [](nlohmann::json* m) { (*m)["holdout_evry"] = 5; }));
+            },
+            2, "bad.json: unknown field 'holdout_evry' \\(did you mean 'holdout'\\?\\)"},
+        Row{"an unknown key in an example",
+            [](CliTest* t, auto path) {
+              return FitManifest(t, path,
+                                 EditedManifest(t, path, [](nlohmann::json* m) { (*m)["examples"][2]["wieght"] = 2; }));
+            },
+            2, "examples\\[2\\] 'clip0_002': unknown field 'wieght' \\(did you mean 'weight'\\?\\)"},
+        Row{"a glTF default scene that does not exist",
+            [](CliTest*, auto path) {
+              std::ofstream(path("s.gltf")) << Replace(Read(Fixture(kSimple)), "\"scene\" : 0", "\"scene\" : 9");
+              return Pose(path("s.gltf")) + path("out.json") + "'";
+            },
+            2, "s.gltf: scene is 9; it must be an index of scenes \\(1 element\\)"},
+        Row{"glTF indices that are negative",
+            [](CliTest*, auto path) {
+              std::ofstream(path("s.gltf")) << Replace(Read(Fixture(kSimple)), "\"indices\" : 0", "\"indices\" : -3");
+              return Pose(path("s.gltf")) + path("out.json") + "'";
+            },
+            2, "s.gltf: meshes\\[0\\].primitives\\[0\\].indices is -3; it must be an index of accessors"},
+        Row{"a glTF translation that is not numbers",
+            [](CliTest*, auto path) {
+              nlohmann::json j = nlohmann::json::parse(Read(Fixture(kSimple)));
+              j["nodes"][1]["translation"] = "abc";
+              std::ofstream(path("s.gltf")) << j.dump();
+              return Pose(path("s.gltf")) + path("out.json") + "'";
+            },
+            2, "s.gltf: nodes\\[1\\].translation is \"abc\"; it must be an array of 3 finite numbers"},
+        Row{"a glTF node translation that overflows the rest pose",
+            [](CliTest*, auto path) {
+              nlohmann::json j = nlohmann::json::parse(Read(Fixture(kSimple)));
+              j["nodes"][1]["translation"] = {1e308, 0, 0};
+              j["nodes"][2]["translation"] = {1e308, 0, 0};
+              std::ofstream(path("s.gltf")) << j.dump();
+              return Pose(path("s.gltf")) + path("out.json") + "'";
+            },
+            2, "s.gltf: .*joint '.*': its rest world transform is not finite"},
+        Row{"a target coordinate of 1e300",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              std::string obj = Read(path("set/targets/clip0_003.obj"));
+              const size_t v = obj.find("\nv ");
+              obj.replace(v, obj.find('\n', v + 1) - v, "\nv 1e300 0 0");
+              std::ofstream(path("set/targets/clip0_003.obj")) << obj;
+              return "fit '" + path("set/manifest.json") + "' --out '" + path("out.glb") + "'";
+            },
+            2, "example 'clip0_003': target .*clip0_003.obj: vertex 0 is at \\(1e\\+300, 0, 0\\), more than 1e6 times "
+               "the rig's size from it: not a pose of this rig"},
+        Row{"a glTF buffer uri that names the asset's folder",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, "."), path); }, 2,
+            "asset/x.gltf: buffers\\[0\\].uri '.' names the asset's folder, not a file"},
+        Row{"an empty glTF buffer uri",
+            [](CliTest*, auto path) { return SynthFrom(UriAsset(path, ""), path); }, 2,
+            "asset/x.gltf: buffers\\[0\\].uri '' names the asset's folder, not a file"},
         Row{"synth arm effects at a joint without a deforming parent and child",
             [](CliTest* t, auto path) {
               return "synth --rig " + Fixture("gltf/RiggedSimple.glb") +

@@ -255,6 +255,88 @@ TEST_F(FitCliTest, BatchFitsSkipsAndSplitsLikeOneTask) {
   EXPECT_EQ(sum["worst"].size(), 2u);
 }
 
+// A bad job line or a corrupt status file costs that job alone: lines that
+// are not JSON objects, names or manifests that are not strings, repeated
+// names with or without a manifest never overwrite a good job's status; a
+// corrupt status is refitted, and batch-report counts it "unreadable".
+TEST_F(FitCliTest, BatchBadLinesAndCorruptStatusesCostTheirJobAlone) {
+  ASSERT_EQ(Run(std::string("synth -q --rig ") + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " +
+                Path("a")),
+            0)
+      << out_;
+  Write("jobs.jsonl",
+        "{\"name\": \"line2\", \"manifest\": \"a/manifest.json\"}\n"
+        "not json\n"
+        "{\"name\": 5, \"manifest\": \"a/manifest.json\"}\n"
+        "[\"a\"]\n"
+        "{\"name\": \"line2\"}\n"
+        "{\"name\": \"line2\", \"manifest\": \"a/manifest.json\"}\n"
+        "{\"name\": null, \"manifest\": 7}\n");
+  auto status = [&](const std::string& name) { return Report("out/" + name + ".status.json"); };
+  EXPECT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 2) << out_;
+  EXPECT_EQ(status("line2")["status"], "fitted");  // not overwritten by line 2's "line2" fallback name, nor by 5, 6
+  for (const char* bad : {"#line2", "#line3", "#line4", "line2#5", "line2#6", "#line7"}) {
+    EXPECT_EQ(status(bad)["status"], "bad_input") << bad;
+  }
+  EXPECT_NE(status("line2#5")["message"].get<std::string>().find("jobs.jsonl:5: job name 'line2' is used twice"),
+            std::string::npos);
+  EXPECT_NE(status("#line3")["message"].get<std::string>().find("jobs.jsonl:3: 'name' must be a string"),
+            std::string::npos);
+  // Corrupt statuses: of the wrong types, not an object, not JSON.
+  // (batch-report reads a status where it can: the first one says "fitted".)
+  const std::vector<std::pair<std::string, std::string>> corrupt = {
+      {"{\"input_hash\": 5, \"status\": \"fitted\"}", "fitted"},
+      {"[1]", "unreadable"},
+      {"{\"status\"", "unreadable"},
+      {"{\"status\": 5}", "unreadable"}};
+  for (const auto& [text, counted] : corrupt) {
+    Write("out/line2.status.json", text);
+    EXPECT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 2) << text << ": " << out_;
+    EXPECT_EQ(status("line2")["status"], "fitted") << text;  // refitted: the file said nothing it could trust
+    Write("out/line2.status.json", text);
+    ASSERT_EQ(Run("batch-report " + Path("out")), 0) << text << ": " << out_;
+    const nlohmann::json sum = Report("out/batch_summary.json");
+    EXPECT_EQ(sum["counts"][counted], 1) << text;
+    EXPECT_EQ(sum["counts"]["bad_input"], 6) << text;
+  }
+  // A status file whose fields have the wrong types: counted as what it says
+  // where it can be read, no number taken from a string.
+  Write("out/line2.status.json",
+        "{\"name\": \"line2\", \"status\": \"fitted\", \"seconds\": \"9\", \"holdout_erms\": \"bad\"}");
+  ASSERT_EQ(Run("batch-report " + Path("out")), 0) << out_;
+  const nlohmann::json sum = Report("out/batch_summary.json");
+  EXPECT_EQ(sum["counts"]["fitted"], 1);
+  EXPECT_TRUE(sum["holdout_erms"].empty());
+}
+
+// The fingerprint holds a glTF's external buffers: a changed .bin is fitted
+// again, not skipped with stale outputs.
+TEST_F(FitCliTest, BatchRefitsWhenAGltfBufferChanges) {
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(Fixture("gltf/SimpleSkin.gltf"), &asset, nullptr).ok());
+  const std::vector<unsigned char>& bytes = asset.source->model.buffers[0].data;
+  std::filesystem::create_directories(Path("rig"));
+  std::ofstream(Path("rig/buf0.bin"), std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Fixture("gltf/SimpleSkin.gltf"), &text).ok());
+  nlohmann::json j = nlohmann::json::parse(text);
+  j["buffers"][0]["uri"] = "buf0.bin";
+  Write("rig/simple.gltf", j.dump());
+  ASSERT_EQ(Run("synth -q --rig " + Path("rig/simple.gltf") + " --random 8 --out " + Path("set")), 0) << out_;
+  Write("jobs.jsonl", "{\"name\": \"s\", \"manifest\": \"set/manifest.json\", \"options\": {\"smooth\": 0}}\n");
+  ASSERT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 0) << out_;
+  const std::string hash = Report("out/s.status.json")["input_hash"];
+  ASSERT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 0) << out_;
+  EXPECT_NE(out_.find("s: skipped"), std::string::npos) << out_;
+  // One byte of the buffer's padding-free tail changed (a weight of the last vertex).
+  std::vector<unsigned char> edited = bytes;
+  edited[edited.size() - 1] ^= 0x01;
+  std::ofstream(Path("rig/buf0.bin"), std::ios::binary).write(reinterpret_cast<const char*>(edited.data()), edited.size());
+  Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("out"));
+  EXPECT_EQ(out_.find("s: skipped"), std::string::npos) << out_;
+  EXPECT_NE(Report("out/s.status.json")["input_hash"].get<std::string>(), hash);
+}
+
 // fit -> write -> read -> eval gives the numbers the fit reported, for
 // float and quantized weights; every written glTF passes the validator.
 TEST_F(FitCliTest, EvalReproducesTheFitAndOutputsAreValid) {

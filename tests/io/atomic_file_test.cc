@@ -174,5 +174,68 @@ TEST_F(AtomicFileTest, FailuresNameThePathAndLeaveNothing) {
   EXPECT_EQ(Entries(), std::set<std::string>{"taken"});
 }
 
+// An output never replaces an input of the run: by the same path, a
+// symbolic link or a hard link; an input that does not exist yet is no
+// obstacle.
+TEST_F(AtomicFileTest, AnOutputSetRefusesToWriteOverItsInputs) {
+  Touch("rig.glb");
+  fs::create_symlink(dir_ + "/rig.glb", dir_ + "/soft.glb");
+  fs::create_hard_link(dir_ + "/rig.glb", dir_ + "/hard.glb");
+  for (const char* out : {"rig.glb", "soft.glb", "hard.glb"}) {
+    OutputSet outputs;
+    outputs.AddInputs({dir_ + "/rig.glb", dir_ + "/missing.json"});
+    const Status s = outputs.Add(dir_ + "/" + out, "new");
+    EXPECT_EQ(s.code(), StatusCode::kBadInput) << out;
+    EXPECT_NE(s.message().find(std::string(out) + ": is an input of this run"), std::string::npos) << s.message();
+  }
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(dir_ + "/rig.glb", &text).ok());
+  EXPECT_EQ(text, "partial");
+  OutputSet outputs;
+  outputs.AddInputs({dir_ + "/rig.glb", dir_ + "/missing.json"});
+  EXPECT_TRUE(outputs.Add(dir_ + "/missing.json", "{}").ok());
+  EXPECT_TRUE(outputs.Add(dir_ + "/other.glb", "x").ok());
+  EXPECT_TRUE(outputs.Commit().ok());
+  // A path with a NUL would name another file to the C library.
+  EXPECT_EQ(WriteFileAtomically(dir_ + "/a" + std::string(1, '\0') + "b", "x").code(), StatusCode::kBadInput);
+  EXPECT_EQ(ReadFileToString(dir_ + "/rig.glb" + std::string(1, '\0') + "x", &text).code(), StatusCode::kBadInput);
+}
+
+// Inputs over the size limit are refused before they are read, naming the
+// size, the limit and the flag; a prefix read measures the file.
+TEST_F(AtomicFileTest, InputsOverTheSizeLimitAreRefusedBeforeReading) {
+  const InputLimits saved = GetInputLimits();
+  std::ofstream(dir_ + "/big.obj") << std::string(3 << 20, '#');
+  InputLimits small;
+  small.text_bytes = 1 << 20;
+  small.binary_bytes = 2 << 20;
+  SetInputLimits(small);
+  std::string text;
+  Status s = ReadFileToString(dir_ + "/big.obj", &text);
+  EXPECT_NE(s.message().find("big.obj: 3145728 bytes, over the 1 MiB limit on text inputs (--max-input-mb raises it)"),
+            std::string::npos)
+      << s.message();
+  s = ReadFileToString(dir_ + "/big.obj", &text, InputKind::kBinary);
+  EXPECT_NE(s.message().find("over the 2 MiB limit on binary inputs"), std::string::npos) << s.message();
+  SetInputLimits(saved);
+  std::string prefix;
+  uint64_t size = 0;
+  ASSERT_TRUE(ReadFilePrefix(dir_ + "/big.obj", 12, &prefix, &size).ok());
+  EXPECT_EQ(prefix, std::string(12, '#'));
+  EXPECT_EQ(size, 3u << 20);
+  EXPECT_TRUE(ReadFileToString(dir_ + "/big.obj", &text).ok());
+  EXPECT_EQ(text.size(), 3u << 20);
+}
+
+TEST(NearestKnownTest, SuggestsTyposAndKeysWithSomethingAppended) {
+  const std::vector<std::string> known = {"holdout", "examples", "max-influences", "rom"};
+  EXPECT_EQ(NearestKnown("exmaples", known), " (did you mean 'examples'?)");
+  EXPECT_EQ(NearestKnown("holdout_evry", known), " (did you mean 'holdout'?)");
+  EXPECT_EQ(NearestKnown("max_influences", known), " (did you mean 'max-influences'?)");
+  EXPECT_EQ(NearestKnown("Rom", known), " (did you mean 'rom'?)");
+  EXPECT_EQ(NearestKnown("colour", known), "");
+  EXPECT_EQ(NearestKnown(std::string(100, 'x'), known), "");
+}
+
 }  // namespace
 }  // namespace skinfit

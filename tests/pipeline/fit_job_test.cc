@@ -174,5 +174,79 @@ TEST_F(FitJobTest, AnInvalidOptionFailsWithAMessageNamingTheValue) {
   EXPECT_NE(s.message().find("truncation must be >= 0, got -0.001"), std::string::npos) << s.message();
 }
 
+// Work limits: the joint budget (helpers to be placed included) and the
+// grids, refused before any work with the count, the limit and the way out.
+TEST_F(FitJobTest, TheJointBudgetAndGridSizesAreRefusedBeforeWork) {
+  MakeDemoSet();
+  FitJobOptions options;
+  options.max_joints = 20;
+  options.auto_helpers = 4;
+  FitJobResult result;
+  Status s = RunFitJob(le_, options, &result);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("the fit would have 25 joints (21 in the rig, 0 listed helpers, up to 4 placed ones); "
+                             "the limit is 20 (--max-joints raises it"),
+            std::string::npos)
+      << s.message();
+  EXPECT_TRUE(result.timings.empty());  // no stage ran
+  options = FitJobOptions();
+  options.prior_strength_grid.assign(16, 1.0);
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("prior_strength_grid has 16 values; at most 15"), std::string::npos) << s.message();
+  options = FitJobOptions();
+  options.weights.weld_tolerance = 0.5;
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("weld_tolerance must be from 0 (identical positions only) to 0.01"), std::string::npos)
+      << s.message();
+}
+
+// An allocation that fails in a stage ends the job with kFitFailed naming
+// the stage; the process and the caller go on (here the progress callback
+// throws, as an allocation inside the stage would).
+TEST_F(FitJobTest, OutOfMemoryEndsTheJobNamingTheStage) {
+  MakeDemoSet();
+  FitJobOptions options;
+  options.progress = [](const std::string& stage, double) {
+    if (stage == "choosing prior strength") throw std::bad_alloc();
+    return true;
+  };
+  FitJobResult result;
+  const Status s = RunFitJob(le_, options, &result);
+  EXPECT_EQ(s.code(), StatusCode::kFitFailed);
+  EXPECT_NE(s.message().find("out of memory in the stage 'choosing prior strength' (21 joints, 3273 vertices, 30 "
+                             "examples)"),
+            std::string::npos)
+      << s.message();
+  EXPECT_EQ(result.termination, FitTermination::kFailed);
+}
+
+// A LoadedExamples built in memory is checked before the fit uses it.
+TEST_F(FitJobTest, InconsistentInputsBuiltInMemoryAreRefused) {
+  MakeDemoSet();
+  FitJobResult result;
+  LoadedExamples bad = le_;
+  bad.skinned_mesh = 3;
+  Status s = RunFitJob(bad, FitJobOptions(), &result);
+  EXPECT_NE(s.message().find("skinned_mesh 3 is not a skinned mesh of the asset (1)"), std::string::npos)
+      << s.message();
+  bad = le_;
+  bad.examples.training = 0;
+  s = RunFitJob(bad, FitJobOptions(), &result);
+  EXPECT_NE(s.message().find("training is 0 of 30 examples"), std::string::npos) << s.message();
+  bad = le_;
+  bad.rig.weights.joints(0, 7) = 999;
+  s = RunFitJob(bad, FitJobOptions(), &result);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("rig: "), std::string::npos) << s.message();
+  EvalJobResult eval;
+  s = RunEvalJob(bad, EvalJobOptions(), &eval);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput) << s.message();
+  bad = le_;
+  bad.examples.targets.conservativeResize(bad.examples.targets.rows() - 3, Eigen::NoChange);
+  s = RunEvalJob(bad, EvalJobOptions(), &eval);
+  EXPECT_NE(s.message().find("example targets are 87 x 3273, not 3E x V = 90 x 3273"), std::string::npos)
+      << s.message();
+}
+
 }  // namespace
 }  // namespace skinfit

@@ -216,3 +216,57 @@ def test_external_uris_need_allow_external_uris(tmp_path):
     rig = skinfit.load_rig(path, allow_external_uris=True)
     same = skinfit.load_rig(fixture("gltf/SimpleSkin.gltf"))
     assert np.array_equal(rig.rest_positions, same.rest_positions)
+
+
+def bvh_obj_manifest(tmp_path):
+    # A BVH skeleton with an OBJ mesh (no glTF anywhere): the rig of a mocap pipeline.
+    bvh = os.path.abspath(fixture("bvh/bvhpython_test_mocapbank.bvh"))
+    obj = tmp_path / "rest.obj"
+    obj.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    manifest = {"skinfit_examples": 1, "rig": {"skeleton": bvh, "mesh": str(obj)}, "pose_source": bvh,
+                "examples": [{"name": "f%d" % f, "frame": f, "target": str(obj)} for f in range(3)]}
+    path = tmp_path / "manifest.json"
+    path.write_text(json.dumps(manifest))
+    return str(path)
+
+
+def test_a_bvh_and_obj_rig_has_no_clips_and_says_so(tmp_path):
+    ex = skinfit.load_manifest(bvh_obj_manifest(tmp_path))
+    assert ex.rig.clips == []
+    rest = skinfit.pose(ex.rig)  # the rest pose needs no clip
+    assert rest.shape == (len(ex.rig.joint_names), 4, 4)
+    with pytest.raises(skinfit.BadInput, match="a BVH skeleton with an OBJ mesh: it has no glTF animations"):
+        skinfit.pose(ex.rig, clip=0)
+
+
+def test_bad_arguments_are_bad_input_not_crashes(synth_set, tmp_path):
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    with pytest.raises(skinfit.BadInput, match="time: must be a finite number"):
+        skinfit.pose(rig, clip=0, time=float("nan"))
+    # A path with a NUL would open the shorter path.
+    with pytest.raises(skinfit.BadInput, match="the path holds a NUL character"):
+        skinfit.load_rig(fixture("gltf/CesiumMan.glb") + "\0.txt")
+    with pytest.raises(skinfit.BadInput, match="the path holds a NUL character"):
+        skinfit.load_manifest(str(tmp_path / "m.json") + "\0x")
+    # Integers beyond C++'s int are the caller's input.
+    with pytest.raises(skinfit.BadInput):
+        skinfit.pose(rig, clip=2 ** 40)
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    with pytest.raises(skinfit.BadInput):
+        skinfit.fit(ex.rig, ex.poses, ex.targets, k=2 ** 40)
+    with pytest.raises(skinfit.BadInput, match="smoothing_passes must be from 0 to 100, got -1"):
+        skinfit.fit(ex.rig, ex.poses, ex.targets, smoothing_passes=-1)
+    with pytest.raises(skinfit.BadInput, match="the fit would have .* joints .* the limit is 2"):
+        skinfit.fit(ex.rig, ex.poses, ex.targets, max_joints=2)
+
+
+def test_lock_joints_takes_one_name_or_a_list(synth_set):
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    name = ex.rig.joint_names[-1]
+    one = skinfit.fit(ex.rig, ex.poses, ex.targets, lock_joints=name, smooth=0, prior_strength=0)
+    listed = skinfit.fit(ex.rig, ex.poses, ex.targets, lock_joints=[name], smooth=0, prior_strength=0)
+    assert np.array_equal(one.weights, listed.weights)
+    locked = ex.rig.joint_names.index(name)
+    assert not np.any((one.joints == locked) & (one.weights > 0))
+    with pytest.raises(skinfit.BadInput, match="locked joint 'nod' is not a joint of the rig"):
+        skinfit.fit(ex.rig, ex.poses, ex.targets, lock_joints="nod")
