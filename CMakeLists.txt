@@ -104,6 +104,7 @@ add_library(skinfit_io STATIC
   io/gltf_writer.cc
   io/helper_json.cc
   io/manifest.cc
+  io/manifest_json.cc
   io/npy.cc
   io/obj_io.cc
   io/gltf_target.cc
