@@ -171,10 +171,16 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
     s = MakeFitPage(r, le, rep, page, glb, false, &html);
     if (!s.ok()) return finish("write_failed", page + ": " + s.message(), hash);
   }
-  s = WriteFileAtomically(glb, r.gltf);
-  if (s.ok()) s = WriteFileAtomically(report, rep.dump(2));
-  if (s.ok() && args.html) s = WriteFileAtomically(page, html);
-  if (!s.ok()) return finish("write_failed", s.message(), hash);
+  // All of the job's outputs or none, and never over one of its inputs (an
+  // --out-dir that holds the assets).
+  OutputSet outputs;
+  outputs.AddInput(job.manifest);
+  outputs.AddInputs(ManifestInputFiles(m));
+  s = outputs.Add(glb, r.gltf);
+  if (s.ok()) s = outputs.Add(report, rep.dump(2));
+  if (s.ok() && args.html) s = outputs.Add(page, html);
+  if (s.ok()) s = outputs.Commit();
+  if (!s.ok()) return finish(s.code() == StatusCode::kBadInput ? "bad_input" : "write_failed", s.message(), hash);
   if (rep.contains("fitted") && rep["fitted"].contains("holdout"))
     st["holdout_erms"] = rep["fitted"]["holdout"]["erms"];
   st["timings_seconds"] = rep.value("timings_seconds", json::object());

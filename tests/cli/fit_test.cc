@@ -309,6 +309,27 @@ TEST_F(FitCliTest, BatchBadLinesAndCorruptStatusesCostTheirJobAlone) {
   EXPECT_TRUE(sum["holdout_erms"].empty());
 }
 
+// A job whose outputs would land on its inputs (the out-dir holds the
+// assets, the job is named after the rig) is refused and writes nothing.
+TEST_F(FitCliTest, BatchNeverWritesOverAJobsInputs) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + Path("set")), 0);
+  std::string ignored, before, after;
+  testing::RunCommand("cp '" + Fixture("gltf/RiggedSimple.glb") + "' '" + Path("set/rig.glb") + "'", &ignored);
+  std::string manifest;
+  ASSERT_TRUE(ReadFileToString(Path("set/manifest.json"), &manifest).ok());
+  nlohmann::json m = nlohmann::json::parse(manifest);
+  m["rig"] = "rig.glb";
+  Write("set/manifest.json", m.dump());
+  Write("jobs.jsonl", "{\"name\": \"rig\", \"manifest\": \"set/manifest.json\"}\n");
+  ASSERT_TRUE(ReadFileToString(Path("set/rig.glb"), &before).ok());
+  EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("set")), 2) << out_;
+  EXPECT_NE(out_.find("rig.glb: is an input of this run"), std::string::npos) << out_;
+  ASSERT_TRUE(ReadFileToString(Path("set/rig.glb"), &after).ok());
+  EXPECT_EQ(before, after);
+  EXPECT_FALSE(Exists(Path("set/rig.report.json")));
+  EXPECT_EQ(Report("set/rig.status.json")["status"], "bad_input");
+}
+
 // The fingerprint holds a glTF's external buffers: a changed .bin is fitted
 // again, not skipped with stale outputs.
 TEST_F(FitCliTest, BatchRefitsWhenAGltfBufferChanges) {
