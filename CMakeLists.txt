@@ -96,6 +96,7 @@ target_compile_definitions(skinfit_tinygltf PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLT
 # io: file formats, converting to model types at the boundary.
 add_library(skinfit_io STATIC
   io/atomic_file.cc
+  io/batch_files.cc
   io/bvh_reader.cc
   io/file_kind.cc
   io/gltf_internal.cc
@@ -182,7 +183,7 @@ set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS 
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/batch_command.cc cli/batch_jobs.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
   cli/progress.cc)
 target_compile_definitions(skinfit_cli PRIVATE SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)

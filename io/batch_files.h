@@ -1,14 +1,13 @@
 // The files of `skinfit batch` read without trusting them: the job list
 // (JSON lines) and the status files a batch leaves in its out-dir. A bad
 // line or a corrupt status costs that job alone (fuzz/batch_fuzzer.cc).
-#ifndef SKINFIT_CLI_BATCH_JOBS_H_
-#define SKINFIT_CLI_BATCH_JOBS_H_
+#ifndef SKINFIT_IO_BATCH_FILES_H_
+#define SKINFIT_IO_BATCH_FILES_H_
 
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "cli/commands.h"
 #include "model/status.h"
 
 namespace skinfit {
@@ -33,11 +32,6 @@ constexpr size_t kMaxJobNameBytes = 128;
 // set. BadInput only when there is no job at all.
 Status ParseJobList(const std::string& text, const std::string& path, std::vector<BatchJob>* jobs);
 
-// A job line's options (the long names of `skinfit fit`'s flags, without
-// "--") onto FitArgs; "" or the error (unknown key, wrong type, an integer
-// out of range).
-std::string FitArgsFromJson(const nlohmann::json& options, FitArgs* args);
-
 // A field of a status file, read without trusting the file: "" / false when
 // absent, of another type, or (numbers) not finite.
 std::string StatusString(const nlohmann::json& status, const char* key);
@@ -59,4 +53,4 @@ const char* ExitClass(const std::string& status);
 
 }  // namespace skinfit
 
-#endif  // SKINFIT_CLI_BATCH_JOBS_H_
+#endif  // SKINFIT_IO_BATCH_FILES_H_

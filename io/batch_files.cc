@@ -1,9 +1,8 @@
-#include "cli/batch_jobs.h"
+#include "io/batch_files.h"
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <limits>
 #include <set>
 
 #include "io/text_util.h"
@@ -14,17 +13,6 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
-
-// An integer option of a job line within [lo, hi] (a JSON number that is
-// an integer and fits: 4294967300 is not 4).
-bool IntOption(const json& v, int lo, int hi, int* out) {
-  if (!v.is_number_integer()) return false;
-  if (v.is_number_unsigned() ? v.get<uint64_t>() > static_cast<uint64_t>(hi)
-                             : v.get<int64_t>() < lo || v.get<int64_t>() > hi)
-    return false;
-  *out = static_cast<int>(v.get<int64_t>());
-  return true;
-}
 
 // One line of the job list onto *job ("" or job->error set).
 void ParseJobLine(const std::string& line, const std::string& where, std::set<std::string>* names, BatchJob* job) {
@@ -84,66 +72,6 @@ void ParseJobLine(const std::string& line, const std::string& where, std::set<st
 }
 
 }  // namespace
-
-std::string FitArgsFromJson(const json& o, FitArgs* a) {
-  if (!o.is_object()) return "'options' must be an object";
-  constexpr int kMax = std::numeric_limits<int>::max();
-  for (const auto& item : o.items()) {
-    const std::string key = item.key();
-    const json& v = item.value();
-    auto text = [&](std::string* out) {
-      if (v.is_string())
-        *out = v.get<std::string>();
-      else if (v.is_number())
-        *out = v.dump();
-      else
-        return false;
-      return true;
-    };
-    bool ok = true;
-    if (key == "max-influences" || key == "k") {
-      ok = IntOption(v, 0, kMax, &a->max_influences);
-    } else if (key == "smooth") {
-      ok = text(&a->smooth);
-    } else if (key == "smoothing-passes") {
-      ok = IntOption(v, 0, kMax, &a->smoothing_passes);
-    } else if (key == "candidates") {
-      ok = IntOption(v, 0, kMax, &a->candidates);
-    } else if (key == "refine-rest") {
-      ok = IntOption(v, 0, kMax, &a->refine_rest);
-    } else if (key == "prior-threshold") {
-      ok = v.is_number() && (a->prior_threshold = v.get<double>(), true);
-    } else if (key == "prior-strength") {
-      ok = text(&a->prior_strength);
-    } else if (key == "lock-joints") {
-      ok = text(&a->lock_joints);
-    } else if (key == "lock-vertices") {
-      ok = text(&a->lock_vertices);
-    } else if (key == "weights-format") {
-      ok = text(&a->weights_format);
-    } else if (key == "helpers") {
-      ok = text(&a->helpers);
-    } else if (key == "mode") {
-      ok = text(&a->mode);
-    } else if (key == "rom") {
-      ok = v.is_boolean() && (a->rom = v.get<bool>(), true);
-    } else if (key == "max-joints") {
-      ok = IntOption(v, 0, kMax, &a->max_joints);
-    } else {
-      static const std::vector<std::string> kKnown = {
-          "max-influences", "k",             "smooth",      "smoothing-passes", "candidates",
-          "refine-rest",    "prior-threshold", "prior-strength", "lock-joints", "lock-vertices",
-          "weights-format", "helpers",       "mode",        "rom", "max-joints"};
-      return "unknown option '" + key + "'" + NearestKnown(key, kKnown) +
-             " (max-influences, smooth, smoothing-passes, candidates, refine-rest, prior-threshold, prior-strength, "
-             "lock-joints, lock-vertices, weights-format, helpers, mode, rom, max-joints)";
-    }
-    if (!ok) {
-      return "option '" + key + "' has the wrong type or is out of range (" + v.dump() + ")";
-    }
-  }
-  return "";
-}
 
 Status ParseJobList(const std::string& text, const std::string& path, std::vector<BatchJob>* jobs) {
   std::set<std::string> names;
