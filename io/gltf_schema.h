@@ -15,8 +15,9 @@ namespace skinfit {
 // Checks the fields skinfit reads (scene, scenes[].nodes, nodes[] children,
 // mesh, skin, translation, rotation, scale, matrix, weights; meshes[]
 // primitives' attributes, indices and targets; skins[] joints,
-// inverseBindMatrices and skeleton; accessors[] bufferView, count and
-// sparse; bufferViews[] buffer; animations[] channels and samplers): index
+// inverseBindMatrices and skeleton; accessors[] bufferView, byteOffset and
+// count; bufferViews[] buffer, byteOffset and byteLength; animations[]
+// channels and samplers; sparse accessors are the reader's): index
 // fields must be integers naming an existing element, number arrays must
 // be arrays of finite numbers of their length. Text that is not JSON is left
 // to tinygltf to refuse.
