@@ -330,6 +330,31 @@ TEST_F(FitCliTest, BatchNeverWritesOverAJobsInputs) {
   EXPECT_EQ(Report("set/rig.status.json")["status"], "bad_input");
 }
 
+// eval's baseline (the manifest rig's own weights) is the mesh the manifest
+// names, by name or by index, as the fit chooses it: "mesh": "1" of a rig
+// with two skinned meshes is the second.
+TEST_F(FitCliTest, EvalBaselineIsTheManifestsMeshByIndex) {
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Fixture("gltf/SimpleSkin.gltf"), &text).ok());
+  nlohmann::json g = nlohmann::json::parse(text);
+  g["nodes"][0]["name"] = "first";
+  nlohmann::json second = g["nodes"][0];
+  second["name"] = "second";
+  g["nodes"].push_back(second);
+  g["scenes"][0]["nodes"].push_back(static_cast<int>(g["nodes"].size()) - 1);
+  Write("two.gltf", g.dump());
+  ASSERT_EQ(Run("synth -q --rig " + Path("two.gltf") + " --mesh 1 --random 12 --out " + Path("set")), 0) << out_;
+  ASSERT_TRUE(ReadFileToString(Path("set/manifest.json"), &text).ok());
+  EXPECT_NE(text.find("\"mesh\": \"1\""), std::string::npos) << text;
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb")), 0) << out_;
+  ASSERT_EQ(Run("eval " + Path("set/manifest.json") + " --rig " + Path("fit.glb") + " --report " + Path("eval.json")),
+            0)
+      << out_;
+  const nlohmann::json r = Report("eval.json");
+  ASSERT_TRUE(r.contains("baseline_input_weights")) << r.dump().substr(0, 400);
+  EXPECT_LT(r["baseline_input_weights"]["holdout"]["erms"].get<double>(), 1e-3);  // the rig's own weights made the set
+}
+
 // The fingerprint holds a glTF's external buffers: a changed .bin is fitted
 // again, not skipped with stale outputs.
 TEST_F(FitCliTest, BatchRefitsWhenAGltfBufferChanges) {
