@@ -683,8 +683,8 @@ INSTANTIATE_TEST_SUITE_P(
         Row{"a glTF node translation that overflows the rest pose",
             [](CliTest*, auto path) {
               nlohmann::json j = nlohmann::json::parse(Read(Fixture(kSimple)));
-              j["nodes"][1]["translation"] = {1e308, 0, 0};
-              j["nodes"][2]["translation"] = {1e308, 0, 0};
+              j["nodes"][1]["translation"] = nlohmann::json::array({1e308, 0.0, 0.0});
+              j["nodes"][2]["translation"] = nlohmann::json::array({1e308, 0.0, 0.0});
               std::ofstream(path("s.gltf")) << j.dump();
               return Pose(path("s.gltf")) + path("out.json") + "'";
             },
