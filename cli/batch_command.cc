@@ -181,7 +181,8 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   // that keeps it.
   fp.Add(args.common.allow_external_uris ? "external uris allowed" : "uris inside the asset's folder");
   fp.Add(text);
-  for (const std::string& f : ManifestInputFiles(m)) {
+  const std::vector<std::string> inputs = ManifestInputFiles(m);
+  for (const std::string& f : inputs) {
     std::string bytes;
     if (!ReadFileToString(f, &bytes).ok()) continue;
     fp.Add(f + "\n" + bytes);
@@ -249,7 +250,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   // --out-dir that holds the assets).
   OutputSet outputs;
   outputs.AddInput(job.manifest);
-  outputs.AddInputs(ManifestInputFiles(m));
+  outputs.AddInputs(inputs);
   s = outputs.Add(glb, r.gltf);
   if (s.ok()) s = outputs.Add(report, rep.dump(2));
   if (s.ok() && args.html) s = outputs.Add(page, html);

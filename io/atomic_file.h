@@ -53,9 +53,6 @@ class OutputSet {
   std::vector<std::pair<std::string, std::pair<unsigned long, unsigned long>>> inputs_;  // path, (device, inode)
 };
 
-// Two paths that name the same existing file (by device and inode).
-bool SameFile(const std::string& a, const std::string& b);
-
 // Writes `contents` to `path` atomically (temporary file, fsync, rename).
 // Returns kWriteFailed naming the path on any failure, and removes the
 // temporary file.

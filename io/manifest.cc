@@ -35,11 +35,10 @@ using json = nlohmann::json;
 // rest vertices welded, says so and what to do.
 std::string WeldHint(const Mesh& mesh, long long target_vertices) {
   const std::vector<int> rep = WeldRepresentatives(mesh.positions, TargetMatchTolerance(mesh.BoundingBoxDiagonal()));
-  std::vector<int> distinct;
-  for (int v = 0; v < mesh.vertex_count(); ++v)
-    if (rep[v] == v) distinct.push_back(v);
-  if (static_cast<long long>(distinct.size()) != target_vertices || target_vertices == mesh.vertex_count()) return "";
-  return " at " + std::to_string(distinct.size()) +
+  long long distinct = 0;
+  for (int v = 0; v < mesh.vertex_count(); ++v) distinct += rep[v] == v ? 1 : 0;
+  if (distinct != target_vertices || target_vertices == mesh.vertex_count()) return "";
+  return " at " + std::to_string(distinct) +
          " distinct rest positions: the target looks welded; give the welded rest mesh as \"target_rest\" to map "
          "it onto the rig's vertices";
 }

@@ -3,6 +3,8 @@
 #include <unordered_set>
 #include <vector>
 
+#include "model/pose.h"
+
 namespace skinfit {
 
 int Skeleton::Find(const std::string& name) const {
@@ -51,9 +53,9 @@ Status Skeleton::Validate() const {
   }
   // The rest pose's world transforms (and so every skinning matrix) must be
   // finite: a finite but huge translation or scale (1e308) overflows there.
-  std::vector<Eigen::Affine3d> global(size());
+  std::vector<Eigen::Affine3d> global;
+  ComputeGlobalTransforms(*this, RestPose(*this), &global);
   for (int j = 0; j < size(); ++j) {
-    global[j] = parents[j] < 0 ? rest[j].ToAffine() : global[parents[j]] * rest[j].ToAffine();
     if (!global[j].matrix().allFinite() || !(global[j] * inverse_bind[j]).matrix().allFinite()) {
       return Status::BadInput("joint '" + names[j] +
                               "': its rest world transform is not finite (a translation or scale on its path from "

@@ -253,6 +253,8 @@ TEST_F(FitCliTest, BatchFitsSkipsAndSplitsLikeOneTask) {
   EXPECT_EQ(sum["counts"]["skipped"], 1);
   EXPECT_EQ(sum["counts"]["bad_input"], 2);
   EXPECT_EQ(sum["worst"].size(), 2u);
+  // Last: without three.js the --html part above did not run.
+  SKINFIT_SKIP_UNLESS(ViewerAssetsAvailable(), "built without three.js: batch --html not tested");
 }
 
 // A bad job line or a corrupt status file costs that job alone: lines that

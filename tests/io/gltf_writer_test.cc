@@ -230,6 +230,7 @@ TEST(GltfValidatorTest, WrittenFilesHaveNoErrors) {
     }
   }
   for (const std::string& f : files) std::remove(f.c_str());
+  SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the files were not loaded in three.js");
 }
 
 // Regressions found by the glTF fuzzer: a file whose unskinned mesh refers

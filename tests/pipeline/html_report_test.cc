@@ -248,7 +248,7 @@ TEST_F(HtmlReportDataTest, ThePageIsOneFileWithTwoScriptsAndTheDataVerbatim) {
   if (!ViewerAssetsAvailable()) {
     EXPECT_EQ(s.code(), StatusCode::kBadInput);
     EXPECT_NE(s.message().find("SKINFIT_THREE_DIR"), std::string::npos);
-    return;
+    SKINFIT_SKIP_UNLESS(false, "built without three.js: the page itself was not checked");
   }
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
