@@ -100,11 +100,13 @@ add_library(skinfit_io STATIC
   io/bvh_reader.cc
   io/file_kind.cc
   io/gltf_internal.cc
+  io/gltf_primitives.cc
   io/gltf_reader.cc
   io/gltf_schema.cc
+  io/gltf_repack.cc
   io/gltf_writer.cc
   io/helper_json.cc
-  io/manifest.cc
+  io/load_examples.cc
   io/manifest_json.cc
   io/npy.cc
   io/obj_io.cc
@@ -130,7 +132,7 @@ endif()
 add_library(skinfit_solver STATIC
   solver/bind.cc
   solver/evaluation.cc
-  solver/helper_fit.cc
+  solver/helper_fit.cc solver/helper_placement.cc
   solver/mwe_fit.cc
   solver/parallel.cc
   solver/product_kernel.cc
@@ -141,15 +143,16 @@ add_library(skinfit_solver STATIC
   solver/synthesis.cc
   solver/turn_gram.cc
   solver/validation.cc
-  solver/weight_fit.cc)
+  solver/weight_fit.cc solver/weight_pass_a.cc solver/weight_prior_rule.cc solver/weight_vertex.cc solver/weight_welding.cc)
 target_link_libraries(skinfit_solver PUBLIC skinfit_model)
 find_package(Threads REQUIRED)
 target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
-add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/html_report.cc pipeline/report.cc
-  pipeline/viewer_assets.cc)
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/fit_options.cc pipeline/html_report.cc
+  pipeline/job_pages.cc pipeline/report.cc pipeline/version.cc pipeline/viewer_assets.cc)
+set_source_files_properties(pipeline/version.cc PROPERTIES COMPILE_DEFINITIONS SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)
 # The HTML report inlines three.js: the npm package `three` (its build/
 # three.core.js and three.module.js are compiled into the library). Found in
@@ -185,7 +188,6 @@ add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 # cli: flags -> options -> library call -> exit code.
 add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
   cli/progress.cc)
-target_compile_definitions(skinfit_cli PRIVATE SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)
 target_link_libraries(skinfit PRIVATE skinfit_cli)

@@ -55,7 +55,7 @@ void BM_FitJob(benchmark::State& state) {
   a.manifest = FoxSet() + "/manifest.json";
   a.out = FoxSet() + "/../fitted.glb";
   a.report = FoxSet() + "/../report.json";
-  a.threads = static_cast<int>(state.range(0));
+  a.options.emplace_back("threads", OptionValue::Integer(state.range(0)));
   a.common.quiet = true;
   for (auto _ : state) {
     std::ostringstream out, err;

@@ -17,6 +17,7 @@
 #include <sstream>
 
 #include "cli/commands.h"
+#include "pipeline/version.h"
 #include "io/atomic_file.h"
 #include "io/batch_files.h"
 #include "io/file_kind.h"
@@ -59,77 +60,28 @@ int EnvInt(const char* name, int fallback) {
   return v && ParseInt(v, &out) ? out : fallback;
 }
 
-// An integer option of a job line within [lo, hi] (a JSON number that is
-// an integer and fits: 4294967300 is not 4).
-bool IntOption(const json& v, int lo, int hi, int* out) {
-  if (!v.is_number_integer()) return false;
-  if (v.is_number_unsigned() ? v.get<uint64_t>() > static_cast<uint64_t>(hi)
-                             : v.get<int64_t>() < lo || v.get<int64_t>() > hi)
-    return false;
-  *out = static_cast<int>(v.get<int64_t>());
-  return true;
+// A JSON value as an option's value (pipeline/fit_options.h).
+OptionValue ValueFromJson(const json& v) {
+  if (v.is_string()) return OptionValue::Text(v.get<std::string>());
+  if (v.is_boolean()) return OptionValue::Bool(v.get<bool>());
+  if (v.is_number_integer() && !(v.is_number_unsigned() && v.get<uint64_t>() > uint64_t{1} << 62)) {
+    return OptionValue::Integer(v.get<long long>());
+  }
+  if (v.is_number()) return OptionValue::Number(v.get<double>());
+  if (v.is_array()) {
+    std::vector<OptionValue> items;
+    for (const json& item : v) items.push_back(ValueFromJson(item));
+    return OptionValue::List(std::move(items));
+  }
+  return OptionValue::Other(v.dump());
 }
 
-// A job line's options (the long names of `skinfit fit`'s flags, without
-// "--") onto FitArgs; "" or the error (unknown key, wrong type, an integer
-// out of range).
+// A job line's options (the table's names, or the command line's long names
+// without "--") onto FitArgs; "" or the error (not an object).
 std::string FitArgsFromJson(const json& o, FitArgs* a) {
   if (!o.is_object()) return "'options' must be an object";
-  constexpr int kMax = std::numeric_limits<int>::max();
-  for (const auto& item : o.items()) {
-    const std::string key = item.key();
-    const json& v = item.value();
-    auto text = [&](std::string* out) {
-      if (v.is_string())
-        *out = v.get<std::string>();
-      else if (v.is_number())
-        *out = v.dump();
-      else
-        return false;
-      return true;
-    };
-    bool ok = true;
-    if (key == "max-influences" || key == "k") {
-      ok = IntOption(v, 0, kMax, &a->max_influences);
-    } else if (key == "smooth") {
-      ok = text(&a->smooth);
-    } else if (key == "smoothing-passes") {
-      ok = IntOption(v, 0, kMax, &a->smoothing_passes);
-    } else if (key == "candidates") {
-      ok = IntOption(v, 0, kMax, &a->candidates);
-    } else if (key == "refine-rest") {
-      ok = IntOption(v, 0, kMax, &a->refine_rest);
-    } else if (key == "prior-threshold") {
-      ok = v.is_number() && (a->prior_threshold = v.get<double>(), true);
-    } else if (key == "prior-strength") {
-      ok = text(&a->prior_strength);
-    } else if (key == "lock-joints") {
-      ok = text(&a->lock_joints);
-    } else if (key == "lock-vertices") {
-      ok = text(&a->lock_vertices);
-    } else if (key == "weights-format") {
-      ok = text(&a->weights_format);
-    } else if (key == "helpers") {
-      ok = text(&a->helpers);
-    } else if (key == "mode") {
-      ok = text(&a->mode);
-    } else if (key == "rom") {
-      ok = v.is_boolean() && (a->rom = v.get<bool>(), true);
-    } else if (key == "max-joints") {
-      ok = IntOption(v, 0, kMax, &a->max_joints);
-    } else {
-      static const std::vector<std::string> kKnown = {
-          "max-influences", "k",             "smooth",      "smoothing-passes", "candidates",
-          "refine-rest",    "prior-threshold", "prior-strength", "lock-joints", "lock-vertices",
-          "weights-format", "helpers",       "mode",        "rom", "max-joints"};
-      return "unknown option '" + key + "'" + NearestKnown(key, kKnown) +
-             " (max-influences, smooth, smoothing-passes, candidates, refine-rest, prior-threshold, prior-strength, "
-             "lock-joints, lock-vertices, weights-format, helpers, mode, rom, max-joints)";
-    }
-    if (!ok) {
-      return "option '" + key + "' has the wrong type or is out of range (" + v.dump() + ")";
-    }
-  }
+  for (const auto& item : o.items()) a->options.emplace_back(item.key(), ValueFromJson(item.value()));
+  a->shown = [](const std::string& key) { return "option '" + key + "'"; };
   return "";
 }
 
@@ -146,7 +98,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   JobOutcome out;
   const fs::path dir(args.out_dir);
   const std::string status_path = (dir / (job.name + ".status.json")).string();
-  json st = {{"name", job.name}, {"manifest", job.manifest}, {"skinfit_version", SKINFIT_VERSION}};
+  json st = {{"name", job.name}, {"manifest", job.manifest}, {"skinfit_version", Version()}};
   auto finish = [&](const std::string& status, const std::string& message, const std::string& hash) {
     out.status = status;
     out.message = message;
@@ -175,7 +127,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   if (s.ok()) s = ParseManifest(text, job.manifest, &m);
   if (!s.ok()) return finish("bad_input", s.message(), "");
   Fingerprint fp;
-  fp.Add(SKINFIT_VERSION);
+  fp.Add(Version());
   fp.Add(job.options.dump());
   // A job fitted with the uri rule lifted is not a finished job for a run
   // that keeps it.
@@ -237,7 +189,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   ReportContext context;
   context.manifest = job.manifest;
   context.output = glb;
-  context.helpers_mode = fa.helpers;
+  context.helpers_mode = GivenText(fa.options, "helpers", "none");
   context.load_warnings = warnings;
   context.allow_external_uris = args.common.allow_external_uris;
   const json rep = FitReportJson(r, o, le, context);
@@ -299,7 +251,7 @@ int RunBatch(const BatchArgs& args, std::ostream& out, std::ostream& err) {
       // This job alone: its status says so and the task goes on.
       o.status = "fit_failed";
       o.message = "out of memory (reading or fitting the job's inputs)";
-      json st = {{"name", jobs[i].name}, {"manifest", jobs[i].manifest}, {"skinfit_version", SKINFIT_VERSION},
+      json st = {{"name", jobs[i].name}, {"manifest", jobs[i].manifest}, {"skinfit_version", Version()},
                  {"status", o.status}, {"exit_class", ExitClass(o.status)}, {"message", o.message},
                  {"input_hash", ""}};
       (void)WriteFileAtomically((fs::path(args.out_dir) / (jobs[i].name + ".status.json")).string(), st.dump(2));

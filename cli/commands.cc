@@ -297,18 +297,14 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
 
 // The skinned meshes `pose` evaluates: all, or the one named or numbered.
 Status ChooseMeshes(const PoseArgs& args, const GltfAsset& asset, std::vector<const GltfSkinnedMesh*>* chosen) {
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
-    const GltfSkinnedMesh& sm = asset.skinned_meshes[i];
-    int index = -1;
-    if (args.mesh.empty() || sm.rig.name == args.mesh ||
-        (ParseInt(args.mesh, &index) && index == static_cast<int>(i))) {
-      chosen->push_back(&sm);
-    }
+  if (args.mesh.empty()) {
+    for (const GltfSkinnedMesh& sm : asset.skinned_meshes) chosen->push_back(&sm);
+    if (!chosen->empty()) return Status::Ok();
   }
-  if (!chosen->empty()) return Status::Ok();
-  std::string names;
-  for (const GltfSkinnedMesh& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
-  return Status::BadInput(args.rig + ": no skinned mesh '" + args.mesh + "' (has " + names + ")");
+  int index = -1;
+  const Status s = ChooseSkinnedMesh(asset, args.mesh, args.rig, &index);
+  if (s.ok()) chosen->push_back(&asset.skinned_meshes[index]);
+  return s;
 }
 
 // Every chosen mesh has what `deformer` needs.
@@ -342,13 +338,7 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.clip.empty()) {
     if (Lower(args.clip) != "none") {
       clip = asset.FindClip(args.clip);
-      if (clip < 0) {
-        std::string names;
-        for (size_t c = 0; c < asset.clips.size(); ++c) names += (c ? ", '" : "'") + asset.clips[c].name + "'";
-        return Fail(Status::BadInput(args.rig + ": no animation '" + args.clip + "' (has " +
-                                     (names.empty() ? std::string("none") : names) + ")"),
-                    err);
-      }
+      if (clip < 0) return Fail(Status::BadInput(args.rig + ": no animation '" + args.clip + "'" + asset.ClipList()), err);
     }
   } else if (!asset.clips.empty()) {
     clip = 0;
@@ -464,20 +454,12 @@ int ExitCodeFor(const Status& status) {
 
 int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
                       std::ostream& err) {
-  if (asset.skinned_meshes.empty()) {
-    *exit_code = Fail(Status::BadInput(rig + ": has no skinned mesh"), err);
-    return -1;
-  }
-  if (mesh.empty()) {
-    if (asset.skinned_meshes.size() == 1) return 0;
-    *exit_code = Usage(rig + " has several skinned meshes; choose one with --mesh", err);
-    return -1;
-  }
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i)
-    if (asset.skinned_meshes[i].rig.name == mesh) return static_cast<int>(i);
   int smi = -1;
-  if (ParseInt(mesh, &smi) && smi >= 0 && smi < static_cast<int>(asset.skinned_meshes.size())) return smi;
-  *exit_code = Fail(Status::BadInput(rig + ": no skinned mesh '" + mesh + "'"), err);
+  const Status s = skinfit::ChooseSkinnedMesh(asset, mesh, rig, &smi, "choose one with --mesh");
+  if (s.ok()) return smi;
+  // Several meshes and no --mesh: the command line is incomplete (exit 1).
+  const bool several = mesh.empty() && asset.skinned_meshes.size() > 1;
+  *exit_code = several ? Usage(s.message(), err) : Fail(s, err);
   return -1;
 }
 

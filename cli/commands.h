@@ -4,6 +4,7 @@
 #define SKINFIT_CLI_COMMANDS_H_
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -13,6 +14,8 @@
 #include "model/status.h"
 #include "model/work_limits.h"
 #include "pipeline/fit_job.h"
+#include "pipeline/fit_options.h"
+#include "pipeline/job_pages.h"
 
 namespace skinfit {
 
@@ -97,37 +100,18 @@ struct FitArgs {
   std::string coverage_map;  // COVERAGE.glb (optional): the prior rule's per-vertex share determined
   std::string html;          // REPORT.html (optional): the page (pipeline/html_report.h)
   bool html_embed_rig = false;  // the page embeds the fitted glTF (else links to it)
-  int max_influences = 4;
-  std::string smooth = "auto";  // lambda_s, or "auto": chosen on a validation split
-  int smoothing_passes = FitOptions().smoothing_passes;
-  int candidates = 0;
-  int refine_rest = 0;
-  double prior_threshold = 0.05;        // the prior rule (FitOptions::prior_*); 0 = off
-  std::string prior_strength = "auto";  // mu, or "auto": chosen by blocked validation
-  std::string lock_joints;              // comma-separated names
-  std::string lock_vertices;            // comma-separated indices
-  int threads = 0;
-  std::string weights_format = "float";  // float | u16 | u8
-  std::string helpers = "none";          // none | auto | N (auto placement of at most N)
-  std::string mode = "lbs";              // lbs | mwe (multi-weight enveloping on top of the LBS fit)
-  bool rom = false;                      // range-of-motion check against the input weights
-  int max_joints = kDefaultMaxJoints;    // joints (helpers included) a fit takes (model/work_limits.h)
+  // The fit's options (pipeline/fit_options.h) by key, as given: from the
+  // command line (text), a batch job line or Python.
+  std::vector<std::pair<std::string, OptionValue>> options;
+  // How a message names the option of `key`: "--max-influences" (the default:
+  // the command line) or, in a batch job, "option 'k'".
+  std::function<std::string(const std::string& key)> shown;
   CommonFlags common;
 };
 
-// FitArgs -> FitJobOptions (every option of `skinfit fit`); "" or the usage
-// error. (Also the Python module's.)
+// FitArgs -> FitJobOptions (the outputs' names checked, the options set
+// from the table); "" or the usage error.
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
-
-// `target` as a page at `page` links to it: relative to the page's folder
-// (both made absolute first), '/'-separated.
-std::string PathFromPage(const std::string& page, const std::string& target);
-
-// The HTML report of a fit (pipeline/html_report.h) that will be written at
-// page_path, linking to (or, embed_gltf, embedding) the fitted glTF written
-// at gltf_path. `fit --html` and `batch --html`.
-Status MakeFitPage(const FitJobResult& result, const LoadedExamples& input, const nlohmann::json& report,
-                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html);
 
 // skinfit batch: the fits of a job list (JSON lines: {"name", "manifest",
 // "options"}), this task's share of them, in process (cli/batch_command.cc).

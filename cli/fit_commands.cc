@@ -21,6 +21,7 @@
 #include "io/text_util.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/html_report.h"
+#include "pipeline/job_pages.h"
 #include "pipeline/report.h"
 #include "solver/synthesis.h"
 
@@ -30,16 +31,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
-
-std::vector<std::string> SplitCommas(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
 
 // --- synth ---------------------------------------------------------------
 
@@ -106,13 +97,6 @@ std::string NumberedName(const char* format, int a, int b) {
   return name;
 }
 
-// " (has 'A', 'B')": the clips of `asset`, for error messages.
-std::string ClipList(const GltfAsset& asset) {
-  std::string names;
-  for (size_t c = 0; c < asset.clips.size(); ++c) names += (c ? ", '" : "'") + asset.clips[c].name + "'";
-  return " (has " + (names.empty() ? std::string("none") : names) + ")";
-}
-
 // The examples' poses and their manifest entries, from a clip, BVH frames or
 // random rotations.
 Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const fs::path& out_abs, Manifest* m,
@@ -124,7 +108,7 @@ Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const 
     for (const std::string& c : SplitCommas(args.holdout_clips)) clips.push_back(c);
     for (size_t k = 0; k < clips.size(); ++k) {
       const int c = asset.FindClip(clips[k]);
-      if (c < 0) return Status::BadInput(args.rig + ": no animation '" + clips[k] + "'" + ClipList(asset));
+      if (c < 0) return Status::BadInput(args.rig + ": no animation '" + clips[k] + "'" + asset.ClipList());
       if (k > 0) m->holdout.clips.push_back(std::to_string(c));
       const GltfClipInfo& info = asset.clips[c];
       for (int i = 0; i < args.count; ++i) {
@@ -250,43 +234,6 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_r
 
 // --- fit -----------------------------------------------------------------
 
-// "auto" (*is_auto = true) or one number (*value); false for anything else.
-bool ParseNumberOrAuto(const std::string& text, bool* is_auto, double* value) {
-  *is_auto = text == "auto";
-  if (*is_auto) return true;
-  std::vector<std::string_view> tok = SplitWhitespace(text);
-  return tok.size() == 1 && ParseDouble(tok[0], value);
-}
-
-}  // namespace
-
-std::string PathFromPage(const std::string& page, const std::string& target) {
-  std::error_code ec;
-  const fs::path base = fs::absolute(page, ec).parent_path();
-  const fs::path rel = fs::absolute(target, ec).lexically_normal().lexically_relative(base.lexically_normal());
-  return rel.empty() ? target : rel.generic_string();
-}
-
-Status MakeFitPage(const FitJobResult& r, const LoadedExamples& input, const nlohmann::json& report,
-                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {
-  HtmlReportInput page;
-  page.title = gltf_path;
-  page.report = &report;
-  page.rig = &r.stored;
-  page.examples = &input.examples;
-  page.metrics = &r.metrics;
-  page.baseline = r.has_baseline ? &r.baseline : nullptr;
-  page.baseline_weights = r.has_baseline ? &r.prior_weights : nullptr;
-  page.baseline_skeleton = &input.rig.skeleton;  // the prior's joints
-  page.baseline_label = r.prior == "bind" ? "bound weights" : "input weights";
-  page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
-  page.gltf_link = PathFromPage(page_path, gltf_path);
-  page.gltf_bytes = embed_gltf ? &r.gltf : nullptr;
-  return MakeHtmlReport(page, html);
-}
-
-namespace {
-
 // The heatmap, coverage map, page and report (each when asked), staged next
 // to the fitted glTF.
 Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const LoadedExamples& input,
@@ -349,8 +296,8 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
   }
   out << "  smoothness " << r.smoothness_used << (o.choose_smoothness ? " (chosen on a validation split)" : "") << "\n";
   if (r.has_range_of_motion) PrintRangeOfMotion(r.range_of_motion, r.fitted.skeleton, out);
-  if (!r.prior.empty()) {
-    out << "  prior: " << r.prior << ", strength " << r.prior_strength_used
+  if (r.prior != PriorSource::kNone) {
+    out << "  prior: " << PriorSourceName(r.prior) << ", strength " << r.prior_strength_used
         << (r.prior_strength.curve.empty() ? "" : " (chosen on contiguous blocks)");
     if (r.weights.prior_rule) out << "; it pulls on " << r.weights.pulled_vertices << " vertices";
     out << "\n";
@@ -372,41 +319,8 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
   if (!args.html.empty() && !IsHtmlFile(args.html)) return "--html must end in .html";
   if (args.html_embed_rig && args.html.empty()) return "--html-embed-rig needs --html";
-  if (args.mode != "lbs" && args.mode != "mwe") return "--mode must be lbs or mwe";
-  o->mwe = args.mode == "mwe";
   o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
-  if (!ParseWeightsFormat(args.weights_format, &o->write.weights_format)) {
-    return "--weights-format must be float, u16 or u8";
-  }
-  FitOptions& w = o->weights;
-  w.max_influences = args.max_influences;
-  if (!ParseNumberOrAuto(args.smooth, &o->choose_smoothness, &w.smoothness)) {
-    return "--smooth must be a number >= 0 or 'auto', got '" + args.smooth + "'";
-  }
-  w.smoothing_passes = args.smoothing_passes;
-  w.candidates = args.candidates;
-  w.rest_refinement_iterations = args.refine_rest;
-  w.prior_threshold = args.prior_threshold;
-  if (!ParseNumberOrAuto(args.prior_strength, &o->choose_prior_strength, &w.prior_strength)) {
-    return "--prior-strength must be a number >= 0 or 'auto', got '" + args.prior_strength + "'";
-  }
-  w.locked_joints = SplitCommas(args.lock_joints);
-  for (const std::string& v : SplitCommas(args.lock_vertices)) {
-    int i = -1;
-    if (!ParseInt(v, &i) || i < 0) return "--lock-vertices must be vertex indices, got '" + v + "'";
-    w.locked_vertices.push_back(i);
-  }
-  if (args.helpers == "auto") {
-    o->auto_helpers = 4;
-  } else if (args.helpers != "none" && (!ParseInt(args.helpers, &o->auto_helpers) || o->auto_helpers < 0)) {
-    return "--helpers must be none, auto or a count, got '" + args.helpers + "'";
-  }
-  o->check_range_of_motion = args.rom;
-  o->threads = args.threads;
-  o->max_joints = args.max_joints;
-  std::string error;
-  if (!o->IsValid(&error)) return error;
-  return "";
+  return ApplyFitOptions(args.options, args.shown ? args.shown : CommandLineSpelling, o);
 }
 
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
@@ -490,7 +404,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;
-  context.helpers_mode = args.helpers;
+  context.helpers_mode = GivenText(args.options, "helpers", "none");
   OutputSet outputs;
   outputs.AddInput(args.manifest);
   outputs.AddInputs(ManifestInputFiles(le.manifest));
@@ -520,7 +434,8 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   eval_options.threads = args.threads;
   eval_options.check_range_of_motion = args.rom;
   s = RunEvalJob(le, eval_options, &result);
-  if (s.ok() && result.has_range_of_motion) PrintWarnings(result.range_of_motion.warnings, args.common, err);
+  if (s.ok()) PrintWarnings(result.warnings, args.common, err);
+  if (s.ok() && args.common.verbose && !args.common.quiet) err << result.BriefReport();
   if (!s.ok()) return Fail(s, err);
   OutputSet outputs;
   outputs.AddInput(args.manifest);
@@ -536,21 +451,11 @@ int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err) {
   context.output = args.rig;
   const nlohmann::json report = EvalReportJson(result, eval_options, le, context);
   if (s.ok() && !args.html.empty()) {
-    HtmlReportInput page;
-    page.title = args.rig;
-    page.report = &report;
-    page.rig = &le.rig;
-    page.examples = &le.examples;
-    page.metrics = &result.metrics;
-    page.baseline = result.has_baseline ? &result.baseline : nullptr;
-    page.baseline_weights = result.has_baseline ? &result.baseline_weights : nullptr;
-    page.gltf_link = PathFromPage(args.html, args.rig);
     std::string rig_bytes, html;
-    if (args.html_embed_rig) {
-      s = ReadFileToString(args.rig, &rig_bytes);
-      page.gltf_bytes = &rig_bytes;
+    if (args.html_embed_rig) s = ReadFileToString(args.rig, &rig_bytes);
+    if (s.ok()) {
+      s = MakeEvalPage(result, le, report, args.html, args.rig, args.html_embed_rig ? &rig_bytes : nullptr, &html);
     }
-    if (s.ok()) s = MakeHtmlReport(page, &html);
     s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
   }
   if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));

@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
+#include "pipeline/version.h"
 
 namespace {
 
@@ -85,36 +86,25 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
                       "error, every example with its target, the curves and the numbers");
   fit_cmd->add_flag("--html-embed-rig", fit.html_embed_rig,
                     "Embed the fitted glTF in the page (a download link) instead of linking to --out");
-  fit_cmd->add_option("--max-influences,-k", fit.max_influences, "K, the most influences per vertex, 1-8 (default 4)");
-  fit_cmd->add_option("--smooth", fit.smooth,
-                      "lambda_s, the smoothness weight, or 'auto' (default): chosen from 0, 1e-6 ... 1e-2 by the error "
-                      "on every 4th training example");
-  fit_cmd->add_option("--smoothing-passes", fit.smoothing_passes, "Smoothing passes (default 2)");
-  fit_cmd->add_option("--candidates", fit.candidates, "Candidate joints per vertex (default max(8, 2K))");
-  fit_cmd->add_option("--refine-rest", fit.refine_rest, "Rest-position refinement iterations (default 0)");
-  fit_cmd->add_option("--prior-strength", fit.prior_strength,
-                      "mu, how hard the prior (input or bound weights) pulls where the examples leave the weights "
-                      "undetermined, or 'auto' (default): chosen by validation on contiguous blocks of the training "
-                      "examples; 0 = the examples decide everything");
-  fit_cmd->add_option("--prior-threshold", fit.prior_threshold,
-                      "Directions of a vertex's weights that the examples move at least this fraction as much as "
-                      "turning the joints +-45 degrees does are fitted free of the prior (default 0.05)");
-  fit_cmd->add_option("--lock-joints", fit.lock_joints, "Joints that may not receive weight (comma-separated)");
-  fit_cmd->add_option("--lock-vertices", fit.lock_vertices, "Vertices that keep their input weights (comma-separated)");
-  fit_cmd->add_option("--threads", fit.threads, "Worker threads (default all cores; results do not depend on it)");
-  fit_cmd->add_option("--weights-format", fit.weights_format, "float, u16 or u8 (default float)");
-  fit_cmd->add_option("--helpers", fit.helpers,
-                      "none (default), auto, or N: place up to 4 (or N) helper bones where the residual is largest, "
-                      "each kept only if the validation error drops; the manifest's own helpers are always fitted");
-  fit_cmd->add_option("--mode", fit.mode,
-                      "lbs (default) or mwe: also fit multi-weight enveloping, regularized toward the LBS fit by "
-                      "a ridge chosen on a validation split; JOINTS_0/WEIGHTS_0 keep the LBS skin");
-  fit_cmd->add_option("--max-joints", fit.max_joints,
-                      "The most joints (helpers included) the fit takes, up to 16384 (default 1024: memory grows "
-                      "with the square of the joint count)");
-  fit_cmd->add_flag("--rom", fit.rom,
-                    "Range-of-motion check: compare with the input weights with each joint turned +-45 degrees alone "
-                    "and in random poses (a guard, no ground truth)");
+  // The fit's options, from the table (pipeline/fit_options.h): each one
+  // given is collected, as text, into fit.options after parsing.
+  for (size_t i = 0; i < skinfit::FitOptionTable().size(); ++i) {
+    const skinfit::FitOption& o = skinfit::FitOptionTable()[i];
+    const std::string names = o.alias.size() == 1 ? o.LongFlag() + ",-" + o.alias : o.LongFlag();
+    const std::string default_text = o.Default().empty() ? "" : " (default " + o.Default() + ")";
+    const bool flag = o.type == skinfit::OptionType::kFlag;
+    const std::string help = flag ? o.help : o.help + "; " + o.Accepts() + default_text;
+    auto collect = [&fit, key = o.name](const std::string& text) {
+      fit.options.emplace_back(key, skinfit::OptionValue::CommandLine(text));
+    };
+    if (flag) {
+      fit_cmd->add_flag_callback(names, [&fit, key = o.name]() {
+        fit.options.emplace_back(key, skinfit::OptionValue::Bool(true));
+      }, help);
+    } else {
+      fit_cmd->add_option_function<std::string>(names, collect, help);
+    }
+  }
   AddCommon(fit_cmd, &fit.common);
   return fit_cmd;
 }
@@ -188,7 +178,7 @@ int main(int argc, char** argv) {
   skinfit::RemoveTemporaryFileOnSignals();
   CLI::App app{"skinfit: example-based skin fitting (LBS weights, helper bones, multi-weight enveloping)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "skinfit 0.1.0");
+  app.set_version_flag("--version", std::string("skinfit ") + skinfit::Version());
 
   skinfit::InspectArgs inspect;
   CLI::App* inspect_cmd = AddInspect(&app, inspect);

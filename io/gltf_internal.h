@@ -4,6 +4,7 @@
 #ifndef SKINFIT_IO_GLTF_INTERNAL_H_
 #define SKINFIT_IO_GLTF_INTERNAL_H_
 
+#include <Eigen/Core>
 #include <tiny_gltf.h>
 
 #include <nlohmann/json.hpp>
@@ -74,6 +75,28 @@ Status NodeRest(const tinygltf::Model& model, int node, const std::string& file,
 // tinygltf values <-> JSON (for extras).
 nlohmann::json ValueToJson(const tinygltf::Value& value);
 tinygltf::Value JsonToValue(const nlohmann::json& json);
+
+}  // namespace gltf_internal
+
+struct GltfSkinnedMesh;
+
+namespace gltf_internal {
+
+// The primitives of the mesh of `out` (node `node_index`), as one mesh: its
+// positions, normals (when every primitive has them), triangles and parts,
+// and the skin as read (JOINTS_n / WEIGHTS_n, 4 per set, slots mapped to
+// skeleton joints by slot_to_joint) into raw_joints / raw_weights
+// (io/gltf_primitives.cc). Errors name the file, mesh, primitive and vertex.
+Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, int node_index,
+                             const std::vector<int>& slot_to_joint, GltfSkinnedMesh* out, Eigen::MatrixXi* raw_joints,
+                             Eigen::MatrixXd* raw_weights, ReadBudget* budget, Warnings* warnings);
+
+// Rebuilds buffers and bufferViews (io/gltf_repack.cc): one buffer, one view
+// per accessor (and per image), unused accessors, buffers and images
+// dropped: the output carries no byte that nothing in it references.
+// BadInput when a mesh, skin or animation names an accessor that does not
+// exist, or an image's view runs past its buffer.
+Status Repack(tinygltf::Model* m);
 
 }  // namespace gltf_internal
 }  // namespace skinfit

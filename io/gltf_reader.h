@@ -68,7 +68,19 @@ struct GltfAsset {
   // The clip named `name`, or with that index if `name` is a number; -1 if
   // there is none.
   int FindClip(const std::string& name) const;
+  // " (has 'Survey', 'Walk', 'Run')", an unnamed clip by its index, or " (it
+  // has no animations)": what a message about a missing clip ends with.
+  // `lead` replaces "has " ("the rig has ").
+  std::string ClipList(const std::string& lead = "has ") const;
 };
+
+// Chooses a skinned mesh of `asset` (read from `file`), the one rule of every
+// front end: "" the only one; else a node (rig) name, or an index.
+// BadInput naming `file` and listing the meshes when there is none, or when
+// "" leaves several (then ending with how_to_choose: "say which with \"mesh\"",
+// "choose one with --mesh", ...).
+Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index,
+                         const std::string& how_to_choose = "say which with \"mesh\"");
 
 // Reads a .gltf or .glb file (external buffers are resolved relative to it).
 // Errors name the file and the node, mesh, primitive, accessor, skin or

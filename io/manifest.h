@@ -104,30 +104,30 @@ std::vector<std::string> ManifestInputFiles(const Manifest& manifest);
 // The manifest as JSON (for `skinfit synth`).
 nlohmann::json ManifestToJson(const Manifest& manifest);
 
-// A manifest with everything loaded.
+// A manifest with everything loaded: LoadExamples' result, or one a caller
+// builds in memory (the Python module does) for RunFitJob / RunEvalJob.
 struct LoadedExamples {
+  // Optional: path (the report's), helpers (fitted with the rest), rig_gltf
+  // (the report's), holdout (already applied to `examples`).
   Manifest manifest;
-  Rig rig;                           // the rig (its weights are the input weights, if any)
-  std::shared_ptr<GltfAsset> asset;  // the rig's glTF asset, when the rig is glTF
-  int skinned_mesh = -1;             // index into asset->skinned_meshes
-  std::shared_ptr<Bvh> rig_bvh;      // the rig's BVH, when the rig is BVH + OBJ
-  ExampleSet examples;               // training first, then held out
-  std::vector<int> manifest_index;   // per example: its index in manifest.examples
+  // Required: the rig (its weights are the input weights, if any).
+  Rig rig;
+  // Optional: the rig's glTF asset, which the fitted file then extends (its
+  // materials, animations, other nodes); skinned_mesh is the rig's index in
+  // asset->skinned_meshes, with the rig's vertex count.
+  std::shared_ptr<GltfAsset> asset;
+  int skinned_mesh = -1;
+  std::shared_ptr<Bvh> rig_bvh;  // optional: the rig's BVH, when the rig is BVH + OBJ
+  // Required: at least one example, training first, then held out; targets
+  // 3E x V for the rig's V vertices, finite; poses of the rig's skeleton;
+  // weights > 0.
+  ExampleSet examples;
+  std::vector<int> manifest_index;  // optional: empty or, per example, its index in manifest.examples
+
+  // Checks all of the above (the rig by Rig::Validate); the first problem
+  // found, naming the example or the field.
+  Status Validate() const;
 };
-
-// Checks what a fit or an evaluation takes from a LoadedExamples, for one
-// built in memory as for LoadExamples' result: the rig (io/rig.h Validate),
-// the asset and its skinned mesh index when an asset is given (its rig's
-// vertex count equal to the rig's), the examples (at least one, training
-// first, targets 3E x V for the rig's V vertices, finite, poses of the rig's
-// skeleton, weights > 0), and manifest_index (empty or one per example).
-// Required: rig, examples. Optional: asset with skinned_mesh, manifest
-// (path, helpers, rig_gltf for the report), rig_bvh.
-Status ValidateLoadedExamples(const LoadedExamples& input);
-
-// Chooses the skinned mesh of an asset by the manifest's rule: "" the only
-// one; else a node (rig) name, or an index. BadInput naming `file`.
-Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index);
 
 // Reads the manifest, the rig, every pose source and every target. With
 // `rig_override` non-empty, that glTF file is the rig instead of the

@@ -88,11 +88,11 @@ std::string Manifest::Resolve(const std::string& relative) const {
   return dir + "/" + relative;
 }
 
-Status ParseManifest(const std::string& text, const std::string& path, Manifest* out) {
-  Manifest m;
-  m.path = path;
-  m.dir = Dir(path);
-  json j;
+namespace {
+
+// The manifest's text as JSON; a syntax error names the line.
+Status ParseJsonText(const std::string& text, const std::string& path, json* out) {
+  json& j = *out;
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
@@ -106,19 +106,12 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     // Numbers out of range (1e999) and other conversion errors.
     return Status::BadInput(path + ": invalid JSON: " + e.what());
   }
-  if (!j.is_object()) return Status::BadInput(path + ": the manifest must be a JSON object");
-  Status keys = CheckKeys(j,
-                          {"skinfit_examples", "rig", "mesh", "pose_source", "fps", "target_object", "target_rest",
-                           "target_space", "examples", "helpers", "holdout", "synth"},
-                          path);
-  if (!keys.ok()) return keys;
-  if (!j.contains("skinfit_examples") || !j["skinfit_examples"].is_number_integer()) {
-    return Status::BadInput(path + ": missing field 'skinfit_examples' (the format version, 1)");
-  }
-  if (j["skinfit_examples"].get<int>() != 1) {
-    return Status::BadInput(path + ": field 'skinfit_examples' is " + j["skinfit_examples"].dump() +
-                            "; this skinfit reads version 1");
-  }
+  return Status::Ok();
+}
+
+// The "rig" field: a glTF file, or {"skeleton": BVH, "mesh": OBJ}.
+Status ParseRigField(const json& j, const std::string& path, Manifest* out) {
+  Manifest& m = *out;
   if (!j.contains("rig")) return Status::BadInput(path + ": missing field 'rig'");
   if (j["rig"].is_string()) {
     m.rig_gltf = j["rig"].get<std::string>();
@@ -136,11 +129,233 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   } else {
     return Status::BadInput(path + ": field 'rig' must be a file name or {\"skeleton\": ..., \"mesh\": ...}");
   }
+  return Status::Ok();
+}
+
+// An example's "pose": joint name -> rotation, translation, scale.
+Status ParseJointPoses(const json& e, const std::string& where, ManifestExample* out) {
+  ManifestExample& ex = *out;
+  Status s;
+  if (!e["pose"].is_object()) return Status::BadInput(where + ": field 'pose' must map joint names to transforms");
+  for (const auto& [joint, t] : e["pose"].items()) {
+    const std::string jw = where + ": pose of joint '" + joint + "'";
+    if (!t.is_object()) return Status::BadInput(jw + " must be an object");
+    JointOverride o;
+    std::vector<double> v;
+    for (const auto& [key, value] : t.items()) {
+      if (key == "rotation") {
+        s = GetVector(value, 4, jw + ": rotation", &v);
+        if (!s.ok()) return s;
+        Eigen::Quaterniond q(v[3], v[0], v[1], v[2]);
+        if (!(q.norm() > 1e-9)) return Status::BadInput(jw + ": rotation is zero");
+        o.rotation = q.normalized();
+      } else if (key == "translation" || key == "scale") {
+        s = GetVector(value, 3, jw + ": " + key, &v);
+        if (!s.ok()) return s;
+        (key == "translation" ? o.translation : o.scale) = Eigen::Vector3d(v[0], v[1], v[2]);
+      } else {
+        return Status::BadInput(jw + ": unknown field '" + key + "' (rotation, translation, scale)");
+      }
+    }
+    ex.pose[joint] = o;
+  }
+  return Status::Ok();
+}
+
+// An example's pose: a clip and a time, a frame, or joint transforms.
+Status ParseExamplePose(const json& e, const std::string& where, ManifestExample* out) {
+  ManifestExample& ex = *out;
+  Status s;
+  const bool frame = e.contains("frame");
+  const int kinds =
+      ((e.contains("clip") && !frame) || e.contains("time") ? 1 : 0) + (frame ? 1 : 0) + (e.contains("pose") ? 1 : 0);
+  if (kinds != 1) {
+    return Status::BadInput(where +
+                            ": give exactly one pose: \"clip\" and \"time\", \"frame\" (with \"clip\" and "
+                            "\"fps\" for a glTF pose source), or \"pose\"");
+  }
+  if (!frame && (e.contains("clip") || e.contains("time"))) {
+    if (!e.contains("time")) return Status::BadInput(where + ": a clip pose needs 'time'");
+    if (e.contains("clip")) {
+      s = GetNameOrIndex(e, "clip", where, &ex.clip);
+      if (!s.ok()) return s;
+    } else {
+      ex.clip = "0";
+    }
+    s = GetNumber(e, "time", where, &ex.time);
+    if (!s.ok()) return s;
+  } else if (e.contains("frame")) {
+    if (!e["frame"].is_number_integer() || e["frame"].get<long long>() < 0 ||
+        e["frame"].get<long long>() > 1000000000) {
+      return Status::BadInput(where + ": field 'frame' must be a frame number >= 0");
+    }
+    ex.frame = e["frame"].get<int>();
+    if (e.contains("clip")) {
+      s = GetNameOrIndex(e, "clip", where, &ex.clip);
+      if (!s.ok()) return s;
+    }
+    if (e.contains("fps")) {
+      s = GetNumber(e, "fps", where, &ex.fps);
+      if (!s.ok()) return s;
+      if (!(ex.fps > 0)) return Status::BadInput(where + ": field 'fps' must be > 0");
+    }
+  } else {
+    return ParseJointPoses(e, where, &ex);
+  }
+  return Status::Ok();
+}
+
+// examples[i]: its name (unique among `names`), target and pose.
+Status ParseExample(const json& j, size_t i, const std::string& path, std::set<std::string>* names,
+                    ManifestExample* out) {
+  ManifestExample& ex = *out;
+  const json& e = j["examples"][i];
+  std::string where = path + ": examples[" + std::to_string(i) + "]";
+  if (!e.is_object()) return Status::BadInput(where + " must be an object");
+  Status s = GetString(e, "name", where, &ex.name, true);
+  if (!s.ok()) return s;
+  where += " '" + ex.name + "'";
+  s = CheckKeys(e,
+                {"name", "pose_source", "clip", "time", "frame", "fps", "pose", "target", "target_object",
+                 "target_index", "morph", "weight"},
+                where);
+  if (!s.ok()) return s;
+  if (ex.name.empty()) return Status::BadInput(where + ": empty name");
+  if (!names->insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
+  s = GetString(e, "pose_source", where, &ex.pose_source, false);
+  if (!s.ok()) return s;
+  if (e.contains("morph")) {
+    s = GetNameOrIndex(e, "morph", where, &ex.morph);
+    if (!s.ok()) return s;
+  }
+  s = GetString(e, "target", where, &ex.target, ex.morph.empty());
+  if (!s.ok()) return s;
+  s = GetString(e, "target_object", where, &ex.target_object, false);
+  if (!s.ok()) return s;
+  if (e.contains("target_index")) {
+    const json& ti = e["target_index"];
+    if (!ti.is_number_integer() || ti.get<long long>() < 0) {
+      return Status::BadInput(where + ": 'target_index' must be an integer >= 0 (which target of a .npy array)");
+    }
+    if (KindOfFile(ex.target) != FileKind::kNpy) {
+      return Status::BadInput(where + ": 'target_index' picks a target of a .npy array; the target is " +
+                              (ex.target.empty() ? std::string("the rig's file") : ex.target));
+    }
+    ex.target_index = ti.get<long long>();
+  }
+  s = ParseExamplePose(e, where, &ex);
+  if (!s.ok()) return s;
+  if (e.contains("weight")) {
+    s = GetNumber(e, "weight", where, &ex.weight);
+    if (!s.ok()) return s;
+    if (!(ex.weight > 0)) return Status::BadInput(where + ": field 'weight' must be > 0");
+  }
+  return Status::Ok();
+}
+
+// The "holdout" rule (names checked against the examples' `names`).
+Status ParseHoldout(const json& j, const std::string& path, const std::set<std::string>& names, Manifest* out) {
+  Manifest& m = *out;
+  Status s;
+  const json& h = j["holdout"];
+  const std::string where = path + ": holdout";
+  if (!h.is_object() || h.size() == 0) return Status::BadInput(where + " must be an object");
+  s = CheckKeys(h, {"names", "every", "fraction", "seed", "clips", "pattern"}, where);
+  if (!s.ok()) return s;
+  int rules = 0;
+  for (const char* k : {"names", "every", "fraction", "clips", "pattern"}) rules += h.contains(k) ? 1 : 0;
+  if (rules != 1) {
+    return Status::BadInput(where + ": give exactly one of 'names', 'every', 'fraction', 'clips' or 'pattern'");
+  }
+  if (h.contains("seed") && !h.contains("fraction")) {
+    return Status::BadInput(where + ": 'seed' goes with 'fraction'");
+  }
+  if (h.contains("names")) {
+    if (!h["names"].is_array()) return Status::BadInput(where + ": 'names' must be an array of example names");
+    m.holdout.kind = HoldoutRule::Kind::kNames;
+    for (const json& n : h["names"]) {
+      if (!n.is_string()) return Status::BadInput(where + ": 'names' must be an array of example names");
+      if (!names.count(n.get<std::string>())) {
+        return Status::BadInput(where + ": no example named '" + n.get<std::string>() + "'");
+      }
+      m.holdout.names.push_back(n.get<std::string>());
+    }
+  } else if (h.contains("every")) {
+    if (!h["every"].is_number_integer() || h["every"].get<int>() < 1) {
+      return Status::BadInput(where + ": 'every' must be a whole number >= 1");
+    }
+    m.holdout.kind = HoldoutRule::Kind::kEvery;
+    m.holdout.every = h["every"].get<int>();
+  } else if (h.contains("fraction")) {
+    double f = 0;
+    s = GetNumber(h, "fraction", where, &f);
+    if (!s.ok()) return s;
+    if (!(f > 0 && f < 1)) return Status::BadInput(where + ": 'fraction' must be between 0 and 1");
+    m.holdout.kind = HoldoutRule::Kind::kFraction;
+    m.holdout.fraction = f;
+    if (h.contains("seed")) {
+      if (!h["seed"].is_number_integer()) return Status::BadInput(where + ": 'seed' must be a whole number");
+      m.holdout.seed = static_cast<unsigned>(h["seed"].get<long long>());
+    }
+  } else if (h.contains("clips")) {
+    if (!h["clips"].is_array() || h["clips"].empty()) {
+      return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
+    }
+    m.holdout.kind = HoldoutRule::Kind::kClips;
+    for (const json& c : h["clips"]) {
+      if (c.is_string()) {
+        m.holdout.clips.push_back(c.get<std::string>());
+      } else if (c.is_number_integer() && c.get<long long>() >= 0) {
+        m.holdout.clips.push_back(std::to_string(c.get<long long>()));
+      } else {
+        return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
+      }
+    }
+  } else if (h.contains("pattern")) {
+    if (!h["pattern"].is_string() || h["pattern"].get<std::string>().empty()) {
+      return Status::BadInput(where + ": 'pattern' must be a non-empty string (shell-style, e.g. \"walk_*\")");
+    }
+    m.holdout.kind = HoldoutRule::Kind::kPattern;
+    m.holdout.pattern = h["pattern"].get<std::string>();
+    bool any = false;
+    for (const ManifestExample& e : m.examples)
+      any = any || fnmatch(m.holdout.pattern.c_str(), e.name.c_str(), 0) == 0;
+    if (!any) return Status::BadInput(where + ": no example name matches the pattern '" + m.holdout.pattern + "'");
+  } else {
+    return Status::BadInput(where + ": expected 'names', 'every', 'fraction', 'clips' or 'pattern'");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status ParseManifest(const std::string& text, const std::string& path, Manifest* out) {
+  Manifest m;
+  m.path = path;
+  m.dir = Dir(path);
+  json j;
+  Status s = ParseJsonText(text, path, &j);
+  if (!s.ok()) return s;
+  if (!j.is_object()) return Status::BadInput(path + ": the manifest must be a JSON object");
+  Status keys = CheckKeys(j,
+                          {"skinfit_examples", "rig", "mesh", "pose_source", "fps", "target_object", "target_rest",
+                           "target_space", "examples", "helpers", "holdout", "synth"},
+                          path);
+  if (!keys.ok()) return keys;
+  if (!j.contains("skinfit_examples") || !j["skinfit_examples"].is_number_integer()) {
+    return Status::BadInput(path + ": missing field 'skinfit_examples' (the format version, 1)");
+  }
+  if (j["skinfit_examples"].get<int>() != 1) {
+    return Status::BadInput(path + ": field 'skinfit_examples' is " + j["skinfit_examples"].dump() +
+                            "; this skinfit reads version 1");
+  }
+  s = ParseRigField(j, path, &m);
+  if (!s.ok()) return s;
   if (j.contains("mesh")) {
     Status s = GetNameOrIndex(j, "mesh", path, &m.mesh);
     if (!s.ok()) return s;
   }
-  Status s = GetString(j, "pose_source", path, &m.pose_source, false);
+  s = GetString(j, "pose_source", path, &m.pose_source, false);
   if (!s.ok()) return s;
   s = GetString(j, "target_object", path, &m.target_object, false);
   if (!s.ok()) return s;
@@ -160,104 +375,9 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   }
   std::set<std::string> names;
   for (size_t i = 0; i < j["examples"].size(); ++i) {
-    const json& e = j["examples"][i];
-    std::string where = path + ": examples[" + std::to_string(i) + "]";
-    if (!e.is_object()) return Status::BadInput(where + " must be an object");
     ManifestExample ex;
-    s = GetString(e, "name", where, &ex.name, true);
+    s = ParseExample(j, i, path, &names, &ex);
     if (!s.ok()) return s;
-    where += " '" + ex.name + "'";
-    s = CheckKeys(e,
-                  {"name", "pose_source", "clip", "time", "frame", "fps", "pose", "target", "target_object",
-                   "target_index", "morph", "weight"},
-                  where);
-    if (!s.ok()) return s;
-    if (ex.name.empty()) return Status::BadInput(where + ": empty name");
-    if (!names.insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
-    s = GetString(e, "pose_source", where, &ex.pose_source, false);
-    if (!s.ok()) return s;
-    if (e.contains("morph")) {
-      s = GetNameOrIndex(e, "morph", where, &ex.morph);
-      if (!s.ok()) return s;
-    }
-    s = GetString(e, "target", where, &ex.target, ex.morph.empty());
-    if (!s.ok()) return s;
-    s = GetString(e, "target_object", where, &ex.target_object, false);
-    if (!s.ok()) return s;
-    if (e.contains("target_index")) {
-      const json& ti = e["target_index"];
-      if (!ti.is_number_integer() || ti.get<long long>() < 0) {
-        return Status::BadInput(where + ": 'target_index' must be an integer >= 0 (which target of a .npy array)");
-      }
-      if (KindOfFile(ex.target) != FileKind::kNpy) {
-        return Status::BadInput(where + ": 'target_index' picks a target of a .npy array; the target is " +
-                                (ex.target.empty() ? std::string("the rig's file") : ex.target));
-      }
-      ex.target_index = ti.get<long long>();
-    }
-    const bool frame = e.contains("frame");
-    const int kinds =
-        ((e.contains("clip") && !frame) || e.contains("time") ? 1 : 0) + (frame ? 1 : 0) + (e.contains("pose") ? 1 : 0);
-    if (kinds != 1) {
-      return Status::BadInput(where +
-                              ": give exactly one pose: \"clip\" and \"time\", \"frame\" (with \"clip\" and "
-                              "\"fps\" for a glTF pose source), or \"pose\"");
-    }
-    if (!frame && (e.contains("clip") || e.contains("time"))) {
-      if (!e.contains("time")) return Status::BadInput(where + ": a clip pose needs 'time'");
-      if (e.contains("clip")) {
-        s = GetNameOrIndex(e, "clip", where, &ex.clip);
-        if (!s.ok()) return s;
-      } else {
-        ex.clip = "0";
-      }
-      s = GetNumber(e, "time", where, &ex.time);
-      if (!s.ok()) return s;
-    } else if (e.contains("frame")) {
-      if (!e["frame"].is_number_integer() || e["frame"].get<long long>() < 0 ||
-          e["frame"].get<long long>() > 1000000000) {
-        return Status::BadInput(where + ": field 'frame' must be a frame number >= 0");
-      }
-      ex.frame = e["frame"].get<int>();
-      if (e.contains("clip")) {
-        s = GetNameOrIndex(e, "clip", where, &ex.clip);
-        if (!s.ok()) return s;
-      }
-      if (e.contains("fps")) {
-        s = GetNumber(e, "fps", where, &ex.fps);
-        if (!s.ok()) return s;
-        if (!(ex.fps > 0)) return Status::BadInput(where + ": field 'fps' must be > 0");
-      }
-    } else {
-      if (!e["pose"].is_object()) return Status::BadInput(where + ": field 'pose' must map joint names to transforms");
-      for (const auto& [joint, t] : e["pose"].items()) {
-        const std::string jw = where + ": pose of joint '" + joint + "'";
-        if (!t.is_object()) return Status::BadInput(jw + " must be an object");
-        JointOverride o;
-        std::vector<double> v;
-        for (const auto& [key, value] : t.items()) {
-          if (key == "rotation") {
-            s = GetVector(value, 4, jw + ": rotation", &v);
-            if (!s.ok()) return s;
-            Eigen::Quaterniond q(v[3], v[0], v[1], v[2]);
-            if (!(q.norm() > 1e-9)) return Status::BadInput(jw + ": rotation is zero");
-            o.rotation = q.normalized();
-          } else if (key == "translation" || key == "scale") {
-            s = GetVector(value, 3, jw + ": " + key, &v);
-            if (!s.ok()) return s;
-            (key == "translation" ? o.translation : o.scale) = Eigen::Vector3d(v[0], v[1], v[2]);
-          } else {
-            return Status::BadInput(jw + ": unknown field '" + key + "' (rotation, translation, scale)");
-          }
-        }
-        ex.pose[joint] = o;
-      }
-    }
-    if (e.contains("weight")) {
-      s = GetNumber(e, "weight", where, &ex.weight);
-      if (!s.ok()) return s;
-      if (!(ex.weight > 0)) return Status::BadInput(where + ": field 'weight' must be > 0");
-    }
     m.examples.push_back(std::move(ex));
   }
   if (j.contains("helpers")) {
@@ -269,73 +389,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     m.helpers = j["helpers"];
   }
   if (j.contains("holdout")) {
-    const json& h = j["holdout"];
-    const std::string where = path + ": holdout";
-    if (!h.is_object() || h.size() == 0) return Status::BadInput(where + " must be an object");
-    s = CheckKeys(h, {"names", "every", "fraction", "seed", "clips", "pattern"}, where);
+    s = ParseHoldout(j, path, names, &m);
     if (!s.ok()) return s;
-    int rules = 0;
-    for (const char* k : {"names", "every", "fraction", "clips", "pattern"}) rules += h.contains(k) ? 1 : 0;
-    if (rules != 1) {
-      return Status::BadInput(where + ": give exactly one of 'names', 'every', 'fraction', 'clips' or 'pattern'");
-    }
-    if (h.contains("seed") && !h.contains("fraction")) {
-      return Status::BadInput(where + ": 'seed' goes with 'fraction'");
-    }
-    if (h.contains("names")) {
-      if (!h["names"].is_array()) return Status::BadInput(where + ": 'names' must be an array of example names");
-      m.holdout.kind = HoldoutRule::Kind::kNames;
-      for (const json& n : h["names"]) {
-        if (!n.is_string()) return Status::BadInput(where + ": 'names' must be an array of example names");
-        if (!names.count(n.get<std::string>())) {
-          return Status::BadInput(where + ": no example named '" + n.get<std::string>() + "'");
-        }
-        m.holdout.names.push_back(n.get<std::string>());
-      }
-    } else if (h.contains("every")) {
-      if (!h["every"].is_number_integer() || h["every"].get<int>() < 1) {
-        return Status::BadInput(where + ": 'every' must be a whole number >= 1");
-      }
-      m.holdout.kind = HoldoutRule::Kind::kEvery;
-      m.holdout.every = h["every"].get<int>();
-    } else if (h.contains("fraction")) {
-      double f = 0;
-      s = GetNumber(h, "fraction", where, &f);
-      if (!s.ok()) return s;
-      if (!(f > 0 && f < 1)) return Status::BadInput(where + ": 'fraction' must be between 0 and 1");
-      m.holdout.kind = HoldoutRule::Kind::kFraction;
-      m.holdout.fraction = f;
-      if (h.contains("seed")) {
-        if (!h["seed"].is_number_integer()) return Status::BadInput(where + ": 'seed' must be a whole number");
-        m.holdout.seed = static_cast<unsigned>(h["seed"].get<long long>());
-      }
-    } else if (h.contains("clips")) {
-      if (!h["clips"].is_array() || h["clips"].empty()) {
-        return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
-      }
-      m.holdout.kind = HoldoutRule::Kind::kClips;
-      for (const json& c : h["clips"]) {
-        if (c.is_string()) {
-          m.holdout.clips.push_back(c.get<std::string>());
-        } else if (c.is_number_integer() && c.get<long long>() >= 0) {
-          m.holdout.clips.push_back(std::to_string(c.get<long long>()));
-        } else {
-          return Status::BadInput(where + ": 'clips' must be a non-empty array of clip names or indices");
-        }
-      }
-    } else if (h.contains("pattern")) {
-      if (!h["pattern"].is_string() || h["pattern"].get<std::string>().empty()) {
-        return Status::BadInput(where + ": 'pattern' must be a non-empty string (shell-style, e.g. \"walk_*\")");
-      }
-      m.holdout.kind = HoldoutRule::Kind::kPattern;
-      m.holdout.pattern = h["pattern"].get<std::string>();
-      bool any = false;
-      for (const ManifestExample& e : m.examples)
-        any = any || fnmatch(m.holdout.pattern.c_str(), e.name.c_str(), 0) == 0;
-      if (!any) return Status::BadInput(where + ": no example name matches the pattern '" + m.holdout.pattern + "'");
-    } else {
-      return Status::BadInput(where + ": expected 'names', 'every', 'fraction', 'clips' or 'pattern'");
-    }
   }
   *out = std::move(m);
   return Status::Ok();

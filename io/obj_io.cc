@@ -129,18 +129,123 @@ inline bool FastFace(const char* p, const char* end, int nv, int nn, std::vector
   return true;
 }
 
+// What ParseObj gathers line by line.
+struct ObjData {
+  std::vector<ObjObject> found;
+  std::vector<double> pos, nrm;
+  std::vector<int> tris;
+  // Face corners: (vertex, normal or -1), resolved after all lines are read
+  // so that a vn after the face is still an error rather than a crash.
+  std::vector<std::pair<int, int>> corner_normals;
+};
+
+// A face line's tokens (slow path): corners resolved, fanned into triangles.
+Status ObjFace(const std::vector<std::string_view>& tok, const std::string& name, int line_number, ObjData* d,
+               std::vector<int>* face) {
+  if (tok.size() < 4) return Status::BadInput(AtLine(name, line_number, "a face needs at least 3 vertices"));
+  const int nv = static_cast<int>(d->pos.size() / 3);
+  const int nn = static_cast<int>(d->nrm.size() / 3);
+  face->clear();
+  for (size_t i = 1; i < tok.size(); ++i) {
+    std::string_view c = tok[i];
+    const size_t s1 = c.find('/');
+    std::string_view vs = c.substr(0, s1);
+    int vi, ni = -1;
+    if (!ResolveIndex(vs, nv, &vi)) {
+      return Status::BadInput(AtLine(
+          name, line_number,
+          "face refers to vertex '" + std::string(vs) + "' but " + std::to_string(nv) + " vertices are defined"));
+    }
+    if (s1 != std::string_view::npos) {
+      const size_t s2 = c.find('/', s1 + 1);
+      if (s2 != std::string_view::npos && s2 + 1 < c.size()) {
+        std::string_view ns = c.substr(s2 + 1);
+        if (!ResolveIndex(ns, nn, &ni)) {
+          return Status::BadInput(AtLine(name, line_number,
+                                         "face refers to normal '" + std::string(ns) + "' but " + std::to_string(nn) +
+                                             " normals are defined"));
+        }
+      }
+    }
+    face->push_back(vi);
+    if (ni >= 0) d->corner_normals.emplace_back(vi, ni);
+  }
+  for (size_t i = 1; i + 1 < face->size(); ++i) {
+    d->tris.push_back((*face)[0]);
+    d->tris.push_back((*face)[i]);
+    d->tris.push_back((*face)[i + 1]);
+  }
+  return Status::Ok();
+}
+
+// One line the fast paths did not take (slow path): o, v, vn and f
+// statements; comments and other statements are skipped.
+Status ObjLine(std::string_view line, const std::string& name, int line_number, ObjData* d,
+               std::vector<std::string_view>* tok, std::vector<int>* face) {
+  size_t first = 0;
+  while (first < line.size() && IsBlank(line[first])) ++first;
+  if (first == line.size() || line[first] == '#') return Status::Ok();
+  // Only the statements read below need their tokens.
+  const char c0 = line[first];
+  if (c0 != 'v' && c0 != 'f' && c0 != 'o') return Status::Ok();
+  Tokens(line, tok);
+  const std::string_view kw = (*tok)[0];
+  if (kw == "o") {
+    const int nv = static_cast<int>(d->pos.size() / 3);
+    if (d->found.empty() && nv > 0) d->found.push_back(ObjObject{"", 0, 0});
+    if (!d->found.empty()) d->found.back().vertex_count = nv - d->found.back().first_vertex;
+    std::string object_name(line.substr(line.find('o') + 1));
+    object_name.erase(0, object_name.find_first_not_of(" \t"));
+    object_name.erase(object_name.find_last_not_of(" \t\r") + 1);
+    d->found.push_back(ObjObject{object_name, nv, 0});
+  } else if (kw == "v" || kw == "vn") {
+    // "v x y z [w]" (w and vertex colours ignored); "vn x y z".
+    if (tok->size() < 4) return Status::BadInput(AtLine(name, line_number, std::string(kw) + " needs 3 numbers"));
+    std::vector<double>& dst = kw == "v" ? d->pos : d->nrm;
+    for (int i = 1; i <= 3; ++i) {
+      double x;
+      if (!ParseDouble((*tok)[i], &x)) {
+        return Status::BadInput(AtLine(name, line_number, "'" + std::string((*tok)[i]) + "' is not a finite number"));
+      }
+      dst.push_back(x);
+    }
+  } else if (kw == "f") {
+    return ObjFace(*tok, name, line_number, d, face);
+  }
+  return Status::Ok();
+}
+
+// The per-vertex normals, when the faces give each vertex one (else a warning).
+void ObjNormals(const ObjData& d, const std::string& name, Mesh* mesh, Warnings* warnings) {
+  const int v_count = mesh->vertex_count();
+  if (d.nrm.empty() || v_count == 0) return;
+  std::vector<int> normal_of(v_count, -1);
+  bool consistent = true;
+  for (const auto& [v, n] : d.corner_normals) {
+    if (n < 0) continue;
+    if (normal_of[v] >= 0 && normal_of[v] != n) {
+      const Eigen::Vector3d a(&d.nrm[3 * normal_of[v]]), b(&d.nrm[3 * n]);
+      if (a != b) consistent = false;
+    }
+    normal_of[v] = n;
+  }
+  bool complete = true;
+  for (int n : normal_of) complete = complete && n >= 0;
+  if (consistent && complete) {
+    mesh->normals.resize(3, v_count);
+    for (int v = 0; v < v_count; ++v) mesh->normals.col(v) = Eigen::Vector3d(&d.nrm[3 * normal_of[v]]).normalized();
+  } else if (warnings) {
+    warnings->push_back(name + ": normals are not one per vertex; ignored");
+  }
+}
+
 }  // namespace
 
 Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warnings* warnings,
                 std::vector<ObjObject>* objects) {
-  std::vector<ObjObject> found;
-  std::vector<double> pos, nrm;
-  std::vector<int> tris;
+  ObjData d;
   // A vertex line is at least "v a b c\n": a bound for the positions.
-  pos.reserve(std::min<size_t>(text.size() / 4, 3 * (text.size() / 8 + 1)));
-  // Face corners: (vertex, normal or -1), resolved after all lines are read
-  // so that a vn after the face is still an error rather than a crash.
-  std::vector<std::pair<int, int>> corner_normals;
+  d.pos.reserve(std::min<size_t>(text.size() / 4, 3 * (text.size() / 8 + 1)));
   std::vector<std::string_view> tok;
   std::vector<int> face;
   int line_number = 0;
@@ -150,9 +255,9 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
     if ((text[at] == 'v' || text[at] == 'f') && at + 1 < text.size() && text[at + 1] == ' ') {
       const char* next = nullptr;
       const bool done =
-          text[at] == 'v' ? FastVertex(begin + at + 2, end, &pos, &next)
-                          : FastFace(begin + at + 2, end, static_cast<int>(pos.size() / 3),
-                                     static_cast<int>(nrm.size() / 3), &face, &corner_normals, &tris, &next);
+          text[at] == 'v' ? FastVertex(begin + at + 2, end, &d.pos, &next)
+                          : FastFace(begin + at + 2, end, static_cast<int>(d.pos.size() / 3),
+                                     static_cast<int>(d.nrm.size() / 3), &face, &d.corner_normals, &d.tris, &next);
       if (done) {
         ++line_number;
         at = static_cast<size_t>(next - begin);
@@ -167,102 +272,17 @@ Status ParseObj(std::string_view text, const std::string& name, Mesh* mesh, Warn
     ++line_number;
     at = eol + 1;
     if (eol < text.size() && text[eol] == '\r' && at < text.size() && text[at] == '\n') ++at;
-    size_t first = 0;
-    while (first < line.size() && IsBlank(line[first])) ++first;
-    if (first == line.size() || line[first] == '#') continue;
-    // Only the statements read below need their tokens.
-    const char c0 = line[first];
-    if (c0 != 'v' && c0 != 'f' && c0 != 'o') continue;
-    Tokens(line, &tok);
-    const std::string_view kw = tok[0];
-    if (kw == "o") {
-      const int nv = static_cast<int>(pos.size() / 3);
-      if (found.empty() && nv > 0) found.push_back(ObjObject{"", 0, 0});
-      if (!found.empty()) found.back().vertex_count = nv - found.back().first_vertex;
-      std::string object_name(line.substr(line.find('o') + 1));
-      object_name.erase(0, object_name.find_first_not_of(" \t"));
-      object_name.erase(object_name.find_last_not_of(" \t\r") + 1);
-      found.push_back(ObjObject{object_name, nv, 0});
-    } else if (kw == "v" || kw == "vn") {
-      // "v x y z [w]" (w and vertex colours ignored); "vn x y z".
-      if (tok.size() < 4) {
-        return Status::BadInput(AtLine(name, line_number, std::string(kw) + " needs 3 numbers"));
-      }
-      std::vector<double>& dst = kw == "v" ? pos : nrm;
-      for (int i = 1; i <= 3; ++i) {
-        double x;
-        if (!ParseDouble(tok[i], &x)) {
-          return Status::BadInput(AtLine(name, line_number, "'" + std::string(tok[i]) + "' is not a finite number"));
-        }
-        dst.push_back(x);
-      }
-    } else if (kw == "f") {
-      if (tok.size() < 4) {
-        return Status::BadInput(AtLine(name, line_number, "a face needs at least 3 vertices"));
-      }
-      const int nv = static_cast<int>(pos.size() / 3);
-      const int nn = static_cast<int>(nrm.size() / 3);
-      face.clear();
-      for (size_t i = 1; i < tok.size(); ++i) {
-        std::string_view c = tok[i];
-        const size_t s1 = c.find('/');
-        std::string_view vs = c.substr(0, s1);
-        int vi, ni = -1;
-        if (!ResolveIndex(vs, nv, &vi)) {
-          return Status::BadInput(AtLine(
-              name, line_number,
-              "face refers to vertex '" + std::string(vs) + "' but " + std::to_string(nv) + " vertices are defined"));
-        }
-        if (s1 != std::string_view::npos) {
-          const size_t s2 = c.find('/', s1 + 1);
-          if (s2 != std::string_view::npos && s2 + 1 < c.size()) {
-            std::string_view ns = c.substr(s2 + 1);
-            if (!ResolveIndex(ns, nn, &ni)) {
-              return Status::BadInput(AtLine(name, line_number,
-                                             "face refers to normal '" + std::string(ns) + "' but " +
-                                                 std::to_string(nn) + " normals are defined"));
-            }
-          }
-        }
-        face.push_back(vi);
-        if (ni >= 0) corner_normals.emplace_back(vi, ni);
-      }
-      for (size_t i = 1; i + 1 < face.size(); ++i) {
-        tris.push_back(face[0]);
-        tris.push_back(face[i]);
-        tris.push_back(face[i + 1]);
-      }
-    }
+    Status s = ObjLine(line, name, line_number, &d, &tok, &face);
+    if (!s.ok()) return s;
   }
-  const int v_count = static_cast<int>(pos.size() / 3);
-  if (!found.empty()) found.back().vertex_count = v_count - found.back().first_vertex;
-  if (objects) *objects = std::move(found);
+  const int v_count = static_cast<int>(d.pos.size() / 3);
+  if (!d.found.empty()) d.found.back().vertex_count = v_count - d.found.back().first_vertex;
+  if (objects) *objects = std::move(d.found);
   *mesh = Mesh();
-  mesh->positions = Eigen::Map<const Eigen::Matrix3Xd>(pos.data(), 3, v_count);
-  mesh->triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<int>(tris.size() / 3));
+  mesh->positions = Eigen::Map<const Eigen::Matrix3Xd>(d.pos.data(), 3, v_count);
+  mesh->triangles = Eigen::Map<const Eigen::Matrix3Xi>(d.tris.data(), 3, static_cast<int>(d.tris.size() / 3));
   mesh->parts.push_back(MeshPart{name, 0, v_count});
-  if (!nrm.empty() && v_count > 0) {
-    std::vector<int> normal_of(v_count, -1);
-    bool consistent = true;
-    for (const auto& [v, n] : corner_normals) {
-      if (n < 0) continue;
-      if (normal_of[v] >= 0 && normal_of[v] != n) {
-        const Eigen::Vector3d a(&nrm[3 * normal_of[v]]), b(&nrm[3 * n]);
-        if (a != b) consistent = false;
-      }
-      normal_of[v] = n;
-    }
-    bool complete = true;
-    for (int n : normal_of) complete = complete && n >= 0;
-    if (consistent && complete) {
-      mesh->normals.resize(3, v_count);
-      for (int v = 0; v < v_count; ++v) {
-        mesh->normals.col(v) = Eigen::Vector3d(&nrm[3 * normal_of[v]]).normalized();
-      }
-    } else if (warnings) {
-      warnings->push_back(name + ": normals are not one per vertex; ignored");
-    }
-  }
+  ObjNormals(d, name, mesh, warnings);
   return Status::Ok();
 }
 

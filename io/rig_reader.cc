@@ -27,8 +27,9 @@ Pose BvhFramePoseFor(const Bvh& bvh, int frame, const Skeleton& skeleton, int* m
   Pose pose = RestPose(skeleton);
   const Pose bp = bvh.FramePose(frame);
   int n = 0;
+  const std::vector<int> to_skeleton = JointsByName(bvh.skeleton, skeleton);
   for (int j = 0; j < bvh.skeleton.size(); ++j) {
-    const int rj = skeleton.Find(bvh.skeleton.names[j]);
+    const int rj = to_skeleton[j];
     if (rj < 0) continue;
     pose.local[rj].translation = bp.local[j].translation;
     pose.local[rj].rotation = bp.local[j].rotation;

@@ -39,6 +39,18 @@ bool ParseInt(std::string_view token, int* value) {
   return result.ec == std::errc() && result.ptr == last;
 }
 
+std::vector<std::string> SplitCommas(const std::string& text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find(',', start);
+    if (end == std::string::npos) end = text.size();
+    if (end > start) out.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return out;
+}
+
 std::vector<std::string_view> SplitWhitespace(std::string_view line) {
   std::vector<std::string_view> out;
   size_t i = 0;

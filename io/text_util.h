@@ -21,6 +21,9 @@ bool ParseInt(std::string_view token, int* value);
 // Splits a line on blanks and tabs (no empty tokens).
 std::vector<std::string_view> SplitWhitespace(std::string_view line);
 
+// "a,b,,c" -> {"a", "b", "c"}: the comma-separated items, empty ones dropped.
+std::vector<std::string> SplitCommas(const std::string& text);
+
 // A line of a text file: its 1-based number and its text without the line
 // ending (LF, CRLF or a lone CR).
 struct TextLine {

@@ -7,6 +7,12 @@ double BoundingBoxDiagonal(const Eigen::Matrix3Xd& points) {
   return (points.rowwise().maxCoeff() - points.rowwise().minCoeff()).norm();
 }
 
+double MeanSquaredRadius(const Eigen::Matrix3Xd& points) {
+  if (points.cols() == 0) return 0;
+  const Eigen::Vector3d centroid = points.rowwise().mean();
+  return (points.colwise() - centroid).squaredNorm() / static_cast<double>(points.cols());
+}
+
 double Mesh::BoundingBoxDiagonal() const { return skinfit::BoundingBoxDiagonal(positions); }
 
 Status Mesh::Validate() const {

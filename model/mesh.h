@@ -45,6 +45,10 @@ struct Mesh {
 // Diagonal of the axis-aligned bounding box of 3 x N points (0 when N = 0).
 double BoundingBoxDiagonal(const Eigen::Matrix3Xd& points);
 
+// s^2, the rest scale of the fits' normalizations: the mean squared distance
+// of the points from their centroid (0 for no points).
+double MeanSquaredRadius(const Eigen::Matrix3Xd& points);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_MODEL_MESH_H_

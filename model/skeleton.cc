@@ -1,5 +1,6 @@
 #include "model/skeleton.h"
 
+#include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
@@ -13,6 +14,20 @@ int Skeleton::Find(const std::string& name) const {
   }
   return -1;
 }
+
+std::vector<int> JointsByName(const std::vector<std::string>& names, const Skeleton& to) {
+  std::unordered_map<std::string, int> index;
+  index.reserve(to.names.size());
+  for (int j = to.size() - 1; j >= 0; --j) index[to.names[j]] = j;  // the first of a repeated name, as Find
+  std::vector<int> map(names.size(), -1);
+  for (size_t j = 0; j < names.size(); ++j) {
+    const auto it = index.find(names[j]);
+    if (it != index.end()) map[j] = it->second;
+  }
+  return map;
+}
+
+std::vector<int> JointsByName(const Skeleton& from, const Skeleton& to) { return JointsByName(from.names, to); }
 
 int Skeleton::AddJoint(const std::string& name, int parent, const Trs& rest_local,
                        const Eigen::Affine3d& inverse_bind_matrix, bool deforming) {

@@ -39,6 +39,13 @@ struct Skeleton {
   Status Validate() const;
 };
 
+// Per joint of `from`, the joint of `to` with its name, or -1: the one way
+// joints move between two skeletons of a rig (a file read back, a BVH's
+// frames, a baseline's weights). O(J) in the two sizes.
+std::vector<int> JointsByName(const Skeleton& from, const Skeleton& to);
+// The same for a list of names (a glTF's node names).
+std::vector<int> JointsByName(const std::vector<std::string>& names, const Skeleton& to);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_MODEL_SKELETON_H_

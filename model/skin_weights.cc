@@ -135,4 +135,9 @@ SkinWeights NormalizeRawWeights(const MatrixXi& raw_joints, const Eigen::MatrixX
   return out;
 }
 
+void RemapJoints(const std::vector<int>& to, MatrixXi* joints) {
+  for (int v = 0; v < joints->cols(); ++v)
+    for (int k = 0; k < joints->rows(); ++k) (*joints)(k, v) = to[(*joints)(k, v)];
+}
+
 }  // namespace skinfit

@@ -3,6 +3,7 @@
 #define SKINFIT_MODEL_SKIN_WEIGHTS_H_
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "model/status.h"
 
@@ -37,6 +38,11 @@ struct SkinWeights {
   // with no positive weight gets weight 1 on joint 0.
   static SkinWeights FromDense(const Eigen::MatrixXd& dense, int max_influences);
 };
+
+// Joint indices of another skeleton moved onto this one: joints(k, v) ->
+// to[joints(k, v)] (`to` from JointsByName, model/skeleton.h; every index
+// used must map to a joint).
+void RemapJoints(const std::vector<int>& to, MatrixXi* joints);
 
 // What normalizing raw input weights did, for the warnings of the reader.
 struct WeightNormalizationStats {

@@ -63,13 +63,6 @@ Status WriteStage(const LoadedExamples& in, const FitJobOptions& o, FitJobResult
   return WriteGltfToString(r->asset, o.binary, o.write, &r->gltf, &r->warnings);
 }
 
-// Joint indices of another skeleton moved onto this one: joints(k, v) ->
-// to[joints(k, v)].
-void RemapJoints(const std::vector<int>& to, MatrixXi* joints) {
-  for (int v = 0; v < joints->cols(); ++v)
-    for (int k = 0; k < joints->rows(); ++k) (*joints)(k, v) = to[(*joints)(k, v)];
-}
-
 // The rig as the written file holds it (float weights, bind matrices and
 // positions), on the fitted rig's joints: the file may leave out structural
 // joints (BVH End Sites), so joints map by name.
@@ -81,11 +74,10 @@ Status ReadBackStage(FitJobResult* r) {
   Rig& stored = r->stored;
   stored = r->fitted;
   stored.mesh.positions = back.mesh.positions;
-  std::vector<int> to_rig(back.skeleton.size(), -1);
+  const std::vector<int> to_rig = JointsByName(back.skeleton, stored.skeleton);
   for (int j = 0; j < back.skeleton.size(); ++j) {
-    const int rj = stored.skeleton.Find(back.skeleton.names[j]);
+    const int rj = to_rig[j];
     if (rj < 0) return Status::FitFailed("the written glTF has a joint the rig lacks: " + back.skeleton.names[j]);
-    to_rig[j] = rj;
     stored.skeleton.inverse_bind[rj] = back.skeleton.inverse_bind[j];
     stored.skeleton.rest[rj] = back.skeleton.rest[j];
   }
@@ -121,7 +113,7 @@ Status CheckWorkLimits(const LoadedExamples& in, const FitJobOptions& o) {
 Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult* r) {
   std::string error;
   if (!o.IsValid(&error)) return Status::BadInput("fit options: " + error);
-  Status valid = ValidateLoadedExamples(in);
+  Status valid = in.Validate();
   if (valid.ok()) valid = CheckWorkLimits(in, o);
   if (!valid.ok()) return valid;
   const ExampleSet& ex = in.examples;
@@ -131,7 +123,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   Rig prior = in.rig;
   const bool prior_rule = weights.prior_strength > 0 && weights.prior_threshold > 0;
   if (prior.has_weights()) {
-    r->prior = "input weights";
+    r->prior = PriorSource::kInputWeights;
   } else if (o.bind_prior && prior_rule) {
     auto t_bind = Clock::now();
     BindOptions bo = o.bind;
@@ -139,9 +131,9 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     Status s = BindWeights(prior, bo, &prior.weights, &r->bind);
     r->timings.emplace_back("bind", SecondsSince(t_bind));
     if (!s.ok()) return s.WithPrefix("binding the prior");
-    r->prior = "bind";
+    r->prior = PriorSource::kBound;
   }
-  if (!r->prior.empty()) r->prior_weights = prior.weights;
+  if (r->prior != PriorSource::kNone) r->prior_weights = prior.weights;
   // 1. Smoothness, then the prior's strength (with that smoothness).
   if (o.choose_smoothness) {
     Status s = ChooseSmoothness(prior, ex, training, weights, o.smoothness_grid, &r->smoothness);
@@ -155,12 +147,12 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     // intent: the examples may overrule it entirely (strength 0) if the
     // validation says so.
     std::vector<double> grid = o.prior_strength_grid;
-    if (r->prior == "bind" && grid.front() > 0) grid.insert(grid.begin(), 0.0);
+    if (r->prior == PriorSource::kBound && grid.front() > 0) grid.insert(grid.begin(), 0.0);
     Status s = ChoosePriorStrength(prior, ex, training, weights, grid, &r->prior_strength);
     r->timings.emplace_back("choose prior strength", r->prior_strength.TotalSeconds());
     if (!s.ok()) return s;
     weights.prior_strength = r->prior_strength.value;
-    if (r->prior == "bind" && weights.prior_strength == 0) {
+    if (r->prior == PriorSource::kBound && weights.prior_strength == 0) {
       r->warnings.push_back(
           "validation chose to let the examples overrule the bound prior (prior strength 0): where they do not turn "
           "a joint, its weights follow nothing; check with --rom, or keep the bound weights there with "
@@ -224,12 +216,39 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
 
 }  // namespace
 
+const char* PriorSourceName(PriorSource source) {
+  switch (source) {
+    case PriorSource::kInputWeights:
+      return "input weights";
+    case PriorSource::kBound:
+      return "bind";
+    case PriorSource::kNone:
+      break;
+  }
+  return "";
+}
+
 bool FitJobOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
   if (!weights.IsValid(error)) return false;
+  // The fields the job sets in its stages' options must be left alone there:
+  // a value set in both places would be silently lost.
+  if (weights.threads != 0) return fail("weights.threads is set by the job: set threads instead");
+  if (weights.progress) return fail("weights.progress is set by the job: set progress instead");
+  if (helpers.progress) return fail("helpers.progress is set by the job: set progress instead");
+  if (helpers.max_helpers != HelperFitOptions().max_helpers) {
+    return fail("helpers.max_helpers is set by the job: set auto_helpers instead");
+  }
+  if (mwe_options.threads != 0 || mwe_options.progress) {
+    return fail("mwe_options.threads and .progress are set by the job: set threads and progress instead");
+  }
+  if (range_of_motion.threads != 0) return fail("range_of_motion.threads is set by the job: set threads instead");
+  if (bind.max_influences != BindOptions().max_influences) {
+    return fail("bind.max_influences is set by the job (the fit's K): set weights.max_influences instead");
+  }
   if (threads < 0 || threads > kMaxThreads) {
     return fail("threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) + ", got " +
                 std::to_string(threads));
@@ -269,8 +288,10 @@ std::string FitJobResult::BriefReport() const {
   if (!smoothness.curve.empty()) {
     ss << "  smoothness " << smoothness.value << " (validation: " << smoothness.validation << ")\n";
   }
-  if (!prior.empty()) ss << "  prior: " << prior << ", strength " << prior_strength_used << "\n";
-  if (prior == "bind") ss << bind.BriefReport();
+  if (prior != PriorSource::kNone) {
+    ss << "  prior: " << PriorSourceName(prior) << ", strength " << prior_strength_used << "\n";
+  }
+  if (prior == PriorSource::kBound) ss << bind.BriefReport();
   if (!prior_strength.curve.empty()) {
     ss << "  prior strength " << prior_strength.value << " (validation: " << prior_strength.validation << ")\n";
   }
@@ -304,17 +325,39 @@ Status RunFitJob(const LoadedExamples& input, const FitJobOptions& options, FitJ
   return s;
 }
 
+bool EvalJobOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (threads < 0 || threads > kMaxThreads) {
+    return fail("threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) + ", got " +
+                std::to_string(threads));
+  }
+  if (range_of_motion.threads != 0) return fail("range_of_motion.threads is set by the job: set threads instead");
+  if (check_range_of_motion && !range_of_motion.IsValid(error)) return false;
+  return true;
+}
+
+std::string EvalJobResult::BriefReport() const {
+  std::ostringstream ss;
+  auto row = [&](const char* label, const SetMetrics& m) {
+    ss << "  " << label << ": training erms " << m.training.erms << ", held-out erms " << m.holdout.erms << "\n";
+  };
+  ss << "eval\n";
+  row("rig", metrics.lbs);
+  if (metrics.has_mwe) row("rig as MWE", metrics.mwe);
+  if (has_baseline) row("baseline", baseline);
+  if (has_range_of_motion) ss << "  range of motion: " << range_of_motion.warnings.size() << " joints flagged\n";
+  for (const std::string& w : warnings) ss << "  warning: " << w << "\n";
+  return ss.str();
+}
+
 Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJobResult* result) {
   *result = EvalJobResult();
   std::string error;
-  if (options.check_range_of_motion && !options.range_of_motion.IsValid(&error)) {
-    return Status::BadInput("range of motion options: " + error);
-  }
-  if (options.threads < 0 || options.threads > kMaxThreads) {
-    return Status::BadInput("eval options: threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) +
-                            ", got " + std::to_string(options.threads));
-  }
-  Status s = ValidateLoadedExamples(in);
+  if (!options.IsValid(&error)) return Status::BadInput("eval options: " + error);
+  Status s = in.Validate();
   if (!s.ok()) return s;
   if (!in.rig.has_weights()) return Status::BadInput("the rig has no skin weights to evaluate");
   s = EvaluateRig(in.rig, in.examples, options.threads, &result->metrics);
@@ -327,10 +370,9 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
   if (!ReadGltf(in.manifest.Resolve(in.manifest.rig_gltf), &original, nullptr).ok()) return Status::Ok();
   const Skeleton& fitted_sk = in.rig.skeleton;
   auto on_fitted_skeleton = [&](const Rig& base, Rig* out) {
-    std::vector<int> to_fitted(base.skeleton.size(), -1);
+    const std::vector<int> to_fitted = JointsByName(base.skeleton, fitted_sk);
     std::vector<char> matched(fitted_sk.size(), 0);
     for (int j = 0; j < base.skeleton.size(); ++j) {
-      to_fitted[j] = fitted_sk.Find(base.skeleton.names[j]);
       if (to_fitted[j] < 0) return false;
       matched[to_fitted[j]] = 1;
     }
@@ -361,6 +403,7 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
         ro.threads = options.threads;
         s = CheckRangeOfMotion(in.rig, base, in.examples, ro, &result->range_of_motion);
         result->has_range_of_motion = s.ok();
+        if (s.ok()) result->warnings = result->range_of_motion.warnings;
       }
     }
   }

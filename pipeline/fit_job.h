@@ -39,34 +39,39 @@ namespace skinfit {
 
 struct FitJobOptions {
   // The weight fit. Its smoothness is used as given when choose_smoothness is
-  // false; its threads and progress fields are replaced by the ones below.
+  // false. Its threads and progress are the job's (below): leave them unset
+  // here (IsValid refuses them, as every stage field the job sets).
   FitOptions weights;
   // Choose lambda_s by validation (solver/option_choice.h) from smoothness_grid.
   bool choose_smoothness = true;
   std::vector<double> smoothness_grid = DefaultSmoothnessGrid();
   // The prior rule (weights.prior_*): when the rig has no weights, bind some
-  // (solver/bind.h; its max_influences is the fit's K) to serve as the prior;
+  // (solver/bind.h; its max_influences is the fit's K: leave it unset) to
+  // serve as the prior;
   // choose weights.prior_strength by blocked validation from the grid (with
   // 0 added in front for a bound prior: the examples may overrule a guess).
   bool bind_prior = true;
   BindOptions bind;
   bool choose_prior_strength = true;
   std::vector<double> prior_strength_grid = DefaultPriorStrengthGrid();
-  // Automatic helper placement: at most this many helpers, >= 0 (0: none).
+  // Automatic helper placement: at most this many helpers, 0 to kMaxHelpers
+  // (0: none; the `helpers` option's "auto" is kAutoHelperCount,
+  // pipeline/fit_options.h).
   // Helpers listed in the manifest are fitted whatever this says.
   int auto_helpers = 0;
-  // The helper fit's other settings (its weights, max_helpers and progress
-  // fields are set from this job).
+  // The helper fit's other settings. Its weights are the job's `weights`
+  // (whatever this copy holds); its max_helpers (auto_helpers) and progress
+  // are the job's: leave them unset here.
   HelperFitOptions helpers;
   // Multi-weight enveloping on top of the LBS fit.
   bool mwe = false;
-  MweFitOptions mwe_options;  // its threads and progress are set from this job
+  MweFitOptions mwe_options;  // its threads and progress are the job's: leave them unset
   // The output: binary (.glb) or text (.gltf), and how weights are stored.
   bool binary = true;
   GltfWriteOptions write;
   // Compare the fitted rig with the input weights in a range of motion
-  // (solver/range_of_motion.h; needs input weights). Its threads are set
-  // from this job.
+  // (solver/range_of_motion.h; needs input weights). Its threads are the
+  // job's: leave them unset.
   bool check_range_of_motion = false;
   RangeOfMotionOptions range_of_motion;
   // Worker threads for every stage; 0 = all cores. Results do not depend on it.
@@ -83,14 +88,24 @@ struct FitJobOptions {
   bool IsValid(std::string* error) const;
 };
 
+// Where the prior rule's weights came from.
+enum class PriorSource {
+  kNone,          // no prior (the rule was off and the rig had no weights)
+  kInputWeights,  // the rig's own weights (an artist's, or a previous fit's)
+  kBound,         // bound from the geometry (solver/bind.h): the rig had none
+};
+
+// As the report writes it: "", "input weights", "bind".
+const char* PriorSourceName(PriorSource source);
+
 // The whole fit's summary (termination, message, warnings, timings per
 // stage) and its results. Filled as far as the job got, whatever the outcome.
 struct FitJobResult : StageSummary {
   OptionChoice smoothness;         // when options.choose_smoothness
   double smoothness_used = 0;      // the lambda_s of the final fit
-  std::string prior;               // "input weights", "bind" (bound: the rig had none) or "" (no prior)
-  SkinWeights prior_weights;       // the prior's weights (when prior is not "")
-  BindSummary bind;                // when prior == "bind"
+  PriorSource prior = PriorSource::kNone;
+  SkinWeights prior_weights;       // the prior's weights (when there is one)
+  BindSummary bind;                // when prior is kBound
   OptionChoice prior_strength;     // when chosen
   double prior_strength_used = 0;  // of the final fit (0: no prior rule)
   bool with_helpers = false;
@@ -124,7 +139,10 @@ struct EvalJobOptions {
   // Compare input.rig with the baseline in a range of motion (needs the
   // baseline).
   bool check_range_of_motion = false;
-  RangeOfMotionOptions range_of_motion;
+  RangeOfMotionOptions range_of_motion;  // its threads are the job's: leave them unset
+
+  // True if every field is in range; otherwise false with *error naming it.
+  bool IsValid(std::string* error) const;
 };
 
 struct EvalJobResult {
@@ -134,6 +152,10 @@ struct EvalJobResult {
   SkinWeights baseline_weights;  // ... and these are they (on input.rig's skeleton)
   bool has_range_of_motion = false;
   RangeOfMotionReport range_of_motion;  // input.rig against the baseline
+  Warnings warnings;                    // the range of motion's, when it ran
+
+  // A few lines for humans: the metrics, the baseline's, the flagged joints.
+  std::string BriefReport() const;
 };
 
 // Evaluates input.rig (LoadExamples with a rig override: a fitted rig) on the

@@ -67,13 +67,158 @@ nlohmann::json ErrorField(const std::string& what, const SetMetrics& m, double s
 
 }  // namespace
 
+namespace {
+
+// The fitted skin: influences vertex by vertex (joint k of vertex v at v K + k).
+void AddSkin(const Rig& rig, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const int V = rig.mesh.vertex_count();
+  const int K = rig.weights.max_influences();
+  std::vector<uint16_t> wj(static_cast<size_t>(K) * V);
+  std::vector<float> ww(static_cast<size_t>(K) * V);
+  for (int v = 0; v < V; ++v) {
+    for (int k = 0; k < K; ++k) {
+      wj[static_cast<size_t>(v) * K + k] = static_cast<uint16_t>(std::max(0, rig.weights.joints(k, v)));
+      ww[static_cast<size_t>(v) * K + k] = static_cast<float>(rig.weights.weights(k, v));
+    }
+  }
+  d["influences"] = K;
+  d["weight_joints"] = Encode(wj);
+  d["weights"] = Encode(ww);
+}
+
+// The baseline's skin, on the rig's joints by name (left out when one of
+// its joints is not the rig's).
+void AddBaselineSkin(const HtmlReportInput& in, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const Rig& rig = *in.rig;
+  const int V = rig.mesh.vertex_count();
+  if (in.baseline_weights && in.baseline_weights->vertex_count() == V) {
+    const SkinWeights& b = *in.baseline_weights;
+    const Skeleton& bs = in.baseline_skeleton ? *in.baseline_skeleton : rig.skeleton;
+    const int KB = b.max_influences();
+    std::vector<uint16_t> bj(static_cast<size_t>(KB) * V);
+    std::vector<float> bw(static_cast<size_t>(KB) * V);
+    const std::vector<int> to_rig = JointsByName(bs, rig.skeleton);
+    bool matched = true;
+    for (int v = 0; v < V && matched; ++v) {
+      for (int k = 0; k < KB; ++k) {
+        const double w = b.weights(k, v);
+        const int j = b.joints(k, v);
+        const int to = w > 0 && j >= 0 && j < bs.size() ? to_rig[j] : 0;
+        if (to < 0) matched = false;  // a joint the rig does not have: no such skin on the page
+        bj[static_cast<size_t>(v) * KB + k] = static_cast<uint16_t>(std::max(0, to));
+        bw[static_cast<size_t>(v) * KB + k] = w > 0 ? static_cast<float>(w) : 0.0f;
+      }
+    }
+    if (matched) {
+      d["baseline_skin"] = {{"label", in.baseline_label}, {"influences", KB}, {"joints", Encode(bj)},
+                            {"weights", Encode(bw)}};
+    }
+  }
+}
+
+// The multi-weight coefficients, when the rig has them.
+void AddMwe(const Rig& rig, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const int V = rig.mesh.vertex_count();
+  if (!rig.mwe.empty()) {
+    const int KM = rig.mwe.max_influences();
+    std::vector<uint16_t> mj(static_cast<size_t>(KM) * V);
+    for (int v = 0; v < V; ++v)
+      for (int k = 0; k < KM; ++k) mj[static_cast<size_t>(v) * KM + k] = static_cast<uint16_t>(std::max(0, rig.mwe.joints(k, v)));
+    std::vector<float> mc(rig.mwe.coefficients.begin(), rig.mwe.coefficients.end());
+    d["mwe"] = {{"influences", KM}, {"joints", Encode(mj)}, {"coefficients", Encode(mc)}};
+  }
+}
+
+// Per example: its skinning matrices (3 x 4 row major, every joint, the
+// helpers following their drivers) and the joints' world positions (the
+// skeleton overlay); the rest pose comes after the examples (entry E).
+void AddPoses(const Rig& rig, const ExampleSet& ex, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const int J = rig.skeleton.size();
+  const int E = ex.size();
+  std::vector<float> skinning(static_cast<size_t>(E + 1) * J * 12), joint_positions(static_cast<size_t>(E + 1) * J * 3);
+  std::vector<Eigen::Affine3d> global, s;
+  for (int e = 0; e <= E; ++e) {
+    const Pose pose = rig.CompletePose(e < E ? ex.examples[e].pose : RestPose(rig.skeleton));
+    ComputeGlobalTransforms(rig.skeleton, pose, &global);
+    ComputeSkinningMatrices(rig.skeleton, global, &s);
+    for (int j = 0; j < J; ++j) {
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 4; ++c)
+          skinning[(static_cast<size_t>(e) * J + j) * 12 + 4 * r + c] = static_cast<float>(s[j].matrix()(r, c));
+        joint_positions[(static_cast<size_t>(e) * J + j) * 3 + r] = static_cast<float>(global[j].translation()[r]);
+      }
+    }
+  }
+  d["joint_positions"] = Encode(joint_positions);
+  d["skinning"] = Encode(skinning);
+}
+
+// The examples' names and their targets, quantized to 16 bits per
+// coordinate on their common bounding box.
+Status AddTargets(const ExampleSet& ex, int V, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const int E = ex.size();
+  nlohmann::json examples = nlohmann::json::array();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (int e = 0; e < E; ++e) {
+    const auto t = ex.Target(e);
+    if (!t.allFinite()) return Status::BadInput("HTML report: example " + ex.examples[e].name + " is not finite");
+    lo = lo.cwiseMin(t.rowwise().minCoeff());
+    hi = hi.cwiseMax(t.rowwise().maxCoeff());
+    examples.push_back({{"name", ex.examples[e].name}, {"holdout", ex.examples[e].holdout},
+                        {"weight", ex.examples[e].weight}});
+  }
+  d["examples"] = examples;
+  Eigen::Vector3d step = Eigen::Vector3d::Zero();
+  if (E > 0) step = ((hi - lo) / 65535.0).cwiseMax(1e-30);
+  std::vector<uint16_t> q(static_cast<size_t>(E) * 3 * V);
+  for (int e = 0; e < E; ++e) {
+    const auto t = ex.Target(e);
+    for (int v = 0; v < V; ++v)
+      for (int a = 0; a < 3; ++a) {
+        const double x = std::round((t(a, v) - lo[a]) / step[a]);
+        q[(static_cast<size_t>(e) * V + v) * 3 + a] = static_cast<uint16_t>(std::clamp(x, 0.0, 65535.0));
+      }
+  }
+  if (E == 0) lo.setZero();
+  d["targets"] = {{"min", {lo[0], lo[1], lo[2]}}, {"step", {step[0], step[1], step[2]}}, {"data", Encode(q)}};
+  return Status::Ok();
+}
+
+// The colour fields, on the heatmap's scale (1% of the diagonal).
+void AddFields(const HtmlReportInput& in, nlohmann::json* out) {
+  nlohmann::json& d = *out;
+  const Rig& rig = *in.rig;
+  const int V = rig.mesh.vertex_count();
+  const double diagonal = in.metrics->lbs.training.examples > 0 ? in.metrics->lbs.training.diagonal
+                                                                : rig.mesh.BoundingBoxDiagonal();
+  const double saturation = 0.01 * diagonal;
+  d["diagonal"] = diagonal;
+  d["saturation"] = saturation;
+  nlohmann::json fields = nlohmann::json::object();
+  fields["error"] = ErrorField(rig.helpers.empty() ? "fitted LBS" : "fitted LBS + helpers", in.metrics->lbs, saturation);
+  if (in.metrics->has_mwe) fields["mwe_error"] = ErrorField("fitted MWE", in.metrics->mwe, saturation);
+  if (in.baseline) fields["baseline_error"] = ErrorField(in.baseline_label, *in.baseline, saturation);
+  if (in.determined && in.determined->size() == V) {
+    fields["undetermined"] = Field("share of the weights the prior set (1 - determined by the examples)",
+                                   1.0 - in.determined->cast<double>().array(), 1.0, "fraction");
+  }
+  d["fields"] = fields;
+}
+
+}  // namespace
+
 Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   if (!in.report || !in.rig || !in.examples || !in.metrics) return Status::BadInput("HTML report: missing input");
   const Rig& rig = *in.rig;
   const ExampleSet& ex = *in.examples;
   const int V = rig.mesh.vertex_count();
   const int J = rig.skeleton.size();
-  const int K = rig.weights.max_influences();
   if (!rig.has_weights() || rig.weights.vertex_count() != V) {
     return Status::BadInput("HTML report: the rig has no weights for its " + std::to_string(V) + " vertices");
   }
@@ -96,109 +241,13 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   d["triangles"] = Encode(tri);
   d["joints"] = rig.skeleton.names;
   d["parents"] = rig.skeleton.parents;
-  // Influences vertex by vertex: joint k of vertex v at v K + k.
-  std::vector<uint16_t> wj(static_cast<size_t>(K) * V);
-  std::vector<float> ww(static_cast<size_t>(K) * V);
-  for (int v = 0; v < V; ++v) {
-    for (int k = 0; k < K; ++k) {
-      wj[static_cast<size_t>(v) * K + k] = static_cast<uint16_t>(std::max(0, rig.weights.joints(k, v)));
-      ww[static_cast<size_t>(v) * K + k] = static_cast<float>(rig.weights.weights(k, v));
-    }
-  }
-  d["influences"] = K;
-  d["weight_joints"] = Encode(wj);
-  d["weights"] = Encode(ww);
-  if (in.baseline_weights && in.baseline_weights->vertex_count() == V) {
-    const SkinWeights& b = *in.baseline_weights;
-    const Skeleton& bs = in.baseline_skeleton ? *in.baseline_skeleton : rig.skeleton;
-    const int KB = b.max_influences();
-    std::vector<uint16_t> bj(static_cast<size_t>(KB) * V);
-    std::vector<float> bw(static_cast<size_t>(KB) * V);
-    bool matched = true;
-    for (int v = 0; v < V && matched; ++v) {
-      for (int k = 0; k < KB; ++k) {
-        const double w = b.weights(k, v);
-        const int j = b.joints(k, v);
-        const int to = w > 0 && j >= 0 && j < bs.size() ? rig.skeleton.Find(bs.names[j]) : 0;
-        if (to < 0) matched = false;  // a joint the rig does not have: no such skin on the page
-        bj[static_cast<size_t>(v) * KB + k] = static_cast<uint16_t>(std::max(0, to));
-        bw[static_cast<size_t>(v) * KB + k] = w > 0 ? static_cast<float>(w) : 0.0f;
-      }
-    }
-    if (matched) {
-      d["baseline_skin"] = {{"label", in.baseline_label}, {"influences", KB}, {"joints", Encode(bj)},
-                            {"weights", Encode(bw)}};
-    }
-  }
-  if (!rig.mwe.empty()) {
-    const int KM = rig.mwe.max_influences();
-    std::vector<uint16_t> mj(static_cast<size_t>(KM) * V);
-    for (int v = 0; v < V; ++v)
-      for (int k = 0; k < KM; ++k) mj[static_cast<size_t>(v) * KM + k] = static_cast<uint16_t>(std::max(0, rig.mwe.joints(k, v)));
-    std::vector<float> mc(rig.mwe.coefficients.begin(), rig.mwe.coefficients.end());
-    d["mwe"] = {{"influences", KM}, {"joints", Encode(mj)}, {"coefficients", Encode(mc)}};
-  }
-  // Per example: its skinning matrices (3 x 4 row major, every joint, the
-  // helpers following their drivers) and its target, quantized.
-  const int E = ex.size();
-  // The rest pose comes after the examples (entry E). With the matrices, the
-  // joints' world positions (the skeleton overlay).
-  std::vector<float> skinning(static_cast<size_t>(E + 1) * J * 12), joint_positions(static_cast<size_t>(E + 1) * J * 3);
-  std::vector<Eigen::Affine3d> global, s;
-  for (int e = 0; e <= E; ++e) {
-    const Pose pose = rig.CompletePose(e < E ? ex.examples[e].pose : RestPose(rig.skeleton));
-    ComputeGlobalTransforms(rig.skeleton, pose, &global);
-    ComputeSkinningMatrices(rig.skeleton, global, &s);
-    for (int j = 0; j < J; ++j) {
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 4; ++c)
-          skinning[(static_cast<size_t>(e) * J + j) * 12 + 4 * r + c] = static_cast<float>(s[j].matrix()(r, c));
-        joint_positions[(static_cast<size_t>(e) * J + j) * 3 + r] = static_cast<float>(global[j].translation()[r]);
-      }
-    }
-  }
-  d["joint_positions"] = Encode(joint_positions);
-  nlohmann::json examples = nlohmann::json::array();
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  for (int e = 0; e < E; ++e) {
-    const auto t = ex.Target(e);
-    if (!t.allFinite()) return Status::BadInput("HTML report: example " + ex.examples[e].name + " is not finite");
-    lo = lo.cwiseMin(t.rowwise().minCoeff());
-    hi = hi.cwiseMax(t.rowwise().maxCoeff());
-    examples.push_back({{"name", ex.examples[e].name}, {"holdout", ex.examples[e].holdout},
-                        {"weight", ex.examples[e].weight}});
-  }
-  d["examples"] = examples;
-  d["skinning"] = Encode(skinning);
-  Eigen::Vector3d step = Eigen::Vector3d::Zero();
-  if (E > 0) step = ((hi - lo) / 65535.0).cwiseMax(1e-30);
-  std::vector<uint16_t> q(static_cast<size_t>(E) * 3 * V);
-  for (int e = 0; e < E; ++e) {
-    const auto t = ex.Target(e);
-    for (int v = 0; v < V; ++v)
-      for (int a = 0; a < 3; ++a) {
-        const double x = std::round((t(a, v) - lo[a]) / step[a]);
-        q[(static_cast<size_t>(e) * V + v) * 3 + a] = static_cast<uint16_t>(std::clamp(x, 0.0, 65535.0));
-      }
-  }
-  if (E == 0) lo.setZero();
-  d["targets"] = {{"min", {lo[0], lo[1], lo[2]}}, {"step", {step[0], step[1], step[2]}}, {"data", Encode(q)}};
-  // The colour fields, on the heatmap's scale (1% of the diagonal).
-  const double diagonal = in.metrics->lbs.training.examples > 0 ? in.metrics->lbs.training.diagonal
-                                                                : rig.mesh.BoundingBoxDiagonal();
-  const double saturation = 0.01 * diagonal;
-  d["diagonal"] = diagonal;
-  d["saturation"] = saturation;
-  nlohmann::json fields = nlohmann::json::object();
-  fields["error"] = ErrorField(rig.helpers.empty() ? "fitted LBS" : "fitted LBS + helpers", in.metrics->lbs, saturation);
-  if (in.metrics->has_mwe) fields["mwe_error"] = ErrorField("fitted MWE", in.metrics->mwe, saturation);
-  if (in.baseline) fields["baseline_error"] = ErrorField(in.baseline_label, *in.baseline, saturation);
-  if (in.determined && in.determined->size() == V) {
-    fields["undetermined"] = Field("share of the weights the prior set (1 - determined by the examples)",
-                                   1.0 - in.determined->cast<double>().array(), 1.0, "fraction");
-  }
-  d["fields"] = fields;
+  AddSkin(rig, &d);
+  AddBaselineSkin(in, &d);
+  AddMwe(rig, &d);
+  AddPoses(rig, ex, &d);
+  Status s = AddTargets(ex, V, &d);
+  if (!s.ok()) return s;
+  AddFields(in, &d);
   if (in.gltf_bytes) {
     d["gltf"] = {{"name", in.gltf_link},
                  {"data_uri", "data:model/gltf-binary;base64," + Base64(in.gltf_bytes->data(), in.gltf_bytes->size())}};

@@ -179,7 +179,7 @@ nlohmann::json CurveJson(const OptionChoice& c, const std::string& name) {
 nlohmann::json PriorJson(const FitJobResult& r, const FitJobOptions& o) {
   const FitSummary& w = r.weights;
   nlohmann::json j = {
-      {"source", r.prior},
+      {"source", PriorSourceName(r.prior)},
       {"note",
        "per vertex, the directions in which its weights can move are determined by the examples in the share "
        "sigma / (sigma + strength) (1 when sigma >= threshold), sigma being how much the training examples move "
@@ -237,7 +237,7 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
     report["smoothness_curve"] = CurveJson(r.smoothness, "smoothness");
     report["smoothness_validation"] = r.smoothness.validation;
   }
-  if (!r.prior.empty()) report["prior"] = PriorJson(r, o);
+  if (r.prior != PriorSource::kNone) report["prior"] = PriorJson(r, o);
   if (r.metrics.has_mwe) {
     report["fitted_mwe"] = SetsJson(r.metrics.mwe, ex);
     report["mwe"] = MweJson(r.mwe);
@@ -251,7 +251,7 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   stages["weights"]["timings_seconds"] = StageTimingsJson(r.weights);
   if (o.choose_smoothness) stages["choose_smoothness"] = StageJson(r.smoothness);
   if (!r.prior_strength.curve.empty()) stages["choose_prior_strength"] = StageJson(r.prior_strength);
-  if (r.prior == "bind") stages["bind"] = StageJson(r.bind);
+  if (r.prior == PriorSource::kBound) stages["bind"] = StageJson(r.bind);
   if (r.with_helpers) {
     report["helpers"] = HelpersJson(r, c);
     stages["helpers"] = StageJson(r.helpers);

@@ -10,6 +10,7 @@ build needs (scripts/setup.sh installs it) and pybind11-dev, python3-dev.
 """
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -36,7 +37,8 @@ class CMakeBuild(build_ext):
 
 setup(
     name="skinfit",
-    version="0.1.0",
+    version=re.search(r"project\(skinfit VERSION ([0-9.]+)",
+                    (pathlib.Path(__file__).resolve().parent.parent / "CMakeLists.txt").read_text()).group(1),
     description="Example-based skin fitting: LBS weights, helper bones and MWE from examples",
     ext_modules=[Extension("skinfit", sources=[])],
     cmdclass={"build_ext": CMakeBuild},

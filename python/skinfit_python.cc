@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include "cli/commands.h"
 #include "io/atomic_file.h"
 #include "io/gltf_reader.h"
 #include "io/helper_json.h"
@@ -23,8 +22,11 @@
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "pipeline/fit_job.h"
+#include "pipeline/fit_options.h"
+#include "pipeline/job_pages.h"
 #include "io/file_kind.h"
 #include "pipeline/report.h"
+#include "pipeline/version.h"
 
 namespace py = pybind11;
 
@@ -148,21 +150,10 @@ std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh,
   r->path = path;
   r->asset = std::make_shared<GltfAsset>();
   Check(ReadGltf(path, r->asset.get(), &r->warnings, Uris(allow_external_uris)));
-  const auto& meshes = r->asset->skinned_meshes;
   int chosen = -1;
-  std::string list;
-  for (size_t i = 0; i < meshes.size(); ++i) {
-    list += (i ? ", '" : "'") + meshes[i].rig.name + "'";
-    if (!mesh.empty() && (meshes[i].rig.name == mesh || std::to_string(i) == mesh)) chosen = static_cast<int>(i);
-  }
-  if (mesh.empty() && meshes.size() == 1) chosen = 0;
-  if (chosen < 0) {
-    BadArgument(path + ": " +
-                (mesh.empty() ? "several skinned meshes; name one with mesh=" : "no skinned mesh '" + mesh + "'") +
-                " (it has " + list + ")");
-  }
+  Check(ChooseSkinnedMesh(*r->asset, mesh, path, &chosen, "name one with mesh="));
   r->skinned_mesh = chosen;
-  r->rig = meshes[chosen].rig;
+  r->rig = r->asset->skinned_meshes[chosen].rig;
   return r;
 }
 
@@ -174,30 +165,48 @@ int FindClipIndex(const PyRig& r, py::handle clip) {
   const std::string name =
       py::isinstance<py::int_>(clip) ? std::to_string(py::cast<int>(clip)) : py::cast<std::string>(clip);
   const int c = r.asset->FindClip(name);
-  if (c < 0) {
-    std::string list;
-    for (size_t i = 0; i < r.asset->clips.size(); ++i) list += (i ? ", '" : "'") + r.asset->clips[i].name + "'";
-    BadArgument(r.path + ": no animation '" + name + "' (it has " + (list.empty() ? "none" : list) + ")");
-  }
+  if (c < 0) BadArgument(r.path + ": no animation '" + name + "'" + r.asset->ClipList());
   return c;
 }
 
 // Global joint matrices (J, 4, 4) of a clip at a time (clip=None: the rest pose).
-Array PoseMatrices(const PyRig& r, py::object clip, double time) {
+// "local" or "global" (the space of joint matrices), else BadInput naming `what`.
+bool IsGlobalSpace(const std::string& space, const char* what) {
+  if (space != "local" && space != "global") {
+    BadArgument(std::string(what) + ": expected 'local' or 'global', got '" + space + "'");
+  }
+  return space == "global";
+}
+
+// Global joint matrices from local ones: g[j] = g[parent(j)] m[j].
+std::vector<Eigen::Affine3d> GlobalFromLocal(const Skeleton& sk, std::vector<Eigen::Affine3d> m) {
+  for (int j = 0; j < sk.size(); ++j)
+    if (sk.parents[j] >= 0) m[j] = m[sk.parents[j]] * m[j];
+  return m;
+}
+
+Array PoseMatrices(const PyRig& r, py::object clip, double time, const std::string& space) {
   if (!std::isfinite(time)) BadArgument("time: must be a finite number of seconds");
+  const bool global = IsGlobalSpace(space, "space");
   Pose pose = RestPose(r.rig.skeleton);
   if (!clip.is_none()) {
     const int c = FindClipIndex(r, clip);
     pose = PoseAt(r.rig.skeleton, r.asset->skinned_meshes[r.skinned_mesh].clips[c], time);
   }
+  const Pose complete = r.rig.CompletePose(pose);
   std::vector<Eigen::Affine3d> g;
-  ComputeGlobalTransforms(r.rig.skeleton, r.rig.CompletePose(pose), &g);
+  if (global) {
+    ComputeGlobalTransforms(r.rig.skeleton, complete, &g);
+  } else {
+    for (const Trs& t : complete.local) g.push_back(t.ToAffine());
+  }
   return AffinesToArray(g);
 }
 
-// skin(rig, matrices, deformer): global joint matrices (J, 4, 4) -> (V, 3).
-Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& deformer) {
+// skin(rig, matrices, deformer, space): joint matrices (J, 4, 4) -> (V, 3).
+Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& deformer, const std::string& space) {
   if (deformer != "lbs" && deformer != "dqs") BadArgument("deformer: expected 'lbs' or 'dqs', got '" + deformer + "'");
+  const bool global = IsGlobalSpace(space, "space");
   Rig rig;
   std::vector<Eigen::Affine3d> inverse_bind;
   if (py::isinstance<PyRig>(rig_or_arrays)) {
@@ -205,6 +214,7 @@ Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& def
     inverse_bind = rig.skeleton.inverse_bind;
   } else if (py::isinstance<py::dict>(rig_or_arrays)) {
     py::dict d = rig_or_arrays;
+    if (!global) BadArgument("space: a rig given as a dict has no skeleton: give global matrices (space='global')");
     for (const char* key : {"rest", "joints", "weights"})
       if (!d.contains(key)) BadArgument(std::string("rig: a dict needs '") + key + "'");
     const Array rest = Expect(d["rest"], "rig['rest']", {-1, 3});
@@ -244,6 +254,7 @@ Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& def
     }
   }
   std::vector<Eigen::Affine3d> skinning = ArrayToAffines(m, 0, j_count);
+  if (!global) skinning = GlobalFromLocal(rig.skeleton, std::move(skinning));
   for (size_t j = 0; j < j_count; ++j) skinning[j] = skinning[j] * inverse_bind[j];
   Eigen::Matrix3Xd out;
   {
@@ -288,86 +299,58 @@ struct PyFitResult {
   nlohmann::json report;
 };
 
-// **options -> FitArgs -> FitJobOptions (the CLI's rules and messages).
-FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn) {
-  FitArgs args;
-  args.out = "fit.glb";
+// A Python value as an option's value (pipeline/fit_options.h): bool
+// before int (a bool is an int in Python), a sequence as a list.
+OptionValue ValueFromPython(py::handle v) {
+  if (py::isinstance<py::bool_>(v)) return OptionValue::Bool(py::cast<bool>(v));
+  if (py::isinstance<py::int_>(v)) {
+    try {
+      return OptionValue::Integer(py::cast<long long>(v));
+    } catch (const py::cast_error&) {
+      return OptionValue::Other(py::cast<std::string>(py::str(v)));  // beyond 64 bits
+    }
+  }
+  if (py::isinstance<py::float_>(v)) return OptionValue::Number(py::cast<double>(v));
+  if (py::isinstance<py::str>(v)) return OptionValue::Text(py::cast<std::string>(v));
+  if (py::isinstance<py::sequence>(v)) {
+    std::vector<OptionValue> items;
+    for (auto item : v) items.push_back(ValueFromPython(item));
+    return OptionValue::List(std::move(items));
+  }
+  return OptionValue::Other(py::cast<std::string>(py::repr(v)));
+}
+
+// The keywords of fit() that are not fit options.
+bool PythonOnlyKeyword(const std::string& key) {
+  return key == "format" || key == "progress" || key == "holdout" || key == "names" || key == "poses_are";
+}
+
+// **options -> FitJobOptions by the option table; messages name the keyword.
+// *helpers_mode: the helpers option as given (the report's helpers.mode).
+FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn, std::string* helpers_mode) {
+  std::vector<std::pair<std::string, OptionValue>> values;
+  FitJobOptions o;
   for (auto item : kw) {
     const std::string key = py::cast<std::string>(item.first);
     py::handle v = item.second;
-    auto text = [&](std::string* out) {
-      if (py::isinstance<py::str>(v))
-        *out = py::cast<std::string>(v);
-      else if (py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v))
-        *out = py::cast<std::string>(py::str(v));
-      else
-        BadArgument(key + ": expected a number or a string");
-    };
-    try {
-      if (key == "k") {
-        args.max_influences = py::cast<int>(v);
-      } else if (key == "smooth") {
-        text(&args.smooth);
-      } else if (key == "prior_strength") {
-        text(&args.prior_strength);
-      } else if (key == "prior_threshold") {
-        args.prior_threshold = py::cast<double>(v);
-      } else if (key == "helpers") {
-        text(&args.helpers);
-      } else if (key == "mode") {
-        args.mode = py::cast<std::string>(v);
-      } else if (key == "threads") {
-        args.threads = py::cast<int>(v);
-      } else if (key == "weights_format") {
-        args.weights_format = py::cast<std::string>(v);
-      } else if (key == "rom") {
-        args.rom = py::cast<bool>(v);
-      } else if (key == "candidates") {
-        args.candidates = py::cast<int>(v);
-      } else if (key == "smoothing_passes") {
-        args.smoothing_passes = py::cast<int>(v);
-      } else if (key == "refine_rest") {
-        args.refine_rest = py::cast<int>(v);
-      } else if (key == "max_joints") {
-        args.max_joints = py::cast<int>(v);
-      } else if (key == "lock_joints") {
-        // One name (a str is not a list of one-letter names) or a list of names.
-        if (py::isinstance<py::str>(v)) {
-          args.lock_joints = py::cast<std::string>(v);
-        } else {
-          for (auto j : v) {
-            const std::string name = py::cast<std::string>(j);
-            if (name.find(',') != std::string::npos) BadArgument("lock_joints: joint name '" + name + "' holds a ','");
-            args.lock_joints += (args.lock_joints.empty() ? "" : ",") + name;
-          }
-        }
-      } else if (key == "lock_vertices") {
-        if (py::isinstance<py::int_>(v)) {
-          args.lock_vertices = std::to_string(py::cast<int>(v));
-        } else {
-          for (auto j : v)
-            args.lock_vertices += (args.lock_vertices.empty() ? "" : ",") + std::to_string(py::cast<int>(j));
-        }
-      } else if (key == "format") {
-        const std::string f = py::cast<std::string>(v);
-        if (f != "glb" && f != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + f + "'");
-        args.out = "fit." + f;
-      } else if (key == "progress") {
-        if (!v.is_none() && !PyCallable_Check(v.ptr())) BadArgument("progress: expected a callable(stage, fraction)");
-        *progress_fn = py::reinterpret_borrow<py::object>(v);
-      } else if (key != "holdout" && key != "names" && key != "poses_are") {
-        BadArgument("unknown option '" + key +
-                    "' (k, smooth, prior_strength, prior_threshold, helpers, mode, threads, weights_format, rom, "
-                    "candidates, smoothing_passes, refine_rest, max_joints, lock_joints, lock_vertices, format, progress, "
-                    "holdout, names, poses_are)");
-      }
-    } catch (const py::cast_error&) {
-      BadArgument(key + ": wrong type");
+    if (key == "format") {
+      const std::string f = py::isinstance<py::str>(v) ? py::cast<std::string>(v) : "";
+      if (f != "glb" && f != "gltf") BadArgument("format: expected 'glb' or 'gltf', got " + py::cast<std::string>(py::repr(v)));
+      o.binary = f == "glb";
+    } else if (key == "progress") {
+      if (!v.is_none() && !PyCallable_Check(v.ptr())) BadArgument("progress: expected a callable(stage, fraction)");
+      *progress_fn = py::reinterpret_borrow<py::object>(v);
+    } else if (!PythonOnlyKeyword(key)) {
+      values.emplace_back(key, ValueFromPython(v));
     }
   }
-  FitJobOptions o;
-  const std::string error = FitJobOptionsFromArgs(args, &o);
-  if (!error.empty()) BadArgument(error);
+  const std::string error = ApplyFitOptions(values, [](const std::string& key) { return key; }, &o);
+  if (!error.empty()) {
+    // An unknown keyword: the list names the Python-only ones too.
+    const bool unknown = error.rfind("unknown option", 0) == 0;
+    BadArgument(unknown ? error.substr(0, error.size() - 1) + ", format, progress, holdout, names, poses_are)" : error);
+  }
+  *helpers_mode = GivenText(values, "helpers", "none");
   return o;
 }
 
@@ -419,11 +402,6 @@ std::shared_ptr<PyFitResult> RunFit(std::shared_ptr<PyExamples> input, FitJobOpt
   return r;
 }
 
-std::string HelpersMode(const py::kwargs& kw) {
-  if (!kw.contains("helpers")) return "none";
-  return py::cast<std::string>(py::str(kw["helpers"]));
-}
-
 std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw) {
   bool allow = false;
   if (kw.contains("allow_external_uris")) {
@@ -431,15 +409,17 @@ std::shared_ptr<PyFitResult> FitManifest(const std::string& path, py::kwargs kw)
     PyDict_DelItemString(kw.ptr(), "allow_external_uris");
   }
   py::object progress = py::none();
-  FitJobOptions o = OptionsFromKwargs(kw, &progress);
-  return RunFit(LoadManifest(path, allow), o, progress, HelpersMode(kw));
+  std::string helpers_mode;
+  FitJobOptions o = OptionsFromKwargs(kw, &progress, &helpers_mode);
+  return RunFit(LoadManifest(path, allow), o, progress, helpers_mode);
 }
 
 // fit(rig, poses, targets, poses_are="local", holdout=None, names=None, **options).
 std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle poses_in, py::handle targets_in,
                                        py::kwargs kw) {
   py::object progress = py::none();
-  FitJobOptions o = OptionsFromKwargs(kw, &progress);
+  std::string helpers_mode;
+  FitJobOptions o = OptionsFromKwargs(kw, &progress, &helpers_mode);
   const Skeleton& sk = rig->rig.skeleton;
   const int j_count = sk.size();
   const int v_count = rig->rig.mesh.vertex_count();
@@ -447,10 +427,8 @@ std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle po
   const py::ssize_t e_count = poses.shape(0);
   if (e_count == 0) BadArgument("poses: no examples");
   const Array targets = Expect(targets_in, "targets", {e_count, v_count, 3});
-  std::string poses_are = kw.contains("poses_are") ? py::cast<std::string>(kw["poses_are"]) : "local";
-  if (poses_are != "local" && poses_are != "global") {
-    BadArgument("poses_are: expected 'local' or 'global', got '" + poses_are + "'");
-  }
+  const std::string poses_are = kw.contains("poses_are") ? py::cast<std::string>(kw["poses_are"]) : "local";
+  IsGlobalSpace(poses_are, "poses_are");
   std::vector<std::string> names;
   if (kw.contains("names") && !kw["names"].is_none()) names = py::cast<std::vector<std::string>>(kw["names"]);
   if (!names.empty() && static_cast<py::ssize_t>(names.size()) != e_count) {
@@ -497,7 +475,7 @@ std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle po
   }
   ex.training = static_cast<int>(std::count(held.begin(), held.end(), 0));
   if (ex.training == 0) BadArgument("holdout: no training example left");
-  return RunFit(input, o, progress, HelpersMode(kw));
+  return RunFit(input, o, progress, helpers_mode);
 }
 
 py::tuple WeightsToArrays(const SkinWeights& w) {
@@ -530,6 +508,7 @@ PYBIND11_MODULE(skinfit, m) {
                                            PyExc_RuntimeError, nullptr);
   g_cancelled = PyErr_NewExceptionWithDoc("skinfit.Cancelled", "The progress callback stopped the fit.",
                                           PyExc_RuntimeError, nullptr);
+  m.attr("__version__") = Version();
   m.attr("BadInput") = py::handle(g_bad_input);
   m.attr("FitFailed") = py::handle(g_fit_failed);
   m.attr("Cancelled") = py::handle(g_cancelled);
@@ -710,10 +689,13 @@ PYBIND11_MODULE(skinfit, m) {
   m.def("load_manifest", &LoadManifest, py::arg("path"), py::arg("allow_external_uris") = false,
         "Reads a manifest with its rig, poses and targets.");
   m.def("pose", &PoseMatrices, py::arg("rig"), py::arg("clip") = py::none(), py::arg("time") = 0.0,
-        "Global joint matrices (J, 4, 4) of a clip (name or index) at a time; clip=None: the rest pose.");
-  m.def("skin", &Skin, py::arg("rig"), py::arg("matrices"), py::arg("deformer") = "lbs",
-        "Skinned positions (V, 3) for global joint matrices (J, 4, 4). rig: a skinfit.Rig, or a dict with rest "
-        "(V, 3), joints (V, K), weights (V, K) and optionally inverse_binds (J, 4, 4). deformer: 'lbs' or 'dqs'.");
+        py::arg("space") = "local",
+        "Joint matrices (J, 4, 4) of a clip (name or index) at a time; clip=None: the rest pose. space: 'local' "
+        "(each joint in its parent's frame: what fit() and skin() take by default) or 'global'.");
+  m.def("skin", &Skin, py::arg("rig"), py::arg("matrices"), py::arg("deformer") = "lbs", py::arg("space") = "local",
+        "Skinned positions (V, 3) for joint matrices (J, 4, 4), local (default) or space='global'. rig: a "
+        "skinfit.Rig, or a dict with rest (V, 3), joints (V, K), weights (V, K) and optionally inverse_binds "
+        "(J, 4, 4), which takes global matrices only. deformer: 'lbs' or 'dqs'.");
   m.def("fit", &FitArrays, py::arg("rig"), py::arg("poses"), py::arg("targets"),
         "The whole fit on arrays: poses (E, J, 4, 4) local joint matrices (poses_are='global' for global ones), "
         "targets (E, V, 3); holdout=[indices], names=[...]; every `skinfit fit` option as a keyword (k, smooth, "

@@ -14,9 +14,12 @@
 #include "model/lbs.h"
 #include "solver/evaluation.h"
 #include "solver/parallel.h"
+#include "solver/helper_fit_internal.h"
 #include "solver/validation.h"
 
 namespace skinfit {
+
+using namespace helper_fit_internal;  // NOLINT: the helper fit's own pieces
 
 namespace {
 
@@ -201,6 +204,10 @@ Eigen::Affine3d BindInverse(const Skeleton& sk, int j) {
   return g[j].inverse();
 }
 
+}  // namespace
+
+namespace helper_fit_internal {
+
 // Checks the options and makes the validation split of `training`.
 Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, ValidationFold* fold,
                    HelperFitSummary* sum) {
@@ -236,7 +243,7 @@ Status FitTowardPrior(const Rig& rig, const SkinWeights& prior, const ExampleSet
 // Alternation on an already split set: weights, then every helper's
 // parameters, while the validation erms improves. Leaves the best state.
 Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationFold& fold,
-                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace = nullptr) {
+                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace) {
   const std::vector<int>& val = fold.validation;
   auto record = [&] {
     if (trace) trace->push_back(ValidationErms(*rig, ex, fold.fit, o.weights.threads));
@@ -279,31 +286,7 @@ Status FinishOnAllTraining(const Rig& fitted, const SkinWeights& prior, const Ex
   return Status::Ok();
 }
 
-// A helper fit: the validation split of `training`, then `body(fold, prior, sum,
-// &fitted)` (which alternates and places helpers on the split), then the
-// weights of `fitted` refitted on all training examples into *rig, and the
-// summary closed with the outcome and the time. *rig changes only on success.
-template <typename Fn>
-Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o, Rig* rig,
-                      HelperFitSummary* summary, Fn body) {
-  const auto t0 = Clock::now();
-  HelperFitSummary sum;
-  ValidationFold fold;
-  Rig fitted = *rig;
-  const SkinWeights prior = rig->weights;  // the stage's input weights: every weight fit's prior
-  Status s = HelperSplit(o, training, &fold, &sum);
-  if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
-  if (s.ok()) s = body(fold, prior, &sum, &fitted);
-  if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.95);
-  if (s.ok()) s = FinishOnAllTraining(fitted, prior, ex, training, o, rig);
-  if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
-  sum.timings.emplace_back("helpers", SecondsSince(t0));
-  sum.Close(s);
-  if (summary) *summary = std::move(sum);
-  return s;
-}
-
-}  // namespace
+}  // namespace helper_fit_internal
 
 bool HelperFitOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
@@ -344,91 +327,105 @@ std::string HelperFitSummary::BriefReport() const {
   return ss.str();
 }
 
-Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& training,
-                           const HelperFitOptions& options) {
-  HelperBone& h = rig->helpers[index];
-  const Skeleton& sk = rig->skeleton;
+namespace {
+
+// The vertices helper `h` moves (its joint's weight > 0) with that weight
+// and their rest positions.
+HelperData HelperVertices(const Rig& rig, const HelperBone& h) {
   const int hj = h.helper_joint;
   HelperData d;
   d.type = h.type;
-  for (int v = 0; v < rig->weights.vertex_count(); ++v) {
-    for (int k = 0; k < rig->weights.max_influences(); ++k) {
-      if (rig->weights.joints(k, v) == hj && rig->weights.weights(k, v) > 0) {
+  for (int v = 0; v < rig.weights.vertex_count(); ++v) {
+    for (int k = 0; k < rig.weights.max_influences(); ++k) {
+      if (rig.weights.joints(k, v) == hj && rig.weights.weights(k, v) > 0) {
         d.vertices.push_back(v);
         break;
       }
     }
   }
-  if (d.vertices.empty()) return Status::Ok();  // no vertex uses it: nothing decides its parameters
   const int nv = static_cast<int>(d.vertices.size());
   d.wh.resize(nv);
   d.rest.resize(4, nv);
   for (int i = 0; i < nv; ++i) {
     const int v = d.vertices[i];
-    d.rest.col(i) << rig->mesh.positions.col(v), 1.0;
+    d.rest.col(i) << rig.mesh.positions.col(v), 1.0;
     d.wh[i] = 0;
-    for (int k = 0; k < rig->weights.max_influences(); ++k)
-      if (rig->weights.joints(k, v) == hj) d.wh[i] += rig->weights.weights(k, v);
+    for (int k = 0; k < rig.weights.max_influences(); ++k)
+      if (rig.weights.joints(k, v) == hj) d.wh[i] += rig.weights.weights(k, v);
   }
+  return d;
+}
+
+// Example e's term of helper h's fit: what the other joints do to its
+// vertices, and the frames and drive the helper's transform is made from.
+ExampleTerm HelperExampleTerm(const Rig& rig_in, const HelperBone& h, const HelperData& d, const ExampleSet& ex,
+                              int e, const Eigen::Affine3d& bind_inv) {
+  const Rig* rig = &rig_in;
+  const Skeleton& sk = rig->skeleton;
+  const int hj = h.helper_joint;
   const int j = h.joint;
-  const Eigen::Affine3d bind_inv = BindInverse(sk, j);
-  for (int e : training) {
-    const Pose pose = rig->CompletePose(ex.examples[e].pose);
-    std::vector<Eigen::Affine3d> g, s;
-    ComputeGlobalTransforms(sk, pose, &g);
-    ComputeSkinningMatrices(sk, g, &s);
-    ExampleTerm t;
-    t.scale = std::sqrt(ex.examples[e].weight);
-    t.c.resize(3, nv);
-    for (int i = 0; i < nv; ++i) {
-      const int v = d.vertices[i];
-      Eigen::Vector3d sum = -ex.targets.block<3, 1>(3 * e, v);
-      for (int k = 0; k < rig->weights.max_influences(); ++k) {
-        const int jk = rig->weights.joints(k, v);
-        if (jk == hj || rig->weights.weights(k, v) == 0) continue;
-        sum += rig->weights.weights(k, v) * (s[jk] * rig->mesh.positions.col(v));
-      }
-      t.c.col(i) = sum;
+  const int nv = static_cast<int>(d.vertices.size());
+  const Pose pose = rig->CompletePose(ex.examples[e].pose);
+  std::vector<Eigen::Affine3d> g, s;
+  ComputeGlobalTransforms(sk, pose, &g);
+  ComputeSkinningMatrices(sk, g, &s);
+  ExampleTerm t;
+  t.scale = std::sqrt(ex.examples[e].weight);
+  t.c.resize(3, nv);
+  for (int i = 0; i < nv; ++i) {
+    const int v = d.vertices[i];
+    Eigen::Vector3d sum = -ex.targets.block<3, 1>(3 * e, v);
+    for (int k = 0; k < rig->weights.max_influences(); ++k) {
+      const int jk = rig->weights.joints(k, v);
+      if (jk == hj || rig->weights.weights(k, v) == 0) continue;
+      sum += rig->weights.weights(k, v) * (s[jk] * rig->mesh.positions.col(v));
     }
-    const int parent = sk.parents[j];
-    const Eigen::Affine3d gp = parent >= 0 ? g[parent] : Eigen::Affine3d::Identity();
-    switch (h.type) {
-      case HelperType::kInterpolated:
-      case HelperType::kTwist: {
-        const Trs& lj = pose.local[j];
-        t.a = (gp * Eigen::Translation3d(lj.translation) * sk.rest[j].rotation).matrix();
-        t.b = (Eigen::Affine3d(lj.scale.asDiagonal()) * sk.inverse_bind[hj]).matrix();
-        const Eigen::Quaterniond rel = RelativeRotation(sk, pose, j);
-        if (h.type == HelperType::kInterpolated) {
-          const Eigen::AngleAxisd aa(rel);
-          t.angle = aa.angle();
-          t.axis = aa.axis();
-        } else {
-          t.angle = TwistAngle(rel, h.axis);
-          t.axis = h.axis.normalized();
-        }
-        break;
-      }
-      case HelperType::kBulge:
-        t.a = g[j].matrix();
-        t.b = bind_inv.matrix();
-        t.bend = 1 - std::cos(Eigen::AngleAxisd(RelativeRotation(sk, pose, h.driver)).angle());
-        break;
-      case HelperType::kPoseDriven: {
-        t.a = g[j].matrix();
-        t.b = sk.inverse_bind[hj].matrix();
-        t.features.resize(4 * h.drivers.size());
-        for (size_t i = 0; i < h.drivers.size(); ++i) {
-          const Eigen::Quaterniond q = RelativeRotation(sk, pose, h.drivers[i]);
-          const double sign = q.w() < 0 ? -1.0 : 1.0;
-          t.features.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
-        }
-        break;
-      }
-    }
-    d.terms.push_back(std::move(t));
+    t.c.col(i) = sum;
   }
-  // The reduced form of every example's term (ExampleResidual).
+  const int parent = sk.parents[j];
+  const Eigen::Affine3d gp = parent >= 0 ? g[parent] : Eigen::Affine3d::Identity();
+  switch (h.type) {
+    case HelperType::kInterpolated:
+    case HelperType::kTwist: {
+      const Trs& lj = pose.local[j];
+      t.a = (gp * Eigen::Translation3d(lj.translation) * sk.rest[j].rotation).matrix();
+      t.b = (Eigen::Affine3d(lj.scale.asDiagonal()) * sk.inverse_bind[hj]).matrix();
+      const Eigen::Quaterniond rel = RelativeRotation(sk, pose, j);
+      if (h.type == HelperType::kInterpolated) {
+        const Eigen::AngleAxisd aa(rel);
+        t.angle = aa.angle();
+        t.axis = aa.axis();
+      } else {
+        t.angle = TwistAngle(rel, h.axis);
+        t.axis = h.axis.normalized();
+      }
+      break;
+    }
+    case HelperType::kBulge:
+      t.a = g[j].matrix();
+      t.b = bind_inv.matrix();
+      t.bend = 1 - std::cos(Eigen::AngleAxisd(RelativeRotation(sk, pose, h.driver)).angle());
+      break;
+    case HelperType::kPoseDriven: {
+      t.a = g[j].matrix();
+      t.b = sk.inverse_bind[hj].matrix();
+      t.features.resize(4 * h.drivers.size());
+      for (size_t i = 0; i < h.drivers.size(); ++i) {
+        const Eigen::Quaterniond q = RelativeRotation(sk, pose, h.drivers[i]);
+        const double sign = q.w() < 0 ? -1.0 : 1.0;
+        t.features.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
+      }
+      break;
+    }
+  }
+  return t;
+}
+
+// The reduced form of every example's term (ExampleResidual): L with
+// G = L L^T over the helper's vertices, and each term's Q.
+void ReduceTerms(HelperData* dp) {
+  HelperData& d = *dp;
+  const int nv = static_cast<int>(d.vertices.size());
   Eigen::Matrix4d gram = Eigen::Matrix4d::Zero();
   for (int i = 0; i < nv; ++i) gram += d.wh[i] * d.wh[i] * d.rest.col(i) * d.rest.col(i).transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(gram);
@@ -446,8 +443,15 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
     t.q = cx * l_inv_t;
     t.c.resize(3, 0);
   }
-  std::vector<double> params;
-  ToParameters(h, &params);
+}
+
+// Solves for the helper's parameters (started from `params`) with Ceres:
+// every example's reduced residual, the pose-driven ridge, the bounds.
+Status SolveHelperParameters(const Rig& rig_in, const HelperBone& h, const HelperData& d,
+                             const HelperFitOptions& options, std::vector<double>* params_io) {
+  const Rig* rig = &rig_in;
+  std::vector<double>& params = *params_io;
+  const int nv = static_cast<int>(d.vertices.size());
   ceres::Problem problem;
   for (int e = 0; e < static_cast<int>(d.terms.size()); ++e) {
     // Fixed-size derivatives where the parameter count is fixed (1 or 7):
@@ -469,8 +473,7 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
   }
   if (h.type == HelperType::kPoseDriven && options.ridge > 0) {
     // Ridge on the coefficients, in the units of the data (the rest scale).
-    const Eigen::Vector3d centroid = rig->mesh.positions.rowwise().mean();
-    const double s = std::sqrt((rig->mesh.positions.colwise() - centroid).squaredNorm() / rig->mesh.vertex_count());
+    const double s = std::sqrt(MeanSquaredRadius(rig->mesh.positions));
     const double w = std::sqrt(options.ridge * nv * d.terms.size()) * s;
     const int nc = static_cast<int>(params.size()) - 6;
     auto* cost = new ceres::DynamicAutoDiffCostFunction<Ridge, 8>(new Ridge{w, nc});
@@ -501,6 +504,23 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
   if (!summary.IsSolutionUsable()) return Status::FitFailed("helper '" + h.name + "': " + summary.message);
   for (double x : params)
     if (!std::isfinite(x)) return Status::FitFailed("helper '" + h.name + "': parameters went non-finite");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& training,
+                           const HelperFitOptions& options) {
+  HelperBone& h = rig->helpers[index];
+  HelperData d = HelperVertices(*rig, h);
+  if (d.vertices.empty()) return Status::Ok();  // no vertex uses it: nothing decides its parameters
+  const Eigen::Affine3d bind_inv = BindInverse(rig->skeleton, h.joint);
+  for (int e : training) d.terms.push_back(HelperExampleTerm(*rig, h, d, ex, e, bind_inv));
+  ReduceTerms(&d);
+  std::vector<double> params;
+  ToParameters(h, &params);
+  Status s = SolveHelperParameters(*rig, h, d, options, &params);
+  if (!s.ok()) return s;
   FromParameters(params, &h);
   UpdateHelperRest(h, &rig->skeleton);
   return Status::Ok();
@@ -515,362 +535,6 @@ Status FitWeightsAndHelpers(Rig* rig, const ExampleSet& ex, const std::vector<in
                               Alternate(fitted, prior, ex, fold, o, &sum->rounds, &best, &sum->fit_erms_trace);
                           sum->validation_erms_after = best;
                           return s;
-                        });
-}
-
-namespace {
-
-// skinfit_<type>_<joint>, then _2, _3, ... (a twist chain is several twist
-// helpers at one joint).
-std::string UniqueHelperName(const Skeleton& sk, HelperType type, int j) {
-  const std::string base = std::string("skinfit_") + HelperTypeName(type) + "_" + sk.names[j];
-  if (sk.Find(base) < 0) return base;
-  for (int i = 2;; ++i) {
-    const std::string name = base + "_" + std::to_string(i);
-    if (sk.Find(name) < 0) return name;
-  }
-}
-
-int FirstChildOf(const Skeleton& sk, int j) {
-  for (int c = j + 1; c < sk.size(); ++c)
-    if (sk.parents[c] == j && sk.rest[c].translation.norm() > 0) return c;
-  return -1;
-}
-
-// The helpers placement screens at joint j of `current`, each with a
-// starting parameter: interpolated and twist at alpha 1/4, 1/2, 3/4, 1 (of
-// the range); a bulge on j's segment (its middle), driven by the child's
-// bend, across the bone on either of two axes, beta 1/4, 1/2, 1; pose-driven
-// from j's rotation.
-std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperFitOptions& o) {
-  std::vector<HelperBone> out;
-  const Skeleton& sk = current.skeleton;
-  for (HelperType type : o.types) {
-    HelperBone h;
-    h.type = type;
-    h.joint = j;
-    h.name = UniqueHelperName(sk, type, j);
-    h.axis = BoneAxis(sk, j);
-    switch (type) {
-      case HelperType::kInterpolated:
-      case HelperType::kTwist:
-        for (double f : {0.25, 0.5, 0.75, 1.0}) {
-          h.alpha = o.alpha_range[0] + f * (o.alpha_range[1] - o.alpha_range[0]);
-          out.push_back(h);
-        }
-        break;
-      case HelperType::kBulge: {
-        const int child = FirstChildOf(sk, j);
-        if (child < 0) break;
-        h.driver = child;
-        h.offset = 0.5 * sk.rest[child].translation;
-        const Eigen::Vector3d bone = h.axis, across = bone.unitOrthogonal();
-        for (const Eigen::Vector3d& axis : {across, Eigen::Vector3d(bone.cross(across))}) {
-          for (double beta : {0.25, 0.5, 1.0}) {
-            h.axis = axis;
-            h.beta = beta;
-            out.push_back(h);
-          }
-        }
-        break;
-      }
-      case HelperType::kPoseDriven:
-        h.drivers = {j};
-        h.coefficients = Eigen::MatrixXd::Zero(6, 4);
-        out.push_back(h);
-        break;
-    }
-  }
-  return out;
-}
-
-// The current fit on the fit examples, for screening: skinning matrices and
-// the residual (target minus LBS), weighted by sqrt(example weight).
-struct ScreenData {
-  std::vector<std::vector<Eigen::Affine3d>> skin;
-  Eigen::MatrixXd residual;  // 3 x fit examples rows, V columns
-  std::vector<double> scale;
-};
-
-ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit) {
-  ScreenData d;
-  d.residual.resize(3 * fit.size(), current.mesh.vertex_count());
-  for (size_t i = 0; i < fit.size(); ++i) {
-    const Pose pose = current.CompletePose(ex.examples[fit[i]].pose);
-    d.skin.push_back(SkinningMatrices(current.skeleton, pose));
-    Eigen::Matrix3Xd posed;
-    SkinLbs(d.skin.back(), current.weights, current.mesh.positions, &posed);
-    d.scale.push_back(std::sqrt(ex.examples[fit[i]].weight));
-    d.residual.middleRows(3 * i, 3) = d.scale.back() * (ex.Target(fit[i]) - posed);
-  }
-  return d;
-}
-
-// How much of the fit part's squared residual helper h could take, to first
-// order: each vertex near its joint may move weight from one of its joints k
-// there (j, j's parent, children, the driver) to the helper, which moves it
-// by delta (S_h - S_k) x; the best delta in [0, w_k] per vertex, summed.
-double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex, const std::vector<int>& fit,
-                  HelperBone h) {
-  Rig probe;
-  probe.skeleton = current.skeleton;
-  probe.helpers = current.helpers;
-  if (!AddHelperJoint(&h, &probe.skeleton).ok()) return 0;
-  probe.helpers.push_back(h);
-  const int hj = h.helper_joint;
-  std::vector<Eigen::Affine3d> helper_skin(fit.size());
-  for (size_t i = 0; i < fit.size(); ++i) {
-    helper_skin[i] = SkinningMatrices(probe.skeleton, probe.CompletePose(ex.examples[fit[i]].pose))[hj];
-  }
-  const Skeleton& sk = current.skeleton;
-  std::vector<char> near(sk.size(), 0);
-  near[h.joint] = 1;
-  if (sk.parents[h.joint] >= 0) near[sk.parents[h.joint]] = 1;
-  for (int c = 0; c < sk.size(); ++c)
-    if (sk.parents[c] == h.joint) near[c] = 1;
-  if (h.driver >= 0) near[h.driver] = 1;
-  // Helpers already there carry those joints' vertices too (a twist chain).
-  for (const HelperBone& other : current.helpers)
-    if (near[other.joint] || (sk.parents[other.joint] >= 0 && near[sk.parents[other.joint]]))
-      near[other.helper_joint] = 1;
-  const SkinWeights& w = current.weights;
-  double total = 0;
-  for (int v = 0; v < w.vertex_count(); ++v) {
-    const Eigen::Vector3d x = current.mesh.positions.col(v);
-    double best = 0;
-    for (int k = 0; k < w.max_influences(); ++k) {
-      const int jk = w.joints(k, v);
-      const double wk = w.weights(k, v);
-      if (wk <= 0 || !near[jk]) continue;
-      double a = 0, b = 0;
-      for (size_t i = 0; i < fit.size(); ++i) {
-        const Eigen::Vector3d u = d.scale[i] * (helper_skin[i] * x - d.skin[i][jk] * x);
-        a += u.dot(d.residual.block<3, 1>(3 * i, v));
-        b += u.squaredNorm();
-      }
-      if (!(b > 0)) continue;
-      const double delta = std::clamp(a / b, 0.0, wk);
-      best = std::max(best, 2 * delta * a - delta * delta * b);
-    }
-    total += best;
-  }
-  return total;
-}
-
-}  // namespace
-
-double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
-  const Trs rest = HelperLocal(h, rig.skeleton, RestPose(rig.skeleton));
-  const double length = std::max(rig.skeleton.rest[h.joint].translation.norm(), 1e-3);
-  double motion = 0;
-  for (int e : which) {
-    const Trs t = HelperLocal(h, rig.skeleton, rig.CompletePose(ex.examples[e].pose));
-    motion = std::max(motion, t.rotation.angularDistance(rest.rotation));
-    motion = std::max(motion, (t.scale - rest.scale).cwiseAbs().maxCoeff());
-    motion = std::max(motion, (t.translation - rest.translation).norm() / length);
-  }
-  return motion;
-}
-
-namespace {
-
-// The blocked check of a rig's helpers: per fold of a blocked plan (each
-// validating a contiguous block of the training examples), the weights refit
-// on the fold's fit part (helpers fixed) and the erms on its block.
-Status BlockedErrors(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationPlan& plan,
-                     const HelperFitOptions& o, std::vector<double>* errors) {
-  errors->clear();
-  for (const ValidationFold& fold : plan.folds) {
-    Rig refit = rig;
-    Status s = FitTowardPrior(rig, prior, ex, fold.fit, o.weights, &refit.weights);
-    if (!s.ok()) return s;
-    errors->push_back(ValidationErms(refit, ex, fold.validation, o.weights.threads));
-  }
-  return Status::Ok();
-}
-
-// Whether `trial` beats `current` on the blocked folds: by keep_threshold on
-// the mean, and by more than the standard error of the paired differences
-// (a helper that helps one block and hurts another is not kept).
-bool BeatsOnBlocks(const std::vector<double>& current, const std::vector<double>& trial, double keep_threshold,
-                   std::string* why) {
-  const double n = static_cast<double>(current.size());
-  double mean_current = 0, mean_diff = 0;
-  for (size_t f = 0; f < current.size(); ++f) mean_current += current[f] / n, mean_diff += (current[f] - trial[f]) / n;
-  double var = 0;
-  for (size_t f = 0; f < current.size(); ++f)
-    var += std::pow(current[f] - trial[f] - mean_diff, 2) / std::max(1.0, n - 1);
-  const double se = std::sqrt(var / n);
-  std::ostringstream ss;
-  ss << "contiguous blocks " << mean_current << " -> " << mean_current - mean_diff << " (standard error " << se << ")";
-  *why = ss.str();
-  return mean_diff > keep_threshold * mean_current && mean_diff > se;
-}
-
-// The candidates of one placement step: screened at every deforming joint,
-// the best start of each of the screen_keep best helpers.
-std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, const ExampleSet& ex,
-                                                            const std::vector<int>& fit, const HelperFitOptions& o) {
-  const ScreenData data = MakeScreenData(current, ex, fit);
-  std::vector<std::pair<double, HelperBone>> screened;
-  for (int j = 0; j < current.skeleton.size(); ++j) {
-    bool is_helper = false;
-    for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
-    if (is_helper || !current.skeleton.deforms[j]) continue;
-    for (const HelperBone& h : ProposedHelpers(current, j, o)) {
-      const double gain = ScreenGain(current, data, ex, fit, h);
-      if (gain > 0) screened.emplace_back(gain, h);
-    }
-  }
-  std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
-  std::vector<std::pair<double, HelperBone>> picked;
-  for (const auto& c : screened) {
-    bool seen = false;
-    for (const auto& p : picked) seen = seen || p.second.name == c.second.name;
-    if (!seen) picked.push_back(c);
-    if (static_cast<int>(picked.size()) >= o.screen_keep) break;
-  }
-  return picked;
-}
-
-// A trial that won on the split: its validation erms, name and rig.
-struct Winner {
-  double erms = 0;
-  std::string name;
-  Rig rig;
-};
-
-// One placement step's full trials; the winners on the split (the helper
-// moves and lowers the validation erms by keep_threshold), best first.
-Status RunTrials(const Rig& current, const SkinWeights& prior, double current_erms, const ExampleSet& ex,
-                 const ValidationFold& fold, const std::vector<std::pair<double, HelperBone>>& picked,
-                 const HelperFitOptions& o, int step, HelperFitSummary* sum, std::vector<Winner>* winners) {
-  Status s = ReportProgress(o.progress, "helpers", static_cast<double>(step) / (o.max_helpers + 1));
-  if (!s.ok()) return s;
-  // The trials are independent: one per thread (each weight fit on one
-  // thread then; the results do not depend on it), logged in order.
-  struct Outcome {
-    bool added = false;
-    Status status;
-    Rig rig;
-    int rounds = 0;
-    double erms = 0, motion = 0;
-  };
-  std::vector<Outcome> outcomes(picked.size());
-  const int threads = ResolveThreads(o.weights.threads);
-  HelperFitOptions inner = o;
-  if (threads > 1 && picked.size() > 1) inner.weights.threads = 1;
-  ParallelFor(static_cast<int>(picked.size()), 1, std::min<int>(threads, static_cast<int>(picked.size())),
-              [&](int begin, int end) {
-                for (int t = begin; t < end; ++t) {
-                  Outcome& out = outcomes[t];
-                  HelperBone h = picked[t].second;
-                  out.rig = current;
-                  if (!AddHelperJoint(&h, &out.rig.skeleton).ok()) continue;
-                  out.rig.helpers.push_back(h);
-                  out.added = true;
-                  out.status = Alternate(&out.rig, prior, ex, fold, inner, &out.rounds, &out.erms);
-                  if (out.status.ok()) out.motion = HelperMotion(out.rig, out.rig.helpers.back(), ex, fold.fit);
-                }
-              });
-  for (size_t t = 0; t < picked.size(); ++t) {
-    Outcome& out = outcomes[t];
-    if (!out.added) continue;
-    const HelperBone& h = picked[t].second;
-    sum->rounds += out.rounds;
-    std::ostringstream start;
-    start << h.name << " (screened gain " << picked[t].first << ", start "
-          << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta) : "alpha " + std::to_string(h.alpha))
-          << ")";
-    if (!out.status.ok()) {
-      sum->warnings.push_back("trial " + h.name + " failed: " + out.status.message());
-      sum->log.push_back("try " + start.str() + ": failed (" + out.status.message() + ")");
-      continue;
-    }
-    sum->log.push_back("try " + start.str() + ": validation erms " + std::to_string(out.erms) +
-                       (out.motion < o.min_motion ? " (does not move: not kept)" : ""));
-    // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
-    if (out.motion >= o.min_motion && out.erms < current_erms * (1 - o.keep_threshold) &&
-        current_erms - out.erms >= 1e-6) {
-      winners->push_back(Winner{out.erms, h.name, std::move(out.rig)});
-    }
-  }
-  std::stable_sort(winners->begin(), winners->end(), [](const Winner& a, const Winner& b) { return a.erms < b.erms; });
-  return Status::Ok();
-}
-
-// Greedy placement on the split `fold` of `training`, from *current (its
-// helpers fitted) to the kept helpers.
-Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& training,
-                    const ValidationFold& fold, const HelperFitOptions& o, HelperFitSummary* sum, Rig* current) {
-  double current_erms = 0;
-  Status s = Alternate(current, prior, ex, fold, o, &sum->rounds, &current_erms);
-  if (!s.ok()) return s;
-  sum->validation_erms_before = current_erms;
-  sum->log.push_back("no new helper: validation erms " + std::to_string(current_erms));
-  // Every-Nth validation poses sit between fit poses: a helper that wins
-  // there is also checked on contiguous blocks (poses away from the fit
-  // ones, as those of a new motion are).
-  const ValidationPlan blocks = MakeBlockedValidationPlan(training);
-  const bool blocked = blocks.scheme == ValidationPlan::Scheme::kBlocks;
-  std::vector<double> current_blocks;
-  if (blocked) {
-    s = BlockedErrors(*current, prior, ex, blocks, o, &current_blocks);
-    if (!s.ok()) return s;
-  }
-  for (int step = 0; step < o.max_helpers; ++step) {
-    std::vector<Winner> winners;
-    s = RunTrials(*current, prior, current_erms, ex, fold, ScreenCandidates(*current, ex, fold.fit, o), o, step, sum,
-                  &winners);
-    if (!s.ok()) return s;
-    bool kept = false;
-    for (Winner& w : winners) {
-      std::vector<double> trial_blocks;
-      std::string why;
-      if (blocked) {
-        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks);
-        if (!s.ok()) return s;
-        if (!BeatsOnBlocks(current_blocks, trial_blocks, o.keep_threshold, &why)) {
-          sum->log.push_back("reject " + w.name + ": " + why);
-          continue;
-        }
-      }
-      std::ostringstream line;
-      line << "keep " << w.name << ": validation erms " << current_erms << " -> " << w.erms << " ("
-           << 100 * (w.erms - current_erms) / current_erms << "%)" << (why.empty() ? "" : "; " + why);
-      sum->log.push_back(line.str());
-      HelperFitSummary::Contribution c;
-      c.name = w.name;
-      c.validation_before = current_erms;
-      c.validation_after = w.erms;
-      for (size_t f = 0; f < trial_blocks.size(); ++f) {
-        c.blocks_before += current_blocks[f] / trial_blocks.size();
-        c.blocks_after += trial_blocks[f] / trial_blocks.size();
-      }
-      sum->contributions.push_back(c);
-      *current = std::move(w.rig);
-      current_erms = w.erms;
-      current_blocks = trial_blocks;
-      kept = true;
-      break;
-    }
-    if (!kept) {
-      sum->log.push_back("stop: no helper lowers the validation erms by " + std::to_string(o.keep_threshold * 100) +
-                         "%" + (blocked ? " on the split and on contiguous blocks" : ""));
-      break;
-    }
-  }
-  sum->validation_erms_after = current_erms;
-  return Status::Ok();
-}
-
-}  // namespace
-
-Status FitHelpersAuto(Rig* rig, const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o,
-                      HelperFitSummary* summary) {
-  return RunHelperStage(ex, training, o, rig, summary,
-                        [&](const ValidationFold& fold, const SkinWeights& prior, HelperFitSummary* sum, Rig* fitted) {
-                          return PlaceHelpers(prior, ex, training, fold, o, sum, fitted);
                         });
 }
 

@@ -49,6 +49,32 @@ class Ancestors {
   std::vector<std::vector<int>> up_;
 };
 
+// Regular with irregular: sum over the poses moving both, through the
+// prefix over the regular joint's ancestors of each turn's (M-I)^T Delta_u
+// (y[k]: per turned joint t, its poses' sum for irregular joint k).
+void AddRegularIrregular(const Skeleton& sk, const std::vector<int>& eligible, const std::vector<int>& irr,
+                         const std::vector<int>& slot_irr, const std::vector<Eigen::Affine3d>& s0,
+                         const std::vector<std::vector<std::pair<int, M4>>>& y, Eigen::MatrixXd* out_gram) {
+  Eigen::MatrixXd& out = *out_gram;
+  const int n = sk.size();
+  const int je = static_cast<int>(eligible.size());
+  const int ni = static_cast<int>(irr.size());
+  std::vector<M4> z(n);
+  std::vector<M4> ysum(n);
+  for (int k = 0; k < ni; ++k) {
+    std::fill(ysum.begin(), ysum.end(), M4::Zero());
+    for (const auto& [t, m] : y[k]) ysum[t] += m;
+    for (int j = 0; j < n; ++j) z[j] = (sk.parents[j] < 0 ? M4::Zero() : z[sk.parents[j]]) + ysum[j];
+    const int u = irr[k];
+    for (int a = 0; a < je; ++a) {
+      if (slot_irr[a] >= 0) continue;
+      const M4 extra = s0[eligible[a]].matrix().transpose() * z[eligible[a]];
+      out.block<4, 4>(4 * a, 4 * u) += extra;
+      out.block<4, 4>(4 * u, 4 * a) += extra.transpose();
+    }
+  }
+}
+
 }  // namespace
 
 Eigen::MatrixXd JointTurnGram(const Rig& rig, const std::vector<int>& eligible, double angle_degrees, int* pose_count) {
@@ -155,22 +181,7 @@ Eigen::MatrixXd JointTurnGram(const Rig& rig, const std::vector<int>& eligible, 
       out.block<4, 4>(4 * b, 4 * a) = blk.transpose();
     }
   }
-  // Regular with irregular: sum over the poses moving both, through the
-  // prefix over the regular joint's ancestors of each turn's (M-I)^T Delta_u.
-  std::vector<M4> z(n);
-  std::vector<M4> ysum(n);
-  for (int k = 0; k < ni; ++k) {
-    std::fill(ysum.begin(), ysum.end(), M4::Zero());
-    for (const auto& [t, m] : y[k]) ysum[t] += m;
-    for (int j = 0; j < n; ++j) z[j] = (sk.parents[j] < 0 ? M4::Zero() : z[sk.parents[j]]) + ysum[j];
-    const int u = irr[k];
-    for (int a = 0; a < je; ++a) {
-      if (slot_irr[a] >= 0) continue;
-      const M4 extra = s0[eligible[a]].matrix().transpose() * z[eligible[a]];
-      out.block<4, 4>(4 * a, 4 * u) += extra;
-      out.block<4, 4>(4 * u, 4 * a) += extra.transpose();
-    }
-  }
+  AddRegularIrregular(sk, eligible, irr, slot_irr, s0, y, &out);
   return out;
 }
 

@@ -573,7 +573,7 @@ INSTANTIATE_TEST_SUITE_P(
                   << "{\"name\": \"k\", \"manifest\": \"set/manifest.json\", \"options\": {\"max-influences\": 4294967300}}\n";
               return "batch '" + path("jobs.jsonl") + "' --out-dir '" + path("out_dir") + "'";
             },
-            2, "option 'max-influences' has the wrong type or is out of range \\(4294967300\\)"},
+            2, "option 'max-influences' must be an integer from 1 to 8, got 4294967300"},
         Row{"eval's heatmap onto its rig",
             [](CliTest* t, auto path) {
               SynthSet(t, path);
@@ -618,20 +618,20 @@ INSTANTIATE_TEST_SUITE_P(
               SynthSet(t, path);
               return "fit '" + path("set/manifest.json") + "' --smoothing-passes -1 --out '" + path("out.glb") + "'";
             },
-            1, "smoothing_passes must be from 0 to 100, got -1"},
+            1, "--smoothing-passes must be an integer from 0 to 100, got -1"},
         Row{"a billion smoothing passes",
             [](CliTest* t, auto path) {
               SynthSet(t, path);
               return "fit '" + path("set/manifest.json") + "' --smoothing-passes 1000000000 --out '" + path("out.glb") +
                      "'";
             },
-            1, "smoothing_passes must be from 0 to 100, got 1000000000"},
+            1, "--smoothing-passes must be an integer from 0 to 100, got 1000000000"},
         Row{"a billion rest refinements",
             [](CliTest* t, auto path) {
               SynthSet(t, path);
               return "fit '" + path("set/manifest.json") + "' --refine-rest 1000000000 --out '" + path("out.glb") + "'";
             },
-            1, "rest_refinement_iterations must be from 0 to 100, got 1000000000"},
+            1, "--refine-rest must be an integer from 0 to 100, got 1000000000"},
         Row{"a text input over the size limit",
             [](CliTest* t, auto path) {
               const std::string m = SynthSet(t, path);

@@ -109,8 +109,8 @@ TEST_F(FitJobTest, ABoundPriorFitsAsWellAsTheArtistsWeights) {
     FitJobResult from_artist, from_bind;
     ASSERT_TRUE(RunFitJob(artist, o, &from_artist).ok()) << from_artist.message;
     ASSERT_TRUE(RunFitJob(bare, o, &from_bind).ok()) << from_bind.message;
-    EXPECT_EQ(from_artist.prior, "input weights");
-    EXPECT_EQ(from_bind.prior, "bind");
+    EXPECT_EQ(from_artist.prior, PriorSource::kInputWeights);
+    EXPECT_EQ(from_bind.prior, PriorSource::kBound);
     EXPECT_TRUE(from_bind.prior_weights.Validate(bare.rig.skeleton.size()).ok());
     const double a = from_artist.metrics.lbs.holdout.erms, b = from_bind.metrics.lbs.holdout.erms;
     std::printf("%s: held-out erms %.4g from the artist's weights, %.4g from bound ones (strength %g)\n", rig.c_str(),

@@ -53,7 +53,8 @@ def test_skin_equals_a_numpy_lbs_on_random_data():
     weights /= weights.sum(axis=1, keepdims=True)
     inverse_binds = random_transforms(rng, j)
     matrices = random_transforms(rng, j)
-    got = skinfit.skin({"rest": rest, "joints": joints, "weights": weights, "inverse_binds": inverse_binds}, matrices)
+    got = skinfit.skin({"rest": rest, "joints": joints, "weights": weights, "inverse_binds": inverse_binds}, matrices,
+                       space="global")
     skinning = matrices @ inverse_binds
     homogeneous = np.concatenate([rest, np.ones((v, 1))], axis=1)
     expected = np.zeros((v, 3))
@@ -76,6 +77,19 @@ def test_pose_and_skin_match_the_command_line(tmp_path):
     assert np.abs(posed - cli).max() < 1e-6  # the OBJ keeps 9 digits
     dqs = skinfit.skin(rig, skinfit.pose(rig, clip=0, time=0.75), deformer="dqs")
     assert 1e-4 < np.abs(dqs - posed).max() < 0.1  # another deformer, the same pose
+    # pose(), skin() and fit() take local matrices by default; global ones are
+    # the product down the hierarchy (numpy's, not the module's).
+    local = skinfit.pose(rig, clip=0, time=0.75)
+    glob = skinfit.pose(rig, clip=0, time=0.75, space="global")
+    parents = rig.parents
+    expected = local.copy()
+    for j in range(len(parents)):
+        if parents[j] >= 0:
+            expected[j] = expected[parents[j]] @ local[j]
+    assert np.abs(glob - expected).max() < 1e-12
+    assert np.abs(skinfit.skin(rig, glob, space="global") - posed).max() < 1e-12
+    with pytest.raises(skinfit.BadInput, match="space: expected 'local' or 'global', got 'world'"):
+        skinfit.pose(rig, clip=0, space="world")
 
 
 @pytest.fixture(scope="module")
@@ -143,8 +157,11 @@ def test_bad_arguments_raise_bad_input_naming_them(synth_set):
     cases = [
         (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets[:, :10]), "targets: expected shape (20, 3273, 3), got (20, 10, 3)"),
         (lambda: skinfit.fit(ex.rig, ex.poses[:, :3], ex.targets), "poses: expected shape (n, 21, 4, 4)"),
-        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, k=0), "max_influences"),
-        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, smooth="lots"), "--smooth must be a number"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, k=0), "k must be an integer from 1 to 8, got 0"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, max_influences=9),
+         "max_influences must be an integer from 1 to 8, got 9"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, k=4.0), "k must be an integer from 1 to 8, got 4.0"),
+        (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, smooth="lots"), "smooth must be auto or a number >= 0, got 'lots'"),
         (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, colour=1), "unknown option 'colour'"),
         (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=[99]), "holdout: index 99 is not an example"),
         (lambda: skinfit.fit(ex.rig, ex.poses, ex.targets * np.nan), "targets: element 0 is not finite"),
@@ -254,7 +271,7 @@ def test_bad_arguments_are_bad_input_not_crashes(synth_set, tmp_path):
     ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
     with pytest.raises(skinfit.BadInput):
         skinfit.fit(ex.rig, ex.poses, ex.targets, k=2 ** 40)
-    with pytest.raises(skinfit.BadInput, match="smoothing_passes must be from 0 to 100, got -1"):
+    with pytest.raises(skinfit.BadInput, match="smoothing_passes must be an integer from 0 to 100, got -1"):
         skinfit.fit(ex.rig, ex.poses, ex.targets, smoothing_passes=-1)
     with pytest.raises(skinfit.BadInput, match="the fit would have .* joints .* the limit is 2"):
         skinfit.fit(ex.rig, ex.poses, ex.targets, max_joints=2)

@@ -165,23 +165,13 @@ Status ReadTargetFile(const std::string& path, const std::string& object, const 
                          &out->positions);
 }
 
-// " (has 'Survey', 'Walk', 'Run')": the clips of an asset, for errors.
-std::string ClipList(const GltfAsset& asset, const std::string& lead = "has ") {
-  if (asset.clips.empty()) return " (it has no animations)";
-  std::string names;
-  for (size_t i = 0; i < asset.clips.size(); ++i) {
-    const std::string& name = asset.clips[i].name;
-    names += (i ? ", " : " (" + lead) + (name.empty() ? std::to_string(i) + " (unnamed)" : "'" + name + "'");
-  }
-  return names + ")";
-}
-
 // A clip of a glTF pose source retargeted to the rig's joints by name.
 Clip Retarget(const GltfAsset& source, int clip, const Skeleton& rig) {
   Clip out;
   out.name = source.node_clips[clip].name;
+  const std::vector<int> to_rig = JointsByName(source.node_names, rig);
   for (const Channel& ch : source.node_clips[clip].channels) {
-    const int j = rig.Find(source.node_names[ch.joint]);
+    const int j = to_rig[ch.joint];
     if (j < 0) continue;
     Channel c = ch;
     c.joint = j;
@@ -204,33 +194,8 @@ std::vector<int> SeededPermutation(int n, unsigned seed) {
 
 }  // namespace
 
-Status ChooseSkinnedMesh(const GltfAsset& asset, const std::string& selector, const std::string& file, int* index) {
-  if (asset.skinned_meshes.empty()) return Status::BadInput(file + ": has no skinned mesh");
-  if (selector.empty()) {
-    if (asset.skinned_meshes.size() > 1) {
-      return Status::BadInput(file + ": has " + std::to_string(asset.skinned_meshes.size()) +
-                              " skinned meshes; say which with \"mesh\"");
-    }
-    *index = 0;
-    return Status::Ok();
-  }
-  for (size_t i = 0; i < asset.skinned_meshes.size(); ++i) {
-    if (asset.skinned_meshes[i].rig.name == selector) {
-      *index = static_cast<int>(i);
-      return Status::Ok();
-    }
-  }
-  int n = -1;
-  if (ParseInt(selector, &n) && n >= 0 && n < static_cast<int>(asset.skinned_meshes.size())) {
-    *index = n;
-    return Status::Ok();
-  }
-  std::string names;
-  for (const auto& sm : asset.skinned_meshes) names += (names.empty() ? "'" : ", '") + sm.rig.name + "'";
-  return Status::BadInput(file + ": no skinned mesh '" + selector + "' (has " + names + ")");
-}
-
-Status ValidateLoadedExamples(const LoadedExamples& in) {
+Status LoadedExamples::Validate() const {
+  const LoadedExamples& in = *this;
   Status s = in.rig.Validate();
   if (!s.ok()) return s.WithPrefix("rig");
   const int v_count = in.rig.mesh.vertex_count();
@@ -306,7 +271,7 @@ Status HeldOutClips(const Manifest& m, const GltfAsset* rig_asset, const std::st
     }
     if (!used) {
       std::string names;
-      if (rig_asset) names = ClipList(*rig_asset, "the rig has ");
+      if (rig_asset) names = rig_asset->ClipList("the rig has ");
       return Status::BadInput(manifest_path + ": holdout: no example is posed from clip '" + c + "'" + names);
     }
   }
@@ -315,40 +280,58 @@ Status HeldOutClips(const Manifest& m, const GltfAsset* rig_asset, const std::st
 
 }  // namespace
 
-Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
-                    Warnings* warnings, ExternalUris uris) {
+namespace {
+
+// What loading the examples keeps between its stages: the files read once
+// (pose sources, .npy arrays, OBJ targets read ahead), the retargeted clips,
+// the target map and the warnings gathered by kind.
+struct Loader {
+  std::string manifest_path;
+  ExternalUris uris = ExternalUris::kInsideAssetFolder;
+  Warnings* warnings = nullptr;
   LoadedExamples le;
-  std::string text;
-  Status s = ReadFileToString(manifest_path, &text);
-  if (!s.ok()) return s;
-  s = ParseManifest(text, manifest_path, &le.manifest);
-  if (!s.ok()) return s;
-  const Manifest& m = le.manifest;
-  // The rig.
   std::map<std::string, std::shared_ptr<GltfAsset>> gltf_sources;
   std::map<std::string, std::shared_ptr<Bvh>> bvh_sources;
+  std::map<std::pair<std::string, int>, Clip> clips;  // (source, clip) -> retargeted
+  int unmatched_warned = 0;
+  TargetMap target_map;  // targets of another topology map through its rest mesh
+  bool mapped = false;
+  std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
+  std::map<std::string, std::shared_ptr<NpyArray>> npy_targets;
+  ObjTargetCache obj_targets;
+};
+
+// The rig: the override, the manifest's glTF, or its BVH + OBJ.
+Status LoadRig(const std::string& rig_override, Loader* ld) {
+  const Manifest& m = ld->le.manifest;
+  LoadedExamples& le = ld->le;
   const std::string rig_gltf = !rig_override.empty() ? rig_override : (m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf));
+  Status s;
   if (!rig_gltf.empty()) {
     auto asset = std::make_shared<GltfAsset>();
-    s = ReadGltf(rig_gltf, asset.get(), warnings, uris);
-    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
+    s = ReadGltf(rig_gltf, asset.get(), ld->warnings, ld->uris);
+    if (!s.ok()) return s.WithPrefix(ld->manifest_path + ": rig");
     s = ChooseSkinnedMesh(*asset, m.mesh, rig_gltf, &le.skinned_mesh);
-    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
+    if (!s.ok()) return s.WithPrefix(ld->manifest_path + ": rig");
     le.rig = asset->skinned_meshes[le.skinned_mesh].rig;
     le.asset = asset;
-    if (rig_override.empty()) gltf_sources[rig_gltf] = asset;
+    if (rig_override.empty()) ld->gltf_sources[rig_gltf] = asset;
   } else {
     auto bvh = std::make_shared<Bvh>();
-    s = ReadBvhObjRig(m.Resolve(m.rig_skeleton), m.Resolve(m.rig_mesh), &le.rig, bvh.get(), warnings);
-    if (!s.ok()) return s.WithPrefix(manifest_path + ": rig");
+    s = ReadBvhObjRig(m.Resolve(m.rig_skeleton), m.Resolve(m.rig_mesh), &le.rig, bvh.get(), ld->warnings);
+    if (!s.ok()) return s.WithPrefix(ld->manifest_path + ": rig");
     le.rig_bvh = bvh;
-    bvh_sources[m.Resolve(m.rig_skeleton)] = bvh;
+    ld->bvh_sources[m.Resolve(m.rig_skeleton)] = bvh;
   }
-  const Skeleton& sk = le.rig.skeleton;
-  const int v_count = le.rig.mesh.vertex_count();
-  // Which examples are held out.
+  return Status::Ok();
+}
+
+// Which examples the manifest's holdout rule holds out.
+Status HeldOut(const Manifest& m, const GltfAsset* rig_asset, const std::string& manifest_path,
+               std::vector<char>* held_out) {
   const int e_count = static_cast<int>(m.examples.size());
-  std::vector<char> held(e_count, 0);
+  std::vector<char>& held = *held_out;
+  held.assign(e_count, 0);
   switch (m.holdout.kind) {
     case HoldoutRule::Kind::kNone:
       break;
@@ -367,16 +350,258 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
       for (int i = 0; i < n; ++i) held[perm[i]] = 1;
       break;
     }
-    case HoldoutRule::Kind::kClips: {
-      Status s = HeldOutClips(m, le.asset.get(), manifest_path, &held);
-      if (!s.ok()) return s;
-      break;
-    }
+    case HoldoutRule::Kind::kClips:
+      return HeldOutClips(m, rig_asset, manifest_path, &held);
     case HoldoutRule::Kind::kPattern:
       for (int e = 0; e < e_count; ++e)
         held[e] = fnmatch(m.holdout.pattern.c_str(), m.examples[e].name.c_str(), 0) == 0;
       break;
   }
+  return Status::Ok();
+}
+
+// The map of targets of another topology onto the rig (manifest target_rest).
+Status LoadTargetMap(Loader* ld) {
+  const Manifest& m = ld->le.manifest;
+  const Rig& rig = ld->le.rig;
+  const Skeleton& sk = rig.skeleton;
+  ld->mapped = !m.target_rest.empty();
+  if (!ld->mapped) return Status::Ok();
+  const std::string rest_path = m.Resolve(m.target_rest);
+  GltfTarget rest;
+  Status s = ReadTargetFile(rest_path, m.target_object, rig.name, -1, "", ld->uris, &rest, ld->warnings, nullptr);
+  if (s.ok()) {
+    // The rig's mesh as its rest pose shows it (what the DCC's rest mesh
+    // is): a glTF's bind-space positions skinned at the rest pose, which
+    // is not the identity when the skin's bind matrices hold a transform
+    // (CesiumMan's are Z-up).
+    Eigen::Matrix3Xd rig_rest = rig.mesh.positions;
+    if (rig.has_weights()) {
+      SkinLbs(SkinningMatrices(sk, rig.CompletePose(RestPose(sk))), rig.weights, rig.mesh.positions, &rig_rest);
+    }
+    s = MakeTargetMap(rig_rest, rest.positions, TargetMatchTolerance(rig.mesh.BoundingBoxDiagonal()), rest_path,
+                      &ld->target_map);
+  }
+  return s.ok() ? s : s.WithPrefix(ld->manifest_path + ": target_rest");
+}
+
+// The examples' OBJ targets, read ahead in parallel.
+void ReadAheadObjTargets(const std::vector<int>& order, Loader* ld) {
+  const Manifest& m = ld->le.manifest;
+  std::vector<std::string> paths;
+  std::set<std::string> seen;
+  for (int mi : order) {
+    const ManifestExample& me = m.examples[mi];
+    if (!me.morph.empty() || me.target.empty()) continue;
+    const std::string target = m.Resolve(me.target);
+    if (KindOfFile(target) == FileKind::kObj && seen.insert(target).second) paths.push_back(target);
+  }
+  ReadObjTargetsInParallel(paths, &ld->obj_targets);
+}
+
+// The pose at `time` of clip `clip` of the glTF `source` (read once).
+Status ClipPose(const std::string& source, const std::string& clip, double time, const std::string& frame_note,
+                const std::string& where, Loader* ld, Pose* pose) {
+  const Skeleton& sk = ld->le.rig.skeleton;
+  if (!IsGltfFile(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
+  auto& asset = ld->gltf_sources[source];
+  if (!asset) {
+    asset = std::make_shared<GltfAsset>();
+    Status s = ReadGltf(source, asset.get(), ld->warnings, ld->uris);
+    if (!s.ok()) return s.WithPrefix(where);
+  }
+  const int c = asset->FindClip(clip);
+  if (c < 0) return Status::BadInput(where + ": " + source + " has no animation '" + clip + "'" + asset->ClipList());
+  const GltfClipInfo& info = asset->clips[c];
+  if (time < info.start - 1e-6 || time > info.end + 1e-6) {
+    return Status::BadInput(where + ": time " + std::to_string(time) + frame_note + " is outside animation '" +
+                            info.name + "' (" + std::to_string(info.start) + " to " + std::to_string(info.end) +
+                            " s)");
+  }
+  auto key = std::make_pair(source, c);
+  if (!ld->clips.count(key)) {
+    ld->clips[key] = Retarget(*asset, c, sk);
+    if (ld->clips[key].channels.empty() && !asset->node_clips[c].channels.empty() && ld->unmatched_warned++ == 0 &&
+        ld->warnings) {
+      ld->warnings->push_back(where + ": no joint of animation '" + info.name + "' in " + source +
+                              " has the name of a rig joint; the pose is the rest pose");
+    }
+  }
+  SampleClip(ld->clips[key], time, pose);
+  return Status::Ok();
+}
+
+// The pose of frame `frame` of the BVH `source` (read once).
+Status BvhPose(const std::string& source, int frame, const std::string& where, Loader* ld, Pose* pose) {
+  if (!(KindOfFile(source) == FileKind::kBvh))
+    return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
+  auto& bvh = ld->bvh_sources[source];
+  if (!bvh) {
+    bvh = std::make_shared<Bvh>();
+    Status s = ReadBvh(source, bvh.get(), ld->warnings);
+    if (!s.ok()) return s.WithPrefix(where);
+  }
+  if (frame >= bvh->frame_count) {
+    return Status::BadInput(where + ": frame " + std::to_string(frame) + " is out of range (" + source + " has " +
+                            std::to_string(bvh->frame_count) + " frames)");
+  }
+  int matched = 0;
+  *pose = BvhFramePoseFor(*bvh, frame, ld->le.rig.skeleton, &matched);
+  if (matched == 0) return Status::BadInput(where + ": no joint of " + source + " has the name of a rig joint");
+  return Status::Ok();
+}
+
+// An example's pose: a clip at a time (or frame), a BVH frame, or joint
+// rotations, translations and scales given in the manifest.
+Status ExamplePose(const ManifestExample& me, const std::string& where, Loader* ld, Pose* pose) {
+  const Manifest& m = ld->le.manifest;
+  const Skeleton& sk = ld->le.rig.skeleton;
+  *pose = RestPose(sk);
+  if (me.clip.empty() && me.frame < 0) {
+    for (const auto& [joint, o] : me.pose) {
+      const int j = sk.Find(joint);
+      if (j < 0) return Status::BadInput(where + ": unknown joint '" + joint + "'");
+      if (o.rotation) pose->local[j].rotation = *o.rotation;
+      if (o.translation) pose->local[j].translation = *o.translation;
+      if (o.scale) pose->local[j].scale = *o.scale;
+    }
+    return Status::Ok();
+  }
+  const std::string source_rel = !me.pose_source.empty() ? me.pose_source : m.pose_source;
+  std::string clip = me.clip;
+  double time = me.time;
+  std::string source = source_rel.empty() ? "" : m.Resolve(source_rel);
+  if (source.empty()) {
+    // Default: the manifest's own rig file (also when evaluating another
+    // rig: its joints are matched by name).
+    source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
+  }
+  std::string frame_note;  // how a glTF frame became a time, for errors
+  if (me.frame >= 0 && IsGltfFile(source)) {
+    const double fps = me.fps > 0 ? me.fps : m.fps;
+    if (clip.empty()) clip = "0";
+    time = me.frame / fps;
+    std::ostringstream rate;
+    rate << fps;
+    frame_note = " (frame " + std::to_string(me.frame) + " at " + rate.str() + " fps" +
+                 (me.fps > 0 || m.fps != 24 ? "" : ", the default; set \"fps\"") + ")";
+  } else if (me.frame >= 0 && !me.clip.empty()) {
+    return Status::BadInput(where + ": 'clip' is for glTF pose sources; " + source +
+                            " is a BVH, whose frames need no clip");
+  }
+  if (!clip.empty()) return ClipPose(source, clip, time, frame_note, where, ld, pose);
+  return BvhPose(source, me.frame, where, ld, pose);
+}
+
+// The positions of an example's target file as read: a .npy row, or an OBJ
+// or glTF (mesh, morph target) read by ReadTargetFile; mapped onto the rig
+// when the manifest has a target_rest.
+Status ReadExampleTarget(const ManifestExample& me, const std::string& target, const std::string& where, Loader* ld,
+                         GltfTarget* read, Warnings* read_warnings) {
+  const Manifest& m = ld->le.manifest;
+  const bool morph = !me.morph.empty();
+  const std::string object = !me.target_object.empty() ? me.target_object : m.target_object;
+  const int wanted_count = ld->mapped && !morph ? ld->target_map.target_vertices : ld->le.rig.mesh.vertex_count();
+  Status s;
+  if (KindOfFile(target) == FileKind::kNpy && !morph) {
+    auto& array = ld->npy_targets[target];
+    if (!array) {
+      array = std::make_shared<NpyArray>();
+      s = ReadNpy(target, array.get());
+      if (!s.ok()) return s.WithPrefix(where);
+    }
+    long long index = me.target_index;
+    if (index < 0) {
+      if (array->targets() > 1) {
+        return Status::BadInput(where + ": " + target + " holds " + std::to_string(array->targets()) +
+                                " targets: give 'target_index'");
+      }
+      index = 0;
+    }
+    s = NpyTarget(*array, target, index, &read->positions);
+  } else {
+    s = ReadTargetFile(target, object, ld->le.rig.name, wanted_count, me.morph, ld->uris, read, read_warnings,
+                       &ld->obj_targets);
+  }
+  if (s.ok() && ld->mapped && !morph) {
+    Eigen::Matrix3Xd on_rig;
+    s = ld->target_map.Apply(read->positions, target, &on_rig);
+    read->positions = std::move(on_rig);
+  }
+  return s.ok() ? s : s.WithPrefix(where);
+}
+
+// An example's target on the rig's vertices, in the rig's space, checked.
+Status ExampleTarget(const ManifestExample& me, const Pose& pose, const std::string& where, Loader* ld,
+                     Eigen::Matrix3Xd* out) {
+  const Manifest& m = ld->le.manifest;
+  const Rig& rig = ld->le.rig;
+  const int v_count = rig.mesh.vertex_count();
+  // A morph target is of the rig's mesh (its topology), in the rig's file
+  // unless the example names another.
+  const bool morph = !me.morph.empty();
+  const std::string target =
+      !me.target.empty() ? m.Resolve(me.target) : m.Resolve(!m.rig_gltf.empty() ? m.rig_gltf : m.rig_mesh);
+  Warnings read_warnings;
+  GltfTarget read;
+  Status s = ReadExampleTarget(me, target, where, ld, &read, &read_warnings);
+  if (!s.ok()) return s;
+  Eigen::Matrix3Xd& positions = read.positions;
+  if (morph && positions.cols() != v_count) {
+    return Status::BadInput(where + ": morph target '" + me.morph + "' of " + target + " is of a mesh with " +
+                            std::to_string(positions.cols()) + " vertices, the rig has " + std::to_string(v_count) +
+                            ": a morph target must be of the rig's mesh");
+  }
+  if (read.bind_space) {
+    // The blend shape at full weight, posed as the rig's own skin poses it.
+    if (!rig.has_weights()) {
+      return Status::BadInput(where + ": morph target '" + me.morph + "' is of a skinned mesh, and the rig has no " +
+                              "skin weights to pose it with");
+    }
+    Eigen::Matrix3Xd posed;
+    SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, positions, &posed);
+    positions = std::move(posed);
+  }
+  for (const std::string& w : read_warnings) {
+    // One line per kind of warning, not per file: "FILE: what" -> what.
+    const std::string kind = w.rfind(target + ": ", 0) == 0 ? w.substr(target.size() + 2) : w;
+    auto& [first, count] = ld->target_warnings[kind];
+    if (count++ == 0) first = w;
+  }
+  if (positions.cols() != v_count) {
+    return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
+                            " vertices, the rig has " + std::to_string(v_count) + WeldHint(rig.mesh, positions.cols()));
+  }
+  if (!read.bind_space) m.target_space.Apply(&positions);
+  s = CheckTargetRange(rig.mesh, positions, where + ": target " + target);
+  if (!s.ok()) return s;
+  s = CheckTargetSpace(rig, pose, positions, where + ": target " + target, &ld->target_warnings);
+  if (!s.ok()) return s;
+  *out = std::move(positions);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
+                    Warnings* warnings, ExternalUris uris) {
+  Loader ld;
+  ld.manifest_path = manifest_path;
+  ld.uris = uris;
+  ld.warnings = warnings;
+  LoadedExamples& le = ld.le;
+  std::string text;
+  Status s = ReadFileToString(manifest_path, &text);
+  if (!s.ok()) return s;
+  s = ParseManifest(text, manifest_path, &le.manifest);
+  if (s.ok()) s = LoadRig(rig_override, &ld);
+  if (!s.ok()) return s;
+  const Manifest& m = le.manifest;
+  // Training examples first, then the held-out ones.
+  const int e_count = static_cast<int>(m.examples.size());
+  std::vector<char> held;
+  s = HeldOut(m, le.asset.get(), manifest_path, &held);
+  if (!s.ok()) return s;
   std::vector<int> order;
   for (int e = 0; e < e_count; ++e)
     if (!held[e]) order.push_back(e);
@@ -387,46 +612,10 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   // Poses and targets.
   ExampleSet& set = le.examples;
   set.training = training;
-  set.targets.resize(3 * e_count, v_count);
-  std::map<std::pair<std::string, int>, Clip> clips;  // (source, clip) -> retargeted
-  int unmatched_warned = 0;
-  // Targets of another topology map through its rest mesh.
-  TargetMap target_map;
-  const bool mapped = !m.target_rest.empty();
-  if (mapped) {
-    const std::string rest_path = m.Resolve(m.target_rest);
-    GltfTarget rest;
-    s = ReadTargetFile(rest_path, m.target_object, le.rig.name, -1, "", uris, &rest, warnings, nullptr);
-    if (s.ok()) {
-      // The rig's mesh as its rest pose shows it (what the DCC's rest mesh
-      // is): a glTF's bind-space positions skinned at the rest pose, which
-      // is not the identity when the skin's bind matrices hold a transform
-      // (CesiumMan's are Z-up).
-      Eigen::Matrix3Xd rig_rest = le.rig.mesh.positions;
-      if (le.rig.has_weights()) {
-        SkinLbs(SkinningMatrices(sk, le.rig.CompletePose(RestPose(sk))), le.rig.weights, le.rig.mesh.positions,
-                &rig_rest);
-      }
-      s = MakeTargetMap(rig_rest, rest.positions, TargetMatchTolerance(le.rig.mesh.BoundingBoxDiagonal()), rest_path,
-                        &target_map);
-    }
-    if (!s.ok()) return s.WithPrefix(manifest_path + ": target_rest");
-  }
-  std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
-  // The examples' OBJ targets, read ahead in parallel; .npy arrays once each.
-  std::map<std::string, std::shared_ptr<NpyArray>> npy_targets;
-  ObjTargetCache obj_targets;
-  {
-    std::vector<std::string> paths;
-    std::set<std::string> seen;
-    for (int i = 0; i < e_count; ++i) {
-      const ManifestExample& me = m.examples[order[i]];
-      if (!me.morph.empty() || me.target.empty()) continue;
-      const std::string target = m.Resolve(me.target);
-      if (KindOfFile(target) == FileKind::kObj && seen.insert(target).second) paths.push_back(target);
-    }
-    ReadObjTargetsInParallel(paths, &obj_targets);
-  }
+  set.targets.resize(3 * e_count, le.rig.mesh.vertex_count());
+  s = LoadTargetMap(&ld);
+  if (!s.ok()) return s;
+  ReadAheadObjTargets(order, &ld);
   for (int i = 0; i < e_count; ++i) {
     const int mi = order[i];
     const ManifestExample& me = m.examples[mi];
@@ -435,160 +624,16 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     ex.name = me.name;
     ex.weight = me.weight;
     ex.holdout = held[mi];
-    ex.pose = RestPose(sk);
-    const std::string source_rel = !me.pose_source.empty() ? me.pose_source : m.pose_source;
-    if (!me.clip.empty() || me.frame >= 0) {
-      std::string clip = me.clip;
-      double time = me.time;
-      std::string source = source_rel.empty() ? "" : m.Resolve(source_rel);
-      if (source.empty()) {
-        // Default: the manifest's own rig file (also when evaluating another
-        // rig: its joints are matched by name).
-        source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
-      }
-      std::string frame_note;  // how a glTF frame became a time, for errors
-      if (me.frame >= 0 && IsGltfFile(source)) {
-        const double fps = me.fps > 0 ? me.fps : m.fps;
-        if (clip.empty()) clip = "0";
-        time = me.frame / fps;
-        std::ostringstream rate;
-        rate << fps;
-        frame_note = " (frame " + std::to_string(me.frame) + " at " + rate.str() + " fps" +
-                     (me.fps > 0 || m.fps != 24 ? "" : ", the default; set \"fps\"") + ")";
-      } else if (me.frame >= 0 && !me.clip.empty()) {
-        return Status::BadInput(where + ": 'clip' is for glTF pose sources; " + source +
-                                " is a BVH, whose frames need no clip");
-      }
-      if (!clip.empty()) {
-        if (!IsGltfFile(source))
-          return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
-        auto& asset = gltf_sources[source];
-        if (!asset) {
-          asset = std::make_shared<GltfAsset>();
-          s = ReadGltf(source, asset.get(), warnings, uris);
-          if (!s.ok()) return s.WithPrefix(where);
-        }
-        const int c = asset->FindClip(clip);
-        if (c < 0) {
-          return Status::BadInput(where + ": " + source + " has no animation '" + clip + "'" + ClipList(*asset));
-        }
-        const GltfClipInfo& info = asset->clips[c];
-        if (time < info.start - 1e-6 || time > info.end + 1e-6) {
-          return Status::BadInput(where + ": time " + std::to_string(time) + frame_note + " is outside animation '" +
-                                  info.name + "' (" + std::to_string(info.start) + " to " + std::to_string(info.end) +
-                                  " s)");
-        }
-        auto key = std::make_pair(source, c);
-        if (!clips.count(key)) {
-          clips[key] = Retarget(*asset, c, sk);
-          if (clips[key].channels.empty() && !asset->node_clips[c].channels.empty() && unmatched_warned++ == 0 &&
-              warnings) {
-            warnings->push_back(where + ": no joint of animation '" + info.name + "' in " + source +
-                                " has the name of a rig joint; the pose is the rest pose");
-          }
-        }
-        SampleClip(clips[key], time, &ex.pose);
-      } else {
-        if (!(KindOfFile(source) == FileKind::kBvh))
-          return Status::BadInput(where + ": a frame pose needs a BVH pose source, not " + source);
-        auto& bvh = bvh_sources[source];
-        if (!bvh) {
-          bvh = std::make_shared<Bvh>();
-          s = ReadBvh(source, bvh.get(), warnings);
-          if (!s.ok()) return s.WithPrefix(where);
-        }
-        if (me.frame >= bvh->frame_count) {
-          return Status::BadInput(where + ": frame " + std::to_string(me.frame) + " is out of range (" + source +
-                                  " has " + std::to_string(bvh->frame_count) + " frames)");
-        }
-        int matched = 0;
-        ex.pose = BvhFramePoseFor(*bvh, me.frame, sk, &matched);
-        if (matched == 0) {
-          return Status::BadInput(where + ": no joint of " + source + " has the name of a rig joint");
-        }
-      }
-    } else {
-      for (const auto& [joint, o] : me.pose) {
-        const int j = sk.Find(joint);
-        if (j < 0) return Status::BadInput(where + ": unknown joint '" + joint + "'");
-        if (o.rotation) ex.pose.local[j].rotation = *o.rotation;
-        if (o.translation) ex.pose.local[j].translation = *o.translation;
-        if (o.scale) ex.pose.local[j].scale = *o.scale;
-      }
-    }
-    // A morph target is of the rig's mesh (its topology), in the rig's file
-    // unless the example names another.
-    const bool morph = !me.morph.empty();
-    const std::string target =
-        !me.target.empty() ? m.Resolve(me.target) : m.Resolve(!m.rig_gltf.empty() ? m.rig_gltf : m.rig_mesh);
-    const std::string object = !me.target_object.empty() ? me.target_object : m.target_object;
-    const int wanted_count = mapped && !morph ? target_map.target_vertices : v_count;
-    Warnings read_warnings;
-    GltfTarget read;
-    if (KindOfFile(target) == FileKind::kNpy && !morph) {
-      auto& array = npy_targets[target];
-      if (!array) {
-        array = std::make_shared<NpyArray>();
-        s = ReadNpy(target, array.get());
-        if (!s.ok()) return s.WithPrefix(where);
-      }
-      long long index = me.target_index;
-      if (index < 0) {
-        if (array->targets() > 1) {
-          return Status::BadInput(where + ": " + target + " holds " + std::to_string(array->targets()) +
-                                  " targets: give 'target_index'");
-        }
-        index = 0;
-      }
-      s = NpyTarget(*array, target, index, &read.positions);
-    } else {
-      s = ReadTargetFile(target, object, le.rig.name, wanted_count, me.morph, uris, &read, &read_warnings,
-                         &obj_targets);
-    }
-    Eigen::Matrix3Xd& positions = read.positions;
-    if (s.ok() && mapped && !morph) {
-      Eigen::Matrix3Xd on_rig;
-      s = target_map.Apply(positions, target, &on_rig);
-      positions = std::move(on_rig);
-    }
-    if (!s.ok()) return s.WithPrefix(where);
-    if (morph && positions.cols() != v_count) {
-      return Status::BadInput(where + ": morph target '" + me.morph + "' of " + target + " is of a mesh with " +
-                              std::to_string(positions.cols()) + " vertices, the rig has " + std::to_string(v_count) +
-                              ": a morph target must be of the rig's mesh");
-    }
-    if (read.bind_space) {
-      // The blend shape at full weight, posed as the rig's own skin poses it.
-      if (!le.rig.has_weights()) {
-        return Status::BadInput(where + ": morph target '" + me.morph + "' is of a skinned mesh, and the rig has no " +
-                                "skin weights to pose it with");
-      }
-      Eigen::Matrix3Xd posed;
-      SkinLbs(SkinningMatrices(sk, le.rig.CompletePose(ex.pose)), le.rig.weights, positions, &posed);
-      positions = std::move(posed);
-    }
-    for (const std::string& w : read_warnings) {
-      // One line per kind of warning, not per file: "FILE: what" -> what.
-      const std::string kind = w.rfind(target + ": ", 0) == 0 ? w.substr(target.size() + 2) : w;
-      auto& [first, count] = target_warnings[kind];
-      if (count++ == 0) first = w;
-    }
-    if (positions.cols() != v_count) {
-      return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
-                              " vertices, the rig has " + std::to_string(v_count) +
-                              WeldHint(le.rig.mesh, positions.cols()));
-    }
-    if (!read.bind_space) m.target_space.Apply(&positions);
-    s = CheckTargetRange(le.rig.mesh, positions, where + ": target " + target);
-    if (!s.ok()) return s;
-    s = CheckTargetSpace(le.rig, ex.pose, positions, where + ": target " + target, &target_warnings);
+    Eigen::Matrix3Xd positions;
+    s = ExamplePose(me, where, &ld, &ex.pose);
+    if (s.ok()) s = ExampleTarget(me, ex.pose, where, &ld, &positions);
     if (!s.ok()) return s;
     set.Target(i) = positions;
     set.examples.push_back(std::move(ex));
     le.manifest_index.push_back(mi);
   }
   if (warnings) {
-    for (const auto& [kind, first_count] : target_warnings) {
+    for (const auto& [kind, first_count] : ld.target_warnings) {
       const auto& [first, count] = first_count;
       warnings->push_back(count > 1 ? first + " (and in " + std::to_string(count - 1) + " more targets)" : first);
     }
