@@ -40,7 +40,7 @@ const std::string& FoxSet() {
     fs::create_directories(root);
     SynthArgs a;
     a.rig = std::string(SKINFIT_SOURCE_DIR) + "/fixtures/gltf/Fox.glb";
-    a.random = 100;
+    a.job.random = 100;
     a.out = (root / "fox100").string();
     a.common.quiet = true;
     std::ostringstream out, err;

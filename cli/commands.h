@@ -16,10 +16,11 @@
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
 #include "pipeline/job_pages.h"
+#include "pipeline/synth_job.h"
 
 namespace skinfit {
 
-// Exit codes of the CLI contract (DESIGN.md).
+// Exit codes of the CLI contract (docs/user_guide.md, docs/bad_inputs.md).
 enum ExitCode { kExitOk = 0, kExitUsage = 1, kExitBadInput = 2, kExitFitFailed = 3, kExitWriteFailed = 4 };
 
 // The exit code for a failed status.
@@ -74,21 +75,10 @@ struct PoseArgs {
 };
 
 struct SynthArgs {
-  std::string rig;        // a skinned glTF (its weights are the known answer)
-  std::string mesh;       // skinned mesh node name or index ("" = the only one)
-  std::string clip;       // poses from this animation ...
-  int count = 20;         // ... at this many evenly spaced times
-  std::string bvh;        // or from these BVH frames ...
-  std::string frames;     // ... "a:b"
-  int random = 0;         // or this many random poses ...
-  double max_angle = 45;  // ... turning each joint by up to this many degrees
-  uint64_t seed = 1;
-  std::string deform = "lbs";  // lbs | dqs | twist | bulge
-  std::string helper_joint;    // twist / bulge: the joint (default: the one carrying most weight)
-  double noise = 0;            // Gaussian noise, as a fraction of the bounding-box diagonal
-  int holdout_every = 5;       // every N-th example held out (0 = none)
-  std::string holdout_clips;   // with --clip: "A,B": --count examples of each clip too, all held out
-  std::string out;             // a new (or empty) folder
+  std::string rig;   // a skinned glTF (its weights are the known answer)
+  std::string mesh;  // skinned mesh node name or index ("" = the only one)
+  SynthJobOptions job;  // the poses, the deformer, noise and holdout (pipeline/synth_job.h)
+  std::string out;   // a new (or empty) folder
   CommonFlags common;
 };
 

@@ -23,7 +23,7 @@
 #include "pipeline/html_report.h"
 #include "pipeline/job_pages.h"
 #include "pipeline/report.h"
-#include "solver/synthesis.h"
+#include "pipeline/synth_job.h"
 
 namespace skinfit {
 
@@ -34,56 +34,6 @@ namespace fs = std::filesystem;
 
 // --- synth ---------------------------------------------------------------
 
-// synth --deform twist|bulge: LBS of the rig with one known helper.
-bool WithKnownHelper(const SynthArgs& args) { return args.deform == "twist" || args.deform == "bulge"; }
-
-// synth --deform spread-twist|muscle|arm: LBS of the rig plus deformations
-// no helper models (solver/synthesis.h).
-bool WithSegmentEffects(const SynthArgs& args) {
-  return args.deform == "spread-twist" || args.deform == "muscle" || args.deform == "arm";
-}
-
-// The swell of synth's muscle at a right-angle bend.
-constexpr double kSynthMuscle = 0.3;
-
-// The deformer that makes the targets.
-bool SynthDeformer(const SynthArgs& args, Deformer* deformer) {
-  if (WithKnownHelper(args) || WithSegmentEffects(args)) {
-    *deformer = Deformer::kLbs;
-    return true;
-  }
-  return ParseDeformer(args.deform, deformer) && *deformer != Deformer::kMwe;
-}
-
-// Usage errors of `synth`, or "" when the flags make sense.
-std::string SynthUsageError(const SynthArgs& args) {
-  const int modes = (!args.clip.empty() ? 1 : 0) + (!args.bvh.empty() ? 1 : 0) + (args.random > 0 ? 1 : 0);
-  if (modes != 1) return "give exactly one of --clip, --bvh or --random";
-  Deformer deformer;
-  if (!SynthDeformer(args, &deformer)) {
-    return "--deform must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + args.deform + "'";
-  }
-  if (!(args.noise >= 0)) return "--noise must be >= 0 (a fraction of the bounding-box diagonal)";
-  if (args.count < 1) return "--count must be >= 1";
-  if (args.holdout_every < 0) return "--holdout-every must be >= 0";
-  if (!args.bvh.empty() && args.frames.empty()) return "--bvh needs --frames a:b";
-  if (!args.holdout_clips.empty() && args.clip.empty()) return "--holdout-clips goes with --clip";
-  if (args.out.empty()) return "--out DIR is required";
-  return "";
-}
-
-// The deformer with the known answer: the rig itself, or with a helper.
-Status KnownAnswerRig(const SynthArgs& args, const Rig& rig, Rig* truth) {
-  *truth = rig;
-  if (!WithKnownHelper(args)) return Status::Ok();
-  int j = -1;
-  if (!args.helper_joint.empty() && (j = rig.skeleton.Find(args.helper_joint)) < 0) {
-    return Status::BadInput(args.rig + ": no joint '" + args.helper_joint + "'");
-  }
-  const Status s = AddKnownHelper(truth, args.deform == "twist" ? HelperType::kTwist : HelperType::kBulge, j);
-  return s.WithPrefix(args.rig);
-}
-
 // `path` as the manifest in `out_abs` refers to it (relative when possible).
 std::string RelativeTo(const std::string& path, const fs::path& out_abs) {
   std::error_code ec;
@@ -91,144 +41,40 @@ std::string RelativeTo(const std::string& path, const fs::path& out_abs) {
   return ec || rel.empty() ? fs::absolute(path).string() : rel;
 }
 
-std::string NumberedName(const char* format, int a, int b) {
-  char name[64];
-  std::snprintf(name, sizeof name, format, a, b);
-  return name;
-}
-
-// The examples' poses and their manifest entries, from a clip, BVH frames or
-// random rotations.
-Status SynthPoses(const SynthArgs& args, const GltfAsset& asset, int smi, const fs::path& out_abs, Manifest* m,
-                  std::vector<Pose>* poses, Warnings* warnings) {
-  const GltfSkinnedMesh& sm = asset.skinned_meshes[smi];
-  const Skeleton& sk = sm.rig.skeleton;
-  if (!args.clip.empty()) {
-    std::vector<std::string> clips = {args.clip};
-    for (const std::string& c : SplitCommas(args.holdout_clips)) clips.push_back(c);
-    for (size_t k = 0; k < clips.size(); ++k) {
-      const int c = asset.FindClip(clips[k]);
-      if (c < 0) return Status::BadInput(args.rig + ": no animation '" + clips[k] + "'" + asset.ClipList());
-      if (k > 0) m->holdout.clips.push_back(std::to_string(c));
-      const GltfClipInfo& info = asset.clips[c];
-      for (int i = 0; i < args.count; ++i) {
-        ManifestExample e;
-        e.name = NumberedName("clip%d_%03d", c, i);
-        e.clip = std::to_string(c);
-        e.time = args.count == 1 ? info.start : info.start + (info.end - info.start) * i / (args.count - 1);
-        m->examples.push_back(e);
-        poses->push_back(PoseAt(sk, sm.clips[c], e.time));
+// A message of SynthJobOptions::IsValid with its field names as flags
+// ("holdout_every must" -> "--holdout-every must").
+std::string AsFlags(std::string message) {
+  for (const char* field : {"holdout_clips", "holdout_every", "deform", "noise", "count", "frames", "clip", "bvh",
+                            "random"}) {
+    std::string flag = std::string("--") + field;
+    for (char& c : flag)
+      if (c == '_') c = '-';
+    for (size_t at = 0; (at = message.find(field, at)) != std::string::npos;) {
+      const bool word_start = at == 0 || message[at - 1] == ' ';
+      const size_t end = at + std::string(field).size();
+      const bool word_end = end == message.size() || message[end] == ' ' || message[end] == ',';
+      if (word_start && word_end) {
+        message.replace(at, end - at, flag);
+        at += flag.size();
+      } else {
+        at = end;
       }
     }
-    return Status::Ok();
   }
-  if (!args.bvh.empty()) {
-    Bvh bvh;
-    Status s = ReadBvh(args.bvh, &bvh, warnings);
-    if (!s.ok()) return s;
-    int a = 0, b = 0;
-    const size_t colon = args.frames.find(':');
-    if (colon == std::string::npos || !ParseInt(args.frames.substr(0, colon), &a) ||
-        !ParseInt(args.frames.substr(colon + 1), &b) || a < 0 || b > bvh.frame_count || a >= b) {
-      return Status::BadInput(args.bvh + ": frames '" + args.frames +
-                              "' are not a range within 0:" + std::to_string(bvh.frame_count));
-    }
-    const std::string source = RelativeTo(args.bvh, out_abs);
-    for (int f = a; f < b; ++f) {
-      ManifestExample e;
-      e.name = "frame" + std::to_string(f);
-      e.pose_source = source;
-      e.frame = f;
-      m->examples.push_back(e);
-      poses->push_back(BvhFramePoseFor(bvh, f, sk, nullptr));
-    }
-    return Status::Ok();
-  }
-  *poses = RandomPoses(sk, args.random, args.max_angle, args.seed);
-  for (int i = 0; i < args.random; ++i) {
-    ManifestExample e;
-    e.name = NumberedName("random_%03d", i, 0);
-    for (int j = 0; j < sk.size(); ++j) {
-      if (!sk.deforms[j]) continue;
-      JointOverride o;
-      o.rotation = (*poses)[i].local[j].rotation;
-      e.pose[sk.names[j]] = o;
-    }
-    m->examples.push_back(e);
-  }
-  return Status::Ok();
+  return message;
 }
 
-// truth_weights.json: the known answer.
-nlohmann::json TruthJson(const SynthArgs& args, const Rig& truth_rig, double sigma) {
-  nlohmann::json truth;
-  truth["skinfit_weights"] = 1;
-  truth["joints"] = truth_rig.skeleton.names;
-  truth["max_influences"] = truth_rig.weights.max_influences();
-  nlohmann::json helpers = nlohmann::json::array();
-  for (const HelperBone& h : truth_rig.helpers) helpers.push_back(HelperToJson(h, truth_rig.skeleton));
-  truth["helpers"] = helpers;
-  nlohmann::json idx = nlohmann::json::array(), wts = nlohmann::json::array();
-  for (int v = 0; v < truth_rig.weights.vertex_count(); ++v) {
-    nlohmann::json iv = nlohmann::json::array(), wv = nlohmann::json::array();
-    for (int k = 0; k < truth_rig.weights.max_influences(); ++k) {
-      if (truth_rig.weights.weights(k, v) <= 0) continue;
-      iv.push_back(truth_rig.weights.joints(k, v));
-      wv.push_back(truth_rig.weights.weights(k, v));
-    }
-    idx.push_back(iv);
-    wts.push_back(wv);
-  }
-  truth["indices"] = idx;
-  truth["weights"] = wts;
-  truth["deformer"] = args.deform;
-  truth["noise_sigma"] = sigma;
-  return truth;
-}
-
-// Writes targets, truth and manifest into `stage` (a temporary folder).
-Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const Rig& truth_rig, const std::vector<Pose>& poses,
-                       const fs::path& stage, Manifest* m, ProgressPrinter* progress) {
+// manifest.json, targets/*.obj and truth_weights.json into `stage`.
+Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const SynthJobResult& r, const fs::path& stage) {
   std::error_code ec;
   fs::create_directories(stage / "targets", ec);
-  const double sigma = args.noise * rig.mesh.BoundingBoxDiagonal();
-  SeededRandom random(args.seed ^ 0x5EEDull);
-  Deformer deformer = Deformer::kLbs;
-  SynthDeformer(args, &deformer);
-  SegmentEffects effects;
-  if (WithSegmentEffects(args)) {
-    effects.joint = args.helper_joint.empty() ? -1 : rig.skeleton.Find(args.helper_joint);
-    if (!args.helper_joint.empty() && effects.joint < 0) {
-      return Status::BadInput(args.rig + ": no joint '" + args.helper_joint + "'");
-    }
-    effects.spread_twist = args.deform != "muscle";
-    effects.muscle = args.deform != "spread-twist" ? kSynthMuscle : 0;
-    Status s = PrepareSegmentEffects(rig, &effects);
-    if (!s.ok()) return s.WithPrefix(args.rig);
-  }
-  for (size_t i = 0; i < m->examples.size(); ++i) {
-    Eigen::Matrix3Xd target = SynthesizeTarget(truth_rig, poses[i], deformer, sigma, &random);
-    if (WithSegmentEffects(args)) {
-      const Eigen::Matrix3Xd noise = target - Deform(truth_rig, poses[i], deformer);
-      target = SynthesizeSegmentEffects(rig, poses[i], effects) + noise;
-    }
-    m->examples[i].target = "targets/" + m->examples[i].name + ".obj";
-    Status s =
-        WriteObj((stage / m->examples[i].target).string(), target, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles, 9);
+  for (size_t i = 0; i < r.targets.size(); ++i) {
+    Status s = WriteObj((stage / r.manifest.examples[i].target).string(), r.targets[i], Eigen::Matrix3Xd(3, 0),
+                        rig.mesh.triangles, 9);
     if (!s.ok()) return s;
-    (*progress)("targets", static_cast<double>(i + 1) / m->examples.size());
   }
-  progress->Finish();
-  nlohmann::json mj = ManifestToJson(*m);
-  mj["synth"] = {{"rig", args.rig},      {"deform", args.deform}, {"noise_fraction", args.noise},
-                 {"noise_sigma", sigma}, {"seed", args.seed},     {"truth_weights", "truth_weights.json"}};
-  if (WithSegmentEffects(args)) {
-    mj["synth"]["effects"] = {{"joint", rig.skeleton.names[effects.joint]},
-                              {"spread_twist", effects.spread_twist},
-                              {"muscle", effects.muscle}};
-  }
-  Status s = WriteFileAtomically((stage / "truth_weights.json").string(), TruthJson(args, truth_rig, sigma).dump());
-  if (s.ok()) s = WriteFileAtomically((stage / "manifest.json").string(), mj.dump(2));
+  Status s = WriteFileAtomically((stage / "truth_weights.json").string(), r.TruthJson(args.job.deform).dump());
+  if (s.ok()) s = WriteFileAtomically((stage / "manifest.json").string(), r.ManifestJson().dump(2));
   return s;
 }
 
@@ -324,8 +170,10 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
 }
 
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
-  const std::string usage = SynthUsageError(args);
-  if (!usage.empty()) return Usage(usage, err);
+  const SynthJobOptions& options = args.job;
+  std::string usage;
+  if (!options.IsValid(&usage)) return Usage(AsFlags(usage), err);
+  if (args.out.empty()) return Usage("--out DIR is required", err);
   GltfAsset asset;
   Warnings warnings;
   Status s = ReadGltf(args.rig, &asset, &warnings, args.common.Uris());
@@ -334,10 +182,6 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   int code = kExitOk;
   const int smi = ChooseSkinnedMesh(args.rig, args.mesh, asset, &code, err);
   if (smi < 0) return code;
-  const Rig& rig = asset.skinned_meshes[smi].rig;
-  Rig truth_rig;
-  s = KnownAnswerRig(args, rig, &truth_rig);
-  if (!s.ok()) return Fail(s, err);
   // The output folder: built under a temporary name, renamed at the end.
   std::error_code ec;
   if (fs::exists(args.out, ec) && !(fs::is_directory(args.out, ec) && fs::is_empty(args.out, ec))) {
@@ -345,25 +189,21 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   }
   fs::path out_abs = fs::absolute(args.out).lexically_normal();
   if (out_abs.filename().empty()) out_abs = out_abs.parent_path();  // "DIR/"
-  Manifest m;
-  m.rig_gltf = RelativeTo(args.rig, out_abs);
-  if (!args.mesh.empty()) m.mesh = args.mesh;
-  std::vector<Pose> poses;
-  s = SynthPoses(args, asset, smi, out_abs, &m, &poses, &warnings);
+  ProgressPrinter progress(err, args.common.quiet);
+  SynthJobResult result;
+  s = RunSynthJob(asset, smi, RelativeTo(args.rig, out_abs), args.rig,
+                  options.bvh.empty() ? "" : RelativeTo(options.bvh, out_abs), options, &result,
+                  [&](const std::string& stage, double f) { return progress(stage, f); });
+  progress.Finish();
+  PrintWarnings(result.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
-  if (!m.holdout.clips.empty()) {
-    m.holdout.kind = HoldoutRule::Kind::kClips;
-  } else if (args.holdout_every > 0 && static_cast<int>(m.examples.size()) >= args.holdout_every) {
-    m.holdout.kind = HoldoutRule::Kind::kEvery;
-    m.holdout.every = args.holdout_every;
-  }
+  if (!args.mesh.empty()) result.manifest.mesh = args.mesh;
   fs::create_directories(out_abs.parent_path(), ec);
   std::string stage_name;
   s = MakeTemporaryFolder(out_abs.string(), &stage_name);
   if (!s.ok()) return Fail(s, err);
   const fs::path stage(stage_name);
-  ProgressPrinter progress(err, args.common.quiet);
-  s = WriteSynthFiles(args, rig, truth_rig, poses, stage, &m, &progress);
+  s = WriteSynthFiles(args, asset.skinned_meshes[smi].rig, result, stage);
   if (s.ok()) {
     if (fs::exists(out_abs, ec)) fs::remove(out_abs, ec);
     fs::rename(stage, out_abs, ec);
@@ -373,7 +213,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
     fs::remove_all(stage, ec);
     return Fail(s, err);
   }
-  out << "wrote " << m.examples.size() << " examples (" << args.deform << ", noise " << args.noise
+  out << "wrote " << result.manifest.examples.size() << " examples (" << options.deform << ", noise " << options.noise
       << " of the diagonal) to " << args.out << "/manifest.json\n";
   return kExitOk;
 }

@@ -46,25 +46,27 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   CLI::App* synth_cmd = app->add_subcommand("synth", "Make an example set with a known answer from a skinned glTF");
   synth_cmd->add_option("--rig", synth.rig, "A skinned glTF; its weights are the known answer")->required();
   synth_cmd->add_option("--mesh", synth.mesh, "Skinned mesh node name or index (when there are several)");
-  synth_cmd->add_option("--clip", synth.clip, "Poses from this animation (name or index) ...");
-  synth_cmd->add_option("--count", synth.count, "... at this many evenly spaced times (default 20)");
-  synth_cmd->add_option("--bvh", synth.bvh, "Poses from this BVH (joints matched by name) ...");
-  synth_cmd->add_option("--frames", synth.frames, "... frames a:b (half-open)");
-  synth_cmd->add_option("--random", synth.random, "Or this many random poses ...");
-  synth_cmd->add_option("--max-angle", synth.max_angle, "... turning every joint by up to DEG degrees (default 45)");
-  synth_cmd->add_option("--seed", synth.seed, "Seed of the random poses and noise (default 1)");
-  synth_cmd->add_option("--deform", synth.deform,
+  skinfit::SynthJobOptions& job = synth.job;
+  synth_cmd->add_option("--clip", job.clip, "Poses from this animation (name or index) ...");
+  synth_cmd->add_option("--count", job.count, "... at this many evenly spaced times (default 20)");
+  synth_cmd->add_option("--bvh", job.bvh, "Poses from this BVH (joints matched by name) ...");
+  synth_cmd->add_option("--frames", job.frames, "... frames a:b (half-open)");
+  synth_cmd->add_option("--random", job.random, "Or this many random poses ...");
+  synth_cmd->add_option("--max-angle", job.max_angle, "... turning every joint by up to DEG degrees (default 45)");
+  synth_cmd->add_option("--seed", job.seed, "Seed of the random poses and noise (default 1)");
+  synth_cmd->add_option("--deform", job.deform,
                         "lbs, dqs, twist / bulge (LBS plus a known helper bone that LBS alone cannot reach), or "
                         "spread-twist / muscle / arm (no helper model: the child's twist spread along the joint's "
                         "bone, the parent segment swelling with the joint's bend, or both)");
-  synth_cmd->add_option("--helper-joint", synth.helper_joint,
+  synth_cmd->add_option("--helper-joint", job.helper_joint,
                         "twist / bulge: the joint; spread-twist / muscle / arm: the elbow-like joint (default: the "
                         "one with most weight)");
-  synth_cmd->add_option("--noise", synth.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
-  synth_cmd->add_option("--holdout-every", synth.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
-  synth_cmd->add_option("--holdout-clips", synth.holdout_clips,
+  synth_cmd->add_option("--noise", job.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
+  synth_cmd->add_option("--holdout-every", job.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
+  synth_cmd->add_option("--holdout-clips", job.holdout_clips,
                         "With --clip: also make --count examples of each of these clips (comma-separated), held out "
-                        "instead of every N-th: a test on motions the fit never sees");
+                        "instead of every N-th: a test on motions the fit never sees")
+      ->delimiter(',');
   synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")
       ->required();
   AddCommon(synth_cmd, &synth.common);

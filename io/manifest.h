@@ -1,4 +1,4 @@
-// The examples manifest (JSON, version 1; DESIGN.md "File formats"): which
+// The examples manifest (JSON, version 1; docs/architecture.md "File formats"): which
 // rig, which poses, which target meshes, which examples are held out.
 #ifndef SKINFIT_IO_MANIFEST_H_
 #define SKINFIT_IO_MANIFEST_H_

@@ -15,20 +15,34 @@ std::string PathFromPage(const std::string& page, const std::string& target) {
   return rel.empty() ? target : rel.generic_string();
 }
 
-Status MakeFitPage(const FitJobResult& r, const LoadedExamples& input, const nlohmann::json& report,
-                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {
+namespace {
+
+// What both pages show: the rig (as its file holds it) on the examples, its
+// metrics, the baseline's (when there is one), the glTF linked from the page.
+HtmlReportInput PageInput(const std::string& gltf_path, const nlohmann::json& report, const Rig& rig,
+                          const ExampleSet& examples, const RigMetrics& metrics, bool has_baseline,
+                          const SetMetrics& baseline, const SkinWeights& baseline_weights, const std::string& page_path) {
   HtmlReportInput page;
   page.title = gltf_path;
   page.report = &report;
-  page.rig = &r.stored;
-  page.examples = &input.examples;
-  page.metrics = &r.metrics;
-  page.baseline = r.has_baseline ? &r.baseline : nullptr;
-  page.baseline_weights = r.has_baseline ? &r.prior_weights : nullptr;
+  page.rig = &rig;
+  page.examples = &examples;
+  page.metrics = &metrics;
+  page.baseline = has_baseline ? &baseline : nullptr;
+  page.baseline_weights = has_baseline ? &baseline_weights : nullptr;
+  page.gltf_link = PathFromPage(page_path, gltf_path);
+  return page;
+}
+
+}  // namespace
+
+Status MakeFitPage(const FitJobResult& r, const LoadedExamples& input, const nlohmann::json& report,
+                   const std::string& page_path, const std::string& gltf_path, bool embed_gltf, std::string* html) {
+  HtmlReportInput page = PageInput(gltf_path, report, r.stored, input.examples, r.metrics, r.has_baseline, r.baseline,
+                                   r.prior_weights, page_path);
   page.baseline_skeleton = &input.rig.skeleton;  // the prior's joints
   page.baseline_label = r.prior == PriorSource::kBound ? "bound weights" : "input weights";
   page.determined = r.weights.prior_rule ? &r.weights.determined : nullptr;
-  page.gltf_link = PathFromPage(page_path, gltf_path);
   page.gltf_bytes = embed_gltf ? &r.gltf : nullptr;
   return MakeHtmlReport(page, html);
 }
@@ -36,15 +50,8 @@ Status MakeFitPage(const FitJobResult& r, const LoadedExamples& input, const nlo
 Status MakeEvalPage(const EvalJobResult& result, const LoadedExamples& input, const nlohmann::json& report,
                     const std::string& page_path, const std::string& rig_path, const std::string* rig_bytes,
                     std::string* html) {
-  HtmlReportInput page;
-  page.title = rig_path;
-  page.report = &report;
-  page.rig = &input.rig;
-  page.examples = &input.examples;
-  page.metrics = &result.metrics;
-  page.baseline = result.has_baseline ? &result.baseline : nullptr;
-  page.baseline_weights = result.has_baseline ? &result.baseline_weights : nullptr;
-  page.gltf_link = PathFromPage(page_path, rig_path);
+  HtmlReportInput page = PageInput(rig_path, report, input.rig, input.examples, result.metrics, result.has_baseline,
+                                   result.baseline, result.baseline_weights, page_path);
   page.gltf_bytes = rig_bytes;
   return MakeHtmlReport(page, html);
 }

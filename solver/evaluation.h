@@ -1,4 +1,4 @@
-// How close a rig's skin comes to examples: the metrics of DESIGN.md, by a
+// How close a rig's skin comes to examples: the metrics of docs/architecture.md ("Metrics"), by a
 // standard FK + LBS evaluation (or DQS, for comparison).
 #ifndef SKINFIT_SOLVER_EVALUATION_H_
 #define SKINFIT_SOLVER_EVALUATION_H_

@@ -166,3 +166,21 @@ set_tests_properties(slurm_batch PROPERTIES LABELS slurm TIMEOUT 600 SKIP_RETURN
 if(SKINFIT_REQUIRE_TOOLS)
   set_property(TEST slurm_batch PROPERTY ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
 endif()
+
+# The code's own rules (tools/): no function over 120 lines in the library
+# folders (tables of bindings live in python/ and cli/), and every repository
+# path the README and docs/ name exists.
+find_program(SKINFIT_PYTHON3 python3)
+if(SKINFIT_PYTHON3)
+  file(GLOB _skinfit_library_sources ${PROJECT_SOURCE_DIR}/model/*.cc ${PROJECT_SOURCE_DIR}/io/*.cc
+       ${PROJECT_SOURCE_DIR}/solver/*.cc ${PROJECT_SOURCE_DIR}/pipeline/*.cc)
+  add_test(NAME function_lengths
+    COMMAND ${SKINFIT_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py --over 120 ${_skinfit_library_sources})
+  file(GLOB _skinfit_docs ${PROJECT_SOURCE_DIR}/docs/*.md)
+  add_test(NAME docs_paths
+    COMMAND ${SKINFIT_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_doc_paths.py ${PROJECT_SOURCE_DIR}
+            ${PROJECT_SOURCE_DIR}/README.md ${_skinfit_docs})
+else()
+  skinfit_missing_tool_test(function_lengths tools "python3 not found")
+  skinfit_missing_tool_test(docs_paths tools "python3 not found")
+endif()

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <nlohmann/json.hpp>
 
 #include "io/text_util.h"
@@ -246,6 +248,70 @@ TEST_F(FitJobTest, InconsistentInputsBuiltInMemoryAreRefused) {
   s = RunEvalJob(bad, EvalJobOptions(), &eval);
   EXPECT_NE(s.message().find("example targets are 87 x 3273, not 3E x V = 90 x 3273"), std::string::npos)
       << s.message();
+}
+
+// A field the job sets in a stage's options is refused there, not silently
+// replaced; the eval job checks its options and reports its warnings.
+TEST_F(FitJobTest, StageFieldsTheJobSetsAreRefusedAndEvalChecksItsOptions) {
+  MakeDemoSet();
+  FitJobResult result;
+  FitJobOptions options;
+  options.weights.threads = 2;
+  Status s = RunFitJob(le_, options, &result);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("weights.threads is set by the job: set threads instead"), std::string::npos)
+      << s.message();
+  options = FitJobOptions();
+  options.helpers.max_helpers = 7;
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("helpers.max_helpers is set by the job"), std::string::npos) << s.message();
+  options = FitJobOptions();
+  options.range_of_motion.threads = 1;
+  s = RunFitJob(le_, options, &result);
+  EXPECT_NE(s.message().find("range_of_motion.threads is set by the job"), std::string::npos) << s.message();
+  EvalJobOptions eval_options;
+  eval_options.threads = -1;
+  std::string error;
+  EXPECT_FALSE(eval_options.IsValid(&error));
+  EXPECT_NE(error.find("threads must be from 0 (all cores) to 1024, got -1"), std::string::npos) << error;
+  EvalJobResult eval;
+  s = RunEvalJob(le_, eval_options, &eval);
+  EXPECT_NE(s.message().find("eval options: threads must be"), std::string::npos) << s.message();
+  // The rig's own weights evaluated against themselves: the baseline is the
+  // same rig, so the brief report shows the same held-out erms twice, and
+  // the range of motion flags nothing (no warnings).
+  eval_options = EvalJobOptions();
+  eval_options.check_range_of_motion = true;
+  ASSERT_TRUE(RunEvalJob(le_, eval_options, &eval).ok());
+  ASSERT_TRUE(eval.has_baseline);
+  EXPECT_EQ(eval.metrics.lbs.holdout.erms, eval.baseline.holdout.erms);
+  EXPECT_TRUE(eval.warnings.empty());
+  const std::string brief = eval.BriefReport();
+  EXPECT_NE(brief.find("held-out erms " + [&] {
+              std::ostringstream ss;
+              ss << eval.metrics.lbs.holdout.erms;
+              return ss.str();
+            }()),
+            std::string::npos)
+      << brief;
+  EXPECT_NE(brief.find("baseline:"), std::string::npos) << brief;
+  EXPECT_NE(brief.find("range of motion: 0 joints flagged"), std::string::npos) << brief;
+}
+
+// LoadedExamples::Validate: what a caller who builds one in memory must fill.
+TEST_F(FitJobTest, LoadedExamplesValidateNamesWhatIsMissing) {
+  MakeDemoSet();
+  EXPECT_TRUE(le_.Validate().ok()) << le_.Validate().message();
+  LoadedExamples bad = le_;
+  bad.examples = ExampleSet();
+  EXPECT_EQ(bad.Validate().code(), StatusCode::kBadInput);
+  bad = le_;
+  bad.manifest_index.pop_back();
+  EXPECT_EQ(bad.Validate().code(), StatusCode::kBadInput);
+  bad = le_;
+  bad.asset = nullptr;  // optional: the output is then a new glTF
+  bad.skinned_mesh = -1;
+  EXPECT_TRUE(bad.Validate().ok()) << bad.Validate().message();
 }
 
 }  // namespace

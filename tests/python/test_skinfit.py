@@ -287,3 +287,47 @@ def test_lock_joints_takes_one_name_or_a_list(synth_set):
     assert not np.any((one.joints == locked) & (one.weights > 0))
     with pytest.raises(skinfit.BadInput, match="locked joint 'nod' is not a joint of the rig"):
         skinfit.fit(ex.rig, ex.poses, ex.targets, lock_joints="nod")
+
+
+def test_synth_makes_the_command_lines_set_without_files(synth_set):
+    """skinfit.synth() is `skinfit synth` as arrays: the same names, holdout, poses and targets (the OBJ
+    files keep 9 digits)."""
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    made = skinfit.synth(rig, clip="0", count=20, deform="dqs")
+    ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+    # The loaded set puts training first; the arrays keep the made order.
+    assert sorted(made["names"]) == sorted(ex.names)
+    order = [made["names"].index(n) for n in ex.names]
+    assert sorted(made["names"][i] for i in made["holdout"]) == sorted(ex.names[i] for i in ex.holdout)
+    assert len(made["holdout"]) == 4  # every 5th of 20
+    assert made["poses"].shape == ex.poses.shape
+    assert np.abs(made["poses"][order] - ex.poses).max() < 1e-12
+    assert np.abs(made["targets"][order] - ex.targets).max() < 1e-6
+    assert made["manifest"]["synth"]["deform"] == "dqs"
+    # The known answer of an LBS set is the rig's own skin: its targets are
+    # skin() of the poses, and the weights are the rig's.
+    lbs = skinfit.synth(rig, random=3, max_angle=30, seed=7, deform="lbs", holdout_every=0)
+    assert lbs["holdout"] == []
+    for e in range(3):
+        assert np.abs(lbs["targets"][e] - skinfit.skin(rig, lbs["poses"][e])).max() < 1e-12
+    assert np.array_equal(lbs["truth_weights"], rig.weights)
+    # A known helper: the truth has one joint more than the rig.
+    twist = skinfit.synth(rig, random=2, deform="twist")
+    assert len(twist["truth_joint_names"]) == len(rig.joint_names) + 1 and len(twist["truth_helpers"]) == 1
+    with pytest.raises(skinfit.BadInput, match="give exactly one of clip, bvh or random"):
+        skinfit.synth(rig, clip="0", random=3)
+    with pytest.raises(skinfit.BadInput, match="no animation 'Dance'"):
+        skinfit.synth(rig, clip="Dance")
+
+
+def test_bind_returns_the_command_lines_file(tmp_path):
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    bound = skinfit.bind(rig, max_influences=3)
+    out = tmp_path / "bound.glb"
+    run("bind", "--rig", fixture("gltf/CesiumMan.glb"), "-k", "3", "--out", str(out), "-q")
+    assert bound["gltf"] == out.read_bytes()
+    assert bound["weights"].shape == (3273, 3)
+    assert np.allclose(bound["weights"].sum(axis=1), 1, atol=1e-9) and (bound["weights"] >= 0).all()
+    assert bound["report"]["command"] == "bind" and bound["report"]["options"]["max_influences"] == 3
+    with pytest.raises(skinfit.BadInput, match="max_influences must be 1 to 8, got 9"):
+        skinfit.bind(rig, max_influences=9)

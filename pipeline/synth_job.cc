@@ -1,0 +1,245 @@
+#include "pipeline/synth_job.h"
+
+#include <cstdio>
+
+#include "io/bvh_reader.h"
+#include "io/helper_json.h"
+#include "io/rig_reader.h"
+#include "io/text_util.h"
+#include "model/animation.h"
+#include "solver/synthesis.h"
+
+namespace skinfit {
+
+namespace {
+
+// deform twist|bulge: LBS of the rig with one known helper.
+bool WithKnownHelper(const SynthJobOptions& o) { return o.deform == "twist" || o.deform == "bulge"; }
+
+// deform spread-twist|muscle|arm: LBS of the rig plus deformations no helper
+// models (solver/synthesis.h).
+bool WithSegmentEffects(const SynthJobOptions& o) {
+  return o.deform == "spread-twist" || o.deform == "muscle" || o.deform == "arm";
+}
+
+// The swell of the muscle at a right-angle bend.
+constexpr double kSynthMuscle = 0.3;
+
+// The deformer that makes the targets.
+bool SynthDeformer(const SynthJobOptions& o, Deformer* deformer) {
+  if (WithKnownHelper(o) || WithSegmentEffects(o)) {
+    *deformer = Deformer::kLbs;
+    return true;
+  }
+  return ParseDeformer(o.deform, deformer) && *deformer != Deformer::kMwe;
+}
+
+// The deformer with the known answer: the rig itself, or with a helper.
+Status KnownAnswerRig(const SynthJobOptions& o, const Rig& rig, const std::string& rig_label, Rig* truth) {
+  *truth = rig;
+  if (!WithKnownHelper(o)) return Status::Ok();
+  int j = -1;
+  if (!o.helper_joint.empty() && (j = rig.skeleton.Find(o.helper_joint)) < 0) {
+    return Status::BadInput(rig_label + ": no joint '" + o.helper_joint + "'");
+  }
+  const Status s = AddKnownHelper(truth, o.deform == "twist" ? HelperType::kTwist : HelperType::kBulge, j);
+  return s.WithPrefix(rig_label);
+}
+
+std::string NumberedName(const char* format, int a, int b) {
+  char name[64];
+  std::snprintf(name, sizeof name, format, a, b);
+  return name;
+}
+
+// Poses from a clip at evenly spaced times (and from each holdout clip).
+Status ClipPoses(const SynthJobOptions& o, const GltfAsset& asset, int smi, const std::string& rig_label,
+                 SynthJobResult* r) {
+  const GltfSkinnedMesh& sm = asset.skinned_meshes[smi];
+  std::vector<std::string> clips = {o.clip};
+  for (const std::string& c : o.holdout_clips) clips.push_back(c);
+  for (size_t k = 0; k < clips.size(); ++k) {
+    const int c = asset.FindClip(clips[k]);
+    if (c < 0) return Status::BadInput(rig_label + ": no animation '" + clips[k] + "'" + asset.ClipList());
+    if (k > 0) r->manifest.holdout.clips.push_back(std::to_string(c));
+    const GltfClipInfo& info = asset.clips[c];
+    for (int i = 0; i < o.count; ++i) {
+      ManifestExample e;
+      e.name = NumberedName("clip%d_%03d", c, i);
+      e.clip = std::to_string(c);
+      e.time = o.count == 1 ? info.start : info.start + (info.end - info.start) * i / (o.count - 1);
+      r->manifest.examples.push_back(e);
+      r->poses.push_back(PoseAt(sm.rig.skeleton, sm.clips[c], e.time));
+    }
+  }
+  return Status::Ok();
+}
+
+// Poses from BVH frames a:b.
+Status BvhPoses(const SynthJobOptions& o, const Skeleton& sk, const std::string& bvh_in_manifest, SynthJobResult* r) {
+  Bvh bvh;
+  Status s = ReadBvh(o.bvh, &bvh, &r->warnings);
+  if (!s.ok()) return s;
+  int a = 0, b = 0;
+  const size_t colon = o.frames.find(':');
+  if (colon == std::string::npos || !ParseInt(o.frames.substr(0, colon), &a) ||
+      !ParseInt(o.frames.substr(colon + 1), &b) || a < 0 || b > bvh.frame_count || a >= b) {
+    return Status::BadInput(o.bvh + ": frames '" + o.frames + "' are not a range within 0:" +
+                            std::to_string(bvh.frame_count));
+  }
+  for (int f = a; f < b; ++f) {
+    ManifestExample e;
+    e.name = "frame" + std::to_string(f);
+    e.pose_source = bvh_in_manifest;
+    e.frame = f;
+    r->manifest.examples.push_back(e);
+    r->poses.push_back(BvhFramePoseFor(bvh, f, sk, nullptr));
+  }
+  return Status::Ok();
+}
+
+// Random poses, written into the manifest joint by joint.
+void RandomExamplePoses(const SynthJobOptions& o, const Skeleton& sk, SynthJobResult* r) {
+  r->poses = RandomPoses(sk, o.random, o.max_angle, o.seed);
+  for (int i = 0; i < o.random; ++i) {
+    ManifestExample e;
+    e.name = NumberedName("random_%03d", i, 0);
+    for (int j = 0; j < sk.size(); ++j) {
+      if (!sk.deforms[j]) continue;
+      JointOverride jo;
+      jo.rotation = r->poses[i].local[j].rotation;
+      e.pose[sk.names[j]] = jo;
+    }
+    r->manifest.examples.push_back(e);
+  }
+}
+
+// The targets: the known deformer on every pose, with noise (and the
+// segment effects on top of LBS).
+Status SynthTargets(const SynthJobOptions& o, const Rig& rig, const std::string& rig_label,
+                    const ProgressCallback& progress, SynthJobResult* r) {
+  r->noise_sigma = o.noise * rig.mesh.BoundingBoxDiagonal();
+  SeededRandom random(o.seed ^ 0x5EEDull);
+  Deformer deformer = Deformer::kLbs;
+  SynthDeformer(o, &deformer);
+  SegmentEffects effects;
+  if (WithSegmentEffects(o)) {
+    effects.joint = o.helper_joint.empty() ? -1 : rig.skeleton.Find(o.helper_joint);
+    if (!o.helper_joint.empty() && effects.joint < 0) {
+      return Status::BadInput(rig_label + ": no joint '" + o.helper_joint + "'");
+    }
+    effects.spread_twist = o.deform != "muscle";
+    effects.muscle = o.deform != "spread-twist" ? kSynthMuscle : 0;
+    Status s = PrepareSegmentEffects(rig, &effects);
+    if (!s.ok()) return s.WithPrefix(rig_label);
+    r->synth["effects"] = {{"joint", rig.skeleton.names[effects.joint]},
+                           {"spread_twist", effects.spread_twist},
+                           {"muscle", effects.muscle}};
+  }
+  const size_t n = r->manifest.examples.size();
+  for (size_t i = 0; i < n; ++i) {
+    Eigen::Matrix3Xd target = SynthesizeTarget(r->truth, r->poses[i], deformer, r->noise_sigma, &random);
+    if (WithSegmentEffects(o)) {
+      const Eigen::Matrix3Xd noise = target - Deform(r->truth, r->poses[i], deformer);
+      target = SynthesizeSegmentEffects(rig, r->poses[i], effects) + noise;
+    }
+    r->manifest.examples[i].target = "targets/" + r->manifest.examples[i].name + ".obj";
+    r->targets.push_back(std::move(target));
+    if (progress && !progress("targets", static_cast<double>(i + 1) / n)) return Status::Cancelled("synth cancelled");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+bool SynthJobOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  const int modes = (!clip.empty() ? 1 : 0) + (!bvh.empty() ? 1 : 0) + (random > 0 ? 1 : 0);
+  if (modes != 1) return fail("give exactly one of clip, bvh or random");
+  Deformer deformer;
+  if (!SynthDeformer(*this, &deformer)) {
+    return fail("deform must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + deform + "'");
+  }
+  if (!(noise >= 0)) return fail("noise must be >= 0 (a fraction of the bounding-box diagonal)");
+  if (count < 1) return fail("count must be >= 1");
+  if (holdout_every < 0) return fail("holdout_every must be >= 0");
+  if (!bvh.empty() && frames.empty()) return fail("bvh needs frames a:b");
+  if (!holdout_clips.empty() && clip.empty()) return fail("holdout_clips goes with clip");
+  return true;
+}
+
+nlohmann::json SynthJobResult::ManifestJson() const {
+  nlohmann::json mj = ManifestToJson(manifest);
+  mj["synth"] = synth;
+  return mj;
+}
+
+nlohmann::json SynthJobResult::TruthJson(const std::string& deform) const {
+  nlohmann::json t;
+  t["skinfit_weights"] = 1;
+  t["joints"] = truth.skeleton.names;
+  t["max_influences"] = truth.weights.max_influences();
+  nlohmann::json helpers = nlohmann::json::array();
+  for (const HelperBone& h : truth.helpers) helpers.push_back(HelperToJson(h, truth.skeleton));
+  t["helpers"] = helpers;
+  nlohmann::json idx = nlohmann::json::array(), wts = nlohmann::json::array();
+  for (int v = 0; v < truth.weights.vertex_count(); ++v) {
+    nlohmann::json iv = nlohmann::json::array(), wv = nlohmann::json::array();
+    for (int k = 0; k < truth.weights.max_influences(); ++k) {
+      if (truth.weights.weights(k, v) <= 0) continue;
+      iv.push_back(truth.weights.joints(k, v));
+      wv.push_back(truth.weights.weights(k, v));
+    }
+    idx.push_back(iv);
+    wts.push_back(wv);
+  }
+  t["indices"] = idx;
+  t["weights"] = wts;
+  t["deformer"] = deform;
+  t["noise_sigma"] = noise_sigma;
+  return t;
+}
+
+Status RunSynthJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_path,
+                   const std::string& rig_label, const std::string& bvh_path_in_manifest,
+                   const SynthJobOptions& options, SynthJobResult* result, const ProgressCallback& progress) {
+  *result = SynthJobResult();
+  std::string error;
+  if (!options.IsValid(&error)) return Status::BadInput("synth options: " + error);
+  if (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(asset.skinned_meshes.size())) {
+    return Status::BadInput(rig_label + ": no skinned mesh " + std::to_string(skinned_mesh));
+  }
+  const Rig& rig = asset.skinned_meshes[skinned_mesh].rig;
+  SynthJobResult& r = *result;
+  Status s = KnownAnswerRig(options, rig, rig_label, &r.truth);
+  if (!s.ok()) return s;
+  r.manifest.rig_gltf = rig_path;
+  if (!options.clip.empty()) {
+    s = ClipPoses(options, asset, skinned_mesh, rig_label, &r);
+  } else if (!options.bvh.empty()) {
+    s = BvhPoses(options, rig.skeleton, bvh_path_in_manifest, &r);
+  } else {
+    RandomExamplePoses(options, rig.skeleton, &r);
+  }
+  if (!s.ok()) return s;
+  if (!r.manifest.holdout.clips.empty()) {
+    r.manifest.holdout.kind = HoldoutRule::Kind::kClips;
+  } else if (options.holdout_every > 0 && static_cast<int>(r.manifest.examples.size()) >= options.holdout_every) {
+    r.manifest.holdout.kind = HoldoutRule::Kind::kEvery;
+    r.manifest.holdout.every = options.holdout_every;
+  }
+  s = SynthTargets(options, rig, rig_label, progress, &r);
+  if (!s.ok()) return s;
+  r.synth["rig"] = rig_label;
+  r.synth["deform"] = options.deform;
+  r.synth["noise_fraction"] = options.noise;
+  r.synth["noise_sigma"] = r.noise_sigma;
+  r.synth["seed"] = options.seed;
+  r.synth["truth_weights"] = "truth_weights.json";
+  return Status::Ok();
+}
+
+}  // namespace skinfit
