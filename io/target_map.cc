@@ -3,19 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numeric>
 #include <sstream>
 #include <tuple>
+
+#include "model/weld.h"
 
 namespace skinfit {
 
 namespace {
-
-using Cell = std::tuple<long long, long long, long long>;
-
-Cell CellOf(const Eigen::Vector3d& p, double size) {
-  return {std::llround(std::floor(p.x() / size)), std::llround(std::floor(p.y() / size)),
-          std::llround(std::floor(p.z() / size))};
-}
 
 std::string Point(const Eigen::Vector3d& p) {
   std::ostringstream s;
@@ -33,23 +29,19 @@ Status MakeTargetMap(const Eigen::Matrix3Xd& rig_rest, const Eigen::Matrix3Xd& t
   map.tolerance = tolerance;
   map.target_vertices = static_cast<int>(target_rest.cols());
   if (!(tolerance > 0) || !target_rest.allFinite()) return Status::BadInput(name + ": positions are not finite");
-  std::map<Cell, std::vector<int>> cells;
-  for (int t = 0; t < target_rest.cols(); ++t) cells[CellOf(target_rest.col(t), tolerance)].push_back(t);
+  std::vector<int> all(target_rest.cols());
+  std::iota(all.begin(), all.end(), 0);
+  const Eigen::Vector3d origin = target_rest.cols() > 0 ? Eigen::Vector3d(target_rest.rowwise().minCoeff())
+                                                        : Eigen::Vector3d::Zero();
+  const PointGrid grid(target_rest, all, tolerance, origin);
   // Target vertices within the tolerance of `p`, nearest first.
   auto near = [&](const Eigen::Vector3d& p, std::vector<int>* found) {
     found->clear();
-    const auto [cx, cy, cz] = CellOf(p, tolerance);
     std::vector<std::pair<double, int>> hits;
-    for (long long dx = -1; dx <= 1; ++dx)
-      for (long long dy = -1; dy <= 1; ++dy)
-        for (long long dz = -1; dz <= 1; ++dz) {
-          auto it = cells.find({cx + dx, cy + dy, cz + dz});
-          if (it == cells.end()) continue;
-          for (int t : it->second) {
-            const double d = (target_rest.col(t) - p).norm();
-            if (d <= tolerance) hits.emplace_back(d, t);
-          }
-        }
+    grid.ForNeighbours(p, [&](int t) {
+      const double d = (target_rest.col(t) - p).norm();
+      if (d <= tolerance) hits.emplace_back(d, t);
+    });
     std::sort(hits.begin(), hits.end());
     for (const auto& h : hits) found->push_back(h.second);
   };

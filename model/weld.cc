@@ -25,6 +25,28 @@ void Join(std::vector<int>* parent, int a, int b) {
 
 }  // namespace
 
+PointGrid::PointGrid(const Eigen::Matrix3Xd& points, const std::vector<int>& which, double size,
+                     const Eigen::Vector3d& origin)
+    : size_(size), origin_(origin) {
+  keyed_.reserve(which.size());
+  for (int v : which) keyed_.push_back({CellOf(points.col(v)), v});
+  std::sort(keyed_.begin(), keyed_.end());
+}
+
+PointGrid::Cell PointGrid::CellOf(const Eigen::Vector3d& p) const {
+  constexpr double kLimit = 4503599627370496.0;  // 2^52
+  Cell c;
+  for (int k = 0; k < 3; ++k) {
+    const double f = std::floor((p[k] - origin_[k]) / size_);
+    c[k] = static_cast<long long>(std::clamp(f, -kLimit, kLimit));
+  }
+  return c;
+}
+
+std::vector<std::pair<PointGrid::Cell, int>>::const_iterator PointGrid::First(const Cell& c) const {
+  return std::lower_bound(keyed_.begin(), keyed_.end(), std::make_pair(c, -1));
+}
+
 std::vector<int> WeldRepresentatives(const Eigen::Matrix3Xd& x, double tolerance) {
   const int n = static_cast<int>(x.cols());
   std::vector<int> parent(n);
@@ -56,28 +78,13 @@ std::vector<int> WeldRepresentatives(const Eigen::Matrix3Xd& x, double tolerance
     }
     // A cell no smaller than 1e-12 of the extent keeps the numbers in range.
     const double size = std::max(tolerance, 1e-12 * (hi - lo).maxCoeff());
-    using Cell = std::array<long long, 3>;
-    auto cell_of = [&](int v) {
-      Cell c;
-      for (int k = 0; k < 3; ++k) c[k] = static_cast<long long>(std::floor((x(k, v) - lo[k]) / size));
-      return c;
-    };
-    std::vector<std::pair<Cell, int>> keyed;
-    keyed.reserve(distinct.size());
-    for (int v : distinct) keyed.push_back({cell_of(v), v});
-    std::sort(keyed.begin(), keyed.end());
+    const PointGrid grid(x, distinct, size, lo);
     const double tol2 = tolerance * tolerance;
-    for (const auto& [c, v] : keyed) {
-      for (long long dx = -1; dx <= 1; ++dx)
-        for (long long dy = -1; dy <= 1; ++dy)
-          for (long long dz = -1; dz <= 1; ++dz) {
-            const Cell nc = {c[0] + dx, c[1] + dy, c[2] + dz};
-            auto it = std::lower_bound(keyed.begin(), keyed.end(), std::make_pair(nc, -1));
-            for (; it != keyed.end() && it->first == nc; ++it) {
-              // Each pair once: from the lower index.
-              if (it->second > v && (x.col(it->second) - x.col(v)).squaredNorm() <= tol2) Join(&parent, v, it->second);
-            }
-          }
+    for (int v : distinct) {
+      grid.ForNeighbours(x.col(v), [&](int u) {
+        // Each pair once: from the lower index.
+        if (u > v && (x.col(u) - x.col(v)).squaredNorm() <= tol2) Join(&parent, v, u);
+      });
     }
   }
   std::vector<int> rep(n);

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 namespace skinfit {
@@ -59,6 +61,35 @@ TEST(WeldTest, NonFinitePointsAreNeverJoined) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const Eigen::Matrix3Xd x = Points({{nan, 0, 0}, {nan, 0, 0}, {0, 0, 0}});
   EXPECT_EQ(WeldRepresentatives(x, 0.1), (std::vector<int>{0, 1, 2}));
+}
+
+// The grid's neighbours hold every point within its cell size of a query,
+// against a brute-force search, wherever the query lies (outside the grid,
+// on cell boundaries, far away).
+TEST(PointGridTest, NeighboursHoldEveryPointWithinTheCellSize) {
+  std::srand(5);
+  Eigen::Matrix3Xd x = Eigen::Matrix3Xd::Random(3, 400);
+  x.col(7) = Eigen::Vector3d(0.2, 0.2, 0.2);  // on cell boundaries of 0.2 from -1
+  std::vector<int> all(400);
+  for (int i = 0; i < 400; ++i) all[i] = i;
+  const double size = 0.2;
+  const PointGrid grid(x, all, size, Eigen::Vector3d::Constant(-1));
+  Eigen::Matrix3Xd queries = 1.2 * Eigen::Matrix3Xd::Random(3, 300);
+  queries.col(0) = x.col(7) + Eigen::Vector3d(size, 0, 0);
+  int found_total = 0;
+  for (int q = 0; q < queries.cols(); ++q) {
+    std::vector<int> visited;
+    grid.ForNeighbours(queries.col(q), [&](int v) { visited.push_back(v); });
+    for (int v = 0; v < 400; ++v) {
+      if ((x.col(v) - queries.col(q)).norm() > size) continue;
+      EXPECT_NE(std::find(visited.begin(), visited.end(), v), visited.end()) << "query " << q << ", point " << v;
+      ++found_total;
+    }
+  }
+  EXPECT_GT(found_total, 200);  // the check saw many points near the queries
+  int far = 0;
+  grid.ForNeighbours(Eigen::Vector3d(1e300, -1e300, 0), [&](int) { ++far; });
+  EXPECT_EQ(far, 0);
 }
 
 }  // namespace
