@@ -1,6 +1,9 @@
 // skinfit: fits skins from examples. See README.md and `skinfit --help`.
 #include <CLI/CLI.hpp>
+#include <functional>
 #include <iostream>
+#include <memory>
+#include <vector>
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
@@ -174,6 +177,22 @@ CLI::App* AddBatchReport(CLI::App* app, skinfit::BatchReportArgs& report) {
   return cmd;
 }
 
+// A subcommand: its flags' parser, the flags every command has, its run.
+struct Command {
+  CLI::App* cmd = nullptr;
+  const skinfit::CommonFlags* common = nullptr;
+  std::function<int()> run;
+};
+
+// Adds a subcommand whose flags `add` declares into an Args that `run` takes.
+template <typename Args>
+void Register(CLI::App* app, std::vector<Command>* commands, CLI::App* (*add)(CLI::App*, Args&),
+              int (*run)(const Args&, std::ostream&, std::ostream&)) {
+  auto args = std::make_shared<Args>();
+  CLI::App* cmd = add(app, *args);
+  commands->push_back({cmd, &args->common, [args, run] { return run(*args, std::cout, std::cerr); }});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -182,50 +201,28 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("skinfit ") + skinfit::Version());
 
-  skinfit::InspectArgs inspect;
-  CLI::App* inspect_cmd = AddInspect(&app, inspect);
-
-  skinfit::PoseArgs pose;
-  CLI::App* pose_cmd = AddPose(&app, pose);
-
-  skinfit::SynthArgs synth;
-  CLI::App* synth_cmd = AddSynth(&app, synth);
-
-  skinfit::FitArgs fit;
-  CLI::App* fit_cmd = AddFit(&app, fit);
-
-  skinfit::EvalArgs eval;
-  CLI::App* eval_cmd = AddEval(&app, eval);
-
-  skinfit::BindArgs bind;
-  CLI::App* bind_cmd = AddBind(&app, bind);
-
-  skinfit::BatchArgs batch;
-  CLI::App* batch_cmd = AddBatch(&app, batch);
-
-  skinfit::BatchReportArgs batch_report;
-  CLI::App* batch_report_cmd = AddBatchReport(&app, batch_report);
-
+  std::vector<Command> commands;
+  Register(&app, &commands, AddInspect, skinfit::RunInspect);
+  Register(&app, &commands, AddPose, skinfit::RunPose);
+  Register(&app, &commands, AddSynth, skinfit::RunSynth);
+  Register(&app, &commands, AddFit, skinfit::RunFit);
+  Register(&app, &commands, AddEval, skinfit::RunEval);
+  Register(&app, &commands, AddBind, skinfit::RunBind);
+  Register(&app, &commands, AddBatch, skinfit::RunBatch);
+  Register(&app, &commands, AddBatchReport, skinfit::RunBatchReport);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? skinfit::kExitOk : skinfit::kExitUsage;
   }
-  for (const skinfit::CommonFlags* c : {&inspect.common, &pose.common, &synth.common, &fit.common, &eval.common,
-                                        &bind.common, &batch.common, &batch_report.common}) {
-    const std::string usage = skinfit::ApplyCommonFlags(*c);
-    if (!usage.empty()) return skinfit::Usage(usage, std::cerr);
-  }
   auto Dispatch = [&]() -> int {
-    if (inspect_cmd->parsed()) return skinfit::RunInspect(inspect, std::cout, std::cerr);
-    if (pose_cmd->parsed()) return skinfit::RunPose(pose, std::cout, std::cerr);
-    if (synth_cmd->parsed()) return skinfit::RunSynth(synth, std::cout, std::cerr);
-    if (fit_cmd->parsed()) return skinfit::RunFit(fit, std::cout, std::cerr);
-    if (eval_cmd->parsed()) return skinfit::RunEval(eval, std::cout, std::cerr);
-    if (bind_cmd->parsed()) return skinfit::RunBind(bind, std::cout, std::cerr);
-    if (batch_cmd->parsed()) return skinfit::RunBatch(batch, std::cout, std::cerr);
-    if (batch_report_cmd->parsed()) return skinfit::RunBatchReport(batch_report, std::cout, std::cerr);
+    for (const Command& c : commands) {
+      if (!c.cmd->parsed()) continue;
+      const std::string usage = skinfit::ApplyCommonFlags(*c.common);
+      if (!usage.empty()) return skinfit::Usage(usage, std::cerr);
+      return c.run();
+    }
     return skinfit::kExitUsage;
   };
   // An allocation that fails outside a fit (reading a huge input) ends the
