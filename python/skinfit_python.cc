@@ -30,120 +30,18 @@
 #include "pipeline/synth_job.h"
 #include "pipeline/version.h"
 
+#include "python/py_common.h"
+
 namespace py = pybind11;
 
 namespace skinfit {
+namespace python_module {
 namespace {
-
-using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
-using IntArray = py::array_t<int32_t, py::array::c_style | py::array::forcecast>;
 
 // The module's exceptions (set in the module init).
 PyObject* g_bad_input = nullptr;
 PyObject* g_fit_failed = nullptr;
 PyObject* g_cancelled = nullptr;
-
-struct StatusError : std::exception {
-  Status status;
-  explicit StatusError(Status s) : status(std::move(s)) {}
-  const char* what() const noexcept override { return status.message().c_str(); }
-};
-
-void Check(const Status& s) {
-  if (!s.ok()) throw StatusError(s);
-}
-
-[[noreturn]] void BadArgument(const std::string& message) { throw StatusError(Status::BadInput(message)); }
-
-// A float64 array of exactly `shape` (-1: any extent), or BadInput naming
-// `name` and what it got.
-Array Expect(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape) {
-  Array a;
-  try {
-    a = py::cast<Array>(value);
-  } catch (const py::cast_error&) {
-    BadArgument(name + ": expected an array of numbers");
-  }
-  auto describe = [&](const py::array& x) {
-    std::string s = "(";
-    for (py::ssize_t i = 0; i < x.ndim(); ++i) s += (i ? ", " : "") + std::to_string(x.shape(i));
-    return s + (x.ndim() == 1 ? ",)" : ")");
-  };
-  bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
-  for (size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || a.shape(i) == shape[i];
-  if (!ok) {
-    std::string want = "(";
-    for (size_t i = 0; i < shape.size(); ++i)
-      want += (i ? ", " : "") + (shape[i] < 0 ? std::string("n") : std::to_string(shape[i]));
-    BadArgument(name + ": expected shape " + want + (shape.size() == 1 ? ",)" : ")") + ", got " + describe(a));
-  }
-  const double* d = a.data();
-  for (py::ssize_t i = 0; i < a.size(); ++i)
-    if (!std::isfinite(d[i])) BadArgument(name + ": element " + std::to_string(i) + " is not finite");
-  return a;
-}
-
-Array Matrix3XToArray(const Eigen::Matrix3Xd& m) {
-  Array out({static_cast<py::ssize_t>(m.cols()), static_cast<py::ssize_t>(3)});
-  double* o = out.mutable_data();
-  for (Eigen::Index v = 0; v < m.cols(); ++v)
-    for (int c = 0; c < 3; ++c) o[3 * v + c] = m(c, v);
-  return out;
-}
-
-Array AffinesToArray(const std::vector<Eigen::Affine3d>& m) {
-  Array out({static_cast<py::ssize_t>(m.size()), static_cast<py::ssize_t>(4), static_cast<py::ssize_t>(4)});
-  double* o = out.mutable_data();
-  for (size_t j = 0; j < m.size(); ++j)
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) o[16 * j + 4 * r + c] = m[j].matrix()(r, c);
-  return out;
-}
-
-std::vector<Eigen::Affine3d> ArrayToAffines(const Array& a, size_t first = 0, size_t count = 0) {
-  std::vector<Eigen::Affine3d> out(count);
-  const double* d = a.data() + 16 * first;
-  for (size_t j = 0; j < count; ++j) {
-    Eigen::Matrix4d m;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) m(r, c) = d[16 * j + 4 * r + c];
-    out[j].matrix() = m;
-  }
-  return out;
-}
-
-// A local 4x4 matrix as translation, rotation and scale (scale = column
-// lengths; the rotation the nearest to what is left).
-Trs MatrixToTrs(const Eigen::Matrix4d& m) {
-  Trs t;
-  t.translation = m.block<3, 1>(0, 3);
-  Eigen::Matrix3d l = m.block<3, 3>(0, 0);
-  for (int c = 0; c < 3; ++c) {
-    t.scale[c] = l.col(c).norm();
-    if (t.scale[c] > 0) l.col(c) /= t.scale[c];
-  }
-  if (l.determinant() < 0) {
-    t.scale[0] = -t.scale[0];
-    l.col(0) = -l.col(0);
-  }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(l, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  t.rotation = Eigen::Quaterniond(svd.matrixU() * svd.matrixV().transpose()).normalized();
-  return t;
-}
-
-py::object JsonToPython(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
-
-// ---------------------------------------------------------------------------
-
-// A rig as read from a file: the rig, and the glTF asset it came from (the
-// fit's output extends it).
-struct PyRig {
-  Rig rig;
-  std::shared_ptr<GltfAsset> asset;
-  int skinned_mesh = -1;
-  std::string path;
-  Warnings warnings;
-};
 
 ExternalUris Uris(bool allow) { return allow ? ExternalUris::kAllow : ExternalUris::kInsideAssetFolder; }
 
@@ -480,140 +378,13 @@ std::shared_ptr<PyFitResult> FitArrays(std::shared_ptr<PyRig> rig, py::handle po
   return RunFit(input, o, progress, helpers_mode);
 }
 
-py::tuple WeightsToArrays(const SkinWeights& w) {
-  const py::ssize_t v = w.vertex_count(), k = w.max_influences();
-  IntArray joints({v, k});
-  Array weights({v, k});
-  for (py::ssize_t i = 0; i < v; ++i)
-    for (py::ssize_t s = 0; s < k; ++s) {
-      joints.mutable_data()[k * i + s] = w.joints(s, i);
-      weights.mutable_data()[k * i + s] = w.weights(s, i);
-    }
-  return py::make_tuple(joints, weights);
-}
-
-py::list HelpersToList(const Rig& rig) {
-  py::list out;
-  for (const HelperBone& h : rig.helpers) out.append(JsonToPython(HelperToJson(h, rig.skeleton)));
-  return out;
-}
-
-
-// (E, J, 4, 4) local joint matrices of poses on `rig` (helpers completed).
-Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses) {
-  const Skeleton& sk = rig.skeleton;
-  Array out({static_cast<py::ssize_t>(poses.size()), static_cast<py::ssize_t>(sk.size()), static_cast<py::ssize_t>(4),
-             static_cast<py::ssize_t>(4)});
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const Pose p = rig.CompletePose(poses[i]);
-    for (int j = 0; j < sk.size(); ++j) {
-      const Eigen::Matrix4d mm = p.local[j].ToAffine().matrix();
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) out.mutable_data()[((i * sk.size() + j) * 4 + r) * 4 + c] = mm(r, c);
-    }
-  }
-  return out;
-}
-
-// synth(rig, clip=, count=, ...): the example set with its known answer, as
-// arrays (pipeline/synth_job.h); nothing is written.
-py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::vector<std::string>& holdout_clips,
-               const std::string& bvh, const std::string& frames, int random, double max_angle, uint64_t seed,
-               const std::string& deform, const std::string& helper_joint, double noise, int holdout_every) {
-  if (!r.asset) BadArgument(r.path + ": synth takes a skinned glTF rig (its weights are the known answer)");
-  SynthJobOptions o;
-  o.clip = clip;
-  o.count = count;
-  o.holdout_clips = holdout_clips;
-  o.bvh = bvh;
-  o.frames = frames;
-  o.random = random;
-  o.max_angle = max_angle;
-  o.seed = seed;
-  o.deform = deform;
-  o.helper_joint = helper_joint;
-  o.noise = noise;
-  o.holdout_every = holdout_every;
-  std::string error;
-  if (!o.IsValid(&error)) BadArgument(error);
-  SynthJobResult result;
-  Status s;
-  {
-    py::gil_scoped_release release;
-    s = RunSynthJob(*r.asset, r.skinned_mesh, r.path, r.path, bvh, o, &result);
-  }
-  Check(s);
-  const Rig& rig = r.rig;
-  const py::ssize_t e_count = static_cast<py::ssize_t>(result.targets.size());
-  const py::ssize_t v_count = rig.mesh.vertex_count();
-  Array targets({e_count, v_count, static_cast<py::ssize_t>(3)});
-  for (py::ssize_t e = 0; e < e_count; ++e)
-    for (py::ssize_t v = 0; v < v_count; ++v)
-      for (int c = 0; c < 3; ++c) targets.mutable_data()[(e * v_count + v) * 3 + c] = result.targets[e](c, v);
-  // The held-out examples by the manifest's rule (every N-th, or the holdout clips').
-  std::vector<int> holdout;
-  const HoldoutRule& rule = result.manifest.holdout;
-  for (py::ssize_t e = 0; e < e_count; ++e) {
-    const ManifestExample& me = result.manifest.examples[e];
-    bool held = rule.kind == HoldoutRule::Kind::kEvery && (e + 1) % rule.every == 0;
-    if (rule.kind == HoldoutRule::Kind::kClips)
-      held = std::find(rule.clips.begin(), rule.clips.end(), me.clip) != rule.clips.end();
-    if (held) holdout.push_back(static_cast<int>(e));
-  }
-  std::vector<std::string> names;
-  for (const ManifestExample& me : result.manifest.examples) names.push_back(me.name);
-  const py::tuple truth = WeightsToArrays(result.truth.weights);
-  py::dict out;
-  out["names"] = names;
-  out["poses"] = LocalPoseArray(rig, result.poses);
-  out["targets"] = targets;
-  out["holdout"] = holdout;
-  out["truth_joint_names"] = result.truth.skeleton.names;
-  out["truth_joints"] = truth[0];
-  out["truth_weights"] = truth[1];
-  out["truth_helpers"] = HelpersToList(result.truth);
-  out["noise_sigma"] = result.noise_sigma;
-  out["manifest"] = JsonToPython(result.ManifestJson());
-  out["warnings"] = result.warnings;
-  return out;
-}
-
-// bind(rig, max_influences=4, heat=1.0, ...): heat-diffusion weights and the
-// glTF that holds them (pipeline/bind_job.h); nothing is written.
-py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
-              const std::string& format) {
-  BindJobOptions o;
-  o.bind.max_influences = max_influences;
-  o.bind.heat = heat;
-  if (!ParseWeightsFormat(weights_format, &o.write.weights_format)) {
-    BadArgument("weights_format: expected 'float', 'u16' or 'u8', got '" + weights_format + "'");
-  }
-  if (format != "glb" && format != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + format + "'");
-  o.binary = format == "glb";
-  std::string error;
-  if (!o.IsValid(&error)) BadArgument(error);
-  BindJobResult result;
-  Status s;
-  {
-    py::gil_scoped_release release;
-    s = RunBindJob(r.rig, r.asset.get(), r.skinned_mesh, o, &result);
-  }
-  Check(result.bound ? s : s.WithPrefix(r.path));
-  const py::tuple w = WeightsToArrays(result.weights);
-  py::dict out;
-  out["joints"] = w[0];
-  out["weights"] = w[1];
-  out["gltf"] = py::bytes(result.gltf);
-  out["report"] = JsonToPython(BindReportJson(result, o, r.path, ""));
-  out["warnings"] = result.warnings;
-  return out;
-}
-
 }  // namespace
+}  // namespace python_module
 }  // namespace skinfit
 
 PYBIND11_MODULE(skinfit, m) {
   using namespace skinfit;
+  using namespace skinfit::python_module;
   m.doc() = "skinfit: example-based skin fitting (LBS weights, helper bones, MWE) from numpy arrays";
   g_bad_input = PyErr_NewExceptionWithDoc("skinfit.BadInput", "Malformed or inconsistent input (a file, an argument).",
                                           PyExc_ValueError, nullptr);

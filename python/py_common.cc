@@ -1,0 +1,115 @@
+#include "python/py_common.h"
+
+#include <cmath>
+
+#include "io/helper_json.h"
+
+namespace skinfit {
+namespace python_module {
+
+void Check(const Status& s) {
+  if (!s.ok()) throw StatusError(s);
+}
+
+[[noreturn]] void BadArgument(const std::string& message) { throw StatusError(Status::BadInput(message)); }
+
+// A float64 array of exactly `shape` (-1: any extent), or BadInput naming
+// `name` and what it got.
+Array Expect(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape) {
+  Array a;
+  try {
+    a = py::cast<Array>(value);
+  } catch (const py::cast_error&) {
+    BadArgument(name + ": expected an array of numbers");
+  }
+  auto describe = [&](const py::array& x) {
+    std::string s = "(";
+    for (py::ssize_t i = 0; i < x.ndim(); ++i) s += (i ? ", " : "") + std::to_string(x.shape(i));
+    return s + (x.ndim() == 1 ? ",)" : ")");
+  };
+  bool ok = a.ndim() == static_cast<py::ssize_t>(shape.size());
+  for (size_t i = 0; ok && i < shape.size(); ++i) ok = shape[i] < 0 || a.shape(i) == shape[i];
+  if (!ok) {
+    std::string want = "(";
+    for (size_t i = 0; i < shape.size(); ++i)
+      want += (i ? ", " : "") + (shape[i] < 0 ? std::string("n") : std::to_string(shape[i]));
+    BadArgument(name + ": expected shape " + want + (shape.size() == 1 ? ",)" : ")") + ", got " + describe(a));
+  }
+  const double* d = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i)
+    if (!std::isfinite(d[i])) BadArgument(name + ": element " + std::to_string(i) + " is not finite");
+  return a;
+}
+
+Array Matrix3XToArray(const Eigen::Matrix3Xd& m) {
+  Array out({static_cast<py::ssize_t>(m.cols()), static_cast<py::ssize_t>(3)});
+  double* o = out.mutable_data();
+  for (Eigen::Index v = 0; v < m.cols(); ++v)
+    for (int c = 0; c < 3; ++c) o[3 * v + c] = m(c, v);
+  return out;
+}
+
+Array AffinesToArray(const std::vector<Eigen::Affine3d>& m) {
+  Array out({static_cast<py::ssize_t>(m.size()), static_cast<py::ssize_t>(4), static_cast<py::ssize_t>(4)});
+  double* o = out.mutable_data();
+  for (size_t j = 0; j < m.size(); ++j)
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) o[16 * j + 4 * r + c] = m[j].matrix()(r, c);
+  return out;
+}
+
+std::vector<Eigen::Affine3d> ArrayToAffines(const Array& a, size_t first, size_t count) {
+  std::vector<Eigen::Affine3d> out(count);
+  const double* d = a.data() + 16 * first;
+  for (size_t j = 0; j < count; ++j) {
+    Eigen::Matrix4d m;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) m(r, c) = d[16 * j + 4 * r + c];
+    out[j].matrix() = m;
+  }
+  return out;
+}
+
+// A local 4x4 matrix as translation, rotation and scale (scale = column
+// lengths; the rotation the nearest to what is left).
+Trs MatrixToTrs(const Eigen::Matrix4d& m) {
+  Trs t;
+  t.translation = m.block<3, 1>(0, 3);
+  Eigen::Matrix3d l = m.block<3, 3>(0, 0);
+  for (int c = 0; c < 3; ++c) {
+    t.scale[c] = l.col(c).norm();
+    if (t.scale[c] > 0) l.col(c) /= t.scale[c];
+  }
+  if (l.determinant() < 0) {
+    t.scale[0] = -t.scale[0];
+    l.col(0) = -l.col(0);
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(l, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  t.rotation = Eigen::Quaterniond(svd.matrixU() * svd.matrixV().transpose()).normalized();
+  return t;
+}
+
+py::object JsonToPython(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+// ---------------------------------------------------------------------------
+
+py::tuple WeightsToArrays(const SkinWeights& w) {
+  const py::ssize_t v = w.vertex_count(), k = w.max_influences();
+  IntArray joints({v, k});
+  Array weights({v, k});
+  for (py::ssize_t i = 0; i < v; ++i)
+    for (py::ssize_t s = 0; s < k; ++s) {
+      joints.mutable_data()[k * i + s] = w.joints(s, i);
+      weights.mutable_data()[k * i + s] = w.weights(s, i);
+    }
+  return py::make_tuple(joints, weights);
+}
+
+py::list HelpersToList(const Rig& rig) {
+  py::list out;
+  for (const HelperBone& h : rig.helpers) out.append(JsonToPython(HelperToJson(h, rig.skeleton)));
+  return out;
+}
+
+}  // namespace python_module
+}  // namespace skinfit
