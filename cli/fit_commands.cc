@@ -41,29 +41,6 @@ std::string RelativeTo(const std::string& path, const fs::path& out_abs) {
   return ec || rel.empty() ? fs::absolute(path).string() : rel;
 }
 
-// A message of SynthJobOptions::IsValid with its field names as flags
-// ("holdout_every must" -> "--holdout-every must").
-std::string AsFlags(std::string message) {
-  for (const char* field : {"holdout_clips", "holdout_every", "deform", "noise", "count", "frames", "clip", "bvh",
-                            "random"}) {
-    std::string flag = std::string("--") + field;
-    for (char& c : flag)
-      if (c == '_') c = '-';
-    for (size_t at = 0; (at = message.find(field, at)) != std::string::npos;) {
-      const bool word_start = at == 0 || message[at - 1] == ' ';
-      const size_t end = at + std::string(field).size();
-      const bool word_end = end == message.size() || message[end] == ' ' || message[end] == ',';
-      if (word_start && word_end) {
-        message.replace(at, end - at, flag);
-        at += flag.size();
-      } else {
-        at = end;
-      }
-    }
-  }
-  return message;
-}
-
 // manifest.json, targets/*.obj and truth_weights.json into `stage`.
 Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const SynthJobResult& r, const fs::path& stage) {
   std::error_code ec;
@@ -172,7 +149,13 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   const SynthJobOptions& options = args.job;
   std::string usage;
-  if (!options.IsValid(&usage)) return Usage(AsFlags(usage), err);
+  // The options' fields as the flags spell them: holdout_every -> --holdout-every.
+  auto flag = [](std::string field) {
+    for (char& c : field)
+      if (c == '_') c = '-';
+    return "--" + field;
+  };
+  if (!options.IsValid(&usage, flag)) return Usage(usage, err);
   if (args.out.empty()) return Usage("--out DIR is required", err);
   GltfAsset asset;
   Warnings warnings;

@@ -326,39 +326,6 @@ Status LoadRig(const std::string& rig_override, Loader* ld) {
   return Status::Ok();
 }
 
-// Which examples the manifest's holdout rule holds out.
-Status HeldOut(const Manifest& m, const GltfAsset* rig_asset, const std::string& manifest_path,
-               std::vector<char>* held_out) {
-  const int e_count = static_cast<int>(m.examples.size());
-  std::vector<char>& held = *held_out;
-  held.assign(e_count, 0);
-  switch (m.holdout.kind) {
-    case HoldoutRule::Kind::kNone:
-      break;
-    case HoldoutRule::Kind::kNames:
-      for (int e = 0; e < e_count; ++e) {
-        held[e] =
-            std::find(m.holdout.names.begin(), m.holdout.names.end(), m.examples[e].name) != m.holdout.names.end();
-      }
-      break;
-    case HoldoutRule::Kind::kEvery:
-      for (int e = m.holdout.every - 1; e < e_count; e += m.holdout.every) held[e] = 1;
-      break;
-    case HoldoutRule::Kind::kFraction: {
-      const int n = static_cast<int>(std::lround(m.holdout.fraction * e_count));
-      const std::vector<int> perm = SeededPermutation(e_count, m.holdout.seed);
-      for (int i = 0; i < n; ++i) held[perm[i]] = 1;
-      break;
-    }
-    case HoldoutRule::Kind::kClips:
-      return HeldOutClips(m, rig_asset, manifest_path, &held);
-    case HoldoutRule::Kind::kPattern:
-      for (int e = 0; e < e_count; ++e)
-        held[e] = fnmatch(m.holdout.pattern.c_str(), m.examples[e].name.c_str(), 0) == 0;
-      break;
-  }
-  return Status::Ok();
-}
 
 // The map of targets of another topology onto the rig (manifest target_rest).
 Status LoadTargetMap(Loader* ld) {
@@ -582,6 +549,39 @@ Status ExampleTarget(const ManifestExample& me, const Pose& pose, const std::str
 }
 
 }  // namespace
+
+Status HeldOut(const Manifest& m, const GltfAsset* rig_asset, const std::string& manifest_path,
+               std::vector<char>* held_out) {
+  const int e_count = static_cast<int>(m.examples.size());
+  std::vector<char>& held = *held_out;
+  held.assign(e_count, 0);
+  switch (m.holdout.kind) {
+    case HoldoutRule::Kind::kNone:
+      break;
+    case HoldoutRule::Kind::kNames:
+      for (int e = 0; e < e_count; ++e) {
+        held[e] =
+            std::find(m.holdout.names.begin(), m.holdout.names.end(), m.examples[e].name) != m.holdout.names.end();
+      }
+      break;
+    case HoldoutRule::Kind::kEvery:
+      for (int e = m.holdout.every - 1; e < e_count; e += m.holdout.every) held[e] = 1;
+      break;
+    case HoldoutRule::Kind::kFraction: {
+      const int n = static_cast<int>(std::lround(m.holdout.fraction * e_count));
+      const std::vector<int> perm = SeededPermutation(e_count, m.holdout.seed);
+      for (int i = 0; i < n; ++i) held[perm[i]] = 1;
+      break;
+    }
+    case HoldoutRule::Kind::kClips:
+      return HeldOutClips(m, rig_asset, manifest_path, &held);
+    case HoldoutRule::Kind::kPattern:
+      for (int e = 0; e < e_count; ++e)
+        held[e] = fnmatch(m.holdout.pattern.c_str(), m.examples[e].name.c_str(), 0) == 0;
+      break;
+  }
+  return Status::Ok();
+}
 
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
                     Warnings* warnings, ExternalUris uris) {

@@ -129,6 +129,13 @@ struct LoadedExamples {
   Status Validate() const;
 };
 
+// Per example of `manifest`, whether its holdout rule holds it out (clips
+// are matched against `rig_asset`'s, when given, for examples posed from
+// the rig's own file). BadInput naming manifest_path when a holdout clip
+// poses no example.
+Status HeldOut(const Manifest& manifest, const GltfAsset* rig_asset, const std::string& manifest_path,
+               std::vector<char>* held_out);
+
 // Reads the manifest, the rig, every pose source and every target. With
 // `rig_override` non-empty, that glTF file is the rig instead of the
 // manifest's (`skinfit eval --rig FITTED.glb`): poses are resolved against it

@@ -152,22 +152,24 @@ Status SynthTargets(const SynthJobOptions& o, const Rig& rig, const std::string&
 
 }  // namespace
 
-bool SynthJobOptions::IsValid(std::string* error) const {
+bool SynthJobOptions::IsValid(std::string* error,
+                              const std::function<std::string(const std::string& field)>& name) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
+  auto n = [&](const std::string& field) { return name ? name(field) : field; };
   const int modes = (!clip.empty() ? 1 : 0) + (!bvh.empty() ? 1 : 0) + (random > 0 ? 1 : 0);
-  if (modes != 1) return fail("give exactly one of clip, bvh or random");
+  if (modes != 1) return fail("give exactly one of " + n("clip") + ", " + n("bvh") + " or " + n("random"));
   Deformer deformer;
   if (!SynthDeformer(*this, &deformer)) {
-    return fail("deform must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + deform + "'");
+    return fail(n("deform") + " must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + deform + "'");
   }
-  if (!(noise >= 0)) return fail("noise must be >= 0 (a fraction of the bounding-box diagonal)");
-  if (count < 1) return fail("count must be >= 1");
-  if (holdout_every < 0) return fail("holdout_every must be >= 0");
-  if (!bvh.empty() && frames.empty()) return fail("bvh needs frames a:b");
-  if (!holdout_clips.empty() && clip.empty()) return fail("holdout_clips goes with clip");
+  if (!(noise >= 0)) return fail(n("noise") + " must be >= 0 (a fraction of the bounding-box diagonal)");
+  if (count < 1) return fail(n("count") + " must be >= 1");
+  if (holdout_every < 0) return fail(n("holdout_every") + " must be >= 0");
+  if (!bvh.empty() && frames.empty()) return fail(n("bvh") + " needs " + n("frames") + " a:b");
+  if (!holdout_clips.empty() && clip.empty()) return fail(n("holdout_clips") + " goes with " + n("clip"));
   return true;
 }
 

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -43,8 +44,10 @@ struct SynthJobOptions {
   int holdout_every = 5;     // every N-th example held out (0 = none); not with holdout clips
 
   // True if the options make sense; otherwise false with *error naming the
-  // field ("deform must be ...").
-  bool IsValid(std::string* error) const;
+  // fields as `name` spells them (default: as here, "holdout_every must
+  // be ..."; the command line: "--holdout-every must be ...").
+  bool IsValid(std::string* error,
+               const std::function<std::string(const std::string& field)>& name = nullptr) const;
 };
 
 struct SynthJobResult {

@@ -111,5 +111,21 @@ py::list HelpersToList(const Rig& rig) {
   return out;
 }
 
+// (E, J, 4, 4) local joint matrices of poses on `rig` (helpers completed).
+Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses) {
+  const Skeleton& sk = rig.skeleton;
+  Array out({static_cast<py::ssize_t>(poses.size()), static_cast<py::ssize_t>(sk.size()), static_cast<py::ssize_t>(4),
+             static_cast<py::ssize_t>(4)});
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const Pose p = rig.CompletePose(poses[i]);
+    for (int j = 0; j < sk.size(); ++j) {
+      const Eigen::Matrix4d mm = p.local[j].ToAffine().matrix();
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) out.mutable_data()[((i * sk.size() + j) * 4 + r) * 4 + c] = mm(r, c);
+    }
+  }
+  return out;
+}
+
 }  // namespace python_module
 }  // namespace skinfit

@@ -50,6 +50,8 @@ py::object JsonToPython(const nlohmann::json& j);
 py::tuple WeightsToArrays(const SkinWeights& w);
 // The helpers' definitions (io/helper_json.h) as dicts.
 py::list HelpersToList(const Rig& rig);
+// (E, J, 4, 4) local joint matrices of poses on `rig` (helpers completed).
+Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses);
 
 // A rig as read from a file: the rig, and the glTF asset it came from (the
 // fit's output extends it).

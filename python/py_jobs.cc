@@ -1,9 +1,8 @@
 // skinfit.synth() and skinfit.bind(): the library's jobs on arrays.
 #include <pybind11/stl.h>
 
-#include <algorithm>
-
 #include "io/gltf_writer.h"
+#include "io/manifest.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/synth_job.h"
 #include "python/py_common.h"
@@ -11,25 +10,6 @@
 namespace skinfit {
 namespace python_module {
 
-namespace {
-
-// (E, J, 4, 4) local joint matrices of poses on `rig` (helpers completed).
-Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses) {
-  const Skeleton& sk = rig.skeleton;
-  Array out({static_cast<py::ssize_t>(poses.size()), static_cast<py::ssize_t>(sk.size()), static_cast<py::ssize_t>(4),
-             static_cast<py::ssize_t>(4)});
-  for (size_t i = 0; i < poses.size(); ++i) {
-    const Pose p = rig.CompletePose(poses[i]);
-    for (int j = 0; j < sk.size(); ++j) {
-      const Eigen::Matrix4d mm = p.local[j].ToAffine().matrix();
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) out.mutable_data()[((i * sk.size() + j) * 4 + r) * 4 + c] = mm(r, c);
-    }
-  }
-  return out;
-}
-
-}  // namespace
 
 // synth(rig, clip=, count=, ...): the example set with its known answer, as
 // arrays (pipeline/synth_job.h); nothing is written.
@@ -66,16 +46,12 @@ py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::ve
   for (py::ssize_t e = 0; e < e_count; ++e)
     for (py::ssize_t v = 0; v < v_count; ++v)
       for (int c = 0; c < 3; ++c) targets.mutable_data()[(e * v_count + v) * 3 + c] = result.targets[e](c, v);
-  // The held-out examples by the manifest's rule (every N-th, or the holdout clips').
+  // The held-out examples by the manifest's rule (LoadExamples' own).
   std::vector<int> holdout;
-  const HoldoutRule& rule = result.manifest.holdout;
-  for (py::ssize_t e = 0; e < e_count; ++e) {
-    const ManifestExample& me = result.manifest.examples[e];
-    bool held = rule.kind == HoldoutRule::Kind::kEvery && (e + 1) % rule.every == 0;
-    if (rule.kind == HoldoutRule::Kind::kClips)
-      held = std::find(rule.clips.begin(), rule.clips.end(), me.clip) != rule.clips.end();
-    if (held) holdout.push_back(static_cast<int>(e));
-  }
+  std::vector<char> held;
+  Check(HeldOut(result.manifest, r.asset.get(), r.path, &held));
+  for (py::ssize_t e = 0; e < e_count; ++e)
+    if (held[e]) holdout.push_back(static_cast<int>(e));
   std::vector<std::string> names;
   for (const ManifestExample& me : result.manifest.examples) names.push_back(me.name);
   const py::tuple truth = WeightsToArrays(result.truth.weights);

@@ -505,20 +505,9 @@ PYBIND11_MODULE(skinfit, m) {
       .def_property_readonly(
           "poses",
           [](const PyExamples& e) {
-            const ExampleSet& ex = e.loaded.examples;
-            const Skeleton& sk = e.loaded.rig.skeleton;
-            Array out({static_cast<py::ssize_t>(ex.size()), static_cast<py::ssize_t>(sk.size()),
-                       static_cast<py::ssize_t>(4), static_cast<py::ssize_t>(4)});
-            for (int i = 0; i < ex.size(); ++i) {
-              const Pose p = e.loaded.rig.CompletePose(ex.examples[i].pose);
-              for (int j = 0; j < sk.size(); ++j) {
-                const Eigen::Matrix4d mm = p.local[j].ToAffine().matrix();
-                for (int r = 0; r < 4; ++r)
-                  for (int c = 0; c < 4; ++c)
-                    out.mutable_data()[((static_cast<size_t>(i) * sk.size() + j) * 4 + r) * 4 + c] = mm(r, c);
-              }
-            }
-            return out;
+            std::vector<Pose> poses;
+            for (const Example& x : e.loaded.examples.examples) poses.push_back(x.pose);
+            return LocalPoseArray(e.loaded.rig, poses);
           },
           "(E, J, 4, 4) float64: local joint matrices of each example's pose");
 
