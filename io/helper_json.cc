@@ -51,8 +51,17 @@ nlohmann::json HelperToJson(const HelperBone& h, const Skeleton& sk) {
     case HelperType::kBulge:
       j["driver"] = sk.names[h.driver];
       j["beta"] = h.beta;
+      j["beta_linear"] = h.beta_linear;
+      j["beta_cubic"] = h.beta_cubic;
+      if (std::isfinite(h.bend_limit)) j["bend_limit"] = h.bend_limit;
       j["axis"] = Vec(h.axis);
       j["offset"] = Vec(h.offset);
+      break;
+    case HelperType::kSwingTwist:
+      j["swing"] = h.swing_fraction;
+      j["twist"] = h.alpha;
+      j["axis"] = Vec(h.axis);
+      if (h.driver >= 0) j["twist_from"] = sk.names[h.driver];
       break;
     case HelperType::kPoseDriven: {
       nlohmann::json drivers = nlohmann::json::array(), rows = nlohmann::json::array();
@@ -75,7 +84,7 @@ Status HelperFromJson(const nlohmann::json& j, const Skeleton& sk, const std::st
   if (!j.is_object()) return Status::BadInput(where + " must be an object");
   HelperBone h;
   if (!j.contains("type") || !j["type"].is_string() || !ParseHelperType(j["type"].get<std::string>(), &h.type)) {
-    return Status::BadInput(where + ": 'type' must be interpolated, twist, bulge or pose_driven");
+    return Status::BadInput(where + ": 'type' must be interpolated, twist, swing_twist, bulge or pose_driven");
   }
   if (!j.contains("joint")) return Status::BadInput(where + ": missing 'joint'");
   Status s = ReadJoint(j, "joint", sk, where, &h.joint);
@@ -101,6 +110,14 @@ Status HelperFromJson(const nlohmann::json& j, const Skeleton& sk, const std::st
   }
   s = ReadNumber(j, "alpha", where, &h.alpha);
   if (s.ok()) s = ReadNumber(j, "beta", where, &h.beta);
+  if (s.ok()) s = ReadNumber(j, "beta_linear", where, &h.beta_linear);
+  if (s.ok()) s = ReadNumber(j, "beta_cubic", where, &h.beta_cubic);
+  if (s.ok()) s = ReadNumber(j, "bend_limit", where, &h.bend_limit);
+  if (h.type == HelperType::kSwingTwist) {
+    if (s.ok()) s = ReadNumber(j, "swing", where, &h.swing_fraction);
+    if (s.ok()) s = ReadNumber(j, "twist", where, &h.alpha);
+    if (s.ok()) s = ReadJoint(j, "twist_from", sk, where, &h.driver);
+  }
   if (s.ok()) s = ReadVec(j, "axis", where, &h.axis);
   if (s.ok()) s = ReadVec(j, "offset", where, &h.offset);
   if (s.ok()) s = ReadJoint(j, "driver", sk, where, &h.driver);

@@ -1,11 +1,14 @@
 // Helper bone definitions as JSON, with joints by name: the "helpers" of a
 // manifest and the "skinfit_helper" extras of a helper's glTF node.
 //
-//   {"type": "interpolated" | "twist" | "bulge" | "pose_driven",
+//   {"type": "interpolated" | "twist" | "swing_twist" | "bulge" | "pose_driven",
 //    "name": "...", "joint": "forearm_L",
 //    "alpha": 0.5,                                  interpolated, twist
-//    "axis": [x, y, z],                              twist, bulge (joint frame)
-//    "driver": "hand_L", "beta": 0.2, "offset": [x, y, z],   bulge
+//    "swing": 1, "twist": 0.5, "twist_from": "hand_L"   swing_twist (twist_from:
+//                                                   a child; absent: the joint's own)
+//    "axis": [x, y, z],                              twist, swing_twist, bulge (joint frame)
+//    "driver": "hand_L", "beta": 0.2, "beta_linear": 0, "beta_cubic": 0,
+//    "offset": [x, y, z],                            bulge
 //    "drivers": ["a", "b"], "coefficients": [[...6 rows of 4 per driver...]],
 //    "bias": [6 numbers]}                            pose_driven
 #ifndef SKINFIT_IO_HELPER_JSON_H_

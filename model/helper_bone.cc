@@ -23,12 +23,15 @@ const char* HelperTypeName(HelperType type) {
       return "bulge";
     case HelperType::kPoseDriven:
       return "pose_driven";
+    case HelperType::kSwingTwist:
+      return "swing_twist";
   }
   return "?";
 }
 
 bool ParseHelperType(const std::string& name, HelperType* type) {
-  for (HelperType t : {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge, HelperType::kPoseDriven}) {
+  for (HelperType t : {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge, HelperType::kPoseDriven,
+                       HelperType::kSwingTwist}) {
     if (name == HelperTypeName(t)) {
       *type = t;
       return true;
@@ -40,11 +43,17 @@ bool ParseHelperType(const std::string& name, HelperType* type) {
 Status HelperBone::Validate(const Skeleton& skeleton) const {
   const std::string where = std::string(HelperTypeName(type)) + " helper '" + name + "'";
   if (joint < 0 || joint >= skeleton.size()) return Status::BadInput(where + ": joint out of range");
-  if (!std::isfinite(alpha) || !std::isfinite(beta) || !axis.allFinite() || !offset.allFinite()) {
+  if (!std::isfinite(alpha) || !std::isfinite(swing_fraction) || !std::isfinite(beta) || !std::isfinite(beta_linear) ||
+      !std::isfinite(beta_cubic) || !(bend_limit >= 0) || !axis.allFinite() || !offset.allFinite()) {
     return Status::BadInput(where + ": parameters are not finite");
   }
-  if ((type == HelperType::kTwist || type == HelperType::kBulge) && !(axis.norm() > 0)) {
+  if ((type == HelperType::kTwist || type == HelperType::kBulge || type == HelperType::kSwingTwist) &&
+      !(axis.norm() > 0)) {
     return Status::BadInput(where + ": axis is zero");
+  }
+  if (type == HelperType::kSwingTwist && driver >= 0 &&
+      (driver >= skeleton.size() || skeleton.parents[driver] != joint)) {
+    return Status::BadInput(where + ": the twist's driver must be a child of the helper's joint");
   }
   if (type == HelperType::kBulge && (driver < 0 || driver >= skeleton.size())) {
     return Status::BadInput(where + ": driver joint out of range");
@@ -86,6 +95,30 @@ double TwistAngle(const Eigen::Quaterniond& q, const Eigen::Vector3d& axis) {
   return angle;
 }
 
+void SwingTwistTurns(const HelperBone& h, const Skeleton& skeleton, const Pose& pose, Eigen::AngleAxisd* first,
+                     Eigen::AngleAxisd* second) {
+  const Eigen::Vector3d axis = h.axis.normalized();
+  const Eigen::Quaterniond rel = RelativeRotation(skeleton, pose, h.joint);
+  if (h.driver < 0) {
+    Eigen::Quaterniond swing, twist;
+    SwingTwist(rel, axis, &swing, &twist);
+    *first = Eigen::AngleAxisd(swing);
+    *second = Eigen::AngleAxisd(TwistAngle(rel, axis), axis);
+    return;
+  }
+  // The child's twist about its own bone: the axis seen from the child's
+  // frame (its rest rotation undone), the turn about `axis` in j's.
+  const Eigen::Vector3d child_axis = skeleton.rest[h.driver].rotation.conjugate() * axis;
+  *first = Eigen::AngleAxisd(rel);
+  *second = Eigen::AngleAxisd(TwistAngle(RelativeRotation(skeleton, pose, h.driver), child_axis), axis);
+}
+
+double BulgeGain(const HelperBone& h, double bend) {
+  const double theta = std::min(bend, h.bend_limit);
+  const double u = theta / (0.5 * M_PI);
+  return h.beta * (1 - std::cos(theta)) + h.beta_linear * u + h.beta_cubic * u * u * u;
+}
+
 Eigen::Vector3d BoneAxis(const Skeleton& skeleton, int j) {
   for (int c = j + 1; c < skeleton.size(); ++c) {
     if (skeleton.parents[c] == j && skeleton.rest[c].translation.norm() > 0) {
@@ -108,7 +141,8 @@ Status AddHelperJoint(HelperBone* h, Skeleton* skeleton) {
   const Eigen::Affine3d j_bind = skeleton->deforms[j] ? skeleton->inverse_bind[j].inverse() : g[j];
   switch (h->type) {
     case HelperType::kInterpolated:
-    case HelperType::kTwist: {
+    case HelperType::kTwist:
+    case HelperType::kSwingTwist: {
       // Coincides with j at rest and at bind.
       h->helper_joint = skeleton->AddJoint(h->name, skeleton->parents[j], skeleton->rest[j], j_bind.inverse(), true);
       break;
@@ -164,7 +198,17 @@ Trs HelperLocal(const HelperBone& h, const Skeleton& skeleton, const Pose& pose)
       const double theta = Eigen::AngleAxisd(RelativeRotation(skeleton, pose, h.driver)).angle();
       out.translation = h.offset;
       out.rotation = AxisFrame(h.axis);
-      out.scale = Eigen::Vector3d(1 + h.beta * (1 - std::cos(theta)), 1, 1);
+      out.scale = Eigen::Vector3d(1 + BulgeGain(h, theta), 1, 1);
+      break;
+    }
+    case HelperType::kSwingTwist: {
+      out = pose.local[j];
+      Eigen::AngleAxisd first, second;
+      SwingTwistTurns(h, skeleton, pose, &first, &second);
+      out.rotation = (skeleton.rest[j].rotation *
+                      Eigen::Quaterniond(Eigen::AngleAxisd(h.swing_fraction * first.angle(), first.axis())) *
+                      Eigen::Quaterniond(Eigen::AngleAxisd(h.alpha * second.angle(), second.axis())))
+                         .normalized();
       break;
     }
     case HelperType::kPoseDriven: {

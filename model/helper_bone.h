@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -30,7 +31,17 @@ enum class HelperType {
   // Child of joint j: local translation and rotation (axis-angle) relative to
   // the rest are coefficients x features + bias, the features being
   // (x, y, z, w - 1) of each driver joint's rotation relative to its rest.
+  // Free helpers found in the residual (solver/free_helper.h) take this form.
   kPoseDriven,
+  // At joint j, child of j's parent: turns by swing^swing_fraction *
+  // twist^alpha, the swing-twist split of a rotation about `axis` (j's frame,
+  // its bone). Without a `driver` both parts are R_j's (the joint's own twist
+  // spread down its segment: swing 1, twist 1/2 is the twist-distribution
+  // joint of game rigs); with `driver` = a child c of j, the swing part is
+  // slerp(I, R_j, swing_fraction) and the twist is c's about its bone (the
+  // child's twist spread up j's segment). swing = twist = alpha is
+  // kInterpolated, swing 0 is kTwist.
+  kSwingTwist,
 };
 
 const char* HelperTypeName(HelperType type);
@@ -41,14 +52,26 @@ struct HelperBone {
   std::string name;       // the helper joint's name in the skeleton
   int joint = -1;         // j (skeleton index)
   int helper_joint = -1;  // the helper's own skeleton index (set by AddHelperJoint)
-  // kInterpolated, kTwist: the fraction alpha (any real; 0.5 typical).
+  // kInterpolated, kTwist: the fraction alpha (any real; 0.5 typical);
+  // kSwingTwist: the twist's fraction.
   double alpha = 0.5;
-  // kTwist: the bone axis in j's frame (unit). kBulge: the scale axis in j's
-  // frame (unit).
+  // kSwingTwist: the swing's fraction.
+  double swing_fraction = 1.0;
+  // kTwist, kSwingTwist: the bone axis in j's frame (unit). kBulge: the scale
+  // axis in j's frame (unit).
   Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
-  // kBulge.
-  int driver = -1;  // the joint whose bend drives the scale
+  // kBulge: the joint whose bend theta drives the scale 1 + g(theta), g =
+  // beta (1 - cos theta) + beta_linear u + beta_cubic u^3 with u = theta /
+  // (pi / 2): monotone in the bend when the three share a sign (the fit keeps
+  // them so). kSwingTwist: the child whose twist it takes (-1: j's own).
+  int driver = -1;
   double beta = 0.0;
+  double beta_linear = 0.0;
+  double beta_cubic = 0.0;
+  // kBulge: g takes theta no larger than this (radians): a gain fitted on
+  // the bends the examples show is held beyond the largest of them, not
+  // extrapolated (the helper fit sets it; infinity: no limit).
+  double bend_limit = std::numeric_limits<double>::infinity();
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in j's frame
   // kPoseDriven: 6 x (4 drivers) coefficients, rows translation (3) then
   // rotation vector (3); bias 6.
@@ -69,6 +92,17 @@ void SwingTwist(const Eigen::Quaterniond& q, const Eigen::Vector3d& axis, Eigen:
 
 // The twist angle of q about axis (radians, in (-pi, pi]).
 double TwistAngle(const Eigen::Quaterniond& q, const Eigen::Vector3d& axis);
+
+// A kSwingTwist helper's two turns for a pose, as angle-axis pairs: the
+// helper's rotation relative to j's rest is
+// AngleAxis(swing_fraction * first.angle(), first.axis()) *
+// AngleAxis(alpha * second.angle(), second.axis()).
+void SwingTwistTurns(const HelperBone& helper, const Skeleton& skeleton, const Pose& pose, Eigen::AngleAxisd* first,
+                     Eigen::AngleAxisd* second);
+
+// A kBulge helper's scale gain g(min(theta, bend_limit)) for the driver's
+// bend theta.
+double BulgeGain(const HelperBone& helper, double theta);
 
 // The default bone axis of joint j: the direction of its first child's rest
 // offset in j's frame, or +x when it has none.

@@ -32,7 +32,9 @@ struct ExampleTerm {
   Eigen::Matrix4d a, b;
   Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  // kInterpolated, kTwist: turn axis
   double angle = 0;                                 // ... and full angle
-  double bend = 0;                                  // kBulge: 1 - cos(theta)
+  Eigen::Vector3d axis2 = Eigen::Vector3d::UnitX();  // kSwingTwist: the second turn (the first above)
+  double angle2 = 0;
+  Eigen::Vector3d bend = Eigen::Vector3d::Zero();  // kBulge: the gain's basis at theta
   Eigen::VectorXd features;                         // kPoseDriven
   Eigen::Matrix3Xd c;                               // per vertex: the other joints' blend minus the target
   Eigen::Matrix<double, 3, 4> q = Eigen::Matrix<double, 3, 4>::Zero();  // ExampleResidual's Q
@@ -45,6 +47,7 @@ struct HelperData {
   Eigen::VectorXd wh;                           // the helper's weight at each vertex
   Eigen::Matrix4Xd rest;                        // homogeneous rest positions
   Eigen::Matrix4d l = Eigen::Matrix4d::Zero();  // ExampleResidual's L
+  Eigen::Affine3d to_joint = Eigen::Affine3d::Identity();  // bind space to the joint's frame
   std::vector<ExampleTerm> terms;
 };
 
@@ -65,17 +68,32 @@ Mat4<T> HelperX(const HelperData& d, const ExampleTerm& t, const T* p) {
         for (int row = 0; row < 3; ++row) x(row, c) = r[3 * c + row];
       break;
     }
+    case HelperType::kSwingTwist: {
+      // p: the swing's fraction, the twist's.
+      T a1[3] = {p[0] * t.angle * t.axis.x(), p[0] * t.angle * t.axis.y(), p[0] * t.angle * t.axis.z()};
+      T a2[3] = {p[1] * t.angle2 * t.axis2.x(), p[1] * t.angle2 * t.axis2.y(), p[1] * t.angle2 * t.axis2.z()};
+      T r1[9], r2[9];
+      ceres::AngleAxisToRotationMatrix(a1, r1);
+      ceres::AngleAxisToRotationMatrix(a2, r2);
+      for (int row = 0; row < 3; ++row)
+        for (int c = 0; c < 3; ++c) {
+          T sum = T(0);
+          for (int k = 0; k < 3; ++k) sum += r1[3 * k + row] * r2[3 * c + k];
+          x(row, c) = sum;
+        }
+      break;
+    }
     case HelperType::kBulge: {
-      // p: beta, axis (3, normalized here), offset (3).
-      const T n = ceres::sqrt(p[1] * p[1] + p[2] * p[2] + p[3] * p[3]);
-      const T ax[3] = {p[1] / n, p[2] / n, p[3] / n};
-      const T k = p[0] * t.bend;
+      // p: the gains (3), axis (3, normalized here), offset (3).
+      const T n = ceres::sqrt(p[3] * p[3] + p[4] * p[4] + p[5] * p[5]);
+      const T ax[3] = {p[3] / n, p[4] / n, p[5] / n};
+      const T k = p[0] * t.bend[0] + p[1] * t.bend[1] + p[2] * t.bend[2];
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) x(r, c) = (r == c ? T(1) : T(0)) + k * ax[r] * ax[c];
       for (int r = 0; r < 3; ++r) {
         T lo = T(0);
-        for (int c = 0; c < 3; ++c) lo += x(r, c) * p[4 + c];
-        x(r, 3) = p[4 + r] - lo;
+        for (int c = 0; c < 3; ++c) lo += x(r, c) * p[6 + c];
+        x(r, 3) = p[6 + r] - lo;
       }
       break;
     }
@@ -139,13 +157,17 @@ struct Ridge {
   }
 };
 
+constexpr int kBulgeParameters = 9;
+
 int ParameterCount(const HelperBone& h) {
   switch (h.type) {
     case HelperType::kInterpolated:
     case HelperType::kTwist:
       return 1;
+    case HelperType::kSwingTwist:
+      return 2;
     case HelperType::kBulge:
-      return 7;
+      return kBulgeParameters;
     case HelperType::kPoseDriven:
       return 6 * 4 * static_cast<int>(h.drivers.size()) + 6;
   }
@@ -159,9 +181,15 @@ void ToParameters(const HelperBone& h, std::vector<double>* p) {
     case HelperType::kTwist:
       (*p)[0] = h.alpha;
       break;
+    case HelperType::kSwingTwist:
+      (*p)[0] = h.swing_fraction;
+      (*p)[1] = h.alpha;
+      break;
     case HelperType::kBulge:
       (*p)[0] = h.beta;
-      for (int i = 0; i < 3; ++i) (*p)[1 + i] = h.axis[i], (*p)[4 + i] = h.offset[i];
+      (*p)[1] = h.beta_linear;
+      (*p)[2] = h.beta_cubic;
+      for (int i = 0; i < 3; ++i) (*p)[3 + i] = h.axis[i], (*p)[6 + i] = h.offset[i];
       break;
     case HelperType::kPoseDriven: {
       const int f = static_cast<int>(h.coefficients.cols());
@@ -180,10 +208,16 @@ void FromParameters(const std::vector<double>& p, HelperBone* h) {
     case HelperType::kTwist:
       h->alpha = p[0];
       break;
+    case HelperType::kSwingTwist:
+      h->swing_fraction = p[0];
+      h->alpha = p[1];
+      break;
     case HelperType::kBulge:
       h->beta = p[0];
-      h->axis = Eigen::Vector3d(p[1], p[2], p[3]).normalized();
-      h->offset = Eigen::Vector3d(p[4], p[5], p[6]);
+      h->beta_linear = p[1];
+      h->beta_cubic = p[2];
+      h->axis = Eigen::Vector3d(p[3], p[4], p[5]).normalized();
+      h->offset = Eigen::Vector3d(p[6], p[7], p[8]);
       break;
     case HelperType::kPoseDriven: {
       const int f = static_cast<int>(h->coefficients.cols());
@@ -386,12 +420,20 @@ ExampleTerm HelperExampleTerm(const Rig& rig_in, const HelperBone& h, const Help
   const Eigen::Affine3d gp = parent >= 0 ? g[parent] : Eigen::Affine3d::Identity();
   switch (h.type) {
     case HelperType::kInterpolated:
-    case HelperType::kTwist: {
+    case HelperType::kTwist:
+    case HelperType::kSwingTwist: {
       const Trs& lj = pose.local[j];
       t.a = (gp * Eigen::Translation3d(lj.translation) * sk.rest[j].rotation).matrix();
       t.b = (Eigen::Affine3d(lj.scale.asDiagonal()) * sk.inverse_bind[hj]).matrix();
       const Eigen::Quaterniond rel = RelativeRotation(sk, pose, j);
-      if (h.type == HelperType::kInterpolated) {
+      if (h.type == HelperType::kSwingTwist) {
+        Eigen::AngleAxisd first, second;
+        SwingTwistTurns(h, sk, pose, &first, &second);
+        t.angle = first.angle();
+        t.axis = first.axis();
+        t.angle2 = second.angle();
+        t.axis2 = second.axis();
+      } else if (h.type == HelperType::kInterpolated) {
         const Eigen::AngleAxisd aa(rel);
         t.angle = aa.angle();
         t.axis = aa.axis();
@@ -404,7 +446,12 @@ ExampleTerm HelperExampleTerm(const Rig& rig_in, const HelperBone& h, const Help
     case HelperType::kBulge:
       t.a = g[j].matrix();
       t.b = bind_inv.matrix();
-      t.bend = 1 - std::cos(Eigen::AngleAxisd(RelativeRotation(sk, pose, h.driver)).angle());
+      for (int k = 0; k < 3; ++k) {
+        HelperBone unit;  // the gain's k-th basis function
+        (k == 0 ? unit.beta : k == 1 ? unit.beta_linear : unit.beta_cubic) = 1;
+        unit.bend_limit = h.bend_limit;
+        t.bend[k] = BulgeGain(unit, Eigen::AngleAxisd(RelativeRotation(sk, pose, h.driver)).angle());
+      }
       break;
     case HelperType::kPoseDriven: {
       t.a = g[j].matrix();
@@ -454,14 +501,17 @@ Status SolveHelperParameters(const Rig& rig_in, const HelperBone& h, const Helpe
   const int nv = static_cast<int>(d.vertices.size());
   ceres::Problem problem;
   for (int e = 0; e < static_cast<int>(d.terms.size()); ++e) {
-    // Fixed-size derivatives where the parameter count is fixed (1 or 7):
+    // Fixed-size derivatives where the parameter count is fixed (1, 2 or 9):
     // the dynamic form carries 8 derivative slots for one parameter.
     ceres::CostFunction* cost = nullptr;
     if (params.size() == 1) {
       cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, 1>(
           new FixedSizeResidual{ExampleResidual{&d, e}});
-    } else if (params.size() == 7) {
-      cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, 7>(
+    } else if (params.size() == 2) {
+      cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, 2>(
+          new FixedSizeResidual{ExampleResidual{&d, e}});
+    } else if (params.size() == kBulgeParameters) {
+      cost = new ceres::AutoDiffCostFunction<FixedSizeResidual, kReducedResiduals, kBulgeParameters>(
           new FixedSizeResidual{ExampleResidual{&d, e}});
     } else {
       auto* dynamic = new ceres::DynamicAutoDiffCostFunction<ExampleResidual, 8>(new ExampleResidual{&d, e});
@@ -487,10 +537,37 @@ Status SolveHelperParameters(const Rig& rig_in, const HelperBone& h, const Helpe
     params[0] = std::clamp(params[0], options.alpha_range[0], options.alpha_range[1]);
     problem.SetParameterLowerBound(params.data(), 0, options.alpha_range[0]);
     problem.SetParameterUpperBound(params.data(), 0, options.alpha_range[1]);
+  } else if (h.type == HelperType::kSwingTwist) {
+    for (int i = 0; i < 2; ++i) {
+      params[i] = std::clamp(params[i], options.alpha_range[0], options.alpha_range[1]);
+      problem.SetParameterLowerBound(params.data(), i, options.alpha_range[0]);
+      problem.SetParameterUpperBound(params.data(), i, options.alpha_range[1]);
+    }
   } else if (h.type == HelperType::kBulge) {
-    params[0] = std::clamp(params[0], -0.5, 4.0);
-    problem.SetParameterLowerBound(params.data(), 0, -0.5);
-    problem.SetParameterUpperBound(params.data(), 0, 4.0);
+    // The gains share the sign of the (1 - cos) gain the fit starts from, so
+    // the gain stays monotone in the bend: a swelling in [0, 4] each, a
+    // shrinking in [-0.5, 0].
+    const double low = params[0] < 0 ? -0.5 : 0.0, high = params[0] < 0 ? 0.0 : 4.0;
+    for (int i = 0; i < 3; ++i) {
+      params[i] = std::clamp(params[i], low, high);
+      problem.SetParameterLowerBound(params.data(), i, low);
+      problem.SetParameterUpperBound(params.data(), i, high);
+    }
+    // The centre stays among the vertices it swells (their box in j's frame,
+    // grown by a quarter of its size each way): a centre far away would turn
+    // the scale into a translation, which the bend does not explain and which
+    // grows without bound on larger bends.
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (int i = 0; i < nv; ++i) {
+      const Eigen::Vector3d x = d.to_joint * d.rest.col(i).head<3>();
+      lo = lo.cwiseMin(x), hi = hi.cwiseMax(x);
+    }
+    const Eigen::Vector3d margin = 0.25 * (hi - lo).cwiseMax(1e-9 * (1 + hi.cwiseAbs().maxCoeff()));
+    for (int i = 0; i < 3; ++i) {
+      params[6 + i] = std::clamp(params[6 + i], lo[i] - margin[i], hi[i] + margin[i]);
+      problem.SetParameterLowerBound(params.data(), 6 + i, lo[i] - margin[i]);
+      problem.SetParameterUpperBound(params.data(), 6 + i, hi[i] + margin[i]);
+    }
   }
   ceres::Solver::Options so;
   so.max_num_iterations = options.ceres_iterations;
@@ -515,6 +592,16 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
   HelperData d = HelperVertices(*rig, h);
   if (d.vertices.empty()) return Status::Ok();  // no vertex uses it: nothing decides its parameters
   const Eigen::Affine3d bind_inv = BindInverse(rig->skeleton, h.joint);
+  d.to_joint = bind_inv;
+  if (h.type == HelperType::kBulge) {
+    // The gain is fitted on the bends the examples show and held beyond the
+    // largest (BulgeGain).
+    h.bend_limit = 0;
+    for (int e : training) {
+      const Pose pose = rig->CompletePose(ex.examples[e].pose);
+      h.bend_limit = std::max(h.bend_limit, Eigen::AngleAxisd(RelativeRotation(rig->skeleton, pose, h.driver)).angle());
+    }
+  }
   for (int e : training) d.terms.push_back(HelperExampleTerm(*rig, h, d, ex, e, bind_inv));
   ReduceTerms(&d);
   std::vector<double> params;

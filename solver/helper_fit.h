@@ -43,7 +43,8 @@ struct HelperFitOptions {
   // (radians, or relative scale) does not move and is not kept, > 0.
   double min_motion = 1e-3;
   // Which helper types placement tries.
-  std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge};
+  std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kSwingTwist,
+                                   HelperType::kBulge};
   // Optional progress ("helpers") and cancellation, checked between
   // alternations and placement trials. (weights.progress is not used.)
   ProgressCallback progress;

@@ -16,6 +16,18 @@
 namespace skinfit {
 namespace helper_fit_internal {
 
+// The current fit on the fit examples, for screening candidates: skinning
+// matrices and the residual (target minus LBS), weighted by sqrt(example
+// weight).
+struct ScreenData {
+  std::vector<std::vector<Eigen::Affine3d>> skin;
+  Eigen::MatrixXd residual;  // 3 x fit examples rows, V columns
+  std::vector<double> scale;
+  // Per joint: its largest turn from rest over the fit examples (degrees).
+  std::vector<double> max_turn_degrees;
+};
+ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit);
+
 // Checks the options and makes the validation split of `training`.
 Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, ValidationFold* fold,
                    HelperFitSummary* sum);

@@ -42,20 +42,96 @@ int FirstChildOf(const Skeleton& sk, int j) {
   return -1;
 }
 
+}  // namespace
+
+namespace helper_fit_internal {
+
+// The current fit on the fit examples, for screening: skinning matrices and
+// the residual (target minus LBS), weighted by sqrt(example weight).
+ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit) {
+  ScreenData d;
+  d.residual.resize(3 * fit.size(), current.mesh.vertex_count());
+  d.max_turn_degrees.assign(current.skeleton.size(), 0.0);
+  for (size_t i = 0; i < fit.size(); ++i) {
+    const Pose pose = current.CompletePose(ex.examples[fit[i]].pose);
+    for (int j = 0; j < current.skeleton.size(); ++j) {
+      const double turn = Eigen::AngleAxisd(RelativeRotation(current.skeleton, pose, j)).angle() * 180 / M_PI;
+      d.max_turn_degrees[j] = std::max(d.max_turn_degrees[j], turn);
+    }
+    d.skin.push_back(SkinningMatrices(current.skeleton, pose));
+    Eigen::Matrix3Xd posed;
+    SkinLbs(d.skin.back(), current.weights, current.mesh.positions, &posed);
+    d.scale.push_back(std::sqrt(ex.examples[fit[i]].weight));
+    d.residual.middleRows(3 * i, 3) = d.scale.back() * (ex.Target(fit[i]) - posed);
+  }
+  return d;
+}
+
+}  // namespace helper_fit_internal
+
+namespace {
+
+// The residual's main direction on joint j's vertices, in j's frame (the
+// scale axis a bulge there would need), and where it is largest along the
+// bone (the scale's centre, on the bone). False when j's vertices have no
+// residual.
+bool ResidualBulgeFrame(const Rig& current, const ScreenData& d, int j, const Eigen::Vector3d& bone,
+                        Eigen::Vector3d* axis, Eigen::Vector3d* centre) {
+  const SkinWeights& w = current.weights;
+  const Eigen::Affine3d to_joint = current.skeleton.inverse_bind[j];
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d at = Eigen::Vector3d::Zero();
+  double total = 0;
+  for (int v = 0; v < w.vertex_count(); ++v) {
+    double wj = 0;
+    for (int k = 0; k < w.max_influences(); ++k)
+      if (w.joints(k, v) == j) wj += w.weights(k, v);
+    if (wj <= 0) continue;
+    double energy = 0;
+    for (size_t i = 0; i < d.skin.size(); ++i) {
+      // World residual to j's frame: undo the skinning matrix's linear part
+      // (to bind space), then j's inverse bind.
+      const Eigen::Vector3d r =
+          to_joint.linear() * d.skin[i][j].linear().inverse() * d.residual.block<3, 1>(3 * i, v);
+      spread += wj * r * r.transpose();
+      energy += wj * r.squaredNorm();
+    }
+    at += energy * (to_joint * current.mesh.positions.col(v));
+    total += energy;
+  }
+  if (!(total > 0)) return false;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(spread);
+  *axis = eig.eigenvectors().col(2);
+  // Across the bone: a scale along it would stretch the segment.
+  *axis -= axis->dot(bone) * bone;
+  if (!(axis->norm() > 1e-6)) return false;
+  axis->normalize();
+  *centre = (at / total).dot(bone) * bone;
+  return true;
+}
+
 // The helpers placement screens at joint j of `current`, each with a
 // starting parameter: interpolated and twist at alpha 1/4, 1/2, 3/4, 1 (of
-// the range); a bulge on j's segment (its middle), driven by the child's
-// bend, across the bone on either of two axes, beta 1/4, 1/2, 1; pose-driven
+// the range); swing-twist with the whole swing and 1/4, 1/2, 3/4 of the
+// twist, the joint's own and (when it has a child) the child's; a bulge on
+// j's segment driven by the child's bend, across the bone on either of two
+// axes at its middle and on the residual's main direction where the
+// residual is (ResidualBulgeFrame), gain 1/4, 1/2, 1 of 1 - cos; pose-driven
 // from j's rotation.
-std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperFitOptions& o) {
+std::vector<HelperBone> ProposedHelpers(const Rig& current, const ScreenData& data, int j, const HelperFitOptions& o) {
   std::vector<HelperBone> out;
   const Skeleton& sk = current.skeleton;
+  const int child = FirstChildOf(sk, j);
   for (HelperType type : o.types) {
     HelperBone h;
     h.type = type;
     h.joint = j;
     h.name = UniqueHelperName(sk, type, j);
     h.axis = BoneAxis(sk, j);
+    // What drives the helper must turn in the examples, or nothing there
+    // decides how it acts on a turn (the weight fit reports such joints).
+    const int drive = type == HelperType::kBulge ? child : j;
+    if (drive < 0 || data.max_turn_degrees[drive] < o.weights.still_joint_degrees) continue;
     switch (type) {
       case HelperType::kInterpolated:
       case HelperType::kTwist:
@@ -64,15 +140,29 @@ std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperF
           out.push_back(h);
         }
         break;
+      case HelperType::kSwingTwist:
+        if (child < 0) break;  // no bone to twist about
+        for (int source : {-1, child}) {
+          h.driver = source;
+          h.swing_fraction = o.alpha_range[1];
+          for (double f : {0.25, 0.5, 0.75}) {
+            h.alpha = o.alpha_range[0] + f * (o.alpha_range[1] - o.alpha_range[0]);
+            out.push_back(h);
+          }
+        }
+        break;
       case HelperType::kBulge: {
-        const int child = FirstChildOf(sk, j);
         if (child < 0) break;
         h.driver = child;
-        h.offset = 0.5 * sk.rest[child].translation;
         const Eigen::Vector3d bone = h.axis, across = bone.unitOrthogonal();
-        for (const Eigen::Vector3d& axis : {across, Eigen::Vector3d(bone.cross(across))}) {
+        std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> frames = {
+            {across, 0.5 * sk.rest[child].translation}, {bone.cross(across), 0.5 * sk.rest[child].translation}};
+        Eigen::Vector3d axis, centre;
+        if (ResidualBulgeFrame(current, data, j, bone, &axis, &centre)) frames.emplace_back(axis, centre);
+        for (const auto& [axis_i, offset] : frames) {
           for (double beta : {0.25, 0.5, 1.0}) {
-            h.axis = axis;
+            h.axis = axis_i;
+            h.offset = offset;
             h.beta = beta;
             out.push_back(h);
           }
@@ -87,28 +177,6 @@ std::vector<HelperBone> ProposedHelpers(const Rig& current, int j, const HelperF
     }
   }
   return out;
-}
-
-// The current fit on the fit examples, for screening: skinning matrices and
-// the residual (target minus LBS), weighted by sqrt(example weight).
-struct ScreenData {
-  std::vector<std::vector<Eigen::Affine3d>> skin;
-  Eigen::MatrixXd residual;  // 3 x fit examples rows, V columns
-  std::vector<double> scale;
-};
-
-ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::vector<int>& fit) {
-  ScreenData d;
-  d.residual.resize(3 * fit.size(), current.mesh.vertex_count());
-  for (size_t i = 0; i < fit.size(); ++i) {
-    const Pose pose = current.CompletePose(ex.examples[fit[i]].pose);
-    d.skin.push_back(SkinningMatrices(current.skeleton, pose));
-    Eigen::Matrix3Xd posed;
-    SkinLbs(d.skin.back(), current.weights, current.mesh.positions, &posed);
-    d.scale.push_back(std::sqrt(ex.examples[fit[i]].weight));
-    d.residual.middleRows(3 * i, 3) = d.scale.back() * (ex.Target(fit[i]) - posed);
-  }
-  return d;
 }
 
 // How much of the fit part's squared residual helper h could take, to first
@@ -222,7 +290,7 @@ std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, 
     bool is_helper = false;
     for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
     if (is_helper || !current.skeleton.deforms[j]) continue;
-    for (const HelperBone& h : ProposedHelpers(current, j, o)) {
+    for (const HelperBone& h : ProposedHelpers(current, data, j, o)) {
       const double gain = ScreenGain(current, data, ex, fit, h);
       if (gain > 0) screened.emplace_back(gain, h);
     }

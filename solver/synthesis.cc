@@ -173,6 +173,14 @@ Status PrepareSegmentEffects(const Rig& rig, SegmentEffects* effects) {
                             "' must deform and have a deforming parent and child (bound apart)");
   }
   if (!(effects->muscle >= 0) || !std::isfinite(effects->muscle)) return Status::BadInput("muscle swell must be >= 0");
+  if (!(effects->slide >= 0) || !std::isfinite(effects->slide)) return Status::BadInput("slide must be >= 0");
+  if (!effects->muscle_side.allFinite()) return Status::BadInput("muscle side must be finite");
+  if (effects->muscle_one_sided && effects->muscle_side.isZero()) {
+    // The side the child swings toward when the joint bends about its
+    // first rest axis across the bone: a fixed side, as a biceps has.
+    const BindBone bone = BoneInBind(sk, sk.parents[effects->joint], effects->joint);
+    effects->muscle_side = bone.direction.unitOrthogonal();
+  }
   return Status::Ok();
 }
 
@@ -200,9 +208,28 @@ Eigen::Matrix3Xd SynthesizeSegmentEffects(const Rig& rig, const Pose& input, con
       out.col(v) += w * (skin[j] * turned - skin[j] * x);
     }
   }
+  if (fx.own_twist) {
+    // j's own twist about its bone to the child, in j's frame; a vertex at
+    // fraction t keeps t of it: (1 - t) of it is turned back before j's
+    // skinning matrix applies (j's frame at bind: its inverse bind matrix).
+    const Eigen::Vector3d axis = sk.rest[child].translation.normalized();
+    const double twist = TwistAngle(RelativeRotation(sk, pose, j), axis);
+    const BindBone bone = BoneInBind(sk, j, child);
+    const Eigen::Affine3d to_joint = sk.inverse_bind[j], from_joint = to_joint.inverse();
+    for (int v = 0; v < out.cols() && twist != 0; ++v) {
+      const double w = dense(v, j);
+      if (w <= 0) continue;
+      const Eigen::Vector3d x = rig.mesh.positions.col(v);
+      const double t = std::clamp((x - bone.origin).dot(bone.direction) / bone.length, 0.0, 1.0);
+      const Eigen::Vector3d turned = from_joint * (Eigen::AngleAxisd(-(1 - t) * twist, axis) * (to_joint * x));
+      out.col(v) += w * (skin[j] * turned - skin[j] * x);
+    }
+  }
+  const double bend_angle = Eigen::AngleAxisd(RelativeRotation(sk, pose, j)).angle();
   if (fx.muscle > 0) {
     const BindBone bone = BoneInBind(sk, parent, j);
-    const double bend = 1 - std::cos(Eigen::AngleAxisd(RelativeRotation(sk, pose, j)).angle());
+    const double bend = fx.muscle_one_sided ? bend_angle / (0.5 * M_PI) : 1 - std::cos(bend_angle);
+    const Eigen::Vector3d side = fx.muscle_side.normalized();
     const Eigen::Matrix3d to_world = skin[parent].linear();
     for (int v = 0; v < out.cols(); ++v) {
       const double w = dense(v, parent);
@@ -211,7 +238,20 @@ Eigen::Matrix3Xd SynthesizeSegmentEffects(const Rig& rig, const Pose& input, con
       const double t = d.dot(bone.direction) / bone.length;
       if (t <= 0 || t >= 1) continue;
       const Eigen::Vector3d radial = d - d.dot(bone.direction) * bone.direction;
-      out.col(v) += fx.muscle * bend * std::sin(M_PI * t) * w * (to_world * radial);
+      const double lobe = !fx.muscle_one_sided              ? 1.0
+                          : radial.norm() > 0 ? std::max(0.0, radial.normalized().dot(side))
+                                              : 0.0;
+      out.col(v) += fx.muscle * bend * lobe * std::sin(M_PI * t) * w * (to_world * radial);
+    }
+  }
+  if (fx.slide > 0) {
+    const BindBone bone = BoneInBind(sk, parent, j);
+    const Eigen::Vector3d along = skin[parent].linear() * bone.direction;
+    const double amount = fx.slide * bone.length * bend_angle / (0.5 * M_PI);
+    for (int v = 0; v < out.cols(); ++v) {
+      const double t = (rig.mesh.positions.col(v) - bone.origin).dot(bone.direction) / bone.length;
+      const double fade = std::max(0.0, 1 - std::abs(t - 1) / 0.4);
+      out.col(v) += amount * fade * fade * along;
     }
   }
   return out;
@@ -260,7 +300,7 @@ Rig MakeTubeArm(int rings, int around) {
 }
 
 std::vector<Pose> TubeArmPoses(const Skeleton& arm, int count, Eigen::Vector2d bend_degrees, double twist_degrees,
-                               uint64_t seed) {
+                               uint64_t seed, bool twist_at_elbow) {
   SeededRandom random(seed);
   const double deg = M_PI / 180;
   std::vector<Pose> poses;
@@ -272,8 +312,14 @@ std::vector<Pose> TubeArmPoses(const Skeleton& arm, int count, Eigen::Vector2d b
     const double twist = twist_degrees * (2 * random.Uniform() - 1);
     Eigen::Vector3d swing_axis(0, random.Uniform() - 0.5, random.Uniform() - 0.5);
     if (swing_axis.norm() < 1e-6) swing_axis = Eigen::Vector3d::UnitY();
-    p.local[2].rotation = Eigen::Quaterniond(Eigen::AngleAxisd(15 * deg * random.Uniform(), swing_axis.normalized())) *
-                          Eigen::Quaterniond(Eigen::AngleAxisd(twist * deg, Eigen::Vector3d::UnitX()));
+    const Eigen::Quaterniond twist_turn(Eigen::AngleAxisd(twist * deg, Eigen::Vector3d::UnitX()));
+    const Eigen::Quaterniond swing(Eigen::AngleAxisd(15 * deg * random.Uniform(), swing_axis.normalized()));
+    if (twist_at_elbow) {
+      p.local[1].rotation = p.local[1].rotation * twist_turn;
+      p.local[2].rotation = swing;
+    } else {
+      p.local[2].rotation = swing * twist_turn;
+    }
     poses.push_back(std::move(p));
   }
   return poses;

@@ -62,10 +62,25 @@ Status AddKnownHelper(Rig* rig, HelperType type, int joint);
 //    `muscle` (1 - cos theta) sin(pi t) of their distance to it, times their
 //    weight on the parent; theta is `joint`'s bend (a biceps driven by the
 //    elbow).
+//  - own twist (a 3-DOF elbow, as mocap skeletons have it): the twist of
+//    `joint` itself about its bone to the child spreads down that bone:
+//    `joint`'s share of a vertex at fraction t turns by t times the twist
+//    (none at the joint, all of it at the child), not all of it;
+//  - one-sided muscle: as muscle, but only on one side of the bone (the
+//    radial direction's cosine to `muscle_side`, clamped at 0) and linear in
+//    the bend angle (theta / (pi / 2)) instead of 1 - cos theta;
+//  - slide: the skin around `joint` (within 0.4 of the parent bone's length
+//    of it, fading quadratically) slides along the parent bone toward the
+//    child by `slide` times that length times theta / (pi / 2), in the
+//    parent's frame (the skin pulled over a bending elbow or knee).
 struct SegmentEffects {
   int joint = -1;  // the "elbow": deforming, with a deforming parent and a child
   bool spread_twist = false;
+  bool own_twist = false;
   double muscle = 0;  // swell at a right-angle bend (0 = none)
+  bool muscle_one_sided = false;
+  Eigen::Vector3d muscle_side = Eigen::Vector3d::Zero();  // bind space; zero: across the bone, the bend's side
+  double slide = 0;
 };
 
 // Checks the joint (joint < 0: the deforming joint with a deforming parent
@@ -85,9 +100,11 @@ Rig MakeTubeArm(int rings = 50, int around = 24);
 // Poses of the tube arm: the shoulder turned about a random axis by up to 45
 // degrees, the elbow bent about z by an angle uniform in
 // [bend_degrees.x(), bend_degrees.y()], the wrist twisted about the forearm
-// by up to +-twist_degrees and swung by up to 15 degrees.
+// by up to +-twist_degrees and swung by up to 15 degrees. twist_at_elbow:
+// the twist is the elbow's instead (a 3-DOF elbow: bend about z after the
+// twist about the forearm), the wrist only swung.
 std::vector<Pose> TubeArmPoses(const Skeleton& arm, int count, Eigen::Vector2d bend_degrees, double twist_degrees,
-                               uint64_t seed);
+                               uint64_t seed, bool twist_at_elbow = false);
 
 }  // namespace skinfit
 

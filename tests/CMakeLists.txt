@@ -63,6 +63,7 @@ skinfit_test(io_test
   io/bvh_reader_test.cc
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc
+  io/helper_json_test.cc
   io/manifest_test.cc
   io/npy_test.cc
   io/obj_io_test.cc
@@ -73,6 +74,7 @@ skinfit_test(io_test
 skinfit_test(solver_test
   solver/bind_test.cc
   solver/helper_fit_test.cc
+  solver/helper_truth_test.cc
   solver/mwe_fit_test.cc
   solver/parallel_test.cc
   solver/range_of_motion_test.cc

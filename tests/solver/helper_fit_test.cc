@@ -40,7 +40,11 @@ int JointWithChild(const Skeleton& sk) {
 }
 
 TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
-  for (HelperType type : {HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge, HelperType::kPoseDriven}) {
+  // The swing-twist helper twice: its joint's own twist, then its child's.
+  for (int variant = 0; variant < 6; ++variant) {
+    const HelperType type = std::vector<HelperType>{HelperType::kInterpolated, HelperType::kTwist, HelperType::kBulge,
+                                                    HelperType::kPoseDriven, HelperType::kSwingTwist,
+                                                    HelperType::kSwingTwist}[variant];
     testing::SyntheticSet probe = testing::MakeSyntheticSet(6, 600, 30, 10, 3, 1.0, 5);
     HelperBone h;
     h.type = type;
@@ -52,6 +56,7 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
       for (int c = h.joint + 1; c < probe.rig.skeleton.size(); ++c)
         if (probe.rig.skeleton.parents[c] == h.joint) h.driver = c;
       h.beta = 0.5;
+      h.beta_linear = 0.3;
       h.axis = Eigen::Vector3d(0.2, 1, 0.3).normalized();
       h.offset = Eigen::Vector3d(0.3, -0.1, 0.2);
     }
@@ -62,12 +67,20 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
       h.coefficients(4, 2) = -0.8;
       h.bias(5) = 0.05;
     }
+    if (type == HelperType::kSwingTwist) {
+      h.swing_fraction = 0.8;
+      h.alpha = 0.3;
+      for (int c = h.joint + 1; c < probe.rig.skeleton.size() && variant == 5; ++c)
+        if (probe.rig.skeleton.parents[c] == h.joint) h.driver = c;
+    }
     testing::SyntheticSet s = WithHelper(h, 5);
     const HelperBone truth = s.rig.helpers[0];
     // Start away from the truth; weights fixed at the truth.
     HelperBone& start = s.rig.helpers[0];
-    start.alpha = 0.3;
+    start.alpha = type == HelperType::kSwingTwist ? 0.6 : 0.3;
+    start.swing_fraction = 0.4;
     start.beta = 0.2;
+    start.beta_linear = 0;
     start.axis = type == HelperType::kBulge ? Eigen::Vector3d(0, 1, 0) : start.axis;
     start.offset = Eigen::Vector3d::Zero();
     if (type == HelperType::kPoseDriven) {
@@ -86,8 +99,14 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
       case HelperType::kTwist:
         EXPECT_NEAR(got.alpha, truth.alpha, 1e-6) << HelperTypeName(type);
         break;
+      case HelperType::kSwingTwist:
+        EXPECT_NEAR(got.swing_fraction, truth.swing_fraction, 1e-6) << variant;
+        EXPECT_NEAR(got.alpha, truth.alpha, 1e-6) << variant;
+        break;
       case HelperType::kBulge:
         EXPECT_NEAR(got.beta, truth.beta, 1e-6);
+        EXPECT_NEAR(got.beta_linear, truth.beta_linear, 1e-6);
+        EXPECT_NEAR(got.beta_cubic, 0, 1e-6);
         EXPECT_LT(std::min((got.axis - truth.axis).norm(), (got.axis + truth.axis).norm()), 1e-6);
         // Scaling along the axis about a plane through the offset: only the
         // offset's component along the axis changes the deformation.
@@ -98,8 +117,13 @@ TEST(HelperFitTest, EachTypeRecoversItsOwnParameters) {
         EXPECT_LT((got.bias - truth.bias).cwiseAbs().maxCoeff(), 1e-5);
         break;
     }
+    // Held out; for the bulge on the training poses, its gain being held
+    // beyond the largest training bend (bend_limit) where the truth's grows.
     ErrorMetrics m;
-    ASSERT_TRUE(Evaluate(s.rig, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &m).ok());
+    ASSERT_TRUE(Evaluate(s.rig, s.examples,
+                         type == HelperType::kBulge ? s.examples.TrainingIndices() : s.examples.HoldoutIndices(),
+                         Deformer::kLbs, 0, &m)
+                    .ok());
     EXPECT_LT(m.rmse, 1e-6 * m.diagonal) << HelperTypeName(type);
   }
 }

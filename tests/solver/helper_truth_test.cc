@@ -1,0 +1,129 @@
+// Helpers on ground truth that no helper type reproduces exactly (issue
+// "helper bones that reproduce what the examples show"): the tube arm
+// deformed by laws made apart from the helper types, the helpers placed
+// automatically, held out on other poses of the same motion and on a motion
+// the examples never showed. The bar: held-out erms at most half the LBS
+// fit's (same K, same examples) on the four segment laws, below it on DQS.
+#include <gtest/gtest.h>
+
+#include <functional>
+
+#include "model/deformer.h"
+#include "solver/evaluation.h"
+#include "solver/helper_fit.h"
+#include "solver/mwe_fit.h"
+#include "solver/synthesis.h"
+#include "solver/weight_fit.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+using Target = std::function<Eigen::Matrix3Xd(const Rig&, const Pose&)>;
+
+ExampleSet Examples(const Rig& arm, const std::vector<Pose>& train, const std::vector<Pose>& held,
+                    const Target& target) {
+  ExampleSet ex;
+  ex.targets.resize(3 * (train.size() + held.size()), arm.mesh.vertex_count());
+  int e = 0;
+  for (const auto* poses : {&train, &held}) {
+    for (const Pose& p : *poses) {
+      Example x;
+      x.name = "pose" + std::to_string(e);
+      x.pose = p;
+      x.holdout = poses == &held;
+      ex.Target(e++) = target(arm, p);
+      ex.examples.push_back(x);
+    }
+  }
+  ex.training = static_cast<int>(train.size());
+  return ex;
+}
+
+struct Outcome {
+  double lbs = 0, helpers = 0, mwe = 0;
+};
+
+Outcome Fit(const Rig& arm, const ExampleSet& ex, std::string* log) {
+  Outcome out;
+  Rig lbs = arm;
+  EXPECT_TRUE(FitWeights(arm, ex, FitOptions(), &lbs.weights, nullptr, nullptr).ok());
+  Rig helpers = arm;
+  HelperFitSummary summary;
+  EXPECT_TRUE(FitHelpersAuto(&helpers, ex, ex.TrainingIndices(), HelperFitOptions(), &summary).ok());
+  Rig mwe = lbs;
+  EXPECT_TRUE(FitMwe(lbs, ex, ex.TrainingIndices(), MweFitOptions(), &mwe.mwe, nullptr).ok());
+  ErrorMetrics m;
+  EXPECT_TRUE(Evaluate(lbs, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &m).ok());
+  out.lbs = m.erms;
+  EXPECT_TRUE(Evaluate(helpers, ex, ex.HoldoutIndices(), Deformer::kLbs, 0, &m).ok());
+  out.helpers = m.erms;
+  EXPECT_TRUE(Evaluate(mwe, ex, ex.HoldoutIndices(), Deformer::kMwe, 0, &m).ok());
+  out.mwe = m.erms;
+  for (const HelperBone& h : helpers.helpers) *log += h.name + " ";
+  return out;
+}
+
+// Runs one ground truth on the same motion and on another, checks the bar.
+void CheckLaw(const char* label, const Target& target, bool twist_at_elbow, double bar) {
+  const Rig arm = MakeTubeArm();
+  const std::vector<Pose> train = TubeArmPoses(arm.skeleton, 40, Eigen::Vector2d(0, 100), 70, 3, twist_at_elbow);
+  const std::vector<Pose> same = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(0, 100), 70, 4, twist_at_elbow);
+  const std::vector<Pose> other = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(80, 140), 100, 5, twist_at_elbow);
+  for (const auto& [motion, held] : {std::make_pair("same motion", same), std::make_pair("other motion", other)}) {
+    std::string log;
+    const Outcome o = Fit(arm, Examples(arm, train, held, target), &log);
+    const std::string what = std::string(label) + ", " + motion;
+    EXPECT_LT(o.helpers, bar * o.lbs) << what << ": LBS " << o.lbs << ", helpers " << o.helpers << " (" << log << ")";
+    EXPECT_LE(o.helpers, o.lbs) << what;  // never worse than LBS
+    ::testing::Test::RecordProperty(what, "LBS " + testing::Sci(o.lbs) + ", helpers " + testing::Sci(o.helpers) + " (" +
+                             testing::Sci(o.helpers / o.lbs) + "x), MWE " + testing::Sci(o.mwe) + "; " + log);
+  }
+}
+
+Target SegmentLaw(SegmentEffects fx) {
+  return [fx](const Rig& arm, const Pose& p) {
+    SegmentEffects e = fx;
+    e.joint = arm.skeleton.Find("elbow");
+    EXPECT_TRUE(PrepareSegmentEffects(arm, &e).ok());
+    return SynthesizeSegmentEffects(arm, p, e);
+  };
+}
+
+// (1) The twist carried by the elbow itself (a 3-DOF elbow), spread down
+// the forearm.
+TEST(HelperTruthTest, OwnTwistSpreadDownItsSegment) {
+  SegmentEffects fx;
+  fx.own_twist = true;
+  CheckLaw("own twist", SegmentLaw(fx), true, 0.5);
+}
+
+// (2) The wrist's twist spread up the forearm.
+TEST(HelperTruthTest, ChildTwistSpreadUpTheSegment) {
+  SegmentEffects fx;
+  fx.spread_twist = true;
+  CheckLaw("child twist", SegmentLaw(fx), false, 0.5);
+}
+
+// (3) A biceps on one side of the upper arm, swelling linearly in the bend.
+TEST(HelperTruthTest, OneSidedBulgeLinearInTheBend) {
+  SegmentEffects fx;
+  fx.muscle = 0.3;
+  fx.muscle_one_sided = true;
+  CheckLaw("one-sided bulge", SegmentLaw(fx), false, 0.5);
+}
+
+// (4) The skin over the elbow sliding along the upper arm with the bend.
+TEST(HelperTruthTest, SkinSlidingAlongTheBone) {
+  SegmentEffects fx;
+  fx.slide = 0.08;
+  CheckLaw("slide", SegmentLaw(fx), false, 0.5);
+}
+
+// (5) Dual quaternion skinning of the artist's weights.
+TEST(HelperTruthTest, DualQuaternionSkinning) {
+  CheckLaw("DQS", [](const Rig& arm, const Pose& p) { return Deform(arm, p, Deformer::kDqs); }, false, 1.0);
+}
+
+}  // namespace
+}  // namespace skinfit
