@@ -132,7 +132,7 @@ endif()
 add_library(skinfit_solver STATIC
   solver/bind.cc
   solver/evaluation.cc
-  solver/helper_fit.cc solver/helper_placement.cc
+  solver/helper_fit.cc solver/helper_placement.cc solver/free_helper.cc
   solver/mwe_fit.cc
   solver/parallel.cc
   solver/product_kernel.cc

@@ -1,6 +1,8 @@
 // skinfit synth, fit and eval: flags -> options -> library call -> outputs.
 #include <sys/stat.h>
 
+#include <cmath>
+
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -110,8 +112,13 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
   if (r.has_baseline) PrintMetricsRow("input weights", r.baseline, out);
   PrintMetricsRow(r.fitted.helpers.empty() ? "fitted" : "fitted+helpers", r.metrics.lbs, out);
   for (const HelperBone& h : r.fitted.helpers) {
-    out << "  helper " << h.name << " (" << HelperTypeName(h.type) << " at " << r.fitted.skeleton.names[h.joint]
-        << ")\n";
+    out << "  helper " << h.name << " (" << HelperTypeName(h.type) << " at " << r.fitted.skeleton.names[h.joint];
+    for (const HelperFitSummary::Contribution& c : r.helpers.contributions) {
+      if (c.name != h.name) continue;
+      out << ", " << std::lround(100 * r.helpers.ShareOfErrorRemoved(c)) << "% of what the helpers removed"
+          << (c.free ? ", found in the residual" : "");
+    }
+    out << ")\n";
   }
   if (r.metrics.has_mwe) {
     PrintMetricsRow("fitted MWE", r.metrics.mwe, out);

@@ -72,6 +72,7 @@ nlohmann::json HelperToJson(const HelperBone& h, const Skeleton& sk) {
         rows.push_back(row);
       }
       j["drivers"] = drivers;
+      if (!h.offset.isZero()) j["offset"] = Vec(h.offset);
       j["coefficients"] = rows;
       j["bias"] = std::vector<double>(h.bias.data(), h.bias.data() + 6);
       break;

@@ -8,9 +8,11 @@
 //                                                   a child; absent: the joint's own)
 //    "axis": [x, y, z],                              twist, swing_twist, bulge (joint frame)
 //    "driver": "hand_L", "beta": 0.2, "beta_linear": 0, "beta_cubic": 0,
-//    "offset": [x, y, z],                            bulge
+//    "offset": [x, y, z], "bend_limit": radians      bulge (gain 1 + beta (1 - cos t)
+//                                                   + beta_linear u + beta_cubic u^3,
+//                                                   u = t / (pi/2), t <= bend_limit)
 //    "drivers": ["a", "b"], "coefficients": [[...6 rows of 4 per driver...]],
-//    "bias": [6 numbers]}                            pose_driven
+//    "bias": [6 numbers], "offset": [x, y, z]}       pose_driven (offset: its rest)
 #ifndef SKINFIT_IO_HELPER_JSON_H_
 #define SKINFIT_IO_HELPER_JSON_H_
 

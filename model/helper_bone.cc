@@ -150,10 +150,8 @@ Status AddHelperJoint(HelperBone* h, Skeleton* skeleton) {
     case HelperType::kBulge:
     case HelperType::kPoseDriven: {
       Trs rest;
-      if (h->type == HelperType::kBulge) {
-        rest.translation = h->offset;
-        rest.rotation = AxisFrame(h->axis);
-      }
+      rest.translation = h->offset;
+      if (h->type == HelperType::kBulge) rest.rotation = AxisFrame(h->axis);
       h->helper_joint = skeleton->AddJoint(h->name, j, rest, (j_bind * rest.ToAffine()).inverse(), true);
       break;
     }

@@ -72,9 +72,9 @@ struct HelperBone {
   // the bends the examples show is held beyond the largest of them, not
   // extrapolated (the helper fit sets it; infinity: no limit).
   double bend_limit = std::numeric_limits<double>::infinity();
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in j's frame
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in j's frame (kBulge, kPoseDriven)
   // kPoseDriven: 6 x (4 drivers) coefficients, rows translation (3) then
-  // rotation vector (3); bias 6.
+  // rotation vector (3); bias 6. Its rest sits at `offset` in j's frame.
   std::vector<int> drivers;
   Eigen::MatrixXd coefficients;
   Eigen::Matrix<double, 6, 1> bias = Eigen::Matrix<double, 6, 1>::Zero();

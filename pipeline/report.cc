@@ -61,8 +61,11 @@ nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
   nlohmann::json contributions = nlohmann::json::array();
   for (const HelperFitSummary::Contribution& c : r.helpers.contributions) {
     contributions.push_back({{"name", c.name},
+                             {"type", HelperTypeName(c.type)},
+                             {"found_in", c.free ? "residual cluster" : "helper types"},
                              {"validation_erms_before", c.validation_before},
                              {"validation_erms_after", c.validation_after},
+                             {"share_of_error_removed", r.helpers.ShareOfErrorRemoved(c)},
                              {"blocks_erms_before", c.blocks_before},
                              {"blocks_erms_after", c.blocks_after}});
   }

@@ -48,6 +48,7 @@ struct HelperData {
   Eigen::Matrix4Xd rest;                        // homogeneous rest positions
   Eigen::Matrix4d l = Eigen::Matrix4d::Zero();  // ExampleResidual's L
   Eigen::Affine3d to_joint = Eigen::Affine3d::Identity();  // bind space to the joint's frame
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();        // kPoseDriven: its rest in the joint's frame
   std::vector<ExampleTerm> terms;
 };
 
@@ -109,7 +110,7 @@ Mat4<T> HelperX(const HelperData& d, const ExampleTerm& t, const T* p) {
       ceres::AngleAxisToRotationMatrix(y + 3, rm);
       for (int c = 0; c < 3; ++c)
         for (int row = 0; row < 3; ++row) x(row, c) = rm[3 * c + row];
-      for (int r = 0; r < 3; ++r) x(r, 3) = y[r];
+      for (int r = 0; r < 3; ++r) x(r, 3) = y[r] + d.offset[r];
       break;
     }
   }
@@ -341,7 +342,9 @@ bool HelperFitOptions::IsValid(std::string* error) const {
   if (!(keep_threshold > 0) || !std::isfinite(keep_threshold)) {
     return fail("keep_threshold must be > 0, got " + NumberText(keep_threshold));
   }
-  if (types.empty()) return fail("types must not be empty");
+  if (types.empty() && free_helpers == 0) return fail("types must not be empty when free_helpers is 0");
+  if (free_helpers < 0 || free_helpers > 16)
+    return fail("free_helpers must be from 0 to 16, got " + std::to_string(free_helpers));
   if (!(alpha_range[0] <= alpha_range[1]) || !std::isfinite(alpha_range[0]) || !std::isfinite(alpha_range[1])) {
     return fail("alpha_range must be [low, high] with low <= high, got [" + NumberText(alpha_range[0]) + ", " +
                 NumberText(alpha_range[1]) + "]");
@@ -350,6 +353,12 @@ bool HelperFitOptions::IsValid(std::string* error) const {
   if (!(min_motion > 0) || !std::isfinite(min_motion))
     return fail("min_motion must be > 0, got " + NumberText(min_motion));
   return true;
+}
+
+double HelperFitSummary::ShareOfErrorRemoved(const Contribution& c) const {
+  if (contributions.empty()) return 0;
+  const double removed = contributions.front().validation_before - contributions.back().validation_after;
+  return removed > 0 ? (c.validation_before - c.validation_after) / removed : 0.0;
 }
 
 std::string HelperFitSummary::BriefReport() const {
@@ -593,6 +602,7 @@ Status FitHelperParameters(Rig* rig, int index, const ExampleSet& ex, const std:
   if (d.vertices.empty()) return Status::Ok();  // no vertex uses it: nothing decides its parameters
   const Eigen::Affine3d bind_inv = BindInverse(rig->skeleton, h.joint);
   d.to_joint = bind_inv;
+  d.offset = h.type == HelperType::kPoseDriven ? h.offset : Eigen::Vector3d::Zero();
   if (h.type == HelperType::kBulge) {
     // The gain is fitted on the bends the examples show and held beyond the
     // largest (BulgeGain).

@@ -42,6 +42,9 @@ struct HelperFitOptions {
   // A helper whose transform varies less than this over the training poses
   // (radians, or relative scale) does not move and is not kept, > 0.
   double min_motion = 1e-3;
+  // Placement also screens this many free helpers per step, each from its
+  // own cluster of the residual (solver/free_helper.h), 0 to 16.
+  int free_helpers = 2;
   // Which helper types placement tries.
   std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kSwingTwist,
                                    HelperType::kBulge};
@@ -71,10 +74,16 @@ struct HelperFitSummary : StageSummary {
   // when there were too few examples for blocks).
   struct Contribution {
     std::string name;
+    HelperType type = HelperType::kInterpolated;
+    bool free = false;  // a free helper from a cluster of the residual (solver/free_helper.h)
     double validation_before = 0, validation_after = 0;
     double blocks_before = 0, blocks_after = 0;
   };
   std::vector<Contribution> contributions;
+  // What c removed of the validation error, as a share of what the kept
+  // helpers removed together (kept one after another, the shares add up to
+  // 1); 0 when they removed nothing.
+  double ShareOfErrorRemoved(const Contribution& c) const;
 
   // A few lines for humans.
   std::string BriefReport() const;

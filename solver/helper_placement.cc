@@ -15,6 +15,7 @@
 
 #include "model/lbs.h"
 #include "solver/evaluation.h"
+#include "solver/free_helper.h"
 #include "solver/parallel.h"
 #include "solver/helper_fit_internal.h"
 #include "solver/validation.h"
@@ -202,6 +203,7 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
   for (int c = 0; c < sk.size(); ++c)
     if (sk.parents[c] == h.joint) near[c] = 1;
   if (h.driver >= 0) near[h.driver] = 1;
+  for (int d : h.drivers) near[d] = 1;
   // Helpers already there carry those joints' vertices too (a twist chain).
   for (const HelperBone& other : current.helpers)
     if (near[other.joint] || (sk.parents[other.joint] >= 0 && near[sk.parents[other.joint]]))
@@ -295,6 +297,11 @@ std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, 
       if (gain > 0) screened.emplace_back(gain, h);
     }
   }
+  // Free helpers from the residual's clusters compete with the vocabulary.
+  for (const HelperBone& h : FreeHelperCandidates(current, data, ex, fit, o.free_helpers, nullptr)) {
+    const double gain = ScreenGain(current, data, ex, fit, h);
+    if (gain > 0) screened.emplace_back(gain, h);
+  }
   std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<std::pair<double, HelperBone>> picked;
   for (const auto& c : screened) {
@@ -312,6 +319,9 @@ struct Winner {
   std::string name;
   Rig rig;
 };
+
+// Rounds of the skinning decomposition a pose-driven trial starts with.
+constexpr int kDecompositionRounds = 2;
 
 // One placement step's full trials; the winners on the split (the helper
 // moves and lowers the validation erms by keep_threshold), best first.
@@ -342,6 +352,19 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
                   if (!AddHelperJoint(&h, &out.rig.skeleton).ok()) continue;
                   out.rig.helpers.push_back(h);
                   out.added = true;
+                  if (h.type == HelperType::kPoseDriven) {
+                    // The skinning decomposition's rounds before the
+                    // alternation: weights with the transforms fixed, the
+                    // transforms (and their function of the pose) with the
+                    // weights fixed.
+                    for (int round = 0; round < kDecompositionRounds && out.status.ok(); ++round) {
+                      out.status = FitTowardPrior(out.rig, prior, ex, fold.fit, inner.weights, &out.rig.weights);
+                      if (out.status.ok())
+                        out.status = FreeHelperTransformStep(&out.rig, static_cast<int>(out.rig.helpers.size()) - 1,
+                                                             ex, fold.fit, nullptr);
+                    }
+                    if (!out.status.ok()) continue;
+                  }
                   out.status = Alternate(&out.rig, prior, ex, fold, inner, &out.rounds, &out.erms);
                   if (out.status.ok()) out.motion = HelperMotion(out.rig, out.rig.helpers.back(), ex, fold.fit);
                 }
@@ -414,6 +437,8 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
       sum->log.push_back(line.str());
       HelperFitSummary::Contribution c;
       c.name = w.name;
+      c.type = w.rig.helpers.back().type;
+      c.free = w.name.rfind(kFreeHelperPrefix, 0) == 0;
       c.validation_before = current_erms;
       c.validation_after = w.erms;
       for (size_t f = 0; f < trial_blocks.size(); ++f) {

@@ -707,13 +707,16 @@ function perExample(m) {
 if (REPORT.helpers) {
   const h = REPORT.helpers;
   const s = section('Helper bones', 'helpers');
+  const value = (v) => typeof v === 'string' ? v : fmt(v, 3);
   const params = (x) => Object.entries(x).filter(([k]) => !['name', 'type', 'joint'].includes(k))
-    .map(([k, v]) => k + ' ' + (Array.isArray(v) ? '[' + v.map((t) => fmt(t, 3)).join(', ') + ']' : fmt(v))).join('; ');
+    .map(([k, v]) => k + ' ' + (!Array.isArray(v) ? value(v)
+      : Array.isArray(v[0]) ? v.length + ' x ' + v[0].length + ' matrix' : '[' + v.map(value).join(', ') + ']')).join('; ');
   s.append(table(['helper', 'type', 'joint', 'parameters'], (h.fitted || []).map((x) => [x.name, x.type, x.joint, params(x)])));
   if (h.contributions && h.contributions.length) {
     s.append(el('h3', {}, 'what each helper gained (' + (h.validation || '') + ')'));
-    s.append(table(['helper', 'validation erms before', 'after', 'blocks erms before', 'after'],
-      h.contributions.map((c) => [c.name, c.validation_erms_before, c.validation_erms_after, c.blocks_erms_before, c.blocks_erms_after])));
+    s.append(table(['helper', 'type', 'found in', 'validation erms before', 'after', 'share of the error removed', 'blocks erms before', 'after'],
+      h.contributions.map((c) => [c.name, c.type || '', c.found_in || '', c.validation_erms_before, c.validation_erms_after,
+        c.share_of_error_removed === undefined ? '' : fmt(100 * c.share_of_error_removed, 3) + '%', c.blocks_erms_before, c.blocks_erms_after])));
   }
   if (h.log && h.log.length) {
     s.append(el('h3', {}, 'placement log'));

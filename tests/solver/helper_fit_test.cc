@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "solver/evaluation.h"
+#include "solver/free_helper.h"
 #include "solver/synthesis.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
@@ -228,6 +229,64 @@ TEST(HelperFitTest, HelpersBeatLbsOnDeformationsTheyDoNotModel) {
     RecordProperty(std::string(label) + " lbs_vs_helpers",
                    testing::Sci(lbs_held.erms) + " -> " + testing::Sci(helper_held.erms));
   }
+}
+
+// Procrustes: a known rigid motion of a point cloud comes back exactly,
+// whatever the (positive) weights; a reflection is never returned.
+TEST(FreeHelperTest, WeightedProcrustesRecoversARigidMotion) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(3, 50, 1, 0, 3, 1.0, 11);
+  const Eigen::Matrix3Xd& x = s.rig.mesh.positions;
+  Eigen::Affine3d t = Eigen::Affine3d::Identity();
+  t.linear() = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(0.4, -2, 0.7);
+  const Eigen::Matrix3Xd y = t * x;
+  Eigen::VectorXd w = Eigen::VectorXd::LinSpaced(x.cols(), 0.1, 3.0);
+  const Eigen::Affine3d got = WeightedProcrustes(x, y, w);
+  EXPECT_LT((got.matrix() - t.matrix()).cwiseAbs().maxCoeff(), 1e-10);
+  // A mirror image: the best rotation, not the reflection.
+  Eigen::Matrix3Xd mirrored = x;
+  mirrored.row(0) *= -1;
+  EXPECT_GT(WeightedProcrustes(x, mirrored, w).linear().determinant(), 0.999);
+}
+
+// A known answer for free helpers: examples made with a pose-driven helper
+// (a bone the skeleton does not have, turning and sliding with its joint),
+// fitted with no helper type offered. The free helper found in the residual
+// takes nearly all of the error LBS leaves, on held-out poses.
+TEST(FreeHelperTest, FindsAHiddenPoseDrivenBone) {
+  testing::SyntheticSet probe = testing::MakeSyntheticSet(6, 600, 30, 10, 3, 1.0, 5);
+  HelperBone h;
+  h.type = HelperType::kPoseDriven;
+  h.name = "hidden";
+  h.joint = JointWithChild(probe.rig.skeleton);
+  h.drivers = {h.joint};
+  h.coefficients = Eigen::MatrixXd::Zero(6, 4);
+  h.coefficients(0, 0) = 0.6;
+  h.coefficients(1, 2) = -0.4;
+  h.coefficients(5, 1) = 1.2;
+  testing::SyntheticSet s = WithHelper(h, 5);
+  Rig start = s.rig;  // the skeleton without the hidden bone, its weights
+  start.skeleton = probe.rig.skeleton;
+  start.helpers.clear();
+  start.weights = probe.rig.weights;
+  Rig lbs = start;
+  ASSERT_TRUE(FitWeights(start, s.examples, FitOptions(), &lbs.weights, nullptr, nullptr).ok());
+  HelperFitOptions o;
+  o.types.clear();
+  o.max_helpers = 2;
+  Rig fitted = start;
+  HelperFitSummary summary;
+  ASSERT_TRUE(FitHelpersAuto(&fitted, s.examples, s.examples.TrainingIndices(), o, &summary).ok());
+  ASSERT_FALSE(fitted.helpers.empty()) << summary.BriefReport();
+  EXPECT_EQ(fitted.helpers[0].type, HelperType::kPoseDriven);
+  EXPECT_EQ(fitted.helpers[0].joint, h.joint) << fitted.helpers[0].name;
+  ASSERT_FALSE(summary.contributions.empty());
+  EXPECT_TRUE(summary.contributions[0].free);
+  ErrorMetrics before, after;
+  ASSERT_TRUE(Evaluate(lbs, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &before).ok());
+  ASSERT_TRUE(Evaluate(fitted, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &after).ok());
+  EXPECT_LT(after.erms, 0.1 * before.erms) << before.erms << " -> " << after.erms;
+  RecordProperty("lbs_vs_free", testing::Sci(before.erms) + " -> " + testing::Sci(after.erms));
 }
 
 // The alternation is a descent: neither the weight fit nor the helpers'

@@ -44,13 +44,13 @@ struct Outcome {
   double lbs = 0, helpers = 0, mwe = 0;
 };
 
-Outcome Fit(const Rig& arm, const ExampleSet& ex, std::string* log) {
+Outcome Fit(const Rig& arm, const ExampleSet& ex, std::string* log, const HelperFitOptions& options = {}) {
   Outcome out;
   Rig lbs = arm;
   EXPECT_TRUE(FitWeights(arm, ex, FitOptions(), &lbs.weights, nullptr, nullptr).ok());
   Rig helpers = arm;
   HelperFitSummary summary;
-  EXPECT_TRUE(FitHelpersAuto(&helpers, ex, ex.TrainingIndices(), HelperFitOptions(), &summary).ok());
+  EXPECT_TRUE(FitHelpersAuto(&helpers, ex, ex.TrainingIndices(), options, &summary).ok());
   Rig mwe = lbs;
   EXPECT_TRUE(FitMwe(lbs, ex, ex.TrainingIndices(), MweFitOptions(), &mwe.mwe, nullptr).ok());
   ErrorMetrics m;
@@ -65,17 +65,21 @@ Outcome Fit(const Rig& arm, const ExampleSet& ex, std::string* log) {
 }
 
 // Runs one ground truth on the same motion and on another, checks the bar.
-void CheckLaw(const char* label, const Target& target, bool twist_at_elbow, double bar) {
+// beat_mwe: the further bar, at or below multi-weight enveloping's
+// held-out error (a rig of bones any engine plays).
+void CheckLaw(const char* label, const Target& target, bool twist_at_elbow, double bar, bool beat_mwe,
+              const HelperFitOptions& options = {}) {
   const Rig arm = MakeTubeArm();
   const std::vector<Pose> train = TubeArmPoses(arm.skeleton, 40, Eigen::Vector2d(0, 100), 70, 3, twist_at_elbow);
   const std::vector<Pose> same = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(0, 100), 70, 4, twist_at_elbow);
   const std::vector<Pose> other = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(80, 140), 100, 5, twist_at_elbow);
   for (const auto& [motion, held] : {std::make_pair("same motion", same), std::make_pair("other motion", other)}) {
     std::string log;
-    const Outcome o = Fit(arm, Examples(arm, train, held, target), &log);
+    const Outcome o = Fit(arm, Examples(arm, train, held, target), &log, options);
     const std::string what = std::string(label) + ", " + motion;
     EXPECT_LT(o.helpers, bar * o.lbs) << what << ": LBS " << o.lbs << ", helpers " << o.helpers << " (" << log << ")";
     EXPECT_LE(o.helpers, o.lbs) << what;  // never worse than LBS
+    if (beat_mwe) EXPECT_LE(o.helpers, o.mwe) << what;
     ::testing::Test::RecordProperty(what, "LBS " + testing::Sci(o.lbs) + ", helpers " + testing::Sci(o.helpers) + " (" +
                              testing::Sci(o.helpers / o.lbs) + "x), MWE " + testing::Sci(o.mwe) + "; " + log);
   }
@@ -95,14 +99,14 @@ Target SegmentLaw(SegmentEffects fx) {
 TEST(HelperTruthTest, OwnTwistSpreadDownItsSegment) {
   SegmentEffects fx;
   fx.own_twist = true;
-  CheckLaw("own twist", SegmentLaw(fx), true, 0.5);
+  CheckLaw("own twist", SegmentLaw(fx), true, 0.5, true);
 }
 
 // (2) The wrist's twist spread up the forearm.
 TEST(HelperTruthTest, ChildTwistSpreadUpTheSegment) {
   SegmentEffects fx;
   fx.spread_twist = true;
-  CheckLaw("child twist", SegmentLaw(fx), false, 0.5);
+  CheckLaw("child twist", SegmentLaw(fx), false, 0.5, true);
 }
 
 // (3) A biceps on one side of the upper arm, swelling linearly in the bend.
@@ -110,19 +114,32 @@ TEST(HelperTruthTest, OneSidedBulgeLinearInTheBend) {
   SegmentEffects fx;
   fx.muscle = 0.3;
   fx.muscle_one_sided = true;
-  CheckLaw("one-sided bulge", SegmentLaw(fx), false, 0.5);
+  CheckLaw("one-sided bulge", SegmentLaw(fx), false, 0.5, true);
 }
 
 // (4) The skin over the elbow sliding along the upper arm with the bend.
 TEST(HelperTruthTest, SkinSlidingAlongTheBone) {
   SegmentEffects fx;
   fx.slide = 0.08;
-  CheckLaw("slide", SegmentLaw(fx), false, 0.5);
+  CheckLaw("slide", SegmentLaw(fx), false, 0.5, true);
+}
+
+// Free helpers alone (no helper type offered), on the two laws furthest
+// from the vocabulary: the sliding skin and DQS (half of LBS on both).
+TEST(HelperTruthTest, FreeHelpersAloneTakeWhatNoTypeModels) {
+  HelperFitOptions free_only;
+  free_only.types.clear();
+  free_only.free_helpers = 2;
+  SegmentEffects fx;
+  fx.slide = 0.08;
+  CheckLaw("slide, free helpers only", SegmentLaw(fx), false, 0.5, true, free_only);
+  CheckLaw("DQS, free helpers only", [](const Rig& arm, const Pose& p) { return Deform(arm, p, Deformer::kDqs); },
+           false, 0.5, false, free_only);
 }
 
 // (5) Dual quaternion skinning of the artist's weights.
 TEST(HelperTruthTest, DualQuaternionSkinning) {
-  CheckLaw("DQS", [](const Rig& arm, const Pose& p) { return Deform(arm, p, Deformer::kDqs); }, false, 1.0);
+  CheckLaw("DQS", [](const Rig& arm, const Pose& p) { return Deform(arm, p, Deformer::kDqs); }, false, 1.0, false);
 }
 
 }  // namespace

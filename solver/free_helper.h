@@ -1,0 +1,58 @@
+// Free helpers: bones found in what the fit still misses, not chosen from the
+// helper vocabulary (after Le & Deng's skinning decomposition and Mukai's
+// example-based helper rigs). Where the residual is largest, a cluster of
+// vertices gets a bone whose rigid transform is solved per fit example
+// (weighted Procrustes); those transforms, taken in the frame of the
+// cluster's joint, are regressed on the rotations of the joints near it
+// (ridge, its strength chosen on contiguous blocks of the examples), so the
+// bone becomes a pose-driven helper (kPoseDriven) that any pose drives. The
+// placement (solver/helper_fit.h FitHelpersAuto) then fits its weights and
+// refines the function with them, and keeps it only as it keeps any helper.
+#ifndef SKINFIT_SOLVER_FREE_HELPER_H_
+#define SKINFIT_SOLVER_FREE_HELPER_H_
+
+#include <string>
+#include <vector>
+
+#include "model/example_set.h"
+#include "model/helper_bone.h"
+#include "model/rig.h"
+#include "solver/helper_fit_internal.h"
+
+namespace skinfit {
+
+// Free helpers' names start with this.
+constexpr const char* kFreeHelperPrefix = "skinfit_free_";
+
+// What made a free helper, for the report.
+struct FreeHelperSeed {
+  int seed_vertex = -1;  // the vertex with the largest residual
+  int vertices = 0;      // the cluster's size
+  double ridge = 0;      // the regression's strength, chosen on blocks
+  double block_error = 0;  // its relative prediction error on the blocks
+};
+
+// Up to `count` free helper candidates for `current` (its residual in
+// `data`, on the examples `fit`), each from a separate cluster, named
+// skinfit_free_<joint>[_n]. `seeds` (may be null) gets what made each.
+std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const helper_fit_internal::ScreenData& data,
+                                             const ExampleSet& ex, const std::vector<int>& fit, int count,
+                                             std::vector<FreeHelperSeed>* seeds);
+
+// One round of the skinning decomposition's transform step for free helper
+// `index` of rig->helpers (kPoseDriven), the weights fixed: per fit example,
+// the helper's rigid transform that best carries its share of each of its
+// vertices (weighted Procrustes on what the other joints leave, weights
+// squared), then the pose-driven function regressed on those transforms
+// again (the strength chosen on blocks). `seed` (may be null) gets the
+// regression's numbers. No vertex on the helper: nothing changes.
+Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit,
+                               FreeHelperSeed* seed);
+
+// The rigid transform T minimizing sum_i w_i |T x_i - y_i|^2 (Kabsch, no
+// reflection); identity when the weights are all zero.
+Eigen::Affine3d WeightedProcrustes(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y, const Eigen::VectorXd& w);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_SOLVER_FREE_HELPER_H_
