@@ -184,6 +184,14 @@ void BM_PlainFitThenHelpersAuto(benchmark::State& state) {
   state.counters["erms"] = m.erms;
   state.counters["helpers"] = static_cast<double>(rig.helpers.size());
   state.counters["alternations"] = summary.rounds;
+  // Each part's share of the helper stage (the rest: the first alternation
+  // and the final weights).
+  double stage = 0;
+  for (const auto& [name, seconds] : summary.timings) stage += seconds;
+  state.counters["helper_s"] = stage;
+  state.counters["screen%"] = 100 * summary.placement_seconds.screening / stage;
+  state.counters["trials%"] = 100 * summary.placement_seconds.trials / stage;
+  state.counters["blocks%"] = 100 * summary.placement_seconds.blocked_checks / stage;
 }
 BENCHMARK(BM_PlainFitThenHelpersAuto)
     ->Args({2, 0})

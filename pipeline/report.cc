@@ -76,6 +76,10 @@ nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
           {"validation_erms_after", r.helpers.validation_erms_after},
           {"alternations", r.helpers.rounds},
           {"contributions", contributions},
+          {"placement_seconds",
+           {{"screening", r.helpers.placement_seconds.screening},
+            {"trials", r.helpers.placement_seconds.trials},
+            {"blocked_checks", r.helpers.placement_seconds.blocked_checks}}},
           {"log", r.helpers.log}};
 }
 

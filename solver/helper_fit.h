@@ -80,6 +80,12 @@ struct HelperFitSummary : StageSummary {
     double blocks_before = 0, blocks_after = 0;
   };
   std::vector<Contribution> contributions;
+  // FitHelpersAuto: where placement's time went (seconds): screening the
+  // candidates, their trial fits, the kept ones' checks on contiguous blocks
+  // (the rest of "helpers" is the first alternation and the final weights).
+  struct PlacementSeconds {
+    double screening = 0, trials = 0, blocked_checks = 0;
+  } placement_seconds;
   // What c removed of the validation error, as a share of what the kept
   // helpers removed together (kept one after another, the shares add up to
   // 1); 0 when they removed nothing.

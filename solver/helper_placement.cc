@@ -398,7 +398,12 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
 // Greedy placement on the split `fold` of `training`, from *current (its
 // helpers fitted) to the kept helpers.
 Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& training,
-                    const ValidationFold& fold, const HelperFitOptions& o, HelperFitSummary* sum, Rig* current) {
+                    const ValidationFold& fold, const HelperFitOptions& options, HelperFitSummary* sum, Rig* current) {
+  // Placement's trial fits pick the K joints by backward elimination alone,
+  // as the option choices' trial fits do (the weights the stage returns are
+  // fitted with the exact support: FinishOnAllTraining).
+  HelperFitOptions o = options;
+  o.weights.exact_support = false;
   double current_erms = 0;
   Status s = Alternate(current, prior, ex, fold, o, &sum->rounds, &current_erms);
   if (!s.ok()) return s;
@@ -416,15 +421,21 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
   }
   for (int step = 0; step < o.max_helpers; ++step) {
     std::vector<Winner> winners;
-    s = RunTrials(*current, prior, current_erms, ex, fold, ScreenCandidates(*current, ex, fold.fit, o), o, step, sum,
-                  &winners);
+    auto t0 = std::chrono::steady_clock::now();
+    const auto candidates = ScreenCandidates(*current, ex, fold.fit, o);
+    sum->placement_seconds.screening += SecondsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    s = RunTrials(*current, prior, current_erms, ex, fold, candidates, o, step, sum, &winners);
+    sum->placement_seconds.trials += SecondsSince(t0);
     if (!s.ok()) return s;
     bool kept = false;
     for (Winner& w : winners) {
       std::vector<double> trial_blocks;
       std::string why;
       if (blocked) {
+        const auto t0 = std::chrono::steady_clock::now();
         s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks);
+        sum->placement_seconds.blocked_checks += SecondsSince(t0);
         if (!s.ok()) return s;
         if (!BeatsOnBlocks(current_blocks, trial_blocks, o.keep_threshold, &why)) {
           sum->log.push_back("reject " + w.name + ": " + why);
