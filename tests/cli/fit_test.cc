@@ -777,47 +777,67 @@ TEST_F(FitCliTest, ManifestHelpersAreFitted) {
 }
 
 // The helpers' motion is baked into every animation: three.js plays the
-// fitted file (not knowing skinfit) as skinfit evaluates it, at key times.
+// fitted file (not knowing skinfit) as skinfit evaluates it, at key times:
+// a twist helper on Fox, and on CesiumMan's DQS examples the helpers auto
+// placement keeps, among them a free helper found in the residual (a
+// pose-driven bone with its own rest offset).
 TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
   SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed (scripts/test.sh installs it)");
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " +
-                Path("set")),
-            0);
-  // K = 4: three.js reads JOINTS_0/WEIGHTS_0 only.
-  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 4 --helpers 1 --out " + Path("fit.glb") + " --report " +
-                Path("fit.json")),
-            0)
-      << out_;
-  ASSERT_FALSE(Report("fit.json")["helpers"]["fitted"].empty());
-  for (const char* clip : {"1", "2"}) {
-    ASSERT_EQ(Run("pose -q --rig " + Path("fit.glb") + " --clip " + clip + " --out " + Path("ours.json")), 0) << out_;
-    std::string text;
-    ASSERT_TRUE(ReadFileToString(Path("ours.json"), &text).ok());
-    std::vector<PosedSample> ours;
-    ASSERT_TRUE(ParseSkinSamplesJson(text, "ours", &ours).ok());
-    std::string times;
-    for (const PosedSample& sample : ours) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%s%.17g", times.empty() ? "" : ",", sample.t);
-      times += buf;
-    }
-    std::string out;
-    ASSERT_EQ(testing::RunThreeSkin("'" + Path("fit.glb") + "' --clip " + clip + " --times " + times + " --out '" +
-                                        Path("three.json") + "'",
-                                    &out),
+  struct Case {
+    std::string synth, fit;
+    std::vector<std::string> clips;
+    bool free_helper;
+  };
+  const std::vector<Case> cases = {
+      {"--rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist", "--helpers 1", {"1", "2"},
+       false},
+      {"--rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs", "--helpers auto", {"0"}, true}};
+  for (const Case& c : cases) {
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+    ASSERT_EQ(Run("synth -q " + c.synth + " --out " + Path("set")), 0) << out_;
+    // K = 4: three.js reads JOINTS_0/WEIGHTS_0 only.
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " -k 4 " + c.fit + " --out " + Path("fit.glb") +
+                  " --report " + Path("fit.json")),
               0)
-        << out;
-    ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
-    std::vector<PosedSample> three;
-    ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
-    ASSERT_EQ(three.size(), ours.size());
-    double worst = 0;
-    for (size_t i = 0; i < ours.size(); ++i) {
-      const double diag = BoundingBoxDiagonal(three[i].meshes[0].positions);
-      worst = std::max(worst, testing::MaxDistance(ours[i].meshes[0].positions, three[i].meshes[0].positions) / diag);
+        << out_;
+    const nlohmann::json fitted = Report("fit.json")["helpers"]["fitted"];
+    ASSERT_FALSE(fitted.empty()) << c.synth;
+    bool has_free = false;
+    for (const auto& h : fitted) has_free = has_free || h["name"].get<std::string>().rfind("skinfit_free_", 0) == 0;
+    EXPECT_EQ(has_free, c.free_helper) << fitted.dump();
+    for (const std::string& clip : c.clips) {
+      ASSERT_EQ(Run("pose -q --rig " + Path("fit.glb") + " --clip " + clip + " --out " + Path("ours.json")), 0)
+          << out_;
+      std::string text;
+      ASSERT_TRUE(ReadFileToString(Path("ours.json"), &text).ok());
+      std::vector<PosedSample> ours;
+      ASSERT_TRUE(ParseSkinSamplesJson(text, "ours", &ours).ok());
+      std::string times;
+      for (const PosedSample& sample : ours) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%s%.17g", times.empty() ? "" : ",", sample.t);
+        times += buf;
+      }
+      std::string out;
+      ASSERT_EQ(testing::RunThreeSkin("'" + Path("fit.glb") + "' --clip " + clip + " --times " + times + " --out '" +
+                                          Path("three.json") + "'",
+                                      &out),
+                0)
+          << out;
+      ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
+      std::vector<PosedSample> three;
+      ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
+      ASSERT_EQ(three.size(), ours.size());
+      double worst = 0;
+      for (size_t i = 0; i < ours.size(); ++i) {
+        const double diag = BoundingBoxDiagonal(three[i].meshes[0].positions);
+        worst =
+            std::max(worst, testing::MaxDistance(ours[i].meshes[0].positions, three[i].meshes[0].positions) / diag);
+      }
+      EXPECT_LT(worst, 2e-6) << c.synth << ", clip " << clip;
+      RecordProperty((c.free_helper ? "cesium_clip" : "fox_clip") + clip + "_worst_relative", testing::Sci(worst));
     }
-    EXPECT_LT(worst, 2e-6) << "clip " << clip;
-    RecordProperty(std::string("clip") + clip + "_worst_relative", testing::Sci(worst));
   }
 }
 
