@@ -60,9 +60,12 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   synth_cmd->add_option("--deform", job.deform,
                         "lbs, dqs, twist / bulge (LBS plus a known helper bone that LBS alone cannot reach), or "
                         "spread-twist / muscle / arm (no helper model: the child's twist spread along the joint's "
-                        "bone, the parent segment swelling with the joint's bend, or both)");
+                        "bone, the parent segment swelling with the joint's bend, or both), own-twist / "
+                        "one-sided-muscle / slide / arm3 (the joint's own twist spread down its bone, the swelling on "
+                        "one side and linear in the bend, the skin sliding along the parent bone with the bend; arm3: "
+                        "the first two)");
   synth_cmd->add_option("--helper-joint", job.helper_joint,
-                        "twist / bulge: the joint; spread-twist / muscle / arm: the elbow-like joint (default: the "
+                        "twist / bulge: the joint; the others: the elbow-like joint (default: the "
                         "one with most weight)");
   synth_cmd->add_option("--noise", job.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
   synth_cmd->add_option("--holdout-every", job.holdout_every, "Hold out every N-th example (default 5; 0 = none)");

@@ -18,9 +18,17 @@ bool WithKnownHelper(const SynthJobOptions& o) { return o.deform == "twist" || o
 
 // deform spread-twist|muscle|arm: LBS of the rig plus deformations no helper
 // models (solver/synthesis.h).
+// own-twist|one-sided-muscle|slide|arm3: the laws made apart from the
+// helper types (the joint's own twist spread down its segment, a one-sided
+// muscle linear in the bend, skin sliding along the bone; arm3 the first two).
 bool WithSegmentEffects(const SynthJobOptions& o) {
-  return o.deform == "spread-twist" || o.deform == "muscle" || o.deform == "arm";
+  for (const char* d : {"spread-twist", "muscle", "arm", "own-twist", "one-sided-muscle", "slide", "arm3"})
+    if (o.deform == d) return true;
+  return false;
 }
+
+// The skin's slide at a right-angle bend, as a fraction of the parent bone.
+constexpr double kSynthSlide = 0.08;
 
 // The swell of the muscle at a right-angle bend.
 constexpr double kSynthMuscle = 0.3;
@@ -128,13 +136,24 @@ Status SynthTargets(const SynthJobOptions& o, const Rig& rig, const std::string&
     if (!o.helper_joint.empty() && effects.joint < 0) {
       return Status::BadInput(rig_label + ": no joint '" + o.helper_joint + "'");
     }
-    effects.spread_twist = o.deform != "muscle";
-    effects.muscle = o.deform != "spread-twist" ? kSynthMuscle : 0;
+    const std::string& d = o.deform;
+    effects.spread_twist = d == "spread-twist" || d == "arm";
+    effects.own_twist = d == "own-twist" || d == "arm3";
+    effects.muscle = d == "muscle" || d == "arm" || d == "one-sided-muscle" || d == "arm3" ? kSynthMuscle : 0;
+    effects.muscle_one_sided = d == "one-sided-muscle" || d == "arm3";
+    effects.slide = d == "slide" ? kSynthSlide : 0;
     Status s = PrepareSegmentEffects(rig, &effects);
     if (!s.ok()) return s.WithPrefix(rig_label);
     r->synth["effects"] = {{"joint", rig.skeleton.names[effects.joint]},
                            {"spread_twist", effects.spread_twist},
                            {"muscle", effects.muscle}};
+    if (effects.own_twist) r->synth["effects"]["own_twist"] = true;
+    if (effects.muscle_one_sided) {
+      r->synth["effects"]["muscle_one_sided"] = true;
+      const Eigen::Vector3d& side = effects.muscle_side;
+      r->synth["effects"]["muscle_side"] = {side.x(), side.y(), side.z()};
+    }
+    if (effects.slide > 0) r->synth["effects"]["slide"] = effects.slide;
   }
   const size_t n = r->manifest.examples.size();
   for (size_t i = 0; i < n; ++i) {
@@ -163,7 +182,10 @@ bool SynthJobOptions::IsValid(std::string* error,
   if (modes != 1) return fail("give exactly one of " + n("clip") + ", " + n("bvh") + " or " + n("random"));
   Deformer deformer;
   if (!SynthDeformer(*this, &deformer)) {
-    return fail(n("deform") + " must be lbs, dqs, twist, bulge, spread-twist, muscle or arm, got '" + deform + "'");
+    return fail(n("deform") +
+                " must be lbs, dqs, twist, bulge, spread-twist, muscle, arm, own-twist, one-sided-muscle, slide or arm3, "
+                "got '" +
+                deform + "'");
   }
   if (!(noise >= 0)) return fail(n("noise") + " must be >= 0 (a fraction of the bounding-box diagonal)");
   if (count < 1) return fail(n("count") + " must be >= 1");

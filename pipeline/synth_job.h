@@ -37,7 +37,8 @@ struct SynthJobOptions {
   double max_angle = 45;
   uint64_t seed = 1;  // of the random poses and the noise
   // lbs | dqs | twist | bulge (LBS plus a known helper bone) | spread-twist |
-  // muscle | arm (LBS plus deformations no helper models; solver/synthesis.h).
+  // muscle | arm | own-twist | one-sided-muscle | slide | arm3 (LBS plus
+  // deformations no helper models; solver/synthesis.h).
   std::string deform = "lbs";
   std::string helper_joint;  // twist / bulge: the joint; the others: the elbow-like joint ("" = chosen)
   double noise = 0;          // Gaussian noise per coordinate, as a fraction of the bounding-box diagonal

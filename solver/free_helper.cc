@@ -40,16 +40,13 @@ Eigen::VectorXd Features(const Skeleton& sk, const Pose& pose, const std::vector
   return f;
 }
 
-// Ridge regression Y = C F + b (columns are examples), the features centred
-// so that the bias is not shrunk.
-void RidgeFit(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double ridge, Eigen::MatrixXd* c,
-              Eigen::VectorXd* b) {
-  const Eigen::VectorXd fm = f.rowwise().mean(), ym = y.rowwise().mean();
-  const Eigen::MatrixXd fc = f.colwise() - fm, yc = y.colwise() - ym;
-  Eigen::MatrixXd gram = fc * fc.transpose();
+// Ridge regression Y = C F (columns are examples) with no constant term: the
+// features are 0 at the rest pose, where a free helper is at its bind (so
+// the rig at rest is the rest mesh).
+void RidgeFit(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double ridge, Eigen::MatrixXd* c) {
+  Eigen::MatrixXd gram = f * f.transpose();
   gram.diagonal().array() += ridge;
-  *c = gram.ldlt().solve(fc * yc.transpose()).transpose();
-  *b = ym - *c * fm;
+  *c = gram.ldlt().solve(f * y.transpose()).transpose();
 }
 
 // The cluster of seed vertex `seed`: the vertices within `radius` of it at
@@ -95,16 +92,15 @@ std::vector<int> NearbyDrivers(const Rig& rig, int j) {
 }
 
 // The regression's strength by contiguous blocks of the examples (in units
-// of the centred features' Gram matrix's trace): the one with the least
+// of the features' mean square): the one with the least
 // prediction error; its relative error in *error.
 double ChooseRidge(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double* error) {
   const int n = static_cast<int>(f.cols());
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
   const ValidationPlan plan = MakeBlockedValidationPlan(order);
-  const Eigen::MatrixXd fc = f.colwise() - f.rowwise().mean();
-  const double scale = std::max(fc.squaredNorm() / std::max(1, n), 1e-12);
-  const double total = std::max((y.colwise() - y.rowwise().mean()).squaredNorm(), 1e-300);
+  const double scale = std::max(f.squaredNorm() / std::max(1, n), 1e-12);
+  const double total = std::max(y.squaredNorm(), 1e-300);
   double best = 1, best_error = std::numeric_limits<double>::infinity();
   if (plan.scheme != ValidationPlan::Scheme::kBlocks) {
     *error = 0;
@@ -116,9 +112,8 @@ double ChooseRidge(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double* e
       Eigen::MatrixXd ff(f.rows(), fold.fit.size()), yf(y.rows(), fold.fit.size());
       for (size_t i = 0; i < fold.fit.size(); ++i) ff.col(i) = f.col(fold.fit[i]), yf.col(i) = y.col(fold.fit[i]);
       Eigen::MatrixXd c;
-      Eigen::VectorXd b;
-      RidgeFit(ff, yf, r * scale, &c, &b);
-      for (int v : fold.validation) err += (c * f.col(v) + b - y.col(v)).squaredNorm();
+      RidgeFit(ff, yf, r * scale, &c);
+      for (int v : fold.validation) err += (c * f.col(v) - y.col(v)).squaredNorm();
     }
     if (err < best_error * (1 - 1e-9)) best_error = err, best = r;
   }
@@ -133,12 +128,10 @@ void RegressTransforms(const Eigen::MatrixXd& features, const Eigen::MatrixXd& y
                        FreeHelperSeed* made) {
   made->ridge = ChooseRidge(features, y, &made->block_error);
   Eigen::MatrixXd c;
-  Eigen::VectorXd b;
-  RidgeFit(features, y, made->ridge, &c, &b);
+  RidgeFit(features, y, made->ridge, &c);
   c.topRows<3>() *= size;
-  b.head<3>() *= size;
   h->coefficients = c;
-  h->bias = b;
+  h->bias.setZero();
 }
 
 // A local transform under j (the helper's rest at h.offset) as y's column.

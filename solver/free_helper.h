@@ -5,7 +5,9 @@
 // (weighted Procrustes); those transforms, taken in the frame of the
 // cluster's joint, are regressed on the rotations of the joints near it
 // (ridge, its strength chosen on contiguous blocks of the examples), so the
-// bone becomes a pose-driven helper (kPoseDriven) that any pose drives. The
+// bone becomes a pose-driven helper (kPoseDriven) that any pose drives, at
+// its bind at the rest pose (no constant term, so the rig at rest is the rest
+// mesh). The
 // placement (solver/helper_fit.h FitHelpersAuto) then fits its weights and
 // refines the function with them, and keeps it only as it keeps any helper.
 #ifndef SKINFIT_SOLVER_FREE_HELPER_H_
@@ -23,6 +25,12 @@ namespace skinfit {
 
 // Free helpers' names start with this.
 constexpr const char* kFreeHelperPrefix = "skinfit_free_";
+
+// Whether h is a free helper (a pose-driven helper named so): its bias is
+// held at 0, so that at the rest pose it sits at its bind.
+inline bool IsFreeHelper(const HelperBone& h) {
+  return h.type == HelperType::kPoseDriven && h.name.rfind(kFreeHelperPrefix, 0) == 0;
+}
 
 // What made a free helper, for the report.
 struct FreeHelperSeed {

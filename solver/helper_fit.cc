@@ -13,6 +13,7 @@
 
 #include "model/lbs.h"
 #include "solver/evaluation.h"
+#include "solver/free_helper.h"
 #include "solver/parallel.h"
 #include "solver/helper_fit_internal.h"
 #include "solver/validation.h"
@@ -577,6 +578,13 @@ Status SolveHelperParameters(const Rig& rig_in, const HelperBone& h, const Helpe
       problem.SetParameterLowerBound(params.data(), 6 + i, lo[i] - margin[i]);
       problem.SetParameterUpperBound(params.data(), 6 + i, hi[i] + margin[i]);
     }
+  }
+  if (IsFreeHelper(h)) {
+    // A free helper is at its bind at the rest pose: its bias stays 0.
+    const int nc = static_cast<int>(params.size()) - 6;
+    std::vector<int> bias;
+    for (int i = 0; i < 6; ++i) bias.push_back(nc + i), params[nc + i] = 0;
+    problem.SetManifold(params.data(), new ceres::SubsetManifold(static_cast<int>(params.size()), bias));
   }
   ceres::Solver::Options so;
   so.max_num_iterations = options.ceres_iterations;

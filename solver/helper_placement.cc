@@ -449,7 +449,7 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
       HelperFitSummary::Contribution c;
       c.name = w.name;
       c.type = w.rig.helpers.back().type;
-      c.free = w.name.rfind(kFreeHelperPrefix, 0) == 0;
+      c.free = IsFreeHelper(w.rig.helpers.back());
       c.validation_before = current_erms;
       c.validation_after = w.erms;
       for (size_t f = 0; f < trial_blocks.size(); ++f) {

@@ -317,6 +317,39 @@ class BlenderExamples(unittest.TestCase):
         print('Fox Walk (of three actions), plain Armature: input-weights erms %.3g / %.3g' %
               (baseline['training']['erms'], baseline['holdout']['erms']))
 
+    def test_helpers_hold_on_another_action_of_a_preserve_volume_corrective_smooth_fox(self):
+        # Fox welded, Preserve Volume + Corrective Smooth (Blender's deformers, no
+        # helper model): trained on its Walk, the fit with --helpers auto is no
+        # worse than the plain LBS fit on its Run, an action the examples never
+        # showed (skinfit eval of both fitted files on the Run's examples).
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb'))
+        _, mesh = sb.find_rig(None, None)
+        bm = bmesh.new()
+        bm.from_mesh(mesh.data)
+        # Fox is about 150 units tall: its seam duplicates differ by float
+        # rounding (1e-5 there), so the weld distance is 1e-4, not CesiumMan's.
+        bmesh.ops.remove_doubles(bm, verts=bm.verts, dist=1e-4)
+        bm.to_mesh(mesh.data)
+        bm.free()
+        mesh.modifiers['Armature'].use_deform_preserve_volume = True
+        mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
+        walk, run_dir = work('fox_pv_cs', 'walk', 'x')[:-2], work('fox_pv_cs', 'run', 'x')[:-2]
+        sb.export_examples(walk, action_name='Walk_root')
+        sb.export_examples(run_dir, action_name='Run_root')
+        erms = {}
+        for label, extra in (('lbs', []), ('helpers', ['--helpers', 'auto'])):
+            fitted = os.path.join(walk, label + '.glb')
+            skinfit('fit', os.path.join(walk, 'manifest.json'), '--out', fitted, '--report',
+                    os.path.join(walk, label + '.json'), '-q', *extra)
+            report = os.path.join(run_dir, label + '_eval.json')
+            skinfit('eval', os.path.join(run_dir, 'manifest.json'), '--rig', fitted, '--report', report, '-q')
+            erms[label] = json.load(open(report))['fitted']['training']['erms']
+        kept = json.load(open(os.path.join(walk, 'helpers.json')))['helpers']['fitted']
+        print('Fox Preserve Volume + Corrective Smooth, trained on Walk, on Run: LBS erms %.4g, helpers %.4g (%s)' %
+              (erms['lbs'], erms['helpers'], ', '.join(h['name'] for h in kept) or 'none kept'))
+        self.assertLessEqual(erms['helpers'], erms['lbs'])
+
     def test_the_tool_uses_the_python_module_when_it_is_built(self):
         if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
             self.skipTest('the Python module is not built')

@@ -286,6 +286,14 @@ TEST(FreeHelperTest, FindsAHiddenPoseDrivenBone) {
   ASSERT_TRUE(Evaluate(lbs, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &before).ok());
   ASSERT_TRUE(Evaluate(fitted, s.examples, s.examples.HoldoutIndices(), Deformer::kLbs, 0, &after).ok());
   EXPECT_LT(after.erms, 0.1 * before.erms) << before.erms << " -> " << after.erms;
+  // At the rest pose a free helper sits at its bind: the rig at rest is the
+  // rest mesh.
+  Pose rest = RestPose(fitted.skeleton);
+  ApplyHelpers(fitted.helpers, fitted.skeleton, &rest);
+  for (const HelperBone& f : fitted.helpers) {
+    const Eigen::Affine3d m = SkinningMatrices(fitted.skeleton, rest)[f.helper_joint];
+    EXPECT_LT((m.matrix() - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff(), 1e-12) << f.name;
+  }
   RecordProperty("lbs_vs_free", testing::Sci(before.erms) + " -> " + testing::Sci(after.erms));
 }
 
