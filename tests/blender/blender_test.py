@@ -49,17 +49,22 @@ def cesium():
     return os.path.join(ARGS['fixtures'], 'gltf', 'CesiumMan.glb')
 
 
+def weld_seams(mesh, distance):
+    """Merges the mesh's vertices closer than `distance` (the glTF importer's seam duplicates)."""
+    bm = bmesh.new()
+    bm.from_mesh(mesh.data)
+    bmesh.ops.remove_doubles(bm, verts=bm.verts, dist=distance)
+    bm.to_mesh(mesh.data)
+    bm.free()
+
+
 def make_scene(name, weld, corrective_smooth):
     """Imports CesiumMan, sets its deformers and saves the scene; returns the .blend path."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.import_scene.gltf(filepath=cesium())
     mesh = bpy.data.objects['Cesium_Man']
     if weld:
-        bm = bmesh.new()
-        bm.from_mesh(mesh.data)
-        bmesh.ops.remove_doubles(bm, verts=bm.verts, dist=1e-6)
-        bm.to_mesh(mesh.data)
-        bm.free()
+        weld_seams(mesh, 1e-6)
     mesh.modifiers['Armature'].use_deform_preserve_volume = True
     if corrective_smooth:
         mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
@@ -325,13 +330,9 @@ class BlenderExamples(unittest.TestCase):
         bpy.ops.wm.read_factory_settings(use_empty=True)
         bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb'))
         _, mesh = sb.find_rig(None, None)
-        bm = bmesh.new()
-        bm.from_mesh(mesh.data)
         # Fox is about 150 units tall: its seam duplicates differ by float
         # rounding (1e-5 there), so the weld distance is 1e-4, not CesiumMan's.
-        bmesh.ops.remove_doubles(bm, verts=bm.verts, dist=1e-4)
-        bm.to_mesh(mesh.data)
-        bm.free()
+        weld_seams(mesh, 1e-4)
         mesh.modifiers['Armature'].use_deform_preserve_volume = True
         mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
         walk, run_dir = work('fox_pv_cs', 'walk', 'x')[:-2], work('fox_pv_cs', 'run', 'x')[:-2]

@@ -5,6 +5,7 @@
 #include "solver/evaluation.h"
 #include "solver/free_helper.h"
 #include "solver/synthesis.h"
+#include "tests/solver/arm_examples.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
 
@@ -169,21 +170,8 @@ TEST(HelperFitTest, AutoPlacementHalvesTheHeldOutErrorOnHelperMadeExamples) {
 // muscle (no helper model); the artist's weights are the input.
 ExampleSet ArmExamples(const Rig& arm, const std::vector<Pose>& train, const std::vector<Pose>& held,
                        const SegmentEffects& fx) {
-  ExampleSet ex;
-  ex.targets.resize(3 * (train.size() + held.size()), arm.mesh.vertex_count());
-  int e = 0;
-  for (const auto* poses : {&train, &held}) {
-    for (const Pose& p : *poses) {
-      Example x;
-      x.name = "pose" + std::to_string(e);
-      x.pose = p;
-      x.holdout = poses == &held;
-      ex.Target(e++) = SynthesizeSegmentEffects(arm, p, fx);
-      ex.examples.push_back(x);
-    }
-  }
-  ex.training = static_cast<int>(train.size());
-  return ex;
+  return testing::ExamplesOf(arm, train, held,
+                             [&fx](const Rig& rig, const Pose& p) { return SynthesizeSegmentEffects(rig, p, fx); });
 }
 
 SegmentEffects ArmEffects(const Rig& arm, bool twist, double muscle) {

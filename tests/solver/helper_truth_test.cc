@@ -6,39 +6,19 @@
 // fit's (same K, same examples) on the four segment laws, below it on DQS.
 #include <gtest/gtest.h>
 
-#include <functional>
-
 #include "model/deformer.h"
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
 #include "solver/mwe_fit.h"
 #include "solver/synthesis.h"
 #include "solver/weight_fit.h"
+#include "tests/solver/arm_examples.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
 namespace {
 
-using Target = std::function<Eigen::Matrix3Xd(const Rig&, const Pose&)>;
-
-ExampleSet Examples(const Rig& arm, const std::vector<Pose>& train, const std::vector<Pose>& held,
-                    const Target& target) {
-  ExampleSet ex;
-  ex.targets.resize(3 * (train.size() + held.size()), arm.mesh.vertex_count());
-  int e = 0;
-  for (const auto* poses : {&train, &held}) {
-    for (const Pose& p : *poses) {
-      Example x;
-      x.name = "pose" + std::to_string(e);
-      x.pose = p;
-      x.holdout = poses == &held;
-      ex.Target(e++) = target(arm, p);
-      ex.examples.push_back(x);
-    }
-  }
-  ex.training = static_cast<int>(train.size());
-  return ex;
-}
+using Target = testing::TargetLaw;
 
 struct Outcome {
   double lbs = 0, helpers = 0, mwe = 0;
@@ -75,7 +55,7 @@ void CheckLaw(const char* label, const Target& target, bool twist_at_elbow, doub
   const std::vector<Pose> other = TubeArmPoses(arm.skeleton, 12, Eigen::Vector2d(80, 140), 100, 5, twist_at_elbow);
   for (const auto& [motion, held] : {std::make_pair("same motion", same), std::make_pair("other motion", other)}) {
     std::string log;
-    const Outcome o = Fit(arm, Examples(arm, train, held, target), &log, options);
+    const Outcome o = Fit(arm, testing::ExamplesOf(arm, train, held, target), &log, options);
     const std::string what = std::string(label) + ", " + motion;
     EXPECT_LT(o.helpers, bar * o.lbs) << what << ": LBS " << o.lbs << ", helpers " << o.helpers << " (" << log << ")";
     EXPECT_LE(o.helpers, o.lbs) << what;  // never worse than LBS
