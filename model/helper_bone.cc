@@ -113,6 +113,16 @@ void SwingTwistTurns(const HelperBone& h, const Skeleton& skeleton, const Pose& 
   *second = Eigen::AngleAxisd(TwistAngle(RelativeRotation(skeleton, pose, h.driver), child_axis), axis);
 }
 
+Eigen::VectorXd PoseDrivenFeatures(const Skeleton& skeleton, const Pose& pose, const std::vector<int>& drivers) {
+  Eigen::VectorXd f(4 * drivers.size());
+  for (size_t i = 0; i < drivers.size(); ++i) {
+    const Eigen::Quaterniond q = RelativeRotation(skeleton, pose, drivers[i]);
+    const double sign = q.w() < 0 ? -1.0 : 1.0;  // the hemisphere of the identity
+    f.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
+  }
+  return f;
+}
+
 double BulgeGain(const HelperBone& h, double bend) {
   const double theta = std::min(bend, h.bend_limit);
   const double u = theta / (0.5 * M_PI);
@@ -210,13 +220,7 @@ Trs HelperLocal(const HelperBone& h, const Skeleton& skeleton, const Pose& pose)
       break;
     }
     case HelperType::kPoseDriven: {
-      Eigen::VectorXd f(4 * h.drivers.size());
-      for (size_t i = 0; i < h.drivers.size(); ++i) {
-        const Eigen::Quaterniond q = RelativeRotation(skeleton, pose, h.drivers[i]);
-        const double sign = q.w() < 0 ? -1.0 : 1.0;  // the hemisphere of the identity
-        f.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
-      }
-      const Eigen::Matrix<double, 6, 1> y = h.coefficients * f + h.bias;
+      const Eigen::Matrix<double, 6, 1> y = h.coefficients * PoseDrivenFeatures(skeleton, pose, h.drivers) + h.bias;
       const Trs& rest = skeleton.rest[h.helper_joint];
       out = rest;
       out.translation = rest.translation + y.head<3>();

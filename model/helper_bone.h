@@ -100,6 +100,11 @@ double TwistAngle(const Eigen::Quaterniond& q, const Eigen::Vector3d& axis);
 void SwingTwistTurns(const HelperBone& helper, const Skeleton& skeleton, const Pose& pose, Eigen::AngleAxisd* first,
                      Eigen::AngleAxisd* second);
 
+// A kPoseDriven helper's features for a pose: per driver, (x, y, z, w - 1)
+// of its rotation relative to its rest, in the identity's hemisphere (all 0
+// at the rest pose).
+Eigen::VectorXd PoseDrivenFeatures(const Skeleton& skeleton, const Pose& pose, const std::vector<int>& drivers);
+
 // A kBulge helper's scale gain g(min(theta, bend_limit)) for the driver's
 // bend theta.
 double BulgeGain(const HelperBone& helper, double theta);

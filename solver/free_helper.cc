@@ -29,17 +29,6 @@ Eigen::Affine3d WeightedProcrustes(const Eigen::Matrix3Xd& x, const Eigen::Matri
 
 namespace {
 
-// The pose-driven features of a pose (as HelperLocal computes them).
-Eigen::VectorXd Features(const Skeleton& sk, const Pose& pose, const std::vector<int>& drivers) {
-  Eigen::VectorXd f(4 * drivers.size());
-  for (size_t i = 0; i < drivers.size(); ++i) {
-    const Eigen::Quaterniond q = RelativeRotation(sk, pose, drivers[i]);
-    const double sign = q.w() < 0 ? -1.0 : 1.0;
-    f.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
-  }
-  return f;
-}
-
 // Ridge regression Y = C F (columns are examples) with no constant term: the
 // features are 0 at the rest pose, where a free helper is at its bind (so
 // the rig at rest is the rest mesh).
@@ -188,7 +177,7 @@ Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const 
     const Eigen::Affine3d motion = WeightedProcrustes(x, z, w);
     const Eigen::Affine3d joint_global = skin[j] * j_bind;
     y.col(e) = LocalColumn(joint_global.inverse() * motion * helper_bind, h, size);
-    features.col(e) = Features(sk, pose, h.drivers);
+    features.col(e) = PoseDrivenFeatures(sk, pose, h.drivers);
   }
   FreeHelperSeed made;
   made.vertices = n;
@@ -243,7 +232,7 @@ std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const ScreenDat
       const Eigen::Affine3d motion = WeightedProcrustes(x, target, w);
       const Eigen::Affine3d joint_global = data.skin[e][j] * j_bind;
       y.col(e) = LocalColumn(joint_global.inverse() * motion * helper_bind, h, size);
-      features.col(e) = Features(sk, current.CompletePose(ex.examples[fit[e]].pose), h.drivers);
+      features.col(e) = PoseDrivenFeatures(sk, current.CompletePose(ex.examples[fit[e]].pose), h.drivers);
     }
     FreeHelperSeed made;
     made.seed_vertex = seed;

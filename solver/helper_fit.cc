@@ -466,12 +466,7 @@ ExampleTerm HelperExampleTerm(const Rig& rig_in, const HelperBone& h, const Help
     case HelperType::kPoseDriven: {
       t.a = g[j].matrix();
       t.b = sk.inverse_bind[hj].matrix();
-      t.features.resize(4 * h.drivers.size());
-      for (size_t i = 0; i < h.drivers.size(); ++i) {
-        const Eigen::Quaterniond q = RelativeRotation(sk, pose, h.drivers[i]);
-        const double sign = q.w() < 0 ? -1.0 : 1.0;
-        t.features.segment<4>(4 * i) << sign * q.x(), sign * q.y(), sign * q.z(), sign * q.w() - 1;
-      }
+      t.features = PoseDrivenFeatures(sk, pose, h.drivers);
       break;
     }
   }

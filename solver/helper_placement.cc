@@ -320,6 +320,23 @@ struct Winner {
   Rig rig;
 };
 
+// A trial's starting parameters, for the log.
+std::string StartText(const HelperBone& h) {
+  switch (h.type) {
+    case HelperType::kBulge:
+      return "beta " + std::to_string(h.beta);
+    case HelperType::kSwingTwist:
+      return "swing " + std::to_string(h.swing_fraction) + ", twist " + std::to_string(h.alpha) +
+             (h.driver >= 0 ? " of the child" : " of its own");
+    case HelperType::kPoseDriven:
+      return IsFreeHelper(h) ? "a residual cluster's regressed motion" : "at rest";
+    case HelperType::kInterpolated:
+    case HelperType::kTwist:
+      break;
+  }
+  return "alpha " + std::to_string(h.alpha);
+}
+
 // Rounds of the skinning decomposition a pose-driven trial starts with.
 constexpr int kDecompositionRounds = 2;
 
@@ -375,9 +392,7 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     const HelperBone& h = picked[t].second;
     sum->rounds += out.rounds;
     std::ostringstream start;
-    start << h.name << " (screened gain " << picked[t].first << ", start "
-          << (h.type == HelperType::kBulge ? "beta " + std::to_string(h.beta) : "alpha " + std::to_string(h.alpha))
-          << ")";
+    start << h.name << " (screened gain " << picked[t].first << ", start " << StartText(h) << ")";
     if (!out.status.ok()) {
       sum->warnings.push_back("trial " + h.name + " failed: " + out.status.message());
       sum->log.push_back("try " + start.str() + ": failed (" + out.status.message() + ")");
