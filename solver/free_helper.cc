@@ -82,19 +82,15 @@ std::vector<int> NearbyDrivers(const Rig& rig, int j) {
 
 // The regression's strength by contiguous blocks of the examples (in units
 // of the features' mean square): the one with the least
-// prediction error; its relative error in *error.
-double ChooseRidge(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double* error) {
+// prediction error.
+double ChooseRidge(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y) {
   const int n = static_cast<int>(f.cols());
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
   const ValidationPlan plan = MakeBlockedValidationPlan(order);
   const double scale = std::max(f.squaredNorm() / std::max(1, n), 1e-12);
-  const double total = std::max(y.squaredNorm(), 1e-300);
   double best = 1, best_error = std::numeric_limits<double>::infinity();
-  if (plan.scheme != ValidationPlan::Scheme::kBlocks) {
-    *error = 0;
-    return scale;  // too few examples to check: a firm ridge
-  }
+  if (plan.scheme != ValidationPlan::Scheme::kBlocks) return scale;  // too few examples to check: a firm ridge
   for (double r : {1e-4, 1e-3, 1e-2, 1e-1, 1.0, 10.0}) {
     double err = 0;
     for (const ValidationFold& fold : plan.folds) {
@@ -106,18 +102,15 @@ double ChooseRidge(const Eigen::MatrixXd& f, const Eigen::MatrixXd& y, double* e
     }
     if (err < best_error * (1 - 1e-9)) best_error = err, best = r;
   }
-  *error = best_error / total;
   return best * scale;
 }
 
 // The pose-driven function of h from per-example local transforms y
 // (translation over `size`, rotation vector; columns are examples) and their
 // features: ridge regression, its strength chosen on blocks.
-void RegressTransforms(const Eigen::MatrixXd& features, const Eigen::MatrixXd& y, double size, HelperBone* h,
-                       FreeHelperSeed* made) {
-  made->ridge = ChooseRidge(features, y, &made->block_error);
+void RegressTransforms(const Eigen::MatrixXd& features, const Eigen::MatrixXd& y, double size, HelperBone* h) {
   Eigen::MatrixXd c;
-  RidgeFit(features, y, made->ridge, &c);
+  RidgeFit(features, y, ChooseRidge(features, y), &c);
   c.topRows<3>() *= size;
   h->coefficients = c;
   h->bias.setZero();
@@ -134,8 +127,7 @@ Eigen::Matrix<double, 6, 1> LocalColumn(const Eigen::Affine3d& local, const Help
 
 }  // namespace
 
-Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit,
-                               FreeHelperSeed* seed) {
+Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit) {
   HelperBone& h = rig->helpers[index];
   if (h.type != HelperType::kPoseDriven) return Status::BadInput("helper '" + h.name + "' is not pose-driven");
   const Skeleton& sk = rig->skeleton;
@@ -179,16 +171,12 @@ Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const 
     y.col(e) = LocalColumn(joint_global.inverse() * motion * helper_bind, h, size);
     features.col(e) = PoseDrivenFeatures(sk, pose, h.drivers);
   }
-  FreeHelperSeed made;
-  made.vertices = n;
-  RegressTransforms(features, y, size, &h, &made);
-  if (seed) *seed = made;
+  RegressTransforms(features, y, size, &h);
   return Status::Ok();
 }
 
 std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const ScreenData& data, const ExampleSet& ex,
-                                             const std::vector<int>& fit, int count,
-                                             std::vector<FreeHelperSeed>* seeds) {
+                                             const std::vector<int>& fit, int count) {
   std::vector<HelperBone> out;
   const Skeleton& sk = current.skeleton;
   const Eigen::Matrix3Xd& rest = current.mesh.positions;
@@ -234,10 +222,7 @@ std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const ScreenDat
       y.col(e) = LocalColumn(joint_global.inverse() * motion * helper_bind, h, size);
       features.col(e) = PoseDrivenFeatures(sk, current.CompletePose(ex.examples[fit[e]].pose), h.drivers);
     }
-    FreeHelperSeed made;
-    made.seed_vertex = seed;
-    made.vertices = static_cast<int>(cluster.size());
-    RegressTransforms(features, y, size, &h, &made);
+    RegressTransforms(features, y, size, &h);
     const std::string base = kFreeHelperPrefix + sk.names[j];
     h.name = base;
     for (int n = 2; sk.Find(h.name) >= 0 || std::any_of(out.begin(), out.end(), [&](const HelperBone& o) {
@@ -246,7 +231,6 @@ std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const ScreenDat
          ++n)
       h.name = base + "_" + std::to_string(n);
     out.push_back(h);
-    if (seeds) seeds->push_back(made);
   }
   return out;
 }

@@ -32,30 +32,20 @@ inline bool IsFreeHelper(const HelperBone& h) {
   return h.type == HelperType::kPoseDriven && h.name.rfind(kFreeHelperPrefix, 0) == 0;
 }
 
-// What made a free helper, for the report.
-struct FreeHelperSeed {
-  int seed_vertex = -1;  // the vertex with the largest residual
-  int vertices = 0;      // the cluster's size
-  double ridge = 0;      // the regression's strength, chosen on blocks
-  double block_error = 0;  // its relative prediction error on the blocks
-};
-
 // Up to `count` free helper candidates for `current` (its residual in
 // `data`, on the examples `fit`), each from a separate cluster, named
-// skinfit_free_<joint>[_n]. `seeds` (may be null) gets what made each.
+// skinfit_free_<joint>[_n].
 std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const helper_fit_internal::ScreenData& data,
-                                             const ExampleSet& ex, const std::vector<int>& fit, int count,
-                                             std::vector<FreeHelperSeed>* seeds);
+                                             const ExampleSet& ex, const std::vector<int>& fit, int count);
 
 // One round of the skinning decomposition's transform step for free helper
 // `index` of rig->helpers (kPoseDriven), the weights fixed: per fit example,
 // the helper's rigid transform that best carries its share of each of its
 // vertices (weighted Procrustes on what the other joints leave, weights
 // squared), then the pose-driven function regressed on those transforms
-// again (the strength chosen on blocks). `seed` (may be null) gets the
-// regression's numbers. No vertex on the helper: nothing changes.
-Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit,
-                               FreeHelperSeed* seed);
+// again (the strength chosen on blocks). No vertex on the helper: nothing
+// changes.
+Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit);
 
 // The rigid transform T minimizing sum_i w_i |T x_i - y_i|^2 (Kabsch, no
 // reflection); identity when the weights are all zero.

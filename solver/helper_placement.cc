@@ -298,7 +298,7 @@ std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, 
     }
   }
   // Free helpers from the residual's clusters compete with the vocabulary.
-  for (const HelperBone& h : FreeHelperCandidates(current, data, ex, fit, o.free_helpers, nullptr)) {
+  for (const HelperBone& h : FreeHelperCandidates(current, data, ex, fit, o.free_helpers)) {
     const double gain = ScreenGain(current, data, ex, fit, h);
     if (gain > 0) screened.emplace_back(gain, h);
   }
@@ -378,7 +378,7 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
                       out.status = FitTowardPrior(out.rig, prior, ex, fold.fit, inner.weights, &out.rig.weights);
                       if (out.status.ok())
                         out.status = FreeHelperTransformStep(&out.rig, static_cast<int>(out.rig.helpers.size()) - 1,
-                                                             ex, fold.fit, nullptr);
+                                                             ex, fold.fit);
                     }
                     if (!out.status.ok()) continue;
                   }
