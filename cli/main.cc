@@ -56,6 +56,11 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   synth_cmd->add_option("--frames", job.frames, "... frames a:b (half-open)");
   synth_cmd->add_option("--random", job.random, "Or this many random poses ...");
   synth_cmd->add_option("--max-angle", job.max_angle, "... turning every joint by up to DEG degrees (default 45)");
+  synth_cmd->add_option("--still-joints", job.still_joints,
+                        "... except these joints and those under them (comma-separated), which turn by up to "
+                        "--still-angle only: a narrow motion, like an idle")
+      ->delimiter(',');
+  synth_cmd->add_option("--still-angle", job.still_angle, "... DEG degrees (default 2)");
   synth_cmd->add_option("--seed", job.seed, "Seed of the random poses and noise (default 1)");
   synth_cmd->add_option("--deform", job.deform,
                         "lbs, dqs, twist / bulge (LBS plus a known helper bone that LBS alone cannot reach), or "

@@ -35,6 +35,13 @@ struct Rig {
   Status Validate() const;
 };
 
+// The rig on some of its vertices (`vertices`, each in range, ascending):
+// their rest positions, normals, weights and MWE coefficients, the triangles
+// whose three corners are among them, no parts; the skeleton and helpers as
+// they are. For work that only some vertices need (the option choices'
+// sample, the range-of-motion check where two rigs differ).
+Rig RigOnVertices(const Rig& rig, const std::vector<int>& vertices);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_MODEL_RIG_H_

@@ -88,6 +88,98 @@ Status ReadBackStage(FitJobResult* r) {
   return Status::Ok();
 }
 
+// Stage 3: the final weights (the helpers fixed, when there are any), with
+// the prior strength the range of motion vouches for when it was chosen
+// (FitJobOptions::vouch_prior_strength). The prior is the input (or bound)
+// weights, not the helper stage's fitted ones.
+Status FinalWeightStage(const Rig& prior, const ExampleSet& ex, const std::vector<int>& training,
+                        const FitJobOptions& o, const FitOptions& weights, FitJobResult* r, SkinWeights* w,
+                        Eigen::Matrix3Xd* rest) {
+  Rig final_input = r->fitted;
+  final_input.weights = prior.weights;
+  std::vector<double> strengths = {weights.prior_strength};
+  // A bound prior is a guess from the geometry, not a rig to stay near: the
+  // range of motion vouches against input weights only.
+  const bool vouch = o.vouch_prior_strength && r->prior == PriorSource::kInputWeights &&
+                     r->prior_strength_used > 0 && !r->prior_strength.allowed.empty();
+  if (vouch) {
+    strengths = r->prior_strength.allowed;
+    for (const OptionPoint& x : r->prior_strength.curve)
+      if (x.value > strengths.back()) strengths.push_back(x.value);
+  }
+  struct Try {
+    SkinWeights w;
+    Eigen::Matrix3Xd rest;
+    FitSummary summary;
+  };
+  std::vector<Try> tries;
+  for (size_t i = 0; i < strengths.size(); ++i) {
+    FitOptions wi = weights;
+    wi.prior_strength = strengths[i];
+    Try t;
+    Status s = FitWeights(final_input, ex, training, wi, &t.w, &t.rest, &t.summary);
+    if (!s.ok() || !vouch) {
+      *w = std::move(t.w);
+      *rest = std::move(t.rest);
+      r->weights = std::move(t.summary);
+      return s;
+    }
+    Rig trial = r->fitted;
+    trial.weights = t.w;
+    trial.mesh.positions = t.rest;
+    RangeOfMotionOptions ro = o.range_of_motion;
+    ro.threads = o.threads;
+    ro.random_poses = 0;  // the rule reads the joints' own turns
+    RangeOfMotionReport rom;
+    s = CheckRangeOfMotion(trial, prior, ex, ro, &rom);
+    if (!s.ok()) return s.WithPrefix("checking the prior strength's range of motion");
+    FitJobResult::StrengthCheck check;
+    check.strength = strengths[i];
+    for (const JointMotionCheck& c : rom.joints)
+      if (c.flagged) check.flagged.push_back(prior.skeleton.names[c.joint]);
+    r->prior_strength_checks.push_back(check);
+    tries.push_back(std::move(t));
+    if (check.flagged.empty()) break;
+  }
+  // The first vouched strength; if none, the one that leaves the fewest
+  // joints flagged: the validation's choice when it is among them (the
+  // strength does not change what departs, so it cannot cure it), else the
+  // strongest of them.
+  const std::vector<FitJobResult::StrengthCheck>& checks = r->prior_strength_checks;
+  size_t pick = checks.size() - 1;
+  const bool vouched = checks.back().flagged.empty();
+  if (!vouched) {
+    size_t fewest = checks[0].flagged.size();
+    for (const auto& c : checks) fewest = std::min(fewest, c.flagged.size());
+    for (size_t i = 0; i < checks.size(); ++i)
+      if (checks[i].flagged.size() == fewest) pick = i;
+    for (size_t i = 0; i < checks.size(); ++i)
+      if (checks[i].flagged.size() == fewest && checks[i].strength == r->prior_strength.value) pick = i;
+  }
+  *w = std::move(tries[pick].w);
+  *rest = std::move(tries[pick].rest);
+  r->weights = std::move(tries[pick].summary);
+  r->prior_strength_used = checks[pick].strength;
+  if (vouched) {
+    r->prior_strength_rule = checks[pick].strength > r->prior_strength.allowed.back()
+                                 ? "range of motion, beyond the validation"
+                                 : "range of motion";
+    return Status::Ok();
+  }
+  r->prior_strength_rule = "fewest joints flagged (nothing vouched)";
+  const std::vector<std::string>& joints = checks[pick].flagged;
+  std::string list;
+  for (size_t i = 0; i < joints.size() && i < 12; ++i) list += (i ? ", " : "") + joints[i];
+  if (joints.size() > 12) list += ", ...";
+  r->warnings.push_back("no prior strength of the grid keeps the fit within " +
+                        NumberText(100 * o.range_of_motion.warn_relative) + "% of the diagonal of the prior where " +
+                        std::to_string(joints.size()) + " joints that the training examples turn less than " +
+                        NumberText(o.range_of_motion.angle_degrees) + " degrees are turned that far (" + list +
+                        "); strength " + NumberText(checks[pick].strength) +
+                        " flags the fewest: examples that turn those joints would settle their weights");
+  return Status::Ok();
+}
+
 // The joint and helper budget (model/work_limits.h), before any work.
 Status CheckWorkLimits(const LoadedExamples& in, const FitJobOptions& o) {
   const std::string where = in.manifest.path.empty() ? std::string("the rig") : in.manifest.path;
@@ -136,7 +228,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   if (r->prior != PriorSource::kNone) r->prior_weights = prior.weights;
   // 1. Smoothness, then the prior's strength (with that smoothness).
   if (o.choose_smoothness) {
-    Status s = ChooseSmoothness(prior, ex, training, weights, o.smoothness_grid, &r->smoothness);
+    Status s = ChooseSmoothness(prior, ex, training, weights, o.smoothness_grid, &r->smoothness, o.choice_sample);
     r->timings.emplace_back("choose smoothness", r->smoothness.TotalSeconds());
     if (!s.ok()) return s;
     weights.smoothness = r->smoothness.value;
@@ -148,7 +240,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     // validation says so.
     std::vector<double> grid = o.prior_strength_grid;
     if (r->prior == PriorSource::kBound && grid.front() > 0) grid.insert(grid.begin(), 0.0);
-    Status s = ChoosePriorStrength(prior, ex, training, weights, grid, &r->prior_strength);
+    Status s = ChoosePriorStrength(prior, ex, training, weights, grid, &r->prior_strength, o.choice_sample);
     r->timings.emplace_back("choose prior strength", r->prior_strength.TotalSeconds());
     if (!s.ok()) return s;
     weights.prior_strength = r->prior_strength.value;
@@ -160,6 +252,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
     }
   }
   r->prior_strength_used = prior.has_weights() && prior_rule ? weights.prior_strength : 0;
+  if (r->prior_strength_used > 0) r->prior_strength_rule = r->prior_strength.curve.empty() ? "given" : "validation";
   // 2. Helpers.
   r->fitted = prior;
   auto t = Clock::now();
@@ -170,11 +263,7 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   t = Clock::now();
   SkinWeights w;
   Eigen::Matrix3Xd rest;
-  // The prior is still the input (or bound) weights, not the helper stage's
-  // fitted ones.
-  Rig final_input = r->fitted;
-  final_input.weights = prior.weights;
-  s = FitWeights(final_input, ex, training, weights, &w, &rest, &r->weights);
+  s = FinalWeightStage(prior, ex, training, o, weights, r, &w, &rest);
   r->timings.emplace_back("weights", SecondsSince(t));
   r->warnings.insert(r->warnings.end(), r->weights.warnings.begin(), r->weights.warnings.end());
   if (!s.ok()) return s;
@@ -262,6 +351,10 @@ bool FitJobOptions::IsValid(std::string* error) const {
                 std::to_string(max_joints));
   }
   if (choose_smoothness && smoothness_grid.empty()) return fail("smoothness_grid must not be empty");
+  if (choice_sample < -1 || choice_sample > kMaxChoiceSampleOption) {
+    return fail("choice_sample must be from -1 (every vertex) to " + std::to_string(kMaxChoiceSampleOption) +
+                ", got " + std::to_string(choice_sample));
+  }
   if (choose_prior_strength && prior_strength_grid.empty()) return fail("prior_strength_grid must not be empty");
   if (smoothness_grid.size() > static_cast<size_t>(kMaxGridValues)) {
     return fail("smoothness_grid has " + std::to_string(smoothness_grid.size()) + " values; at most " +
@@ -289,7 +382,9 @@ std::string FitJobResult::BriefReport() const {
     ss << "  smoothness " << smoothness.value << " (validation: " << smoothness.validation << ")\n";
   }
   if (prior != PriorSource::kNone) {
-    ss << "  prior: " << PriorSourceName(prior) << ", strength " << prior_strength_used << "\n";
+    ss << "  prior: " << PriorSourceName(prior) << ", strength " << prior_strength_used;
+    if (!prior_strength_rule.empty()) ss << " (decided by: " << prior_strength_rule << ")";
+    ss << "\n";
   }
   if (prior == PriorSource::kBound) ss << bind.BriefReport();
   if (!prior_strength.curve.empty()) {

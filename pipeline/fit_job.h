@@ -54,6 +54,21 @@ struct FitJobOptions {
   BindOptions bind;
   bool choose_prior_strength = true;
   std::vector<double> prior_strength_grid = DefaultPriorStrengthGrid();
+  // The vertices the two choices' trial fits solve (ChoiceSampleVertices:
+  // 0 automatic, > 0 about that many, < 0 every vertex).
+  int choice_sample = 0;
+  // A chosen prior strength of input weights (not of a bound prior, which
+  // is a guess from the geometry) must be one the range of motion vouches for:
+  // from the weakest strength the validation allows (its one-standard-error
+  // rule) upward through the grid, the first whose final fit leaves no
+  // joint flagged by the range-of-motion check (range_of_motion below: a
+  // joint the training examples turn less than its angle, whose turn makes
+  // the fit depart from the prior by more than its warn_relative); if none,
+  // the one that flags the fewest joints (the validation's choice when it
+  // is one of those: then the strength is not what departs; else the
+  // strongest of them), with a warning naming the joints. False: the
+  // validation's choice.
+  bool vouch_prior_strength = true;
   // Automatic helper placement: at most this many helpers, 0 to kMaxHelpers
   // (0: none; the `helpers` option's "auto" is kAutoHelperCount,
   // pipeline/fit_options.h).
@@ -108,6 +123,18 @@ struct FitJobResult : StageSummary {
   BindSummary bind;                // when prior is kBound
   OptionChoice prior_strength;     // when chosen
   double prior_strength_used = 0;  // of the final fit (0: no prior rule)
+  // Which rule decided prior_strength_used: "given", "validation" (the
+  // one-standard-error rule), "range of motion" (the weakest strength the
+  // validation allows whose fit the check vouches for), "range of motion,
+  // beyond the validation" (a stronger one), "strongest (nothing vouched)".
+  std::string prior_strength_rule;
+  // The strengths the range of motion was asked about, in order, and the
+  // joints it flagged in the fit with each.
+  struct StrengthCheck {
+    double strength = 0;
+    std::vector<std::string> flagged;
+  };
+  std::vector<StrengthCheck> prior_strength_checks;
   bool with_helpers = false;
   HelperFitSummary helpers;  // when with_helpers
   FitSummary weights;        // the final weight fit

@@ -236,6 +236,16 @@ std::vector<FitOption> MakeTable() {
          o->choose_prior_strength = v.kind == OptionValue::Kind::kText && v.text == "auto";
          if (!o->choose_prior_strength) o->weights.prior_strength = NumberOf(Spelled(v));
        }});
+  add({"choice_sample", "", T::kInteger, -1, kMaxChoiceSampleOption, {},
+       "Vertices the smoothness and prior-strength choices fit their trials on: 0 = automatic (V / 8, from 512 to "
+       "4096), -1 = every vertex",
+       [](const FitJobOptions& o) { return std::to_string(o.choice_sample); },
+       [](const OptionValue& v, FitJobOptions* o) { o->choice_sample = static_cast<int>(IntegerOf(v)); }});
+  add({"prior_strength_rule", "", T::kChoice, 0, 0, {"rom", "validation"},
+       "How an automatic prior strength is decided: rom = the weakest the validation allows whose fit no joint "
+       "flags in the range-of-motion check (stronger ones if needed), validation = the validation's own choice",
+       [](const FitJobOptions& o) { return std::string(o.vouch_prior_strength ? "rom" : "validation"); },
+       [](const OptionValue& v, FitJobOptions* o) { o->vouch_prior_strength = v.text == "rom"; }});
   add({"prior_threshold", "", T::kNumber, 0, 1e30, {},
        "Directions of a vertex's weights that the examples move at least this fraction as much as turning the "
        "joints +-45 degrees does are fitted free of the prior; 0 turns the prior rule off",

@@ -195,9 +195,20 @@ nlohmann::json PriorJson(const FitJobResult& r, const FitJobOptions& o) {
       {"strength", r.prior_strength_used},
       {"threshold", o.weights.prior_threshold},
       {"turn_degrees", o.weights.prior_turn_degrees}};
+  if (!r.prior_strength_rule.empty()) j["strength_decided_by"] = r.prior_strength_rule;
   if (!r.prior_strength.curve.empty()) {
     j["strength_validation"] = r.prior_strength.validation;
     j["strength_curve"] = CurveJson(r.prior_strength, "strength");
+    j["strength_allowed_by_validation"] = r.prior_strength.allowed;
+    j["strength_sample_vertices"] = r.prior_strength.sample_vertices;
+    j["strength_scored_vertices"] = r.prior_strength.scored_vertices;
+  }
+  if (!r.prior_strength_checks.empty()) {
+    nlohmann::json checks = nlohmann::json::array();
+    for (const FitJobResult::StrengthCheck& c : r.prior_strength_checks) {
+      checks.push_back({{"strength", c.strength}, {"flagged_joints", c.flagged}});
+    }
+    j["strength_range_of_motion"] = checks;
   }
   if (!w.prior_rule) return j;
   j["vertices_pulled"] = w.pulled_vertices;
@@ -243,6 +254,8 @@ nlohmann::json FitReportJson(const FitJobResult& r, const FitJobOptions& o, cons
   if (o.choose_smoothness) {
     report["smoothness_curve"] = CurveJson(r.smoothness, "smoothness");
     report["smoothness_validation"] = r.smoothness.validation;
+    report["smoothness_sample_vertices"] = r.smoothness.sample_vertices;
+    report["smoothness_scored_vertices"] = r.smoothness.scored_vertices;
   }
   if (r.prior != PriorSource::kNone) report["prior"] = PriorJson(r, o);
   if (r.metrics.has_mwe) {

@@ -107,8 +107,24 @@ Status BvhPoses(const SynthJobOptions& o, const Skeleton& sk, const std::string&
 }
 
 // Random poses, written into the manifest joint by joint.
-void RandomExamplePoses(const SynthJobOptions& o, const Skeleton& sk, SynthJobResult* r) {
+Status RandomExamplePoses(const SynthJobOptions& o, const Skeleton& sk, SynthJobResult* r) {
   r->poses = RandomPoses(sk, o.random, o.max_angle, o.seed);
+  // Still joints: each turn scaled to still_angle / max_angle of itself.
+  std::vector<char> still(sk.size(), 0);
+  for (const std::string& name : o.still_joints) {
+    const int j = sk.Find(name);
+    if (j < 0) return Status::BadInput("still joint '" + name + "' is not a joint of the rig");
+    still[j] = 1;
+  }
+  for (int j = 0; j < sk.size(); ++j)
+    if (sk.parents[j] >= 0 && still[sk.parents[j]]) still[j] = 1;
+  const double fraction = std::min(1.0, o.still_angle / o.max_angle);
+  for (Pose& p : r->poses) {
+    for (int j = 0; j < sk.size(); ++j) {
+      if (!still[j]) continue;
+      p.local[j].rotation = sk.rest[j].rotation.slerp(fraction, p.local[j].rotation).normalized();
+    }
+  }
   for (int i = 0; i < o.random; ++i) {
     ManifestExample e;
     e.name = NumberedName("random_%03d", i, 0);
@@ -120,6 +136,7 @@ void RandomExamplePoses(const SynthJobOptions& o, const Skeleton& sk, SynthJobRe
     }
     r->manifest.examples.push_back(e);
   }
+  return Status::Ok();
 }
 
 // The targets: the known deformer on every pose, with noise (and the
@@ -192,6 +209,9 @@ bool SynthJobOptions::IsValid(std::string* error,
   if (holdout_every < 0) return fail(n("holdout_every") + " must be >= 0");
   if (!bvh.empty() && frames.empty()) return fail(n("bvh") + " needs " + n("frames") + " a:b");
   if (!holdout_clips.empty() && clip.empty()) return fail(n("holdout_clips") + " goes with " + n("clip"));
+  if (!(max_angle > 0) || !std::isfinite(max_angle)) return fail(n("max_angle") + " must be > 0");
+  if (!(still_angle >= 0) || !std::isfinite(still_angle)) return fail(n("still_angle") + " must be >= 0");
+  if (!still_joints.empty() && random <= 0) return fail(n("still_joints") + " goes with " + n("random"));
   return true;
 }
 
@@ -246,7 +266,7 @@ Status RunSynthJob(const GltfAsset& asset, int skinned_mesh, const std::string& 
   } else if (!options.bvh.empty()) {
     s = BvhPoses(options, rig.skeleton, bvh_path_in_manifest, &r);
   } else {
-    RandomExamplePoses(options, rig.skeleton, &r);
+    s = RandomExamplePoses(options, rig.skeleton, &r);
   }
   if (!s.ok()) return s;
   if (!r.manifest.holdout.clips.empty()) {

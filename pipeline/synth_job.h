@@ -35,6 +35,11 @@ struct SynthJobOptions {
   std::string frames;
   int random = 0;
   double max_angle = 45;
+  // Random poses: these joints and every joint under them turn by up to
+  // still_angle degrees only (a narrow motion, like an idle: the legs still
+  // while the arms move). Names of the rig's joints.
+  std::vector<std::string> still_joints;
+  double still_angle = 2;
   uint64_t seed = 1;  // of the random poses and the noise
   // lbs | dqs | twist | bulge (LBS plus a known helper bone) | spread-twist |
   // muscle | arm | own-twist | one-sided-muscle | slide | arm3 (LBS plus

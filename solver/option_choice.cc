@@ -1,9 +1,12 @@
 #include "solver/option_choice.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <numeric>
 
+#include "model/weld.h"
 #include "solver/evaluation.h"
 #include "solver/validation.h"
 
@@ -13,7 +16,6 @@ namespace {
 
 struct OptionSpec {
   std::string name;  // "smoothness", "prior strength"
-  std::function<void(FitOptions*, double)> set;
   double when_nothing_validates = 0;
   bool one_standard_error = false;  // ValidationCurve::ChooseWithinOneStandardError instead of Choose
   // The grid's fits on one fold, sharing their first pass
@@ -24,8 +26,157 @@ struct OptionSpec {
       fit_grid;
 };
 
-Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
-                          const std::vector<double>& grid, const OptionSpec& spec, OptionChoice* out) {
+// Vertices per patch of the trial sample.
+constexpr int kSamplePatch = 128;
+
+// The part of the rig the trial fits solve (see ChoiceSampleVertices): the
+// patches' vertices with their rest positions, normals, triangles, prior
+// weights and targets.
+struct TrialRig {
+  Rig rig;
+  ExampleSet examples;
+  std::vector<int> locked;  // options.locked_vertices on the sample
+  // The vertices scored (indices into the sample): those whose smoothing
+  // neighbourhood, as deep as the smoothing passes reach, lies in the
+  // sample, so that the trial gives them the whole mesh's fit exactly; and
+  // their targets.
+  std::vector<int> scored;
+  ExampleSet scored_examples;
+};
+
+// The sample's vertices (ascending, `in` marks them) whose `depth` rings of
+// neighbours over the whole mesh's triangles are all in the sample.
+std::vector<int> InteriorVertices(const Rig& rig, const std::vector<int>& vertices, int depth) {
+  const int v_count = rig.mesh.vertex_count();
+  std::vector<int> level(v_count, -1);  // rings from outside the sample; -1 unknown
+  std::vector<char> in(v_count, 0);
+  for (int v : vertices) in[v] = 1;
+  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
+  // Ring 0: sample vertices with a neighbour outside it.
+  std::vector<std::vector<int>> nbr(v_count);
+  for (int f = 0; f < t.cols(); ++f) {
+    for (int c = 0; c < 3; ++c) {
+      const int a = t(c, f), b = t((c + 1) % 3, f);
+      if (in[a] || in[b]) {
+        nbr[a].push_back(b);
+        nbr[b].push_back(a);
+      }
+    }
+  }
+  std::vector<int> frontier;
+  for (int v : vertices) {
+    for (int n : nbr[v]) {
+      if (!in[n]) {
+        level[v] = 0;
+        frontier.push_back(v);
+        break;
+      }
+    }
+  }
+  for (int d = 1; d < depth; ++d) {
+    std::vector<int> next;
+    for (int v : frontier)
+      for (int n : nbr[v])
+        if (in[n] && level[n] < 0) {
+          level[n] = d;
+          next.push_back(n);
+        }
+    frontier = std::move(next);
+  }
+  std::vector<int> interior;
+  for (int i = 0; i < static_cast<int>(vertices.size()); ++i)
+    if (level[vertices[i]] < 0) interior.push_back(i);
+  return interior;
+}
+
+// Whole patches: a seed every V / patches vertices, each grown breadth first
+// over the triangles (and onto the vertices that share its rest position)
+// until it holds kSamplePatch vertices no other patch took.
+std::vector<int> SamplePatches(const Rig& rig, int wanted, double weld_tolerance) {
+  const int v_count = rig.mesh.vertex_count();
+  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
+  std::vector<int> start(v_count + 1, 0), nbr;
+  for (int f = 0; f < t.cols(); ++f)
+    for (int c = 0; c < 3; ++c) start[t(c, f) + 1] += 2;
+  for (int v = 0; v < v_count; ++v) start[v + 1] += start[v];
+  nbr.resize(start[v_count]);
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (int f = 0; f < t.cols(); ++f) {
+    for (int c = 0; c < 3; ++c) {
+      const int a = t(c, f);
+      nbr[fill[a]++] = t((c + 1) % 3, f);
+      nbr[fill[a]++] = t((c + 2) % 3, f);
+    }
+  }
+  // Rest-coincident vertices (a seam) go in together.
+  const std::vector<int> cell = WeldRepresentatives(rig.mesh.positions, weld_tolerance);
+  std::vector<std::vector<int>> members(v_count);
+  for (int v = 0; v < v_count; ++v)
+    if (cell[v] != v) members[cell[v]].push_back(v);
+  std::vector<char> taken(v_count, 0);
+  std::vector<int> visit(v_count, -1);  // the patch that queued the vertex
+  std::vector<int> out, queue;
+  const int patches = std::max(1, (wanted + kSamplePatch - 1) / kSamplePatch);
+  for (int k = 0; k < patches; ++k) {
+    const int seed = static_cast<int>((k + 0.5) * v_count / patches);
+    queue.assign(1, seed);
+    visit[seed] = k;
+    int got = 0;
+    for (size_t q = 0; q < queue.size() && got < kSamplePatch; ++q) {
+      const int root = cell[queue[q]];
+      auto add = [&](int v) {
+        if (!taken[v]) {
+          taken[v] = 1;
+          out.push_back(v);
+          ++got;
+        }
+        for (int i = start[v]; i < start[v + 1]; ++i) {
+          if (visit[nbr[i]] == k) continue;
+          visit[nbr[i]] = k;
+          queue.push_back(nbr[i]);
+        }
+      };
+      add(root);
+      for (int v : members[root]) add(v);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& options, const std::vector<int>& vertices,
+                    TrialRig* out) {
+  const int n = static_cast<int>(vertices.size());
+  const int v_count = rig.mesh.vertex_count();
+  std::vector<int> sub(v_count, -1);
+  for (int i = 0; i < n; ++i) sub[vertices[i]] = i;
+  out->rig = RigOnVertices(rig, vertices);
+  if (ex.vertex_count() != v_count) return Status::BadInput("examples and rig differ in vertex count");
+  out->examples.examples = ex.examples;
+  out->examples.training = ex.training;
+  out->examples.targets.resize(ex.targets.rows(), n);
+  for (int i = 0; i < n; ++i) out->examples.targets.col(i) = ex.targets.col(vertices[i]);
+  out->locked.clear();
+  for (int v : options.locked_vertices)
+    if (v >= 0 && v < v_count && sub[v] >= 0) out->locked.push_back(sub[v]);
+  const int depth = options.smoothness > 0 || options.smoothing_passes > 0 ? options.smoothing_passes : 0;
+  out->scored = InteriorVertices(rig, vertices, std::max(depth, 1));
+  if (out->scored.empty()) {
+    out->scored.resize(n);
+    std::iota(out->scored.begin(), out->scored.end(), 0);
+  }
+  out->scored_examples.examples = ex.examples;
+  out->scored_examples.training = ex.training;
+  out->scored_examples.targets.resize(ex.targets.rows(), static_cast<int>(out->scored.size()));
+  for (size_t i = 0; i < out->scored.size(); ++i) {
+    out->scored_examples.targets.col(static_cast<int>(i)) = out->examples.targets.col(out->scored[i]);
+  }
+  return Status::Ok();
+}
+
+Status ChooseOptionStages(const Rig& full_rig, const ExampleSet& full_ex, const ValidationPlan& plan,
+                          const FitOptions& options, const std::vector<double>& grid, const OptionSpec& spec,
+                          int sample_vertices, OptionChoice* out) {
   for (size_t i = 0; i < grid.size(); ++i) {
     if (!(grid[i] >= 0) || !std::isfinite(grid[i]) || (i > 0 && !(grid[i] > grid[i - 1]))) {
       return Status::BadInput(spec.name + " grid must be increasing values >= 0, got " + NumberText(grid[i]) + " at " +
@@ -34,27 +185,8 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   }
   out->validation = plan.Description();
   out->value = spec.when_nothing_validates;
+  out->sample_vertices = out->scored_vertices = full_rig.mesh.vertex_count();
   if (plan.folds.empty() || grid.empty()) return Status::Ok();
-  const int trials = static_cast<int>(plan.folds.size() * grid.size());
-  const std::string stage = "choosing " + spec.name;
-  ValidationCurve curve(static_cast<int>(grid.size()));
-  int trial_index = 0;
-  // A trial's errors: the curve pools sums of squared errors.
-  const double diagonal = rig.mesh.BoundingBoxDiagonal();
-  auto evaluate = [&](int i, const ValidationFold& fold, SkinWeights* w, Eigen::Matrix3Xd* rest) {
-    Rig r = rig;
-    r.weights = std::move(*w);
-    r.mesh.positions = std::move(*rest);
-    ErrorMetrics fit, val;
-    fit.examples = static_cast<int>(fold.fit.size());
-    val.examples = static_cast<int>(fold.validation.size());
-    fit.vertices = val.vertices = r.mesh.vertex_count();
-    fit.diagonal = val.diagonal = diagonal;
-    Status s = SquaredError(r, ex, fold.fit, Deformer::kLbs, options.threads, &fit.sum_squared_error);
-    if (s.ok()) s = SquaredError(r, ex, fold.validation, Deformer::kLbs, options.threads, &val.sum_squared_error);
-    if (s.ok()) curve.Add(i, fit, val);
-    return s;
-  };
   // The trial fits sparsify by backward elimination: the exact support
   // search (FitOptions::exact_support) costs 2-5x on noisy data, and what
   // the trials compare is the regularization (measured: the same choices on
@@ -62,47 +194,90 @@ Status ChooseOptionStages(const Rig& rig, const ExampleSet& ex, const Validation
   // the fifth digit, sometimes a neighbouring value).
   FitOptions trial = options;
   trial.exact_support = false;
-  for (const ValidationFold& fold : plan.folds) {
-    if (spec.fit_grid) {
-      // One pass over the fold's targets for every value.
-      FitOptions o = trial;
-      const int fold_index = trial_index / static_cast<int>(grid.size());
-      o.progress = [&](const std::string&, double f) {
-        return !options.progress || options.progress(stage, (fold_index + f) / plan.folds.size());
-      };
-      std::vector<SkinWeights> w;
-      std::vector<Eigen::Matrix3Xd> rest;
-      Status s = spec.fit_grid(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
-      for (size_t i = 0; i < grid.size() && s.ok(); ++i) s = evaluate(static_cast<int>(i), fold, &w[i], &rest[i]);
+  // The trials on a sample of the mesh, normalized as the whole mesh is.
+  const double diagonal = full_rig.mesh.BoundingBoxDiagonal();
+  const int wanted = ChoiceSampleVertices(full_rig.mesh.vertex_count(), sample_vertices);
+  TrialRig sampled;
+  const Rig* rig_ptr = &full_rig;
+  const ExampleSet* ex_ptr = &full_ex;
+  if (wanted < full_rig.mesh.vertex_count()) {
+    const std::vector<int> vertices = SamplePatches(full_rig, wanted, options.weld_tolerance * diagonal);
+    if (static_cast<int>(vertices.size()) < full_rig.mesh.vertex_count()) {
+      Status s = MakeTrialRig(full_rig, full_ex, options, vertices, &sampled);
       if (!s.ok()) return s;
-      trial_index += static_cast<int>(grid.size());
-      continue;
+      trial.rest_mean_squared_radius = MeanSquaredRadius(full_rig.mesh.positions);
+      trial.rest_diagonal = diagonal;
+      trial.locked_vertices = sampled.locked;
+      rig_ptr = &sampled.rig;
+      ex_ptr = &sampled.examples;
+      out->sample_vertices = static_cast<int>(vertices.size());
+      out->scored_vertices = static_cast<int>(sampled.scored.size());
     }
-    for (size_t i = 0; i < grid.size(); ++i, ++trial_index) {
-      FitOptions o = trial;
-      spec.set(&o, grid[i]);
-      o.progress = [&](const std::string&, double f) {
-        return !options.progress || options.progress(stage, (trial_index + f) / trials);
-      };
-      SkinWeights w;
-      Eigen::Matrix3Xd rest;
-      Status s = FitWeights(rig, ex, fold.fit, o, &w, &rest, nullptr);
-      if (s.ok()) s = evaluate(static_cast<int>(i), fold, &w, &rest);
-      if (!s.ok()) return s;
+  }
+  const Rig& rig = *rig_ptr;
+  const ExampleSet& ex = *ex_ptr;
+  const std::string stage = "choosing " + spec.name;
+  ValidationCurve curve(static_cast<int>(grid.size()));
+  // A trial's errors: the curve pools sums of squared errors. Equal weights
+  // give equal errors (strengths the prior rule does not tell apart).
+  Rig r = rig;
+  ErrorMetrics last_fit, last_val;
+  SkinWeights last_w;
+  auto evaluate = [&](int i, const ValidationFold& fold, SkinWeights* w, Eigen::Matrix3Xd* rest) {
+    ErrorMetrics fit, val;
+    if (i > 0 && w->joints == last_w.joints && w->weights == last_w.weights && *rest == r.mesh.positions) {
+      curve.Add(i, last_fit, last_val);
+      return Status::Ok();
     }
+    r.weights = std::move(*w);
+    r.mesh.positions = std::move(*rest);
+    const bool part = !sampled.scored.empty();
+    const Rig scored = part ? RigOnVertices(r, sampled.scored) : Rig();
+    const Rig& on = part ? scored : r;
+    const ExampleSet& targets = part ? sampled.scored_examples : ex;
+    fit.examples = static_cast<int>(fold.fit.size());
+    val.examples = static_cast<int>(fold.validation.size());
+    fit.vertices = val.vertices = on.mesh.vertex_count();
+    fit.diagonal = val.diagonal = diagonal;
+    Status s = SquaredError(on, targets, fold.fit, Deformer::kLbs, options.threads, &fit.sum_squared_error);
+    if (s.ok()) s = SquaredError(on, targets, fold.validation, Deformer::kLbs, options.threads, &val.sum_squared_error);
+    if (s.ok()) curve.Add(i, fit, val);
+    last_w = r.weights;
+    last_fit = fit;
+    last_val = val;
+    return s;
+  };
+  for (size_t f = 0; f < plan.folds.size(); ++f) {
+    const ValidationFold& fold = plan.folds[f];
+    // One pass over the fold's targets for every value.
+    FitOptions o = trial;
+    o.progress = [&](const std::string&, double x) {
+      return !options.progress || options.progress(stage, (f + x) / plan.folds.size());
+    };
+    std::vector<SkinWeights> w;
+    std::vector<Eigen::Matrix3Xd> rest;
+    Status s = spec.fit_grid(rig, ex, fold.fit, o, grid, &w, &rest, nullptr);
+    for (size_t i = 0; i < grid.size() && s.ok(); ++i) s = evaluate(static_cast<int>(i), fold, &w[i], &rest[i]);
+    if (!s.ok()) return s;
   }
   for (size_t i = 0; i < grid.size(); ++i) {
     out->curve.push_back({grid[i], curve.FitErms(static_cast<int>(i)), curve.ValidationErms(static_cast<int>(i))});
   }
-  out->value = grid[spec.one_standard_error ? curve.ChooseWithinOneStandardError() : curve.Choose()];
+  if (spec.one_standard_error) {
+    for (int i : curve.WithinOneStandardError()) out->allowed.push_back(grid[i]);
+  } else {
+    out->allowed = {grid[curve.Choose()]};
+  }
+  out->value = out->allowed.back();
   return Status::Ok();
 }
 
 Status ChooseOption(const Rig& rig, const ExampleSet& ex, const ValidationPlan& plan, const FitOptions& options,
-                    const std::vector<double>& grid, const OptionSpec& spec, OptionChoice* choice) {
+                    const std::vector<double>& grid, const OptionSpec& spec, int sample_vertices,
+                    OptionChoice* choice) {
   const auto t0 = std::chrono::steady_clock::now();
   OptionChoice out;
-  const Status s = ChooseOptionStages(rig, ex, plan, options, grid, spec, &out);
+  const Status s = ChooseOptionStages(rig, ex, plan, options, grid, spec, sample_vertices, &out);
   out.timings.emplace_back("choose " + spec.name, SecondsSince(t0));
   out.Close(s);
   if (choice) *choice = std::move(out);
@@ -110,6 +285,12 @@ Status ChooseOption(const Rig& rig, const ExampleSet& ex, const ValidationPlan& 
 }
 
 }  // namespace
+
+int ChoiceSampleVertices(int vertices, int requested) {
+  if (requested < 0) return vertices;
+  const int automatic = std::max(kMinChoiceSample, std::min(vertices / 8, kMaxChoiceSample));
+  return std::min(vertices, requested > 0 ? requested : automatic);
+}
 
 const std::vector<double>& DefaultSmoothnessGrid() {
   static const std::vector<double> grid = {0.0, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2};
@@ -124,16 +305,16 @@ const std::vector<double>& DefaultPriorStrengthGrid() {
 }
 
 Status ChooseSmoothness(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                        const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
-  const OptionSpec spec{"smoothness", [](FitOptions* o, double v) { o->smoothness = v; }, 0.0, false,
-                        FitWeightsForSmoothness};
-  return ChooseOption(rig, ex, MakeValidationPlan(training), options, grid, spec, choice);
+                        const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice,
+                        int sample_vertices) {
+  const OptionSpec spec{"smoothness", 0.0, false, FitWeightsForSmoothness};
+  return ChooseOption(rig, ex, MakeValidationPlan(training), options, grid, spec, sample_vertices, choice);
 }
 
 Status ChoosePriorStrength(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
-                           const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice) {
-  const OptionSpec spec{"prior strength", [](FitOptions* o, double v) { o->prior_strength = v; },
-                        grid.empty() ? 0.0 : grid.back(), true, FitWeightsForPriorStrengths};
+                           const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice,
+                           int sample_vertices) {
+  const OptionSpec spec{"prior strength", grid.empty() ? 0.0 : grid.back(), true, FitWeightsForPriorStrengths};
   if (!rig.has_weights()) {
     OptionChoice out;
     const Status s = Status::BadInput("choosing the prior strength needs input weights (the prior)");
@@ -141,7 +322,7 @@ Status ChoosePriorStrength(const Rig& rig, const ExampleSet& ex, const std::vect
     if (choice) *choice = std::move(out);
     return s;
   }
-  return ChooseOption(rig, ex, MakeBlockedValidationPlan(training), options, grid, spec, choice);
+  return ChooseOption(rig, ex, MakeBlockedValidationPlan(training), options, grid, spec, sample_vertices, choice);
 }
 
 }  // namespace skinfit

@@ -28,7 +28,27 @@ struct OptionChoice : StageSummary {
   double value = 0;        // chosen (see each function for the value kept when nothing validates)
   std::string validation;  // the validation plan
   std::vector<OptionPoint> curve;
+  // The values the validation's rule allows, weakest first (value is the
+  // last); empty when nothing validated.
+  std::vector<double> allowed;
+  int sample_vertices = 0;  // the vertices the trial fits solved ...
+  int scored_vertices = 0;  // ... and those of them whose errors the curve holds
 };
+
+// The trial fits solve a sample of the mesh: patches of about 128 vertices
+// (grown over the triangles from seeds spread through the vertex order, seam
+// duplicates together), normalized as the whole mesh (FitOptions::
+// rest_mean_squared_radius). The curve scores the sampled vertices whose
+// neighbours, as many rings deep as there are smoothing passes, are sampled
+// too: the trial gives those exactly what a fit of the whole mesh gives
+// them, so the sample only chooses which vertices' errors are summed. The
+// trials' cost scales with the sample; the final fit solves every vertex. `requested` > 0: about that many vertices; 0:
+// automatic, V / 8 within [kMinChoiceSample, kMaxChoiceSample]; < 0: every
+// vertex. Returns the size asked of the sampler (<= vertices).
+constexpr int kMinChoiceSample = 512;
+constexpr int kMaxChoiceSample = 4096;
+constexpr int kMaxChoiceSampleOption = 100000000;  // the most `requested` may be
+int ChoiceSampleVertices(int vertices, int requested);
 
 // The candidate values, from the weakest to the strongest regularization.
 const std::vector<double>& DefaultSmoothnessGrid();
@@ -40,7 +60,8 @@ const std::vector<double>& DefaultPriorStrengthGrid();
 // With fewer than two training examples it keeps 0. Progress is reported as
 // "choosing smoothness" through options.progress.
 Status ChooseSmoothness(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
-                        const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice);
+                        const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice,
+                        int sample_vertices = 0);
 
 // The same for options.prior_strength on the folds of
 // MakeBlockedValidationPlan(training) (needs input weights: the prior), by
@@ -50,7 +71,8 @@ Status ChooseSmoothness(const Rig& rig, const ExampleSet& examples, const std::v
 // fewer than two training examples it keeps the grid's largest value.
 // Progress: "choosing prior strength".
 Status ChoosePriorStrength(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
-                           const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice);
+                           const FitOptions& options, const std::vector<double>& grid, OptionChoice* choice,
+                           int sample_vertices = 0);
 
 }  // namespace skinfit
 

@@ -77,6 +77,35 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
     }
   }
   const double diagonal = std::max(reference.mesh.BoundingBoxDiagonal(), 1e-300);
+  // Where the rigs have the same rest position and LBS weights, on the same
+  // joints, they agree in every pose: the poses are compared on the other
+  // vertices only (exactly the same result, at a cost that grows with what
+  // the fit changed).
+  bool same_joints = true;
+  for (int j = 0; j < sk.size() && same_joints; ++j) {
+    same_joints = fitted.skeleton.parents[j] == sk.parents[j] &&
+                  fitted.skeleton.inverse_bind[j].matrix() == sk.inverse_bind[j].matrix() &&
+                  fitted.skeleton.rest[j].translation == sk.rest[j].translation &&
+                  fitted.skeleton.rest[j].rotation.coeffs() == sk.rest[j].rotation.coeffs() &&
+                  fitted.skeleton.rest[j].scale == sk.rest[j].scale;
+  }
+  std::vector<int> differ;
+  for (int v = 0; v < reference.mesh.vertex_count(); ++v) {
+    const bool same = same_joints && fitted.weights.max_influences() == reference.weights.max_influences() &&
+                      fitted.weights.joints.col(v) == reference.weights.joints.col(v) &&
+                      fitted.weights.weights.col(v) == reference.weights.weights.col(v) &&
+                      fitted.mesh.positions.col(v) == reference.mesh.positions.col(v);
+    if (!same) differ.push_back(v);
+  }
+  const bool all = static_cast<int>(differ.size()) == reference.mesh.vertex_count();
+  Rig fitted_part, reference_part;
+  if (!all) {
+    fitted_part = RigOnVertices(fitted, differ);
+    reference_part = RigOnVertices(reference, differ);
+  }
+  const Rig& fitted_on = all ? fitted : fitted_part;
+  const Rig& reference_on = all ? reference : reference_part;
+  auto vertex_of = [&](int i) { return i < 0 || all ? i : differ[i]; };
   // The poses: each deforming joint alone about each local axis (made one
   // at a time: 6J poses of J joints would take O(J^2) memory), then random.
   // Per joint its six poses in order, reduced in the task: the result does
@@ -104,11 +133,11 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
       for (int axis = 0; axis < 3; ++axis) {
         for (double sign : {-1.0, 1.0}) {
           pose.local[c.joint] = TurnedRestLocal(sk, c.joint, axis, sign, options.angle_degrees);
-          const PoseResult res = Compare(fitted, reference, pose);
+          const PoseResult res = Compare(fitted_on, reference_on, pose);
           const double rel = res.max_distance / diagonal;
           if (rel > c.max_relative) {
             c.max_relative = rel;
-            c.vertex = res.vertex;
+            c.vertex = vertex_of(res.vertex);
           }
           const Eigen::Array<bool, Eigen::Dynamic, 1> beyond = res.distance.array() > options.warn_relative * diagonal;
           over = over.size() ? (over || beyond).eval() : beyond;
@@ -121,7 +150,8 @@ Status CheckRangeOfMotion(const Rig& fitted, const Rig& reference, const Example
   std::vector<PoseResult> random_results(random.size());
   ParallelFor(static_cast<int>(random.size()), 1, options.threads, [&](int i0, int i1) {
     for (int i = i0; i < i1; ++i) {
-      random_results[i] = Compare(fitted, reference, random[i]);
+      random_results[i] = Compare(fitted_on, reference_on, random[i]);
+      random_results[i].vertex = vertex_of(random_results[i].vertex);
       random_results[i].distance.resize(0);
     }
   });

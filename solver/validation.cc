@@ -85,11 +85,11 @@ int ValidationCurve::Choose() const {
   return chosen;
 }
 
-int ValidationCurve::ChooseWithinOneStandardError() const {
+std::vector<int> ValidationCurve::WithinOneStandardError() const {
   const int chosen = Choose();
+  std::vector<int> allowed = {chosen};
   const size_t folds = per_fold_[chosen].size();
-  if (folds < 2) return chosen;
-  int stronger = chosen;
+  if (folds < 2) return allowed;
   for (int i = chosen + 1; i < size(); ++i) {
     if (per_fold_[i].size() != folds) continue;
     double mean = 0;
@@ -101,9 +101,11 @@ int ValidationCurve::ChooseWithinOneStandardError() const {
       var += d * d;
     }
     const double standard_error = std::sqrt(var / (folds - 1) / folds);
-    if (mean <= standard_error) stronger = i;
+    if (mean <= standard_error) allowed.push_back(i);
   }
-  return stronger;
+  return allowed;
 }
+
+int ValidationCurve::ChooseWithinOneStandardError() const { return WithinOneStandardError().back(); }
 
 }  // namespace skinfit

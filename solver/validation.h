@@ -73,6 +73,9 @@ class ValidationCurve {
   // those paired differences. Every candidate must have seen the same folds;
   // with fewer than 2 folds this is Choose().
   int ChooseWithinOneStandardError() const;
+  // The candidates that rule allows: Choose()'s and the stronger ones within
+  // one standard error of it, in increasing order (the rule takes the last).
+  std::vector<int> WithinOneStandardError() const;
 
   static constexpr double kTieTolerance = 1e-9;
 

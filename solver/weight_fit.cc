@@ -101,7 +101,9 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
 
   // Rest scale s and the normalization s^2 E_W.
   const Eigen::Matrix3Xd& rest0 = rig.mesh.positions;
-  const double s2 = std::max(MeanSquaredRadius(rest0), 1e-300);
+  const double s2 =
+      std::max(options.rest_mean_squared_radius > 0 ? options.rest_mean_squared_radius : MeanSquaredRadius(rest0),
+               1e-300);
   double ew = 0;
   p.row_weight.resize(3 * p.e_count);
   for (int e = 0; e < p.e_count; ++e) {
@@ -392,7 +394,8 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   s = BuildProblem(rig, ex, training, checked, &p, &c, &summary0);
   if (!s.ok()) return s;
   WarnUndetermined(rig, ex, p, c, options, &summary0);
-  const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * rig.mesh.BoundingBoxDiagonal());
+  const double diagonal = options.rest_diagonal > 0 ? options.rest_diagonal : rig.mesh.BoundingBoxDiagonal();
+  const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * diagonal);
   std::vector<FitState> states(mus.size());
   for (size_t m = 0; m < mus.size(); ++m) states[m].mu = p.qsym_turn.empty() ? 0.0 : mus[m];
   FitState& st = states[0];
@@ -499,6 +502,11 @@ bool FitOptions::IsValid(std::string* error) const {
   }
   if (!(still_joint_degrees >= 0))
     return fail("still_joint_degrees must be >= 0, got " + NumberText(still_joint_degrees));
+  if (!(rest_mean_squared_radius >= 0) || !std::isfinite(rest_mean_squared_radius) || !(rest_diagonal >= 0) ||
+      !std::isfinite(rest_diagonal)) {
+    return fail("rest_mean_squared_radius and rest_diagonal must be >= 0 (0: the rig's own mesh), got " +
+                NumberText(rest_mean_squared_radius) + " and " + NumberText(rest_diagonal));
+  }
   if (threads < 0 || threads > kMaxThreads) {
     return fail("threads must be from 0 (all cores) to " + std::to_string(kMaxThreads) + ", got " +
                 std::to_string(threads));

@@ -86,6 +86,13 @@ struct FitOptions {
   // elimination's support is kept). false: backward elimination alone
   // (faster on noisy data; what the option choices' trial fits use).
   bool exact_support = true;
+  // The scales of the normalization, for a fit of part of a mesh that must
+  // mean what the whole mesh's fit means (the option choices' vertex sample,
+  // solver/option_choice.h): the whole rest mesh's s^2 (model/mesh.h
+  // MeanSquaredRadius) and bounding-box diagonal (the weld tolerance's
+  // unit). 0: the rig's own mesh. Both >= 0.
+  double rest_mean_squared_radius = 0;
+  double rest_diagonal = 0;
   // Worker threads; 0 = all cores. Results do not depend on it.
   int threads = 0;
   // Optional progress and cancellation.

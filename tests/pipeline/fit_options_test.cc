@@ -64,7 +64,8 @@ TEST(FitOptions, IntegerRangesAreTheLibrarys) {
       ++checked;
     }
   }
-  EXPECT_EQ(checked, 2 * 7);  // max_influences, smoothing_passes, candidates, refine_rest, threads, helpers, max_joints
+  // max_influences, smoothing_passes, candidates, refine_rest, choice_sample, threads, helpers, max_joints
+  EXPECT_EQ(checked, 2 * 8);
 }
 
 TEST(FitOptions, NumbersBelowTheirMinimumAreRefusedByTheLibraryToo) {
