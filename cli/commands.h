@@ -20,6 +20,12 @@
 
 namespace skinfit {
 
+// The process's start-up: the CPU time it had spent when this was first
+// called (main calls it first; loading the program and its libraries and
+// the static initializers run on one thread, so this is their wall time).
+// 0 if the clock is not available.
+double StartUpSeconds();
+
 // Exit codes of the CLI contract (docs/user_guide.md, docs/bad_inputs.md).
 enum ExitCode { kExitOk = 0, kExitUsage = 1, kExitBadInput = 2, kExitFitFailed = 3, kExitWriteFailed = 4 };
 

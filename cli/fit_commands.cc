@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
@@ -11,6 +12,8 @@
 #include <sstream>
 
 #include "cli/commands.h"
+
+#include <ctime>
 #include "cli/progress.h"
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
@@ -85,8 +88,7 @@ Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const LoadedE
     s = MakeFitPage(r, input, report, args.html, args.out, args.html_embed_rig, &html);
     s = s.ok() ? outputs->Add(args.html, html) : s.WithPrefix(args.html);
   }
-  if (s.ok() && !args.report.empty()) s = outputs->Add(args.report, report.dump(2));
-  return s;
+  return s;  // the report is the caller's to add
 }
 
 // One line on the range-of-motion check.
@@ -208,6 +210,14 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
+double StartUpSeconds() {
+  static const double seconds = [] {
+    timespec t{};
+    return clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t) == 0 ? t.tv_sec + 1e-9 * t.tv_nsec : 0.0;
+  }();
+  return seconds;
+}
+
 int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   FitJobOptions options;
   const std::string usage = FitJobOptionsFromArgs(args, &options);
@@ -239,7 +249,17 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   outputs.AddInput(args.manifest);
   outputs.AddInputs(ManifestInputFiles(le.manifest));
   context.wall_seconds = SecondsSince(t_load);
-  s = StageFitOutputs(args, result, le, FitReportJson(result, options, le, context), &outputs);
+  nlohmann::json report = FitReportJson(result, options, le, context);
+  // The outputs but the report, then the report with their time and the
+  // process's start-up as stages (what remains unmeasured: writing the
+  // report and the process's exit).
+  const auto t_write = Clock::now();
+  s = StageFitOutputs(args, result, le, report, &outputs);
+  nlohmann::json& timings = report["timings_seconds"];
+  timings["write_outputs"] = SecondsSince(t_write);
+  timings["start_up"] = StartUpSeconds();
+  report["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
+  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   PrintFitSummary(args, options, result, SecondsSince(t_load), le.examples, out);  // on stdout even with -q

@@ -62,18 +62,36 @@ Status CheckTargetRange(const Mesh& mesh, const Eigen::Matrix3Xd& target, const 
   return Status::Ok();
 }
 
+constexpr int kTargetSpaceSample = 1024;
+
 // A target far from the rig's posed mesh (input weights) that an axis swap
 // or a unit scale brings close is refused with the "target_space" to set;
 // one far off that nothing explains is warned about (once per kind).
 Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd& target, const std::string& what,
                         std::map<std::string, std::pair<std::string, int>>* warned) {
   if (!rig.has_weights()) return Status::Ok();
+  // On at most kTargetSpaceSample vertices, evenly spaced through the mesh:
+  // an axis swap or a unit shows on any of them, and the check's cost stays
+  // that of a small mesh per example.
+  const int v_count = rig.mesh.vertex_count();
+  const int n = std::min(v_count, kTargetSpaceSample);
+  SkinWeights w;
+  w.joints.resize(rig.weights.max_influences(), n);
+  w.weights.resize(rig.weights.max_influences(), n);
+  Eigen::Matrix3Xd rest(3, n), sample(3, n);
+  for (int i = 0; i < n; ++i) {
+    const int v = static_cast<int>(static_cast<long long>(i) * v_count / n);
+    w.joints.col(i) = rig.weights.joints.col(v);
+    w.weights.col(i) = rig.weights.weights.col(v);
+    rest.col(i) = rig.mesh.positions.col(v);
+    sample.col(i) = target.col(v);
+  }
   Eigen::Matrix3Xd posed;
-  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, rig.mesh.positions, &posed);
+  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), w, rest, &posed);
   const double diagonal = rig.mesh.BoundingBoxDiagonal();
   TargetSpace space;
   double before = 0, after = 0;
-  const bool found = DetectTargetSpace(target, posed, diagonal, &space, &before, &after);
+  const bool found = DetectTargetSpace(sample, posed, diagonal, &space, &before, &after);
   std::ostringstream far;
   far << what << " is far from the rig's posed mesh (RMS distance " << before << ", " << 100 * before / diagonal
       << "% of the diagonal)";
