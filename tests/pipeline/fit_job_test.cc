@@ -316,3 +316,85 @@ TEST_F(FitJobTest, LoadedExamplesValidateNamesWhatIsMissing) {
 
 }  // namespace
 }  // namespace skinfit
+
+namespace skinfit {
+namespace {
+
+// The option choices fit their trials on a sample of the mesh (patches,
+// scored where the trial gives the whole mesh's fit): on sets made four
+// ways, the chosen values are the full search's, or the fit's held-out error
+// is within 1% of the full search's.
+TEST_F(FitJobTest, ChoicesOnAVertexSampleMatchTheFullSearch) {
+  const std::vector<std::string> sets = {
+      "gltf/CesiumMan.glb --clip 0 --count 30 --deform dqs", "gltf/Fox.glb --clip Survey --count 30 --deform dqs",
+      "gltf/Fox.glb --random 40 --deform dqs --noise 0.002",
+      "gltf/CesiumMan.glb --random 24 --max-angle 60 --still-joints node3,node7 --deform dqs"};
+  for (size_t i = 0; i < sets.size(); ++i) {
+    const std::string dir = "sample" + std::to_string(i);
+    ASSERT_EQ(Run("synth -q --rig " + Fixture(sets[i].substr(0, sets[i].find(' '))) + sets[i].substr(sets[i].find(' ')) +
+                  " --out " + Path(dir)),
+              0)
+        << out_;
+    LoadedExamples le;
+    Warnings w;
+    ASSERT_TRUE(LoadExamples(Path(dir + "/manifest.json"), "", &le, &w).ok());
+    FitJobOptions full, sampled;
+    full.choice_sample = -1;
+    FitJobResult a, b;
+    ASSERT_TRUE(RunFitJob(le, full, &a).ok()) << a.message;
+    ASSERT_TRUE(RunFitJob(le, sampled, &b).ok()) << b.message;
+    EXPECT_EQ(a.smoothness.sample_vertices, le.rig.mesh.vertex_count());
+    EXPECT_LT(b.smoothness.sample_vertices, le.rig.mesh.vertex_count()) << sets[i];
+    EXPECT_GT(b.smoothness.scored_vertices, 0);
+    const double ea = a.metrics.lbs.holdout.erms, eb = b.metrics.lbs.holdout.erms;
+    const bool same = a.smoothness_used == b.smoothness_used && a.prior_strength_used == b.prior_strength_used;
+    EXPECT_TRUE(same || std::abs(eb - ea) <= 0.01 * ea)
+        << sets[i] << ": smoothness " << a.smoothness_used << " / " << b.smoothness_used << ", strength "
+        << a.prior_strength_used << " / " << b.prior_strength_used << ", held-out " << ea << " / " << eb;
+    RecordProperty("set" + std::to_string(i) + "_full_vs_sample",
+                   testing::Sci(ea) + " vs " + testing::Sci(eb) + (same ? " (same choices)" : ""));
+  }
+}
+
+// The prior strength the range of motion vouches for: on a narrow motion
+// (the legs still, a twist no LBS weight reaches), the validation allows
+// every strength, the weakest leaves joints flagged, and the fit takes the
+// first stronger one the check vouches for, says so, and its own range of
+// motion check flags nothing; the validation's rule alone takes the
+// strongest.
+TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") +
+                " --random 18 --max-angle 60 --still-joints node3,node7 --deform own-twist --out " + Path("idle")),
+            0)
+      << out_;
+  LoadedExamples le;
+  Warnings w;
+  ASSERT_TRUE(LoadExamples(Path("idle/manifest.json"), "", &le, &w).ok());
+  FitJobOptions rom, validation;
+  rom.check_range_of_motion = true;
+  validation.vouch_prior_strength = false;
+  FitJobResult a, b;
+  ASSERT_TRUE(RunFitJob(le, rom, &a).ok()) << a.message;
+  ASSERT_TRUE(RunFitJob(le, validation, &b).ok()) << b.message;
+  ASSERT_GE(a.prior_strength.allowed.size(), 2u);
+  ASSERT_GE(a.prior_strength_checks.size(), 2u);
+  EXPECT_EQ(a.prior_strength_checks[0].strength, a.prior_strength.allowed.front());
+  EXPECT_FALSE(a.prior_strength_checks[0].flagged.empty());
+  EXPECT_TRUE(a.prior_strength_checks.back().flagged.empty());
+  EXPECT_EQ(a.prior_strength_rule, "range of motion");
+  EXPECT_EQ(a.prior_strength_used, a.prior_strength_checks.back().strength);
+  EXPECT_LT(a.prior_strength_used, b.prior_strength_used);
+  EXPECT_EQ(b.prior_strength_rule, "validation");
+  EXPECT_EQ(b.prior_strength_used, b.prior_strength.allowed.back());
+  ASSERT_TRUE(a.has_range_of_motion);
+  for (const JointMotionCheck& c : a.range_of_motion.joints) EXPECT_FALSE(c.flagged) << c.joint;
+  // Where nothing is flagged the in-clip gain is kept: no worse held out
+  // than the validation's stronger choice, and better than the prior.
+  EXPECT_LE(a.metrics.lbs.holdout.erms, b.metrics.lbs.holdout.erms * 1.001);
+  EXPECT_LT(a.metrics.lbs.holdout.erms, a.baseline.holdout.erms);
+  RecordProperty("strengths_rom_vs_validation",
+                 testing::Sci(a.prior_strength_used) + " vs " + testing::Sci(b.prior_strength_used));
+}
+
+}  // namespace
+}  // namespace skinfit
