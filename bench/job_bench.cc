@@ -4,9 +4,10 @@
 //   ./build/bench/bench --benchmark_filter='Job|ReadTargets|Curve'
 //
 // BM_FitJob: Fox with 100 random LBS examples (synthesised once), `fit` with
-// its defaults (smoothness and prior strength chosen by validation), wall
-// time per job; the counter `stages_sum_over_wall` is the report's
-// timings_seconds summed over its wall_seconds.
+// its defaults (smoothness and prior strength chosen by validation) and with
+// them fixed, wall time per job; the counter `stages_sum_over_wall` is the
+// report's timings_seconds summed over its wall_seconds.
+// BM_FitJobScaling: the job in process at 10k, 42k and 100k vertices.
 // BM_ReadTargets: the 100 OBJ targets (7.6 MB) parsed, and the same as one
 // float64 .npy array, in MB/s of file read.
 // BM_SmoothnessCurve: the smoothness choice (6 values) over one fit with the
@@ -23,6 +24,7 @@
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/text_util.h"
+#include "pipeline/fit_job.h"
 #include "solver/option_choice.h"
 #include "solver/weight_fit.h"
 #include "tests/solver/synthetic_rig.h"
@@ -50,12 +52,18 @@ const std::string& FoxSet() {
   return dir;
 }
 
+// Args: threads, fixed (1: --smooth 0 --prior-strength 0.001, nothing
+// chosen: the job without its choices, the ratio's denominator).
 void BM_FitJob(benchmark::State& state) {
   FitArgs a;
   a.manifest = FoxSet() + "/manifest.json";
   a.out = FoxSet() + "/../fitted.glb";
   a.report = FoxSet() + "/../report.json";
   a.options.emplace_back("threads", OptionValue::Integer(state.range(0)));
+  if (state.range(1) == 1) {
+    a.options.emplace_back("smooth", OptionValue::Number(0));
+    a.options.emplace_back("prior_strength", OptionValue::Number(0.001));
+  }
   a.common.quiet = true;
   for (auto _ : state) {
     std::ostringstream out, err;
@@ -70,7 +78,53 @@ void BM_FitJob(benchmark::State& state) {
     for (const auto& [k, v] : r["timings_seconds"].items()) state.counters[k + "_ms"] = 1e3 * v.get<double>();
   }
 }
-BENCHMARK(BM_FitJob)->Arg(2)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_FitJob)
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The job in process (no reading or writing files) on a synthetic rig of
+// V vertices, 16 joints, 100 examples (80 training) with noise 1e-3 of the
+// diagonal, its weights the prior. Args: V, mode: 0 defaults; 1 the values
+// the defaults chose, given (the job without its choices: the ratio's
+// denominator); 2 the full search (every vertex in the trials, the
+// validation's own prior strength: the choices as they were before the
+// vertex sample). Counters: each stage's share of the job's seconds.
+void BM_FitJobScaling(benchmark::State& state) {
+  const int v = static_cast<int>(state.range(0));
+  const testing::SyntheticSet s = testing::MakeSyntheticSet(16, v, 100, 20, 4, 1.0, 42, 1e-3);
+  LoadedExamples le;
+  le.rig = s.rig;
+  le.examples = s.examples;
+  FitJobOptions o;
+  o.threads = 2;
+  FitJobResult r;
+  if (state.range(1) == 1) {
+    if (!RunFitJob(le, o, &r).ok()) state.SkipWithError(r.message.c_str());
+    o.choose_smoothness = false;
+    o.choose_prior_strength = false;
+    o.weights.smoothness = r.smoothness_used;
+    o.weights.prior_strength = r.prior_strength_used;
+  } else if (state.range(1) == 2) {
+    o.choice_sample = -1;
+    o.vouch_prior_strength = false;
+  }
+  for (auto _ : state) {
+    if (!RunFitJob(le, o, &r).ok()) state.SkipWithError(r.message.c_str());
+  }
+  double total = 0;
+  for (const auto& [stage, sec] : r.timings) total += sec;
+  for (const auto& [stage, sec] : r.timings) state.counters[stage + "_share"] = sec / total;
+  state.counters["holdout_erms"] = r.metrics.lbs.holdout.erms;
+}
+BENCHMARK(BM_FitJobScaling)
+    ->ArgsProduct({{10000, 42000, 100000}, {0, 1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 void BM_ReadTargets(benchmark::State& state) {
   const bool npy = state.range(0) == 1;

@@ -20,10 +20,12 @@
 
 namespace skinfit {
 
-// The process's start-up: the CPU time it had spent when this was first
-// called (main calls it first; loading the program and its libraries and
-// the static initializers run on one thread, so this is their wall time).
-// 0 if the clock is not available.
+// The process's start-up: main notes the CPU time the process has spent
+// when it starts (loading the program and its libraries and the static
+// initializers run on one thread, so this is their wall time);
+// StartUpSeconds() returns it, 0 when main did not note it (the commands
+// run in process, as the tests and benchmarks do) or the clock failed.
+void NoteStartUp();
 double StartUpSeconds();
 
 // Exit codes of the CLI contract (docs/user_guide.md, docs/bad_inputs.md).

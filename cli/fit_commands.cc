@@ -210,13 +210,16 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   return kExitOk;
 }
 
-double StartUpSeconds() {
-  static const double seconds = [] {
-    timespec t{};
-    return clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t) == 0 ? t.tv_sec + 1e-9 * t.tv_nsec : 0.0;
-  }();
-  return seconds;
+namespace {
+double start_up_seconds = 0;
+}  // namespace
+
+void NoteStartUp() {
+  timespec t{};
+  start_up_seconds = clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t) == 0 ? t.tv_sec + 1e-9 * t.tv_nsec : 0.0;
 }
+
+double StartUpSeconds() { return start_up_seconds; }
 
 int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   FitJobOptions options;
@@ -257,7 +260,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   s = StageFitOutputs(args, result, le, report, &outputs);
   nlohmann::json& timings = report["timings_seconds"];
   timings["write_outputs"] = SecondsSince(t_write);
-  timings["start_up"] = StartUpSeconds();
+  if (StartUpSeconds() > 0) timings["start_up"] = StartUpSeconds();
   report["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
   if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
   if (s.ok()) s = outputs.Commit();

@@ -204,7 +204,7 @@ void Register(CLI::App* app, std::vector<Command>* commands, CLI::App* (*add)(CL
 }  // namespace
 
 int main(int argc, char** argv) {
-  skinfit::StartUpSeconds();
+  skinfit::NoteStartUp();
   skinfit::RemoveTemporaryFileOnSignals();
   CLI::App app{"skinfit: example-based skin fitting (LBS weights, helper bones, multi-weight enveloping)"};
   app.require_subcommand(1);

@@ -116,29 +116,38 @@ std::vector<int> SamplePatches(const Rig& rig, int wanted, double weld_tolerance
   std::vector<char> taken(v_count, 0);
   std::vector<int> visit(v_count, -1);  // the patch that queued the vertex
   std::vector<int> out, queue;
+  // Patches that cannot grow (few triangles) leave room: later rounds seed
+  // twice as many, between the earlier seeds.
   const int patches = std::max(1, (wanted + kSamplePatch - 1) / kSamplePatch);
-  for (int k = 0; k < patches; ++k) {
-    const int seed = static_cast<int>((k + 0.5) * v_count / patches);
-    queue.assign(1, seed);
-    visit[seed] = k;
-    int got = 0;
-    for (size_t q = 0; q < queue.size() && got < kSamplePatch; ++q) {
-      const int root = cell[queue[q]];
-      auto add = [&](int v) {
-        if (!taken[v]) {
-          taken[v] = 1;
-          out.push_back(v);
-          ++got;
-        }
-        for (int i = start[v]; i < start[v + 1]; ++i) {
-          if (visit[nbr[i]] == k) continue;
-          visit[nbr[i]] = k;
-          queue.push_back(nbr[i]);
-        }
-      };
-      add(root);
-      for (int v : members[root]) add(v);
+  int seeds = 0;
+  for (int round = 0; static_cast<int>(out.size()) < wanted && round < 31; ++round) {
+    const long long count = std::min<long long>(static_cast<long long>(patches) << round, v_count);
+    for (long long k = 0; k < count && static_cast<int>(out.size()) < wanted; ++k) {
+      const int seed = static_cast<int>((k + 0.5) * v_count / count);
+      if (taken[seed]) continue;
+      const int stamp = seeds++;
+      queue.assign(1, seed);
+      visit[seed] = stamp;
+      int got = 0;
+      for (size_t q = 0; q < queue.size() && got < kSamplePatch; ++q) {
+        const int root = cell[queue[q]];
+        auto add = [&](int v) {
+          if (!taken[v]) {
+            taken[v] = 1;
+            out.push_back(v);
+            ++got;
+          }
+          for (int i = start[v]; i < start[v + 1]; ++i) {
+            if (visit[nbr[i]] == stamp) continue;
+            visit[nbr[i]] = stamp;
+            queue.push_back(nbr[i]);
+          }
+        };
+        add(root);
+        for (int v : members[root]) add(v);
+      }
     }
+    if (count == v_count) break;
   }
   std::sort(out.begin(), out.end());
   return out;
