@@ -396,5 +396,39 @@ TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
                  testing::Sci(a.prior_strength_used) + " vs " + testing::Sci(b.prior_strength_used));
 }
 
+// synth --still-joints: those joints and the joints under them turn by at
+// most --still-angle in every pose; the others by up to --max-angle.
+TEST_F(FitJobTest, SynthStillJointsStayWithinTheirAngle) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") +
+                " --random 12 --max-angle 60 --still-joints node3 --still-angle 3 --out " + Path("still")),
+            0)
+      << out_;
+  LoadedExamples le;
+  Warnings w;
+  ASSERT_TRUE(LoadExamples(Path("still/manifest.json"), "", &le, &w).ok());
+  const Skeleton& sk = le.rig.skeleton;
+  std::vector<char> still(sk.size(), 0);
+  still[sk.Find("node3")] = 1;
+  for (int j = 0; j < sk.size(); ++j)
+    if (sk.parents[j] >= 0 && still[sk.parents[j]]) still[j] = 1;
+  double most_still = 0, most_moving = 0;
+  for (const Example& e : le.examples.examples) {
+    for (int j = 0; j < sk.size(); ++j) {
+      if (!sk.deforms[j]) continue;
+      const Eigen::Quaterniond d = sk.rest[j].rotation.conjugate() * e.pose.local[j].rotation;
+      const double deg = 2 * std::acos(std::min(1.0, std::abs(d.w()))) * 180 / M_PI;
+      (still[j] ? most_still : most_moving) = std::max(still[j] ? most_still : most_moving, deg);
+    }
+  }
+  EXPECT_EQ(std::count(still.begin(), still.end(), 1), 4);  // node3 .. node6
+  EXPECT_LE(most_still, 3 + 1e-6);
+  EXPECT_GT(most_still, 1);
+  EXPECT_GT(most_moving, 30);
+  EXPECT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --random 3 --still-joints nope --out " +
+                Path("still2")),
+            2);
+  EXPECT_NE(out_.find("still joint 'nope'"), std::string::npos) << out_;
+}
+
 }  // namespace
 }  // namespace skinfit

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "model/deformer.h"
+#include "solver/synthesis.h"
 #include "tests/solver/synthetic_rig.h"
 
 namespace skinfit {
@@ -70,6 +72,63 @@ TEST(RangeOfMotionTest, FlagsWeightsMovedOffAJointTheExamplesNeverTurn) {
   other.skeleton.names[2] = "renamed";
   EXPECT_NE(CheckRangeOfMotion(other, s.rig, s.examples, RangeOfMotionOptions(), &r).message().find("'renamed'"),
             std::string::npos);
+}
+
+// The check compares only the vertices where the rigs differ: against a
+// brute-force comparison of every vertex in every joint's six turns (and in
+// the random poses), the same largest distance, vertex and count beyond the
+// flag level; a rig whose bind matrices differ (as a written file's do, by
+// float rounding) is compared on every vertex.
+TEST(RangeOfMotionTest, ComparingTheChangedVerticesOnlyIsExact) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 800, 10, 0, 3, 0.9, 57);
+  const Skeleton& sk = s.rig.skeleton;
+  Rig fitted = s.rig;
+  for (int v = 0; v < fitted.weights.vertex_count(); v += 7) {
+    fitted.weights.joints(0, v) = (fitted.weights.joints(0, v) + 1) % sk.size();
+  }
+  RangeOfMotionOptions o;
+  o.random_poses = 5;
+  RangeOfMotionReport r;
+  ASSERT_TRUE(CheckRangeOfMotion(fitted, s.rig, s.examples, o, &r).ok());
+  const double diagonal = s.rig.mesh.BoundingBoxDiagonal();
+  for (const JointMotionCheck& c : r.joints) {
+    double best = 0;
+    int vertex = -1;
+    Eigen::Array<bool, Eigen::Dynamic, 1> over = Eigen::Array<bool, Eigen::Dynamic, 1>::Zero(800);
+    for (int axis = 0; axis < 3; ++axis) {
+      for (double sign : {-1.0, 1.0}) {
+        Pose pose = RestPose(sk);
+        pose.local[c.joint] = TurnedRestLocal(sk, c.joint, axis, sign, o.angle_degrees);
+        const Eigen::VectorXd d =
+            (Deform(fitted, pose, Deformer::kLbs) - Deform(s.rig, pose, Deformer::kLbs)).colwise().norm();
+        int at = 0;
+        const double m = d.maxCoeff(&at);
+        if (m / diagonal > best) {
+          best = m / diagonal;
+          vertex = at;
+        }
+        over = over || (d.array() > o.warn_relative * diagonal);
+      }
+    }
+    EXPECT_NEAR(c.max_relative, best, 1e-15) << c.joint;
+    EXPECT_EQ(c.vertex, vertex) << c.joint;
+    EXPECT_EQ(c.vertices_over, over.count()) << c.joint;
+  }
+  double random_best = 0;
+  for (const Pose& pose : RandomPoses(sk, o.random_poses, o.angle_degrees, o.seed)) {
+    random_best = std::max(random_best, (Deform(fitted, pose, Deformer::kLbs) - Deform(s.rig, pose, Deformer::kLbs))
+                                                .colwise()
+                                                .norm()
+                                                .maxCoeff() /
+                                            diagonal);
+  }
+  EXPECT_NEAR(r.random_max_relative, random_best, 1e-15);
+  // Bind matrices a rounding apart: every vertex differs a little.
+  Rig rounded = s.rig;
+  rounded.skeleton.inverse_bind[1].translation().x() += 1e-9;
+  ASSERT_TRUE(CheckRangeOfMotion(rounded, s.rig, s.examples, o, &r).ok());
+  EXPECT_GT(r.max_relative, 0);
+  EXPECT_LT(r.max_relative, 1e-6);
 }
 
 }  // namespace
