@@ -7,9 +7,11 @@
 #include <cmath>
 #include <map>
 #include <new>
+#include <numeric>
 #include <random>
 #include <set>
 #include <sstream>
+#include <system_error>
 #include <thread>
 #include <tuple>
 
@@ -612,7 +614,22 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   Status s = ReadFileToString(manifest_path, &text);
   if (!s.ok()) return s;
   s = ParseManifest(text, manifest_path, &le.manifest);
-  if (s.ok()) s = LoadRig(rig_override, &ld);
+  if (!s.ok()) return s;
+  {
+    // The OBJ targets are read while the rig loads: the read-ahead only
+    // fills a cache of its own (files, their warnings and errors), which the
+    // examples' loop below takes in example order.
+    std::vector<int> every(le.manifest.examples.size());
+    std::iota(every.begin(), every.end(), 0);
+    std::thread ahead;
+    try {
+      ahead = std::thread([&] { ReadAheadObjTargets(every, &ld); });
+    } catch (const std::system_error&) {
+      ReadAheadObjTargets(every, &ld);  // no thread to spare: one after the other
+    }
+    s = LoadRig(rig_override, &ld);
+    if (ahead.joinable()) ahead.join();
+  }
   if (!s.ok()) return s;
   const Manifest& m = le.manifest;
   // Training examples first, then the held-out ones.
@@ -633,7 +650,6 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   set.targets.resize(3 * e_count, le.rig.mesh.vertex_count());
   s = LoadTargetMap(&ld);
   if (!s.ok()) return s;
-  ReadAheadObjTargets(order, &ld);
   for (int i = 0; i < e_count; ++i) {
     const int mi = order[i];
     const ManifestExample& me = m.examples[mi];
