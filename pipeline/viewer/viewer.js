@@ -693,6 +693,13 @@ function perExample(m) {
       {name: 'validation erms', points: REPORT.prior.strength_curve.map((p) => [p.strength, p.validation_erms])},
       {name: 'fit erms', points: REPORT.prior.strength_curve.map((p) => [p.strength, p.fit_erms])}],
     REPORT.prior.strength, 'prior strength', 'erms'));
+    if (REPORT.prior.strength_decided_by) {
+      const checks = (REPORT.prior.strength_range_of_motion || []).map((c) =>
+        c.strength + (c.flagged_joints.length ? ': ' + c.flagged_joints.length + ' joints flagged (' +
+          c.flagged_joints.slice(0, 6).join(', ') + (c.flagged_joints.length > 6 ? ', ...' : '') + ')' : ': none flagged'));
+      s.append(el('p', {}, 'Prior strength ' + REPORT.prior.strength + ', decided by: ' +
+        REPORT.prior.strength_decided_by + (checks.length ? '; range of motion at ' + checks.join('; ') : '') + '.'));
+    }
     any = true;
   }
   if (REPORT.mwe && REPORT.mwe.curve && REPORT.mwe.curve.length) {
