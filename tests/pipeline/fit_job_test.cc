@@ -392,6 +392,14 @@ TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
   // than the validation's stronger choice, and better than the prior.
   EXPECT_LE(a.metrics.lbs.holdout.erms, b.metrics.lbs.holdout.erms * 1.001);
   EXPECT_LT(a.metrics.lbs.holdout.erms, a.baseline.holdout.erms);
+  // The report says which rule decided and what the check found.
+  const nlohmann::json report = FitReportJson(a, rom, le, ReportContext());
+  EXPECT_EQ(report["prior"]["strength_decided_by"], "range of motion");
+  EXPECT_EQ(report["prior"]["strength_range_of_motion"].size(), a.prior_strength_checks.size());
+  EXPECT_EQ(report["prior"]["strength_range_of_motion"][0]["flagged_joints"].size(),
+            a.prior_strength_checks[0].flagged.size());
+  EXPECT_EQ(report["prior"]["strength_allowed_by_validation"].size(), a.prior_strength.allowed.size());
+  EXPECT_EQ(FitReportJson(b, validation, le, ReportContext())["prior"]["strength_decided_by"], "validation");
   RecordProperty("strengths_rom_vs_validation",
                  testing::Sci(a.prior_strength_used) + " vs " + testing::Sci(b.prior_strength_used));
 }
