@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <vector>
 
@@ -45,6 +46,38 @@ void Tokens(std::string_view line, std::vector<std::string_view>* tok) {
   }
 }
 
+// The decimal at [q, end) when it is [-]digits[.digits] with a mantissa
+// below 2^53 (about 15 significant digits) and at most 22 digits after the
+// point, no exponent (what exporters write): the mantissa
+// and the power of ten are exact doubles, so one division gives the
+// correctly rounded value, as from_chars does (Clinger's fast path). Returns
+// the end of the number, or null to leave it to from_chars.
+inline const char* ShortDecimal(const char* q, const char* end, double* x) {
+  const bool negative = q < end && *q == '-';
+  if (negative) ++q;
+  uint64_t m = 0;
+  int digits = 0, fraction = -1;
+  const char* start = q;
+  for (; q < end; ++q) {
+    if (*q >= '0' && *q <= '9') {
+      if (++digits > 19) return nullptr;
+      m = 10 * m + static_cast<uint64_t>(*q - '0');
+      if (fraction >= 0) ++fraction;
+    } else if (*q == '.' && fraction < 0) {
+      fraction = 0;
+    } else {
+      break;
+    }
+  }
+  if (digits == 0 || (q < end && (*q == 'e' || *q == 'E')) || m >= (uint64_t{1} << 53) || fraction > 22) return nullptr;
+  if (q == start) return nullptr;
+  static constexpr double kPow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                        1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+  const double v = static_cast<double>(m) / kPow10[fraction > 0 ? fraction : 0];
+  *x = negative ? -v : v;
+  return q;
+}
+
 // A number at *p (a leading '+' allowed, as ParseDouble), then blanks;
 // false (and *p unchanged) if there is none or it is not finite.
 inline bool Number(const char** p, const char* end, double* x) {
@@ -53,9 +86,13 @@ inline bool Number(const char** p, const char* end, double* x) {
     ++q;
     if (q == end || *q == '+' || *q == '-') return false;
   }
-  const auto r = std::from_chars(q, end, *x, std::chars_format::general);
-  if (r.ec != std::errc() || !std::isfinite(*x)) return false;
-  q = r.ptr;
+  if (const char* fast = ShortDecimal(q, end, x)) {
+    q = fast;
+  } else {
+    const auto r = std::from_chars(q, end, *x, std::chars_format::general);
+    if (r.ec != std::errc() || !std::isfinite(*x)) return false;
+    q = r.ptr;
+  }
   if (q < end && !IsBlank(*q) && *q != '\n') return false;  // "1.5x": let the careful path name it
   while (q < end && IsBlank(*q) && *q != '\r') ++q;
   *p = q;

@@ -3,7 +3,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
 
 #include "tests/test_util.h"
 
@@ -100,6 +106,47 @@ TEST(ObjTest, TheFastPathReadsWhatTheCarefulPathReads) {
     EXPECT_EQ(sa.message(), sb.message()) << bad;
     EXPECT_EQ(sa.message().rfind("t.obj:4: ", 0), 0u) << sa.message();
   }
+}
+
+// The fast path's short decimals (mantissa below 2^53, up to 22 fraction
+// digits, no exponent) give the correctly rounded double, bit for bit what
+// strtod gives, and the longer or exponent forms go to from_chars: random
+// numbers in every form exporters write.
+TEST(ObjTest, NumbersAreTheCorrectlyRoundedDoubles) {
+  std::mt19937_64 rng(7);
+  std::string text;
+  std::vector<double> expected;
+  for (int i = 0; i < 20000; ++i) {
+    std::string v = "v";
+    for (int k = 0; k < 3; ++k) {
+      char buf[64];
+      const double x = std::ldexp(static_cast<double>(rng() >> 11), -53) * std::pow(10.0, static_cast<int>(rng() % 9) - 3);
+      const int form = static_cast<int>(rng() % 6);
+      const bool negative = rng() % 2;
+      if (form == 0) std::snprintf(buf, sizeof buf, "%.9g", negative ? -x : x);
+      if (form == 1) std::snprintf(buf, sizeof buf, "%.17g", negative ? -x : x);
+      if (form == 2) std::snprintf(buf, sizeof buf, "%.6f", negative ? -x : x);
+      if (form == 3) std::snprintf(buf, sizeof buf, "%.22f", negative ? -x : x);
+      if (form == 4) std::snprintf(buf, sizeof buf, "%.15e", negative ? -x : x);
+      if (form == 5) std::snprintf(buf, sizeof buf, "%s%llu.", negative ? "-" : "", static_cast<unsigned long long>(rng() % 100000));
+      v += std::string(" ") + buf;
+      expected.push_back(std::strtod(buf, nullptr));
+    }
+    text += v + "\n";
+  }
+  text += "v -.5 .25 -0\n";
+  for (double x : {-0.5, 0.25, -0.0}) expected.push_back(x);
+  Mesh m;
+  ASSERT_TRUE(ParseObj(text, "numbers.obj", &m, nullptr, nullptr).ok());
+  ASSERT_EQ(m.positions.size(), static_cast<long>(expected.size()));
+  int differ = 0;
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const double got = m.positions.data()[i];
+    if (std::memcmp(&got, &expected[i], sizeof got) != 0 && ++differ < 5) {
+      ADD_FAILURE() << "number " << i << ": " << got << " vs " << expected[i];
+    }
+  }
+  EXPECT_EQ(differ, 0);
 }
 
 TEST(ObjTest, FormatAndParseRoundTrip) {
