@@ -64,7 +64,7 @@ Status CheckTargetRange(const Mesh& mesh, const Eigen::Matrix3Xd& target, const 
   return Status::Ok();
 }
 
-constexpr int kTargetSpaceSample = 1024;
+constexpr int kTargetSpaceSample = 256;
 
 // A target far from the rig's posed mesh (input weights) that an axis swap
 // or a unit scale brings close is refused with the "target_space" to set;
@@ -72,7 +72,7 @@ constexpr int kTargetSpaceSample = 1024;
 Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd& target, const std::string& what,
                         std::map<std::string, std::pair<std::string, int>>* warned) {
   if (!rig.has_weights()) return Status::Ok();
-  // On at most kTargetSpaceSample vertices, evenly spaced through the mesh:
+  // On at most kTargetSpaceSample vertices (256), evenly spaced through the mesh:
   // an axis swap or a unit shows on any of them, and the check's cost stays
   // that of a small mesh per example.
   const int v_count = rig.mesh.vertex_count();
