@@ -130,7 +130,9 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
   if (r.has_range_of_motion) PrintRangeOfMotion(r.range_of_motion, r.fitted.skeleton, out);
   if (r.prior != PriorSource::kNone) {
     out << "  prior: " << PriorSourceName(r.prior) << ", strength " << r.prior_strength_used
-        << (r.prior_strength.curve.empty() ? "" : " (chosen on contiguous blocks)");
+        << (r.prior_strength.curve.empty()
+                ? ""
+                : " (chosen on contiguous blocks; decided by: " + r.prior_strength_rule + ")");
     if (r.weights.prior_rule) out << "; it pulls on " << r.weights.pulled_vertices << " vertices";
     out << "\n";
   }
