@@ -12,8 +12,6 @@
 #include <sstream>
 
 #include "cli/commands.h"
-
-#include <ctime>
 #include "cli/progress.h"
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"

@@ -48,16 +48,15 @@ void Tokens(std::string_view line, std::vector<std::string_view>* tok) {
 
 // The decimal at [q, end) when it is [-]digits[.digits] with a mantissa
 // below 2^53 (about 15 significant digits) and at most 22 digits after the
-// point, no exponent (what exporters write): the mantissa
-// and the power of ten are exact doubles, so one division gives the
-// correctly rounded value, as from_chars does (Clinger's fast path). Returns
-// the end of the number, or null to leave it to from_chars.
+// point, no exponent (what exporters write): the mantissa and the power of
+// ten are exact doubles, so one division gives the correctly rounded value,
+// as from_chars does (Clinger's fast path). Returns the end of the number,
+// or null to leave it to from_chars.
 inline const char* ShortDecimal(const char* q, const char* end, double* x) {
   const bool negative = q < end && *q == '-';
   if (negative) ++q;
   uint64_t m = 0;
   int digits = 0, fraction = -1;
-  const char* start = q;
   for (; q < end; ++q) {
     if (*q >= '0' && *q <= '9') {
       if (++digits > 19) return nullptr;
@@ -70,7 +69,6 @@ inline const char* ShortDecimal(const char* q, const char* end, double* x) {
     }
   }
   if (digits == 0 || (q < end && (*q == 'e' || *q == 'E')) || m >= (uint64_t{1} << 53) || fraction > 22) return nullptr;
-  if (q == start) return nullptr;
   static constexpr double kPow10[23] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
                                         1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
   const double v = static_cast<double>(m) / kPow10[fraction > 0 ? fraction : 0];

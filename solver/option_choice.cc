@@ -44,70 +44,71 @@ struct TrialRig {
   ExampleSet scored_examples;
 };
 
-// The sample's vertices (ascending, `in` marks them) whose `depth` rings of
-// neighbours over the whole mesh's triangles are all in the sample.
-std::vector<int> InteriorVertices(const Rig& rig, const std::vector<int>& vertices, int depth) {
-  const int v_count = rig.mesh.vertex_count();
-  std::vector<int> level(v_count, -1);  // rings from outside the sample; -1 unknown
-  std::vector<char> in(v_count, 0);
-  for (int v : vertices) in[v] = 1;
-  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
-  // Ring 0: sample vertices with a neighbour outside it.
-  std::vector<std::vector<int>> nbr(v_count);
-  for (int f = 0; f < t.cols(); ++f) {
-    for (int c = 0; c < 3; ++c) {
-      const int a = t(c, f), b = t((c + 1) % 3, f);
-      if (in[a] || in[b]) {
-        nbr[a].push_back(b);
-        nbr[b].push_back(a);
+// The vertices that share a triangle with each vertex (CSR; a neighbour
+// appears once per triangle they share).
+struct VertexNeighbours {
+  std::vector<int> start, nbr;
+  explicit VertexNeighbours(const Mesh& mesh) : start(mesh.vertex_count() + 1, 0) {
+    const Eigen::Matrix3Xi& t = mesh.triangles;
+    for (int f = 0; f < t.cols(); ++f)
+      for (int c = 0; c < 3; ++c) start[t(c, f) + 1] += 2;
+    for (int v = 0; v < mesh.vertex_count(); ++v) start[v + 1] += start[v];
+    nbr.resize(start.back());
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int f = 0; f < t.cols(); ++f) {
+      for (int c = 0; c < 3; ++c) {
+        const int a = t(c, f);
+        nbr[fill[a]++] = t((c + 1) % 3, f);
+        nbr[fill[a]++] = t((c + 2) % 3, f);
       }
     }
   }
+  template <typename Visit>
+  void ForEach(int v, Visit visit) const {
+    for (int i = start[v]; i < start[v + 1]; ++i) visit(nbr[i]);
+  }
+};
+
+// The indices (into `vertices`, ascending) of the sample's vertices whose
+// `depth` rings of neighbours are all in the sample.
+std::vector<int> InteriorVertices(const VertexNeighbours& nb, const std::vector<int>& vertices, int depth) {
+  const int v_count = static_cast<int>(nb.start.size()) - 1;
+  std::vector<char> in(v_count, 0);
+  for (int v : vertices) in[v] = 1;
+  // Ring 0: sample vertices with a neighbour outside it; then inward.
+  std::vector<char> near_edge(v_count, 0);
   std::vector<int> frontier;
   for (int v : vertices) {
-    for (int n : nbr[v]) {
-      if (!in[n]) {
-        level[v] = 0;
-        frontier.push_back(v);
-        break;
-      }
+    bool edge = false;
+    nb.ForEach(v, [&](int n) { edge = edge || !in[n]; });
+    if (edge) {
+      near_edge[v] = 1;
+      frontier.push_back(v);
     }
   }
   for (int d = 1; d < depth; ++d) {
     std::vector<int> next;
-    for (int v : frontier)
-      for (int n : nbr[v])
-        if (in[n] && level[n] < 0) {
-          level[n] = d;
+    for (int v : frontier) {
+      nb.ForEach(v, [&](int n) {
+        if (in[n] && !near_edge[n]) {
+          near_edge[n] = 1;
           next.push_back(n);
         }
+      });
+    }
     frontier = std::move(next);
   }
   std::vector<int> interior;
   for (int i = 0; i < static_cast<int>(vertices.size()); ++i)
-    if (level[vertices[i]] < 0) interior.push_back(i);
+    if (!near_edge[vertices[i]]) interior.push_back(i);
   return interior;
 }
 
 // Whole patches: a seed every V / patches vertices, each grown breadth first
 // over the triangles (and onto the vertices that share its rest position)
 // until it holds kSamplePatch vertices no other patch took.
-std::vector<int> SamplePatches(const Rig& rig, int wanted, double weld_tolerance) {
+std::vector<int> SamplePatches(const Rig& rig, const VertexNeighbours& nb, int wanted, double weld_tolerance) {
   const int v_count = rig.mesh.vertex_count();
-  const Eigen::Matrix3Xi& t = rig.mesh.triangles;
-  std::vector<int> start(v_count + 1, 0), nbr;
-  for (int f = 0; f < t.cols(); ++f)
-    for (int c = 0; c < 3; ++c) start[t(c, f) + 1] += 2;
-  for (int v = 0; v < v_count; ++v) start[v + 1] += start[v];
-  nbr.resize(start[v_count]);
-  std::vector<int> fill(start.begin(), start.end() - 1);
-  for (int f = 0; f < t.cols(); ++f) {
-    for (int c = 0; c < 3; ++c) {
-      const int a = t(c, f);
-      nbr[fill[a]++] = t((c + 1) % 3, f);
-      nbr[fill[a]++] = t((c + 2) % 3, f);
-    }
-  }
   // Rest-coincident vertices (a seam) go in together.
   const std::vector<int> cell = WeldRepresentatives(rig.mesh.positions, weld_tolerance);
   std::vector<std::vector<int>> members(v_count);
@@ -137,11 +138,11 @@ std::vector<int> SamplePatches(const Rig& rig, int wanted, double weld_tolerance
             out.push_back(v);
             ++got;
           }
-          for (int i = start[v]; i < start[v + 1]; ++i) {
-            if (visit[nbr[i]] == stamp) continue;
-            visit[nbr[i]] = stamp;
-            queue.push_back(nbr[i]);
-          }
+          nb.ForEach(v, [&](int n) {
+            if (visit[n] == stamp) return;
+            visit[n] = stamp;
+            queue.push_back(n);
+          });
         };
         add(root);
         for (int v : members[root]) add(v);
@@ -153,14 +154,14 @@ std::vector<int> SamplePatches(const Rig& rig, int wanted, double weld_tolerance
   return out;
 }
 
-Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& options, const std::vector<int>& vertices,
-                    TrialRig* out) {
+Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& options, const VertexNeighbours& nb,
+                    const std::vector<int>& vertices, TrialRig* out) {
   const int n = static_cast<int>(vertices.size());
   const int v_count = rig.mesh.vertex_count();
   std::vector<int> sub(v_count, -1);
   for (int i = 0; i < n; ++i) sub[vertices[i]] = i;
-  out->rig = RigOnVertices(rig, vertices);
   if (ex.vertex_count() != v_count) return Status::BadInput("examples and rig differ in vertex count");
+  out->rig = RigOnVertices(rig, vertices);
   out->examples.examples = ex.examples;
   out->examples.training = ex.training;
   out->examples.targets.resize(ex.targets.rows(), n);
@@ -168,8 +169,7 @@ Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& opti
   out->locked.clear();
   for (int v : options.locked_vertices)
     if (v >= 0 && v < v_count && sub[v] >= 0) out->locked.push_back(sub[v]);
-  const int depth = options.smoothness > 0 || options.smoothing_passes > 0 ? options.smoothing_passes : 0;
-  out->scored = InteriorVertices(rig, vertices, std::max(depth, 1));
+  out->scored = InteriorVertices(nb, vertices, std::max(options.smoothing_passes, 1));
   if (out->scored.empty()) {
     out->scored.resize(n);
     std::iota(out->scored.begin(), out->scored.end(), 0);
@@ -210,9 +210,10 @@ Status ChooseOptionStages(const Rig& full_rig, const ExampleSet& full_ex, const 
   const Rig* rig_ptr = &full_rig;
   const ExampleSet* ex_ptr = &full_ex;
   if (wanted < full_rig.mesh.vertex_count()) {
-    const std::vector<int> vertices = SamplePatches(full_rig, wanted, options.weld_tolerance * diagonal);
+    const VertexNeighbours nb(full_rig.mesh);
+    const std::vector<int> vertices = SamplePatches(full_rig, nb, wanted, options.weld_tolerance * diagonal);
     if (static_cast<int>(vertices.size()) < full_rig.mesh.vertex_count()) {
-      Status s = MakeTrialRig(full_rig, full_ex, options, vertices, &sampled);
+      Status s = MakeTrialRig(full_rig, full_ex, options, nb, vertices, &sampled);
       if (!s.ok()) return s;
       trial.rest_mean_squared_radius = MeanSquaredRadius(full_rig.mesh.positions);
       trial.rest_diagonal = diagonal;

@@ -21,13 +21,12 @@ class FitJobTest : public CliTest {
  protected:
   // The README's main job: 30 poses of CesiumMan's walk made by DQS, every
   // 5th held out.
-  void MakeDemoSet() {
-    ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs --out " +
-                  Path("set")),
-              0)
-        << out_;
+  void MakeDemoSet() { SynthSet("gltf/CesiumMan.glb", "--clip 0 --count 30 --deform dqs", "set", &le_); }
+  // `synth` on the fixture `rig` with `args` into `dir`, loaded into *le.
+  void SynthSet(const std::string& rig, const std::string& args, const std::string& dir, LoadedExamples* le) {
+    ASSERT_EQ(Run("synth -q --rig " + Fixture(rig) + " " + args + " --out " + Path(dir)), 0) << out_;
     Warnings w;
-    ASSERT_TRUE(LoadExamples(Path("set/manifest.json"), "", &le_, &w).ok());
+    ASSERT_TRUE(LoadExamples(Path(dir + "/manifest.json"), "", le, &w).ok());
   }
   nlohmann::json ReadJson(const std::string& name) {
     std::string text;
@@ -325,31 +324,28 @@ namespace {
 // ways, the chosen values are the full search's, or the fit's held-out error
 // is within 1% of the full search's.
 TEST_F(FitJobTest, ChoicesOnAVertexSampleMatchTheFullSearch) {
-  const std::vector<std::string> sets = {
-      "gltf/CesiumMan.glb --clip 0 --count 30 --deform dqs", "gltf/Fox.glb --clip Survey --count 30 --deform dqs",
-      "gltf/Fox.glb --random 40 --deform dqs --noise 0.002",
-      "gltf/CesiumMan.glb --random 24 --max-angle 60 --still-joints node3,node7 --deform dqs"};
+  const std::vector<std::pair<std::string, std::string>> sets = {
+      {"gltf/CesiumMan.glb", "--clip 0 --count 30 --deform dqs"},
+      {"gltf/Fox.glb", "--clip Survey --count 30 --deform dqs"},
+      {"gltf/Fox.glb", "--random 40 --deform dqs --noise 0.002"},
+      {"gltf/CesiumMan.glb", "--random 24 --max-angle 60 --still-joints node3,node7 --deform dqs"}};
   for (size_t i = 0; i < sets.size(); ++i) {
-    const std::string dir = "sample" + std::to_string(i);
-    ASSERT_EQ(Run("synth -q --rig " + Fixture(sets[i].substr(0, sets[i].find(' '))) + sets[i].substr(sets[i].find(' ')) +
-                  " --out " + Path(dir)),
-              0)
-        << out_;
+    const std::string name = sets[i].first + " " + sets[i].second;
     LoadedExamples le;
-    Warnings w;
-    ASSERT_TRUE(LoadExamples(Path(dir + "/manifest.json"), "", &le, &w).ok());
+    SynthSet(sets[i].first, sets[i].second, "sample" + std::to_string(i), &le);
+    if (HasFatalFailure()) return;
     FitJobOptions full, sampled;
     full.choice_sample = -1;
     FitJobResult a, b;
     ASSERT_TRUE(RunFitJob(le, full, &a).ok()) << a.message;
     ASSERT_TRUE(RunFitJob(le, sampled, &b).ok()) << b.message;
     EXPECT_EQ(a.smoothness.sample_vertices, le.rig.mesh.vertex_count());
-    EXPECT_LT(b.smoothness.sample_vertices, le.rig.mesh.vertex_count()) << sets[i];
+    EXPECT_LT(b.smoothness.sample_vertices, le.rig.mesh.vertex_count()) << name;
     EXPECT_GT(b.smoothness.scored_vertices, 0);
     const double ea = a.metrics.lbs.holdout.erms, eb = b.metrics.lbs.holdout.erms;
     const bool same = a.smoothness_used == b.smoothness_used && a.prior_strength_used == b.prior_strength_used;
     EXPECT_TRUE(same || std::abs(eb - ea) <= 0.01 * ea)
-        << sets[i] << ": smoothness " << a.smoothness_used << " / " << b.smoothness_used << ", strength "
+        << name << ": smoothness " << a.smoothness_used << " / " << b.smoothness_used << ", strength "
         << a.prior_strength_used << " / " << b.prior_strength_used << ", held-out " << ea << " / " << eb;
     RecordProperty("set" + std::to_string(i) + "_full_vs_sample",
                    testing::Sci(ea) + " vs " + testing::Sci(eb) + (same ? " (same choices)" : ""));
@@ -363,13 +359,10 @@ TEST_F(FitJobTest, ChoicesOnAVertexSampleMatchTheFullSearch) {
 // motion check flags nothing; the validation's rule alone takes the
 // strongest.
 TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") +
-                " --random 18 --max-angle 60 --still-joints node3,node7 --deform own-twist --out " + Path("idle")),
-            0)
-      << out_;
   LoadedExamples le;
-  Warnings w;
-  ASSERT_TRUE(LoadExamples(Path("idle/manifest.json"), "", &le, &w).ok());
+  SynthSet("gltf/CesiumMan.glb", "--random 18 --max-angle 60 --still-joints node3,node7 --deform own-twist", "idle",
+           &le);
+  if (HasFatalFailure()) return;
   FitJobOptions rom, validation;
   rom.check_range_of_motion = true;
   validation.vouch_prior_strength = false;
@@ -407,13 +400,9 @@ TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
 // synth --still-joints: those joints and the joints under them turn by at
 // most --still-angle in every pose; the others by up to --max-angle.
 TEST_F(FitJobTest, SynthStillJointsStayWithinTheirAngle) {
-  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") +
-                " --random 12 --max-angle 60 --still-joints node3 --still-angle 3 --out " + Path("still")),
-            0)
-      << out_;
   LoadedExamples le;
-  Warnings w;
-  ASSERT_TRUE(LoadExamples(Path("still/manifest.json"), "", &le, &w).ok());
+  SynthSet("gltf/CesiumMan.glb", "--random 12 --max-angle 60 --still-joints node3 --still-angle 3", "still", &le);
+  if (HasFatalFailure()) return;
   const Skeleton& sk = le.rig.skeleton;
   std::vector<char> still(sk.size(), 0);
   still[sk.Find("node3")] = 1;
