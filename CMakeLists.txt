@@ -98,6 +98,7 @@ add_library(skinfit_io STATIC
   io/atomic_file.cc
   io/batch_files.cc
   io/bvh_reader.cc
+  io/fbx_reader.cc
   io/file_kind.cc
   io/gltf_internal.cc
   io/gltf_primitives.cc
@@ -119,8 +120,10 @@ add_library(skinfit_io STATIC
   io/reference_json.cc
   io/rig_reader.cc)
 find_package(Threads REQUIRED)
+# assimp reads FBX and Collada (io/fbx_reader.cc); private to skinfit_io.
+find_package(assimp REQUIRED)
 target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
-                      PRIVATE skinfit_tinygltf Threads::Threads)
+                      PRIVATE skinfit_tinygltf Threads::Threads assimp::assimp)
 add_library(skinfit::io ALIAS skinfit_io)
 
 if(SKINFIT_FUZZ)

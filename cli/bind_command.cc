@@ -5,6 +5,7 @@
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
+#include "io/fbx_reader.h"
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
 #include "io/rig_reader.h"
@@ -20,7 +21,7 @@ int LoadBindRig(const BindArgs& args, GltfAsset* asset, int* skinned_mesh, Rig* 
   Warnings warnings;
   Status s;
   if (!args.rig.empty()) {
-    s = ReadGltf(args.rig, asset, &warnings, args.common.Uris());
+    s = ReadRigAsset(args.rig, asset, &warnings, args.common.Uris());
     PrintWarnings(warnings, args.common, err);
     if (!s.ok()) return Fail(s, err);
     int code = kExitOk;
@@ -46,7 +47,7 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.rig.empty() && (!args.skeleton.empty() || !args.rest.empty())) {
     return Usage("--rig goes without --skeleton and --rest", err);
   }
-  if (!IsGltfFile(args.out)) return Usage("--out must end in .glb or .gltf", err);
+  if (!RigOutputProblem(args.out).empty()) return Usage(RigOutputProblem(args.out), err);
   if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson)
     return Usage("--report must end in .json", err);
   BindJobOptions options;

@@ -10,6 +10,7 @@
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
+#include "io/fbx_reader.h"
 #include "io/gltf_reader.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
@@ -83,13 +84,14 @@ std::string Histogram(const SkinWeights& w) {
 int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.file, &asset, &warnings, args.common.Uris());
+  Status s = ReadRigAsset(args.file, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (args.json) {
     nlohmann::json j;
     j["file"] = args.file;
-    j["format"] = "gltf";
+    j["format"] = asset.conversion.empty() ? "gltf" : KindOfFile(args.file) == FileKind::kFbx ? "fbx" : "collada";
+    if (!asset.conversion.empty()) j["conversion"] = asset.conversion;
     j["nodes"] = asset.node_count;
     j["meshes"] = asset.mesh_count;
     j["skins"] = asset.skin_count;
@@ -142,7 +144,7 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     out << j.dump(2) << "\n";
     return kExitOk;
   }
-  out << args.file << ": glTF 2.0, " << asset.node_count << " nodes, " << asset.mesh_count << " meshes, "
+  out << args.file << ": " << (asset.conversion.empty() ? "glTF 2.0" : asset.conversion) << ", " << asset.node_count << " nodes, " << asset.mesh_count << " meshes, "
       << asset.skin_count << " skins, " << asset.skinned_meshes.size() << " skinned mesh nodes, " << asset.clips.size()
       << " animations\n";
   for (const GltfSkinnedMesh& sm : asset.skinned_meshes) {
@@ -327,7 +329,7 @@ int PoseGltf(const PoseArgs& args, std::ostream& out, std::ostream& err) {
     return Usage("--deform must be lbs, dqs or mwe, got '" + args.deform + "'", err);
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.rig, &asset, &warnings, args.common.Uris());
+  Status s = ReadRigAsset(args.rig, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   if (asset.skinned_meshes.empty()) return Fail(Status::BadInput(args.rig + ": has no skinned mesh"), err);
@@ -463,10 +465,22 @@ int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const Glt
   return -1;
 }
 
+std::string RigOutputProblem(const std::string& out) {
+  if (IsGltfFile(out)) return "";
+  const FileKind k = KindOfFile(out);
+  if (k == FileKind::kFbx || k == FileKind::kCollada) {
+    return "--out " + out + ": skinfit reads FBX and Collada rigs but writes glTF only (.glb or .gltf); " +
+           "write a .glb (Blender imports it and exports FBX)";
+  }
+  return "--out must end in .glb or .gltf";
+}
+
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
   switch (KindOfFile(args.file)) {
     case FileKind::kGltfText:
     case FileKind::kGltfBinary:
+    case FileKind::kFbx:
+    case FileKind::kCollada:
       return InspectGltf(args, out, err);
     case FileKind::kBvh:
       return InspectBvh(args, out, err);
@@ -475,13 +489,15 @@ int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     default:
       break;
   }
-  return Fail(Status::BadInput(args.file + ": unknown file type (expected .gltf, .glb, .bvh or .obj)"), err);
+  return Fail(Status::BadInput(args.file + ": unknown file type (expected .gltf, .glb, .fbx, .dae, .bvh or .obj)"), err);
 }
 
 int RunPose(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   switch (KindOfFile(args.rig)) {
     case FileKind::kGltfText:
     case FileKind::kGltfBinary:
+    case FileKind::kFbx:
+    case FileKind::kCollada:
       return PoseGltf(args, out, err);
     case FileKind::kBvh:
       return PoseBvh(args, out, err);

@@ -54,6 +54,10 @@ struct CommonFlags {
 // "" or the usage error.
 std::string ApplyCommonFlags(const CommonFlags& common);
 
+// Why `out` cannot name a written rig ("" when it can: .glb or .gltf). FBX
+// and Collada are read only (docs/user_guide.md, "Maya and FBX").
+std::string RigOutputProblem(const std::string& out);
+
 // Prints each warning as "warning: ..." unless quiet.
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);
 

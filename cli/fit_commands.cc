@@ -15,6 +15,7 @@
 #include "cli/progress.h"
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
+#include "io/fbx_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_writer.h"
 #include "io/helper_json.h"
@@ -145,7 +146,7 @@ void PrintFitSummary(const FitArgs& args, const FitJobOptions& o, const FitJobRe
 }  // namespace
 
 std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
-  if (!IsGltfFile(args.out)) return "--out must end in .glb or .gltf";
+  if (!RigOutputProblem(args.out).empty()) return RigOutputProblem(args.out);
   if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return "--report must end in .json";
   if (!args.heatmap.empty() && !IsGltfFile(args.heatmap)) return "--heatmap must end in .glb or .gltf";
   if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
@@ -168,7 +169,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (args.out.empty()) return Usage("--out DIR is required", err);
   GltfAsset asset;
   Warnings warnings;
-  Status s = ReadGltf(args.rig, &asset, &warnings, args.common.Uris());
+  Status s = ReadRigAsset(args.rig, &asset, &warnings, args.common.Uris());
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   int code = kExitOk;

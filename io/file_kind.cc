@@ -16,6 +16,8 @@ FileKind KindOfFile(const std::string& path) {
   if (ext == "obj") return FileKind::kObj;
   if (ext == "json") return FileKind::kJson;
   if (ext == "npy") return FileKind::kNpy;
+  if (ext == "fbx") return FileKind::kFbx;
+  if (ext == "dae") return FileKind::kCollada;
   if (ext == "html" || ext == "htm") return FileKind::kHtml;
   return FileKind::kUnknown;
 }
@@ -23,6 +25,11 @@ FileKind KindOfFile(const std::string& path) {
 bool IsGltfFile(const std::string& path) {
   const FileKind k = KindOfFile(path);
   return k == FileKind::kGltfText || k == FileKind::kGltfBinary;
+}
+
+bool IsRigFile(const std::string& path) {
+  const FileKind k = KindOfFile(path);
+  return IsGltfFile(path) || k == FileKind::kFbx || k == FileKind::kCollada;
 }
 
 bool IsHtmlFile(const std::string& path) { return KindOfFile(path) == FileKind::kHtml; }

@@ -1,5 +1,6 @@
 // What a file is, by its name: the one rule (case-insensitive extension) that
-// every command and reader uses to tell glTF, BVH, OBJ and JSON files apart.
+// every command and reader uses to tell glTF, FBX, Collada, BVH, OBJ and JSON
+// files apart.
 #ifndef SKINFIT_IO_FILE_KIND_H_
 #define SKINFIT_IO_FILE_KIND_H_
 
@@ -14,6 +15,8 @@ enum class FileKind {
   kObj,         // .obj
   kJson,        // .json
   kNpy,         // .npy
+  kFbx,         // .fbx (read through assimp)
+  kCollada,     // .dae (read through assimp)
   kHtml,        // .html, .htm (written only: the HTML report)
   kUnknown,
 };
@@ -23,6 +26,9 @@ FileKind KindOfFile(const std::string& path);
 
 // kGltfText or kGltfBinary.
 bool IsGltfFile(const std::string& path);
+
+// A rig file the rig readers take: glTF, FBX or Collada (io/fbx_reader.h).
+bool IsRigFile(const std::string& path);
 
 // .html or .htm.
 bool IsHtmlFile(const std::string& path);

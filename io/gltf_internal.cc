@@ -360,5 +360,15 @@ tinygltf::Value JsonToValue(const nlohmann::json& j) {
   return tinygltf::Value();
 }
 
+void SetNodeTrs(const Trs& t, tinygltf::Node* node) {
+  node->matrix.clear();
+  node->translation = {t.translation.x(), t.translation.y(), t.translation.z()};
+  node->rotation = {t.rotation.x(), t.rotation.y(), t.rotation.z(), t.rotation.w()};
+  node->scale = {t.scale.x(), t.scale.y(), t.scale.z()};
+  if (t.translation.isZero(0)) node->translation.clear();
+  if (t.rotation.coeffs() == Eigen::Quaterniond::Identity().coeffs()) node->rotation.clear();
+  if (t.scale == Eigen::Vector3d::Ones()) node->scale.clear();
+}
+
 }  // namespace gltf_internal
 }  // namespace skinfit

@@ -72,6 +72,10 @@ std::string NodeLabel(const tinygltf::Model& model, int node);
 Status NodeRest(const tinygltf::Model& model, int node, const std::string& file, Trs* trs, Warnings* warnings,
                 int* non_unit);
 
+// Sets the node's TRS (no matrix), leaving out the parts that are the
+// identity.
+void SetNodeTrs(const Trs& t, tinygltf::Node* node);
+
 // tinygltf values <-> JSON (for extras).
 nlohmann::json ValueToJson(const tinygltf::Value& value);
 tinygltf::Value JsonToValue(const nlohmann::json& json);

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "io/gltf_internal.h"
+#include "io/fbx_reader.h"
 #include "io/gltf_reader.h"
 #include "io/target_pick.h"
 
@@ -52,7 +53,7 @@ int FindMorphTarget(const tinygltf::Model& m, int mesh, const std::string& morph
 
 Status ReadGltfTarget(const std::string& path, const GltfTargetQuery& query, GltfTarget* target, Warnings* warnings) {
   GltfAsset asset;
-  Status s = ReadGltf(path, &asset, warnings, query.uris);
+  Status s = ReadRigAsset(path, &asset, warnings, query.uris);
   if (!s.ok()) return s;
   return GltfTargetFromAsset(asset, path, query, target);
 }

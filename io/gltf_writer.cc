@@ -19,6 +19,7 @@ namespace skinfit {
 using gltf_internal::AccessorBytes;
 using gltf_internal::ElementSize;
 using gltf_internal::NodeRest;
+using gltf_internal::SetNodeTrs;
 using gltf_internal::ReadAccessor;
 using gltf_internal::Repack;
 
@@ -89,16 +90,6 @@ bool SameTrs(const Trs& a, const Trs& b) {
          std::min((a.rotation.coeffs() - b.rotation.coeffs()).cwiseAbs().maxCoeff(),
                   (a.rotation.coeffs() + b.rotation.coeffs()).cwiseAbs().maxCoeff()) <= tol &&
          (a.scale - b.scale).cwiseAbs().maxCoeff() <= tol * std::max(1.0, a.scale.norm());
-}
-
-void SetNodeTrs(const Trs& t, tinygltf::Node* node) {
-  node->matrix.clear();
-  node->translation = {t.translation.x(), t.translation.y(), t.translation.z()};
-  node->rotation = {t.rotation.x(), t.rotation.y(), t.rotation.z(), t.rotation.w()};
-  node->scale = {t.scale.x(), t.scale.y(), t.scale.z()};
-  if (t.translation.isZero(0)) node->translation.clear();
-  if (t.rotation.coeffs() == Eigen::Quaterniond::Identity().coeffs()) node->rotation.clear();
-  if (t.scale == Eigen::Vector3d::Ones()) node->scale.clear();
 }
 
 // Float data of a 3 x n block, and whether it equals an existing accessor.

@@ -15,6 +15,7 @@
 #include <thread>
 #include <tuple>
 
+#include "io/fbx_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
 #include "io/npy.h"
@@ -155,7 +156,7 @@ void ReadObjTargetsInParallel(const std::vector<std::string>& paths, ObjTargetCa
 Status ReadTargetFile(const std::string& path, const std::string& object, const std::string& rig_name, long long count,
                       const std::string& morph, ExternalUris uris, GltfTarget* out, Warnings* warnings,
                       const ObjTargetCache* cache) {
-  if (IsGltfFile(path)) {
+  if (IsRigFile(path)) {
     GltfTargetQuery query;
     query.wanted = object;
     query.rig_name = rig_name;
@@ -329,7 +330,7 @@ Status LoadRig(const std::string& rig_override, Loader* ld) {
   Status s;
   if (!rig_gltf.empty()) {
     auto asset = std::make_shared<GltfAsset>();
-    s = ReadGltf(rig_gltf, asset.get(), ld->warnings, ld->uris);
+    s = ReadRigAsset(rig_gltf, asset.get(), ld->warnings, ld->uris);
     if (!s.ok()) return s.WithPrefix(ld->manifest_path + ": rig");
     s = ChooseSkinnedMesh(*asset, m.mesh, rig_gltf, &le.skinned_mesh);
     if (!s.ok()) return s.WithPrefix(ld->manifest_path + ": rig");
@@ -390,11 +391,13 @@ void ReadAheadObjTargets(const std::vector<int>& order, Loader* ld) {
 Status ClipPose(const std::string& source, const std::string& clip, double time, const std::string& frame_note,
                 const std::string& where, Loader* ld, Pose* pose) {
   const Skeleton& sk = ld->le.rig.skeleton;
-  if (!IsGltfFile(source)) return Status::BadInput(where + ": a clip pose needs a glTF pose source, not " + source);
+  if (!IsRigFile(source)) {
+    return Status::BadInput(where + ": a clip pose needs a glTF, FBX or Collada pose source, not " + source);
+  }
   auto& asset = ld->gltf_sources[source];
   if (!asset) {
     asset = std::make_shared<GltfAsset>();
-    Status s = ReadGltf(source, asset.get(), ld->warnings, ld->uris);
+    Status s = ReadRigAsset(source, asset.get(), ld->warnings, ld->uris);
     if (!s.ok()) return s.WithPrefix(where);
   }
   const int c = asset->FindClip(clip);
@@ -464,7 +467,7 @@ Status ExamplePose(const ManifestExample& me, const std::string& where, Loader* 
     source = m.rig_gltf.empty() ? m.Resolve(m.rig_skeleton) : m.Resolve(m.rig_gltf);
   }
   std::string frame_note;  // how a glTF frame became a time, for errors
-  if (me.frame >= 0 && IsGltfFile(source)) {
+  if (me.frame >= 0 && IsRigFile(source)) {
     const double fps = me.fps > 0 ? me.fps : m.fps;
     if (clip.empty()) clip = "0";
     time = me.frame / fps;

@@ -115,9 +115,9 @@ Status ParseRigField(const json& j, const std::string& path, Manifest* out) {
   if (!j.contains("rig")) return Status::BadInput(path + ": missing field 'rig'");
   if (j["rig"].is_string()) {
     m.rig_gltf = j["rig"].get<std::string>();
-    if (!IsGltfFile(m.rig_gltf)) {
+    if (!IsRigFile(m.rig_gltf)) {
       return Status::BadInput(path +
-                              ": field 'rig' must name a .gltf or .glb file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
+                              ": field 'rig' must name a .gltf, .glb, .fbx or .dae file, or be {\"skeleton\": BVH, \"mesh\": OBJ}");
     }
   } else if (j["rig"].is_object()) {
     Status s = CheckKeys(j["rig"], {"skeleton", "mesh"}, path + ": rig");

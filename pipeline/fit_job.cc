@@ -4,6 +4,7 @@
 #include <new>
 #include <sstream>
 
+#include "io/fbx_reader.h"
 #include "io/helper_json.h"
 
 namespace skinfit {
@@ -462,7 +463,7 @@ Status RunEvalJob(const LoadedExamples& in, const EvalJobOptions& options, EvalJ
   // joints. Its weights move onto the fitted rig's skeleton (the poses are
   // the fitted rig's), where they give the helpers nothing.
   GltfAsset original;
-  if (!ReadGltf(in.manifest.Resolve(in.manifest.rig_gltf), &original, nullptr).ok()) return Status::Ok();
+  if (!ReadRigAsset(in.manifest.Resolve(in.manifest.rig_gltf), &original, nullptr).ok()) return Status::Ok();
   const Skeleton& fitted_sk = in.rig.skeleton;
   auto on_fitted_skeleton = [&](const Rig& base, Rig* out) {
     const std::vector<int> to_fitted = JointsByName(base.skeleton, fitted_sk);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "io/atomic_file.h"
+#include "io/fbx_reader.h"
 #include "io/gltf_reader.h"
 #include "io/helper_json.h"
 #include "io/manifest.h"
@@ -49,7 +50,7 @@ std::shared_ptr<PyRig> LoadRig(const std::string& path, const std::string& mesh,
   auto r = std::make_shared<PyRig>();
   r->path = path;
   r->asset = std::make_shared<GltfAsset>();
-  Check(ReadGltf(path, r->asset.get(), &r->warnings, Uris(allow_external_uris)));
+  Check(ReadRigAsset(path, r->asset.get(), &r->warnings, Uris(allow_external_uris)));
   int chosen = -1;
   Check(ChooseSkinnedMesh(*r->asset, mesh, path, &chosen, "name one with mesh="));
   r->skinned_mesh = chosen;

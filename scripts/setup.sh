@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 export DEBIAN_FRONTEND=noninteractive
 packages=(cmake g++ ninja-build pkg-config
           libceres-dev libeigen3-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev
-          libgtest-dev libbenchmark-dev)
+          libgtest-dev libbenchmark-dev libassimp-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
