@@ -6,16 +6,19 @@
 #include <assimp/config.h>
 #include <assimp/postprocess.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <assimp/Importer.hpp>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <map>
 #include <sstream>
 #include <utility>
 
 #include "io/file_kind.h"
 #include "io/gltf_internal.h"
+#include "io/isolated_call.h"
 #include "io/text_util.h"
 
 namespace skinfit {
@@ -209,17 +212,20 @@ struct SceneIndex {
   std::map<std::string, int> by_name;          // first node of each name
   std::vector<Eigen::Affine3d> world;          // world transform below the root node
   std::vector<bool> top;                       // a child of the root
+  std::vector<int> parent;                     // glTF node, -1 for a top node
 };
 
-void IndexNodes(const aiNode* n, const Eigen::Affine3d& parent_world, bool top, SceneIndex* x) {
+void IndexNodes(const aiNode* n, const Eigen::Affine3d& parent_world, int parent, SceneIndex* x) {
   const int i = static_cast<int>(x->nodes.size());
+  const bool top = parent < 0;
   x->nodes.push_back(n);
   x->index[n] = i;
   x->by_name.emplace(NodeName(n), i);
   x->world.push_back(parent_world * ToAffine(n->mTransformation));
   x->top.push_back(top);
+  x->parent.push_back(parent);
   const Eigen::Affine3d w = x->world.back();
-  for (unsigned c = 0; c < n->mNumChildren; ++c) IndexNodes(n->mChildren[c], w, false, x);
+  for (unsigned c = 0; c < n->mNumChildren; ++c) IndexNodes(n->mChildren[c], w, i, x);
 }
 
 // One skin being gathered from the aiMeshes of a mesh node: its joints (glTF
@@ -380,11 +386,13 @@ Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversio
     }
     meshes.push_back(m);
   }
-  if (meshes.empty()) return Status::Ok();
   if (!unskinned.empty() && warnings) {
-    warnings->push_back(path + ": node '" + NodeName(n) + "': " + std::to_string(unskinned.size()) +
-                        " of its meshes have no skin and are left out (the first: '" + unskinned[0] + "')");
+    warnings->push_back(path + ": node '" + NodeName(n) + "': " + std::to_string(unskinned.size()) + " of its " +
+                        std::to_string(unskinned.size() + meshes.size()) +
+                        " meshes have no skin (no bones bind them) and are left out (the first: '" + unskinned[0] +
+                        "')");
   }
+  if (meshes.empty()) return Status::Ok();
   SkinBuilder skin{x, conv.Affine() * x.world[node]};
   if (std::abs(skin.mesh_to_world.linear().determinant()) < 1e-300) {
     return Status::BadInput(path + ": node '" + NodeName(n) + "': its transform collapses the mesh");
@@ -425,6 +433,35 @@ Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversio
   b->model.meshes.push_back(gm);
   b->model.nodes[node].mesh = static_cast<int>(b->model.meshes.size()) - 1;
   b->model.nodes[node].skin = static_cast<int>(b->model.skins.size()) - 1;
+  return Status::Ok();
+}
+
+// FBX's InheritType: 1 (eInheritRSrs) composes transforms as matrices, as
+// glTF and assimp do; 0 (eInheritRrSs) differs when the parent's world scale
+// is not uniform, 2 (eInheritRrs, Maya's segment scale compensate) ignores
+// the parent's own scale. Those cases are refused: assimp would compose them
+// as matrices and move the joint.
+Status CheckInheritance(const SceneIndex& x, const std::string& path) {
+  for (size_t i = 0; i < x.nodes.size(); ++i) {
+    double type = 1;
+    if (x.parent[i] < 0 || !MetaNumber(x.nodes[i]->mMetaData, "InheritType", &type) || type == 1) continue;
+    const int p = x.parent[i];
+    const Eigen::Matrix3d world = x.world[p].linear();
+    const Eigen::Vector3d local_scale = ToAffine(x.nodes[p]->mTransformation).linear().colwise().norm();
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(world);
+    const Eigen::Vector3d sv = svd.singularValues();
+    const bool non_uniform = sv.maxCoeff() - sv.minCoeff() > 1e-6 * sv.maxCoeff();
+    const bool scaled = (local_scale.array() - 1).abs().maxCoeff() > 1e-6;
+    if ((type == 0 && non_uniform) || (type == 2 && scaled) || (type != 0 && type != 2)) {
+      std::ostringstream scale;
+      scale << "(" << local_scale.x() << ", " << local_scale.y() << ", " << local_scale.z() << ")";
+      return Status::BadInput(path + ": node '" + NodeName(x.nodes[i]) + "': InheritType " + Number(type) +
+                              (type == 2 ? " (segment scale compensate)" : "") + " under '" + NodeName(x.nodes[p]) +
+                              "', scaled " + scale.str() +
+                              ": only InheritType 1 (RSrs) is read where a parent is scaled; turn segment scale "
+                              "compensate off, or freeze the parent's scale, before exporting");
+    }
+  }
   return Status::Ok();
 }
 
@@ -559,31 +596,25 @@ Status ReadAssimpAsset(const std::string& path, GltfAsset* asset, Warnings* warn
   std::string data;
   Status s = ReadFileToString(path, &data, InputKind::kBinary);
   if (!s.ok()) return s;
-  const bool fbx = KindOfFile(path) == FileKind::kFbx;
-  Assimp::Importer importer;
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);
-  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_ALL_GEOMETRY_LAYERS, true);
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
-                         aiProcess_ValidateDataStructure;
-  const aiScene* scene = importer.ReadFileFromMemory(data.data(), data.size(), flags, fbx ? "fbx" : "dae");
-  if (!scene || !scene->mRootNode) {
-    return Status::BadInput(path + ": not a readable " + (fbx ? "FBX" : "Collada") +
-                            " file: " + importer.GetErrorString());
-  }
-  data.clear();
-  data.shrink_to_fit();
+  return ParseAssimp(&data, path, KindOfFile(path) == FileKind::kFbx, asset, warnings, true);
+}
+
+namespace {
+
+// The glTF model of an imported scene; *conversion says what was converted.
+Status BuildModel(const aiScene* scene, const std::string& path, bool fbx, ModelBuilder* b, std::string* conversion,
+                  Warnings* warnings) {
   Conversion conv;
-  std::string conversion;
-  s = FileConversion(scene, path, fbx, &conv, &conversion);
+  Status s = FileConversion(scene, path, fbx, &conv, conversion);
   if (!s.ok()) return s;
   SceneIndex x;
   // World transforms below the root: the root's own transform is part of conv.
   for (unsigned c = 0; c < scene->mRootNode->mNumChildren; ++c)
-    IndexNodes(scene->mRootNode->mChildren[c], Eigen::Affine3d::Identity(), true, &x);
-  ModelBuilder b;
-  b.model.scenes.emplace_back();
-  b.model.defaultScene = 0;
+    IndexNodes(scene->mRootNode->mChildren[c], Eigen::Affine3d::Identity(), -1, &x);
+  s = CheckInheritance(x, path);
+  if (!s.ok()) return s;
+  b->model.scenes.emplace_back();
+  b->model.defaultScene = 0;
   for (size_t i = 0; i < x.nodes.size(); ++i) {
     const aiNode* n = x.nodes[i];
     tinygltf::Node node;
@@ -600,30 +631,100 @@ Status ReadAssimpAsset(const std::string& path, GltfAsset* asset, Warnings* warn
     if (x.top[i]) local = conv.Apply(local);
     SetNodeTrs(local, &node);
     for (unsigned c = 0; c < n->mNumChildren; ++c) node.children.push_back(x.index.at(n->mChildren[c]));
-    b.model.nodes.push_back(node);
-    if (x.top[i]) b.model.scenes[0].nodes.push_back(static_cast<int>(i));
+    b->model.nodes.push_back(node);
+    if (x.top[i]) b->model.scenes[0].nodes.push_back(static_cast<int>(i));
   }
   std::map<int, Eigen::Affine3d> bind_world;
   for (size_t i = 0; i < x.nodes.size(); ++i) {
-    s = AddSkinnedMesh(scene, x, conv, path, static_cast<int>(i), &b, &bind_world, warnings);
+    s = AddSkinnedMesh(scene, x, conv, path, static_cast<int>(i), b, &bind_world, warnings);
     if (!s.ok()) return s;
   }
-  const int moved = RestAtBindPose(x, conv, bind_world, &b, path, warnings);
+  const int moved = RestAtBindPose(x, conv, bind_world, b, path, warnings);
   if (moved > 0) {
-    conversion += "; rest pose: the bind pose (" + std::to_string(moved) + (moved == 1 ? " joint" : " joints") +
-                  " moved from the scene's pose)";
+    *conversion += "; rest pose: the bind pose (" + std::to_string(moved) + (moved == 1 ? " joint" : " joints") +
+                   " moved from the scene's pose)";
   }
-  s = AddAnimations(scene, x, conv, path, &b, warnings);
+  return AddAnimations(scene, x, conv, path, b, warnings);
+}
+
+// assimp's import of the bytes, converted to a GLB (*glb).
+Status ConvertToGlb(std::string* bytes, const std::string& path, bool fbx, std::string* glb, std::string* conversion,
+                    Warnings* warnings) {
+  Assimp::Importer importer;
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);
+  importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_ALL_GEOMETRY_LAYERS, true);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
+                         aiProcess_ValidateDataStructure;
+  const aiScene* scene = nullptr;
+  const std::string kind = fbx ? "FBX" : "Collada";
+  try {
+    scene = importer.ReadFileFromMemory(bytes->data(), bytes->size(), flags, fbx ? "fbx" : "dae");
+  } catch (const std::exception& e) {  // assimp reports its own errors; this is for what escapes it (bad_alloc)
+    return Status::BadInput(path + ": not a readable " + kind + " file: " + e.what());
+  }
+  if (!scene || !scene->mRootNode) {
+    return Status::BadInput(path + ": not a readable " + kind + " file: " + importer.GetErrorString());
+  }
+  bytes->clear();
+  bytes->shrink_to_fit();
+  ModelBuilder b;
+  Status s = BuildModel(scene, path, fbx, &b, conversion, warnings);
   if (!s.ok()) return s;
   importer.FreeScene();
-  std::ostringstream glb;
+  std::ostringstream out;
   tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&b.model, glb, false, true)) {
+  if (!writer.WriteGltfSceneToStream(&b.model, out, false, true)) {
     return Status::BadInput(path + ": could not convert the scene to glTF");
+  }
+  *glb = out.str();
+  return Status::Ok();
+}
+
+}  // namespace
+
+IsolationLimits AssimpLimits(size_t file_bytes) {
+  IsolationLimits limits;
+  limits.memory_bytes = (2ll << 30) + 64ll * static_cast<long long>(file_bytes);
+  limits.cpu_seconds = 60 + 10.0 * static_cast<double>(file_bytes) / (1 << 20);
+  return limits;
+}
+
+Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAsset* asset, Warnings* warnings,
+                   bool isolated) {
+  std::string glb, conversion;
+  Status s;
+  if (isolated) {
+    // assimp runs in a child process (io/isolated_call.h): a file that makes
+    // it crash, loop or allocate without bound is an error, not skinfit's end.
+    std::string answer;
+    s = RunIsolated(
+        [&](std::string* out) {
+          Warnings w;
+          std::string g, c;
+          Status r = ConvertToGlb(bytes, path, fbx, &g, &c, &w);
+          w.insert(w.begin(), c);
+          w.push_back(g);
+          *out = PackStrings(w);
+          return r;
+        },
+        AssimpLimits(bytes->size()), path, &answer);
+    bytes->clear();
+    if (!s.ok()) return s;
+    std::vector<std::string> parts;
+    if (!UnpackStrings(answer, &parts) || parts.size() < 2) {
+      return Status::BadInput(path + ": the parser's answer could not be read");
+    }
+    conversion = parts.front();
+    glb = parts.back();
+    if (warnings) warnings->insert(warnings->end(), parts.begin() + 1, parts.end() - 1);
+  } else {
+    s = ConvertToGlb(bytes, path, fbx, &glb, &conversion, warnings);
+    if (!s.ok()) return s;
   }
   const size_t slash = path.find_last_of('/');
   const std::string base_dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-  s = ParseGltf(glb.str(), path, base_dir, asset, warnings);
+  s = ParseGltf(glb, path, base_dir, asset, warnings);
   if (!s.ok()) return s;
   asset->conversion = conversion;
   return Status::Ok();

@@ -34,6 +34,7 @@
 #include <string>
 
 #include "io/gltf_reader.h"
+#include "io/isolated_call.h"
 #include "io/uri_rule.h"
 #include "model/status.h"
 
@@ -46,6 +47,18 @@ bool IsAssimpFile(const std::string& path);
 // mesh or bone at fault; assimp's own parse errors are passed on after the
 // file's name. asset->conversion says what was converted.
 Status ReadAssimpAsset(const std::string& path, GltfAsset* asset, Warnings* warnings);
+
+// The same from the file's bytes (FBX, or Collada when !fbx); `path` names
+// it in errors and is where relative references would be looked up. *bytes is
+// released once parsed. `isolated`: assimp runs in a child process within
+// AssimpLimits (what ReadAssimpAsset does); false runs it here (the fuzzer
+// does both: the child, then this process under the sanitizers).
+Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAsset* asset, Warnings* warnings,
+                   bool isolated);
+
+// What assimp may use on a file of `file_bytes`: 2 GiB of memory plus 64
+// bytes per byte of the file, and 60 s of CPU plus 10 s per MiB.
+IsolationLimits AssimpLimits(size_t file_bytes);
 
 // The one reader of rig files: glTF (.gltf, .glb) by ReadGltf, FBX and
 // Collada by ReadAssimpAsset.

@@ -125,6 +125,7 @@ class BlenderExamples(unittest.TestCase):
         cls.welded_cs = make_scene('welded_pv_cs', weld=True, corrective_smooth=True)
         cls.welded = make_scene('welded_pv', weld=True, corrective_smooth=False)
         cls.split = make_scene('split_pv', weld=False, corrective_smooth=False)
+        cls.split_cs = make_scene('split_pv_cs', weld=False, corrective_smooth=True)
         # The tool's targets of the welded Preserve Volume + Corrective Smooth scene,
         # the reference the other exports are compared with.
         open_scene(cls.welded_cs)
@@ -135,27 +136,29 @@ class BlenderExamples(unittest.TestCase):
                                                                                for f in cls.frames], 'rest.obj'),
                                   work('tool_cs', 'eval.json'))
 
-    def test_round_trip_weights_evaluate_to_the_report(self):
-        # Export with the tool (its command line), fit, import back as vertex groups.
-        out = work('round_trip', 'x')[:-2]
-        blender_tool(self.welded_cs, 'export', '--out', out, '--frames', FRAMES, '--holdout-every', '4')
+    def round_trip(self, scene, label, vertices, fitted_vertices):
+        """Exports with the tool (its command line), fits, imports back as vertex groups; Blender plays the
+        imported groups (linear: Preserve Volume off, no smoothing) at every example's frame at the report's rmse."""
+        out = work('round_trip_' + label, 'x')[:-2]
+        blender_tool(scene, 'export', '--out', out, '--frames', FRAMES, '--holdout-every', '4')
         report = os.path.join(out, 'report.json')
         fitted = os.path.join(out, 'fitted.glb')
         skinfit('fit', os.path.join(out, 'manifest.json'), '--out', fitted, '--report', report, '-q')
         imported = os.path.join(out, 'imported.blend')
-        p = blender_tool(self.welded_cs, 'import', fitted, '--save', imported)
-        self.assertIn("2338 vertices of 'Cesium_Man' took the weights of", p.stdout)
-        # Blender's Armature modifier, linear (Preserve Volume off, no smoothing), on
-        # the imported groups, at every example's frame, against its target; over
-        # the fitted rig's (split) vertices, as skinfit's report counts them.
+        p = blender_tool(scene, 'import', fitted, '--save', imported)
+        self.assertIn("%d vertices of 'Cesium_Man' took the weights of %d fitted vertices" %
+                      (vertices, fitted_vertices), p.stdout)
         mesh = open_scene(imported)
         mesh.modifiers['Armature'].use_deform_preserve_volume = False
         mesh.modifiers['CorrectiveSmooth'].show_viewport = False
+        # The targets are in the fitted rig's vertex order; the export recorded
+        # which Blender vertex each of them is.
+        order, _ = sb.gltf_vertex_order(os.path.join(out, 'rig.glb'), mesh)
         rest, _, _ = sb.read_fitted_skin(fitted, mesh.name)
-        ours = sb.world_coords(mesh.data, mesh.matrix_world)
-        nearest = np.array([np.argmin(((ours - p) ** 2).sum(axis=1)) for p in rest])
-        self.assertLess(np.abs(ours[nearest] - rest).max(), 1e-5)
+        self.assertEqual(len(order), fitted_vertices)
+        self.assertLess(np.abs(sb.world_coords(mesh.data, mesh.matrix_world)[order] - rest).max(), 1e-5)
         manifest = json.load(open(os.path.join(out, 'manifest.json')))
+        self.assertNotIn('target_rest', manifest)
         frames = {e['name']: e['frame'] for e in manifest['examples']}
         diagonal = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
         checked, worst, rows = 0, 0.0, {}
@@ -163,16 +166,30 @@ class BlenderExamples(unittest.TestCase):
             for name, rmse in per_example(report, section, 'fitted').items():
                 rows[name] = rmse
                 bpy.context.scene.frame_set(frames[name])
-                posed = sb.evaluated_coords(mesh)
+                posed = sb.evaluated_coords(mesh)[order]
                 target = load_obj(os.path.join(out, 'targets', name + '.obj'))
-                ours_rmse = np.sqrt(((posed[nearest] - target[nearest]) ** 2).sum(axis=1).mean())
+                ours_rmse = np.sqrt(((posed - target) ** 2).sum(axis=1).mean())
                 # Blender deforms in single precision: 1e-7 of the diagonal.
                 self.assertLess(abs(ours_rmse - rmse), 1e-7 * diagonal, name)
                 worst = max(worst, abs(ours_rmse - rmse))
                 checked += 1
         self.assertEqual(checked, 25)
-        print('round trip: 25 examples, Blender rmse vs the report: largest difference %.3g (rmse %.4g to %.4g)' %
-              (worst, min(rows.values()), max(rows.values())))
+        print('round trip (%s): 25 examples, Blender rmse vs the report: largest difference %.3g (rmse %.4g to %.4g)' %
+              (label, worst, min(rows.values()), max(rows.values())))
+        return json.load(open(report))
+
+    def test_round_trip_weights_evaluate_to_the_report(self):
+        self.round_trip(self.welded_cs, 'welded', 2338, 4558)
+
+    def test_split_seams_with_corrective_smooth_fit_without_hand_work(self):
+        # The glTF-imported mesh as it comes (seams split), Preserve Volume and
+        # Corrective Smooth: the smoothing moves seam duplicates apart, and
+        # each glTF vertex still gets its own target.
+        fitted = self.round_trip(self.split_cs, 'split', 3273, 4791)['fitted']
+        baseline = json.load(open(work('round_trip_split', 'report.json')))['baseline_input_weights']
+        print('split seams + Corrective Smooth: held-out erms fitted %.4g, input weights %.4g' %
+              (fitted['holdout']['erms'], baseline['holdout']['erms']))
+        self.assertLess(fitted['holdout']['erms'], 0.75 * baseline['holdout']['erms'])
 
     def test_welded_and_unwelded_targets_give_the_same_fit(self):
         fits = {}
@@ -182,9 +199,8 @@ class BlenderExamples(unittest.TestCase):
             sb.export_examples(folder, frames=FRAMES)
             frames = list(range(0, 49, 2))
             targets = ['targets/Anim_0_Armature_%04d.obj' % f for f in frames]
-            # The unwelded mesh keeps the glTF's vertices in order: no target_rest.
-            rest = 'rest.obj' if label == 'welded' else None
-            manifest = cesium_manifest(folder, frames, targets, rest, {'holdout': {'every': 4}})
+            # The targets are in the order of the tool's rig.glb: rest.obj maps them.
+            manifest = cesium_manifest(folder, frames, targets, 'rest.obj', {'holdout': {'every': 4}})
             fitted = os.path.join(folder, 'fitted.glb')
             report = os.path.join(folder, 'report.json')
             skinfit('fit', manifest, '--out', fitted, '--report', report, '-q')
@@ -200,9 +216,12 @@ class BlenderExamples(unittest.TestCase):
             self.assertLess(abs(m_split[section]['erms'] - m_weld[section]['erms']), 1e-6 * m_split[section]['erms'])
 
     def test_blender_obj_export_of_the_whole_scene_picks_the_mesh(self):
-        open_scene(self.welded_cs)
-        bpy.ops.mesh.primitive_cube_add(size=0.3, location=(1, 0, 0))
+        mesh = open_scene(self.welded_cs)
         folder = work('multi', 'x')[:-2]
+        # Blender's OBJ exporter keeps the mesh's own vertex order: its rest mesh.
+        blender_rest = os.path.join(folder, 'blender_rest.obj')
+        sb.write_obj(blender_rest, mesh.name, sb.world_coords(mesh.data, mesh.matrix_world), [])
+        bpy.ops.mesh.primitive_cube_add(size=0.3, location=(1, 0, 0))
         targets = []
         for f in self.frames:
             bpy.context.scene.frame_set(f)
@@ -212,7 +231,7 @@ class BlenderExamples(unittest.TestCase):
         with open(targets[0]) as f:
             objects = [line.split()[1] for line in f if line.startswith('o ')]
         self.assertEqual(len(objects), 2, objects)
-        manifest = cesium_manifest(folder, self.frames, targets, os.path.join(self.tool_dir, 'rest.obj'))
+        manifest = cesium_manifest(folder, self.frames, targets, blender_rest)
         p = skinfit('eval', manifest, '--rig', cesium(), '--report', os.path.join(folder, 'eval.json'))
         # Blender writes per-corner normals: said once, not once per file.
         self.assertEqual(p.stderr.count('normals are not one per vertex'), 1, p.stderr)
@@ -229,14 +248,14 @@ class BlenderExamples(unittest.TestCase):
             bpy.ops.wm.obj_export(filepath=zup[-1], export_selected_objects=False, apply_modifiers=True,
                                   export_materials=False, forward_axis='Y', up_axis='Z')
         zdir = work('zup', 'x')[:-2]
-        manifest = cesium_manifest(zdir, self.frames, zup, os.path.join(self.tool_dir, 'rest.obj'))
+        manifest = cesium_manifest(zdir, self.frames, zup, blender_rest)
         report = os.path.join(zdir, 'eval.json')
         p = skinfit('eval', manifest, '--rig', cesium(), '--report', report, expect=2)
         self.assertIn('looks Z-up', p.stderr)
         self.assertFalse(os.path.exists(report))
         space = json.loads(p.stderr.split('"target_space": ', 1)[1].split(' it comes', 1)[0])
         self.assertEqual(space, {'axes': ['x', 'z', '-y'], 'scale': 1.0})
-        manifest = cesium_manifest(zdir, self.frames, zup, os.path.join(self.tool_dir, 'rest.obj'),
+        manifest = cesium_manifest(zdir, self.frames, zup, blender_rest,
                                    {'target_space': space})
         rmse = eval_rmse(manifest, report)
         for name in rmse:
@@ -351,6 +370,99 @@ class BlenderExamples(unittest.TestCase):
               (erms['lbs'], erms['helpers'], ', '.join(h['name'] for h in kept) or 'none kept'))
         self.assertLessEqual(erms['helpers'], erms['lbs'])
 
+    def test_fbx_exports_pose_as_blenders_fbx_importer_plays_them(self):
+        # CesiumMan and Fox, imported from glTF and exported by Blender as FBX
+        # (default settings) and as glTF: at every frame of every action,
+        # skinfit's posed FBX mesh is what Blender's own FBX importer plays
+        # (1e-5 of the diagonal), and it departs from skinfit's posed glTF by no
+        # more than the FBX file itself departs from the scene it was made from
+        # (Blender's exporter simplifies curves and keeps Euler angles in float32),
+        # plus 1e-5.
+        for asset, mesh_name in (('CesiumMan', 'Cesium_Man'), ('Fox', 'fox')):
+            fbx, glb = blender_fbx_and_gltf(asset)
+            scene = scene_poses(os.path.join(ARGS['fixtures'], 'gltf', asset + '.glb'), 'gltf', mesh_name)
+            imported = scene_poses(fbx, 'fbx', None)
+            for action, frames in imported['frames'].items():
+                start = frames[0]
+                times = [(f - start) / 24.0 for f in frames]
+                # The FBX take as assimp names it, the glTF export's animation
+                # (the action without the "_ARMATURE" suffix Blender's glTF
+                # importer gave it); both start at time 0 here.
+                armature, action_name = action.split('|')[0], action.split('|')[-1]
+                ours = skinfit_poses(fbx, action.split('|', 1)[1], times)
+                suffix = '_' + armature
+                theirs = skinfit_poses(glb, action_name[:-len(suffix)] if action_name.endswith(suffix) else action_name,
+                                       times)
+                match = nearest(imported['rest'], ours['rest'])
+                to_scene = nearest(scene['rest'], imported['rest'])
+                to_gltf = nearest(theirs['rest'], ours['rest'])
+                diag = np.linalg.norm(imported['rest'].max(axis=0) - imported['rest'].min(axis=0))
+                vs_importer = max(np.abs(p - imported['posed'][action][k][match]).max()
+                                  for k, p in enumerate(ours['posed'])) / diag
+                file_loss = max(np.abs(imported['posed'][action][k] - scene['posed'][action_name][k][to_scene]).max()
+                                for k in range(len(frames))) / diag
+                vs_gltf = max(np.abs(p - theirs['posed'][k][to_gltf]).max() for k, p in enumerate(ours['posed'])) / diag
+                print('%s %s: %d frames; skinfit vs Blender\'s FBX importer %.3g of the diagonal; the FBX file vs '
+                      'the scene %.3g; skinfit FBX vs skinfit glTF %.3g' %
+                      (asset, action, len(frames), vs_importer, file_loss, vs_gltf))
+                self.assertLess(vs_importer, 1e-5, action)
+                self.assertLess(vs_gltf, file_loss + 1e-5, action)
+
+    def test_a_fit_of_the_fbx_rig_gives_the_gltf_rigs_weights(self):
+        # RiggedSimple with Corrective Smooth: the tool's examples fitted onto
+        # the tool's rig.glb and onto the same scene exported as FBX (its own
+        # curves for its poses: Blender's FBX of RiggedSimple is lossless, 3e-7
+        # of the diagonal, where CesiumMan's and Fox's lose up to 2.5e-3, see
+        # the test above), with the choices fixed so that each vertex is fitted
+        # on its own: the same weights at every rest position.
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'RiggedSimple.glb'))
+        _, mesh = sb.find_rig(None, None)
+        mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
+        folder = work('fbx_fit', 'x')[:-2]
+        manifest = sb.export_examples(folder)
+        fbx = os.path.join(folder, 'rig.fbx')
+        bpy.ops.export_scene.fbx(filepath=fbx, use_mesh_modifiers=False)  # the rest mesh, not the smoothed one
+        start = manifest['examples'][0]['frame']
+        fbx_manifest = dict(manifest, rig='rig.fbx', pose_source='rig.fbx', target_rest='rest.obj',
+                            examples=[{'name': e['name'], 'clip': 0, 'time': (e['frame'] - start) / 24.0,
+                                       'target': e['target']} for e in manifest['examples']])
+        fixed = ['-q', '--smooth', '0', '--smoothing-passes', '0', '--prior-strength', '0.1']
+        fits = {}
+        for label, m in (('gltf', os.path.join(folder, 'manifest.json')),
+                         ('fbx', write_manifest(os.path.join(folder, 'fbx_manifest.json'), fbx_manifest))):
+            fitted = os.path.join(folder, label + '_fitted.glb')
+            skinfit('fit', m, '--out', fitted, '--report', os.path.join(folder, label + '.json'), *fixed)
+            fits[label] = sb.read_fitted_skin(fitted, mesh.name)
+        (rest_f, w_f, names_f), (rest_g, w_g, names_g) = fits['fbx'], fits['gltf']
+        match = nearest(rest_g, rest_f)
+        diag = np.linalg.norm(rest_g.max(axis=0) - rest_g.min(axis=0))
+        self.assertLess(np.linalg.norm(rest_g[match] - rest_f, axis=1).max(), 1e-6 * diag)
+        common = [n for n in names_f if n in names_g and w_g[:, names_g.index(n)].max() > 0]
+        self.assertEqual(len(common), 2)
+        worst = max(np.abs(w_f[:, names_f.index(n)] - w_g[match, names_g.index(n)]).max() for n in common)
+        moved = max(np.abs(w_g[:, names_g.index(n)] - sb.read_fitted_skin(os.path.join(folder, 'rig.glb'),
+                                                                           mesh.name)[1][:, names_g.index(n)]).max()
+                    for n in common)
+        print('fit of the FBX rig vs the glTF rig (%d and %d vertices, %d examples): largest weight difference %.3g '
+              '(the fit moved weights by up to %.3g)' % (len(rest_f), len(rest_g), len(manifest['examples']), worst,
+                                                        moved))
+        self.assertGreater(moved, 0.05)  # the examples changed the weights: the comparison is not of priors
+        # The two files' poses are float32 curves (FBX: Euler angles, glTF:
+        # quaternions): they agree to 3e-7 of the diagonal, not to double
+        # precision, and near the joint, where the two bones move alike, the
+        # weights amplify that: 1e-6 is out of reach of the inputs (measured
+        # 8.9e-6 here); 1e-4 says the rigs are the same where a misread rest,
+        # bind or joint would move weights by 1e-2 and more.
+        frames = [e['frame'] for e in manifest['examples']]
+        posed_f = skinfit_poses(fbx, 0, [(f - start) / 24.0 for f in frames])['posed']
+        posed_g = skinfit_poses(os.path.join(folder, 'rig.glb'), 0, [f / 24.0 for f in frames])
+        to_g = nearest(posed_g['rest'], skinfit_poses(fbx, 'none', [0])['rest'])
+        pose_gap = max(np.abs(a - b[to_g]).max() for a, b in zip(posed_f, posed_g['posed'])) / diag
+        print('the two rigs\' poses at the examples differ by up to %.3g of the diagonal' % pose_gap)
+        self.assertLess(pose_gap, 1e-6)
+        self.assertLess(worst, 1e-4)
+
     def test_the_tool_uses_the_python_module_when_it_is_built(self):
         if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
             self.skipTest('the Python module is not built')
@@ -374,6 +486,72 @@ class BlenderExamples(unittest.TestCase):
         p = blender_tool(self.welded_cs, 'import', other, '--save', saved, expect=2)
         self.assertIn('Fox.glb: ', p.stderr)
         self.assertFalse(os.path.exists(saved))
+
+
+EXPORTS = {}
+
+
+def blender_fbx_and_gltf(asset):
+    """The asset imported from fixtures/gltf and exported by Blender as FBX and as glTF (defaults); made once."""
+    if asset not in EXPORTS:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', asset + '.glb'))
+        fbx, glb = work('fbx', asset + '.fbx'), work('fbx', asset + '.glb')
+        bpy.ops.export_scene.fbx(filepath=fbx)
+        bpy.ops.export_scene.gltf(filepath=glb, export_format='GLB')
+        EXPORTS[asset] = (fbx, glb)
+    return EXPORTS[asset]
+
+
+def scene_poses(path, kind, mesh_name):
+    """Blender's rest mesh and its mesh at every frame of every action of the imported file."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if kind == 'fbx':
+        bpy.ops.import_scene.fbx(filepath=path)
+    else:
+        bpy.ops.import_scene.gltf(filepath=path)
+    mesh = bpy.data.objects[mesh_name] if mesh_name else [o for o in bpy.data.objects if o.type == 'MESH'][0]
+    armature = sb.deforming_armature(mesh)
+    armature.data.pose_position = 'REST'
+    bpy.context.view_layer.update()
+    out = {'rest': sb.evaluated_coords(mesh), 'frames': {}, 'posed': {}}
+    armature.data.pose_position = 'POSE'
+    if armature.animation_data is None:
+        armature.animation_data_create()
+    armature.animation_data.use_nla = False
+    for action in bpy.data.actions:
+        armature.animation_data.action = action
+        lo, hi = int(round(action.frame_range[0])), int(round(action.frame_range[1]))
+        frames = list(range(lo, hi + 1))
+        posed = []
+        for f in frames:
+            bpy.context.scene.frame_set(f)
+            posed.append(sb.evaluated_coords(mesh))
+        # Blender's FBX importer names an action ARMATURE|TAKE, the take
+        # ARMATURE|ACTION: the glTF import's action is the last part.
+        key = action.name if kind == 'fbx' else action.name.split('|')[-1]
+        out['frames'][key], out['posed'][key] = frames, posed
+    return out
+
+
+def skinfit_poses(rig, clip, times):
+    out = work('fbx', 'pose.json')
+    skinfit('pose', '--rig', rig, '--clip', 'none', '--out', out, '-q')
+    rest = np.concatenate([np.array(m['positions']).reshape(-1, 3) for m in json.load(open(out))['samples'][0]['meshes']])
+    skinfit('pose', '--rig', rig, '--clip', str(clip), '--times', ','.join('%.9g' % t for t in times), '--out', out, '-q')
+    posed = [np.concatenate([np.array(m['positions']).reshape(-1, 3) for m in s['meshes']])
+             for s in json.load(open(out))['samples']]
+    return {'rest': rest, 'posed': posed}
+
+
+def nearest(a, b):
+    """For each row of b, the index of the nearest row of a."""
+    from mathutils.kdtree import KDTree
+    tree = KDTree(len(a))
+    for i, p in enumerate(a):
+        tree.insert(p, i)
+    tree.balance()
+    return np.array([tree.find(p)[1] for p in b])
 
 
 def largest(a, b):

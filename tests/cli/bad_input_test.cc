@@ -139,6 +139,30 @@ std::string NpyManifest(CliTest* t, const std::function<std::string(const std::s
   return m.dump(2);
 }
 
+const std::string kDae = "fbx/RiggedSimple.dae";
+
+// The Collada fixture's skinned mesh node (the last node of its scene).
+std::string DaeMeshNode(const std::string& dae) {
+  const size_t i = dae.find("          <node id=\"Cylinder\"");
+  EXPECT_NE(i, std::string::npos);
+  return dae.substr(i, dae.find("</node>", i) + 7 - i);
+}
+
+// The FBX fixture with every node's InheritType set to `type` (binary patch of
+// the Properties70 records Blender wrote with 1).
+std::string FbxWithInheritType(int type) {
+  const std::string record("InheritTypeS\x04\0\0\0enumS\0\0\0\0S\0\0\0\0I", 31);
+  std::string bytes = Read(Fixture("fbx/RiggedSimple.fbx"));
+  int patched = 0;
+  for (size_t at = bytes.find(record); at != std::string::npos; at = bytes.find(record, at + 1)) {
+    if (bytes.compare(at + record.size(), 4, std::string("\x01\0\0\0", 4)) != 0) continue;
+    bytes[at + record.size()] = static_cast<char>(type);
+    ++patched;
+  }
+  EXPECT_EQ(patched, 6);
+  return bytes;
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Catalogue, BadInputTest,
     ::testing::Values(
@@ -255,6 +279,67 @@ INSTANTIATE_TEST_SUITE_P(
               return Pose(path("noskin.gltf")) + path("out.json") + "'";
             },
             2, "noskin.gltf: has no skinned mesh"},
+        Row{"FBX / Collada mesh with no skin",
+            [](CliTest* t, auto path) {
+              std::string dae = Read(Fixture(kDae));
+              dae = Replace(dae, "<instance_controller url=\"#Armature_Cylinder-skin\">",
+                            "<instance_geometry url=\"#Cylinder-mesh\">");
+              dae = Replace(Replace(dae, "</instance_controller>", "</instance_geometry>"),
+                            "<skeleton>#Armature_Node_2</skeleton>", "");
+              std::ofstream(path("noskin.dae")) << dae;
+              return Pose(path("noskin.dae")) + path("out.json") + "'";
+            },
+            2, "noskin.dae: node 'Cylinder': 1 of its 1 meshes have no skin(.|\n)*noskin.dae: has no skinned mesh"},
+        Row{"Collada skin without inverse bind matrices (no bind pose)",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("nobind.dae")) << Replace(
+                  Read(Fixture(kDae)),
+                  "<input semantic=\"INV_BIND_MATRIX\" source=\"#Armature_Cylinder-skin-bind_poses\"/>", "");
+              return Pose(path("nobind.dae")) + path("out.json") + "'";
+            },
+            2, "nobind.dae: not a readable Collada file: "},
+        Row{"FBX / Collada with several skinned meshes and no --mesh",
+            [](CliTest* t, auto path) {
+              const std::string dae = Read(Fixture(kDae));
+              const std::string node = DaeMeshNode(dae);
+              std::ofstream(path("two.dae"))
+                  << Replace(dae, node,
+                             node + "\n" + Replace(node, "id=\"Cylinder\" name=\"Cylinder\"",
+                                                   "id=\"Cylinder2\" name=\"Cylinder2\""));
+              return "bind --rig '" + path("two.dae") + "' --out '" + path("out.glb") + "'";
+            },
+            1, "two.dae: has 2 skinned meshes \\(has 'Cylinder', 'Cylinder2'\\); choose one with --mesh"},
+        Row{"FBX joint with segment scale compensate under a scaled parent (InheritType 2)",
+            [](CliTest* t, auto path) {
+              const std::string bytes = FbxWithInheritType(2);
+              std::ofstream(path("ssc.fbx"), std::ios::binary).write(bytes.data(), bytes.size());
+              return Pose(path("ssc.fbx")) + path("out.json") + "'";
+            },
+            2, "ssc.fbx: node 'Armature': InheritType 2 \\(segment scale compensate\\) under 'Node_0', scaled "
+               "\\(100, 100, 100\\)"},
+        Row{"FBX / Collada naming a texture file that does not exist (not an error: textures are not read)",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("tex.dae")) << Replace(
+                  Read(Fixture(kDae)), "<library_images/>",
+                  "<library_images><image id=\"skin-png\"><init_from>missing_skin.png</init_from></image>"
+                  "</library_images>");
+              return "inspect '" + path("tex.dae") + "'";
+            },
+            0, "tex.dae: Collada: Z up, 100 cm per unit -> Y up, metres .* 1 skinned mesh nodes"},
+        Row{"FBX output asked for (skinfit writes glTF only)",
+            [](CliTest* t, auto path) {
+              return "bind --rig '" + Fixture("fbx/RiggedSimple.fbx") + "' --out '" + path("out.fbx") + "'";
+            },
+            1, "--out .*out.fbx: skinfit reads FBX and Collada rigs but writes glTF only"},
+        Row{"Collada whose one damaged byte makes assimp allocate without bound (found by fuzzing)",
+            [](CliTest* t, auto path) {
+              std::string dae = Read(Fixture(kDae));
+              EXPECT_EQ(dae.substr(10400, 16), "23 21 21 19 19 1");
+              dae[10413] = '\x8a';  // "19" -> "1\x8a" in the polylist's indices
+              std::ofstream(path("damaged.dae"), std::ios::binary) << dae;
+              return Pose(path("damaged.dae")) + path("out.json") + "'";
+            },
+            2, "damaged.dae: the parser needed more than [0-9]+ MB of memory for it, the limit for a file of its size"},
         Row{"BVH missing brace",
             [](CliTest* t, auto path) {
               std::ofstream(path("brace.bvh"))

@@ -8,11 +8,16 @@
 #
 #     Writes a skinfit example set from the scene: DIR/rig.glb (the armature and the
 #     mesh at rest, exported by Blender's glTF exporter, the action as the clip named
-#     like it), DIR/rest.obj (the mesh's own vertices at rest: the targets' topology,
-#     welded or not), DIR/targets/*.obj (the mesh as the scene deforms it, every
-#     modifier on, one per frame and, with --shape-keys, one per shape key at full
-#     value) and DIR/manifest.json naming them ("target_rest": rest.obj maps the
-#     targets onto the glTF's split vertices). Then: skinfit fit DIR/manifest.json ...
+#     like it), DIR/targets/*.obj (the mesh as the scene deforms it, every modifier
+#     on, one per frame and, with --shape-keys, one per shape key at full value),
+#     DIR/rest.obj (the mesh at rest, no modifier) and DIR/manifest.json naming them.
+#     The OBJ files have rig.glb's vertices, in its order: the glTF exporter splits
+#     vertices at UV and normal seams, and the export records which Blender vertex
+#     each glTF vertex is (a temporary attribute, _SKINFIT_VERTEX), so a deformer
+#     that moves seam duplicates apart (Corrective Smooth on a glTF-imported,
+#     unwelded mesh) still gives each rig vertex its own target. rest.obj can serve
+#     as "target_rest" when the targets are fitted onto another rig of the same mesh.
+#     Then: skinfit fit DIR/manifest.json ...
 #
 #   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- import FITTED.glb
 #       --save OUT.blend [--mesh NAME]
@@ -106,10 +111,6 @@ def evaluated_coords(mesh):
         evaluated.to_mesh_clear()
 
 
-def faces_of(mesh_data):
-    return [tuple(p.vertices) for p in mesh_data.polygons]
-
-
 def write_obj(path, name, coords, faces):
     tmp = path + '.part'
     with open(tmp, 'w') as f:
@@ -124,7 +125,8 @@ def write_obj(path, name, coords, faces):
 # ----------------------------------------------------------------------------- export
 
 def parse_frames(text, action):
-    lo, hi = (int(math.floor(action.frame_range[0] + 1e-6)), int(math.floor(action.frame_range[1] + 1e-6)))
+    # The action's whole frames (its range is float: 0.9999989 is frame 1).
+    lo, hi = (int(math.ceil(action.frame_range[0] - 1e-3)), int(math.floor(action.frame_range[1] + 1e-6)))
     if not text:
         return list(range(lo, hi + 1))
     parts = text.split(':')
@@ -139,6 +141,62 @@ def parse_frames(text, action):
     if first < lo or last > hi:
         raise SkinfitError("--frames %d:%d is outside action '%s' (frames %d to %d)" % (first, last, action.name, lo, hi))
     return list(range(first, last + 1, step))
+
+
+# A point attribute the glTF exporter writes as '_' + its name in capitals.
+VERTEX_ATTRIBUTE = 'skinfit_vertex'
+GLTF_VERTEX_ATTRIBUTE = '_SKINFIT_VERTEX'
+
+
+def export_rig(armature, mesh, action, path):
+    """rig.glb: the armature and the mesh at rest, the action as one clip, each vertex's Blender index as an attribute."""
+    attribute = mesh.data.attributes.new(VERTEX_ATTRIBUTE, 'FLOAT', 'POINT')
+    # The action's range in whole frames: an imported action's float range
+    # (0.9999989 for frame 1) makes the exporter sample from frame 0 but time
+    # the samples from frame 1, one frame late.
+    saved_range = (action.use_frame_range, action.frame_start, action.frame_end) if action else None
+    if action is not None:
+        lo, hi = parse_frames(None, action)[0], parse_frames(None, action)[-1]
+        action.use_frame_range = True
+        action.frame_start, action.frame_end = lo, hi
+    try:
+        attribute.data.foreach_set('value', np.arange(len(mesh.data.vertices), dtype=np.float32))
+        bpy.ops.object.select_all(action='DESELECT')
+        armature.select_set(True)
+        mesh.select_set(True)
+        bpy.context.view_layer.objects.active = armature
+        bpy.ops.export_scene.gltf(filepath=path, export_format='GLB', use_selection=True, export_attributes=True,
+                                  export_apply=False, export_yup=True, export_skins=True,
+                                  export_animations=action is not None, export_nla_strips=False,
+                                  export_anim_single_armature=False,
+                                  export_nla_strips_merged_animation_name=action.name if action else 'Animation',
+                                  export_frame_range=False, export_force_sampling=True, export_frame_step=1)
+    finally:
+        mesh.data.attributes.remove(mesh.data.attributes[VERTEX_ATTRIBUTE])
+        if saved_range is not None:
+            action.use_frame_range, action.frame_start, action.frame_end = saved_range
+
+
+def gltf_vertex_order(path, mesh):
+    """The Blender vertex of each vertex of the exported mesh (its primitives in order), and its triangles."""
+    doc, buffers = read_gltf(path)
+    nodes = [n for n in doc.get('nodes', []) if n.get('name') == mesh.name and 'mesh' in n]
+    if len(nodes) != 1:
+        raise SkinfitError("%s: the exporter wrote %d nodes named '%s'" % (path, len(nodes), mesh.name))
+    order, faces, first = [], [], 0
+    for prim in doc['meshes'][nodes[0]['mesh']]['primitives']:
+        if GLTF_VERTEX_ATTRIBUTE not in prim['attributes']:
+            raise SkinfitError('%s: the exporter did not write the %s attribute' % (path, GLTF_VERTEX_ATTRIBUTE))
+        index = read_accessor(doc, buffers, prim['attributes'][GLTF_VERTEX_ATTRIBUTE], path)[:, 0]
+        order.append(np.rint(index).astype(np.int64))
+        if 'indices' in prim:
+            tri = read_accessor(doc, buffers, prim['indices'], path)[:, 0].astype(np.int64).reshape(-1, 3) + first
+            faces.extend(tuple(t) for t in tri)
+        first += len(index)
+    order = np.concatenate(order) if order else np.zeros(0, np.int64)
+    if len(order) == 0 or order.min() < 0 or order.max() >= len(mesh.data.vertices):
+        raise SkinfitError('%s: the %s attribute names vertices the mesh does not have' % (path, GLTF_VERTEX_ATTRIBUTE))
+    return order, faces
 
 
 def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=None, frames=None, shape_keys=False,
@@ -179,15 +237,27 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
             armature.animation_data.action = action
         # The action alone, as the glTF exporter samples it (NLA off).
         armature.animation_data.use_nla = False
-        faces = faces_of(mesh.data)
+        # The rig first: armature and mesh at rest (the Armature modifier
+        # becomes the skin; no other modifier applied), the action alone as one
+        # clip named like it (the exporter's defaults would sample every action
+        # of the armature and, merged, over the range of all of them). Each
+        # vertex carries its Blender index as an attribute, so that the targets
+        # can be written in the glTF's own vertex order: the exporter splits
+        # vertices at UV and normal seams, and a deformer that moves seam
+        # duplicates apart (Corrective Smooth on an unwelded mesh) leaves no
+        # other way to tell which glTF vertex is which.
+        rig_path = os.path.join(out_dir, 'rig.glb')
+        export_rig(armature, mesh, action, rig_path)
+        order, faces = gltf_vertex_order(rig_path, mesh)
         # The targets' topology at rest: the mesh's own vertices, no modifier.
-        write_obj(os.path.join(out_dir, 'rest.obj'), mesh.name, world_coords(mesh.data, mesh.matrix_world), faces)
+        write_obj(os.path.join(out_dir, 'rest.obj'), mesh.name, world_coords(mesh.data, mesh.matrix_world)[order],
+                  faces)
         for k in keys:
             k.value = 0.0
         for f in frame_list:
             scene.frame_set(f)
             name = '%s_%04d' % (action.name, f)
-            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh), faces)
+            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh)[order], faces)
             examples.append({'name': name, 'clip': action.name, 'frame': f, 'target': 'targets/%s.obj' % name})
         for k in keys:
             if shape_key_frame is None:
@@ -197,7 +267,7 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
             for other in keys:
                 other.value = 1.0 if other == k else 0.0
             name = 'shape_%s' % k.name
-            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh), faces)
+            write_obj(os.path.join(out_dir, 'targets', name + '.obj'), mesh.name, evaluated_coords(mesh)[order], faces)
             ex = {'name': name, 'target': 'targets/%s.obj' % name}
             if shape_key_frame is None:
                 ex['pose'] = {}
@@ -207,20 +277,6 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
             armature.data.pose_position = saved_position
         for k, v in zip(keys, saved_values):
             k.value = v
-        # The rig: armature and mesh at rest (the Armature modifier becomes the
-        # skin; no other modifier applied), the action alone as one clip named
-        # like it (the exporter's defaults would sample every action of the
-        # armature and, merged, over the range of all of them).
-        scene.frame_set(saved_frame)
-        bpy.ops.object.select_all(action='DESELECT')
-        armature.select_set(True)
-        mesh.select_set(True)
-        bpy.context.view_layer.objects.active = armature
-        bpy.ops.export_scene.gltf(filepath=os.path.join(out_dir, 'rig.glb'), export_format='GLB', use_selection=True,
-                                  export_apply=False, export_yup=True, export_skins=True, export_animations=action is not None,
-                                  export_nla_strips=False, export_anim_single_armature=False,
-                                  export_nla_strips_merged_animation_name=action.name if action else 'Animation',
-                                  export_frame_range=False, export_force_sampling=True, export_frame_step=1)
     finally:
         armature.data.pose_position = saved_position
         armature.animation_data.action = saved_action
@@ -235,7 +291,6 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
         'mesh': mesh.name,
         'pose_source': 'rig.glb',
         'fps': scene.render.fps,
-        'target_rest': 'rest.obj',
         'examples': examples,
     }
     if holdout_every > 0:
@@ -370,6 +425,28 @@ def read_fitted_skin(path, mesh_name):
 
 # ----------------------------------------------------------------------------- import
 
+def recorded_vertices(fitted_path, mesh, rest, ours, tolerance):
+    """Per Blender vertex, the fitted glTF vertices the export recorded as it (rest positions checked), or None."""
+    doc, buffers = read_gltf(fitted_path)
+    nodes = [n for n in doc.get('nodes', []) if 'mesh' in n and 'skin' in n and n.get('name') == mesh.name]
+    if len(nodes) != 1:
+        return None
+    ids = []
+    for prim in doc['meshes'][nodes[0]['mesh']]['primitives']:
+        if GLTF_VERTEX_ATTRIBUTE not in prim['attributes']:
+            return None
+        ids.append(np.rint(read_accessor(doc, buffers, prim['attributes'][GLTF_VERTEX_ATTRIBUTE], fitted_path)[:, 0]))
+    ids = np.concatenate(ids).astype(np.int64)
+    if len(ids) != len(rest) or ids.min(initial=0) < 0 or ids.max(initial=0) >= len(ours):
+        return None
+    if np.linalg.norm(ours[ids] - rest, axis=1).max(initial=0) > tolerance:
+        return None  # another mesh than the one exported
+    own = [[] for _ in range(len(ours))]
+    for i, v in enumerate(ids):
+        own[v].append(i)
+    return own
+
+
 def import_weights(fitted_path, save_path, mesh_name=None):
     """Replaces the mesh's bone vertex groups by the fitted weights and saves save_path; returns a summary dict."""
     from mathutils.kdtree import KDTree
@@ -381,10 +458,13 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     if unknown:
         raise SkinfitError("%s: joints %s are not bones of armature '%s' (a rig with helper bones cannot become "
                            "vertex groups)" % (fitted_path, unknown, armature.name))
-    # Each Blender vertex takes the glTF vertices at its rest position.
+    # Each Blender vertex takes the glTF vertices that the export recorded as
+    # its own (rig.glb's _SKINFIT_VERTEX, which the fitted glTF keeps), or else
+    # those at its rest position.
     diag = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))) if len(rest) else 0.0
     tolerance = max(1e-5 * diag, 2e-6)
     ours = world_coords(mesh.data, mesh.matrix_world)
+    own = recorded_vertices(fitted_path, mesh, rest, ours, tolerance)
     tree = KDTree(len(rest))
     for i, p in enumerate(rest):
         tree.insert(p, i)
@@ -392,6 +472,11 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     per_vertex = np.zeros((len(ours), len(names)))
     far, disagree = [], 0.0
     for v, p in enumerate(ours):
+        if own is not None and own[v]:
+            rows = weights[own[v]]
+            per_vertex[v] = rows.mean(axis=0)
+            disagree = max(disagree, float(np.abs(rows - rows[0]).max()))
+            continue
         found = tree.find_range(p, tolerance)
         if not found:
             far.append((v, tree.find(p)[2]))

@@ -1,0 +1,37 @@
+// Running a third-party parser on untrusted bytes in a child process, so that
+// whatever it does (crash, abort, allocate without bound, loop) becomes a
+// clear error instead of taking skinfit down. Used for assimp
+// (io/fbx_reader.h), which is not ours to fix.
+#ifndef SKINFIT_IO_ISOLATED_CALL_H_
+#define SKINFIT_IO_ISOLATED_CALL_H_
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "model/status.h"
+
+namespace skinfit {
+
+struct IsolationLimits {
+  // Largest resident memory of the child, bytes; it is stopped beyond it.
+  long long memory_bytes = 0;
+  // Largest CPU time of the child, seconds.
+  double cpu_seconds = 0;
+};
+
+// Runs work(&bytes) in a forked child (only the calling thread is copied;
+// work must not rely on other threads or on locks they hold) and returns its
+// Status and bytes. A child that crashes, exceeds a limit or exits without
+// answering gives BadInput naming `what` and the cause. Where fork is not
+// available the work runs in this process.
+Status RunIsolated(const std::function<Status(std::string* bytes)>& work, const IsolationLimits& limits,
+                   const std::string& what, std::string* bytes);
+
+// Several strings as one (length-prefixed), for a child's answer, and back.
+std::string PackStrings(const std::vector<std::string>& parts);
+bool UnpackStrings(const std::string& packed, std::vector<std::string>* parts);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_ISOLATED_CALL_H_
