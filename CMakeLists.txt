@@ -100,6 +100,7 @@ add_library(skinfit_io STATIC
   io/bvh_reader.cc
   io/fbx_reader.cc
   io/isolated_call.cc
+  io/fbx_writer.cc
   io/file_kind.cc
   io/gltf_internal.cc
   io/gltf_primitives.cc

@@ -56,7 +56,7 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   }
   options.bind.max_influences = args.max_influences;
   options.bind.heat = args.heat;
-  options.binary = KindOfFile(args.out) == FileKind::kGltfBinary;
+  options.binary = KindOfFile(args.out) != FileKind::kGltfText;  // .glb, or a .fbx made from one
   std::string error;
   if (!options.IsValid(&error)) return Usage(error, err);
   GltfAsset asset;
@@ -71,7 +71,9 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(result.warnings, args.common, err);
   OutputSet outputs;
   outputs.AddInputs({args.rig, args.skeleton, args.rest});
-  s = outputs.Add(args.out, result.gltf);
+  std::string rig_bytes;
+  s = RigFileBytes(args.out, result.gltf, args.rig.empty() ? 0 : smi, &rig_bytes);
+  if (s.ok()) s = outputs.Add(args.out, rig_bytes);
   if (s.ok() && !args.report.empty()) {
     const std::string rig_label = args.rig.empty() ? args.skeleton + " + " + args.rest : args.rig;
     s = outputs.Add(args.report, BindReportJson(result, options, rig_label, args.out).dump(2));

@@ -11,6 +11,7 @@
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
 #include "io/fbx_reader.h"
+#include "io/fbx_writer.h"
 #include "io/gltf_reader.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
@@ -466,13 +467,20 @@ int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const Glt
 }
 
 std::string RigOutputProblem(const std::string& out) {
-  if (IsGltfFile(out)) return "";
-  const FileKind k = KindOfFile(out);
-  if (k == FileKind::kFbx || k == FileKind::kCollada) {
-    return "--out " + out + ": skinfit reads FBX and Collada rigs but writes glTF only (.glb or .gltf); " +
-           "write a .glb (Blender imports it and exports FBX)";
+  if (IsGltfFile(out) || KindOfFile(out) == FileKind::kFbx) return "";
+  if (KindOfFile(out) == FileKind::kCollada) {
+    return "--out " + out + ": skinfit reads Collada rigs but writes glTF (.glb, .gltf) or FBX (.fbx)";
   }
-  return "--out must end in .glb or .gltf";
+  return "--out must end in .glb, .gltf or .fbx";
+}
+
+Status RigFileBytes(const std::string& out, const std::string& gltf, int skinned_mesh, std::string* bytes) {
+  if (KindOfFile(out) != FileKind::kFbx) {
+    *bytes = gltf;
+    return Status::Ok();
+  }
+  Status s = GltfBytesToFbx(gltf, skinned_mesh, bytes, nullptr);
+  return s.ok() ? s : s.WithPrefix(out);
 }
 
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {

@@ -54,9 +54,13 @@ struct CommonFlags {
 // "" or the usage error.
 std::string ApplyCommonFlags(const CommonFlags& common);
 
-// Why `out` cannot name a written rig ("" when it can: .glb or .gltf). FBX
-// and Collada are read only (docs/user_guide.md, "Maya and FBX").
+// Why `out` cannot name a written rig ("" when it can: .glb, .gltf or .fbx;
+// Collada is read only).
 std::string RigOutputProblem(const std::string& out);
+
+// The bytes of the rig file `out`: the written glTF as it is, or as FBX
+// (io/fbx_writer.h) for a .fbx.
+Status RigFileBytes(const std::string& out, const std::string& gltf, int skinned_mesh, std::string* bytes);
 
 // Prints each warning as "warning: ..." unless quiet.
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);

@@ -65,7 +65,9 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const SynthJobResu
 // to the fitted glTF.
 Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const LoadedExamples& input,
                        const nlohmann::json& report, OutputSet* outputs) {
-  Status s = outputs->Add(args.out, r.gltf);
+  std::string rig_bytes;
+  Status s = RigFileBytes(args.out, r.gltf, r.skinned_mesh, &rig_bytes);
+  if (s.ok()) s = outputs->Add(args.out, rig_bytes);
   if (s.ok() && !args.heatmap.empty()) {
     std::string bytes;
     s = MakeHeatmap(r.asset, r.skinned_mesh, r.metrics.lbs, KindOfFile(args.heatmap) == FileKind::kGltfBinary, &bytes);
@@ -152,7 +154,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!args.coverage_map.empty() && !IsGltfFile(args.coverage_map)) return "--coverage-map must end in .glb or .gltf";
   if (!args.html.empty() && !IsHtmlFile(args.html)) return "--html must end in .html";
   if (args.html_embed_rig && args.html.empty()) return "--html-embed-rig needs --html";
-  o->binary = KindOfFile(args.out) == FileKind::kGltfBinary;
+  o->binary = KindOfFile(args.out) != FileKind::kGltfText;  // .glb, or a .fbx made from one
   return ApplyFitOptions(args.options, args.shown ? args.shown : CommandLineSpelling, o);
 }
 

@@ -23,7 +23,7 @@ void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
 // `skinfit inspect`: its flags into *inspect.
 CLI::App* AddInspect(CLI::App* app, skinfit::InspectArgs& inspect) {
   CLI::App* inspect_cmd = app->add_subcommand("inspect", "Summarize a glTF, BVH or OBJ file");
-  inspect_cmd->add_option("file", inspect.file, "The file (.gltf, .glb, .bvh, .obj)")->required();
+  inspect_cmd->add_option("file", inspect.file, "The file (.gltf, .glb, .fbx, .dae, .bvh, .obj)")->required();
   inspect_cmd->add_flag("--json", inspect.json, "Print the summary as JSON");
   AddCommon(inspect_cmd, &inspect.common);
   return inspect_cmd;
@@ -33,7 +33,7 @@ CLI::App* AddInspect(CLI::App* app, skinfit::InspectArgs& inspect) {
 CLI::App* AddPose(CLI::App* app, skinfit::PoseArgs& pose) {
   CLI::App* pose_cmd = app->add_subcommand(
       "pose", "Evaluate a rig at given times (glTF: skinned world positions; BVH: joint world positions)");
-  pose_cmd->add_option("--rig", pose.rig, "The rig (.gltf, .glb or .bvh)")->required();
+  pose_cmd->add_option("--rig", pose.rig, "The rig (.gltf, .glb, .fbx, .dae or .bvh)")->required();
   pose_cmd->add_option("--clip", pose.clip, "Animation name or index (glTF; default the first, 'none' for rest)");
   pose_cmd->add_option("--times", pose.times, "Comma-separated times in seconds (glTF; default the clip's key times)");
   pose_cmd->add_option("--frames", pose.frames, "Frames a:b, half-open, 0-based (BVH; default all)");
@@ -88,7 +88,7 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
 CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   CLI::App* fit_cmd = app->add_subcommand("fit", "Fit skinning weights to the examples of a manifest");
   fit_cmd->add_option("manifest", fit.manifest, "The examples manifest (JSON)")->required();
-  fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb or .gltf)")->required();
+  fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb, .gltf or .fbx)")->required();
   fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
   fit_cmd->add_option("--heatmap", fit.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
   fit_cmd->add_option("--coverage-map", fit.coverage_map,
@@ -126,7 +126,7 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
 CLI::App* AddEval(CLI::App* app, skinfit::EvalArgs& eval) {
   CLI::App* eval_cmd = app->add_subcommand("eval", "Evaluate a fitted rig on the examples of a manifest");
   eval_cmd->add_option("manifest", eval.manifest, "The examples manifest (JSON)")->required();
-  eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb or .gltf)")->required();
+  eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb, .gltf, .fbx or .dae)")->required();
   eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
   eval_cmd->add_option("--heatmap", eval.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
   eval_cmd->add_option("--html", eval.html,
@@ -145,11 +145,11 @@ CLI::App* AddEval(CLI::App* app, skinfit::EvalArgs& eval) {
 CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
   CLI::App* bind_cmd = app->add_subcommand(
       "bind", "Initial skin weights from the skeleton and the rest mesh alone (heat diffusion), written as a glTF");
-  bind_cmd->add_option("--rig", bind.rig, "A glTF rig (its weights, if any, are replaced)");
+  bind_cmd->add_option("--rig", bind.rig, "A glTF, FBX or Collada rig (its weights, if any, are replaced)");
   bind_cmd->add_option("--mesh", bind.mesh, "Skinned mesh node name or index (default: the only one)");
   bind_cmd->add_option("--skeleton", bind.skeleton, "Or a BVH skeleton ...");
   bind_cmd->add_option("--rest", bind.rest, "... with this OBJ rest mesh");
-  bind_cmd->add_option("--out", bind.out, "BOUND.glb or .gltf")->required();
+  bind_cmd->add_option("--out", bind.out, "BOUND.glb, .gltf or .fbx")->required();
   bind_cmd->add_option("--report", bind.report, "Write a summary (JSON) here");
   bind_cmd->add_option("-k,--max-influences", bind.max_influences, "Influences per vertex, 1-8 (default 4)");
   bind_cmd->add_option("--heat", bind.heat, "Heat constant c of H = c / d^2 (default 1)");

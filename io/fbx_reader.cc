@@ -13,6 +13,7 @@
 #include <cstring>
 #include <exception>
 #include <map>
+#include <set>
 #include <sstream>
 #include <utility>
 
@@ -240,8 +241,7 @@ struct SkinBuilder {
   int over = 0;                // vertices with more than kMaxInfluences
 
   // Per vertex of m, its (weight, skin slot) pairs, largest first.
-  Status Influences(const aiMesh* m, const std::string& where,
-                    std::vector<std::vector<std::pair<float, int>>>* influences) {
+  Status Influences(const aiMesh* m, const std::string& where, std::vector<std::vector<std::pair<float, int>>>* influences) {
     const Eigen::Affine3d world_to_mesh = mesh_to_world.inverse();
     influences->assign(m->mNumVertices, {});
     for (unsigned bi = 0; bi < m->mNumBones; ++bi) {
@@ -287,26 +287,53 @@ struct SkinBuilder {
   }
 };
 
-// Positions (in world place) and normals of m as accessors of *prim.
-Status AddVertices(const aiMesh* m, const std::string& where, const Eigen::Affine3d& mesh_to_world, ModelBuilder* b,
-                   tinygltf::Primitive* prim) {
+using Influences = std::vector<std::vector<std::pair<float, int>>>;
+
+// assimp gives one vertex per corner: corners with the same position, normal
+// and weights become one vertex. Returns each vertex's first corner;
+// *remap maps every corner to its vertex.
+std::vector<unsigned> WeldCorners(const aiMesh* m, const Influences& influences, std::vector<unsigned>* remap) {
+  std::map<std::string, unsigned> seen;
+  std::vector<unsigned> first;
+  remap->assign(m->mNumVertices, 0);
+  std::string key;
+  for (unsigned v = 0; v < m->mNumVertices; ++v) {
+    key.assign(reinterpret_cast<const char*>(&m->mVertices[v]), sizeof(aiVector3D));
+    if (m->mNormals) key.append(reinterpret_cast<const char*>(&m->mNormals[v]), sizeof(aiVector3D));
+    for (const auto& [w, slot] : influences[v]) {
+      key.append(reinterpret_cast<const char*>(&w), sizeof w);
+      key.append(reinterpret_cast<const char*>(&slot), sizeof slot);
+    }
+    const auto [it, added] = seen.emplace(key, static_cast<unsigned>(first.size()));
+    if (added) first.push_back(v);
+    (*remap)[v] = it->second;
+  }
+  return first;
+}
+
+// Positions (in world place) and normals of the vertices (their first
+// corners) as accessors of *prim.
+Status AddVertices(const aiMesh* m, const std::vector<unsigned>& first, const std::string& where,
+                   const Eigen::Affine3d& mesh_to_world, ModelBuilder* b, tinygltf::Primitive* prim) {
   const Eigen::Matrix3d normal_matrix = mesh_to_world.linear().inverse().transpose();
-  const size_t nv = m->mNumVertices;
+  const size_t nv = first.size();
   std::vector<float> pos(3 * nv), nrm;
   const bool normals = m->mNormals != nullptr;
   if (normals) nrm.resize(3 * nv);
   std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
   for (size_t v = 0; v < nv; ++v) {
-    const aiVector3D& p = m->mVertices[v];
+    const unsigned corner = first[v];
+    const aiVector3D& p = m->mVertices[corner];
     const Eigen::Vector3d q = mesh_to_world * Eigen::Vector3d(p.x, p.y, p.z);
-    if (!q.allFinite()) return Status::BadInput(where + ": vertex " + std::to_string(v) + " is not finite");
+    if (!q.allFinite()) return Status::BadInput(where + ": vertex " + std::to_string(corner) + " is not finite");
     for (int r = 0; r < 3; ++r) {
       pos[3 * v + r] = static_cast<float>(q[r]);
       lo[r] = std::min(lo[r], pos[3 * v + r]);
       hi[r] = std::max(hi[r], pos[3 * v + r]);
     }
     if (normals) {
-      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(m->mNormals[v].x, m->mNormals[v].y, m->mNormals[v].z);
+      const aiVector3D& nc = m->mNormals[corner];
+      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(nc.x, nc.y, nc.z);
       const double len = k.norm();
       k = len > 0 && std::isfinite(len) ? Eigen::Vector3d(k / len) : Eigen::Vector3d::UnitY();
       for (int r = 0; r < 3; ++r) nrm[3 * v + r] = static_cast<float>(k[r]);
@@ -320,10 +347,10 @@ Status AddVertices(const aiMesh* m, const std::string& where, const Eigen::Affin
 }
 
 // JOINTS_n / WEIGHTS_n (up to kMaxInfluences per vertex) and the triangles of m.
-Status AddSkinAndTriangles(const aiMesh* m, const std::string& where,
-                           const std::vector<std::vector<std::pair<float, int>>>& influences, ModelBuilder* b,
+Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, const std::vector<unsigned>& remap,
+                           const std::string& where, const Influences& influences, ModelBuilder* b,
                            tinygltf::Primitive* prim) {
-  const size_t nv = m->mNumVertices;
+  const size_t nv = first.size();
   std::vector<uint16_t> jts[2];
   std::vector<float> wts[2];
   for (int set = 0; set < 2; ++set) {
@@ -332,7 +359,7 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::string& where,
   }
   bool second = false;
   for (size_t v = 0; v < nv; ++v) {
-    const auto& in = influences[v];
+    const auto& in = influences[first[v]];
     for (size_t k = 0; k < in.size() && k < kMaxInfluences; ++k) {
       jts[k / 4][4 * v + k % 4] = static_cast<uint16_t>(in[k].second);
       wts[k / 4][4 * v + k % 4] = in[k].first;
@@ -350,11 +377,11 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::string& where,
     const aiFace& face = m->mFaces[f];
     if (face.mNumIndices != 3) continue;  // points and lines
     for (int c = 0; c < 3; ++c) {
-      if (face.mIndices[c] >= nv) {
+      if (face.mIndices[c] >= m->mNumVertices) {
         return Status::BadInput(where + ": face " + std::to_string(f) + " refers to vertex " +
-                                std::to_string(face.mIndices[c]) + " of " + std::to_string(nv));
+                                std::to_string(face.mIndices[c]) + " of " + std::to_string(m->mNumVertices));
       }
-      idx.push_back(face.mIndices[c]);
+      idx.push_back(remap[face.mIndices[c]]);
     }
   }
   if (!idx.empty()) {
@@ -401,12 +428,14 @@ Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversio
   gm.name = NodeName(n);
   for (const aiMesh* m : meshes) {
     const std::string where = path + ": mesh '" + std::string(m->mName.C_Str()) + "'";
-    std::vector<std::vector<std::pair<float, int>>> influences;
+    Influences influences;
     tinygltf::Primitive prim;
     prim.mode = TINYGLTF_MODE_TRIANGLES;
     Status s = skin.Influences(m, where, &influences);
-    if (s.ok()) s = AddVertices(m, where, skin.mesh_to_world, b, &prim);
-    if (s.ok()) s = AddSkinAndTriangles(m, where, influences, b, &prim);
+    std::vector<unsigned> remap;
+    const std::vector<unsigned> first = s.ok() ? WeldCorners(m, influences, &remap) : std::vector<unsigned>();
+    if (s.ok()) s = AddVertices(m, first, where, skin.mesh_to_world, b, &prim);
+    if (s.ok()) s = AddSkinAndTriangles(m, first, remap, where, influences, b, &prim);
     if (!s.ok()) return s;
     gm.primitives.push_back(prim);
   }
@@ -468,16 +497,17 @@ Status CheckInheritance(const SceneIndex& x, const std::string& path) {
 // FBX keeps the bind pose apart from the scene's pose (which is the pose at
 // the frame the file was saved on); skinfit's rest is the bind pose: each
 // joint's local transform is set so that its world transform is its bind
-// world transform, the other nodes keep theirs. Returns how many joints moved
-// by more than 1e-6 (relative).
-int RestAtBindPose(const SceneIndex& x, const Conversion& conv, const std::map<int, Eigen::Affine3d>& bind_world,
-                   ModelBuilder* b, const std::string& path, Warnings* warnings) {
+// world transform, the other nodes keep theirs. *moved receives the joints
+// that moved by more than 1e-6 (relative) with their file transforms: a clip
+// that does not animate one holds it there, as the file plays.
+void RestAtBindPose(const SceneIndex& x, const Conversion& conv, const std::map<int, Eigen::Affine3d>& bind_world,
+                    ModelBuilder* b, const std::string& path, std::map<int, Trs>* moved, Warnings* warnings) {
   const size_t n = x.nodes.size();
   std::vector<Eigen::Affine3d> world(n);
   std::vector<int> parent(n, -1);
   for (size_t i = 0; i < n; ++i)
     for (int c : b->model.nodes[i].children) parent[c] = static_cast<int>(i);
-  int moved = 0, sheared = 0;
+  int sheared = 0;
   for (size_t i = 0; i < n; ++i) {  // parents come first (depth-first order)
     const Eigen::Affine3d file_local =
         x.top[i] ? Eigen::Affine3d(conv.Affine() * ToAffine(x.nodes[i]->mTransformation)) : ToAffine(x.nodes[i]->mTransformation);
@@ -491,7 +521,7 @@ int RestAtBindPose(const SceneIndex& x, const Conversion& conv, const std::map<i
     const Eigen::Affine3d local = parent_world.inverse() * it->second;
     const double size = std::max(1.0, file_local.matrix().cwiseAbs().maxCoeff());
     if ((local.matrix() - file_local.matrix()).cwiseAbs().maxCoeff() <= 1e-6 * size) continue;
-    ++moved;
+    (*moved)[static_cast<int>(i)] = Trs::FromAffine(file_local, nullptr);
     double residual = 0;
     const Trs trs = Trs::FromAffine(local, &residual);
     if (residual > 1e-6 * std::max(1.0, trs.scale.cwiseAbs().maxCoeff())) ++sheared;
@@ -502,7 +532,24 @@ int RestAtBindPose(const SceneIndex& x, const Conversion& conv, const std::map<i
                         " joints' bind transforms relative to their parents have shear; taken as the nearest "
                         "translation, rotation and scale");
   }
-  return moved;
+}
+
+// A sampler of `times` (seconds, increasing) and `values` and its channel
+// driving `path` of glTF node `node`.
+void PushChannel(const std::vector<float>& times, const std::vector<float>& values, int components,
+                 const char* interpolation, int node, const char* path, ModelBuilder* b, tinygltf::Animation* anim) {
+  tinygltf::AnimationSampler sampler;
+  sampler.input = b->Floats(times, TINYGLTF_TYPE_SCALAR, 1);
+  b->model.accessors.back().minValues = {times.front()};
+  b->model.accessors.back().maxValues = {times.back()};
+  sampler.output = b->Floats(values, components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, components);
+  sampler.interpolation = interpolation;
+  anim->samplers.push_back(sampler);
+  tinygltf::AnimationChannel ch;
+  ch.sampler = static_cast<int>(anim->samplers.size()) - 1;
+  ch.target_node = node;
+  ch.target_path = path;
+  anim->channels.push_back(ch);
 }
 
 // Keys of one channel: times in seconds (strictly increasing; later keys at
@@ -521,22 +568,22 @@ void AddChannel(const Key* keys, unsigned count, double tps, int node, const cha
     for (int c = 0; c < components; ++c) values.push_back(static_cast<float>(v[c]));
   }
   if (times.empty()) return;
-  tinygltf::AnimationSampler sampler;
-  sampler.input = b->Floats(times, TINYGLTF_TYPE_SCALAR, 1);
-  b->model.accessors.back().minValues = {times.front()};
-  b->model.accessors.back().maxValues = {times.back()};
-  sampler.output = b->Floats(values, components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, components);
-  sampler.interpolation = "LINEAR";
-  anim->samplers.push_back(sampler);
-  tinygltf::AnimationChannel ch;
-  ch.sampler = static_cast<int>(anim->samplers.size()) - 1;
-  ch.target_node = node;
-  ch.target_path = target_path;
-  anim->channels.push_back(ch);
+  PushChannel(times, values, components, "LINEAR", node, target_path, b, anim);
+}
+
+// One key holding a joint at `t` from time 0 (a clip that does not animate
+// a joint the bind pose moved).
+void AddHold(int node, const Trs& t, ModelBuilder* b, tinygltf::Animation* anim) {
+  const std::vector<std::pair<const char*, std::vector<float>>> paths = {
+      {"translation", {float(t.translation.x()), float(t.translation.y()), float(t.translation.z())}},
+      {"rotation", {float(t.rotation.x()), float(t.rotation.y()), float(t.rotation.z()), float(t.rotation.w())}},
+      {"scale", {float(t.scale.x()), float(t.scale.y()), float(t.scale.z())}}};
+  for (const auto& [path, value] : paths)
+    PushChannel({0.f}, value, static_cast<int>(value.size()), "STEP", node, path, b, anim);
 }
 
 Status AddAnimations(const aiScene* scene, const SceneIndex& x, const Conversion& conv, const std::string& path,
-                     ModelBuilder* b, Warnings* warnings) {
+                     const std::map<int, Trs>& moved, ModelBuilder* b, Warnings* warnings) {
   int unknown = 0;
   std::string first_unknown;
   for (unsigned a = 0; a < scene->mNumAnimations; ++a) {
@@ -576,7 +623,12 @@ Status AddAnimations(const aiScene* scene, const SceneIndex& x, const Conversion
                  },
                  b, &anim);
     }
-    if (!anim.channels.empty()) b->model.animations.push_back(std::move(anim));
+    if (anim.channels.empty()) continue;
+    std::set<int> animated;
+    for (const tinygltf::AnimationChannel& ch : anim.channels) animated.insert(ch.target_node);
+    for (const auto& [node, local] : moved)
+      if (!animated.count(node)) AddHold(node, local, b, &anim);
+    b->model.animations.push_back(std::move(anim));
   }
   if (unknown > 0 && warnings) {
     warnings->push_back(path + ": " + std::to_string(unknown) + " animation channels name no node and are left out " +
@@ -639,12 +691,15 @@ Status BuildModel(const aiScene* scene, const std::string& path, bool fbx, Model
     s = AddSkinnedMesh(scene, x, conv, path, static_cast<int>(i), b, &bind_world, warnings);
     if (!s.ok()) return s;
   }
-  const int moved = RestAtBindPose(x, conv, bind_world, b, path, warnings);
-  if (moved > 0) {
-    *conversion += "; rest pose: the bind pose (" + std::to_string(moved) + (moved == 1 ? " joint" : " joints") +
-                   " moved from the scene's pose)";
+  std::map<int, Trs> moved;
+  RestAtBindPose(x, conv, bind_world, b, path, &moved, warnings);
+  if (!moved.empty()) {
+    *conversion += "; rest pose: the bind pose (" + std::to_string(moved.size()) +
+                   (moved.size() == 1 ? " joint" : " joints") + " moved from the scene's pose)";
   }
-  return AddAnimations(scene, x, conv, path, b, warnings);
+  // FBX plays a joint no curve animates at its node transform; Collada
+  // readers (Blender's) keep it at its bind pose, as skinfit's rest does.
+  return AddAnimations(scene, x, conv, path, fbx ? moved : std::map<int, Trs>(), b, warnings);
 }
 
 // assimp's import of the bytes, converted to a GLB (*glb).
@@ -654,8 +709,10 @@ Status ConvertToGlb(std::string* bytes, const std::string& path, bool fbx, std::
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_ALL_GEOMETRY_LAYERS, true);
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
-                         aiProcess_ValidateDataStructure;
+  // No aiProcess_JoinIdenticalVertices: it merges corners of control points
+  // that coincide but carry other weights (their weights summed). WeldCorners
+  // joins corners whose weights agree too.
+  const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure;
   const aiScene* scene = nullptr;
   const std::string kind = fbx ? "FBX" : "Collada";
   try {

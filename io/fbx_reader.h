@@ -21,10 +21,12 @@
 //   (the mesh node's transform applied; glTF ignores a skinned mesh node's
 //   transform) and the inverse binds adjusted to match, so that the rest
 //   mesh is where the file shows it.
-// - Vertices: assimp's, one per distinct corner (position, normal, UV and
-//   weights), as a glTF exporter would split them.
-// - Animations: one clip per animation stack, times in seconds (the file's
-//   ticks per second; 25 when it says none), linear keys.
+// - Vertices: one per distinct corner (position, normal and weights), as a
+//   glTF exporter would split them.
+// - Animations: one clip per animation stack, times in seconds from the
+//   stack's start (the file's ticks per second; 25 when it says none), linear
+//   keys. In an FBX, a joint the bind pose moved and a clip does not animate
+//   is held at the file's transform in that clip, as the file plays.
 // - Up to 8 influences per vertex, the largest kept (a warning says how many
 //   vertices had more). Morph targets, cameras, lights, materials and
 //   textures are not read (a texture file that is missing is no error).

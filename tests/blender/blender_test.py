@@ -463,6 +463,47 @@ class BlenderExamples(unittest.TestCase):
         self.assertLess(pose_gap, 1e-6)
         self.assertLess(worst, 1e-4)
 
+    def test_a_fitted_fbx_plays_in_blender_at_skinfits_positions(self):
+        # The split-seam Corrective Smooth character fitted with --out X.fbx:
+        # Blender's FBX importer plays the clip at the positions skinfit's
+        # evaluator gives the same fit written as glTF, at every frame (each
+        # Blender vertex against the fitted vertices at its rest position:
+        # seam duplicates come back in another order).
+        out = work('fitted_fbx', 'x')[:-2]
+        blender_tool(self.split_cs, 'export', '--out', out, '--frames', FRAMES, '--holdout-every', '4')
+        manifest = os.path.join(out, 'manifest.json')
+        glb, fbx = os.path.join(out, 'fitted.glb'), os.path.join(out, 'fitted.fbx')
+        skinfit('fit', manifest, '--out', glb, '-q')
+        skinfit('fit', manifest, '--out', fbx, '-q')
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.import_scene.fbx(filepath=fbx)
+        mesh = [o for o in bpy.data.objects if o.type == 'MESH'][0]
+        armature = sb.deforming_armature(mesh)
+        action = bpy.data.actions[0]
+        lo, hi = int(round(action.frame_range[0])), int(round(action.frame_range[1]))
+        armature.animation_data.action = action
+        frames = list(range(lo, hi + 1))
+        self.assertEqual(len(frames), 49)
+        ours = skinfit_poses(glb, 0, [(f - lo) / 24.0 for f in frames])
+        armature.data.pose_position = 'REST'
+        bpy.context.view_layer.update()
+        rest = sb.evaluated_coords(mesh)
+        armature.data.pose_position = 'POSE'
+        diag = np.linalg.norm(ours['rest'].max(axis=0) - ours['rest'].min(axis=0))
+        candidates = []
+        for p in rest:
+            d = np.linalg.norm(ours['rest'] - p, axis=1)
+            candidates.append(np.nonzero(d <= d.min() + 1e-6 * diag)[0])
+            self.assertLess(d.min(), 1e-6 * diag)
+        worst = 0.0
+        for f, posed in zip(frames, ours['posed']):
+            bpy.context.scene.frame_set(f)
+            theirs = sb.evaluated_coords(mesh)
+            worst = max(worst, max(np.abs(posed[c] - theirs[k]).max(axis=1).min() for k, c in enumerate(candidates)))
+        print('fitted .fbx in Blender: %d frames, %d vertices, worst %.3g of the diagonal' %
+              (len(frames), len(rest), worst / diag))
+        self.assertLess(worst / diag, 1e-5)
+
     def test_the_tool_uses_the_python_module_when_it_is_built(self):
         if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
             self.skipTest('the Python module is not built')

@@ -57,7 +57,8 @@ TEST_P(BadInputTest, ExitsWithTheCodeNamesThePlaceAndWritesNothing) {
   const std::string cmd = row.setup(this, path);
   EXPECT_EQ(Run(cmd), row.exit_code) << row.name << ": " << out_;
   EXPECT_TRUE(std::regex_search(out_, std::regex(row.message))) << row.name << ": " << out_;
-  for (const char* out : {"out.glb", "out.json", "out.obj", "out_dir/manifest.json", "report.json", "heat.glb"}) {
+  for (const char* out :
+       {"out.glb", "out.fbx", "out.dae", "out.json", "out.obj", "out_dir/manifest.json", "report.json", "heat.glb"}) {
     EXPECT_FALSE(Exists(Path(out))) << row.name << " left " << out;
   }
   // No temporary files either.
@@ -326,11 +327,17 @@ INSTANTIATE_TEST_SUITE_P(
               return "inspect '" + path("tex.dae") + "'";
             },
             0, "tex.dae: Collada: Z up, 100 cm per unit -> Y up, metres .* 1 skinned mesh nodes"},
-        Row{"FBX output asked for (skinfit writes glTF only)",
+        Row{"Collada output asked for (skinfit writes glTF and FBX)",
             [](CliTest* t, auto path) {
-              return "bind --rig '" + Fixture("fbx/RiggedSimple.fbx") + "' --out '" + path("out.fbx") + "'";
+              return "bind --rig '" + Fixture("fbx/RiggedSimple.fbx") + "' --out '" + path("out.dae") + "'";
             },
-            1, "--out .*out.fbx: skinfit reads FBX and Collada rigs but writes glTF only"},
+            1, "--out .*out.dae: skinfit reads Collada rigs but writes glTF \\(.glb, .gltf\\) or FBX \\(.fbx\\)"},
+        Row{"FBX output of a multi-weight enveloping fit (FBX holds one weight per joint and vertex)",
+            [](CliTest* t, auto path) {
+              SynthSet(t, path);
+              return "fit '" + path("set/manifest.json") + "' --mode mwe --out '" + path("out.fbx") + "'";
+            },
+            2, "out.fbx: FBX output: multi-weight enveloping \\(--mode mwe\\) has 12 weights per joint and vertex"},
         Row{"Collada whose one damaged byte makes assimp allocate without bound (found by fuzzing)",
             [](CliTest* t, auto path) {
               std::string dae = Read(Fixture(kDae));

@@ -45,6 +45,9 @@ Eigen::Matrix3Xd Posed(const GltfSkinnedMesh& sm, int clip, double t) {
   return world;
 }
 
+struct BlenderReference;
+double WorstAgainst(const BlenderReference& ref, const GltfSkinnedMesh& sm, const std::vector<int>& match);
+
 struct BlenderReference {
   Eigen::Matrix3Xd rest;
   std::vector<double> times;
@@ -66,6 +69,18 @@ BlenderReference LoadReference(const std::string& file = "blender_RiggedSimple_f
   }
   r.diagonal = BoundingBoxDiagonal(r.rest);
   return r;
+}
+
+// The worst vertex of sm posed at the reference's times against the
+// reference (vertices matched by `match`), relative to its diagonal.
+double WorstAgainst(const BlenderReference& ref, const GltfSkinnedMesh& sm, const std::vector<int>& match) {
+  double worst = 0;
+  for (size_t s = 0; s < ref.times.size(); ++s) {
+    const Eigen::Matrix3Xd ours = Posed(sm, 0, ref.times[s]);
+    for (int v = 0; v < ours.cols(); ++v)
+      worst = std::max(worst, (ours.col(v) - ref.posed[s].col(match[v])).norm() / ref.diagonal);
+  }
+  return worst;
 }
 
 GltfAsset Read(const std::string& fixture, Warnings* warnings) {
@@ -105,12 +120,7 @@ TEST_P(FbxAgainstBlender, PosedMeshesAreBlendersAtEveryFourthFrame) {
   // The rest mesh is the rig's rest pose (to float32: the inverse binds pass
   // through glTF accessors).
   EXPECT_LT(testing::MaxDistance(Posed(sm, -1, 0), sm.rig.mesh.positions) / ref.diagonal, 1e-6);
-  double worst = 0;
-  for (size_t s = 0; s < ref.times.size(); ++s) {
-    const Eigen::Matrix3Xd ours = Posed(sm, 0, ref.times[s]);
-    for (int v = 0; v < ours.cols(); ++v)
-      worst = std::max(worst, (ours.col(v) - ref.posed[s].col(match[v])).norm() / ref.diagonal);
-  }
+  const double worst = WorstAgainst(ref, sm, match);
   EXPECT_LT(worst, 1e-5);
   RecordProperty("worst_relative", testing::Sci(worst));
 }
@@ -158,12 +168,7 @@ TEST(FbxReader, ColladaPosesAreBlendersColladaImporters) {
   double gap = 0;
   const std::vector<int> match = Nearest(ref.rest, sm.rig.mesh.positions, &gap);
   EXPECT_LT(gap / ref.diagonal, 1e-6);
-  double worst = 0;
-  for (size_t s = 0; s < ref.times.size(); ++s) {
-    const Eigen::Matrix3Xd ours = Posed(sm, 0, ref.times[s]);
-    for (int v = 0; v < ours.cols(); ++v)
-      worst = std::max(worst, (ours.col(v) - ref.posed[s].col(match[v])).norm() / ref.diagonal);
-  }
+  const double worst = WorstAgainst(ref, sm, match);
   EXPECT_LT(worst, 1e-5);
   RecordProperty("worst_relative", testing::Sci(worst));
 }
