@@ -8,10 +8,8 @@
 #include <cstdint>
 #include <string>
 
+#include "fuzz/exercise.h"
 #include "io/fbx_reader.h"
-#include "io/gltf_writer.h"
-#include "model/animation.h"
-#include "model/lbs.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string input(reinterpret_cast<const char*>(data), size);
@@ -27,14 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   bytes = input;
   asset = skinfit::GltfAsset();
   if (!skinfit::ParseAssimp(&bytes, path, !collada, &asset, &warnings, false).ok()) __builtin_trap();
-  for (const skinfit::GltfSkinnedMesh& sm : asset.skinned_meshes) {
-    for (const skinfit::Clip& clip : sm.clips) {
-      const skinfit::Pose pose = skinfit::PoseAt(sm.rig.skeleton, clip, 0.5 * clip.EndTime());
-      Eigen::Matrix3Xd out;
-      skinfit::SkinLbs(skinfit::SkinningMatrices(sm.rig.skeleton, pose), sm.rig.weights, sm.rig.mesh.positions, &out);
-    }
-  }
-  std::string out;
-  (void)skinfit::WriteGltfToString(asset, true, skinfit::GltfWriteOptions(), &out, &warnings);
+  skinfit::PoseEveryClip(asset);
+  skinfit::WriteAsGlb(asset, &warnings);
   return 0;
 }

@@ -3,11 +3,9 @@
 #include <cstdint>
 #include <string>
 
+#include "fuzz/exercise.h"
 #include "io/gltf_reader.h"
 #include "io/gltf_target.h"
-#include "io/gltf_writer.h"
-#include "model/animation.h"
-#include "model/lbs.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   skinfit::GltfAsset asset;
@@ -18,13 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
            .ok()) {
     return 0;
   }
-  for (const skinfit::GltfSkinnedMesh& sm : asset.skinned_meshes) {
-    for (const skinfit::Clip& clip : sm.clips) {
-      const skinfit::Pose pose = skinfit::PoseAt(sm.rig.skeleton, clip, 0.5 * clip.EndTime());
-      Eigen::Matrix3Xd out;
-      skinfit::SkinLbs(skinfit::SkinningMatrices(sm.rig.skeleton, pose), sm.rig.weights, sm.rig.mesh.positions, &out);
-    }
-  }
+  skinfit::PoseEveryClip(asset);
   // Read as a target too (every mesh node, world transforms, positions), and
   // each skinned mesh's first morph target.
   skinfit::GltfTarget target;
@@ -36,7 +28,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     query.morph = "0";
     (void)skinfit::GltfTargetFromAsset(asset, "fuzz.glb", query, &target);
   }
-  std::string bytes;
-  (void)skinfit::WriteGltfToString(asset, true, skinfit::GltfWriteOptions(), &bytes, &warnings);
+  skinfit::WriteAsGlb(asset, &warnings);
   return 0;
 }

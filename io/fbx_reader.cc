@@ -504,9 +504,7 @@ void RestAtBindPose(const SceneIndex& x, const Conversion& conv, const std::map<
                     ModelBuilder* b, const std::string& path, std::map<int, Trs>* moved, Warnings* warnings) {
   const size_t n = x.nodes.size();
   std::vector<Eigen::Affine3d> world(n);
-  std::vector<int> parent(n, -1);
-  for (size_t i = 0; i < n; ++i)
-    for (int c : b->model.nodes[i].children) parent[c] = static_cast<int>(i);
+  const std::vector<int>& parent = x.parent;
   int sheared = 0;
   for (size_t i = 0; i < n; ++i) {  // parents come first (depth-first order)
     const Eigen::Affine3d file_local =
@@ -779,9 +777,7 @@ Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAs
     s = ConvertToGlb(bytes, path, fbx, &glb, &conversion, warnings);
     if (!s.ok()) return s;
   }
-  const size_t slash = path.find_last_of('/');
-  const std::string base_dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-  s = ParseGltf(glb, path, base_dir, asset, warnings);
+  s = ParseGltf(glb, path, FolderOf(path), asset, warnings);
   if (!s.ok()) return s;
   asset->conversion = conversion;
   return Status::Ok();

@@ -691,9 +691,7 @@ Status ReadGltf(const std::string& path, GltfAsset* asset, Warnings* warnings, E
   std::string data;
   s = ReadFileToString(path, &data, InputKind::kBinary);
   if (!s.ok()) return s;
-  const size_t slash = path.find_last_of('/');
-  const std::string base_dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
-  return ParseGltf(data, path, base_dir, asset, warnings, uris);
+  return ParseGltf(data, path, FolderOf(path), asset, warnings, uris);
 }
 
 }  // namespace skinfit

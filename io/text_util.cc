@@ -85,6 +85,11 @@ std::vector<TextLine> SplitLines(std::string_view text) {
   return lines;
 }
 
+std::string FolderOf(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+}
+
 Status RequireRegularFile(const std::string& path) {
   // The C library would read the path up to its first NUL: another file.
   if (path.find('\0') != std::string::npos) {

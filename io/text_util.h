@@ -51,6 +51,10 @@ enum class InputKind { kText, kBinary };
 // names the file.
 Status ReadFileToString(const std::string& path, std::string* contents, InputKind kind = InputKind::kText);
 
+// The folder of `path` ("." for a bare file name, "/" for a file in the
+// root): where the files it references are looked up.
+std::string FolderOf(const std::string& path);
+
 // Reads at most `count` bytes from the start of a regular file within the
 // binary limit (a header to check before reading the rest), and its size.
 Status ReadFilePrefix(const std::string& path, size_t count, std::string* prefix, uint64_t* file_size);
