@@ -140,7 +140,9 @@ add_library(skinfit_solver STATIC
   solver/helper_fit.cc solver/helper_placement.cc solver/free_helper.cc
   solver/mwe_fit.cc
   solver/parallel.cc
+  solver/procrustes.cc
   solver/product_kernel.cc
+  solver/decompose.cc solver/decompose_init.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
   solver/option_choice.cc

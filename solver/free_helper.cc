@@ -12,21 +12,6 @@ namespace skinfit {
 
 using helper_fit_internal::ScreenData;
 
-Eigen::Affine3d WeightedProcrustes(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y, const Eigen::VectorXd& w) {
-  Eigen::Affine3d t = Eigen::Affine3d::Identity();
-  const double total = w.sum();
-  if (!(total > 0)) return t;
-  const Eigen::Vector3d cx = x * w / total, cy = y * w / total;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (int i = 0; i < x.cols(); ++i) cov += w[i] * (y.col(i) - cy) * (x.col(i) - cx).transpose();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) d(2, 2) = -1;
-  t.linear() = svd.matrixU() * d * svd.matrixV().transpose();
-  t.translation() = cy - t.linear() * cx;
-  return t;
-}
-
 namespace {
 
 // Ridge regression Y = C F (columns are examples) with no constant term: the

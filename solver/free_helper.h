@@ -20,6 +20,7 @@
 #include "model/helper_bone.h"
 #include "model/rig.h"
 #include "solver/helper_fit_internal.h"
+#include "solver/procrustes.h"
 
 namespace skinfit {
 
@@ -46,10 +47,6 @@ std::vector<HelperBone> FreeHelperCandidates(const Rig& current, const helper_fi
 // again (the strength chosen on blocks). No vertex on the helper: nothing
 // changes.
 Status FreeHelperTransformStep(Rig* rig, int index, const ExampleSet& ex, const std::vector<int>& fit);
-
-// The rigid transform T minimizing sum_i w_i |T x_i - y_i|^2 (Kabsch, no
-// reflection); identity when the weights are all zero.
-Eigen::Affine3d WeightedProcrustes(const Eigen::Matrix3Xd& x, const Eigen::Matrix3Xd& y, const Eigen::VectorXd& w);
 
 }  // namespace skinfit
 

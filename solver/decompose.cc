@@ -1,0 +1,505 @@
+#include "solver/decompose.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "solver/parallel.h"
+#include "solver/procrustes.h"
+#include "solver/weight_fit.h"
+
+namespace skinfit {
+
+using decompose_internal::BoneMotion;
+
+bool DecomposeOptions::IsValid(std::string* error) const {
+  std::ostringstream o;
+  if (bones < 1 || bones > kMaxDecomposeBones) {
+    o << "bones is " << bones << "; it must be 1 to " << kMaxDecomposeBones;
+  } else if (max_influences < 1 || max_influences > 8) {
+    o << "max_influences (K) is " << max_influences << "; it must be 1 to 8";
+  } else if (max_iterations < 1 || max_iterations > 1000) {
+    o << "max_iterations is " << max_iterations << "; it must be 1 to 1000";
+  } else if (transform_sweeps < 1 || transform_sweeps > 100) {
+    o << "transform_sweeps is " << transform_sweeps << "; it must be 1 to 100";
+  } else if (!(tolerance >= 0) || !std::isfinite(tolerance)) {
+    o << "tolerance is " << NumberText(tolerance) << "; it must be >= 0";
+  } else if (patience < 1) {
+    o << "patience is " << patience << "; it must be >= 1";
+  } else if (!(smoothness >= 0) || !std::isfinite(smoothness)) {
+    o << "smoothness is " << NumberText(smoothness) << "; it must be >= 0";
+  } else if (!(weld_tolerance >= 0 && weld_tolerance <= 0.01)) {
+    o << "weld_tolerance is " << NumberText(weld_tolerance) << "; it must be 0 to 0.01";
+  } else if (threads < 0) {
+    o << "threads is " << threads << "; it must be >= 0";
+  }
+  if (error) *error = o.str();
+  return o.str().empty();
+}
+
+std::string DecomposeSummary::BriefReport() const {
+  std::ostringstream o;
+  o << BriefCommon("decomposition");
+  o << "  " << vertices << " vertices, " << training_frames << " training + " << holdout_frames
+    << " held-out frames, " << bones << " bones; " << iterations << " iterations (kept " << best_iteration << "), "
+    << reseeded << " re-seeded\n";
+  if (!history.empty() && best_iteration > 0) {
+    const DecomposeIteration& b = history[best_iteration - 1];
+    o << "  rmse: start " << start_rmse << ", training " << b.training_rmse;
+    if (holdout_frames > 0) o << ", held out " << b.holdout_rmse;
+    o << "\n";
+  }
+  return o.str();
+}
+
+namespace {
+
+// Per bone, whether no vertex has weight on it.
+std::vector<bool> EmptyBones(const SkinWeights& w, int bones) {
+  std::vector<bool> empty(bones, true);
+  for (int v = 0; v < w.vertex_count(); ++v)
+    for (int k = 0; k < w.max_influences(); ++k)
+      if (w.weights(k, v) > 0) empty[w.joints(k, v) - 1] = false;
+  return empty;
+}
+
+// The decomposition's skeleton: "root", then the bones bound at `centres`.
+Skeleton BoneSkeleton(const std::vector<Eigen::Vector3d>& centres) {
+  Skeleton sk;
+  sk.AddJoint("root", -1, Trs(), Eigen::Affine3d::Identity(), false);
+  const int n = static_cast<int>(centres.size());
+  const int width = n > 100 ? 3 : 2;
+  for (int j = 0; j < n; ++j) {
+    std::string id = std::to_string(j);
+    id = std::string(std::max(0, width - static_cast<int>(id.size())), '0') + id;
+    Trs rest;
+    rest.translation = centres[j];
+    Eigen::Affine3d inverse_bind = Eigen::Affine3d::Identity();
+    inverse_bind.translation() = -centres[j];
+    sk.AddJoint("bone_" + id, 0, rest, inverse_bind, true);
+  }
+  return sk;
+}
+
+// The pose whose skinning matrices are `motion` (bone j's local transform
+// S_j T(c_j): its bind is the translation to c_j).
+Pose MotionPose(const std::vector<Eigen::Affine3d>& motion, const std::vector<Eigen::Vector3d>& centres) {
+  Pose p;
+  p.local.resize(motion.size() + 1);
+  for (size_t j = 0; j < motion.size(); ++j) {
+    p.local[j + 1] = Trs::FromAffine(motion[j] * Eigen::Translation3d(centres[j]));
+    p.local[j + 1].scale = Eigen::Vector3d::Ones();  // rigid: rounding only
+  }
+  return p;
+}
+
+// What the solve keeps between its stages.
+struct Solve {
+  const Eigen::Matrix3Xd* rest = nullptr;
+  std::vector<Eigen::Matrix3Xd> targets;  // every frame, the input's order
+  int training = 0;
+  int bones = 0;
+  std::vector<Eigen::Vector3d> centres;
+  BoneMotion motion;  // every frame
+  SkinWeights weights;
+};
+
+// The skin's positions for frame f.
+Eigen::Matrix3Xd Predict(const Solve& s, int f) {
+  const Eigen::Matrix3Xd& u = *s.rest;
+  Eigen::Matrix3Xd p = Eigen::Matrix3Xd::Zero(3, u.cols());
+  for (int v = 0; v < u.cols(); ++v) {
+    for (int k = 0; k < s.weights.max_influences(); ++k) {
+      const double x = s.weights.weights(k, v);
+      if (x > 0) p.col(v) += x * (s.motion[f][s.weights.joints(k, v) - 1] * u.col(v));
+    }
+  }
+  return p;
+}
+
+// The transform step's shared sums, after Le & Deng: with u' = u - c0 (the
+// rest centroid) and y' = y - y0 (the frame's centroid), bone j's share of
+// the frame, sum_i w_ij q_i [u'_i; 1]^T, is VU_j - sum_{k != j} S'_k UU_jk,
+// where UU_jk = sum_i w_ij w_ik [u'_i; 1][u'_i; 1]^T does not depend on the
+// frame and VU_j = sum_i w_ij y'_i [u'_i; 1]^T is one pass over the frame:
+// a bone's update then costs nothing per vertex.
+struct BonePairs {
+  Eigen::Vector3d c0 = Eigen::Vector3d::Zero();
+  Eigen::Matrix4Xd uh;                  // 4 x V: [u'_i; 1]
+  std::vector<std::vector<int>> other;  // per bone, the bones it shares a vertex with (itself first)
+  std::vector<std::vector<Eigen::Matrix4d>> uu;  // UU_jk in the same order
+  std::vector<Eigen::Vector4d> wu;               // per bone, sum_i w_ij [u'_i; 1]
+};
+
+using Mat34 = Eigen::Matrix<double, 3, 4>;
+
+BonePairs MakeBonePairs(const Solve& s) {
+  BonePairs bp;
+  const Eigen::Matrix3Xd& u = *s.rest;
+  const int v_count = static_cast<int>(u.cols());
+  bp.c0 = u.rowwise().mean();
+  bp.uh.resize(4, v_count);
+  bp.uh.topRows(3) = u.colwise() - bp.c0;
+  bp.uh.row(3).setOnes();
+  std::vector<int> slot(static_cast<size_t>(s.bones) * s.bones, -1);
+  bp.other.resize(s.bones);
+  bp.uu.resize(s.bones);
+  bp.wu.assign(s.bones, Eigen::Vector4d::Zero());
+  for (int j = 0; j < s.bones; ++j) {
+    slot[static_cast<size_t>(j) * s.bones + j] = 0;
+    bp.other[j].push_back(j);
+    bp.uu[j].push_back(Eigen::Matrix4d::Zero());
+  }
+  const SkinWeights& w = s.weights;
+  for (int v = 0; v < v_count; ++v) {
+    const Eigen::Matrix4d outer = bp.uh.col(v) * bp.uh.col(v).transpose();
+    for (int a = 0; a < w.max_influences(); ++a) {
+      if (!(w.weights(a, v) > 0)) continue;
+      const int ja = w.joints(a, v) - 1;
+      bp.wu[ja] += w.weights(a, v) * bp.uh.col(v);
+      for (int b = 0; b < w.max_influences(); ++b) {
+        if (!(w.weights(b, v) > 0)) continue;
+        const int jb = w.joints(b, v) - 1;
+        int& k = slot[static_cast<size_t>(ja) * s.bones + jb];
+        if (k < 0) {
+          k = static_cast<int>(bp.other[ja].size());
+          bp.other[ja].push_back(jb);
+          bp.uu[ja].push_back(Eigen::Matrix4d::Zero());
+        }
+        bp.uu[ja][k] += (w.weights(a, v) * w.weights(b, v)) * outer;
+      }
+    }
+  }
+  return bp;
+}
+
+// A motion in the centred coordinates (y' = S' [u'; 1]) and back.
+Mat34 Centred(const Eigen::Affine3d& m, const Eigen::Vector3d& c0, const Eigen::Vector3d& y0) {
+  Mat34 c;
+  c.leftCols<3>() = m.linear();
+  c.col(3) = m.linear() * c0 + m.translation() - y0;
+  return c;
+}
+
+Eigen::Affine3d Uncentred(const Eigen::Matrix3d& r, const Eigen::Vector3d& t, const Eigen::Vector3d& c0,
+                          const Eigen::Vector3d& y0) {
+  Eigen::Affine3d m = Eigen::Affine3d::Identity();
+  m.linear() = r;
+  m.translation() = t - r * c0 + y0;
+  return m;
+}
+
+// The frame's VU_j (3 x 4 each), its centroid and sum |y'|^2.
+void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* vu, Eigen::Vector3d* y0, double* yy) {
+  const Eigen::Matrix3Xd& y = s.targets[f];
+  *y0 = y.rowwise().mean();
+  vu->assign(s.bones, Mat34::Zero());
+  *yy = 0;
+  const SkinWeights& w = s.weights;
+  for (int v = 0; v < y.cols(); ++v) {
+    const Eigen::Vector3d yc = y.col(v) - *y0;
+    *yy += yc.squaredNorm();
+    for (int a = 0; a < w.max_influences(); ++a) {
+      const double x = w.weights(a, v);
+      if (x > 0) (*vu)[w.joints(a, v) - 1].noalias() += (x * yc) * bp.uh.col(v).transpose();
+    }
+  }
+}
+
+// The transform step on frames [first, last): per frame, `sweeps` passes
+// over the bones, each bone's motion the weighted Procrustes fit (weights
+// w_ij^2) of its share of what the other bones leave (q_i / w_ij). A
+// frame that has no motion yet (`start`) first gets, per bone, the rigid fit
+// of its vertices weighted by w_ij. Returns each frame's squared error.
+std::vector<double> TransformStep(Solve* s, const BonePairs& bp, int first, int last, int sweeps, bool start,
+                                  int threads) {
+  std::vector<double> sse(last - first, 0);
+  ParallelFor(last - first, 1, threads, [&](int b, int e) {
+    std::vector<Mat34> vu, c(s->bones);
+    for (int i = b; i < e; ++i) {
+      const int f = first + i;
+      Eigen::Vector3d y0;
+      double yy;
+      FrameSums(*s, bp, f, &vu, &y0, &yy);
+      for (int j = 0; j < s->bones; ++j) c[j] = Centred(s->motion[f][j], bp.c0, y0);
+      auto solve = [&](int j, const Mat34& a, const Eigen::Vector4d& bottom) {
+        const double wsum = bottom[3];
+        if (!(wsum > 0)) return;
+        const Eigen::Matrix3d r = NearestRotation(a.leftCols<3>() - a.col(3) * bottom.head<3>().transpose() / wsum);
+        c[j].leftCols<3>() = r;
+        c[j].col(3) = (a.col(3) - r * bottom.head<3>()) / wsum;
+      };
+      if (start) {
+        for (int j = 0; j < s->bones; ++j) solve(j, vu[j], bp.wu[j]);
+      }
+      for (int sweep = 0; sweep < sweeps; ++sweep) {
+        for (int j = 0; j < s->bones; ++j) {
+          Mat34 a = vu[j];
+          for (size_t k = 1; k < bp.other[j].size(); ++k) a.noalias() -= c[bp.other[j][k]] * bp.uu[j][k];
+          solve(j, a, bp.uu[j][0].row(3).transpose());
+        }
+      }
+      // |y' - sum_j w S'_j u'|^2 expanded in the sums.
+      double err = yy;
+      for (int j = 0; j < s->bones; ++j) {
+        err -= 2 * (c[j].cwiseProduct(vu[j])).sum();
+        for (size_t k = 0; k < bp.other[j].size(); ++k)
+          err += (c[j] * bp.uu[j][k]).cwiseProduct(c[bp.other[j][k]]).sum();
+      }
+      sse[i] = std::max(0.0, err);
+      for (int j = 0; j < s->bones; ++j) {
+        s->motion[f][j] = Uncentred(c[j].leftCols<3>(), c[j].col(3), bp.c0, y0);
+      }
+    }
+  });
+  return sse;
+}
+
+// Per vertex, its squared error summed over the training frames.
+Eigen::VectorXd VertexErrors(const Solve& s, int threads) {
+  Eigen::VectorXd err = Eigen::VectorXd::Zero(s.rest->cols());
+  std::vector<Eigen::VectorXd> per(s.training);
+  ParallelFor(s.training, 1, threads, [&](int b, int e) {
+    for (int f = b; f < e; ++f) per[f] = (s.targets[f] - Predict(s, f)).colwise().squaredNorm().transpose();
+  });
+  for (int f = 0; f < s.training; ++f) err += per[f];
+  return err;
+}
+
+// Bones in `which` (true) start again at the worst-fitted vertex and its
+// rest neighbours (their rigid motion over the training frames).
+int Reseed(Solve* s, const std::vector<bool>& which, int threads) {
+  int count = 0;
+  Eigen::VectorXd err;
+  const int v_count = static_cast<int>(s->rest->cols());
+  for (int j = 0; j < s->bones; ++j) {
+    if (!which[j]) continue;
+    if (err.size() == 0) err = VertexErrors(*s, threads);
+    Eigen::Index worst;
+    err.maxCoeff(&worst);
+    const Eigen::VectorXd d = (s->rest->colwise() - s->rest->col(worst)).colwise().squaredNorm();
+    std::vector<int> order(v_count);
+    for (int v = 0; v < v_count; ++v) order[v] = v;
+    const int n = std::min(v_count, std::max(3, v_count / (4 * s->bones)));
+    std::partial_sort(order.begin(), order.begin() + n, order.end(),
+                      [&](int a, int b) { return d[a] < d[b] || (d[a] == d[b] && a < b); });
+    std::vector<std::vector<int>> members(s->bones);
+    members[j].assign(order.begin(), order.begin() + n);
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int v : members[j]) c += s->rest->col(v), err[v] = 0;
+    s->centres[j] = c / n;
+    BoneMotion training(s->motion.begin(), s->motion.begin() + s->training);
+    std::vector<Eigen::Matrix3Xd> targets(s->targets.begin(), s->targets.begin() + s->training);
+    decompose_internal::ClusterMotion(*s->rest, targets, members, threads, &training);
+    std::copy(training.begin(), training.end(), s->motion.begin());
+    ++count;
+  }
+  return count;
+}
+
+// Per bone, how much the training frames' squared error would grow if its
+// share of each vertex went to the vertex's other bones in proportion (or,
+// for a vertex it holds alone, to the bone whose centre is nearest).
+std::vector<double> RemovalCosts(const Solve& s, int threads) {
+  const Eigen::Matrix3Xd& u = *s.rest;
+  const int v_count = static_cast<int>(u.cols());
+  const int kk = s.weights.max_influences();
+  std::vector<std::vector<double>> per(s.training, std::vector<double>(s.bones, 0));
+  ParallelFor(s.training, 1, threads, [&](int b, int e) {
+    for (int f = b; f < e; ++f) {
+      const Eigen::Matrix3Xd& y = s.targets[f];
+      for (int v = 0; v < v_count; ++v) {
+        Eigen::Vector3d p = Eigen::Vector3d::Zero();
+        for (int k = 0; k < kk; ++k)
+          if (s.weights.weights(k, v) > 0) p += s.weights.weights(k, v) * (s.motion[f][s.weights.joints(k, v) - 1] * u.col(v));
+        const double now = (y.col(v) - p).squaredNorm();
+        for (int k = 0; k < kk; ++k) {
+          const double w = s.weights.weights(k, v);
+          if (!(w > 0)) continue;
+          const int j = s.weights.joints(k, v) - 1;
+          Eigen::Vector3d q;
+          if (w < 1 - 1e-6) {
+            q = (p - w * (s.motion[f][j] * u.col(v))) / (1 - w);
+          } else {
+            int near = -1;
+            double d = std::numeric_limits<double>::infinity();
+            for (int o = 0; o < s.bones; ++o) {
+              const double x = (s.centres[o] - u.col(v)).squaredNorm();
+              if (o != j && x < d) d = x, near = o;
+            }
+            q = s.motion[f][near] * u.col(v);
+          }
+          per[f][j] += (y.col(v) - q).squaredNorm() - now;
+        }
+      }
+    }
+  });
+  std::vector<double> cost(s.bones, 0);
+  for (int f = 0; f < s.training; ++f)
+    for (int j = 0; j < s.bones; ++j) cost[j] += per[f][j];
+  return cost;
+}
+
+double Rms(const std::vector<double>& sse, long long points) {
+  double t = 0;
+  for (double x : sse) t += x;
+  return points > 0 ? std::sqrt(t / points) : std::numeric_limits<double>::quiet_NaN();
+}
+
+Status CheckInputs(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) return Status::BadInput("decomposition options: " + error);
+  const int v_count = rest.vertex_count();
+  if (v_count < 3) return Status::BadInput("decomposition: the rest mesh has " + std::to_string(v_count) +
+                                           " vertices; it needs at least 3");
+  if (options.bones > v_count) {
+    return Status::BadInput("decomposition: " + std::to_string(options.bones) + " bones for " +
+                            std::to_string(v_count) + " vertices; at most one bone per vertex");
+  }
+  if (frames.size() < 1 || frames.training < 1 || frames.training > frames.size()) {
+    return Status::BadInput("decomposition: no training frame");
+  }
+  if (frames.vertex_count() != v_count || frames.targets.rows() != 3 * frames.size()) {
+    return Status::BadInput("decomposition: the frames' targets are " + std::to_string(frames.targets.rows()) +
+                            " x " + std::to_string(frames.targets.cols()) + " for " + std::to_string(frames.size()) +
+                            " frames of " + std::to_string(v_count) + " vertices");
+  }
+  if (!frames.targets.allFinite() || !rest.positions.allFinite()) {
+    return Status::BadInput("decomposition: a position is not finite");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
+                 DecomposeSummary* summary) {
+  DecomposeSummary local;
+  DecomposeSummary& sum = summary ? *summary : local;
+  sum = DecomposeSummary();
+  Status st = CheckInputs(rest, frames, options);
+  if (!st.ok()) {
+    sum.Close(st);
+    return st;
+  }
+  const int f_count = frames.size();
+  const int v_count = rest.vertex_count();
+  sum.vertices = v_count;
+  sum.bones = options.bones;
+  sum.training_frames = frames.training;
+  sum.holdout_frames = f_count - frames.training;
+  Solve s;
+  s.rest = &rest.positions;
+  s.training = frames.training;
+  s.bones = options.bones;
+  for (int f = 0; f < f_count; ++f) s.targets.push_back(decompose_internal::FrameTargets(frames, f));
+  double t_start = 0, t_weights = 0, t_transforms = 0, t_validation = 0;
+  auto clock = std::chrono::steady_clock::now();
+  {
+    std::vector<Eigen::Matrix3Xd> training(s.targets.begin(), s.targets.begin() + s.training);
+    BoneMotion motion;
+    st = decompose_internal::StartBones(rest, training, options, &s.centres, &motion);
+    s.motion = motion;
+    s.motion.resize(f_count, std::vector<Eigen::Affine3d>(s.bones, Eigen::Affine3d::Identity()));
+  }
+  t_start = SecondsSince(clock);
+  // The weight fit's problem: the bone rig posed by the current motions.
+  Rig rig;
+  rig.mesh = rest;
+  ExampleSet set = frames;
+  std::vector<int> train(s.training);
+  for (int f = 0; f < s.training; ++f) train[f] = f;
+  FitOptions fit;
+  fit.max_influences = options.max_influences;
+  fit.smoothness = options.smoothness;
+  fit.smoothing_passes = options.smoothness > 0 ? 2 : 0;
+  fit.weld_tolerance = options.weld_tolerance;
+  fit.prior_strength = 0;  // the current weights break ties and join the candidates, nothing more
+  fit.exact_support = false;
+  fit.threads = options.threads;
+  const long long train_points = static_cast<long long>(s.training) * v_count;
+  const long long hold_points = static_cast<long long>(f_count - s.training) * v_count;
+  double best = std::numeric_limits<double>::infinity();
+  Solve kept;
+  int stall = 0, restarts = 0, trial = 0;
+  std::vector<int> tried;  // bones restarted since the best iteration
+  bool held_started = false;
+  for (int it = 1; st.ok() && it <= options.max_iterations; ++it) {
+    clock = std::chrono::steady_clock::now();
+    rig.skeleton = BoneSkeleton(s.centres);
+    for (int f = 0; f < s.training; ++f) set.examples[f].pose = MotionPose(s.motion[f], s.centres);
+    rig.weights = s.weights;
+    SkinWeights w;
+    FitSummary fs;
+    st = FitWeights(rig, set, train, fit, &w, nullptr, &fs);
+    if (!st.ok()) break;
+    s.weights = w;
+    const int reseeded = Reseed(&s, EmptyBones(s.weights, s.bones), options.threads);
+    sum.reseeded += reseeded;
+    t_weights += SecondsSince(clock);
+    clock = std::chrono::steady_clock::now();
+    DecomposeIteration rec;
+    const BonePairs pairs = MakeBonePairs(s);
+    rec.training_rmse = Rms(TransformStep(&s, pairs, 0, s.training, options.transform_sweeps, false, options.threads),
+                            train_points);
+    if (it == 1) sum.start_rmse = rec.training_rmse;
+    t_transforms += SecondsSince(clock);
+    clock = std::chrono::steady_clock::now();
+    rec.holdout_rmse = std::numeric_limits<double>::quiet_NaN();
+    if (hold_points > 0) {
+      rec.holdout_rmse = Rms(TransformStep(&s, pairs, s.training, f_count, options.transform_sweeps + 2,
+                                           !held_started, options.threads),
+                             hold_points);
+      held_started = true;
+    }
+    t_validation += SecondsSince(clock);
+    sum.history.push_back(rec);
+    sum.iterations = it;
+    const double watched = hold_points > 0 ? rec.holdout_rmse : rec.training_rmse;
+    // A re-seeded bone has not been fitted yet: that iteration never stops the solve.
+    stall = watched < best * (1 - options.tolerance) || reseeded > 0 ? 0 : stall + 1;
+    if (trial > 0) --trial, stall = 0;
+    if (watched < best * (1 - options.tolerance)) tried.clear();
+    if (watched < best) {
+      best = watched;
+      kept = s;
+      sum.best_iteration = it;
+    }
+    st = ReportProgress(options.progress, "decompose", static_cast<double>(it) / options.max_iterations);
+    if (stall >= options.patience) {
+      if (restarts == options.restarts) break;
+      // A way out of the minimum: from the best iteration, the bone that
+      // carries the least starts again where the residual is largest.
+      ++restarts;
+      s = kept;
+      std::vector<double> cost = RemovalCosts(s, options.threads);
+      for (int j : tried) cost[j] = std::numeric_limits<double>::infinity();
+      const int drop = static_cast<int>(std::min_element(cost.begin(), cost.end()) - cost.begin());
+      tried.push_back(drop);
+      std::vector<bool> which(s.bones, false);
+      which[drop] = true;
+      sum.reseeded += Reseed(&s, which, options.threads);
+      stall = 0;
+      trial = 4;
+    }
+  }
+  sum.timings = {{"start", t_start}, {"weights", t_weights}, {"transforms", t_transforms},
+                 {"validation", t_validation}};
+  if (st.ok() && kept.weights.empty()) st = Status::FitFailed("decomposition: no iteration finished");
+  if (!st.ok()) {
+    sum.Close(st);
+    return st;
+  }
+  out->rig = Rig();
+  out->rig.skeleton = BoneSkeleton(kept.centres);
+  out->rig.mesh = rest;
+  out->rig.weights = kept.weights;
+  out->poses.clear();
+  for (int f = 0; f < f_count; ++f) out->poses.push_back(MotionPose(kept.motion[f], kept.centres));
+  sum.Close(st);
+  return st;
+}
+
+}  // namespace skinfit

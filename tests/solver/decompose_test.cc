@@ -1,0 +1,203 @@
+// The skinning decomposition on sequences with known answers: rigid bodies
+// (exact), LBS-made sequences of CesiumMan and Fox with their joint count,
+// a DQS-made one (error against the bone count), and its contracts
+// (threads, bad input).
+#include "solver/decompose.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "io/gltf_reader.h"
+#include "model/animation.h"
+#include "model/deformer.h"
+#include "model/lbs.h"
+#include "model/mesh.h"
+#include "model/pose.h"
+#include "tests/solver/synthetic_rig.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+// RMS error of the decomposition on frames [first, last), over the rest
+// mesh's diagonal, by a plain LBS of its rig at its poses.
+double RelativeRms(const Decomposition& d, const ExampleSet& frames, int first, int last) {
+  double sse = 0;
+  for (int f = first; f < last; ++f) {
+    Eigen::Matrix3Xd p;
+    SkinLbs(SkinningMatrices(d.rig.skeleton, d.poses[f]), d.rig.weights, d.rig.mesh.positions, &p);
+    sse += (p - frames.Target(f)).squaredNorm();
+  }
+  return std::sqrt(sse / ((last - first) * static_cast<double>(frames.vertex_count()))) /
+         d.rig.mesh.BoundingBoxDiagonal();
+}
+
+// A sequence of an asset's clip at 24 fps, deformed by `deformer` with the
+// asset's own weights; every 5th frame held out (training frames first).
+struct Sequence {
+  Mesh rest;  // at the rest pose, in world space
+  ExampleSet frames;
+  int joints = 0;  // deforming joints
+};
+
+Sequence AssetSequence(const std::string& file, int clip, Deformer deformer) {
+  Sequence out;
+  GltfAsset asset;
+  EXPECT_TRUE(ReadGltf(testing::Fixture(file), &asset, nullptr).ok());
+  const Rig& rig = asset.skinned_meshes[0].rig;
+  out.rest = rig.mesh;
+  out.rest.positions = Deform(rig, RestPose(rig.skeleton), Deformer::kLbs);
+  const Clip& c = asset.skinned_meshes[0].clips[clip];
+  std::vector<Eigen::Matrix3Xd> all;
+  for (int f = 0; f / 24.0 <= asset.clips[clip].end + 1e-9; ++f) {
+    all.push_back(Deform(rig, PoseAt(rig.skeleton, c, f / 24.0), deformer));
+  }
+  std::vector<int> order;
+  for (int f = 0; f < static_cast<int>(all.size()); ++f)
+    if ((f + 1) % 5 != 0) order.push_back(f);
+  out.frames.training = static_cast<int>(order.size());
+  for (int f = 4; f < static_cast<int>(all.size()); f += 5) order.push_back(f);
+  out.frames.targets.resize(3 * all.size(), out.rest.vertex_count());
+  for (size_t i = 0; i < order.size(); ++i) {
+    Example e;
+    e.name = "f" + std::to_string(order[i]);
+    e.holdout = static_cast<int>(i) >= out.frames.training;
+    out.frames.examples.push_back(e);
+    out.frames.Target(static_cast<int>(i)) = all[order[i]];
+  }
+  for (bool d : rig.skeleton.deforms) out.joints += d ? 1 : 0;
+  return out;
+}
+
+// Three rigid boxes of points moving independently: a decomposition into
+// three bones with one influence reproduces them exactly and gives every
+// point all of its weight on one bone, the same bone for a box.
+TEST(DecomposeTest, RigidBodiesExactly) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  const int per = 60, bodies = 3, frames = 12;
+  Mesh rest;
+  rest.positions.resize(3, per * bodies);
+  for (int b = 0; b < bodies; ++b)
+    for (int i = 0; i < per; ++i)
+      rest.positions.col(b * per + i) = Eigen::Vector3d(3.0 * b + u(rng), u(rng), u(rng));
+  ExampleSet set;
+  set.training = frames;
+  set.targets.resize(3 * frames, per * bodies);
+  for (int f = 0; f < frames; ++f) {
+    Example e;
+    e.name = "f" + std::to_string(f);
+    set.examples.push_back(e);
+    for (int b = 0; b < bodies; ++b) {
+      const Eigen::Affine3d m = Eigen::Translation3d(u(rng), u(rng), u(rng)) * testing::RandomRotation(&rng);
+      for (int i = 0; i < per; ++i) set.Target(f).col(b * per + i) = m * rest.positions.col(b * per + i);
+    }
+  }
+  DecomposeOptions o;
+  o.bones = 3;
+  o.max_influences = 1;
+  Decomposition d;
+  DecomposeSummary sum;
+  ASSERT_TRUE(Decompose(rest, set, o, &d, &sum).ok()) << sum.message;
+  EXPECT_LT(RelativeRms(d, set, 0, frames), 1e-12);
+  for (int b = 0; b < bodies; ++b) {
+    for (int i = 0; i < per; ++i) {
+      EXPECT_EQ(d.rig.weights.weights(0, b * per + i), 1.0);
+      EXPECT_EQ(d.rig.weights.joints(0, b * per + i), d.rig.weights.joints(0, b * per));
+    }
+  }
+  // Three bones under the root, bound at their bodies' centroids.
+  ASSERT_EQ(d.rig.skeleton.size(), 4);
+  EXPECT_FALSE(d.rig.skeleton.deforms[0]);
+  for (int j = 1; j < 4; ++j) EXPECT_EQ(d.rig.skeleton.parents[j], 0);
+}
+
+// Sequences made by LBS from CesiumMan (19 joints) and Fox (24) with their
+// own weights, decomposed into as many bones: the figures are what the
+// solve reaches (docs/measured.md); exact recovery (0) would need the start
+// to find every joint's territory, which clustering the paths does not.
+// Dem Bones with its defaults, measured on the same sequences, reaches
+// 9.4e-3 and 7.9e-2 of the diagonal.
+TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
+  struct Case {
+    const char* file;
+    int clip;
+    double bound;
+  };
+  for (const Case& c : {Case{"gltf/CesiumMan.glb", 0, 6e-4}, Case{"gltf/Fox.glb", 2, 8e-4}}) {
+    const Sequence s = AssetSequence(c.file, c.clip, Deformer::kLbs);
+    DecomposeOptions o;
+    o.bones = s.joints;
+    Decomposition d;
+    DecomposeSummary sum;
+    ASSERT_TRUE(Decompose(s.rest, s.frames, o, &d, &sum).ok()) << sum.message;
+    const double train = RelativeRms(d, s.frames, 0, s.frames.training);
+    const double held = RelativeRms(d, s.frames, s.frames.training, s.frames.size());
+    RecordProperty(std::string(c.file) + "_training", testing::Sci(train));
+    RecordProperty(std::string(c.file) + "_holdout", testing::Sci(held));
+    EXPECT_LT(train, c.bound) << c.file;
+    EXPECT_LT(held, c.bound) << c.file;
+    // The summary's history is the same error.
+    EXPECT_NEAR(sum.history[sum.best_iteration - 1].training_rmse / s.rest.BoundingBoxDiagonal(), train, 1e-3 * train);
+  }
+}
+
+// A DQS-made sequence (a deformer LBS cannot reproduce): the held-out error
+// falls as bones are added.
+TEST(DecomposeTest, DqsMadeErrorFallsWithBones) {
+  const Sequence s = AssetSequence("gltf/CesiumMan.glb", 0, Deformer::kDqs);
+  double previous = 1;
+  for (int bones : {2, 4, 8, 16, 32}) {
+    DecomposeOptions o;
+    o.bones = bones;
+    Decomposition d;
+    ASSERT_TRUE(Decompose(s.rest, s.frames, o, &d, nullptr).ok());
+    const double held = RelativeRms(d, s.frames, s.frames.training, s.frames.size());
+    RecordProperty("bones_" + std::to_string(bones), testing::Sci(held));
+    EXPECT_LT(held, 0.8 * previous) << bones << " bones";
+    previous = held;
+  }
+}
+
+TEST(DecomposeTest, ResultsDoNotDependOnThreads) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 800, 20, 4, 3, 0.8, 11);
+  Decomposition d1, d2;
+  DecomposeOptions o;
+  o.bones = 6;
+  o.max_iterations = 8;
+  o.threads = 1;
+  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d1, nullptr).ok());
+  o.threads = 2;
+  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d2, nullptr).ok());
+  EXPECT_EQ(d1.rig.weights.weights, d2.rig.weights.weights);
+  EXPECT_EQ(d1.rig.weights.joints, d2.rig.weights.joints);
+  for (size_t f = 0; f < d1.poses.size(); ++f)
+    for (size_t j = 0; j < d1.poses[f].local.size(); ++j)
+      EXPECT_EQ(d1.poses[f].local[j].ToAffine().matrix(), d2.poses[f].local[j].ToAffine().matrix());
+}
+
+TEST(DecomposeTest, BadInputIsRefused) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(3, 50, 4, 0, 2, 0.5, 1);
+  Decomposition d;
+  DecomposeOptions o;
+  o.bones = 0;
+  Status st = Decompose(s.rig.mesh, s.examples, o, &d, nullptr);
+  EXPECT_EQ(st.code(), StatusCode::kBadInput);
+  EXPECT_NE(st.message().find("bones is 0"), std::string::npos) << st.message();
+  o.bones = 51;
+  st = Decompose(s.rig.mesh, s.examples, o, &d, nullptr);
+  EXPECT_NE(st.message().find("51 bones for 50 vertices"), std::string::npos) << st.message();
+  o.bones = 2;
+  o.max_influences = 9;
+  EXPECT_EQ(Decompose(s.rig.mesh, s.examples, o, &d, nullptr).code(), StatusCode::kBadInput);
+  o.max_influences = 2;
+  ExampleSet bad = s.examples;
+  bad.targets(0, 3) = std::nan("");
+  st = Decompose(s.rig.mesh, bad, o, &d, nullptr);
+  EXPECT_NE(st.message().find("not finite"), std::string::npos) << st.message();
+}
+
+}  // namespace
+}  // namespace skinfit
