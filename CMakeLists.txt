@@ -120,7 +120,8 @@ add_library(skinfit_io STATIC
   io/text_util.cc
   io/uri_rule.cc
   io/reference_json.cc
-  io/rig_reader.cc)
+  io/rig_reader.cc
+  io/sequence.cc)
 find_package(Threads REQUIRED)
 # assimp reads FBX and Collada (io/fbx_reader.cc); private to skinfit_io.
 find_package(assimp REQUIRED)
@@ -157,7 +158,7 @@ target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
-add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/fit_options.cc pipeline/html_report.cc
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/fit_options.cc pipeline/html_report.cc
   pipeline/bind_job.cc pipeline/job_pages.cc pipeline/report.cc pipeline/synth_job.cc pipeline/version.cc pipeline/viewer_assets.cc)
 set_source_files_properties(pipeline/version.cc PROPERTIES COMPILE_DEFINITIONS SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)
@@ -193,7 +194,7 @@ set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS 
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/fit_commands.cc
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/decompose_command.cc cli/fit_commands.cc
   cli/progress.cc)
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)
 add_executable(skinfit cli/main.cc)

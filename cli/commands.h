@@ -155,6 +155,31 @@ struct EvalArgs {
   CommonFlags common;
 };
 
+// skinfit decompose: bones and weights from a mesh sequence
+// (cli/decompose_command.cc; pipeline/decompose_job.h).
+struct DecomposeArgs {
+  std::string sequence;  // SEQUENCE.json
+  std::string out;       // OUT.glb / .gltf / .fbx
+  std::string report;    // REPORT.json (optional)
+  std::string html;      // REPORT.html (optional)
+  bool html_embed_rig = false;
+  std::string bones = "16";  // a count or "auto"
+  int max_bones = 256;       // auto: the grid's largest count
+  int max_influences = 4;
+  int max_iterations = 30;
+  double tolerance = 1e-3;
+  int restarts = 0;
+  double smoothness = 0;
+  std::string start = "split";  // split | kmeans
+  unsigned seed = 1;
+  std::string weights_format = "float";
+  std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
+  int threads = 0;
+  CommonFlags common;
+};
+
+int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err);
+
 struct BindArgs {
   std::string rig;       // a glTF rig (its skeleton and mesh; its weights are replaced) ...
   std::string mesh;      // ... its skinned mesh node name or index ("" = the only one)

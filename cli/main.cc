@@ -158,6 +158,37 @@ CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
   return bind_cmd;
 }
 
+// `skinfit decompose`: its flags into *d.
+CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
+  CLI::App* cmd = app->add_subcommand(
+      "decompose", "Find bones and LBS weights that play a mesh sequence (skinning decomposition)");
+  cmd->add_option("sequence", d.sequence, "The sequence (JSON: rest mesh, frames, fps, holdout)")->required();
+  cmd->add_option("--out", d.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
+  cmd->add_option("--bones", d.bones, "Bones: a count (1 to 256), or auto (chosen on held-out frames)")
+      ->default_str("16");
+  cmd->add_option("--max-bones", d.max_bones, "With --bones auto: the most bones tried")->default_str("256");
+  cmd->add_option("-k,--max-influences", d.max_influences, "The most bones per vertex, 1 to 8")->default_str("4");
+  cmd->add_option("--max-iterations", d.max_iterations, "Alternations of weights and transforms at most")
+      ->default_str("30");
+  cmd->add_option("--tolerance", d.tolerance,
+                  "Stop when the watched error falls by less than this fraction in 2 iterations")
+      ->default_str("0.001");
+  cmd->add_option("--restarts", d.restarts,
+                  "When the error stops falling, restart the least useful bone at the worst residual this many times")
+      ->default_str("0");
+  cmd->add_option("--smoothness", d.smoothness, "The weight fit's smoothness (lambda_s, as fit's)")->default_str("0");
+  cmd->add_option("--start", d.start, "How the bones start: split or kmeans")->default_str("split");
+  cmd->add_option("--seed", d.seed, "The k-means start's seed")->default_str("1");
+  cmd->add_option("--weights-format", d.weights_format, "float, u16 or u8 weights in the glTF")->default_str("float");
+  cmd->add_option("--report", d.report, "Write the report (JSON) here");
+  cmd->add_option("--html", d.html, "Write the HTML report page here (.html)");
+  cmd->add_flag("--html-embed-rig", d.html_embed_rig, "Embed the glTF in the page (else it links to --out)");
+  cmd->add_option("--threads", d.threads, "Worker threads (0: all cores); results do not depend on it")
+      ->default_str("0");
+  AddCommon(cmd, &d.common);
+  return cmd;
+}
+
 // `skinfit batch` and `skinfit batch-report`.
 CLI::App* AddBatch(CLI::App* app, skinfit::BatchArgs& batch) {
   CLI::App* cmd = app->add_subcommand(
@@ -217,6 +248,7 @@ int main(int argc, char** argv) {
   Register(&app, &commands, AddFit, skinfit::RunFit);
   Register(&app, &commands, AddEval, skinfit::RunEval);
   Register(&app, &commands, AddBind, skinfit::RunBind);
+  Register(&app, &commands, AddDecompose, skinfit::RunDecompose);
   Register(&app, &commands, AddBatch, skinfit::RunBatch);
   Register(&app, &commands, AddBatchReport, skinfit::RunBatchReport);
   try {

@@ -430,7 +430,65 @@ bool KeepImageUri(const std::string*, const std::string*, const tinygltf::Image*
 
 }  // namespace
 
-Status MakeGltfAsset(const Rig& rig, GltfAsset* asset) {
+namespace {
+
+// Appends floats to buffer 0 as a new accessor of `count` elements of
+// `type` (with min and max when `bounds`, as animation inputs need).
+int AppendFloatAccessor(const std::vector<float>& data, int type, size_t count, bool bounds, tinygltf::Model* m) {
+  std::vector<unsigned char>& buf = m->buffers[0].data;
+  while (buf.size() % 4) buf.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buf.size();
+  view.byteLength = data.size() * sizeof(float);
+  const unsigned char* b = reinterpret_cast<const unsigned char*>(data.data());
+  buf.insert(buf.end(), b, b + view.byteLength);
+  m->bufferViews.push_back(view);
+  tinygltf::Accessor acc;
+  acc.bufferView = static_cast<int>(m->bufferViews.size()) - 1;
+  acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  acc.type = type;
+  acc.count = count;
+  if (bounds && !data.empty()) {
+    acc.minValues = {*std::min_element(data.begin(), data.end())};
+    acc.maxValues = {*std::max_element(data.begin(), data.end())};
+  }
+  m->accessors.push_back(acc);
+  return static_cast<int>(m->accessors.size()) - 1;
+}
+
+// A clip as a glTF animation on the joints' nodes (node j is joint j).
+Status AppendClip(const Clip& clip, int joint_count, tinygltf::Model* m) {
+  Status s = clip.Validate(joint_count);
+  if (!s.ok()) return s.WithPrefix("clip '" + clip.name + "'");
+  tinygltf::Animation anim;
+  anim.name = clip.name;
+  for (const Channel& ch : clip.channels) {
+    if (ch.interpolation != Interpolation::kLinear) {
+      return Status::BadInput("clip '" + clip.name + "': only linear channels are written");
+    }
+    const std::vector<float> times(ch.times.begin(), ch.times.end()), values(ch.values.begin(), ch.values.end());
+    tinygltf::AnimationSampler sampler;
+    sampler.input = AppendFloatAccessor(times, TINYGLTF_TYPE_SCALAR, times.size(), true, m);
+    sampler.output = AppendFloatAccessor(values, ch.components() == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
+                                         times.size(), false, m);
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
+    channel.target_node = ch.joint;
+    channel.target_path = ch.path == ChannelPath::kTranslation ? "translation"
+                          : ch.path == ChannelPath::kRotation  ? "rotation"
+                                                               : "scale";
+    anim.channels.push_back(channel);
+  }
+  m->animations.push_back(anim);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& clips) {
   Status s = rig.Validate();
   if (!s.ok()) return s;
   auto source = std::make_shared<GltfSourceModel>();
@@ -505,6 +563,11 @@ Status MakeGltfAsset(const Rig& rig, GltfAsset* asset) {
     sm.rig.mesh.parts[p].source_primitive = static_cast<int>(p);
   }
   m.meshes.push_back(gm);
+  for (const Clip& clip : clips) {
+    s = AppendClip(clip, sk.size(), &m);
+    if (!s.ok()) return s;
+    sm.clips.push_back(clip);
+  }
   tinygltf::Node mesh_node;
   mesh_node.name = rig.name.empty() ? "mesh" : rig.name;
   mesh_node.mesh = 0;
@@ -521,6 +584,23 @@ Status MakeGltfAsset(const Rig& rig, GltfAsset* asset) {
   asset->node_count = static_cast<int>(m.nodes.size());
   asset->mesh_count = 1;
   asset->skin_count = 1;
+  for (const Clip& clip : clips) {
+    GltfClipInfo info;
+    info.name = clip.name;
+    info.start = clip.StartTime();
+    info.end = clip.EndTime();
+    info.channel_count = static_cast<int>(clip.channels.size());
+    info.max_keys = clip.MaxKeyCount();
+    asset->clips.push_back(info);
+    asset->node_clips.push_back(clip);
+  }
+  if (!clips.empty()) {
+    // The joints' nodes as a pose source (the mesh node, last, is no joint).
+    asset->node_names = sk.names;
+    asset->node_names.push_back(m.nodes.back().name);
+    asset->node_rest = sk.rest;
+    asset->node_rest.push_back(Trs());
+  }
   asset->skinned_meshes.push_back(std::move(sm));
   asset->source = std::move(source);
   return Status::Ok();

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "io/gltf_reader.h"
+#include "model/animation.h"
 #include "model/status.h"
 
 namespace skinfit {
@@ -43,9 +44,10 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
 
 // A glTF asset made from a rig that did not come from glTF (a BVH skeleton
 // with an OBJ mesh): one node per joint (names, rest TRS, hierarchy), one mesh
-// with a primitive per mesh part, one skin of the deforming joints. Write it
-// with WriteGltf. Fails if a triangle spans two parts.
-Status MakeGltfAsset(const Rig& rig, GltfAsset* asset);
+// with a primitive per mesh part, one skin of the deforming joints, and an
+// animation per clip (linear channels on the rig's joints). Write it with
+// WriteGltf. Fails if a triangle spans two parts or a clip is invalid.
+Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& clips = {});
 
 // Quantizes k weights that sum to 1 into integers in [0, max_value] that sum
 // exactly to max_value (largest remainder; ties go to the earlier slot).

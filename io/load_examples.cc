@@ -308,6 +308,7 @@ namespace {
 // the target map and the warnings gathered by kind.
 struct Loader {
   std::string manifest_path;
+  std::string item = "example";  // what errors call an example ("frame" in a sequence)
   ExternalUris uris = ExternalUris::kInsideAssetFolder;
   Warnings* warnings = nullptr;
   LoadedExamples le;
@@ -606,6 +607,60 @@ Status HeldOut(const Manifest& m, const GltfAsset* rig_asset, const std::string&
   return Status::Ok();
 }
 
+namespace {
+
+// The examples' poses and targets, training first (the manifest and rig loaded).
+Status LoadPosesAndTargets(Loader* loader) {
+  Loader& ld = *loader;
+  LoadedExamples& le = ld.le;
+  const std::string& manifest_path = ld.manifest_path;
+  Status s;
+  const Manifest& m = le.manifest;
+  // Training examples first, then the held-out ones.
+  const int e_count = static_cast<int>(m.examples.size());
+  std::vector<char> held;
+  s = HeldOut(m, le.asset.get(), manifest_path, &held);
+  if (!s.ok()) return s;
+  std::vector<int> order;
+  for (int e = 0; e < e_count; ++e)
+    if (!held[e]) order.push_back(e);
+  const int training = static_cast<int>(order.size());
+  for (int e = 0; e < e_count; ++e)
+    if (held[e]) order.push_back(e);
+  if (training == 0) return Status::BadInput(manifest_path + ": the holdout rule leaves no training example");
+  // Poses and targets.
+  ExampleSet& set = le.examples;
+  set.training = training;
+  set.targets.resize(3 * e_count, le.rig.mesh.vertex_count());
+  s = LoadTargetMap(&ld);
+  if (!s.ok()) return s;
+  for (int i = 0; i < e_count; ++i) {
+    const int mi = order[i];
+    const ManifestExample& me = m.examples[mi];
+    const std::string where = manifest_path + ": " + ld.item + " '" + me.name + "'";
+    Example ex;
+    ex.name = me.name;
+    ex.weight = me.weight;
+    ex.holdout = held[mi];
+    Eigen::Matrix3Xd positions;
+    s = ExamplePose(me, where, &ld, &ex.pose);
+    if (s.ok()) s = ExampleTarget(me, ex.pose, where, &ld, &positions);
+    if (!s.ok()) return s;
+    set.Target(i) = positions;
+    set.examples.push_back(std::move(ex));
+    le.manifest_index.push_back(mi);
+  }
+  if (ld.warnings) {
+    for (const auto& [kind, first_count] : ld.target_warnings) {
+      const auto& [first, count] = first_count;
+      ld.warnings->push_back(count > 1 ? first + " (and in " + std::to_string(count - 1) + " more targets)" : first);
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
                     Warnings* warnings, ExternalUris uris) {
   Loader ld;
@@ -634,48 +689,27 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     if (ahead.joinable()) ahead.join();
   }
   if (!s.ok()) return s;
-  const Manifest& m = le.manifest;
-  // Training examples first, then the held-out ones.
-  const int e_count = static_cast<int>(m.examples.size());
-  std::vector<char> held;
-  s = HeldOut(m, le.asset.get(), manifest_path, &held);
+  s = LoadPosesAndTargets(&ld);
   if (!s.ok()) return s;
-  std::vector<int> order;
-  for (int e = 0; e < e_count; ++e)
-    if (!held[e]) order.push_back(e);
-  const int training = static_cast<int>(order.size());
-  for (int e = 0; e < e_count; ++e)
-    if (held[e]) order.push_back(e);
-  if (training == 0) return Status::BadInput(manifest_path + ": the holdout rule leaves no training example");
-  // Poses and targets.
-  ExampleSet& set = le.examples;
-  set.training = training;
-  set.targets.resize(3 * e_count, le.rig.mesh.vertex_count());
-  s = LoadTargetMap(&ld);
-  if (!s.ok()) return s;
-  for (int i = 0; i < e_count; ++i) {
-    const int mi = order[i];
-    const ManifestExample& me = m.examples[mi];
-    const std::string where = manifest_path + ": example '" + me.name + "'";
-    Example ex;
-    ex.name = me.name;
-    ex.weight = me.weight;
-    ex.holdout = held[mi];
-    Eigen::Matrix3Xd positions;
-    s = ExamplePose(me, where, &ld, &ex.pose);
-    if (s.ok()) s = ExampleTarget(me, ex.pose, where, &ld, &positions);
-    if (!s.ok()) return s;
-    set.Target(i) = positions;
-    set.examples.push_back(std::move(ex));
-    le.manifest_index.push_back(mi);
-  }
-  if (warnings) {
-    for (const auto& [kind, first_count] : ld.target_warnings) {
-      const auto& [first, count] = first_count;
-      warnings->push_back(count > 1 ? first + " (and in " + std::to_string(count - 1) + " more targets)" : first);
-    }
-  }
   *out = std::move(le);
+  return Status::Ok();
+}
+
+Status LoadExamplesForRig(const Manifest& manifest, Rig rig, const std::string& item, LoadedExamples* out,
+                          Warnings* warnings, ExternalUris uris) {
+  Loader ld;
+  ld.manifest_path = manifest.path;
+  ld.uris = uris;
+  ld.warnings = warnings;
+  ld.le.manifest = manifest;
+  ld.le.rig = std::move(rig);
+  ld.item = item;
+  std::vector<int> every(manifest.examples.size());
+  std::iota(every.begin(), every.end(), 0);
+  ReadAheadObjTargets(every, &ld);
+  Status s = LoadPosesAndTargets(&ld);
+  if (!s.ok()) return s;
+  *out = std::move(ld.le);
   return Status::Ok();
 }
 

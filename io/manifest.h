@@ -149,6 +149,28 @@ Status HeldOut(const Manifest& manifest, const GltfAsset* rig_asset, const std::
 Status LoadExamples(const std::string& manifest_path, const std::string& rig_override, LoadedExamples* out,
                     Warnings* warnings, ExternalUris uris = ExternalUris::kInsideAssetFolder);
 
+// A mesh sequence (`skinfit decompose`; docs/reference.md "Sequence"): the
+// rest mesh and frames whose targets are read as a manifest's (OBJ, glTF,
+// FBX or .npy, target_rest, target_space, holdout).
+struct SequenceFile {
+  std::string rest;         // OBJ, glTF / FBX / Collada (a skinned mesh or mesh node), or .npy
+  std::string rest_object;  // which object, mesh node or skinned mesh ("" = the only one)
+  // The frames as a manifest's examples (no poses), with the file's path
+  // and folder, fps, holdout, target_object, target_rest and target_space.
+  Manifest frames;
+};
+
+// Parses and checks a sequence file; errors name the file and the field or
+// frame (and the line for JSON syntax).
+Status ParseSequence(const std::string& text, const std::string& path, SequenceFile* out);
+
+// LoadExamples on a manifest already parsed (manifest.path and dir set) and
+// a rig already made, which its examples pose: the frames of a sequence
+// (io/sequence.h) are examples at the rest pose of a one-joint rig. Errors
+// call an example `item` ("frame").
+Status LoadExamplesForRig(const Manifest& manifest, Rig rig, const std::string& item, LoadedExamples* out,
+                          Warnings* warnings, ExternalUris uris = ExternalUris::kInsideAssetFolder);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_IO_MANIFEST_H_

@@ -205,23 +205,28 @@ Status ParseExamplePose(const json& e, const std::string& where, ManifestExample
   return Status::Ok();
 }
 
-// examples[i]: its name (unique among `names`), target and pose.
-Status ParseExample(const json& j, size_t i, const std::string& path, std::set<std::string>* names,
+// examples[i] (or a sequence's frames[i], which have no pose): its name
+// (unique among `names`), target and pose.
+Status ParseExample(const json& j, size_t i, const std::string& path, const char* list, std::set<std::string>* names,
                     ManifestExample* out) {
   ManifestExample& ex = *out;
-  const json& e = j["examples"][i];
-  std::string where = path + ": examples[" + std::to_string(i) + "]";
+  const bool posed = std::string(list) == "examples";
+  const json& e = j[list][i];
+  std::string where = path + ": " + list + "[" + std::to_string(i) + "]";
   if (!e.is_object()) return Status::BadInput(where + " must be an object");
   Status s = GetString(e, "name", where, &ex.name, true);
   if (!s.ok()) return s;
   where += " '" + ex.name + "'";
   s = CheckKeys(e,
-                {"name", "pose_source", "clip", "time", "frame", "fps", "pose", "target", "target_object",
-                 "target_index", "morph", "weight"},
+                posed ? std::vector<std::string>{"name", "pose_source", "clip", "time", "frame", "fps", "pose", "target",
+                                                 "target_object", "target_index", "morph", "weight"}
+                      : std::vector<std::string>{"name", "target", "target_object", "target_index", "weight"},
                 where);
   if (!s.ok()) return s;
   if (ex.name.empty()) return Status::BadInput(where + ": empty name");
-  if (!names->insert(ex.name).second) return Status::BadInput(where + ": duplicate example name");
+  if (!names->insert(ex.name).second) {
+    return Status::BadInput(where + ": duplicate " + (posed ? "example" : "frame") + " name");
+  }
   s = GetString(e, "pose_source", where, &ex.pose_source, false);
   if (!s.ok()) return s;
   if (e.contains("morph")) {
@@ -243,8 +248,10 @@ Status ParseExample(const json& j, size_t i, const std::string& path, std::set<s
     }
     ex.target_index = ti.get<long long>();
   }
-  s = ParseExamplePose(e, where, &ex);
-  if (!s.ok()) return s;
+  if (posed) {
+    s = ParseExamplePose(e, where, &ex);
+    if (!s.ok()) return s;
+  }
   if (e.contains("weight")) {
     s = GetNumber(e, "weight", where, &ex.weight);
     if (!s.ok()) return s;
@@ -376,7 +383,7 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
   std::set<std::string> names;
   for (size_t i = 0; i < j["examples"].size(); ++i) {
     ManifestExample ex;
-    s = ParseExample(j, i, path, &names, &ex);
+    s = ParseExample(j, i, path, "examples", &names, &ex);
     if (!s.ok()) return s;
     m.examples.push_back(std::move(ex));
   }
@@ -393,6 +400,69 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     if (!s.ok()) return s;
   }
   *out = std::move(m);
+  return Status::Ok();
+}
+
+Status ParseSequence(const std::string& text, const std::string& path, SequenceFile* out) {
+  SequenceFile q;
+  Manifest& m = q.frames;
+  m.path = path;
+  m.dir = Dir(path);
+  json j;
+  Status s = ParseJsonText(text, path, &j);
+  if (!s.ok()) return s;
+  if (!j.is_object()) return Status::BadInput(path + ": the sequence must be a JSON object");
+  s = CheckKeys(j,
+                {"skinfit_sequence", "rest", "rest_object", "fps", "frames", "holdout", "target_object",
+                 "target_rest", "target_space"},
+                path);
+  if (!s.ok()) return s;
+  if (!j.contains("skinfit_sequence") || !j["skinfit_sequence"].is_number_integer()) {
+    return Status::BadInput(path + ": missing field 'skinfit_sequence' (the format version, 1)");
+  }
+  if (j["skinfit_sequence"].get<int>() != 1) {
+    return Status::BadInput(path + ": field 'skinfit_sequence' is " + j["skinfit_sequence"].dump() +
+                            "; this skinfit reads version 1");
+  }
+  s = GetString(j, "rest", path, &q.rest, true);
+  if (!s.ok()) return s;
+  if (q.rest.empty()) return Status::BadInput(path + ": field 'rest' is empty");
+  if (j.contains("rest_object")) {
+    s = GetNameOrIndex(j, "rest_object", path, &q.rest_object);
+    if (!s.ok()) return s;
+  }
+  if (j.contains("fps")) {
+    s = GetNumber(j, "fps", path, &m.fps);
+    if (!s.ok()) return s;
+    if (!(m.fps > 0) || m.fps > 1e6) return Status::BadInput(path + ": field 'fps' must be > 0 (and at most 1e6)");
+  }
+  for (const char* key : {"target_object", "target_rest"}) {
+    s = GetString(j, key, path, key == std::string("target_object") ? &m.target_object : &m.target_rest, false);
+    if (!s.ok()) return s;
+  }
+  if (j.contains("target_space")) {
+    s = ParseTargetSpace(j["target_space"], path + ": target_space", &m.target_space);
+    if (!s.ok()) return s;
+  }
+  if (!j.contains("frames") || !j["frames"].is_array() || j["frames"].empty()) {
+    return Status::BadInput(path + ": field 'frames' must be a non-empty array");
+  }
+  std::set<std::string> names;
+  for (size_t i = 0; i < j["frames"].size(); ++i) {
+    ManifestExample ex;
+    s = ParseExample(j, i, path, "frames", &names, &ex);
+    if (!s.ok()) return s;
+    m.examples.push_back(std::move(ex));
+  }
+  if (j.contains("holdout")) {
+    if (j["holdout"].is_object() && j["holdout"].contains("clips")) {
+      return Status::BadInput(path + ": holdout: a sequence has no clips; hold frames out by 'names', 'every', "
+                              "'fraction' or 'pattern'");
+    }
+    s = ParseHoldout(j, path, names, &m);
+    if (!s.ok()) return s;
+  }
+  *out = std::move(q);
   return Status::Ok();
 }
 

@@ -56,4 +56,12 @@ Status MakeEvalPage(const EvalJobResult& result, const LoadedExamples& input, co
   return MakeHtmlReport(page, html);
 }
 
+Status MakeDecomposePage(const DecomposeJobResult& r, const nlohmann::json& report, const std::string& page_path,
+                         const std::string& gltf_path, bool embed_gltf, std::string* html) {
+  HtmlReportInput page =
+      PageInput(gltf_path, report, r.stored, r.frames, r.metrics, false, SetMetrics(), SkinWeights(), page_path);
+  page.gltf_bytes = embed_gltf ? &r.gltf : nullptr;
+  return MakeHtmlReport(page, html);
+}
+
 }  // namespace skinfit

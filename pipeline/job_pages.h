@@ -9,6 +9,7 @@
 
 #include "io/manifest.h"
 #include "model/status.h"
+#include "pipeline/decompose_job.h"
 #include "pipeline/fit_job.h"
 
 namespace skinfit {
@@ -27,6 +28,11 @@ Status MakeFitPage(const FitJobResult& result, const LoadedExamples& input, cons
 Status MakeEvalPage(const EvalJobResult& result, const LoadedExamples& input, const nlohmann::json& report,
                     const std::string& page_path, const std::string& rig_path, const std::string* rig_bytes,
                     std::string* html);
+
+// The page of a decomposition written at page_path, linking to (or, with
+// embed_gltf, embedding) its glTF written at gltf_path.
+Status MakeDecomposePage(const DecomposeJobResult& result, const nlohmann::json& report, const std::string& page_path,
+                         const std::string& gltf_path, bool embed_gltf, std::string* html);
 
 }  // namespace skinfit
 

@@ -12,9 +12,6 @@ namespace {
 
 nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
 
-nlohmann::json StageJson(const StageSummary& s) {
-  return {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"seconds", s.TotalSeconds()}};
-}
 
 nlohmann::json OptionsJson(const FitJobResult& r, const FitJobOptions& o, const ReportContext& c) {
   const FitOptions& w = o.weights;
@@ -83,6 +80,12 @@ nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
           {"log", r.helpers.log}};
 }
 
+}  // namespace
+
+nlohmann::json StageJson(const StageSummary& s) {
+  return {{"termination", TerminationName(s.termination)}, {"message", s.message}, {"seconds", s.TotalSeconds()}};
+}
+
 nlohmann::json ReportHeader(const char* command, const ReportContext& c) {
   nlohmann::json report;
   report["skinfit_report"] = 1;
@@ -93,7 +96,7 @@ nlohmann::json ReportHeader(const char* command, const ReportContext& c) {
 
 // The job's stages, each once (they do not overlap), so that they sum to
 // the wall time; "other" is what lies between them.
-nlohmann::json TimingsJson(const FitJobResult& r, const ReportContext& c) {
+nlohmann::json TimingsJson(const StageSummary& r, const ReportContext& c) {
   nlohmann::json t = {{"load", c.load_seconds}};
   double sum = c.load_seconds;
   for (const auto& [stage, sec] : r.timings) {
@@ -117,7 +120,6 @@ nlohmann::json StageTimingsJson(const StageSummary& s) {
   return t;
 }
 
-}  // namespace
 
 const char* const kErmsNote =
     "erms = 1000 * ||A - A_fit||_F / (sqrt(3 E V) * d), d = the full diagonal of the rest mesh's bounding box; "

@@ -40,6 +40,14 @@ struct ReportContext {
   Warnings load_warnings;  // from reading the inputs
 };
 
+// The parts every report shares: {"skinfit_report": 1, "command", "manifest"};
+// a stage's termination, message and seconds; the job's timings (load, each
+// stage once, "other" up to the wall time) and a stage's own breakdown.
+nlohmann::json ReportHeader(const char* command, const ReportContext& context);
+nlohmann::json StageJson(const StageSummary& stage);
+nlohmann::json TimingsJson(const StageSummary& job, const ReportContext& context);
+nlohmann::json StageTimingsJson(const StageSummary& stage);
+
 // The `skinfit fit` report (version 1): options, summary, normalization,
 // fitted / baseline_input_weights / fitted_mwe metrics, the smoothness and
 // MWE curves, helpers, timings_seconds, stages and warnings.

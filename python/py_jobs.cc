@@ -1,9 +1,10 @@
-// skinfit.synth() and skinfit.bind(): the library's jobs on arrays.
+// skinfit.synth(), skinfit.bind() and skinfit.decompose(): the library's jobs on arrays.
 #include <pybind11/stl.h>
 
 #include "io/gltf_writer.h"
 #include "io/manifest.h"
 #include "pipeline/bind_job.h"
+#include "pipeline/decompose_job.h"
 #include "pipeline/synth_job.h"
 #include "python/py_common.h"
 
@@ -98,6 +99,129 @@ py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string
   out["gltf"] = py::bytes(result.gltf);
   out["report"] = JsonToPython(BindReportJson(result, o, r.path, ""));
   out["warnings"] = result.warnings;
+  return out;
+}
+
+// decompose(rest, frames, bones=N, ...): `skinfit decompose` on arrays
+// (pipeline/decompose_job.h); nothing is written.
+py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bones, int max_influences,
+                   py::object triangles_in, py::object holdout_in, py::object names_in, double fps,
+                   int max_iterations, double tolerance, int restarts, double smoothness, const std::string& start,
+                   unsigned seed, int max_bones, int threads, const std::string& weights_format,
+                   const std::string& format) {
+  const Array rest = Expect(rest_in, "rest", {-1, 3});
+  const py::ssize_t v_count = rest.shape(0);
+  const Array frames = Expect(frames_in, "frames", {-1, v_count, 3});
+  const py::ssize_t f_count = frames.shape(0);
+  if (f_count < 1) BadArgument("frames: expected at least one frame");
+  DecomposeJobOptions o;
+  if (py::isinstance<py::str>(bones) && bones.cast<std::string>() == "auto") {
+    o.choose_bones = true;
+    std::vector<int> grid;
+    for (int n : o.bone_grid)
+      if (n <= max_bones) grid.push_back(n);
+    if (grid.empty() || grid.back() != max_bones) grid.push_back(max_bones);
+    o.bone_grid = grid;
+  } else {
+    try {
+      o.solve.bones = bones.cast<int>();
+    } catch (const py::cast_error&) {
+      BadArgument("bones: expected a count or 'auto'");
+    }
+  }
+  o.solve.max_influences = max_influences;
+  o.solve.max_iterations = max_iterations;
+  o.solve.tolerance = tolerance;
+  o.solve.restarts = restarts;
+  o.solve.smoothness = smoothness;
+  if (start != "split" && start != "kmeans") BadArgument("start: expected 'split' or 'kmeans', got '" + start + "'");
+  o.solve.start = start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
+  o.solve.seed = seed;
+  o.threads = threads;
+  if (!ParseWeightsFormat(weights_format, &o.write.weights_format)) {
+    BadArgument("weights_format: expected 'float', 'u16' or 'u8', got '" + weights_format + "'");
+  }
+  if (format != "glb" && format != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + format + "'");
+  o.binary = format == "glb";
+  if (!(fps > 0)) BadArgument("fps: expected > 0");
+  std::string error;
+  if (!o.IsValid(&error)) BadArgument(error);
+  LoadedSequence in;
+  in.file.frames.path = "<arrays>";
+  in.name = "mesh";
+  in.fps = fps;
+  in.rest.positions.resize(3, v_count);
+  for (py::ssize_t v = 0; v < v_count; ++v)
+    for (int c = 0; c < 3; ++c) in.rest.positions(c, v) = rest.data()[v * 3 + c];
+  if (!triangles_in.is_none()) {
+    const IntArray t = py::cast<IntArray>(triangles_in);
+    if (t.ndim() != 2 || t.shape(1) != 3) BadArgument("triangles: expected shape (T, 3)");
+    in.rest.triangles.resize(3, t.shape(0));
+    for (py::ssize_t i = 0; i < t.shape(0); ++i)
+      for (int c = 0; c < 3; ++c) in.rest.triangles(c, i) = t.data()[i * 3 + c];
+  }
+  Check(in.rest.Validate());
+  std::vector<char> held(f_count, 0);
+  if (!holdout_in.is_none()) {
+    for (int h : holdout_in.cast<std::vector<int>>()) {
+      if (h < 0 || h >= f_count) BadArgument("holdout: frame " + std::to_string(h) + " is out of range");
+      held[h] = 1;
+    }
+  }
+  std::vector<std::string> names;
+  if (!names_in.is_none()) names = names_in.cast<std::vector<std::string>>();
+  if (!names.empty() && static_cast<py::ssize_t>(names.size()) != f_count) {
+    BadArgument("names: " + std::to_string(names.size()) + " names for " + std::to_string(f_count) + " frames");
+  }
+  for (int pass = 0; pass < 2; ++pass) {
+    for (py::ssize_t f = 0; f < f_count; ++f) {
+      if (held[f] != pass) continue;
+      in.order.push_back(static_cast<int>(f));
+      Example e;
+      e.name = names.empty() ? "frame" + std::to_string(f) : names[f];
+      e.holdout = pass == 1;
+      in.frames.examples.push_back(e);
+    }
+  }
+  in.frames.training = static_cast<int>(std::count(held.begin(), held.end(), 0));
+  if (in.frames.training == 0) BadArgument("holdout: every frame is held out");
+  in.frames.targets.resize(3 * f_count, v_count);
+  for (py::ssize_t i = 0; i < f_count; ++i) {
+    const py::ssize_t f = in.order[i];
+    for (py::ssize_t v = 0; v < v_count; ++v)
+      for (int c = 0; c < 3; ++c) in.frames.targets(3 * i + c, v) = frames.data()[(f * v_count + v) * 3 + c];
+  }
+  DecomposeJobResult result;
+  Status s;
+  {
+    py::gil_scoped_release release;
+    s = RunDecomposeJob(in, o, &result);
+  }
+  Check(s);
+  const Rig& rig = result.decomposition.rig;
+  py::dict out;
+  const py::tuple w = WeightsToArrays(rig.weights);
+  out["joint_names"] = rig.skeleton.names;
+  out["joints"] = w[0];
+  out["weights"] = w[1];
+  out["inverse_binds"] = AffinesToArray(rig.skeleton.inverse_bind);
+  // Per frame, in the input's order, every joint's global matrix.
+  std::vector<int> slot(f_count);
+  for (py::ssize_t i = 0; i < f_count; ++i) slot[in.order[i]] = static_cast<int>(i);
+  std::vector<Eigen::Affine3d> all;
+  for (py::ssize_t f = 0; f < f_count; ++f) {
+    std::vector<Eigen::Affine3d> g;
+    ComputeGlobalTransforms(rig.skeleton, result.decomposition.poses[slot[f]], &g);
+    all.insert(all.end(), g.begin(), g.end());
+  }
+  Array matrices = AffinesToArray(all);
+  matrices.resize({f_count, static_cast<py::ssize_t>(rig.skeleton.size()), static_cast<py::ssize_t>(4),
+                   static_cast<py::ssize_t>(4)});
+  out["matrices"] = matrices;
+  out["gltf"] = py::bytes(result.gltf);
+  ReportContext context;
+  context.manifest = "<arrays>";
+  out["report"] = JsonToPython(DecomposeReportJson(result, o, in, context));
   return out;
 }
 

@@ -584,6 +584,16 @@ PYBIND11_MODULE(skinfit, m) {
         "a dict of names, poses (E, J, 4, 4 local), targets (E, V, 3), holdout (indices), the known answer "
         "(truth_joint_names, truth_joints / truth_weights (V, K), truth_helpers), noise_sigma and the manifest "
         "(a dict).");
+  m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), py::kw_only(), py::arg("bones") = 16,
+        py::arg("max_influences") = 4, py::arg("triangles") = py::none(), py::arg("holdout") = py::none(),
+        py::arg("names") = py::none(), py::arg("fps") = 24.0, py::arg("max_iterations") = 30,
+        py::arg("tolerance") = 1e-3, py::arg("restarts") = 0, py::arg("smoothness") = 0.0, py::arg("start") = "split",
+        py::arg("seed") = 1, py::arg("max_bones") = 256, py::arg("threads") = 0, py::arg("weights_format") = "float",
+        py::arg("format") = "glb",
+        "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "
+        "(V, 3), frames (F, V, 3), bones a count or 'auto' (chosen on the held-out frames), triangles (T, 3) for "
+        "smoothing; a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), matrices (F, N+1, 4, "
+        "4: every joint's global matrix per frame, the input's order), gltf (the file's bytes) and report.");
   m.def("bind", &Bind, py::arg("rig"), py::kw_only(), py::arg("max_influences") = 4, py::arg("heat") = 1.0,
         py::arg("weights_format") = "float", py::arg("format") = "glb",
         "Initial weights from the skeleton and rest mesh alone (heat diffusion), as `skinfit bind` makes them, "

@@ -348,6 +348,34 @@ double Rms(const std::vector<double>& sse, long long points) {
   return points > 0 ? std::sqrt(t / points) : std::numeric_limits<double>::quiet_NaN();
 }
 
+// The weight step's options: the decomposition's K, smoothness and weld;
+// backward elimination for the K joints (the exact search costs more than
+// an iteration gains); no prior rule (the current weights break ties and
+// join the candidates, nothing more).
+FitOptions WeightOptions(const DecomposeOptions& options) {
+  FitOptions fit;
+  fit.max_influences = options.max_influences;
+  fit.smoothness = options.smoothness;
+  fit.smoothing_passes = options.smoothness > 0 ? 2 : 0;
+  fit.weld_tolerance = options.weld_tolerance;
+  fit.prior_strength = 0;
+  fit.exact_support = false;
+  fit.threads = options.threads;
+  return fit;
+}
+
+// A way out of a minimum: the bone whose loss costs least (not tried since
+// the best iteration) starts again where the residual is largest.
+int RestartWeakestBone(Solve* s, std::vector<int>* tried, int threads) {
+  std::vector<double> cost = RemovalCosts(*s, threads);
+  for (int j : *tried) cost[j] = std::numeric_limits<double>::infinity();
+  const int drop = static_cast<int>(std::min_element(cost.begin(), cost.end()) - cost.begin());
+  tried->push_back(drop);
+  std::vector<bool> which(s->bones, false);
+  which[drop] = true;
+  return Reseed(s, which, threads);
+}
+
 Status CheckInputs(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("decomposition options: " + error);
@@ -411,14 +439,7 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   ExampleSet set = frames;
   std::vector<int> train(s.training);
   for (int f = 0; f < s.training; ++f) train[f] = f;
-  FitOptions fit;
-  fit.max_influences = options.max_influences;
-  fit.smoothness = options.smoothness;
-  fit.smoothing_passes = options.smoothness > 0 ? 2 : 0;
-  fit.weld_tolerance = options.weld_tolerance;
-  fit.prior_strength = 0;  // the current weights break ties and join the candidates, nothing more
-  fit.exact_support = false;
-  fit.threads = options.threads;
+  const FitOptions fit = WeightOptions(options);
   const long long train_points = static_cast<long long>(s.training) * v_count;
   const long long hold_points = static_cast<long long>(f_count - s.training) * v_count;
   double best = std::numeric_limits<double>::infinity();
@@ -470,17 +491,8 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
     st = ReportProgress(options.progress, "decompose", static_cast<double>(it) / options.max_iterations);
     if (stall >= options.patience) {
       if (restarts == options.restarts) break;
-      // A way out of the minimum: from the best iteration, the bone that
-      // carries the least starts again where the residual is largest.
-      ++restarts;
       s = kept;
-      std::vector<double> cost = RemovalCosts(s, options.threads);
-      for (int j : tried) cost[j] = std::numeric_limits<double>::infinity();
-      const int drop = static_cast<int>(std::min_element(cost.begin(), cost.end()) - cost.begin());
-      tried.push_back(drop);
-      std::vector<bool> which(s.bones, false);
-      which[drop] = true;
-      sum.reseeded += Reseed(&s, which, options.threads);
+      sum.reseeded += RestartWeakestBone(&s, &tried, options.threads);
       stall = 0;
       trial = 4;
     }

@@ -75,6 +75,7 @@ skinfit_test(io_test
 
 skinfit_test(solver_test
   solver/bind_test.cc
+  solver/decompose_test.cc
   solver/helper_fit_test.cc
   solver/helper_truth_test.cc
   solver/mwe_fit_test.cc
@@ -89,7 +90,7 @@ skinfit_test(pipeline_test pipeline/fit_job_test.cc pipeline/fit_options_test.cc
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
 
-skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/fit_test.cc)
+skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/decompose_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)
 
 # Blender-made examples end to end (tests/blender/blender_test.py in Debian's

@@ -17,39 +17,11 @@
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/text_util.h"
+#include "tests/cli/bad_input.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
-namespace {
-
-using testing::Fixture;
-
-std::string Read(const std::string& path) {
-  std::string s;
-  EXPECT_TRUE(ReadFileToString(path, &s).ok()) << path;
-  return s;
-}
-
-std::string Replace(std::string s, const std::string& from, const std::string& to) {
-  const size_t at = s.find(from);
-  EXPECT_NE(at, std::string::npos) << from;
-  if (at != std::string::npos) s.replace(at, from.size(), to);
-  return s;
-}
-
-struct Row {
-  const char* name;
-  // Writes the bad files into the folder (Path) and returns the command line
-  // (after `skinfit`); outputs go to Path("out.*").
-  std::function<std::string(CliTest*, const std::function<std::string(const std::string&)>&)> setup;
-  int exit_code;
-  std::string message;  // a regular expression the stderr must match
-};
-
-std::ostream& operator<<(std::ostream& os, const Row& r) { return os << r.name; }
-
-class BadInputTest : public CliTest, public ::testing::WithParamInterface<Row> {};
 
 TEST_P(BadInputTest, ExitsWithTheCodeNamesThePlaceAndWritesNothing) {
   const Row& row = GetParam();
@@ -66,6 +38,10 @@ TEST_P(BadInputTest, ExitsWithTheCodeNamesThePlaceAndWritesNothing) {
   testing::RunCommand("ls -a '" + Path("") + "'", &listing);
   EXPECT_EQ(listing.find(".tmp"), std::string::npos) << listing;
 }
+
+namespace {
+
+using testing::Fixture;
 
 std::string Pose(const std::string& rig) { return "pose --rig '" + rig + "' --out '"; }
 

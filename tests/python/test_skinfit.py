@@ -331,3 +331,35 @@ def test_bind_returns_the_command_lines_file(tmp_path):
     assert bound["report"]["command"] == "bind" and bound["report"]["options"]["max_influences"] == 3
     with pytest.raises(skinfit.BadInput, match="max_influences must be 1 to 8, got 9"):
         skinfit.bind(rig, max_influences=9)
+
+
+def test_decompose_on_arrays_plays_its_own_numbers():
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    s = skinfit.synth(rig, clip="0", count=20, holdout_every=5)
+    rest = skinfit.skin(rig, skinfit.pose(rig))
+    frames = s["targets"]
+    d = skinfit.decompose(rest, frames, bones=12, holdout=s["holdout"], triangles=rig.triangles, names=s["names"])
+    n = len(d["joint_names"])
+    assert n == 13 and d["joint_names"][0] == "root"
+    assert d["matrices"].shape == (20, 13, 4, 4) and d["weights"].shape == (3273, 4)
+    assert np.allclose(d["weights"].sum(axis=1), 1, atol=1e-9) and (d["weights"] >= 0).all()
+    # numpy LBS of the result, frame by frame, against the frames.
+    skinning = d["matrices"] @ d["inverse_binds"][None]
+    homo = np.hstack([rest, np.ones((rest.shape[0], 1))])
+    err = {}
+    for f in range(20):
+        posed = np.einsum("vkab,vb->vka", skinning[f][d["joints"]], homo)[..., :3]
+        p = (posed * d["weights"][..., None]).sum(axis=1)
+        err[s["names"][f]] = np.sqrt(((p - frames[f]) ** 2).sum(axis=1).mean())
+    report = d["report"]
+    assert report["command"] == "decompose" and report["summary"]["bones"] == 12
+    for which in ("training", "holdout"):
+        for e in report["fitted"][which]["per_example"]:
+            # The report scores the file (float32); the arrays are double precision.
+            assert abs(e["rmse"] - err[e["name"]]) < 1e-3 * e["rmse"] + 1e-7
+    diag = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
+    assert max(err.values()) < 2e-3 * diag
+    with pytest.raises(skinfit.BadInput, match="bones is 0"):
+        skinfit.decompose(rest, frames, bones=0)
+    with pytest.raises(skinfit.BadInput, match="frames"):
+        skinfit.decompose(rest, frames[:, :10], bones=4)

@@ -1,0 +1,126 @@
+// skinfit decompose: bones and LBS weights from a mesh sequence
+// (pipeline/decompose_job.h); the outputs staged and written together.
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "cli/progress.h"
+#include "io/atomic_file.h"
+#include "io/file_kind.h"
+#include "io/sequence.h"
+#include "pipeline/decompose_job.h"
+#include "pipeline/job_pages.h"
+
+namespace skinfit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+// The arguments as job options; "" or the usage error.
+std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions* o) {
+  if (const std::string p = RigOutputProblem(a.out); !p.empty()) return p;
+  if (!a.report.empty() && KindOfFile(a.report) != FileKind::kJson) return "--report must end in .json";
+  if (!a.html.empty() && !IsHtmlFile(a.html)) return "--html must end in .html";
+  if (a.html_embed_rig && a.html.empty()) return "--html-embed-rig needs --html";
+  if (a.bones == "auto") {
+    o->choose_bones = true;
+    if (a.max_bones < 1 || a.max_bones > kMaxDecomposeBones) {
+      return "--max-bones must be 1 to " + std::to_string(kMaxDecomposeBones);
+    }
+    std::vector<int> grid;
+    for (int n : o->bone_grid)
+      if (n <= a.max_bones) grid.push_back(n);
+    if (grid.empty() || grid.back() != a.max_bones) grid.push_back(a.max_bones);
+    o->bone_grid = grid;
+  } else {
+    size_t used = 0;
+    int n = 0;
+    try {
+      n = std::stoi(a.bones, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != a.bones.size() || n < 1 || n > kMaxDecomposeBones) {
+      return "--bones must be a count of 1 to " + std::to_string(kMaxDecomposeBones) + ", or auto; not '" + a.bones +
+             "'";
+    }
+    o->solve.bones = n;
+  }
+  DecomposeOptions& s = o->solve;
+  s.max_influences = a.max_influences;
+  s.max_iterations = a.max_iterations;
+  s.tolerance = a.tolerance;
+  s.restarts = a.restarts;
+  s.smoothness = a.smoothness;
+  if (a.start != "split" && a.start != "kmeans") return "--start must be split or kmeans, not '" + a.start + "'";
+  s.start = a.start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
+  s.seed = a.seed;
+  if (!ParseWeightsFormat(a.weights_format, &o->write.weights_format)) {
+    return "--weights-format must be float, u16 or u8, not '" + a.weights_format + "'";
+  }
+  if (a.threads < 0) return "--threads must be >= 0";
+  o->threads = a.threads;
+  o->binary = KindOfFile(a.out) != FileKind::kGltfText;
+  std::string error;
+  if (!o->IsValid(&error)) return error;
+  return "";
+}
+
+}  // namespace
+
+int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  DecomposeJobOptions options;
+  const std::string usage = DecomposeOptionsFromArgs(args, &options);
+  if (!usage.empty()) return Usage(usage, err);
+  const auto t_load = Clock::now();
+  LoadedSequence seq;
+  ReportContext context;
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris());
+  context.allow_external_uris = args.common.allow_external_uris;
+  PrintWarnings(context.load_warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  context.load_seconds = SecondsSince(t_load);
+  ProgressPrinter progress(err, args.common.quiet);
+  options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
+  DecomposeJobResult result;
+  s = RunDecomposeJob(seq, options, &result);
+  progress.Finish();
+  if (args.common.verbose && !args.common.quiet) err << result.BriefReport();
+  if (!s.ok()) return Fail(s, err);
+  context.manifest = args.sequence;
+  context.output = args.out;
+  OutputSet outputs;
+  outputs.AddInput(args.sequence);
+  outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
+  outputs.AddInputs(ManifestInputFiles(seq.file.frames));
+  context.wall_seconds = SecondsSince(t_load);
+  nlohmann::json report = DecomposeReportJson(result, options, seq, context);
+  const auto t_write = Clock::now();
+  std::string bytes;
+  s = RigFileBytes(args.out, result.gltf, 0, &bytes);
+  if (s.ok()) s = outputs.Add(args.out, bytes);
+  if (s.ok() && !args.html.empty()) {
+    std::string html;
+    s = MakeDecomposePage(result, report, args.html, args.out, args.html_embed_rig, &html);
+    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  }
+  report["timings_seconds"]["write_outputs"] = SecondsSince(t_write);
+  if (StartUpSeconds() > 0) report["timings_seconds"]["start_up"] = StartUpSeconds();
+  report["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
+  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
+  if (s.ok()) s = outputs.Commit();
+  if (!s.ok()) return Fail(s, err);
+  const ExampleSet& f = result.frames;
+  out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
+      << f.size() - f.training << " held-out frames -> " << result.bones << " bones"
+      << (options.choose_bones ? " (chosen on held-out frames)" : "") << ", K = " << options.solve.max_influences
+      << ", " << result.solve.iterations << " iterations, " << SecondsSince(t_load) << " s\n";
+  PrintMetricsHeader(out);
+  PrintMetricsRow(args.out, result.metrics.lbs, out);
+  if (!args.html.empty()) out << "  report page: " << fs::absolute(args.html).lexically_normal().string() << "\n";
+  return kExitOk;
+}
+
+}  // namespace skinfit

@@ -1,0 +1,41 @@
+// Reading a mesh sequence (`skinfit decompose`): the rest mesh and every
+// frame's positions on its vertices, checked as a manifest's targets are.
+#ifndef SKINFIT_IO_SEQUENCE_H_
+#define SKINFIT_IO_SEQUENCE_H_
+
+#include <string>
+#include <vector>
+
+#include "io/manifest.h"
+#include "model/example_set.h"
+#include "model/mesh.h"
+#include "model/status.h"
+
+namespace skinfit {
+
+struct LoadedSequence {
+  SequenceFile file;
+  // The rest mesh in world space (a skinned glTF's mesh at its rest pose);
+  // no triangles when it came from a .npy or a glTF mesh node without them.
+  Mesh rest;
+  std::string name;  // of the rest mesh: its object or rig ("mesh" when it has none)
+  // The frames' targets (poses unused), training first, then held out.
+  ExampleSet frames;
+  // Per frame of `frames`, its index in the file's list (the animation's
+  // order: frame i is keyed at i / fps).
+  std::vector<int> order;
+  double fps = 24;
+};
+
+// Reads the sequence file, its rest mesh and every frame's target. Errors
+// name the file and the field or frame; the rules for external files are
+// the manifest's (io/uri_rule.h).
+Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warnings,
+                    ExternalUris uris = ExternalUris::kInsideAssetFolder);
+
+// The rest mesh of a sequence file (its "rest" and "rest_object").
+Status LoadRestMesh(const SequenceFile& file, Mesh* rest, std::string* name, Warnings* warnings, ExternalUris uris);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_IO_SEQUENCE_H_

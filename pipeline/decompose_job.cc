@@ -1,0 +1,275 @@
+#include "pipeline/decompose_job.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+
+namespace skinfit {
+
+bool DecomposeJobOptions::IsValid(std::string* error) const {
+  std::ostringstream o;
+  std::string e;
+  if (!solve.IsValid(&e)) {
+    o << e;
+  } else if (solve.threads != 0 || solve.progress) {
+    o << "the solve's threads and progress are the job's";
+  } else if (threads < 0) {
+    o << "threads is " << threads << "; it must be >= 0";
+  } else if (choose_bones && bone_grid.empty()) {
+    o << "the bone grid is empty";
+  } else if (!(bone_gain >= 0 && bone_gain <= 1)) {
+    o << "bone_gain is " << NumberText(bone_gain) << "; it must be 0 to 1";
+  } else {
+    for (size_t i = 0; i < bone_grid.size(); ++i) {
+      if (bone_grid[i] < 1 || bone_grid[i] > kMaxDecomposeBones || (i > 0 && bone_grid[i] <= bone_grid[i - 1])) {
+        o << "the bone grid must be ascending counts of 1 to " << kMaxDecomposeBones;
+        break;
+      }
+    }
+  }
+  if (error) *error = o.str();
+  return o.str().empty();
+}
+
+std::string DecomposeJobResult::BriefReport() const {
+  std::ostringstream o;
+  o << BriefCommon("decompose");
+  o << "  bones: " << bones << " (" << bones_rule << ")";
+  for (const BoneCountTrial& t : bone_curve) o << (&t == &bone_curve[0] ? "; tried " : ", ") << t.bones;
+  o << "\n" << solve.BriefReport();
+  return o.str();
+}
+
+namespace {
+
+// The frames with every 5th training frame held out (for the bone choice
+// of a sequence without held-out frames); the set itself otherwise.
+ExampleSet ChoiceFrames(const ExampleSet& frames, int* held) {
+  if (frames.training < frames.size() || frames.training < 3) {
+    *held = frames.size() - frames.training;
+    return frames;
+  }
+  ExampleSet c;
+  std::vector<int> order;
+  for (int f = 0; f < frames.size(); ++f)
+    if ((f + 1) % 5 != 0) order.push_back(f);
+  c.training = static_cast<int>(order.size());
+  for (int f = 4; f < frames.size(); f += 5) order.push_back(f);
+  c.targets.resize(frames.targets.rows(), frames.targets.cols());
+  for (size_t i = 0; i < order.size(); ++i) {
+    c.examples.push_back(frames.examples[order[i]]);
+    c.examples.back().holdout = static_cast<int>(i) >= c.training;
+    c.Target(static_cast<int>(i)) = frames.Target(order[i]);
+  }
+  *held = c.size() - c.training;
+  return c;
+}
+
+double KeptTraining(const DecomposeSummary& s) {
+  return s.best_iteration > 0 ? s.history[s.best_iteration - 1].training_rmse : std::nan("");
+}
+
+double KeptHoldout(const DecomposeSummary& s) {
+  return s.best_iteration > 0 ? s.history[s.best_iteration - 1].holdout_rmse : std::nan("");
+}
+
+// The bone choice: counts of the grid in turn while each lowers the
+// held-out error by bone_gain; *kept is the chosen count's decomposition
+// when it was made on `frames` itself.
+Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeOptions solve,
+                   DecomposeJobResult* r, Decomposition* kept, DecomposeSummary* kept_summary, bool* reusable) {
+  const ExampleSet choice = ChoiceFrames(in.frames, &r->validation_frames);
+  *reusable = choice.size() == in.frames.size() && r->validation_frames == in.frames.size() - in.frames.training;
+  if (r->validation_frames == 0) {
+    return Status::BadInput("--bones auto: the sequence has " + std::to_string(in.frames.size()) +
+                            " frames; choosing the bone count needs at least 3 to hold some out");
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (int bones : o.bone_grid) {
+    if (bones > in.rest.vertex_count()) break;
+    solve.bones = bones;
+    Decomposition d;
+    DecomposeSummary sum;
+    const auto start = std::chrono::steady_clock::now();
+    Status s = Decompose(in.rest, choice, solve, &d, &sum);
+    if (!s.ok()) return s;
+    BoneCountTrial t;
+    t.bones = bones;
+    t.training_rmse = KeptTraining(sum);
+    t.holdout_rmse = KeptHoldout(sum);
+    t.seconds = SecondsSince(start);
+    r->bone_curve.push_back(t);
+    if (!(t.holdout_rmse < best * (1 - o.bone_gain))) break;
+    best = t.holdout_rmse;
+    r->bones = bones;
+    *kept = std::move(d);
+    *kept_summary = sum;
+  }
+  r->bones_rule = "validation";
+  return Status::Ok();
+}
+
+// The animation: per bone a translation and a rotation channel, a key per
+// frame at (its index in the file) / fps, rotations kept on one hemisphere.
+Clip MakeClip(const Decomposition& d, const LoadedSequence& in) {
+  Clip clip;
+  clip.name = kDecomposedClip;
+  const int f_count = static_cast<int>(d.poses.size());
+  std::vector<int> by_time(f_count);
+  for (int e = 0; e < f_count; ++e) by_time[in.order[e]] = e;
+  for (int j = 1; j < d.rig.skeleton.size(); ++j) {
+    Channel t, q;
+    t.joint = q.joint = j;
+    t.path = ChannelPath::kTranslation;
+    q.path = ChannelPath::kRotation;
+    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+    for (int i = 0; i < f_count; ++i) {
+      const Trs& l = d.poses[by_time[i]].local[j];
+      t.times.push_back(i / in.fps);
+      q.times.push_back(i / in.fps);
+      for (int c = 0; c < 3; ++c) t.values.push_back(l.translation[c]);
+      Eigen::Quaterniond r = l.rotation.normalized();
+      if (r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() *= -1;
+      previous = r;
+      for (double c : {r.x(), r.y(), r.z(), r.w()}) q.values.push_back(c);
+    }
+    clip.channels.push_back(std::move(t));
+    clip.channels.push_back(std::move(q));
+  }
+  return clip;
+}
+
+}  // namespace
+
+Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeJobResult* result) {
+  DecomposeJobResult& r = *result;
+  r = DecomposeJobResult();
+  std::string error;
+  Status s;
+  if (!o.IsValid(&error)) s = Status::BadInput("decompose options: " + error);
+  DecomposeOptions solve = o.solve;
+  solve.threads = o.threads;
+  solve.progress = o.progress;
+  Decomposition d;
+  bool have = false;
+  auto clock = std::chrono::steady_clock::now();
+  if (s.ok() && o.choose_bones) {
+    s = ChooseBones(in, o, solve, &r, &d, &r.solve, &have);
+    r.timings.emplace_back("choose bones", SecondsSince(clock));
+    solve.bones = r.bones;
+  } else {
+    r.bones = solve.bones;
+    r.bones_rule = "given";
+  }
+  if (s.ok() && !have) {
+    clock = std::chrono::steady_clock::now();
+    s = Decompose(in.rest, in.frames, solve, &d, &r.solve);
+    r.timings.emplace_back("decompose", SecondsSince(clock));
+  }
+  if (s.ok()) {
+    clock = std::chrono::steady_clock::now();
+    d.rig.name = in.name;
+    r.decomposition = d;
+    r.clip = MakeClip(d, in);
+    s = MakeGltfAsset(d.rig, &r.asset, {r.clip});
+    Warnings w;
+    if (s.ok()) s = WriteGltfToString(r.asset, o.binary, o.write, &r.gltf, &w);
+    GltfAsset back;
+    if (s.ok()) s = ParseGltf(r.gltf, "decomposed.glb", "", &back, nullptr);
+    if (s.ok() && (back.skinned_meshes.size() != 1 || back.skinned_meshes[0].clips.size() != 1)) {
+      s = Status::FitFailed("the written glTF did not read back as one skinned mesh with one animation");
+    }
+    r.timings.emplace_back("write", SecondsSince(clock));
+    if (s.ok()) {
+      clock = std::chrono::steady_clock::now();
+      r.stored = back.skinned_meshes[0].rig;
+      const Clip& played = back.skinned_meshes[0].clips[0];
+      r.frames = in.frames;
+      for (int e = 0; e < r.frames.size(); ++e) {
+        r.frames.examples[e].pose = PoseAt(r.stored.skeleton, played, in.order[e] / in.fps);
+      }
+      s = EvaluateRig(r.stored, r.frames, o.threads, &r.metrics);
+      r.timings.emplace_back("evaluate", SecondsSince(clock));
+    }
+  }
+  if (s.code() == StatusCode::kBadInput && s.message().rfind(in.file.frames.path, 0) != 0) {
+    s = s.WithPrefix(in.file.frames.path);
+  }
+  r.Close(s);
+  return s;
+}
+
+nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJobOptions& o,
+                                   const LoadedSequence& in, const ReportContext& c) {
+  nlohmann::json report = ReportHeader("decompose", c);
+  report.erase("manifest");
+  report["sequence"] = c.manifest;
+  report["output"] = c.output;
+  const DecomposeOptions& so = o.solve;
+  report["options"] = {{"bones", o.choose_bones ? nlohmann::json("auto") : nlohmann::json(so.bones)},
+                       {"max_influences", so.max_influences},
+                       {"max_iterations", so.max_iterations},
+                       {"transform_sweeps", so.transform_sweeps},
+                       {"tolerance", so.tolerance},
+                       {"patience", so.patience},
+                       {"restarts", so.restarts},
+                       {"smoothness", so.smoothness},
+                       {"weld_tolerance", so.weld_tolerance},
+                       {"start", so.start == DecomposeStart::kKMeans ? "kmeans" : "split"},
+                       {"seed", so.seed},
+                       {"weights_format", WeightsFormatName(o.write.weights_format)},
+                       {"allow_external_uris", c.allow_external_uris}};
+  if (o.choose_bones) {
+    report["options"]["bone_grid"] = o.bone_grid;
+    report["options"]["bone_gain"] = o.bone_gain;
+  }
+  const DecomposeSummary& s = r.solve;
+  report["summary"] = {{"termination", TerminationName(r.termination)},
+                       {"message", r.message},
+                       {"vertices", in.rest.vertex_count()},
+                       {"triangles", in.rest.triangles.cols()},
+                       {"frames", in.frames.size()},
+                       {"training_frames", in.frames.training},
+                       {"holdout_frames", in.frames.size() - in.frames.training},
+                       {"fps", in.fps},
+                       {"bones", r.bones},
+                       {"bones_rule", r.bones_rule},
+                       {"iterations", s.iterations},
+                       {"best_iteration", s.best_iteration},
+                       {"reseeded", s.reseeded}};
+  report["normalization"] = kErmsNote;
+  report["fitted"] = SetsJson(r.metrics.lbs, r.frames);
+  if (o.choose_bones) {
+    nlohmann::json curve = nlohmann::json::array();
+    for (const BoneCountTrial& t : r.bone_curve) {
+      curve.push_back({{"bones", t.bones},
+                       {"training_rmse", t.training_rmse},
+                       {"holdout_rmse", t.holdout_rmse},
+                       {"seconds", t.seconds}});
+    }
+    report["bone_curve"] = curve;
+    report["bone_validation_frames"] = r.validation_frames;
+  }
+  nlohmann::json its = nlohmann::json::array();
+  for (size_t i = 0; i < s.history.size(); ++i) {
+    const DecomposeIteration& h = s.history[i];
+    its.push_back({{"iteration", i + 1},
+                   {"training_rmse", h.training_rmse},
+                   {"holdout_rmse", std::isfinite(h.holdout_rmse) ? nlohmann::json(h.holdout_rmse) : nlohmann::json()}});
+  }
+  report["iterations"] = its;
+  report["timings_seconds"] = TimingsJson(r, c);
+  if (c.wall_seconds > 0) report["wall_seconds"] = c.wall_seconds;
+  report["stages"] = {{"decompose", StageJson(s)}};
+  report["stages"]["decompose"]["timings_seconds"] = StageTimingsJson(s);
+  Warnings all = c.load_warnings;
+  all.insert(all.end(), s.warnings.begin(), s.warnings.end());
+  all.insert(all.end(), r.warnings.begin(), r.warnings.end());
+  report["warnings"] = all;
+  return report;
+}
+
+}  // namespace skinfit

@@ -1,0 +1,90 @@
+// The skinning decomposition as one library call (`skinfit decompose`, the
+// Python module's decompose): a mesh sequence in; bones, weights, the glTF
+// that plays them, and the metrics of that file as read back.
+//
+// The stages:
+//   1. with choose_bones, the bone count by validation: decompositions with
+//      more and more bones (the grid) while the held-out frames' error
+//      falls by at least bone_gain per step;
+//   2. the decomposition (solver/decompose.h) with that count;
+//   3. the glTF: the N bones under one root, the rest mesh skinned to them,
+//      one animation ("decomposed") with a key per frame at i / fps;
+//   4. the file read back and scored as any player would: its animation
+//      sampled at each frame's time, FK + LBS, against the frames.
+#ifndef SKINFIT_PIPELINE_DECOMPOSE_JOB_H_
+#define SKINFIT_PIPELINE_DECOMPOSE_JOB_H_
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "io/gltf_reader.h"
+#include "io/gltf_writer.h"
+#include "io/sequence.h"
+#include "model/animation.h"
+#include "pipeline/report.h"
+#include "solver/decompose.h"
+#include "solver/evaluation.h"
+
+namespace skinfit {
+
+// The name of the written animation.
+constexpr const char* kDecomposedClip = "decomposed";
+
+struct DecomposeJobOptions {
+  // The solve (its bones unless choose_bones; its threads and progress are
+  // the job's: leave them unset).
+  DecomposeOptions solve;
+  // `--bones auto`: choose the count from `bone_grid` (ascending, each 1 to
+  // kMaxDecomposeBones; counts above the vertex count are skipped), by the
+  // held-out frames' RMS error (without held-out frames, every 5th training
+  // frame is held out for the choice alone): the next count is tried while
+  // the last one lowered the error by at least bone_gain (0 to 1).
+  bool choose_bones = false;
+  std::vector<int> bone_grid = {1, 2, 4, 8, 16, 32, 64, 128, 256};
+  double bone_gain = 0.1;
+  bool binary = true;
+  GltfWriteOptions write;
+  int threads = 0;
+  ProgressCallback progress;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One count of the bone choice.
+struct BoneCountTrial {
+  int bones = 0;
+  double training_rmse = 0;
+  double holdout_rmse = 0;  // of the frames the choice held out
+  double seconds = 0;
+};
+
+struct DecomposeJobResult : StageSummary {
+  std::vector<BoneCountTrial> bone_curve;  // with choose_bones
+  int validation_frames = 0;               // the choice's held-out frames
+  int bones = 0;                           // of the result
+  std::string bones_rule;                  // "given" or "validation"
+  DecomposeSummary solve;                  // of the kept decomposition
+  Decomposition decomposition;             // in double precision
+  Clip clip;                               // the animation written
+  GltfAsset asset;                         // as written
+  std::string gltf;                        // the file's bytes
+  Rig stored;                              // the rig as the file holds it
+  ExampleSet frames;                       // the sequence's frames posed from the file's animation
+  RigMetrics metrics;                      // of `stored` on `frames`
+  std::string BriefReport() const;
+};
+
+// Runs the job on a loaded sequence. Errors: kBadInput (options, input),
+// kFitFailed, kCancelled; *result is filled as far as the job got.
+Status RunDecomposeJob(const LoadedSequence& input, const DecomposeJobOptions& options, DecomposeJobResult* result);
+
+// The `skinfit decompose` report: fit's shape (options, summary,
+// normalization, "fitted" training / holdout metrics with per-frame rmse,
+// timings, stages, warnings) plus the bone curve and the iterations.
+nlohmann::json DecomposeReportJson(const DecomposeJobResult& result, const DecomposeJobOptions& options,
+                                   const LoadedSequence& input, const ReportContext& context);
+
+}  // namespace skinfit
+
+#endif  // SKINFIT_PIPELINE_DECOMPOSE_JOB_H_

@@ -1,0 +1,310 @@
+// `skinfit decompose` end to end: sequences made by LBS and DQS from
+// CesiumMan and Fox (targets written by `skinfit synth`), the written glTF
+// played by three.js as an independent scorer, the bone count chosen on
+// held-out frames, thread independence, .npy frames with an OBJ rest, and
+// the catalogue rows of bad sequences (docs/bad_inputs.md 94-101).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "io/gltf_reader.h"
+#include "io/npy.h"
+#include "io/obj_io.h"
+#include "io/reference_json.h"
+#include "io/text_util.h"
+#include "model/lbs.h"
+#include "model/mesh.h"
+#include "model/pose.h"
+#include "tests/cli/bad_input.h"
+#include "tests/cli/cli_fixture.h"
+#include "tests/test_util.h"
+
+namespace skinfit {
+namespace {
+
+using testing::Fixture;
+
+// A sequence file from a `skinfit synth` set in `set`: the rig's file is the
+// rest, its examples (in order) the frames; `extra` is merged in.
+std::string SequenceFromSynth(const std::string& set, const std::string& rest, nlohmann::json extra) {
+  std::string text;
+  EXPECT_TRUE(ReadFileToString(set + "/manifest.json", &text).ok());
+  const nlohmann::json m = nlohmann::json::parse(text);
+  nlohmann::json q = {{"skinfit_sequence", 1}, {"rest", rest}, {"fps", 24}, {"frames", nlohmann::json::array()}};
+  for (const auto& e : m["examples"]) q["frames"].push_back({{"name", e["name"]}, {"target", e["target"]}});
+  q.update(extra);
+  const std::string path = set + "/sequence.json";
+  std::ofstream(path) << q.dump(1);
+  return path;
+}
+
+class DecomposeCliTest : public CliTest {
+ protected:
+  nlohmann::json Report(const std::string& name) {
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path(name), &text).ok()) << name;
+    return nlohmann::json::parse(text);
+  }
+  // synth (LBS unless `deform`) of `clip` at `count` times, as a sequence
+  // with every 5th frame held out.
+  std::string Sequence(const std::string& rig, const std::string& clip, int count, const std::string& deform = "lbs") {
+    EXPECT_EQ(Run("synth -q --rig " + Fixture(rig) + " --clip " + clip + " --count " + std::to_string(count) +
+                  " --deform " + deform + " --holdout-every 0 --out " + Path("set")),
+              0)
+        << out_;
+    return SequenceFromSynth(Path("set"), Fixture(rig), {{"holdout", {{"every", 5}}}});
+  }
+};
+
+// LBS-made sequences of CesiumMan (19 joints) and Fox (24), decomposed into
+// as many bones: the errors are the solver's (tests/solver/decompose_test.cc
+// says why they are not 0); the file plays as the report says: three.js,
+// sampling its animation "decomposed" at i / 24 s, is as far from each
+// frame's target as the report's per-frame RMS error (to 1e-6 of the
+// diagonal: float32).
+TEST_F(DecomposeCliTest, LbsMadeSequencesAndThreeJsPlaysTheResult) {
+  struct Case {
+    const char* rig;
+    const char* clip;
+    int bones;
+    double bound;  // held-out erms
+  };
+  for (const Case& c : {Case{"gltf/CesiumMan.glb", "0", 19, 0.35}, Case{"gltf/Fox.glb", "Walk", 24, 0.5}}) {
+    std::string ignored;
+    testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
+    const std::string seq = Sequence(c.rig, c.clip, 40);
+    ASSERT_EQ(Run("decompose -q " + seq + " --bones " + std::to_string(c.bones) + " --out " + Path("d.glb") +
+                  " --report " + Path("d.json") + " --html " + Path("d.html")),
+              0)
+        << out_;
+    const nlohmann::json r = Report("d.json");
+    EXPECT_EQ(r["command"], "decompose");
+    EXPECT_EQ(r["summary"]["bones"], c.bones);
+    EXPECT_EQ(r["summary"]["training_frames"], 32);
+    EXPECT_EQ(r["summary"]["holdout_frames"], 8);
+    const double held = r["fitted"]["holdout"]["erms"].get<double>();
+    RecordProperty(std::string(c.rig) + "_holdout_erms", testing::Sci(held));
+    EXPECT_LT(held, c.bound) << c.rig;
+    EXPECT_LT(r["fitted"]["training"]["erms"].get<double>(), c.bound) << c.rig;
+    EXPECT_TRUE(Exists(Path("d.html")));
+    // The file: N joints under one root, one animation "decomposed" with 40 keys.
+    GltfAsset asset;
+    ASSERT_TRUE(ReadGltf(Path("d.glb"), &asset, nullptr).ok());
+    ASSERT_EQ(asset.skinned_meshes.size(), 1u);
+    const Skeleton& sk = asset.skinned_meshes[0].rig.skeleton;
+    EXPECT_EQ(sk.size(), c.bones + 1);
+    for (int j = 1; j < sk.size(); ++j) EXPECT_EQ(sk.parents[j], 0);
+    ASSERT_EQ(asset.clips.size(), 1u);
+    EXPECT_EQ(asset.clips[0].name, "decomposed");
+    EXPECT_EQ(asset.clips[0].max_keys, 40);
+    EXPECT_NEAR(asset.clips[0].end, 39 / 24.0, 1e-6);
+    if (testing::HaveGltfValidator()) {
+      std::string out;
+      EXPECT_EQ(testing::ValidateGltf({Path("d.glb")}, &out), 0) << out;
+    }
+    if (!testing::HaveThree()) continue;
+    // three.js at every frame's time against the frame's target.
+    std::string times;
+    for (int i = 0; i < 40; ++i) times += (i ? "," : "") + std::to_string(i / 24.0);
+    std::string out;
+    ASSERT_EQ(testing::RunThreeSkin("'" + Path("d.glb") + "' --clip decomposed --times " + times + " --out '" +
+                                        Path("three.json") + "'",
+                                    &out),
+              0)
+        << out;
+    std::string text;
+    ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
+    std::vector<PosedSample> three;
+    ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
+    ASSERT_EQ(three.size(), 40u);
+    // The report's per-frame rmse, by frame name (training then held out).
+    std::map<std::string, double> reported;
+    for (const char* set : {"training", "holdout"}) {
+      const nlohmann::json& m = r["fitted"][set];
+      for (const auto& e : m["per_example"]) reported[e["name"].get<std::string>()] = e["rmse"].get<double>();
+    }
+    const double diag = BoundingBoxDiagonal(three[0].meshes[0].positions);
+    double worst = 0;
+    ASSERT_TRUE(ReadFileToString(seq, &text).ok());
+    const nlohmann::json frames = nlohmann::json::parse(text)["frames"];
+    for (int i = 0; i < 40; ++i) {
+      const std::string name = frames[i]["name"];
+      Mesh target;
+      ASSERT_TRUE(ReadObj(Path("set/") + frames[i]["target"].get<std::string>(), &target, nullptr).ok()) << name;
+      const Eigen::Matrix3Xd& p = three[i].meshes[0].positions;
+      ASSERT_EQ(p.cols(), target.positions.cols());
+      const double rmse = std::sqrt((p - target.positions).squaredNorm() / p.cols());
+      ASSERT_TRUE(reported.count(name)) << name;
+      worst = std::max(worst, std::abs(rmse - reported[name]) / diag);
+    }
+    RecordProperty(std::string(c.rig) + "_three_vs_report", testing::Sci(worst));
+    EXPECT_LT(worst, 1e-6) << c.rig;
+  }
+  SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the decomposed glTF was not played by three.js");
+}
+
+// A DQS-made sequence (LBS cannot reproduce it): with --bones auto the
+// bones double while the held-out error falls by 10%; the curve falls, the
+// chosen count is where it stopped, and the held-out error is far below one
+// bone's.
+TEST_F(DecomposeCliTest, BonesAutoChoosesTheCountOnHeldOutFrames) {
+  const std::string seq = Sequence("gltf/CesiumMan.glb", "0", 30, "dqs");
+  ASSERT_EQ(Run("decompose -q " + seq + " --bones auto --max-bones 64 --out " + Path("d.glb") + " --report " +
+                Path("d.json")),
+            0)
+      << out_;
+  const nlohmann::json r = Report("d.json");
+  const nlohmann::json& curve = r["bone_curve"];
+  ASSERT_GE(curve.size(), 3u) << curve.dump();
+  int chosen = -1;
+  for (size_t i = 0; i + 1 < curve.size(); ++i) {
+    EXPECT_EQ(curve[i + 1]["bones"].get<int>(), 2 * curve[i]["bones"].get<int>());
+  }
+  for (size_t i = 1; i < curve.size(); ++i) {
+    const double before = curve[i - 1]["holdout_rmse"].get<double>(), now = curve[i]["holdout_rmse"].get<double>();
+    if (now < 0.9 * before) {
+      chosen = curve[i]["bones"].get<int>();
+    } else {
+      EXPECT_EQ(i + 1, curve.size()) << "the choice went on after a step that gained less than 10%";
+      break;
+    }
+  }
+  EXPECT_EQ(r["summary"]["bones"].get<int>(), chosen) << curve.dump();
+  EXPECT_EQ(r["summary"]["bones_rule"], "validation");
+  EXPECT_LT(curve.back()["holdout_rmse"].get<double>(), 0.1 * curve[0]["holdout_rmse"].get<double>());
+  RecordProperty("bone_curve", curve.dump());
+}
+
+TEST_F(DecomposeCliTest, ThreadCountDoesNotChangeTheOutput) {
+  const std::string seq = Sequence("gltf/Fox.glb", "Survey", 20);
+  for (const char* t : {"1", "2"}) {
+    ASSERT_EQ(Run("decompose -q " + seq + " --bones 12 --threads " + t + " --out " + Path(std::string(t) + ".glb")),
+              0)
+        << out_;
+  }
+  std::string a, b;
+  ASSERT_TRUE(ReadFileToString(Path("1.glb"), &a).ok());
+  ASSERT_TRUE(ReadFileToString(Path("2.glb"), &b).ok());
+  EXPECT_TRUE(a == b) << "outputs differ";
+}
+
+// Frames as one stacked .npy (target_index), the rest as an OBJ: the same
+// decomposition as from the OBJ frames and the glTF rest (the OBJ targets
+// hold 9 digits, the .npy float64: to 1e-6 of the error).
+TEST_F(DecomposeCliTest, NpyFramesAndAnObjRest) {
+  const std::string seq = Sequence("gltf/CesiumMan.glb", "0", 20);
+  ASSERT_EQ(Run("decompose -q " + seq + " --bones 8 --out " + Path("a.glb") + " --report " + Path("a.json")), 0)
+      << out_;
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(Fixture("gltf/CesiumMan.glb"), &asset, nullptr).ok());
+  const Rig& rig = asset.skinned_meshes[0].rig;
+  Eigen::Matrix3Xd rest;
+  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(RestPose(rig.skeleton))), rig.weights, rig.mesh.positions,
+          &rest);
+  ASSERT_TRUE(WriteObj(Path("rest.obj"), rest, Eigen::Matrix3Xd(3, 0), rig.mesh.triangles).ok());
+  std::vector<Eigen::Matrix3Xd> frames;
+  nlohmann::json q = {{"skinfit_sequence", 1}, {"rest", "rest.obj"}, {"holdout", {{"every", 5}}}};
+  for (int i = 0; i < 20; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "clip0_%03d", i);
+    Mesh m;
+    ASSERT_TRUE(ReadObj(Path("set/targets/") + name + ".obj", &m, nullptr).ok());
+    frames.push_back(m.positions);
+    q["frames"].push_back({{"name", name}, {"target", "frames.npy"}, {"target_index", i}});
+  }
+  std::ofstream(Path("frames.npy"), std::ios::binary) << FormatNpy(frames, false, true);
+  std::ofstream(Path("npy.json")) << q.dump();
+  ASSERT_EQ(Run("decompose -q " + Path("npy.json") + " --bones 8 --out " + Path("b.glb") + " --report " +
+                Path("b.json")),
+            0)
+      << out_;
+  const double a = Report("a.json")["fitted"]["holdout"]["erms"].get<double>();
+  const double b = Report("b.json")["fitted"]["holdout"]["erms"].get<double>();
+  EXPECT_NEAR(a, b, 1e-3 * a);
+}
+
+// A small sequence (RiggedSimple, 6 frames) as rows edit it.
+std::string SmallSequence(CliTest* t, const std::function<std::string(const std::string&)>& path,
+                          nlohmann::json extra = nlohmann::json::object()) {
+  t->Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + path("set"));
+  return SequenceFromSynth(path("set"), Fixture("gltf/RiggedSimple.glb"), extra);
+}
+
+std::string Decompose(const std::string& seq, const std::function<std::string(const std::string&)>& path,
+                      const std::string& flags = "--bones 2") {
+  return "decompose '" + seq + "' " + flags + " --out '" + path("out.glb") + "' --report '" + path("report.json") +
+         "'";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Decompose, BadInputTest,
+    ::testing::Values(
+        Row{"a sequence of another version",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path, {{"skinfit_sequence", 2}}), path); },
+            2, "set/sequence.json: field 'skinfit_sequence' is 2; this skinfit reads version 1"},
+        Row{"a sequence field misspelled",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path, {{"holdout_evry", 5}}), path); }, 2,
+            "set/sequence.json: unknown field 'holdout_evry'"},
+        Row{"a sequence holding out clips",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path, {{"holdout", {{"clips", {"0"}}}}}), path);
+            },
+            2, "set/sequence.json: holdout: a sequence has no clips"},
+        Row{"a frame with a pose",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              nlohmann::json q = nlohmann::json::parse(Read(seq));
+              q["frames"][2]["time"] = 0.5;
+              std::ofstream(seq) << q.dump();
+              return Decompose(seq, path);
+            },
+            2, "set/sequence.json: frames\\[2\\] 'clip0_002': unknown field 'time'"},
+        Row{"a frame target of another vertex count",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              std::ofstream(path("set/targets/clip0_003.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+              return Decompose(seq, path);
+            },
+            2, "set/sequence.json: frame 'clip0_003': target .*clip0_003.obj has 3 vertices, the rig has"},
+        Row{"a frame target that does not exist",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              std::remove(path("set/targets/clip0_004.obj").c_str());
+              return Decompose(seq, path);
+            },
+            2, "frame 'clip0_004'.*clip0_004.obj"},
+        Row{"--bones that is not a count",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones many"); }, 1,
+            "--bones must be a count of 1 to 256, or auto; not 'many'"},
+        Row{"more bones than vertices",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones 200"); }, 2,
+            "set/sequence.json: decomposition: 200 bones for 96 vertices"},
+        Row{"--bones auto on two frames",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              nlohmann::json q = nlohmann::json::parse(Read(seq));
+              q["frames"] = {q["frames"][0], q["frames"][1]};
+              std::ofstream(seq) << q.dump();
+              return Decompose(seq, path, "--bones auto");
+            },
+            2, "--bones auto: the sequence has 2 frames; choosing the bone count needs at least 3"},
+        Row{"a rest .npy holding several arrays",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("rest.npy"), std::ios::binary)
+                  << FormatNpy({Eigen::Matrix3Xd::Zero(3, 4), Eigen::Matrix3Xd::Zero(3, 4)}, false, true);
+              std::ofstream(path("seq.json"))
+                  << R"({"skinfit_sequence": 1, "rest": "rest.npy", "frames": [{"name": "a", "target": "rest.npy"}]})";
+              return Decompose(path("seq.json"), path);
+            },
+            2, "seq.json: rest: .*rest.npy: a rest mesh .npy holds one \\(V, 3\\) array; this one holds 2"},
+        Row{"--out naming the sequence",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              return "decompose '" + seq + "' --bones 2 --out '" + path("set/targets/clip0_000.obj") + "'";
+            },
+            1, "--out must end in .glb, .gltf or .fbx"}));
+
+}  // namespace
+}  // namespace skinfit
