@@ -143,7 +143,7 @@ add_library(skinfit_solver STATIC
   solver/parallel.cc
   solver/procrustes.cc
   solver/product_kernel.cc
-  solver/decompose.cc solver/decompose_init.cc
+  solver/decompose.cc solver/decompose_init.cc solver/skeleton_poses.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
   solver/option_choice.cc

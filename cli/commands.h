@@ -163,7 +163,7 @@ struct DecomposeArgs {
   std::string report;    // REPORT.json (optional)
   std::string html;      // REPORT.html (optional)
   bool html_embed_rig = false;
-  std::string bones = "16";  // a count or "auto"
+  std::string bones;          // a count or "auto" ("": 16); with rig, the free helpers ("": 0)
   int max_bones = 256;       // auto: the grid's largest count
   int max_influences = 4;
   int max_iterations = 30;

@@ -7,6 +7,7 @@
 #include "cli/commands.h"
 #include "cli/progress.h"
 #include "io/atomic_file.h"
+#include "io/fbx_reader.h"
 #include "io/file_kind.h"
 #include "io/sequence.h"
 #include "pipeline/decompose_job.h"
@@ -24,7 +25,9 @@ std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions
   if (!a.report.empty() && KindOfFile(a.report) != FileKind::kJson) return "--report must end in .json";
   if (!a.html.empty() && !IsHtmlFile(a.html)) return "--html must end in .html";
   if (a.html_embed_rig && a.html.empty()) return "--html-embed-rig needs --html";
-  if (a.bones == "auto") {
+  if (a.bones.empty()) {
+    o->solve.bones = 16;
+  } else if (a.bones == "auto") {
     o->choose_bones = true;
     if (a.max_bones < 1 || a.max_bones > kMaxDecomposeBones) {
       return "--max-bones must be 1 to " + std::to_string(kMaxDecomposeBones);
@@ -70,7 +73,89 @@ std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions
 
 }  // namespace
 
+namespace {
+
+// `decompose --rig R`: the skeleton's poses solved, then fit on them.
+int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  if (const std::string p = RigOutputProblem(args.out); !p.empty()) return Usage(p, err);
+  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return Usage("--report must end in .json", err);
+  if (!args.html.empty() && !IsHtmlFile(args.html)) return Usage("--html must end in .html", err);
+  DecomposeRigJobOptions options;
+  if (!args.bones.empty()) {
+    size_t used = 0;
+    try {
+      options.free_helpers = std::stoi(args.bones, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != args.bones.size() || options.free_helpers < 0 || options.free_helpers > kMaxHelpers) {
+      return Usage("with --rig, --bones is the number of free helper bones, 0 to " + std::to_string(kMaxHelpers) +
+                       "; not '" + args.bones + "'",
+                   err);
+    }
+  }
+  if (args.max_influences < 1 || args.max_influences > 8) return Usage("-k must be 1 to 8", err);
+  options.fit.weights.max_influences = args.max_influences;
+  if (!ParseWeightsFormat(args.weights_format, &options.fit.write.weights_format)) {
+    return Usage("--weights-format must be float, u16 or u8, not '" + args.weights_format + "'", err);
+  }
+  options.fit.binary = KindOfFile(args.out) != FileKind::kGltfText;
+  options.threads = args.threads;
+  const auto t_load = Clock::now();
+  LoadedSequence seq;
+  ReportContext context;
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris());
+  GltfAsset asset;
+  int mesh = -1;
+  if (s.ok()) s = ReadRigAsset(args.rig, &asset, &context.load_warnings, args.common.Uris());
+  if (s.ok()) s = ChooseSkinnedMesh(asset, "", args.rig, &mesh);
+  context.allow_external_uris = args.common.allow_external_uris;
+  PrintWarnings(context.load_warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  context.load_seconds = SecondsSince(t_load);
+  ProgressPrinter progress(err, args.common.quiet);
+  options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
+  DecomposeRigJobResult result;
+  s = RunDecomposeRigJob(seq, asset, mesh, args.rig, options, &result);
+  progress.Finish();
+  if (args.common.verbose && !args.common.quiet) err << result.fit.BriefReport();
+  PrintWarnings(result.fit.warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  context.manifest = args.sequence;
+  context.output = args.out;
+  context.helpers_mode = std::to_string(options.free_helpers);
+  OutputSet outputs;
+  outputs.AddInput(args.sequence);
+  outputs.AddInput(args.rig);
+  outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
+  outputs.AddInputs(ManifestInputFiles(seq.file.frames));
+  context.wall_seconds = SecondsSince(t_load);
+  nlohmann::json report = DecomposeRigReportJson(result, options, seq, context);
+  std::string bytes;
+  s = RigFileBytes(args.out, result.fit.gltf, result.fit.skinned_mesh, &bytes);
+  if (s.ok()) s = outputs.Add(args.out, bytes);
+  if (s.ok() && !args.html.empty()) {
+    std::string html;
+    s = MakeFitPage(result.fit, result.input, report, args.html, args.out, args.html_embed_rig, &html);
+    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  }
+  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
+  if (s.ok()) s = outputs.Commit();
+  if (!s.ok()) return Fail(s, err);
+  const ExampleSet& f = result.input.examples;
+  out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
+      << f.size() - f.training << " held-out frames on the skeleton of " << args.rig << " ("
+      << asset.skinned_meshes[mesh].rig.skeleton.size() << " joints), poses solved to a training rmse of "
+      << result.poses.training_rmse.back() << "; " << SecondsSince(t_load) << " s\n";
+  PrintMetricsHeader(out);
+  PrintMetricsRow(args.out, result.fit.metrics.lbs, out);
+  return kExitOk;
+}
+
+}  // namespace
+
 int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  if (!args.rig.empty()) return RunDecomposeOnRig(args, out, err);
   DecomposeJobOptions options;
   const std::string usage = DecomposeOptionsFromArgs(args, &options);
   if (!usage.empty()) return Usage(usage, err);

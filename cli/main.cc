@@ -164,8 +164,12 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
       "decompose", "Find bones and LBS weights that play a mesh sequence (skinning decomposition)");
   cmd->add_option("sequence", d.sequence, "The sequence (JSON: rest mesh, frames, fps, holdout)")->required();
   cmd->add_option("--out", d.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
-  cmd->add_option("--bones", d.bones, "Bones: a count (1 to 256), or auto (chosen on held-out frames)")
-      ->default_str("16");
+  cmd->add_option("--bones", d.bones,
+                  "Bones: a count (1 to 256), or auto (chosen on held-out frames); with --rig, free helper bones")
+      ->default_str("16; with --rig 0");
+  cmd->add_option("--rig", d.rig,
+                  "A rig (glTF, FBX, Collada) whose skeleton the frames move: its poses are solved (bone lengths "
+                  "kept), then fit's weights and helpers");
   cmd->add_option("--max-bones", d.max_bones, "With --bones auto: the most bones tried")->default_str("256");
   cmd->add_option("-k,--max-influences", d.max_influences, "The most bones per vertex, 1 to 8")->default_str("4");
   cmd->add_option("--max-iterations", d.max_iterations, "Alternations of weights and transforms at most")

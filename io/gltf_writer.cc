@@ -457,9 +457,9 @@ int AppendFloatAccessor(const std::vector<float>& data, int type, size_t count, 
   return static_cast<int>(m->accessors.size()) - 1;
 }
 
-// A clip as a glTF animation on the joints' nodes (node j is joint j).
-Status AppendClip(const Clip& clip, int joint_count, tinygltf::Model* m) {
-  Status s = clip.Validate(joint_count);
+// A clip as a glTF animation on the joints' nodes (joint j is node node_of[j]).
+Status AppendClip(const Clip& clip, const std::vector<int>& node_of, tinygltf::Model* m) {
+  Status s = clip.Validate(static_cast<int>(node_of.size()));
   if (!s.ok()) return s.WithPrefix("clip '" + clip.name + "'");
   tinygltf::Animation anim;
   anim.name = clip.name;
@@ -476,7 +476,7 @@ Status AppendClip(const Clip& clip, int joint_count, tinygltf::Model* m) {
     anim.samplers.push_back(sampler);
     tinygltf::AnimationChannel channel;
     channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
-    channel.target_node = ch.joint;
+    channel.target_node = node_of[ch.joint];
     channel.target_path = ch.path == ChannelPath::kTranslation ? "translation"
                           : ch.path == ChannelPath::kRotation  ? "rotation"
                                                                : "scale";
@@ -563,8 +563,10 @@ Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& 
     sm.rig.mesh.parts[p].source_primitive = static_cast<int>(p);
   }
   m.meshes.push_back(gm);
+  std::vector<int> node_of(sk.size());
+  std::iota(node_of.begin(), node_of.end(), 0);
   for (const Clip& clip : clips) {
-    s = AppendClip(clip, sk.size(), &m);
+    s = AppendClip(clip, node_of, &m);
     if (!s.ok()) return s;
     sm.clips.push_back(clip);
   }
@@ -602,6 +604,35 @@ Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& 
     asset->node_rest.push_back(Trs());
   }
   asset->skinned_meshes.push_back(std::move(sm));
+  asset->source = std::move(source);
+  return Status::Ok();
+}
+
+Status AddClip(const Clip& clip, int skinned_mesh, GltfAsset* asset) {
+  if (!asset->source) return Status::BadInput("the asset was not read from a glTF file");
+  GltfSkinnedMesh& sm = asset->skinned_meshes[skinned_mesh];
+  auto source = std::make_shared<GltfSourceModel>(*asset->source);
+  if (source->model.buffers.empty()) source->model.buffers.emplace_back();
+  Status s = AppendClip(clip, sm.joint_nodes, &source->model);
+  if (!s.ok()) return s;
+  // Every skinned mesh has a clip per animation: the others' is empty.
+  for (GltfSkinnedMesh& other : asset->skinned_meshes) {
+    if (&other == &sm) continue;
+    Clip none;
+    none.name = clip.name;
+    other.clips.push_back(none);
+  }
+  sm.clips.push_back(clip);
+  GltfClipInfo info;
+  info.name = clip.name;
+  info.start = clip.StartTime();
+  info.end = clip.EndTime();
+  info.channel_count = static_cast<int>(clip.channels.size());
+  info.max_keys = clip.MaxKeyCount();
+  asset->clips.push_back(info);
+  Clip on_nodes = clip;
+  for (Channel& ch : on_nodes.channels) ch.joint = sm.joint_nodes[ch.joint];
+  asset->node_clips.push_back(on_nodes);
   asset->source = std::move(source);
   return Status::Ok();
 }

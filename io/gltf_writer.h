@@ -49,6 +49,11 @@ Status WriteGltfToString(const GltfAsset& asset, bool binary, const GltfWriteOpt
 // WriteGltf. Fails if a triangle spans two parts or a clip is invalid.
 Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& clips = {});
 
+// Appends `clip` (linear channels on the joints of skinned mesh
+// `skinned_mesh`) to the asset as a new animation, written by WriteGltf like
+// the file's own (helpers baked into it).
+Status AddClip(const Clip& clip, int skinned_mesh, GltfAsset* asset);
+
 // Quantizes k weights that sum to 1 into integers in [0, max_value] that sum
 // exactly to max_value (largest remainder; ties go to the earlier slot).
 void QuantizeWeights(const double* weights, int k, uint32_t max_value, uint32_t* out);

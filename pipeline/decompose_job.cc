@@ -68,6 +68,38 @@ ExampleSet ChoiceFrames(const ExampleSet& frames, int* held) {
   return c;
 }
 
+// Poses as the clip "decomposed": joints [first, J) each a translation and a
+// rotation channel with a key per frame at (its index in the file) / fps,
+// rotations kept on one hemisphere.
+Clip PoseClip(const std::vector<Pose>& poses, const LoadedSequence& in, int first, int joints) {
+  Clip clip;
+  clip.name = kDecomposedClip;
+  const int f_count = static_cast<int>(poses.size());
+  std::vector<int> by_time(f_count);
+  for (int e = 0; e < f_count; ++e) by_time[in.order[e]] = e;
+  for (int j = first; j < joints; ++j) {
+    Channel t, q;
+    t.joint = q.joint = j;
+    t.path = ChannelPath::kTranslation;
+    q.path = ChannelPath::kRotation;
+    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+    for (int i = 0; i < f_count; ++i) {
+      const Trs& l = poses[by_time[i]].local[j];
+      t.times.push_back(i / in.fps);
+      q.times.push_back(i / in.fps);
+      for (int c = 0; c < 3; ++c) t.values.push_back(l.translation[c]);
+      Eigen::Quaterniond r = l.rotation.normalized();
+      if (r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() *= -1;
+      previous = r;
+      for (double c : {r.x(), r.y(), r.z(), r.w()}) q.values.push_back(c);
+    }
+    clip.channels.push_back(std::move(t));
+    clip.channels.push_back(std::move(q));
+  }
+  return clip;
+}
+
+
 double KeptTraining(const DecomposeSummary& s) {
   return s.best_iteration > 0 ? s.history[s.best_iteration - 1].training_rmse : std::nan("");
 }
@@ -112,36 +144,6 @@ Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, Decom
   return Status::Ok();
 }
 
-// The animation: per bone a translation and a rotation channel, a key per
-// frame at (its index in the file) / fps, rotations kept on one hemisphere.
-Clip MakeClip(const Decomposition& d, const LoadedSequence& in) {
-  Clip clip;
-  clip.name = kDecomposedClip;
-  const int f_count = static_cast<int>(d.poses.size());
-  std::vector<int> by_time(f_count);
-  for (int e = 0; e < f_count; ++e) by_time[in.order[e]] = e;
-  for (int j = 1; j < d.rig.skeleton.size(); ++j) {
-    Channel t, q;
-    t.joint = q.joint = j;
-    t.path = ChannelPath::kTranslation;
-    q.path = ChannelPath::kRotation;
-    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
-    for (int i = 0; i < f_count; ++i) {
-      const Trs& l = d.poses[by_time[i]].local[j];
-      t.times.push_back(i / in.fps);
-      q.times.push_back(i / in.fps);
-      for (int c = 0; c < 3; ++c) t.values.push_back(l.translation[c]);
-      Eigen::Quaterniond r = l.rotation.normalized();
-      if (r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() *= -1;
-      previous = r;
-      for (double c : {r.x(), r.y(), r.z(), r.w()}) q.values.push_back(c);
-    }
-    clip.channels.push_back(std::move(t));
-    clip.channels.push_back(std::move(q));
-  }
-  return clip;
-}
-
 }  // namespace
 
 Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeJobResult* result) {
@@ -173,7 +175,7 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
     clock = std::chrono::steady_clock::now();
     d.rig.name = in.name;
     r.decomposition = d;
-    r.clip = MakeClip(d, in);
+    r.clip = PoseClip(d.poses, in, 1, d.rig.skeleton.size());
     s = MakeGltfAsset(d.rig, &r.asset, {r.clip});
     Warnings w;
     if (s.ok()) s = WriteGltfToString(r.asset, o.binary, o.write, &r.gltf, &w);
@@ -269,6 +271,83 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
   all.insert(all.end(), s.warnings.begin(), s.warnings.end());
   all.insert(all.end(), r.warnings.begin(), r.warnings.end());
   report["warnings"] = all;
+  return report;
+}
+
+
+Status RunDecomposeRigJob(const LoadedSequence& in, const GltfAsset& rig_asset, int skinned_mesh,
+                          const std::string& rig_path, const DecomposeRigJobOptions& o, DecomposeRigJobResult* result) {
+  DecomposeRigJobResult& r = *result;
+  r = DecomposeRigJobResult();
+  const Rig& rig = rig_asset.skinned_meshes[skinned_mesh].rig;
+  Status s;
+  if (rig.mesh.vertex_count() != in.rest.vertex_count()) {
+    s = Status::BadInput(in.file.frames.path + ": the sequence has " + std::to_string(in.rest.vertex_count()) +
+                         " vertices, the rig " + rig_path + " " + std::to_string(rig.mesh.vertex_count()));
+  } else if (o.free_helpers < 0 || o.free_helpers > kMaxHelpers) {
+    s = Status::BadInput("free helpers: " + std::to_string(o.free_helpers) + "; 0 to " + std::to_string(kMaxHelpers));
+  }
+  auto clock = std::chrono::steady_clock::now();
+  std::vector<Pose> poses;
+  if (s.ok()) {
+    SkeletonPoseOptions po = o.poses;
+    po.weights.max_influences = o.fit.weights.max_influences;
+    po.weights.prior_strength = 0;
+    po.threads = o.threads;
+    po.progress = o.progress;
+    SkinWeights w;
+    s = SolveSkeletonPoses(rig, in.frames, po, &poses, &w, &r.poses);
+    if (!s.ok()) s = s.WithPrefix(in.file.frames.path + ": with the rig " + rig_path);
+  }
+  r.timings.emplace_back("skeleton poses", SecondsSince(clock));
+  if (s.ok()) {
+    r.clip = PoseClip(poses, in, 0, rig.skeleton.size());
+    auto asset = std::make_shared<GltfAsset>(rig_asset);
+    s = AddClip(r.clip, skinned_mesh, asset.get());
+    LoadedExamples& le = r.input;
+    le.manifest = in.file.frames;
+    le.manifest.rig_gltf = rig_path;
+    le.rig = rig;
+    le.asset = asset;
+    le.skinned_mesh = skinned_mesh;
+    le.examples = in.frames;
+    for (int e = 0; e < le.examples.size(); ++e) le.examples.examples[e].pose = rig.CompletePose(poses[e]);
+    le.manifest_index = in.order;
+  }
+  if (s.ok()) {
+    FitJobOptions fo = o.fit;
+    fo.threads = o.threads;
+    fo.progress = o.progress;
+    if (o.free_helpers > 0) {
+      fo.auto_helpers = o.free_helpers;
+      fo.helpers.types.clear();  // free helpers only
+      fo.helpers.free_helpers = std::min(16, o.free_helpers + 1);
+    }
+    s = RunFitJob(r.input, fo, &r.fit);
+    for (const auto& [stage, seconds] : r.fit.timings) r.timings.emplace_back(stage, seconds);
+  }
+  r.Close(s);
+  return s;
+}
+
+nlohmann::json DecomposeRigReportJson(const DecomposeRigJobResult& r, const DecomposeRigJobOptions& o,
+                                      const LoadedSequence& in, const ReportContext& c) {
+  nlohmann::json report = FitReportJson(r.fit, o.fit, r.input, c);
+  report["command"] = "decompose";
+  report.erase("manifest");
+  report["sequence"] = c.manifest;
+  report["rig"] = r.input.manifest.rig_gltf;
+  report["free_helpers"] = o.free_helpers;
+  nlohmann::json p = {{"iterations", r.poses.training_rmse.size()},
+                      {"sweeps", o.poses.sweeps},
+                      {"training_rmse", r.poses.training_rmse},
+                      {"stage", StageJson(r.poses)}};
+  nlohmann::json held = nlohmann::json::array();
+  for (double x : r.poses.holdout_rmse) held.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json());
+  p["holdout_rmse"] = held;
+  report["skeleton_poses"] = p;
+  report["summary"]["frames"] = in.frames.size();
+  report["timings_seconds"] = TimingsJson(r, c);
   return report;
 }
 

@@ -22,6 +22,8 @@
 #include "io/gltf_writer.h"
 #include "io/sequence.h"
 #include "model/animation.h"
+#include "pipeline/fit_job.h"
+#include "solver/skeleton_poses.h"
 #include "pipeline/report.h"
 #include "solver/decompose.h"
 #include "solver/evaluation.h"
@@ -84,6 +86,39 @@ Status RunDecomposeJob(const LoadedSequence& input, const DecomposeJobOptions& o
 // timings, stages, warnings) plus the bone curve and the iterations.
 nlohmann::json DecomposeReportJson(const DecomposeJobResult& result, const DecomposeJobOptions& options,
                                    const LoadedSequence& input, const ReportContext& context);
+
+// With a skeleton (`decompose --rig R.glb`): the rig's hierarchy and bone
+// lengths given, every frame's joint rotations (and the skin roots'
+// translations) solved with the weights (solver/skeleton_poses.h), then
+// `fit` on the frames so posed: its weights (the rig's own as the prior),
+// smoothness and helpers (free helpers when free_helpers > 0: `--rig R
+// --bones N`). The fitted file is the rig's, with the solved poses as the
+// animation "decomposed" (helpers baked in).
+struct DecomposeRigJobOptions {
+  SkeletonPoseOptions poses;  // its weights' K is the fit's; threads and progress are the job's
+  FitJobOptions fit;          // threads and progress are the job's
+  int free_helpers = 0;       // at most this many free helpers (0 to kMaxHelpers)
+  int threads = 0;
+  ProgressCallback progress;
+};
+
+struct DecomposeRigJobResult : StageSummary {
+  SkeletonPoseSummary poses;
+  Clip clip;              // the solved poses as written
+  LoadedExamples input;   // what the fit ran on: the rig, its asset with the clip, the posed frames
+  FitJobResult fit;
+};
+
+// `rig` is a rig file's asset and its skinned mesh (the sequence's frames
+// are of its vertices). Errors as RunFitJob's.
+Status RunDecomposeRigJob(const LoadedSequence& sequence, const GltfAsset& rig, int skinned_mesh,
+                          const std::string& rig_path, const DecomposeRigJobOptions& options,
+                          DecomposeRigJobResult* result);
+
+// Its report: fit's (FitReportJson) as the command "decompose", with the
+// sequence and the pose solve's errors per alternation.
+nlohmann::json DecomposeRigReportJson(const DecomposeRigJobResult& result, const DecomposeRigJobOptions& options,
+                                      const LoadedSequence& sequence, const ReportContext& context);
 
 }  // namespace skinfit
 

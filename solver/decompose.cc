@@ -402,6 +402,24 @@ Status CheckInputs(const Mesh& rest, const ExampleSet& frames, const DecomposeOp
 
 }  // namespace
 
+namespace decompose_internal {
+
+BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights, int bones,
+                       const std::vector<Eigen::Matrix3Xd>& targets, int sweeps, int threads) {
+  Solve s;
+  s.rest = &rest;
+  s.targets = targets;
+  s.bones = bones;
+  s.weights = weights;
+  s.weights.joints.array() += 1;  // the solve's bone j is weights' joint j - 1
+  s.motion.assign(targets.size(), std::vector<Eigen::Affine3d>(bones, Eigen::Affine3d::Identity()));
+  const BonePairs pairs = MakeBonePairs(s);
+  TransformStep(&s, pairs, 0, static_cast<int>(targets.size()), sweeps, true, threads);
+  return s.motion;
+}
+
+}  // namespace decompose_internal
+
 Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
                  DecomposeSummary* summary) {
   DecomposeSummary local;

@@ -141,6 +141,13 @@ Status StartBones(const Mesh& rest, const std::vector<Eigen::Matrix3Xd>& targets
 void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& targets,
                    const std::vector<std::vector<int>>& members, int threads, BoneMotion* motion);
 
+// The transform step alone from scratch: per frame, every bone's rigid
+// motion (rest to frame) for fixed `weights` (joint j of the weights is
+// bone j, 0 to bones - 1), each bone started from its vertices and then
+// `sweeps` passes. A bone with no vertex keeps the identity.
+BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights, int bones,
+                       const std::vector<Eigen::Matrix3Xd>& targets, int sweeps, int threads);
+
 }  // namespace decompose_internal
 
 }  // namespace skinfit

@@ -47,6 +47,42 @@ class DecomposeCliTest : public CliTest {
     EXPECT_TRUE(ReadFileToString(Path(name), &text).ok()) << name;
     return nlohmann::json::parse(text);
   }
+  // three.js playing `glb`'s animation "decomposed" at every frame's time
+  // (i / 24 s) against the frame's target, as far as the report says: the
+  // largest difference of per-frame RMS errors, over the diagonal.
+  double ThreeVersusReport(const std::string& glb, const std::string& seq, const nlohmann::json& r, int count) {
+    std::string times;
+    for (int i = 0; i < count; ++i) times += (i ? "," : "") + std::to_string(i / 24.0);
+    std::string out;
+    EXPECT_EQ(testing::RunThreeSkin("'" + glb + "' --clip decomposed --times " + times + " --out '" +
+                                        Path("three.json") + "'",
+                                    &out),
+              0)
+        << out;
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
+    std::vector<PosedSample> three;
+    EXPECT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
+    if (static_cast<int>(three.size()) != count) return 1;
+    std::map<std::string, double> reported;
+    for (const char* set : {"training", "holdout"}) {
+      for (const auto& e : r["fitted"][set]["per_example"]) reported[e["name"].get<std::string>()] = e["rmse"];
+    }
+    const double diag = BoundingBoxDiagonal(three[0].meshes[0].positions);
+    double worst = 0;
+    EXPECT_TRUE(ReadFileToString(seq, &text).ok());
+    const nlohmann::json frames = nlohmann::json::parse(text)["frames"];
+    for (int i = 0; i < count; ++i) {
+      const std::string name = frames[i]["name"];
+      Mesh target;
+      EXPECT_TRUE(ReadObj(Path("set/") + frames[i]["target"].get<std::string>(), &target, nullptr).ok()) << name;
+      const Eigen::Matrix3Xd& p = three[i].meshes[0].positions;
+      if (p.cols() != target.positions.cols() || !reported.count(name)) return 1;
+      const double rmse = std::sqrt((p - target.positions).squaredNorm() / p.cols());
+      worst = std::max(worst, std::abs(rmse - reported[name]) / diag);
+    }
+    return worst;
+  }
   // synth (LBS unless `deform`) of `clip` at `count` times, as a sequence
   // with every 5th frame held out.
   std::string Sequence(const std::string& rig, const std::string& clip, int count, const std::string& deform = "lbs") {
@@ -105,44 +141,43 @@ TEST_F(DecomposeCliTest, LbsMadeSequencesAndThreeJsPlaysTheResult) {
       EXPECT_EQ(testing::ValidateGltf({Path("d.glb")}, &out), 0) << out;
     }
     if (!testing::HaveThree()) continue;
-    // three.js at every frame's time against the frame's target.
-    std::string times;
-    for (int i = 0; i < 40; ++i) times += (i ? "," : "") + std::to_string(i / 24.0);
-    std::string out;
-    ASSERT_EQ(testing::RunThreeSkin("'" + Path("d.glb") + "' --clip decomposed --times " + times + " --out '" +
-                                        Path("three.json") + "'",
-                                    &out),
-              0)
-        << out;
-    std::string text;
-    ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
-    std::vector<PosedSample> three;
-    ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
-    ASSERT_EQ(three.size(), 40u);
-    // The report's per-frame rmse, by frame name (training then held out).
-    std::map<std::string, double> reported;
-    for (const char* set : {"training", "holdout"}) {
-      const nlohmann::json& m = r["fitted"][set];
-      for (const auto& e : m["per_example"]) reported[e["name"].get<std::string>()] = e["rmse"].get<double>();
-    }
-    const double diag = BoundingBoxDiagonal(three[0].meshes[0].positions);
-    double worst = 0;
-    ASSERT_TRUE(ReadFileToString(seq, &text).ok());
-    const nlohmann::json frames = nlohmann::json::parse(text)["frames"];
-    for (int i = 0; i < 40; ++i) {
-      const std::string name = frames[i]["name"];
-      Mesh target;
-      ASSERT_TRUE(ReadObj(Path("set/") + frames[i]["target"].get<std::string>(), &target, nullptr).ok()) << name;
-      const Eigen::Matrix3Xd& p = three[i].meshes[0].positions;
-      ASSERT_EQ(p.cols(), target.positions.cols());
-      const double rmse = std::sqrt((p - target.positions).squaredNorm() / p.cols());
-      ASSERT_TRUE(reported.count(name)) << name;
-      worst = std::max(worst, std::abs(rmse - reported[name]) / diag);
-    }
+    const double worst = ThreeVersusReport(Path("d.glb"), seq, r, 40);
     RecordProperty(std::string(c.rig) + "_three_vs_report", testing::Sci(worst));
     EXPECT_LT(worst, 1e-6) << c.rig;
   }
   SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the decomposed glTF was not played by three.js");
+}
+
+// The skeleton given (--rig): CesiumMan's LBS-made sequence posed on its
+// own skeleton, bone lengths kept (its clip also moves joints along their
+// bones by up to 3 mm, which fixed lengths cannot follow: not 0), then fit's
+// weights; three.js plays the solved animation "decomposed" of the fitted
+// file as the report scores it. Two free helper bones on top lower the
+// error further.
+TEST_F(DecomposeCliTest, OnTheRigsSkeletonAndWithFreeHelpers) {
+  const std::string seq = Sequence("gltf/CesiumMan.glb", "0", 40);
+  const std::string rig = " --rig " + Fixture("gltf/CesiumMan.glb");
+  ASSERT_EQ(Run("decompose -q " + seq + rig + " --out " + Path("d.glb") + " --report " + Path("d.json")), 0) << out_;
+  const nlohmann::json r = Report("d.json");
+  EXPECT_EQ(r["command"], "decompose");
+  const double held = r["fitted"]["holdout"]["erms"].get<double>();
+  RecordProperty("rig_holdout_erms", testing::Sci(held));
+  EXPECT_LT(held, 0.08);
+  EXPECT_LT(r["skeleton_poses"]["training_rmse"].back().get<double>(), 3e-4 * 1.914);
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(Path("d.glb"), &asset, nullptr).ok());
+  EXPECT_GE(asset.FindClip("decomposed"), 0) << asset.ClipList();
+  ASSERT_EQ(Run("decompose -q " + seq + rig + " --bones 2 --out " + Path("h.glb") + " --report " + Path("h.json")),
+            0)
+      << out_;
+  const nlohmann::json h = Report("h.json");
+  EXPECT_EQ(h["free_helpers"], 2);
+  EXPECT_LE(h["fitted"]["holdout"]["erms"].get<double>(), held);
+  RecordProperty("rig_free_helpers_holdout_erms", testing::Sci(h["fitted"]["holdout"]["erms"].get<double>()));
+  SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the decomposed glTF was not played by three.js");
+  const double worst = ThreeVersusReport(Path("d.glb"), seq, r, 40);
+  RecordProperty("rig_three_vs_report", testing::Sci(worst));
+  EXPECT_LT(worst, 1e-6);
 }
 
 // A DQS-made sequence (LBS cannot reproduce it): with --bones auto the

@@ -201,3 +201,62 @@ TEST(DecomposeTest, BadInputIsRefused) {
 
 }  // namespace
 }  // namespace skinfit
+
+#include "solver/skeleton_poses.h"
+
+namespace skinfit {
+namespace {
+
+// The skeleton given: frames made by LBS from CesiumMan turned at every
+// joint (rotations only, so its bone lengths hold), posed from the frames
+// alone with the rig's weights: played to 1e-6 of the diagonal (the poses
+// are found, not read). The rig's own clip also moves joints along their
+// bones (up to 3.9 cm at the hip, 3 mm at others): with the bone lengths
+// fixed, the error is what that leaves.
+TEST(SkeletonPosesTest, CesiumManFramesGiveItsPoses) {
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(testing::Fixture("gltf/CesiumMan.glb"), &asset, nullptr).ok());
+  const Rig& rig = asset.skinned_meshes[0].rig;
+  const double diag = BoundingBoxDiagonal(Deform(rig, RestPose(rig.skeleton), Deformer::kLbs));
+  std::mt19937 rng(5);
+  ExampleSet turned;
+  turned.training = 16;
+  turned.targets.resize(3 * 20, rig.mesh.vertex_count());
+  std::vector<Pose> truth;
+  for (int f = 0; f < 20; ++f) {
+    Pose p = RestPose(rig.skeleton);
+    for (int j = 0; j < rig.skeleton.size(); ++j) {
+      if (!rig.skeleton.deforms[j]) continue;
+      const Eigen::Quaterniond turn(Eigen::AngleAxisd(0.5 * std::uniform_real_distribution<double>(0, 1)(rng),
+                                                      testing::RandomRotation(&rng) * Eigen::Vector3d::UnitX()));
+      p.local[j].rotation = (p.local[j].rotation * turn).normalized();
+    }
+    Example e;
+    e.name = "f" + std::to_string(f);
+    e.holdout = f >= 16;
+    turned.examples.push_back(e);
+    turned.Target(f) = Deform(rig, p, Deformer::kLbs);
+  }
+  SkeletonPoseOptions o;
+  o.iterations = 1;
+  std::vector<Pose> poses;
+  SkinWeights w;
+  SkeletonPoseSummary sum;
+  ASSERT_TRUE(SolveSkeletonPoses(rig, turned, o, &poses, &w, &sum).ok()) << sum.message;
+  RecordProperty("turned_training", testing::Sci(sum.training_rmse[0] / diag));
+  EXPECT_LT(sum.training_rmse[0], 1e-6 * diag);
+  EXPECT_LT(sum.holdout_rmse[0], 1e-6 * diag);
+  double worst = 0;
+  for (int f = 0; f < turned.size(); ++f) {
+    worst = std::max(worst, testing::MaxDistance(Deform(rig, poses[f], Deformer::kLbs), turned.Target(f)));
+  }
+  EXPECT_LT(worst, 1e-5 * diag);
+  // The clip: bone lengths that change.
+  const Sequence s = AssetSequence("gltf/CesiumMan.glb", 0, Deformer::kLbs);
+  ASSERT_TRUE(SolveSkeletonPoses(rig, s.frames, o, &poses, &w, &sum).ok()) << sum.message;
+  RecordProperty("clip_training", testing::Sci(sum.training_rmse[0] / diag));
+  EXPECT_LT(sum.training_rmse[0], 3e-4 * diag);
+}
+
+}  // namespace
+}  // namespace skinfit
