@@ -170,6 +170,7 @@ struct DecomposeArgs {
   double tolerance = 1e-3;
   int restarts = 0;
   double smoothness = 0;
+  double anchor = 10;
   std::string start = "split";  // split | kmeans
   unsigned seed = 1;
   std::string weights_format = "float";

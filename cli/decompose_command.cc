@@ -57,6 +57,7 @@ std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions
   s.tolerance = a.tolerance;
   s.restarts = a.restarts;
   s.smoothness = a.smoothness;
+  s.anchor = a.anchor;
   if (a.start != "split" && a.start != "kmeans") return "--start must be split or kmeans, not '" + a.start + "'";
   s.start = a.start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
   s.seed = a.seed;

@@ -181,6 +181,9 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
                   "When the error stops falling, restart the least useful bone at the worst residual this many times")
       ->default_str("0");
   cmd->add_option("--smoothness", d.smoothness, "The weight fit's smoothness (lambda_s, as fit's)")->default_str("0");
+  cmd->add_option("--anchor", d.anchor,
+                  "How strongly bones first fit the vertices they carry most (halved every iteration; 0: off)")
+      ->default_str("10");
   cmd->add_option("--start", d.start, "How the bones start: split or kmeans")->default_str("split");
   cmd->add_option("--seed", d.seed, "The k-means start's seed")->default_str("1");
   cmd->add_option("--weights-format", d.weights_format, "float, u16 or u8 weights in the glTF")->default_str("float");

@@ -218,6 +218,8 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
                        {"tolerance", so.tolerance},
                        {"patience", so.patience},
                        {"restarts", so.restarts},
+                       {"anchor", so.anchor},
+                       {"anchor_decay", so.anchor_decay},
                        {"smoothness", so.smoothness},
                        {"weld_tolerance", so.weld_tolerance},
                        {"start", so.start == DecomposeStart::kKMeans ? "kmeans" : "split"},

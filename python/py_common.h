@@ -69,7 +69,8 @@ py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::ve
                const std::string& deform, const std::string& helper_joint, double noise, int holdout_every);
 py::dict DecomposeArrays(py::handle rest, py::handle frames, py::object bones, int max_influences, py::object triangles,
                    py::object holdout, py::object names, double fps, int max_iterations, double tolerance,
-                   int restarts, double smoothness, const std::string& start, unsigned seed, int max_bones,
+                   int restarts, double smoothness, double anchor, const std::string& start, unsigned seed,
+                   int max_bones,
                    int threads, const std::string& weights_format, const std::string& format);
 py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
               const std::string& format);

@@ -106,7 +106,7 @@ py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string
 // (pipeline/decompose_job.h); nothing is written.
 py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bones, int max_influences,
                    py::object triangles_in, py::object holdout_in, py::object names_in, double fps,
-                   int max_iterations, double tolerance, int restarts, double smoothness, const std::string& start,
+                   int max_iterations, double tolerance, int restarts, double smoothness, double anchor, const std::string& start,
                    unsigned seed, int max_bones, int threads, const std::string& weights_format,
                    const std::string& format) {
   const Array rest = Expect(rest_in, "rest", {-1, 3});
@@ -134,6 +134,7 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bo
   o.solve.tolerance = tolerance;
   o.solve.restarts = restarts;
   o.solve.smoothness = smoothness;
+  o.solve.anchor = anchor;
   if (start != "split" && start != "kmeans") BadArgument("start: expected 'split' or 'kmeans', got '" + start + "'");
   o.solve.start = start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
   o.solve.seed = seed;

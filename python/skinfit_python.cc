@@ -587,7 +587,8 @@ PYBIND11_MODULE(skinfit, m) {
   m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), py::kw_only(), py::arg("bones") = 16,
         py::arg("max_influences") = 4, py::arg("triangles") = py::none(), py::arg("holdout") = py::none(),
         py::arg("names") = py::none(), py::arg("fps") = 24.0, py::arg("max_iterations") = 30,
-        py::arg("tolerance") = 1e-3, py::arg("restarts") = 0, py::arg("smoothness") = 0.0, py::arg("start") = "split",
+        py::arg("tolerance") = 1e-3, py::arg("restarts") = 0, py::arg("smoothness") = 0.0, py::arg("anchor") = 10.0,
+        py::arg("start") = "split",
         py::arg("seed") = 1, py::arg("max_bones") = 256, py::arg("threads") = 0, py::arg("weights_format") = "float",
         py::arg("format") = "glb",
         "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "

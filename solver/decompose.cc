@@ -28,6 +28,9 @@ bool DecomposeOptions::IsValid(std::string* error) const {
     o << "tolerance is " << NumberText(tolerance) << "; it must be >= 0";
   } else if (patience < 1) {
     o << "patience is " << patience << "; it must be >= 1";
+  } else if (!(anchor >= 0) || !std::isfinite(anchor) || !(anchor_decay >= 0 && anchor_decay <= 1)) {
+    o << "anchor is " << NumberText(anchor) << " and anchor_decay " << NumberText(anchor_decay)
+      << "; they must be >= 0 and in [0, 1]";
   } else if (!(smoothness >= 0) || !std::isfinite(smoothness)) {
     o << "smoothness is " << NumberText(smoothness) << "; it must be >= 0";
   } else if (!(weld_tolerance >= 0 && weld_tolerance <= 0.01)) {
@@ -131,6 +134,10 @@ struct BonePairs {
   std::vector<std::vector<int>> other;  // per bone, the bones it shares a vertex with (itself first)
   std::vector<std::vector<Eigen::Matrix4d>> uu;  // UU_jk in the same order
   std::vector<Eigen::Vector4d> wu;               // per bone, sum_i w_ij [u'_i; 1]
+  std::vector<Eigen::Vector4d> wu4;              // per bone, sum_i w_ij^4 [u'_i; 1]
+  // The anchor's strength (DecomposeOptions::anchor, faded): bone j also
+  // pays anchor * (sum w^2 / sum w^4) * sum_i w_ij^4 |S_j u_i - y_i|^2.
+  double anchor = 0;
 };
 
 using Mat34 = Eigen::Matrix<double, 3, 4>;
@@ -147,6 +154,7 @@ BonePairs MakeBonePairs(const Solve& s) {
   bp.other.resize(s.bones);
   bp.uu.resize(s.bones);
   bp.wu.assign(s.bones, Eigen::Vector4d::Zero());
+  bp.wu4.assign(s.bones, Eigen::Vector4d::Zero());
   for (int j = 0; j < s.bones; ++j) {
     slot[static_cast<size_t>(j) * s.bones + j] = 0;
     bp.other[j].push_back(j);
@@ -159,6 +167,7 @@ BonePairs MakeBonePairs(const Solve& s) {
       if (!(w.weights(a, v) > 0)) continue;
       const int ja = w.joints(a, v) - 1;
       bp.wu[ja] += w.weights(a, v) * bp.uh.col(v);
+      bp.wu4[ja] += std::pow(w.weights(a, v), 4.0) * bp.uh.col(v);
       for (int b = 0; b < w.max_influences(); ++b) {
         if (!(w.weights(b, v) > 0)) continue;
         const int jb = w.joints(b, v) - 1;
@@ -191,11 +200,14 @@ Eigen::Affine3d Uncentred(const Eigen::Matrix3d& r, const Eigen::Vector3d& t, co
   return m;
 }
 
-// The frame's VU_j (3 x 4 each), its centroid and sum |y'|^2.
-void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* vu, Eigen::Vector3d* y0, double* yy) {
+// The frame's VU_j (3 x 4 each) and, with an anchor, the same with weights
+// w_ij^4; its centroid and sum |y'|^2.
+void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* vu, std::vector<Mat34>* vu4,
+               Eigen::Vector3d* y0, double* yy) {
   const Eigen::Matrix3Xd& y = s.targets[f];
   *y0 = y.rowwise().mean();
   vu->assign(s.bones, Mat34::Zero());
+  vu4->assign(s.bones, Mat34::Zero());
   *yy = 0;
   const SkinWeights& w = s.weights;
   for (int v = 0; v < y.cols(); ++v) {
@@ -204,25 +216,29 @@ void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* v
     for (int a = 0; a < w.max_influences(); ++a) {
       const double x = w.weights(a, v);
       if (x > 0) (*vu)[w.joints(a, v) - 1].noalias() += (x * yc) * bp.uh.col(v).transpose();
+      if (x > 0 && bp.anchor > 0) {
+        (*vu4)[w.joints(a, v) - 1].noalias() += (x * x * x * x * yc) * bp.uh.col(v).transpose();
+      }
     }
   }
 }
 
 // The transform step on frames [first, last): per frame, `sweeps` passes
 // over the bones, each bone's motion the weighted Procrustes fit (weights
-// w_ij^2) of its share of what the other bones leave (q_i / w_ij). A
+// w_ij^2) of its share of what the other bones leave (q_i / w_ij), with the
+// anchor's pull toward the vertices it carries most (bp.anchor). A
 // frame that has no motion yet (`start`) first gets, per bone, the rigid fit
 // of its vertices weighted by w_ij. Returns each frame's squared error.
 std::vector<double> TransformStep(Solve* s, const BonePairs& bp, int first, int last, int sweeps, bool start,
                                   int threads) {
   std::vector<double> sse(last - first, 0);
   ParallelFor(last - first, 1, threads, [&](int b, int e) {
-    std::vector<Mat34> vu, c(s->bones);
+    std::vector<Mat34> vu, vu4, c(s->bones);
     for (int i = b; i < e; ++i) {
       const int f = first + i;
       Eigen::Vector3d y0;
       double yy;
-      FrameSums(*s, bp, f, &vu, &y0, &yy);
+      FrameSums(*s, bp, f, &vu, &vu4, &y0, &yy);
       for (int j = 0; j < s->bones; ++j) c[j] = Centred(s->motion[f][j], bp.c0, y0);
       auto solve = [&](int j, const Mat34& a, const Eigen::Vector4d& bottom) {
         const double wsum = bottom[3];
@@ -238,7 +254,13 @@ std::vector<double> TransformStep(Solve* s, const BonePairs& bp, int first, int 
         for (int j = 0; j < s->bones; ++j) {
           Mat34 a = vu[j];
           for (size_t k = 1; k < bp.other[j].size(); ++k) a.noalias() -= c[bp.other[j][k]] * bp.uu[j][k];
-          solve(j, a, bp.uu[j][0].row(3).transpose());
+          Eigen::Vector4d bottom = bp.uu[j][0].row(3).transpose();
+          if (bp.anchor > 0 && bp.wu4[j][3] > 0) {
+            const double l = bp.anchor * bottom[3] / bp.wu4[j][3];
+            a += l * vu4[j];
+            bottom += l * bp.wu4[j];
+          }
+          solve(j, a, bottom);
         }
       }
       // |y' - sum_j w S'_j u'|^2 expanded in the sums.
@@ -480,7 +502,8 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
     t_weights += SecondsSince(clock);
     clock = std::chrono::steady_clock::now();
     DecomposeIteration rec;
-    const BonePairs pairs = MakeBonePairs(s);
+    BonePairs pairs = MakeBonePairs(s);
+    pairs.anchor = options.anchor * std::pow(options.anchor_decay, it - 1);
     rec.training_rmse = Rms(TransformStep(&s, pairs, 0, s.training, options.transform_sweeps, false, options.threads),
                             train_points);
     if (it == 1) sum.start_rmse = rec.training_rmse;
@@ -521,6 +544,14 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   if (!st.ok()) {
     sum.Close(st);
     return st;
+  }
+  // The kept weights' own transforms, the anchor gone: every frame's motion
+  // the exact optimum of the transform step for them.
+  {
+    const auto clock_polish = std::chrono::steady_clock::now();
+    const BonePairs pairs = MakeBonePairs(kept);
+    TransformStep(&kept, pairs, 0, f_count, options.transform_sweeps + 2, false, options.threads);
+    sum.timings.emplace_back("polish", SecondsSince(clock_polish));
   }
   out->rig = Rig();
   out->rig.skeleton = BoneSkeleton(kept.centres);

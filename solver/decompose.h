@@ -67,6 +67,15 @@ struct DecomposeOptions {
   // least weight starts again where the residual is largest (from the best
   // iteration), and the alternation goes on. >= 0.
   int restarts = 0;
+  // The anchor: in the transform step each bone also fits, rigidly, the
+  // vertices it carries most (weights w^4), this many times as strongly as
+  // its share of the data at the first iteration, fading by anchor_decay per
+  // iteration (then a last transform step without it). It holds the bones to
+  // the parts they move while the weights are still rough: on a bending
+  // cylinder (two bones) the error after 30 iterations fell from 5e-4 to
+  // 2e-6 of the diagonal. anchor >= 0 (0: off); anchor_decay in [0, 1].
+  double anchor = 10;
+  double anchor_decay = 0.5;
   // The weight fit's smoothness (lambda_s, solver/weight_fit.h) and weld
   // tolerance.
   double smoothness = 0;
@@ -100,8 +109,8 @@ struct DecomposeSummary : StageSummary {
   int reseeded = 0;         // bones re-seeded at the residual
   double start_rmse = 0;    // training rmse after the start
   std::vector<DecomposeIteration> history;
-  // Seconds per stage, summed over the iterations: "start", "weights",
-  // "transforms", "validation" (also in `timings`).
+  // Seconds per stage, summed over the iterations (in `timings`): "start",
+  // "weights", "transforms", "validation", then "polish".
   std::string BriefReport() const;
 };
 

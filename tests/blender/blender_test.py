@@ -20,6 +20,7 @@ import unittest
 
 import bpy
 import bmesh
+import mathutils
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -321,6 +322,93 @@ class BlenderExamples(unittest.TestCase):
         print('shape key: rmse at rest %.9g as OBJ, %.9g as morph target' % (rows['shape_Bulge'], rows['morph_Bulge']))
         fitted = os.path.join(out, 'fitted.glb')
         skinfit('fit', os.path.join(out, 'manifest.json'), '--out', fitted, '-q')
+
+    def decompose_curve(self, sequence, label, counts):
+        """skinfit decompose of the sequence at each bone count, then --bones auto: the held-out rmse per count."""
+        folder = os.path.dirname(sequence)
+        curve = {}
+        for n in counts:
+            report = os.path.join(folder, 'dec_%d.json' % n)
+            skinfit('decompose', sequence, '--bones', str(n), '--out', os.path.join(folder, 'dec_%d.glb' % n),
+                    '--report', report, '-q')
+            curve[n] = json.load(open(report))['fitted']['holdout']['rmse']
+        report = os.path.join(folder, 'dec_auto.json')
+        skinfit('decompose', sequence, '--bones', 'auto', '--max-bones', str(max(counts)), '--out',
+                os.path.join(folder, 'dec_auto.glb'), '--report', report, '-q')
+        auto = json.load(open(report))
+        print('decompose %s: held-out rmse by bones %s; --bones auto chose %d of %s' %
+              (label, ', '.join('%d: %.4g' % kv for kv in curve.items()), auto['summary']['bones'],
+               [t['bones'] for t in auto['bone_curve']]))
+        return curve, auto
+
+    def test_decompose_a_corrective_smooth_sequence(self):
+        # Split seams, Preserve Volume and Corrective Smooth (no LBS made
+        # these frames): the tool's export, read as a sequence on rig.glb's
+        # vertices; the error falls with the bones and --bones auto stops
+        # where doubling gains less than 10%.
+        out = work('decompose_cs', 'x')[:-2]
+        blender_tool(self.split_cs, 'export', '--out', out, '--frames', '0:48:1', '--holdout-every', '4')
+        manifest = json.load(open(os.path.join(out, 'manifest.json')))
+        sequence = write_manifest(os.path.join(out, 'sequence.json'), {
+            'skinfit_sequence': 1, 'rest': 'rig.glb', 'fps': 24, 'holdout': {'every': 4},
+            'frames': [{'name': e['name'], 'target': e['target']} for e in manifest['examples']]})
+        curve, auto = self.decompose_curve(sequence, 'Corrective Smooth CesiumMan', [2, 4, 8, 16, 32])
+        counts = sorted(curve)
+        for a, b in zip(counts, counts[1:]):
+            self.assertLess(curve[b], curve[a], (a, b))
+        rest = load_obj(os.path.join(out, 'rest.obj'))
+        diagonal = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
+        self.assertLess(curve[32], 2e-3 * diagonal)
+        self.assertEqual(auto['summary']['bones_rule'], 'validation')
+        self.assertIn(auto['summary']['bones'], [t['bones'] for t in auto['bone_curve']])
+
+    def test_decompose_a_shape_key_animation(self):
+        # A blend-shape animation (no armature moves): two shape keys of the
+        # welded CesiumMan, a 3 cm swelling along the normals and a lean of
+        # the upper body, their values keyed over 48 frames; the frames are
+        # Blender's evaluated meshes (a .npy), the rest an OBJ.
+        mesh = open_scene(self.welded)
+        mesh.modifiers.remove(mesh.modifiers['Armature'])
+        rest = sb.evaluated_coords(mesh)  # as the frames are read: in the tool's (glTF) axes
+        mesh.shape_key_add(name='Basis')
+        swell = mesh.shape_key_add(name='Swell')
+        lean = mesh.shape_key_add(name='Lean')
+        co = np.array([v.co[:] for v in mesh.data.vertices])
+        top = -co[:, 1].min()  # CesiumMan's mesh stands along its object's -Y
+        for v in mesh.data.vertices:
+            swell.data[v.index].co = v.co + 0.03 * v.normal
+            h = max(0.0, (-v.co[1] - 0.9) / (top - 0.9))  # the body above the hips leans
+            lean.data[v.index].co = v.co + mathutils.Vector((0.0, 0.0, 0.25 * h * h))
+        for f in range(48):
+            swell.value = 0.5 + 0.5 * np.sin(2 * np.pi * f / 24)
+            lean.value = f / 47
+            swell.keyframe_insert('value', frame=f)
+            lean.keyframe_insert('value', frame=f)
+        out = work('decompose_shapes', 'x')[:-2]
+        frames = []
+        for f in range(48):
+            bpy.context.scene.frame_set(f)
+            frames.append(sb.evaluated_coords(mesh))
+        np.save(os.path.join(out, 'frames.npy'), np.array(frames))
+        with open(os.path.join(out, 'rest.obj'), 'w') as f:
+            for p in rest:
+                f.write('v %.9g %.9g %.9g\n' % tuple(p))
+            for poly in mesh.data.polygons:
+                vs = list(poly.vertices)
+                for i in range(1, len(vs) - 1):
+                    f.write('f %d %d %d\n' % (vs[0] + 1, vs[i] + 1, vs[i + 1] + 1))
+        # The frames differ from the rest as the keys say: at most the swelling and the lean.
+        moved = np.linalg.norm(np.array(frames) - rest, axis=2).max()
+        self.assertGreater(moved, 0.2)
+        self.assertLess(moved, 0.3)
+        sequence = write_manifest(os.path.join(out, 'sequence.json'), {
+            'skinfit_sequence': 1, 'rest': 'rest.obj', 'fps': 24, 'holdout': {'every': 4},
+            'frames': [{'name': 'f%02d' % f, 'target': 'frames.npy', 'target_index': f} for f in range(48)]})
+        curve, auto = self.decompose_curve(sequence, 'shape keys', [1, 2, 4, 8, 16, 32])
+        counts = sorted(curve)
+        for a, b in zip(counts, counts[1:]):
+            self.assertLessEqual(curve[b], curve[a] * 1.01, (a, b))
+        self.assertLess(curve[32], 0.5 * curve[1])
 
     def test_export_of_a_plain_armature_is_reproduced_by_its_own_weights(self):
         # Fox has three actions; the exported clip must be the one asked for,

@@ -144,6 +144,27 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
   }
 }
 
+// RiggedSimple, a cylinder bending at one joint, LBS-made: two bones with
+// K = 4 reproduce it. The anchor (bones first held to the vertices they
+// carry most) is what gets there in 30 iterations: without it the
+// alternation creeps (the two bones trade the blended middle back and
+// forth). Dem Bones, on the same sequence: 1.1e-4 of the diagonal.
+TEST(DecomposeTest, BendingCylinderWithTwoBones) {
+  const Sequence s = AssetSequence("gltf/RiggedSimple.glb", 0, Deformer::kLbs);
+  DecomposeOptions o;
+  o.bones = 2;
+  Decomposition d;
+  ASSERT_TRUE(Decompose(s.rest, s.frames, o, &d, nullptr).ok());
+  const double anchored = RelativeRms(d, s.frames, 0, s.frames.training);
+  o.anchor = 0;
+  ASSERT_TRUE(Decompose(s.rest, s.frames, o, &d, nullptr).ok());
+  const double plain = RelativeRms(d, s.frames, 0, s.frames.training);
+  RecordProperty("anchored", testing::Sci(anchored));
+  RecordProperty("without_anchor", testing::Sci(plain));
+  EXPECT_LT(anchored, 1e-5);
+  EXPECT_GT(plain, 10 * anchored);
+}
+
 // A DQS-made sequence (a deformer LBS cannot reproduce): the held-out error
 // falls as bones are added.
 TEST(DecomposeTest, DqsMadeErrorFallsWithBones) {
