@@ -457,6 +457,17 @@ int AppendFloatAccessor(const std::vector<float>& data, int type, size_t count, 
   return static_cast<int>(m->accessors.size()) - 1;
 }
 
+// What GltfAsset::clips says of a clip.
+GltfClipInfo ClipInfo(const Clip& clip) {
+  GltfClipInfo info;
+  info.name = clip.name;
+  info.start = clip.StartTime();
+  info.end = clip.EndTime();
+  info.channel_count = static_cast<int>(clip.channels.size());
+  info.max_keys = clip.MaxKeyCount();
+  return info;
+}
+
 // A clip as a glTF animation on the joints' nodes (joint j is node node_of[j]).
 Status AppendClip(const Clip& clip, const std::vector<int>& node_of, tinygltf::Model* m) {
   Status s = clip.Validate(static_cast<int>(node_of.size()));
@@ -587,13 +598,7 @@ Status MakeGltfAsset(const Rig& rig, GltfAsset* asset, const std::vector<Clip>& 
   asset->mesh_count = 1;
   asset->skin_count = 1;
   for (const Clip& clip : clips) {
-    GltfClipInfo info;
-    info.name = clip.name;
-    info.start = clip.StartTime();
-    info.end = clip.EndTime();
-    info.channel_count = static_cast<int>(clip.channels.size());
-    info.max_keys = clip.MaxKeyCount();
-    asset->clips.push_back(info);
+    asset->clips.push_back(ClipInfo(clip));
     asset->node_clips.push_back(clip);
   }
   if (!clips.empty()) {
@@ -623,13 +628,7 @@ Status AddClip(const Clip& clip, int skinned_mesh, GltfAsset* asset) {
     other.clips.push_back(none);
   }
   sm.clips.push_back(clip);
-  GltfClipInfo info;
-  info.name = clip.name;
-  info.start = clip.StartTime();
-  info.end = clip.EndTime();
-  info.channel_count = static_cast<int>(clip.channels.size());
-  info.max_keys = clip.MaxKeyCount();
-  asset->clips.push_back(info);
+  asset->clips.push_back(ClipInfo(clip));
   Clip on_nodes = clip;
   for (Channel& ch : on_nodes.channels) ch.joint = sm.joint_nodes[ch.joint];
   asset->node_clips.push_back(on_nodes);
