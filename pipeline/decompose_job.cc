@@ -120,6 +120,7 @@ Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, Decom
                             " frames; choosing the bone count needs at least 3 to hold some out");
   }
   double best = std::numeric_limits<double>::infinity();
+  bool by_training = false;
   for (int bones : o.bone_grid) {
     if (bones > in.rest.vertex_count()) break;
     solve.bones = bones;
@@ -134,13 +135,18 @@ Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, Decom
     t.holdout_rmse = KeptHoldout(sum);
     t.seconds = SecondsSince(start);
     r->bone_curve.push_back(t);
-    if (!(t.holdout_rmse < best * (1 - o.bone_gain))) break;
-    best = t.holdout_rmse;
+    // Held-out frames that one bone already plays exactly (a loop's last
+    // frame, the rest) tell the counts apart by nothing: then the training
+    // error decides, for the whole curve.
+    if (r->bone_curve.size() == 1) by_training = !(t.holdout_rmse > 1e-9 * in.rest.BoundingBoxDiagonal());
+    const double watched = by_training ? t.training_rmse : t.holdout_rmse;
+    if (!(watched < best * (1 - o.bone_gain))) break;
+    best = watched;
     r->bones = bones;
     *kept = std::move(d);
     *kept_summary = sum;
   }
-  r->bones_rule = "validation";
+  r->bones_rule = by_training ? "training error (the held-out frames are played exactly by one bone)" : "validation";
   return Status::Ok();
 }
 

@@ -41,7 +41,9 @@ struct DecomposeJobOptions {
   // kMaxDecomposeBones; counts above the vertex count are skipped), by the
   // held-out frames' RMS error (without held-out frames, every 5th training
   // frame is held out for the choice alone): the next count is tried while
-  // the last one lowered the error by at least bone_gain (0 to 1).
+  // the last one lowered the error by at least bone_gain (0 to 1); when one
+  // bone already plays the held-out frames exactly, the training error
+  // decides instead.
   bool choose_bones = false;
   std::vector<int> bone_grid = {1, 2, 4, 8, 16, 32, 64, 128, 256};
   double bone_gain = 0.1;
@@ -65,7 +67,7 @@ struct DecomposeJobResult : StageSummary {
   std::vector<BoneCountTrial> bone_curve;  // with choose_bones
   int validation_frames = 0;               // the choice's held-out frames
   int bones = 0;                           // of the result
-  std::string bones_rule;                  // "given" or "validation"
+  std::string bones_rule;                  // "given", "validation" or "training error (...)"
   DecomposeSummary solve;                  // of the kept decomposition
   Decomposition decomposition;             // in double precision
   Clip clip;                               // the animation written
