@@ -212,6 +212,26 @@ TEST_F(DecomposeCliTest, BonesAutoChoosesTheCountOnHeldOutFrames) {
   RecordProperty("bone_curve", curve.dump());
 }
 
+// RiggedSimple's clip sampled at 6 times, the 6th back at the start: the
+// frame --bones auto holds out (every 5th) is played exactly by one bone,
+// so the training error chooses the count (and the report says so), not a
+// held-out error that is 0 for every count.
+TEST_F(DecomposeCliTest, BonesAutoWhenOneBonePlaysTheHeldOutFrame) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 5 --holdout-every 0 --out " +
+                Path("set")),
+            0)
+      << out_;
+  const std::string seq = SequenceFromSynth(Path("set"), Fixture("gltf/RiggedSimple.glb"), nlohmann::json::object());
+  ASSERT_EQ(Run("decompose -q " + seq + " --bones auto --max-bones 4 --out " + Path("d.glb") + " --report " +
+                Path("d.json")),
+            0)
+      << out_;
+  const nlohmann::json r = Report("d.json");
+  ASSERT_EQ(r["bone_curve"][0]["holdout_rmse"].get<double>(), 0.0) << r["bone_curve"].dump();
+  EXPECT_EQ(r["summary"]["bones_rule"].get<std::string>().rfind("training error", 0), 0u);
+  EXPECT_GE(r["summary"]["bones"].get<int>(), 2);
+}
+
 TEST_F(DecomposeCliTest, ThreadCountDoesNotChangeTheOutput) {
   const std::string seq = Sequence("gltf/Fox.glb", "Survey", 20);
   for (const char* t : {"1", "2"}) {
