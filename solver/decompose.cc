@@ -142,6 +142,10 @@ struct BonePairs {
 
 using Mat34 = Eigen::Matrix<double, 3, 4>;
 
+// An anchor this weak no longer moves a bone (10 halved 23 times): its sums
+// are not gathered.
+constexpr double kNegligibleAnchor = 1e-6;
+
 BonePairs MakeBonePairs(const Solve& s) {
   BonePairs bp;
   const Eigen::Matrix3Xd& u = *s.rest;
@@ -210,15 +214,16 @@ void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* v
   vu4->assign(s.bones, Mat34::Zero());
   *yy = 0;
   const SkinWeights& w = s.weights;
+  const bool anchored = bp.anchor > kNegligibleAnchor;
   for (int v = 0; v < y.cols(); ++v) {
     const Eigen::Vector3d yc = y.col(v) - *y0;
     *yy += yc.squaredNorm();
+    const Mat34 outer = yc * bp.uh.col(v).transpose();
     for (int a = 0; a < w.max_influences(); ++a) {
       const double x = w.weights(a, v);
-      if (x > 0) (*vu)[w.joints(a, v) - 1].noalias() += (x * yc) * bp.uh.col(v).transpose();
-      if (x > 0 && bp.anchor > 0) {
-        (*vu4)[w.joints(a, v) - 1].noalias() += (x * x * x * x * yc) * bp.uh.col(v).transpose();
-      }
+      if (!(x > 0)) continue;
+      (*vu)[w.joints(a, v) - 1].noalias() += x * outer;
+      if (anchored) (*vu4)[w.joints(a, v) - 1].noalias() += (x * x * x * x) * outer;
     }
   }
 }
@@ -255,7 +260,7 @@ std::vector<double> TransformStep(Solve* s, const BonePairs& bp, int first, int 
           Mat34 a = vu[j];
           for (size_t k = 1; k < bp.other[j].size(); ++k) a.noalias() -= c[bp.other[j][k]] * bp.uu[j][k];
           Eigen::Vector4d bottom = bp.uu[j][0].row(3).transpose();
-          if (bp.anchor > 0 && bp.wu4[j][3] > 0) {
+          if (bp.anchor > kNegligibleAnchor && bp.wu4[j][3] > 0) {
             const double l = bp.anchor * bottom[3] / bp.wu4[j][3];
             a += l * vu4[j];
             bottom += l * bp.wu4[j];
