@@ -251,6 +251,9 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
                        {"best_iteration", s.best_iteration},
                        {"reseeded", s.reseeded}};
   report["normalization"] = kErmsNote;
+  report["holdout_note"] =
+      "held-out frames never shape the weights: their bone transforms are solved with the weights fixed, so their "
+      "error is what the weights can do on frames they never saw";
   report["fitted"] = SetsJson(r.metrics.lbs, r.frames);
   if (o.choose_bones) {
     nlohmann::json curve = nlohmann::json::array();
