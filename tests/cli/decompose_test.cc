@@ -340,7 +340,9 @@ INSTANTIATE_TEST_SUITE_P(
             [](CliTest* t, auto path) {
               const std::string seq = SmallSequence(t, path);
               nlohmann::json q = nlohmann::json::parse(Read(seq));
-              q["frames"] = {q["frames"][0], q["frames"][1]};
+              // A copy first: assigning elements of q["frames"] to it in place leaks (nlohmann aliasing).
+              const nlohmann::json two = nlohmann::json::array({q["frames"][0], q["frames"][1]});
+              q["frames"] = two;
               std::ofstream(seq) << q.dump();
               return Decompose(seq, path, "--bones auto");
             },
