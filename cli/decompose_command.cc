@@ -2,6 +2,7 @@
 // (pipeline/decompose_job.h); the outputs staged and written together.
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 
 #include "cli/commands.h"
@@ -19,12 +20,54 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-// The arguments as job options; "" or the usage error.
-std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions* o) {
+// What is wrong with the outputs' names ("" when nothing).
+std::string OutputsProblem(const DecomposeArgs& a) {
   if (const std::string p = RigOutputProblem(a.out); !p.empty()) return p;
   if (!a.report.empty() && KindOfFile(a.report) != FileKind::kJson) return "--report must end in .json";
   if (!a.html.empty() && !IsHtmlFile(a.html)) return "--html must end in .html";
   if (a.html_embed_rig && a.html.empty()) return "--html-embed-rig needs --html";
+  return "";
+}
+
+// `text` as a whole integer.
+bool ParseCount(const std::string& text, int* n) {
+  size_t used = 0;
+  try {
+    *n = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  return used == text.size();
+}
+
+// The outputs staged and written together (none over an input of the run),
+// the report last with the time they took.
+Status WriteOutputs(const DecomposeArgs& args, const LoadedSequence& seq, const std::string& rig_bytes,
+                    const std::function<Status(const nlohmann::json&, std::string*)>& page, Clock::time_point t_load,
+                    nlohmann::json* report) {
+  OutputSet outputs;
+  outputs.AddInput(args.sequence);
+  if (!args.rig.empty()) outputs.AddInput(args.rig);
+  outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
+  outputs.AddInputs(ManifestInputFiles(seq.file.frames));
+  const auto t_write = Clock::now();
+  Status s = outputs.Add(args.out, rig_bytes);
+  if (s.ok() && !args.html.empty()) {
+    std::string html;
+    s = page(*report, &html);
+    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  }
+  (*report)["timings_seconds"]["write_outputs"] = SecondsSince(t_write);
+  if (StartUpSeconds() > 0) (*report)["timings_seconds"]["start_up"] = StartUpSeconds();
+  (*report)["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
+  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report->dump(2));
+  if (s.ok()) s = outputs.Commit();
+  return s;
+}
+
+// The arguments as job options; "" or the usage error.
+std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions* o) {
+  if (const std::string p = OutputsProblem(a); !p.empty()) return p;
   if (a.bones.empty()) {
     o->solve.bones = 16;
   } else if (a.bones == "auto") {
@@ -32,20 +75,10 @@ std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions
     if (a.max_bones < 1 || a.max_bones > kMaxDecomposeBones) {
       return "--max-bones must be 1 to " + std::to_string(kMaxDecomposeBones);
     }
-    std::vector<int> grid;
-    for (int n : o->bone_grid)
-      if (n <= a.max_bones) grid.push_back(n);
-    if (grid.empty() || grid.back() != a.max_bones) grid.push_back(a.max_bones);
-    o->bone_grid = grid;
+    o->bone_grid = BoneGridUpTo(a.max_bones);
   } else {
-    size_t used = 0;
     int n = 0;
-    try {
-      n = std::stoi(a.bones, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != a.bones.size() || n < 1 || n > kMaxDecomposeBones) {
+    if (!ParseCount(a.bones, &n) || n < 1 || n > kMaxDecomposeBones) {
       return "--bones must be a count of 1 to " + std::to_string(kMaxDecomposeBones) + ", or auto; not '" + a.bones +
              "'";
     }
@@ -72,24 +105,13 @@ std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions
   return "";
 }
 
-}  // namespace
-
-namespace {
-
 // `decompose --rig R`: the skeleton's poses solved, then fit on them.
 int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
-  if (const std::string p = RigOutputProblem(args.out); !p.empty()) return Usage(p, err);
-  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson) return Usage("--report must end in .json", err);
-  if (!args.html.empty() && !IsHtmlFile(args.html)) return Usage("--html must end in .html", err);
+  if (const std::string p = OutputsProblem(args); !p.empty()) return Usage(p, err);
   DecomposeRigJobOptions options;
   if (!args.bones.empty()) {
-    size_t used = 0;
-    try {
-      options.free_helpers = std::stoi(args.bones, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != args.bones.size() || options.free_helpers < 0 || options.free_helpers > kMaxHelpers) {
+    if (!ParseCount(args.bones, &options.free_helpers) || options.free_helpers < 0 ||
+        options.free_helpers > kMaxHelpers) {
       return Usage("with --rig, --bones is the number of free helper bones, 0 to " + std::to_string(kMaxHelpers) +
                        "; not '" + args.bones + "'",
                    err);
@@ -125,23 +147,17 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   context.manifest = args.sequence;
   context.output = args.out;
   context.helpers_mode = std::to_string(options.free_helpers);
-  OutputSet outputs;
-  outputs.AddInput(args.sequence);
-  outputs.AddInput(args.rig);
-  outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
-  outputs.AddInputs(ManifestInputFiles(seq.file.frames));
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeRigReportJson(result, options, seq, context);
   std::string bytes;
   s = RigFileBytes(args.out, result.fit.gltf, result.fit.skinned_mesh, &bytes);
-  if (s.ok()) s = outputs.Add(args.out, bytes);
-  if (s.ok() && !args.html.empty()) {
-    std::string html;
-    s = MakeFitPage(result.fit, result.input, report, args.html, args.out, args.html_embed_rig, &html);
-    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  if (s.ok()) {
+    s = WriteOutputs(args, seq, bytes,
+                     [&](const nlohmann::json& r, std::string* html) {
+                       return MakeFitPage(result.fit, result.input, r, args.html, args.out, args.html_embed_rig, html);
+                     },
+                     t_load, &report);
   }
-  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
-  if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   const ExampleSet& f = result.input.examples;
   out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
@@ -177,26 +193,17 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.sequence;
   context.output = args.out;
-  OutputSet outputs;
-  outputs.AddInput(args.sequence);
-  outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
-  outputs.AddInputs(ManifestInputFiles(seq.file.frames));
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeReportJson(result, options, seq, context);
-  const auto t_write = Clock::now();
   std::string bytes;
   s = RigFileBytes(args.out, result.gltf, 0, &bytes);
-  if (s.ok()) s = outputs.Add(args.out, bytes);
-  if (s.ok() && !args.html.empty()) {
-    std::string html;
-    s = MakeDecomposePage(result, report, args.html, args.out, args.html_embed_rig, &html);
-    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
+  if (s.ok()) {
+    s = WriteOutputs(args, seq, bytes,
+                     [&](const nlohmann::json& r, std::string* html) {
+                       return MakeDecomposePage(result, r, args.html, args.out, args.html_embed_rig, html);
+                     },
+                     t_load, &report);
   }
-  report["timings_seconds"]["write_outputs"] = SecondsSince(t_write);
-  if (StartUpSeconds() > 0) report["timings_seconds"]["start_up"] = StartUpSeconds();
-  report["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
-  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report.dump(2));
-  if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   const ExampleSet& f = result.frames;
   out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "

@@ -428,35 +428,6 @@ bool KeepImageUri(const std::string*, const std::string*, const tinygltf::Image*
   return false;
 }
 
-}  // namespace
-
-namespace {
-
-// Appends floats to buffer 0 as a new accessor of `count` elements of
-// `type` (with min and max when `bounds`, as animation inputs need).
-int AppendFloatAccessor(const std::vector<float>& data, int type, size_t count, bool bounds, tinygltf::Model* m) {
-  std::vector<unsigned char>& buf = m->buffers[0].data;
-  while (buf.size() % 4) buf.push_back(0);
-  tinygltf::BufferView view;
-  view.buffer = 0;
-  view.byteOffset = buf.size();
-  view.byteLength = data.size() * sizeof(float);
-  const unsigned char* b = reinterpret_cast<const unsigned char*>(data.data());
-  buf.insert(buf.end(), b, b + view.byteLength);
-  m->bufferViews.push_back(view);
-  tinygltf::Accessor acc;
-  acc.bufferView = static_cast<int>(m->bufferViews.size()) - 1;
-  acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  acc.type = type;
-  acc.count = count;
-  if (bounds && !data.empty()) {
-    acc.minValues = {*std::min_element(data.begin(), data.end())};
-    acc.maxValues = {*std::max_element(data.begin(), data.end())};
-  }
-  m->accessors.push_back(acc);
-  return static_cast<int>(m->accessors.size()) - 1;
-}
-
 // What GltfAsset::clips says of a clip.
 GltfClipInfo ClipInfo(const Clip& clip) {
   GltfClipInfo info;
@@ -474,15 +445,17 @@ Status AppendClip(const Clip& clip, const std::vector<int>& node_of, tinygltf::M
   if (!s.ok()) return s.WithPrefix("clip '" + clip.name + "'");
   tinygltf::Animation anim;
   anim.name = clip.name;
+  AccessorBuilder builder(m);  // its staging buffer is folded in when the asset is written
   for (const Channel& ch : clip.channels) {
     if (ch.interpolation != Interpolation::kLinear) {
       return Status::BadInput("clip '" + clip.name + "': only linear channels are written");
     }
     const std::vector<float> times(ch.times.begin(), ch.times.end()), values(ch.values.begin(), ch.values.end());
     tinygltf::AnimationSampler sampler;
-    sampler.input = AppendFloatAccessor(times, TINYGLTF_TYPE_SCALAR, times.size(), true, m);
-    sampler.output = AppendFloatAccessor(values, ch.components() == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3,
-                                         times.size(), false, m);
+    sampler.input = builder.Add(times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, times.size(), false, true);
+    sampler.output = builder.Add(values, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                 ch.components() == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, times.size(), false,
+                                 false);
     sampler.interpolation = "LINEAR";
     anim.samplers.push_back(sampler);
     tinygltf::AnimationChannel channel;
@@ -617,7 +590,6 @@ Status AddClip(const Clip& clip, int skinned_mesh, GltfAsset* asset) {
   if (!asset->source) return Status::BadInput("the asset was not read from a glTF file");
   GltfSkinnedMesh& sm = asset->skinned_meshes[skinned_mesh];
   auto source = std::make_shared<GltfSourceModel>(*asset->source);
-  if (source->model.buffers.empty()) source->model.buffers.emplace_back();
   Status s = AppendClip(clip, sm.joint_nodes, &source->model);
   if (!s.ok()) return s;
   // Every skinned mesh has a clip per animation: the others' is empty.

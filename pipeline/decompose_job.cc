@@ -9,6 +9,14 @@
 
 namespace skinfit {
 
+std::vector<int> BoneGridUpTo(int max_bones) {
+  std::vector<int> grid;
+  for (int n : DecomposeJobOptions().bone_grid)
+    if (n <= max_bones) grid.push_back(n);
+  if (grid.empty() || grid.back() != max_bones) grid.push_back(max_bones);
+  return grid;
+}
+
 bool DecomposeJobOptions::IsValid(std::string* error) const {
   std::ostringstream o;
   std::string e;
@@ -114,7 +122,7 @@ double KeptHoldout(const DecomposeSummary& s) {
 Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeOptions solve,
                    DecomposeJobResult* r, Decomposition* kept, DecomposeSummary* kept_summary, bool* reusable) {
   const ExampleSet choice = ChoiceFrames(in.frames, &r->validation_frames);
-  *reusable = choice.size() == in.frames.size() && r->validation_frames == in.frames.size() - in.frames.training;
+  *reusable = in.frames.training < in.frames.size();  // the choice ran on the sequence's own held-out frames
   if (r->validation_frames == 0) {
     return Status::BadInput("--bones auto: the sequence has " + std::to_string(in.frames.size()) +
                             " frames; choosing the bone count needs at least 3 to hold some out");

@@ -55,6 +55,9 @@ struct DecomposeJobOptions {
   bool IsValid(std::string* error) const;
 };
 
+// The default grid's counts up to max_bones, and max_bones itself (`--max-bones`).
+std::vector<int> BoneGridUpTo(int max_bones);
+
 // One count of the bone choice.
 struct BoneCountTrial {
   int bones = 0;

@@ -117,11 +117,7 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bo
   DecomposeJobOptions o;
   if (py::isinstance<py::str>(bones) && bones.cast<std::string>() == "auto") {
     o.choose_bones = true;
-    std::vector<int> grid;
-    for (int n : o.bone_grid)
-      if (n <= max_bones) grid.push_back(n);
-    if (grid.empty() || grid.back() != max_bones) grid.push_back(max_bones);
-    o.bone_grid = grid;
+    o.bone_grid = BoneGridUpTo(max_bones);
   } else {
     try {
       o.solve.bones = bones.cast<int>();

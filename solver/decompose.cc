@@ -101,7 +101,7 @@ Pose MotionPose(const std::vector<Eigen::Affine3d>& motion, const std::vector<Ei
 // What the solve keeps between its stages.
 struct Solve {
   const Eigen::Matrix3Xd* rest = nullptr;
-  std::vector<Eigen::Matrix3Xd> targets;  // every frame, the input's order
+  const std::vector<Eigen::Matrix3Xd>* targets = nullptr;  // every frame, the input's order
   int training = 0;
   int bones = 0;
   std::vector<Eigen::Vector3d> centres;
@@ -208,7 +208,7 @@ Eigen::Affine3d Uncentred(const Eigen::Matrix3d& r, const Eigen::Vector3d& t, co
 // w_ij^4; its centroid and sum |y'|^2.
 void FrameSums(const Solve& s, const BonePairs& bp, int f, std::vector<Mat34>* vu, std::vector<Mat34>* vu4,
                Eigen::Vector3d* y0, double* yy) {
-  const Eigen::Matrix3Xd& y = s.targets[f];
+  const Eigen::Matrix3Xd& y = (*s.targets)[f];
   *y0 = y.rowwise().mean();
   vu->assign(s.bones, Mat34::Zero());
   vu4->assign(s.bones, Mat34::Zero());
@@ -289,7 +289,7 @@ Eigen::VectorXd VertexErrors(const Solve& s, int threads) {
   Eigen::VectorXd err = Eigen::VectorXd::Zero(s.rest->cols());
   std::vector<Eigen::VectorXd> per(s.training);
   ParallelFor(s.training, 1, threads, [&](int b, int e) {
-    for (int f = b; f < e; ++f) per[f] = (s.targets[f] - Predict(s, f)).colwise().squaredNorm().transpose();
+    for (int f = b; f < e; ++f) per[f] = ((*s.targets)[f] - Predict(s, f)).colwise().squaredNorm().transpose();
   });
   for (int f = 0; f < s.training; ++f) err += per[f];
   return err;
@@ -306,20 +306,14 @@ int Reseed(Solve* s, const std::vector<bool>& which, int threads) {
     if (err.size() == 0) err = VertexErrors(*s, threads);
     Eigen::Index worst;
     err.maxCoeff(&worst);
-    const Eigen::VectorXd d = (s->rest->colwise() - s->rest->col(worst)).colwise().squaredNorm();
-    std::vector<int> order(v_count);
-    for (int v = 0; v < v_count; ++v) order[v] = v;
     const int n = std::min(v_count, std::max(3, v_count / (4 * s->bones)));
-    std::partial_sort(order.begin(), order.begin() + n, order.end(),
-                      [&](int a, int b) { return d[a] < d[b] || (d[a] == d[b] && a < b); });
     std::vector<std::vector<int>> members(s->bones);
-    members[j].assign(order.begin(), order.begin() + n);
+    members[j] = decompose_internal::NearestVertices(*s->rest, static_cast<int>(worst), n);
     Eigen::Vector3d c = Eigen::Vector3d::Zero();
     for (int v : members[j]) c += s->rest->col(v), err[v] = 0;
     s->centres[j] = c / n;
     BoneMotion training(s->motion.begin(), s->motion.begin() + s->training);
-    std::vector<Eigen::Matrix3Xd> targets(s->targets.begin(), s->targets.begin() + s->training);
-    decompose_internal::ClusterMotion(*s->rest, targets, members, threads, &training);
+    decompose_internal::ClusterMotion(*s->rest, *s->targets, members, threads, &training);
     std::copy(training.begin(), training.end(), s->motion.begin());
     ++count;
   }
@@ -336,7 +330,7 @@ std::vector<double> RemovalCosts(const Solve& s, int threads) {
   std::vector<std::vector<double>> per(s.training, std::vector<double>(s.bones, 0));
   ParallelFor(s.training, 1, threads, [&](int b, int e) {
     for (int f = b; f < e; ++f) {
-      const Eigen::Matrix3Xd& y = s.targets[f];
+      const Eigen::Matrix3Xd& y = (*s.targets)[f];
       for (int v = 0; v < v_count; ++v) {
         Eigen::Vector3d p = Eigen::Vector3d::Zero();
         for (int k = 0; k < kk; ++k)
@@ -403,6 +397,16 @@ int RestartWeakestBone(Solve* s, std::vector<int>* tried, int threads) {
   return Reseed(s, which, threads);
 }
 
+// The kept solve as a rig and a pose per frame.
+Decomposition Result(const Solve& kept, const Mesh& rest) {
+  Decomposition d;
+  d.rig.skeleton = BoneSkeleton(kept.centres);
+  d.rig.mesh = rest;
+  d.rig.weights = kept.weights;
+  for (const auto& motion : kept.motion) d.poses.push_back(MotionPose(motion, kept.centres));
+  return d;
+}
+
 Status CheckInputs(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("decomposition options: " + error);
@@ -435,7 +439,7 @@ BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights,
                        const std::vector<Eigen::Matrix3Xd>& targets, int sweeps, int threads) {
   Solve s;
   s.rest = &rest;
-  s.targets = targets;
+  s.targets = &targets;
   s.bones = bones;
   s.weights = weights;
   s.weights.joints.array() += 1;  // the solve's bone j is weights' joint j - 1
@@ -467,13 +471,14 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   s.rest = &rest.positions;
   s.training = frames.training;
   s.bones = options.bones;
-  for (int f = 0; f < f_count; ++f) s.targets.push_back(decompose_internal::FrameTargets(frames, f));
+  std::vector<Eigen::Matrix3Xd> targets;  // per frame one contiguous 3 x V block
+  for (int f = 0; f < f_count; ++f) targets.push_back(frames.Target(f));
+  s.targets = &targets;
   double t_start = 0, t_weights = 0, t_transforms = 0, t_validation = 0;
   auto clock = std::chrono::steady_clock::now();
   {
-    std::vector<Eigen::Matrix3Xd> training(s.targets.begin(), s.targets.begin() + s.training);
     BoneMotion motion;
-    st = decompose_internal::StartBones(rest, training, options, &s.centres, &motion);
+    st = decompose_internal::StartBones(rest, targets, s.training, options, &s.centres, &motion);
     s.motion = motion;
     s.motion.resize(f_count, std::vector<Eigen::Affine3d>(s.bones, Eigen::Affine3d::Identity()));
   }
@@ -558,12 +563,7 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
     TransformStep(&kept, pairs, 0, f_count, options.transform_sweeps + 2, false, options.threads);
     sum.timings.emplace_back("polish", SecondsSince(clock_polish));
   }
-  out->rig = Rig();
-  out->rig.skeleton = BoneSkeleton(kept.centres);
-  out->rig.mesh = rest;
-  out->rig.weights = kept.weights;
-  out->poses.clear();
-  for (int f = 0; f < f_count; ++f) out->poses.push_back(MotionPose(kept.motion[f], kept.centres));
+  *out = Result(kept, rest);
   sum.Close(st);
   return st;
 }

@@ -136,19 +136,21 @@ namespace decompose_internal {
 // Bone transforms per frame: s[f][j] maps rest positions to frame f.
 using BoneMotion = std::vector<std::vector<Eigen::Affine3d>>;
 
-// A frame's targets as one contiguous 3 x V block.
-Eigen::Matrix3Xd FrameTargets(const ExampleSet& frames, int f);
 
-// The start: bone centres (rest centroids of the clusters) and the training
-// frames' bone motions (frames listed in `train`, motion[i] of train[i]).
-Status StartBones(const Mesh& rest, const std::vector<Eigen::Matrix3Xd>& targets, const DecomposeOptions& options,
-                  std::vector<Eigen::Vector3d>* centres, BoneMotion* motion);
+// The start on the first `frames` of `targets` (the training frames): bone
+// centres (rest centroids of the clusters) and those frames' bone motions.
+Status StartBones(const Mesh& rest, const std::vector<Eigen::Matrix3Xd>& targets, int frames,
+                  const DecomposeOptions& options, std::vector<Eigen::Vector3d>* centres, BoneMotion* motion);
 
-// Each bone's rigid motion from rest to every frame over its `members`
-// (unweighted Procrustes); a bone with fewer than three members keeps its
-// motion.
+// Each bone's rigid motion from rest to the first motion->size() frames of
+// `targets` over its `members` (unweighted Procrustes); a bone with fewer
+// than three members keeps its motion.
 void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& targets,
                    const std::vector<std::vector<int>>& members, int threads, BoneMotion* motion);
+
+// The `count` vertices nearest `seed` at rest (the seed first; ties to the
+// lower index).
+std::vector<int> NearestVertices(const Eigen::Matrix3Xd& rest, int seed, int count);
 
 // The transform step alone from scratch: per frame, every bone's rigid
 // motion (rest to frame) for fixed `weights` (joint j of the weights is

@@ -97,19 +97,6 @@ std::vector<std::vector<int>> Members(const std::vector<int>& label, int k) {
   return m;
 }
 
-// The vertices nearest `seed` at rest, `count` of them (the seed first).
-std::vector<int> Nearest(const Eigen::Matrix3Xd& rest, int seed, int count) {
-  std::vector<int> order(rest.cols());
-  std::iota(order.begin(), order.end(), 0);
-  const Eigen::VectorXd d = (rest.colwise() - rest.col(seed)).colwise().squaredNorm();
-  count = std::min<int>(count, static_cast<int>(order.size()));
-  std::partial_sort(order.begin(), order.begin() + count, order.end(), [&](int a, int b) {
-    return d[a] < d[b] || (d[a] == d[b] && a < b);
-  });
-  order.resize(count);
-  return order;
-}
-
 // Rigid rounds: every vertex to the bone whose motion carries it best; an emptied bone takes the worst-carried vertex
 // and its rest neighbours; then the motions again.
 void RigidRounds(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& targets, int threads,
@@ -136,7 +123,7 @@ void RigidRounds(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3X
     for (int j = 0; j < k; ++j) {
       if (members[j].size() >= 3) continue;
       const int worst = static_cast<int>(std::max_element(error.begin(), error.end()) - error.begin());
-      for (int v : Nearest(rest, worst, std::max(3, v_count / (4 * k)))) {
+      for (int v : NearestVertices(rest, worst, std::max(3, v_count / (4 * k)))) {
         (*label)[v] = j;
         error[v] = 0;
       }
@@ -203,7 +190,18 @@ std::vector<int> SplitClusters(const Eigen::Matrix3Xd& rest, const std::vector<E
 
 }  // namespace
 
-Eigen::Matrix3Xd FrameTargets(const ExampleSet& frames, int f) { return frames.Target(f); }
+std::vector<int> NearestVertices(const Eigen::Matrix3Xd& rest, int seed, int count) {
+  std::vector<int> order(rest.cols());
+  std::iota(order.begin(), order.end(), 0);
+  const Eigen::VectorXd d = (rest.colwise() - rest.col(seed)).colwise().squaredNorm();
+  count = std::min<int>(count, static_cast<int>(order.size()));
+  std::partial_sort(order.begin(), order.begin() + count, order.end(), [&](int a, int b) {
+    return d[a] < d[b] || (d[a] == d[b] && a < b);
+  });
+  order.resize(count);
+  return order;
+}
+
 
 void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& targets,
                    const std::vector<std::vector<int>>& members, int threads, BoneMotion* motion) {
@@ -213,7 +211,7 @@ void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix
     for (int v : members[j]) centre[j] += rest.col(v);
     if (!members[j].empty()) centre[j] /= static_cast<double>(members[j].size());
   }
-  ParallelFor(static_cast<int>(targets.size()), 1, threads, [&](int b, int e) {
+  ParallelFor(static_cast<int>(motion->size()), 1, threads, [&](int b, int e) {
     for (int f = b; f < e; ++f) {
       for (int j = 0; j < k; ++j) {
         if (members[j].size() < 3) continue;
@@ -228,11 +226,11 @@ void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix
   });
 }
 
-Status StartBones(const Mesh& mesh, const std::vector<Eigen::Matrix3Xd>& targets, const DecomposeOptions& options,
-                  std::vector<Eigen::Vector3d>* centres, BoneMotion* motion) {
+Status StartBones(const Mesh& mesh, const std::vector<Eigen::Matrix3Xd>& targets, int frames,
+                  const DecomposeOptions& options, std::vector<Eigen::Vector3d>* centres, BoneMotion* motion) {
   const Eigen::Matrix3Xd& rest = mesh.positions;
   const int k = options.bones;
-  const int f_count = static_cast<int>(targets.size());
+  const int f_count = frames;
   // The clusters are found on the sampled frames; their motions then on all.
   std::vector<Eigen::Matrix3Xd> sampled;
   for (int f : SampleFrames(f_count)) sampled.push_back(targets[f]);

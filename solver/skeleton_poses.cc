@@ -200,6 +200,9 @@ Status SolveSkeletonPoses(const Rig& rig, const ExampleSet& frames, const Skelet
   for (int e = 0; e < frames.training; ++e) train[e] = e;
   const double train_points = static_cast<double>(frames.training) * rig.mesh.vertex_count();
   const double held_points = static_cast<double>(frames.size() - frames.training) * rig.mesh.vertex_count();
+  Rig posed = rig;  // the weight fit's rig: its weights the current ones
+  FitOptions fit = options.weights;
+  fit.threads = options.threads;
   for (int it = 1; st.ok() && it <= options.iterations; ++it) {
     auto clock = std::chrono::steady_clock::now();
     sh.weights = &current;
@@ -226,11 +229,8 @@ Status SolveSkeletonPoses(const Rig& rig, const ExampleSet& frames, const Skelet
     if (!st.ok() || it == options.iterations) break;
     clock = std::chrono::steady_clock::now();
     for (int f = 0; f < frames.size(); ++f) set.examples[f].pose = (*poses)[f];
-    Rig r = rig;
-    r.weights = current;
-    FitOptions fo = options.weights;
-    fo.threads = options.threads;
-    st = FitWeights(r, set, train, fo, &current, nullptr, nullptr);
+    posed.weights = current;
+    st = FitWeights(posed, set, train, fit, &current, nullptr, nullptr);
     t_weights += SecondsSince(clock);
   }
   sum.timings = {{"poses", t_poses}, {"weights", t_weights}};
