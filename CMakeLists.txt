@@ -98,6 +98,9 @@ add_library(skinfit_io STATIC
   io/atomic_file.cc
   io/batch_files.cc
   io/bvh_reader.cc
+  io/collada_scan.cc
+  io/control_points.cc
+  io/correspondence.cc
   io/fbx_reader.cc
   io/isolated_call.cc
   io/fbx_writer.cc
@@ -125,8 +128,10 @@ add_library(skinfit_io STATIC
 find_package(Threads REQUIRED)
 # assimp reads FBX and Collada (io/fbx_reader.cc); private to skinfit_io.
 find_package(assimp REQUIRED)
+# zlib inflates FBX's compressed arrays (io/control_points.cc).
+find_package(ZLIB REQUIRED)
 target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_json
-                      PRIVATE skinfit_tinygltf Threads::Threads assimp::assimp)
+                      PRIVATE skinfit_tinygltf Threads::Threads assimp::assimp ZLIB::ZLIB)
 add_library(skinfit::io ALIAS skinfit_io)
 
 if(SKINFIT_FUZZ)

@@ -119,6 +119,8 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
                      {"gltf_mesh", sm.mesh},
                      {"gltf_skin", sm.skin},
                      {"vertices", r.mesh.vertex_count()},
+                     {"dcc_vertices", r.mesh.source_vertex.empty() ? nlohmann::json(nullptr)
+                                                                   : nlohmann::json(r.mesh.source_count())},
                      {"triangles", r.mesh.triangles.cols()},
                      {"primitives", r.mesh.parts.size()},
                      {"normals", r.mesh.has_normals()},
@@ -155,6 +157,12 @@ int InspectGltf(const InspectArgs& args, std::ostream& out, std::ostream& err) {
     out << "skinned mesh '" << r.name << "' (node " << sm.node << ", mesh " << sm.mesh << ", skin " << sm.skin
         << "): " << r.mesh.vertex_count() << " vertices, " << r.mesh.triangles.cols() << " triangles, "
         << r.mesh.parts.size() << " primitives, normals " << (r.mesh.has_normals() ? "yes" : "no") << "\n";
+    if (!r.mesh.source_vertex.empty()) {
+      out << "  DCC vertices: " << r.mesh.source_count()
+          << (r.mesh.source_is_identity() ? " (vertex i is the DCC's vertex i)"
+                                          : " (targets in the DCC's vertex order are mapped; docs/reference.md)")
+          << "\n";
+    }
     out << "  bounding box diagonal " << r.mesh.BoundingBoxDiagonal() << "\n";
     out << "  joints: " << deforming << " in the skin, " << (r.skeleton.size() - deforming)
         << " ancestors (structural)\n";

@@ -166,7 +166,8 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   cmd->add_option("--out", d.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
   cmd->add_option("--bones", d.bones,
                   "Bones: a count (1 to 256), or auto (chosen on held-out frames); with --rig, free helper bones")
-      ->default_str("16; with --rig 0");
+      ->default_str("16; with --rig 0")
+      ->check([](const std::string& v) { return v.empty() ? std::string("a count or auto, not ''") : std::string(); });
   cmd->add_option("--rig", d.rig,
                   "A rig (glTF, FBX, Collada) whose skeleton the frames move: its poses are solved (bone lengths "
                   "kept), then fit's weights and helpers");

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <utility>
 
+#include "io/control_points.h"
 #include "io/file_kind.h"
 #include "io/gltf_internal.h"
 #include "io/isolated_call.h"
@@ -29,6 +30,7 @@ namespace {
 using gltf_internal::SetNodeTrs;
 
 constexpr int kMaxInfluences = 8;  // JOINTS_0 and JOINTS_1
+constexpr char kSourceVertexAttribute[] = "_SKINFIT_VERTEX";  // model/mesh.h Mesh::source_vertex
 
 Eigen::Affine3d ToAffine(const aiMatrix4x4& m) {
   Eigen::Matrix4d e;
@@ -391,12 +393,173 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, 
   return Status::Ok();
 }
 
+// The control point of each vertex (corner) of each of `meshes`, when they
+// are the corners of polygons of `g` in its order (assimp emits a mesh's
+// corners polygon by polygon, each material's polygons in file order), the
+// positions agreeing. False when they are not.
+bool MatchCorners(const ControlPointMesh& g, const std::vector<const aiMesh*>& meshes,
+                  std::vector<std::vector<int>>* corner_point) {
+  const size_t polygons = g.polygon_sizes.size();
+  std::vector<size_t> first(polygons + 1, 0);
+  for (size_t p = 0; p < polygons; ++p) first[p + 1] = first[p] + static_cast<size_t>(g.polygon_sizes[p]);
+  double extent = 0;
+  for (double v : g.points) extent = std::max(extent, std::abs(v));
+  const double tol = 1e-6 * std::max(extent, 1e-30);
+  std::vector<char> used(polygons, 0);
+  corner_point->assign(meshes.size(), {});
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const aiMesh* m = meshes[k];
+    std::vector<int>& out = (*corner_point)[k];
+    out.assign(m->mNumVertices, -1);
+    size_t j = 0;
+    for (size_t p = 0; p < polygons && j < m->mNumVertices; ++p) {
+      const size_t n = static_cast<size_t>(g.polygon_sizes[p]);
+      if (used[p] || n < 3 || n > m->mNumVertices - j) continue;
+      bool same = true;
+      for (size_t c = 0; c < n && same; ++c) {
+        const int cp = g.corners[first[p] + c];
+        const aiVector3D& v = m->mVertices[j + c];
+        same = std::abs(g.points[3 * cp] - v.x) <= tol && std::abs(g.points[3 * cp + 1] - v.y) <= tol &&
+               std::abs(g.points[3 * cp + 2] - v.z) <= tol;
+      }
+      if (!same) continue;
+      for (size_t c = 0; c < n; ++c) out[j + c] = g.corners[first[p] + c];
+      used[p] = 1;
+      j += n;
+    }
+    if (j != m->mNumVertices) return false;
+  }
+  return true;
+}
+
+// The meshes of one node as one primitive whose vertices are the control
+// points: vertex i is control point i while no control point is split or
+// unused; corners of one control point with other normals are further
+// vertices after them, each recording its control point (_SKINFIT_VERTEX).
+Status AddControlPointPrimitive(const std::vector<const aiMesh*>& meshes, const std::vector<Influences>& influences,
+                                const std::vector<std::vector<int>>& corner_point, int point_count,
+                                const std::string& where, const Eigen::Affine3d& mesh_to_world, ModelBuilder* b,
+                                tinygltf::Primitive* prim) {
+  // Distinct (control point, normal, weights) per corner; first seen first.
+  struct Variant {
+    size_t mesh;
+    unsigned corner;
+    int point;
+  };
+  std::vector<Variant> variants;
+  std::vector<std::vector<unsigned>> remap(meshes.size());
+  std::map<std::string, unsigned> seen;
+  std::string key;
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const aiMesh* m = meshes[k];
+    remap[k].assign(m->mNumVertices, 0);
+    for (unsigned v = 0; v < m->mNumVertices; ++v) {
+      const int cp = corner_point[k][v];
+      key.assign(reinterpret_cast<const char*>(&cp), sizeof cp);
+      if (m->mNormals) key.append(reinterpret_cast<const char*>(&m->mNormals[v]), sizeof(aiVector3D));
+      for (const auto& [w, slot] : influences[k][v]) {
+        key.append(reinterpret_cast<const char*>(&w), sizeof w);
+        key.append(reinterpret_cast<const char*>(&slot), sizeof slot);
+      }
+      const auto [it, added] = seen.emplace(key, static_cast<unsigned>(variants.size()));
+      if (added) variants.push_back({k, v, cp});
+      remap[k][v] = it->second;
+    }
+  }
+  // Order: each used control point's first variant by control point, then
+  // the other variants by control point.
+  std::vector<char> has(point_count, 0);
+  std::vector<unsigned> order;
+  std::vector<unsigned> rest;
+  {
+    std::vector<std::vector<unsigned>> by_point(point_count);
+    for (unsigned i = 0; i < variants.size(); ++i) by_point[variants[i].point].push_back(i);
+    for (int cp = 0; cp < point_count; ++cp) {
+      if (by_point[cp].empty()) continue;
+      order.push_back(by_point[cp][0]);
+      rest.insert(rest.end(), by_point[cp].begin() + 1, by_point[cp].end());
+    }
+  }
+  order.insert(order.end(), rest.begin(), rest.end());
+  std::vector<unsigned> position_of(variants.size());
+  for (unsigned i = 0; i < order.size(); ++i) position_of[order[i]] = i;
+  const bool normals = std::all_of(meshes.begin(), meshes.end(), [](const aiMesh* m) { return m->mNormals != nullptr; });
+  const Eigen::Matrix3d normal_matrix = mesh_to_world.linear().inverse().transpose();
+  const size_t nv = order.size();
+  std::vector<float> pos(3 * nv), nrm(normals ? 3 * nv : 0), source(nv);
+  std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
+  std::vector<uint16_t> jts[2];
+  std::vector<float> wts[2];
+  for (int set = 0; set < 2; ++set) {
+    jts[set].assign(4 * nv, 0);
+    wts[set].assign(4 * nv, 0.f);
+  }
+  bool second = false;
+  for (size_t i = 0; i < nv; ++i) {
+    const Variant& var = variants[order[i]];
+    const aiMesh* m = meshes[var.mesh];
+    const aiVector3D& p = m->mVertices[var.corner];
+    const Eigen::Vector3d q = mesh_to_world * Eigen::Vector3d(p.x, p.y, p.z);
+    if (!q.allFinite()) return Status::BadInput(where + ": control point " + std::to_string(var.point) + " is not finite");
+    for (int r = 0; r < 3; ++r) {
+      pos[3 * i + r] = static_cast<float>(q[r]);
+      lo[r] = std::min(lo[r], pos[3 * i + r]);
+      hi[r] = std::max(hi[r], pos[3 * i + r]);
+    }
+    if (normals) {
+      const aiVector3D& nc = m->mNormals[var.corner];
+      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(nc.x, nc.y, nc.z);
+      const double len = k.norm();
+      k = len > 0 && std::isfinite(len) ? Eigen::Vector3d(k / len) : Eigen::Vector3d::UnitY();
+      for (int r = 0; r < 3; ++r) nrm[3 * i + r] = static_cast<float>(k[r]);
+    }
+    source[i] = static_cast<float>(var.point);
+    const auto& in = influences[var.mesh][var.corner];
+    for (size_t k = 0; k < in.size() && k < kMaxInfluences; ++k) {
+      jts[k / 4][4 * i + k % 4] = static_cast<uint16_t>(in[k].second);
+      wts[k / 4][4 * i + k % 4] = in[k].first;
+      if (k >= 4) second = true;
+    }
+  }
+  prim->attributes["POSITION"] = b->Floats(pos, TINYGLTF_TYPE_VEC3, 3);
+  b->model.accessors.back().minValues.assign(lo.begin(), lo.end());
+  b->model.accessors.back().maxValues.assign(hi.begin(), hi.end());
+  if (normals) prim->attributes["NORMAL"] = b->Floats(nrm, TINYGLTF_TYPE_VEC3, 3);
+  prim->attributes[kSourceVertexAttribute] = b->Floats(source, TINYGLTF_TYPE_SCALAR, 1);
+  for (int set = 0; set < (second ? 2 : 1); ++set) {
+    prim->attributes["JOINTS_" + std::to_string(set)] =
+        b->Add(jts[set].data(), jts[set].size() * 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, nv);
+    prim->attributes["WEIGHTS_" + std::to_string(set)] = b->Floats(wts[set], TINYGLTF_TYPE_VEC4, 4);
+  }
+  std::vector<uint32_t> idx;
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const aiMesh* m = meshes[k];
+    for (unsigned f = 0; f < m->mNumFaces; ++f) {
+      const aiFace& face = m->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines
+      for (int c = 0; c < 3; ++c) {
+        if (face.mIndices[c] >= m->mNumVertices) {
+          return Status::BadInput(where + ": face " + std::to_string(f) + " refers to vertex " +
+                                  std::to_string(face.mIndices[c]) + " of " + std::to_string(m->mNumVertices));
+        }
+        idx.push_back(position_of[remap[k][face.mIndices[c]]]);
+      }
+    }
+  }
+  if (!idx.empty()) {
+    prim->indices =
+        b->Add(idx.data(), idx.size() * 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size());
+  }
+  return Status::Ok();
+}
+
 // The skinned meshes of glTF node `node` (assimp node x.nodes[node]): one
 // glTF mesh, a primitive per aiMesh with bones, and one skin.
 // *bind_world receives each joint's world transform at bind time (the first
 // skin's, if several bind it).
 Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversion& conv, const std::string& path,
-                      int node, ModelBuilder* b, std::map<int, Eigen::Affine3d>* bind_world, Warnings* warnings) {
+                      const std::vector<ControlPointMesh>& control_points, int node, ModelBuilder* b,
+                      std::map<int, Eigen::Affine3d>* bind_world, Warnings* warnings) {
   const aiNode* n = x.nodes[node];
   std::vector<const aiMesh*> meshes;
   std::vector<std::string> unskinned;
@@ -426,18 +589,48 @@ Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversio
   }
   tinygltf::Mesh gm;
   gm.name = NodeName(n);
-  for (const aiMesh* m : meshes) {
-    const std::string where = path + ": mesh '" + std::string(m->mName.C_Str()) + "'";
-    Influences influences;
+  std::vector<Influences> influences(meshes.size());
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const std::string where = path + ": mesh '" + std::string(meshes[k]->mName.C_Str()) + "'";
+    Status s = skin.Influences(meshes[k], where, &influences[k]);
+    if (!s.ok()) return s;
+  }
+  // The file's control points, when its polygons are these corners.
+  std::vector<std::vector<int>> corner_point;
+  const ControlPointMesh* g = nullptr;
+  for (const ControlPointMesh& c : control_points) {
+    if (MatchCorners(c, meshes, &corner_point)) {
+      g = &c;
+      break;
+    }
+  }
+  if (g) {
     tinygltf::Primitive prim;
     prim.mode = TINYGLTF_MODE_TRIANGLES;
-    Status s = skin.Influences(m, where, &influences);
-    std::vector<unsigned> remap;
-    const std::vector<unsigned> first = s.ok() ? WeldCorners(m, influences, &remap) : std::vector<unsigned>();
-    if (s.ok()) s = AddVertices(m, first, where, skin.mesh_to_world, b, &prim);
-    if (s.ok()) s = AddSkinAndTriangles(m, first, remap, where, influences, b, &prim);
+    const std::string where = path + ": mesh '" + g->name + "'";
+    Status s = AddControlPointPrimitive(meshes, influences, corner_point, g->point_count(), where, skin.mesh_to_world,
+                                        b, &prim);
     if (!s.ok()) return s;
     gm.primitives.push_back(prim);
+  } else {
+    if (warnings) {
+      warnings->push_back(path + ": node '" + NodeName(n) +
+                          "': its corners are not the polygons of a mesh of the file as read, so its vertices are "
+                          "numbered by distinct corner, not by the file's control points: targets the DCC exported "
+                          "need \"target_rest\"");
+    }
+    for (size_t k = 0; k < meshes.size(); ++k) {
+      const aiMesh* m = meshes[k];
+      const std::string where = path + ": mesh '" + std::string(m->mName.C_Str()) + "'";
+      tinygltf::Primitive prim;
+      prim.mode = TINYGLTF_MODE_TRIANGLES;
+      std::vector<unsigned> remap;
+      const std::vector<unsigned> first = WeldCorners(m, influences[k], &remap);
+      Status s = AddVertices(m, first, where, skin.mesh_to_world, b, &prim);
+      if (s.ok()) s = AddSkinAndTriangles(m, first, remap, where, influences[k], b, &prim);
+      if (!s.ok()) return s;
+      gm.primitives.push_back(prim);
+    }
   }
   if (warnings && skin.mismatched > 0) {
     warnings->push_back(path + ": node '" + NodeName(n) + "': " + std::to_string(skin.mismatched) +
@@ -551,22 +744,30 @@ void PushChannel(const std::vector<float>& times, const std::vector<float>& valu
 }
 
 // Keys of one channel: times in seconds (strictly increasing; later keys at
-// the same time dropped) and values.
+// the same time dropped) and values. A key whose time or value is not
+// finite is an error naming `where` (the take, the node and the curve).
 template <typename Key, typename Value>
-void AddChannel(const Key* keys, unsigned count, double tps, int node, const char* target_path, int components,
-                const Value& value, ModelBuilder* b, tinygltf::Animation* anim) {
+Status AddChannel(const Key* keys, unsigned count, double tps, int node, const char* target_path, int components,
+                  const Value& value, const std::string& where, ModelBuilder* b, tinygltf::Animation* anim) {
   std::vector<float> times, values;
   double last = -INFINITY;
   for (unsigned k = 0; k < count; ++k) {
     const double t = keys[k].mTime / tps;
-    if (!std::isfinite(t) || static_cast<float>(t) <= last) continue;
+    const Eigen::VectorXd v = value(keys[k].mValue);
+    if (!std::isfinite(t) || !std::isfinite(static_cast<float>(t)) || !v.allFinite() ||
+        !v.cast<float>().allFinite()) {
+      std::ostringstream o;
+      o << where << ": key " << k << " (time " << keys[k].mTime << " ticks) is not finite";
+      return Status::BadInput(o.str());
+    }
+    if (static_cast<float>(t) <= last) continue;
     last = static_cast<float>(t);
     times.push_back(static_cast<float>(t));
-    const Eigen::VectorXd v = value(keys[k].mValue);
     for (int c = 0; c < components; ++c) values.push_back(static_cast<float>(v[c]));
   }
-  if (times.empty()) return;
+  if (times.empty()) return Status::Ok();
   PushChannel(times, values, components, "LINEAR", node, target_path, b, anim);
+  return Status::Ok();
 }
 
 // One key holding a joint at `t` from time 0 (a clip that does not animate
@@ -581,7 +782,7 @@ void AddHold(int node, const Trs& t, ModelBuilder* b, tinygltf::Animation* anim)
 }
 
 Status AddAnimations(const aiScene* scene, const SceneIndex& x, const Conversion& conv, const std::string& path,
-                     const std::map<int, Trs>& moved, ModelBuilder* b, Warnings* warnings) {
+                     bool fbx, const std::map<int, Trs>& moved, ModelBuilder* b, Warnings* warnings) {
   int unknown = 0;
   std::string first_unknown;
   for (unsigned a = 0; a < scene->mNumAnimations; ++a) {
@@ -599,27 +800,33 @@ Status AddAnimations(const aiScene* scene, const SceneIndex& x, const Conversion
       const int node = it->second;
       const bool top = x.top[node];
       // A top node's keys take the file's conversion (its parent is the root).
-      AddChannel(ch->mPositionKeys, ch->mNumPositionKeys, tps, node, "translation", 3,
-                 [&](const aiVector3D& p) -> Eigen::VectorXd {
-                   Eigen::Vector3d t(p.x, p.y, p.z);
-                   return top ? Eigen::Vector3d(conv.translation + conv.scale * (conv.rotation * t)) : t;
-                 },
-                 b, &anim);
-      AddChannel(ch->mRotationKeys, ch->mNumRotationKeys, tps, node, "rotation", 4,
-                 [&](const aiQuaternion& q) -> Eigen::VectorXd {
-                   Eigen::Quaterniond r(q.w, q.x, q.y, q.z);
-                   if (!(r.norm() > 0) || !std::isfinite(r.norm())) r = Eigen::Quaterniond::Identity();
-                   r.normalize();
-                   if (top) r = (conv.rotation * r).normalized();
-                   return Eigen::Vector4d(r.x(), r.y(), r.z(), r.w());
-                 },
-                 b, &anim);
-      AddChannel(ch->mScalingKeys, ch->mNumScalingKeys, tps, node, "scale", 3,
-                 [&](const aiVector3D& s) -> Eigen::VectorXd {
-                   Eigen::Vector3d v(s.x, s.y, s.z);
-                   return top ? Eigen::Vector3d(conv.scale * v) : v;
-                 },
-                 b, &anim);
+      const std::string where = path + ": " + (fbx ? "take '" : "animation '") + std::string(an->mName.C_Str()) +
+                                "': node '" + std::string(ch->mNodeName.C_Str()) + "'";
+      Status s = AddChannel(ch->mPositionKeys, ch->mNumPositionKeys, tps, node, "translation", 3,
+                            [&](const aiVector3D& p) -> Eigen::VectorXd {
+                              Eigen::Vector3d t(p.x, p.y, p.z);
+                              return top ? Eigen::Vector3d(conv.translation + conv.scale * (conv.rotation * t)) : t;
+                            },
+                            where + ": translation curve", b, &anim);
+      if (!s.ok()) return s;
+      s = AddChannel(ch->mRotationKeys, ch->mNumRotationKeys, tps, node, "rotation", 4,
+                     [&](const aiQuaternion& q) -> Eigen::VectorXd {
+                       Eigen::Quaterniond r(q.w, q.x, q.y, q.z);
+                       const double norm = r.norm();
+                       if (!(norm > 0) || !std::isfinite(norm)) return Eigen::Vector4d::Constant(NAN);
+                       r.normalize();
+                       if (top) r = (conv.rotation * r).normalized();
+                       return Eigen::Vector4d(r.x(), r.y(), r.z(), r.w());
+                     },
+                     where + ": rotation curve", b, &anim);
+      if (!s.ok()) return s;
+      s = AddChannel(ch->mScalingKeys, ch->mNumScalingKeys, tps, node, "scale", 3,
+                     [&](const aiVector3D& v3) -> Eigen::VectorXd {
+                       Eigen::Vector3d v(v3.x, v3.y, v3.z);
+                       return top ? Eigen::Vector3d(conv.scale * v) : v;
+                     },
+                     where + ": scale curve", b, &anim);
+      if (!s.ok()) return s;
     }
     if (anim.channels.empty()) continue;
     std::set<int> animated;
@@ -652,7 +859,8 @@ Status ReadAssimpAsset(const std::string& path, GltfAsset* asset, Warnings* warn
 namespace {
 
 // The glTF model of an imported scene; *conversion says what was converted.
-Status BuildModel(const aiScene* scene, const std::string& path, bool fbx, ModelBuilder* b, std::string* conversion,
+Status BuildModel(const aiScene* scene, const std::string& path, bool fbx,
+                  const std::vector<ControlPointMesh>& control_points, ModelBuilder* b, std::string* conversion,
                   Warnings* warnings) {
   Conversion conv;
   Status s = FileConversion(scene, path, fbx, &conv, conversion);
@@ -686,7 +894,7 @@ Status BuildModel(const aiScene* scene, const std::string& path, bool fbx, Model
   }
   std::map<int, Eigen::Affine3d> bind_world;
   for (size_t i = 0; i < x.nodes.size(); ++i) {
-    s = AddSkinnedMesh(scene, x, conv, path, static_cast<int>(i), b, &bind_world, warnings);
+    s = AddSkinnedMesh(scene, x, conv, path, control_points, static_cast<int>(i), b, &bind_world, warnings);
     if (!s.ok()) return s;
   }
   std::map<int, Trs> moved;
@@ -697,7 +905,7 @@ Status BuildModel(const aiScene* scene, const std::string& path, bool fbx, Model
   }
   // FBX plays a joint no curve animates at its node transform; Collada
   // readers (Blender's) keep it at its bind pose, as skinfit's rest does.
-  return AddAnimations(scene, x, conv, path, fbx ? moved : std::map<int, Trs>(), b, warnings);
+  return AddAnimations(scene, x, conv, path, fbx, fbx ? moved : std::map<int, Trs>(), b, warnings);
 }
 
 // assimp's import of the bytes, converted to a GLB (*glb).
@@ -713,18 +921,24 @@ Status ConvertToGlb(std::string* bytes, const std::string& path, bool fbx, std::
   const unsigned flags = aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure;
   const aiScene* scene = nullptr;
   const std::string kind = fbx ? "FBX" : "Collada";
+  // The file's own control points (and, for Collada, the checks assimp
+  // does not make), read before assimp.
+  std::vector<ControlPointMesh> control_points;
+  Status scanned = fbx ? ReadFbxControlPoints(*bytes, path, &control_points)
+                       : ReadColladaControlPoints(*bytes, path, &control_points);
+  if (!scanned.ok()) return scanned;
   try {
     scene = importer.ReadFileFromMemory(bytes->data(), bytes->size(), flags, fbx ? "fbx" : "dae");
   } catch (const std::exception& e) {  // assimp reports its own errors; this is for what escapes it (bad_alloc)
-    return Status::BadInput(path + ": not a readable " + kind + " file: " + e.what());
+    return Status::BadInput(path + ": not a readable " + kind + " file: " + PrintableText(e.what()));
   }
   if (!scene || !scene->mRootNode) {
-    return Status::BadInput(path + ": not a readable " + kind + " file: " + importer.GetErrorString());
+    return Status::BadInput(path + ": not a readable " + kind + " file: " + PrintableText(importer.GetErrorString()));
   }
   bytes->clear();
   bytes->shrink_to_fit();
   ModelBuilder b;
-  Status s = BuildModel(scene, path, fbx, &b, conversion, warnings);
+  Status s = BuildModel(scene, path, fbx, control_points, &b, conversion, warnings);
   if (!s.ok()) return s;
   importer.FreeScene();
   std::ostringstream out;

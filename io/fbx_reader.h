@@ -21,8 +21,17 @@
 //   (the mesh node's transform applied; glTF ignores a skinned mesh node's
 //   transform) and the inverse binds adjusted to match, so that the rest
 //   mesh is where the file shows it.
-// - Vertices: one per distinct corner (position, normal and weights), as a
-//   glTF exporter would split them.
+// - Vertices: the file's control points, in its order (io/control_points.h
+//   reads them from the file): vertex i is control point i, as the DCC's OBJ
+//   export numbers it, while no control point is split or unused. A control
+//   point whose corners carry other normals becomes several vertices (the
+//   further ones after the control points), each recording its control
+//   point (Mesh::source_vertex, glTF attribute _SKINFIT_VERTEX), so targets
+//   the DCC exported map onto them. The meshes of one node (one per
+//   material) are one primitive. Control points no polygon uses are left
+//   out. When the corners assimp gives are not a mesh of the file's (a
+//   geometric transform baked in, say), vertices are one per distinct
+//   corner, numbered by corner, with a warning.
 // - Animations: one clip per animation stack, times in seconds from the
 //   stack's start (the file's ticks per second; 25 when it says none), linear
 //   keys. In an FBX, a joint the bind pose moved and a clip does not animate

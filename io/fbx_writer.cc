@@ -18,6 +18,7 @@ namespace {
 
 constexpr int kVersion = 7400;
 constexpr double kTicksPerSecond = 46186158000.0;
+constexpr size_t kMaxNameBytes = 1024;
 
 // One record of the binary format: a name, typed properties, children.
 class Record {
@@ -215,13 +216,30 @@ int64_t AddSkinnedMesh(const Rig& rig, const std::vector<int64_t>& joint_ids, Do
   AddTransformProps(&m.Child("Properties70"), Trs());
   m.Child("Culling").S("CullingOff");
   Record& g = doc->objects.Child("Geometry").L(geometry).S(ObjectName(rig.name, "Geometry")).S("Mesh");
-  g.Child("Vertices").Doubles(std::vector<double>(mesh.positions.data(), mesh.positions.data() + mesh.positions.size()));
+  // Control points: the DCC's vertices when the mesh records them (its
+  // split copies joined again; a DCC reading the file back has its own
+  // mesh vertex for vertex), else the vertices. A DCC vertex no vertex
+  // records (a loose one the reader never saw) sits at vertex 0.
+  const bool dcc = !mesh.source_vertex.empty();
+  const int points = dcc ? mesh.source_count() : mesh.vertex_count();
+  std::vector<int> first_vertex(points, -1);
+  for (int v = 0; v < mesh.vertex_count(); ++v) {
+    const int cp = dcc ? mesh.source_vertex[v] : v;
+    if (first_vertex[cp] < 0) first_vertex[cp] = v;
+  }
+  std::vector<double> xyz(3 * static_cast<size_t>(points));
+  for (int cp = 0; cp < points; ++cp) {
+    const int v = std::max(first_vertex[cp], 0);
+    for (int r = 0; r < 3; ++r) xyz[3 * static_cast<size_t>(cp) + r] = mesh.positions(r, v);
+  }
+  g.Child("Vertices").Doubles(xyz);
   std::vector<int32_t> corners;
   std::vector<double> normals;
   for (int t = 0; t < mesh.triangles.cols(); ++t) {
     for (int c = 0; c < 3; ++c) {
       const int v = mesh.triangles(c, t);
-      corners.push_back(c == 2 ? -v - 1 : v);  // the polygon's last corner is negated
+      const int cp = dcc ? mesh.source_vertex[v] : v;
+      corners.push_back(c == 2 ? -cp - 1 : cp);  // the polygon's last corner is negated
       if (mesh.has_normals()) {
         for (int r = 0; r < 3; ++r) normals.push_back(mesh.normals(r, v));
       }
@@ -253,11 +271,12 @@ int64_t AddSkinnedMesh(const Rig& rig, const std::vector<int64_t>& joint_ids, Do
   std::vector<std::vector<int32_t>> indexes(sk.size());
   std::vector<std::vector<double>> weights(sk.size());
   const SkinWeights& w = rig.weights;
-  for (int v = 0; v < w.vertex_count(); ++v) {
+  for (int cp = 0; cp < points; ++cp) {
+    const int v = std::max(first_vertex[cp], 0);  // a DCC vertex's weights: its first vertex's
     for (int k = 0; k < w.max_influences(); ++k) {
       const double x = w.weights(k, v);
       if (x <= 0) continue;
-      indexes[w.joints(k, v)].push_back(v);
+      indexes[w.joints(k, v)].push_back(cp);
       weights[w.joints(k, v)].push_back(x);
     }
   }
@@ -395,6 +414,20 @@ Status FbxBytes(const GltfAsset& asset, int skinned_mesh, std::string* bytes) {
     return Status::BadInput(
         "FBX output: multi-weight enveloping (--mode mwe) has 12 weights per joint and vertex; FBX skins hold one: "
         "write a .glb");
+  }
+  // Names FBX readers read back whole: no NUL (it ends the name) and fewer
+  // than 1024 bytes (assimp's and others' name buffers).
+  std::vector<std::pair<std::string, std::string>> names = {{"mesh", sm.rig.name}};
+  for (const std::string& n : sm.rig.skeleton.names) names.emplace_back("joint", n);
+  for (const Clip& clip : sm.clips) names.emplace_back("clip", clip.name);
+  for (const auto& [what, name] : names) {
+    if (name.find('\0') != std::string::npos || name.size() >= kMaxNameBytes) {
+      return Status::BadInput("FBX output: " + what + " '" + name.substr(0, std::min<size_t>(name.find('\0'), 60)) +
+                              (name.size() > 60 ? "...'" : "'") + " (" + std::to_string(name.size()) + " bytes" +
+                              (name.find('\0') != std::string::npos ? ", with a NUL byte" : "") +
+                              "): FBX readers keep names of at most " + std::to_string(kMaxNameBytes - 1) +
+                              " bytes with no NUL; rename it, or write a .glb");
+    }
   }
   Document doc;
   AddHeaderAndSettings(&doc);

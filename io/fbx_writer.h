@@ -1,7 +1,10 @@
 // A fitted rig as a binary FBX 7.4 file, for DCCs and engines that take FBX
 // (Maya, MotionBuilder, Blender's FBX importer, Unreal, Unity).
 //
-// What it holds: the skinned mesh (positions, triangles, normals per corner),
+// What it holds: the skinned mesh (its DCC vertices as control points when
+// the mesh records them, model/mesh.h source_vertex, so a DCC reading the
+// file back has its mesh vertex for vertex; else its vertices; triangles,
+// normals per corner),
 // its skeleton as LimbNode models with their rest transforms, a Skin deformer
 // with one Cluster per influencing joint (its vertices and weights, Transform
 // identity, TransformLink the joint's bind matrix), a BindPose, and one
@@ -12,7 +15,8 @@
 // mode; times in FBX ticks (46186158000 per second) from the clip's start.
 //
 // Not held: multi-weight enveloping (FBX has one weight per joint and vertex:
-// refused), other meshes of the asset, materials, UVs and morph targets.
+// refused), names of 1024 bytes or more or with a NUL byte (refused: FBX
+// readers cut them), other meshes of the asset, materials, UVs and morph targets.
 // Between keys FBX interpolates Euler angles linearly where glTF slerps
 // quaternions; at the keys the two agree.
 #ifndef SKINFIT_IO_FBX_WRITER_H_

@@ -17,8 +17,14 @@ struct PrimData {
   std::vector<double> pos, nrm;
   std::vector<std::vector<double>> joints, weights;  // per set
   std::vector<int> tris;
+  std::vector<double> source;  // _SKINFIT_VERTEX, when the primitive has it
   size_t count = 0;
 };
+
+// The attribute that records each vertex's DCC vertex (model/mesh.h
+// Mesh::source_vertex): the Blender tool's, and what skinfit writes for an
+// FBX or Collada rig.
+constexpr char kSourceVertexAttribute[] = "_SKINFIT_VERTEX";
 
 // The JOINTS_n / WEIGHTS_n sets of a primitive of d.count vertices.
 Status ReadSkinSets(const tinygltf::Model& m, const tinygltf::Primitive& prim, const std::string& where,
@@ -125,6 +131,22 @@ Status ReadPrimitive(const tinygltf::Model& m, const tinygltf::Primitive& prim, 
     if (!s.ok()) return s;
     if (comps != 3 || n != d->count) return Status::BadInput(where + ": NORMAL is not one VEC3 per vertex");
   }
+  const int src_acc = attr(kSourceVertexAttribute);
+  if (src_acc >= 0) {
+    size_t n = 0;
+    s = ReadAccessor(m, src_acc, where + " " + kSourceVertexAttribute, &d->source, &comps, &n, budget);
+    if (!s.ok()) return s;
+    if (comps != 1 || n != d->count) {
+      return Status::BadInput(where + ": " + kSourceVertexAttribute + " is not one SCALAR per vertex");
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const double v = d->source[i];
+      if (!(v >= 0 && v < 2147483647.0) || v != std::floor(v)) {
+        return Status::BadInput(where + ": " + kSourceVertexAttribute + " of vertex " + std::to_string(i) +
+                                " is not a vertex index");
+      }
+    }
+  }
   s = ReadSkinSets(m, prim, where, budget, d);
   if (!s.ok()) return s;
   return ReadTriangles(m, prim, where, budget, d);
@@ -220,6 +242,14 @@ Status ReadSkinnedPrimitives(const tinygltf::Model& m, const std::string& file, 
     first += static_cast<int>(d.count);
   }
   rm.triangles = Eigen::Map<const Eigen::Matrix3Xi>(tris.data(), 3, static_cast<int>(tris.size() / 3));
+  // Source vertices when every primitive records them.
+  bool all_sources = !prims.empty();
+  for (const PrimData& d : prims) all_sources = all_sources && d.source.size() == d.count;
+  if (all_sources) {
+    rm.source_vertex.reserve(v_count);
+    for (const PrimData& d : prims)
+      for (double v : d.source) rm.source_vertex.push_back(static_cast<int>(v));
+  }
   out->source_influences = 4 * sets;
   if (clamped > 0 && warnings) {
     warnings->push_back(file + ": " + std::to_string(clamped) + " slightly negative weights set to 0");

@@ -15,6 +15,7 @@
 #include <thread>
 #include <tuple>
 
+#include "io/correspondence.h"
 #include "io/fbx_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
@@ -220,7 +221,8 @@ Status LoadedExamples::Validate() const {
   Status s = in.rig.Validate();
   if (!s.ok()) return s.WithPrefix("rig");
   const int v_count = in.rig.mesh.vertex_count();
-  if (v_count == 0) return Status::BadInput("rig: the mesh has no vertices");
+  s = CheckRestMesh(in.rig.mesh);
+  if (!s.ok()) return s.WithPrefix("rig");
   if (in.asset) {
     if (in.skinned_mesh < 0 || in.skinned_mesh >= static_cast<int>(in.asset->skinned_meshes.size())) {
       return Status::BadInput("skinned_mesh " + std::to_string(in.skinned_mesh) + " is not a skinned mesh of the asset (" +
@@ -321,6 +323,8 @@ struct Loader {
   std::map<std::string, std::pair<std::string, int>> target_warnings;  // kind -> (first warning, targets)
   std::map<std::string, std::shared_ptr<NpyArray>> npy_targets;
   ObjTargetCache obj_targets;
+  std::vector<std::pair<int, int>> rig_edges;  // the rig's triangle edges (io/correspondence.h), made once
+  bool rig_edges_made = false;
 };
 
 // The rig: the override, the manifest's glTF, or its BVH + OBJ.
@@ -522,6 +526,48 @@ Status ReadExampleTarget(const ManifestExample& me, const std::string& target, c
   return s.ok() ? s : s.WithPrefix(where);
 }
 
+// A target of the rig's DCC vertices (model/mesh.h source_count()) on the
+// rig's vertices.
+Eigen::Matrix3Xd MapFromSource(const Mesh& mesh, const Eigen::Matrix3Xd& dcc) {
+  Eigen::Matrix3Xd out(3, mesh.vertex_count());
+  for (int v = 0; v < mesh.vertex_count(); ++v) out.col(v) = dcc.col(mesh.source_vertex[v]);
+  return out;
+}
+
+// A target that is not the rig's mesh vertex for vertex is refused
+// (io/correspondence.h). `either_order`: the rig's vertex count is also its
+// DCC vertex count in another order; the order whose edges hold is taken.
+Status CheckCorrespondence(const Rig& rig, const Pose& pose, const std::string& what, bool either_order, Loader* ld,
+                           Eigen::Matrix3Xd* positions) {
+  const Mesh& mesh = rig.mesh;
+  if (mesh.triangles.cols() == 0) return Status::Ok();
+  if (!ld->rig_edges_made) {
+    ld->rig_edges = MeshEdges(mesh.triangles);
+    ld->rig_edges_made = true;
+  }
+  Eigen::Matrix3Xd reference = mesh.positions;
+  if (rig.has_weights()) SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, mesh.positions, &reference);
+  const double diagonal = BoundingBoxDiagonal(reference);
+  const Correspondence direct = MeasureCorrespondence(ld->rig_edges, reference, *positions, diagonal);
+  if (direct.torn_fraction() <= kMaxTornFraction) return Status::Ok();
+  if (either_order) {
+    // The same count in the DCC's order: the target's vertex i is DCC vertex i.
+    Eigen::Matrix3Xd dcc(3, mesh.vertex_count());
+    for (int v = 0; v < mesh.vertex_count(); ++v) dcc.col(mesh.source_vertex[v]) = positions->col(v);
+    Eigen::Matrix3Xd mapped = MapFromSource(mesh, dcc);
+    if (MeasureCorrespondence(ld->rig_edges, reference, mapped, diagonal).torn_fraction() <= kMaxTornFraction) {
+      *positions = std::move(mapped);
+      return Status::Ok();
+    }
+  }
+  return Status::BadInput(what + " is not the rig's mesh vertex for vertex: " +
+                          CorrespondenceFinding(direct, reference, *positions) +
+                          ": its vertices look like another order or another mesh. Export the rig and the targets "
+                          "from the same mesh (an FBX or Collada rig's vertex i is its control point i, as the DCC's "
+                          "OBJ export writes them), or give that mesh's rest as \"target_rest\" (its vertices are "
+                          "matched to the rig's by rest position)");
+}
+
 // An example's target on the rig's vertices, in the rig's space, checked.
 Status ExampleTarget(const ManifestExample& me, const Pose& pose, const std::string& where, Loader* ld,
                      Eigen::Matrix3Xd* out) {
@@ -559,14 +605,28 @@ Status ExampleTarget(const ManifestExample& me, const Pose& pose, const std::str
     auto& [first, count] = ld->target_warnings[kind];
     if (count++ == 0) first = w;
   }
+  // A target in the DCC's vertex order (the rig's source vertices) takes
+  // each rig vertex's DCC vertex.
+  const Mesh& mesh = rig.mesh;
+  const bool dcc_order = !ld->mapped && !morph && !mesh.source_vertex.empty() && !mesh.source_is_identity();
   if (positions.cols() != v_count) {
-    return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
-                            " vertices, the rig has " + std::to_string(v_count) + WeldHint(rig.mesh, positions.cols()));
+    if (!(dcc_order && positions.cols() == mesh.source_count())) {
+      const std::string dcc = mesh.source_vertex.empty() || mesh.source_count() == v_count
+                                  ? ""
+                                  : " (" + std::to_string(mesh.source_count()) + " in the DCC's own order)";
+      return Status::BadInput(where + ": target " + target + " has " + std::to_string(positions.cols()) +
+                              " vertices, the rig has " + std::to_string(v_count) + dcc +
+                              WeldHint(rig.mesh, positions.cols()));
+    }
+    positions = MapFromSource(mesh, positions);
   }
   if (!read.bind_space) m.target_space.Apply(&positions);
   s = CheckTargetRange(rig.mesh, positions, where + ": target " + target);
   if (!s.ok()) return s;
   s = CheckTargetSpace(rig, pose, positions, where + ": target " + target, &ld->target_warnings);
+  if (!s.ok()) return s;
+  s = CheckCorrespondence(rig, pose, where + ": target " + target, dcc_order && mesh.source_count() == v_count, ld,
+                          &positions);
   if (!s.ok()) return s;
   *out = std::move(positions);
   return Status::Ok();

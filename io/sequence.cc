@@ -118,7 +118,7 @@ Status LoadRestMesh(const SequenceFile& file, Mesh* rest, std::string* name, War
   }
   if (!s.ok()) return s.WithPrefix(file.frames.path + ": rest");
   if (name->empty()) *name = "mesh";
-  return rest->Validate().WithPrefix(file.frames.path + ": rest " + path);
+  return CheckRestMesh(*rest).WithPrefix(file.frames.path + ": rest " + path);
 }
 
 Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warnings, ExternalUris uris) {

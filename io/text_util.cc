@@ -205,4 +205,20 @@ std::string AtLine(const std::string& file, int line, const std::string& message
   return file + ":" + std::to_string(line) + ": " + message;
 }
 
+std::string PrintableText(std::string_view text, size_t max) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned char c : text.substr(0, max)) {
+    if (c >= 32 && c < 127) {
+      out.push_back(static_cast<char>(c));
+    } else {
+      out += "\\x";
+      out.push_back(hex[c >> 4]);
+      out.push_back(hex[c & 15]);
+    }
+  }
+  if (text.size() > max) out += "...";
+  return out;
+}
+
 }  // namespace skinfit

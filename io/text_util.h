@@ -70,6 +70,10 @@ Status RequireRegularFile(const std::string& path);
 // For unknown keys and options.
 std::string NearestKnown(const std::string& word, const std::vector<std::string>& known);
 
+// Text read from a file as a message may show it: bytes outside printable
+// ASCII as \xNN, at most `max` bytes of it ("..." after).
+std::string PrintableText(std::string_view text, size_t max = 200);
+
 // "file:line: message" for reader errors.
 std::string AtLine(const std::string& file, int line, const std::string& message);
 

@@ -37,6 +37,8 @@ bool DecomposeOptions::IsValid(std::string* error) const {
     o << "weld_tolerance is " << NumberText(weld_tolerance) << "; it must be 0 to 0.01";
   } else if (threads < 0) {
     o << "threads is " << threads << "; it must be >= 0";
+  } else if (restarts < 0 || restarts > 1000) {
+    o << "restarts is " << restarts << "; it must be 0 to 1000";
   }
   if (error) *error = o.str();
   return o.str().empty();

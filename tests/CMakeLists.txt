@@ -69,6 +69,7 @@ skinfit_test(io_test
   io/manifest_test.cc
   io/npy_test.cc
   io/obj_io_test.cc
+  io/control_points_test.cc
   io/target_map_test.cc
   io/uri_rule_test.cc
   io/reference_test.cc)
@@ -90,7 +91,7 @@ skinfit_test(pipeline_test pipeline/fit_job_test.cc pipeline/fit_options_test.cc
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
 
-skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/decompose_test.cc cli/fit_test.cc)
+skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/dcc_order_test.cc cli/decompose_test.cc cli/fit_test.cc)
 add_dependencies(cli_test skinfit)
 
 # Blender-made examples end to end (tests/blender/blender_test.py in Debian's
@@ -105,14 +106,23 @@ if(SKINFIT_BLENDER)
             --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
             --work ${CMAKE_CURRENT_BINARY_DIR}/blender_work)
   set_tests_properties(blender_examples PROPERTIES LABELS blender TIMEOUT 900)
+  # Blender's FBX rig and OBJ targets of the same mesh, vertex for vertex
+  # (tests/blender/dcc_order_test.py: CesiumMan and Fox, no target_rest).
+  add_test(NAME blender_dcc_order
+    COMMAND ${SKINFIT_BLENDER} -b --factory-startup --python-exit-code 1
+            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/dcc_order_test.py --
+            --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
+            --work ${CMAKE_CURRENT_BINARY_DIR}/blender_dcc_order_work)
+  set_tests_properties(blender_dcc_order PROPERTIES LABELS blender TIMEOUT 300)
   if(SKINFIT_REQUIRE_TOOLS)
-    set_tests_properties(blender_examples PROPERTIES ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
+    set_tests_properties(blender_examples blender_dcc_order PROPERTIES ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
   else()
     # A test of the suite that skipped (the Python module not built) shows.
-    set_tests_properties(blender_examples PROPERTIES SKIP_REGULAR_EXPRESSION "skipped=")
+    set_tests_properties(blender_examples blender_dcc_order PROPERTIES SKIP_REGULAR_EXPRESSION "skipped=")
   endif()
 else()
   skinfit_missing_tool_test(blender_examples blender "blender not installed")
+  skinfit_missing_tool_test(blender_dcc_order blender "blender not installed")
 endif()
 
 # The HTML report in real browsers (tests/browser/browser_test.py: Debian's
