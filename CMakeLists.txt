@@ -95,6 +95,7 @@ target_compile_definitions(skinfit_tinygltf PUBLIC TINYGLTF_NO_STB_IMAGE TINYGLT
 
 # io: file formats, converting to model types at the boundary.
 add_library(skinfit_io STATIC
+  io/assimp_mesh.cc
   io/atomic_file.cc
   io/batch_files.cc
   io/bvh_reader.cc

@@ -87,5 +87,58 @@ TEST_P(FbxWriterTest, WrittenFbxPosesAsTheGltfAtEveryKey) {
 
 INSTANTIATE_TEST_SUITE_P(Assets, FbxWriterTest, ::testing::Values("RiggedSimple.glb", "CesiumMan.glb", "Fox.glb"));
 
+// An FBX rig written back keeps its control points: read again, vertex i
+// is the same control point at the same place.
+TEST(FbxWriter, AnFbxRigWrittenBackKeepsItsControlPoints) {
+  GltfAsset rig;
+  ASSERT_TRUE(ReadAssimpAsset(testing::Fixture("fbx/RiggedSimple.fbx"), &rig, nullptr).ok());
+  const Mesh& m = rig.skinned_meshes[0].rig.mesh;
+  ASSERT_FALSE(m.source_vertex.empty());
+  std::string bytes;
+  ASSERT_TRUE(FbxBytes(rig, 0, &bytes).ok());
+  const std::string path = ::testing::TempDir() + "/skinfit_fbx_back_" + std::to_string(getpid()) + ".fbx";
+  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  GltfAsset back;
+  const Status s = ReadAssimpAsset(path, &back, nullptr);
+  std::remove(path.c_str());
+  ASSERT_TRUE(s.ok()) << s.message();
+  const Mesh& b = back.skinned_meshes.at(0).rig.mesh;
+  ASSERT_EQ(b.source_count(), m.source_count());
+  // Each control point at its place (first vertex of each).
+  std::vector<int> first_m(m.source_count(), -1), first_b(b.source_count(), -1);
+  for (int v = m.vertex_count() - 1; v >= 0; --v) first_m[m.source_vertex[v]] = v;
+  for (int v = b.vertex_count() - 1; v >= 0; --v) first_b[b.source_vertex[v]] = v;
+  const double diag = m.BoundingBoxDiagonal();
+  for (int cp = 0; cp < m.source_count(); ++cp) {
+    ASSERT_GE(first_b[cp], 0);
+    EXPECT_LT((m.positions.col(first_m[cp]) - b.positions.col(first_b[cp])).norm(), 1e-6 * diag) << cp;
+  }
+}
+
+TEST(FbxWriter, NamesReadersCutAreRefused) {
+  GltfAsset rig;
+  ASSERT_TRUE(ReadGltf(testing::Fixture("gltf/RiggedSimple.glb"), &rig, nullptr).ok());
+  std::string bytes;
+  const std::string longest(1023, 'a');
+  rig.skinned_meshes[0].rig.skeleton.names[0] = longest;
+  ASSERT_TRUE(FbxBytes(rig, 0, &bytes).ok());
+  const std::string path = ::testing::TempDir() + "/skinfit_fbx_names_" + std::to_string(getpid()) + ".fbx";
+  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  GltfAsset back;
+  const Status read = ReadAssimpAsset(path, &back, nullptr);
+  std::remove(path.c_str());
+  ASSERT_TRUE(read.ok()) << read.message();
+  EXPECT_EQ(back.skinned_meshes.at(0).rig.skeleton.names[0], longest);  // read back whole
+  rig.skinned_meshes[0].rig.skeleton.names[0] = std::string(1024, 'a');
+  Status s = FbxBytes(rig, 0, &bytes);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("(1024 bytes): FBX readers keep names of at most 1023 bytes"), std::string::npos)
+      << s.message();
+  rig.skinned_meshes[0].rig.skeleton.names[0] = std::string("arm\0tail", 8);
+  s = FbxBytes(rig, 0, &bytes);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("joint 'arm' (8 bytes, with a NUL byte)"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace skinfit
