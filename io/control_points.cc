@@ -118,7 +118,7 @@ class FbxBinary {
         char type = b_[p];
         if (type == 'S') {
           uint32_t len = 0;
-          if (!Get(p + 1, &len) || len > end - p - 5) return Cut("a string", p);
+          if (end - p < 5 || !Get(p + 1, &len) || len > end - p - 5) return Cut("a string", p);
           std::string s = b_.substr(p + 5, len);
           const size_t sep = s.find(std::string("\0\1", 2));
           pending_label_ = sep == std::string::npos ? s : s.substr(0, sep);
@@ -202,14 +202,17 @@ class FbxBinary {
         return Status::BadInput(where + ": is not an array of numbers (property type '" + Printable(std::string(1, type)) + "')");
     }
     uint32_t length = 0, encoding = 0, compressed = 0;
-    if (!Get(p + 1, &length) || !Get(p + 5, &encoding) || !Get(p + 9, &compressed) || compressed > end - p - 13) {
+    if (end - p < 13 || !Get(p + 1, &length) || !Get(p + 5, &encoding) || !Get(p + 9, &compressed) ||
+        compressed > end - p - 13) {
       return Cut(where.substr(path_.size() + 2), p);
     }
     const uint64_t raw_bytes = uint64_t(length) * elem;
     // zlib inflates at most 1032:1; an array that claims more is refused
     // before anything is allocated.
+    // Nor more than 256 bytes per byte of the file: real arrays inflate a few
+    // times, and a claim past that would only cost memory.
     if ((encoding == 0 && raw_bytes != compressed) || (encoding == 1 && raw_bytes > 1032 * uint64_t(compressed) + 64) ||
-        encoding > 1) {
+        raw_bytes > 256 * uint64_t(b_.size()) + (1u << 20) || encoding > 1) {
       return Status::BadInput(where + ": " + std::to_string(length) + " values in " + std::to_string(compressed) +
                               " bytes (encoding " + std::to_string(encoding) + ") do not fit");
     }
