@@ -7,68 +7,39 @@
 namespace skinfit {
 namespace assimp_internal {
 
-// assimp gives one vertex per corner: corners with the same position, normal
-// and weights become one vertex. Returns each vertex's first corner;
-// *remap maps every corner to its vertex.
-std::vector<unsigned> WeldCorners(const aiMesh* m, const Influences& influences, std::vector<unsigned>* remap) {
-  std::map<std::string, unsigned> seen;
-  std::vector<unsigned> first;
-  remap->assign(m->mNumVertices, 0);
-  std::string key;
-  for (unsigned v = 0; v < m->mNumVertices; ++v) {
-    key.assign(reinterpret_cast<const char*>(&m->mVertices[v]), sizeof(aiVector3D));
-    if (m->mNormals) key.append(reinterpret_cast<const char*>(&m->mNormals[v]), sizeof(aiVector3D));
-    for (const auto& [w, slot] : influences[v]) {
-      key.append(reinterpret_cast<const char*>(&w), sizeof w);
-      key.append(reinterpret_cast<const char*>(&slot), sizeof slot);
-    }
-    const auto [it, added] = seen.emplace(key, static_cast<unsigned>(first.size()));
-    if (added) first.push_back(v);
-    (*remap)[v] = it->second;
+namespace {
+
+// A corner's identity for joining corners into vertices: `lead` (its
+// position, or its control point), then its normal and weights.
+void CornerKey(const aiMesh* m, unsigned v, const void* lead, size_t lead_bytes, const Influences& influences,
+               std::string* key) {
+  key->assign(static_cast<const char*>(lead), lead_bytes);
+  if (m->mNormals) key->append(reinterpret_cast<const char*>(&m->mNormals[v]), sizeof(aiVector3D));
+  for (const auto& [w, slot] : influences[v]) {
+    key->append(reinterpret_cast<const char*>(&w), sizeof w);
+    key->append(reinterpret_cast<const char*>(&slot), sizeof slot);
   }
-  return first;
 }
 
-// Positions (in world place) and normals of the vertices (their first
-// corners) as accessors of *prim.
-Status AddVertices(const aiMesh* m, const std::vector<unsigned>& first, const std::string& where,
-                   const Eigen::Affine3d& mesh_to_world, ModelBuilder* b, tinygltf::Primitive* prim) {
+// One vertex of the primitive being written: corner `corner` of meshes[mesh].
+struct Corner {
+  size_t mesh;
+  unsigned corner;
+};
+
+// The primitive of `vertices` (corners of `meshes`): positions in world
+// place, normals, JOINTS_n / WEIGHTS_n (up to kMaxInfluences per vertex),
+// _SKINFIT_VERTEX when `source` (a control point per vertex) is not empty,
+// and the meshes' triangles, corner c of meshes[k] being vertex vertex_of[k][c].
+Status WritePrimitive(const std::vector<const aiMesh*>& meshes, const std::vector<Influences>& influences,
+                      const std::vector<Corner>& vertices, const std::vector<std::vector<unsigned>>& vertex_of,
+                      const std::vector<int>& source, const std::string& where, const Eigen::Affine3d& mesh_to_world,
+                      ModelBuilder* b, tinygltf::Primitive* prim) {
+  const bool normals = std::all_of(meshes.begin(), meshes.end(), [](const aiMesh* m) { return m->mNormals != nullptr; });
   const Eigen::Matrix3d normal_matrix = mesh_to_world.linear().inverse().transpose();
-  const size_t nv = first.size();
-  std::vector<float> pos(3 * nv), nrm;
-  const bool normals = m->mNormals != nullptr;
-  if (normals) nrm.resize(3 * nv);
+  const size_t nv = vertices.size();
+  std::vector<float> pos(3 * nv), nrm(normals ? 3 * nv : 0);
   std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
-  for (size_t v = 0; v < nv; ++v) {
-    const unsigned corner = first[v];
-    const aiVector3D& p = m->mVertices[corner];
-    const Eigen::Vector3d q = mesh_to_world * Eigen::Vector3d(p.x, p.y, p.z);
-    if (!q.allFinite()) return Status::BadInput(where + ": vertex " + std::to_string(corner) + " is not finite");
-    for (int r = 0; r < 3; ++r) {
-      pos[3 * v + r] = static_cast<float>(q[r]);
-      lo[r] = std::min(lo[r], pos[3 * v + r]);
-      hi[r] = std::max(hi[r], pos[3 * v + r]);
-    }
-    if (normals) {
-      const aiVector3D& nc = m->mNormals[corner];
-      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(nc.x, nc.y, nc.z);
-      const double len = k.norm();
-      k = len > 0 && std::isfinite(len) ? Eigen::Vector3d(k / len) : Eigen::Vector3d::UnitY();
-      for (int r = 0; r < 3; ++r) nrm[3 * v + r] = static_cast<float>(k[r]);
-    }
-  }
-  prim->attributes["POSITION"] = b->Floats(pos, TINYGLTF_TYPE_VEC3, 3);
-  b->model.accessors.back().minValues.assign(lo.begin(), lo.end());
-  b->model.accessors.back().maxValues.assign(hi.begin(), hi.end());
-  if (normals) prim->attributes["NORMAL"] = b->Floats(nrm, TINYGLTF_TYPE_VEC3, 3);
-  return Status::Ok();
-}
-
-// JOINTS_n / WEIGHTS_n (up to kMaxInfluences per vertex) and the triangles of m.
-Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, const std::vector<unsigned>& remap,
-                           const std::string& where, const Influences& influences, ModelBuilder* b,
-                           tinygltf::Primitive* prim) {
-  const size_t nv = first.size();
   std::vector<uint16_t> jts[2];
   std::vector<float> wts[2];
   for (int set = 0; set < 2; ++set) {
@@ -76,13 +47,42 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, 
     wts[set].assign(4 * nv, 0.f);
   }
   bool second = false;
-  for (size_t v = 0; v < nv; ++v) {
-    const auto& in = influences[first[v]];
+  for (size_t i = 0; i < nv; ++i) {
+    const aiMesh* m = meshes[vertices[i].mesh];
+    const unsigned corner = vertices[i].corner;
+    const aiVector3D& p = m->mVertices[corner];
+    const Eigen::Vector3d q = mesh_to_world * Eigen::Vector3d(p.x, p.y, p.z);
+    if (!q.allFinite()) {
+      return Status::BadInput(where + (source.empty() ? ": vertex " + std::to_string(corner)
+                                                      : ": control point " + std::to_string(source[i])) +
+                              " is not finite");
+    }
+    for (int r = 0; r < 3; ++r) {
+      pos[3 * i + r] = static_cast<float>(q[r]);
+      lo[r] = std::min(lo[r], pos[3 * i + r]);
+      hi[r] = std::max(hi[r], pos[3 * i + r]);
+    }
+    if (normals) {
+      const aiVector3D& nc = m->mNormals[corner];
+      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(nc.x, nc.y, nc.z);
+      const double len = k.norm();
+      k = len > 0 && std::isfinite(len) ? Eigen::Vector3d(k / len) : Eigen::Vector3d::UnitY();
+      for (int r = 0; r < 3; ++r) nrm[3 * i + r] = static_cast<float>(k[r]);
+    }
+    const auto& in = influences[vertices[i].mesh][corner];
     for (size_t k = 0; k < in.size() && k < kMaxInfluences; ++k) {
-      jts[k / 4][4 * v + k % 4] = static_cast<uint16_t>(in[k].second);
-      wts[k / 4][4 * v + k % 4] = in[k].first;
+      jts[k / 4][4 * i + k % 4] = static_cast<uint16_t>(in[k].second);
+      wts[k / 4][4 * i + k % 4] = in[k].first;
       if (k >= 4) second = true;
     }
+  }
+  prim->attributes["POSITION"] = b->Floats(pos, TINYGLTF_TYPE_VEC3, 3);
+  b->model.accessors.back().minValues.assign(lo.begin(), lo.end());
+  b->model.accessors.back().maxValues.assign(hi.begin(), hi.end());
+  if (normals) prim->attributes["NORMAL"] = b->Floats(nrm, TINYGLTF_TYPE_VEC3, 3);
+  if (!source.empty()) {
+    const std::vector<float> points(source.begin(), source.end());
+    prim->attributes[kSourceVertexAttribute] = b->Floats(points, TINYGLTF_TYPE_SCALAR, 1);
   }
   for (int set = 0; set < (second ? 2 : 1); ++set) {
     prim->attributes["JOINTS_" + std::to_string(set)] =
@@ -90,16 +90,18 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, 
     prim->attributes["WEIGHTS_" + std::to_string(set)] = b->Floats(wts[set], TINYGLTF_TYPE_VEC4, 4);
   }
   std::vector<uint32_t> idx;
-  idx.reserve(3 * static_cast<size_t>(m->mNumFaces));
-  for (unsigned f = 0; f < m->mNumFaces; ++f) {
-    const aiFace& face = m->mFaces[f];
-    if (face.mNumIndices != 3) continue;  // points and lines
-    for (int c = 0; c < 3; ++c) {
-      if (face.mIndices[c] >= m->mNumVertices) {
-        return Status::BadInput(where + ": face " + std::to_string(f) + " refers to vertex " +
-                                std::to_string(face.mIndices[c]) + " of " + std::to_string(m->mNumVertices));
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const aiMesh* m = meshes[k];
+    for (unsigned f = 0; f < m->mNumFaces; ++f) {
+      const aiFace& face = m->mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines
+      for (int c = 0; c < 3; ++c) {
+        if (face.mIndices[c] >= m->mNumVertices) {
+          return Status::BadInput(where + ": face " + std::to_string(f) + " refers to vertex " +
+                                  std::to_string(face.mIndices[c]) + " of " + std::to_string(m->mNumVertices));
+        }
+        idx.push_back(vertex_of[k][face.mIndices[c]]);
       }
-      idx.push_back(remap[face.mIndices[c]]);
     }
   }
   if (!idx.empty()) {
@@ -107,6 +109,24 @@ Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, 
         b->Add(idx.data(), idx.size() * 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size());
   }
   return Status::Ok();
+}
+
+}  // namespace
+
+Status AddCornerPrimitive(const aiMesh* m, const Influences& influences, const std::string& where,
+                          const Eigen::Affine3d& mesh_to_world, ModelBuilder* b, tinygltf::Primitive* prim) {
+  // Corners with the same position, normal and weights become one vertex.
+  std::map<std::string, unsigned> seen;
+  std::vector<Corner> vertices;
+  std::vector<std::vector<unsigned>> vertex_of(1, std::vector<unsigned>(m->mNumVertices, 0));
+  std::string key;
+  for (unsigned v = 0; v < m->mNumVertices; ++v) {
+    CornerKey(m, v, &m->mVertices[v], sizeof(aiVector3D), influences, &key);
+    const auto [it, added] = seen.emplace(key, static_cast<unsigned>(vertices.size()));
+    if (added) vertices.push_back({0, v});
+    vertex_of[0][v] = it->second;
+  }
+  return WritePrimitive({m}, {influences}, vertices, vertex_of, {}, where, mesh_to_world, b, prim);
 }
 
 // The control point of each vertex (corner) of each of `meshes`, when they
@@ -156,13 +176,10 @@ Status AddControlPointPrimitive(const std::vector<const aiMesh*>& meshes, const 
                                 const std::vector<std::vector<int>>& corner_point, int point_count,
                                 const std::string& where, const Eigen::Affine3d& mesh_to_world, ModelBuilder* b,
                                 tinygltf::Primitive* prim) {
-  // Distinct (control point, normal, weights) per corner; first seen first.
-  struct Variant {
-    size_t mesh;
-    unsigned corner;
-    int point;
-  };
-  std::vector<Variant> variants;
+  // Distinct (control point, normal, weights) per corner, first seen first;
+  // remap[k][c]: the variant of corner c of meshes[k].
+  std::vector<Corner> variants;
+  std::vector<int> variant_point;
   std::vector<std::vector<unsigned>> remap(meshes.size());
   std::map<std::string, unsigned> seen;
   std::string key;
@@ -171,102 +188,37 @@ Status AddControlPointPrimitive(const std::vector<const aiMesh*>& meshes, const 
     remap[k].assign(m->mNumVertices, 0);
     for (unsigned v = 0; v < m->mNumVertices; ++v) {
       const int cp = corner_point[k][v];
-      key.assign(reinterpret_cast<const char*>(&cp), sizeof cp);
-      if (m->mNormals) key.append(reinterpret_cast<const char*>(&m->mNormals[v]), sizeof(aiVector3D));
-      for (const auto& [w, slot] : influences[k][v]) {
-        key.append(reinterpret_cast<const char*>(&w), sizeof w);
-        key.append(reinterpret_cast<const char*>(&slot), sizeof slot);
-      }
+      CornerKey(m, v, &cp, sizeof cp, influences[k], &key);
       const auto [it, added] = seen.emplace(key, static_cast<unsigned>(variants.size()));
-      if (added) variants.push_back({k, v, cp});
+      if (added) {
+        variants.push_back({k, v});
+        variant_point.push_back(cp);
+      }
       remap[k][v] = it->second;
     }
   }
   // Order: each used control point's first variant by control point, then
   // the other variants by control point.
-  std::vector<char> has(point_count, 0);
-  std::vector<unsigned> order;
-  std::vector<unsigned> rest;
-  {
-    std::vector<std::vector<unsigned>> by_point(point_count);
-    for (unsigned i = 0; i < variants.size(); ++i) by_point[variants[i].point].push_back(i);
-    for (int cp = 0; cp < point_count; ++cp) {
-      if (by_point[cp].empty()) continue;
-      order.push_back(by_point[cp][0]);
-      rest.insert(rest.end(), by_point[cp].begin() + 1, by_point[cp].end());
-    }
+  std::vector<std::vector<unsigned>> by_point(point_count);
+  for (unsigned i = 0; i < variants.size(); ++i) by_point[variant_point[i]].push_back(i);
+  std::vector<unsigned> order, further;
+  for (const std::vector<unsigned>& of_point : by_point) {
+    if (of_point.empty()) continue;
+    order.push_back(of_point[0]);
+    further.insert(further.end(), of_point.begin() + 1, of_point.end());
   }
-  order.insert(order.end(), rest.begin(), rest.end());
+  order.insert(order.end(), further.begin(), further.end());
   std::vector<unsigned> position_of(variants.size());
-  for (unsigned i = 0; i < order.size(); ++i) position_of[order[i]] = i;
-  const bool normals = std::all_of(meshes.begin(), meshes.end(), [](const aiMesh* m) { return m->mNormals != nullptr; });
-  const Eigen::Matrix3d normal_matrix = mesh_to_world.linear().inverse().transpose();
-  const size_t nv = order.size();
-  std::vector<float> pos(3 * nv), nrm(normals ? 3 * nv : 0), source(nv);
-  std::vector<float> lo(3, INFINITY), hi(3, -INFINITY);
-  std::vector<uint16_t> jts[2];
-  std::vector<float> wts[2];
-  for (int set = 0; set < 2; ++set) {
-    jts[set].assign(4 * nv, 0);
-    wts[set].assign(4 * nv, 0.f);
+  std::vector<Corner> vertices(order.size());
+  std::vector<int> source(order.size());
+  for (unsigned i = 0; i < order.size(); ++i) {
+    position_of[order[i]] = i;
+    vertices[i] = variants[order[i]];
+    source[i] = variant_point[order[i]];
   }
-  bool second = false;
-  for (size_t i = 0; i < nv; ++i) {
-    const Variant& var = variants[order[i]];
-    const aiMesh* m = meshes[var.mesh];
-    const aiVector3D& p = m->mVertices[var.corner];
-    const Eigen::Vector3d q = mesh_to_world * Eigen::Vector3d(p.x, p.y, p.z);
-    if (!q.allFinite()) return Status::BadInput(where + ": control point " + std::to_string(var.point) + " is not finite");
-    for (int r = 0; r < 3; ++r) {
-      pos[3 * i + r] = static_cast<float>(q[r]);
-      lo[r] = std::min(lo[r], pos[3 * i + r]);
-      hi[r] = std::max(hi[r], pos[3 * i + r]);
-    }
-    if (normals) {
-      const aiVector3D& nc = m->mNormals[var.corner];
-      Eigen::Vector3d k = normal_matrix * Eigen::Vector3d(nc.x, nc.y, nc.z);
-      const double len = k.norm();
-      k = len > 0 && std::isfinite(len) ? Eigen::Vector3d(k / len) : Eigen::Vector3d::UnitY();
-      for (int r = 0; r < 3; ++r) nrm[3 * i + r] = static_cast<float>(k[r]);
-    }
-    source[i] = static_cast<float>(var.point);
-    const auto& in = influences[var.mesh][var.corner];
-    for (size_t k = 0; k < in.size() && k < kMaxInfluences; ++k) {
-      jts[k / 4][4 * i + k % 4] = static_cast<uint16_t>(in[k].second);
-      wts[k / 4][4 * i + k % 4] = in[k].first;
-      if (k >= 4) second = true;
-    }
-  }
-  prim->attributes["POSITION"] = b->Floats(pos, TINYGLTF_TYPE_VEC3, 3);
-  b->model.accessors.back().minValues.assign(lo.begin(), lo.end());
-  b->model.accessors.back().maxValues.assign(hi.begin(), hi.end());
-  if (normals) prim->attributes["NORMAL"] = b->Floats(nrm, TINYGLTF_TYPE_VEC3, 3);
-  prim->attributes[kSourceVertexAttribute] = b->Floats(source, TINYGLTF_TYPE_SCALAR, 1);
-  for (int set = 0; set < (second ? 2 : 1); ++set) {
-    prim->attributes["JOINTS_" + std::to_string(set)] =
-        b->Add(jts[set].data(), jts[set].size() * 2, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, nv);
-    prim->attributes["WEIGHTS_" + std::to_string(set)] = b->Floats(wts[set], TINYGLTF_TYPE_VEC4, 4);
-  }
-  std::vector<uint32_t> idx;
-  for (size_t k = 0; k < meshes.size(); ++k) {
-    const aiMesh* m = meshes[k];
-    for (unsigned f = 0; f < m->mNumFaces; ++f) {
-      const aiFace& face = m->mFaces[f];
-      if (face.mNumIndices != 3) continue;  // points and lines
-      for (int c = 0; c < 3; ++c) {
-        if (face.mIndices[c] >= m->mNumVertices) {
-          return Status::BadInput(where + ": face " + std::to_string(f) + " refers to vertex " +
-                                  std::to_string(face.mIndices[c]) + " of " + std::to_string(m->mNumVertices));
-        }
-        idx.push_back(position_of[remap[k][face.mIndices[c]]]);
-      }
-    }
-  }
-  if (!idx.empty()) {
-    prim->indices =
-        b->Add(idx.data(), idx.size() * 4, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, idx.size());
-  }
-  return Status::Ok();
+  for (std::vector<unsigned>& r : remap)
+    for (unsigned& v : r) v = position_of[v];
+  return WritePrimitive(meshes, influences, vertices, remap, source, where, mesh_to_world, b, prim);
 }
 
 }  // namespace assimp_internal

@@ -21,7 +21,7 @@ namespace skinfit {
 namespace assimp_internal {
 
 constexpr int kMaxInfluences = 8;  // JOINTS_0 and JOINTS_1
-constexpr char kSourceVertexAttribute[] = "_SKINFIT_VERTEX";  // model/mesh.h Mesh::source_vertex
+using gltf_internal::kSourceVertexAttribute;
 
 // The glTF model being made, with its one buffer.
 class ModelBuilder {
@@ -60,20 +60,11 @@ class ModelBuilder {
 // Per corner of an aiMesh: its (weight, skin slot) pairs, largest first.
 using Influences = std::vector<std::vector<std::pair<float, int>>>;
 
-// assimp gives one vertex per corner: corners with the same position, normal
-// and weights become one vertex. Returns each vertex's first corner;
-// *remap maps every corner to its vertex.
-std::vector<unsigned> WeldCorners(const aiMesh* m, const Influences& influences, std::vector<unsigned>* remap);
-
-// Positions (in world place) and normals of the vertices (their first
-// corners) as accessors of *prim.
-Status AddVertices(const aiMesh* m, const std::vector<unsigned>& first, const std::string& where,
-                   const Eigen::Affine3d& mesh_to_world, ModelBuilder* b, tinygltf::Primitive* prim);
-
-// JOINTS_n / WEIGHTS_n (up to kMaxInfluences per vertex) and the triangles of m.
-Status AddSkinAndTriangles(const aiMesh* m, const std::vector<unsigned>& first, const std::vector<unsigned>& remap,
-                           const std::string& where, const Influences& influences, ModelBuilder* b,
-                           tinygltf::Primitive* prim);
+// The primitive of one aiMesh when its corners are not known as control
+// points: corners with the same position, normal and weights become one
+// vertex (first corner first), with the skin sets and the triangles.
+Status AddCornerPrimitive(const aiMesh* m, const Influences& influences, const std::string& where,
+                          const Eigen::Affine3d& mesh_to_world, ModelBuilder* b, tinygltf::Primitive* prim);
 
 // The control point of each vertex (corner) of each of `meshes`, when they
 // are the corners of polygons of `g` in its order (assimp emits a mesh's

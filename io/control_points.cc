@@ -45,6 +45,54 @@ Status AddFbxPolygons(const std::vector<int64_t>& pvi, const std::string& where,
   return Status::Ok();
 }
 
+// The geometries an FBX parser (binary or ASCII) finds: Open() at each
+// Geometry (or 6.x Model) record, Store() for its arrays.
+struct FbxGeometries {
+  std::vector<ControlPointMesh>* out = nullptr;
+  int current = -1;  // the open geometry's mesh in *out, once it has an array
+  std::string label;  // the open geometry's name
+
+  // The name as the file spells it: "Name\0\1Geometry" (7.x binary),
+  // "Geometry::Name" (ASCII) or "Model::Name" (6.x).
+  void Open(std::string name) {
+    const size_t sep = name.find(std::string("\0\1", 2));
+    if (sep != std::string::npos) name.resize(sep);
+    const size_t colons = name.find("::");
+    label = colons == std::string::npos ? name : name.substr(colons + 2);
+    current = -1;
+  }
+
+  // The open geometry's `array` ("Vertices" or "PolygonVertexIndex"); errors
+  // say `where` (the file, the geometry and the array).
+  Status Store(const std::string& array, std::vector<double>* values, const std::string& where) {
+    if (current < 0) {
+      out->emplace_back();
+      out->back().name = label;
+      current = static_cast<int>(out->size()) - 1;
+    }
+    ControlPointMesh& m = (*out)[current];
+    if (array == "Vertices") {
+      if (values->size() % 3) {
+        return Status::BadInput(where + ": " + std::to_string(values->size()) + " numbers, not x y z triples");
+      }
+      m.points = std::move(*values);
+      values->clear();
+      return Status::Ok();
+    }
+    std::vector<int64_t> pvi(values->size());
+    for (size_t i = 0; i < values->size(); ++i) {
+      const double v = (*values)[i];
+      if (v != std::floor(v) || std::abs(v) > 2147483647.0) {
+        return Status::BadInput(where + ": entry " + std::to_string(i) + " is not an index");
+      }
+      pvi[i] = static_cast<int64_t>(v);
+    }
+    values->clear();
+    if (m.points.empty() && !pvi.empty()) return Status::BadInput(where + ": comes before the Geometry's Vertices");
+    return AddFbxPolygons(pvi, where, &m);
+  }
+};
+
 // ------------------------------------------------------------------ binary FBX
 
 class FbxBinary {
@@ -56,7 +104,7 @@ class FbxBinary {
     uint32_t version = 0;
     std::memcpy(&version, b_.data() + 23, 4);
     wide_ = version >= 7500;
-    out_ = out;
+    geometries_.out = out;
     return List(27, b_.size(), 0, "");
   }
 
@@ -110,8 +158,7 @@ class FbxBinary {
   Status Record(const std::string& name, const std::string& parent, size_t at, uint64_t count, size_t end, int depth) {
     const bool mesh_parent = parent == "Geometry" || parent == "Model";
     if ((name == "Geometry" || name == "Model") && depth <= 2) {
-      current_ = -1;
-      pending_label_.clear();
+      geometries_.Open("");
       // Its name: the second property ("Name\0\1Geometry") or the first (6.x).
       size_t p = at;
       for (uint64_t i = 0; i < count && i < 2 && p < end; ++i) {
@@ -119,11 +166,7 @@ class FbxBinary {
         if (type == 'S') {
           uint32_t len = 0;
           if (end - p < 5 || !Get(p + 1, &len) || len > end - p - 5) return Cut("a string", p);
-          std::string s = b_.substr(p + 5, len);
-          const size_t sep = s.find(std::string("\0\1", 2));
-          pending_label_ = sep == std::string::npos ? s : s.substr(0, sep);
-          const size_t colons = pending_label_.find("::");  // 6.x: "Model::Name"
-          if (colons != std::string::npos) pending_label_ = pending_label_.substr(colons + 2);
+          geometries_.Open(b_.substr(p + 5, len));
           break;
         } else {
           size_t skip = 0;
@@ -135,30 +178,11 @@ class FbxBinary {
       return Status::Ok();
     }
     if (!mesh_parent || (name != "Vertices" && name != "PolygonVertexIndex") || count < 1) return Status::Ok();
-    const std::string where = path_ + ": FBX: " + parent + " '" + Printable(pending_label_) + "' " + name;
+    const std::string where = path_ + ": FBX: " + parent + " '" + Printable(geometries_.label) + "' " + name;
     std::vector<double> values;
     Status s = NumberArray(at, end, where, &values);
     if (!s.ok()) return s;
-    if (current_ < 0) {
-      out_->emplace_back();
-      out_->back().name = pending_label_;
-      current_ = static_cast<int>(out_->size()) - 1;
-    }
-    ControlPointMesh& m = (*out_)[current_];
-    if (name == "Vertices") {
-      if (values.size() % 3) return Status::BadInput(where + ": " + std::to_string(values.size()) + " numbers, not x y z triples");
-      m.points = std::move(values);
-      return Status::Ok();
-    }
-    std::vector<int64_t> pvi(values.size());
-    for (size_t i = 0; i < values.size(); ++i) {
-      if (values[i] != std::floor(values[i]) || std::abs(values[i]) > 2147483647.0) {
-        return Status::BadInput(where + ": entry " + std::to_string(i) + " is not an index");
-      }
-      pvi[i] = static_cast<int64_t>(values[i]);
-    }
-    if (m.points.empty() && !pvi.empty()) return Status::BadInput(where + ": comes before the Geometry's Vertices");
-    return AddFbxPolygons(pvi, where, &m);
+    return geometries_.Store(name, &values, where);
   }
 
   Status SkipProperty(size_t p, size_t end, size_t* bytes) const {
@@ -241,9 +265,7 @@ class FbxBinary {
   const std::string& b_;
   const std::string& path_;
   bool wide_ = false;
-  std::vector<ControlPointMesh>* out_ = nullptr;
-  int current_ = -1;
-  std::string pending_label_;
+  FbxGeometries geometries_;
 };
 
 // ------------------------------------------------------------------- ASCII FBX
@@ -253,7 +275,7 @@ class FbxAscii {
   FbxAscii(const std::string& text, const std::string& path) : t_(text), path_(path) {}
 
   Status Read(std::vector<ControlPointMesh>* out) {
-    out_ = out;
+    geometries_.out = out;
     return Nodes(0, "");
   }
 
@@ -270,10 +292,10 @@ class FbxAscii {
       }
     }
   }
+  // The line at at_, counted on from the last call (at_ only moves on).
   int Line() const {
-    int line = 1;
-    for (size_t i = 0; i < at_ && i < t_.size(); ++i) line += t_[i] == '\n';
-    return line;
+    for (; counted_ < at_ && counted_ < t_.size(); ++counted_) line_ += t_[counted_] == '\n';
+    return line_;
   }
   Status Error(const std::string& what) const { return Status::BadInput(AtLine(path_, Line(), "FBX: " + what)); }
 
@@ -350,12 +372,9 @@ class FbxAscii {
     }
     if (geometry) {
       // 7.x: Geometry: id, "Geometry::Name", "Mesh"; 6.x: Model: "Model::Name", "Mesh".
-      label_ = std::string(props.size() >= 3 ? props[1] : (props.empty() ? std::string_view() : props[0]));
-      const size_t sep = label_.find("::");
-      if (sep != std::string::npos) label_ = label_.substr(sep + 2);
-      current_ = -1;
+      geometries_.Open(std::string(props.size() >= 3 ? props[1] : (props.empty() ? std::string_view() : props[0])));
     }
-    std::string where = "Geometry '" + Printable(label_) + "' " + (array ? name : parent);
+    std::string where = "Geometry '" + Printable(geometries_.label) + "' " + (array ? name : parent);
     Status s;
     if (array) {
       collecting_ = true;
@@ -394,36 +413,15 @@ class FbxAscii {
   }
 
   Status Finish(const std::string& name, const std::string& where) {
-    if (current_ < 0) {
-      out_->emplace_back();
-      out_->back().name = label_;
-      current_ = static_cast<int>(out_->size()) - 1;
-    }
-    ControlPointMesh& m = (*out_)[current_];
-    if (name == "Vertices") {
-      if (values_.size() % 3) return Error(where + ": " + std::to_string(values_.size()) + " numbers, not x y z triples");
-      m.points = std::move(values_);
-      values_.clear();
-      return Status::Ok();
-    }
-    std::vector<int64_t> pvi(values_.size());
-    for (size_t i = 0; i < values_.size(); ++i) {
-      if (values_[i] != std::floor(values_[i]) || std::abs(values_[i]) > 2147483647.0) {
-        return Error(where + ": entry " + std::to_string(i) + " is not an index");
-      }
-      pvi[i] = static_cast<int64_t>(values_[i]);
-    }
-    values_.clear();
-    if (m.points.empty() && !pvi.empty()) return Error(where + ": comes before the Geometry's Vertices");
-    return AddFbxPolygons(pvi, path_ + ": FBX: " + where, &m);
+    return geometries_.Store(name, &values_, AtLine(path_, Line(), "FBX: " + where));
   }
 
   const std::string& t_;
   const std::string& path_;
   size_t at_ = 0;
-  std::vector<ControlPointMesh>* out_ = nullptr;
-  int current_ = -1;
-  std::string label_;
+  mutable size_t counted_ = 0;
+  mutable int line_ = 1;
+  FbxGeometries geometries_;
   bool collecting_ = false;
   std::vector<double> values_;
 };

@@ -328,10 +328,7 @@ Status AddSkinnedMesh(const aiScene* scene, const SceneIndex& x, const Conversio
       const std::string where = path + ": mesh '" + std::string(m->mName.C_Str()) + "'";
       tinygltf::Primitive prim;
       prim.mode = TINYGLTF_MODE_TRIANGLES;
-      std::vector<unsigned> remap;
-      const std::vector<unsigned> first = WeldCorners(m, influences[k], &remap);
-      Status s = AddVertices(m, first, where, skin.mesh_to_world, b, &prim);
-      if (s.ok()) s = AddSkinAndTriangles(m, first, remap, where, influences[k], b, &prim);
+      Status s = AddCornerPrimitive(m, influences[k], where, skin.mesh_to_world, b, &prim);
       if (!s.ok()) return s;
       gm.primitives.push_back(prim);
     }

@@ -22,6 +22,11 @@ struct GltfSourceModel {
 
 namespace gltf_internal {
 
+// The vertex attribute that records each vertex's DCC vertex (model/mesh.h
+// Mesh::source_vertex): the Blender tool writes it, the FBX and Collada
+// reader (io/assimp_mesh.h) too, the reader reads it and the writer keeps it.
+constexpr char kSourceVertexAttribute[] = "_SKINFIT_VERTEX";
+
 // Bytes of one element of an accessor, with the column padding glTF requires
 // for 1- and 2-byte matrices. 0 for an unknown type or component type.
 size_t ElementSize(int type, int component_type);

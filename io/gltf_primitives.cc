@@ -21,10 +21,6 @@ struct PrimData {
   size_t count = 0;
 };
 
-// The attribute that records each vertex's DCC vertex (model/mesh.h
-// Mesh::source_vertex): the Blender tool's, and what skinfit writes for an
-// FBX or Collada rig.
-constexpr char kSourceVertexAttribute[] = "_SKINFIT_VERTEX";
 
 // The JOINTS_n / WEIGHTS_n sets of a primitive of d.count vertices.
 Status ReadSkinSets(const tinygltf::Model& m, const tinygltf::Primitive& prim, const std::string& where,

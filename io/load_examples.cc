@@ -68,30 +68,33 @@ Status CheckTargetRange(const Mesh& mesh, const Eigen::Matrix3Xd& target, const 
 
 constexpr int kTargetSpaceSample = 256;
 
-// A target far from the rig's posed mesh (input weights) that an axis swap
-// or a unit scale brings close is refused with the "target_space" to set;
-// one far off that nothing explains is warned about (once per kind).
-Status CheckTargetSpace(const Rig& rig, const Pose& pose, const Eigen::Matrix3Xd& target, const std::string& what,
-                        std::map<std::string, std::pair<std::string, int>>* warned) {
+// The rig's mesh as an example's pose shows it: skinned by the input
+// weights, or its rest where it has none. What a target is compared with.
+Eigen::Matrix3Xd PosedReference(const Rig& rig, const Pose& pose) {
+  if (!rig.has_weights()) return rig.mesh.positions;
+  Eigen::Matrix3Xd posed;
+  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, rig.mesh.positions, &posed);
+  return posed;
+}
+
+// A target far from the rig's posed mesh (`posed`, by the input weights)
+// that an axis swap or a unit scale brings close is refused with the
+// "target_space" to set; one far off that nothing explains is warned about
+// (once per kind).
+Status CheckTargetSpace(const Rig& rig, const Eigen::Matrix3Xd& posed_mesh, const Eigen::Matrix3Xd& target,
+                        const std::string& what, std::map<std::string, std::pair<std::string, int>>* warned) {
   if (!rig.has_weights()) return Status::Ok();
   // On at most kTargetSpaceSample vertices (256), evenly spaced through the mesh:
-  // an axis swap or a unit shows on any of them, and the check's cost stays
-  // that of a small mesh per example.
+  // an axis swap or a unit shows on any of them, and the search over axes
+  // and units stays that of a small mesh per example.
   const int v_count = rig.mesh.vertex_count();
   const int n = std::min(v_count, kTargetSpaceSample);
-  SkinWeights w;
-  w.joints.resize(rig.weights.max_influences(), n);
-  w.weights.resize(rig.weights.max_influences(), n);
-  Eigen::Matrix3Xd rest(3, n), sample(3, n);
+  Eigen::Matrix3Xd posed(3, n), sample(3, n);
   for (int i = 0; i < n; ++i) {
     const int v = static_cast<int>(static_cast<long long>(i) * v_count / n);
-    w.joints.col(i) = rig.weights.joints.col(v);
-    w.weights.col(i) = rig.weights.weights.col(v);
-    rest.col(i) = rig.mesh.positions.col(v);
+    posed.col(i) = posed_mesh.col(v);
     sample.col(i) = target.col(v);
   }
-  Eigen::Matrix3Xd posed;
-  SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), w, rest, &posed);
   const double diagonal = rig.mesh.BoundingBoxDiagonal();
   TargetSpace space;
   double before = 0, after = 0;
@@ -324,7 +327,6 @@ struct Loader {
   std::map<std::string, std::shared_ptr<NpyArray>> npy_targets;
   ObjTargetCache obj_targets;
   std::vector<std::pair<int, int>> rig_edges;  // the rig's triangle edges (io/correspondence.h), made once
-  bool rig_edges_made = false;
 };
 
 // The rig: the override, the manifest's glTF, or its BVH + OBJ.
@@ -535,26 +537,18 @@ Eigen::Matrix3Xd MapFromSource(const Mesh& mesh, const Eigen::Matrix3Xd& dcc) {
 }
 
 // A target that is not the rig's mesh vertex for vertex is refused
-// (io/correspondence.h). `either_order`: the rig's vertex count is also its
+// (io/correspondence.h); `reference`: PosedReference. `either_order`: the rig's vertex count is also its
 // DCC vertex count in another order; the order whose edges hold is taken.
-Status CheckCorrespondence(const Rig& rig, const Pose& pose, const std::string& what, bool either_order, Loader* ld,
-                           Eigen::Matrix3Xd* positions) {
-  const Mesh& mesh = rig.mesh;
+Status CheckCorrespondence(const Mesh& mesh, const Eigen::Matrix3Xd& reference, const std::string& what,
+                           bool either_order, Loader* ld, Eigen::Matrix3Xd* positions) {
   if (mesh.triangles.cols() == 0) return Status::Ok();
-  if (!ld->rig_edges_made) {
-    ld->rig_edges = MeshEdges(mesh.triangles);
-    ld->rig_edges_made = true;
-  }
-  Eigen::Matrix3Xd reference = mesh.positions;
-  if (rig.has_weights()) SkinLbs(SkinningMatrices(rig.skeleton, rig.CompletePose(pose)), rig.weights, mesh.positions, &reference);
+  if (ld->rig_edges.empty()) ld->rig_edges = MeshEdges(mesh.triangles);
   const double diagonal = BoundingBoxDiagonal(reference);
   const Correspondence direct = MeasureCorrespondence(ld->rig_edges, reference, *positions, diagonal);
   if (direct.torn_fraction() <= kMaxTornFraction) return Status::Ok();
   if (either_order) {
     // The same count in the DCC's order: the target's vertex i is DCC vertex i.
-    Eigen::Matrix3Xd dcc(3, mesh.vertex_count());
-    for (int v = 0; v < mesh.vertex_count(); ++v) dcc.col(mesh.source_vertex[v]) = positions->col(v);
-    Eigen::Matrix3Xd mapped = MapFromSource(mesh, dcc);
+    Eigen::Matrix3Xd mapped = MapFromSource(mesh, *positions);
     if (MeasureCorrespondence(ld->rig_edges, reference, mapped, diagonal).torn_fraction() <= kMaxTornFraction) {
       *positions = std::move(mapped);
       return Status::Ok();
@@ -623,10 +617,11 @@ Status ExampleTarget(const ManifestExample& me, const Pose& pose, const std::str
   if (!read.bind_space) m.target_space.Apply(&positions);
   s = CheckTargetRange(rig.mesh, positions, where + ": target " + target);
   if (!s.ok()) return s;
-  s = CheckTargetSpace(rig, pose, positions, where + ": target " + target, &ld->target_warnings);
+  const Eigen::Matrix3Xd reference = PosedReference(rig, pose);
+  s = CheckTargetSpace(rig, reference, positions, where + ": target " + target, &ld->target_warnings);
   if (!s.ok()) return s;
-  s = CheckCorrespondence(rig, pose, where + ": target " + target, dcc_order && mesh.source_count() == v_count, ld,
-                          &positions);
+  s = CheckCorrespondence(mesh, reference, where + ": target " + target, dcc_order && mesh.source_count() == v_count,
+                          ld, &positions);
   if (!s.ok()) return s;
   *out = std::move(positions);
   return Status::Ok();

@@ -53,8 +53,8 @@ struct Mesh {
   Status Validate() const;
 };
 
-// The one check of a rest mesh to fit or decompose (fit, eval, bind and
-// decompose): some vertices, finite, coordinates within 1e12 (beyond,
+// The one check of a rest mesh to fit or decompose (the examples' loader,
+// for fit and eval, and decompose's rest): some vertices, finite, coordinates within 1e12 (beyond,
 // squared distances lose the precision a fit needs) and an extent (a
 // bounding-box diagonal) of at least 1e-9, not all vertices at one point.
 // Errors say what was found and how to fix it.

@@ -100,26 +100,27 @@ add_dependencies(cli_test skinfit)
 # `ctest -LE blender` runs everything else. scripts/test.sh installs Blender.
 find_program(SKINFIT_BLENDER blender)
 if(SKINFIT_BLENDER)
-  add_test(NAME blender_examples
-    COMMAND ${SKINFIT_BLENDER} -b --factory-startup --python-exit-code 1
-            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/blender_test.py --
-            --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
-            --work ${CMAKE_CURRENT_BINARY_DIR}/blender_work)
-  set_tests_properties(blender_examples PROPERTIES LABELS blender TIMEOUT 900)
-  # Blender's FBX rig and OBJ targets of the same mesh, vertex for vertex
-  # (tests/blender/dcc_order_test.py: CesiumMan and Fox, no target_rest).
-  add_test(NAME blender_dcc_order
-    COMMAND ${SKINFIT_BLENDER} -b --factory-startup --python-exit-code 1
-            --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/dcc_order_test.py --
-            --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
-            --work ${CMAKE_CURRENT_BINARY_DIR}/blender_dcc_order_work)
-  set_tests_properties(blender_dcc_order PROPERTIES LABELS blender TIMEOUT 300)
-  if(SKINFIT_REQUIRE_TOOLS)
-    set_tests_properties(blender_examples blender_dcc_order PROPERTIES ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
-  else()
-    # A test of the suite that skipped (the Python module not built) shows.
-    set_tests_properties(blender_examples blender_dcc_order PROPERTIES SKIP_REGULAR_EXPRESSION "skipped=")
-  endif()
+  # blender_dcc_order: Blender's FBX rig and OBJ targets of the same mesh,
+  # vertex for vertex (tests/blender/dcc_order_test.py: CesiumMan and Fox,
+  # no target_rest).
+  foreach(_suite blender_examples:blender_test:900 blender_dcc_order:dcc_order_test:300)
+    string(REPLACE ":" ";" _parts ${_suite})
+    list(GET _parts 0 _name)
+    list(GET _parts 1 _script)
+    list(GET _parts 2 _timeout)
+    add_test(NAME ${_name}
+      COMMAND ${SKINFIT_BLENDER} -b --factory-startup --python-exit-code 1
+              --python ${CMAKE_CURRENT_SOURCE_DIR}/blender/${_script}.py --
+              --skinfit $<TARGET_FILE:skinfit> --fixtures ${PROJECT_SOURCE_DIR}/fixtures
+              --work ${CMAKE_CURRENT_BINARY_DIR}/${_name}_work)
+    set_tests_properties(${_name} PROPERTIES LABELS blender TIMEOUT ${_timeout})
+    if(SKINFIT_REQUIRE_TOOLS)
+      set_tests_properties(${_name} PROPERTIES ENVIRONMENT "SKINFIT_REQUIRE_TOOLS=1")
+    else()
+      # A test of the suite that skipped (the Python module not built) shows.
+      set_tests_properties(${_name} PROPERTIES SKIP_REGULAR_EXPRESSION "skipped=")
+    endif()
+  endforeach()
 else()
   skinfit_missing_tool_test(blender_examples blender "blender not installed")
   skinfit_missing_tool_test(blender_dcc_order blender "blender not installed")

@@ -26,24 +26,15 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOOL = os.path.join(HERE, '..', '..', 'tools', 'blender', 'skinfit_blender.py')
 sys.path.insert(0, os.path.dirname(TOOL))
+sys.path.insert(0, HERE)
+from suite import ARGS, load_obj, main, run, skinfit, work, write_manifest  # noqa: E402,F401
 import skinfit_blender as sb  # noqa: E402  (also restores numpy's np.bool for the glTF importer)
 
-ARGS = {}
 FRAMES = '0:48:2'  # 25 examples of CesiumMan's walk (frames 0 to 48 at 24 fps)
 
 
-def run(cmd, expect=0):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if expect is not None and p.returncode != expect:
-        raise AssertionError('%s: exit %d, expected %d\nstdout:\n%s\nstderr:\n%s' %
-                             (' '.join(cmd), p.returncode, expect, p.stdout[-3000:], p.stderr[-3000:]))
-    return p
 
 
-def work(*parts):
-    path = os.path.join(ARGS['work'], *parts)
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    return path
 
 
 def cesium():
@@ -83,14 +74,8 @@ def blender_tool(scene, *args, expect=0):
     return run([bpy.app.binary_path, '-b', '--factory-startup', scene, '--python', TOOL, '--'] + list(args), expect)
 
 
-def skinfit(*args, expect=0):
-    return run([ARGS['skinfit']] + list(args), expect)
 
 
-def write_manifest(path, manifest):
-    with open(path, 'w') as f:
-        json.dump(manifest, f, indent=1)
-    return path
 
 
 def cesium_manifest(folder, frames, targets, target_rest=None, extra=None):
@@ -687,28 +672,8 @@ def largest(a, b):
     return max(abs(a[k] - b[k]) for k in a)
 
 
-def load_obj(path):
-    with open(path) as f:
-        return np.array([[float(x) for x in line.split()[1:4]] for line in f if line.startswith('v ')])
 
 
-def main():
-    argv = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else []
-    for key, value in zip(argv[0::2], argv[1::2]):
-        ARGS[key.lstrip('-')] = os.path.abspath(value)
-    missing = [k for k in ('skinfit', 'fixtures', 'work') if k not in ARGS]
-    if missing:
-        print('blender_test: missing --%s' % ', --'.join(missing), file=sys.stderr)
-        os._exit(2)
-    shutil.rmtree(ARGS['work'], ignore_errors=True)
-    suite = unittest.defaultTestLoader.loadTestsFromTestCase(BlenderExamples)
-    result = unittest.TextTestRunner(stream=sys.stdout, verbosity=2).run(suite)
-    sys.stdout.flush()
-    if result.skipped and os.environ.get('SKINFIT_REQUIRE_TOOLS') == '1':
-        print('blender_test: %d tests skipped where every tool is required (SKINFIT_REQUIRE_TOOLS=1)' %
-              len(result.skipped))
-        os._exit(1)
-    os._exit(0 if result.wasSuccessful() else 1)
 
 
-main()
+main('blender_test', BlenderExamples)

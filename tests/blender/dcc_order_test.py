@@ -57,10 +57,11 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 TOOL = os.path.join(HERE, '..', '..', 'tools', 'blender', 'skinfit_blender.py')
 sys.path.insert(0, os.path.dirname(TOOL))
+sys.path.insert(0, HERE)
+from suite import ARGS, load_obj, main, run, skinfit, work, write_manifest  # noqa: E402,F401
 import skinfit_blender as sb  # noqa: E402  (also restores numpy's np.bool for the glTF importer)
 from io_scene_fbx import parse_fbx  # noqa: E402  (Blender's own FBX parser: the file's control points)
 
-ARGS = {}
 
 # Per asset: its mesh, the action, the frames (24 of CesiumMan's walk, every
 # other frame from 0 to 46; all 18 whole frames of Fox's Walk, 0 to 17) and the
@@ -89,33 +90,14 @@ TOLERANCE = 0.02  # relative, between held-out erms
 FIXED = ['--smooth', '0', '--smoothing-passes', '0', '--prior-strength', '0.1']
 
 
-def run(cmd, expect=0):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if expect is not None and p.returncode != expect:
-        raise AssertionError('%s: exit %d, expected %d\nstdout:\n%s\nstderr:\n%s' %
-                             (' '.join(cmd), p.returncode, expect, p.stdout[-3000:], p.stderr[-3000:]))
-    return p
 
 
-def work(*parts):
-    path = os.path.join(ARGS['work'], *parts)
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    return path
 
 
-def skinfit(*args, expect=0):
-    return run([ARGS['skinfit']] + list(args), expect)
 
 
-def write_manifest(path, manifest):
-    with open(path, 'w') as f:
-        json.dump(manifest, f, indent=1)
-    return path
 
 
-def load_obj(path):
-    with open(path) as f:
-        return np.array([[float(x) for x in line.split()[1:4]] for line in f if line.startswith('v ')])
 
 
 def fbx_control_points(path):
@@ -400,6 +382,17 @@ class DccOrder(unittest.TestCase):
         own = held_out_erms(d, os.path.join(folder, 'fit_c'), report_c, d['action'], gltf_time, tool_targets=True)
         self.assertLess(abs(own - erms['c']), 1e-5 * erms['c'], (asset, own, erms['c']))
         blender['c'] = held_out_erms(d, os.path.join(folder, 'fit_c'), report_c, d['action'], gltf_time, order)
+        # (d): the tool's rig.glb with Blender's own OBJ targets (Blender's order): each rig vertex takes its
+        # Blender vertex through rig.glb's _SKINFIT_VERTEX, so the fit is (c)'s, on the same positions.
+        tool = json.load(open(manifest_c))
+        self.assertEqual(len(tool['examples']), len(d['targets']), asset)
+        for e, t in zip(tool['examples'], d['targets']):
+            e['target'] = t
+        for key in ('rig', 'pose_source'):
+            tool[key] = os.path.join(d['tool'], tool[key])
+        tool.pop('target_rest', None)
+        erms['d'], _ = fit(write_manifest(os.path.join(folder, 'manifest_d.json'), tool), os.path.join(folder, 'fit_d'))
+        self.assertLess(abs(erms['d'] - erms['c']), 1e-3 * erms['c'], (asset, erms))
         failure = None
         try:
             fbx_manifest(d, manifest_a, d['targets'])
@@ -417,6 +410,8 @@ class DccOrder(unittest.TestCase):
             if key not in erms:
                 return 'failed'
             return '%.4g' % blender[key] + (' (%.4g in its report)' % erms[key] if key != 'c' else '')
+        print('%s: the tool\'s rig.glb with Blender\'s OBJ targets (d) %.6g, with its own targets (c) %.6g '
+              '(each report\'s held-out erms)' % (asset, erms['d'], erms['c']))
         print('%s held-out erms on Blender\'s %d vertices (%d examples, every %dth held out; skinfit reads %d vertices '
               'of the FBX): (a) FBX + Blender OBJ %s, (b) with target_rest %s, (c) the tool\'s export %.4g (%.4g in '
               'its report, on rig.glb\'s %d); (a) on the FBX at the exporter\'s default Simplify %s' %
@@ -472,25 +467,6 @@ class DccOrder(unittest.TestCase):
             self.assertFalse(os.path.exists(fitted), label)
 
 
-def main():
-    argv = sys.argv[sys.argv.index('--') + 1:] if '--' in sys.argv else []
-    for key, value in zip(argv[0::2], argv[1::2]):
-        ARGS[key.lstrip('-')] = os.path.abspath(value)
-    missing = [k for k in ('skinfit', 'fixtures', 'work') if k not in ARGS]
-    if missing:
-        print('dcc_order_test: missing --%s' % ', --'.join(missing), file=sys.stderr)
-        os._exit(2)
-    shutil.rmtree(ARGS['work'], ignore_errors=True)
-    t0 = time.time()
-    suite = unittest.defaultTestLoader.loadTestsFromTestCase(DccOrder)
-    result = unittest.TextTestRunner(stream=sys.stdout, verbosity=2).run(suite)
-    print('dcc_order_test: %.1f s' % (time.time() - t0))
-    sys.stdout.flush()
-    if result.skipped and os.environ.get('SKINFIT_REQUIRE_TOOLS') == '1':
-        print('dcc_order_test: %d tests skipped where every tool is required (SKINFIT_REQUIRE_TOOLS=1)' %
-              len(result.skipped))
-        os._exit(1)
-    os._exit(0 if result.wasSuccessful() else 1)
 
 
-main()
+main('dcc_order_test', DccOrder)

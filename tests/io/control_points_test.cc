@@ -8,11 +8,14 @@
 
 #include <nlohmann/json.hpp>
 #include <numeric>
+#include <fstream>
 #include <random>
+#include <unistd.h>
 
 #include "io/control_points.h"
 #include "io/correspondence.h"
 #include "io/fbx_reader.h"
+#include "io/manifest.h"
 #include "io/text_util.h"
 #include "model/lbs.h"
 #include "model/pose.h"
@@ -211,6 +214,60 @@ TEST(Correspondence, ShuffledOrdersTearAndPosesOfTheSameMeshDoNot) {
   EXPECT_GT(c.torn_fraction(), kMaxTornFraction);
   const std::string finding = CorrespondenceFinding(c, rest, shuffled);
   EXPECT_NE(finding.find("is vertex i for"), std::string::npos) << finding;
+}
+
+// A rig whose vertices record DCC vertices in another order of the same
+// count (a glTF exporter's order against the DCC's): a target in the rig's
+// order is taken as it is, one in the DCC's order is mapped (the order whose
+// edges hold), one in neither is refused.
+TEST(Correspondence, TheSameCountInTheDccsOrderIsMapped) {
+  Rig rig;
+  Grid(12, &rig.mesh.positions, &rig.mesh.triangles);
+  rig.skeleton.AddJoint("root", -1, Trs());
+  const int n = rig.mesh.vertex_count();
+  std::vector<int> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::mt19937 rng(11);
+  std::shuffle(perm.begin(), perm.end(), rng);
+  rig.mesh.source_vertex = perm;  // rig vertex v is DCC vertex perm[v]
+  // The pose: the grid lifted into a bowl, z = x^2 + y^2 (edges kept within
+  // a factor of 3).
+  Eigen::Matrix3Xd posed = rig.mesh.positions;
+  for (int v = 0; v < n; ++v) posed(2, v) = posed.col(v).head<2>().squaredNorm();
+  const std::string dir = ::testing::TempDir() + "/skinfit_dcc_same_count_" + std::to_string(getpid());
+  ASSERT_EQ(system(("mkdir -p '" + dir + "'").c_str()), 0);
+  auto write = [&](const std::string& name, const std::vector<int>& order) {
+    std::ofstream obj(dir + "/" + name);
+    obj.precision(17);
+    for (int i = 0; i < n; ++i) obj << "v " << posed(0, order[i]) << " " << posed(1, order[i]) << " " << posed(2, order[i]) << "\n";
+  };
+  std::vector<int> rig_order(n), dcc_order(n), neither(n);
+  std::iota(rig_order.begin(), rig_order.end(), 0);
+  for (int v = 0; v < n; ++v) dcc_order[perm[v]] = v;  // DCC vertex i is rig vertex dcc_order[i]
+  neither = rig_order;
+  std::shuffle(neither.begin(), neither.end(), rng);
+  write("rig.obj", rig_order);
+  write("dcc.obj", dcc_order);
+  write("neither.obj", neither);
+  const std::string sequence = R"({"skinfit_sequence": 1, "rest": "rest.obj", "fps": 24, "frames": [
+      {"name": "rig", "target": "rig.obj"}, {"name": "dcc", "target": "dcc.obj"}]})";
+  SequenceFile file;
+  ASSERT_TRUE(ParseSequence(sequence, dir + "/seq.json", &file).ok());
+  LoadedExamples le;
+  const Status s = LoadExamplesForRig(file.frames, rig, "frame", &le, nullptr, ExternalUris::kAllow);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(le.examples.size(), 2);
+  EXPECT_LT((le.examples.Target(0) - posed).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((le.examples.Target(1) - posed).cwiseAbs().maxCoeff(), 1e-12);
+  const std::string bad = R"({"skinfit_sequence": 1, "rest": "rest.obj", "fps": 24, "frames": [
+      {"name": "neither", "target": "neither.obj"}]})";
+  ASSERT_TRUE(ParseSequence(bad, dir + "/seq.json", &file).ok());
+  const Status refused = LoadExamplesForRig(file.frames, rig, "frame", &le, nullptr, ExternalUris::kAllow);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("frame 'neither': target " + dir + "/neither.obj is not the rig's mesh vertex for vertex"),
+            std::string::npos)
+      << refused.message();
+  ASSERT_EQ(system(("rm -rf '" + dir + "'").c_str()), 0);
 }
 
 }  // namespace

@@ -27,6 +27,12 @@ Eigen::Matrix3Xd Posed(const GltfSkinnedMesh& sm, int clip, double t) {
   return world;
 }
 
+// Written FBX bytes read back by the FBX reader (in its child process, as a
+// file is read).
+Status ReadBack(std::string bytes, GltfAsset* asset, Warnings* warnings = nullptr) {
+  return ParseAssimp(&bytes, "written.fbx", true, asset, warnings, true);
+}
+
 class FbxWriterTest : public ::testing::TestWithParam<const char*> {};
 
 // Every vertex read back matches a vertex of the glTF at its bind position
@@ -36,12 +42,9 @@ TEST_P(FbxWriterTest, WrittenFbxPosesAsTheGltfAtEveryKey) {
   ASSERT_TRUE(ReadGltf(testing::Fixture(std::string("gltf/") + GetParam()), &gltf, nullptr).ok());
   std::string bytes;
   ASSERT_TRUE(FbxBytes(gltf, 0, &bytes).ok());
-  const std::string path = ::testing::TempDir() + "/skinfit_fbx_" + std::to_string(getpid()) + "_" + GetParam() + ".fbx";
-  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   GltfAsset fbx;
   Warnings warnings;
-  const Status s = ReadAssimpAsset(path, &fbx, &warnings);
-  std::remove(path.c_str());
+  const Status s = ReadBack(bytes, &fbx, &warnings);
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_NE(fbx.conversion.find("FBX: Y up, Z front, 100 cm per unit -> Y up, metres (nothing to convert)"),
             std::string::npos)
@@ -96,11 +99,8 @@ TEST(FbxWriter, AnFbxRigWrittenBackKeepsItsControlPoints) {
   ASSERT_FALSE(m.source_vertex.empty());
   std::string bytes;
   ASSERT_TRUE(FbxBytes(rig, 0, &bytes).ok());
-  const std::string path = ::testing::TempDir() + "/skinfit_fbx_back_" + std::to_string(getpid()) + ".fbx";
-  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   GltfAsset back;
-  const Status s = ReadAssimpAsset(path, &back, nullptr);
-  std::remove(path.c_str());
+  const Status s = ReadBack(bytes, &back);
   ASSERT_TRUE(s.ok()) << s.message();
   const Mesh& b = back.skinned_meshes.at(0).rig.mesh;
   ASSERT_EQ(b.source_count(), m.source_count());
@@ -122,11 +122,8 @@ TEST(FbxWriter, NamesReadersCutAreRefused) {
   const std::string longest(1023, 'a');
   rig.skinned_meshes[0].rig.skeleton.names[0] = longest;
   ASSERT_TRUE(FbxBytes(rig, 0, &bytes).ok());
-  const std::string path = ::testing::TempDir() + "/skinfit_fbx_names_" + std::to_string(getpid()) + ".fbx";
-  std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   GltfAsset back;
-  const Status read = ReadAssimpAsset(path, &back, nullptr);
-  std::remove(path.c_str());
+  const Status read = ReadBack(bytes, &back);
   ASSERT_TRUE(read.ok()) << read.message();
   EXPECT_EQ(back.skinned_meshes.at(0).rig.skeleton.names[0], longest);  // read back whole
   rig.skinned_meshes[0].rig.skeleton.names[0] = std::string(1024, 'a');
