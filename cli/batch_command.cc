@@ -21,6 +21,7 @@
 #include "io/atomic_file.h"
 #include "io/batch_files.h"
 #include "io/file_kind.h"
+#include "io/isolated_call.h"
 #include "io/manifest.h"
 #include "io/text_util.h"
 #include "io/uri_rule.h"
@@ -112,6 +113,17 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
     return out;
   };
   if (!job.error.empty()) return finish("bad_input", job.error, "");
+  // The job's lock, held to its end: a second task given the job moves on.
+  JobLock lock;
+  bool busy = false;
+  const std::string lock_path = (dir / (job.name + ".lock")).string();
+  Status locked = lock.TryAcquire(lock_path, &busy);
+  if (!locked.ok()) return finish("write_failed", locked.message(), "");
+  if (busy) {
+    out.status = "busy";
+    out.message = "another task holds " + lock_path + " and fits this job";
+    return out;
+  }
   FitArgs fa;
   std::string error = FitArgsFromJson(job.options, &fa);
   fa.out = (dir / (job.name + ".glb")).string();
@@ -162,28 +174,34 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
       }
     }
   }
-  // The fit, cancelled by SIGTERM or the time limit through the progress callback.
+  // The job, cancelled by SIGTERM or the time limit: the fit through its
+  // progress callback, a parser's child process (an FBX or Collada file's
+  // reader, io/isolated_call.h) through the stop request.
   bool timed_out = false;
-  o.progress = [&](const std::string&, double) {
-    if (g_terminated) return false;
+  auto stop = [&]() {
+    if (g_terminated) return true;
     if (args.max_seconds > 0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > args.max_seconds) {
       timed_out = true;
-      return false;
+      return true;
     }
-    return true;
+    return false;
+  };
+  o.progress = [&](const std::string&, double) { return !stop(); };
+  const ScopedIsolatedCallStop parser_stop(stop);
+  auto cancelled = [&]() {
+    return finish(timed_out ? "timed_out" : "interrupted",
+                  timed_out ? "exceeded --max-seconds " + NumberText(args.max_seconds) : "stopped by SIGTERM", hash);
   };
   LoadedExamples le;
   Warnings warnings;
   s = LoadExamples(job.manifest, "", &le, &warnings, args.common.Uris());
+  if (s.code() == StatusCode::kCancelled || (!s.ok() && stop())) return cancelled();
   if (!s.ok()) return finish("bad_input", s.message(), hash);
   FitJobResult r;
   s = RunFitJob(le, o, &r);
   if (!s.ok()) {
-    if (s.code() == StatusCode::kCancelled) {
-      return finish(timed_out ? "timed_out" : "interrupted",
-                    timed_out ? "exceeded --max-seconds " + NumberText(args.max_seconds) : "stopped by SIGTERM", hash);
-    }
+    if (s.code() == StatusCode::kCancelled) return cancelled();
     return finish(s.code() == StatusCode::kBadInput ? "bad_input" : "fit_failed", s.message(), hash);
   }
   ReportContext context;

@@ -47,24 +47,6 @@ bool ParseList(const std::string& text, std::vector<double>* values) {
   return !values->empty();
 }
 
-// "a:b" (half-open), "a:" (to the end), "a" (one frame) within [0, count).
-bool ParseFrameRange(const std::string& text, int count, int* first, int* last) {
-  const size_t colon = text.find(':');
-  int a = 0, b = count;
-  if (colon == std::string::npos) {
-    if (!ParseInt(text, &a)) return false;
-    b = a + 1;
-  } else {
-    const std::string sa = text.substr(0, colon), sb = text.substr(colon + 1);
-    if (!sa.empty() && !ParseInt(sa, &a)) return false;
-    if (!sb.empty() && !ParseInt(sb, &b)) return false;
-  }
-  if (a < 0 || b > count || a >= b) return false;
-  *first = a;
-  *last = b;
-  return true;
-}
-
 // Union of the clip's key times.
 std::vector<double> KeyTimes(const Clip& clip) {
   std::vector<double> t;
@@ -279,11 +261,12 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   Status s = ReadBvh(args.rig, &bvh, &warnings);
   PrintWarnings(warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
-  int first = 0, last = bvh.frame_count;
-  if (!args.frames.empty() && !ParseFrameRange(args.frames, bvh.frame_count, &first, &last)) {
-    return Fail(Status::BadInput(args.rig + ": frames '" + args.frames +
-                                 "' are not a range within 0:" + std::to_string(bvh.frame_count)),
-                err);
+  std::vector<int> chosen;
+  if (args.frames.empty()) {
+    for (int f = 0; f < bvh.frame_count; ++f) chosen.push_back(f);
+  } else {
+    s = BvhFrameRange(args.frames, bvh.frame_count, args.rig, &chosen);
+    if (!s.ok()) return Fail(s, err);
   }
   std::vector<JointInfo> joints;
   for (int j = 0; j < bvh.skeleton.size(); ++j) {
@@ -291,7 +274,7 @@ int PoseBvh(const PoseArgs& args, std::ostream& out, std::ostream& err) {
   }
   std::vector<JointFrame> frames;
   std::vector<Eigen::Affine3d> global;
-  for (int f = first; f < last; ++f) {
+  for (int f : chosen) {
     ComputeGlobalTransforms(bvh.skeleton, bvh.FramePose(f), &global);
     JointFrame jf;
     jf.frame = f;

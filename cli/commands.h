@@ -83,7 +83,7 @@ struct PoseArgs {
   std::string rig;             // .gltf/.glb, or .bvh (joint positions only)
   std::string clip;            // name or index; empty: the first clip (glTF)
   std::string times;           // "t1,t2,..."; empty: the clip's key times
-  std::string frames;          // "a:b" (half-open), "a:" or "a" (BVH); empty: all
+  std::string frames;          // FIRST:LAST[:STEP], inclusive (BVH, io/bvh_reader.h BvhFrameRange); empty: all
   std::string mesh;            // skinned mesh node name or index; empty: all
   std::string deform = "lbs";  // lbs | dqs
   std::string out;             // .json or .obj
@@ -175,6 +175,7 @@ struct DecomposeArgs {
   unsigned seed = 1;
   std::string weights_format = "float";
   std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
+  long long max_vertex_frames = kDefaultMaxVertexFrames;  // frames x vertices read at most (model/work_limits.h)
   int threads = 0;
   CommonFlags common;
 };

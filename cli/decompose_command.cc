@@ -123,11 +123,12 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
     return Usage("--weights-format must be float, u16 or u8, not '" + args.weights_format + "'", err);
   }
   options.fit.binary = KindOfFile(args.out) != FileKind::kGltfText;
+  options.fit.fbx = KindOfFile(args.out) == FileKind::kFbx;  // its report is then of the FBX as read back
   options.threads = args.threads;
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris());
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), args.max_vertex_frames);
   GltfAsset asset;
   int mesh = -1;
   if (s.ok()) s = ReadRigAsset(args.rig, &asset, &context.load_warnings, args.common.Uris());
@@ -149,10 +150,8 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   context.helpers_mode = std::to_string(options.free_helpers);
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeRigReportJson(result, options, seq, context);
-  std::string bytes;
-  s = RigFileBytes(args.out, result.fit.gltf, result.fit.skinned_mesh, &bytes);
-  if (s.ok()) {
-    s = WriteOutputs(args, seq, bytes,
+  {
+    s = WriteOutputs(args, seq, options.fit.fbx ? result.fit.fbx : result.fit.gltf,
                      [&](const nlohmann::json& r, std::string* html) {
                        return MakeFitPage(result.fit, result.input, r, args.html, args.out, args.html_embed_rig, html);
                      },
@@ -179,7 +178,7 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris());
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), args.max_vertex_frames);
   context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);

@@ -65,9 +65,7 @@ Status WriteSynthFiles(const SynthArgs& args, const Rig& rig, const SynthJobResu
 // to the fitted glTF.
 Status StageFitOutputs(const FitArgs& args, const FitJobResult& r, const LoadedExamples& input,
                        const nlohmann::json& report, OutputSet* outputs) {
-  std::string rig_bytes;
-  Status s = RigFileBytes(args.out, r.gltf, r.skinned_mesh, &rig_bytes);
-  if (s.ok()) s = outputs->Add(args.out, rig_bytes);
+  Status s = outputs->Add(args.out, KindOfFile(args.out) == FileKind::kFbx ? r.fbx : r.gltf);
   if (s.ok() && !args.heatmap.empty()) {
     std::string bytes;
     s = MakeHeatmap(r.asset, r.skinned_mesh, r.metrics.lbs, KindOfFile(args.heatmap) == FileKind::kGltfBinary, &bytes);
@@ -155,6 +153,7 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (!args.html.empty() && !IsHtmlFile(args.html)) return "--html must end in .html";
   if (args.html_embed_rig && args.html.empty()) return "--html-embed-rig needs --html";
   o->binary = KindOfFile(args.out) != FileKind::kGltfText;  // .glb, or a .fbx made from one
+  o->fbx = KindOfFile(args.out) == FileKind::kFbx;
   return ApplyFitOptions(args.options, args.shown ? args.shown : CommandLineSpelling, o);
 }
 
@@ -247,6 +246,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
     if (result.with_helpers) PrintWarnings(result.helpers.warnings, args.common, err);
     PrintWarnings(result.warnings, args.common, err);  // the other stages', range of motion included
   }
+  if (!s.ok() && options.fbx && s.message().rfind("FBX output", 0) == 0) s = s.WithPrefix(args.out);
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;

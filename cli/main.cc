@@ -36,7 +36,7 @@ CLI::App* AddPose(CLI::App* app, skinfit::PoseArgs& pose) {
   pose_cmd->add_option("--rig", pose.rig, "The rig (.gltf, .glb, .fbx, .dae or .bvh)")->required();
   pose_cmd->add_option("--clip", pose.clip, "Animation name or index (glTF; default the first, 'none' for rest)");
   pose_cmd->add_option("--times", pose.times, "Comma-separated times in seconds (glTF; default the clip's key times)");
-  pose_cmd->add_option("--frames", pose.frames, "Frames a:b, half-open, 0-based (BVH; default all)");
+  pose_cmd->add_option("--frames", pose.frames, "Frames FIRST:LAST[:STEP], 0-based and inclusive (BVH; default all)");
   pose_cmd->add_option("--mesh", pose.mesh, "Skinned mesh node name or index (default all)");
   pose_cmd->add_option("--deform", pose.deform, "lbs, dqs or mwe (default lbs)");
   pose_cmd->add_option("--out", pose.out, "OUT.json (reference layout) or OUT.obj (one time)")->required();
@@ -53,7 +53,7 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   synth_cmd->add_option("--clip", job.clip, "Poses from this animation (name or index) ...");
   synth_cmd->add_option("--count", job.count, "... at this many evenly spaced times (default 20)");
   synth_cmd->add_option("--bvh", job.bvh, "Poses from this BVH (joints matched by name) ...");
-  synth_cmd->add_option("--frames", job.frames, "... frames a:b (half-open)");
+  synth_cmd->add_option("--frames", job.frames, "... frames FIRST:LAST[:STEP] (0-based, inclusive)");
   synth_cmd->add_option("--random", job.random, "Or this many random poses ...");
   synth_cmd->add_option("--max-angle", job.max_angle, "... turning every joint by up to DEG degrees (default 45)");
   synth_cmd->add_option("--still-joints", job.still_joints,
@@ -188,6 +188,11 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   cmd->add_option("--start", d.start, "How the bones start: split or kmeans")->default_str("split");
   cmd->add_option("--seed", d.seed, "The k-means start's seed")->default_str("1");
   cmd->add_option("--weights-format", d.weights_format, "float, u16 or u8 weights in the glTF")->default_str("float");
+  cmd->add_option("--max-vertex-frames", d.max_vertex_frames,
+                  "Refuse a sequence of more frames x vertices, before reading its frames (memory: docs/reference.md, "
+                  "Limits)")
+      ->default_str(std::to_string(skinfit::kDefaultMaxVertexFrames))
+      ->check(CLI::Range(1LL, skinfit::kMaxVertexFramesCeiling));
   cmd->add_option("--report", d.report, "Write the report (JSON) here");
   cmd->add_option("--html", d.html, "Write the HTML report page here (.html)");
   cmd->add_flag("--html-embed-rig", d.html_embed_rig, "Embed the glTF in the page (else it links to --out)");

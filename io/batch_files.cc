@@ -1,7 +1,13 @@
 #include "io/batch_files.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <set>
 
@@ -109,7 +115,7 @@ bool FinishedWith(const std::string& status_text, const std::string& input_hash)
 }
 
 const char* ExitClass(const std::string& status) {
-  if (status == "fitted" || status == "skipped") return "done";
+  if (status == "fitted" || status == "skipped" || status == "busy") return "done";
   if (status == "bad_input" || status == "fit_failed") return "do_not_retry";
   return "retry";  // write_failed, interrupted, timed_out, unreadable
 }
@@ -130,6 +136,28 @@ json StatusSummaryEntry(const std::string& text, const std::string& file) {
   double holdout = 0;
   if (readable && StatusNumber(s, "holdout_erms", &holdout)) a["holdout_erms"] = holdout;
   return a;
+}
+
+JobLock::~JobLock() {
+  if (fd_ >= 0) close(fd_);  // releases the lock
+}
+
+Status JobLock::TryAcquire(const std::string& path, bool* busy) {
+  *busy = false;
+  const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) return Status::WriteFailed(path + ": cannot open the job's lock: " + std::strerror(errno));
+  if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int e = errno;
+    close(fd);
+    if (e == EWOULDBLOCK) {
+      *busy = true;
+      return Status::Ok();
+    }
+    return Status::WriteFailed(path + ": cannot lock the job: " + std::strerror(e));
+  }
+  if (fd_ >= 0) close(fd_);
+  fd_ = fd;
+  return Status::Ok();
 }
 
 }  // namespace skinfit

@@ -49,7 +49,29 @@ bool FinishedWith(const std::string& status_text, const std::string& input_hash)
 nlohmann::json StatusSummaryEntry(const std::string& status_text, const std::string& file);
 
 // The outcome class of a job's status: done, do_not_retry or retry.
+// "busy" (another task holds the job's lock and fits it) is done for this
+// task: the holder's status says how the job ended.
 const char* ExitClass(const std::string& status);
+
+// A job's lock, NAME.lock in the out-dir: held (flock, exclusive) while a
+// task checks, fits and writes the job, so that two tasks given the same job
+// (a resubmission while the first still runs, two arrays on one out-dir)
+// fit it once. The kernel releases it when its holder ends, however it
+// ends: a killed task leaves no stale lock. The file stays (removing it
+// would race with a task opening it).
+class JobLock {
+ public:
+  JobLock() = default;
+  JobLock(const JobLock&) = delete;
+  JobLock& operator=(const JobLock&) = delete;
+  ~JobLock();
+  // Takes the lock at `path` without waiting: Ok and held, or Ok and not
+  // held (*busy: another task holds it), or WriteFailed (cannot open it).
+  Status TryAcquire(const std::string& path, bool* busy);
+
+ private:
+  int fd_ = -1;
+};
 
 }  // namespace skinfit
 

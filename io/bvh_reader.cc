@@ -357,4 +357,42 @@ Pose Bvh::FramePose(int f) const {
   return pose;
 }
 
+Status BvhFrameRange(const std::string& text, int frame_count, const std::string& where, std::vector<int>* frames) {
+  const std::string whole = frame_count > 0 ? "0:" + std::to_string(frame_count - 1) : "none";
+  auto fail = [&](const std::string& why) {
+    return Status::BadInput(where + ": --frames '" + PrintableText(text) + "': " + why + " (ranges are FIRST:LAST[:STEP], " +
+                            "0-based and inclusive; this file's frames are " + whole + ")");
+  };
+  std::vector<std::string> parts;
+  size_t from = 0;
+  for (;;) {
+    const size_t colon = text.find(':', from);
+    parts.push_back(text.substr(from, colon == std::string::npos ? std::string::npos : colon - from));
+    if (colon == std::string::npos) break;
+    from = colon + 1;
+  }
+  if (parts.size() > 3) return fail("expected at most two ':'");
+  int first = 0, last = frame_count - 1, step = 1;
+  if (parts.size() == 1) {
+    if (!ParseInt(parts[0], &first)) return fail("expected a frame number or a range");
+    last = first;
+  } else {
+    if (!parts[0].empty() && !ParseInt(parts[0], &first)) return fail("FIRST is not a whole number");
+    if (!parts[1].empty() && !ParseInt(parts[1], &last)) return fail("LAST is not a whole number");
+    if (parts.size() == 3 && !ParseInt(parts[2], &step)) return fail("STEP is not a whole number");
+  }
+  if (step < 1) return fail("STEP must be at least 1");
+  if (first < 0) return fail("FIRST must be at least 0");
+  if (last >= frame_count) {
+    return fail("frame " + std::to_string(last) + " is past the last frame, " + std::to_string(frame_count - 1) +
+                (last == frame_count ? " (a half-open end: write " + std::to_string(first) + ":" +
+                                           std::to_string(frame_count - 1) + " for the frames up to the last)"
+                                     : std::string()));
+  }
+  if (first > last) return fail("FIRST is after LAST");
+  frames->clear();
+  for (long long f = first; f <= last; f += step) frames->push_back(static_cast<int>(f));
+  return Status::Ok();
+}
+
 }  // namespace skinfit

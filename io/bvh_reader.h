@@ -46,6 +46,15 @@ Status ParseBvh(std::string_view text, const std::string& name, Bvh* bvh, Warnin
 // Reads and parses a BVH file.
 Status ReadBvh(const std::string& path, Bvh* bvh, Warnings* warnings);
 
+// The frames a `--frames` range names, 0-based and inclusive at both ends
+// (as the Blender tool's, and as Blender's own frame ranges): "FIRST:LAST",
+// "FIRST:LAST:STEP", "FIRST:" (to the last frame), ":LAST", or "F" (one
+// frame). A range past the last frame is refused, with the inclusive range of
+// the whole file in the message: "0:120" on a 120-frame file (the half-open
+// spelling of all of it) names frame 120, which it does not have. Errors
+// name `where` (the file).
+Status BvhFrameRange(const std::string& text, int frame_count, const std::string& where, std::vector<int>* frames);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_IO_BVH_READER_H_

@@ -700,6 +700,14 @@ Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAs
 
 Status ReadRigAsset(const std::string& path, GltfAsset* asset, Warnings* warnings, ExternalUris uris) {
   if (IsAssimpFile(path)) return ReadAssimpAsset(path, asset, warnings);
+  if (!IsGltfFile(path) && path.find('\0') == std::string::npos) {  // a NUL: the reader says so
+    return Status::BadInput(
+        path + ": not a rig file: a rig is a glTF (.gltf, .glb), FBX (.fbx) or Collada (.dae) file" +
+        (KindOfFile(path) == FileKind::kBvh
+             ? std::string("; a BVH is a skeleton without a mesh (`bind --skeleton F.bvh --rest MESH.obj` makes a rig "
+                           "of it, and a manifest takes it as \"rig\": {\"skeleton\": BVH, \"mesh\": OBJ})")
+             : std::string()));
+  }
   return ReadGltf(path, asset, warnings, uris);
 }
 

@@ -72,7 +72,8 @@ Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAs
 IsolationLimits AssimpLimits(size_t file_bytes);
 
 // The one reader of rig files: glTF (.gltf, .glb) by ReadGltf, FBX and
-// Collada by ReadAssimpAsset.
+// Collada by ReadAssimpAsset; any other extension (a .bvh, an .obj) is
+// BadInput saying what a rig file is.
 Status ReadRigAsset(const std::string& path, GltfAsset* asset, Warnings* warnings,
                     ExternalUris uris = ExternalUris::kInsideAssetFolder);
 

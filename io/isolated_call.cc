@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -14,10 +15,16 @@
 #include <exception>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 namespace skinfit {
 
 namespace {
+
+std::function<bool()>& StopRequest() {
+  static std::function<bool()> stop;
+  return stop;
+}
 
 bool WriteAll(int fd, const void* data, size_t size) {
   const char* p = static_cast<const char*>(data);
@@ -63,7 +70,16 @@ std::string Megabytes(long long bytes) {
 }
 
 [[noreturn]] void RunChild(const std::function<Status(std::string*)>& work, const IsolationLimits& limits,
-                           const std::string& what, int fd) {
+                           const std::string& what, int fd, pid_t parent) {
+  // The child ends with its parent, and by the default action of the
+  // signals that stop a task (not the parent's handlers: those remove the
+  // parent's temporary files).
+  prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (getppid() != parent) _exit(4);
+  sigset_t none;
+  sigemptyset(&none);
+  sigprocmask(SIG_SETMASK, &none, nullptr);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) signal(sig, SIG_DFL);
   if (limits.cpu_seconds > 0) {
     rlimit cpu;
     cpu.rlim_cur = static_cast<rlim_t>(std::ceil(limits.cpu_seconds));
@@ -86,6 +102,12 @@ std::string Megabytes(long long bytes) {
 }
 
 }  // namespace
+
+ScopedIsolatedCallStop::ScopedIsolatedCallStop(std::function<bool()> stop) : previous_(std::move(StopRequest())) {
+  StopRequest() = std::move(stop);
+}
+
+ScopedIsolatedCallStop::~ScopedIsolatedCallStop() { StopRequest() = std::move(previous_); }
 
 std::string PackStrings(const std::vector<std::string>& parts) {
   std::string out;
@@ -115,6 +137,7 @@ Status RunIsolated(const std::function<Status(std::string* bytes)>& work, const 
                    const std::string& what, std::string* bytes) {
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) return work(bytes);
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) {
     close(fds[0]);
@@ -123,13 +146,19 @@ Status RunIsolated(const std::function<Status(std::string* bytes)>& work, const 
   }
   if (pid == 0) {
     close(fds[0]);
-    RunChild(work, limits, what, fds[1]);
+    RunChild(work, limits, what, fds[1], parent);
   }
   close(fds[1]);
   std::string data;
-  bool over_memory = false;
+  bool over_memory = false, stopped = false;
+  const std::function<bool()>& stop = StopRequest();
   char chunk[1 << 16];
   for (;;) {
+    if (stop && stop()) {
+      stopped = true;
+      kill(pid, SIGKILL);
+      break;
+    }
     pollfd p{fds[0], POLLIN, 0};
     const int ready = poll(&p, 1, 20);
     if (ready < 0 && errno != EINTR) break;
@@ -149,6 +178,7 @@ Status RunIsolated(const std::function<Status(std::string* bytes)>& work, const 
   int status = 0;
   while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
+  if (stopped) return Status::Cancelled(what + ": reading it was stopped (the job's time limit, or SIGTERM)");
   if (over_memory) {
     return Status::BadInput(what + ": the parser needed more than " + Megabytes(limits.memory_bytes) +
                             " of memory for it, the limit for a file of its size (docs/user_guide.md, \"Maya and "
@@ -156,6 +186,10 @@ Status RunIsolated(const std::function<Status(std::string* bytes)>& work, const 
   }
   if (WIFSIGNALED(status)) {
     const int sig = WTERMSIG(status);
+    if (sig == SIGTERM || sig == SIGINT || sig == SIGHUP) {
+      return Status::Cancelled(what + ": its parser was stopped by signal " + std::to_string(sig) + " (" +
+                               strsignal(sig) + ")");
+    }
     if (sig == SIGXCPU || sig == SIGKILL) {
       std::ostringstream s;
       s << what << ": the parser took more than " << limits.cpu_seconds

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <sstream>
 
 #include "io/file_kind.h"
 #include "io/manifest.h"
@@ -37,6 +38,19 @@ Status GetNumber(const json& o, const char* key, const std::string& where, doubl
   *out = o[key].get<double>();
   if (!std::isfinite(*out)) return Status::BadInput(where + ": field '" + key + "' is not finite");
   return Status::Ok();
+}
+
+// The field "fps" of `o`, if it has one: frames per second from 0.001 (a
+// frame every 1000 s) to 1e6, so that every frame's time, frame / fps, is a
+// number a glTF's float times resolve.
+Status GetFps(const json& o, const std::string& where, double* fps) {
+  if (!o.contains("fps")) return Status::Ok();
+  Status s = GetNumber(o, "fps", where, fps);
+  if (!s.ok()) return s;
+  if (*fps >= 1e-3 && *fps <= 1e6) return Status::Ok();
+  std::ostringstream m;
+  m << where << ": field 'fps' is " << *fps << "; frames per second must be from 0.001 to 1e6";
+  return Status::BadInput(m.str());
 }
 
 // A field holding a name or an index (kept as text: "Walk", "2").
@@ -194,11 +208,8 @@ Status ParseExamplePose(const json& e, const std::string& where, ManifestExample
       s = GetNameOrIndex(e, "clip", where, &ex.clip);
       if (!s.ok()) return s;
     }
-    if (e.contains("fps")) {
-      s = GetNumber(e, "fps", where, &ex.fps);
-      if (!s.ok()) return s;
-      if (!(ex.fps > 0)) return Status::BadInput(where + ": field 'fps' must be > 0");
-    }
+    s = GetFps(e, where, &ex.fps);
+    if (!s.ok()) return s;
   } else {
     return ParseJointPoses(e, where, &ex);
   }
@@ -372,11 +383,8 @@ Status ParseManifest(const std::string& text, const std::string& path, Manifest*
     s = ParseTargetSpace(j["target_space"], path + ": target_space", &m.target_space);
     if (!s.ok()) return s;
   }
-  if (j.contains("fps")) {
-    s = GetNumber(j, "fps", path, &m.fps);
-    if (!s.ok()) return s;
-    if (!(m.fps > 0)) return Status::BadInput(path + ": field 'fps' must be > 0");
-  }
+  s = GetFps(j, path, &m.fps);
+  if (!s.ok()) return s;
   if (!j.contains("examples") || !j["examples"].is_array() || j["examples"].empty()) {
     return Status::BadInput(path + ": field 'examples' must be a non-empty array");
   }
@@ -431,11 +439,8 @@ Status ParseSequence(const std::string& text, const std::string& path, SequenceF
     s = GetNameOrIndex(j, "rest_object", path, &q.rest_object);
     if (!s.ok()) return s;
   }
-  if (j.contains("fps")) {
-    s = GetNumber(j, "fps", path, &m.fps);
-    if (!s.ok()) return s;
-    if (!(m.fps > 0) || m.fps > 1e6) return Status::BadInput(path + ": field 'fps' must be > 0 (and at most 1e6)");
-  }
+  s = GetFps(j, path, &m.fps);
+  if (!s.ok()) return s;
   for (const char* key : {"target_object", "target_rest"}) {
     s = GetString(j, key, path, key == std::string("target_object") ? &m.target_object : &m.target_rest, false);
     if (!s.ok()) return s;

@@ -1,6 +1,7 @@
 #include "io/sequence.h"
 
 #include <algorithm>
+#include <new>
 
 #include "io/fbx_reader.h"
 #include "io/file_kind.h"
@@ -121,7 +122,8 @@ Status LoadRestMesh(const SequenceFile& file, Mesh* rest, std::string* name, War
   return CheckRestMesh(*rest).WithPrefix(file.frames.path + ": rest " + path);
 }
 
-Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warnings, ExternalUris uris) {
+Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warnings, ExternalUris uris,
+                    long long max_vertex_frames) {
   std::string text;
   Status s = ReadFileToString(path, &text);
   if (!s.ok()) return s;
@@ -130,6 +132,16 @@ Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warn
   if (!s.ok()) return s;
   s = LoadRestMesh(q.file, &q.rest, &q.name, warnings, uris);
   if (!s.ok()) return s;
+  const long long frame_count = static_cast<long long>(q.file.frames.examples.size());
+  const long long vertex_frames = frame_count * q.rest.vertex_count();
+  if (vertex_frames > max_vertex_frames) {
+    return Status::BadInput(path + ": " + std::to_string(frame_count) + " frames of " +
+                            std::to_string(q.rest.vertex_count()) + " vertices are " + std::to_string(vertex_frames) +
+                            " vertex-frames, more than the limit of " + std::to_string(max_vertex_frames) +
+                            " (docs/reference.md, decompose): decompose fewer frames (every other one plays as "
+                            "well in most sequences), or raise the limit with --max-vertex-frames if this machine has "
+                            "the memory");
+  }
   // The frames are the examples of a rig of one joint that never moves:
   // the manifest's target rules apply as they are.
   Rig still;
@@ -137,7 +149,12 @@ Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warn
   still.mesh = q.rest;
   still.skeleton.AddJoint("root", -1, Trs());
   LoadedExamples le;
-  s = LoadExamplesForRig(q.file.frames, still, "frame", &le, warnings, uris);
+  try {
+    s = LoadExamplesForRig(q.file.frames, still, "frame", &le, warnings, uris);
+  } catch (const std::bad_alloc&) {
+    return Status::FitFailed(path + ": out of memory reading the frames (" + std::to_string(frame_count) +
+                             " frames of " + std::to_string(q.rest.vertex_count()) + " vertices)");
+  }
   if (!s.ok()) return s;
   q.frames = std::move(le.examples);
   q.order = std::move(le.manifest_index);

@@ -10,6 +10,7 @@
 #include "model/example_set.h"
 #include "model/mesh.h"
 #include "model/status.h"
+#include "model/work_limits.h"
 
 namespace skinfit {
 
@@ -29,9 +30,13 @@ struct LoadedSequence {
 
 // Reads the sequence file, its rest mesh and every frame's target. Errors
 // name the file and the field or frame; the rules for external files are
-// the manifest's (io/uri_rule.h).
+// the manifest's (io/uri_rule.h). A sequence of more than max_vertex_frames
+// frames x vertices is refused before its frames are read
+// (model/work_limits.h); memory that runs out while they are read is
+// FitFailed naming the stage.
 Status LoadSequence(const std::string& path, LoadedSequence* out, Warnings* warnings,
-                    ExternalUris uris = ExternalUris::kInsideAssetFolder);
+                    ExternalUris uris = ExternalUris::kInsideAssetFolder,
+                    long long max_vertex_frames = kDefaultMaxVertexFrames);
 
 // The rest mesh of a sequence file (its "rest" and "rest_object").
 Status LoadRestMesh(const SequenceFile& file, Mesh* rest, std::string* name, Warnings* warnings, ExternalUris uris);

@@ -22,6 +22,13 @@ constexpr int kMaxRestRefinementIterations = 100;
 constexpr int kMaxGridValues = 32;
 // Worker threads.
 constexpr int kMaxThreads = 1024;
+// Vertex-frames (frames x vertices) of a sequence `decompose` reads
+// (`--max-vertex-frames`), checked after the rest mesh and before any frame
+// is read. A decomposition holds about 100 bytes per vertex-frame at its
+// peak (the frames four times, counted: docs/reference.md, decompose), so
+// the default is about 5 GB; the ceiling, 400 GB.
+constexpr long long kDefaultMaxVertexFrames = 50'000'000;
+constexpr long long kMaxVertexFramesCeiling = 4'000'000'000;
 
 }  // namespace skinfit
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <new>
 #include <sstream>
 
 
@@ -158,11 +159,11 @@ Status ChooseBones(const LoadedSequence& in, const DecomposeJobOptions& o, Decom
   return Status::Ok();
 }
 
-}  // namespace
-
-Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeJobResult* result) {
+// The job's stages; *stage names the one running (for an out-of-memory
+// message).
+Status DecomposeStages(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeJobResult* result,
+                       std::string* stage) {
   DecomposeJobResult& r = *result;
-  r = DecomposeJobResult();
   std::string error;
   Status s;
   if (!o.IsValid(&error)) s = Status::BadInput("decompose options: " + error);
@@ -173,6 +174,7 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
   bool have = false;
   auto clock = std::chrono::steady_clock::now();
   if (s.ok() && o.choose_bones) {
+    *stage = "choose bones";
     s = ChooseBones(in, o, solve, &r, &d, &r.solve, &have);
     r.timings.emplace_back("choose bones", SecondsSince(clock));
     solve.bones = r.bones;
@@ -181,11 +183,13 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
     r.bones_rule = "given";
   }
   if (s.ok() && !have) {
+    *stage = "decompose";
     clock = std::chrono::steady_clock::now();
     s = Decompose(in.rest, in.frames, solve, &d, &r.solve);
     r.timings.emplace_back("decompose", SecondsSince(clock));
   }
   if (s.ok()) {
+    *stage = "write";
     clock = std::chrono::steady_clock::now();
     d.rig.name = in.name;
     r.decomposition = d;
@@ -200,6 +204,7 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
     }
     r.timings.emplace_back("write", SecondsSince(clock));
     if (s.ok()) {
+      *stage = "evaluate";
       clock = std::chrono::steady_clock::now();
       r.stored = back.skinned_meshes[0].rig;
       const Clip& played = back.skinned_meshes[0].clips[0];
@@ -214,7 +219,25 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
   if (s.code() == StatusCode::kBadInput && s.message().rfind(in.file.frames.path, 0) != 0) {
     s = s.WithPrefix(in.file.frames.path);
   }
-  r.Close(s);
+  return s;
+}
+
+}  // namespace
+
+Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, DecomposeJobResult* result) {
+  *result = DecomposeJobResult();
+  // An allocation that fails ends this job, naming its stage, not the process.
+  std::string stage = "setting up";
+  Status s;
+  try {
+    s = DecomposeStages(in, o, result, &stage);
+  } catch (const std::bad_alloc&) {
+    *result = DecomposeJobResult();
+    s = Status::FitFailed(in.file.frames.path + ": out of memory in the stage '" + stage + "' (" +
+                          std::to_string(in.frames.size()) + " frames, " + std::to_string(in.rest.vertex_count()) +
+                          " vertices, " + std::to_string(o.solve.bones) + " bones)");
+  }
+  result->Close(s);
   return s;
 }
 

@@ -1,10 +1,12 @@
 #include "pipeline/fit_job.h"
 
+#include <algorithm>
 #include <chrono>
 #include <new>
 #include <sstream>
 
 #include "io/fbx_reader.h"
+#include "io/fbx_writer.h"
 #include "io/helper_json.h"
 
 namespace skinfit {
@@ -61,24 +63,67 @@ Status WriteStage(const LoadedExamples& in, const FitJobOptions& o, FitJobResult
     if (!s.ok()) return s;
     r->skinned_mesh = 0;
   }
-  return WriteGltfToString(r->asset, o.binary, o.write, &r->gltf, &r->warnings);
+  Status s = WriteGltfToString(r->asset, o.binary, o.write, &r->gltf, &r->warnings);
+  if (s.ok() && o.fbx) s = GltfBytesToFbx(r->gltf, r->skinned_mesh, &r->fbx, &r->warnings);
+  return s;  // the FBX writer names itself ("FBX output: ...")
+}
+
+// The rig the written file holds, on the fitted mesh's vertices: the glTF
+// parsed, or the FBX read by the FBX reader (its mesh is the DCC's vertices
+// and their split copies, Mesh::source_vertex; each fitted vertex takes a
+// read-back vertex of its DCC vertex: a DCC vertex's copies share their
+// position and weights).
+Status WrittenRig(const FitJobOptions& o, FitJobResult* r, Rig* out) {
+  GltfAsset written;
+  if (!o.fbx) {
+    Status s = ParseGltf(r->gltf, "the fitted glTF", ".", &written, nullptr, ExternalUris::kAllow);  // our own output
+    if (!s.ok()) return Status::FitFailed("the written glTF does not read back: " + s.message());
+    *out = written.skinned_meshes[r->skinned_mesh].rig;
+    return Status::Ok();
+  }
+  std::string bytes = r->fbx;
+  Status s = ParseAssimp(&bytes, "the written FBX", true, &written, nullptr, true);
+  if (!s.ok()) return Status::FitFailed("the written FBX does not read back: " + s.message());
+  if (written.skinned_meshes.size() != 1) return Status::FitFailed("the written FBX does not read back as one skinned mesh");
+  const Rig& back = written.skinned_meshes[0].rig;
+  const Mesh& mesh = r->fitted.mesh;
+  std::vector<int> of_source(std::max(mesh.source_count(), mesh.vertex_count()), -1);
+  for (int b = back.mesh.vertex_count() - 1; b >= 0; --b) {
+    const int dcc = back.mesh.source_vertex.empty() ? b : back.mesh.source_vertex[b];
+    if (dcc < static_cast<int>(of_source.size())) of_source[dcc] = b;
+  }
+  *out = back;
+  out->mesh.positions.resize(3, mesh.vertex_count());
+  out->weights.joints.resize(back.weights.joints.rows(), mesh.vertex_count());
+  out->weights.weights.resize(back.weights.weights.rows(), mesh.vertex_count());
+  const double tolerance = 1e-5 * std::max(1.0, mesh.positions.cwiseAbs().maxCoeff());
+  for (int v = 0; v < mesh.vertex_count(); ++v) {
+    const int b = of_source[mesh.source_vertex.empty() ? v : mesh.source_vertex[v]];
+    if (b < 0 || !((back.mesh.positions.col(b) - mesh.positions.col(v)).norm() <= tolerance)) {
+      return Status::FitFailed("the written FBX does not read back vertex for vertex (vertex " + std::to_string(v) +
+                               ")");
+    }
+    out->mesh.positions.col(v) = back.mesh.positions.col(b);
+    out->weights.joints.col(v) = back.weights.joints.col(b);
+    out->weights.weights.col(v) = back.weights.weights.col(b);
+  }
+  return Status::Ok();
 }
 
 // The rig as the written file holds it (float weights, bind matrices and
 // positions), on the fitted rig's joints: the file may leave out structural
 // joints (BVH End Sites), so joints map by name.
-Status ReadBackStage(FitJobResult* r) {
-  GltfAsset written;
-  Status s = ParseGltf(r->gltf, "the fitted glTF", ".", &written, nullptr, ExternalUris::kAllow);  // our own output
-  if (!s.ok()) return Status::FitFailed("the written glTF does not read back: " + s.message());
-  const Rig& back = written.skinned_meshes[r->skinned_mesh].rig;
+Status ReadBackStage(const FitJobOptions& o, FitJobResult* r) {
+  Rig back;
+  Status s = WrittenRig(o, r, &back);
+  if (!s.ok()) return s;
   Rig& stored = r->stored;
   stored = r->fitted;
   stored.mesh.positions = back.mesh.positions;
   const std::vector<int> to_rig = JointsByName(back.skeleton, stored.skeleton);
   for (int j = 0; j < back.skeleton.size(); ++j) {
     const int rj = to_rig[j];
-    if (rj < 0) return Status::FitFailed("the written glTF has a joint the rig lacks: " + back.skeleton.names[j]);
+    if (rj < 0) return Status::FitFailed("the written file has a joint the rig lacks: " + back.skeleton.names[j]);
     stored.skeleton.inverse_bind[rj] = back.skeleton.inverse_bind[j];
     stored.skeleton.rest[rj] = back.skeleton.rest[j];
   }
@@ -87,6 +132,25 @@ Status ReadBackStage(FitJobResult* r) {
   stored.mwe = back.mwe;
   RemapJoints(to_rig, &stored.mwe.joints);
   return Status::Ok();
+}
+
+// The examples posed as `skinfit eval` of the written file poses them: a
+// joint an example leaves at the fitted rig's rest (no clip moves it, as a
+// structural ancestor) takes the file's rest as read back, which an FBX holds
+// to float precision only.
+ExampleSet PosedAsWritten(const ExampleSet& ex, const Skeleton& fitted, const Skeleton& stored) {
+  ExampleSet out = ex;
+  for (Example& e : out.examples) {
+    for (int j = 0; j < fitted.size() && j < static_cast<int>(e.pose.local.size()); ++j) {
+      const Trs& p = e.pose.local[j];
+      const Trs& rest = fitted.rest[j];
+      if (p.translation == rest.translation && p.rotation.coeffs() == rest.rotation.coeffs() &&
+          p.scale == rest.scale) {
+        e.pose.local[j] = stored.rest[j];
+      }
+    }
+  }
+  return out;
 }
 
 // Stage 3: the final weights (the helpers fixed, when there are any), with
@@ -282,12 +346,13 @@ Status RunStages(const LoadedExamples& in, const FitJobOptions& o, FitJobResult*
   // 5. Write and read back.
   t = Clock::now();
   s = WriteStage(in, o, r);
-  if (s.ok()) s = ReadBackStage(r);
+  if (s.ok()) s = ReadBackStage(o, r);
   r->timings.emplace_back("write", SecondsSince(t));
   if (!s.ok()) return s;
   // 6. Evaluate what was written, and the input weights.
   t = Clock::now();
-  s = EvaluateRig(r->stored, ex, o.threads, &r->metrics);
+  s = EvaluateRig(r->stored, o.fbx ? PosedAsWritten(ex, r->fitted.skeleton, r->stored.skeleton) : ex, o.threads,
+                  &r->metrics);
   r->has_baseline = s.ok() && prior.has_weights();
   if (r->has_baseline) s = EvaluateSets(prior, ex, Deformer::kLbs, o.threads, &r->baseline);
   r->timings.emplace_back("evaluate", SecondsSince(t));

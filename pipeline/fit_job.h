@@ -84,6 +84,10 @@ struct FitJobOptions {
   // The output: binary (.glb) or text (.gltf), and how weights are stored.
   bool binary = true;
   GltfWriteOptions write;
+  // The output is also FBX (made from the glTF, io/fbx_writer.h): the job's
+  // metrics are then those of the FBX as read back (as `skinfit eval` of
+  // that file gives them), not the glTF's.
+  bool fbx = false;
   // Compare the fitted rig with the input weights in a range of motion
   // (solver/range_of_motion.h; needs input weights). Its threads are the
   // job's: leave them unset.
@@ -144,6 +148,7 @@ struct FitJobResult : StageSummary {
   GltfAsset asset;                      // the fitted asset as written
   int skinned_mesh = -1;                // the fitted rig's index in asset.skinned_meshes
   std::string gltf;                     // the file's bytes (.glb or .gltf)
+  std::string fbx;                      // with FitJobOptions::fbx, the FBX file's bytes
   Rig stored;                           // the rig as the file holds it, on fitted's joints
   RigMetrics metrics;                   // of `stored`
   bool has_baseline = false;            // there is a prior (input or bound weights) ...

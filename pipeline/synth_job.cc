@@ -83,19 +83,15 @@ Status ClipPoses(const SynthJobOptions& o, const GltfAsset& asset, int smi, cons
   return Status::Ok();
 }
 
-// Poses from BVH frames a:b.
+// Poses from the BVH frames `frames` names (inclusive, io/bvh_reader.h).
 Status BvhPoses(const SynthJobOptions& o, const Skeleton& sk, const std::string& bvh_in_manifest, SynthJobResult* r) {
   Bvh bvh;
   Status s = ReadBvh(o.bvh, &bvh, &r->warnings);
   if (!s.ok()) return s;
-  int a = 0, b = 0;
-  const size_t colon = o.frames.find(':');
-  if (colon == std::string::npos || !ParseInt(o.frames.substr(0, colon), &a) ||
-      !ParseInt(o.frames.substr(colon + 1), &b) || a < 0 || b > bvh.frame_count || a >= b) {
-    return Status::BadInput(o.bvh + ": frames '" + o.frames + "' are not a range within 0:" +
-                            std::to_string(bvh.frame_count));
-  }
-  for (int f = a; f < b; ++f) {
+  std::vector<int> frames;
+  s = BvhFrameRange(o.frames, bvh.frame_count, o.bvh, &frames);
+  if (!s.ok()) return s;
+  for (int f : frames) {
     ManifestExample e;
     e.name = "frame" + std::to_string(f);
     e.pose_source = bvh_in_manifest;
@@ -207,7 +203,7 @@ bool SynthJobOptions::IsValid(std::string* error,
   if (!(noise >= 0)) return fail(n("noise") + " must be >= 0 (a fraction of the bounding-box diagonal)");
   if (count < 1) return fail(n("count") + " must be >= 1");
   if (holdout_every < 0) return fail(n("holdout_every") + " must be >= 0");
-  if (!bvh.empty() && frames.empty()) return fail(n("bvh") + " needs " + n("frames") + " a:b");
+  if (!bvh.empty() && frames.empty()) return fail(n("bvh") + " needs " + n("frames") + " FIRST:LAST");
   if (!holdout_clips.empty() && clip.empty()) return fail(n("holdout_clips") + " goes with " + n("clip"));
   if (!(max_angle > 0) || !std::isfinite(max_angle)) return fail(n("max_angle") + " must be > 0");
   if (!(still_angle >= 0) || !std::isfinite(still_angle)) return fail(n("still_angle") + " must be >= 0");

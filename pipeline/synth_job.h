@@ -26,7 +26,7 @@ namespace skinfit {
 struct SynthJobOptions {
   // The poses: exactly one of a clip (name or index; `count` evenly spaced
   // times, and as many of each holdout clip, all held out), BVH frames
-  // `frames` ("a:b", half-open) of the file `bvh` (joints matched by name), or
+  // `frames` ("FIRST:LAST[:STEP]", inclusive) of the file `bvh` (joints matched by name), or
   // `random` poses turning every joint by up to max_angle degrees.
   std::string clip;
   int count = 20;

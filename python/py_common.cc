@@ -1,6 +1,7 @@
 #include "python/py_common.h"
 
 #include <cmath>
+#include <sstream>
 
 #include "io/helper_json.h"
 
@@ -39,6 +40,39 @@ Array Expect(py::handle value, const std::string& name, const std::vector<py::ss
   for (py::ssize_t i = 0; i < a.size(); ++i)
     if (!std::isfinite(d[i])) BadArgument(name + ": element " + std::to_string(i) + " is not finite");
   return a;
+}
+
+std::vector<int> ExpectIndices(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape,
+                               long long upper, std::vector<py::ssize_t>* got_shape) {
+  // float64 holds every int32 index exactly, and shows an int64 beyond it
+  // or a fraction as what it is.
+  const Array a = Expect(value, name, shape);
+  if (got_shape) got_shape->assign(a.shape(), a.shape() + a.ndim());
+  std::vector<int> out(static_cast<size_t>(a.size()));
+  const double* d = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i) {
+    if (d[i] != std::floor(d[i]) || d[i] < 0 || d[i] >= static_cast<double>(upper)) {
+      std::ostringstream m;
+      m.precision(17);
+      m << name << ": element " << i << " is " << d[i] << ", not an index from 0 to " << upper - 1;
+      BadArgument(m.str());
+    }
+    out[static_cast<size_t>(i)] = static_cast<int>(d[i]);
+  }
+  return out;
+}
+
+long long IntArgument(py::handle value, const std::string& name, long long lo, long long hi) {
+  if (!py::isinstance<py::int_>(value) || py::isinstance<py::bool_>(value)) {
+    BadArgument(name + ": expected an integer, got " + std::string(py::str(py::type::of(value).attr("__name__"))));
+  }
+  int overflow = 0;
+  const long long v = PyLong_AsLongLongAndOverflow(value.ptr(), &overflow);
+  if (overflow != 0 || v < lo || v > hi) {
+    BadArgument(name + ": " + std::string(py::str(value)) + " is out of range (" + std::to_string(lo) + " to " +
+                std::to_string(hi) + ")");
+  }
+  return v;
 }
 
 Array Matrix3XToArray(const Eigen::Matrix3Xd& m) {

@@ -39,6 +39,15 @@ void Check(const Status& s);
 // A float64 array of exactly `shape` (-1: any extent), or BadInput naming
 // `name` and what it got.
 Array Expect(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape);
+// An array of indices (triangle corners, joint slots) of exactly `shape`:
+// every element a whole number from 0 to upper - 1, else BadInput naming
+// `name`, the element and its value (an int64 2**33 or a float 1.5 is not
+// cut to an int). Row-major.
+std::vector<int> ExpectIndices(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape,
+                               long long upper, std::vector<py::ssize_t>* got_shape = nullptr);
+// A Python int argument from lo to hi, else BadInput naming it (not the
+// TypeError of a C++ int's overflow).
+long long IntArgument(py::handle value, const std::string& name, long long lo, long long hi);
 Array Matrix3XToArray(const Eigen::Matrix3Xd& m);
 Array AffinesToArray(const std::vector<Eigen::Affine3d>& m);
 std::vector<Eigen::Affine3d> ArrayToAffines(const Array& a, size_t first = 0, size_t count = 0);
@@ -67,11 +76,11 @@ struct PyRig {
 py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::vector<std::string>& holdout_clips,
                const std::string& bvh, const std::string& frames, int random, double max_angle, uint64_t seed,
                const std::string& deform, const std::string& helper_joint, double noise, int holdout_every);
-py::dict DecomposeArrays(py::handle rest, py::handle frames, py::object bones, int max_influences, py::object triangles,
-                   py::object holdout, py::object names, double fps, int max_iterations, double tolerance,
-                   int restarts, double smoothness, double anchor, const std::string& start, unsigned seed,
-                   int max_bones,
-                   int threads, const std::string& weights_format, const std::string& format);
+py::dict DecomposeArrays(py::handle rest, py::handle frames, py::object bones, py::object max_influences,
+                         py::object triangles, py::object holdout, py::object names, double fps,
+                         py::object max_iterations, double tolerance, py::object restarts, double smoothness,
+                         double anchor, const std::string& start, py::object seed, py::object max_bones,
+                         py::object threads, const std::string& weights_format, const std::string& format);
 py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
               const std::string& format);
 

@@ -1,8 +1,12 @@
 // skinfit.synth(), skinfit.bind() and skinfit.decompose(): the library's jobs on arrays.
 #include <pybind11/stl.h>
 
+#include <limits>
+#include <map>
+
 #include "io/gltf_writer.h"
 #include "io/manifest.h"
+#include "io/text_util.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/synth_job.h"
@@ -104,11 +108,12 @@ py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string
 
 // decompose(rest, frames, bones=N, ...): `skinfit decompose` on arrays
 // (pipeline/decompose_job.h); nothing is written.
-py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bones, int max_influences,
-                   py::object triangles_in, py::object holdout_in, py::object names_in, double fps,
-                   int max_iterations, double tolerance, int restarts, double smoothness, double anchor, const std::string& start,
-                   unsigned seed, int max_bones, int threads, const std::string& weights_format,
-                   const std::string& format) {
+py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bones, py::object max_influences,
+                         py::object triangles_in, py::object holdout_in, py::object names_in, double fps,
+                         py::object max_iterations, double tolerance, py::object restarts, double smoothness,
+                         double anchor, const std::string& start, py::object seed, py::object max_bones,
+                         py::object threads, const std::string& weights_format, const std::string& format) {
+  constexpr long long kInt = std::numeric_limits<int>::max();
   const Array rest = Expect(rest_in, "rest", {-1, 3});
   const py::ssize_t v_count = rest.shape(0);
   const Array frames = Expect(frames_in, "frames", {-1, v_count, 3});
@@ -117,24 +122,21 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bo
   DecomposeJobOptions o;
   if (py::isinstance<py::str>(bones) && bones.cast<std::string>() == "auto") {
     o.choose_bones = true;
-    o.bone_grid = BoneGridUpTo(max_bones);
+    o.bone_grid = BoneGridUpTo(static_cast<int>(IntArgument(max_bones, "max_bones", 1, kInt)));
   } else {
-    try {
-      o.solve.bones = bones.cast<int>();
-    } catch (const py::cast_error&) {
-      BadArgument("bones: expected a count or 'auto'");
-    }
+    if (!py::isinstance<py::int_>(bones)) BadArgument("bones: expected a count or 'auto'");
+    o.solve.bones = static_cast<int>(IntArgument(bones, "bones", -kInt, kInt));
   }
-  o.solve.max_influences = max_influences;
-  o.solve.max_iterations = max_iterations;
+  o.solve.max_influences = static_cast<int>(IntArgument(max_influences, "max_influences", -kInt, kInt));
+  o.solve.max_iterations = static_cast<int>(IntArgument(max_iterations, "max_iterations", -kInt, kInt));
   o.solve.tolerance = tolerance;
-  o.solve.restarts = restarts;
+  o.solve.restarts = static_cast<int>(IntArgument(restarts, "restarts", -kInt, kInt));
   o.solve.smoothness = smoothness;
   o.solve.anchor = anchor;
   if (start != "split" && start != "kmeans") BadArgument("start: expected 'split' or 'kmeans', got '" + start + "'");
   o.solve.start = start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
-  o.solve.seed = seed;
-  o.threads = threads;
+  o.solve.seed = static_cast<unsigned>(IntArgument(seed, "seed", 0, std::numeric_limits<unsigned>::max()));
+  o.threads = static_cast<int>(IntArgument(threads, "threads", -kInt, kInt));
   if (!ParseWeightsFormat(weights_format, &o.write.weights_format)) {
     BadArgument("weights_format: expected 'float', 'u16' or 'u8', got '" + weights_format + "'");
   }
@@ -151,11 +153,11 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bo
   for (py::ssize_t v = 0; v < v_count; ++v)
     for (int c = 0; c < 3; ++c) in.rest.positions(c, v) = rest.data()[v * 3 + c];
   if (!triangles_in.is_none()) {
-    const IntArray t = py::cast<IntArray>(triangles_in);
-    if (t.ndim() != 2 || t.shape(1) != 3) BadArgument("triangles: expected shape (T, 3)");
-    in.rest.triangles.resize(3, t.shape(0));
-    for (py::ssize_t i = 0; i < t.shape(0); ++i)
-      for (int c = 0; c < 3; ++c) in.rest.triangles(c, i) = t.data()[i * 3 + c];
+    std::vector<py::ssize_t> shape;
+    const std::vector<int> t = ExpectIndices(triangles_in, "triangles", {-1, 3}, v_count, &shape);
+    in.rest.triangles.resize(3, shape[0]);
+    for (py::ssize_t i = 0; i < shape[0]; ++i)
+      for (int c = 0; c < 3; ++c) in.rest.triangles(c, i) = t[i * 3 + c];
   }
   Check(in.rest.Validate());
   std::vector<char> held(f_count, 0);
@@ -169,6 +171,14 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bo
   if (!names_in.is_none()) names = names_in.cast<std::vector<std::string>>();
   if (!names.empty() && static_cast<py::ssize_t>(names.size()) != f_count) {
     BadArgument("names: " + std::to_string(names.size()) + " names for " + std::to_string(f_count) + " frames");
+  }
+  std::map<std::string, size_t> first_use;
+  for (size_t i = 0; i < names.size(); ++i) {
+    const auto [it, fresh] = first_use.emplace(names[i], i);
+    if (!fresh) {
+      BadArgument("names: frame " + std::to_string(i) + " is named '" + PrintableText(names[i]) + "', as frame " +
+                  std::to_string(it->second) + " is: frame names are unique");
+    }
   }
   for (int pass = 0; pass < 2; ++pass) {
     for (py::ssize_t f = 0; f < f_count; ++f) {

@@ -22,6 +22,7 @@
 #include "model/dqs.h"
 #include "model/lbs.h"
 #include "model/pose.h"
+#include "model/work_limits.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
 #include "pipeline/job_pages.h"
@@ -121,7 +122,7 @@ Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& def
     const Array rest = Expect(d["rest"], "rig['rest']", {-1, 3});
     const py::ssize_t v = rest.shape(0);
     const Array w = Expect(d["weights"], "rig['weights']", {v, -1});
-    const Array jf = Expect(d["joints"], "rig['joints']", {v, w.shape(1)});
+    const std::vector<int> jf = ExpectIndices(d["joints"], "rig['joints']", {v, w.shape(1)}, kMaxJointsCeiling);
     rig.mesh.positions.resize(3, v);
     for (py::ssize_t i = 0; i < v; ++i)
       for (int c = 0; c < 3; ++c) rig.mesh.positions(c, i) = rest.data()[3 * i + c];
@@ -130,7 +131,7 @@ Array Skin(py::object rig_or_arrays, py::handle matrices, const std::string& def
     rig.weights.weights.resize(k, v);
     for (py::ssize_t i = 0; i < v; ++i)
       for (int s = 0; s < k; ++s) {
-        rig.weights.joints(s, i) = static_cast<int>(jf.data()[k * i + s]);
+        rig.weights.joints(s, i) = jf[k * i + s];
         rig.weights.weights(s, i) = w.data()[k * i + s];
       }
     if (d.contains("inverse_binds")) {
@@ -584,12 +585,13 @@ PYBIND11_MODULE(skinfit, m) {
         "a dict of names, poses (E, J, 4, 4 local), targets (E, V, 3), holdout (indices), the known answer "
         "(truth_joint_names, truth_joints / truth_weights (V, K), truth_helpers), noise_sigma and the manifest "
         "(a dict).");
-  m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), py::kw_only(), py::arg("bones") = 16,
-        py::arg("max_influences") = 4, py::arg("triangles") = py::none(), py::arg("holdout") = py::none(),
-        py::arg("names") = py::none(), py::arg("fps") = 24.0, py::arg("max_iterations") = 30,
-        py::arg("tolerance") = 1e-3, py::arg("restarts") = 0, py::arg("smoothness") = 0.0, py::arg("anchor") = 10.0,
-        py::arg("start") = "split",
-        py::arg("seed") = 1, py::arg("max_bones") = 256, py::arg("threads") = 0, py::arg("weights_format") = "float",
+  m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), py::kw_only(),
+        py::arg("bones") = py::int_(16), py::arg("max_influences") = py::int_(4), py::arg("triangles") = py::none(),
+        py::arg("holdout") = py::none(), py::arg("names") = py::none(), py::arg("fps") = 24.0,
+        py::arg("max_iterations") = py::int_(30), py::arg("tolerance") = 1e-3, py::arg("restarts") = py::int_(0),
+        py::arg("smoothness") = 0.0, py::arg("anchor") = 10.0, py::arg("start") = "split",
+        py::arg("seed") = py::int_(1), py::arg("max_bones") = py::int_(256), py::arg("threads") = py::int_(0),
+        py::arg("weights_format") = "float",
         py::arg("format") = "glb",
         "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "
         "(V, 3), frames (F, V, 3), bones a count or 'auto' (chosen on the held-out frames), triangles (T, 3) for "

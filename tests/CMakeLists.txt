@@ -66,6 +66,7 @@ skinfit_test(io_test
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc
   io/helper_json_test.cc
+  io/isolated_call_test.cc
   io/manifest_test.cc
   io/npy_test.cc
   io/obj_io_test.cc

@@ -370,7 +370,7 @@ INSTANTIATE_TEST_SUITE_P(
             [](CliTest* t, auto path) {
               return Pose(Fixture("bvh/bvhpython_test_freebvh.bvh")) + path("out.json") + "' --frames 10:100";
             },
-            2, "bvhpython_test_freebvh.bvh: frames '10:100' are not a range within 0:69"},
+            2, "bvhpython_test_freebvh.bvh: --frames '10:100': frame 100 is past the last frame, 68"},
         Row{"OBJ face index out of range",
             [](CliTest* t, auto path) {
               std::ofstream(path("bad.obj")) << "v 0 0 0\nv 1 0 0\nf 1 2 3\n";

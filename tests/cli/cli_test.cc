@@ -62,7 +62,7 @@ TEST_F(CliTest, PoseMatchesTheThreeJsReference) {
 }
 
 TEST_F(CliTest, PoseBvhMatchesTheBlenderReference) {
-  ASSERT_EQ(Run("pose -q --rig " + Fixture("bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh") + " --frames 0:120 --out " +
+  ASSERT_EQ(Run("pose -q --rig " + Fixture("bvh/pymo_AV_8Walk_Meredith_HVHA_Rep1.bvh") + " --frames 0:119 --out " +
                 Path("joints.json")),
             0)
       << out_;
@@ -146,9 +146,11 @@ TEST_F(CliTest, BadInputsExitWith2NameTheFileAndWriteNothing) {
   EXPECT_NE(out_.find(Path("missing.glb") + ": cannot open"), std::string::npos) << out_;
   EXPECT_EQ(Run("pose --rig " + Fixture("gltf/Fox.glb") + " --clip Swim --out " + Path("m.json")), 2);
   EXPECT_NE(out_.find("no animation 'Swim' (has 'Survey', 'Walk', 'Run')"), std::string::npos) << out_;
-  EXPECT_EQ(Run("pose --rig " + Fixture("bvh/bvhpython_test_freebvh.bvh") + " --frames 60:70 --out " + Path("m.json")),
+  EXPECT_EQ(Run("pose --rig " + Fixture("bvh/bvhpython_test_freebvh.bvh") + " --frames 60:69 --out " + Path("m.json")),
             2);
-  EXPECT_NE(out_.find("frames '60:70' are not a range within 0:69"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("--frames '60:69': frame 69 is past the last frame, 68 (a half-open end: write 60:68"),
+            std::string::npos)
+      << out_;
   EXPECT_FALSE(Exists(Path("m.json")));
 }
 

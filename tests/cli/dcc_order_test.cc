@@ -1,14 +1,18 @@
 // Targets in the DCC's own vertex order (issue: studio files you can trust):
 // an FBX rig fitted to OBJ targets whose vertex i is the file's control
 // point i (Blender's FBX importer's posed meshes, fixtures/reference), the
-// same targets shuffled refused, and the probe's defects as commands.
+// same targets shuffled refused, and the probe's defects as commands (FBX
+// output reported as read back, a batch job's lock, the time limit reaching
+// the FBX parser).
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <random>
 
+#include "io/batch_files.h"
 #include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
@@ -121,6 +125,75 @@ TEST_F(DccOrderTest, DecomposeRefusesNegativeRestartsAndAnEmptyBoneCount) {
   EXPECT_EQ(Run("decompose '" + Path("seq.json") + "' --bones '' --out '" + Path("out.glb") + "' -q"), 1);
   EXPECT_NE(out_.find("--bones"), std::string::npos) << out_;
   EXPECT_FALSE(std::ifstream(Path("out.glb")).good());
+}
+
+// `fit --out X.fbx` reports the FBX as read back: `eval` of the written
+// file (an independent read: the FBX reader, the poses resampled onto the
+// file's skeleton) gives the report's numbers, which are not the glTF's
+// (FBX holds its transforms to float precision through the reader).
+TEST_F(DccOrderTest, FbxOutputIsReportedAsReadBack) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 12 --out " + Path("set")), 0)
+      << out_;
+  auto report = [&](const std::string& name) {
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path(name), &text).ok()) << name;
+    return nlohmann::json::parse(text)["fitted"];
+  };
+  for (const char* out : {"fit.fbx", "fit.glb"}) {
+    ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path(out) + " --report " + Path(out) + ".json"), 0)
+        << out_;
+    ASSERT_EQ(Run("eval -q " + Path("set/manifest.json") + " --rig " + Path(out) + " --report " + Path(out) + ".eval.json"),
+              0)
+        << out_;
+    for (const char* set : {"training", "holdout"}) {
+      const double fitted = report(std::string(out) + ".json")[set]["erms"].get<double>();
+      const double evaluated = report(std::string(out) + ".eval.json")[set]["erms"].get<double>();
+      EXPECT_NEAR(fitted, evaluated, 1e-9 * evaluated) << out << " " << set;
+    }
+  }
+  // CesiumMan's LBS examples fit to float rounding: the FBX's rounding is
+  // the larger (1.5e-5 against 7e-7 measured), and the report shows it.
+  EXPECT_GT(report("fit.fbx.json")["training"]["erms"].get<double>(),
+            5 * report("fit.glb.json")["training"]["erms"].get<double>());
+}
+
+// Two batch tasks given one job fit it once: the second finds its lock
+// held, moves on and writes nothing of it; with the lock free it fits.
+TEST_F(DccOrderTest, ABatchJobWhoseLockIsHeldIsLeftToItsHolder) {
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/RiggedSimple.glb") + " --clip 0 --count 6 --out " + Path("a")), 0)
+      << out_;
+  Write("jobs.jsonl", "{\"name\": \"a\", \"manifest\": \"a/manifest.json\"}\n");
+  ASSERT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("out") + " --max-seconds 600"), 0) << out_;
+  std::filesystem::remove(Path("out/a.status.json"));
+  std::filesystem::remove(Path("out/a.glb"));
+  {
+    JobLock other_task;
+    bool busy = true;
+    ASSERT_TRUE(other_task.TryAcquire(Path("out/a.lock"), &busy).ok());
+    ASSERT_FALSE(busy);
+    EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 0) << out_;
+    EXPECT_NE(out_.find("a: busy (another task holds " + Path("out/a.lock") + " and fits this job)"),
+              std::string::npos)
+        << out_;
+    EXPECT_FALSE(Exists(Path("out/a.glb")) || Exists(Path("out/a.status.json")));
+  }
+  EXPECT_EQ(Run("batch " + Path("jobs.jsonl") + " --out-dir " + Path("out")), 0) << out_;
+  EXPECT_NE(out_.find("a: fitted"), std::string::npos) << out_;
+  EXPECT_TRUE(Exists(Path("out/a.glb")));
+}
+
+// batch --max-seconds with an FBX rig: the limit reaches the parser's child
+// process; the job is timed_out (retry), not bad input.
+TEST_F(DccOrderTest, BatchTimeLimitReachesTheFbxParser) {
+  Manifest({});
+  Write("jobs.jsonl", "{\"name\": \"f\", \"manifest\": \"" + Path("manifest.json") + "\"}\n");
+  EXPECT_EQ(Run("batch -q " + Path("jobs.jsonl") + " --out-dir " + Path("out") + " --max-seconds 1e-9"), 4) << out_;
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Path("out/f.status.json"), &text).ok());
+  const nlohmann::json st = nlohmann::json::parse(text);
+  EXPECT_EQ(st["status"], "timed_out") << text;
+  EXPECT_EQ(st["exit_class"], "retry");
+  EXPECT_FALSE(Exists(Path("out/f.glb")));
 }
 
 }  // namespace

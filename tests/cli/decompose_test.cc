@@ -2,7 +2,7 @@
 // CesiumMan and Fox (targets written by `skinfit synth`), the written glTF
 // played by three.js as an independent scorer, the bone count chosen on
 // held-out frames, thread independence, .npy frames with an OBJ rest, and
-// the catalogue rows of bad sequences (docs/bad_inputs.md 94-101).
+// the catalogue rows of bad sequences (docs/bad_inputs.md 94-104, 112-114).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -361,7 +361,25 @@ INSTANTIATE_TEST_SUITE_P(
               const std::string seq = SmallSequence(t, path);
               return "decompose '" + seq + "' --bones 2 --out '" + path("set/targets/clip0_000.obj") + "'";
             },
-            1, "--out must end in .glb, .gltf or .fbx"}));
+            1, "--out must end in .glb, .gltf or .fbx"},
+        Row{"an fps a frame's float time cannot hold",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path, {{"fps", 1e-40}}), path); }, 2,
+            "set/sequence.json: field 'fps' is 1e-40; frames per second must be from 0.001 to 1e6"},
+        Row{"more vertex-frames than the limit (refused before a frame is read: a missing one is not reached)",
+            [](CliTest* t, auto path) {
+              const std::string seq = SmallSequence(t, path);
+              std::remove(path("set/targets/clip0_004.obj").c_str());
+              return Decompose(seq, path, "--bones 2 --max-vertex-frames 500");
+            },
+            2,
+            "set/sequence.json: 6 frames of 96 vertices are 576 vertex-frames, more than the limit of 500 "
+            ".*raise the limit with --max-vertex-frames"},
+        Row{"--rig naming a BVH",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path), path,
+                               "--rig '" + Fixture("bvh/bvhpython_test_freebvh.bvh") + "'");
+            },
+            2, "bvhpython_test_freebvh.bvh: not a rig file: a rig is a glTF .* a BVH is a skeleton without a mesh"}));
 
 }  // namespace
 }  // namespace skinfit

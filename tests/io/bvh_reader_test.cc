@@ -196,5 +196,35 @@ TEST(BvhReaderTest, EmptyAndMissingFiles) {
   EXPECT_NE(s.message().find("/nonexistent/x.bvh: cannot open"), std::string::npos);
 }
 
+// --frames ranges are 0-based and inclusive at both ends, as the Blender
+// tool's; the half-open spelling of a whole file is refused with the fix.
+TEST(BvhFrameRangeTest, InclusiveRangesAndTheirErrors) {
+  std::vector<int> f;
+  ASSERT_TRUE(BvhFrameRange("0:9", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({0, 1, 2, 3, 4, 5, 6, 7, 8, 9}));
+  ASSERT_TRUE(BvhFrameRange("2:8:3", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({2, 5, 8}));
+  ASSERT_TRUE(BvhFrameRange("2:9:3", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({2, 5, 8}));
+  ASSERT_TRUE(BvhFrameRange("5", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({5}));
+  ASSERT_TRUE(BvhFrameRange(":2", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({0, 1, 2}));
+  ASSERT_TRUE(BvhFrameRange("7:", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({7, 8, 9}));
+  ASSERT_TRUE(BvhFrameRange("4:4", 10, "a.bvh", &f).ok());
+  EXPECT_EQ(f, std::vector<int>({4}));
+  Status s = BvhFrameRange("0:10", 10, "a.bvh", &f);
+  EXPECT_EQ(s.message(),
+            "a.bvh: --frames '0:10': frame 10 is past the last frame, 9 (a half-open end: write 0:9 for the frames up "
+            "to the last) (ranges are FIRST:LAST[:STEP], 0-based and inclusive; this file's frames are 0:9)");
+  s = BvhFrameRange("3:40", 10, "a.bvh", &f);
+  EXPECT_NE(s.message().find("frame 40 is past the last frame, 9 (ranges"), std::string::npos) << s.message();
+  for (const char* bad : {"4:2", "0:9:0", "0:9:-1", "-1:3", "a:3", "1:b", "1:2:3:4", "", "1.5:3", "10"}) {
+    EXPECT_EQ(BvhFrameRange(bad, 10, "a.bvh", &f).code(), StatusCode::kBadInput) << bad;
+  }
+  EXPECT_NE(BvhFrameRange("4:2", 10, "a.bvh", &f).message().find("FIRST is after LAST"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace skinfit

@@ -508,7 +508,10 @@ INSTANTIATE_TEST_SUITE_P(
                       (*m)["examples"][0]["target_object"] = "Lamp";
                     },
                     "rig.glb: no mesh node 'Lamp'; it has '"},
-        BadManifest{"fps not positive", [](nlohmann::json* m) { (*m)["fps"] = 0; }, "field 'fps' must be > 0"},
+        BadManifest{"fps not positive", [](nlohmann::json* m) { (*m)["fps"] = 0; },
+                    "field 'fps' is 0; frames per second must be from 0.001 to 1e6"},
+        BadManifest{"fps too small for float times", [](nlohmann::json* m) { (*m)["fps"] = 1e-40; },
+                    "field 'fps' is 1e-40; frames per second must be from 0.001 to 1e6"},
         BadManifest{"time out of range", [](nlohmann::json* m) { (*m)["examples"][2]["time"] = 9.0; },
                     "example 'c': time 9.000000 is outside animation"},
         BadManifest{"frame out of range",

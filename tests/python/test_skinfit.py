@@ -363,3 +363,38 @@ def test_decompose_on_arrays_plays_its_own_numbers():
         skinfit.decompose(rest, frames, bones=0)
     with pytest.raises(skinfit.BadInput, match="frames"):
         skinfit.decompose(rest, frames[:, :10], bones=4)
+
+
+def test_decompose_refuses_indices_and_counts_it_cannot_hold():
+    rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    rest = skinfit.skin(rig, skinfit.pose(rig))
+    frames = np.stack([rest, rest + 0.01, rest - 0.01])
+    tri = rig.triangles.astype(np.int64)
+    # int64 2**33 would wrap to vertex 0 as int32; a float index is not cut.
+    wrapped = tri.copy()
+    wrapped[5, 1] = 2**33
+    with pytest.raises(skinfit.BadInput, match=r"triangles: element 16 is 8589934592, not an index from 0 to 3272"):
+        skinfit.decompose(rest, frames, bones=2, triangles=wrapped)
+    with pytest.raises(skinfit.BadInput, match=r"triangles: element 0 is 1.5, not an index"):
+        skinfit.decompose(rest, frames, bones=2, triangles=np.array([[1.5, 2, 3]]))
+    with pytest.raises(skinfit.BadInput, match=r"triangles: element 2 is 3273, not an index from 0 to 3272"):
+        skinfit.decompose(rest, frames, bones=2, triangles=np.array([[0, 1, 3273]]))
+    # Frame names are unique, as the command's are.
+    with pytest.raises(skinfit.BadInput, match=r"names: frame 2 is named 'a', as frame 0 is"):
+        skinfit.decompose(rest, frames, bones=2, names=["a", "b", "a"])
+    # Counts beyond a C++ int are BadInput naming the argument, not TypeError.
+    with pytest.raises(skinfit.BadInput, match=r"max_influences: 8589934592 is out of range"):
+        skinfit.decompose(rest, frames, bones=2, max_influences=2**33)
+    with pytest.raises(skinfit.BadInput, match=r"max_iterations: expected an integer, got float"):
+        skinfit.decompose(rest, frames, bones=2, max_iterations=2.5)
+    with pytest.raises(skinfit.BadInput, match=r"seed: -1 is out of range"):
+        skinfit.decompose(rest, frames, bones=2, seed=-1)
+    # Whole-number int64 and float triangles that are indices are taken as they are.
+    d = skinfit.decompose(rest, frames, bones=2, triangles=tri, max_iterations=3)
+    e = skinfit.decompose(rest, frames, bones=2, triangles=tri.astype(np.float64), max_iterations=3)
+    assert np.array_equal(d["weights"], e["weights"])
+    # skin() on a dict: joint slots are indices too.
+    w = skinfit.decompose(rest, frames, bones=2, max_iterations=3)
+    arrays = {"rest": rest, "joints": w["joints"].astype(np.float64) + 0.5, "weights": w["weights"]}
+    with pytest.raises(skinfit.BadInput, match=r"rig\['joints'\]: element 0 is .*\.5, not an index"):
+        skinfit.skin(arrays, w["matrices"][0], space="global")

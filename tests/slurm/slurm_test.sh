@@ -71,7 +71,16 @@ kill -TERM $pid
 code=0; wait $pid || code=$?
 [ $code -eq 4 ] || { echo "SIGTERM: exit $code, expected 4"; exit 1; }
 grep -q '"status": "interrupted"' pre/slow.status.json
-[ ! -e pre/slow.glb ] && [ ! -e pre/slow.report.json ] && [ -z "$(ls pre | grep -v status.json)" ]
+# (The job's lock file stays: the kernel released the lock with the process.)
+[ ! -e pre/slow.glb ] && [ ! -e pre/slow.report.json ] && [ -z "$(ls pre | grep -v -e status.json -e '^slow.lock$')" ]
 "$skinfit" batch -q slow.jsonl --out-dir pre --threads 2
 grep -q '"status": "fitted"' pre/slow.status.json && [ -s pre/slow.glb ]
+# Two tasks given one job at once (a resubmission while the first runs): one
+# fits it, the other finds its lock held and moves on (exit 0).
+"$skinfit" batch slow.jsonl --out-dir twice --threads 1 2> twice1.log & pid=$!
+sleep 0.5
+"$skinfit" batch slow.jsonl --out-dir twice --threads 1 2> twice2.log
+wait $pid
+grep -q "slow: busy" twice2.log || { echo "second task: $(cat twice2.log)"; exit 1; }
+grep -q "slow: fitted" twice1.log || { echo "first task: $(cat twice1.log)"; exit 1; }
 echo "slurm test: passed"
