@@ -18,18 +18,13 @@ namespace {
 // The rig to bind and the asset that will hold it: the glTF's skinned mesh,
 // or a new asset for a BVH skeleton with an OBJ rest mesh.
 int LoadBindRig(const BindArgs& args, GltfAsset* asset, int* skinned_mesh, Rig* rig, std::ostream& err) {
+  if (!args.rig.empty()) {
+    const int code = ReadRigMesh(args.rig, args.mesh, args.common, asset, skinned_mesh, err);
+    if (code == kExitOk) *rig = asset->skinned_meshes[*skinned_mesh].rig;
+    return code;
+  }
   Warnings warnings;
   Status s;
-  if (!args.rig.empty()) {
-    s = ReadRigAsset(args.rig, asset, &warnings, args.common.Uris());
-    PrintWarnings(warnings, args.common, err);
-    if (!s.ok()) return Fail(s, err);
-    int code = kExitOk;
-    *skinned_mesh = ChooseSkinnedMesh(args.rig, args.mesh, *asset, &code, err);
-    if (*skinned_mesh < 0) return code;
-    *rig = asset->skinned_meshes[*skinned_mesh].rig;
-    return kExitOk;
-  }
   Bvh bvh;
   s = ReadBvhObjRig(args.skeleton, args.rest, rig, &bvh, &warnings);
   PrintWarnings(warnings, args.common, err);

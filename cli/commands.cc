@@ -457,6 +457,17 @@ int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const Glt
   return -1;
 }
 
+int ReadRigMesh(const std::string& rig, const std::string& mesh, const CommonFlags& common, GltfAsset* asset,
+                int* skinned_mesh, std::ostream& err) {
+  Warnings warnings;
+  Status s = ReadRigAsset(rig, asset, &warnings, common.Uris());
+  PrintWarnings(warnings, common, err);
+  if (!s.ok()) return Fail(s, err);
+  int code = kExitOk;
+  *skinned_mesh = ChooseSkinnedMesh(rig, mesh, *asset, &code, err);
+  return *skinned_mesh < 0 ? code : kExitOk;
+}
+
 std::string RigOutputProblem(const std::string& out) {
   if (IsGltfFile(out) || KindOfFile(out) == FileKind::kFbx) return "";
   if (KindOfFile(out) == FileKind::kCollada) {

@@ -16,6 +16,7 @@
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
 #include "pipeline/job_pages.h"
+#include "pipeline/rom_job.h"
 #include "pipeline/synth_job.h"
 
 namespace skinfit {
@@ -72,6 +73,12 @@ struct GltfAsset;
 // *exit_code set, when there is none or the choice is ambiguous.
 int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
                       std::ostream& err);
+
+// Reads the rig file `rig` (ReadRigAsset, its warnings printed) and chooses
+// its skinned mesh `mesh` (ChooseSkinnedMesh): kExitOk with *asset and
+// *skinned_mesh set, or the exit code after printing the error.
+int ReadRigMesh(const std::string& rig, const std::string& mesh, const CommonFlags& common, GltfAsset* asset,
+                int* skinned_mesh, std::ostream& err);
 
 struct InspectArgs {
   std::string file;
@@ -195,6 +202,15 @@ struct BindArgs {
   CommonFlags common;
 };
 
+struct RomArgs {
+  std::string rig;   // a glTF, FBX or Collada rig
+  std::string mesh;  // its skinned mesh node name or index ("" = the only one)
+  std::string out;   // ROM.glb / .gltf / .fbx; the frames' listing beside it (ROM.json)
+  RomJobOptions job;
+  CommonFlags common;
+};
+
+int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err);
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err);
 int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err);
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err);

@@ -169,13 +169,8 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (!options.IsValid(&usage, flag)) return Usage(usage, err);
   if (args.out.empty()) return Usage("--out DIR is required", err);
   GltfAsset asset;
-  Warnings warnings;
-  Status s = ReadRigAsset(args.rig, &asset, &warnings, args.common.Uris());
-  PrintWarnings(warnings, args.common, err);
-  if (!s.ok()) return Fail(s, err);
-  int code = kExitOk;
-  const int smi = ChooseSkinnedMesh(args.rig, args.mesh, asset, &code, err);
-  if (smi < 0) return code;
+  int smi = -1;
+  if (const int code = ReadRigMesh(args.rig, args.mesh, args.common, &asset, &smi, err); code != kExitOk) return code;
   // The output folder: built under a temporary name, renamed at the end.
   std::error_code ec;
   if (fs::exists(args.out, ec) && !(fs::is_directory(args.out, ec) && fs::is_empty(args.out, ec))) {
@@ -185,7 +180,7 @@ int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
   if (out_abs.filename().empty()) out_abs = out_abs.parent_path();  // "DIR/"
   ProgressPrinter progress(err, args.common.quiet);
   SynthJobResult result;
-  s = RunSynthJob(asset, smi, RelativeTo(args.rig, out_abs), args.rig,
+  Status s = RunSynthJob(asset, smi, RelativeTo(args.rig, out_abs), args.rig,
                   options.bvh.empty() ? "" : RelativeTo(options.bvh, out_abs), options, &result,
                   [&](const std::string& stage, double f) { return progress(stage, f); });
   progress.Finish();

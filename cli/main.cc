@@ -229,6 +229,30 @@ CLI::App* AddBatchReport(CLI::App* app, skinfit::BatchReportArgs& report) {
   return cmd;
 }
 
+// `skinfit rom`: its flags into *r.
+CLI::App* AddRom(CLI::App* app, skinfit::RomArgs& r) {
+  CLI::App* cmd = app->add_subcommand("rom", "Make a range-of-motion clip a DCC plays on the character (to bake a deformer)");
+  cmd->add_option("--rig", r.rig, "A glTF, FBX or Collada rig")->required();
+  cmd->add_option("--mesh", r.mesh, "Skinned mesh node name or index (default: the only one)");
+  cmd->add_option("--out", r.out, "ROM.glb, .gltf or .fbx (the rig with the animation \"rom\"); ROM.json beside it lists "
+                  "the frames")->required();
+  skinfit::RomJobOptions& o = r.job;
+  cmd->add_option("--angle", o.angle_degrees, "Each joint's turn each way about each local axis, degrees (without --from)")
+      ->default_str("45");
+  cmd->add_option("--from", o.from, "Clips of the rig (names or indices) whose turns give each joint's range, and whose "
+                  "poses are perturbed")->delimiter(',');
+  cmd->add_option("--steps", o.steps, "Frames per direction of a single-joint turn")->default_str("2");
+  cmd->add_option("--min-angle", o.min_degrees, "With --from: leave out a direction turned less, degrees")
+      ->default_str("5");
+  cmd->add_flag("!--no-chains", o.chains, "Leave out the frames that turn a chain of joints together");
+  cmd->add_option("--around", o.around, "With --from: perturbed poses per clip")->default_str("8");
+  cmd->add_option("--around-angle", o.around_degrees, "Their extra turn per joint at most, degrees")->default_str("15");
+  cmd->add_option("--seed", o.seed, "Seed of the perturbations")->default_str("1");
+  cmd->add_option("--fps", o.fps, "Frame i is keyed at i / fps")->default_str("24");
+  AddCommon(cmd, &r.common);
+  return cmd;
+}
+
 // A subcommand: its flags' parser, the flags every command has, its run.
 struct Command {
   CLI::App* cmd = nullptr;
@@ -261,6 +285,7 @@ int main(int argc, char** argv) {
   Register(&app, &commands, AddFit, skinfit::RunFit);
   Register(&app, &commands, AddEval, skinfit::RunEval);
   Register(&app, &commands, AddBind, skinfit::RunBind);
+  Register(&app, &commands, AddRom, skinfit::RunRom);
   Register(&app, &commands, AddDecompose, skinfit::RunDecompose);
   Register(&app, &commands, AddBatch, skinfit::RunBatch);
   Register(&app, &commands, AddBatchReport, skinfit::RunBatchReport);

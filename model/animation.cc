@@ -151,4 +151,29 @@ Pose PoseAt(const Skeleton& skeleton, const Clip& clip, double t) {
   return pose;
 }
 
+Clip ClipFromPoses(const std::string& name, const std::vector<Pose>& poses, const std::vector<double>& times,
+                   int first_joint, int joint_end) {
+  Clip clip;
+  clip.name = name;
+  for (int j = first_joint; j < joint_end; ++j) {
+    Channel t, q;
+    t.joint = q.joint = j;
+    t.path = ChannelPath::kTranslation;
+    q.path = ChannelPath::kRotation;
+    t.times = q.times = times;
+    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const Trs& l = poses[i].local[j];
+      for (int c = 0; c < 3; ++c) t.values.push_back(l.translation[c]);
+      Eigen::Quaterniond r = l.rotation.normalized();
+      if (r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() *= -1;
+      previous = r;
+      for (double c : {r.x(), r.y(), r.z(), r.w()}) q.values.push_back(c);
+    }
+    clip.channels.push_back(std::move(t));
+    clip.channels.push_back(std::move(q));
+  }
+  return clip;
+}
+
 }  // namespace skinfit

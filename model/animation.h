@@ -54,6 +54,14 @@ void SampleClip(const Clip& clip, double t, Pose* pose);
 // The skeleton's rest pose with the clip applied at time t.
 Pose PoseAt(const Skeleton& skeleton, const Clip& clip, double t);
 
+// A clip `name` keyed at times[i] with poses[i] (times strictly increasing):
+// joints [first_joint, joint_end) each a linear translation and rotation
+// channel, rotations kept on one hemisphere from key to key (so that slerp
+// takes the short way). What a clip made of solved or generated poses is
+// (decompose's "decomposed", rom's "rom").
+Clip ClipFromPoses(const std::string& name, const std::vector<Pose>& poses, const std::vector<double>& times,
+                   int first_joint, int joint_end);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_MODEL_ANIMATION_H_

@@ -77,37 +77,20 @@ ExampleSet ChoiceFrames(const ExampleSet& frames, int* held) {
   return c;
 }
 
-// Poses as the clip "decomposed": joints [first, J) each a translation and a
-// rotation channel with a key per frame at (its index in the file) / fps,
-// rotations kept on one hemisphere.
+// Poses as the clip "decomposed": joints [first, J) keyed per frame at (its
+// index in the file) / fps.
 Clip PoseClip(const std::vector<Pose>& poses, const LoadedSequence& in, int first, int joints) {
-  Clip clip;
-  clip.name = kDecomposedClip;
   const int f_count = static_cast<int>(poses.size());
   std::vector<int> by_time(f_count);
   for (int e = 0; e < f_count; ++e) by_time[in.order[e]] = e;
-  for (int j = first; j < joints; ++j) {
-    Channel t, q;
-    t.joint = q.joint = j;
-    t.path = ChannelPath::kTranslation;
-    q.path = ChannelPath::kRotation;
-    Eigen::Quaterniond previous = Eigen::Quaterniond::Identity();
-    for (int i = 0; i < f_count; ++i) {
-      const Trs& l = poses[by_time[i]].local[j];
-      t.times.push_back(i / in.fps);
-      q.times.push_back(i / in.fps);
-      for (int c = 0; c < 3; ++c) t.values.push_back(l.translation[c]);
-      Eigen::Quaterniond r = l.rotation.normalized();
-      if (r.coeffs().dot(previous.coeffs()) < 0) r.coeffs() *= -1;
-      previous = r;
-      for (double c : {r.x(), r.y(), r.z(), r.w()}) q.values.push_back(c);
-    }
-    clip.channels.push_back(std::move(t));
-    clip.channels.push_back(std::move(q));
+  std::vector<Pose> ordered;
+  std::vector<double> times;
+  for (int i = 0; i < f_count; ++i) {
+    ordered.push_back(poses[by_time[i]]);
+    times.push_back(i / in.fps);
   }
-  return clip;
+  return ClipFromPoses(kDecomposedClip, ordered, times, first, joints);
 }
-
 
 double KeptTraining(const DecomposeSummary& s) {
   return s.best_iteration > 0 ? s.history[s.best_iteration - 1].training_rmse : std::nan("");

@@ -88,11 +88,13 @@ skinfit_test(solver_test
   solver/validation_test.cc
   solver/weight_fit_test.cc)
 
-skinfit_test(pipeline_test pipeline/fit_job_test.cc pipeline/fit_options_test.cc pipeline/html_report_test.cc)
+skinfit_test(pipeline_test pipeline/fit_job_test.cc pipeline/fit_options_test.cc pipeline/html_report_test.cc
+  pipeline/rom_job_test.cc)
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
 
-skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/dcc_order_test.cc cli/decompose_test.cc cli/fit_test.cc)
+skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/dcc_order_test.cc cli/decompose_test.cc cli/fit_test.cc
+  cli/rom_test.cc)
 add_dependencies(cli_test skinfit)
 
 # Blender-made examples end to end (tests/blender/blender_test.py in Debian's

@@ -1,0 +1,48 @@
+// skinfit rom: a range-of-motion clip a DCC plays on the character
+// (pipeline/rom_job.h), and the listing of its frames beside it.
+#include <filesystem>
+#include <ostream>
+
+#include "cli/commands.h"
+#include "io/atomic_file.h"
+#include "io/fbx_reader.h"
+#include "io/file_kind.h"
+
+namespace skinfit {
+
+int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
+  if (KindOfFile(args.out) == FileKind::kBvh) {
+    return Usage("--out " + args.out + ": rom writes glTF (.glb, .gltf) or FBX (.fbx); not BVH yet", err);
+  }
+  if (!RigOutputProblem(args.out).empty()) return Usage(RigOutputProblem(args.out), err);
+  std::string error;
+  if (!args.job.IsValid(&error)) return Usage(error, err);
+  GltfAsset asset;
+  int smi = -1;
+  if (const int code = ReadRigMesh(args.rig, args.mesh, args.common, &asset, &smi, err); code != kExitOk) return code;
+  RomJobResult result;
+  Status s = RunRomJob(asset, smi, args.rig, args.job, &result);
+  PrintWarnings(result.warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  const std::string listing = std::filesystem::path(args.out).replace_extension(".json").string();
+  std::string bytes;
+  s = RigFileBytes(args.out, result.gltf, 0, &bytes);
+  OutputSet outputs;
+  outputs.AddInput(args.rig);
+  if (s.ok()) s = outputs.Add(args.out, bytes);
+  const Skeleton& sk = asset.skinned_meshes[smi].rig.skeleton;
+  if (s.ok()) s = outputs.Add(listing, result.FramesJson(sk, args.job, args.rig).dump(1));
+  if (s.ok()) s = outputs.Commit();
+  if (!s.ok()) return Fail(s, err);
+  if (!args.common.quiet) {
+    int kinds[3] = {0, 0, 0};
+    for (const RomFrame& f : result.frames)
+      kinds[f.kind == "joint" ? 0 : f.kind == "chain" ? 1 : f.kind == "around" ? 2 : 0] += f.kind != "rest";
+    out << "skinfit rom: " << result.frames.size() << " frames (rest, " << kinds[0] << " single-joint, " << kinds[1]
+        << " chain, " << kinds[2] << " around clips) of " << result.bending.size() << " joints that bend the skin, "
+        << "animation \"" << kRomClip << "\"; wrote " << args.out << ", " << listing << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace skinfit
