@@ -105,8 +105,10 @@ find_program(SKINFIT_BLENDER blender)
 if(SKINFIT_BLENDER)
   # blender_dcc_order: Blender's FBX rig and OBJ targets of the same mesh,
   # vertex for vertex (tests/blender/dcc_order_test.py: CesiumMan and Fox,
-  # no target_rest).
-  foreach(_suite blender_examples:blender_test:900 blender_dcc_order:dcc_order_test:300)
+  # no target_rest). blender_bake: the tool's one-command bake of Fox with
+  # Preserve Volume and Corrective Smooth, scored on its three actions
+  # (tests/blender/bake_test.py).
+  foreach(_suite blender_examples:blender_test:900 blender_dcc_order:dcc_order_test:300 blender_bake:bake_test:600)
     string(REPLACE ":" ";" _parts ${_suite})
     list(GET _parts 0 _name)
     list(GET _parts 1 _script)

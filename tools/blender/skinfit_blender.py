@@ -27,6 +27,22 @@
 #     Blender vertex taking the weights of the glTF vertices at its rest position (seam
 #     duplicates of a welded mesh carry the same weights), and saves OUT.blend.
 #
+#   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- bake --out DIR
+#       [--mesh NAME] [--action NAME ...] [--skinfit PATH] [--save OUT.blend] [--angle DEG]
+#       [--holdout-every N] [--max-influences K] [--helpers none|auto|N] [--fit-args "..."]
+#
+#     Bakes the scene's deformer into LBS weights in one command: the rig at rest
+#     (DIR/work/rig0.glb) gives `skinfit rom` its range of motion (each joint that
+#     bends the skin alone about each bone axis, +-angle, default 45 degrees, and
+#     chains of joints together; DIR/work/rom.json), which the tool keys as an
+#     action on the armature, followed by every frame of the given actions (the
+#     motion to cover); the modifier stack deforms the mesh at each of those frames
+#     (export, above, into DIR); `skinfit fit` fits them (every N-th held out,
+#     default 4; the prior: the mesh's current weights) into DIR/fitted.glb (the
+#     vertex order of DIR/rig.glb), DIR/report.json and DIR/report.html; with
+#     --save the weights become the mesh's vertex groups in OUT.blend. skinfit is
+#     found on PATH unless --skinfit names it. Progress on stderr, a line a stage.
+#
 # Coordinates: Blender is Z-up, glTF and skinfit Y-up; files written here are in glTF
 # axes, (x, y, z)_blender -> (x, z, -y). The glTF exporter places animation keys at
 # frame / scene fps (frame 0 is time 0), which is what the manifest's "frame" and "fps"
@@ -38,8 +54,12 @@
 import json
 import math
 import os
+import shlex
+import shutil
 import struct
+import subprocess
 import sys
+import time
 
 import bpy
 import numpy as np
@@ -509,21 +529,178 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     return summary
 
 
+# ----------------------------------------------------------------------------- bake
+
+BAKE_ACTION = 'skinfit_bake'
+
+
+def find_skinfit(path):
+    found = path or shutil.which('skinfit')
+    if not found or not os.access(found, os.X_OK):
+        raise SkinfitError('skinfit %s: give its path with --skinfit' %
+                           ('is not on PATH' if not path else "'%s' is not an executable" % path))
+    return found
+
+
+def run_skinfit(binary, args):
+    p = subprocess.run([binary] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if p.returncode != 0:
+        raise SkinfitError('skinfit %s exited %d:\n%s' % (args[0], p.returncode, p.stderr.strip()[-3000:]))
+    return p
+
+
+def rom_matrices(rom, armature):
+    """Per frame of rom.json, each turned bone's matrix_basis (the turn about its bone axes, from the rest)."""
+    from mathutils import Quaternion, Vector
+    bones = set(b.name for b in armature.pose.bones)
+    frames = []
+    for f in rom['frames']:
+        if f['kind'] not in ('rest', 'joint', 'chain'):
+            raise SkinfitError("rom.json: frame %d is of kind '%s'; the bake makes rest, joint and chain frames" %
+                               (f['frame'], f['kind']))
+        turned = {}
+        for t in f['turns']:
+            if t['joint'] not in bones:
+                raise SkinfitError("rom.json: frame %d turns '%s', not a bone of armature '%s'" %
+                                   (f['frame'], t['joint'], armature.name))
+            axis = Vector({'x': (1, 0, 0), 'y': (0, 1, 0), 'z': (0, 0, 1)}[t['axis']] if isinstance(t['axis'], str)
+                          else t['axis'])
+            q = Quaternion(axis, math.radians(t['degrees']))
+            turned[t['joint']] = (turned[t['joint']].to_quaternion() @ q if t['joint'] in turned else q).to_matrix().to_4x4()
+        frames.append(turned)
+    return frames
+
+
+def action_matrices(armature, action):
+    """Per whole frame of the action, every pose bone's matrix_basis as the scene plays it."""
+    from mathutils import Matrix
+    scene = bpy.context.scene
+    for pb in armature.pose.bones:  # a bone the action does not key stays at its rest
+        pb.matrix_basis = Matrix.Identity(4)
+    armature.animation_data.action = action
+    out = []
+    for f in parse_frames(None, action):
+        scene.frame_set(f)
+        out.append((f, {pb.name: pb.matrix_basis.copy() for pb in armature.pose.bones}))
+    return out
+
+
+def key_action(armature, name, frames):
+    """A new action keying every pose bone at frames 0..N-1 (frames[i]: bone -> matrix_basis, the rest where
+    absent) as linear location, rotation_quaternion and scale."""
+    from mathutils import Matrix
+    action = bpy.data.actions.new(name)
+    n = len(frames)
+    for pb in armature.pose.bones:
+        parts = [f.get(pb.name, Matrix.Identity(4)).decompose() for f in frames]
+        path = 'pose.bones["%s"].' % bpy.utils.escape_identifier(pb.name)
+        for which, channel, count in ((0, 'location', 3), (1, 'rotation_quaternion', 4), (2, 'scale', 3)):
+            for i in range(count):
+                fc = action.fcurves.new(path + channel, index=i, action_group=pb.name)
+                fc.keyframe_points.add(n)
+                co = np.empty(2 * n)
+                co[0::2] = np.arange(n)
+                co[1::2] = [p[which][i] for p in parts]
+                fc.keyframe_points.foreach_set('co', co)
+                for kp in fc.keyframe_points:
+                    kp.interpolation = 'LINEAR'
+                fc.update()
+    return action
+
+
+def bake(out_dir, skinfit_path=None, mesh_name=None, action_names=(), save_path=None, angle=45.0, holdout_every=4,
+         fit_args=()):
+    """The one-command bake (the header): returns the fit's report (a dict)."""
+    t0 = time.time()
+    binary = find_skinfit(skinfit_path)
+    armature, mesh = find_rig(None, mesh_name)
+    actions = []
+    for name in action_names:
+        a = bpy.data.actions.get(name)
+        if a is None:
+            raise SkinfitError("no action '%s'; the file has %s" % (name, sorted(x.name for x in bpy.data.actions)))
+        actions.append(a)
+    work_dir = os.path.join(out_dir, 'work')
+    os.makedirs(work_dir, exist_ok=True)
+    stage = lambda what: print('skinfit_blender: bake: %s (%.1f s)' % (what, time.time() - t0), file=sys.stderr,
+                               flush=True)
+    if armature.animation_data is None:
+        armature.animation_data_create()
+    saved = (armature.animation_data.action, armature.animation_data.use_nla, bpy.context.scene.frame_current,
+             {pb.name: pb.rotation_mode for pb in armature.pose.bones})
+    action = None
+    try:
+        stage('the rig at rest and its range of motion (skinfit rom)')
+        export_rig(armature, mesh, None, os.path.join(work_dir, 'rig0.glb'))
+        run_skinfit(binary, ['rom', '--rig', os.path.join(work_dir, 'rig0.glb'), '--angle', repr(float(angle)),
+                             '--out', os.path.join(work_dir, 'rom.glb'), '-q'])
+        with open(os.path.join(work_dir, 'rom.json')) as f:
+            rom = json.load(f)
+        frames = rom_matrices(rom, armature)
+        names = ['rom_%04d' % i for i in range(len(frames))]
+        armature.animation_data.use_nla = False
+        for a in actions:
+            stage("the frames of action '%s'" % a.name)
+            for f, m in action_matrices(armature, a):
+                frames.append(m)
+                names.append('%s_%04d' % (a.name, f))
+        # Quaternion keys play in quaternion mode only (restored below).
+        for pb in armature.pose.bones:
+            pb.rotation_mode = 'QUATERNION'
+        action = key_action(armature, BAKE_ACTION, frames)
+        stage('%d poses (%d range of motion, %d of actions): the deformed mesh at each' %
+              (len(frames), len(rom['frames']), len(frames) - len(rom['frames'])))
+        manifest = export_examples(out_dir, armature.name, mesh.name, action.name, None, holdout_every=holdout_every)
+    finally:
+        for pb in armature.pose.bones:
+            pb.rotation_mode = saved[3][pb.name]
+        armature.animation_data.action, armature.animation_data.use_nla = saved[0], saved[1]
+        bpy.context.scene.frame_set(saved[2])
+        if action is not None:
+            bpy.data.actions.remove(action)
+    for ex in manifest['examples']:
+        ex['name'] = names[ex['frame']]
+    manifest['extras'] = {'bake': {'rom': 'work/rom.json', 'angle': angle, 'actions': [a.name for a in actions]}}
+    path = os.path.join(out_dir, 'manifest.json')
+    with open(path + '.part', 'w') as f:
+        json.dump(manifest, f, indent=1)
+    os.replace(path + '.part', path)
+    stage('skinfit fit')
+    fitted, report = os.path.join(out_dir, 'fitted.glb'), os.path.join(out_dir, 'report.json')
+    run_skinfit(binary, ['fit', path, '--out', fitted, '--report', report, '--html',
+                         os.path.join(out_dir, 'report.html'), '-q'] + list(fit_args))
+    with open(report) as f:
+        result = json.load(f)
+    fitted_erms = result['fitted'].get('holdout', result['fitted']['training'])['erms']
+    stage('fitted: held-out erms %.4g (the input weights: %.4g)' %
+          (fitted_erms, result.get('baseline_input_weights', {}).get('holdout', {}).get('erms', float('nan'))))
+    if save_path:
+        import_weights(fitted, save_path, mesh.name)
+    return result
+
+
 # ----------------------------------------------------------------------------- command line
 
 USAGE = """usage:
   blender -b SCENE.blend --python skinfit_blender.py -- export --out DIR [--armature NAME] [--mesh NAME]
       [--action NAME] [--frames FIRST:LAST[:STEP]] [--shape-keys] [--shape-key-frame F] [--holdout-every N]
-  blender -b SCENE.blend --python skinfit_blender.py -- import FITTED.glb --save OUT.blend [--mesh NAME]"""
+  blender -b SCENE.blend --python skinfit_blender.py -- import FITTED.glb --save OUT.blend [--mesh NAME]
+  blender -b SCENE.blend --python skinfit_blender.py -- bake --out DIR [--mesh NAME] [--action NAME ...]
+      [--skinfit PATH] [--save OUT.blend] [--angle DEG] [--holdout-every N] [--max-influences K]
+      [--helpers none|auto|N] [--fit-args "..."]"""
 
 
 def parse_args(argv):
-    if not argv or argv[0] not in ('export', 'import'):
-        raise SkinfitError('expected a command, export or import\n' + USAGE)
+    if not argv or argv[0] not in ('export', 'import', 'bake'):
+        raise SkinfitError('expected a command, export, import or bake\n' + USAGE)
     command, rest = argv[0], argv[1:]
-    opts = {'command': command, 'positional': []}
+    opts = {'command': command, 'positional': [], 'actions': []}
     flags = {'--shape-keys'}
     valued = {'--out', '--armature', '--mesh', '--action', '--frames', '--shape-key-frame', '--holdout-every', '--save'}
+    if command == 'bake':
+        flags = set()
+        valued = {'--out', '--mesh', '--action', '--skinfit', '--save', '--angle', '--holdout-every',
+                  '--max-influences', '--helpers', '--fit-args'}
     i = 0
     while i < len(rest):
         a = rest[i]
@@ -532,7 +709,10 @@ def parse_args(argv):
         elif a in valued:
             if i + 1 >= len(rest):
                 raise SkinfitError('%s needs a value' % a)
-            opts[a[2:]] = rest[i + 1]
+            if a == '--action' and command == 'bake':
+                opts['actions'].append(rest[i + 1])
+            else:
+                opts[a[2:]] = rest[i + 1]
             i += 1
         elif a.startswith('--'):
             raise SkinfitError('unknown option %s\n%s' % (a, USAGE))
@@ -545,6 +725,13 @@ def parse_args(argv):
                 opts[key] = int(opts[key])
             except ValueError:
                 raise SkinfitError('--%s: expected an integer, got %s' % (key, opts[key]))
+    if 'angle' in opts:
+        try:
+            opts['angle'] = float(opts['angle'])
+        except ValueError:
+            raise SkinfitError('--angle: expected degrees, got %s' % opts['angle'])
+        if not 0 < opts['angle'] <= 180:
+            raise SkinfitError('--angle: expected degrees above 0 and at most 180, got %g' % opts['angle'])
     return opts
 
 
@@ -556,6 +743,15 @@ def main(argv):
                 raise SkinfitError('export needs --out DIR and takes no other argument\n' + USAGE)
             export_examples(opts['out'], opts.get('armature'), opts.get('mesh'), opts.get('action'), opts.get('frames'),
                             opts.get('shape-keys', False), opts.get('shape-key-frame'), opts.get('holdout-every', 0))
+        elif opts['command'] == 'bake':
+            if 'out' not in opts or opts['positional']:
+                raise SkinfitError('bake needs --out DIR and takes no other argument\n' + USAGE)
+            fit_args = shlex.split(opts.get('fit-args', ''))
+            for key in ('max-influences', 'helpers'):
+                if key in opts:
+                    fit_args += ['--' + key, opts[key]]
+            bake(opts['out'], opts.get('skinfit'), opts.get('mesh'), opts['actions'], opts.get('save'),
+                 opts.get('angle', 45.0), opts.get('holdout-every', 4), fit_args)
         else:
             if len(opts['positional']) != 1 or 'save' not in opts:
                 raise SkinfitError('import needs FITTED.glb and --save OUT.blend\n' + USAGE)

@@ -1,0 +1,152 @@
+# The Blender tool's one-command bake (tools/blender/skinfit_blender.py bake),
+# run inside Debian's Blender 3.4 on Fox as imported from glTF (split seams),
+# deformed by Blender's Armature modifier with Preserve Volume and a Corrective
+# Smooth bound at the rest (factor 0.5, 5 iterations): a deformer LBS cannot
+# play. Each bake is scored by `skinfit eval` on every frame of each of Fox's
+# three actions (exported by the tool's `export`), against the mesh's own
+# weights (the input weights) on the same frames:
+#   - given one action, on each action it never saw: at most 0.9x the input
+#     weights; on the given action's held-out frames, at least 80% of the gain
+#     of a fit on that action alone;
+#   - given no action (its own range-of-motion poses only): under the input
+#     weights on every action;
+#   - --save puts the weights on the mesh as vertex groups; bad arguments exit 2.
+#
+#   blender -b --factory-startup --python tests/blender/bake_test.py -- \
+#       --skinfit build/skinfit --fixtures fixtures --work DIR
+
+import json
+import os
+import sys
+import unittest
+
+import bpy
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TOOL = os.path.join(HERE, '..', '..', 'tools', 'blender', 'skinfit_blender.py')
+sys.path.insert(0, os.path.dirname(TOOL))
+sys.path.insert(0, HERE)
+from suite import ARGS, main, run, skinfit, work  # noqa: E402
+import skinfit_blender as sb  # noqa: E402  (also restores numpy's np.bool for the glTF importer)
+
+ACTIONS = ('Survey_root', 'Walk_root', 'Run_root')
+
+
+def make_fox_scene():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb'))
+    armature, mesh = sb.find_rig(None, None)
+    [m for m in mesh.modifiers if m.type == 'ARMATURE'][0].use_deform_preserve_volume = True
+    cs = mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
+    cs.factor, cs.iterations, cs.rest_source = 0.5, 5, 'BIND'
+    armature.data.pose_position = 'REST'
+    bpy.context.view_layer.update()
+    bpy.context.view_layer.objects.active = mesh
+    with bpy.context.temp_override(object=mesh, active_object=mesh):
+        bpy.ops.object.correctivesmooth_bind(modifier=cs.name)
+    armature.data.pose_position = 'POSE'
+    bpy.context.view_layer.update()
+    path = work('fox_cs.blend')
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    return path
+
+
+def tool(scene, *args, expect=0):
+    return run([bpy.app.binary_path, '-b', '--factory-startup', scene, '--python', TOOL, '--'] + list(args), expect)
+
+
+def erms(manifest, fitted):
+    """(fitted, input weights) erms of `fitted` on every example of `manifest` (none held out)."""
+    report = fitted + '.' + os.path.basename(os.path.dirname(manifest)) + '.json'
+    skinfit('eval', manifest, '--rig', fitted, '--report', report, '-q')
+    r = json.load(open(report))
+    return r['fitted']['training']['erms'], r['baseline_input_weights']['training']['erms']
+
+
+class Bake(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.scene = make_fox_scene()
+        cls.every, cls.held = {}, {}
+        for a in ACTIONS:
+            folder = os.path.dirname(work('actions', a, 'x'))
+            tool(cls.scene, 'export', '--out', folder, '--action', a, '--holdout-every', '4')
+            m = json.load(open(os.path.join(folder, 'manifest.json')))
+            examples = m['examples']
+            m.pop('holdout')
+            cls.every[a] = os.path.join(folder, 'every.json')
+            json.dump(m, open(cls.every[a], 'w'))
+            m['examples'] = [e for i, e in enumerate(examples) if (i + 1) % 4 == 0]  # the fit's held-out frames
+            cls.held[a] = os.path.join(folder, 'held.json')
+            json.dump(m, open(cls.held[a], 'w'))
+            alone = os.path.join(folder, 'alone.glb')
+            skinfit('fit', os.path.join(folder, 'manifest.json'), '--out', alone, '-q')
+
+    def bake(self, label, *args):
+        out = os.path.dirname(work('bakes', label, 'x'))
+        p = tool(self.scene, 'bake', '--out', out, '--skinfit', ARGS['skinfit'], *args)
+        self.assertIn('skinfit_blender: bake: skinfit fit', p.stderr)
+        return os.path.join(out, 'fitted.glb')
+
+    def test_a_bake_given_one_action_holds_on_the_others(self):
+        for given in ACTIONS:
+            fitted = self.bake(given, '--action', given)
+            for a in ACTIONS:
+                if a == given:
+                    continue
+                ours, theirs = erms(self.every[a], fitted)
+                print('bake given %s, on %s: %.4g (input weights %.4g, %.2fx)' % (given, a, ours, theirs, ours / theirs))
+                self.assertLessEqual(ours, 0.9 * theirs, '%s -> %s' % (given, a))
+            # The given action's held-out frames: the bake keeps most of the
+            # gain of a fit on that action alone.
+            ours, theirs = erms(self.held[given], fitted)
+            alone, _ = erms(self.held[given], os.path.join(os.path.dirname(self.every[given]), 'alone.glb'))
+            share = (theirs - ours) / (theirs - alone)
+            print('bake given %s, its held-out frames: %.4g; alone %.4g; input weights %.4g (%.0f%% of the gain)' %
+                  (given, ours, alone, theirs, 100 * share))
+            self.assertGreaterEqual(share, 0.8, given)
+
+    def test_a_bake_of_its_own_poses_alone_holds_on_every_action(self):
+        fitted = self.bake('own')
+        for a in ACTIONS:
+            ours, theirs = erms(self.every[a], fitted)
+            print('bake of its own poses, on %s: %.4g (input weights %.4g, %.2fx)' % (a, ours, theirs, ours / theirs))
+            self.assertLess(ours, theirs, a)
+        manifest = json.load(open(os.path.join(os.path.dirname(fitted), 'manifest.json')))
+        rom = json.load(open(os.path.join(os.path.dirname(fitted), 'work', 'rom.json')))
+        self.assertEqual(len(manifest['examples']), len(rom['frames']))
+        self.assertTrue(all(e['name'].startswith('rom_') for e in manifest['examples']))
+
+    def test_save_puts_the_weights_on_the_mesh(self):
+        saved = work('bakes', 'saved.blend')
+        fitted = self.bake('saved', '--action', 'Walk_root', '--save', saved, '--max-influences', '3')
+        bpy.ops.wm.open_mainfile(filepath=saved)
+        _, mesh = sb.find_rig(None, None)
+        counts = [sum(1 for g in v.groups if g.weight > 0) for v in mesh.data.vertices]
+        self.assertLessEqual(max(counts), 3)
+        rest, weights, names = sb.read_fitted_skin(fitted, mesh.name)
+        self.assertEqual(weights.shape[0], len(mesh.data.vertices))  # split seams: one fitted vertex per vertex
+        v = max(range(len(counts)), key=lambda i: counts[i])
+        got = {mesh.vertex_groups[g.group].name: g.weight for g in mesh.data.vertices[v].groups if g.weight > 0}
+        order = sb.recorded_vertices(fitted, mesh, rest, sb.world_coords(mesh.data, mesh.matrix_world), 1e-3)
+        self.assertIsNotNone(order)  # the fitted glTF keeps the export's vertex ids
+        row = weights[order[v][0]]
+        want = {names[j]: row[j] for j in range(len(names)) if row[j] > 0}
+        self.assertEqual(set(got), set(want))
+        for k in got:
+            self.assertAlmostEqual(got[k], want[k], places=5)
+        bpy.ops.wm.open_mainfile(filepath=self.scene)
+
+    def test_bad_arguments_exit_2_and_write_nothing(self):
+        out = os.path.dirname(work('bakes', 'bad', 'x'))
+        p = tool(self.scene, 'bake', '--out', out, '--action', 'Swim', '--skinfit', ARGS['skinfit'], expect=2)
+        self.assertIn("no action 'Swim'", p.stderr)
+        p = tool(self.scene, 'bake', '--out', out, '--skinfit', '/nonexistent/skinfit', expect=2)
+        self.assertIn("'/nonexistent/skinfit' is not an executable", p.stderr)
+        p = tool(self.scene, 'bake', '--out', out, '--angle', '0', expect=2)
+        self.assertIn('--angle: expected degrees above 0', p.stderr)
+        self.assertFalse(os.path.exists(os.path.join(out, 'fitted.glb')))
+
+
+if __name__ == '__main__':
+    main('bake_test', Bake)
