@@ -21,7 +21,10 @@ struct IsolationLimits {
 };
 
 // Runs work(&bytes) in a forked child (only the calling thread is copied;
-// work must not rely on other threads or on locks they hold) and returns its
+// work must not rely on other threads or on locks they hold, and no other
+// thread of this process may be running when it is called: a lock it holds
+// at the fork, the allocator's under AddressSanitizer, stays held in the
+// child, which then waits for ever) and returns its
 // Status and bytes. A child that crashes, exceeds a limit or exits without
 // answering gives BadInput naming `what` and the cause; one stopped by the
 // stop request (ScopedIsolatedCallStop) or by SIGTERM, SIGINT or SIGHUP (a

@@ -729,19 +729,30 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
   s = ParseManifest(text, manifest_path, &le.manifest);
   if (!s.ok()) return s;
   {
-    // The OBJ targets are read while the rig loads: the read-ahead only
+    // The OBJ targets are read while a glTF rig loads: the read-ahead only
     // fills a cache of its own (files, their warnings and errors), which the
-    // examples' loop below takes in example order.
+    // examples' loop below takes in example order. An FBX or Collada rig is
+    // parsed in a forked child (io/isolated_call.h), which must not be forked
+    // while other threads run (a lock one of them holds, the allocator's,
+    // would stay locked in the child): its targets are read after it.
     std::vector<int> every(le.manifest.examples.size());
     std::iota(every.begin(), every.end(), 0);
+    const Manifest& m = le.manifest;
+    const std::string rig_file = !rig_override.empty() ? rig_override : m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf);
     std::thread ahead;
-    try {
-      ahead = std::thread([&] { ReadAheadObjTargets(every, &ld); });
-    } catch (const std::system_error&) {
-      ReadAheadObjTargets(every, &ld);  // no thread to spare: one after the other
+    if (!IsAssimpFile(rig_file)) {
+      try {
+        ahead = std::thread([&] { ReadAheadObjTargets(every, &ld); });
+      } catch (const std::system_error&) {
+        ReadAheadObjTargets(every, &ld);  // no thread to spare: one after the other
+      }
     }
     s = LoadRig(rig_override, &ld);
-    if (ahead.joinable()) ahead.join();
+    if (ahead.joinable()) {
+      ahead.join();
+    } else if (s.ok() && IsAssimpFile(rig_file)) {
+      ReadAheadObjTargets(every, &ld);
+    }
   }
   if (!s.ok()) return s;
   s = LoadPosesAndTargets(&ld);
