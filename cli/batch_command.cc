@@ -196,7 +196,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   LoadedExamples le;
   Warnings warnings;
   s = LoadExamples(job.manifest, "", &le, &warnings, args.common.Uris());
-  if (s.code() == StatusCode::kCancelled || (!s.ok() && stop())) return cancelled();
+  if (s.code() == StatusCode::kCancelled) return cancelled();
   if (!s.ok()) return finish("bad_input", s.message(), hash);
   FitJobResult r;
   s = RunFitJob(le, o, &r);

@@ -150,13 +150,11 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   context.helpers_mode = std::to_string(options.free_helpers);
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeRigReportJson(result, options, seq, context);
-  {
-    s = WriteOutputs(args, seq, options.fit.fbx ? result.fit.fbx : result.fit.gltf,
-                     [&](const nlohmann::json& r, std::string* html) {
-                       return MakeFitPage(result.fit, result.input, r, args.html, args.out, args.html_embed_rig, html);
-                     },
-                     t_load, &report);
-  }
+  s = WriteOutputs(args, seq, options.fit.fbx ? result.fit.fbx : result.fit.gltf,
+                   [&](const nlohmann::json& r, std::string* html) {
+                     return MakeFitPage(result.fit, result.input, r, args.html, args.out, args.html_embed_rig, html);
+                   },
+                   t_load, &report);
   if (!s.ok()) return Fail(s, err);
   const ExampleSet& f = result.input.examples;
   out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "

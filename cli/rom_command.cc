@@ -1,6 +1,7 @@
 // skinfit rom: a range-of-motion clip a DCC plays on the character
 // (pipeline/rom_job.h), and the listing of its frames beside it.
 #include <filesystem>
+#include <map>
 #include <ostream>
 
 #include "cli/commands.h"
@@ -35,11 +36,10 @@ int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
-    int kinds[3] = {0, 0, 0};
-    for (const RomFrame& f : result.frames)
-      kinds[f.kind == "joint" ? 0 : f.kind == "chain" ? 1 : f.kind == "around" ? 2 : 0] += f.kind != "rest";
-    out << "skinfit rom: " << result.frames.size() << " frames (rest, " << kinds[0] << " single-joint, " << kinds[1]
-        << " chain, " << kinds[2] << " around clips) of " << result.bending.size() << " joints that bend the skin, "
+    std::map<std::string, int> kinds;
+    for (const RomFrame& f : result.frames) ++kinds[f.kind];
+    out << "skinfit rom: " << result.frames.size() << " frames (rest, " << kinds["joint"] << " single-joint, "
+        << kinds["chain"] << " chain, " << kinds["around"] << " around clips) of " << result.bending.size() << " joints that bend the skin, "
         << "animation \"" << kRomClip << "\"; wrote " << args.out << ", " << listing << "\n";
   }
   return kExitOk;

@@ -329,11 +329,17 @@ struct Loader {
   std::vector<std::pair<int, int>> rig_edges;  // the rig's triangle edges (io/correspondence.h), made once
 };
 
+// The rig file: the override, or the manifest's glTF, FBX or Collada file
+// ("" for a BVH + OBJ rig).
+std::string RigFile(const std::string& rig_override, const Manifest& m) {
+  return !rig_override.empty() ? rig_override : (m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf));
+}
+
 // The rig: the override, the manifest's glTF, or its BVH + OBJ.
 Status LoadRig(const std::string& rig_override, Loader* ld) {
   const Manifest& m = ld->le.manifest;
   LoadedExamples& le = ld->le;
-  const std::string rig_gltf = !rig_override.empty() ? rig_override : (m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf));
+  const std::string rig_gltf = RigFile(rig_override, m);
   Status s;
   if (!rig_gltf.empty()) {
     auto asset = std::make_shared<GltfAsset>();
@@ -737,10 +743,9 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     // would stay locked in the child): its targets are read after it.
     std::vector<int> every(le.manifest.examples.size());
     std::iota(every.begin(), every.end(), 0);
-    const Manifest& m = le.manifest;
-    const std::string rig_file = !rig_override.empty() ? rig_override : m.rig_gltf.empty() ? "" : m.Resolve(m.rig_gltf);
+    const bool forks = IsAssimpFile(RigFile(rig_override, le.manifest));
     std::thread ahead;
-    if (!IsAssimpFile(rig_file)) {
+    if (!forks) {
       try {
         ahead = std::thread([&] { ReadAheadObjTargets(every, &ld); });
       } catch (const std::system_error&) {
@@ -750,7 +755,7 @@ Status LoadExamples(const std::string& manifest_path, const std::string& rig_ove
     s = LoadRig(rig_override, &ld);
     if (ahead.joinable()) {
       ahead.join();
-    } else if (s.ok() && IsAssimpFile(rig_file)) {
+    } else if (s.ok() && forks) {
       ReadAheadObjTargets(every, &ld);
     }
   }

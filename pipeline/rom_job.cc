@@ -23,23 +23,26 @@ std::vector<char> BendingJoints(const Rig& rig) {
     for (int j = 0; j < j_count; ++j) bends[j] = sk.deforms[j] ? 1 : 0;
     return bends;
   }
-  // ancestor_or_self[j][a]: a is j or above it (skeletons list parents first).
-  std::vector<std::vector<char>> under(j_count, std::vector<char>(j_count, 0));
-  for (int j = 0; j < j_count; ++j) {
-    if (sk.parents[j] >= 0) under[j] = under[sk.parents[j]];
-    under[j][j] = 1;
-  }
+  // Per vertex, the weight on each joint's subtree: each influence adds its
+  // weight to its joint and every joint above it.
   const SkinWeights& w = rig.weights;
-  for (int a = 0; a < j_count; ++a) {
-    for (int v = 0; v < w.vertex_count() && !bends[a]; ++v) {
-      double inside = 0, total = 0;
-      for (int k = 0; k < w.max_influences(); ++k) {
-        const double x = w.weights(k, v);
-        if (x <= 0) continue;
-        total += x;
-        if (under[w.joints(k, v)][a]) inside += x;
+  std::vector<double> inside(j_count, 0);
+  std::vector<int> touched;
+  for (int v = 0; v < w.vertex_count(); ++v) {
+    double total = 0;
+    touched.clear();
+    for (int k = 0; k < w.max_influences(); ++k) {
+      const double x = w.weights(k, v);
+      if (x <= 0) continue;
+      total += x;
+      for (int a = w.joints(k, v); a >= 0; a = sk.parents[a]) {
+        if (inside[a] == 0) touched.push_back(a);
+        inside[a] += x;
       }
-      if (inside > 1e-6 * total && inside < (1 - 1e-6) * total) bends[a] = 1;
+    }
+    for (int a : touched) {
+      if (inside[a] > 1e-6 * total && inside[a] < (1 - 1e-6) * total) bends[a] = 1;
+      inside[a] = 0;
     }
   }
   return bends;
@@ -54,7 +57,8 @@ Eigen::Vector3d TurnFromRest(const Trs& rest, const Trs& local) {
   return aa.axis() * aa.angle() * kDegrees;
 }
 
-// Joint j's local transform in `pose` turned further about local `axis`.
+// Joint j's local transform in `pose` turned further about local `axis`
+// (from the rest about x, y or z: TurnedRestLocal, model/pose.h).
 void Turn(Pose* pose, int j, const Eigen::Vector3d& axis, double degrees) {
   Trs& t = pose->local[j];
   t.rotation = (t.rotation * Eigen::Quaterniond(Eigen::AngleAxisd(degrees / kDegrees, axis))).normalized();
@@ -110,7 +114,7 @@ void SingleJointFrames(const Skeleton& sk, const std::vector<int>& bending, cons
         for (int s = 1; s <= o.steps; ++s) {
           const double degrees = sign * e * s / o.steps;
           Pose p = RestPose(sk);
-          Turn(&p, j, Eigen::Vector3d::Unit(a), degrees);
+          p.local[j] = TurnedRestLocal(sk, j, a, 1, degrees);
           AddFrame(std::move(p), RomFrame{"joint", {{j, Eigen::Vector3d::Unit(a), degrees}}, "", 0}, r);
         }
       }
@@ -139,7 +143,7 @@ void ChainFrames(const Skeleton& sk, const std::vector<char>& bends, const std::
         for (int c : chain) {
           const double degrees = sign * extent[c][sign > 0 ? a : 3 + a] / 2;
           if (degrees == 0) continue;
-          Turn(&p, c, Eigen::Vector3d::Unit(a), degrees);
+          p.local[c] = TurnedRestLocal(sk, c, a, 1, degrees);
           f.turns.push_back({c, Eigen::Vector3d::Unit(a), degrees});
         }
         if (f.turns.size() >= 2) AddFrame(std::move(p), std::move(f), r);
