@@ -13,6 +13,15 @@ namespace skinfit {
 
 namespace {
 
+// Holding the flagged joints when no prior strength clears the
+// range-of-motion check (FinalWeightStage): at most kHoldRounds rounds, each
+// kept only while it costs at most kHoldCost of what the fit gains over the
+// prior on its training examples (in erms). A hold that costs more says the
+// examples do settle those joints' weights: what the check flags is then the
+// deformer's own departure from LBS in those turns, not missing motion.
+constexpr int kHoldRounds = 3;
+constexpr double kHoldCost = 0.1;
+
 using Clock = std::chrono::steady_clock;
 
 // The job's options as each stage takes them.
@@ -155,38 +164,39 @@ ExampleSet PosedAsWritten(const ExampleSet& ex, const Skeleton& fitted, const Sk
 
 // Stage 3: the final weights (the helpers fixed, when there are any), with
 // the prior strength the range of motion vouches for when it was chosen
-// (FitJobOptions::vouch_prior_strength). The prior is the input (or bound)
-// weights, not the helper stage's fitted ones.
+// (FitJobOptions::vouch_prior_strength). When no strength of the grid clears
+// the check, the joints it flagged are held (FitOptions::held_joints) at the
+// chosen strength, up to kHoldRounds times, each round adding the joints the
+// last one still flagged. The prior is the input (or bound) weights, not the
+// helper stage's fitted ones.
 Status FinalWeightStage(const Rig& prior, const ExampleSet& ex, const std::vector<int>& training,
                         const FitJobOptions& o, const FitOptions& weights, FitJobResult* r, SkinWeights* w,
                         Eigen::Matrix3Xd* rest) {
   Rig final_input = r->fitted;
   final_input.weights = prior.weights;
-  std::vector<double> strengths = {weights.prior_strength};
   // A bound prior is a guess from the geometry, not a rig to stay near: the
   // range of motion vouches against input weights only.
   const bool vouch = o.vouch_prior_strength && r->prior == PriorSource::kInputWeights &&
                      r->prior_strength_used > 0 && !r->prior_strength.allowed.empty();
-  if (vouch) {
-    strengths = r->prior_strength.allowed;
-    for (const OptionPoint& x : r->prior_strength.curve)
-      if (x.value > strengths.back()) strengths.push_back(x.value);
-  }
+  if (!vouch) return FitWeights(final_input, ex, training, weights, w, rest, &r->weights);
+  std::vector<double> strengths = r->prior_strength.allowed;
+  for (const OptionPoint& x : r->prior_strength.curve)
+    if (x.value > strengths.back()) strengths.push_back(x.value);
   struct Try {
     SkinWeights w;
     Eigen::Matrix3Xd rest;
     FitSummary summary;
   };
   std::vector<Try> tries;
-  for (size_t i = 0; i < strengths.size(); ++i) {
+  std::vector<FitJobResult::StrengthCheck>& checks = r->prior_strength_checks;
+  auto fit_and_check = [&](double strength, const std::vector<std::string>& held) {
     FitOptions wi = weights;
-    wi.prior_strength = strengths[i];
+    wi.prior_strength = strength;
+    wi.held_joints = held;
     Try t;
     Status s = FitWeights(final_input, ex, training, wi, &t.w, &t.rest, &t.summary);
-    if (!s.ok() || !vouch) {
-      *w = std::move(t.w);
-      *rest = std::move(t.rest);
-      r->weights = std::move(t.summary);
+    if (!s.ok()) {
+      r->weights = std::move(t.summary);  // how far it got
       return s;
     }
     Rig trial = r->fitted;
@@ -198,21 +208,30 @@ Status FinalWeightStage(const Rig& prior, const ExampleSet& ex, const std::vecto
     RangeOfMotionReport rom;
     s = CheckRangeOfMotion(trial, prior, ex, ro, &rom);
     if (!s.ok()) return s.WithPrefix("checking the prior strength's range of motion");
+    SetMetrics metrics;
+    s = EvaluateSets(trial, ex, Deformer::kLbs, o.threads, &metrics);
+    if (!s.ok()) return s.WithPrefix("evaluating the prior strength's fit");
     FitJobResult::StrengthCheck check;
-    check.strength = strengths[i];
+    check.strength = strength;
+    check.held = held;
+    check.training_erms = metrics.training.erms;  // the choice reads nothing held out
     for (const JointMotionCheck& c : rom.joints)
       if (c.flagged) check.flagged.push_back(prior.skeleton.names[c.joint]);
-    r->prior_strength_checks.push_back(check);
+    checks.push_back(check);
     tries.push_back(std::move(t));
-    if (check.flagged.empty()) break;
+    return Status::Ok();
+  };
+  for (double strength : strengths) {
+    Status s = fit_and_check(strength, {});
+    if (!s.ok()) return s;
+    if (checks.back().flagged.empty()) break;
   }
   // The first vouched strength; if none, the one that leaves the fewest
   // joints flagged: the validation's choice when it is among them (the
   // strength does not change what departs, so it cannot cure it), else the
   // strongest of them.
-  const std::vector<FitJobResult::StrengthCheck>& checks = r->prior_strength_checks;
   size_t pick = checks.size() - 1;
-  const bool vouched = checks.back().flagged.empty();
+  bool vouched = checks.back().flagged.empty();
   if (!vouched) {
     size_t fewest = checks[0].flagged.size();
     for (const auto& c : checks) fewest = std::min(fewest, c.flagged.size());
@@ -220,18 +239,41 @@ Status FinalWeightStage(const Rig& prior, const ExampleSet& ex, const std::vecto
       if (checks[i].flagged.size() == fewest) pick = i;
     for (size_t i = 0; i < checks.size(); ++i)
       if (checks[i].flagged.size() == fewest && checks[i].strength == r->prior_strength.value) pick = i;
+    // Then the flagged joints held, while that flags fewer and costs little.
+    SetMetrics at_prior;
+    Status s = EvaluateSets(prior, ex, Deformer::kLbs, o.threads, &at_prior);
+    if (!s.ok()) return s.WithPrefix("evaluating the prior");
+    const size_t unheld = pick;
+    const double gain = std::max(0.0, at_prior.training.erms - checks[unheld].training_erms);
+    std::vector<std::string> held;
+    for (int round = 0; round < kHoldRounds && !vouched && s.ok(); ++round) {
+      const size_t last = round == 0 ? pick : checks.size() - 1;
+      const size_t before = held.size();
+      for (const std::string& j : checks[last].flagged)
+        if (std::find(held.begin(), held.end(), j) == held.end()) held.push_back(j);
+      if (held.size() == before) break;  // the same fit again
+      s = fit_and_check(checks[pick].strength, held);
+      if (!s.ok()) return s;
+      if (checks.back().flagged.size() >= checks[pick].flagged.size()) break;
+      if (checks.back().training_erms - checks[unheld].training_erms > kHoldCost * gain) break;
+      pick = checks.size() - 1;
+      vouched = checks[pick].flagged.empty();
+    }
   }
   *w = std::move(tries[pick].w);
   *rest = std::move(tries[pick].rest);
   r->weights = std::move(tries[pick].summary);
   r->prior_strength_used = checks[pick].strength;
+  r->prior_held_joints = checks[pick].held;
   if (vouched) {
-    r->prior_strength_rule = checks[pick].strength > r->prior_strength.allowed.back()
+    r->prior_strength_rule = !checks[pick].held.empty() ? "range of motion, flagged joints held"
+                             : checks[pick].strength > r->prior_strength.allowed.back()
                                  ? "range of motion, beyond the validation"
                                  : "range of motion";
     return Status::Ok();
   }
-  r->prior_strength_rule = "fewest joints flagged (nothing vouched)";
+  r->prior_strength_rule = checks[pick].held.empty() ? "fewest joints flagged (nothing vouched)"
+                                                     : "fewest joints flagged, flagged joints held (nothing vouched)";
   const std::vector<std::string>& joints = checks[pick].flagged;
   std::string list;
   for (size_t i = 0; i < joints.size() && i < 12; ++i) list += (i ? ", " : "") + joints[i];

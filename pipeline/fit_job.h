@@ -130,15 +130,23 @@ struct FitJobResult : StageSummary {
   // Which rule decided prior_strength_used: "given", "validation" (the
   // one-standard-error rule), "range of motion" (the weakest strength the
   // validation allows whose fit the check vouches for), "range of motion,
-  // beyond the validation" (a stronger one), "strongest (nothing vouched)".
+  // beyond the validation" (a stronger one), "range of motion, flagged joints
+  // held" (no strength cleared the check; holding the joints it flagged did),
+  // "fewest joints flagged (nothing vouched)" and "fewest joints flagged,
+  // flagged joints held (nothing vouched)".
   std::string prior_strength_rule;
-  // The strengths the range of motion was asked about, in order, and the
-  // joints it flagged in the fit with each.
+  // The strengths the range of motion was asked about, in order (then the
+  // tries with flagged joints held), and the joints it flagged in each fit.
   struct StrengthCheck {
     double strength = 0;
+    std::vector<std::string> held;  // FitOptions::held_joints of the try
     std::vector<std::string> flagged;
+    double training_erms = 0;  // the try's LBS erms on the training examples
   };
   std::vector<StrengthCheck> prior_strength_checks;
+  // The joints the final fit held (FitOptions::held_joints): those the
+  // range-of-motion check flagged when no strength cleared it.
+  std::vector<std::string> prior_held_joints;
   bool with_helpers = false;
   HelperFitSummary helpers;  // when with_helpers
   FitSummary weights;        // the final weight fit

@@ -208,9 +208,11 @@ nlohmann::json PriorJson(const FitJobResult& r, const FitJobOptions& o) {
   if (!r.prior_strength_checks.empty()) {
     nlohmann::json checks = nlohmann::json::array();
     for (const FitJobResult::StrengthCheck& c : r.prior_strength_checks) {
-      checks.push_back({{"strength", c.strength}, {"flagged_joints", c.flagged}});
+      checks.push_back({{"strength", c.strength}, {"held_joints", c.held}, {"flagged_joints", c.flagged},
+                        {"training_erms", c.training_erms}});
     }
     j["strength_range_of_motion"] = checks;
+    j["held_joints"] = r.prior_held_joints;
   }
   if (!w.prior_rule) return j;
   j["vertices_pulled"] = w.pulled_vertices;

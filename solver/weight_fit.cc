@@ -129,6 +129,12 @@ Status BuildProblem(const Rig& rig, const ExampleSet& ex, const std::vector<int>
     p.prior_threshold = options.prior_threshold;
     p.prior_strength = options.prior_strength;
   }
+  p.held_slot.assign(je, 0);
+  for (const std::string& name : options.held_joints) {
+    const int j = sk.Find(name);
+    if (j < 0) return Status::BadInput("held joint '" + name + "' is not a joint of the rig");
+    if (p.slot_of_joint[j] >= 0) p.held_slot[p.slot_of_joint[j]] = 1;
+  }
   p.parent_slot.assign(je, -1);
   for (int a = 0; a < je; ++a) {
     int j = sk.parents[p.eligible[a]];

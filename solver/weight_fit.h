@@ -73,6 +73,12 @@ struct FitOptions {
   // >= 0.
   double prior_threshold = 0.05;
   double prior_strength = 1e-3;
+  // Joints whose vertices the prior holds: over a vertex's joints that
+  // include one of them, every direction is pulled (whatever its sigma),
+  // unless the fit reproduces the vertex's targets exactly. The fit job sets
+  // them to the joints the range-of-motion check flags when no strength
+  // clears it (pipeline/fit_job.h). Names of the rig's joints.
+  std::vector<std::string> held_joints;
   // The turn that stands for a joint's range of motion, in (0, 180].
   double prior_turn_degrees = 45;
   // Joints whose local rotation never leaves the rest pose by more than this

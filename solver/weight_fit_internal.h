@@ -46,6 +46,7 @@ struct Problem {
   int k = 4;
   std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
   std::vector<int> parent_slot;                 // per eligible joint: its nearest eligible ancestor, or -1
+  std::vector<char> held_slot;                  // per eligible joint: 1 if FitOptions::held_joints names it
 };
 
 // Per-vertex data kept between passes: the candidates, their r_a (4 each)

@@ -40,6 +40,8 @@ Coverage PullTowardPrior(const Problem& p, double mu, const int* cand, int n, co
   }
   std::sort(idx, idx + m);
   if (m < 2) return coverage;
+  bool held = false;  // FitOptions::held_joints: every direction pulled
+  for (int i = 0; i < m; ++i) held = held || p.held_slot[cand[idx[i]]];
   MatC basis = MatC::Zero(m, m - 1);  // Helmert: orthonormal columns, each summing to zero
   for (int k = 0; k < m - 1; ++k) {
     const double c = 1.0 / std::sqrt((k + 1.0) * (k + 2.0));
@@ -59,7 +61,7 @@ Coverage PullTowardPrior(const Problem& p, double mu, const int* cand, int n, co
   t.diagonal().array() += 1e-12 * std::max({a.trace(), t.trace(), 1e-300});
   // Every sigma >= threshold exactly when A - threshold T is positive
   // definite: one small Cholesky settles the usual case.
-  if (Eigen::LLT<MatC>(a - p.prior_threshold * t).info() == Eigen::Success) return coverage;
+  if (!held && Eigen::LLT<MatC>(a - p.prior_threshold * t).info() == Eigen::Success) return coverage;
   // With T = L L^T: L^-1 A L^-T = X diag(sigma) X^T; the T-orthonormal
   // directions are P L^-T x_k, and mu sum_weak (x_k^T L^T P^T d)^2 is the
   // pull on d = w - prior.
@@ -73,7 +75,7 @@ Coverage PullTowardPrior(const Problem& p, double mu, const int* cand, int n, co
   double determined = 0;
   for (int k = 0; k < m - 1; ++k) {
     const double sigma = std::max(0.0, eig.eigenvalues()[k]);
-    if (sigma >= p.prior_threshold) {
+    if (sigma >= p.prior_threshold && !held) {
       determined += 1;
       continue;
     }

@@ -2,15 +2,21 @@
 # run inside Debian's Blender 3.4 on Fox as imported from glTF (split seams),
 # deformed by Blender's Armature modifier with Preserve Volume and a Corrective
 # Smooth bound at the rest (factor 0.5, 5 iterations): a deformer LBS cannot
-# play. Each bake is scored by `skinfit eval` on every frame of each of Fox's
-# three actions (exported by the tool's `export`), against the mesh's own
+# play. Each fit and bake is scored by `skinfit eval` on every frame of each of
+# Fox's three actions (exported by the tool's `export`), against the mesh's own
 # weights (the input weights) on the same frames:
-#   - given one action, on each action it never saw: at most 0.9x the input
+#   - `skinfit fit` on one action's frames (defaults), on each action it never
+#     saw: at most the input weights; on its held-out frames at least 60% of the
+#     gain of the former rule (which failed Run -> Survey, 1.05x);
+#   - fit on two actions (defaults), the third held out as a clip: at most the
+#     input weights;
+#   - a bake given one action, on each action it never saw: at most 0.9x the input
 #     weights; on the given action's held-out frames, at least 80% of the gain
 #     of a fit on that action alone;
-#   - given no action (its own range-of-motion poses only): under the input
+#   - a bake given no action (its own range-of-motion poses only): under the input
 #     weights on every action;
-#   - --save puts the weights on the mesh as vertex groups; bad arguments exit 2.
+#   - --save puts the weights on the mesh as vertex groups, --influences keeps
+#     every other bone at zero weight; bad arguments exit 2.
 #
 #   blender -b --factory-startup --python tests/blender/bake_test.py -- \
 #       --skinfit build/skinfit --fixtures fixtures --work DIR
@@ -80,7 +86,59 @@ class Bake(unittest.TestCase):
             cls.held[a] = os.path.join(folder, 'held.json')
             json.dump(m, open(cls.held[a], 'w'))
             alone = os.path.join(folder, 'alone.glb')
-            skinfit('fit', os.path.join(folder, 'manifest.json'), '--out', alone, '-q')
+            skinfit('fit', os.path.join(folder, 'manifest.json'), '--out', alone, '--report', alone + '.report.json',
+                    '-q')
+
+    def test_a_fit_on_one_action_holds_on_the_others(self):
+        # The former rule (strength 0.1 for each, nothing vouched, no joint
+        # held) was worse than the input weights on Survey after Run (1.05x).
+        for given in ACTIONS:
+            folder = os.path.dirname(self.every[given])
+            alone = os.path.join(folder, 'alone.glb')
+            former = os.path.join(folder, 'former_rule.glb')
+            skinfit('fit', os.path.join(folder, 'manifest.json'), '--out', former, '--prior-strength', '0.1', '-q')
+            for a in ACTIONS:
+                if a == given:
+                    continue
+                ours, theirs = erms(self.every[a], alone)
+                was, _ = erms(self.every[a], former)
+                print('fit on %s, on %s: %.4g, former rule %.4g (input weights %.4g, %.2fx)' %
+                      (given, a, ours, was, theirs, ours / theirs))
+                self.assertLessEqual(ours, theirs, '%s -> %s' % (given, a))
+            ours, theirs = erms(self.held[given], alone)
+            was, _ = erms(self.held[given], former)
+            share = (theirs - ours) / (theirs - was)
+            print('fit on %s, its held-out frames: %.4g, former rule %.4g, input weights %.4g (%.0f%% of its gain)' %
+                  (given, ours, was, theirs, 100 * share))
+            self.assertGreaterEqual(share, 0.6, given)
+        # Run's fit holds the joints the range of motion flags.
+        report = json.load(open(os.path.join(os.path.dirname(self.every['Run_root']), 'alone.glb.report.json')))
+        self.assertIn('flagged joints held', report['prior']['strength_decided_by'])
+        self.assertTrue(report['prior']['held_joints'])
+
+    def test_a_fit_on_two_actions_holds_on_the_third_held_out_as_a_clip(self):
+        for held in ACTIONS:
+            examples = []
+            for a in ACTIONS:
+                folder = os.path.dirname(self.every[a])
+                for e in json.load(open(self.every[a]))['examples']:
+                    e['target'] = os.path.join(folder, e['target'])
+                    e['pose_source'] = os.path.join(folder, 'rig.glb')
+                    examples.append(e)
+            m = json.load(open(self.every[held]))
+            m['rig'] = os.path.join(os.path.dirname(self.every[held]), 'rig.glb')
+            m['pose_source'] = m['rig']
+            m['examples'] = examples
+            m['holdout'] = {'clips': [held]}
+            path = work('two_actions', held + '.json')
+            json.dump(m, open(path, 'w'))
+            report = work('two_actions', held + '.report.json')
+            skinfit('fit', path, '--out', work('two_actions', held + '.glb'), '--report', report, '-q')
+            r = json.load(open(report))
+            ours, theirs = r['fitted']['holdout']['erms'], r['baseline_input_weights']['holdout']['erms']
+            print('fit on the two others, %s held out: %.4g (input weights %.4g, %.2fx)' %
+                  (held, ours, theirs, ours / theirs))
+            self.assertLessEqual(ours, theirs, held)
 
     def bake(self, label, *args):
         out = os.path.dirname(work('bakes', label, 'x'))
@@ -119,12 +177,22 @@ class Bake(unittest.TestCase):
 
     def test_save_puts_the_weights_on_the_mesh(self):
         saved = work('bakes', 'saved.blend')
-        fitted = self.bake('saved', '--action', 'Walk_root', '--save', saved, '--max-influences', '3')
+        # --influences: every bone but the tail's tip may carry weight (the
+        # input weights give it 300-odd vertices).
+        armature, _ = sb.find_rig(None, None)
+        tip = 'b_Tail03_014'
+        influences = ','.join(b.name for b in armature.data.bones if b.name != tip)
+        fitted = self.bake('saved', '--action', 'Walk_root', '--save', saved, '--max-influences', '3',
+                           '--influences', influences)
         bpy.ops.wm.open_mainfile(filepath=saved)
         _, mesh = sb.find_rig(None, None)
         counts = [sum(1 for g in v.groups if g.weight > 0) for v in mesh.data.vertices]
         self.assertLessEqual(max(counts), 3)
         rest, weights, names = sb.read_fitted_skin(fitted, mesh.name)
+        self.assertEqual(float(abs(weights[:, names.index(tip)]).max()), 0.0)
+        group = mesh.vertex_groups.get(tip)
+        self.assertFalse(group is not None and any(g.group == group.index and g.weight > 0
+                                                   for v in mesh.data.vertices for g in v.groups))
         self.assertEqual(weights.shape[0], len(mesh.data.vertices))  # split seams: one fitted vertex per vertex
         v = max(range(len(counts)), key=lambda i: counts[i])
         got = {mesh.vertex_groups[g.group].name: g.weight for g in mesh.data.vertices[v].groups if g.weight > 0}
@@ -143,6 +211,9 @@ class Bake(unittest.TestCase):
         self.assertIn("no action 'Swim'", p.stderr)
         p = tool(self.scene, 'bake', '--out', out, '--skinfit', '/nonexistent/skinfit', expect=2)
         self.assertIn("'/nonexistent/skinfit' is not an executable", p.stderr)
+        p = tool(self.scene, 'bake', '--out', out, '--influences', 'b_Hip_01,b_Wing', '--skinfit', ARGS['skinfit'],
+                 expect=2)
+        self.assertIn("--influences: 'b_Wing' is not a bone of armature", p.stderr)
         p = tool(self.scene, 'bake', '--out', out, '--angle', '0', expect=2)
         self.assertIn('--angle: expected degrees above 0', p.stderr)
         self.assertFalse(os.path.exists(os.path.join(out, 'fitted.glb')))

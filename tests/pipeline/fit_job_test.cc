@@ -397,6 +397,41 @@ TEST_F(FitJobTest, ThePriorStrengthIsOneTheRangeOfMotionVouchesFor) {
                  testing::Sci(a.prior_strength_used) + " vs " + testing::Sci(b.prior_strength_used));
 }
 
+// When no strength of the grid clears the range-of-motion check, the
+// flagged joints are held: CesiumMan's walk (DQS, 24 training poses) never
+// turns node12 (the arms and head hang from it) by 45 degrees, and at every
+// strength the fit departs there; holding node12 clears the check at a small
+// cost in training error, still well under the input weights held out.
+TEST_F(FitJobTest, FlaggedJointsAreHeldWhenNoStrengthClearsTheCheck) {
+  LoadedExamples le;
+  SynthSet("gltf/CesiumMan.glb", "--clip 0 --count 30 --deform dqs", "walk", &le);
+  if (HasFatalFailure()) return;
+  FitJobOptions o;
+  o.check_range_of_motion = true;
+  FitJobResult r;
+  ASSERT_TRUE(RunFitJob(le, o, &r).ok()) << r.message;
+  EXPECT_EQ(r.prior_strength_rule, "range of motion, flagged joints held");
+  EXPECT_EQ(r.prior_held_joints, std::vector<std::string>({"node12"}));
+  const auto& checks = r.prior_strength_checks;
+  ASSERT_GE(checks.size(), 2u);
+  const auto& unheld = checks[checks.size() - 2];
+  EXPECT_TRUE(unheld.held.empty());
+  EXPECT_EQ(unheld.flagged, std::vector<std::string>({"node12"}));
+  EXPECT_EQ(checks.back().strength, unheld.strength);
+  EXPECT_TRUE(checks.back().flagged.empty());
+  ASSERT_TRUE(r.has_range_of_motion);
+  for (const JointMotionCheck& c : r.range_of_motion.joints) EXPECT_FALSE(c.flagged) << c.joint;
+  // The cost: within a tenth of the gain over the input weights (training).
+  const double gain = r.baseline.training.erms - unheld.training_erms;
+  EXPECT_GT(checks.back().training_erms, unheld.training_erms);
+  EXPECT_LE(checks.back().training_erms - unheld.training_erms, 0.1 * gain);
+  EXPECT_NEAR(r.metrics.lbs.training.erms, checks.back().training_erms, 1e-6 * checks.back().training_erms);
+  EXPECT_LT(r.metrics.lbs.holdout.erms, 0.9 * r.baseline.holdout.erms);
+  const nlohmann::json report = FitReportJson(r, o, le, ReportContext());
+  EXPECT_EQ(report["prior"]["held_joints"], nlohmann::json({"node12"}));
+  EXPECT_EQ(report["prior"]["strength_range_of_motion"].back()["held_joints"], nlohmann::json({"node12"}));
+}
+
 // synth --still-joints: those joints and the joints under them turn by at
 // most --still-angle in every pose; the others by up to --max-angle.
 TEST_F(FitJobTest, SynthStillJointsStayWithinTheirAngle) {

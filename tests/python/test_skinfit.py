@@ -109,11 +109,14 @@ def test_fit_on_arrays_equals_the_command_line(synth_set, tmp_path):
     assert ex.targets.shape == (20, 3273, 3) and ex.poses.shape == (20, len(ex.rig.joint_names), 4, 4)
     result = skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, names=ex.names)
     from_manifest = skinfit.fit_manifest(manifest)
-    for r in (result, from_manifest):
+    # The manifest's path reads what the command line reads; the arrays'
+    # local matrices are decomposed back into rotations and translations,
+    # rounded at 1e-16, which the fit's choices carry to about 1e-12.
+    for r, tolerance in ((result, 1e-10), (from_manifest, 1e-13)):
         for section in ("training", "holdout"):
             for key in ("erms", "rmse", "max_error"):
                 a, b = r.report["fitted"][section][key], cli["fitted"][section][key]
-                assert abs(a - b) <= 1e-12 * abs(b), (section, key, a, b)
+                assert abs(a - b) <= tolerance * abs(b), (section, key, a, b)
         assert r.report["options"]["smoothness"] == cli["options"]["smoothness"]
     cli_rig = skinfit.load_rig(str(tmp_path / "cli.glb"))
     assert np.array_equal(from_manifest.joints, cli_rig.joints)

@@ -170,6 +170,67 @@ TEST(WeightFitTest, APriorChangesNothingTheExamplesDetermine) {
   EXPECT_GT(undetermined, 0) << undetermined << " of " << on_leaf;
 }
 
+// FitOptions::held_joints: on noisy examples every weight direction of a
+// vertex weighted to a held joint is pulled to the prior (the examples here
+// determine them all, so without the hold nothing is pulled); vertices the
+// fit reproduces exactly are left to the examples.
+TEST(WeightFitTest, HeldJointsHoldTheirVerticesAtThePriorUnlessExact) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(12, 2000, 30, 10, 4, 1.0, 7);
+  Rig rig = s.rig;
+  const int j_count = rig.skeleton.size();
+  const Eigen::MatrixXd truth = rig.weights.ToDense(j_count);
+  SkinWeights rigid = rig.weights;
+  for (int v = 0; v < rigid.vertex_count(); ++v) {
+    rigid.weights.col(v).setZero();
+    rigid.weights(0, v) = 1;
+  }
+  rig.weights = rigid;
+  const Eigen::MatrixXd prior = rigid.ToDense(j_count);
+  int held = 1;  // the joint with the most vertices in the true weights
+  for (int j = 1; j < j_count; ++j)
+    if ((truth.col(j).array() > 0).count() > (truth.col(held).array() > 0).count()) held = j;
+  FitOptions options;
+  options.smoothness = 0;
+  options.prior_strength = 10;  // strong enough to show the hold plainly
+  FitOptions holding = options;
+  holding.held_joints = {rig.skeleton.names[held]};
+  SkinWeights a, b;
+  ASSERT_TRUE(FitWeights(rig, s.examples, options, &a, nullptr, nullptr).ok());
+  ASSERT_TRUE(FitWeights(rig, s.examples, holding, &b, nullptr, nullptr).ok());
+  EXPECT_LT((a.ToDense(j_count) - b.ToDense(j_count)).cwiseAbs().maxCoeff(), 1e-9);  // exact: left alone
+  EXPECT_LT((b.ToDense(j_count) - truth).cwiseAbs().maxCoeff(), 1e-6);
+  // Noise of 1e-3 of the diagonal.
+  ExampleSet noisy = s.examples;
+  SeededRandom random(3);
+  for (int e = 0; e < noisy.size(); ++e) {
+    noisy.targets.middleRows(3 * e, 3) = SynthesizeTarget(s.rig, noisy.examples[e].pose, Deformer::kLbs,
+                                                          1e-3 * rig.mesh.BoundingBoxDiagonal(), &random);
+  }
+  FitSummary sa, sb;
+  ASSERT_TRUE(FitWeights(rig, noisy, options, &a, nullptr, &sa).ok());
+  ASSERT_TRUE(FitWeights(rig, noisy, holding, &b, nullptr, &sb).ok());
+  const Eigen::MatrixXd da = a.ToDense(j_count) - prior, db = b.ToDense(j_count) - prior;
+  double free_departure = 0, held_departure = 0;
+  int on_held = 0;
+  for (int v = 0; v < rig.mesh.vertex_count(); ++v) {
+    if (truth(v, held) > 0.2) {
+      free_departure += da.row(v).cwiseAbs().sum();
+      held_departure += db.row(v).cwiseAbs().sum();
+      ++on_held;
+    }
+  }
+  std::printf("held joint %d: its %d vertices depart from the prior by %.4g (free) and %.4g (held)\n", held, on_held,
+              free_departure / on_held, held_departure / on_held);
+  ASSERT_GT(on_held, 50);
+  EXPECT_EQ(sa.pulled_vertices, 0);  // the examples determine every direction
+  EXPECT_GT(sb.pulled_vertices, on_held / 2);
+  EXPECT_LT(held_departure, 0.2 * free_departure);  // measured 0.060 against 0.979 a vertex
+  holding.held_joints = {"NoSuchJoint"};
+  const Status bad = FitWeights(rig, noisy, holding, &b, nullptr, nullptr);
+  EXPECT_EQ(bad.code(), StatusCode::kBadInput);
+  EXPECT_NE(bad.message().find("held joint 'NoSuchJoint' is not a joint of the rig"), std::string::npos);
+}
+
 TEST(WeightFitTest, ResultsDoNotDependOnTheThreadCount) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(10, 1500, 20, 0, 4, 0.8, 3, 0.01);
   FitOptions options;

@@ -29,7 +29,8 @@
 #
 #   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- bake --out DIR
 #       [--mesh NAME] [--action NAME ...] [--skinfit PATH] [--save OUT.blend] [--angle DEG]
-#       [--holdout-every N] [--max-influences K] [--helpers none|auto|N] [--fit-args "..."]
+#       [--holdout-every N] [--max-influences K] [--helpers none|auto|N] [--influences B1,B2,...]
+#       [--fit-args "..."]
 #
 #     Bakes the scene's deformer into LBS weights in one command: the rig at rest
 #     (DIR/work/rig0.glb) gives `skinfit rom` its range of motion (each joint that
@@ -40,8 +41,10 @@
 #     (export, above, into DIR); `skinfit fit` fits them (every N-th held out,
 #     default 4; the prior: the mesh's current weights) into DIR/fitted.glb (the
 #     vertex order of DIR/rig.glb), DIR/report.json and DIR/report.html; with
-#     --save the weights become the mesh's vertex groups in OUT.blend. skinfit is
-#     found on PATH unless --skinfit names it. Progress on stderr, a line a stage.
+#     --save the weights become the mesh's vertex groups in OUT.blend. --influences names the bones that may carry weight (a game
+#     skeleton inside a film rig): the range of motion still turns every bone that
+#     bends the skin, the others only drive the deformer. skinfit is found on PATH
+#     unless --skinfit names it. Progress on stderr, a line a stage.
 #
 # Coordinates: Blender is Z-up, glTF and skinfit Y-up; files written here are in glTF
 # axes, (x, y, z)_blender -> (x, z, -y). The glTF exporter places animation keys at
@@ -608,12 +611,32 @@ def key_action(armature, name, frames):
     return action
 
 
+def locked_bones(armature, influences):
+    """The bones of `armature` not named in `influences` (names), for fit's --lock-joints."""
+    unknown = [n for n in influences if n not in armature.data.bones]
+    if unknown:
+        raise SkinfitError("--influences: %s %s of armature '%s' (its bones: %s)" %
+                           (', '.join("'%s'" % n for n in unknown),
+                            'is not a bone' if len(unknown) == 1 else 'are not bones', armature.name,
+                            ', '.join(b.name for b in armature.data.bones)))
+    locked = [b.name for b in armature.data.bones if b.name not in influences]
+    if any(',' in n for n in locked):
+        raise SkinfitError('--influences: bone names with a comma cannot be locked (%s)' %
+                           ', '.join(n for n in locked if ',' in n))
+    return locked
+
+
 def bake(out_dir, skinfit_path=None, mesh_name=None, action_names=(), save_path=None, angle=45.0, holdout_every=4,
-         fit_args=()):
+         fit_args=(), influences=None):
     """The one-command bake (the header): returns the fit's report (a dict)."""
     t0 = time.time()
     binary = find_skinfit(skinfit_path)
     armature, mesh = find_rig(None, mesh_name)
+    fit_args = list(fit_args)
+    if influences is not None:
+        locked = locked_bones(armature, influences)
+        if locked:
+            fit_args += ['--lock-joints', ','.join(locked)]
     actions = []
     for name in action_names:
         a = bpy.data.actions.get(name)
@@ -668,7 +691,7 @@ def bake(out_dir, skinfit_path=None, mesh_name=None, action_names=(), save_path=
     stage('skinfit fit')
     fitted, report = os.path.join(out_dir, 'fitted.glb'), os.path.join(out_dir, 'report.json')
     run_skinfit(binary, ['fit', path, '--out', fitted, '--report', report, '--html',
-                         os.path.join(out_dir, 'report.html'), '-q'] + list(fit_args))
+                         os.path.join(out_dir, 'report.html'), '-q'] + fit_args)
     with open(report) as f:
         result = json.load(f)
     fitted_erms = result['fitted'].get('holdout', result['fitted']['training'])['erms']
@@ -687,7 +710,7 @@ USAGE = """usage:
   blender -b SCENE.blend --python skinfit_blender.py -- import FITTED.glb --save OUT.blend [--mesh NAME]
   blender -b SCENE.blend --python skinfit_blender.py -- bake --out DIR [--mesh NAME] [--action NAME ...]
       [--skinfit PATH] [--save OUT.blend] [--angle DEG] [--holdout-every N] [--max-influences K]
-      [--helpers none|auto|N] [--fit-args "..."]"""
+      [--helpers none|auto|N] [--influences BONE,BONE,...] [--fit-args "..."]"""
 
 
 def parse_args(argv):
@@ -700,7 +723,7 @@ def parse_args(argv):
     if command == 'bake':
         flags = set()
         valued = {'--out', '--mesh', '--action', '--skinfit', '--save', '--angle', '--holdout-every',
-                  '--max-influences', '--helpers', '--fit-args'}
+                  '--max-influences', '--helpers', '--fit-args', '--influences'}
     i = 0
     while i < len(rest):
         a = rest[i]
@@ -750,8 +773,14 @@ def main(argv):
             for key in ('max-influences', 'helpers'):
                 if key in opts:
                     fit_args += ['--' + key, opts[key]]
+            influences = None
+            if 'influences' in opts:
+                influences = [n.strip() for n in opts['influences'].split(',') if n.strip()]
+                if not influences:
+                    raise SkinfitError('--influences: expected bone names separated by commas, got "%s"' %
+                                       opts['influences'])
             bake(opts['out'], opts.get('skinfit'), opts.get('mesh'), opts['actions'], opts.get('save'),
-                 opts.get('angle', 45.0), opts.get('holdout-every', 4), fit_args)
+                 opts.get('angle', 45.0), opts.get('holdout-every', 4), fit_args, influences)
         else:
             if len(opts['positional']) != 1 or 'save' not in opts:
                 raise SkinfitError('import needs FITTED.glb and --save OUT.blend\n' + USAGE)
