@@ -14,7 +14,7 @@
 #     weights; on the given action's held-out frames, at least 80% of the gain
 #     of a fit on that action alone;
 #   - a bake given no action (its own range-of-motion poses only): under the input
-#     weights on every action;
+#     weights on every action, and on CesiumMan's walk (the same deformer);
 #   - --save puts the weights on the mesh as vertex groups, --influences keeps
 #     every other bone at zero weight; bad arguments exit 2.
 #
@@ -38,9 +38,9 @@ import skinfit_blender as sb  # noqa: E402  (also restores numpy's np.bool for t
 ACTIONS = ('Survey_root', 'Walk_root', 'Run_root')
 
 
-def make_fox_scene():
+def make_scene(asset='Fox', blend='fox_cs.blend'):
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb'))
+    bpy.ops.import_scene.gltf(filepath=os.path.join(ARGS['fixtures'], 'gltf', asset + '.glb'))
     armature, mesh = sb.find_rig(None, None)
     [m for m in mesh.modifiers if m.type == 'ARMATURE'][0].use_deform_preserve_volume = True
     cs = mesh.modifiers.new('CorrectiveSmooth', 'CORRECTIVE_SMOOTH')
@@ -52,7 +52,7 @@ def make_fox_scene():
         bpy.ops.object.correctivesmooth_bind(modifier=cs.name)
     armature.data.pose_position = 'POSE'
     bpy.context.view_layer.update()
-    path = work('fox_cs.blend')
+    path = work(blend)
     bpy.ops.wm.save_as_mainfile(filepath=path)
     return path
 
@@ -72,7 +72,7 @@ def erms(manifest, fitted):
 class Bake(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.scene = make_fox_scene()
+        cls.scene = make_scene()
         cls.every, cls.held = {}, {}
         for a in ACTIONS:
             folder = os.path.dirname(work('actions', a, 'x'))
@@ -174,6 +174,18 @@ class Bake(unittest.TestCase):
         rom = json.load(open(os.path.join(os.path.dirname(fitted), 'work', 'rom.json')))
         self.assertEqual(len(manifest['examples']), len(rom['frames']))
         self.assertTrue(all(e['name'].startswith('rom_') for e in manifest['examples']))
+
+    def test_a_bake_of_cesium_mans_own_poses_holds_on_its_walk(self):
+        scene = make_scene('CesiumMan', 'cesium_cs.blend')
+        walk = os.path.dirname(work('cesium', 'walk', 'x'))
+        tool(scene, 'export', '--out', walk)  # its one action, every frame
+        out = os.path.dirname(work('cesium', 'own', 'x'))
+        tool(scene, 'bake', '--out', out, '--skinfit', ARGS['skinfit'])
+        ours, theirs = erms(os.path.join(walk, 'manifest.json'), os.path.join(out, 'fitted.glb'))
+        print('CesiumMan, a bake of its own poses, on its walk: %.4g (input weights %.4g, %.2fx)' %
+              (ours, theirs, ours / theirs))
+        self.assertLess(ours, theirs)
+        bpy.ops.wm.open_mainfile(filepath=self.scene)
 
     def test_save_puts_the_weights_on_the_mesh(self):
         saved = work('bakes', 'saved.blend')
