@@ -99,6 +99,7 @@ add_library(skinfit_io STATIC
   io/atomic_file.cc
   io/batch_files.cc
   io/bvh_reader.cc
+  io/bvh_writer.cc
   io/collada_scan.cc
   io/control_points.cc
   io/correspondence.cc

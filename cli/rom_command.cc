@@ -6,16 +6,17 @@
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
+#include "io/bvh_writer.h"
 #include "io/fbx_reader.h"
 #include "io/file_kind.h"
 
 namespace skinfit {
 
 int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
-  if (KindOfFile(args.out) == FileKind::kBvh) {
-    return Usage("--out " + args.out + ": rom writes glTF (.glb, .gltf) or FBX (.fbx); not BVH yet", err);
+  const bool bvh = KindOfFile(args.out) == FileKind::kBvh;
+  if (!bvh && !RigOutputProblem(args.out).empty()) {
+    return Usage("--out " + args.out + ": rom writes glTF (.glb, .gltf), FBX (.fbx) or BVH (.bvh)", err);
   }
-  if (!RigOutputProblem(args.out).empty()) return Usage(RigOutputProblem(args.out), err);
   std::string error;
   if (!args.job.IsValid(&error)) return Usage(error, err);
   GltfAsset asset;
@@ -26,12 +27,13 @@ int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
   PrintWarnings(result.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   const std::string listing = std::filesystem::path(args.out).replace_extension(".json").string();
+  const Skeleton& sk = asset.skinned_meshes[smi].rig.skeleton;
   std::string bytes;
-  s = RigFileBytes(args.out, result.gltf, 0, &bytes);
+  s = bvh ? WriteBvhText(sk, result.poses, 1 / args.job.fps, &bytes) : RigFileBytes(args.out, result.gltf, 0, &bytes);
+  if (!s.ok()) s = s.WithPrefix(args.out);
   OutputSet outputs;
   outputs.AddInput(args.rig);
   if (s.ok()) s = outputs.Add(args.out, bytes);
-  const Skeleton& sk = asset.skinned_meshes[smi].rig.skeleton;
   if (s.ok()) s = outputs.Add(listing, result.FramesJson(sk, args.job, args.rig).dump(1));
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);

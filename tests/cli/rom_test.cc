@@ -2,7 +2,8 @@
 // targets made at the clip's frames (LBS of CesiumMan's own weights, the
 // known answer) recovers the answer, also on CesiumMan's walk, which the
 // fit never saw; the clip keys frame i at i / fps and its listing says so;
-// bad options and clips are errors naming them, with nothing written.
+// its BVH holds the same frames; bad options and clips are errors naming
+// them, with nothing written.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -66,6 +67,40 @@ TEST_F(RomCliTest, ItsFramesDetermineTheWeightsFromAFarPrior) {
   EXPECT_LT(Json("walk.json")["fitted"]["holdout"]["erms"].get<double>(), 1e-5);
 }
 
+// --out ROM.bvh: the same frames as a BVH (frame i at i / fps): a manifest
+// whose examples take their poses from its frames (the rig CesiumMan's
+// glTF) lines up with targets made from the glTF clip at the same times, to
+// the glTF's float rounding: CesiumMan's own weights reproduce them.
+TEST_F(RomCliTest, ItsBvhHoldsTheSameFrames) {
+  const std::string cesium = Fixture("gltf/CesiumMan.glb");
+  ASSERT_EQ(Run("rom -q --rig " + cesium + " --out " + Path("rom.glb")), 0) << out_;
+  ASSERT_EQ(Run("rom --rig " + cesium + " --out " + Path("rom.bvh")), 0) << out_;
+  EXPECT_NE(out_.find("wrote " + Path("rom.bvh") + ", " + Path("rom.json")), std::string::npos) << out_;
+  ASSERT_EQ(Run("synth -q --rig " + Path("rom.glb") + " --clip rom --count 253 --holdout-every 0 --out " +
+                Path("set")),
+            0)
+      << out_;
+  nlohmann::json m = Json("set/manifest.json");
+  m["rig"] = cesium;
+  m["pose_source"] = Path("rom.bvh");
+  ASSERT_EQ(m["examples"].size(), 253u);
+  for (size_t i = 0; i < m["examples"].size(); ++i) {
+    nlohmann::json& e = m["examples"][i];
+    e.erase("clip");
+    e.erase("time");
+    e["frame"] = i;
+  }
+  std::ofstream(Path("set/bvh.json")) << m.dump(1);
+  ASSERT_EQ(Run("eval -q " + Path("set/bvh.json") + " --rig " + cesium + " --report " + Path("e.json")), 0) << out_;
+  // The glTF clip's keys are float32 (1 part in 1e7), the BVH's 12 digits:
+  // 1.2e-7 of the diagonal measured (erms is 1000 x RMS / diagonal).
+  EXPECT_LT(Json("e.json")["fitted"]["training"]["erms"].get<double>(), 1e-3);
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Path("rom.bvh"), &text).ok());
+  EXPECT_EQ(text.rfind("HIERARCHY\nROOT node0\n", 0), 0u) << text.substr(0, 100);
+  EXPECT_NE(text.find("Frames: 253\nFrame Time: 0.0416666666667\n"), std::string::npos);
+}
+
 std::string Rom(const std::string& flags, const std::function<std::string(const std::string&)>& path) {
   return "rom --rig '" + Fixture("gltf/Fox.glb") + "' " + flags + " --out '" + path("rom.glb") + "'";
 }
@@ -77,12 +112,14 @@ INSTANTIATE_TEST_SUITE_P(Rom, BadInputTest,
                                            Row{"rom --steps outside 1 to 8",
                                                [](CliTest*, auto path) { return Rom("--steps 9", path); }, 1,
                                                "steps must be 1 to 8, got 9"},
-                                           Row{"rom --out naming a BVH",
+                                           Row{"rom --out naming an OBJ",
                                                [](CliTest*, auto path) {
                                                  return "rom --rig '" + Fixture("gltf/Fox.glb") + "' --out '" +
-                                                        path("rom.bvh") + "'";
+                                                        path("rom.obj") + "'";
                                                },
-                                               1, "rom writes glTF \\(.glb, .gltf\\) or FBX \\(.fbx\\); not BVH yet"}));
+                                               1,
+                                               "rom writes glTF \\(.glb, .gltf\\), FBX \\(.fbx\\) or BVH "
+                                               "\\(.bvh\\)"}));
 
 }  // namespace
 }  // namespace skinfit
