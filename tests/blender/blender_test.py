@@ -586,6 +586,29 @@ class BlenderExamples(unittest.TestCase):
         self.assertEqual(weights.shape, (3273, len(names)))
         self.assertLess(np.abs(weights.sum(axis=1) - 1).max(), 1e-6)
 
+    def test_a_rom_bvh_plays_in_blender_as_skinfit_reads_it(self):
+        # `skinfit rom --out ROM.bvh` for Fox and CesiumMan (a scaled joint, rest
+        # rotations), imported by Blender's BVH importer (tools/reference/blender_bvh.py)
+        # and read by skinfit's reader (`skinfit pose`): every joint and End Site in
+        # every frame at the same place, to Blender's float32 (measured 9e-8 and
+        # 6.5e-7 of the motion's bounding box).
+        sys.path.insert(0, os.path.join(HERE, '..', '..', 'tools', 'reference'))
+        import compare
+        client = os.path.join(HERE, '..', '..', 'tools', 'reference', 'blender_bvh.py')
+        for name, frames in (('Fox', 123), ('CesiumMan', 253)):
+            bvh = work('rom_bvh', name + '.bvh')
+            skinfit('rom', '--rig', os.path.join(ARGS['fixtures'], 'gltf', name + '.glb'), '--out', bvh, '-q')
+            ours, theirs = work('rom_bvh', name + '.skinfit.json'), work('rom_bvh', name + '.blender.json')
+            skinfit('pose', '-q', '--rig', bvh, '--frames', '0:%d' % (frames - 1), '--out', ours)
+            run([bpy.app.binary_path, '-b', '--factory-startup', '--python', client, '--', bvh, '--out', theirs])
+            r = compare.cmp_bvh(json.load(open(ours)), json.load(open(theirs)))
+            print('%s rom.bvh, Blender against skinfit: %d joints, %d frames, %.3g of the bounding box' %
+                  (name, r['joints_compared'], r['frames_compared'], r['max_rel']))
+            self.assertEqual(r['frames_compared'], frames)
+            self.assertGreater(r['joints_compared'], 20)
+            self.assertEqual(r['joints_only_in_A'], [])
+            self.assertLess(r['max_rel'], 2e-6)
+
     def test_tool_errors_exit_2_and_write_nothing(self):
         out = work('errors', 'x')[:-2]
         shutil.rmtree(out, ignore_errors=True)
