@@ -210,7 +210,18 @@ struct RomArgs {
   CommonFlags common;
 };
 
+struct HelpersBakeArgs {
+  std::string rig;             // a fitted glTF or FBX rig with helper bones
+  std::string mesh;            // its skinned mesh ("" = the only one)
+  std::string anim;            // a glTF / FBX rig with the animation, or a BVH
+  std::string anim_mesh;       // the animation file's skinned mesh ("" = the only one)
+  std::vector<std::string> clips;  // the animation's clips to take (empty = all)
+  std::string out;             // OUT.glb / .gltf / .fbx
+  CommonFlags common;
+};
+
 int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err);
+int RunHelpersBake(const HelpersBakeArgs& args, std::ostream& out, std::ostream& err);
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err);
 int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err);
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err);

@@ -253,6 +253,22 @@ CLI::App* AddRom(CLI::App* app, skinfit::RomArgs& r) {
   return cmd;
 }
 
+// `skinfit helpers-bake`: its flags into *h.
+CLI::App* AddHelpersBake(CLI::App* app, skinfit::HelpersBakeArgs& h) {
+  CLI::App* cmd = app->add_subcommand(
+      "helpers-bake", "Key a fitted rig's helper bones on an animation the fit never saw (for engines and DCCs)");
+  cmd->add_option("--rig", h.rig, "The fitted rig (glTF or FBX) with its helper bones")->required();
+  cmd->add_option("--mesh", h.mesh, "Its skinned mesh node name or index (default: the only one)");
+  cmd->add_option("--anim", h.anim, "The animation: a glTF or FBX rig with clips (joints matched by name) or a BVH")
+      ->required();
+  cmd->add_option("--anim-mesh", h.anim_mesh, "The animation file's skinned mesh (default: the only one)");
+  cmd->add_option("--clip", h.clips, "Its clips to take, by name (default: every one)")->delimiter(',');
+  cmd->add_option("--out", h.out, "OUT.glb, .gltf or .fbx: the fitted rig with those clips, helpers keyed")
+      ->required();
+  AddCommon(cmd, &h.common);
+  return cmd;
+}
+
 // A subcommand: its flags' parser, the flags every command has, its run.
 struct Command {
   CLI::App* cmd = nullptr;
@@ -286,6 +302,7 @@ int main(int argc, char** argv) {
   Register(&app, &commands, AddEval, skinfit::RunEval);
   Register(&app, &commands, AddBind, skinfit::RunBind);
   Register(&app, &commands, AddRom, skinfit::RunRom);
+  Register(&app, &commands, AddHelpersBake, skinfit::RunHelpersBake);
   Register(&app, &commands, AddDecompose, skinfit::RunDecompose);
   Register(&app, &commands, AddBatch, skinfit::RunBatch);
   Register(&app, &commands, AddBatchReport, skinfit::RunBatchReport);

@@ -23,7 +23,9 @@ int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
   int smi = -1;
   if (const int code = ReadRigMesh(args.rig, args.mesh, args.common, &asset, &smi, err); code != kExitOk) return code;
   RomJobResult result;
-  Status s = RunRomJob(asset, smi, args.rig, args.job, &result);
+  RomJobOptions job = args.job;
+  job.binary = KindOfFile(args.out) != FileKind::kGltfText;
+  Status s = RunRomJob(asset, smi, args.rig, job, &result);
   PrintWarnings(result.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   const std::string listing = std::filesystem::path(args.out).replace_extension(".json").string();

@@ -231,7 +231,7 @@ Status RunRomJob(const GltfAsset& asset, int skinned_mesh, const std::string& ri
   r.clip = ClipFromPoses(kRomClip, r.poses, times, 0, sk.size());
   Status s = MakeGltfAsset(sm.rig, &r.asset, {r.clip});
   if (!s.ok()) return s.WithPrefix(rig_label);
-  return WriteGltfToString(r.asset, true, GltfWriteOptions(), &r.gltf, &r.warnings);
+  return WriteGltfToString(r.asset, o.binary, GltfWriteOptions(), &r.gltf, &r.warnings);
 }
 
 nlohmann::json RomJobResult::FramesJson(const Skeleton& sk, const RomJobOptions& o, const std::string& rig) const {

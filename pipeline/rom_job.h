@@ -44,6 +44,7 @@ struct RomJobOptions {
   double around_degrees = 15;     // their extra turn at most, (0, 180]
   uint64_t seed = 1;              // of the "around" turns
   double fps = 24;                // frame i is keyed at i / fps, 0.001 to 1e6
+  bool binary = true;             // RomJobResult::gltf as .glb (else .gltf text)
 
   bool IsValid(std::string* error) const;
 };

@@ -95,7 +95,7 @@ target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_S
 add_dependencies(pipeline_test skinfit)
 
 skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/dcc_order_test.cc cli/decompose_test.cc cli/fit_test.cc
-  cli/rom_test.cc)
+  cli/helpers_bake_test.cc cli/rom_test.cc)
 add_dependencies(cli_test skinfit)
 
 # Blender-made examples end to end (tests/blender/blender_test.py in Debian's

@@ -548,34 +548,32 @@ class BlenderExamples(unittest.TestCase):
         glb, fbx = os.path.join(out, 'fitted.glb'), os.path.join(out, 'fitted.fbx')
         skinfit('fit', manifest, '--out', glb, '-q')
         skinfit('fit', manifest, '--out', fbx, '-q')
-        bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.ops.import_scene.fbx(filepath=fbx)
-        mesh = [o for o in bpy.data.objects if o.type == 'MESH'][0]
-        armature = sb.deforming_armature(mesh)
-        action = bpy.data.actions[0]
-        lo, hi = int(round(action.frame_range[0])), int(round(action.frame_range[1]))
-        armature.animation_data.action = action
-        frames = list(range(lo, hi + 1))
-        self.assertEqual(len(frames), 49)
-        ours = skinfit_poses(glb, 0, [(f - lo) / 24.0 for f in frames])
-        armature.data.pose_position = 'REST'
-        bpy.context.view_layer.update()
-        rest = sb.evaluated_coords(mesh)
-        armature.data.pose_position = 'POSE'
-        diag = np.linalg.norm(ours['rest'].max(axis=0) - ours['rest'].min(axis=0))
-        candidates = []
-        for p in rest:
-            d = np.linalg.norm(ours['rest'] - p, axis=1)
-            candidates.append(np.nonzero(d <= d.min() + 1e-6 * diag)[0])
-            self.assertLess(d.min(), 1e-6 * diag)
-        worst = 0.0
-        for f, posed in zip(frames, ours['posed']):
-            bpy.context.scene.frame_set(f)
-            theirs = sb.evaluated_coords(mesh)
-            worst = max(worst, max(np.abs(posed[c] - theirs[k]).max(axis=1).min() for k, c in enumerate(candidates)))
-        print('fitted .fbx in Blender: %d frames, %d vertices, worst %.3g of the diagonal' %
-              (len(frames), len(rest), worst / diag))
-        self.assertLess(worst / diag, 1e-5)
+        frames, vertices, worst = fbx_against_skinfit(fbx, glb)
+        self.assertEqual(frames, 49)
+        print('fitted .fbx in Blender: %d frames, %d vertices, worst %.3g of the diagonal' % (frames, vertices, worst))
+        self.assertLess(worst, 1e-5)
+
+    def test_helpers_baked_on_an_unseen_clip_play_in_blenders_fbx_importer(self):
+        # `skinfit helpers-bake` of CesiumMan fitted with helpers (DQS walk,
+        # helpers auto) on its range-of-motion clip, written as FBX: Blender's
+        # FBX importer plays the keyed helper bones where skinfit's evaluator
+        # (the helpers driven by their joints) puts the mesh, every 8th frame.
+        cesium = os.path.join(ARGS['fixtures'], 'gltf', 'CesiumMan.glb')
+        out = os.path.dirname(work('helpers_bake', 'x'))
+        skinfit('synth', '-q', '--rig', cesium, '--clip', '0', '--count', '30', '--deform', 'dqs', '--out',
+                os.path.join(out, 'set'))
+        fitted = os.path.join(out, 'fit.glb')
+        skinfit('fit', '-q', os.path.join(out, 'set', 'manifest.json'), '-k', '4', '--helpers', 'auto', '--out', fitted)
+        rom = os.path.join(out, 'rom.glb')
+        skinfit('rom', '-q', '--rig', cesium, '--out', rom)
+        glb, fbx = os.path.join(out, 'baked.glb'), os.path.join(out, 'baked.fbx')
+        skinfit('helpers-bake', '-q', '--rig', fitted, '--anim', rom, '--out', glb)
+        skinfit('helpers-bake', '-q', '--rig', fitted, '--anim', rom, '--out', fbx)
+        frames, vertices, worst = fbx_against_skinfit(fbx, glb, step=8)
+        self.assertEqual(frames, 32)
+        print('helpers baked on CesiumMan\'s rom clip, .fbx in Blender: %d frames, %d vertices, worst %.3g of the '
+              'diagonal' % (frames, vertices, worst))
+        self.assertLess(worst, 1e-5)
 
     def test_the_tool_uses_the_python_module_when_it_is_built(self):
         if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
@@ -669,6 +667,38 @@ def scene_poses(path, kind, mesh_name):
         key = action.name if kind == 'fbx' else action.name.split('|')[-1]
         out['frames'][key], out['posed'][key] = frames, posed
     return out
+
+
+def fbx_against_skinfit(fbx, glb, step=1):
+    """Blender's FBX importer playing `fbx`'s first action against skinfit's pose of `glb` (the same rig as glTF)
+    at every `step`-th frame: (frames, vertices, the worst vertex distance / the rest's diagonal). Each Blender
+    vertex is compared with the glTF's vertices at its position in the first frame (seam duplicates come back in
+    another order; the first frame, not the rest: a rig whose node rest is not its bind pose has two rests)."""
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_scene.fbx(filepath=fbx)
+    mesh = [o for o in bpy.data.objects if o.type == 'MESH'][0]
+    armature = sb.deforming_armature(mesh)
+    action = bpy.data.actions[0]
+    lo, hi = int(round(action.frame_range[0])), int(round(action.frame_range[1]))
+    armature.animation_data.action = action
+    frames = list(range(lo, hi + 1, step))
+    ours = skinfit_poses(glb, 0, [(f - lo) / 24.0 for f in frames])
+    bpy.context.scene.frame_set(frames[0])
+    first = sb.evaluated_coords(mesh)
+    diag = np.linalg.norm(ours['rest'].max(axis=0) - ours['rest'].min(axis=0))
+    candidates = []
+    for p in first:
+        d = np.linalg.norm(ours['posed'][0] - p, axis=1)
+        candidates.append(np.nonzero(d <= d.min() + 1e-6 * diag)[0])
+        if d.min() >= 1e-5 * diag:
+            raise AssertionError('%s: a vertex in the first frame is %.3g of the diagonal from every vertex of %s' %
+                                 (fbx, d.min() / diag, glb))
+    worst = 0.0
+    for f, posed in zip(frames, ours['posed']):
+        bpy.context.scene.frame_set(f)
+        theirs = sb.evaluated_coords(mesh)
+        worst = max(worst, max(np.abs(posed[c] - theirs[k]).max(axis=1).min() for k, c in enumerate(candidates)))
+    return len(frames), len(first), worst / diag
 
 
 def skinfit_poses(rig, clip, times):

@@ -807,34 +807,8 @@ TEST_F(FitCliTest, ThreeJsPlaysTheBakedHelpers) {
     for (const auto& h : fitted) has_free = has_free || h["name"].get<std::string>().rfind("skinfit_free_", 0) == 0;
     EXPECT_EQ(has_free, c.free_helper) << fitted.dump();
     for (const std::string& clip : c.clips) {
-      ASSERT_EQ(Run("pose -q --rig " + Path("fit.glb") + " --clip " + clip + " --out " + Path("ours.json")), 0)
-          << out_;
-      std::string text;
-      ASSERT_TRUE(ReadFileToString(Path("ours.json"), &text).ok());
-      std::vector<PosedSample> ours;
-      ASSERT_TRUE(ParseSkinSamplesJson(text, "ours", &ours).ok());
-      std::string times;
-      for (const PosedSample& sample : ours) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%s%.17g", times.empty() ? "" : ",", sample.t);
-        times += buf;
-      }
-      std::string out;
-      ASSERT_EQ(testing::RunThreeSkin("'" + Path("fit.glb") + "' --clip " + clip + " --times " + times + " --out '" +
-                                          Path("three.json") + "'",
-                                      &out),
-                0)
-          << out;
-      ASSERT_TRUE(ReadFileToString(Path("three.json"), &text).ok());
-      std::vector<PosedSample> three;
-      ASSERT_TRUE(ParseSkinSamplesJson(text, "three", &three).ok());
-      ASSERT_EQ(three.size(), ours.size());
-      double worst = 0;
-      for (size_t i = 0; i < ours.size(); ++i) {
-        const double diag = BoundingBoxDiagonal(three[i].meshes[0].positions);
-        worst =
-            std::max(worst, testing::MaxDistance(ours[i].meshes[0].positions, three[i].meshes[0].positions) / diag);
-      }
+      const double worst = ThreeAgainstSkinfit(Path("fit.glb"), clip);
+      ASSERT_GE(worst, 0);
       EXPECT_LT(worst, 2e-6) << c.synth << ", clip " << clip;
       RecordProperty((c.free_helper ? "cesium_clip" : "fox_clip") + clip + "_worst_relative", testing::Sci(worst));
     }

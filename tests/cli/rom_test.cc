@@ -99,6 +99,12 @@ TEST_F(RomCliTest, ItsBvhHoldsTheSameFrames) {
   ASSERT_TRUE(ReadFileToString(Path("rom.bvh"), &text).ok());
   EXPECT_EQ(text.rfind("HIERARCHY\nROOT node0\n", 0), 0u) << text.substr(0, 100);
   EXPECT_NE(text.find("Frames: 253\nFrame Time: 0.0416666666667\n"), std::string::npos);
+  // --out ROM.gltf is glTF text (its buffer embedded), not GLB bytes.
+  ASSERT_EQ(Run("rom -q --rig " + cesium + " --out " + Path("rom.gltf")), 0) << out_;
+  ASSERT_TRUE(ReadFileToString(Path("rom.gltf"), &text).ok());
+  EXPECT_EQ(text.substr(0, 1), "{");
+  ASSERT_EQ(Run("inspect " + Path("rom.gltf")), 0) << out_;
+  EXPECT_NE(out_.find("animation 0 'rom': 0 to 10.5 s"), std::string::npos) << out_;
 }
 
 std::string Rom(const std::string& flags, const std::function<std::string(const std::string&)>& path) {
