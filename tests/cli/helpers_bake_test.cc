@@ -6,8 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
 
 #include "tests/cli/bad_input.h"
+#include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 
@@ -54,6 +57,67 @@ TEST_F(HelpersBakeCliTest, ThreeJsPlaysTheHelpersOnAnimationsTheFitNeverSaw) {
     ASSERT_GE(worst, 0);
     EXPECT_LT(worst, 2e-6) << clip;
     std::printf("Fox, twist helper baked on %s: three.js within %.3g of the diagonal\n", clip.c_str(), worst);
+  }
+}
+
+// pipeline/viewer/helpers.js, the JavaScript evaluator docs/helpers.md
+// describes, against skinfit on every helper type: in each baked file every
+// helper key (skinfit's evaluation) against the evaluator given the same keys
+// of the joints driving it (tests/tools/helpers_check.mjs), to float32.
+TEST_F(HelpersBakeCliTest, TheJavaScriptEvaluatorAgreesWithSkinfitOnEveryHelperType) {
+  SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "node not configured (scripts/test.sh installs it)");
+  // CesiumMan, helpers auto: pose-driven, bulge, interpolated.
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/CesiumMan.glb") + " --clip 0 --count 30 --deform dqs --out " +
+                Path("set")),
+            0)
+      << out_;
+  ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --helpers auto --out " + Path("auto.glb")), 0) << out_;
+  // Fox with a twist and two swing-twist joints (one taking its child's
+  // twist) listed in the manifest.
+  ASSERT_EQ(Run("synth -q --rig " + Fixture("gltf/Fox.glb") + " --random 25 --max-angle 50 --deform twist --out " +
+                Path("fox")),
+            0)
+      << out_;
+  std::string text;
+  ASSERT_TRUE(ReadFileToString(Path("fox/manifest.json"), &text).ok());
+  nlohmann::json m = nlohmann::json::parse(text);
+  m["helpers"] = {{{"type", "twist"}, {"joint", "b_Hip_01"}, {"alpha", 0.3}},
+                  {{"type", "swing_twist"}, {"joint", "b_LeftUpperArm_09"}, {"swing", 1}, {"twist", 0.5}},
+                  {{"type", "swing_twist"},
+                   {"joint", "b_RightUpperArm_06"},
+                   {"swing", 0.5},
+                   {"twist", 0.5},
+                   {"twist_from", "b_RightForeArm_07"}}};
+  Write("fox/all.json", m.dump());
+  ASSERT_EQ(Run("fit -q " + Path("fox/all.json") + " --out " + Path("listed.glb")), 0) << out_;
+  ASSERT_EQ(Run("rom -q --rig " + Fixture("gltf/CesiumMan.glb") + " --out " + Path("rom.glb")), 0) << out_;
+  ASSERT_EQ(Run("helpers-bake -q --rig " + Path("auto.glb") + " --anim " + Path("rom.glb") + " --out " +
+                Path("auto_rom.glb")),
+            0)
+      << out_;
+  ASSERT_EQ(Run("helpers-bake -q --rig " + Path("listed.glb") + " --anim " + Fixture("gltf/Fox.glb") + " --out " +
+                Path("listed_clips.glb")),
+            0)
+      << out_;
+  std::map<std::string, int> keys_by_type;
+  for (const std::string& file : {std::string("auto_rom.glb"), std::string("listed_clips.glb")}) {
+    std::string output;
+    ASSERT_EQ(testing::RunCommand(std::string(SKINFIT_NODE) + " '" + SKINFIT_HELPERS_CHECK_SCRIPT + "' '" +
+                                      Path(file) + "'",
+                                  &output),
+              0)
+        << output;
+    const nlohmann::json r = nlohmann::json::parse(output);
+    for (const auto& h : r["helpers"]) {
+      keys_by_type[h["type"].get<std::string>()] += h["keys"].get<int>();
+      EXPECT_LT(h["worst"].get<double>(), 1e-6) << file << ": " << h.dump();
+      std::printf("%s, %s helper %s on '%s': %d keys, JavaScript within %.3g\n", file.c_str(),
+                  h["type"].get<std::string>().c_str(), h["name"].get<std::string>().c_str(),
+                  h["animation"].get<std::string>().c_str(), h["keys"].get<int>(), h["worst"].get<double>());
+    }
+  }
+  for (const char* type : {"interpolated", "twist", "swing_twist", "bulge", "pose_driven"}) {
+    EXPECT_GT(keys_by_type[type], 10) << type;
   }
 }
 
