@@ -134,14 +134,18 @@ def evaluated_coords(mesh):
         evaluated.to_mesh_clear()
 
 
+def obj_faces(faces):
+    """The 'f' lines of `faces` (0-based vertex indices), once for every OBJ of the same mesh."""
+    return ''.join('f %s\n' % ' '.join(str(i + 1) for i in face) for face in faces)
+
+
 def write_obj(path, name, coords, faces):
+    """An OBJ of `coords`; faces: index tuples, or their obj_faces() text (the same for every frame)."""
     tmp = path + '.part'
     with open(tmp, 'w') as f:
         f.write('o %s\n' % name)
-        for x, y, z in coords:
-            f.write('v %.9g %.9g %.9g\n' % (x, y, z))
-        for face in faces:
-            f.write('f %s\n' % ' '.join(str(i + 1) for i in face))
+        f.write(''.join('v %.9g %.9g %.9g\n' % (x, y, z) for x, y, z in coords))
+        f.write(faces if isinstance(faces, str) else obj_faces(faces))
     os.replace(tmp, path)
 
 
@@ -272,6 +276,7 @@ def export_examples(out_dir, armature_name=None, mesh_name=None, action_name=Non
         rig_path = os.path.join(out_dir, 'rig.glb')
         export_rig(armature, mesh, action, rig_path)
         order, faces = gltf_vertex_order(rig_path, mesh)
+        faces = obj_faces(faces)  # formatted once: most of a frame's writing on a large mesh
         # The targets' topology at rest: the mesh's own vertices, no modifier.
         write_obj(os.path.join(out_dir, 'rest.obj'), mesh.name, world_coords(mesh.data, mesh.matrix_world)[order],
                   faces)
