@@ -46,13 +46,6 @@ int RunHelpersBake(const HelpersBakeArgs& args, std::ostream& out, std::ostream&
   if (s.ok()) s = outputs.Add(args.out, bytes);
   if (s.ok()) s = outputs.Commit();
   if (!s.ok()) return Fail(s, err);
-  if (!result.unmatched.empty() && !args.common.quiet) {
-    std::string some;
-    for (size_t i = 0; i < result.unmatched.size() && i < 8; ++i) some += (i ? ", " : "") + result.unmatched[i];
-    if (result.unmatched.size() > 8) some += ", ...";
-    err << "warning: " << args.anim << ": " << result.unmatched.size() << " animated joints are not joints of "
-        << args.rig << " (" << some << "); their motion is left out\n";
-  }
   if (!args.common.quiet) {
     out << "skinfit helpers-bake: " << result.clips.size() << " animation(s) on " << result.matched_joints
         << " joints, " << fitted.helpers.size() << " helpers keyed; wrote " << args.out << "\n";

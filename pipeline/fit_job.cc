@@ -246,7 +246,7 @@ Status FinalWeightStage(const Rig& prior, const ExampleSet& ex, const std::vecto
     const size_t unheld = pick;
     const double gain = std::max(0.0, at_prior.training.erms - checks[unheld].training_erms);
     std::vector<std::string> held;
-    for (int round = 0; round < kHoldRounds && !vouched && s.ok(); ++round) {
+    for (int round = 0; round < kHoldRounds && !vouched; ++round) {
       const size_t last = round == 0 ? pick : checks.size() - 1;
       const size_t before = held.size();
       for (const std::string& j : checks[last].flagged)

@@ -58,19 +58,22 @@ Status RunHelpersBakeJob(const Rig& fitted, const std::string& rig_label, const 
       poses.push_back(BvhFramePoseFor(*bvh, f, sk, nullptr));
       times.push_back(f * bvh->frame_time);
     }
-    // Every joint the BVH names, as keys of the fitted skeleton.
+    // Every joint the BVH names, as keys of the fitted skeleton (its
+    // helpers left to the bake).
     const Clip all = ClipFromPoses(bvh_clip, poses, times, 0, sk.size());
     const std::vector<int> to_bvh = JointsByName(sk, bvh->skeleton);
     Clip named;
     named.name = all.name;
     for (const Channel& ch : all.channels) {
-      if (to_bvh[ch.joint] >= 0) named.channels.push_back(ch);
+      if (to_bvh[ch.joint] < 0 || helper[ch.joint]) continue;
+      named.channels.push_back(ch);
+      moved.insert(ch.joint);
     }
     const std::vector<int> to_rig = JointsByName(bvh->skeleton, sk);
     for (int j = 0; j < bvh->skeleton.size(); ++j) {
       if (to_rig[j] < 0 && !bvh->channels[j].empty()) unmatched.insert(bvh->skeleton.names[j]);
     }
-    r.clips.push_back(OnJoints(named, sk, sk, helper, &unmatched, &moved));
+    r.clips.push_back(std::move(named));
   } else {
     if (!anim || anim_mesh < 0 || anim_mesh >= static_cast<int>(anim->skinned_meshes.size())) {
       return Status::BadInput(anim_label + ": no skinned mesh to take the animation's joints from");
@@ -95,12 +98,17 @@ Status RunHelpersBakeJob(const Rig& fitted, const std::string& rig_label, const 
   }
   r.unmatched.assign(unmatched.begin(), unmatched.end());
   r.matched_joints = static_cast<int>(moved.size());
+  std::string some;
+  for (size_t i = 0; i < r.unmatched.size() && i < 8; ++i) some += (i ? ", " : "") + r.unmatched[i];
+  if (r.unmatched.size() > 8) some += ", ...";
   if (moved.empty()) {
-    std::string some;
-    for (size_t i = 0; i < r.unmatched.size() && i < 6; ++i) some += (i ? ", " : "") + r.unmatched[i];
     return Status::BadInput(anim_label + ": no joint it animates is a joint of " + rig_label +
                             (some.empty() ? std::string(" (it animates none)") : " (it animates " + some + ")") +
                             ": the animation must name the rig's joints");
+  }
+  if (!r.unmatched.empty()) {
+    r.warnings.push_back(anim_label + ": " + std::to_string(r.unmatched.size()) + " animated joints are not joints of " +
+                         rig_label + " (" + some + "); their motion is left out");
   }
   for (const Clip& clip : r.clips) {
     Status s = clip.Validate(sk.size());
