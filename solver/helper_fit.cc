@@ -527,13 +527,17 @@ Status SolveHelperParameters(const Rig& rig_in, const HelperBone& h, const Helpe
     problem.AddResidualBlock(cost, nullptr, params.data());
   }
   if (h.type == HelperType::kPoseDriven && options.ridge > 0) {
-    // Ridge on the coefficients, in the units of the data (the rest scale).
+    // Ridge on the coefficients and the bias, in the units of the data (the
+    // rest scale): the helper's motion pulled to none. On the bias too: a
+    // helper its vertices barely weigh (weights of 1e-7) leaves the bias all
+    // but free, and without the pull it drifted to hundreds of units, which
+    // those weights then carried into the mesh (2e-4 of the diagonal).
     const double s = std::sqrt(MeanSquaredRadius(rig->mesh.positions));
     const double w = std::sqrt(options.ridge * nv * d.terms.size()) * s;
-    const int nc = static_cast<int>(params.size()) - 6;
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<Ridge, 8>(new Ridge{w, nc});
-    cost->AddParameterBlock(static_cast<int>(params.size()));
-    cost->SetNumResiduals(nc);
+    const int n = static_cast<int>(params.size());
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<Ridge, 8>(new Ridge{w, n});
+    cost->AddParameterBlock(n);
+    cost->SetNumResiduals(n);
     problem.AddResidualBlock(cost, nullptr, params.data());
   }
   // Meaningful ranges: a fraction of the joint's turn in [0, 1] (unless the

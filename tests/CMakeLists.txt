@@ -109,8 +109,11 @@ if(SKINFIT_BLENDER)
   # vertex for vertex (tests/blender/dcc_order_test.py: CesiumMan and Fox,
   # no target_rest). blender_bake: the tool's one-command bake of Fox with
   # Preserve Volume and Corrective Smooth, scored on its three actions
-  # (tests/blender/bake_test.py).
-  foreach(_suite blender_examples:blender_test:900 blender_dcc_order:dcc_order_test:300 blender_bake:bake_test:600)
+  # (tests/blender/bake_test.py). blender_helpers: `import` of a rig fitted
+  # with helpers, every type driven in Blender, played on a motion the fit
+  # never saw against skinfit's evaluation (tests/blender/helpers_test.py).
+  foreach(_suite blender_examples:blender_test:900 blender_dcc_order:dcc_order_test:300 blender_bake:bake_test:600
+                  blender_helpers:helpers_test:600)
     string(REPLACE ":" ";" _parts ${_suite})
     list(GET _parts 0 _name)
     list(GET _parts 1 _script)
@@ -131,6 +134,8 @@ if(SKINFIT_BLENDER)
 else()
   skinfit_missing_tool_test(blender_examples blender "blender not installed")
   skinfit_missing_tool_test(blender_dcc_order blender "blender not installed")
+  skinfit_missing_tool_test(blender_bake blender "blender not installed")
+  skinfit_missing_tool_test(blender_helpers blender "blender not installed")
 endif()
 
 # The HTML report in real browsers (tests/browser/browser_test.py: Debian's

@@ -25,7 +25,9 @@
 #     Puts a fitted glTF's skin weights on the scene's mesh as vertex groups (one per
 #     joint, replacing the groups of the armature's bones; other groups are kept), each
 #     Blender vertex taking the weights of the glTF vertices at its rest position (seam
-#     duplicates of a welded mesh carry the same weights), and saves OUT.blend.
+#     duplicates of a welded mesh carry the same weights), and saves OUT.blend. A
+#     fitted rig's helper bones become bones of the armature driven as skinfit
+#     drives them (helper_rig.py: simple-expression drivers, no Python needed).
 #
 #   blender -b SCENE.blend --python tools/blender/skinfit_blender.py -- bake --out DIR
 #       [--mesh NAME] [--action NAME ...] [--skinfit PATH] [--save OUT.blend] [--angle DEG]
@@ -69,6 +71,9 @@ import numpy as np
 
 if 'bool' not in np.__dict__:
     np.bool = bool
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import helper_rig  # noqa: E402
 
 
 class SkinfitError(Exception):
@@ -480,12 +485,17 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     from mathutils.kdtree import KDTree
     armature, mesh = find_rig(None, mesh_name)
     rest, weights, names = read_fitted_skin(fitted_path, mesh.name)
+    doc, _ = read_gltf(fitted_path)
+    try:
+        helpers = helper_rig.helper_names(doc, names)
+    except helper_rig.HelperRigError as e:
+        raise SkinfitError('%s: %s' % (fitted_path, e))
     bones = set(b.name for b in armature.data.bones)
     used = [j for j in range(len(names)) if weights[:, j].max(initial=0) > 0]
-    unknown = [names[j] for j in used if names[j] not in bones]
+    unknown = [names[j] for j in used if names[j] not in bones and names[j] not in helpers]
     if unknown:
-        raise SkinfitError("%s: joints %s are not bones of armature '%s' (a rig with helper bones cannot become "
-                           "vertex groups)" % (fitted_path, unknown, armature.name))
+        raise SkinfitError("%s: joints %s are neither bones of armature '%s' nor helper bones" %
+                           (fitted_path, unknown, armature.name))
     # Each Blender vertex takes the glTF vertices that the export recorded as
     # its own (rig.glb's _SKINFIT_VERTEX, which the fitted glTF keeps), or else
     # those at its rest position.
@@ -517,6 +527,12 @@ def import_weights(fitted_path, save_path, mesh_name=None):
         raise SkinfitError("%s: %d vertices of '%s' have no fitted vertex at their rest position (within %.3g; "
                            "vertex %d is %.3g away): is this the mesh that was fitted?" %
                            (fitted_path, len(far), mesh.name, tolerance, worst[0], worst[1]))
+    # The helpers become bones, driven as skinfit drives them (helper_rig.py).
+    try:
+        helper_rig.build_helpers(armature, doc, names, diag, fitted_path)
+    except helper_rig.HelperRigError as e:
+        raise SkinfitError(str(e))
+    bones = set(b.name for b in armature.data.bones)
     for group in [g for g in mesh.vertex_groups if g.name in bones]:
         mesh.vertex_groups.remove(group)
     for j in used:
@@ -526,10 +542,13 @@ def import_weights(fitted_path, save_path, mesh_name=None):
             group.add([int(v)], float(column[v]), 'REPLACE')
     bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(save_path), check_existing=False)
     summary = {'vertices': len(ours), 'fitted_vertices': len(rest), 'groups': len(used),
-               'largest_disagreement': disagree}
+               'largest_disagreement': disagree, 'helpers': len(helpers)}
     print("skinfit_blender: %d vertices of '%s' took the weights of %d fitted vertices (%d vertex groups; seam "
           "duplicates differ by at most %.3g); saved %s" %
           (len(ours), mesh.name, len(rest), len(used), disagree, save_path))
+    if helpers:
+        print("skinfit_blender: %d helper bones of armature '%s' are driven as skinfit drives them: %s" %
+              (len(helpers), armature.name, ', '.join(helpers)))
     for mod in mesh.modifiers:
         if mod.type == 'ARMATURE' and mod.use_deform_preserve_volume:
             print("skinfit_blender: note: the fitted weights are for linear blend skinning; the Armature modifier "
@@ -672,9 +691,11 @@ def bake(out_dir, skinfit_path=None, mesh_name=None, action_names=(), save_path=
             for f, m in action_matrices(armature, a):
                 frames.append(m)
                 names.append('%s_%04d' % (a.name, f))
-        # Quaternion keys play in quaternion mode only (restored below).
+        # Quaternion keys play in quaternion mode only (restored below); an
+        # imported helper keeps the mode its drivers key.
         for pb in armature.pose.bones:
-            pb.rotation_mode = 'QUATERNION'
+            if helper_rig.HELPER_PROPERTY not in pb.bone:
+                pb.rotation_mode = 'QUATERNION'
         action = key_action(armature, BAKE_ACTION, frames)
         stage('%d poses (%d range of motion, %d of actions): the deformed mesh at each' %
               (len(frames), len(rom['frames']), len(frames) - len(rom['frames'])))
