@@ -183,7 +183,9 @@ foreach(candidate "${SKINFIT_GLTF_VALIDATOR_MODULES}/three" "${CMAKE_BINARY_DIR}
   endif()
 endforeach()
 set(_skinfit_viewer_files "${PROJECT_SOURCE_DIR}/pipeline/viewer/viewer.js"
-                          "${PROJECT_SOURCE_DIR}/pipeline/viewer/viewer.css")
+                          "${PROJECT_SOURCE_DIR}/pipeline/viewer/viewer.css"
+                          "${PROJECT_SOURCE_DIR}/pipeline/viewer/helpers.js"
+                          "${PROJECT_SOURCE_DIR}/pipeline/viewer/motion.js")
 target_compile_definitions(skinfit_pipeline PRIVATE SKINFIT_VIEWER_DIR="${PROJECT_SOURCE_DIR}/pipeline/viewer")
 if(_skinfit_three AND EXISTS "${_skinfit_three}/build/three.core.js")
   file(READ "${_skinfit_three}/package.json" _skinfit_three_package)

@@ -7,7 +7,9 @@
 #include <limits>
 #include <vector>
 
+#include "io/helper_json.h"
 #include "model/pose.h"
+#include "pipeline/rom_job.h"
 #include "pipeline/viewer_assets.h"
 
 namespace skinfit {
@@ -157,6 +159,43 @@ void AddPoses(const Rig& rig, const ExampleSet& ex, nlohmann::json* out) {
   d["skinning"] = Encode(skinning);
 }
 
+// A rig with helper bones: the skeleton, the helpers' definitions (their
+// extras.skinfit_helper) and the range of motion `skinfit rom` makes (its
+// default frames, which no fit saw) as every joint's local transform, for
+// the page to drive the helpers itself (pipeline/viewer/helpers.js) and skin
+// the frames (pipeline/viewer/motion.js). Per joint 10 floats: translation,
+// rotation (x, y, z, w), scale; inverse binds 3 x 4 row major.
+Status AddMotion(const Rig& rig, nlohmann::json* out) {
+  const Skeleton& sk = rig.skeleton;
+  const int J = sk.size();
+  RomJobResult rom;
+  Status s = RomPoses(rig, RomJobOptions(), &rom);
+  if (!s.ok()) return s.WithPrefix("HTML report: the range of motion");
+  auto put = [](const Trs& t, std::vector<float>* v) {
+    for (int i = 0; i < 3; ++i) v->push_back(static_cast<float>(t.translation[i]));
+    for (double c : {t.rotation.x(), t.rotation.y(), t.rotation.z(), t.rotation.w()}) v->push_back(static_cast<float>(c));
+    for (int i = 0; i < 3; ++i) v->push_back(static_cast<float>(t.scale[i]));
+  };
+  std::vector<float> rest, binds, locals;
+  for (int j = 0; j < J; ++j) {
+    put(sk.rest[j], &rest);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) binds.push_back(static_cast<float>(sk.inverse_bind[j].matrix()(r, c)));
+  }
+  for (const Pose& p : rom.poses)
+    for (int j = 0; j < J; ++j) put(j < static_cast<int>(p.local.size()) ? p.local[j] : sk.rest[j], &locals);
+  nlohmann::json helpers = nlohmann::json::array();
+  for (const HelperBone& h : rig.helpers) helpers.push_back({{"joint", h.helper_joint}, {"def", HelperToJson(h, sk)}});
+  (*out)["motion"] = {{"label", "range of motion (skinfit rom's frames: no fit saw them)"},
+                      {"parents", sk.parents},
+                      {"rest", Encode(rest)},
+                      {"inverse_bind", Encode(binds)},
+                      {"helpers", helpers},
+                      {"frames", static_cast<int>(rom.poses.size())},
+                      {"locals", Encode(locals)}};
+  return Status::Ok();
+}
+
 // The examples' names and their targets, quantized to 16 bits per
 // coordinate on their common bounding box.
 Status AddTargets(const ExampleSet& ex, int V, nlohmann::json* out) {
@@ -247,6 +286,10 @@ Status HtmlReportData(const HtmlReportInput& in, nlohmann::json* data) {
   AddPoses(rig, ex, &d);
   Status s = AddTargets(ex, V, &d);
   if (!s.ok()) return s;
+  if (!rig.helpers.empty()) {
+    s = AddMotion(rig, &d);
+    if (!s.ok()) return s;
+  }
   AddFields(in, &d);
   if (in.gltf_bytes) {
     d["gltf"] = {{"name", in.gltf_link},
@@ -307,7 +350,30 @@ const ModuleScript& TheModuleScript() {
     ModuleScript m;
     const ViewerAssets& a = GetViewerAssets();
     const std::string three = BundleThree(a.three_core, a.three_module, &m.error);
-    if (!three.empty()) m.text = ForScriptElement(three) + "\n" + ForScriptElement(a.viewer_js);
+    if (three.empty()) return m;
+    // helpers.js is an ES module (tests import it): here its body runs in a
+    // function scope without its `export` keywords and hands its functions on.
+    std::string helpers = "const skinfitHelpers = (() => {\n";
+    std::string_view h = a.helpers_js;
+    std::vector<std::string> exported;
+    while (!h.empty()) {
+      const size_t eol = std::min(h.find('\n'), h.size());
+      std::string_view line = h.substr(0, eol);
+      h.remove_prefix(std::min(eol + 1, h.size()));
+      if (line.rfind("export ", 0) == 0) {
+        line.remove_prefix(7);
+        const size_t name_at = line.find_first_of(' ') + 1;
+        const size_t name_end = line.find_first_of(" (=", name_at);
+        exported.emplace_back(line.substr(name_at, name_end - name_at));
+      }
+      helpers.append(line.data(), line.size());
+      helpers += '\n';
+    }
+    helpers += "return {";
+    for (const std::string& e : exported) helpers += e + ", ";
+    helpers += "};\n})();\n";
+    m.text = ForScriptElement(three) + "\n" + ForScriptElement(helpers) + "\n" + ForScriptElement(a.viewer_js) + "\n" +
+             ForScriptElement(a.motion_js);
     return m;
   }();
   return script;

@@ -68,13 +68,13 @@ void Turn(Pose* pose, int j, const Eigen::Vector3d& axis, double degrees) {
 // -y, -z), degrees: +-angle, or the furthest the `from` clips turn it
 // (directions under min_degrees: 0, left out).
 using Extent = std::array<double, 6>;
-std::vector<Extent> Extents(const GltfSkinnedMesh& sm, const std::vector<int>& bending, const std::vector<int>& from,
+using NamedClip = std::pair<const Clip*, std::string>;
+std::vector<Extent> Extents(const Skeleton& sk, const std::vector<int>& bending, const std::vector<NamedClip>& from,
                             const RomJobOptions& o) {
-  const Skeleton& sk = sm.rig.skeleton;
   std::vector<Extent> extent(sk.size());
   for (Extent& e : extent) e.fill(from.empty() ? o.angle_degrees : 0);
-  for (int c : from) {
-    const Clip& clip = sm.clips[c];
+  for (const NamedClip& named : from) {
+    const Clip& clip = *named.first;
     std::vector<double> times;
     for (const Channel& ch : clip.channels) times.insert(times.end(), ch.times.begin(), ch.times.end());
     std::sort(times.begin(), times.end());
@@ -175,7 +175,40 @@ void AroundFrames(const Skeleton& sk, const Clip& clip, const std::string& clip_
   }
 }
 
+// The frames of `rig`'s range of motion and their clip (RunRomJob without
+// the file): the joints that bend the skin (a helper bone follows its
+// drivers: never turned itself), each alone, chains, around the clips.
+Status RomFrames(const Rig& rig, const std::vector<NamedClip>& from, const RomJobOptions& o, RomJobResult* result) {
+  const Skeleton& sk = rig.skeleton;
+  RomJobResult& r = *result;
+  std::vector<char> bends = BendingJoints(rig);
+  for (const HelperBone& h : rig.helpers)
+    if (h.helper_joint >= 0 && h.helper_joint < sk.size()) bends[h.helper_joint] = 0;
+  for (int j = 0; j < sk.size(); ++j)
+    if (bends[j]) r.bending.push_back(j);
+  if (r.bending.empty()) return Status::BadInput("no joint bends the skin (every vertex moves rigidly with its joints)");
+  const std::vector<Extent> extent = Extents(sk, r.bending, from, o);
+  r.poses.push_back(RestPose(sk));
+  r.frames.push_back(RomFrame{"rest", {}, "", 0});
+  SingleJointFrames(sk, r.bending, extent, o, &r);
+  if (o.chains) ChainFrames(sk, bends, r.bending, extent, &r);
+  std::mt19937_64 rng(o.seed);
+  for (const NamedClip& c : from) AroundFrames(sk, *c.first, c.second, r.bending, o, &rng, &r);
+  std::vector<double> times;
+  for (size_t i = 0; i < r.poses.size(); ++i) times.push_back(static_cast<double>(i) / o.fps);
+  r.clip = ClipFromPoses(kRomClip, r.poses, times, 0, sk.size());
+  return Status::Ok();
+}
+
 }  // namespace
+
+Status RomPoses(const Rig& rig, const RomJobOptions& o, RomJobResult* result) {
+  *result = RomJobResult();
+  std::string error;
+  if (!o.IsValid(&error)) return Status::BadInput("rom options: " + error);
+  if (!o.from.empty()) return Status::BadInput("rom options: clips to take extents from need the rig's file");
+  return RomFrames(rig, {}, o, result);
+}
 
 bool RomJobOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
@@ -200,36 +233,18 @@ Status RunRomJob(const GltfAsset& asset, int skinned_mesh, const std::string& ri
     return Status::BadInput(rig_label + ": no skinned mesh " + std::to_string(skinned_mesh));
   }
   const GltfSkinnedMesh& sm = asset.skinned_meshes[skinned_mesh];
-  const Skeleton& sk = sm.rig.skeleton;
-  RomJobResult& r = *result;
-  const std::vector<char> bends = BendingJoints(sm.rig);
-  for (int j = 0; j < sk.size(); ++j)
-    if (bends[j]) r.bending.push_back(j);
-  if (r.bending.empty()) {
-    return Status::BadInput(rig_label + ": no joint bends the skin (every vertex moves rigidly with its joints)");
-  }
-  std::vector<int> from;
+  std::vector<NamedClip> from;
   for (const std::string& name : o.from) {
     const int c = asset.FindClip(name);
     if (c < 0 || c >= static_cast<int>(sm.clips.size())) {
       return Status::BadInput(rig_label + ": no animation '" + name + "'" + asset.ClipList());
     }
-    from.push_back(c);
+    from.emplace_back(&sm.clips[c], asset.clips[c].name.empty() ? std::to_string(c) : asset.clips[c].name);
   }
-  const std::vector<Extent> extent = Extents(sm, r.bending, from, o);
-  r.poses.push_back(RestPose(sk));
-  r.frames.push_back(RomFrame{"rest", {}, "", 0});
-  SingleJointFrames(sk, r.bending, extent, o, &r);
-  if (o.chains) ChainFrames(sk, bends, r.bending, extent, &r);
-  std::mt19937_64 rng(o.seed);
-  for (int c : from) {
-    AroundFrames(sk, sm.clips[c], asset.clips[c].name.empty() ? std::to_string(c) : asset.clips[c].name, r.bending, o,
-                 &rng, &r);
-  }
-  std::vector<double> times;
-  for (size_t i = 0; i < r.poses.size(); ++i) times.push_back(static_cast<double>(i) / o.fps);
-  r.clip = ClipFromPoses(kRomClip, r.poses, times, 0, sk.size());
-  Status s = MakeGltfAsset(sm.rig, &r.asset, {r.clip});
+  Status s = RomFrames(sm.rig, from, o, result);
+  if (!s.ok()) return s.WithPrefix(rig_label);
+  RomJobResult& r = *result;
+  s = MakeGltfAsset(sm.rig, &r.asset, {r.clip});
   if (!s.ok()) return s.WithPrefix(rig_label);
   return WriteGltfToString(r.asset, o.binary, GltfWriteOptions(), &r.gltf, &r.warnings);
 }

@@ -77,6 +77,10 @@ struct RomJobResult {
 };
 
 // The range-of-motion clip of skinned mesh `skinned_mesh` of `asset`.
+// The same frames of a rig without its file (no `from` clips): poses,
+// frames and clip; no asset or bytes. The HTML report plays them.
+Status RomPoses(const Rig& rig, const RomJobOptions& options, RomJobResult* result);
+
 // Errors name `rig_label` (the rig's file) and the clip or option at fault.
 Status RunRomJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_label, const RomJobOptions& options,
                  RomJobResult* result);

@@ -18,6 +18,8 @@
 #ifdef SKINFIT_VIEWER_DIR
 SKINFIT_INCBIN(viewer_js, SKINFIT_VIEWER_DIR "/viewer.js")
 SKINFIT_INCBIN(viewer_css, SKINFIT_VIEWER_DIR "/viewer.css")
+SKINFIT_INCBIN(helpers_js, SKINFIT_VIEWER_DIR "/helpers.js")
+SKINFIT_INCBIN(motion_js, SKINFIT_VIEWER_DIR "/motion.js")
 #endif
 #ifdef SKINFIT_THREE_DIR
 SKINFIT_INCBIN(three_core, SKINFIT_THREE_DIR "/build/three.core.js")
@@ -45,6 +47,8 @@ const ViewerAssets& GetViewerAssets() {
     a.three_module = SKINFIT_ASSET(three_module);
     a.viewer_js = SKINFIT_ASSET(viewer_js);
     a.viewer_css = SKINFIT_ASSET(viewer_css);
+    a.helpers_js = SKINFIT_ASSET(helpers_js);
+    a.motion_js = SKINFIT_ASSET(motion_js);
 #endif
 #ifdef SKINFIT_THREE_VERSION
     a.three_version = SKINFIT_THREE_VERSION;

@@ -15,6 +15,8 @@ struct ViewerAssets {
   std::string_view three_version;
   std::string_view viewer_js;
   std::string_view viewer_css;
+  std::string_view helpers_js;  // the helper evaluator (an ES module; the page strips its exports)
+  std::string_view motion_js;   // the range-of-motion player (runs after viewer.js)
 };
 
 // False when this build has no three.js (CMake's SKINFIT_THREE_DIR was not

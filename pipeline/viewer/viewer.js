@@ -64,8 +64,9 @@ const BASE_SKIN = DATA.baseline_skin ? {
 } : null;
 
 // The LBS skin of pose p (an example index, or REST_INDEX) into out (3V),
-// with the fitted weights or (skin) other ones.
-function skinLbs(p, out, skin) {
+// with the fitted weights or (skin) other ones; `matrices` holds each pose's
+// J skinning matrices (3 x 4 row major; default the examples').
+function skinLbs(p, out, skin, matrices = SKIN) {
   const base = p * J * 12;
   const K_ = skin ? skin.K : K, WJ_ = skin ? skin.joints : WJ, WW_ = skin ? skin.weights : WW;
   for (let v = 0; v < V; ++v) {
@@ -75,9 +76,9 @@ function skinLbs(p, out, skin) {
       const w = WW_[v * K_ + k];
       if (w === 0) continue;
       const m = base + WJ_[v * K_ + k] * 12;
-      x += w * (SKIN[m] * ux + SKIN[m + 1] * uy + SKIN[m + 2] * uz + SKIN[m + 3]);
-      y += w * (SKIN[m + 4] * ux + SKIN[m + 5] * uy + SKIN[m + 6] * uz + SKIN[m + 7]);
-      z += w * (SKIN[m + 8] * ux + SKIN[m + 9] * uy + SKIN[m + 10] * uz + SKIN[m + 11]);
+      x += w * (matrices[m] * ux + matrices[m + 1] * uy + matrices[m + 2] * uz + matrices[m + 3]);
+      y += w * (matrices[m + 4] * ux + matrices[m + 5] * uy + matrices[m + 6] * uz + matrices[m + 7]);
+      z += w * (matrices[m + 8] * ux + matrices[m + 9] * uy + matrices[m + 10] * uz + matrices[m + 11]);
     }
     out[3 * v] = x; out[3 * v + 1] = y; out[3 * v + 2] = z;
   }

@@ -12,6 +12,7 @@
 # or evaluated by skinfit. Exit code 0 when every check passes.
 
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -574,6 +575,27 @@ class BlenderExamples(unittest.TestCase):
         print('helpers baked on CesiumMan\'s rom clip, .fbx in Blender: %d frames, %d vertices, worst %.3g of the '
               'diagonal' % (frames, vertices, worst))
         self.assertLess(worst, 1e-5)
+        # Fox fitted on random poses (a twist deformer) with the helper it
+        # finds, baked on its Run, which the fit never saw.
+        fox = os.path.join(ARGS['fixtures'], 'gltf', 'Fox.glb')
+        skinfit('synth', '-q', '--rig', fox, '--random', '25', '--max-angle', '50', '--deform', 'twist', '--out',
+                os.path.join(out, 'fox'))
+        fitted = os.path.join(out, 'fox.glb')
+        skinfit('fit', '-q', os.path.join(out, 'fox', 'manifest.json'), '-k', '4', '--helpers', '1', '--out', fitted)
+        self.assertIn('skinfit_helper', open(fitted, 'rb').read().decode('latin-1'))
+        glb, fbx = os.path.join(out, 'fox_run.glb'), os.path.join(out, 'fox_run.fbx')
+        skinfit('helpers-bake', '-q', '--rig', fitted, '--anim', fox, '--clip', 'Run', '--out', glb)
+        skinfit('helpers-bake', '-q', '--rig', fitted, '--anim', fox, '--clip', 'Run', '--out', fbx)
+        # Run's keys are 24 a second but for a gap of 4.8 frames, where Blender's
+        # FBX curves (each quaternion component linear) and glTF's slerp part
+        # (by 0.24% of the diagonal): compared at its 25 keys.
+        doc, buffers = sb.read_gltf(glb)
+        keys = sb.read_accessor(doc, buffers, doc['animations'][0]['samplers'][0]['input'], glb)[:, 0]
+        frames, vertices, worst = fbx_against_skinfit(fbx, glb, times=list(keys))
+        print('helpers baked on Fox\'s Run, .fbx in Blender: %d keys, %d vertices, worst %.3g of the diagonal' %
+              (frames, vertices, worst))
+        self.assertEqual(frames, 25)
+        self.assertLess(worst, 1e-5)
 
     def test_the_tool_uses_the_python_module_when_it_is_built(self):
         if os.environ.get('SKINFIT_EXPECT_MODULE') != '1':
@@ -669,11 +691,13 @@ def scene_poses(path, kind, mesh_name):
     return out
 
 
-def fbx_against_skinfit(fbx, glb, step=1):
+def fbx_against_skinfit(fbx, glb, step=1, times=None):
     """Blender's FBX importer playing `fbx`'s first action against skinfit's pose of `glb` (the same rig as glTF)
-    at every `step`-th frame: (frames, vertices, the worst vertex distance / the rest's diagonal). Each Blender
-    vertex is compared with the glTF's vertices at its position in the first frame (seam duplicates come back in
-    another order; the first frame, not the rest: a rig whose node rest is not its bind pose has two rests)."""
+    at every `step`-th frame, or at the given times (seconds from the action's start; a clip keyed off the frame
+    grid is compared at its keys, where neither interpolates): (frames, vertices, the worst vertex distance / the
+    rest's diagonal). Each Blender vertex is compared with the glTF's vertices at its position in the first frame
+    (seam duplicates come back in another order; the first frame, not the rest: a rig whose node rest is not its
+    bind pose has two rests)."""
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.import_scene.fbx(filepath=fbx)
     mesh = [o for o in bpy.data.objects if o.type == 'MESH'][0]
@@ -681,9 +705,14 @@ def fbx_against_skinfit(fbx, glb, step=1):
     action = bpy.data.actions[0]
     lo, hi = int(round(action.frame_range[0])), int(round(action.frame_range[1]))
     armature.animation_data.action = action
-    frames = list(range(lo, hi + 1, step))
-    ours = skinfit_poses(glb, 0, [(f - lo) / 24.0 for f in frames])
-    bpy.context.scene.frame_set(frames[0])
+    if times is None:
+        times = [(f - lo) / 24.0 for f in range(lo, hi + 1, step)]
+    frames = [lo + 24.0 * t for t in times]
+    ours = skinfit_poses(glb, 0, times)
+
+    def frame_set(f):
+        bpy.context.scene.frame_set(int(math.floor(f)), subframe=f - math.floor(f))
+    frame_set(frames[0])
     first = sb.evaluated_coords(mesh)
     diag = np.linalg.norm(ours['rest'].max(axis=0) - ours['rest'].min(axis=0))
     candidates = []
@@ -695,7 +724,7 @@ def fbx_against_skinfit(fbx, glb, step=1):
                                  (fbx, d.min() / diag, glb))
     worst = 0.0
     for f, posed in zip(frames, ours['posed']):
-        bpy.context.scene.frame_set(f)
+        frame_set(f)
         theirs = sb.evaluated_coords(mesh)
         worst = max(worst, max(np.abs(posed[c] - theirs[k]).max(axis=1).min() for k, c in enumerate(candidates)))
     return len(frames), len(first), worst / diag

@@ -22,7 +22,10 @@ checked against what other code wrote:
   - (Firefox) the same, and the same rmse as Chromium's;
   - a fit with helper bones and MWE: the page's rmse of the held-out example
     with the helpers' skinning matrices, and with the MWE coefficients, is
-    the report's;
+    the report's; the page plays the rig's range of motion (which no fit saw)
+    with the helpers driven by pipeline/viewer/helpers.js, at skinfit's own
+    positions (`rom`, `helpers-bake`, `pose`) to 1e-6 of the diagonal on the
+    4 frames where the helpers move the skin most;
   - the default view's Chromium screenshot (kept in --artifacts) resembles the
     reference image loosely: the share of the 3D view the figure covers and
     the dominant hue of each part of it.
@@ -75,7 +78,11 @@ def chromium_state(binary, page):
     if m is None:
         print(dom[-3000:])
         return None
-    return json.loads(html.unescape(m.group(1)))
+    st = json.loads(html.unescape(m.group(1)))
+    # A rig with helpers: what the range-of-motion player showed (motion.js).
+    m = re.search(r'<pre id="skinfit-motion-state" hidden="">(.*?)</pre>', dom, re.S)
+    st["motion_state"] = json.loads(html.unescape(m.group(1))) if m else None
+    return st
 
 
 def firefox_state(binary, url):
@@ -337,6 +344,40 @@ def check_helpers_and_mwe(args, work, check):
           "helpers + MWE: the page's MWE rmse %.9g is the report's %.9g (bound %.2g)" % (got, mwe_want, bound))
     check("helpers" in st["sections"] and st["charts"] >= 5 and "mwe_error" in st["colour_modes"],
           "helpers + MWE: the helpers section, the MWE curve (%d charts) and the MWE colour mode" % st["charts"])
+    check_motion(args, work, os.path.join(work, "hm.glb"), data, st.get("motion_state"), len(helpers), check)
+
+
+def obj_at(args, rig, seconds, out):
+    run([args.skinfit, "pose", "-q", "--rig", rig, "--clip", "rom", "--times", repr(seconds), "--out", out])
+    return obj_positions(out)
+
+
+def check_motion(args, work, fitted, data, motion, helper_count, check):
+    """The page plays the rig's range of motion (skinfit rom's frames, which no
+    fit saw) with its helpers driven by helpers.js: at the 4 frames where the
+    helpers move the skin most, its vertices are where skinfit puts them
+    (`rom`, `helpers-bake` of that clip, `pose`), to float32."""
+    check(motion is not None and motion["helpers"] == helper_count and motion["frames"] == data["motion"]["frames"],
+          "helpers: the page has the range of motion (%s frames) and drives its %d helpers" %
+          (motion and motion["frames"], helper_count))
+    if motion is None:
+        return
+    rom, baked = os.path.join(work, "hm_rom.glb"), os.path.join(work, "hm_baked.glb")
+    run([args.skinfit, "rom", "-q", "--rig", fitted, "--out", rom])
+    run([args.skinfit, "helpers-bake", "-q", "--rig", fitted, "--anim", rom, "--out", baked])
+    fps = json.load(open(os.path.splitext(rom)[0] + ".json"))["fps"]
+    worst, moved = 0.0, []
+    for shown in motion["shown"]:
+        ours = obj_at(args, baked, shown["frame"] / fps, os.path.join(work, "hm_frame.obj"))
+        for s in shown["sample"]:
+            worst = max(worst, max(abs(a - b) for a, b in zip(ours[s["vertex"]], s["position"])))
+        moved.append(shown["helpers_move_skin_by"] / data["diagonal"])
+    check(len(motion["shown"]) == 4 and min(moved) > 0.005,
+          "helpers: on the frames shown the helpers move the skin by %s of the diagonal (over 0.005)" %
+          ", ".join("%.3g" % m for m in moved))
+    check(worst <= 1e-6 * data["diagonal"],
+          "helpers: the page's range of motion (frames %s) is skinfit's to %.3g (bound %.3g, 1e-6 of the diagonal)" %
+          ([s["frame"] for s in motion["shown"]], worst, 1e-6 * data["diagonal"]))
 
 
 def main():

@@ -364,16 +364,18 @@ def remove_drivers(armature, bone_name):
 
 
 def skin_joints(doc, names):
-    """The node indices of the skin whose joints are named `names`."""
+    """The node indices of the skin whose joints are all among `names` (the skinned mesh's skeleton, which may
+    also hold the skin's non-joint ancestors), the one with the most joints."""
     nodes = doc.get('nodes', [])
-    for skin in doc.get('skins', []):
-        if [nodes[j].get('name', 'node_%d' % j) for j in skin['joints']] == list(names):
-            return skin['joints']
-    raise HelperRigError('no skin has the joints %s' % list(names))
+    known = set(names)
+    fits = [skin['joints'] for skin in doc.get('skins', [])
+            if all(nodes[j].get('name', 'node_%d' % j) in known for j in skin['joints'])]
+    if not fits:
+        raise HelperRigError('no skin has only the joints %s' % list(names))
+    return max(fits, key=len)
 
 
 def helper_names(doc, names):
-    nodes = doc.get('nodes', [])
     return [h['name'] for _, h in fitted_helpers(doc, skin_joints(doc, names))]
 
 
@@ -385,7 +387,7 @@ def build_helpers(armature, doc, joint_names, diagonal, path):
     if not helpers:
         return []
     worlds, parents = node_worlds(doc)
-    names = list(joint_names)
+    names = [nodes[j].get('name', 'node_%d' % j) for j in skin_joints_]
     helper_set = set(h['name'] for _, h in helpers)
     frames = Frames(armature, [n for n in names if n not in helper_set],
                     [worlds[j] for j, n in zip(skin_joints_, names) if n not in helper_set], diagonal, path)
