@@ -206,7 +206,9 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
       << f.size() - f.training << " held-out frames -> " << result.bones << " bones"
       << (options.choose_bones ? " (chosen on held-out frames)" : "") << ", K = " << options.solve.max_influences
-      << ", " << result.solve.iterations << " iterations, " << SecondsSince(t_load) << " s\n";
+      << ", " << result.solve.iterations << " iterations"
+      << (result.termination == FitTermination::kIterationLimit ? " (the iteration limit: still improving)" : "")
+      << ", " << SecondsSince(t_load) << " s\n";
   PrintMetricsHeader(out);
   PrintMetricsRow(args.out, result.metrics.lbs, out);
   if (!args.html.empty()) out << "  report page: " << fs::absolute(args.html).lexically_normal().string() << "\n";

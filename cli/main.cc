@@ -199,6 +199,14 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   cmd->add_option("--threads", d.threads, "Worker threads (0: all cores); results do not depend on it")
       ->default_str("0");
   AddCommon(cmd, &d.common);
+  // On a rig's skeleton the poses are solved and fit's weight fit runs: the
+  // flat decomposition's options do not apply, and given are refused (exit 1)
+  // rather than ignored.
+  CLI::Option* rig = cmd->get_option("--rig");
+  for (const char* flat : {"--max-bones", "--max-iterations", "--tolerance", "--restarts", "--smoothness", "--anchor",
+                           "--start", "--seed"}) {
+    rig->excludes(cmd->get_option(flat));
+  }
   return cmd;
 }
 

@@ -221,6 +221,10 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
                           " vertices, " + std::to_string(o.solve.bones) + " bones)");
   }
   result->Close(s);
+  // The chosen solve stopped by its cap: the job says so too (still exit 0).
+  if (s.ok() && result->solve.termination == FitTermination::kIterationLimit) {
+    result->termination = FitTermination::kIterationLimit;
+  }
   return s;
 }
 

@@ -498,7 +498,7 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   Solve kept;
   int stall = 0, restarts = 0, trial = 0;
   std::vector<int> tried;  // bones restarted since the best iteration
-  bool held_started = false;
+  bool held_started = false, converged = false;
   for (int it = 1; st.ok() && it <= options.max_iterations; ++it) {
     clock = std::chrono::steady_clock::now();
     rig.skeleton = BoneSkeleton(s.centres);
@@ -543,9 +543,13 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
     }
     st = ReportProgress(options.progress, "decompose", static_cast<double>(it) / options.max_iterations);
     if (stall >= options.patience) {
-      if (restarts == options.restarts) break;
+      if (restarts == options.restarts) {
+        converged = true;
+        break;
+      }
       s = kept;
       sum.reseeded += RestartWeakestBone(&s, &tried, options.threads);
+      ++restarts;  // (it was never counted: --restarts N restarted until the iteration cap)
       stall = 0;
       trial = 4;
     }
@@ -567,6 +571,7 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   }
   *out = Result(kept, rest);
   sum.Close(st);
+  if (st.ok() && !converged) sum.termination = FitTermination::kIterationLimit;
   return st;
 }
 

@@ -9,10 +9,14 @@
 //   sum_f sum_i | sum_j w_ij S_jf [u_i; 1] - y_if |^2
 //
 // by alternation, from a start that clusters the vertices' trajectories:
-//   1. k-means on the vertices' paths (rest and a sample of frames), each
-//      cluster's rigid motion per frame (Procrustes), then a few rounds of
-//      giving each vertex to the bone whose motion carries it best;
-//   2. then, until the validation error stops falling: the weights with the
+//   1. by default one cluster split where its rigid motion carries its
+//      vertices worst, until N (DecomposeStart::kSplit; or k-means on the
+//      vertices' paths, kKMeans), each cluster's rigid motion per frame
+//      (Procrustes), then a few rounds of giving each vertex to the bone
+//      whose motion carries it best;
+//   2. then, until the validation error stops falling (termination
+//      "success") or the iteration cap stops it first ("iteration limit",
+//      the result still returned): the weights with the
 //      transforms fixed (the weight fit, solver/weight_fit.h: exact
 //      per-vertex simplex QP with at most K joints, smoothness and welding
 //      as in `fit`); bones left with no vertex re-seeded where the residual

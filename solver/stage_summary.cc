@@ -12,6 +12,8 @@ const char* TerminationName(FitTermination termination) {
       return "cancelled";
     case FitTermination::kFailed:
       return "failed";
+    case FitTermination::kIterationLimit:
+      return "iteration limit";
   }
   return "failed";
 }
@@ -32,9 +34,10 @@ double StageSummary::TotalSeconds() const {
 std::string StageSummary::BriefCommon(const std::string& what) const {
   std::ostringstream ss;
   ss << what << " "
-     << (termination == FitTermination::kSuccess     ? "succeeded"
-         : termination == FitTermination::kCancelled ? "was cancelled"
-                                                     : "failed");
+     << (termination == FitTermination::kSuccess          ? "succeeded"
+         : termination == FitTermination::kIterationLimit ? "stopped at its iteration limit"
+         : termination == FitTermination::kCancelled      ? "was cancelled"
+                                                          : "failed");
   if (!message.empty()) ss << ": " << message;
   ss << "\n  time " << TotalSeconds() << " s:";
   for (const auto& t : timings) ss << " " << t.first << " " << t.second;

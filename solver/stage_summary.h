@@ -19,9 +19,12 @@ namespace skinfit {
 // Always called on the thread that called the fit.
 using ProgressCallback = std::function<bool(const std::string& stage, double fraction)>;
 
-enum class FitTermination { kSuccess, kCancelled, kFailed };
+// kIterationLimit: an iterative solve stopped by its iteration cap while its
+// error still fell by more than its tolerance (Ceres's NO_CONVERGENCE): the
+// result is usable, as after kSuccess, but not converged.
+enum class FitTermination { kSuccess, kCancelled, kFailed, kIterationLimit };
 
-// "success", "cancelled", "failed".
+// "success", "cancelled", "failed", "iteration limit".
 const char* TerminationName(FitTermination termination);
 
 struct StageSummary {

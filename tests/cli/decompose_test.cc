@@ -245,6 +245,30 @@ TEST_F(DecomposeCliTest, ThreadCountDoesNotChangeTheOutput) {
   EXPECT_TRUE(a == b) << "outputs differ";
 }
 
+// The report's termination says why the solve stopped: "success" when the
+// error stopped falling (with --restarts 1, after one restart: the count was
+// once never kept, and the solve ran to its cap), "iteration limit" when the
+// cap stopped it first (still exit 0, and said on stdout).
+TEST_F(DecomposeCliTest, TheTerminationSaysWhyTheSolveStopped) {
+  const std::string seq = Sequence("gltf/Fox.glb", "Survey", 20);
+  ASSERT_EQ(Run("decompose -q " + seq + " --bones 8 --max-iterations 3 --out " + Path("c.glb") + " --report " +
+                Path("c.json")),
+            0)
+      << out_;
+  nlohmann::json r = Report("c.json");
+  EXPECT_EQ(r["summary"]["termination"].get<std::string>(), "iteration limit");
+  EXPECT_EQ(r["summary"]["iterations"].get<int>(), 3);
+  EXPECT_NE(out_.find("3 iterations (the iteration limit: still improving)"), std::string::npos) << out_;
+  ASSERT_EQ(Run("decompose -q " + seq + " --bones 8 --max-iterations 200 --restarts 1 --out " + Path("d.glb") +
+                " --report " + Path("d.json")),
+            0)
+      << out_;
+  r = Report("d.json");
+  EXPECT_EQ(r["summary"]["termination"].get<std::string>(), "success");
+  EXPECT_LT(r["summary"]["iterations"].get<int>(), 200);
+  std::printf("Fox Survey, 8 bones, --restarts 1: converged in %d iterations\n", r["summary"]["iterations"].get<int>());
+}
+
 // Frames as one stacked .npy (target_index), the rest as an OBJ: the same
 // decomposition as from the OBJ frames and the glTF rest (the OBJ targets
 // hold 9 digits, the .npy float64: to 1e-6 of the error).
@@ -379,7 +403,21 @@ INSTANTIATE_TEST_SUITE_P(
               return Decompose(SmallSequence(t, path), path,
                                "--rig '" + Fixture("bvh/bvhpython_test_freebvh.bvh") + "'");
             },
-            2, "bvhpython_test_freebvh.bvh: not a rig file: a rig is a glTF .* a BVH is a skeleton without a mesh"}));
+            2, "bvhpython_test_freebvh.bvh: not a rig file: a rig is a glTF .* a BVH is a skeleton without a mesh"},
+        // On a rig's skeleton the flat decomposition's options do not apply:
+        // refused, not ignored (each of the eight the same way).
+        Row{"--rig with --restarts",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path), path,
+                               "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --restarts 2");
+            },
+            1, "--rig excludes --restarts"},
+        Row{"--rig with --smoothness and --start",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path), path,
+                               "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --smoothness 1e-3 --start kmeans");
+            },
+            1, "--rig excludes --smoothness"}));
 
 }  // namespace
 }  // namespace skinfit
