@@ -182,6 +182,7 @@ struct DecomposeArgs {
   unsigned seed = 1;
   std::string weights_format = "float";
   std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
+  std::string mesh;  // with rig: its skinned mesh node name or index ("" = the only one)
   long long max_vertex_frames = kDefaultMaxVertexFrames;  // frames x vertices read at most (model/work_limits.h)
   int threads = 0;
   CommonFlags common;

@@ -132,7 +132,7 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   GltfAsset asset;
   int mesh = -1;
   if (s.ok()) s = ReadRigAsset(args.rig, &asset, &context.load_warnings, args.common.Uris());
-  if (s.ok()) s = ChooseSkinnedMesh(asset, "", args.rig, &mesh);
+  if (s.ok()) s = ChooseSkinnedMesh(asset, args.mesh, args.rig, &mesh, "say which with --mesh");
   context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);

@@ -171,6 +171,8 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   cmd->add_option("--rig", d.rig,
                   "A rig (glTF, FBX, Collada) whose skeleton the frames move: its poses are solved (bone lengths "
                   "kept), then fit's weights and helpers");
+  cmd->add_option("--mesh", d.mesh, "With --rig: its skinned mesh node name or index (default the only one)")
+      ->needs(cmd->get_option("--rig"));
   cmd->add_option("--max-bones", d.max_bones, "With --bones auto: the most bones tried")->default_str("256");
   cmd->add_option("-k,--max-influences", d.max_influences, "The most bones per vertex, 1 to 8")->default_str("4");
   cmd->add_option("--max-iterations", d.max_iterations, "Alternations of weights and transforms at most")

@@ -308,6 +308,12 @@ Status RunDecomposeRigJob(const LoadedSequence& in, const GltfAsset& rig_asset, 
                           const std::string& rig_path, const DecomposeRigJobOptions& o, DecomposeRigJobResult* result) {
   DecomposeRigJobResult& r = *result;
   r = DecomposeRigJobResult();
+  if (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(rig_asset.skinned_meshes.size())) {
+    const Status bad = Status::BadInput(rig_path + ": no skinned mesh " + std::to_string(skinned_mesh) + " (it has " +
+                                        std::to_string(rig_asset.skinned_meshes.size()) + ")");
+    r.Close(bad);
+    return bad;
+  }
   const Rig& rig = rig_asset.skinned_meshes[skinned_mesh].rig;
   Status s;
   if (rig.mesh.vertex_count() != in.rest.vertex_count()) {

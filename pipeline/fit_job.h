@@ -5,11 +5,15 @@
 //
 // The stages, in order (each optional stage as its options say):
 //   1. choose the smoothness by validation inside the training set;
-//   2. helper bones: the manifest's own, plus automatic placement;
-//   3. the final LBS weights (with the helpers fixed);
-//   4. multi-weight enveloping on the LBS fit's influences;
-//   5. write the glTF in memory and read it back;
-//   6. evaluate the rig as read back (quantized weights and float32 data
+//   2. choose the prior strength by validation (a rig with weights);
+//   3. helper bones: the manifest's own, plus automatic placement;
+//   4. the final LBS weights (with the helpers fixed), the prior strength
+//      vouched for by the range-of-motion check and the flagged joints held
+//      (vouch_prior_strength below);
+//   5. multi-weight enveloping on the LBS fit's influences;
+//   6. write the glTF (or FBX) in memory;
+//   7. read it back;
+//   8. evaluate the rig as read back (quantized weights and float32 data
 //      included), so `skinfit eval` on the file reports the same numbers,
 //      next to the input weights when the rig has them.
 // Nothing here touches the file system except reading the manifest's rig
@@ -66,8 +70,11 @@ struct FitJobOptions {
   // the fit depart from the prior by more than its warn_relative); if none,
   // the one that flags the fewest joints (the validation's choice when it
   // is one of those: then the strength is not what departs; else the
-  // strongest of them), with a warning naming the joints. False: the
-  // validation's choice.
+  // strongest of them), whose flagged joints are then held at the prior
+  // (FitOptions::held_joints) for up to kHoldRounds rounds while each
+  // round flags fewer and costs at most kHoldCost of the fit's training
+  // gain (pipeline/fit_job.cc), with a warning naming the joints still
+  // flagged. False: the validation's choice.
   bool vouch_prior_strength = true;
   // Automatic helper placement: at most this many helpers, 0 to kMaxHelpers
   // (0: none; the `helpers` option's "auto" is kAutoHelperCount,

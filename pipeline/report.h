@@ -1,6 +1,7 @@
-// What a fit or an evaluation tells people and programs: the report JSON
-// (one place builds it, from RunFitJob / RunEvalJob results) and the
-// per-vertex error heatmap glTF.
+// What a fit or an evaluation tells people and programs: the report JSON of
+// a fit and of an evaluation (built here from RunFitJob / RunEvalJob
+// results; the other jobs build their own: bind_job.h, decompose_job.h) and
+// the per-vertex error heatmap glTF.
 #ifndef SKINFIT_PIPELINE_REPORT_H_
 #define SKINFIT_PIPELINE_REPORT_H_
 

@@ -417,7 +417,16 @@ INSTANTIATE_TEST_SUITE_P(
               return Decompose(SmallSequence(t, path), path,
                                "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --smoothness 1e-3 --start kmeans");
             },
-            1, "--rig excludes --smoothness"}));
+            1, "--rig excludes --smoothness"},
+        Row{"--mesh without --rig",
+            [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones 2 --mesh Body"); }, 1,
+            "--mesh requires --rig"},
+        Row{"--rig with a --mesh it does not have",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path), path,
+                               "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --mesh Body");
+            },
+            2, "RiggedSimple.glb: no skinned mesh 'Body' \\(has 'Cylinder'\\)"}));
 
 }  // namespace
 }  // namespace skinfit
