@@ -91,6 +91,37 @@ struct JobOutcome {
   double seconds = 0;
 };
 
+// A job's fingerprint: the version, its options, the manifest and every file
+// it reads (a glTF's external buffers and images too); *inputs: those files.
+Status JobFingerprint(const BatchJob& job, bool allow_external_uris, std::vector<std::string>* inputs,
+                      std::string* hash) {
+  std::string text;
+  Status s = ReadFileToString(job.manifest, &text);
+  Manifest m;
+  if (s.ok()) s = ParseManifest(text, job.manifest, &m);
+  if (!s.ok()) return s;
+  Fingerprint fp;
+  fp.Add(Version());
+  fp.Add(job.options.dump());
+  // A job fitted with the uri rule lifted is not a finished job for a run
+  // that keeps it.
+  fp.Add(allow_external_uris ? "external uris allowed" : "uris inside the asset's folder");
+  fp.Add(text);
+  *inputs = ManifestInputFiles(m);
+  for (const std::string& f : *inputs) {
+    std::string bytes;
+    if (!ReadFileToString(f, &bytes).ok()) continue;
+    fp.Add(f + "\n" + bytes);
+    if (!IsGltfFile(f)) continue;
+    for (const std::string& r : GltfReferencedFiles(GltfJsonText(bytes), fs::path(f).parent_path().string())) {
+      std::string referenced;
+      fp.Add(r + "\n" + (ReadFileToString(r, &referenced).ok() ? referenced : std::string("(unreadable)")));
+    }
+  }
+  *hash = fp.Hex();
+  return Status::Ok();
+}
+
 // One job: skip if its inputs and options hash to a finished status, else
 // fit and write NAME.glb, NAME.report.json (and NAME.html with --html), then
 // NAME.status.json.
@@ -132,32 +163,10 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   if (error.empty()) error = FitJobOptionsFromArgs(fa, &o);
   if (!error.empty()) return finish("bad_input", job.manifest + ": options: " + error, "");
   o.threads = threads;
-  // The fingerprint: version, options, the manifest and every file it reads.
-  std::string text;
-  Status s = ReadFileToString(job.manifest, &text);
-  Manifest m;
-  if (s.ok()) s = ParseManifest(text, job.manifest, &m);
+  std::vector<std::string> inputs;
+  std::string hash;
+  Status s = JobFingerprint(job, args.common.allow_external_uris, &inputs, &hash);
   if (!s.ok()) return finish("bad_input", s.message(), "");
-  Fingerprint fp;
-  fp.Add(Version());
-  fp.Add(job.options.dump());
-  // A job fitted with the uri rule lifted is not a finished job for a run
-  // that keeps it.
-  fp.Add(args.common.allow_external_uris ? "external uris allowed" : "uris inside the asset's folder");
-  fp.Add(text);
-  const std::vector<std::string> inputs = ManifestInputFiles(m);
-  for (const std::string& f : inputs) {
-    std::string bytes;
-    if (!ReadFileToString(f, &bytes).ok()) continue;
-    fp.Add(f + "\n" + bytes);
-    // A glTF's external buffers and images are inputs too.
-    if (!IsGltfFile(f)) continue;
-    for (const std::string& r : GltfReferencedFiles(GltfJsonText(bytes), fs::path(f).parent_path().string())) {
-      std::string referenced;
-      fp.Add(r + "\n" + (ReadFileToString(r, &referenced).ok() ? referenced : std::string("(unreadable)")));
-    }
-  }
-  const std::string hash = fp.Hex();
   const std::string glb = (dir / (job.name + ".glb")).string(), report = (dir / (job.name + ".report.json")).string();
   const std::string page = (dir / (job.name + ".html")).string();
   {

@@ -543,10 +543,8 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
     }
     st = ReportProgress(options.progress, "decompose", static_cast<double>(it) / options.max_iterations);
     if (stall >= options.patience) {
-      if (restarts == options.restarts) {
-        converged = true;
-        break;
-      }
+      converged = restarts == options.restarts;
+      if (converged) break;
       s = kept;
       sum.reseeded += RestartWeakestBone(&s, &tried, options.threads);
       ++restarts;  // (it was never counted: --restarts N restarted until the iteration cap)

@@ -196,12 +196,12 @@ if(SKINFIT_REQUIRE_TOOLS)
 endif()
 
 # The code's own rules (tools/): no function over 120 lines in the library
-# folders (tables of bindings live in python/ and cli/), and every repository
+# folders and cli/ (tables of bindings live in python/), and every repository
 # path the README and docs/ name exists.
 find_program(SKINFIT_PYTHON3 python3)
 if(SKINFIT_PYTHON3)
   file(GLOB _skinfit_library_sources ${PROJECT_SOURCE_DIR}/model/*.cc ${PROJECT_SOURCE_DIR}/io/*.cc
-       ${PROJECT_SOURCE_DIR}/solver/*.cc ${PROJECT_SOURCE_DIR}/pipeline/*.cc)
+       ${PROJECT_SOURCE_DIR}/solver/*.cc ${PROJECT_SOURCE_DIR}/pipeline/*.cc ${PROJECT_SOURCE_DIR}/cli/*.cc)
   add_test(NAME function_lengths
     COMMAND ${SKINFIT_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/function_lengths.py --over 120 ${_skinfit_library_sources})
   file(GLOB _skinfit_docs ${PROJECT_SOURCE_DIR}/docs/*.md)
