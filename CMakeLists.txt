@@ -14,7 +14,8 @@ option(SKINFIT_BUILD_BENCH "Build the Google Benchmark executable" ON)
 # Off by default: a binary built for this processor may not run on another
 # (a render farm of mixed machines). On, fits run about 1.3x faster.
 # A libFuzzer build (clang): the readers and the fuzz/ harnesses only, with
-# AddressSanitizer and UBSan.
+# AddressSanitizer and UBSan; with SKINFIT_SANITIZE too, the harnesses join
+# the ASan tree's tests (one tree for both: .ci/run).
 option(SKINFIT_FUZZ "Build the libFuzzer harnesses (clang)" OFF)
 # AddressSanitizer + UBSan for everything (a second build tree for the tests).
 option(SKINFIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
@@ -26,7 +27,7 @@ option(SKINFIT_PYTHON "Build the Python module where Python 3 and pybind11 are f
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-if(NOT SKINFIT_FUZZ)
+if(NOT SKINFIT_FUZZ OR SKINFIT_SANITIZE)
   find_package(Ceres 2 REQUIRED)
 endif()
 
@@ -54,10 +55,19 @@ if(SKINFIT_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(SKINFIT_SANITIZE OR SKINFIT_FUZZ)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  # A sanitizer's report needs file and line: clang's line tables give them
+  # at a fifth less compile time than full debug information.
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    set(_skinfit_debug_info -gline-tables-only)
+  else()
+    set(_skinfit_debug_info -g)
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+                      ${_skinfit_debug_info})
   add_link_options(-fsanitize=address,undefined)
 endif()
-if(SKINFIT_FUZZ)
+if(SKINFIT_FUZZ AND NOT SKINFIT_SANITIZE)
+  # A tree of the harnesses alone, everything instrumented for libFuzzer.
   add_compile_options(-fsanitize=fuzzer-no-link)
   set(SKINFIT_BUILD_TESTS OFF)
   set(SKINFIT_BUILD_BENCH OFF)
@@ -136,7 +146,14 @@ target_link_libraries(skinfit_io PUBLIC skinfit_model nlohmann_json::nlohmann_js
                       PRIVATE skinfit_tinygltf Threads::Threads assimp::assimp ZLIB::ZLIB)
 add_library(skinfit::io ALIAS skinfit_io)
 
-if(SKINFIT_FUZZ)
+if(SKINFIT_FUZZ AND SKINFIT_SANITIZE)
+  # One tree for the tests under ASan and the harnesses (.ci/run): the
+  # parsers the harnesses drive carry libFuzzer's coverage instrumentation,
+  # the rest of the library is as in any ASan tree.
+  target_compile_options(skinfit_io PRIVATE -fsanitize=fuzzer-no-link)
+  target_compile_options(skinfit_tinygltf PRIVATE -fsanitize=fuzzer-no-link)
+  add_subdirectory(fuzz)
+elseif(SKINFIT_FUZZ)
   add_subdirectory(fuzz)
   return()
 endif()
