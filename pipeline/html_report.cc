@@ -351,27 +351,10 @@ const ModuleScript& TheModuleScript() {
     const ViewerAssets& a = GetViewerAssets();
     const std::string three = BundleThree(a.three_core, a.three_module, &m.error);
     if (three.empty()) return m;
-    // helpers.js is an ES module (tests import it): here its body runs in a
-    // function scope without its `export` keywords and hands its functions on.
-    std::string helpers = "const skinfitHelpers = (() => {\n";
-    std::string_view h = a.helpers_js;
-    std::vector<std::string> exported;
-    while (!h.empty()) {
-      const size_t eol = std::min(h.find('\n'), h.size());
-      std::string_view line = h.substr(0, eol);
-      h.remove_prefix(std::min(eol + 1, h.size()));
-      if (line.rfind("export ", 0) == 0) {
-        line.remove_prefix(7);
-        const size_t name_at = line.find_first_of(' ') + 1;
-        const size_t name_end = line.find_first_of(" (=", name_at);
-        exported.emplace_back(line.substr(name_at, name_end - name_at));
-      }
-      helpers.append(line.data(), line.size());
-      helpers += '\n';
-    }
-    helpers += "return {";
-    for (const std::string& e : exported) helpers += e + ", ";
-    helpers += "};\n})();\n";
+    // helpers.js is an ES module (tests import it); here its functions are
+    // the object skinfitHelpers.
+    const std::string helpers = ModuleAsObject(a.helpers_js, "helpers.js", "skinfitHelpers", &m.error);
+    if (helpers.empty()) return m;
     m.text = ForScriptElement(three) + "\n" + ForScriptElement(helpers) + "\n" + ForScriptElement(a.viewer_js) + "\n" +
              ForScriptElement(a.motion_js);
     return m;

@@ -180,4 +180,18 @@ std::string BundleThree(std::string_view core, std::string_view module, std::str
   return out;
 }
 
+std::string ModuleAsObject(std::string_view module, const char* which, const std::string& object_name,
+                           std::string* error) {
+  std::string body;
+  std::vector<ModuleStatement> statements;
+  if (!SplitModule(module, which, &body, &statements, error)) return "";
+  for (const ModuleStatement& st : statements) {
+    if (st.is_import || !st.from.empty()) {
+      *error = std::string(which) + ": imports from '" + st.from + "'; expected a module without imports";
+      return "";
+    }
+  }
+  return "const " + object_name + " = (() => {\n" + body + "return " + ExportObject(statements, "") + ";\n})();\n";
+}
+
 }  // namespace skinfit

@@ -32,6 +32,12 @@ const ViewerAssets& GetViewerAssets();
 // lists).
 std::string BundleThree(std::string_view core, std::string_view module, std::string* error);
 
+// An ES module without imports (its exports an `export {...}` list) as a
+// script that defines `const object_name` holding its exports, its body in a
+// function scope. Empty with *error otherwise (`which` names the module).
+std::string ModuleAsObject(std::string_view module, const char* which, const std::string& object_name,
+                           std::string* error);
+
 }  // namespace skinfit
 
 #endif  // SKINFIT_PIPELINE_VIEWER_ASSETS_H_

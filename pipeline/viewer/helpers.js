@@ -16,7 +16,7 @@ const scale3 = (a, k) => [a[0] * k, a[1] * k, a[2] * k];
 const cross3 = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
 const unit3 = (a) => scale3(a, 1 / norm3(a));
 
-export function qmul(a, b) {
+function qmul(a, b) {
   return [
     a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
     a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
@@ -24,29 +24,29 @@ export function qmul(a, b) {
     a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
   ];
 }
-export const qconj = (q) => [-q[0], -q[1], -q[2], q[3]];
-export function qnormalize(q) {
+const qconj = (q) => [-q[0], -q[1], -q[2], q[3]];
+function qnormalize(q) {
   const n = Math.hypot(q[0], q[1], q[2], q[3]);
   return [q[0] / n, q[1] / n, q[2] / n, q[3] / n];
 }
-export function qFromAxisAngle(axis, angle) {
+function qFromAxisAngle(axis, angle) {
   const s = Math.sin(angle / 2);
   return [axis[0] * s, axis[1] * s, axis[2] * s, Math.cos(angle / 2)];
 }
 // The angle in [0, pi] and its axis (+x for no turn), as Eigen's AngleAxis.
-export function qToAxisAngle(q) {
+function qToAxisAngle(q) {
   const n = norm3(q);
   if (n === 0) return { axis: [1, 0, 0], angle: 0 };
   const sign = q[3] < 0 ? -1 : 1;
   return { axis: scale3([q[0], q[1], q[2]], sign / n), angle: 2 * Math.atan2(n, Math.abs(q[3])) };
 }
-export function qRotate(q, v) {
+function qRotate(q, v) {
   const p = qmul(qmul(q, [v[0], v[1], v[2], 0]), qconj(q));
   return [p[0], p[1], p[2]];
 }
 // The shortest rotation taking +x to `axis` (a half turn about an axis
 // across +x when axis is -x).
-export function qFromX(axis) {
+function qFromX(axis) {
   const v = unit3(axis);
   const c = v[0];
   if (c < -1 + 1e-12) return [0, 0, 1, 0];
@@ -56,7 +56,7 @@ export function qFromX(axis) {
 }
 
 // The swing-twist split q = swing * twist, twist about `axis`.
-export function swingTwist(q, axis) {
+function swingTwist(q, axis) {
   const a = unit3(axis);
   const p = dot3(q, a);
   let t = [p * a[0], p * a[1], p * a[2], q[3]];
@@ -65,7 +65,7 @@ export function swingTwist(q, axis) {
   return { swing: qmul(q, qconj(t)), twist: t };
 }
 // The twist angle of q about axis, in (-pi, pi].
-export function twistAngle(q, axis) {
+function twistAngle(q, axis) {
   const { twist } = swingTwist(q, axis);
   let angle = 2 * Math.atan2(dot3(twist, unit3(axis)), twist[3]);
   if (angle > Math.PI) angle -= 2 * Math.PI;
@@ -75,13 +75,13 @@ export function twistAngle(q, axis) {
 
 // The bulge gain g(theta): beta (1 - cos t) + beta_linear u + beta_cubic u^3,
 // t = min(theta, bend_limit), u = t / (pi / 2).
-export function bulgeGain(def, theta) {
+function bulgeGain(def, theta) {
   const t = Math.min(theta, def.bend_limit ?? Infinity);
   const u = t / (Math.PI / 2);
   return (def.beta ?? 0) * (1 - Math.cos(t)) + (def.beta_linear ?? 0) * u + (def.beta_cubic ?? 0) * u * u * u;
 }
 
-export function helperLocal(def, rest, pose, helperRest) {
+function helperLocal(def, rest, pose, helperRest) {
   // A joint's rotation relative to its rest: R0^-1 R.
   const relative = (name) => qnormalize(qmul(qconj(rest(name).r), pose(name).r));
   const j = def.joint;
@@ -139,3 +139,8 @@ export function helperLocal(def, rest, pose, helperRest) {
       throw new Error(`helper '${def.name}': unknown type '${def.type}'`);
   }
 }
+
+export {
+  qmul, qconj, qnormalize, qFromAxisAngle, qToAxisAngle, qRotate, qFromX, swingTwist, twistAngle, bulgeGain,
+  helperLocal,
+};

@@ -208,7 +208,8 @@ class Bake(unittest.TestCase):
         self.assertEqual(weights.shape[0], len(mesh.data.vertices))  # split seams: one fitted vertex per vertex
         v = max(range(len(counts)), key=lambda i: counts[i])
         got = {mesh.vertex_groups[g.group].name: g.weight for g in mesh.data.vertices[v].groups if g.weight > 0}
-        order = sb.recorded_vertices(fitted, mesh, rest, sb.world_coords(mesh.data, mesh.matrix_world), 1e-3)
+        order = sb.recorded_vertices(*sb.read_gltf(fitted), fitted, mesh, rest,
+                                     sb.world_coords(mesh.data, mesh.matrix_world), 1e-3)
         self.assertIsNotNone(order)  # the fitted glTF keeps the export's vertex ids
         row = weights[order[v][0]]
         want = {names[j]: row[j] for j in range(len(names)) if row[j] > 0}

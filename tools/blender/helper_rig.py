@@ -277,8 +277,9 @@ def plan_pose_driven(plan, h, bone, frames, rest_rotation):
 class Frames:
     """Per joint of the fitted skin that is a bone of the armature: its D (see the header), measured."""
 
-    def __init__(self, armature, names, worlds, diagonal, path):
+    def __init__(self, armature, names, worlds, rest_rotation, diagonal, path):
         self.d = {}
+        self.rest_rotation = rest_rotation  # per joint name, its node's rest rotation (3 x 3)
         a = np.array(armature.matrix_world, dtype=np.float64)
         for name, g in zip(names, worlds):
             bone = armature.data.bones.get(name)
@@ -386,13 +387,14 @@ def build_helpers(armature, doc, joint_names, diagonal, path):
     helpers = fitted_helpers(doc, skin_joints_)
     if not helpers:
         return []
-    worlds, parents = node_worlds(doc)
+    worlds, _ = node_worlds(doc)
     names = [nodes[j].get('name', 'node_%d' % j) for j in skin_joints_]
     helper_set = set(h['name'] for _, h in helpers)
+    rest_rotation = {n: node_local(nodes[j])[:3, :3] / np.linalg.norm(node_local(nodes[j])[:3, 0])
+                     for j, n in zip(skin_joints_, names)}
     frames = Frames(armature, [n for n in names if n not in helper_set],
-                    [worlds[j] for j, n in zip(skin_joints_, names) if n not in helper_set], diagonal, path)
-    frames.rest_rotation = {n: node_local(nodes[j])[:3, :3] / np.linalg.norm(node_local(nodes[j])[:3, 0])
-                            for j, n in zip(skin_joints_, names)}
+                    [worlds[j] for j, n in zip(skin_joints_, names) if n not in helper_set], rest_rotation, diagonal,
+                    path)
     bones = armature.data.bones
     for _, h in helpers:
         existing = bones.get(h['name'])

@@ -458,9 +458,8 @@ def read_fitted_skin(path, mesh_name):
 
 # ----------------------------------------------------------------------------- import
 
-def recorded_vertices(fitted_path, mesh, rest, ours, tolerance):
+def recorded_vertices(doc, buffers, fitted_path, mesh, rest, ours, tolerance):
     """Per Blender vertex, the fitted glTF vertices the export recorded as it (rest positions checked), or None."""
-    doc, buffers = read_gltf(fitted_path)
     nodes = [n for n in doc.get('nodes', []) if 'mesh' in n and 'skin' in n and n.get('name') == mesh.name]
     if len(nodes) != 1:
         return None
@@ -485,7 +484,7 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     from mathutils.kdtree import KDTree
     armature, mesh = find_rig(None, mesh_name)
     rest, weights, names = read_fitted_skin(fitted_path, mesh.name)
-    doc, _ = read_gltf(fitted_path)
+    doc, buffers = read_gltf(fitted_path)
     try:
         helpers = helper_rig.helper_names(doc, names)
     except helper_rig.HelperRigError as e:
@@ -502,7 +501,7 @@ def import_weights(fitted_path, save_path, mesh_name=None):
     diag = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))) if len(rest) else 0.0
     tolerance = max(1e-5 * diag, 2e-6)
     ours = world_coords(mesh.data, mesh.matrix_world)
-    own = recorded_vertices(fitted_path, mesh, rest, ours, tolerance)
+    own = recorded_vertices(doc, buffers, fitted_path, mesh, rest, ours, tolerance)
     tree = KDTree(len(rest))
     for i, p in enumerate(rest):
         tree.insert(p, i)
