@@ -216,7 +216,7 @@ JobOutcome RunJob(const BatchJob& job, const BatchArgs& args, int threads) {
   ReportContext context;
   context.manifest = job.manifest;
   context.output = glb;
-  context.helpers_mode = GivenText(fa.options, "helpers", "none");
+  context.helpers_mode = FitOptionTable().GivenText(fa.options, "helpers", "none");
   context.load_warnings = warnings;
   context.allow_external_uris = args.common.allow_external_uris;
   const json rep = FitReportJson(r, o, le, context);

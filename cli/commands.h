@@ -170,21 +170,11 @@ struct DecomposeArgs {
   std::string report;    // REPORT.json (optional)
   std::string html;      // REPORT.html (optional)
   bool html_embed_rig = false;
-  std::string bones;          // a count or "auto" ("": 16); with rig, the free helpers ("": 0)
-  int max_bones = 256;       // auto: the grid's largest count
-  int max_influences = 4;
-  int max_iterations = 30;
-  double tolerance = 1e-3;
-  int restarts = 0;
-  double smoothness = 0;
-  double anchor = 10;
-  std::string start = "split";  // split | kmeans
-  unsigned seed = 1;
-  std::string weights_format = "float";
   std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
   std::string mesh;  // with rig: its skinned mesh node name or index ("" = the only one)
-  long long max_vertex_frames = kDefaultMaxVertexFrames;  // frames x vertices read at most (model/work_limits.h)
-  int threads = 0;
+  // The options (pipeline/decompose_options.h) by key, as given: the flat
+  // form's table, or with `rig` the skeleton form's.
+  OptionValues options;
   CommonFlags common;
 };
 

@@ -12,6 +12,7 @@
 #include "io/file_kind.h"
 #include "io/sequence.h"
 #include "pipeline/decompose_job.h"
+#include "pipeline/decompose_options.h"
 #include "pipeline/job_pages.h"
 
 namespace skinfit {
@@ -27,17 +28,6 @@ std::string OutputsProblem(const DecomposeArgs& a) {
   if (!a.html.empty() && !IsHtmlFile(a.html)) return "--html must end in .html";
   if (a.html_embed_rig && a.html.empty()) return "--html-embed-rig needs --html";
   return "";
-}
-
-// `text` as a whole integer.
-bool ParseCount(const std::string& text, int* n) {
-  size_t used = 0;
-  try {
-    *n = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    return false;
-  }
-  return used == text.size();
 }
 
 // The outputs staged and written together (none over an input of the run),
@@ -65,70 +55,33 @@ Status WriteOutputs(const DecomposeArgs& args, const LoadedSequence& seq, const 
   return s;
 }
 
-// The arguments as job options; "" or the usage error.
-std::string DecomposeOptionsFromArgs(const DecomposeArgs& a, DecomposeJobOptions* o) {
+// The options given, by the form's table (a flag of the other form is
+// refused, naming it), onto *o; "" or the usage error.
+template <typename O>
+std::string OptionsFromArgs(const DecomposeArgs& a, const OptionTable<O>& table, O* o) {
   if (const std::string p = OutputsProblem(a); !p.empty()) return p;
-  if (a.bones.empty()) {
-    o->solve.bones = 16;
-  } else if (a.bones == "auto") {
-    o->choose_bones = true;
-    if (a.max_bones < 1 || a.max_bones > kMaxDecomposeBones) {
-      return "--max-bones must be 1 to " + std::to_string(kMaxDecomposeBones);
-    }
-    o->bone_grid = BoneGridUpTo(a.max_bones);
-  } else {
-    int n = 0;
-    if (!ParseCount(a.bones, &n) || n < 1 || n > kMaxDecomposeBones) {
-      return "--bones must be a count of 1 to " + std::to_string(kMaxDecomposeBones) + ", or auto; not '" + a.bones +
-             "'";
-    }
-    o->solve.bones = n;
+  for (const auto& [key, value] : a.options) {
+    if (table.Find(key)) continue;
+    std::string list;
+    for (const auto& option : table.options()) list += (list.empty() ? "" : ", ") + option.LongFlag();
+    return a.rig.empty() ? DecomposeRigOptionTable().Spelling(key) + " needs --rig (the flat decomposition takes " + list + ")"
+                         : DecomposeOptionTable().Spelling(key) + " does not apply with --rig (on a skeleton: " +
+                               list + ")";
   }
-  DecomposeOptions& s = o->solve;
-  s.max_influences = a.max_influences;
-  s.max_iterations = a.max_iterations;
-  s.tolerance = a.tolerance;
-  s.restarts = a.restarts;
-  s.smoothness = a.smoothness;
-  s.anchor = a.anchor;
-  if (a.start != "split" && a.start != "kmeans") return "--start must be split or kmeans, not '" + a.start + "'";
-  s.start = a.start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
-  s.seed = a.seed;
-  if (!ParseWeightsFormat(a.weights_format, &o->write.weights_format)) {
-    return "--weights-format must be float, u16 or u8, not '" + a.weights_format + "'";
-  }
-  if (a.threads < 0) return "--threads must be >= 0";
-  o->threads = a.threads;
-  o->binary = KindOfFile(a.out) != FileKind::kGltfText;
-  std::string error;
-  if (!o->IsValid(&error)) return error;
-  return "";
+  return table.Apply(a.options, [&](const std::string& key) { return table.Spelling(key); }, o);
 }
 
 // `decompose --rig R`: the skeleton's poses solved, then fit on them.
 int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
-  if (const std::string p = OutputsProblem(args); !p.empty()) return Usage(p, err);
   DecomposeRigJobOptions options;
-  if (!args.bones.empty()) {
-    if (!ParseCount(args.bones, &options.free_helpers) || options.free_helpers < 0 ||
-        options.free_helpers > kMaxHelpers) {
-      return Usage("with --rig, --bones is the number of free helper bones, 0 to " + std::to_string(kMaxHelpers) +
-                       "; not '" + args.bones + "'",
-                   err);
-    }
-  }
-  if (args.max_influences < 1 || args.max_influences > 8) return Usage("-k must be 1 to 8", err);
-  options.fit.weights.max_influences = args.max_influences;
-  if (!ParseWeightsFormat(args.weights_format, &options.fit.write.weights_format)) {
-    return Usage("--weights-format must be float, u16 or u8, not '" + args.weights_format + "'", err);
-  }
+  const std::string usage = OptionsFromArgs(args, DecomposeRigOptionTable(), &options);
+  if (!usage.empty()) return Usage(usage, err);
   options.fit.binary = KindOfFile(args.out) != FileKind::kGltfText;
   options.fit.fbx = KindOfFile(args.out) == FileKind::kFbx;  // its report is then of the FBX as read back
-  options.threads = args.threads;
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), args.max_vertex_frames);
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), options.max_vertex_frames);
   GltfAsset asset;
   int mesh = -1;
   if (s.ok()) s = ReadRigAsset(args.rig, &asset, &context.load_warnings, args.common.Uris());
@@ -171,12 +124,13 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
 int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.rig.empty()) return RunDecomposeOnRig(args, out, err);
   DecomposeJobOptions options;
-  const std::string usage = DecomposeOptionsFromArgs(args, &options);
+  const std::string usage = OptionsFromArgs(args, DecomposeOptionTable(), &options);
   if (!usage.empty()) return Usage(usage, err);
+  options.binary = KindOfFile(args.out) != FileKind::kGltfText;
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), args.max_vertex_frames);
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), options.max_vertex_frames);
   context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);

@@ -154,7 +154,8 @@ std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* o) {
   if (args.html_embed_rig && args.html.empty()) return "--html-embed-rig needs --html";
   o->binary = KindOfFile(args.out) != FileKind::kGltfText;  // .glb, or a .fbx made from one
   o->fbx = KindOfFile(args.out) == FileKind::kFbx;
-  return ApplyFitOptions(args.options, args.shown ? args.shown : CommandLineSpelling, o);
+  if (args.shown) return FitOptionTable().Apply(args.options, args.shown, o);
+  return FitOptionTable().Apply(args.options, [](const std::string& key) { return FitOptionTable().Spelling(key); }, o);
 }
 
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err) {
@@ -245,7 +246,7 @@ int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err) {
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.manifest;
   context.output = args.out;
-  context.helpers_mode = GivenText(args.options, "helpers", "none");
+  context.helpers_mode = FitOptionTable().GivenText(args.options, "helpers", "none");
   OutputSet outputs;
   outputs.AddInput(args.manifest);
   outputs.AddInputs(ManifestInputFiles(le.manifest));

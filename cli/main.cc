@@ -1,5 +1,6 @@
 // skinfit: fits skins from examples. See README.md and `skinfit --help`.
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -7,6 +8,7 @@
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
+#include "pipeline/decompose_options.h"
 #include "pipeline/version.h"
 
 namespace {
@@ -18,6 +20,32 @@ void AddCommon(CLI::App* cmd, skinfit::CommonFlags* common) {
                 "Let glTF files read buffers and images outside their own folder (trusted assets only)");
   cmd->add_option("--max-input-mb", common->max_input_mb,
                   "Refuse text inputs (OBJ, BVH, JSON, .gltf) larger than this many MiB (default 512)");
+}
+
+// A flag of a job's option table (pipeline/option_table.h) and its help.
+struct FlagRow {
+  const skinfit::OptionSpec* spec;
+  std::string help;
+};
+
+// The rows' flags: each one given is collected, as written, into *values
+// (in the order given), for the table to check and set after parsing.
+void AddOptionFlags(CLI::App* cmd, const std::vector<FlagRow>& rows, skinfit::OptionValues* values) {
+  for (const FlagRow& row : rows) {
+    const skinfit::OptionSpec& o = *row.spec;
+    const std::string names = o.alias.size() == 1 ? o.LongFlag() + ",-" + o.alias : o.LongFlag();
+    if (o.type == skinfit::OptionType::kFlag) {
+      cmd->add_flag_callback(
+          names, [values, key = o.name]() { values->emplace_back(key, skinfit::OptionValue::Bool(true)); }, row.help);
+    } else {
+      cmd->add_option_function<std::string>(
+          names,
+          [values, key = o.name](const std::string& text) {
+            values->emplace_back(key, skinfit::OptionValue::CommandLine(text));
+          },
+          row.help);
+    }
+  }
 }
 
 // `skinfit inspect`: its flags into *inspect.
@@ -99,25 +127,10 @@ CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
                       "error, every example with its target, the curves and the numbers");
   fit_cmd->add_flag("--html-embed-rig", fit.html_embed_rig,
                     "Embed the fitted glTF in the page (a download link) instead of linking to --out");
-  // The fit's options, from the table (pipeline/fit_options.h): each one
-  // given is collected, as text, into fit.options after parsing.
-  for (size_t i = 0; i < skinfit::FitOptionTable().size(); ++i) {
-    const skinfit::FitOption& o = skinfit::FitOptionTable()[i];
-    const std::string names = o.alias.size() == 1 ? o.LongFlag() + ",-" + o.alias : o.LongFlag();
-    const std::string default_text = o.Default().empty() ? "" : " (default " + o.Default() + ")";
-    const bool flag = o.type == skinfit::OptionType::kFlag;
-    const std::string help = flag ? o.help : o.help + "; " + o.Accepts() + default_text;
-    auto collect = [&fit, key = o.name](const std::string& text) {
-      fit.options.emplace_back(key, skinfit::OptionValue::CommandLine(text));
-    };
-    if (flag) {
-      fit_cmd->add_flag_callback(names, [&fit, key = o.name]() {
-        fit.options.emplace_back(key, skinfit::OptionValue::Bool(true));
-      }, help);
-    } else {
-      fit_cmd->add_option_function<std::string>(names, collect, help);
-    }
-  }
+  // The fit's options, from its table (pipeline/fit_options.h).
+  std::vector<FlagRow> rows;
+  for (const skinfit::FitOption& o : skinfit::FitOptionTable().options()) rows.push_back({&o, o.HelpWithDefault()});
+  AddOptionFlags(fit_cmd, rows, &fit.options);
   AddCommon(fit_cmd, &fit.common);
   return fit_cmd;
 }
@@ -164,51 +177,35 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
       "decompose", "Find bones and LBS weights that play a mesh sequence (skinning decomposition)");
   cmd->add_option("sequence", d.sequence, "The sequence (JSON: rest mesh, frames, fps, holdout)")->required();
   cmd->add_option("--out", d.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
-  cmd->add_option("--bones", d.bones,
-                  "Bones: a count (1 to 256), or auto (chosen on held-out frames); with --rig, free helper bones")
-      ->default_str("16; with --rig 0")
-      ->check([](const std::string& v) { return v.empty() ? std::string("a count or auto, not ''") : std::string(); });
   cmd->add_option("--rig", d.rig,
                   "A rig (glTF, FBX, Collada) whose skeleton the frames move: its poses are solved (bone lengths "
                   "kept), then fit's weights and helpers");
   cmd->add_option("--mesh", d.mesh, "With --rig: its skinned mesh node name or index (default the only one)")
       ->needs(cmd->get_option("--rig"));
-  cmd->add_option("--max-bones", d.max_bones, "With --bones auto: the most bones tried")->default_str("256");
-  cmd->add_option("-k,--max-influences", d.max_influences, "The most bones per vertex, 1 to 8")->default_str("4");
-  cmd->add_option("--max-iterations", d.max_iterations, "Alternations of weights and transforms at most")
-      ->default_str("30");
-  cmd->add_option("--tolerance", d.tolerance,
-                  "Stop when the watched error falls by less than this fraction in 2 iterations")
-      ->default_str("0.001");
-  cmd->add_option("--restarts", d.restarts,
-                  "When the error stops falling, restart the least useful bone at the worst residual this many times")
-      ->default_str("0");
-  cmd->add_option("--smoothness", d.smoothness, "The weight fit's smoothness (lambda_s, as fit's)")->default_str("0");
-  cmd->add_option("--anchor", d.anchor,
-                  "How strongly bones first fit the vertices they carry most (halved every iteration; 0: off)")
-      ->default_str("10");
-  cmd->add_option("--start", d.start, "How the bones start: split or kmeans")->default_str("split");
-  cmd->add_option("--seed", d.seed, "The k-means start's seed")->default_str("1");
-  cmd->add_option("--weights-format", d.weights_format, "float, u16 or u8 weights in the glTF")->default_str("float");
-  cmd->add_option("--max-vertex-frames", d.max_vertex_frames,
-                  "Refuse a sequence of more frames x vertices, before reading its frames (memory: docs/reference.md, "
-                  "Limits)")
-      ->default_str(std::to_string(skinfit::kDefaultMaxVertexFrames))
-      ->check(CLI::Range(1LL, skinfit::kMaxVertexFramesCeiling));
+  // The two forms' tables (pipeline/decompose_options.h): the flat form's
+  // flags, each with the skeleton form's meaning when it has one.
+  const auto& flat = skinfit::DecomposeOptionTable();
+  const auto& on_rig = skinfit::DecomposeRigOptionTable();
+  std::vector<FlagRow> rows;
+  for (const auto& o : flat.options()) {
+    const auto* r = on_rig.Find(o.name);
+    std::string help = o.HelpWithDefault();
+    if (r == nullptr) {
+      help += "; not with --rig";
+    } else if (r->HelpWithDefault() != help) {
+      std::string rig_help = r->HelpWithDefault();
+      rig_help[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(rig_help[0])));
+      help += "; with --rig: " + rig_help;
+    }
+    rows.push_back({&o, help});
+  }
+  for (const auto& r : on_rig.options())
+    if (!flat.Find(r.name)) rows.push_back({&r, "With --rig: " + r.HelpWithDefault()});
+  AddOptionFlags(cmd, rows, &d.options);
   cmd->add_option("--report", d.report, "Write the report (JSON) here");
   cmd->add_option("--html", d.html, "Write the HTML report page here (.html)");
   cmd->add_flag("--html-embed-rig", d.html_embed_rig, "Embed the glTF in the page (else it links to --out)");
-  cmd->add_option("--threads", d.threads, "Worker threads (0: all cores); results do not depend on it")
-      ->default_str("0");
   AddCommon(cmd, &d.common);
-  // On a rig's skeleton the poses are solved and fit's weight fit runs: the
-  // flat decomposition's options do not apply, and given are refused (exit 1)
-  // rather than ignored.
-  CLI::Option* rig = cmd->get_option("--rig");
-  for (const char* flat : {"--max-bones", "--max-iterations", "--tolerance", "--restarts", "--smoothness", "--anchor",
-                           "--start", "--seed"}) {
-    rig->excludes(cmd->get_option(flat));
-  }
   return cmd;
 }
 

@@ -1,5 +1,7 @@
 #include "pipeline/decompose_job.h"
 
+#include "pipeline/decompose_options.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,8 +27,10 @@ bool DecomposeJobOptions::IsValid(std::string* error) const {
     o << e;
   } else if (solve.threads != 0 || solve.progress) {
     o << "the solve's threads and progress are the job's";
-  } else if (threads < 0) {
-    o << "threads is " << threads << "; it must be >= 0";
+  } else if (threads < 0 || threads > kMaxThreads) {
+    o << "threads is " << threads << "; it must be 0 to " << kMaxThreads;
+  } else if (max_vertex_frames < 1 || max_vertex_frames > kMaxVertexFramesCeiling) {
+    o << "max_vertex_frames is " << max_vertex_frames << "; it must be 1 to " << kMaxVertexFramesCeiling;
   } else if (choose_bones && bone_grid.empty()) {
     o << "the bone grid is empty";
   } else if (!(bone_gain >= 0 && bone_gain <= 1)) {
@@ -38,6 +42,22 @@ bool DecomposeJobOptions::IsValid(std::string* error) const {
         break;
       }
     }
+  }
+  if (error) *error = o.str();
+  return o.str().empty();
+}
+
+bool DecomposeRigJobOptions::IsValid(std::string* error) const {
+  std::ostringstream o;
+  std::string e;
+  if (!fit.IsValid(&e)) {
+    o << e;
+  } else if (free_helpers < 0 || free_helpers > kMaxHelpers) {
+    o << "free_helpers is " << free_helpers << "; it must be 0 to " << kMaxHelpers;
+  } else if (threads < 0 || threads > kMaxThreads) {
+    o << "threads is " << threads << "; it must be 0 to " << kMaxThreads;
+  } else if (max_vertex_frames < 1 || max_vertex_frames > kMaxVertexFramesCeiling) {
+    o << "max_vertex_frames is " << max_vertex_frames << "; it must be 1 to " << kMaxVertexFramesCeiling;
   }
   if (error) *error = o.str();
   return o.str().empty();
@@ -235,21 +255,13 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
   report["sequence"] = c.manifest;
   report["output"] = c.output;
   const DecomposeOptions& so = o.solve;
-  report["options"] = {{"bones", o.choose_bones ? nlohmann::json("auto") : nlohmann::json(so.bones)},
-                       {"max_influences", so.max_influences},
-                       {"max_iterations", so.max_iterations},
-                       {"transform_sweeps", so.transform_sweeps},
-                       {"tolerance", so.tolerance},
-                       {"patience", so.patience},
-                       {"restarts", so.restarts},
-                       {"anchor", so.anchor},
-                       {"anchor_decay", so.anchor_decay},
-                       {"smoothness", so.smoothness},
-                       {"weld_tolerance", so.weld_tolerance},
-                       {"start", so.start == DecomposeStart::kKMeans ? "kmeans" : "split"},
-                       {"seed", so.seed},
-                       {"weights_format", WeightsFormatName(o.write.weights_format)},
-                       {"allow_external_uris", c.allow_external_uris}};
+  // The table's options as set, and the solve's fixed internals.
+  report["options"] = DecomposeOptionTable().ReportJson(o);
+  report["options"]["transform_sweeps"] = so.transform_sweeps;
+  report["options"]["patience"] = so.patience;
+  report["options"]["anchor_decay"] = so.anchor_decay;
+  report["options"]["weld_tolerance"] = so.weld_tolerance;
+  report["options"]["allow_external_uris"] = c.allow_external_uris;
   if (o.choose_bones) {
     report["options"]["bone_grid"] = o.bone_grid;
     report["options"]["bone_gain"] = o.bone_gain;
@@ -319,8 +331,8 @@ Status RunDecomposeRigJob(const LoadedSequence& in, const GltfAsset& rig_asset, 
   if (rig.mesh.vertex_count() != in.rest.vertex_count()) {
     s = Status::BadInput(in.file.frames.path + ": the sequence has " + std::to_string(in.rest.vertex_count()) +
                          " vertices, the rig " + rig_path + " " + std::to_string(rig.mesh.vertex_count()));
-  } else if (o.free_helpers < 0 || o.free_helpers > kMaxHelpers) {
-    s = Status::BadInput("free helpers: " + std::to_string(o.free_helpers) + "; 0 to " + std::to_string(kMaxHelpers));
+  } else if (std::string e; !o.IsValid(&e)) {
+    s = Status::BadInput("decomposition options: " + e);
   }
   auto clock = std::chrono::steady_clock::now();
   std::vector<Pose> poses;

@@ -22,6 +22,7 @@
 #include "io/gltf_writer.h"
 #include "io/sequence.h"
 #include "model/animation.h"
+#include "model/work_limits.h"
 #include "pipeline/fit_job.h"
 #include "solver/skeleton_poses.h"
 #include "pipeline/report.h"
@@ -49,6 +50,9 @@ struct DecomposeJobOptions {
   double bone_gain = 0.1;
   bool binary = true;
   GltfWriteOptions write;
+  // The sequence's frames x vertices read at most (LoadSequence; 1 to
+  // kMaxVertexFramesCeiling).
+  long long max_vertex_frames = kDefaultMaxVertexFrames;
   int threads = 0;
   ProgressCallback progress;
 
@@ -103,8 +107,11 @@ struct DecomposeRigJobOptions {
   SkeletonPoseOptions poses;  // its weights' K is the fit's; threads and progress are the job's
   FitJobOptions fit;          // threads and progress are the job's
   int free_helpers = 0;       // at most this many free helpers (0 to kMaxHelpers)
+  long long max_vertex_frames = kDefaultMaxVertexFrames;  // as DecomposeJobOptions's
   int threads = 0;
   ProgressCallback progress;
+
+  bool IsValid(std::string* error) const;
 };
 
 struct DecomposeRigJobResult : StageSummary {

@@ -161,5 +161,32 @@ Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses) {
   return out;
 }
 
+// A Python value as an option's value (pipeline/option_table.h): bool
+// before int (a bool is an int in Python), a sequence as a list.
+OptionValue ValueFromPython(py::handle v) {
+  if (py::isinstance<py::bool_>(v)) return OptionValue::Bool(py::cast<bool>(v));
+  if (py::isinstance<py::int_>(v)) {
+    try {
+      return OptionValue::Integer(py::cast<long long>(v));
+    } catch (const py::cast_error&) {
+      return OptionValue::Other(py::cast<std::string>(py::str(v)));  // beyond 64 bits
+    }
+  }
+  if (py::isinstance<py::float_>(v)) return OptionValue::Number(py::cast<double>(v));
+  if (py::isinstance<py::str>(v)) return OptionValue::Text(py::cast<std::string>(v));
+  if (py::isinstance<py::sequence>(v)) {
+    std::vector<OptionValue> items;
+    for (auto item : v) items.push_back(ValueFromPython(item));
+    return OptionValue::List(std::move(items));
+  }
+  return OptionValue::Other(py::cast<std::string>(py::repr(v)));
+}
+
+std::string KeywordList(const std::vector<std::string>& names) {
+  std::string s;
+  for (const std::string& n : names) s += (s.empty() ? "" : ", ") + n;
+  return s;
+}
+
 }  // namespace python_module
 }  // namespace skinfit

@@ -17,6 +17,7 @@
 #include "model/pose.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "pipeline/option_table.h"
 
 namespace skinfit {
 namespace python_module {
@@ -45,6 +46,34 @@ Array Expect(py::handle value, const std::string& name, const std::vector<py::ss
 // cut to an int). Row-major.
 std::vector<int> ExpectIndices(py::handle value, const std::string& name, const std::vector<py::ssize_t>& shape,
                                long long upper, std::vector<py::ssize_t>* got_shape = nullptr);
+// A Python value as an option's value (pipeline/option_table.h): bool
+// before int (a bool is an int in Python), a sequence as a list.
+OptionValue ValueFromPython(py::handle v);
+std::string KeywordList(const std::vector<std::string>& names);
+
+// The keywords of `kw` that `table` has, checked and set onto *o (a
+// message names the keyword); the others must be in `python_only`, else
+// BadInput listing every keyword the call takes.
+template <typename O>
+void ApplyKeywords(const py::kwargs& kw, const OptionTable<O>& table, const std::vector<std::string>& python_only,
+                   O* o) {
+  OptionValues values;
+  for (auto item : kw) {
+    const std::string key = py::cast<std::string>(item.first);
+    bool own = false;
+    for (const std::string& p : python_only) own = own || p == key;
+    if (own) continue;
+    if (!table.Find(key)) {
+      std::vector<std::string> names = table.Names();
+      names.insert(names.end(), python_only.begin(), python_only.end());
+      BadArgument(UnknownOptionMessage(key, names));
+    }
+    values.emplace_back(key, ValueFromPython(item.second));
+  }
+  const std::string error = table.Apply(values, [](const std::string& key) { return key; }, o);
+  if (!error.empty()) BadArgument(error);
+}
+
 // A Python int argument from lo to hi, else BadInput naming it (not the
 // TypeError of a C++ int's overflow).
 long long IntArgument(py::handle value, const std::string& name, long long lo, long long hi);
@@ -76,11 +105,11 @@ struct PyRig {
 py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::vector<std::string>& holdout_clips,
                const std::string& bvh, const std::string& frames, int random, double max_angle, uint64_t seed,
                const std::string& deform, const std::string& helper_joint, double noise, int holdout_every);
-py::dict DecomposeArrays(py::handle rest, py::handle frames, py::object bones, py::object max_influences,
-                         py::object triangles, py::object holdout, py::object names, double fps,
-                         py::object max_iterations, double tolerance, py::object restarts, double smoothness,
-                         double anchor, const std::string& start, py::object seed, py::object max_bones,
-                         py::object threads, const std::string& weights_format, const std::string& format);
+// decompose(rest, frames, **options): the Python-only keywords, then the
+// job's options by its table (pipeline/decompose_options.h).
+py::dict DecomposeArrays(py::handle rest, py::handle frames, const py::kwargs& kw);
+// The decompose keywords that are not in the option table.
+const std::vector<std::string>& DecomposePythonKeywords();
 py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
               const std::string& format);
 

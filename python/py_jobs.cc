@@ -9,6 +9,7 @@
 #include "io/text_util.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
+#include "pipeline/decompose_options.h"
 #include "pipeline/synth_job.h"
 #include "python/py_common.h"
 
@@ -106,45 +107,28 @@ py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string
   return out;
 }
 
+const std::vector<std::string>& DecomposePythonKeywords() {
+  static const std::vector<std::string> names = {"triangles", "holdout", "names", "fps", "format"};
+  return names;
+}
+
 // decompose(rest, frames, bones=N, ...): `skinfit decompose` on arrays
 // (pipeline/decompose_job.h); nothing is written.
-py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, py::object bones, py::object max_influences,
-                         py::object triangles_in, py::object holdout_in, py::object names_in, double fps,
-                         py::object max_iterations, double tolerance, py::object restarts, double smoothness,
-                         double anchor, const std::string& start, py::object seed, py::object max_bones,
-                         py::object threads, const std::string& weights_format, const std::string& format) {
-  constexpr long long kInt = std::numeric_limits<int>::max();
+py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, const py::kwargs& kw) {
+  auto keyword = [&](const char* name) { return kw.contains(name) ? py::object(kw[name]) : py::object(py::none()); };
+  const py::object triangles_in = keyword("triangles"), holdout_in = keyword("holdout"), names_in = keyword("names");
+  const double fps = kw.contains("fps") ? py::cast<double>(kw["fps"]) : 24.0;
+  const std::string format = kw.contains("format") ? py::cast<std::string>(kw["format"]) : "glb";
   const Array rest = Expect(rest_in, "rest", {-1, 3});
   const py::ssize_t v_count = rest.shape(0);
   const Array frames = Expect(frames_in, "frames", {-1, v_count, 3});
   const py::ssize_t f_count = frames.shape(0);
   if (f_count < 1) BadArgument("frames: expected at least one frame");
   DecomposeJobOptions o;
-  if (py::isinstance<py::str>(bones) && bones.cast<std::string>() == "auto") {
-    o.choose_bones = true;
-    o.bone_grid = BoneGridUpTo(static_cast<int>(IntArgument(max_bones, "max_bones", 1, kInt)));
-  } else {
-    if (!py::isinstance<py::int_>(bones)) BadArgument("bones: expected a count or 'auto'");
-    o.solve.bones = static_cast<int>(IntArgument(bones, "bones", -kInt, kInt));
-  }
-  o.solve.max_influences = static_cast<int>(IntArgument(max_influences, "max_influences", -kInt, kInt));
-  o.solve.max_iterations = static_cast<int>(IntArgument(max_iterations, "max_iterations", -kInt, kInt));
-  o.solve.tolerance = tolerance;
-  o.solve.restarts = static_cast<int>(IntArgument(restarts, "restarts", -kInt, kInt));
-  o.solve.smoothness = smoothness;
-  o.solve.anchor = anchor;
-  if (start != "split" && start != "kmeans") BadArgument("start: expected 'split' or 'kmeans', got '" + start + "'");
-  o.solve.start = start == "kmeans" ? DecomposeStart::kKMeans : DecomposeStart::kSplit;
-  o.solve.seed = static_cast<unsigned>(IntArgument(seed, "seed", 0, std::numeric_limits<unsigned>::max()));
-  o.threads = static_cast<int>(IntArgument(threads, "threads", -kInt, kInt));
-  if (!ParseWeightsFormat(weights_format, &o.write.weights_format)) {
-    BadArgument("weights_format: expected 'float', 'u16' or 'u8', got '" + weights_format + "'");
-  }
+  ApplyKeywords(kw, DecomposeOptionTable(), DecomposePythonKeywords(), &o);
   if (format != "glb" && format != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + format + "'");
   o.binary = format == "glb";
   if (!(fps > 0)) BadArgument("fps: expected > 0");
-  std::string error;
-  if (!o.IsValid(&error)) BadArgument(error);
   LoadedSequence in;
   in.file.frames.path = "<arrays>";
   in.name = "mesh";

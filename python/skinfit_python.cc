@@ -28,6 +28,7 @@
 #include "pipeline/job_pages.h"
 #include "io/file_kind.h"
 #include "pipeline/bind_job.h"
+#include "pipeline/decompose_options.h"
 #include "pipeline/report.h"
 #include "pipeline/synth_job.h"
 #include "pipeline/version.h"
@@ -201,27 +202,6 @@ struct PyFitResult {
   nlohmann::json report;
 };
 
-// A Python value as an option's value (pipeline/fit_options.h): bool
-// before int (a bool is an int in Python), a sequence as a list.
-OptionValue ValueFromPython(py::handle v) {
-  if (py::isinstance<py::bool_>(v)) return OptionValue::Bool(py::cast<bool>(v));
-  if (py::isinstance<py::int_>(v)) {
-    try {
-      return OptionValue::Integer(py::cast<long long>(v));
-    } catch (const py::cast_error&) {
-      return OptionValue::Other(py::cast<std::string>(py::str(v)));  // beyond 64 bits
-    }
-  }
-  if (py::isinstance<py::float_>(v)) return OptionValue::Number(py::cast<double>(v));
-  if (py::isinstance<py::str>(v)) return OptionValue::Text(py::cast<std::string>(v));
-  if (py::isinstance<py::sequence>(v)) {
-    std::vector<OptionValue> items;
-    for (auto item : v) items.push_back(ValueFromPython(item));
-    return OptionValue::List(std::move(items));
-  }
-  return OptionValue::Other(py::cast<std::string>(py::repr(v)));
-}
-
 // The keywords of fit() that are not fit options.
 bool PythonOnlyKeyword(const std::string& key) {
   return key == "format" || key == "progress" || key == "holdout" || key == "names" || key == "poses_are";
@@ -246,13 +226,13 @@ FitJobOptions OptionsFromKwargs(const py::kwargs& kw, py::object* progress_fn, s
       values.emplace_back(key, ValueFromPython(v));
     }
   }
-  const std::string error = ApplyFitOptions(values, [](const std::string& key) { return key; }, &o);
+  const std::string error = FitOptionTable().Apply(values, [](const std::string& key) { return key; }, &o);
   if (!error.empty()) {
     // An unknown keyword: the list names the Python-only ones too.
     const bool unknown = error.rfind("unknown option", 0) == 0;
     BadArgument(unknown ? error.substr(0, error.size() - 1) + ", format, progress, holdout, names, poses_are)" : error);
   }
-  *helpers_mode = GivenText(values, "helpers", "none");
+  *helpers_mode = FitOptionTable().GivenText(values, "helpers", "none");
   return o;
 }
 
@@ -585,18 +565,18 @@ PYBIND11_MODULE(skinfit, m) {
         "a dict of names, poses (E, J, 4, 4 local), targets (E, V, 3), holdout (indices), the known answer "
         "(truth_joint_names, truth_joints / truth_weights (V, K), truth_helpers), noise_sigma and the manifest "
         "(a dict).");
-  m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), py::kw_only(),
-        py::arg("bones") = py::int_(16), py::arg("max_influences") = py::int_(4), py::arg("triangles") = py::none(),
-        py::arg("holdout") = py::none(), py::arg("names") = py::none(), py::arg("fps") = 24.0,
-        py::arg("max_iterations") = py::int_(30), py::arg("tolerance") = 1e-3, py::arg("restarts") = py::int_(0),
-        py::arg("smoothness") = 0.0, py::arg("anchor") = 10.0, py::arg("start") = "split",
-        py::arg("seed") = py::int_(1), py::arg("max_bones") = py::int_(256), py::arg("threads") = py::int_(0),
-        py::arg("weights_format") = "float",
-        py::arg("format") = "glb",
+  // decompose's keywords and their defaults are its option table's.
+  static const std::string decompose_doc = [] {
+    std::string d =
         "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "
-        "(V, 3), frames (F, V, 3), bones a count or 'auto' (chosen on the held-out frames), triangles (T, 3) for "
-        "smoothing; a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), matrices (F, N+1, 4, "
-        "4: every joint's global matrix per frame, the input's order), gltf (the file's bytes) and report.");
+        "(V, 3), frames (F, V, 3); triangles (T, 3) for smoothing, holdout (frame indices), names, fps (24), "
+        "format ('glb' or 'gltf'); a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), "
+        "matrices (F, N+1, 4, 4: every joint's global matrix per frame, the input's order), gltf (the file's "
+        "bytes) and report. Options:";
+    for (const auto& o : DecomposeOptionTable().options()) d += "\n  " + o.name + ": " + o.HelpWithDefault();
+    return d;
+  }();
+  m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), decompose_doc.c_str());
   m.def("bind", &Bind, py::arg("rig"), py::kw_only(), py::arg("max_influences") = 4, py::arg("heat") = 1.0,
         py::arg("weights_format") = "float", py::arg("format") = "glb",
         "Initial weights from the skeleton and rest mesh alone (heat diffusion), as `skinfit bind` makes them, "

@@ -121,7 +121,7 @@ TEST_F(DccOrderTest, DecomposeRefusesNegativeRestartsAndAnEmptyBoneCount) {
                             {"frames", {{{"name", "a"}, {"target", Fixture("gltf/RiggedSimple.glb")}}}}};
   std::ofstream(Path("seq.json")) << q.dump();
   EXPECT_EQ(Run("decompose '" + Path("seq.json") + "' --bones 2 --restarts -1 --out '" + Path("out.glb") + "' -q"), 1);
-  EXPECT_NE(out_.find("restarts is -1; it must be 0 to 1000"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("--restarts must be an integer from 0 to 1000, got -1"), std::string::npos) << out_;
   EXPECT_EQ(Run("decompose '" + Path("seq.json") + "' --bones '' --out '" + Path("out.glb") + "' -q"), 1);
   EXPECT_NE(out_.find("--bones"), std::string::npos) << out_;
   EXPECT_FALSE(std::ifstream(Path("out.glb")).good());

@@ -356,7 +356,7 @@ INSTANTIATE_TEST_SUITE_P(
             2, "frame 'clip0_004'.*clip0_004.obj"},
         Row{"--bones that is not a count",
             [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones many"); }, 1,
-            "--bones must be a count of 1 to 256, or auto; not 'many'"},
+            "--bones must be auto or a count from 1 to 256, got 'many'"},
         Row{"more bones than vertices",
             [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones 200"); }, 2,
             "set/sequence.json: decomposition: 200 bones for 96 vertices"},
@@ -411,13 +411,14 @@ INSTANTIATE_TEST_SUITE_P(
               return Decompose(SmallSequence(t, path), path,
                                "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --restarts 2");
             },
-            1, "--rig excludes --restarts"},
+            1, "--restarts does not apply with --rig \\(on a skeleton: --bones, --max-influences, --weights-format, "
+               "--max-vertex-frames, --threads\\)"},
         Row{"--rig with --smoothness and --start",
             [](CliTest* t, auto path) {
               return Decompose(SmallSequence(t, path), path,
                                "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --smoothness 1e-3 --start kmeans");
             },
-            1, "--rig excludes --smoothness"},
+            1, "--smoothness does not apply with --rig"},
         Row{"--mesh without --rig",
             [](CliTest* t, auto path) { return Decompose(SmallSequence(t, path), path, "--bones 2 --mesh Body"); }, 1,
             "--mesh requires --rig"},

@@ -17,47 +17,47 @@ namespace {
 
 using Values = std::vector<std::pair<std::string, OptionValue>>;
 
-std::string CommandLine(const std::string& key) { return CommandLineSpelling(key); }
+std::string CommandLine(const std::string& key) { return FitOptionTable().Spelling(key); }
 
 TEST(FitOptions, NamesAreUniqueAndEverySpellingFindsTheOption) {
   std::set<std::string> seen;
-  for (const FitOption& o : FitOptionTable()) {
+  for (const FitOption& o : FitOptionTable().options()) {
     EXPECT_TRUE(seen.insert(o.name).second) << o.name;
     if (!o.alias.empty()) {
       EXPECT_TRUE(seen.insert(o.alias).second) << o.alias;
     }
-    EXPECT_EQ(FindFitOption(o.name), &o);
+    EXPECT_EQ(FitOptionTable().Find(o.name), &o);
     std::string dashed = o.name;
     for (char& c : dashed)
       if (c == '_') c = '-';
-    EXPECT_EQ(FindFitOption(dashed), &o) << dashed;
+    EXPECT_EQ(FitOptionTable().Find(dashed), &o) << dashed;
     if (!o.alias.empty()) {
-      EXPECT_EQ(FindFitOption(o.alias), &o);
+      EXPECT_EQ(FitOptionTable().Find(o.alias), &o);
     }
     EXPECT_FALSE(o.help.empty()) << o.name;
   }
-  EXPECT_EQ(FindFitOption("max-influences")->name, "max_influences");
-  EXPECT_EQ(FindFitOption("k")->name, "max_influences");
-  EXPECT_EQ(FindFitOption("smoooth"), nullptr);
+  EXPECT_EQ(FitOptionTable().Find("max-influences")->name, "max_influences");
+  EXPECT_EQ(FitOptionTable().Find("k")->name, "max_influences");
+  EXPECT_EQ(FitOptionTable().Find("smoooth"), nullptr);
 }
 
 // The table's integer ranges are what the library accepts: the ends pass
 // IsValid, one past them does not (set past the table's own check).
 TEST(FitOptions, IntegerRangesAreTheLibrarys) {
   int checked = 0;
-  for (const FitOption& o : FitOptionTable()) {
+  for (const FitOption& o : FitOptionTable().options()) {
     if (o.type != OptionType::kInteger && o.type != OptionType::kHelperCount) continue;
     for (double end : {o.min, o.max}) {
       FitJobOptions opts;
       // candidates must be at least K: take K = 1 so the whole range is open.
       opts.weights.max_influences = o.name == "candidates" ? 1 : opts.weights.max_influences;
-      ASSERT_EQ(SetFitOption(o, OptionValue::Integer(static_cast<long long>(end)), o.name, &opts), "") << o.name;
+      ASSERT_EQ(FitOptionTable().Set(o, OptionValue::Integer(static_cast<long long>(end)), o.name, &opts), "") << o.name;
       std::string error;
       EXPECT_TRUE(opts.IsValid(&error)) << o.name << " = " << end << ": " << error;
       const long long past = static_cast<long long>(end == o.min ? end - 1 : end + 1);
       FitJobOptions bad;
       bad.weights.max_influences = o.name == "candidates" ? 1 : bad.weights.max_influences;
-      EXPECT_NE(SetFitOption(o, OptionValue::Integer(past), o.name, &bad), "") << o.name << " = " << past;
+      EXPECT_NE(FitOptionTable().Set(o, OptionValue::Integer(past), o.name, &bad), "") << o.name << " = " << past;
       o.set(OptionValue::Integer(past), &bad);
       // candidates 0 is "automatic": below it is -1, which IsValid refuses too.
       EXPECT_FALSE(bad.IsValid(&error)) << o.name << " = " << past << " passed IsValid";
@@ -70,9 +70,9 @@ TEST(FitOptions, IntegerRangesAreTheLibrarys) {
 
 TEST(FitOptions, NumbersBelowTheirMinimumAreRefusedByTheLibraryToo) {
   for (const char* name : {"smooth", "prior_strength", "prior_threshold"}) {
-    const FitOption& o = *FindFitOption(name);
+    const FitOption& o = *FitOptionTable().Find(name);
     FitJobOptions opts;
-    EXPECT_NE(SetFitOption(o, OptionValue::Number(-1e-9), name, &opts), "") << name;
+    EXPECT_NE(FitOptionTable().Set(o, OptionValue::Number(-1e-9), name, &opts), "") << name;
     o.set(OptionValue::Number(-1e-9), &opts);
     std::string error;
     EXPECT_FALSE(opts.IsValid(&error)) << name;
@@ -83,15 +83,15 @@ TEST(FitOptions, NumbersBelowTheirMinimumAreRefusedByTheLibraryToo) {
 // text (from a command line) leaves FitJobOptions() as it was.
 TEST(FitOptions, DefaultsRoundTrip) {
   const FitJobOptions defaults;
-  EXPECT_EQ(FindFitOption("max_influences")->Default(), "4");
-  EXPECT_EQ(FindFitOption("smooth")->Default(), "auto");
-  EXPECT_EQ(FindFitOption("helpers")->Default(), "none");
-  EXPECT_EQ(FindFitOption("max_joints")->Default(), std::to_string(kDefaultMaxJoints));
-  for (const FitOption& o : FitOptionTable()) {
+  EXPECT_EQ(FitOptionTable().Find("max_influences")->Default(), "4");
+  EXPECT_EQ(FitOptionTable().Find("smooth")->Default(), "auto");
+  EXPECT_EQ(FitOptionTable().Find("helpers")->Default(), "none");
+  EXPECT_EQ(FitOptionTable().Find("max_joints")->Default(), std::to_string(kDefaultMaxJoints));
+  for (const FitOption& o : FitOptionTable().options()) {
     if (o.type == OptionType::kFlag || o.Default().empty()) continue;
     FitJobOptions opts;
-    ASSERT_EQ(SetFitOption(o, OptionValue::CommandLine(o.Default()), o.LongFlag(), &opts), "") << o.name;
-    for (const FitOption& other : FitOptionTable()) EXPECT_EQ(other.get(opts), other.get(defaults)) << o.name;
+    ASSERT_EQ(FitOptionTable().Set(o, OptionValue::CommandLine(o.Default()), o.LongFlag(), &opts), "") << o.name;
+    for (const FitOption& other : FitOptionTable().options()) EXPECT_EQ(other.get(opts), other.get(defaults)) << o.name;
   }
 }
 
@@ -100,7 +100,7 @@ TEST(FitOptions, DefaultsRoundTrip) {
 TEST(FitOptions, EverySpellingSetsTheSameFields) {
   auto apply = [](const Values& values) {
     FitJobOptions o;
-    EXPECT_EQ(ApplyFitOptions(values, CommandLine, &o), "");
+    EXPECT_EQ(FitOptionTable().Apply(values, CommandLine, &o), "");
     return o;
   };
   const FitJobOptions cli = apply({{"max-influences", OptionValue::CommandLine("3")},
@@ -121,7 +121,7 @@ TEST(FitOptions, EverySpellingSetsTheSameFields) {
                                   {"lock_joints", OptionValue::Text("a,b")},
                                   {"lock_vertices", OptionValue::List({OptionValue::Integer(4), OptionValue::Integer(7)})},
                                   {"rom", OptionValue::Bool(true)}});
-  for (const FitOption& o : FitOptionTable()) {
+  for (const FitOption& o : FitOptionTable().options()) {
     EXPECT_EQ(o.get(cli), o.get(job)) << o.name;
     EXPECT_EQ(o.get(cli), o.get(py)) << o.name;
   }
@@ -138,7 +138,7 @@ TEST(FitOptions, EverySpellingSetsTheSameFields) {
 TEST(FitOptions, MessagesNameTheOptionAsWritten) {
   auto error = [](const Values& values, std::function<std::string(const std::string&)> shown) {
     FitJobOptions o;
-    return ApplyFitOptions(values, shown, &o);
+    return FitOptionTable().Apply(values, shown, &o);
   };
   auto job = [](const std::string& key) { return "option '" + key + "'"; };
   auto python = [](const std::string& key) { return key; };
@@ -171,12 +171,12 @@ TEST(FitOptions, MessagesNameTheOptionAsWritten) {
 
 TEST(FitOptions, TheGivenTextIsWhatTheCallerWrote) {
   const Values values = {{"helpers", OptionValue::Text("auto")}, {"k", OptionValue::Integer(2)}};
-  EXPECT_EQ(GivenText(values, "helpers", "none"), "auto");
-  EXPECT_EQ(GivenText(values, "max_influences", "4"), "2");
-  EXPECT_EQ(GivenText(values, "smooth", "auto"), "auto");
+  EXPECT_EQ(FitOptionTable().GivenText(values, "helpers", "none"), "auto");
+  EXPECT_EQ(FitOptionTable().GivenText(values, "max_influences", "4"), "2");
+  EXPECT_EQ(FitOptionTable().GivenText(values, "smooth", "auto"), "auto");
 }
 
-// docs/user_guide.md holds FitOptionsMarkdown() between its markers.
+// docs/user_guide.md holds FitOptionTable().Markdown() between its markers.
 TEST(FitOptions, TheUserGuideListsTheTable) {
   std::ifstream in(std::string(SKINFIT_SOURCE_DIR) + "/docs/user_guide.md");
   ASSERT_TRUE(in) << "docs/user_guide.md";
@@ -187,9 +187,9 @@ TEST(FitOptions, TheUserGuideListsTheTable) {
   const size_t b = doc.find(begin), e = doc.find(end);
   ASSERT_NE(b, std::string::npos);
   ASSERT_NE(e, std::string::npos);
-  EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), FitOptionsMarkdown())
+  EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), FitOptionTable().Markdown())
       << "docs/user_guide.md's option table is out of date; between the markers it should read:\n"
-      << FitOptionsMarkdown();
+      << FitOptionTable().Markdown();
 }
 
 }  // namespace

@@ -362,7 +362,7 @@ def test_decompose_on_arrays_plays_its_own_numbers():
             assert abs(e["rmse"] - err[e["name"]]) < 1e-3 * e["rmse"] + 1e-7
     diag = np.linalg.norm(rest.max(axis=0) - rest.min(axis=0))
     assert max(err.values()) < 2e-3 * diag
-    with pytest.raises(skinfit.BadInput, match="bones is 0"):
+    with pytest.raises(skinfit.BadInput, match="bones must be auto or a count from 1 to 256, got 0"):
         skinfit.decompose(rest, frames, bones=0)
     with pytest.raises(skinfit.BadInput, match="frames"):
         skinfit.decompose(rest, frames[:, :10], bones=4)
@@ -386,11 +386,11 @@ def test_decompose_refuses_indices_and_counts_it_cannot_hold():
     with pytest.raises(skinfit.BadInput, match=r"names: frame 2 is named 'a', as frame 0 is"):
         skinfit.decompose(rest, frames, bones=2, names=["a", "b", "a"])
     # Counts beyond a C++ int are BadInput naming the argument, not TypeError.
-    with pytest.raises(skinfit.BadInput, match=r"max_influences: 8589934592 is out of range"):
+    with pytest.raises(skinfit.BadInput, match=r"max_influences must be an integer from 1 to 8, got 8589934592"):
         skinfit.decompose(rest, frames, bones=2, max_influences=2**33)
-    with pytest.raises(skinfit.BadInput, match=r"max_iterations: expected an integer, got float"):
+    with pytest.raises(skinfit.BadInput, match=r"max_iterations must be an integer from 1 to 1000, got 2.5"):
         skinfit.decompose(rest, frames, bones=2, max_iterations=2.5)
-    with pytest.raises(skinfit.BadInput, match=r"seed: -1 is out of range"):
+    with pytest.raises(skinfit.BadInput, match=r"seed must be an integer from 0 to 4294967295, got -1"):
         skinfit.decompose(rest, frames, bones=2, seed=-1)
     # Whole-number int64 and float triangles that are indices are taken as they are.
     d = skinfit.decompose(rest, frames, bones=2, triangles=tri, max_iterations=3)
