@@ -113,7 +113,7 @@ add_library(skinfit_io STATIC
   io/collada_scan.cc
   io/control_points.cc
   io/correspondence.cc
-  io/fbx_reader.cc
+  io/assimp_reader.cc
   io/isolated_call.cc
   io/fbx_writer.cc
   io/file_kind.cc
@@ -138,7 +138,7 @@ add_library(skinfit_io STATIC
   io/rig_reader.cc
   io/sequence.cc)
 find_package(Threads REQUIRED)
-# assimp reads FBX and Collada (io/fbx_reader.cc); private to skinfit_io.
+# assimp reads FBX and Collada (io/assimp_reader.cc); private to skinfit_io.
 find_package(assimp REQUIRED)
 # zlib inflates FBX's compressed arrays (io/control_points.cc).
 find_package(ZLIB REQUIRED)
@@ -182,7 +182,7 @@ target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
-add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/fit_options.cc pipeline/option_table.cc pipeline/decompose_options.cc pipeline/html_report.cc
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/fit_options.cc pipeline/option_table.cc pipeline/decompose_options.cc pipeline/job_outputs.cc pipeline/manifest_fit.cc pipeline/batch_job.cc pipeline/html_report.cc
   pipeline/bind_job.cc pipeline/helpers_bake_job.cc pipeline/job_pages.cc pipeline/rom_job.cc pipeline/report.cc pipeline/synth_job.cc pipeline/version.cc pipeline/viewer_assets.cc)
 set_source_files_properties(pipeline/version.cc PROPERTIES COMPILE_DEFINITIONS SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)

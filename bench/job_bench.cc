@@ -57,8 +57,8 @@ const std::string& FoxSet() {
 void BM_FitJob(benchmark::State& state) {
   FitArgs a;
   a.manifest = FoxSet() + "/manifest.json";
-  a.out = FoxSet() + "/../fitted.glb";
-  a.report = FoxSet() + "/../report.json";
+  a.outputs.out = FoxSet() + "/../fitted.glb";
+  a.outputs.report = FoxSet() + "/../report.json";
   a.options.emplace_back("threads", OptionValue::Integer(state.range(0)));
   if (state.range(1) == 1) {
     a.options.emplace_back("smooth", OptionValue::Number(0));
@@ -70,7 +70,7 @@ void BM_FitJob(benchmark::State& state) {
     if (RunFit(a, out, err) != 0) state.SkipWithError(err.str().c_str());
   }
   std::string text;
-  if (ReadFileToString(a.report, &text).ok()) {
+  if (ReadFileToString(a.outputs.report, &text).ok()) {
     const nlohmann::json r = nlohmann::json::parse(text);
     double sum = 0;
     for (const auto& [k, v] : r["timings_seconds"].items()) sum += v.get<double>();

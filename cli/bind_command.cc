@@ -2,10 +2,9 @@
 #include <ostream>
 
 #include "cli/commands.h"
-#include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
 #include "io/rig_reader.h"
@@ -15,22 +14,17 @@ namespace skinfit {
 
 namespace {
 
-// The rig to bind and the asset that will hold it: the glTF's skinned mesh,
-// or a new asset for a BVH skeleton with an OBJ rest mesh.
-int LoadBindRig(const BindArgs& args, GltfAsset* asset, int* skinned_mesh, Rig* rig, std::ostream& err) {
-  if (!args.rig.empty()) {
-    const int code = ReadRigMesh(args.rig, args.mesh, args.common, asset, skinned_mesh, err);
-    if (code == kExitOk) *rig = asset->skinned_meshes[*skinned_mesh].rig;
-    return code;
-  }
+// The rig to bind: the rig file's skinned mesh, or a BVH skeleton with an
+// OBJ rest mesh (in an asset made for it).
+int LoadBindRig(const BindArgs& args, RigSource* source, std::ostream& err) {
+  if (!args.rig.empty()) return ReadRigSource(args.rig, args.mesh, args.common, source, err);
   Warnings warnings;
-  Status s;
+  Rig rig;
   Bvh bvh;
-  s = ReadBvhObjRig(args.skeleton, args.rest, rig, &bvh, &warnings);
+  Status s = ReadBvhObjRig(args.skeleton, args.rest, &rig, &bvh, &warnings);
   PrintWarnings(warnings, args.common, err);
-  if (!s.ok()) return Fail(s, err);
-  *skinned_mesh = 0;
-  return kExitOk;
+  if (s.ok()) s = RigSource::FromRig(rig, args.skeleton + " + " + args.rest, source).WithPrefix(args.rest);
+  return s.ok() ? kExitOk : Fail(s, err);
 }
 
 }  // namespace
@@ -42,42 +36,36 @@ int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err) {
   if (!args.rig.empty() && (!args.skeleton.empty() || !args.rest.empty())) {
     return Usage("--rig goes without --skeleton and --rest", err);
   }
-  if (!RigOutputProblem(args.out).empty()) return Usage(RigOutputProblem(args.out), err);
-  if (!args.report.empty() && KindOfFile(args.report) != FileKind::kJson)
-    return Usage("--report must end in .json", err);
+  if (const std::string p = args.outputs.Problem(); !p.empty()) return Usage(p, err);
+  const std::string& out_path = args.outputs.out;
   BindJobOptions options;
-  if (!ParseWeightsFormat(args.weights_format, &options.write.weights_format)) {
-    return Usage("--weights-format must be float, u16 or u8", err);
-  }
-  options.bind.max_influences = args.max_influences;
-  options.bind.heat = args.heat;
-  options.binary = KindOfFile(args.out) != FileKind::kGltfText;  // .glb, or a .fbx made from one
-  std::string error;
-  if (!options.IsValid(&error)) return Usage(error, err);
-  GltfAsset asset;
-  int smi = -1;
-  Rig rig;
-  if (const int code = LoadBindRig(args, &asset, &smi, &rig, err); code != kExitOk) return code;
+  options.binary = KindOfFile(out_path) != FileKind::kGltfText;  // .glb, or a .fbx made from one
+  const std::string usage = BindOptionTable().Apply(
+      args.options, [](const std::string& key) { return BindOptionTable().Spelling(key); }, &options);
+  if (!usage.empty()) return Usage(usage, err);
+  const auto t_load = JobOutputs::Clock::now();
+  RigSource rig;
+  if (const int code = LoadBindRig(args, &rig, err); code != kExitOk) return code;
   BindJobResult result;
-  Status s = RunBindJob(rig, args.rig.empty() ? nullptr : &asset, smi, options, &result);
+  Status s = RunBindJob(rig, options, &result);
   const BindSummary& summary = result.summary;
   if (args.common.verbose && !args.common.quiet) err << summary.BriefReport();
-  if (!s.ok()) return Fail(s.WithPrefix(result.bound ? args.out : args.rig.empty() ? args.rest : args.rig), err);
+  if (!s.ok()) return Fail(s.WithPrefix(result.bound ? out_path : args.rig.empty() ? args.rest : args.rig), err);
   PrintWarnings(result.warnings, args.common, err);
-  OutputSet outputs;
+  JobOutputs outputs(args.outputs, t_load);
   outputs.AddInputs({args.rig, args.skeleton, args.rest});
   std::string rig_bytes;
-  s = RigFileBytes(args.out, result.gltf, args.rig.empty() ? 0 : smi, &rig_bytes);
-  if (s.ok()) s = outputs.Add(args.out, rig_bytes);
-  if (s.ok() && !args.report.empty()) {
-    const std::string rig_label = args.rig.empty() ? args.skeleton + " + " + args.rest : args.rig;
-    s = outputs.Add(args.report, BindReportJson(result, options, rig_label, args.out).dump(2));
-  }
-  if (s.ok()) s = outputs.Commit();
+  s = RigFileBytes(out_path, result.gltf, rig.skinned_mesh, &rig_bytes);
+  if (s.ok()) s = outputs.Add(out_path, rig_bytes);
+  ReportContext context;
+  context.manifest = rig.path;
+  context.output = out_path;
+  nlohmann::json report = BindReportJson(result, options, context);
+  if (s.ok()) s = outputs.Commit(&report);
   if (!s.ok()) return Fail(s, err);
   out << "skinfit bind: " << summary.vertices << " vertices (" << summary.welded_vertices << " after welding, "
       << summary.pieces << " pieces, " << summary.unreferenced_vertices << " without triangles), " << summary.bones
-      << " bones, K = " << options.bind.max_influences << "; " << summary.TotalSeconds() << " s; wrote " << args.out
+      << " bones, K = " << options.bind.max_influences << "; " << summary.TotalSeconds() << " s; wrote " << out_path
       << "\n";
   return kExitOk;
 }

@@ -10,7 +10,7 @@
 #include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/fbx_writer.h"
 #include "io/gltf_reader.h"
 #include "io/obj_io.h"
@@ -446,43 +446,16 @@ int ExitCodeFor(const Status& status) {
   return kExitFitFailed;
 }
 
-int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
-                      std::ostream& err) {
-  int smi = -1;
-  const Status s = skinfit::ChooseSkinnedMesh(asset, mesh, rig, &smi, "choose one with --mesh");
-  if (s.ok()) return smi;
-  // Several meshes and no --mesh: the command line is incomplete (exit 1).
-  const bool several = mesh.empty() && asset.skinned_meshes.size() > 1;
-  *exit_code = several ? Usage(s.message(), err) : Fail(s, err);
-  return -1;
-}
-
-int ReadRigMesh(const std::string& rig, const std::string& mesh, const CommonFlags& common, GltfAsset* asset,
-                int* skinned_mesh, std::ostream& err) {
+int ReadRigSource(const std::string& rig, const std::string& mesh, const CommonFlags& common, RigSource* source,
+                  std::ostream& err) {
   Warnings warnings;
-  Status s = ReadRigAsset(rig, asset, &warnings, common.Uris());
+  const Status s = source->Read(rig, mesh, common.Uris(), &warnings);
   PrintWarnings(warnings, common, err);
-  if (!s.ok()) return Fail(s, err);
-  int code = kExitOk;
-  *skinned_mesh = ChooseSkinnedMesh(rig, mesh, *asset, &code, err);
-  return *skinned_mesh < 0 ? code : kExitOk;
-}
-
-std::string RigOutputProblem(const std::string& out) {
-  if (IsGltfFile(out) || KindOfFile(out) == FileKind::kFbx) return "";
-  if (KindOfFile(out) == FileKind::kCollada) {
-    return "--out " + out + ": skinfit reads Collada rigs but writes glTF (.glb, .gltf) or FBX (.fbx)";
-  }
-  return "--out must end in .glb, .gltf or .fbx";
-}
-
-Status RigFileBytes(const std::string& out, const std::string& gltf, int skinned_mesh, std::string* bytes) {
-  if (KindOfFile(out) != FileKind::kFbx) {
-    *bytes = gltf;
-    return Status::Ok();
-  }
-  Status s = GltfBytesToFbx(gltf, skinned_mesh, bytes, nullptr);
-  return s.ok() ? s : s.WithPrefix(out);
+  if (s.ok()) return kExitOk;
+  // Several meshes and no --mesh: the command line is incomplete (exit 1).
+  const bool several = s.code() == StatusCode::kBadInput && source->asset && mesh.empty() &&
+                       source->asset->skinned_meshes.size() > 1;
+  return several ? Usage(s.message(), err) : Fail(s, err);
 }
 
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err) {

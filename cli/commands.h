@@ -10,24 +10,18 @@
 #include <string>
 #include <vector>
 
+#include "io/rig_reader.h"
 #include "io/uri_rule.h"
 #include "model/status.h"
 #include "model/work_limits.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
+#include "pipeline/job_outputs.h"
 #include "pipeline/job_pages.h"
 #include "pipeline/rom_job.h"
 #include "pipeline/synth_job.h"
 
 namespace skinfit {
-
-// The process's start-up: main notes the CPU time the process has spent
-// when it starts (loading the program and its libraries and the static
-// initializers run on one thread, so this is their wall time);
-// StartUpSeconds() returns it, 0 when main did not note it (the commands
-// run in process, as the tests and benchmarks do) or the clock failed.
-void NoteStartUp();
-double StartUpSeconds();
 
 // Exit codes of the CLI contract (docs/user_guide.md, docs/bad_inputs.md).
 enum ExitCode { kExitOk = 0, kExitUsage = 1, kExitBadInput = 2, kExitFitFailed = 3, kExitWriteFailed = 4 };
@@ -55,30 +49,15 @@ struct CommonFlags {
 // "" or the usage error.
 std::string ApplyCommonFlags(const CommonFlags& common);
 
-// Why `out` cannot name a written rig ("" when it can: .glb, .gltf or .fbx;
-// Collada is read only).
-std::string RigOutputProblem(const std::string& out);
-
-// The bytes of the rig file `out`: the written glTF as it is, or as FBX
-// (io/fbx_writer.h) for a .fbx.
-Status RigFileBytes(const std::string& out, const std::string& gltf, int skinned_mesh, std::string* bytes);
-
 // Prints each warning as "warning: ..." unless quiet.
 void PrintWarnings(const Warnings& warnings, const CommonFlags& common, std::ostream& err);
 
-struct GltfAsset;
-
-// The skinned mesh of `asset` (read from `rig`) that `mesh` names (a node
-// name or an index; "" = the only one). -1 after printing the error, with
-// *exit_code set, when there is none or the choice is ambiguous.
-int ChooseSkinnedMesh(const std::string& rig, const std::string& mesh, const GltfAsset& asset, int* exit_code,
-                      std::ostream& err);
-
-// Reads the rig file `rig` (ReadRigAsset, its warnings printed) and chooses
-// its skinned mesh `mesh` (ChooseSkinnedMesh): kExitOk with *asset and
-// *skinned_mesh set, or the exit code after printing the error.
-int ReadRigMesh(const std::string& rig, const std::string& mesh, const CommonFlags& common, GltfAsset* asset,
-                int* skinned_mesh, std::ostream& err);
+// Reads the rig file `rig` and chooses its skinned mesh `mesh` (a node
+// name or an index; "" = the only one) into *source (RigSource::Read, its
+// warnings printed): kExitOk, or the exit code after printing the error
+// (exit 1 when several meshes leave the choice to --mesh).
+int ReadRigSource(const std::string& rig, const std::string& mesh, const CommonFlags& common, RigSource* source,
+                  std::ostream& err);
 
 struct InspectArgs {
   std::string file;
@@ -107,18 +86,12 @@ struct SynthArgs {
 
 struct FitArgs {
   std::string manifest;
-  std::string out;           // FITTED.glb / .gltf
-  std::string report;        // REPORT.json (optional)
-  std::string heatmap;       // HEAT.glb (optional)
-  std::string coverage_map;  // COVERAGE.glb (optional): the prior rule's per-vertex share determined
-  std::string html;          // REPORT.html (optional): the page (pipeline/html_report.h)
-  bool html_embed_rig = false;  // the page embeds the fitted glTF (else links to it)
+  // FITTED.glb / .gltf / .fbx; the report, heatmap, coverage map and page
+  // when asked (pipeline/job_outputs.h).
+  OutputRequest outputs;
   // The fit's options (pipeline/fit_options.h) by key, as given: from the
   // command line (text), a batch job line or Python.
   std::vector<std::pair<std::string, OptionValue>> options;
-  // How a message names the option of `key`: "--max-influences" (the default:
-  // the command line) or, in a batch job, "option 'k'".
-  std::function<std::string(const std::string& key)> shown;
   CommonFlags common;
 };
 
@@ -152,13 +125,9 @@ int RunBatchReport(const BatchReportArgs& args, std::ostream& out, std::ostream&
 
 struct EvalArgs {
   std::string manifest;
-  std::string rig;  // the fitted rig (glTF)
-  std::string report;
-  std::string heatmap;
-  std::string html;
-  bool html_embed_rig = false;
-  int threads = 0;
-  bool rom = false;  // range-of-motion check against the manifest's rig
+  std::string rig;        // the fitted rig (glTF)
+  OutputRequest outputs;  // the report, heatmap and page when asked (no out: eval writes no rig)
+  OptionValues options;   // by key, as given (EvalOptionTable, pipeline/fit_options.h)
   CommonFlags common;
 };
 
@@ -166,10 +135,7 @@ struct EvalArgs {
 // (cli/decompose_command.cc; pipeline/decompose_job.h).
 struct DecomposeArgs {
   std::string sequence;  // SEQUENCE.json
-  std::string out;       // OUT.glb / .gltf / .fbx
-  std::string report;    // REPORT.json (optional)
-  std::string html;      // REPORT.html (optional)
-  bool html_embed_rig = false;
+  OutputRequest outputs;  // OUT.glb / .gltf / .fbx; the report and the page when asked
   std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
   std::string mesh;  // with rig: its skinned mesh node name or index ("" = the only one)
   // The options (pipeline/decompose_options.h) by key, as given: the flat
@@ -185,11 +151,8 @@ struct BindArgs {
   std::string mesh;      // ... its skinned mesh node name or index ("" = the only one)
   std::string skeleton;  // or a BVH skeleton ...
   std::string rest;      // ... with an OBJ rest mesh
-  std::string out;       // BOUND.glb / .gltf
-  std::string report;    // REPORT.json (optional)
-  int max_influences = 4;
-  double heat = 1.0;
-  std::string weights_format = "float";  // float | u16 | u8
+  OutputRequest outputs;  // BOUND.glb / .gltf / .fbx; the report when asked
+  OptionValues options;   // by key, as given (BindOptionTable, pipeline/bind_job.h)
   CommonFlags common;
 };
 

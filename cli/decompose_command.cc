@@ -7,8 +7,7 @@
 
 #include "cli/commands.h"
 #include "cli/progress.h"
-#include "io/atomic_file.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/file_kind.h"
 #include "io/sequence.h"
 #include "pipeline/decompose_job.h"
@@ -21,37 +20,19 @@ namespace {
 using Clock = std::chrono::steady_clock;
 namespace fs = std::filesystem;
 
-// What is wrong with the outputs' names ("" when nothing).
-std::string OutputsProblem(const DecomposeArgs& a) {
-  if (const std::string p = RigOutputProblem(a.out); !p.empty()) return p;
-  if (!a.report.empty() && KindOfFile(a.report) != FileKind::kJson) return "--report must end in .json";
-  if (!a.html.empty() && !IsHtmlFile(a.html)) return "--html must end in .html";
-  if (a.html_embed_rig && a.html.empty()) return "--html-embed-rig needs --html";
-  return "";
-}
-
 // The outputs staged and written together (none over an input of the run),
 // the report last with the time they took.
 Status WriteOutputs(const DecomposeArgs& args, const LoadedSequence& seq, const std::string& rig_bytes,
-                    const std::function<Status(const nlohmann::json&, std::string*)>& page, Clock::time_point t_load,
+                    const std::function<Status(std::string*)>& page, Clock::time_point t_load,
                     nlohmann::json* report) {
-  OutputSet outputs;
+  JobOutputs outputs(args.outputs, t_load);
   outputs.AddInput(args.sequence);
   if (!args.rig.empty()) outputs.AddInput(args.rig);
   outputs.AddInput(seq.file.frames.Resolve(seq.file.rest));
   outputs.AddInputs(ManifestInputFiles(seq.file.frames));
-  const auto t_write = Clock::now();
-  Status s = outputs.Add(args.out, rig_bytes);
-  if (s.ok() && !args.html.empty()) {
-    std::string html;
-    s = page(*report, &html);
-    s = s.ok() ? outputs.Add(args.html, html) : s.WithPrefix(args.html);
-  }
-  (*report)["timings_seconds"]["write_outputs"] = SecondsSince(t_write);
-  if (StartUpSeconds() > 0) (*report)["timings_seconds"]["start_up"] = StartUpSeconds();
-  (*report)["wall_seconds"] = StartUpSeconds() + SecondsSince(t_load);
-  if (s.ok() && !args.report.empty()) s = outputs.Add(args.report, report->dump(2));
-  if (s.ok()) s = outputs.Commit();
+  Status s = outputs.Add(args.outputs.out, rig_bytes);
+  if (s.ok()) s = outputs.AddIfAsked(args.outputs.html, page);
+  if (s.ok()) s = outputs.Commit(report);
   return s;
 }
 
@@ -59,7 +40,7 @@ Status WriteOutputs(const DecomposeArgs& args, const LoadedSequence& seq, const 
 // refused, naming it), onto *o; "" or the usage error.
 template <typename O>
 std::string OptionsFromArgs(const DecomposeArgs& a, const OptionTable<O>& table, O* o) {
-  if (const std::string p = OutputsProblem(a); !p.empty()) return p;
+  if (const std::string p = a.outputs.Problem(); !p.empty()) return p;
   for (const auto& [key, value] : a.options) {
     if (table.Find(key)) continue;
     std::string list;
@@ -73,19 +54,18 @@ std::string OptionsFromArgs(const DecomposeArgs& a, const OptionTable<O>& table,
 
 // `decompose --rig R`: the skeleton's poses solved, then fit on them.
 int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  const OutputRequest& out_ = args.outputs;
   DecomposeRigJobOptions options;
   const std::string usage = OptionsFromArgs(args, DecomposeRigOptionTable(), &options);
   if (!usage.empty()) return Usage(usage, err);
-  options.fit.binary = KindOfFile(args.out) != FileKind::kGltfText;
-  options.fit.fbx = KindOfFile(args.out) == FileKind::kFbx;  // its report is then of the FBX as read back
+  options.fit.binary = KindOfFile(out_.out) != FileKind::kGltfText;
+  options.fit.fbx = KindOfFile(out_.out) == FileKind::kFbx;  // its report is then of the FBX as read back
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
   Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), options.max_vertex_frames);
-  GltfAsset asset;
-  int mesh = -1;
-  if (s.ok()) s = ReadRigAsset(args.rig, &asset, &context.load_warnings, args.common.Uris());
-  if (s.ok()) s = ChooseSkinnedMesh(asset, args.mesh, args.rig, &mesh, "say which with --mesh");
+  RigSource rig;
+  if (s.ok()) s = rig.Read(args.rig, args.mesh, args.common.Uris(), &context.load_warnings);
   context.allow_external_uris = args.common.allow_external_uris;
   PrintWarnings(context.load_warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
@@ -93,40 +73,42 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   ProgressPrinter progress(err, args.common.quiet);
   options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
   DecomposeRigJobResult result;
-  s = RunDecomposeRigJob(seq, asset, mesh, args.rig, options, &result);
+  s = RunDecomposeRigJob(seq, rig, options, &result);
   progress.Finish();
   if (args.common.verbose && !args.common.quiet) err << result.fit.BriefReport();
   PrintWarnings(result.fit.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.sequence;
-  context.output = args.out;
+  context.output = out_.out;
   context.helpers_mode = std::to_string(options.free_helpers);
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeRigReportJson(result, options, seq, context);
   s = WriteOutputs(args, seq, options.fit.fbx ? result.fit.fbx : result.fit.gltf,
-                   [&](const nlohmann::json& r, std::string* html) {
-                     return MakeFitPage(result.fit, result.input, r, args.html, args.out, args.html_embed_rig, html);
+                   [&](std::string* html) {
+                     return MakeFitPage(result.fit, result.input, report, out_.html, out_.out, out_.html_embed_rig,
+                                        html);
                    },
                    t_load, &report);
   if (!s.ok()) return Fail(s, err);
   const ExampleSet& f = result.input.examples;
   out << "skinfit decompose: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
       << f.size() - f.training << " held-out frames on the skeleton of " << args.rig << " ("
-      << asset.skinned_meshes[mesh].rig.skeleton.size() << " joints), poses solved to a training rmse of "
+      << rig.rig().skeleton.size() << " joints), poses solved to a training rmse of "
       << result.poses.training_rmse.back() << "; " << SecondsSince(t_load) << " s\n";
   PrintMetricsHeader(out);
-  PrintMetricsRow(args.out, result.fit.metrics.lbs, out);
+  PrintMetricsRow(out_.out, result.fit.metrics.lbs, out);
   return kExitOk;
 }
 
 }  // namespace
 
 int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  const OutputRequest& out_ = args.outputs;
   if (!args.rig.empty()) return RunDecomposeOnRig(args, out, err);
   DecomposeJobOptions options;
   const std::string usage = OptionsFromArgs(args, DecomposeOptionTable(), &options);
   if (!usage.empty()) return Usage(usage, err);
-  options.binary = KindOfFile(args.out) != FileKind::kGltfText;
+  options.binary = KindOfFile(out_.out) != FileKind::kGltfText;
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
@@ -143,15 +125,15 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   if (args.common.verbose && !args.common.quiet) err << result.BriefReport();
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.sequence;
-  context.output = args.out;
+  context.output = out_.out;
   context.wall_seconds = SecondsSince(t_load);
   nlohmann::json report = DecomposeReportJson(result, options, seq, context);
   std::string bytes;
-  s = RigFileBytes(args.out, result.gltf, 0, &bytes);
+  s = RigFileBytes(out_.out, result.gltf, 0, &bytes);
   if (s.ok()) {
     s = WriteOutputs(args, seq, bytes,
-                     [&](const nlohmann::json& r, std::string* html) {
-                       return MakeDecomposePage(result, r, args.html, args.out, args.html_embed_rig, html);
+                     [&](std::string* html) {
+                       return MakeDecomposePage(result, report, out_.html, out_.out, out_.html_embed_rig, html);
                      },
                      t_load, &report);
   }
@@ -164,8 +146,8 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
       << (result.termination == FitTermination::kIterationLimit ? " (the iteration limit: still improving)" : "")
       << ", " << SecondsSince(t_load) << " s\n";
   PrintMetricsHeader(out);
-  PrintMetricsRow(args.out, result.metrics.lbs, out);
-  if (!args.html.empty()) out << "  report page: " << fs::absolute(args.html).lexically_normal().string() << "\n";
+  PrintMetricsRow(out_.out, result.metrics.lbs, out);
+  if (!out_.html.empty()) out << "  report page: " << fs::absolute(out_.html).lexically_normal().string() << "\n";
   return kExitOk;
 }
 

@@ -4,7 +4,6 @@
 #include <ostream>
 
 #include "cli/commands.h"
-#include "io/atomic_file.h"
 #include "io/bvh_reader.h"
 #include "io/file_kind.h"
 #include "pipeline/helpers_bake_job.h"
@@ -13,42 +12,38 @@ namespace skinfit {
 
 int RunHelpersBake(const HelpersBakeArgs& args, std::ostream& out, std::ostream& err) {
   if (!RigOutputProblem(args.out).empty()) return Usage(RigOutputProblem(args.out), err);
-  GltfAsset rig_asset;
-  int smi = -1;
-  if (const int code = ReadRigMesh(args.rig, args.mesh, args.common, &rig_asset, &smi, err); code != kExitOk) {
-    return code;
-  }
-  const Rig& fitted = rig_asset.skinned_meshes[smi].rig;
+  RigSource rig;
+  if (const int code = ReadRigSource(args.rig, args.mesh, args.common, &rig, err); code != kExitOk) return code;
   const bool bvh_anim = KindOfFile(args.anim) == FileKind::kBvh;
-  GltfAsset anim_asset;
-  int anim_mesh = -1;
+  RigSource anim;
   Bvh bvh;
   if (bvh_anim) {
     Warnings warnings;
     Status s = ReadBvh(args.anim, &bvh, &warnings);
     PrintWarnings(warnings, args.common, err);
     if (!s.ok()) return Fail(s, err);
-  } else if (const int code = ReadRigMesh(args.anim, args.anim_mesh, args.common, &anim_asset, &anim_mesh, err);
-             code != kExitOk) {
+  } else if (const int code = ReadRigSource(args.anim, args.anim_mesh, args.common, &anim, err); code != kExitOk) {
     return code;
   }
   HelpersBakeResult result;
   const std::string bvh_clip = std::filesystem::path(args.anim).stem().string();
-  Status s = RunHelpersBakeJob(fitted, args.rig, bvh_anim ? nullptr : &anim_asset, anim_mesh, bvh_anim ? &bvh : nullptr,
-                               bvh_clip, args.anim, args.clips, KindOfFile(args.out) != FileKind::kGltfText, &result);
+  Status s = RunHelpersBakeJob(rig, bvh_anim ? nullptr : &anim, bvh_anim ? &bvh : nullptr, args.anim, bvh_clip, args.clips,
+                               KindOfFile(args.out) != FileKind::kGltfText, &result);
   PrintWarnings(result.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   std::string bytes;
   s = RigFileBytes(args.out, result.gltf, 0, &bytes);
-  OutputSet outputs;
+  OutputRequest request;
+  request.out = args.out;
+  JobOutputs outputs(request, JobOutputs::Clock::now());
   outputs.AddInput(args.rig);
   outputs.AddInput(args.anim);
   if (s.ok()) s = outputs.Add(args.out, bytes);
-  if (s.ok()) s = outputs.Commit();
+  if (s.ok()) s = outputs.Commit(nullptr);
   if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
     out << "skinfit helpers-bake: " << result.clips.size() << " animation(s) on " << result.matched_joints
-        << " joints, " << fitted.helpers.size() << " helpers keyed; wrote " << args.out << "\n";
+        << " joints, " << rig.rig().helpers.size() << " helpers keyed; wrote " << args.out << "\n";
   }
   return kExitOk;
 }

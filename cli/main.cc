@@ -8,6 +8,7 @@
 
 #include "cli/commands.h"
 #include "io/atomic_file.h"
+#include "pipeline/bind_job.h"
 #include "pipeline/decompose_options.h"
 #include "pipeline/version.h"
 
@@ -46,6 +47,14 @@ void AddOptionFlags(CLI::App* cmd, const std::vector<FlagRow>& rows, skinfit::Op
           row.help);
     }
   }
+}
+
+// A table's options, each with its help and default.
+template <typename O>
+std::vector<FlagRow> TableRows(const skinfit::OptionTable<O>& table) {
+  std::vector<FlagRow> rows;
+  for (const auto& o : table.options()) rows.push_back({&o, o.HelpWithDefault()});
+  return rows;
 }
 
 // `skinfit inspect`: its flags into *inspect.
@@ -116,21 +125,19 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
 CLI::App* AddFit(CLI::App* app, skinfit::FitArgs& fit) {
   CLI::App* fit_cmd = app->add_subcommand("fit", "Fit skinning weights to the examples of a manifest");
   fit_cmd->add_option("manifest", fit.manifest, "The examples manifest (JSON)")->required();
-  fit_cmd->add_option("--out", fit.out, "The fitted rig (.glb, .gltf or .fbx)")->required();
-  fit_cmd->add_option("--report", fit.report, "Write the report (JSON) here");
-  fit_cmd->add_option("--heatmap", fit.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
-  fit_cmd->add_option("--coverage-map", fit.coverage_map,
+  fit_cmd->add_option("--out", fit.outputs.out, "The fitted rig (.glb, .gltf or .fbx)")->required();
+  fit_cmd->add_option("--report", fit.outputs.report, "Write the report (JSON) here");
+  fit_cmd->add_option("--heatmap", fit.outputs.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  fit_cmd->add_option("--coverage-map", fit.outputs.coverage_map,
                       "Write where the examples determined the weights (blue) and where the prior held (red) as "
                       "COLOR_0 here (.glb)");
-  fit_cmd->add_option("--html", fit.html,
+  fit_cmd->add_option("--html", fit.outputs.html,
                       "Write the report as one self-contained web page here (.html): the rig in 3D coloured by its "
                       "error, every example with its target, the curves and the numbers");
-  fit_cmd->add_flag("--html-embed-rig", fit.html_embed_rig,
+  fit_cmd->add_flag("--html-embed-rig", fit.outputs.html_embed_rig,
                     "Embed the fitted glTF in the page (a download link) instead of linking to --out");
   // The fit's options, from its table (pipeline/fit_options.h).
-  std::vector<FlagRow> rows;
-  for (const skinfit::FitOption& o : skinfit::FitOptionTable().options()) rows.push_back({&o, o.HelpWithDefault()});
-  AddOptionFlags(fit_cmd, rows, &fit.options);
+  AddOptionFlags(fit_cmd, TableRows(skinfit::FitOptionTable()), &fit.options);
   AddCommon(fit_cmd, &fit.common);
   return fit_cmd;
 }
@@ -140,16 +147,14 @@ CLI::App* AddEval(CLI::App* app, skinfit::EvalArgs& eval) {
   CLI::App* eval_cmd = app->add_subcommand("eval", "Evaluate a fitted rig on the examples of a manifest");
   eval_cmd->add_option("manifest", eval.manifest, "The examples manifest (JSON)")->required();
   eval_cmd->add_option("--rig", eval.rig, "The fitted rig (.glb, .gltf, .fbx or .dae)")->required();
-  eval_cmd->add_option("--report", eval.report, "Write the report (JSON) here");
-  eval_cmd->add_option("--heatmap", eval.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
-  eval_cmd->add_option("--html", eval.html,
+  eval_cmd->add_option("--report", eval.outputs.report, "Write the report (JSON) here");
+  eval_cmd->add_option("--heatmap", eval.outputs.heatmap, "Write the per-vertex held-out error as COLOR_0 here (.glb)");
+  eval_cmd->add_option("--html", eval.outputs.html,
                        "Write the evaluation as one self-contained web page here (.html): the rig in 3D coloured by "
                        "its error, every example with its target and the numbers");
-  eval_cmd->add_flag("--html-embed-rig", eval.html_embed_rig, "Embed the rig's glTF in the page instead of linking to it");
-  eval_cmd->add_option("--threads", eval.threads, "Worker threads (default all cores)");
-  eval_cmd->add_flag("--rom", eval.rom,
-                     "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "
-                     "and in random poses (a guard, no ground truth)");
+  eval_cmd->add_flag("--html-embed-rig", eval.outputs.html_embed_rig,
+                     "Embed the rig's glTF in the page instead of linking to it");
+  AddOptionFlags(eval_cmd, TableRows(skinfit::EvalOptionTable()), &eval.options);
   AddCommon(eval_cmd, &eval.common);
   return eval_cmd;
 }
@@ -162,11 +167,9 @@ CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
   bind_cmd->add_option("--mesh", bind.mesh, "Skinned mesh node name or index (default: the only one)");
   bind_cmd->add_option("--skeleton", bind.skeleton, "Or a BVH skeleton ...");
   bind_cmd->add_option("--rest", bind.rest, "... with this OBJ rest mesh");
-  bind_cmd->add_option("--out", bind.out, "BOUND.glb, .gltf or .fbx")->required();
-  bind_cmd->add_option("--report", bind.report, "Write a summary (JSON) here");
-  bind_cmd->add_option("-k,--max-influences", bind.max_influences, "Influences per vertex, 1-8 (default 4)");
-  bind_cmd->add_option("--heat", bind.heat, "Heat constant c of H = c / d^2 (default 1)");
-  bind_cmd->add_option("--weights-format", bind.weights_format, "float, u16 or u8 (default float)");
+  bind_cmd->add_option("--out", bind.outputs.out, "BOUND.glb, .gltf or .fbx")->required();
+  bind_cmd->add_option("--report", bind.outputs.report, "Write a summary (JSON) here");
+  AddOptionFlags(bind_cmd, TableRows(skinfit::BindOptionTable()), &bind.options);
   AddCommon(bind_cmd, &bind.common);
   return bind_cmd;
 }
@@ -176,7 +179,7 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   CLI::App* cmd = app->add_subcommand(
       "decompose", "Find bones and LBS weights that play a mesh sequence (skinning decomposition)");
   cmd->add_option("sequence", d.sequence, "The sequence (JSON: rest mesh, frames, fps, holdout)")->required();
-  cmd->add_option("--out", d.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
+  cmd->add_option("--out", d.outputs.out, "The rig with its animation \"decomposed\" (.glb, .gltf or .fbx)")->required();
   cmd->add_option("--rig", d.rig,
                   "A rig (glTF, FBX, Collada) whose skeleton the frames move: its poses are solved (bone lengths "
                   "kept), then fit's weights and helpers");
@@ -202,9 +205,9 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   for (const auto& r : on_rig.options())
     if (!flat.Find(r.name)) rows.push_back({&r, "With --rig: " + r.HelpWithDefault()});
   AddOptionFlags(cmd, rows, &d.options);
-  cmd->add_option("--report", d.report, "Write the report (JSON) here");
-  cmd->add_option("--html", d.html, "Write the HTML report page here (.html)");
-  cmd->add_flag("--html-embed-rig", d.html_embed_rig, "Embed the glTF in the page (else it links to --out)");
+  cmd->add_option("--report", d.outputs.report, "Write the report (JSON) here");
+  cmd->add_option("--html", d.outputs.html, "Write the HTML report page here (.html)");
+  cmd->add_flag("--html-embed-rig", d.outputs.html_embed_rig, "Embed the glTF in the page (else it links to --out)");
   AddCommon(cmd, &d.common);
   return cmd;
 }

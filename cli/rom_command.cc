@@ -5,9 +5,8 @@
 #include <ostream>
 
 #include "cli/commands.h"
-#include "io/atomic_file.h"
 #include "io/bvh_writer.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/file_kind.h"
 
 namespace skinfit {
@@ -19,25 +18,26 @@ int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err) {
   }
   std::string error;
   if (!args.job.IsValid(&error)) return Usage(error, err);
-  GltfAsset asset;
-  int smi = -1;
-  if (const int code = ReadRigMesh(args.rig, args.mesh, args.common, &asset, &smi, err); code != kExitOk) return code;
+  RigSource rig;
+  if (const int code = ReadRigSource(args.rig, args.mesh, args.common, &rig, err); code != kExitOk) return code;
   RomJobResult result;
   RomJobOptions job = args.job;
   job.binary = KindOfFile(args.out) != FileKind::kGltfText;
-  Status s = RunRomJob(asset, smi, args.rig, job, &result);
+  Status s = RunRomJob(rig, job, &result);
   PrintWarnings(result.warnings, args.common, err);
   if (!s.ok()) return Fail(s, err);
   const std::string listing = std::filesystem::path(args.out).replace_extension(".json").string();
-  const Skeleton& sk = asset.skinned_meshes[smi].rig.skeleton;
+  const Skeleton& sk = rig.rig().skeleton;
   std::string bytes;
   s = bvh ? WriteBvhText(sk, result.poses, 1 / args.job.fps, &bytes) : RigFileBytes(args.out, result.gltf, 0, &bytes);
   if (!s.ok()) s = s.WithPrefix(args.out);
-  OutputSet outputs;
+  OutputRequest request;
+  request.out = args.out;
+  JobOutputs outputs(request, JobOutputs::Clock::now());
   outputs.AddInput(args.rig);
   if (s.ok()) s = outputs.Add(args.out, bytes);
   if (s.ok()) s = outputs.Add(listing, result.FramesJson(sk, args.job, args.rig).dump(1));
-  if (s.ok()) s = outputs.Commit();
+  if (s.ok()) s = outputs.Commit(nullptr);
   if (!s.ok()) return Fail(s, err);
   if (!args.common.quiet) {
     std::map<std::string, int> kinds;

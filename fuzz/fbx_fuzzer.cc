@@ -1,5 +1,5 @@
 // libFuzzer harness: FBX and Collada bytes through assimp and skinfit's
-// conversion (io/fbx_reader.h), then the glTF reader the converted scene goes
+// conversion (io/assimp_reader.h), then the glTF reader the converted scene goes
 // through, posing and writing what was read. Bytes that start with '<' are
 // read as Collada, the rest as FBX (binary or ASCII). assimp is Debian's build,
 // not instrumented; what it does wrong in the child (crash, unbounded memory)
@@ -9,7 +9,7 @@
 #include <string>
 
 #include "fuzz/exercise.h"
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string input(reinterpret_cast<const char*>(data), size);

@@ -1,5 +1,5 @@
 // Internal to io/: the glTF model the FBX and Collada reader builds
-// (io/fbx_reader.cc), and the stage that turns assimp's meshes into its
+// (io/assimp_reader.cc), and the stage that turns assimp's meshes into its
 // primitives: vertices by control point (io/control_points.h) or, failing
 // that, by distinct corner; skin sets; triangles.
 #ifndef SKINFIT_IO_ASSIMP_MESH_H_

@@ -27,7 +27,7 @@ FileKind KindOfFile(const std::string& path);
 // kGltfText or kGltfBinary.
 bool IsGltfFile(const std::string& path);
 
-// A rig file the rig readers take: glTF, FBX or Collada (io/fbx_reader.h).
+// A rig file the rig readers take: glTF, FBX or Collada (io/assimp_reader.h).
 bool IsRigFile(const std::string& path);
 
 // .html or .htm.

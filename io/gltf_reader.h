@@ -64,7 +64,7 @@ struct GltfAsset {
   std::vector<Trs> node_rest;
   std::vector<Clip> node_clips;
   std::shared_ptr<const GltfSourceModel> source;
-  // What reading converted, for files that are not glTF (io/fbx_reader.h):
+  // What reading converted, for files that are not glTF (io/assimp_reader.h):
   // "FBX: Y up, Z front, 1 cm per unit -> Y up, metres (scale 0.01, ...)".
   std::string conversion;
 

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "io/gltf_internal.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
 #include "io/target_pick.h"
 

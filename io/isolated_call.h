@@ -1,7 +1,7 @@
 // Running a third-party parser on untrusted bytes in a child process, so that
 // whatever it does (crash, abort, allocate without bound, loop) becomes a
 // clear error instead of taking skinfit down. Used for assimp
-// (io/fbx_reader.h), which is not ours to fix.
+// (io/assimp_reader.h), which is not ours to fix.
 #ifndef SKINFIT_IO_ISOLATED_CALL_H_
 #define SKINFIT_IO_ISOLATED_CALL_H_
 

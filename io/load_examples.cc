@@ -16,7 +16,8 @@
 #include <tuple>
 
 #include "io/correspondence.h"
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
+#include "io/rig_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
 #include "io/npy.h"

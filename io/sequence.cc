@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <new>
 
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
 #include "io/npy.h"

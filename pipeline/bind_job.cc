@@ -1,49 +1,62 @@
 #include "pipeline/bind_job.h"
 
+#include "solver/stage_summary.h"
+
 namespace skinfit {
 
-Status RunBindJob(const Rig& rig, const GltfAsset* asset, int skinned_mesh, const BindJobOptions& options,
-                  BindJobResult* result) {
+const OptionTable<BindJobOptions>& BindOptionTable() {
+  using O = BindJobOptions;
+  using T = OptionType;
+  static const OptionTable<O> table([] {
+    std::vector<JobOption<O>> t;
+    t.push_back({{"max_influences", "k", T::kInteger, 1, 8, {}, "K, the most influences per vertex"},
+                 [](const O& o) { return std::to_string(o.bind.max_influences); },
+                 [](const OptionValue& v, O* o) { o->bind.max_influences = static_cast<int>(OptionInteger(v)); },
+                 [](const O& o) { return nlohmann::json(o.bind.max_influences); }});
+    t.push_back({{"heat", "", T::kNumberAbove, 0, 1e30, {},
+                  "The heat constant c of H = c / d^2 (larger binds each vertex more to its nearest bone)"},
+                 [](const O& o) { return NumberText(o.bind.heat); },
+                 [](const OptionValue& v, O* o) { o->bind.heat = OptionNumber(v); },
+                 [](const O& o) { return nlohmann::json(o.bind.heat); }});
+    t.push_back({{"weights_format", "", T::kChoice, 0, 0, {"float", "u16", "u8"}, "How the glTF stores WEIGHTS_n"},
+                 [](const O& o) { return std::string(WeightsFormatName(o.write.weights_format)); },
+                 [](const OptionValue& v, O* o) { ParseWeightsFormat(v.text, &o->write.weights_format); }});
+    return t;
+  }());
+  return table;
+}
+
+Status RunBindJob(const RigSource& source, const BindJobOptions& options, BindJobResult* result) {
   *result = BindJobResult();
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("bind options: " + error);
-  if (asset && (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(asset->skinned_meshes.size()))) {
-    return Status::BadInput("bind: no skinned mesh " + std::to_string(skinned_mesh) + " in the asset");
-  }
+  if (Status v = source.Validate(); !v.ok()) return v;
   BindJobResult& r = *result;
-  Status s = BindWeights(rig, options.bind, &r.weights, &r.summary);
+  Status s = BindWeights(source.rig(), options.bind, &r.weights, &r.summary);
   if (!s.ok()) return s;
   r.bound = true;
-  if (asset) {
-    r.asset = *asset;
-    r.asset.skinned_meshes[skinned_mesh].rig.weights = r.weights;
-  } else {
-    Rig bound = rig;
-    bound.weights = r.weights;
-    s = MakeGltfAsset(bound, &r.asset);
-    if (!s.ok()) return s;
-  }
+  r.asset = *source.asset;
+  r.asset.skinned_meshes[source.skinned_mesh].rig.weights = r.weights;
   return WriteGltfToString(r.asset, options.binary, options.write, &r.gltf, &r.warnings);
 }
 
-nlohmann::json BindReportJson(const BindJobResult& r, const BindJobOptions& options, const std::string& rig,
-                              const std::string& output) {
+nlohmann::json BindReportJson(const BindJobResult& r, const BindJobOptions& options, const ReportContext& c) {
   const BindSummary& summary = r.summary;
-  return {{"skinfit_report", 1},
-          {"command", "bind"},
-          {"rig", rig},
-          {"output", output},
-          {"method", "heat diffusion (bone heat) over the welded mesh"},
-          {"options", {{"max_influences", options.bind.max_influences}, {"heat", options.bind.heat}}},
-          {"summary",
-           {{"termination", TerminationName(summary.termination)},
-            {"vertices", summary.vertices},
-            {"welded_vertices", summary.welded_vertices},
-            {"pieces", summary.pieces},
-            {"unreferenced_vertices", summary.unreferenced_vertices},
-            {"bones", summary.bones}}},
-          {"timings_seconds", {{"bind", summary.TotalSeconds()}}},
-          {"warnings", r.warnings}};
+  ReportContext header = c;
+  header.input_field = "rig";
+  nlohmann::json report = ReportHeader("bind", header);
+  report["output"] = c.output;
+  report["method"] = "heat diffusion (bone heat) over the welded mesh";
+  report["options"] = BindOptionTable().ReportJson(options);
+  report["summary"] = {{"termination", TerminationName(summary.termination)},
+                       {"vertices", summary.vertices},
+                       {"welded_vertices", summary.welded_vertices},
+                       {"pieces", summary.pieces},
+                       {"unreferenced_vertices", summary.unreferenced_vertices},
+                       {"bones", summary.bones}};
+  report["timings_seconds"] = {{"bind", summary.TotalSeconds()}};
+  report["warnings"] = r.warnings;
+  return report;
 }
 
 }  // namespace skinfit

@@ -10,8 +10,11 @@
 
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
+#include "io/rig_reader.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "pipeline/option_table.h"
+#include "pipeline/report.h"
 #include "solver/bind.h"
 
 namespace skinfit {
@@ -24,6 +27,11 @@ struct BindJobOptions {
   bool IsValid(std::string* error) const { return bind.IsValid(error); }
 };
 
+// bind's options (pipeline/option_table.h): K, the heat constant, the
+// weights' storage. `skinfit bind`'s flags, Python's bind() keywords, the
+// report's options block and the reference's list come from it.
+const OptionTable<BindJobOptions>& BindOptionTable();
+
 struct BindJobResult {
   SkinWeights weights;  // on the rig's skeleton
   BindSummary summary;
@@ -33,16 +41,13 @@ struct BindJobResult {
   bool bound = false;    // the weights are bound (a later error is the writer's)
 };
 
-// Binds `rig`. With `asset` (the glTF the rig is skinned mesh `skinned_mesh`
-// of), the output is that asset with the rig's weights replaced; without it
-// (a BVH skeleton with an OBJ mesh), a new asset holding the rig.
-Status RunBindJob(const Rig& rig, const GltfAsset* asset, int skinned_mesh, const BindJobOptions& options,
-                  BindJobResult* result);
+// Binds `rig`: the output is its asset with the rig's weights replaced (a
+// BVH skeleton with an OBJ mesh comes as RigSource::FromRig's asset).
+Status RunBindJob(const RigSource& rig, const BindJobOptions& options, BindJobResult* result);
 
-// The report `skinfit bind --report` writes: `rig` and `output` name the
-// files.
-nlohmann::json BindReportJson(const BindJobResult& result, const BindJobOptions& options, const std::string& rig,
-                              const std::string& output);
+// The report `skinfit bind --report` writes: the context's manifest is the
+// rig's file (or "SKELETON + REST"), its output the bound file.
+nlohmann::json BindReportJson(const BindJobResult& result, const BindJobOptions& options, const ReportContext& context);
 
 }  // namespace skinfit
 

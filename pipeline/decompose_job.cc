@@ -250,9 +250,9 @@ Status RunDecomposeJob(const LoadedSequence& in, const DecomposeJobOptions& o, D
 
 nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJobOptions& o,
                                    const LoadedSequence& in, const ReportContext& c) {
-  nlohmann::json report = ReportHeader("decompose", c);
-  report.erase("manifest");
-  report["sequence"] = c.manifest;
+  ReportContext header = c;
+  header.input_field = "sequence";
+  nlohmann::json report = ReportHeader("decompose", header);
   report["output"] = c.output;
   const DecomposeOptions& so = o.solve;
   // The table's options as set, and the solve's fixed internals.
@@ -316,16 +316,17 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
 }
 
 
-Status RunDecomposeRigJob(const LoadedSequence& in, const GltfAsset& rig_asset, int skinned_mesh,
-                          const std::string& rig_path, const DecomposeRigJobOptions& o, DecomposeRigJobResult* result) {
+Status RunDecomposeRigJob(const LoadedSequence& in, const RigSource& source, const DecomposeRigJobOptions& o,
+                          DecomposeRigJobResult* result) {
   DecomposeRigJobResult& r = *result;
   r = DecomposeRigJobResult();
-  if (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(rig_asset.skinned_meshes.size())) {
-    const Status bad = Status::BadInput(rig_path + ": no skinned mesh " + std::to_string(skinned_mesh) + " (it has " +
-                                        std::to_string(rig_asset.skinned_meshes.size()) + ")");
+  if (Status bad = source.Validate(); !bad.ok()) {
     r.Close(bad);
     return bad;
   }
+  const GltfAsset& rig_asset = *source.asset;
+  const int skinned_mesh = source.skinned_mesh;
+  const std::string& rig_path = source.path;
   const Rig& rig = rig_asset.skinned_meshes[skinned_mesh].rig;
   Status s;
   if (rig.mesh.vertex_count() != in.rest.vertex_count()) {
@@ -379,10 +380,10 @@ Status RunDecomposeRigJob(const LoadedSequence& in, const GltfAsset& rig_asset, 
 
 nlohmann::json DecomposeRigReportJson(const DecomposeRigJobResult& r, const DecomposeRigJobOptions& o,
                                       const LoadedSequence& in, const ReportContext& c) {
-  nlohmann::json report = FitReportJson(r.fit, o.fit, r.input, c);
-  report["command"] = "decompose";
-  report.erase("manifest");
-  report["sequence"] = c.manifest;
+  ReportContext as_decompose = c;
+  as_decompose.command = "decompose";
+  as_decompose.input_field = "sequence";
+  nlohmann::json report = FitReportJson(r.fit, o.fit, r.input, as_decompose);
   report["rig"] = r.input.manifest.rig_gltf;
   report["free_helpers"] = o.free_helpers;
   nlohmann::json p = {{"iterations", r.poses.training_rmse.size()},

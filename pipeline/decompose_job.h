@@ -20,6 +20,7 @@
 
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
+#include "io/rig_reader.h"
 #include "io/sequence.h"
 #include "model/animation.h"
 #include "model/work_limits.h"
@@ -121,10 +122,9 @@ struct DecomposeRigJobResult : StageSummary {
   FitJobResult fit;
 };
 
-// `rig` is a rig file's asset and its skinned mesh (the sequence's frames
-// are of its vertices). Errors as RunFitJob's.
-Status RunDecomposeRigJob(const LoadedSequence& sequence, const GltfAsset& rig, int skinned_mesh,
-                          const std::string& rig_path, const DecomposeRigJobOptions& options,
+// `rig` is a rig file's (the sequence's frames are of its vertices).
+// Errors as RunFitJob's.
+Status RunDecomposeRigJob(const LoadedSequence& sequence, const RigSource& rig, const DecomposeRigJobOptions& options,
                           DecomposeRigJobResult* result);
 
 // Its report: fit's (FitReportJson) as the command "decompose", with the

@@ -5,7 +5,8 @@
 #include <new>
 #include <sstream>
 
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
+#include "io/rig_reader.h"
 #include "io/fbx_writer.h"
 #include "io/helper_json.h"
 
@@ -469,9 +470,12 @@ bool FitJobOptions::IsValid(std::string* error) const {
                 std::to_string(kMaxGridValues));
   }
   // The grid shares its first pass (FitWeightsForPriorStrengths), which
-  // carries at most 16 strengths: a bound prior's 0 is put in front.
-  if (prior_strength_grid.size() > 15) {
-    return fail("prior_strength_grid has " + std::to_string(prior_strength_grid.size()) + " values; at most 15");
+  // carries at most kMaxSharedPriorStrengths: a bound prior's 0 is put in
+  // front.
+  constexpr size_t kMaxPriorGrid = kMaxSharedPriorStrengths - 1;
+  if (prior_strength_grid.size() > kMaxPriorGrid) {
+    return fail("prior_strength_grid has " + std::to_string(prior_strength_grid.size()) + " values; at most " +
+                std::to_string(kMaxPriorGrid));
   }
   if (bind_prior && !bind.IsValid(error)) return false;
   HelperFitOptions h = helpers;

@@ -129,4 +129,22 @@ const OptionTable<FitJobOptions>& FitOptionTable() {
   return table;
 }
 
+const OptionTable<EvalJobOptions>& EvalOptionTable() {
+  using O = EvalJobOptions;
+  static const OptionTable<O> table([] {
+    std::vector<JobOption<O>> t;
+    t.push_back({{"threads", "", OptionType::kInteger, 0, kMaxThreads, {},
+                  "Worker threads, 0 = all cores; results do not depend on it"},
+                 [](const O& o) { return std::to_string(o.threads); },
+                 [](const OptionValue& v, O* o) { o->threads = static_cast<int>(OptionInteger(v)); }});
+    t.push_back({{"rom", "", OptionType::kFlag, 0, 0, {},
+                  "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "
+                  "and in random poses (a guard, no ground truth)"},
+                 [](const O& o) { return std::string(o.check_range_of_motion ? "true" : "false"); },
+                 [](const OptionValue& v, O* o) { o->check_range_of_motion = v.flag; }});
+    return t;
+  }());
+  return table;
+}
+
 }  // namespace skinfit

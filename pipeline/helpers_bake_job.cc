@@ -35,11 +35,23 @@ Clip OnJoints(const Clip& clip, const Skeleton& from, const Skeleton& to, const 
 
 }  // namespace
 
-Status RunHelpersBakeJob(const Rig& fitted, const std::string& rig_label, const GltfAsset* anim, int anim_mesh,
-                         const Bvh* bvh, const std::string& bvh_clip, const std::string& anim_label,
+Status RunHelpersBakeJob(const RigSource& fitted_source, const RigSource* anim_source, const Bvh* bvh,
+                         const std::string& bvh_path, const std::string& bvh_clip,
                          const std::vector<std::string>& clip_names, bool binary, HelpersBakeResult* result) {
   HelpersBakeResult& r = *result;
   r = HelpersBakeResult();
+  if (Status v = fitted_source.Validate(); !v.ok()) return v;
+  if (!bvh) {
+    if (!anim_source) return Status::BadInput("helpers-bake: no animation");
+    if (Status v = anim_source->Validate(); !v.ok()) {
+      return Status::BadInput(anim_source->path + ": no skinned mesh to take the animation's joints from");
+    }
+  }
+  const Rig& fitted = fitted_source.rig();
+  const std::string& rig_label = fitted_source.path;
+  const std::string& anim_label = bvh ? bvh_path : anim_source->path;
+  const GltfAsset* anim = bvh ? nullptr : anim_source->asset.get();
+  const int anim_mesh = bvh ? -1 : anim_source->skinned_mesh;
   if (fitted.helpers.empty()) {
     return Status::BadInput(rig_label + ": the rig has no helper bones (a fit with --helpers or a manifest's "
                             "\"helpers\" writes them); there is nothing to bake");

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "io/bvh_reader.h"
+#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
 #include "model/animation.h"
 #include "model/rig.h"
@@ -30,8 +31,9 @@ struct HelpersBakeResult {
   Warnings warnings;
 };
 
-// The clips of `anim` (skinned mesh `anim_mesh`'s) or, when `bvh` is given,
-// its frames as one clip named `bvh_clip` (frame i at i * frame_time), on
+// The clips of `anim` (its skinned mesh's) or, when `bvh` is given (read
+// from `bvh_path`), its frames as one clip named `bvh_clip` (frame i at
+// i * frame_time), on
 // `fitted`'s joints by name, written with `fitted` (its skeleton, mesh,
 // weights and helpers; a new glTF: the fitted file's materials and clips are
 // not carried). Channels of joints the rig does not have are dropped (listed
@@ -39,9 +41,9 @@ struct HelpersBakeResult {
 // `clip_names`, when not empty, picks clips by name. BadInput, naming the
 // file: a rig without helpers, no clip, a clip name it does not have, no
 // animated joint in common.
-Status RunHelpersBakeJob(const Rig& fitted, const std::string& rig_label, const GltfAsset* anim, int anim_mesh,
-                         const Bvh* bvh, const std::string& bvh_clip, const std::string& anim_label,
-                         const std::vector<std::string>& clip_names, bool binary, HelpersBakeResult* result);
+Status RunHelpersBakeJob(const RigSource& fitted, const RigSource* anim, const Bvh* bvh, const std::string& bvh_path,
+                         const std::string& bvh_clip, const std::vector<std::string>& clip_names, bool binary,
+                         HelpersBakeResult* result);
 
 }  // namespace skinfit
 

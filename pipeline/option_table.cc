@@ -52,6 +52,21 @@ OptionValue OptionValue::Other(const std::string& written) {
   return v;
 }
 
+OptionValue OptionValue::FromJson(const nlohmann::json& v) {
+  if (v.is_string()) return OptionValue::Text(v.get<std::string>());
+  if (v.is_boolean()) return OptionValue::Bool(v.get<bool>());
+  if (v.is_number_integer() && !(v.is_number_unsigned() && v.get<uint64_t>() > uint64_t{1} << 62)) {
+    return OptionValue::Integer(v.get<long long>());
+  }
+  if (v.is_number()) return OptionValue::Number(v.get<double>());
+  if (v.is_array()) {
+    std::vector<OptionValue> items;
+    for (const nlohmann::json& item : v) items.push_back(FromJson(item));
+    return OptionValue::List(std::move(items));
+  }
+  return OptionValue::Other(v.dump());
+}
+
 std::string OptionValue::Display() const {
   switch (kind) {
     case Kind::kText:
@@ -165,6 +180,8 @@ bool Fits(const OptionSpec& o, const OptionValue& v, std::string* detail) {
       return AsInteger(Spelled(v), &i) && i >= o.min && i <= o.max;
     case OptionType::kNumber:
       return AsNumber(v, &x) && std::isfinite(x) && x >= o.min && x <= o.max;
+    case OptionType::kNumberAbove:
+      return AsNumber(v, &x) && std::isfinite(x) && x > o.min && x <= o.max;
     case OptionType::kNumberOrAuto:
       if (v.IsWord("auto")) return true;
       return AsNumber(Spelled(v), &x) && std::isfinite(x) && x >= o.min && x <= o.max;
@@ -234,6 +251,8 @@ std::string OptionSpec::Accepts() const {
       return range("an integer");
     case OptionType::kNumber:
       return range("a number");
+    case OptionType::kNumberAbove:
+      return "a number > " + bound(min) + (max >= 1e30 ? "" : ", at most " + bound(max));
     case OptionType::kNumberOrAuto:
       return "auto or " + range("a number");
     case OptionType::kChoice:

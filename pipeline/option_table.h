@@ -43,6 +43,10 @@ struct OptionValue {
   static OptionValue List(std::vector<OptionValue> items);
   // A value no option takes (it fails every check), kept for the message.
   static OptionValue Other(const std::string& written);
+  // A JSON value (a batch job line's): strings, booleans, integers (exact
+  // up to 2^62; larger ones are numbers, refused by integer options),
+  // numbers, arrays; anything else is Other.
+  static OptionValue FromJson(const nlohmann::json& v);
   // As the caller wrote it, for messages and the report ("auto", "4", "[1, 2]").
   std::string Display() const;
   // Whether this is the word `w` (text, from any front end).
@@ -55,6 +59,7 @@ using OptionValues = std::vector<std::pair<std::string, OptionValue>>;
 enum class OptionType {
   kInteger,       // an integer in [min, max]
   kNumber,        // a finite number in [min, max]
+  kNumberAbove,   // a finite number in (min, max]
   kNumberOrAuto,  // "auto" or a finite number in [min, max]
   kCountOrAuto,   // "auto" or an integer in [min, max]
   kChoice,        // one of `choices`
@@ -69,7 +74,7 @@ struct OptionSpec {
   std::string name;   // snake_case: the Python keyword and the job line's key
   std::string alias;  // "" or a short name (k)
   OptionType type = OptionType::kInteger;
-  double min = 0, max = 0;           // kInteger, kNumber, kNumberOrAuto, kCountOrAuto, kHelperCount
+  double min = 0, max = 0;           // kInteger, kNumber(Above), kNumberOrAuto, kCountOrAuto, kHelperCount
   std::vector<std::string> choices;  // kChoice
   std::string help;                  // one sentence or two, without the default
 

@@ -89,8 +89,8 @@ nlohmann::json StageJson(const StageSummary& s) {
 nlohmann::json ReportHeader(const char* command, const ReportContext& c) {
   nlohmann::json report;
   report["skinfit_report"] = 1;
-  report["command"] = command;
-  report["manifest"] = c.manifest;
+  report["command"] = c.command.empty() ? std::string(command) : c.command;
+  report[c.input_field.empty() ? std::string("manifest") : c.input_field] = c.manifest;
   return report;
 }
 

@@ -30,7 +30,12 @@ nlohmann::json SetsJson(const SetMetrics& m, const ExampleSet& examples);
 
 // What the report says of the run besides the results.
 struct ReportContext {
-  std::string manifest;      // as given on the command line
+  std::string manifest;      // the job's input as given: the manifest (decompose: the sequence; bind: the rig)
+  // The report's command and its input's field ("" = the report's own:
+  // "fit" and "manifest" for FitReportJson); decompose --rig reports
+  // through fit's report as "decompose" with its "sequence".
+  std::string command;
+  std::string input_field;
   std::string output;        // fit: the fitted glTF; eval: the rig evaluated
   std::string helpers_mode;  // fit: none | auto | N
   double load_seconds = 0;
@@ -41,7 +46,8 @@ struct ReportContext {
   Warnings load_warnings;  // from reading the inputs
 };
 
-// The parts every report shares: {"skinfit_report": 1, "command", "manifest"};
+// The parts every report shares: {"skinfit_report": 1, "command", and the
+// input's field: "manifest" unless the context says otherwise};
 // a stage's termination, message and seconds; the job's timings (load, each
 // stage once, "other" up to the wall time) and a stage's own breakdown.
 nlohmann::json ReportHeader(const char* command, const ReportContext& context);

@@ -224,15 +224,14 @@ bool RomJobOptions::IsValid(std::string* error) const {
   return true;
 }
 
-Status RunRomJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_label, const RomJobOptions& o,
-                 RomJobResult* result) {
+Status RunRomJob(const RigSource& source, const RomJobOptions& o, RomJobResult* result) {
   *result = RomJobResult();
   std::string error;
   if (!o.IsValid(&error)) return Status::BadInput("rom options: " + error);
-  if (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(asset.skinned_meshes.size())) {
-    return Status::BadInput(rig_label + ": no skinned mesh " + std::to_string(skinned_mesh));
-  }
-  const GltfSkinnedMesh& sm = asset.skinned_meshes[skinned_mesh];
+  if (Status v = source.Validate(); !v.ok()) return v;
+  const GltfAsset& asset = *source.asset;
+  const std::string& rig_label = source.path;
+  const GltfSkinnedMesh& sm = source.mesh();
   std::vector<NamedClip> from;
   for (const std::string& name : o.from) {
     const int c = asset.FindClip(name);

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "io/gltf_reader.h"
+#include "io/rig_reader.h"
 #include "model/animation.h"
 #include "model/rig.h"
 #include "model/status.h"
@@ -82,8 +83,7 @@ struct RomJobResult {
 Status RomPoses(const Rig& rig, const RomJobOptions& options, RomJobResult* result);
 
 // Errors name `rig_label` (the rig's file) and the clip or option at fault.
-Status RunRomJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_label, const RomJobOptions& options,
-                 RomJobResult* result);
+Status RunRomJob(const RigSource& rig, const RomJobOptions& options, RomJobResult* result);
 
 }  // namespace skinfit
 

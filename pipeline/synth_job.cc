@@ -243,22 +243,20 @@ nlohmann::json SynthJobResult::TruthJson(const std::string& deform) const {
   return t;
 }
 
-Status RunSynthJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_path,
-                   const std::string& rig_label, const std::string& bvh_path_in_manifest,
+Status RunSynthJob(const RigSource& source, const std::string& rig_path, const std::string& bvh_path_in_manifest,
                    const SynthJobOptions& options, SynthJobResult* result, const ProgressCallback& progress) {
   *result = SynthJobResult();
   std::string error;
   if (!options.IsValid(&error)) return Status::BadInput("synth options: " + error);
-  if (skinned_mesh < 0 || skinned_mesh >= static_cast<int>(asset.skinned_meshes.size())) {
-    return Status::BadInput(rig_label + ": no skinned mesh " + std::to_string(skinned_mesh));
-  }
-  const Rig& rig = asset.skinned_meshes[skinned_mesh].rig;
+  if (Status v = source.Validate(); !v.ok()) return v;
+  const std::string& rig_label = source.path;
+  const Rig& rig = source.rig();
   SynthJobResult& r = *result;
   Status s = KnownAnswerRig(options, rig, rig_label, &r.truth);
   if (!s.ok()) return s;
   r.manifest.rig_gltf = rig_path;
   if (!options.clip.empty()) {
-    s = ClipPoses(options, asset, skinned_mesh, rig_label, &r);
+    s = ClipPoses(options, *source.asset, source.skinned_mesh, rig_label, &r);
   } else if (!options.bvh.empty()) {
     s = BvhPoses(options, rig.skeleton, bvh_path_in_manifest, &r);
   } else {

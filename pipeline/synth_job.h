@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "io/gltf_reader.h"
+#include "io/rig_reader.h"
 #include "io/manifest.h"
 #include "model/pose.h"
 #include "model/rig.h"
@@ -78,8 +79,7 @@ struct SynthJobResult {
 // the manifest names as `rig_path` (relative to where the manifest will be).
 // bvh_path_in_manifest: how the manifest names options.bvh. Errors name
 // options.bvh or `rig_label` (the rig's file, for messages).
-Status RunSynthJob(const GltfAsset& asset, int skinned_mesh, const std::string& rig_path,
-                   const std::string& rig_label, const std::string& bvh_path_in_manifest,
+Status RunSynthJob(const RigSource& rig, const std::string& rig_path, const std::string& bvh_path_in_manifest,
                    const SynthJobOptions& options, SynthJobResult* result, const ProgressCallback& progress = nullptr);
 
 }  // namespace skinfit

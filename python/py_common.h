@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "io/gltf_reader.h"
+#include "io/rig_reader.h"
 #include "model/pose.h"
 #include "model/rig.h"
 #include "model/status.h"
@@ -95,10 +96,12 @@ Array LocalPoseArray(const Rig& rig, const std::vector<Pose>& poses);
 // fit's output extends it).
 struct PyRig {
   Rig rig;
-  std::shared_ptr<GltfAsset> asset;
+  std::shared_ptr<GltfAsset> asset;  // null for a BVH skeleton with an OBJ mesh
   int skinned_mesh = -1;
   std::string path;
   Warnings warnings;
+  // As the jobs take it (io/rig_reader.h; the asset shared, not copied).
+  RigSource Source() const { return {path, asset, skinned_mesh}; }
 };
 
 // synth(rig, ...) and bind(rig, ...) (python/py_jobs.cc).
@@ -110,8 +113,7 @@ py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::ve
 py::dict DecomposeArrays(py::handle rest, py::handle frames, const py::kwargs& kw);
 // The decompose keywords that are not in the option table.
 const std::vector<std::string>& DecomposePythonKeywords();
-py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
-              const std::string& format);
+py::dict Bind(const PyRig& r, const py::kwargs& kw);
 
 }  // namespace python_module
 }  // namespace skinfit

@@ -42,7 +42,7 @@ py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::ve
   Status s;
   {
     py::gil_scoped_release release;
-    s = RunSynthJob(*r.asset, r.skinned_mesh, r.path, r.path, bvh, o, &result);
+    s = RunSynthJob(r.Source(), r.path, bvh, o, &result);
   }
   Check(s);
   const Rig& rig = r.rig;
@@ -76,25 +76,21 @@ py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::ve
   return out;
 }
 
-// bind(rig, max_influences=4, heat=1.0, ...): heat-diffusion weights and the
-// glTF that holds them (pipeline/bind_job.h); nothing is written.
-py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string& weights_format,
-              const std::string& format) {
+// bind(rig, **options): heat-diffusion weights and the glTF that holds them
+// (pipeline/bind_job.h); nothing is written.
+py::dict Bind(const PyRig& r, const py::kwargs& kw) {
   BindJobOptions o;
-  o.bind.max_influences = max_influences;
-  o.bind.heat = heat;
-  if (!ParseWeightsFormat(weights_format, &o.write.weights_format)) {
-    BadArgument("weights_format: expected 'float', 'u16' or 'u8', got '" + weights_format + "'");
-  }
+  ApplyKeywords(kw, BindOptionTable(), {"format"}, &o);
+  const std::string format = kw.contains("format") ? py::cast<std::string>(kw["format"]) : "glb";
   if (format != "glb" && format != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + format + "'");
   o.binary = format == "glb";
-  std::string error;
-  if (!o.IsValid(&error)) BadArgument(error);
+  RigSource source = r.Source();
+  if (!r.asset) Check(RigSource::FromRig(r.rig, r.path, &source));
   BindJobResult result;
   Status s;
   {
     py::gil_scoped_release release;
-    s = RunBindJob(r.rig, r.asset.get(), r.skinned_mesh, o, &result);
+    s = RunBindJob(source, o, &result);
   }
   Check(result.bound ? s : s.WithPrefix(r.path));
   const py::tuple w = WeightsToArrays(result.weights);
@@ -102,7 +98,9 @@ py::dict Bind(const PyRig& r, int max_influences, double heat, const std::string
   out["joints"] = w[0];
   out["weights"] = w[1];
   out["gltf"] = py::bytes(result.gltf);
-  out["report"] = JsonToPython(BindReportJson(result, o, r.path, ""));
+  ReportContext context;
+  context.manifest = r.path;
+  out["report"] = JsonToPython(BindReportJson(result, o, context));
   out["warnings"] = result.warnings;
   return out;
 }

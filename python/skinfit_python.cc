@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "io/atomic_file.h"
-#include "io/fbx_reader.h"
+#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
 #include "io/helper_json.h"
 #include "io/manifest.h"
@@ -577,8 +577,13 @@ PYBIND11_MODULE(skinfit, m) {
     return d;
   }();
   m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), decompose_doc.c_str());
-  m.def("bind", &Bind, py::arg("rig"), py::kw_only(), py::arg("max_influences") = 4, py::arg("heat") = 1.0,
-        py::arg("weights_format") = "float", py::arg("format") = "glb",
+  static const std::string bind_doc = [] {
+    std::string d =
         "Initial weights from the skeleton and rest mesh alone (heat diffusion), as `skinfit bind` makes them, "
-        "without files: a dict of joints / weights (V, K), gltf (the file's bytes) and report.");
+        "without files: format ('glb' or 'gltf'); a dict of joints / weights (V, K), gltf (the file's bytes) and "
+        "report. Options:";
+    for (const auto& o : BindOptionTable().options()) d += "\n  " + o.name + ": " + o.HelpWithDefault();
+    return d;
+  }();
+  m.def("bind", &Bind, py::arg("rig"), bind_doc.c_str());
 }

@@ -1,5 +1,7 @@
 #include "solver/decompose.h"
 
+#include "solver/decompose_internal.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,7 +14,6 @@
 
 namespace skinfit {
 
-using decompose_internal::BoneMotion;
 
 bool DecomposeOptions::IsValid(std::string* error) const {
   std::ostringstream o;
@@ -435,8 +436,6 @@ Status CheckInputs(const Mesh& rest, const ExampleSet& frames, const DecomposeOp
 
 }  // namespace
 
-namespace decompose_internal {
-
 BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights, int bones,
                        const std::vector<Eigen::Matrix3Xd>& targets, int sweeps, int threads) {
   Solve s;
@@ -450,8 +449,6 @@ BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights,
   TransformStep(&s, pairs, 0, static_cast<int>(targets.size()), sweeps, true, threads);
   return s.motion;
 }
-
-}  // namespace decompose_internal
 
 Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
                  DecomposeSummary* summary) {

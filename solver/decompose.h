@@ -135,35 +135,16 @@ struct Decomposition {
 Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
                  DecomposeSummary* summary);
 
-namespace decompose_internal {
-
 // Bone transforms per frame: s[f][j] maps rest positions to frame f.
 using BoneMotion = std::vector<std::vector<Eigen::Affine3d>>;
 
-
-// The start on the first `frames` of `targets` (the training frames): bone
-// centres (rest centroids of the clusters) and those frames' bone motions.
-Status StartBones(const Mesh& rest, const std::vector<Eigen::Matrix3Xd>& targets, int frames,
-                  const DecomposeOptions& options, std::vector<Eigen::Vector3d>* centres, BoneMotion* motion);
-
-// Each bone's rigid motion from rest to the first motion->size() frames of
-// `targets` over its `members` (unweighted Procrustes); a bone with fewer
-// than three members keeps its motion.
-void ClusterMotion(const Eigen::Matrix3Xd& rest, const std::vector<Eigen::Matrix3Xd>& targets,
-                   const std::vector<std::vector<int>>& members, int threads, BoneMotion* motion);
-
-// The `count` vertices nearest `seed` at rest (the seed first; ties to the
-// lower index).
-std::vector<int> NearestVertices(const Eigen::Matrix3Xd& rest, int seed, int count);
-
-// The transform step alone from scratch: per frame, every bone's rigid
-// motion (rest to frame) for fixed `weights` (joint j of the weights is
-// bone j, 0 to bones - 1), each bone started from its vertices and then
-// `sweeps` passes. A bone with no vertex keeps the identity.
+// The decomposition's transform step alone from scratch: per frame, every
+// bone's rigid motion (rest to frame) for fixed `weights` (joint j of the
+// weights is bone j, 0 to bones - 1), each bone started from its vertices
+// and then `sweeps` passes. A bone with no vertex keeps the identity. (The
+// skeleton pose solve starts from it: solver/skeleton_poses.h.)
 BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights, int bones,
                        const std::vector<Eigen::Matrix3Xd>& targets, int sweeps, int threads);
-
-}  // namespace decompose_internal
 
 }  // namespace skinfit
 

@@ -6,7 +6,7 @@
 #include <numeric>
 #include <random>
 
-#include "solver/decompose.h"
+#include "solver/decompose_internal.h"
 #include "solver/parallel.h"
 #include "solver/procrustes.h"
 

@@ -143,7 +143,7 @@ double SolveFrame(const Shared& sh, const Eigen::Matrix3Xd& y, int sweeps, Pose*
 // parents first, each joint that carries weight takes the rotation of its
 // motion (a free joint its translation too); the others keep their rest rotation.
 void PosesFromMotions(const Rig& rig, const SkinWeights& w, const std::vector<char>& free,
-                      const decompose_internal::BoneMotion& motion, std::vector<Pose>* poses) {
+                      const BoneMotion& motion, std::vector<Pose>* poses) {
   const Skeleton& sk = rig.skeleton;
   std::vector<char> carries(sk.size(), 0);
   for (int v = 0; v < w.vertex_count(); ++v)
@@ -212,7 +212,7 @@ Status SolveSkeletonPoses(const Rig& rig, const ExampleSet& frames, const Skelet
       std::vector<Eigen::Matrix3Xd> targets;
       for (int f = 0; f < frames.size(); ++f) targets.push_back(frames.Target(f));
       PosesFromMotions(rig, current, sh.free,
-                       decompose_internal::FreeMotions(rig.mesh.positions, current, rig.skeleton.size(), targets,
+                       FreeMotions(rig.mesh.positions, current, rig.skeleton.size(), targets,
                                                        options.sweeps, options.threads),
                        poses);
     }

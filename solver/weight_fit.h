@@ -164,9 +164,13 @@ Status FitWeightsForSmoothness(const Rig& rig, const ExampleSet& examples, const
                                std::vector<SkinWeights>* weights, std::vector<Eigen::Matrix3Xd>* rest_positions,
                                std::vector<FitSummary>* summaries);
 
+// The most prior strengths one shared first pass carries
+// (FitWeightsForPriorStrengths).
+constexpr int kMaxSharedPriorStrengths = 16;
+
 // The same for several prior strengths (options.prior_strength is not read;
-// each >= 0, at most 16): the first pass is shared, the prior rule and what
-// follows it run per strength.
+// each >= 0, at most kMaxSharedPriorStrengths): the first pass is shared,
+// the prior rule and what follows it run per strength.
 Status FitWeightsForPriorStrengths(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
                                    const FitOptions& options, const std::vector<double>& strengths,
                                    std::vector<SkinWeights>* weights, std::vector<Eigen::Matrix3Xd>* rest_positions,

@@ -202,7 +202,7 @@ double GuardWithInputWeights(const Problem& p, const int* cand, int n, const Mat
 // Where pass A stores one vertex's results, one per prior strength mu[s]
 // (the candidates and the unsparsified solve are shared; the prior rule and
 // the cut to K are not).
-constexpr int kMaxStrengths = 16;
+constexpr int kMaxStrengths = kMaxSharedPriorStrengths;
 
 struct VertexOutputs {
   int count = 0;

@@ -63,7 +63,7 @@ skinfit_test(io_test
   io/atomic_file_test.cc
   io/bvh_reader_test.cc
   io/bvh_writer_test.cc
-  io/fbx_reader_test.cc
+  io/assimp_reader_test.cc
   io/fbx_writer_test.cc
   io/gltf_reader_test.cc
   io/gltf_writer_test.cc

@@ -692,7 +692,7 @@ TEST_F(FitCliTest, BindWritesASkinnedGltf) {
   // Usage and input errors write nothing.
   EXPECT_EQ(Run("bind --out " + Path("x.glb")), 1);
   EXPECT_EQ(Run("bind --rig " + Fixture("gltf/CesiumMan.glb") + " -k 9 --out " + Path("x.glb")), 1);
-  EXPECT_NE(out_.find("max_influences must be 1 to 8, got 9"), std::string::npos) << out_;
+  EXPECT_NE(out_.find("--max-influences must be an integer from 1 to 8, got 9"), std::string::npos) << out_;
   EXPECT_EQ(Run("bind --rig " + Path("missing.glb") + " --out " + Path("x.glb")), 2);
   EXPECT_FALSE(Exists(Path("x.glb")));
   // Last: a missing validator skips the test visibly after its other checks.

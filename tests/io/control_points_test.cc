@@ -1,4 +1,4 @@
-// Vertex identity (io/control_points.h, io/fbx_reader.h): an FBX or Collada
+// Vertex identity (io/control_points.h, io/assimp_reader.h): an FBX or Collada
 // rig's vertex i is the file's control point i, checked against Blender's
 // own FBX and Collada importers (fixtures/reference/blender_RiggedSimple_*.json
 // hold Blender's imported mesh, whose vertex i is the file's control point
@@ -14,7 +14,7 @@
 
 #include "io/control_points.h"
 #include "io/correspondence.h"
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
 #include "io/manifest.h"
 #include "io/text_util.h"
 #include "model/lbs.h"

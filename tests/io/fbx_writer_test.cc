@@ -1,4 +1,4 @@
-// The FBX writer (io/fbx_writer.h) read back by assimp (io/fbx_reader.h):
+// The FBX writer (io/fbx_writer.h) read back by assimp (io/assimp_reader.h):
 // glTF assets written as FBX pose as the glTF does at every key of every
 // clip. Blender's FBX importer playing a fitted .fbx is
 // tests/blender/blender_test.py.
@@ -9,7 +9,7 @@
 #include <fstream>
 #include <set>
 
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
 #include "io/fbx_writer.h"
 #include "io/gltf_reader.h"
 #include "model/animation.h"

@@ -19,16 +19,11 @@ namespace {
 
 using testing::Fixture;
 
-GltfAsset Read(const std::string& rig) {
-  GltfAsset asset;
-  EXPECT_TRUE(ReadGltf(Fixture(rig), &asset, nullptr).ok()) << rig;
-  return asset;
-}
-
-std::set<std::string> Names(const nlohmann::json& list) {
-  std::set<std::string> out;
-  for (const auto& n : list) out.insert(n.get<std::string>());
-  return out;
+RigSource Read(const std::string& rig) {
+  RigSource source;
+  EXPECT_TRUE(source.Read(Fixture(rig), "", ExternalUris::kInsideAssetFolder, nullptr).ok()) << rig;
+  source.path = rig.substr(rig.rfind('/') + 1);  // how messages name it
+  return source;
 }
 
 // RiggedSimple's root bone carries every vertex (turning it moves the
@@ -38,9 +33,9 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
   RomJobOptions o;
   o.angle_degrees = 30;
   RomJobResult r;
-  const GltfAsset simple = Read("gltf/RiggedSimple.glb");
-  ASSERT_TRUE(RunRomJob(simple, 0, "RiggedSimple.glb", o, &r).ok());
-  const Skeleton& sk = simple.skinned_meshes[0].rig.skeleton;
+  const RigSource simple = Read("gltf/RiggedSimple.glb");
+  ASSERT_TRUE(RunRomJob(simple, o, &r).ok());
+  const Skeleton& sk = simple.asset->skinned_meshes[0].rig.skeleton;
   ASSERT_EQ(r.bending.size(), 1u);
   EXPECT_EQ(sk.names[r.bending[0]], "node3");
   // Rest, then 3 axes x 2 ways x 2 steps; one joint makes no chain.
@@ -49,9 +44,9 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
   std::vector<double> degrees;
   for (size_t i = 1; i < 5; ++i) degrees.push_back(r.frames[i].turns.at(0).degrees);
   EXPECT_EQ(degrees, std::vector<double>({15, 30, -15, -30}));
-  const GltfAsset cesium = Read("gltf/CesiumMan.glb");
-  ASSERT_TRUE(RunRomJob(cesium, 0, "CesiumMan.glb", RomJobOptions(), &r).ok());
-  const Skeleton& ck = cesium.skinned_meshes[0].rig.skeleton;
+  const RigSource cesium = Read("gltf/CesiumMan.glb");
+  ASSERT_TRUE(RunRomJob(cesium, RomJobOptions(), &r).ok());
+  const Skeleton& ck = cesium.asset->skinned_meshes[0].rig.skeleton;
   std::set<std::string> bending;
   for (int j : r.bending) bending.insert(ck.names[j]);
   std::set<std::string> expected;
@@ -70,13 +65,13 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
 // The written file's clip "rom" at frame i / fps is the rest pose with the
 // listing's turns of frame i applied (rebuilt here from the JSON alone).
 TEST(RomJob, TheFileHoldsThePosesItsListingDescribes) {
-  const GltfAsset fox = Read("gltf/Fox.glb");
+  const RigSource fox = Read("gltf/Fox.glb");
   RomJobOptions o;
   o.from = {"Walk", "Run"};
   o.around = 3;
   RomJobResult r;
-  ASSERT_TRUE(RunRomJob(fox, 0, "Fox.glb", o, &r).ok());
-  const nlohmann::json listing = r.FramesJson(fox.skinned_meshes[0].rig.skeleton, o, "Fox.glb");
+  ASSERT_TRUE(RunRomJob(fox, o, &r).ok());
+  const nlohmann::json listing = r.FramesJson(fox.asset->skinned_meshes[0].rig.skeleton, o, "Fox.glb");
   GltfAsset back;
   ASSERT_TRUE(ParseGltf(r.gltf, "rom.glb", "", &back, nullptr).ok());
   ASSERT_EQ(back.skinned_meshes.size(), 1u);
@@ -84,14 +79,14 @@ TEST(RomJob, TheFileHoldsThePosesItsListingDescribes) {
   const int c = back.FindClip(kRomClip);
   ASSERT_GE(c, 0);
   const Skeleton& sk = sm.rig.skeleton;
-  const Skeleton& source = fox.skinned_meshes[0].rig.skeleton;
+  const Skeleton& source = fox.asset->skinned_meshes[0].rig.skeleton;
   const double fps = listing["fps"].get<double>();
   int around = 0;
   for (const auto& f : listing["frames"]) {
     const int i = f["frame"].get<int>();
     Pose expected = RestPose(source);
     if (f["kind"] == "around") {
-      const Clip& clip = fox.skinned_meshes[0].clips[fox.FindClip(f["clip"].get<std::string>())];
+      const Clip& clip = fox.asset->skinned_meshes[0].clips[fox.asset->FindClip(f["clip"].get<std::string>())];
       expected = PoseAt(source, clip, f["clip_time"].get<double>());
     }
     around += f["kind"] == "around";
@@ -130,15 +125,15 @@ TEST(RomJob, TheFileHoldsThePosesItsListingDescribes) {
 // clips ever turn it (a turn about one axis is at most the whole turn), and
 // the largest does reach the clips' furthest turn about some axis.
 TEST(RomJob, ExtentsFromClipsStayWithinTheirTurns) {
-  const GltfAsset fox = Read("gltf/Fox.glb");
-  const GltfSkinnedMesh& sm = fox.skinned_meshes[0];
+  const RigSource fox = Read("gltf/Fox.glb");
+  const GltfSkinnedMesh& sm = fox.asset->skinned_meshes[0];
   const Skeleton& sk = sm.rig.skeleton;
   RomJobOptions o;
   o.from = {"Walk"};
   o.around = 0;
   RomJobResult r;
-  ASSERT_TRUE(RunRomJob(fox, 0, "Fox.glb", o, &r).ok());
-  const Clip& walk = sm.clips[fox.FindClip("Walk")];
+  ASSERT_TRUE(RunRomJob(fox, o, &r).ok());
+  const Clip& walk = sm.clips[fox.asset->FindClip("Walk")];
   std::vector<double> furthest(sk.size(), 0);
   for (const Channel& ch : walk.channels)
     for (double t : ch.times) {
@@ -159,22 +154,22 @@ TEST(RomJob, ExtentsFromClipsStayWithinTheirTurns) {
 }
 
 TEST(RomJob, SameBytesEveryRunAndBadOptionsNamed) {
-  const GltfAsset fox = Read("gltf/Fox.glb");
+  const RigSource fox = Read("gltf/Fox.glb");
   RomJobOptions o;
   o.from = {"Run"};
   RomJobResult a, b;
-  ASSERT_TRUE(RunRomJob(fox, 0, "Fox.glb", o, &a).ok());
-  ASSERT_TRUE(RunRomJob(fox, 0, "Fox.glb", o, &b).ok());
+  ASSERT_TRUE(RunRomJob(fox, o, &a).ok());
+  ASSERT_TRUE(RunRomJob(fox, o, &b).ok());
   EXPECT_EQ(a.gltf, b.gltf);
   o.from = {"Swim"};
-  Status s = RunRomJob(fox, 0, "Fox.glb", o, &a);
+  Status s = RunRomJob(fox, o, &a);
   EXPECT_EQ(s.message(), "Fox.glb: no animation 'Swim' (has 'Survey', 'Walk', 'Run')");
   o.from.clear();
   o.steps = 0;
-  EXPECT_NE(RunRomJob(fox, 0, "Fox.glb", o, &a).message().find("steps must be 1 to 8, got 0"), std::string::npos);
+  EXPECT_NE(RunRomJob(fox, o, &a).message().find("steps must be 1 to 8, got 0"), std::string::npos);
   o.steps = 2;
   o.angle_degrees = 0;
-  EXPECT_EQ(RunRomJob(fox, 0, "Fox.glb", o, &a).code(), StatusCode::kBadInput);
+  EXPECT_EQ(RunRomJob(fox, o, &a).code(), StatusCode::kBadInput);
 }
 
 }  // namespace

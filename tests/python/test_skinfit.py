@@ -332,7 +332,7 @@ def test_bind_returns_the_command_lines_file(tmp_path):
     assert bound["weights"].shape == (3273, 3)
     assert np.allclose(bound["weights"].sum(axis=1), 1, atol=1e-9) and (bound["weights"] >= 0).all()
     assert bound["report"]["command"] == "bind" and bound["report"]["options"]["max_influences"] == 3
-    with pytest.raises(skinfit.BadInput, match="max_influences must be 1 to 8, got 9"):
+    with pytest.raises(skinfit.BadInput, match="max_influences must be an integer from 1 to 8, got 9"):
         skinfit.bind(rig, max_influences=9)
 
 

@@ -1,4 +1,4 @@
-// The FBX and Collada reader (io/fbx_reader.h) against Blender: RiggedSimple
+// The FBX and Collada reader (io/assimp_reader.h) against Blender: RiggedSimple
 // exported by Blender 3.4.1 (fixtures/fbx, tools/reference/blender_export.py)
 // as FBX with three axis and unit settings and as Collada, read by skinfit and
 // posed by its evaluator, against Blender's own FBX importer evaluating the
@@ -9,7 +9,8 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
+#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
 #include "io/text_util.h"
 #include "model/animation.h"

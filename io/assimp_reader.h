@@ -39,8 +39,8 @@
 // - Up to 8 influences per vertex, the largest kept (a warning says how many
 //   vertices had more). Morph targets, cameras, lights, materials and
 //   textures are not read (a texture file that is missing is no error).
-#ifndef SKINFIT_IO_FBX_READER_H_
-#define SKINFIT_IO_FBX_READER_H_
+#ifndef SKINFIT_IO_ASSIMP_READER_H_
+#define SKINFIT_IO_ASSIMP_READER_H_
 
 #include <string>
 
@@ -71,12 +71,6 @@ Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAs
 // bytes per byte of the file, and 60 s of CPU plus 10 s per MiB.
 IsolationLimits AssimpLimits(size_t file_bytes);
 
-// The one reader of rig files: glTF (.gltf, .glb) by ReadGltf, FBX and
-// Collada by ReadAssimpAsset; any other extension (a .bvh, an .obj) is
-// BadInput saying what a rig file is.
-Status ReadRigAsset(const std::string& path, GltfAsset* asset, Warnings* warnings,
-                    ExternalUris uris = ExternalUris::kInsideAssetFolder);
-
 }  // namespace skinfit
 
-#endif  // SKINFIT_IO_FBX_READER_H_
+#endif  // SKINFIT_IO_ASSIMP_READER_H_

@@ -1,4 +1,4 @@
-#include "io/fbx_reader.h"
+#include "io/assimp_reader.h"
 
 // assimp's scene.h first: its other headers need its types.
 #include <assimp/scene.h>
@@ -696,19 +696,6 @@ Status ParseAssimp(std::string* bytes, const std::string& path, bool fbx, GltfAs
   if (!s.ok()) return s;
   asset->conversion = conversion;
   return Status::Ok();
-}
-
-Status ReadRigAsset(const std::string& path, GltfAsset* asset, Warnings* warnings, ExternalUris uris) {
-  if (IsAssimpFile(path)) return ReadAssimpAsset(path, asset, warnings);
-  if (!IsGltfFile(path) && path.find('\0') == std::string::npos) {  // a NUL: the reader says so
-    return Status::BadInput(
-        path + ": not a rig file: a rig is a glTF (.gltf, .glb), FBX (.fbx) or Collada (.dae) file" +
-        (KindOfFile(path) == FileKind::kBvh
-             ? std::string("; a BVH is a skeleton without a mesh (`bind --skeleton F.bvh --rest MESH.obj` makes a rig "
-                           "of it, and a manifest takes it as \"rig\": {\"skeleton\": BVH, \"mesh\": OBJ})")
-             : std::string()));
-  }
-  return ReadGltf(path, asset, warnings, uris);
 }
 
 }  // namespace skinfit
