@@ -95,8 +95,9 @@ skinfit_test(pipeline_test pipeline/fit_job_test.cc pipeline/fit_options_test.cc
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
 
-skinfit_test(cli_test cli/bad_input_test.cc cli/cli_test.cc cli/dcc_order_test.cc cli/decompose_test.cc cli/fit_test.cc
-  cli/helpers_bake_test.cc cli/rom_test.cc)
+skinfit_test(cli_test cli/atomic_write_test.cc cli/bad_input_test.cc cli/batch_test.cc cli/bind_test.cc cli/cli_test.cc
+  cli/dcc_order_test.cc cli/decompose_test.cc cli/eval_test.cc cli/fit_inputs_test.cc cli/fit_test.cc
+  cli/helpers_bake_test.cc cli/rom_test.cc cli/synth_test.cc cli/three_playback_test.cc)
 add_dependencies(cli_test skinfit)
 
 # Blender-made examples end to end (tests/blender/blender_test.py in Debian's

@@ -1,13 +1,19 @@
-// Runs the skinfit binary in a fresh folder per test.
+// Runs the skinfit binary in a fresh folder per test (CliTest), and the
+// fit-specific helpers the command files share (FitCliTest: batch_test.cc,
+// eval_test.cc, bind_test.cc, synth_test.cc, fit_test.cc,
+// fit_inputs_test.cc, three_playback_test.cc, atomic_write_test.cc).
 #ifndef SKINFIT_TESTS_CLI_CLI_FIXTURE_H_
 #define SKINFIT_TESTS_CLI_CLI_FIXTURE_H_
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -77,6 +83,33 @@ class CliTest : public ::testing::Test {
   }
 
   std::string dir_, out_;
+};
+
+// synth, fit and their JSON reports (the tests of fit and of the commands
+// around it).
+class FitCliTest : public CliTest {
+ protected:
+  nlohmann::json Report(const std::string& name) {
+    std::string text;
+    EXPECT_TRUE(ReadFileToString(Path(name), &text).ok()) << name;
+    return nlohmann::json::parse(text);
+  }
+  // synth then fit; returns the fit report.
+  nlohmann::json SynthFit(const std::string& synth_args, const std::string& fit_args = "") {
+    EXPECT_EQ(Run("synth -q " + synth_args + " --out " + Path("set")), 0) << out_;
+    // The folder has the usual permissions, not those of its temporary name.
+    const mode_t mask = umask(0);
+    umask(mask);
+    EXPECT_EQ(std::filesystem::status(Path("set")).permissions(), std::filesystem::perms(0777 & ~mask));
+    EXPECT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("fit.glb") + " --report " +
+                  Path("fit.json") + " " + fit_args),
+              0)
+        << out_;
+    return Report("fit.json");
+  }
+  static double HeldErms(const nlohmann::json& r, const char* which = "fitted") {
+    return r[which]["holdout"]["erms"].get<double>();
+  }
 };
 
 }  // namespace skinfit
