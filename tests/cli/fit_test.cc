@@ -15,6 +15,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "io/bvh_reader.h"
@@ -79,7 +80,11 @@ TEST_F(FitCliTest, HelpersHalveTheErrorOfTheSynthArm) {
   ASSERT_EQ(chain["helpers"]["fitted"].size(), 2u);
   EXPECT_EQ(chain["helpers"]["fitted"][0]["name"], "helper_twist_wrist");
   EXPECT_EQ(chain["helpers"]["fitted"][1]["name"], "helper_twist_wrist_2");
-  EXPECT_LT(HeldErms(chain), HeldErms(plain));
+  // The forearm twist is most of the arm's error and a two-bone chain spreads
+  // it: measured 6.12 -> 2.33 (0.38 of LBS's). Halving it, as the auto
+  // placement must above, leaves room; a chain whose alphas were not fitted
+  // (or whose second bone got no weight) would not.
+  EXPECT_LT(HeldErms(chain), 0.5 * HeldErms(plain)) << HeldErms(plain) << " -> " << HeldErms(chain);
 }
 
 // Examples made by LBS from the asset's own weights (float32 OBJ files): the
@@ -109,11 +114,17 @@ TEST_F(FitCliTest, WithNoiseTheHeldOutErrorIsNearTheTruth) {
 }
 
 // Examples made by DQS are not reachable by LBS: the fit still beats the
-// asset's own weights on held-out poses.
+// asset's own weights on held-out poses, by at least half the margin
+// measured: CesiumMan 0.612 -> 0.513 (0.839 of the input weights' held-out
+// erms), Fox 1.52 -> 1.15 (0.759); the bounds 0.92 and 0.88 ask for half
+// of each gain, which a fit that barely moved off its prior fails.
 TEST_F(FitCliTest, OnDqsExamplesTheFitBeatsTheInputWeights) {
-  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Run")}) {
+  const std::pair<std::string, double> cases[] = {{"gltf/CesiumMan.glb --clip 0", 0.92},
+                                                  {"gltf/Fox.glb --clip Run", 0.88}};
+  for (const auto& [rig, bound] : cases) {
     const nlohmann::json r = SynthFit("--rig " + Fixture(rig) + " --count 40 --deform dqs");
-    EXPECT_LT(HeldErms(r), HeldErms(r, "baseline_input_weights")) << rig;
+    EXPECT_LT(HeldErms(r), bound * HeldErms(r, "baseline_input_weights"))
+        << rig << ": " << HeldErms(r, "baseline_input_weights") << " -> " << HeldErms(r);
     RecordProperty(rig.substr(5, 3) + "_fit_vs_input",
                    testing::Sci(HeldErms(r)) + " vs " + testing::Sci(HeldErms(r, "baseline_input_weights")));
     std::string ignored;
@@ -277,9 +288,15 @@ TEST_F(FitCliTest, HelpersBeatLbsOnTwistAndBulgeExamples) {
   SKINFIT_SKIP_UNLESS(testing::HaveGltfValidator(), "glTF-Validator not configured: the outputs were not validated");
 }
 
-// DQS-made examples: a helper lowers the held-out error of the LBS fit.
+// DQS-made examples: a helper lowers the held-out error of the LBS fit, by
+// at least half the gain measured: CesiumMan 0.531 -> 0.482 (0.907 of the
+// fit without; a free helper at node2), Fox 1.147 -> 1.103 (0.962; a bulge
+// at b_LeftLeg01_015). The bounds 0.95 and 0.98 ask for half of each gain:
+// a helper kept for a gain within the placement's noise fails them.
 TEST_F(FitCliTest, HelpersLowerTheErrorOnDqsExamples) {
-  for (const std::string& rig : {std::string("gltf/CesiumMan.glb --clip 0"), std::string("gltf/Fox.glb --clip Run")}) {
+  const std::pair<std::string, double> cases[] = {{"gltf/CesiumMan.glb --clip 0", 0.95},
+                                                  {"gltf/Fox.glb --clip Run", 0.98}};
+  for (const auto& [rig, bound] : cases) {
     ASSERT_EQ(Run("synth -q --rig " + Fixture(rig) + " --count 30 --deform dqs --out " + Path("set")), 0) << out_;
     ASSERT_EQ(Run("fit -q " + Path("set/manifest.json") + " --out " + Path("a.glb") + " --report " + Path("a.json")),
               0);
@@ -287,7 +304,7 @@ TEST_F(FitCliTest, HelpersLowerTheErrorOnDqsExamples) {
                   Path("b.json")),
               0);
     const double without = HeldErms(Report("a.json")), with = HeldErms(Report("b.json"));
-    EXPECT_LT(with, without) << rig;
+    EXPECT_LT(with, bound * without) << rig << ": " << without << " -> " << with;
     RecordProperty(rig.substr(5, 3) + "_without_with", testing::Sci(without) + " -> " + testing::Sci(with));
     std::string ignored;
     testing::RunCommand("rm -rf '" + Path("set") + "'", &ignored);
@@ -314,7 +331,11 @@ TEST_F(FitCliTest, MultiWeightEnvelopingThroughTheCommandLine) {
     if (c.lbs_made) {
       EXPECT_LE(mwe, lbs * 1.05 + 1e-7) << "LBS-made";
     } else {
-      EXPECT_LT(mwe, lbs) << "DQS-made";
+      // Each vertex's 12 coefficients per joint reach most of what DQS does
+      // that LBS cannot: measured 0.531 -> 0.0555 (0.105 of LBS's held-out
+      // erms). The bound lets that error double; MWE that merely matched
+      // LBS (its prior) or gained a few percent fails.
+      EXPECT_LT(mwe, 0.2 * lbs) << "DQS-made: " << lbs << " -> " << mwe;
     }
     EXPECT_FALSE(r["mwe"]["curve"].empty());
     RecordProperty(c.lbs_made ? "lbs_made" : "dqs_made", testing::Sci(lbs) + " -> " + testing::Sci(mwe));
@@ -502,7 +523,7 @@ TEST_F(FitCliTest, PriorHoldsBeyondAPartOfTheWalk) {
     if (flags.empty()) {
       EXPECT_LE(fitted, input);
     } else {
-      EXPECT_GT(fitted, 1.1 * input);  // measured 0.765 vs 0.605
+      EXPECT_GT(fitted, 1.1 * input);  // measured 0.878 vs 0.605
     }
   }
 }

@@ -192,18 +192,34 @@ def test_progress_reports_stages_and_can_cancel(synth_set):
 
 
 def test_ctrl_c_cancels_a_fit(synth_set):
+    import functools
+    import io
     import signal
     import threading
-    import time
     ex = skinfit.load_manifest(str(synth_set / "manifest.json"))
+
+    def fit(record):
+        # Each progress report printed to `record`: print is C code, not
+        # Python, so the interrupt can only be taken where the module checks
+        # for it (before each report), never inside the callback.
+        return skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, helpers="auto", threads=1,
+                           progress=functools.partial(print, file=record))
+
+    whole = io.StringIO()
+    fit(whole)  # on one thread the same reports come in the same order every time
+    cut = io.StringIO()
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    start = time.perf_counter()
     timer.start()
     with pytest.raises(KeyboardInterrupt):
-        # Auto placement takes several seconds here: the interrupt ends it early.
-        skinfit.fit(ex.rig, ex.poses, ex.targets, holdout=ex.holdout, helpers="auto", threads=1)
+        # Auto placement takes seconds here (2.6 s measured): the interrupt ends it early.
+        fit(cut)
     timer.cancel()
-    assert time.perf_counter() - start < 3
+    whole, cut = whole.getvalue().splitlines(), cut.getvalue().splitlines()
+    # Stopped inside the fit: the cut fit's reports are the first ones of the
+    # whole fit's, and fewer (measured: 81 of 193, cut as helper placement
+    # began). A fit deaf to Ctrl-C would run on to the end, making every
+    # report, and raise KeyboardInterrupt only on its return.
+    assert len(cut) < len(whole) and cut == whole[:len(cut)], (len(cut), len(whole), cut[-1:])
 
 
 @pytest.mark.skipif(shutil.which("blender") is None, reason="blender is not installed")

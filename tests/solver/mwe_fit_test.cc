@@ -65,13 +65,17 @@ TEST(MweFitTest, BeatsLbsOnDqsMadeExamples) {
   MweFitSummary summary;
   ASSERT_TRUE(FitMwe(c.rig, c.examples, c.examples.TrainingIndices(), MweFitOptions(), &c.rig.mwe, &summary).ok());
   const double lbs = Held(c.rig, c.examples, Deformer::kLbs), mwe = Held(c.rig, c.examples, Deformer::kMwe);
-  EXPECT_LT(mwe, lbs);
+  // Measured 13.0 -> 12.0 (lambda 1): a gain of 7.7% of LBS's held-out
+  // error. The bound asks for half that gain (4%): MWE that barely beats
+  // LBS (a support, prior or lambda choice gone wrong) fails it.
+  EXPECT_LT(mwe, 0.96 * lbs) << lbs << " -> " << mwe;
   RecordProperty("lbs_vs_mwe",
                  testing::Sci(lbs) + " -> " + testing::Sci(mwe) + " lambda " + testing::Sci(summary.lambda));
 }
 
 // With few examples the chosen regularization keeps MWE within 5% of the LBS
-// fit on held-out poses, while the unregularized fit is worse than LBS.
+// fit on held-out poses, while the unregularized fit is many times worse than
+// LBS.
 TEST(MweFitTest, TheRegularizationGuardsAgainstOverfitting) {
   for (int e : {3, 5, 10}) {
     Case c = MakeCase(e, 20, Deformer::kDqs, 0.002, 10 + e);
@@ -85,7 +89,13 @@ TEST(MweFitTest, TheRegularizationGuardsAgainstOverfitting) {
     unreg.mwe = raw[0];
     const double unguarded = Held(unreg, c.examples, Deformer::kMwe);
     EXPECT_LE(guarded, 1.05 * lbs) << "E = " << e;
-    EXPECT_GT(unguarded, lbs) << "E = " << e;
+    // Unregularized, 3 to 10 examples leave most of MWE's 12 coefficients
+    // per influence undetermined: measured 480 to 5000 times LBS's error
+    // (9.58e4, 4.24e3, 4.42e3 against 18.6, 17.7, 9.17). Ten times is far
+    // inside that; a lambda of 0 that did not reach the solve (the fit
+    // regularized anyway) would fall under it, and the test would then show
+    // no overfitting for the chosen lambda to guard against.
+    EXPECT_GT(unguarded, 10 * lbs) << "E = " << e;
     RecordProperty("E" + std::to_string(e), "lbs " + testing::Sci(lbs) + ", mwe chosen " + testing::Sci(guarded) +
                                                 " (lambda " + testing::Sci(summary.lambda) + "), unregularized " +
                                                 testing::Sci(unguarded));

@@ -47,18 +47,23 @@ TEST(RangeOfMotionTest, FlagsWeightsMovedOffAJointTheExamplesNeverTurn) {
   ASSERT_GT(moved, 0);
   RangeOfMotionReport r;
   ASSERT_TRUE(CheckRangeOfMotion(fitted, s.rig, s.examples, RangeOfMotionOptions(), &r).ok());
-  for (const JointMotionCheck& c : r.joints) {
-    if (c.joint == still) {
-      EXPECT_TRUE(c.flagged);
-      EXPECT_GT(c.max_relative, 0.01);
-      EXPECT_EQ(c.trained_degrees, 0);
-      EXPECT_GT(c.vertices_over, 0);
-    } else if (c.joint == moving) {
-      EXPECT_GT(c.max_relative, 0.01);
-      EXPECT_NEAR(c.trained_degrees, 0.9 * 180 / M_PI, 1e-9);
-      EXPECT_FALSE(c.flagged);  // 51.6 degrees in training covers the 45-degree check
-    }
+  // One check per joint (every joint of the synthetic rig deforms), in
+  // joint order: the two joints' checks are there to look at, and every
+  // other joint's is not flagged.
+  ASSERT_EQ(r.joints.size(), 6u);
+  for (int j = 0; j < 6; ++j) {
+    ASSERT_EQ(r.joints[j].joint, j);
+    if (j != still) EXPECT_FALSE(r.joints[j].flagged) << j;
   }
+  const JointMotionCheck& at_still = r.joints[still];
+  EXPECT_TRUE(at_still.flagged);
+  EXPECT_GT(at_still.max_relative, 0.01);
+  EXPECT_EQ(at_still.trained_degrees, 0);
+  EXPECT_GT(at_still.vertices_over, 0);
+  const JointMotionCheck& at_moving = r.joints[moving];
+  EXPECT_GT(at_moving.max_relative, 0.01);
+  EXPECT_NEAR(at_moving.trained_degrees, 0.9 * 180 / M_PI, 1e-9);
+  EXPECT_FALSE(at_moving.flagged);  // 51.6 degrees in training covers the 45-degree check
   ASSERT_EQ(r.warnings.size(), 1u);
   EXPECT_NE(r.warnings[0].find("turning " + sk.names[still] + " by 45 degrees"), std::string::npos) << r.warnings[0];
   EXPECT_GT(r.random_max_relative, 0);

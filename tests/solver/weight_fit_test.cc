@@ -347,7 +347,27 @@ TEST(WeightFitTest, StillAndIdenticalJointsAreReported) {
   const int p5 = s.rig.skeleton.parents[5];
   EXPECT_NE(all.find("2 pairs of joints move identically"), std::string::npos) << all;
   EXPECT_NE(all.find(s.rig.skeleton.names[p5] + " and joint5"), std::string::npos) << all;
-  EXPECT_GE(twin, 0);
+  // twin is the seventh joint, appended after the rig's six; it sits on
+  // joint4 at rest and never turns, so it is also a still joint.
+  EXPECT_EQ(twin, 6);
+  EXPECT_NE(all.find("2 joints rotate less than 5 degrees from rest in every training example (joint5, twin)"),
+            std::string::npos)
+      << all;
+  // The second pair is twin's: turned by 30 degrees in one example, it no
+  // longer moves as joint4 does (nor is it still), and one pair is left.
+  s.examples.examples[0].pose.local[twin].rotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 6, Eigen::Vector3d::UnitX()));
+  FitSummary turned;
+  ASSERT_TRUE(FitWeights(s.rig, s.examples, FitOptions(), &w, nullptr, &turned).ok());
+  all.clear();
+  for (const std::string& m : turned.warnings) all += m + "\n";
+  EXPECT_NE(all.find("1 pairs of joints move identically in every training example (" + s.rig.skeleton.names[p5] +
+                     " and joint5)"),
+            std::string::npos)
+      << all;
+  EXPECT_NE(all.find("1 joints rotate less than 5 degrees from rest in every training example (joint5)"),
+            std::string::npos)
+      << all;
 }
 
 TEST(WeightFitTest, LockedJointsGetNoWeightAndLockedVerticesKeepTheirs) {
