@@ -132,7 +132,7 @@ add_library(skinfit_io STATIC
   io/target_map.cc
   io/target_pick.cc
   io/target_space.cc
-  io/text_util.cc
+  io/text_util.cc io/input_files.cc io/messages.cc
   io/uri_rule.cc
   io/reference_json.cc
   io/rig_reader.cc

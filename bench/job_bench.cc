@@ -21,9 +21,9 @@
 #include <sstream>
 
 #include "cli/commands.h"
+#include "io/input_files.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
-#include "io/text_util.h"
 #include "pipeline/fit_job.h"
 #include "solver/option_choice.h"
 #include "solver/weight_fit.h"

@@ -13,6 +13,7 @@
 #include "cli/commands.h"
 #include "io/batch_files.h"
 #include "io/file_kind.h"
+#include "io/input_files.h"
 #include "io/text_util.h"
 #include "pipeline/batch_job.h"
 

@@ -21,8 +21,9 @@
 #include "io/control_points.h"
 #include "io/file_kind.h"
 #include "io/gltf_internal.h"
+#include "io/input_files.h"
 #include "io/isolated_call.h"
-#include "io/text_util.h"
+#include "io/messages.h"
 
 namespace skinfit {
 

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <set>
 
+#include "io/messages.h"
 #include "io/text_util.h"
 
 namespace skinfit {

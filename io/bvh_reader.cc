@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "io/input_files.h"
+#include "io/messages.h"
 #include "io/text_util.h"
 
 namespace skinfit {

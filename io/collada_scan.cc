@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "io/control_points.h"
+#include "io/messages.h"
 #include "io/text_util.h"
 
 namespace skinfit {

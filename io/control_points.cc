@@ -10,6 +10,7 @@
 #include <map>
 #include <string_view>
 
+#include "io/messages.h"
 #include "io/text_util.h"
 
 namespace skinfit {

@@ -13,6 +13,7 @@
 #include "io/gltf_internal.h"
 #include "io/gltf_schema.h"
 #include "io/helper_json.h"
+#include "io/input_files.h"
 #include "io/text_util.h"
 
 namespace skinfit {

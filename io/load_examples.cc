@@ -15,16 +15,15 @@
 #include <thread>
 #include <tuple>
 
-#include "io/correspondence.h"
 #include "io/assimp_reader.h"
-#include "io/rig_reader.h"
+#include "io/correspondence.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
+#include "io/input_files.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
 #include "io/target_map.h"
-#include "io/text_util.h"
 #include "model/animation.h"
 #include "model/lbs.h"
 #include "model/weld.h"

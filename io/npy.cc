@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstring>
 
+#include "io/input_files.h"
 #include "io/text_util.h"
 
 namespace skinfit {

@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "io/atomic_file.h"
+#include "io/input_files.h"
+#include "io/messages.h"
 #include "io/target_pick.h"
 #include "io/text_util.h"
 

@@ -3,12 +3,12 @@
 #include <algorithm>
 #include <new>
 
-#include "io/rig_reader.h"
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
+#include "io/input_files.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
-#include "io/text_util.h"
+#include "io/rig_reader.h"
 #include "model/lbs.h"
 #include "model/pose.h"
 

@@ -9,9 +9,9 @@
 
 #include "io/atomic_file.h"
 #include "io/file_kind.h"
+#include "io/input_files.h"
 #include "io/isolated_call.h"
 #include "io/manifest.h"
-#include "io/text_util.h"
 #include "pipeline/fit_options.h"
 #include "pipeline/html_report.h"
 #include "pipeline/job_pages.h"

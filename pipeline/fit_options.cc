@@ -1,7 +1,6 @@
 #include "pipeline/fit_options.h"
 
 #include "io/gltf_writer.h"
-#include "io/text_util.h"
 #include "model/work_limits.h"
 #include "solver/stage_summary.h"
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string_view>
 
+#include "io/messages.h"
 #include "io/text_util.h"
 #include "solver/stage_summary.h"
 

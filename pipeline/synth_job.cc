@@ -5,7 +5,6 @@
 #include "io/bvh_reader.h"
 #include "io/helper_json.h"
 #include "io/rig_reader.h"
-#include "io/text_util.h"
 #include "model/animation.h"
 #include "solver/synthesis.h"
 

@@ -6,7 +6,7 @@
 
 #include "io/gltf_writer.h"
 #include "io/manifest.h"
-#include "io/text_util.h"
+#include "io/messages.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"

@@ -10,7 +10,7 @@
 #include <ostream>
 #include <string>
 
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "tests/cli/cli_fixture.h"
 
 namespace skinfit {

@@ -16,7 +16,6 @@
 #include "io/gltf_reader.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
-#include "io/text_util.h"
 #include "tests/cli/bad_input.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"

@@ -7,9 +7,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "io/input_files.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
-#include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 

@@ -13,7 +13,7 @@
 #include <random>
 
 #include "io/batch_files.h"
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 

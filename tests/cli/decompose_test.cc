@@ -10,10 +10,10 @@
 #include <nlohmann/json.hpp>
 
 #include "io/gltf_reader.h"
+#include "io/input_files.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/reference_json.h"
-#include "io/text_util.h"
 #include "model/lbs.h"
 #include "model/mesh.h"
 #include "model/pose.h"

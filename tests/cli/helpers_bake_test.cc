@@ -9,8 +9,8 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "io/input_files.h"
 #include "tests/cli/bad_input.h"
-#include "io/text_util.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"
 

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "tests/cli/bad_input.h"
 #include "tests/cli/cli_fixture.h"
 #include "tests/test_util.h"

@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include "io/assimp_reader.h"
-#include "io/rig_reader.h"
 #include "io/gltf_reader.h"
-#include "io/text_util.h"
+#include "io/input_files.h"
+#include "io/rig_reader.h"
 #include "model/animation.h"
 #include "model/lbs.h"
 #include "model/mesh.h"

@@ -10,7 +10,8 @@
 #include <set>
 #include <string>
 
-#include "io/text_util.h"
+#include "io/input_files.h"
+#include "io/messages.h"
 
 namespace skinfit {
 namespace {

@@ -12,11 +12,11 @@
 #include <random>
 #include <unistd.h>
 
+#include "io/assimp_reader.h"
 #include "io/control_points.h"
 #include "io/correspondence.h"
-#include "io/assimp_reader.h"
+#include "io/input_files.h"
 #include "io/manifest.h"
-#include "io/text_util.h"
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "tests/test_util.h"

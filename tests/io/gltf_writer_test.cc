@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "io/gltf_internal.h"
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "model/lbs.h"
 #include "tests/test_util.h"
 

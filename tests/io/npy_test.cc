@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "io/text_util.h"
 #include "tests/test_util.h"
 
 namespace skinfit {

@@ -5,8 +5,8 @@
 
 #include "io/bvh_reader.h"
 #include "io/gltf_reader.h"
+#include "io/input_files.h"
 #include "io/reference_json.h"
-#include "io/text_util.h"
 #include "model/animation.h"
 #include "model/lbs.h"
 #include "model/mesh.h"

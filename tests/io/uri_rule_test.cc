@@ -12,7 +12,7 @@
 
 #include "io/gltf_internal.h"
 #include "io/gltf_reader.h"
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "tests/test_util.h"
 
 namespace skinfit {

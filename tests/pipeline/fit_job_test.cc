@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "pipeline/report.h"
 #include "tests/cli/cli_fixture.h"
 

@@ -11,7 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "io/text_util.h"
+#include "io/input_files.h"
 #include "model/pose.h"
 #include "pipeline/viewer_assets.h"
 #include "solver/evaluation.h"
