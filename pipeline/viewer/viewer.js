@@ -184,7 +184,7 @@ document.body.append(
 
 const state = {
   ready: false, webgl: false, vertices: 0, triangles: TRIS.length / 3, example: -1, colour: 'error',
-  deformer: 'lbs', three: DATA.three_version, error: null,
+  deformer: 'lbs', three: DATA.three_version, error: null, facts: [], chart_list: [],
 };
 window.skinfitState = state;
 
@@ -540,19 +540,32 @@ function metricsRows() {
   const rows = metricsRows();
   const fitted = REPORT.fitted || {};
   const held = fitted.holdout || {}, train = fitted.training || {};
+  // A flat decomposition's report has bones instead of a fit's joints and
+  // vertices solved (pipeline/decompose_job.h).
+  const flat = REPORT.command === 'decompose' && REPORT.summary && REPORT.summary.bones_rule !== undefined;
+  const item = REPORT.command === 'decompose' ? ' frames' : ' examples';
+  const validation = flat && REPORT.bone_validation_frames && !held.examples ?
+    ' (the bone count chosen on ' + REPORT.bone_validation_frames + ' training frames held out for the choice)' : '';
   document.getElementById('summary-line').textContent =
     V + ' vertices, ' + J + ' joints, ' + (train.examples || 0) + ' training + ' + (held.examples || 0) +
-    ' held-out examples; held-out erms ' + fmt(held.erms) + (REPORT.baseline_input_weights ?
-      ' (input weights ' + fmt(REPORT.baseline_input_weights.holdout.erms) + ')' : '') + '.';
+    ' held-out' + item + (held.examples ? '; held-out erms ' + fmt(held.erms) : '; training erms ' + fmt(train.erms)) +
+    (REPORT.baseline_input_weights ? ' (input weights ' + fmt(REPORT.baseline_input_weights.holdout.erms) + ')' : '') +
+    validation + '.';
   const s = section('Summary', 'summary');
   s.append(table(['skin', 'train erms', 'held-out erms', 'held-out rmse', 'held max / diag', 'held distortion %'], rows));
   s.append(el('p', {class: 'note'}, REPORT.normalization || ''));
   const facts = [];
-  if (REPORT.summary) {
+  if (flat) {
+    const m = REPORT.summary, o = REPORT.options || {};
+    facts.push(['bones', m.bones + ' (' + m.bones_rule + ')'], ['K (max influences)', o.max_influences],
+      ['iterations', m.iterations + ' (best ' + m.best_iteration + ')'], ['termination', m.termination],
+      ['bones restarted', m.reseeded], ['frames', m.frames + ' at ' + m.fps + ' fps'],
+      ['smoothness', o.smoothness], ['start', o.start]);
+  } else if (REPORT.summary) {
     facts.push(['vertices solved', REPORT.summary.solved_vertices], ['eligible joints', REPORT.summary.eligible_joints],
       ['termination', REPORT.summary.termination]);
   }
-  if (REPORT.options) {
+  if (REPORT.options && !flat) {
     facts.push(['K (max influences)', REPORT.options.max_influences], ['smoothness', REPORT.options.smoothness],
       ['smoothness chosen by', REPORT.options.smoothness_chosen_by]);
   }
@@ -561,6 +574,7 @@ function metricsRows() {
   if (REPORT.mwe) facts.push(['MWE ridge', REPORT.mwe.lambda]);
   if (REPORT.wall_seconds) facts.push(['wall seconds', REPORT.wall_seconds]);
   if (facts.length) s.append(table(['', ''], facts));
+  state.facts = facts.map(([k, v]) => [k, v === undefined ? null : v]);
   if (DATA.gltf) {
     const a = el('a', {href: DATA.gltf.data_uri || DATA.gltf.href}, DATA.gltf.name);
     if (DATA.gltf.data_uri) a.setAttribute('download', DATA.gltf.name.split('/').pop());
@@ -619,15 +633,18 @@ function barChart(title, groups, series, ylabel) {
   return s;
 }
 
-// Lines on a log x axis (x = 0 drawn at the left end, labelled 0).
-function curveChart(title, series, chosen, xlabel, ylabel) {
+// Lines on a log x axis (x = 0 drawn at the left end, labelled 0), or a
+// linear one (iterations).
+function curveChart(title, series, chosen, xlabel, ylabel, linear = false) {
   const W = 720, H = 220, L = 60, R = 10, Tp = 24, B = 36;
   const s = svg('svg', {viewBox: `0 0 ${W} ${H}`, class: 'chart'});
   s.append(svg('text', {x: L, y: 16, class: 'chart-title'}, title));
   const xs = series.flatMap((c) => c.points.map((p) => p[0]));
   const pos = xs.filter((x) => x > 0);
-  const lo = pos.length ? Math.log10(Math.min(...pos)) - 1 : -1, hi = pos.length ? Math.log10(Math.max(...pos)) : 0;
-  const xv = (x) => L + (W - L - R) * ((x > 0 ? Math.log10(x) : lo) - lo) / Math.max(1e-9, hi - lo);
+  const lo = linear ? Math.min(...xs) : pos.length ? Math.log10(Math.min(...pos)) - 1 : -1;
+  const hi = linear ? Math.max(...xs) : pos.length ? Math.log10(Math.max(...pos)) : 0;
+  const xv = (x) => L + (W - L - R) * ((linear ? x : x > 0 ? Math.log10(x) : lo) - lo) / Math.max(1e-9, hi - lo);
+  state.chart_list.push({title, points: series.map((c) => c.points.filter((p) => p[1] !== null && isFinite(p[1])).length)});
   const ys = series.flatMap((c) => c.points.map((p) => p[1])).filter((v) => v !== null && isFinite(v));
   const ymin = Math.min(...ys), ymax = Math.max(...ys), pad = (ymax - ymin) * 0.1 || Math.abs(ymax) * 0.1 || 1;
   const y0 = ymin - pad, y1 = ymax + pad;
@@ -637,9 +654,12 @@ function curveChart(title, series, chosen, xlabel, ylabel) {
     s.append(svg('line', {x1: L, x2: W - R, y1: yv(v), y2: yv(v), class: 'grid'}));
     s.append(svg('text', {x: L - 4, y: yv(v) + 4, class: 'tick', 'text-anchor': 'end'}, fmt(v, 3)));
   }
-  for (const x of [...new Set(xs)]) {
+  const ticks = [...new Set(xs)];
+  const every = Math.max(1, Math.ceil(ticks.length / 16));  // at most 16 labels (iterations)
+  ticks.forEach((x, i) => {
+    if (i % every && i !== ticks.length - 1) return;
     s.append(svg('text', {x: xv(x), y: H - B + 14, class: 'tick', 'text-anchor': 'middle'}, x === 0 ? '0' : fmt(x, 2)));
-  }
+  });
   s.append(svg('text', {x: (L + W) / 2, y: H - 4, class: 'tick', 'text-anchor': 'middle'}, xlabel));
   s.append(svg('text', {x: 12, y: Tp + (H - Tp - B) / 2, class: 'tick', transform: `rotate(-90 12 ${Tp + (H - Tp - B) / 2})`,
     'text-anchor': 'middle'}, ylabel));
@@ -680,7 +700,7 @@ function perExample(m) {
   }
 }
 {
-  const s = section('Validation curves', 'curves');
+  const s = section(REPORT.command === 'decompose' ? 'Curves' : 'Validation curves', 'curves');
   let any = false;
   if (REPORT.smoothness_curve && REPORT.smoothness_curve.length) {
     s.append(curveChart('smoothness (lambda_s), ' + (REPORT.smoothness_validation || ''), [
@@ -708,6 +728,33 @@ function perExample(m) {
       {name: 'validation erms', points: REPORT.mwe.curve.map((p) => [p.lambda, p.validation_erms])},
       {name: 'training erms', points: REPORT.mwe.curve.map((p) => [p.lambda, p.training_erms])}],
     REPORT.mwe.lambda, 'ridge lambda', 'erms'));
+    any = true;
+  }
+  if (REPORT.bone_curve && REPORT.bone_curve.length) {
+    s.append(curveChart('bone count, on ' + REPORT.bone_validation_frames + ' held-out frames (' +
+      (REPORT.summary || {}).bones_rule + ')', [
+      {name: 'held-out rmse', points: REPORT.bone_curve.map((p) => [p.bones, p.holdout_rmse])},
+      {name: 'training rmse', points: REPORT.bone_curve.map((p) => [p.bones, p.training_rmse])}],
+    (REPORT.summary || {}).bones, 'bones', 'rmse'));
+    any = true;
+  }
+  if (REPORT.iterations && REPORT.iterations.length) {
+    // Not a choice by validation: how the alternation went, the kept iteration marked.
+    const series = [{name: 'training rmse', points: REPORT.iterations.map((p) => [p.iteration, p.training_rmse])}];
+    if (REPORT.iterations.some((p) => p.holdout_rmse !== null)) {
+      series.push({name: 'held-out rmse', points: REPORT.iterations.map((p) => [p.iteration, p.holdout_rmse])});
+    }
+    s.append(curveChart('decomposition, per iteration (' + (REPORT.summary || {}).termination + ')', series,
+      (REPORT.summary || {}).best_iteration, 'iteration', 'rmse', true));
+    any = true;
+  }
+  if (REPORT.skeleton_poses && REPORT.skeleton_poses.training_rmse && REPORT.skeleton_poses.training_rmse.length) {
+    const p = REPORT.skeleton_poses;
+    const series = [{name: 'training rmse', points: p.training_rmse.map((v, i) => [i + 1, v])}];
+    if ((p.holdout_rmse || []).some((v) => v !== null)) {
+      series.push({name: 'held-out rmse', points: p.holdout_rmse.map((v, i) => [i + 1, v])});
+    }
+    s.append(curveChart('skeleton poses, per alternation', series, null, 'alternation', 'rmse', true));
     any = true;
   }
   if (!any) s.append(el('p', {}, 'No option was chosen by validation in this run.'));
@@ -815,7 +862,7 @@ if (hash.has('selftest')) {
   }
   const out = {rest, picked, dominant, mwe, base, orbit: orbitTest, options: [...exampleSelect.options].map((o) => o.textContent),
     colour_modes: COLOUR_MODES.map((m) => m[0]), sections: [...document.querySelectorAll('section')].map((x) => x.id),
-    charts: document.querySelectorAll('svg.chart').length, ready_ms: state.ready_ms, script_ms: state.script_ms,
+    charts: document.querySelectorAll('svg.chart').length, chart_list: state.chart_list, facts: state.facts, ready_ms: state.ready_ms, script_ms: state.script_ms,
     timings_ms: state.timings_ms};
   document.getElementById('skinfit-state').textContent = JSON.stringify(out);
   // Also on the console: Firefox prints it on stdout with the preference

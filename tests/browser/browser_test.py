@@ -347,6 +347,44 @@ def check_helpers_and_mwe(args, work, check):
     check_motion(args, work, os.path.join(work, "hm.glb"), data, st.get("motion_state"), len(helpers), check)
 
 
+def check_decompose_page(args, work, check):
+    """A decomposition's page (--bones auto on a sequence without held-out
+    frames) shows its own summary rows (bones and how they were chosen,
+    iterations; not a fit's "vertices solved") and the curves its choices came
+    from: the bone-count curve, one point per count tried, and the error per
+    iteration, one point per iteration of the report."""
+    m = json.load(open(os.path.join(work, "set", "manifest.json")))
+    seq = {"skinfit_sequence": 1, "rest": os.path.join(args.fixtures, "gltf", "CesiumMan.glb"), "fps": 24,
+           "frames": [{"name": e["name"], "target": os.path.join(work, "set", e["target"])} for e in m["examples"]]}
+    path = os.path.join(work, "sequence.json")
+    json.dump(seq, open(path, "w"))
+    page = os.path.join(work, "decompose.html")
+    run([args.skinfit, "decompose", path, "--bones", "auto", "--max-bones", "8", "--out",
+         os.path.join(work, "decomposed.glb"), "--report", os.path.join(work, "decomposed.json"), "--html", page, "-q"])
+    report = json.load(open(os.path.join(work, "decomposed.json")))
+    st = chromium_state(args.chromium, page)
+    check(st is not None, "decompose: the page wrote its state")
+    if st is None:
+        return
+    facts = dict((k, v) for k, v in st["facts"])
+    summary = report["summary"]
+    check(facts.get("bones") == "%d (%s)" % (summary["bones"], summary["bones_rule"]) and
+          facts.get("iterations") == "%d (best %d)" % (summary["iterations"], summary["best_iteration"]) and
+          "vertices solved" not in facts and "eligible joints" not in facts,
+          "decompose: the summary shows the bones (%s) and iterations (%s), no fit-only rows: %s" %
+          (facts.get("bones"), facts.get("iterations"), sorted(facts)))
+    charts = [(c["title"], c["points"]) for c in st["chart_list"]]
+    bone = [p for t, p in charts if t.startswith("bone count")]
+    its = [p for t, p in charts if t.startswith("decomposition, per iteration")]
+    n_bones, n_its = len(report["bone_curve"]), len(report["iterations"])
+    check(bone == [[n_bones, n_bones]] and its == [[n_its]],
+          "decompose: the bone-count curve (%d counts tried: held-out and training rmse) and the per-iteration error "
+          "(%d iterations) are drawn with every point: %s" % (n_bones, n_its, charts))
+    check(len(report["bone_curve"]) >= 3 and report["bone_validation_frames"] > 0,
+          "decompose: the choice tried %d counts on %d held-out frames" %
+          (len(report["bone_curve"]), report["bone_validation_frames"]))
+
+
 def obj_at(args, rig, seconds, out):
     run([args.skinfit, "pose", "-q", "--rig", rig, "--clip", "rom", "--times", repr(seconds), "--out", out])
     return obj_positions(out)
@@ -425,6 +463,7 @@ def main():
                   "firefox and chromium compute the same rmse (%.12g, %.12g)" %
                   (fst["picked"]["example_rmse"], st["picked"]["example_rmse"]))
     check_helpers_and_mwe(args, work, check)
+    check_decompose_page(args, work, check)
     rest = st["rest"]
 
     # The default view, against the reference image.
