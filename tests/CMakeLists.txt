@@ -90,7 +90,7 @@ skinfit_test(solver_test
   solver/validation_test.cc
   solver/weight_fit_test.cc)
 
-skinfit_test(pipeline_test pipeline/decompose_options_test.cc pipeline/fit_job_test.cc pipeline/fit_options_test.cc pipeline/html_report_test.cc
+skinfit_test(pipeline_test pipeline/decompose_options_test.cc pipeline/jobs_test.cc pipeline/fit_job_test.cc pipeline/fit_options_test.cc pipeline/html_report_test.cc
   pipeline/rom_job_test.cc)
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
