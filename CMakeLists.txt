@@ -220,7 +220,7 @@ set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS 
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/decompose_command.cc cli/fit_commands.cc
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/decompose_command.cc cli/eval_command.cc cli/fit_command.cc cli/synth_command.cc
   cli/helpers_bake_command.cc cli/rom_command.cc
   cli/progress.cc)
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)

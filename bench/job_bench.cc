@@ -42,7 +42,7 @@ const std::string& FoxSet() {
     fs::create_directories(root);
     SynthArgs a;
     a.rig = std::string(SKINFIT_SOURCE_DIR) + "/fixtures/gltf/Fox.glb";
-    a.job.random = 100;
+    a.options.emplace_back("random", OptionValue::Integer(100));
     a.out = (root / "fox100").string();
     a.common.quiet = true;
     std::ostringstream out, err;

@@ -79,7 +79,7 @@ struct PoseArgs {
 struct SynthArgs {
   std::string rig;   // a skinned glTF (its weights are the known answer)
   std::string mesh;  // skinned mesh node name or index ("" = the only one)
-  SynthJobOptions job;  // the poses, the deformer, noise and holdout (pipeline/synth_job.h)
+  OptionValues options;  // the poses, the deformer, noise and holdout, by key (SynthOptionTable, pipeline/synth_job.h)
   std::string out;   // a new (or empty) folder
   CommonFlags common;
 };
@@ -95,9 +95,6 @@ struct FitArgs {
   CommonFlags common;
 };
 
-// FitArgs -> FitJobOptions (the outputs' names checked, the options set
-// from the table); "" or the usage error.
-std::string FitJobOptionsFromArgs(const FitArgs& args, FitJobOptions* options);
 
 // skinfit batch: the fits of a job list (JSON lines: {"name", "manifest",
 // "options"}), this task's share of them, in process (cli/batch_command.cc).
@@ -160,7 +157,7 @@ struct RomArgs {
   std::string rig;   // a glTF, FBX or Collada rig
   std::string mesh;  // its skinned mesh node name or index ("" = the only one)
   std::string out;   // ROM.glb / .gltf / .fbx; the frames' listing beside it (ROM.json)
-  RomJobOptions job;
+  OptionValues options;  // by key, as given (RomOptionTable, pipeline/rom_job.h)
   CommonFlags common;
 };
 

@@ -7,8 +7,8 @@
 
 #include "cli/commands.h"
 #include "cli/progress.h"
-#include "io/rig_reader.h"
 #include "io/file_kind.h"
+#include "io/rig_reader.h"
 #include "io/sequence.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"
@@ -123,6 +123,8 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   s = RunDecomposeJob(seq, options, &result);
   progress.Finish();
   if (args.common.verbose && !args.common.quiet) err << result.BriefReport();
+  PrintWarnings(result.solve.warnings, args.common, err);
+  PrintWarnings(result.warnings, args.common, err);  // the writer's among them
   if (!s.ok()) return Fail(s, err);
   context.manifest = args.sequence;
   context.output = out_.out;

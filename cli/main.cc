@@ -86,35 +86,7 @@ CLI::App* AddSynth(CLI::App* app, skinfit::SynthArgs& synth) {
   CLI::App* synth_cmd = app->add_subcommand("synth", "Make an example set with a known answer from a skinned glTF");
   synth_cmd->add_option("--rig", synth.rig, "A skinned glTF; its weights are the known answer")->required();
   synth_cmd->add_option("--mesh", synth.mesh, "Skinned mesh node name or index (when there are several)");
-  skinfit::SynthJobOptions& job = synth.job;
-  synth_cmd->add_option("--clip", job.clip, "Poses from this animation (name or index) ...");
-  synth_cmd->add_option("--count", job.count, "... at this many evenly spaced times (default 20)");
-  synth_cmd->add_option("--bvh", job.bvh, "Poses from this BVH (joints matched by name) ...");
-  synth_cmd->add_option("--frames", job.frames, "... frames FIRST:LAST[:STEP] (0-based, inclusive)");
-  synth_cmd->add_option("--random", job.random, "Or this many random poses ...");
-  synth_cmd->add_option("--max-angle", job.max_angle, "... turning every joint by up to DEG degrees (default 45)");
-  synth_cmd->add_option("--still-joints", job.still_joints,
-                        "... except these joints and those under them (comma-separated), which turn by up to "
-                        "--still-angle only: a narrow motion, like an idle")
-      ->delimiter(',');
-  synth_cmd->add_option("--still-angle", job.still_angle, "... DEG degrees (default 2)");
-  synth_cmd->add_option("--seed", job.seed, "Seed of the random poses and noise (default 1)");
-  synth_cmd->add_option("--deform", job.deform,
-                        "lbs, dqs, twist / bulge (LBS plus a known helper bone that LBS alone cannot reach), or "
-                        "spread-twist / muscle / arm (no helper model: the child's twist spread along the joint's "
-                        "bone, the parent segment swelling with the joint's bend, or both), own-twist / "
-                        "one-sided-muscle / slide / arm3 (the joint's own twist spread down its bone, the swelling on "
-                        "one side and linear in the bend, the skin sliding along the parent bone with the bend; arm3: "
-                        "the first two)");
-  synth_cmd->add_option("--helper-joint", job.helper_joint,
-                        "twist / bulge: the joint; the others: the elbow-like joint (default: the "
-                        "one with most weight)");
-  synth_cmd->add_option("--noise", job.noise, "Gaussian noise per coordinate, as a fraction of the bbox diagonal");
-  synth_cmd->add_option("--holdout-every", job.holdout_every, "Hold out every N-th example (default 5; 0 = none)");
-  synth_cmd->add_option("--holdout-clips", job.holdout_clips,
-                        "With --clip: also make --count examples of each of these clips (comma-separated), held out "
-                        "instead of every N-th: a test on motions the fit never sees")
-      ->delimiter(',');
+  AddOptionFlags(synth_cmd, TableRows(skinfit::SynthOptionTable()), &synth.options);
   synth_cmd->add_option("--out", synth.out, "A new or empty folder: manifest.json, targets/, truth_weights.json")
       ->required();
   AddCommon(synth_cmd, &synth.common);
@@ -246,19 +218,7 @@ CLI::App* AddRom(CLI::App* app, skinfit::RomArgs& r) {
   cmd->add_option("--mesh", r.mesh, "Skinned mesh node name or index (default: the only one)");
   cmd->add_option("--out", r.out, "ROM.glb, .gltf or .fbx (the rig with the animation \"rom\"); ROM.json beside it lists "
                   "the frames")->required();
-  skinfit::RomJobOptions& o = r.job;
-  cmd->add_option("--angle", o.angle_degrees, "Each joint's turn each way about each local axis, degrees (without --from)")
-      ->default_str("45");
-  cmd->add_option("--from", o.from, "Clips of the rig (names or indices) whose turns give each joint's range, and whose "
-                  "poses are perturbed")->delimiter(',');
-  cmd->add_option("--steps", o.steps, "Frames per direction of a single-joint turn")->default_str("2");
-  cmd->add_option("--min-angle", o.min_degrees, "With --from: leave out a direction turned less, degrees")
-      ->default_str("5");
-  cmd->add_flag("!--no-chains", o.chains, "Leave out the frames that turn a chain of joints together");
-  cmd->add_option("--around", o.around, "With --from: perturbed poses per clip")->default_str("8");
-  cmd->add_option("--around-angle", o.around_degrees, "Their extra turn per joint at most, degrees")->default_str("15");
-  cmd->add_option("--seed", o.seed, "Seed of the perturbations")->default_str("1");
-  cmd->add_option("--fps", o.fps, "Frame i is keyed at i / fps")->default_str("24");
+  AddOptionFlags(cmd, TableRows(skinfit::RomOptionTable()), &r.options);
   AddCommon(cmd, &r.common);
   return cmd;
 }

@@ -59,4 +59,16 @@ void PrintMetricsRow(const std::string& label, const SetMetrics& m, std::ostream
       << cell(held, held.distortion_percent) << "\n";
 }
 
+void PrintRangeOfMotion(const RangeOfMotionReport& r, const Skeleton& sk, std::ostream& out) {
+  int flagged = 0, worst = -1;
+  for (size_t i = 0; i < r.joints.size(); ++i) {
+    flagged += r.joints[i].flagged ? 1 : 0;
+    if (worst < 0 || r.joints[i].max_relative > r.joints[worst].max_relative) worst = static_cast<int>(i);
+  }
+  out << "  range of motion (no ground truth): up to " << std::setprecision(3) << 100 * r.max_relative
+      << "% of the diagonal from the input weights";
+  if (worst >= 0) out << ", most at " << sk.names[r.joints[worst].joint];
+  out << "; " << flagged << " joints flagged\n";
+}
+
 }  // namespace skinfit

@@ -6,7 +6,9 @@
 #include <iosfwd>
 #include <string>
 
+#include "model/skeleton.h"
 #include "solver/evaluation.h"
+#include "solver/range_of_motion.h"
 
 namespace skinfit {
 
@@ -30,6 +32,10 @@ class ProgressPrinter {
 // erms, held-out max / diagonal, held-out distortion; "-" for an empty set).
 void PrintMetricsHeader(std::ostream& out);
 void PrintMetricsRow(const std::string& label, const SetMetrics& m, std::ostream& out);
+
+// One line on a range-of-motion check (fit, eval): how far from the input
+// weights, where most, how many joints flagged.
+void PrintRangeOfMotion(const RangeOfMotionReport& r, const Skeleton& skeleton, std::ostream& out);
 
 }  // namespace skinfit
 

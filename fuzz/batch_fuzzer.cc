@@ -1,7 +1,7 @@
 // libFuzzer harness: a batch's own files through the readers that must not
 // trust them: the bytes as a job list (io/batch_files.h), as a previous
 // status file (the skip check) and as a status file in batch-report's
-// summary. (A job's options go on to FitJobOptionsFromArgs, which the CLI
+// summary. (A job's options go on to the fit's option table (pipeline/batch_job.cc), which the CLI
 // tests cover: the fuzz tree builds the readers only.)
 #include <cstdint>
 #include <string>

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "io/manifest.h"
+#include "io/sequence.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

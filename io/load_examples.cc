@@ -1,4 +1,4 @@
-#include "io/manifest.h"
+#include "io/load_examples.h"
 
 #include <fnmatch.h>
 

@@ -10,6 +10,7 @@
 #include "io/file_kind.h"
 #include "io/manifest.h"
 #include "io/messages.h"
+#include "io/sequence.h"
 #include "io/text_util.h"
 #include "model/work_limits.h"
 

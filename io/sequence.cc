@@ -6,6 +6,7 @@
 #include "io/file_kind.h"
 #include "io/gltf_target.h"
 #include "io/input_files.h"
+#include "io/load_examples.h"
 #include "io/npy.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"

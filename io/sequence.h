@@ -14,6 +14,21 @@
 
 namespace skinfit {
 
+// A mesh sequence (`skinfit decompose`; docs/reference.md "Sequence"): the
+// rest mesh and frames whose targets are read as a manifest's (OBJ, glTF,
+// FBX or .npy, target_rest, target_space, holdout).
+struct SequenceFile {
+  std::string rest;         // OBJ, glTF / FBX / Collada (a skinned mesh or mesh node), or .npy
+  std::string rest_object;  // which object, mesh node or skinned mesh ("" = the only one)
+  // The frames as a manifest's examples (no poses), with the file's path
+  // and folder, fps, holdout, target_object, target_rest and target_space.
+  Manifest frames;
+};
+
+// Parses and checks a sequence file; errors name the file and the field or
+// frame (and the line for JSON syntax).
+Status ParseSequence(const std::string& text, const std::string& path, SequenceFile* out);
+
 struct LoadedSequence {
   SequenceFile file;
   // The rest mesh in world space (a skinned glTF's mesh at its rest pose);

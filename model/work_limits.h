@@ -20,6 +20,8 @@ constexpr int kMaxSmoothingPasses = 100;
 constexpr int kMaxRestRefinementIterations = 100;
 // Values of a smoothness, prior-strength or MWE-ridge grid.
 constexpr int kMaxGridValues = 32;
+// Examples `synth` makes (its --count per clip, --random).
+constexpr int kMaxSynthExamples = 100000;
 // Worker threads.
 constexpr int kMaxThreads = 1024;
 // Vertex-frames (frames x vertices) of a sequence `decompose` reads

@@ -9,18 +9,13 @@ const OptionTable<BindJobOptions>& BindOptionTable() {
   using T = OptionType;
   static const OptionTable<O> table([] {
     std::vector<JobOption<O>> t;
-    t.push_back({{"max_influences", "k", T::kInteger, 1, 8, {}, "K, the most influences per vertex"},
-                 [](const O& o) { return std::to_string(o.bind.max_influences); },
-                 [](const OptionValue& v, O* o) { o->bind.max_influences = static_cast<int>(OptionInteger(v)); },
-                 [](const O& o) { return nlohmann::json(o.bind.max_influences); }});
+    t.push_back(MaxInfluencesOption<O>([](auto& o) -> auto& { return o.bind.max_influences; }));
     t.push_back({{"heat", "", T::kNumberAbove, 0, 1e30, {},
                   "The heat constant c of H = c / d^2 (larger binds each vertex more to its nearest bone)"},
                  [](const O& o) { return NumberText(o.bind.heat); },
                  [](const OptionValue& v, O* o) { o->bind.heat = OptionNumber(v); },
                  [](const O& o) { return nlohmann::json(o.bind.heat); }});
-    t.push_back({{"weights_format", "", T::kChoice, 0, 0, {"float", "u16", "u8"}, "How the glTF stores WEIGHTS_n"},
-                 [](const O& o) { return std::string(WeightsFormatName(o.write.weights_format)); },
-                 [](const OptionValue& v, O* o) { ParseWeightsFormat(v.text, &o->write.weights_format); }});
+    t.push_back(WeightsFormatOption<O>([](auto& o) -> auto& { return o.write.weights_format; }));
     return t;
   }());
   return table;

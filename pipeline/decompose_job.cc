@@ -200,6 +200,7 @@ Status DecomposeStages(const LoadedSequence& in, const DecomposeJobOptions& o, D
     s = MakeGltfAsset(d.rig, &r.asset, {r.clip});
     Warnings w;
     if (s.ok()) s = WriteGltfToString(r.asset, o.binary, o.write, &r.gltf, &w);
+    r.warnings.insert(r.warnings.end(), w.begin(), w.end());  // the writer's (u8 weights rounded, ...)
     GltfAsset back;
     if (s.ok()) s = ParseGltf(r.gltf, "decomposed.glb", "", &back, nullptr);
     if (s.ok() && (back.skinned_meshes.size() != 1 || back.skinned_meshes[0].clips.size() != 1)) {

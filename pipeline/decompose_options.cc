@@ -10,26 +10,18 @@ namespace {
 using T = OptionType;
 
 // The options both forms share: `k(o)` and `write(o)` are the form's K and
-// glTF write options (generic lambdas, for const and mutable O alike).
+// weights' storage (generic lambdas, for const and mutable O alike).
 template <typename O, typename K, typename W>
 void AddShared(std::vector<JobOption<O>>* t, K k, W write) {
-  t->push_back({{"max_influences", "k", T::kInteger, 1, 8, {}, "K, the most bones per vertex"},
-                [=](const O& o) { return std::to_string(k(o)); },
-                [=](const OptionValue& v, O* o) { k(*o) = static_cast<int>(OptionInteger(v)); },
-                [=](const O& o) { return nlohmann::json(k(o)); }});
-  t->push_back({{"weights_format", "", T::kChoice, 0, 0, {"float", "u16", "u8"}, "How the glTF stores WEIGHTS_n"},
-                [=](const O& o) { return std::string(WeightsFormatName(write(o).weights_format)); },
-                [=](const OptionValue& v, O* o) { ParseWeightsFormat(v.text, &write(*o).weights_format); },
-                [=](const O& o) { return nlohmann::json(WeightsFormatName(write(o).weights_format)); }});
+  t->push_back(MaxInfluencesOption<O>(k, "K, the most bones per vertex"));
+  t->push_back(WeightsFormatOption<O>(write));
+  t->back().report = [write](const O& o) { return nlohmann::json(WeightsFormatName(write(o))); };
   t->push_back({{"max_vertex_frames", "", T::kInteger, 1, static_cast<double>(kMaxVertexFramesCeiling), {},
                  "Refuse a sequence of more frames x vertices, before reading its frames (memory: "
                  "docs/reference.md, Limits)"},
                 [](const O& o) { return std::to_string(o.max_vertex_frames); },
                 [](const OptionValue& v, O* o) { o->max_vertex_frames = OptionInteger(v); }});
-  t->push_back({{"threads", "", T::kInteger, 0, kMaxThreads, {},
-                 "Worker threads, 0 = all cores; results do not depend on it"},
-                [](const O& o) { return std::to_string(o.threads); },
-                [](const OptionValue& v, O* o) { o->threads = static_cast<int>(OptionInteger(v)); }});
+  t->push_back(ThreadsOption<O>([](auto& o) -> auto& { return o.threads; }));
 }
 
 std::vector<JobOption<DecomposeJobOptions>> FlatTable() {
@@ -81,7 +73,7 @@ std::vector<JobOption<DecomposeJobOptions>> FlatTable() {
                [](const O& o) { return std::to_string(o.solve.seed); },
                [](const OptionValue& v, O* o) { o->solve.seed = static_cast<unsigned>(OptionInteger(v)); },
                [](const O& o) { return nlohmann::json(o.solve.seed); }});
-  AddShared<O>(&t, [](auto& o) -> auto& { return o.solve.max_influences; }, [](auto& o) -> auto& { return o.write; });
+  AddShared<O>(&t, [](auto& o) -> auto& { return o.solve.max_influences; }, [](auto& o) -> auto& { return o.write.weights_format; });
   return t;
 }
 
@@ -93,7 +85,7 @@ std::vector<JobOption<DecomposeRigJobOptions>> RigTable() {
                [](const O& o) { return std::to_string(o.free_helpers); },
                [](const OptionValue& v, O* o) { o->free_helpers = static_cast<int>(OptionInteger(v)); }});
   AddShared<O>(&t, [](auto& o) -> auto& { return o.fit.weights.max_influences; },
-               [](auto& o) -> auto& { return o.fit.write; });
+               [](auto& o) -> auto& { return o.fit.write.weights_format; });
   return t;
 }
 

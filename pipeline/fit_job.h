@@ -26,9 +26,10 @@
 
 #include "io/gltf_reader.h"
 #include "io/gltf_writer.h"
-#include "io/manifest.h"
+#include "io/load_examples.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "model/work_limits.h"
 #include "solver/bind.h"
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
@@ -37,7 +38,6 @@
 #include "solver/range_of_motion.h"
 #include "solver/stage_summary.h"
 #include "solver/weight_fit.h"
-#include "model/work_limits.h"
 
 namespace skinfit {
 

@@ -17,9 +17,7 @@ std::vector<FitOption> MakeTable() {
   using T = OptionType;
   std::vector<FitOption> t;
   auto add = [&](FitOption o) { t.push_back(std::move(o)); };
-  add({"max_influences", "k", T::kInteger, 1, 8, {}, "K, the most influences per vertex",
-       [](const FitJobOptions& o) { return std::to_string(o.weights.max_influences); },
-       [](const OptionValue& v, FitJobOptions* o) { o->weights.max_influences = static_cast<int>(OptionInteger(v)); }});
+  add(MaxInfluencesOption<FitJobOptions>([](auto& o) -> auto& { return o.weights.max_influences; }));
   add({"smooth", "", T::kNumberOrAuto, 0, 1e30, {},
        "lambda_s, the smoothness weight, or auto: chosen from the smoothness grid (0, 1e-6 ... 1e-2) by the error "
        "on every 4th training example",
@@ -83,13 +81,8 @@ std::vector<FitOption> MakeTable() {
          o->weights.locked_vertices.clear();
          for (const OptionValue& item : OptionItems(v, true)) o->weights.locked_vertices.push_back(static_cast<int>(OptionInteger(item)));
        }});
-  add({"threads", "", T::kInteger, 0, kMaxThreads, {},
-       "Worker threads, 0 = all cores; results do not depend on it",
-       [](const FitJobOptions& o) { return std::to_string(o.threads); },
-       [](const OptionValue& v, FitJobOptions* o) { o->threads = static_cast<int>(OptionInteger(v)); }});
-  add({"weights_format", "", T::kChoice, 0, 0, {"float", "u16", "u8"}, "How the glTF stores WEIGHTS_n",
-       [](const FitJobOptions& o) { return std::string(WeightsFormatName(o.write.weights_format)); },
-       [](const OptionValue& v, FitJobOptions* o) { ParseWeightsFormat(v.text, &o->write.weights_format); }});
+  add(ThreadsOption<FitJobOptions>([](auto& o) -> auto& { return o.threads; }));
+  add(WeightsFormatOption<FitJobOptions>([](auto& o) -> auto& { return o.write.weights_format; }));
   add({"helpers", "", T::kHelperCount, 0, kMaxHelpers, {},
        "none, auto (up to " + std::to_string(kAutoHelperCount) +
            ") or N: place up to N helper bones where the residual is largest, each kept only if the validation "
@@ -132,10 +125,7 @@ const OptionTable<EvalJobOptions>& EvalOptionTable() {
   using O = EvalJobOptions;
   static const OptionTable<O> table([] {
     std::vector<JobOption<O>> t;
-    t.push_back({{"threads", "", OptionType::kInteger, 0, kMaxThreads, {},
-                  "Worker threads, 0 = all cores; results do not depend on it"},
-                 [](const O& o) { return std::to_string(o.threads); },
-                 [](const OptionValue& v, O* o) { o->threads = static_cast<int>(OptionInteger(v)); }});
+    t.push_back(ThreadsOption<O>([](auto& o) -> auto& { return o.threads; }));
     t.push_back({{"rom", "", OptionType::kFlag, 0, 0, {},
                   "Range-of-motion check: compare with the manifest's rig with each joint turned +-45 degrees alone "
                   "and in random poses (a guard, no ground truth)"},

@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "io/manifest.h"
+#include "io/load_examples.h"
 #include "model/status.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/fit_job.h"

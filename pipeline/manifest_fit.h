@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "io/manifest.h"
+#include "io/load_examples.h"
 #include "io/uri_rule.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/job_outputs.h"

@@ -179,6 +179,8 @@ bool Fits(const OptionSpec& o, const OptionValue& v, std::string* detail) {
     case OptionType::kCountOrAuto:
       if (v.IsWord("auto")) return true;
       return AsInteger(Spelled(v), &i) && i >= o.min && i <= o.max;
+    case OptionType::kText:
+      return v.kind == OptionValue::Kind::kText;
     case OptionType::kNumber:
       return AsNumber(v, &x) && std::isfinite(x) && x >= o.min && x <= o.max;
     case OptionType::kNumberAbove:
@@ -250,6 +252,8 @@ std::string OptionSpec::Accepts() const {
   switch (type) {
     case OptionType::kInteger:
       return range("an integer");
+    case OptionType::kText:
+      return "text";
     case OptionType::kNumber:
       return range("a number");
     case OptionType::kNumberAbove:

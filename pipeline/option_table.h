@@ -19,6 +19,9 @@
 #include <utility>
 #include <vector>
 
+#include "io/gltf_writer.h"
+#include "model/work_limits.h"
+
 namespace skinfit {
 
 // A value as a front end received it: text from a command line (any type
@@ -58,6 +61,7 @@ using OptionValues = std::vector<std::pair<std::string, OptionValue>>;
 
 enum class OptionType {
   kInteger,       // an integer in [min, max]
+  kText,          // any text (a name, a path, a range)
   kNumber,        // a finite number in [min, max]
   kNumberAbove,   // a finite number in (min, max]
   kNumberOrAuto,  // "auto" or a finite number in [min, max]
@@ -121,9 +125,33 @@ struct JobOption : OptionSpec {
   std::string HelpWithDefault() const {
     if (type == OptionType::kFlag) return help;
     const std::string d = Default();
+    if (type == OptionType::kText) return help + (d.empty() ? "" : " (default " + d + ")");
     return help + "; " + Accepts() + (d.empty() ? "" : " (default " + d + ")");
   }
 };
+
+// Options several jobs have, on the field `field(o)` gives (a generic
+// lambda, called with const and mutable O: [](auto& o) -> auto& {...}).
+template <typename O, typename F>
+JobOption<O> MaxInfluencesOption(F field, const char* help = "K, the most influences per vertex") {
+  return {{"max_influences", "k", OptionType::kInteger, 1, 8, {}, help},
+          [field](const O& o) { return std::to_string(field(o)); },
+          [field](const OptionValue& v, O* o) { field(*o) = static_cast<int>(OptionInteger(v)); },
+          [field](const O& o) { return nlohmann::json(field(o)); }};
+}
+template <typename O, typename F>
+JobOption<O> WeightsFormatOption(F field) {
+  return {{"weights_format", "", OptionType::kChoice, 0, 0, {"float", "u16", "u8"}, "How the glTF stores WEIGHTS_n"},
+          [field](const O& o) { return std::string(WeightsFormatName(field(o))); },
+          [field](const OptionValue& v, O* o) { ParseWeightsFormat(v.text, &field(*o)); }};
+}
+template <typename O, typename F>
+JobOption<O> ThreadsOption(F field) {
+  return {{"threads", "", OptionType::kInteger, 0, kMaxThreads, {},
+           "Worker threads, 0 = all cores; results do not depend on it"},
+          [field](const O& o) { return std::to_string(field(o)); },
+          [field](const OptionValue& v, O* o) { field(*o) = static_cast<int>(OptionInteger(v)); }};
+}
 
 // A job's options: O is its options struct, with bool IsValid(std::string*).
 template <typename O>
@@ -155,17 +183,23 @@ class OptionTable {
   }
 
   // Options given by key, in the caller's order: each found in the table
-  // (else UnknownOptionMessage), set, and the whole checked with
-  // O::IsValid. `shown` makes the name a message uses from the key as
-  // written. "" or the first error.
-  std::string Apply(const OptionValues& values, const std::function<std::string(const std::string& key)>& shown,
-                    O* options) const {
+  // (else UnknownOptionMessage) and set. `shown` makes the name a message
+  // uses from the key as written. "" or the first error.
+  std::string SetAll(const OptionValues& values, const std::function<std::string(const std::string& key)>& shown,
+                     O* options) const {
     for (const auto& [key, value] : values) {
       const Option* option = Find(key);
       if (option == nullptr) return UnknownOptionMessage(key, Names());
       const std::string error = Set(*option, value, shown(key), options);
       if (!error.empty()) return error;
     }
+    return "";
+  }
+
+  // SetAll, then the whole checked with O::IsValid.
+  std::string Apply(const OptionValues& values, const std::function<std::string(const std::string& key)>& shown,
+                    O* options) const {
+    if (std::string e = SetAll(values, shown, options); !e.empty()) return e;
     std::string error;
     if (!options->IsValid(&error)) return error;
     return "";

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "io/gltf_reader.h"
-#include "io/manifest.h"
+#include "io/load_examples.h"
 #include "pipeline/fit_job.h"
 #include "solver/evaluation.h"
 

@@ -210,6 +210,49 @@ Status RomPoses(const Rig& rig, const RomJobOptions& o, RomJobResult* result) {
   return RomFrames(rig, {}, o, result);
 }
 
+const OptionTable<RomJobOptions>& RomOptionTable() {
+  using O = RomJobOptions;
+  using T = OptionType;
+  static const OptionTable<O> table([] {
+    std::vector<JobOption<O>> t;
+    auto number = [&](const char* name, T type, double lo, double hi, const char* help, double O::*field) {
+      t.push_back({{name, "", type, lo, hi, {}, help}, [field](const O& o) { return NumberText(o.*field); },
+                   [field](const OptionValue& v, O* o) { o->*field = OptionNumber(v); }});
+    };
+    auto integer = [&](const char* name, double lo, double hi, const char* help, int O::*field) {
+      t.push_back({{name, "", T::kInteger, lo, hi, {}, help}, [field](const O& o) { return std::to_string(o.*field); },
+                   [field](const OptionValue& v, O* o) { o->*field = static_cast<int>(OptionInteger(v)); }});
+    };
+    number("angle", T::kNumberAbove, 0, 180,
+           "Each joint's turn each way about each local axis, degrees (without from)", &O::angle_degrees);
+    t.push_back({{"from", "", T::kNames, 0, 0, {},
+                  "Clips of the rig (names or indices) whose turns give each joint's range, and whose poses are "
+                  "perturbed"},
+                 [](const O& o) {
+                   std::string s;
+                   for (const std::string& c : o.from) s += (s.empty() ? "" : ",") + c;
+                   return s;
+                 },
+                 [](const OptionValue& v, O* o) {
+                   o->from.clear();
+                   for (const OptionValue& item : OptionItems(v, false)) o->from.push_back(item.text);
+                 }});
+    integer("steps", 1, 8, "Frames per direction of a single-joint turn", &O::steps);
+    number("min_angle", T::kNumber, 0, 180, "With from: leave out a direction turned less, degrees", &O::min_degrees);
+    t.push_back({{"no_chains", "", T::kFlag, 0, 0, {}, "Leave out the frames that turn a chain of joints together"},
+                 [](const O& o) { return std::string(o.chains ? "false" : "true"); },
+                 [](const OptionValue& v, O* o) { o->chains = !v.flag; }});
+    integer("around", 0, 1000, "With from: perturbed poses per clip", &O::around);
+    number("around_angle", T::kNumberAbove, 0, 180, "Their extra turn per joint at most, degrees", &O::around_degrees);
+    t.push_back({{"seed", "", T::kInteger, 0, 9007199254740991.0, {}, "Seed of the perturbations"},
+                 [](const O& o) { return std::to_string(o.seed); },
+                 [](const OptionValue& v, O* o) { o->seed = static_cast<uint64_t>(OptionInteger(v)); }});
+    number("fps", T::kNumber, 1e-3, 1e6, "Frame i is keyed at i / fps", &O::fps);
+    return t;
+  }());
+  return table;
+}
+
 bool RomJobOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;

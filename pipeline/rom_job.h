@@ -30,6 +30,7 @@
 #include "model/animation.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "pipeline/option_table.h"
 
 namespace skinfit {
 
@@ -49,6 +50,9 @@ struct RomJobOptions {
 
   bool IsValid(std::string* error) const;
 };
+
+// rom's options (pipeline/option_table.h): `skinfit rom`'s flags and help.
+const OptionTable<RomJobOptions>& RomOptionTable();
 
 struct RomTurn {
   int joint = -1;

@@ -6,6 +6,8 @@
 #include "io/helper_json.h"
 #include "io/rig_reader.h"
 #include "model/animation.h"
+#include "model/work_limits.h"
+#include "solver/stage_summary.h"
 #include "solver/synthesis.h"
 
 namespace skinfit {
@@ -183,6 +185,78 @@ Status SynthTargets(const SynthJobOptions& o, const Rig& rig, const std::string&
 
 }  // namespace
 
+namespace {
+
+std::string JoinedWith(const std::vector<std::string>& items) {
+  std::string s;
+  for (const std::string& i : items) s += (s.empty() ? "" : ",") + i;
+  return s;
+}
+
+}  // namespace
+
+const OptionTable<SynthJobOptions>& SynthOptionTable() {
+  using O = SynthJobOptions;
+  using T = OptionType;
+  static const OptionTable<O> table([] {
+    std::vector<JobOption<O>> t;
+    auto text = [&](const char* name, const char* help, std::string O::*field) {
+      t.push_back({{name, "", T::kText, 0, 0, {}, help}, [field](const O& o) { return o.*field; },
+                   [field](const OptionValue& v, O* o) { o->*field = v.text; }});
+    };
+    auto names = [&](const char* name, const char* help, std::vector<std::string> O::*field) {
+      t.push_back({{name, "", T::kNames, 0, 0, {}, help}, [field](const O& o) { return JoinedWith(o.*field); },
+                   [field](const OptionValue& v, O* o) {
+                     (o->*field).clear();
+                     for (const OptionValue& item : OptionItems(v, false)) (o->*field).push_back(item.text);
+                   }});
+    };
+    auto integer = [&](const char* name, double lo, double hi, const char* help, int O::*field) {
+      t.push_back({{name, "", T::kInteger, lo, hi, {}, help}, [field](const O& o) { return std::to_string(o.*field); },
+                   [field](const OptionValue& v, O* o) { o->*field = static_cast<int>(OptionInteger(v)); }});
+    };
+    auto number = [&](const char* name, T type, double lo, double hi, const char* help, double O::*field) {
+      t.push_back({{name, "", type, lo, hi, {}, help}, [field](const O& o) { return NumberText(o.*field); },
+                   [field](const OptionValue& v, O* o) { o->*field = OptionNumber(v); }});
+    };
+    text("clip", "Poses from this animation of the rig (name or index) ...", &O::clip);
+    integer("count", 1, kMaxSynthExamples, "... at this many evenly spaced times", &O::count);
+    names("holdout_clips",
+          "With clip: also this many examples of each of these clips, held out instead of every N-th: a test on "
+          "motions the fit never sees",
+          &O::holdout_clips);
+    text("bvh", "Or poses from this BVH (joints matched by name) ...", &O::bvh);
+    text("frames", "... its frames FIRST:LAST[:STEP] (0-based, inclusive)", &O::frames);
+    integer("random", 0, kMaxSynthExamples, "Or this many random poses ...", &O::random);
+    number("max_angle", T::kNumberAbove, 0, 180, "... turning every joint by up to this many degrees", &O::max_angle);
+    names("still_joints",
+          "... except these joints and those under them, which turn by up to still_angle only: a narrow motion, "
+          "like an idle",
+          &O::still_joints);
+    number("still_angle", T::kNumber, 0, 180, "... degrees", &O::still_angle);
+    t.push_back({{"seed", "", T::kInteger, 0, 9007199254740991.0, {}, "Seed of the random poses and the noise"},
+                 [](const O& o) { return std::to_string(o.seed); },
+                 [](const OptionValue& v, O* o) { o->seed = static_cast<uint64_t>(OptionInteger(v)); }});
+    t.push_back({{"deform", "", T::kChoice, 0, 0,
+                  {"lbs", "dqs", "twist", "bulge", "spread-twist", "muscle", "arm", "own-twist", "one-sided-muscle",
+                   "slide", "arm3"},
+                  "The deformer that makes the targets: LBS or DQS; twist / bulge: LBS plus a known helper bone that "
+                  "LBS alone cannot reach; spread-twist / muscle / arm (no helper model: the child's twist spread along the joint's bone, the parent "
+                  "segment swelling with the joint's bend, or both); own-twist / one-sided-muscle / slide / arm3 (the "
+                  "joint's own twist spread down its bone, the swelling on one side and linear in the bend, the skin "
+                  "sliding along the parent bone with the bend; arm3: the first two)"},
+                 [](const O& o) { return o.deform; }, [](const OptionValue& v, O* o) { o->deform = v.text; }});
+    text("helper_joint",
+         "twist / bulge: the joint; the others: the elbow-like joint (default: the one with most weight)",
+         &O::helper_joint);
+    number("noise", T::kNumber, 0, 1, "Gaussian noise per coordinate, as a fraction of the bounding-box diagonal",
+           &O::noise);
+    integer("holdout_every", 0, kMaxSynthExamples, "Hold out every N-th example (0 = none)", &O::holdout_every);
+    return t;
+  }());
+  return table;
+}
+
 bool SynthJobOptions::IsValid(std::string* error,
                               const std::function<std::string(const std::string& field)>& name) const {
   auto fail = [&](const std::string& m) {
@@ -200,8 +274,15 @@ bool SynthJobOptions::IsValid(std::string* error,
                 deform + "'");
   }
   if (!(noise >= 0)) return fail(n("noise") + " must be >= 0 (a fraction of the bounding-box diagonal)");
-  if (count < 1) return fail(n("count") + " must be >= 1");
-  if (holdout_every < 0) return fail(n("holdout_every") + " must be >= 0");
+  if (count < 1 || count > kMaxSynthExamples) {
+    return fail(n("count") + " must be 1 to " + std::to_string(kMaxSynthExamples));
+  }
+  if (random < 0 || random > kMaxSynthExamples) {
+    return fail(n("random") + " must be 0 to " + std::to_string(kMaxSynthExamples));
+  }
+  if (holdout_every < 0 || holdout_every > kMaxSynthExamples) {
+    return fail(n("holdout_every") + " must be 0 to " + std::to_string(kMaxSynthExamples));
+  }
   if (!bvh.empty() && frames.empty()) return fail(n("bvh") + " needs " + n("frames") + " FIRST:LAST");
   if (!holdout_clips.empty() && clip.empty()) return fail(n("holdout_clips") + " goes with " + n("clip"));
   if (!(max_angle > 0) || !std::isfinite(max_angle)) return fail(n("max_angle") + " must be > 0");

@@ -15,11 +15,12 @@
 #include <vector>
 
 #include "io/gltf_reader.h"
-#include "io/rig_reader.h"
 #include "io/manifest.h"
+#include "io/rig_reader.h"
 #include "model/pose.h"
 #include "model/rig.h"
 #include "model/status.h"
+#include "pipeline/option_table.h"
 #include "solver/stage_summary.h"
 
 namespace skinfit {
@@ -56,6 +57,10 @@ struct SynthJobOptions {
   bool IsValid(std::string* error,
                const std::function<std::string(const std::string& field)>& name = nullptr) const;
 };
+
+// synth's options (pipeline/option_table.h): `skinfit synth`'s flags and
+// help, Python's synth() keywords and the reference's list come from it.
+const OptionTable<SynthJobOptions>& SynthOptionTable();
 
 struct SynthJobResult {
   // The examples as a manifest describes them: names, poses (clip times,

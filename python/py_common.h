@@ -75,6 +75,15 @@ void ApplyKeywords(const py::kwargs& kw, const OptionTable<O>& table, const std:
   if (!error.empty()) BadArgument(error);
 }
 
+// A function's docstring: `intro`, then "Options:" and each option of
+// `table` with its help, what it accepts and its default.
+template <typename O>
+std::string KeywordDoc(const std::string& intro, const OptionTable<O>& table) {
+  std::string d = intro + " Options:";
+  for (const auto& o : table.options()) d += "\n  " + o.name + ": " + o.HelpWithDefault();
+  return d;
+}
+
 // A Python int argument from lo to hi, else BadInput naming it (not the
 // TypeError of a C++ int's overflow).
 long long IntArgument(py::handle value, const std::string& name, long long lo, long long hi);
@@ -105,9 +114,7 @@ struct PyRig {
 };
 
 // synth(rig, ...) and bind(rig, ...) (python/py_jobs.cc).
-py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::vector<std::string>& holdout_clips,
-               const std::string& bvh, const std::string& frames, int random, double max_angle, uint64_t seed,
-               const std::string& deform, const std::string& helper_joint, double noise, int holdout_every);
+py::dict Synth(const PyRig& r, const py::kwargs& kw);
 // decompose(rest, frames, **options): the Python-only keywords, then the
 // job's options by its table (pipeline/decompose_options.h).
 py::dict DecomposeArrays(py::handle rest, py::handle frames, const py::kwargs& kw);

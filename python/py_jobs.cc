@@ -5,6 +5,7 @@
 #include <map>
 
 #include "io/gltf_writer.h"
+#include "io/load_examples.h"
 #include "io/manifest.h"
 #include "io/messages.h"
 #include "pipeline/bind_job.h"
@@ -17,27 +18,13 @@ namespace skinfit {
 namespace python_module {
 
 
-// synth(rig, clip=, count=, ...): the example set with its known answer, as
-// arrays (pipeline/synth_job.h); nothing is written.
-py::dict Synth(const PyRig& r, const std::string& clip, int count, const std::vector<std::string>& holdout_clips,
-               const std::string& bvh, const std::string& frames, int random, double max_angle, uint64_t seed,
-               const std::string& deform, const std::string& helper_joint, double noise, int holdout_every) {
+// synth(rig, **options): the example set with its known answer, as arrays
+// (pipeline/synth_job.h); nothing is written.
+py::dict Synth(const PyRig& r, const py::kwargs& kw) {
   if (!r.asset) BadArgument(r.path + ": synth takes a skinned glTF rig (its weights are the known answer)");
   SynthJobOptions o;
-  o.clip = clip;
-  o.count = count;
-  o.holdout_clips = holdout_clips;
-  o.bvh = bvh;
-  o.frames = frames;
-  o.random = random;
-  o.max_angle = max_angle;
-  o.seed = seed;
-  o.deform = deform;
-  o.helper_joint = helper_joint;
-  o.noise = noise;
-  o.holdout_every = holdout_every;
-  std::string error;
-  if (!o.IsValid(&error)) BadArgument(error);
+  ApplyKeywords(kw, SynthOptionTable(), {}, &o);
+  const std::string bvh = o.bvh;
   SynthJobResult result;
   Status s;
   {

@@ -14,21 +14,21 @@
 #include <vector>
 
 #include "io/atomic_file.h"
-#include "io/rig_reader.h"
+#include "io/file_kind.h"
 #include "io/gltf_reader.h"
 #include "io/helper_json.h"
-#include "io/manifest.h"
+#include "io/load_examples.h"
+#include "io/rig_reader.h"
 #include "model/animation.h"
 #include "model/dqs.h"
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "model/work_limits.h"
+#include "pipeline/bind_job.h"
+#include "pipeline/decompose_options.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
 #include "pipeline/job_pages.h"
-#include "io/file_kind.h"
-#include "pipeline/bind_job.h"
-#include "pipeline/decompose_options.h"
 #include "pipeline/report.h"
 #include "pipeline/synth_job.h"
 #include "pipeline/version.h"
@@ -557,33 +557,26 @@ PYBIND11_MODULE(skinfit, m) {
         "prior_strength, prior_threshold, helpers, mode, threads, weights_format, rom, ...); progress=callable(stage, "
         "fraction) returning False cancels. Returns a FitResult.");
   m.def("fit_manifest", &FitManifest, py::arg("path"), "The whole fit of a manifest; options as for fit().");
-  m.def("synth", &Synth, py::arg("rig"), py::kw_only(), py::arg("clip") = "", py::arg("count") = 20,
-        py::arg("holdout_clips") = std::vector<std::string>(), py::arg("bvh") = "", py::arg("frames") = "",
-        py::arg("random") = 0, py::arg("max_angle") = 45.0, py::arg("seed") = 1, py::arg("deform") = "lbs",
-        py::arg("helper_joint") = "", py::arg("noise") = 0.0, py::arg("holdout_every") = 5,
-        "An example set with a known answer from a skinned glTF rig, as `skinfit synth` makes it, without files: "
-        "a dict of names, poses (E, J, 4, 4 local), targets (E, V, 3), holdout (indices), the known answer "
-        "(truth_joint_names, truth_joints / truth_weights (V, K), truth_helpers), noise_sigma and the manifest "
-        "(a dict).");
+  static const std::string synth_doc = KeywordDoc(
+      "An example set with a known answer from a skinned glTF rig, as `skinfit synth` makes it, without files: "
+      "a dict of names, poses (E, J, 4, 4 local), targets (E, V, 3), holdout (indices), the known answer "
+      "(truth_joint_names, truth_joints / truth_weights (V, K), truth_helpers), noise_sigma and the manifest "
+      "(a dict).",
+      SynthOptionTable());
+  m.def("synth", &Synth, py::arg("rig"), synth_doc.c_str());
   // decompose's keywords and their defaults are its option table's.
-  static const std::string decompose_doc = [] {
-    std::string d =
-        "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "
-        "(V, 3), frames (F, V, 3); triangles (T, 3) for smoothing, holdout (frame indices), names, fps (24), "
-        "format ('glb' or 'gltf'); a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), "
-        "matrices (F, N+1, 4, 4: every joint's global matrix per frame, the input's order), gltf (the file's "
-        "bytes) and report. Options:";
-    for (const auto& o : DecomposeOptionTable().options()) d += "\n  " + o.name + ": " + o.HelpWithDefault();
-    return d;
-  }();
+  static const std::string decompose_doc = KeywordDoc(
+      "Bones and LBS weights that play a mesh sequence, as `skinfit decompose` finds them, without files: rest "
+      "(V, 3), frames (F, V, 3); triangles (T, 3) for smoothing, holdout (frame indices), names, fps (24), "
+      "format ('glb' or 'gltf'); a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), "
+      "matrices (F, N+1, 4, 4: every joint's global matrix per frame, the input's order), gltf (the file's "
+      "bytes) and report.",
+      DecomposeOptionTable());
   m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), decompose_doc.c_str());
-  static const std::string bind_doc = [] {
-    std::string d =
-        "Initial weights from the skeleton and rest mesh alone (heat diffusion), as `skinfit bind` makes them, "
-        "without files: format ('glb' or 'gltf'); a dict of joints / weights (V, K), gltf (the file's bytes) and "
-        "report. Options:";
-    for (const auto& o : BindOptionTable().options()) d += "\n  " + o.name + ": " + o.HelpWithDefault();
-    return d;
-  }();
+  static const std::string bind_doc = KeywordDoc(
+      "Initial weights from the skeleton and rest mesh alone (heat diffusion), as `skinfit bind` makes them, "
+      "without files: format ('glb' or 'gltf'); a dict of joints / weights (V, K), gltf (the file's bytes) and "
+      "report.",
+      BindOptionTable());
   m.def("bind", &Bind, py::arg("rig"), bind_doc.c_str());
 }

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "io/rig_reader.h"
 #include "model/skeleton.h"
 
 namespace skinfit {
@@ -25,6 +26,16 @@ inline std::string Sci(double x) {
 }
 
 inline std::string Fixture(const std::string& relative) { return std::string(SKINFIT_FIXTURES_DIR) + "/" + relative; }
+
+// A fixture's rig as the jobs take it, named by its path under fixtures/
+// (as their messages then name it).
+inline RigSource FixtureRig(const std::string& relative) {
+  RigSource source;
+  const Status s = source.Read(Fixture(relative), "", ExternalUris::kInsideAssetFolder, nullptr);
+  if (!s.ok()) std::fprintf(stderr, "%s\n", s.message().c_str());
+  source.path = relative;
+  return source;
+}
 
 // Largest distance between corresponding columns, ignoring columns where
 // either side has a NaN.

@@ -117,7 +117,7 @@ INSTANTIATE_TEST_SUITE_P(Rom, BadInputTest,
                                                "Fox.glb: no animation 'Swim' \\(has 'Survey', 'Walk', 'Run'\\)"},
                                            Row{"rom --steps outside 1 to 8",
                                                [](CliTest*, auto path) { return Rom("--steps 9", path); }, 1,
-                                               "steps must be 1 to 8, got 9"},
+                                               "--steps must be an integer from 1 to 8, got 9"},
                                            Row{"rom --out naming an OBJ",
                                                [](CliTest*, auto path) {
                                                  return "rom --rig '" + Fixture("gltf/Fox.glb") + "' --out '" +

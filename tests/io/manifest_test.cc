@@ -1,3 +1,4 @@
+#include "io/load_examples.h"
 #include "io/manifest.h"
 
 #include <gtest/gtest.h>

@@ -11,45 +11,10 @@
 #include <set>
 #include <sstream>
 
+#include "tests/pipeline/option_table_checks.h"
+
 namespace skinfit {
 namespace {
-
-// Every integer option of `table`: its ends pass O::IsValid, one past each
-// end fails it (set past the table's own check); returns how many ends.
-template <typename O>
-int CheckIntegerRanges(const OptionTable<O>& table, const std::set<std::string>& unchecked) {
-  int checked = 0;
-  for (const JobOption<O>& o : table.options()) {
-    if (o.type != OptionType::kInteger && o.type != OptionType::kCountOrAuto) continue;
-    if (unchecked.count(o.name)) continue;
-    for (double end : {o.min, o.max}) {
-      O opts;
-      EXPECT_EQ(table.Set(o, OptionValue::Integer(static_cast<long long>(end)), o.name, &opts), "") << o.name;
-      std::string error;
-      EXPECT_TRUE(opts.IsValid(&error)) << o.name << " = " << end << ": " << error;
-      const long long past = static_cast<long long>(end == o.min ? end - 1 : end + 1);
-      O bad;
-      EXPECT_NE(table.Set(o, OptionValue::Integer(past), o.name, &bad), "") << o.name << " = " << past;
-      o.set(OptionValue::Integer(past), &bad);
-      EXPECT_FALSE(bad.IsValid(&error)) << o.name << " = " << past << " passed IsValid";
-      ++checked;
-    }
-  }
-  return checked;
-}
-
-// Setting every option to its default text changes no option.
-template <typename O>
-void CheckDefaultsRoundTrip(const OptionTable<O>& table) {
-  const O defaults;
-  std::string error;
-  EXPECT_TRUE(defaults.IsValid(&error)) << error;
-  for (const JobOption<O>& o : table.options()) {
-    O opts;
-    ASSERT_EQ(table.Set(o, OptionValue::CommandLine(o.Default()), o.LongFlag(), &opts), "") << o.name;
-    for (const JobOption<O>& other : table.options()) EXPECT_EQ(other.get(opts), other.get(defaults)) << o.name;
-  }
-}
 
 std::string UserGuide() {
   std::ifstream in(std::string(SKINFIT_SOURCE_DIR) + "/docs/user_guide.md");
@@ -69,9 +34,9 @@ std::string Between(const std::string& doc, const std::string& name) {
 TEST(DecomposeOptions, IntegerRangesAreTheLibrarys) {
   // seed is an unsigned: its table range is the type's, which IsValid cannot see.
   // bones, max_bones, max_influences, max_iterations, restarts, max_vertex_frames, threads
-  EXPECT_EQ(CheckIntegerRanges(DecomposeOptionTable(), {"seed"}), 2 * 7);
+  EXPECT_EQ(testing::CheckIntegerRanges(DecomposeOptionTable(), {"seed"}), 2 * 7);
   // bones (free helpers), max_influences, max_vertex_frames, threads
-  EXPECT_EQ(CheckIntegerRanges(DecomposeRigOptionTable(), {}), 2 * 4);
+  EXPECT_EQ(testing::CheckIntegerRanges(DecomposeRigOptionTable(), {}), 2 * 4);
 }
 
 TEST(DecomposeOptions, NumbersBelowTheirMinimumAreRefusedByTheLibraryToo) {
@@ -86,8 +51,8 @@ TEST(DecomposeOptions, NumbersBelowTheirMinimumAreRefusedByTheLibraryToo) {
 }
 
 TEST(DecomposeOptions, DefaultsAreValidAndRoundTrip) {
-  CheckDefaultsRoundTrip(DecomposeOptionTable());
-  CheckDefaultsRoundTrip(DecomposeRigOptionTable());
+  testing::CheckDefaultsRoundTrip(DecomposeOptionTable());
+  testing::CheckDefaultsRoundTrip(DecomposeRigOptionTable());
   EXPECT_EQ(DecomposeOptionTable().Find("bones")->Default(), "16");
   EXPECT_EQ(DecomposeRigOptionTable().Find("bones")->Default(), "0");
   EXPECT_EQ(DecomposeOptionTable().Find("k")->Default(), "4");

@@ -5,31 +5,28 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <fstream>
 #include <functional>
+#include <sstream>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include "io/manifest.h"
+#include "io/load_examples.h"
 #include "io/rig_reader.h"
 #include "model/lbs.h"
 #include "model/pose.h"
+#include "model/work_limits.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/synth_job.h"
+#include "tests/pipeline/option_table_checks.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
 namespace {
 
 using testing::Fixture;
-
-RigSource Read(const std::string& rig) {
-  RigSource source;
-  EXPECT_TRUE(source.Read(Fixture(rig), "", ExternalUris::kInsideAssetFolder, nullptr).ok()) << rig;
-  source.path = rig;
-  return source;
-}
 
 // A rule broken alone: its name, the change, the words the error must hold.
 template <typename O>
@@ -94,7 +91,7 @@ SynthJobResult Synth(const RigSource& rig, int count) {
 // Synth's targets are the rig's own LBS at its poses (the known answer), and
 // every rule of its options is refused alone, named as the options spell it.
 TEST(SynthJob, TheTargetsAreTheRigsLbsAndEachRuleFailsAlone) {
-  const RigSource rig = Read("gltf/RiggedSimple.glb");
+  const RigSource rig = testing::FixtureRig("gltf/RiggedSimple.glb");
   SynthJobOptions good;
   good.clip = "0";
   good.count = 6;
@@ -120,8 +117,9 @@ TEST(SynthJob, TheTargetsAreTheRigsLbsAndEachRuleFailsAlone) {
        {"two pose sources", [](O* o) { o->random = 3; }, "give exactly one of clip, bvh or random"},
        {"an unknown deformer", [](O* o) { o->deform = "squash"; }, "deform must be lbs, dqs"},
        {"negative noise", [](O* o) { o->noise = -1e-3; }, "noise must be >= 0"},
-       {"no examples", [](O* o) { o->count = 0; }, "count must be >= 1"},
-       {"a negative holdout", [](O* o) { o->holdout_every = -1; }, "holdout_every must be >= 0"},
+       {"no examples", [](O* o) { o->count = 0; }, "count must be 1 to 100000"},
+       {"more examples than the limit", [](O* o) { o->count = kMaxSynthExamples + 1; }, "count must be 1 to 100000"},
+       {"a negative holdout", [](O* o) { o->holdout_every = -1; }, "holdout_every must be 0 to 100000"},
        {"BVH without frames",
         [](O* o) {
           o->clip.clear();
@@ -152,7 +150,7 @@ TEST(SynthJob, TheTargetsAreTheRigsLbsAndEachRuleFailsAlone) {
 // RiggedSimple's clip made by LBS with its two bones: two bones play it back
 // (the LBS model is exact), and every rule of the job is refused alone.
 TEST(DecomposeJob, TwoBonesPlayATwoBoneLbsSequenceAndEachRuleFailsAlone) {
-  const RigSource rig = Read("gltf/RiggedSimple.glb");
+  const RigSource rig = testing::FixtureRig("gltf/RiggedSimple.glb");
   const SynthJobResult synth = Synth(rig, 10);
   const LoadedSequence in = SequenceOf(rig, synth);
   DecomposeJobOptions good;
@@ -216,7 +214,7 @@ TEST(DecomposeJob, TwoBonesPlayATwoBoneLbsSequenceAndEachRuleFailsAlone) {
 // back (the frames are the rig's LBS at its clip's poses) and the rules of
 // the skeleton form are refused alone.
 TEST(DecomposeRigJob, TheRigsOwnPosesAreSolvedBackAndEachRuleFailsAlone) {
-  const RigSource rig = Read("gltf/RiggedSimple.glb");
+  const RigSource rig = testing::FixtureRig("gltf/RiggedSimple.glb");
   const SynthJobResult synth = Synth(rig, 10);
   const LoadedSequence in = SequenceOf(rig, synth);
   DecomposeRigJobOptions good;
@@ -245,7 +243,7 @@ TEST(DecomposeRigJob, TheRigsOwnPosesAreSolvedBackAndEachRuleFailsAlone) {
   none.skinned_mesh = -1;
   EXPECT_NE(RunDecomposeRigJob(in, none, good, &r).message().find("RiggedSimple.glb: no skinned mesh -1"),
             std::string::npos);
-  const RigSource cesium = Read("gltf/CesiumMan.glb");
+  const RigSource cesium = testing::FixtureRig("gltf/CesiumMan.glb");
   EXPECT_NE(RunDecomposeRigJob(in, cesium, good, &r).message().find("the rig gltf/CesiumMan.glb 3273"),
             std::string::npos)
       << r.message;
@@ -254,7 +252,7 @@ TEST(DecomposeRigJob, TheRigsOwnPosesAreSolvedBackAndEachRuleFailsAlone) {
 // bind's weights are a partition of unity with at most K influences on
 // every vertex, written into the rig's asset; each rule fails alone.
 TEST(BindJob, WeightsSumToOneWithinKAndEachRuleFailsAlone) {
-  const RigSource rig = Read("gltf/CesiumMan.glb");
+  const RigSource rig = testing::FixtureRig("gltf/CesiumMan.glb");
   BindJobOptions good;
   good.bind.max_influences = 3;
   BindJobResult r;
@@ -288,6 +286,35 @@ TEST(BindJob, WeightsSumToOneWithinKAndEachRuleFailsAlone) {
   none.skinned_mesh = 2;
   EXPECT_NE(RunBindJob(none, good, &r).message().find("gltf/CesiumMan.glb: no skinned mesh 2 (it has 1)"),
             std::string::npos);
+}
+
+// The tables of synth, bind and eval: their integer ranges are what the
+// library accepts (each end passes IsValid, one past it fails it alone), and
+// their defaults round trip (synth's with a pose source, which it needs).
+TEST(JobOptionTables, RangesAreTheLibrarysAndDefaultsRoundTrip) {
+  // seed is a uint64 (its range, the integers a double holds exactly);
+  // random's validity depends on the other pose sources (one of three).
+  // count, holdout_every, on a clip:
+  EXPECT_EQ(testing::CheckIntegerRanges<SynthJobOptions>(SynthOptionTable(), {"seed", "random"},
+                                                         [](SynthJobOptions* o) { o->clip = "0"; }),
+            2 * 2);
+  EXPECT_EQ(testing::CheckIntegerRanges<BindJobOptions>(BindOptionTable(), {}), 2 * 1);  // max_influences
+  for (const auto& o : BindOptionTable().options()) EXPECT_FALSE(o.Default().empty()) << o.name;
+  testing::CheckDefaultsRoundTrip(BindOptionTable());
+  EXPECT_EQ(SynthOptionTable().Find("count")->Default(), "20");
+  EXPECT_EQ(SynthOptionTable().Find("max_angle")->Default(), "45");
+  EXPECT_EQ(SynthOptionTable().Find("holdout_every")->Default(), "5");
+  EXPECT_EQ(BindOptionTable().Find("heat")->Accepts(), "a number > 0");
+  // docs/user_guide.md lists synth's table as it is.
+  std::ifstream in(std::string(SKINFIT_SOURCE_DIR) + "/docs/user_guide.md");
+  std::stringstream doc;
+  doc << in.rdbuf();
+  const std::string text = doc.str(), begin = "<!-- synth-options:begin -->\n", end = "<!-- synth-options:end -->";
+  const size_t b = text.find(begin), e = text.find(end);
+  ASSERT_TRUE(b != std::string::npos && e != std::string::npos);
+  EXPECT_EQ(text.substr(b + begin.size(), e - b - begin.size()), SynthOptionTable().Markdown())
+      << "docs/user_guide.md's synth option table is out of date; between the markers it should read:\n"
+      << SynthOptionTable().Markdown();
 }
 
 }  // namespace

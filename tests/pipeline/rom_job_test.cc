@@ -19,13 +19,6 @@ namespace {
 
 using testing::Fixture;
 
-RigSource Read(const std::string& rig) {
-  RigSource source;
-  EXPECT_TRUE(source.Read(Fixture(rig), "", ExternalUris::kInsideAssetFolder, nullptr).ok()) << rig;
-  source.path = rig.substr(rig.rfind('/') + 1);  // how messages name it
-  return source;
-}
-
 // RiggedSimple's root bone carries every vertex (turning it moves the
 // cylinder rigidly); its child bends it. CesiumMan: every skin joint but
 // the hips (node2), which carries the whole body.
@@ -33,7 +26,7 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
   RomJobOptions o;
   o.angle_degrees = 30;
   RomJobResult r;
-  const RigSource simple = Read("gltf/RiggedSimple.glb");
+  const RigSource simple = testing::FixtureRig("gltf/RiggedSimple.glb");
   ASSERT_TRUE(RunRomJob(simple, o, &r).ok());
   const Skeleton& sk = simple.asset->skinned_meshes[0].rig.skeleton;
   ASSERT_EQ(r.bending.size(), 1u);
@@ -44,7 +37,7 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
   std::vector<double> degrees;
   for (size_t i = 1; i < 5; ++i) degrees.push_back(r.frames[i].turns.at(0).degrees);
   EXPECT_EQ(degrees, std::vector<double>({15, 30, -15, -30}));
-  const RigSource cesium = Read("gltf/CesiumMan.glb");
+  const RigSource cesium = testing::FixtureRig("gltf/CesiumMan.glb");
   ASSERT_TRUE(RunRomJob(cesium, RomJobOptions(), &r).ok());
   const Skeleton& ck = cesium.asset->skinned_meshes[0].rig.skeleton;
   std::set<std::string> bending;
@@ -65,7 +58,7 @@ TEST(RomJob, TheJointsThatBendTheSkin) {
 // The written file's clip "rom" at frame i / fps is the rest pose with the
 // listing's turns of frame i applied (rebuilt here from the JSON alone).
 TEST(RomJob, TheFileHoldsThePosesItsListingDescribes) {
-  const RigSource fox = Read("gltf/Fox.glb");
+  const RigSource fox = testing::FixtureRig("gltf/Fox.glb");
   RomJobOptions o;
   o.from = {"Walk", "Run"};
   o.around = 3;
@@ -125,7 +118,7 @@ TEST(RomJob, TheFileHoldsThePosesItsListingDescribes) {
 // clips ever turn it (a turn about one axis is at most the whole turn), and
 // the largest does reach the clips' furthest turn about some axis.
 TEST(RomJob, ExtentsFromClipsStayWithinTheirTurns) {
-  const RigSource fox = Read("gltf/Fox.glb");
+  const RigSource fox = testing::FixtureRig("gltf/Fox.glb");
   const GltfSkinnedMesh& sm = fox.asset->skinned_meshes[0];
   const Skeleton& sk = sm.rig.skeleton;
   RomJobOptions o;
@@ -154,7 +147,7 @@ TEST(RomJob, ExtentsFromClipsStayWithinTheirTurns) {
 }
 
 TEST(RomJob, SameBytesEveryRunAndBadOptionsNamed) {
-  const RigSource fox = Read("gltf/Fox.glb");
+  const RigSource fox = testing::FixtureRig("gltf/Fox.glb");
   RomJobOptions o;
   o.from = {"Run"};
   RomJobResult a, b;
@@ -163,7 +156,7 @@ TEST(RomJob, SameBytesEveryRunAndBadOptionsNamed) {
   EXPECT_EQ(a.gltf, b.gltf);
   o.from = {"Swim"};
   Status s = RunRomJob(fox, o, &a);
-  EXPECT_EQ(s.message(), "Fox.glb: no animation 'Swim' (has 'Survey', 'Walk', 'Run')");
+  EXPECT_EQ(s.message(), "gltf/Fox.glb: no animation 'Swim' (has 'Survey', 'Walk', 'Run')");
   o.from.clear();
   o.steps = 0;
   EXPECT_NE(RunRomJob(fox, o, &a).message().find("steps must be 1 to 8, got 0"), std::string::npos);
