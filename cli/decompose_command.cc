@@ -10,6 +10,7 @@
 #include "io/file_kind.h"
 #include "io/rig_reader.h"
 #include "io/sequence.h"
+#include "io/text_util.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"
 #include "pipeline/job_pages.h"
@@ -43,8 +44,9 @@ std::string OptionsFromArgs(const DecomposeArgs& a, const OptionTable<O>& table,
   if (const std::string p = a.outputs.Problem(); !p.empty()) return p;
   for (const auto& [key, value] : a.options) {
     if (table.Find(key)) continue;
-    std::string list;
-    for (const auto& option : table.options()) list += (list.empty() ? "" : ", ") + option.LongFlag();
+    std::vector<std::string> flags;
+    for (const auto& option : table.options()) flags.push_back(option.LongFlag());
+    const std::string list = JoinText(flags, ", ");
     return a.rig.empty() ? DecomposeRigOptionTable().Spelling(key) + " needs --rig (the flat decomposition takes " + list + ")"
                          : DecomposeOptionTable().Spelling(key) + " does not apply with --rig (on a skeleton: " +
                                list + ")";

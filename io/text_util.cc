@@ -51,6 +51,12 @@ std::vector<std::string> SplitCommas(const std::string& text) {
   return out;
 }
 
+std::string JoinText(const std::vector<std::string>& items, const char* separator) {
+  std::string s;
+  for (size_t i = 0; i < items.size(); ++i) s += (i ? separator : "") + items[i];
+  return s;
+}
+
 std::vector<std::string_view> SplitWhitespace(std::string_view line) {
   std::vector<std::string_view> out;
   size_t i = 0;

@@ -23,6 +23,9 @@ std::vector<std::string_view> SplitWhitespace(std::string_view line);
 // "a,b,,c" -> {"a", "b", "c"}: the comma-separated items, empty ones dropped.
 std::vector<std::string> SplitCommas(const std::string& text);
 
+// The items with `separator` between them ({"a", "b"}, ", " -> "a, b").
+std::string JoinText(const std::vector<std::string>& items, const char* separator);
+
 // A line of a text file: its 1-based number and its text without the line
 // ending (LF, CRLF or a lone CR).
 struct TextLine {

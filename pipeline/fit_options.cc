@@ -7,12 +7,6 @@
 namespace skinfit {
 namespace {
 
-std::string Joined(const std::vector<std::string>& items, const char* sep) {
-  std::string s;
-  for (size_t i = 0; i < items.size(); ++i) s += (i ? sep : "") + items[i];
-  return s;
-}
-
 std::vector<FitOption> MakeTable() {
   using T = OptionType;
   std::vector<FitOption> t;
@@ -65,17 +59,13 @@ std::vector<FitOption> MakeTable() {
        "joints +-45 degrees does are fitted free of the prior; 0 turns the prior rule off",
        [](const FitJobOptions& o) { return NumberText(o.weights.prior_threshold); },
        [](const OptionValue& v, FitJobOptions* o) { o->weights.prior_threshold = OptionNumber(v); }});
-  add({"lock_joints", "", T::kNames, 0, 0, {}, "Joints that may not receive weight (names)",
-       [](const FitJobOptions& o) { return Joined(o.weights.locked_joints, ","); },
-       [](const OptionValue& v, FitJobOptions* o) {
-         o->weights.locked_joints.clear();
-         for (const OptionValue& item : OptionItems(v, false)) o->weights.locked_joints.push_back(item.text);
-       }});
+  add(NamesOption<FitJobOptions>("lock_joints", "Joints that may not receive weight (names)",
+                                 [](auto& o) -> auto& { return o.weights.locked_joints; }));
   add({"lock_vertices", "", T::kIndices, 0, 2147483647.0, {}, "Vertices that keep their input weights (indices)",
        [](const FitJobOptions& o) {
          std::vector<std::string> s;
          for (int v : o.weights.locked_vertices) s.push_back(std::to_string(v));
-         return Joined(s, ",");
+         return JoinText(s, ",");
        },
        [](const OptionValue& v, FitJobOptions* o) {
          o->weights.locked_vertices.clear();

@@ -48,20 +48,20 @@ std::string OutputRequest::Problem() const {
   return "";
 }
 
+void JobOutputs::NoteWriting() {
+  if (added_) return;
+  first_add_ = Clock::now();
+  added_ = true;
+}
+
 Status JobOutputs::Add(const std::string& path, const std::string& bytes) {
-  if (!added_) {
-    first_add_ = Clock::now();
-    added_ = true;
-  }
+  NoteWriting();
   return set_.Add(path, bytes);
 }
 
 Status JobOutputs::AddIfAsked(const std::string& path, const std::function<Status(std::string*)>& make) {
   if (path.empty()) return Status::Ok();
-  if (!added_) {
-    first_add_ = Clock::now();
-    added_ = true;
-  }
+  NoteWriting();
   std::string bytes;
   Status s = make(&bytes);
   return s.ok() ? set_.Add(path, bytes) : s.WithPrefix(path);

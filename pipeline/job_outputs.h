@@ -74,6 +74,8 @@ class JobOutputs {
   Status Commit(nlohmann::json* report);
 
  private:
+  void NoteWriting();  // the write_outputs clock starts at the first file made
+
   OutputRequest request_;
   Clock::time_point start_;
   Clock::time_point first_add_{};

@@ -94,12 +94,6 @@ std::string OptionValue::Display() const {
 
 namespace {
 
-std::string Joined(const std::vector<std::string>& items, const char* sep) {
-  std::string s;
-  for (size_t i = 0; i < items.size(); ++i) s += (i ? sep : "") + items[i];
-  return s;
-}
-
 std::string ChoiceText(const std::vector<std::string>& choices) {
   std::string s;
   for (size_t i = 0; i < choices.size(); ++i) {
@@ -294,7 +288,7 @@ std::string OptionSpec::Check(const OptionValue& value, const std::string& shown
 }
 
 std::string UnknownOptionMessage(const std::string& key, const std::vector<std::string>& names) {
-  return "unknown option '" + key + "'" + NearestKnown(key, names) + " (" + Joined(names, ", ") + ")";
+  return "unknown option '" + key + "'" + NearestKnown(key, names) + " (" + JoinText(names, ", ") + ")";
 }
 
 std::string OptionsMarkdown(const std::vector<std::pair<const OptionSpec*, std::string>>& rows) {

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "io/gltf_writer.h"
+#include "io/text_util.h"
 #include "model/work_limits.h"
 
 namespace skinfit {
@@ -138,6 +139,16 @@ JobOption<O> MaxInfluencesOption(F field, const char* help = "K, the most influe
           [field](const O& o) { return std::to_string(field(o)); },
           [field](const OptionValue& v, O* o) { field(*o) = static_cast<int>(OptionInteger(v)); },
           [field](const O& o) { return nlohmann::json(field(o)); }};
+}
+// Names (a kNames option) into the std::vector<std::string> `field(o)` gives.
+template <typename O, typename F>
+JobOption<O> NamesOption(const char* name, const char* help, F field) {
+  return {{name, "", OptionType::kNames, 0, 0, {}, help},
+          [field](const O& o) { return JoinText(field(o), ","); },
+          [field](const OptionValue& v, O* o) {
+            field(*o).clear();
+            for (const OptionValue& item : OptionItems(v, false)) field(*o).push_back(item.text);
+          }};
 }
 template <typename O, typename F>
 JobOption<O> WeightsFormatOption(F field) {

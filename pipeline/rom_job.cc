@@ -225,18 +225,10 @@ const OptionTable<RomJobOptions>& RomOptionTable() {
     };
     number("angle", T::kNumberAbove, 0, 180,
            "Each joint's turn each way about each local axis, degrees (without from)", &O::angle_degrees);
-    t.push_back({{"from", "", T::kNames, 0, 0, {},
-                  "Clips of the rig (names or indices) whose turns give each joint's range, and whose poses are "
-                  "perturbed"},
-                 [](const O& o) {
-                   std::string s;
-                   for (const std::string& c : o.from) s += (s.empty() ? "" : ",") + c;
-                   return s;
-                 },
-                 [](const OptionValue& v, O* o) {
-                   o->from.clear();
-                   for (const OptionValue& item : OptionItems(v, false)) o->from.push_back(item.text);
-                 }});
+    t.push_back(NamesOption<O>("from",
+                               "Clips of the rig (names or indices) whose turns give each joint's range, and whose "
+                               "poses are perturbed",
+                               [](auto& o) -> auto& { return o.from; }));
     integer("steps", 1, 8, "Frames per direction of a single-joint turn", &O::steps);
     number("min_angle", T::kNumber, 0, 180, "With from: leave out a direction turned less, degrees", &O::min_degrees);
     t.push_back({{"no_chains", "", T::kFlag, 0, 0, {}, "Leave out the frames that turn a chain of joints together"},

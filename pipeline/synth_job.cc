@@ -185,16 +185,6 @@ Status SynthTargets(const SynthJobOptions& o, const Rig& rig, const std::string&
 
 }  // namespace
 
-namespace {
-
-std::string JoinedWith(const std::vector<std::string>& items) {
-  std::string s;
-  for (const std::string& i : items) s += (s.empty() ? "" : ",") + i;
-  return s;
-}
-
-}  // namespace
-
 const OptionTable<SynthJobOptions>& SynthOptionTable() {
   using O = SynthJobOptions;
   using T = OptionType;
@@ -205,11 +195,7 @@ const OptionTable<SynthJobOptions>& SynthOptionTable() {
                    [field](const OptionValue& v, O* o) { o->*field = v.text; }});
     };
     auto names = [&](const char* name, const char* help, std::vector<std::string> O::*field) {
-      t.push_back({{name, "", T::kNames, 0, 0, {}, help}, [field](const O& o) { return JoinedWith(o.*field); },
-                   [field](const OptionValue& v, O* o) {
-                     (o->*field).clear();
-                     for (const OptionValue& item : OptionItems(v, false)) (o->*field).push_back(item.text);
-                   }});
+      t.push_back(NamesOption<O>(name, help, [field](auto& o) -> auto& { return o.*field; }));
     };
     auto integer = [&](const char* name, double lo, double hi, const char* help, int O::*field) {
       t.push_back({{name, "", T::kInteger, lo, hi, {}, help}, [field](const O& o) { return std::to_string(o.*field); },
