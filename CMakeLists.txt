@@ -170,7 +170,7 @@ add_library(skinfit_solver STATIC
   solver/decompose.cc solver/decompose_init.cc solver/skeleton_poses.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
-  solver/option_choice.cc
+  solver/option_choice.cc solver/vertex_part.cc
   solver/stage_summary.cc
   solver/synthesis.cc
   solver/turn_gram.cc

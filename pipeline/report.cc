@@ -76,7 +76,11 @@ nlohmann::json HelpersJson(const FitJobResult& r, const ReportContext& c) {
           {"placement_seconds",
            {{"screening", r.helpers.placement_seconds.screening},
             {"trials", r.helpers.placement_seconds.trials},
-            {"blocked_checks", r.helpers.placement_seconds.blocked_checks}}},
+            {"blocked_checks", r.helpers.placement_seconds.blocked_checks},
+            {"kept_refits", r.helpers.placement_seconds.kept_refits}}},
+          {"trials", r.helpers.trials},
+          {"trials_on_part", r.helpers.trials_on_part},
+          {"trial_part_vertices", r.helpers.trial_part_vertices},
           {"log", r.helpers.log}};
 }
 

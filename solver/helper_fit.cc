@@ -266,30 +266,46 @@ double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<in
   return m.erms;
 }
 
-// The weight fit of `rig` (its skeleton and helpers) with the stage's input
-// weights as the prior: the weights the fit starts from stay the prior in
-// every round (the fitted ones would drift it), and helper joints have none.
 Status FitTowardPrior(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& which,
-                      const FitOptions& options, SkinWeights* out) {
-  Rig input = rig;
-  input.weights = prior;
-  return FitWeights(input, ex, which, options, out, nullptr, nullptr);
+                      const FitOptions& options, SkinWeights* out, const TrialPart* part, const SkinWeights* outside) {
+  if (part == nullptr) {
+    Rig input = rig;
+    input.weights = prior;
+    return FitWeights(input, ex, which, options, out, nullptr, nullptr);
+  }
+  Rig input = part->part.rig;  // the part's mesh and prior weights
+  input.skeleton = rig.skeleton;
+  input.helpers = rig.helpers;
+  SkinWeights w;
+  Status s = FitWeights(input, part->part.examples, which, PartFitOptions(options, rig.mesh, part->part), &w, nullptr,
+                        nullptr);
+  if (!s.ok()) return s;
+  if (outside == nullptr || outside->max_influences() != w.max_influences() ||
+      outside->vertex_count() != rig.mesh.vertex_count()) {
+    return Status::FitFailed("a trial fit on part of the mesh has no weights for the rest of it");
+  }
+  *out = *outside;
+  for (int i : part->kept) {
+    out->joints.col(part->part.vertices[i]) = w.joints.col(i);
+    out->weights.col(part->part.vertices[i]) = w.weights.col(i);
+  }
+  return Status::Ok();
 }
 
-// Alternation on an already split set: weights, then every helper's
-// parameters, while the validation erms improves. Leaves the best state.
 Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationFold& fold,
-                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace) {
+                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace,
+                 const TrialPart* part) {
   const std::vector<int>& val = fold.validation;
   auto record = [&] {
     if (trace) trace->push_back(ValidationErms(*rig, ex, fold.fit, o.weights.threads));
   };
+  const SkinWeights outside = part ? rig->weights : SkinWeights();
   Rig best = *rig;
   *best_erms = std::numeric_limits<double>::infinity();
   int stale = 0;
   for (int round = 0; round < o.max_rounds; ++round) {
     Rig trial = *rig;
-    Status s = FitTowardPrior(*rig, prior, ex, fold.fit, o.weights, &trial.weights);
+    Status s = FitTowardPrior(*rig, prior, ex, fold.fit, o.weights, &trial.weights, part, &outside);
     if (!s.ok()) return s;
     *rig = trial;
     record();
@@ -302,6 +318,8 @@ Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const
     } else if (++stale >= o.patience) {
       break;
     }
+    // Without helpers the next round's weight fit is this one's: nothing to alternate.
+    if (rig->helpers.empty()) break;
     for (size_t h = 0; h < rig->helpers.size(); ++h) {
       s = FitHelperParameters(rig, static_cast<int>(h), ex, fold.fit, o);
       if (!s.ok()) return s;

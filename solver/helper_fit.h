@@ -81,11 +81,18 @@ struct HelperFitSummary : StageSummary {
   };
   std::vector<Contribution> contributions;
   // FitHelpersAuto: where placement's time went (seconds): screening the
-  // candidates, their trial fits, the kept ones' checks on contiguous blocks
-  // (the rest of "helpers" is the first alternation and the final weights).
+  // candidates, their trial fits (on the part of the mesh each candidate can
+  // change), the winners' checks on contiguous blocks, the kept helpers'
+  // weights refitted on every vertex (the rest of "helpers" is the first
+  // alternation, its blocked check and the final weights).
   struct PlacementSeconds {
-    double screening = 0, trials = 0, blocked_checks = 0;
+    double screening = 0, trials = 0, blocked_checks = 0, kept_refits = 0;
   } placement_seconds;
+  // FitHelpersAuto: trial fits run, and of them those that solved part of
+  // the mesh (the vertices the candidate can change), with the vertices
+  // those parts solved, summed.
+  int trials = 0, trials_on_part = 0;
+  long long trial_part_vertices = 0;
   // What c removed of the validation error, as a share of what the kept
   // helpers removed together (kept one after another, the shares add up to
   // 1); 0 when they removed nothing.

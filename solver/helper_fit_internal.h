@@ -12,6 +12,7 @@
 #include "solver/helper_fit.h"
 #include "solver/stage_summary.h"
 #include "solver/validation.h"
+#include "solver/vertex_part.h"
 
 namespace skinfit {
 namespace helper_fit_internal {
@@ -35,17 +36,57 @@ Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, 
 // The LBS erms of `rig` on the examples `val` (infinity if it cannot be evaluated).
 double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<int>& val, int threads);
 
+// The part of the mesh a candidate helper's trial fits solve (placement's
+// trial fits, solver/helper_placement.cc): `part` holds the vertices the
+// helper can change (their weights or prior weights name a joint next to
+// the helper's) with the rings of neighbours the smoothing passes reach
+// (`kept`, indices into part.vertices), and as many rings again, so that
+// every kept vertex's smoothing neighbourhood is what the whole mesh's fit
+// gives it. The part's rig holds the prior weights. Every other vertex keeps
+// the current fit's weights.
+struct TrialPart {
+  RigPart part;
+  std::vector<int> kept;
+};
+
+// The mesh's triangle neighbours and weld cells, for the trial parts, and
+// how far a vertex's change reaches through the smoothing passes (`rings`).
+// `local` false: every trial solves the whole mesh (rest refinement moves
+// every vertex's rest position with the weights).
+struct PlacementMesh {
+  VertexNeighbours nb;
+  std::vector<int> cell;
+  int rings = 0;
+  bool local = false;
+  PlacementMesh(const Rig& rig, const FitOptions& o);
+};
+
+// The part of the mesh the trials of helper h (not yet in `current`) solve
+// (TrialPart): the vertices whose current weights on the joints next to h
+// (its joint, the joint's parent and children, its drivers, the helpers
+// already at those joints) add up to more than 2%, with m.rings rings kept
+// and m.rings more as their neighbourhood; the part's rig holds `prior`.
+// False when the trials should solve the whole mesh instead (the part would
+// hold most of it, or nothing).
+bool MakeTrialPart(const PlacementMesh& m, const Rig& current, const SkinWeights& prior, const ExampleSet& ex,
+                   const FitOptions& o, const HelperBone& h, TrialPart* out);
+
 // The weight fit of `rig` (its skeleton and helpers) with the stage's input
 // weights as the prior: the weights the fit starts from stay the prior in
 // every round (the fitted ones would drift it), and helper joints have none.
+// With a `part`, only its vertices are solved: the kept ones take that
+// solve's weights, every other vertex those of `outside`.
 Status FitTowardPrior(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const std::vector<int>& which,
-                      const FitOptions& options, SkinWeights* out);
-
+                      const FitOptions& options, SkinWeights* out, const TrialPart* part = nullptr,
+                      const SkinWeights* outside = nullptr);
 // Alternation on an already split set: weights, then every helper's
 // parameters, while the validation erms improves. Leaves the best state.
+// With a `part`, the weight fits solve only it (FitTowardPrior), the rest of
+// the mesh keeping the weights *rig has on entry. The validation erms is
+// always the whole mesh's.
 Status Alternate(Rig* rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationFold& fold,
-                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace = nullptr);
-
+                 const HelperFitOptions& o, int* rounds, double* best_erms, std::vector<double>* trace = nullptr,
+                 const TrialPart* part = nullptr);
 // The weights of `fitted` (helpers fixed) refitted on all training examples.
 Status FinishOnAllTraining(const Rig& fitted, const SkinWeights& prior, const ExampleSet& ex,
                            const std::vector<int>& training, const HelperFitOptions& o, Rig* rig);

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "model/lbs.h"
+#include "model/weld.h"
 #include "solver/evaluation.h"
 #include "solver/free_helper.h"
 #include "solver/parallel.h"
@@ -43,6 +44,26 @@ int FirstChildOf(const Skeleton& sk, int j) {
   return -1;
 }
 
+// The joints whose vertices helper h (at h.joint, driven by h.driver or
+// h.drivers) may take weight from: its joint, the joint's parent and
+// children, its drivers, and the helpers already at those joints (a twist
+// chain). Per joint of current's skeleton.
+std::vector<char> NearJoints(const Rig& current, const HelperBone& h) {
+  const Skeleton& sk = current.skeleton;
+  std::vector<char> near(sk.size(), 0);
+  near[h.joint] = 1;
+  if (sk.parents[h.joint] >= 0) near[sk.parents[h.joint]] = 1;
+  for (int c = 0; c < sk.size(); ++c)
+    if (sk.parents[c] == h.joint) near[c] = 1;
+  if (h.driver >= 0 && h.driver < sk.size()) near[h.driver] = 1;
+  for (int d : h.drivers)
+    if (d >= 0 && d < sk.size()) near[d] = 1;
+  for (const HelperBone& other : current.helpers)
+    if (near[other.joint] || (sk.parents[other.joint] >= 0 && near[sk.parents[other.joint]]))
+      near[other.helper_joint] = 1;
+  return near;
+}
+
 }  // namespace
 
 namespace helper_fit_internal {
@@ -66,6 +87,61 @@ ScreenData MakeScreenData(const Rig& current, const ExampleSet& ex, const std::v
     d.residual.middleRows(3 * i, 3) = d.scale.back() * (ex.Target(fit[i]) - posed);
   }
   return d;
+}
+
+PlacementMesh::PlacementMesh(const Rig& rig, const FitOptions& o)
+    : nb(rig.mesh), cell(WeldRepresentatives(rig.mesh.positions, o.weld_tolerance * rig.mesh.BoundingBoxDiagonal())) {
+  rings = o.smoothness > 0 ? o.smoothing_passes : 0;
+  // Rest refinement moves every vertex's rest position with the weights.
+  local = o.rest_refinement_iterations == 0;
+}
+
+// A trial part larger than this share of the mesh is not worth it: the
+// trial solves the whole mesh.
+constexpr double kMaxTrialPartShare = 0.6;
+
+// The region a candidate helper's trials solve: the vertices whose current
+// weights on the joints near it (NearJoints) add up to more than this. The
+// helper takes weight from those joints; where they hold less, what it can
+// take moves the vertex by less than the share. Measured (2 cores, helpers
+// auto): with any weight at all (0) the region of a hand's free helper on a
+// 7140-vertex Blender character held 1892 vertices and, with the smoothing
+// rings, 4248 solved of 7140; with 0.02, 1005 and 1268; the held-out erms of
+// three sets at 0.01 / 0.02 / 0.05: 0.1255 / 0.1256 / 0.1253 (that
+// character), 0.3928 / 0.3819 / 0.4038 (CesiumMan, DQS), and the same on a
+// set where no helper was kept (docs/measured.md).
+constexpr double kTrialRegionWeight = 0.02;
+
+bool MakeTrialPart(const PlacementMesh& m, const Rig& current, const SkinWeights& prior, const ExampleSet& ex,
+                   const FitOptions& o, const HelperBone& h, TrialPart* out) {
+  if (!m.local) return false;
+  const std::vector<char> near = NearJoints(current, h);
+  const int v_count = current.mesh.vertex_count();
+  const SkinWeights& w = current.weights;
+  if (w.vertex_count() != v_count) return false;
+  std::vector<char> in(v_count, 0);
+  bool any = false;
+  for (int v = 0; v < v_count; ++v) {
+    double share = 0;
+    for (int k = 0; k < w.max_influences(); ++k) {
+      const int j = w.joints(k, v);
+      if (w.weights(k, v) > 0 && j >= 0 && j < static_cast<int>(near.size()) && near[j]) share += w.weights(k, v);
+    }
+    in[v] = share > kTrialRegionWeight;
+    any = any || in[v];
+  }
+  if (!any) return false;
+  const std::vector<int> kept = GrowRings(m.nb, m.cell, m.rings, &in);
+  std::vector<int> vertices = GrowRings(m.nb, m.cell, m.rings, &in);
+  if (static_cast<double>(vertices.size()) > kMaxTrialPartShare * v_count) return false;
+  out->kept.clear();
+  for (size_t i = 0, k = 0; i < vertices.size() && k < kept.size(); ++i)
+    if (vertices[i] == kept[k]) out->kept.push_back(static_cast<int>(i)), ++k;
+  Rig with_prior;
+  with_prior.mesh = current.mesh;
+  with_prior.skeleton = current.skeleton;
+  with_prior.weights = prior;
+  return MakeRigPart(with_prior, ex, o.locked_vertices, std::move(vertices), &out->part).ok();
 }
 
 }  // namespace helper_fit_internal
@@ -196,18 +272,7 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
   for (size_t i = 0; i < fit.size(); ++i) {
     helper_skin[i] = SkinningMatrices(probe.skeleton, probe.CompletePose(ex.examples[fit[i]].pose))[hj];
   }
-  const Skeleton& sk = current.skeleton;
-  std::vector<char> near(sk.size(), 0);
-  near[h.joint] = 1;
-  if (sk.parents[h.joint] >= 0) near[sk.parents[h.joint]] = 1;
-  for (int c = 0; c < sk.size(); ++c)
-    if (sk.parents[c] == h.joint) near[c] = 1;
-  if (h.driver >= 0) near[h.driver] = 1;
-  for (int d : h.drivers) near[d] = 1;
-  // Helpers already there carry those joints' vertices too (a twist chain).
-  for (const HelperBone& other : current.helpers)
-    if (near[other.joint] || (sk.parents[other.joint] >= 0 && near[sk.parents[other.joint]]))
-      near[other.helper_joint] = 1;
+  const std::vector<char> near = NearJoints(current, h);
   const SkinWeights& w = current.weights;
   double total = 0;
   for (int v = 0; v < w.vertex_count(); ++v) {
@@ -232,6 +297,7 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
   return total;
 }
 
+
 }  // namespace
 
 double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
@@ -251,15 +317,24 @@ namespace {
 
 // The blocked check of a rig's helpers: per fold of a blocked plan (each
 // validating a contiguous block of the training examples), the weights refit
-// on the fold's fit part (helpers fixed) and the erms on its block.
+// on the fold's fit part (helpers fixed) and the erms on its block. With a
+// trial `part`, only it is solved, the rest of each fold's weights taken
+// from `outside` (the current rig's, fold by fold); `fold_weights` (if not
+// null) receives each fold's weights.
 Status BlockedErrors(const Rig& rig, const SkinWeights& prior, const ExampleSet& ex, const ValidationPlan& plan,
-                     const HelperFitOptions& o, std::vector<double>* errors) {
+                     const HelperFitOptions& o, std::vector<double>* errors, const TrialPart* part = nullptr,
+                     const std::vector<SkinWeights>* outside = nullptr,
+                     std::vector<SkinWeights>* fold_weights = nullptr) {
   errors->clear();
-  for (const ValidationFold& fold : plan.folds) {
+  if (fold_weights) fold_weights->clear();
+  for (size_t f = 0; f < plan.folds.size(); ++f) {
+    const ValidationFold& fold = plan.folds[f];
     Rig refit = rig;
-    Status s = FitTowardPrior(rig, prior, ex, fold.fit, o.weights, &refit.weights);
+    Status s = FitTowardPrior(rig, prior, ex, fold.fit, o.weights, &refit.weights, part,
+                              part && outside ? &(*outside)[f] : nullptr);
     if (!s.ok()) return s;
     errors->push_back(ValidationErms(refit, ex, fold.validation, o.weights.threads));
+    if (fold_weights) fold_weights->push_back(std::move(refit.weights));
   }
   return Status::Ok();
 }
@@ -287,21 +362,23 @@ bool BeatsOnBlocks(const std::vector<double>& current, const std::vector<double>
 std::vector<std::pair<double, HelperBone>> ScreenCandidates(const Rig& current, const ExampleSet& ex,
                                                             const std::vector<int>& fit, const HelperFitOptions& o) {
   const ScreenData data = MakeScreenData(current, ex, fit);
-  std::vector<std::pair<double, HelperBone>> screened;
+  std::vector<HelperBone> proposed;
   for (int j = 0; j < current.skeleton.size(); ++j) {
     bool is_helper = false;
     for (const HelperBone& h : current.helpers) is_helper = is_helper || h.helper_joint == j;
     if (is_helper || !current.skeleton.deforms[j]) continue;
-    for (const HelperBone& h : ProposedHelpers(current, data, j, o)) {
-      const double gain = ScreenGain(current, data, ex, fit, h);
-      if (gain > 0) screened.emplace_back(gain, h);
-    }
+    for (HelperBone& h : ProposedHelpers(current, data, j, o)) proposed.push_back(std::move(h));
   }
   // Free helpers from the residual's clusters compete with the vocabulary.
-  for (const HelperBone& h : FreeHelperCandidates(current, data, ex, fit, o.free_helpers)) {
-    const double gain = ScreenGain(current, data, ex, fit, h);
-    if (gain > 0) screened.emplace_back(gain, h);
-  }
+  for (HelperBone& h : FreeHelperCandidates(current, data, ex, fit, o.free_helpers)) proposed.push_back(std::move(h));
+  // Each gain on its own (the order, and so the choice, does not depend on the threads).
+  std::vector<double> gains(proposed.size(), 0);
+  ParallelFor(static_cast<int>(proposed.size()), 1, o.weights.threads, [&](int begin, int end) {
+    for (int i = begin; i < end; ++i) gains[i] = ScreenGain(current, data, ex, fit, proposed[i]);
+  });
+  std::vector<std::pair<double, HelperBone>> screened;
+  for (size_t i = 0; i < proposed.size(); ++i)
+    if (gains[i] > 0) screened.emplace_back(gains[i], std::move(proposed[i]));
   std::stable_sort(screened.begin(), screened.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<std::pair<double, HelperBone>> picked;
   for (const auto& c : screened) {
@@ -318,6 +395,8 @@ struct Winner {
   double erms = 0;
   std::string name;
   Rig rig;
+  bool local = false;  // its trial solved `part` only
+  TrialPart part;
 };
 
 // A trial's starting parameters, for the log.
@@ -344,7 +423,8 @@ constexpr int kDecompositionRounds = 2;
 // moves and lowers the validation erms by keep_threshold), best first.
 Status RunTrials(const Rig& current, const SkinWeights& prior, double current_erms, const ExampleSet& ex,
                  const ValidationFold& fold, const std::vector<std::pair<double, HelperBone>>& picked,
-                 const HelperFitOptions& o, int step, HelperFitSummary* sum, std::vector<Winner>* winners) {
+                 const HelperFitOptions& o, const PlacementMesh& mesh, int step, HelperFitSummary* sum,
+                 std::vector<Winner>* winners) {
   Status s = ReportProgress(o.progress, "helpers", static_cast<double>(step) / (o.max_helpers + 1));
   if (!s.ok()) return s;
   // The trials are independent: one per thread (each weight fit on one
@@ -355,6 +435,8 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     Rig rig;
     int rounds = 0;
     double erms = 0, motion = 0;
+    bool local = false;
+    TrialPart part;
   };
   std::vector<Outcome> outcomes(picked.size());
   const int threads = ResolveThreads(o.weights.threads);
@@ -369,20 +451,24 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
                   if (!AddHelperJoint(&h, &out.rig.skeleton).ok()) continue;
                   out.rig.helpers.push_back(h);
                   out.added = true;
+                  // The trial solves only the vertices the helper can change.
+                  out.local = MakeTrialPart(mesh, current, prior, ex, o.weights, h, &out.part);
+                  const TrialPart* part = out.local ? &out.part : nullptr;
                   if (h.type == HelperType::kPoseDriven) {
                     // The skinning decomposition's rounds before the
                     // alternation: weights with the transforms fixed, the
                     // transforms (and their function of the pose) with the
                     // weights fixed.
                     for (int round = 0; round < kDecompositionRounds && out.status.ok(); ++round) {
-                      out.status = FitTowardPrior(out.rig, prior, ex, fold.fit, inner.weights, &out.rig.weights);
+                      out.status = FitTowardPrior(out.rig, prior, ex, fold.fit, inner.weights, &out.rig.weights, part,
+                                                  &current.weights);
                       if (out.status.ok())
                         out.status = FreeHelperTransformStep(&out.rig, static_cast<int>(out.rig.helpers.size()) - 1,
                                                              ex, fold.fit);
                     }
                     if (!out.status.ok()) continue;
                   }
-                  out.status = Alternate(&out.rig, prior, ex, fold, inner, &out.rounds, &out.erms);
+                  out.status = Alternate(&out.rig, prior, ex, fold, inner, &out.rounds, &out.erms, nullptr, part);
                   if (out.status.ok()) out.motion = HelperMotion(out.rig, out.rig.helpers.back(), ex, fold.fit);
                 }
               });
@@ -391,6 +477,11 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     if (!out.added) continue;
     const HelperBone& h = picked[t].second;
     sum->rounds += out.rounds;
+    ++sum->trials;
+    if (out.local) {
+      ++sum->trials_on_part;
+      sum->trial_part_vertices += static_cast<long long>(out.part.part.vertices.size());
+    }
     std::ostringstream start;
     start << h.name << " (screened gain " << picked[t].first << ", start " << StartText(h) << ")";
     if (!out.status.ok()) {
@@ -403,7 +494,7 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
     if (out.motion >= o.min_motion && out.erms < current_erms * (1 - o.keep_threshold) &&
         current_erms - out.erms >= 1e-6) {
-      winners->push_back(Winner{out.erms, h.name, std::move(out.rig)});
+      winners->push_back(Winner{out.erms, h.name, std::move(out.rig), out.local, std::move(out.part)});
     }
   }
   std::stable_sort(winners->begin(), winners->end(), [](const Winner& a, const Winner& b) { return a.erms < b.erms; });
@@ -429,27 +520,34 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
   // ones, as those of a new motion are).
   const ValidationPlan blocks = MakeBlockedValidationPlan(training);
   const bool blocked = blocks.scheme == ValidationPlan::Scheme::kBlocks;
+  // The current rig's blocked errors and weights, made when a winner first needs them.
   std::vector<double> current_blocks;
-  if (blocked) {
-    s = BlockedErrors(*current, prior, ex, blocks, o, &current_blocks);
-    if (!s.ok()) return s;
-  }
+  std::vector<SkinWeights> current_fold_weights;
+  bool have_current_blocks = false;
+  const PlacementMesh mesh(*current, o.weights);
   for (int step = 0; step < o.max_helpers; ++step) {
     std::vector<Winner> winners;
     auto t0 = std::chrono::steady_clock::now();
     const auto candidates = ScreenCandidates(*current, ex, fold.fit, o);
     sum->placement_seconds.screening += SecondsSince(t0);
     t0 = std::chrono::steady_clock::now();
-    s = RunTrials(*current, prior, current_erms, ex, fold, candidates, o, step, sum, &winners);
+    s = RunTrials(*current, prior, current_erms, ex, fold, candidates, o, mesh, step, sum, &winners);
     sum->placement_seconds.trials += SecondsSince(t0);
     if (!s.ok()) return s;
     bool kept = false;
     for (Winner& w : winners) {
       std::vector<double> trial_blocks;
+      std::vector<SkinWeights> trial_fold_weights;
       std::string why;
       if (blocked) {
         const auto t0 = std::chrono::steady_clock::now();
-        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks);
+        if (!have_current_blocks) {
+          s = BlockedErrors(*current, prior, ex, blocks, o, &current_blocks, nullptr, nullptr, &current_fold_weights);
+          if (!s.ok()) return s;
+          have_current_blocks = true;
+        }
+        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks, w.local ? &w.part : nullptr,
+                          &current_fold_weights, &trial_fold_weights);
         sum->placement_seconds.blocked_checks += SecondsSince(t0);
         if (!s.ok()) return s;
         if (!BeatsOnBlocks(current_blocks, trial_blocks, o.keep_threshold, &why)) {
@@ -471,10 +569,20 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
         c.blocks_before += current_blocks[f] / trial_blocks.size();
         c.blocks_after += trial_blocks[f] / trial_blocks.size();
       }
-      sum->contributions.push_back(c);
       *current = std::move(w.rig);
-      current_erms = w.erms;
+      if (w.local) {
+        // The kept helper's weights on every vertex: its trial solved part of the mesh.
+        const auto t0 = std::chrono::steady_clock::now();
+        s = FitTowardPrior(*current, prior, ex, fold.fit, o.weights, &current->weights);
+        if (!s.ok()) return s;
+        c.validation_after = ValidationErms(*current, ex, fold.validation, o.weights.threads);
+        sum->placement_seconds.kept_refits += SecondsSince(t0);
+        sum->log.push_back("refit on every vertex: validation erms " + std::to_string(c.validation_after));
+      }
+      sum->contributions.push_back(c);
+      current_erms = c.validation_after;
       current_blocks = trial_blocks;
+      current_fold_weights = std::move(trial_fold_weights);
       kept = true;
       break;
     }

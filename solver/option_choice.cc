@@ -9,6 +9,7 @@
 #include "model/weld.h"
 #include "solver/evaluation.h"
 #include "solver/validation.h"
+#include "solver/vertex_part.h"
 
 namespace skinfit {
 
@@ -30,79 +31,15 @@ struct OptionSpec {
 constexpr int kSamplePatch = 128;
 
 // The part of the rig the trial fits solve (see ChoiceSampleVertices): the
-// patches' vertices with their rest positions, normals, triangles, prior
-// weights and targets.
+// patches' vertices (solver/vertex_part.h), and the vertices scored
+// (indices into the sample): those whose smoothing neighbourhood, as deep as
+// the smoothing passes reach, lies in the sample, so that the trial gives
+// them the whole mesh's fit exactly; and their targets.
 struct TrialRig {
-  Rig rig;
-  ExampleSet examples;
-  std::vector<int> locked;  // options.locked_vertices on the sample
-  // The vertices scored (indices into the sample): those whose smoothing
-  // neighbourhood, as deep as the smoothing passes reach, lies in the
-  // sample, so that the trial gives them the whole mesh's fit exactly; and
-  // their targets.
+  RigPart part;
   std::vector<int> scored;
   ExampleSet scored_examples;
 };
-
-// The vertices that share a triangle with each vertex (CSR; a neighbour
-// appears once per triangle they share).
-struct VertexNeighbours {
-  std::vector<int> start, nbr;
-  explicit VertexNeighbours(const Mesh& mesh) : start(mesh.vertex_count() + 1, 0) {
-    const Eigen::Matrix3Xi& t = mesh.triangles;
-    for (int f = 0; f < t.cols(); ++f)
-      for (int c = 0; c < 3; ++c) start[t(c, f) + 1] += 2;
-    for (int v = 0; v < mesh.vertex_count(); ++v) start[v + 1] += start[v];
-    nbr.resize(start.back());
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (int f = 0; f < t.cols(); ++f) {
-      for (int c = 0; c < 3; ++c) {
-        const int a = t(c, f);
-        nbr[fill[a]++] = t((c + 1) % 3, f);
-        nbr[fill[a]++] = t((c + 2) % 3, f);
-      }
-    }
-  }
-  template <typename Visit>
-  void ForEach(int v, Visit visit) const {
-    for (int i = start[v]; i < start[v + 1]; ++i) visit(nbr[i]);
-  }
-};
-
-// The indices (into `vertices`, ascending) of the sample's vertices whose
-// `depth` rings of neighbours are all in the sample.
-std::vector<int> InteriorVertices(const VertexNeighbours& nb, const std::vector<int>& vertices, int depth) {
-  const int v_count = static_cast<int>(nb.start.size()) - 1;
-  std::vector<char> in(v_count, 0);
-  for (int v : vertices) in[v] = 1;
-  // Ring 0: sample vertices with a neighbour outside it; then inward.
-  std::vector<char> near_edge(v_count, 0);
-  std::vector<int> frontier;
-  for (int v : vertices) {
-    bool edge = false;
-    nb.ForEach(v, [&](int n) { edge = edge || !in[n]; });
-    if (edge) {
-      near_edge[v] = 1;
-      frontier.push_back(v);
-    }
-  }
-  for (int d = 1; d < depth; ++d) {
-    std::vector<int> next;
-    for (int v : frontier) {
-      nb.ForEach(v, [&](int n) {
-        if (in[n] && !near_edge[n]) {
-          near_edge[n] = 1;
-          next.push_back(n);
-        }
-      });
-    }
-    frontier = std::move(next);
-  }
-  std::vector<int> interior;
-  for (int i = 0; i < static_cast<int>(vertices.size()); ++i)
-    if (!near_edge[vertices[i]]) interior.push_back(i);
-  return interior;
-}
 
 // Whole patches: a seed every V / patches vertices, each grown breadth first
 // over the triangles (and onto the vertices that share its rest position)
@@ -156,19 +93,9 @@ std::vector<int> SamplePatches(const Rig& rig, const VertexNeighbours& nb, int w
 
 Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& options, const VertexNeighbours& nb,
                     const std::vector<int>& vertices, TrialRig* out) {
+  Status s = MakeRigPart(rig, ex, options.locked_vertices, vertices, &out->part);
+  if (!s.ok()) return s;
   const int n = static_cast<int>(vertices.size());
-  const int v_count = rig.mesh.vertex_count();
-  std::vector<int> sub(v_count, -1);
-  for (int i = 0; i < n; ++i) sub[vertices[i]] = i;
-  if (ex.vertex_count() != v_count) return Status::BadInput("examples and rig differ in vertex count");
-  out->rig = RigOnVertices(rig, vertices);
-  out->examples.examples = ex.examples;
-  out->examples.training = ex.training;
-  out->examples.targets.resize(ex.targets.rows(), n);
-  for (int i = 0; i < n; ++i) out->examples.targets.col(i) = ex.targets.col(vertices[i]);
-  out->locked.clear();
-  for (int v : options.locked_vertices)
-    if (v >= 0 && v < v_count && sub[v] >= 0) out->locked.push_back(sub[v]);
   out->scored = InteriorVertices(nb, vertices, std::max(options.smoothing_passes, 1));
   if (out->scored.empty()) {
     out->scored.resize(n);
@@ -178,7 +105,7 @@ Status MakeTrialRig(const Rig& rig, const ExampleSet& ex, const FitOptions& opti
   out->scored_examples.training = ex.training;
   out->scored_examples.targets.resize(ex.targets.rows(), static_cast<int>(out->scored.size()));
   for (size_t i = 0; i < out->scored.size(); ++i) {
-    out->scored_examples.targets.col(static_cast<int>(i)) = out->examples.targets.col(out->scored[i]);
+    out->scored_examples.targets.col(static_cast<int>(i)) = out->part.examples.targets.col(out->scored[i]);
   }
   return Status::Ok();
 }
@@ -215,11 +142,9 @@ Status ChooseOptionStages(const Rig& full_rig, const ExampleSet& full_ex, const 
     if (static_cast<int>(vertices.size()) < full_rig.mesh.vertex_count()) {
       Status s = MakeTrialRig(full_rig, full_ex, options, nb, vertices, &sampled);
       if (!s.ok()) return s;
-      trial.rest_mean_squared_radius = MeanSquaredRadius(full_rig.mesh.positions);
-      trial.rest_diagonal = diagonal;
-      trial.locked_vertices = sampled.locked;
-      rig_ptr = &sampled.rig;
-      ex_ptr = &sampled.examples;
+      trial = PartFitOptions(trial, full_rig.mesh, sampled.part);
+      rig_ptr = &sampled.part.rig;
+      ex_ptr = &sampled.part.examples;
       out->sample_vertices = static_cast<int>(vertices.size());
       out->scored_vertices = static_cast<int>(sampled.scored.size());
     }

@@ -82,6 +82,7 @@ skinfit_test(solver_test
   solver/decompose_test.cc
   solver/helper_fit_test.cc
   solver/helper_truth_test.cc
+  solver/helper_trial_test.cc
   solver/mwe_fit_test.cc
   solver/parallel_test.cc
   solver/range_of_motion_test.cc
