@@ -2,13 +2,17 @@
 //   ./build/bench/bench --benchmark_filter=Helper
 // BM_FitWeightsAndHelpers fits the 4 helpers given (from alpha 0.2);
 // BM_HelperParameters and BM_WeightsWithHelpers time its two parts once each.
-// BM_PlainFit / BM_PlainFitThenHelpersAuto: 5000 vertices, 50 joints, 30
-// examples made by dual quaternion skinning (no helper model), the plain fit
+// BM_PlainFit / BM_PlainFitThenHelpersAuto: 6912 vertices, 49 joints, 24
+// training examples made by dual quaternion skinning (no helper model) on a
+// tree of triangulated tubes (MakeTubeTree), the plain fit
 // as `skinfit fit` runs it (smoothness and prior strength chosen, weights)
 // and the same with auto placement (4 helpers at most) added; their ratio is
 // the cost of --helpers auto (second argument 1: every step keeps a helper,
 // the most work placement does).
 #include <benchmark/benchmark.h>
+
+#include <array>
+#include <cmath>
 
 #include "solver/evaluation.h"
 #include "solver/helper_fit.h"
@@ -116,17 +120,67 @@ struct PlacementCase {
   ExampleSet examples;
 };
 
-PlacementCase& Placement() {
-  static PlacementCase c = [] {
-    testing::SyntheticSet s = testing::MakeSyntheticSet(50, 5000, 30, 0, 3, 0.8, 78);
-    PlacementCase p;
-    p.rig = s.rig;
-    p.examples = s.examples;
-    for (int e = 0; e < p.examples.size(); ++e) {
-      p.examples.Target(e) = Deform(p.rig, p.examples.examples[e].pose, Deformer::kDqs);
+// A character-sized rig with a surface: the 49-joint tree of the synthetic
+// set, every bone (joint to child) a closed tube of 12 rings of 12 vertices
+// (radius 0.12, triangulated), its vertices weighted between the bone's two
+// joints linearly along it: 48 x 144 = 6912 vertices. Targets by dual
+// quaternion skinning (no helper model) at the set's random poses (up to
+// 0.8 rad at every joint): 24 training examples (every 4th validating
+// inside the helper stage) and 4 held out.
+PlacementCase MakeTubeTree() {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(49, 49, 24, 4, 1, 0.8, 78);
+  PlacementCase p;
+  p.rig = s.rig;
+  const Skeleton& sk = p.rig.skeleton;
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(sk, RestPose(sk), &g);
+  constexpr int kRings = 12, kSides = 12;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3i> tris;
+  std::vector<std::array<double, 3>> blend;  // parent joint, joint, weight on the joint
+  for (int j = 1; j < sk.size(); ++j) {
+    const Eigen::Vector3d a = g[sk.parents[j]].translation(), b = g[j].translation();
+    const Eigen::Vector3d axis = (b - a).normalized(), x = axis.unitOrthogonal(), y = axis.cross(x);
+    const int first = static_cast<int>(points.size());
+    for (int r = 0; r < kRings; ++r) {
+      const double t = (r + 0.5) / kRings;
+      for (int k = 0; k < kSides; ++k) {
+        const double phi = 2 * M_PI * k / kSides;
+        points.push_back(a + t * (b - a) + 0.12 * (std::cos(phi) * x + std::sin(phi) * y));
+        blend.push_back({static_cast<double>(sk.parents[j]), static_cast<double>(j), t});
+      }
     }
-    return p;
-  }();
+    for (int r = 0; r + 1 < kRings; ++r) {
+      for (int k = 0; k < kSides; ++k) {
+        const int v00 = first + r * kSides + k, v01 = first + r * kSides + (k + 1) % kSides;
+        tris.emplace_back(v00, v01, v00 + kSides);
+        tris.emplace_back(v01, v01 + kSides, v00 + kSides);
+      }
+    }
+  }
+  const int v_count = static_cast<int>(points.size());
+  p.rig.mesh = Mesh();
+  p.rig.mesh.positions.resize(3, v_count);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(v_count, sk.size());
+  for (int v = 0; v < v_count; ++v) {
+    p.rig.mesh.positions.col(v) = points[v];
+    dense(v, static_cast<int>(blend[v][0])) = 1 - blend[v][2];
+    dense(v, static_cast<int>(blend[v][1])) = blend[v][2];
+  }
+  p.rig.mesh.triangles.resize(3, static_cast<int>(tris.size()));
+  for (size_t f = 0; f < tris.size(); ++f) p.rig.mesh.triangles.col(static_cast<int>(f)) = tris[f];
+  p.rig.mesh.parts.push_back(MeshPart{"tubes", 0, v_count});
+  p.rig.weights = SkinWeights::FromDense(dense, 4);
+  p.examples = s.examples;
+  p.examples.targets.resize(3 * p.examples.size(), v_count);
+  for (int e = 0; e < p.examples.size(); ++e) {
+    p.examples.Target(e) = Deform(p.rig, p.examples.examples[e].pose, Deformer::kDqs);
+  }
+  return p;
+}
+
+PlacementCase& Placement() {
+  static PlacementCase c = MakeTubeTree();
   return c;
 }
 
@@ -157,8 +211,9 @@ void BM_PlainFit(benchmark::State& state) {
   Rig fitted = c.rig;
   fitted.weights = w;
   ErrorMetrics m;
-  Evaluate(fitted, c.examples, c.examples.TrainingIndices(), Deformer::kLbs, 0, &m);
-  state.counters["erms"] = m.erms;
+  Evaluate(fitted, c.examples, c.examples.HoldoutIndices(), Deformer::kLbs, 0, &m);
+  state.counters["held_erms"] = m.erms;
+  state.counters["vertices"] = fitted.mesh.vertex_count();
 }
 BENCHMARK(BM_PlainFit)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
@@ -180,9 +235,11 @@ void BM_PlainFitThenHelpersAuto(benchmark::State& state) {
     if (!s.ok()) state.SkipWithError(s.message().c_str());
   }
   ErrorMetrics m;
-  Evaluate(rig, c.examples, c.examples.TrainingIndices(), Deformer::kLbs, 0, &m);
-  state.counters["erms"] = m.erms;
+  Evaluate(rig, c.examples, c.examples.HoldoutIndices(), Deformer::kLbs, 0, &m);
+  state.counters["held_erms"] = m.erms;
   state.counters["helpers"] = static_cast<double>(rig.helpers.size());
+  state.counters["trials_on_part"] = summary.trials_on_part;
+  state.counters["trials"] = summary.trials;
   state.counters["alternations"] = summary.rounds;
   // Each part's share of the helper stage (the rest: the first alternation
   // and the final weights).
@@ -192,6 +249,7 @@ void BM_PlainFitThenHelpersAuto(benchmark::State& state) {
   state.counters["screen%"] = 100 * summary.placement_seconds.screening / stage;
   state.counters["trials%"] = 100 * summary.placement_seconds.trials / stage;
   state.counters["blocks%"] = 100 * summary.placement_seconds.blocked_checks / stage;
+  state.counters["refits%"] = 100 * summary.placement_seconds.kept_refits / stage;
 }
 BENCHMARK(BM_PlainFitThenHelpersAuto)
     ->Args({2, 0})
