@@ -51,6 +51,7 @@ Status FitHelperStage(const LoadedExamples& in, const FitJobOptions& o, const Fi
   ho.weights.progress = nullptr;
   ho.max_helpers = o.auto_helpers;
   ho.progress = o.progress;
+  ho.final_weights = false;  // stage 3 fits the final weights
   const std::vector<int> training = in.examples.TrainingIndices();
   return o.auto_helpers > 0 ? FitHelpersAuto(&r->fitted, in.examples, training, ho, &r->helpers)
                             : FitWeightsAndHelpers(&r->fitted, in.examples, training, ho, &r->helpers);

@@ -48,6 +48,11 @@ struct HelperFitOptions {
   // Which helper types placement tries.
   std::vector<HelperType> types = {HelperType::kInterpolated, HelperType::kTwist, HelperType::kSwingTwist,
                                    HelperType::kBulge};
+  // The stage's last step: the weights refitted on all of `training` with
+  // the helpers fixed. false leaves the weights of the validation split's
+  // fit part, for a caller that refits them itself (the fit job's final
+  // weight stage, which also applies the range-of-motion check).
+  bool final_weights = true;
   // Optional progress ("helpers") and cancellation, checked between
   // alternations and placement trials. (weights.progress is not used.)
   ProgressCallback progress;

@@ -93,7 +93,8 @@ Status FinishOnAllTraining(const Rig& fitted, const SkinWeights& prior, const Ex
 
 // A helper fit: the validation split of `training`, then `body(fold, prior, sum,
 // &fitted)` (which alternates and places helpers on the split), then the
-// weights of `fitted` refitted on all training examples into *rig, and the
+// weights of `fitted` refitted on all training examples into *rig (or, with
+// o.final_weights false, `fitted` as it is), and the
 // summary closed with the outcome and the time. *rig changes only on success.
 template <typename Fn>
 Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, const HelperFitOptions& o, Rig* rig,
@@ -107,7 +108,13 @@ Status RunHelperStage(const ExampleSet& ex, const std::vector<int>& training, co
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.0);
   if (s.ok()) s = body(fold, prior, &sum, &fitted);
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 0.95);
-  if (s.ok()) s = FinishOnAllTraining(fitted, prior, ex, training, o, rig);
+  if (s.ok()) {
+    if (o.final_weights) {
+      s = FinishOnAllTraining(fitted, prior, ex, training, o, rig);
+    } else {
+      *rig = std::move(fitted);
+    }
+  }
   if (s.ok()) s = ReportProgress(o.progress, "helpers", 1.0);
   sum.timings.emplace_back("helpers", SecondsSince(t0));
   sum.Close(s);
