@@ -147,7 +147,8 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
       << f.size() - f.training << " held-out frames -> " << result.bones << " bones"
       << (options.choose_bones ? " (chosen on held-out frames)" : "") << ", K = " << options.solve.max_influences
       << ", " << result.solve.iterations << " iterations"
-      << (result.termination == FitTermination::kIterationLimit ? " (the iteration limit: still improving)" : "")
+      << (result.termination == FitTermination::kIterationLimit ? " (the iteration limit: still improving)"
+                                                                  : " (converged)")
       << ", " << SecondsSince(t_load) << " s\n";
   PrintMetricsHeader(out);
   PrintMetricsRow(out_.out, result.metrics.lbs, out);

@@ -40,12 +40,13 @@ std::vector<JobOption<DecomposeJobOptions>> FlatTable() {
                 "With bones auto: the most bones tried"},
                [](const O& o) { return std::to_string(o.bone_grid.empty() ? 0 : o.bone_grid.back()); },
                [](const OptionValue& v, O* o) { o->bone_grid = BoneGridUpTo(static_cast<int>(OptionInteger(v))); }});
-  t.push_back({{"max_iterations", "", T::kInteger, 1, 1000, {}, "Alternations of weights and transforms at most"},
+  t.push_back({{"max_iterations", "", T::kInteger, 1, 1000, {}, "Alternations of weights and transforms at most (a cap: the tolerance stops the solve first)"},
                [](const O& o) { return std::to_string(o.solve.max_iterations); },
                [](const OptionValue& v, O* o) { o->solve.max_iterations = static_cast<int>(OptionInteger(v)); },
                [](const O& o) { return nlohmann::json(o.solve.max_iterations); }});
   t.push_back({{"tolerance", "", T::kNumber, 0, 1e30, {},
-                "Stop when the watched error falls by less than this fraction in 2 iterations"},
+                "Converged: stop when the watched error has not fallen by this fraction of its best for " +
+                    std::to_string(DecomposeOptions().patience) + " iterations in a row"},
                [](const O& o) { return NumberText(o.solve.tolerance); },
                [](const OptionValue& v, O* o) { o->solve.tolerance = OptionNumber(v); },
                [](const O& o) { return nlohmann::json(o.solve.tolerance); }});

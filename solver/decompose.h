@@ -14,9 +14,10 @@
 //      vertices' paths, kKMeans), each cluster's rigid motion per frame
 //      (Procrustes), then a few rounds of giving each vertex to the bone
 //      whose motion carries it best;
-//   2. then, until the validation error stops falling (termination
-//      "success") or the iteration cap stops it first ("iteration limit",
-//      the result still returned): the weights with the
+//   2. then, until the validation error stops falling (converged:
+//      termination "success"; DecomposeOptions::tolerance) or the iteration
+//      cap stops it first ("iteration limit", the result still returned):
+//      the weights with the
 //      transforms fixed (the weight fit, solver/weight_fit.h: exact
 //      per-vertex simplex QP with at most K joints, smoothness and welding
 //      as in `fit`); bones left with no vertex re-seeded where the residual
@@ -57,16 +58,24 @@ struct DecomposeOptions {
   int bones = 16;
   // K: the most bones a vertex follows, 1 to 8.
   int max_influences = 4;
-  // Alternations (weights, then transforms) at most, >= 1.
-  int max_iterations = 30;
+  // Alternations (weights, then transforms) at most, 1 to 1000. A cap, not
+  // the stop: the tolerance below stops every sequence measured well before
+  // it (docs/measured.md: 28 to 147 iterations; one synthetic set that
+  // creeps toward exact recovery for 400 is the exception).
+  int max_iterations = 200;
   // Passes over the bones per frame in each transform step, >= 1.
   int transform_sweeps = 2;
-  // The alternation stops when the error it watches (held-out frames' when
-  // there are any, else the training frames') has not fallen by more than
-  // this fraction for `patience` iterations in a row; the best iteration is
-  // kept. tolerance >= 0, patience >= 1.
+  // The alternation stops (converged: termination "success") when the
+  // error it watches (held-out frames' when there are any, else the
+  // training frames') has not fallen below (1 - tolerance) times its best
+  // for `patience` iterations in a row; the best iteration is kept.
+  // Measured on six sequences (docs/measured.md): 1e-3 with patience 3
+  // ends at or below the error of 100 iterations of the old rule on every
+  // one; patience 2 stopped on the short plateaus some pass through (Fox:
+  // 8% higher), smaller tolerances cost up to 3x the iterations for 1%.
+  // tolerance >= 0, patience >= 1.
   double tolerance = 1e-3;
-  int patience = 2;
+  int patience = 3;
   // When the error stops falling: this many times, the bone carrying the
   // least weight starts again where the residual is largest (from the best
   // iteration), and the alternation goes on. >= 0.

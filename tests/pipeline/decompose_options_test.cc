@@ -56,7 +56,7 @@ TEST(DecomposeOptions, DefaultsAreValidAndRoundTrip) {
   EXPECT_EQ(DecomposeOptionTable().Find("bones")->Default(), "16");
   EXPECT_EQ(DecomposeRigOptionTable().Find("bones")->Default(), "0");
   EXPECT_EQ(DecomposeOptionTable().Find("k")->Default(), "4");
-  EXPECT_EQ(DecomposeOptionTable().Find("max-iterations")->Default(), "30");
+  EXPECT_EQ(DecomposeOptionTable().Find("max-iterations")->Default(), "200");
   EXPECT_EQ(DecomposeOptionTable().Find("start")->Default(), "split");
 }
 

@@ -126,7 +126,7 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
     int clip;
     double bound;
   };
-  for (const Case& c : {Case{"gltf/CesiumMan.glb", 0, 6e-4}, Case{"gltf/Fox.glb", 2, 8e-4}}) {
+  for (const Case& c : {Case{"gltf/CesiumMan.glb", 0, 5e-4}, Case{"gltf/Fox.glb", 2, 6.5e-4}}) {
     const Sequence s = AssetSequence(c.file, c.clip, Deformer::kLbs);
     DecomposeOptions o;
     o.bones = s.joints;
@@ -146,9 +146,9 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
 
 // RiggedSimple, a cylinder bending at one joint, LBS-made: two bones with
 // K = 4 reproduce it. The anchor (bones first held to the vertices they
-// carry most) is what gets there in 30 iterations: without it the
+// carry most) is what gets there before the stop: without it the
 // alternation creeps (the two bones trade the blended middle back and
-// forth). Dem Bones, on the same sequence: 1.1e-4 of the diagonal.
+// forth) and stops, converged, far from it. Dem Bones, on the same sequence: 1.1e-4 of the diagonal.
 TEST(DecomposeTest, BendingCylinderWithTwoBones) {
   const Sequence s = AssetSequence("gltf/RiggedSimple.glb", 0, Deformer::kLbs);
   DecomposeOptions o;
@@ -182,16 +182,29 @@ TEST(DecomposeTest, DqsMadeErrorFallsWithBones) {
   }
 }
 
+// Threads 1 and 2 give the same bytes: the weights, the bind and every
+// frame's bone transforms (held-out frames too), the solve run to
+// convergence with the default stop (it stops on its tolerance, not the
+// cap, after the same iterations). The targets carry noise: without it
+// this LBS-made set creeps toward exact recovery past the cap.
 TEST(DecomposeTest, ResultsDoNotDependOnThreads) {
-  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 800, 20, 4, 3, 0.8, 11);
+  testing::SyntheticSet s = testing::MakeSyntheticSet(6, 800, 20, 4, 3, 0.8, 11, 0.01);
   Decomposition d1, d2;
+  DecomposeSummary s1, s2;
   DecomposeOptions o;
   o.bones = 6;
-  o.max_iterations = 8;
   o.threads = 1;
-  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d1, nullptr).ok());
+  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d1, &s1).ok());
   o.threads = 2;
-  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d2, nullptr).ok());
+  ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d2, &s2).ok());
+  EXPECT_EQ(s1.termination, FitTermination::kSuccess);
+  EXPECT_EQ(s1.iterations, s2.iterations);
+  EXPECT_EQ(s1.best_iteration, s2.best_iteration);
+  EXPECT_GT(s1.iterations, 30);
+  EXPECT_LT(s1.iterations, o.max_iterations);
+  RecordProperty("iterations", s1.iterations);
+  for (int j = 0; j < d1.rig.skeleton.size(); ++j)
+    EXPECT_EQ(d1.rig.skeleton.inverse_bind[j].matrix(), d2.rig.skeleton.inverse_bind[j].matrix());
   EXPECT_EQ(d1.rig.weights.weights, d2.rig.weights.weights);
   EXPECT_EQ(d1.rig.weights.joints, d2.rig.weights.joints);
   for (size_t f = 0; f < d1.poses.size(); ++f)
