@@ -11,6 +11,7 @@
 #include "solver/parallel.h"
 #include "solver/procrustes.h"
 #include "solver/weight_fit.h"
+#include "solver/weight_fit_internal.h"
 
 namespace skinfit {
 
@@ -388,6 +389,66 @@ FitOptions WeightOptions(const DecomposeOptions& options) {
   return fit;
 }
 
+// The weight step's problem, built once: the bone rig (its skeleton and the
+// frames' poses set per iteration), the training frames, the fit's options
+// and what every weight fit of the decomposition shares (the welding: the
+// rest mesh and the frames' targets never change).
+struct WeightStep {
+  Rig rig;
+  ExampleSet set;
+  std::vector<int> train;
+  FitOptions fit;
+  weight_fit_internal::WeightFitCache cache;
+};
+
+// The weights for the current motions (the current weights are the fit's
+// input: tie-break and guard).
+Status FitStepWeights(Solve* s, WeightStep* ws) {
+  ws->rig.skeleton = BoneSkeleton(s->centres);
+  for (int f = 0; f < s->training; ++f) ws->set.examples[f].pose = MotionPose(s->motion[f], s->centres);
+  ws->rig.weights = s->weights;
+  SkinWeights w;
+  FitSummary fs;
+  Status st = weight_fit_internal::FitWeightsCached(ws->rig, ws->set, ws->train, ws->fit, &ws->cache, &w, &fs);
+  if (st.ok()) s->weights = std::move(w);
+  return st;
+}
+
+// The timings of the stages, summed over the iterations.
+struct StageClock {
+  double start = 0, weights = 0, transforms = 0, validation = 0;
+};
+
+// One alternation, iteration `it` (1-based): the weights, bones left empty
+// re-seeded (their count in *reseeded), the training frames' transforms,
+// then the held-out frames' (started on the first call: *held_started).
+Status Iterate(Solve* s, WeightStep* ws, const DecomposeOptions& options, int it, bool* held_started,
+               DecomposeIteration* rec, int* reseeded, StageClock* clock) {
+  auto t = std::chrono::steady_clock::now();
+  Status st = FitStepWeights(s, ws);
+  if (!st.ok()) return st;
+  *reseeded = Reseed(s, EmptyBones(s->weights, s->bones), options.threads);
+  clock->weights += SecondsSince(t);
+  t = std::chrono::steady_clock::now();
+  const int f_count = static_cast<int>(s->targets->size());
+  const long long v_count = s->rest->cols();
+  BonePairs pairs = MakeBonePairs(*s);
+  pairs.anchor = options.anchor * std::pow(options.anchor_decay, it - 1);
+  rec->training_rmse = Rms(TransformStep(s, pairs, 0, s->training, options.transform_sweeps, false, options.threads),
+                           s->training * v_count);
+  clock->transforms += SecondsSince(t);
+  t = std::chrono::steady_clock::now();
+  rec->holdout_rmse = std::numeric_limits<double>::quiet_NaN();
+  if (f_count > s->training) {
+    rec->holdout_rmse = Rms(TransformStep(s, pairs, s->training, f_count, options.transform_sweeps + 2,
+                                          !*held_started, options.threads),
+                            (f_count - s->training) * v_count);
+    *held_started = true;
+  }
+  clock->validation += SecondsSince(t);
+  return Status::Ok();
+}
+
 // A way out of a minimum: the bone whose loss costs least (not tried since
 // the best iteration) starts again where the residual is largest.
 int RestartWeakestBone(Solve* s, std::vector<int>* tried, int threads) {
@@ -473,62 +534,37 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   std::vector<Eigen::Matrix3Xd> targets;  // per frame one contiguous 3 x V block
   for (int f = 0; f < f_count; ++f) targets.push_back(frames.Target(f));
   s.targets = &targets;
-  double t_start = 0, t_weights = 0, t_transforms = 0, t_validation = 0;
-  auto clock = std::chrono::steady_clock::now();
+  StageClock clock;
+  const auto t_start = std::chrono::steady_clock::now();
   {
     BoneMotion motion;
     st = decompose_internal::StartBones(rest, targets, s.training, options, &s.centres, &motion);
     s.motion = motion;
     s.motion.resize(f_count, std::vector<Eigen::Affine3d>(s.bones, Eigen::Affine3d::Identity()));
   }
-  t_start = SecondsSince(clock);
-  // The weight fit's problem: the bone rig posed by the current motions.
-  Rig rig;
-  rig.mesh = rest;
-  ExampleSet set = frames;
-  std::vector<int> train(s.training);
-  for (int f = 0; f < s.training; ++f) train[f] = f;
-  const FitOptions fit = WeightOptions(options);
-  const long long train_points = static_cast<long long>(s.training) * v_count;
-  const long long hold_points = static_cast<long long>(f_count - s.training) * v_count;
+  clock.start = SecondsSince(t_start);
+  WeightStep ws;
+  ws.rig.mesh = rest;
+  ws.set = frames;
+  for (int f = 0; f < s.training; ++f) ws.train.push_back(f);
+  ws.fit = WeightOptions(options);
+  ws.cache.warm_start = true;
+  const bool held = f_count > s.training;
   double best = std::numeric_limits<double>::infinity();
   Solve kept;
   int stall = 0, restarts = 0, trial = 0;
   std::vector<int> tried;  // bones restarted since the best iteration
   bool held_started = false, converged = false;
   for (int it = 1; st.ok() && it <= options.max_iterations; ++it) {
-    clock = std::chrono::steady_clock::now();
-    rig.skeleton = BoneSkeleton(s.centres);
-    for (int f = 0; f < s.training; ++f) set.examples[f].pose = MotionPose(s.motion[f], s.centres);
-    rig.weights = s.weights;
-    SkinWeights w;
-    FitSummary fs;
-    st = FitWeights(rig, set, train, fit, &w, nullptr, &fs);
-    if (!st.ok()) break;
-    s.weights = w;
-    const int reseeded = Reseed(&s, EmptyBones(s.weights, s.bones), options.threads);
-    sum.reseeded += reseeded;
-    t_weights += SecondsSince(clock);
-    clock = std::chrono::steady_clock::now();
     DecomposeIteration rec;
-    BonePairs pairs = MakeBonePairs(s);
-    pairs.anchor = options.anchor * std::pow(options.anchor_decay, it - 1);
-    rec.training_rmse = Rms(TransformStep(&s, pairs, 0, s.training, options.transform_sweeps, false, options.threads),
-                            train_points);
+    int reseeded = 0;
+    st = Iterate(&s, &ws, options, it, &held_started, &rec, &reseeded, &clock);
+    if (!st.ok()) break;
+    sum.reseeded += reseeded;
     if (it == 1) sum.start_rmse = rec.training_rmse;
-    t_transforms += SecondsSince(clock);
-    clock = std::chrono::steady_clock::now();
-    rec.holdout_rmse = std::numeric_limits<double>::quiet_NaN();
-    if (hold_points > 0) {
-      rec.holdout_rmse = Rms(TransformStep(&s, pairs, s.training, f_count, options.transform_sweeps + 2,
-                                           !held_started, options.threads),
-                             hold_points);
-      held_started = true;
-    }
-    t_validation += SecondsSince(clock);
     sum.history.push_back(rec);
     sum.iterations = it;
-    const double watched = hold_points > 0 ? rec.holdout_rmse : rec.training_rmse;
+    const double watched = held ? rec.holdout_rmse : rec.training_rmse;
     // A re-seeded bone has not been fitted yet: that iteration never stops the solve.
     stall = watched < best * (1 - options.tolerance) || reseeded > 0 ? 0 : stall + 1;
     if (trial > 0) --trial, stall = 0;
@@ -549,8 +585,8 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
       trial = 4;
     }
   }
-  sum.timings = {{"start", t_start}, {"weights", t_weights}, {"transforms", t_transforms},
-                 {"validation", t_validation}};
+  sum.timings = {{"start", clock.start}, {"weights", clock.weights}, {"transforms", clock.transforms},
+                 {"validation", clock.validation}};
   if (st.ok() && kept.weights.empty()) st = Status::FitFailed("decomposition: no iteration finished");
   if (!st.ok()) {
     sum.Close(st);

@@ -371,7 +371,9 @@ struct Variant {
 Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                         const FitOptions& options, const std::vector<Variant>& variants,
                         std::vector<SkinWeights>* weights_out, std::vector<Eigen::Matrix3Xd>* rest_out,
-                        std::vector<FitSummary>* summaries) {
+                        std::vector<FitSummary>* summaries, WeightFitCache* cache = nullptr) {
+  WeightFitCache own;
+  if (!cache) cache = &own;
   FitSummary& summary0 = summaries->front();
   summary0.vertices = rig.mesh.vertex_count();
   summary0.training_examples = static_cast<int>(training.size());
@@ -399,9 +401,12 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   int c = 0;
   s = BuildProblem(rig, ex, training, checked, &p, &c, &summary0);
   if (!s.ok()) return s;
+  p.warm_from_input = cache->warm_start && rig.has_weights();
   WarnUndetermined(rig, ex, p, c, options, &summary0);
   const double diagonal = options.rest_diagonal > 0 ? options.rest_diagonal : rig.mesh.BoundingBoxDiagonal();
-  const Welding weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * diagonal);
+  if (!cache->have_weld) cache->weld = Weld(rig.mesh.positions, ex, p.train, options.weld_tolerance * diagonal);
+  cache->have_weld = true;
+  const Welding& weld = cache->weld;
   std::vector<FitState> states(mus.size());
   for (size_t m = 0; m < mus.size(); ++m) states[m].mu = p.qsym_turn.empty() ? 0.0 : mus[m];
   FitState& st = states[0];
@@ -426,8 +431,11 @@ Status FitWeightsStages(const Rig& rig, const ExampleSet& ex, const std::vector<
   s = PassA(rig, ex, p, c, weld, options, report, pointers, &summary0);
   if (!s.ok()) return s;
   summary0.timings.emplace_back("weights", SecondsSince(t_cand));
-  Adjacency adj;
-  if (any_smoothing) adj = BuildAdjacency(rig, st.rest, ex, p, weld, options.rigidity_strain, options.threads);
+  if (any_smoothing && !cache->have_adjacency) {
+    cache->adjacency = BuildAdjacency(rig, st.rest, ex, p, weld, options.rigidity_strain, options.threads);
+    cache->have_adjacency = true;
+  }
+  const Adjacency& adj = cache->adjacency;
   const FitSummary after_pass_a = summary0;
   for (size_t i = 0; i < variants.size(); ++i) {
     FitSummary& summary = (*summaries)[i];
@@ -601,6 +609,28 @@ Status FitWeightsForPriorStrengths(const Rig& rig, const ExampleSet& ex, const s
                                    std::vector<FitSummary>* summaries_out) {
   return FitWeightsForValues(rig, ex, training, options, strengths, false, weights_out, rest_out, summaries_out);
 }
+
+namespace weight_fit_internal {
+
+Status FitWeightsCached(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
+                        const FitOptions& options, WeightFitCache* cache, SkinWeights* weights_out,
+                        FitSummary* summary_out) {
+  std::vector<SkinWeights> w(1);
+  std::vector<FitSummary> summary(1);
+  std::string error;
+  Status s = options.IsValid(&error) ? Status::Ok() : Status::BadInput("fit options: " + error);
+  if (s.ok() && options.rest_refinement_iterations > 0) s = Status::BadInput("a cached fit keeps the rest positions");
+  if (s.ok()) {
+    s = FitWeightsStages(rig, ex, training, options, {Variant{options.smoothness, options.prior_strength}}, &w,
+                         nullptr, &summary, cache);
+  }
+  summary[0].Close(s);
+  if (s.ok()) *weights_out = std::move(w[0]);
+  if (summary_out) *summary_out = std::move(summary[0]);
+  return s;
+}
+
+}  // namespace weight_fit_internal
 
 Status FitWeights(const Rig& rig, const ExampleSet& ex, const FitOptions& options, SkinWeights* weights_out,
                   Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {

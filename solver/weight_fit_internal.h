@@ -42,6 +42,10 @@ struct Problem {
   Eigen::VectorXd row_weight;  // 3E: w_e per target row
   double norm = 1;             // s^2 E_W
   bool exact_support = true;   // FitOptions::exact_support
+  // The unsmoothed solve of a vertex starts from its input weights (they are
+  // feasible; the QP is strictly convex, so its active-set method ends at
+  // the same minimum from any start): WeightFitCache::warm_start.
+  bool warm_from_input = false;
   int cmax = 0;                // stored candidates per vertex
   int k = 4;
   std::vector<Eigen::Vector3d> joint_position;  // bind-space position of each eligible joint
@@ -113,6 +117,30 @@ struct Adjacency {
 
 Adjacency BuildAdjacency(const Rig& rig, const Eigen::Matrix3Xd& rest, const ExampleSet& ex, const Problem& p,
                          const Welding& weld, double strain_half, int threads);
+
+// What a series of weight fits of one problem shares: the same rest mesh,
+// triangles, training examples' targets and weights, weld tolerance and
+// rigidity strain, only the poses and the input weights changing (the
+// decomposition's weight steps). The welding (which reads the rest
+// positions and the training targets, never the poses) and the smoothing
+// adjacency (the same plus the example weights) are built by the first fit
+// and reused by the others: the same values they would compute.
+struct WeightFitCache {
+  // Start each vertex's unsmoothed solve from its input weights (the
+  // previous weight step's, near the new minimum) rather than from its best
+  // single joint: the same minimum in fewer active-set steps.
+  bool warm_start = false;
+  bool have_weld = false;
+  Welding weld;
+  bool have_adjacency = false;
+  Adjacency adjacency;
+};
+
+// FitWeights (no rest refinement: it would change the rest positions the
+// adjacency reads) with `cache` filled by the first call and read by the
+// next.
+Status FitWeightsCached(const Rig& rig, const ExampleSet& examples, const std::vector<int>& training,
+                        const FitOptions& options, WeightFitCache* cache, SkinWeights* weights, FitSummary* summary);
 
 // --- the per-vertex solve (weight_vertex.cc) ---------------------------------
 

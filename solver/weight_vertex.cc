@@ -150,6 +150,12 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
   VecC g, gr;
   double tie[kMaxCand];
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxCand, 1> w;
+  // With p.warm_from_input the first round starts from the input weights.
+  const bool warm_input = p.warm_from_input && tie_is_input;
+  if (warm_input) {
+    w.resize(n);
+    for (int a = 0; a < n; ++a) w[a] = tie_joint[cand[a]];
+  }
   for (int round = 0;; ++round) {
     for (int a = 0; a < n; ++a) tie[a] = tie_joint[cand[a]];
     BuildSystem(p, cand, n, z, uh, r, &h, &g);
@@ -157,7 +163,7 @@ double SolveAndCompleteCandidates(const Problem& p, const Eigen::Ref<const Eigen
     const int n_old = static_cast<int>(w.size());
     w.conservativeResize(n);
     for (int a = n_old; a < n; ++a) w[a] = 0;
-    SolveUnsparsified(h, g, tie, nullptr, 0.0, &hr, &gr, w, round > 0);
+    SolveUnsparsified(h, g, tie, nullptr, 0.0, &hr, &gr, w, round > 0 || warm_input);
     if (round >= 8 || n == je) break;
     double nu = 0, wmax = -1;
     for (int a = 0; a < n; ++a) {
