@@ -60,7 +60,7 @@ struct DecomposeOptions {
   int max_influences = 4;
   // Alternations (weights, then transforms) at most, 1 to 1000. A cap, not
   // the stop: the tolerance below stops every sequence measured well before
-  // it (docs/measured.md: 28 to 147 iterations; one synthetic set that
+  // it (docs/measured.md: 33 to 147 iterations; one synthetic set that
   // creeps toward exact recovery for 400 is the exception).
   int max_iterations = 200;
   // Passes over the bones per frame in each transform step, >= 1.
