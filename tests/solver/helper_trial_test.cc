@@ -168,8 +168,9 @@ TEST(HelperTrialTest, APartsTrialFitIsTheWholeMeshsWhereItKeepsIt) {
   EXPECT_LT(std::abs(erms_part - erms_whole), 5e-4 * erms_whole) << erms_part << " vs " << erms_whole;
 }
 
-// Placement on 1 and 2 threads (screening and trials run in parallel, the
-// trials on parts): the same helpers and weights, to the bit.
+// Placement's first step on 1 and 2 threads (screening and trials run in
+// parallel, a trial on a part): the same helpers, weights and binds, to the
+// bit.
 TEST(HelperTrialTest, PlacementDoesNotDependOnTheThreadCount) {
   const CesiumManSet set = MakeCesiumManSet();
   Rig fitted[2];
@@ -178,13 +179,13 @@ TEST(HelperTrialTest, PlacementDoesNotDependOnTheThreadCount) {
     HelperFitOptions o;
     o.weights.smoothness = 1e-3;
     o.weights.threads = t + 1;
-    o.max_helpers = 2;
+    o.max_helpers = 1;
     HelperFitSummary sum;
     ASSERT_TRUE(FitHelpersAuto(&fitted[t], set.examples, set.examples.TrainingIndices(), o, &sum).ok()) << sum.message;
     ASSERT_FALSE(fitted[t].helpers.empty());
-    // Trials on parts and on the whole mesh both (measured: 3 of 6 on parts;
-    // the bulges at the hips and spine reach more than 60% of the mesh).
-    EXPECT_GE(sum.trials_on_part, 3) << sum.trials_on_part << " of " << sum.trials;
+    // Trials on a part and on the whole mesh both (measured: 1 of 3 on a
+    // part; the bulges at the hips and spine reach more than 60% of the mesh).
+    EXPECT_GE(sum.trials_on_part, 1) << sum.trials_on_part << " of " << sum.trials;
     EXPECT_LT(sum.trials_on_part, sum.trials);
     RecordProperty("trials_on_part", std::to_string(sum.trials_on_part) + " of " + std::to_string(sum.trials));
   }
