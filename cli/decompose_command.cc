@@ -147,6 +147,11 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
       << f.size() - f.training << " held-out frames -> " << result.bones << " bones"
       << (options.choose_bones ? " (chosen on held-out frames)" : "") << ", K = " << options.solve.max_influences
       << ", " << result.solve.iterations << " iterations"
+      << (result.solve.sample_iterations > 0
+              ? " (" + std::to_string(result.solve.sample_iterations) + " of them on every " +
+                    std::to_string(DecomposeSampleStride(seq.rest.vertex_count(), options.solve.sample_vertices)) +
+                    "th vertex)"
+              : "")
       << (result.termination == FitTermination::kIterationLimit ? " (the iteration limit: still improving)"
                                                                   : " (converged)")
       << ", " << SecondsSince(t_load) << " s\n";

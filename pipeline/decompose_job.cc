@@ -280,6 +280,8 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
                        {"bones_rule", r.bones_rule},
                        {"iterations", s.iterations},
                        {"best_iteration", s.best_iteration},
+                       {"sample_vertices", s.sample_vertices},
+                       {"sample_iterations", s.sample_iterations},
                        {"reseeded", s.reseeded}};
   report["normalization"] = kErmsNote;
   report["holdout_note"] =
@@ -301,6 +303,7 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
   for (size_t i = 0; i < s.history.size(); ++i) {
     const DecomposeIteration& h = s.history[i];
     its.push_back({{"iteration", i + 1},
+                   {"on", static_cast<int>(i) < s.sample_iterations ? "sample" : "all"},
                    {"training_rmse", h.training_rmse},
                    {"holdout_rmse", std::isfinite(h.holdout_rmse) ? nlohmann::json(h.holdout_rmse) : nlohmann::json()}});
   }

@@ -50,6 +50,12 @@ std::vector<JobOption<DecomposeJobOptions>> FlatTable() {
                [](const O& o) { return NumberText(o.solve.tolerance); },
                [](const OptionValue& v, O* o) { o->solve.tolerance = OptionNumber(v); },
                [](const O& o) { return nlohmann::json(o.solve.tolerance); }});
+  t.push_back({{"sample_vertices", "", T::kInteger, 0, 100000000, {},
+                "Converge first on every (V / N)-th vertex when the mesh has 2N or more (its bones then start all of "
+                "them: fewer costly iterations); 0: every vertex from the start"},
+               [](const O& o) { return std::to_string(o.solve.sample_vertices); },
+               [](const OptionValue& v, O* o) { o->solve.sample_vertices = static_cast<int>(OptionInteger(v)); },
+               [](const O& o) { return nlohmann::json(o.solve.sample_vertices); }});
   t.push_back({{"restarts", "", T::kInteger, 0, 1000, {},
                 "When the error stops falling, restart the least useful bone at the worst residual this many times"},
                [](const O& o) { return std::to_string(o.solve.restarts); },

@@ -39,6 +39,8 @@ bool DecomposeOptions::IsValid(std::string* error) const {
     o << "weld_tolerance is " << NumberText(weld_tolerance) << "; it must be 0 to 0.01";
   } else if (threads < 0) {
     o << "threads is " << threads << "; it must be >= 0";
+  } else if (sample_vertices < 0 || sample_vertices > 100000000) {
+    o << "sample_vertices is " << sample_vertices << "; it must be 0 to 100000000";
   } else if (restarts < 0 || restarts > 1000) {
     o << "restarts is " << restarts << "; it must be 0 to 1000";
   }
@@ -511,6 +513,105 @@ BoneMotion FreeMotions(const Eigen::Matrix3Xd& rest, const SkinWeights& weights,
   return s.motion;
 }
 
+namespace {
+
+// The alternation from *s's start (centres and motions; weights, if any,
+// the first weight fit's input) until it converges or reaches the cap:
+// iterations first_it + 1 to first_it + cap, their records appended to
+// sum->history. *kept
+// receives the best iteration's solve; *converged says whether the stop
+// rule (not the cap) ended it.
+Status Alternate(Solve* s, WeightStep* ws, const DecomposeOptions& options, int restarts_allowed, int first_it,
+                 int cap, DecomposeSummary* sum, StageClock* clock, bool* held_started, Solve* kept, bool* converged) {
+  const bool held = static_cast<int>(s->targets->size()) > s->training;
+  double best = std::numeric_limits<double>::infinity();
+  int stall = 0, restarts = 0, trial = 0;
+  std::vector<int> tried;  // bones restarted since the best iteration
+  *converged = false;
+  Status st = Status::Ok();
+  for (int it = first_it + 1; st.ok() && it <= first_it + cap; ++it) {
+    DecomposeIteration rec;
+    int reseeded = 0;
+    st = Iterate(s, ws, options, it, held_started, &rec, &reseeded, clock);
+    if (!st.ok()) break;
+    sum->reseeded += reseeded;
+    if (it == 1) sum->start_rmse = rec.training_rmse;
+    sum->history.push_back(rec);
+    sum->iterations = it;
+    const double watched = held ? rec.holdout_rmse : rec.training_rmse;
+    // A re-seeded bone has not been fitted yet: that iteration never stops the solve.
+    stall = watched < best * (1 - options.tolerance) || reseeded > 0 ? 0 : stall + 1;
+    if (trial > 0) --trial, stall = 0;
+    if (watched < best * (1 - options.tolerance)) tried.clear();
+    if (watched < best) {
+      best = watched;
+      *kept = *s;
+      sum->best_iteration = it;
+    }
+    st = ReportProgress(options.progress, "decompose",
+                        static_cast<double>(it) / options.max_iterations);
+    if (stall >= options.patience) {
+      *converged = restarts == restarts_allowed;
+      if (*converged) break;
+      *s = *kept;
+      sum->reseeded += RestartWeakestBone(s, &tried, options.threads);
+      ++restarts;  // (it was never counted: --restarts N restarted until the iteration cap)
+      stall = 0;
+      trial = 4;
+    }
+  }
+  return st;
+}
+
+// Every stride-th vertex of the rest mesh and of every frame: the sample
+// the alternation runs on first.
+struct VertexSample {
+  Mesh rest;
+  ExampleSet frames;
+  std::vector<Eigen::Matrix3Xd> targets;
+};
+
+VertexSample SampleVertices(const Mesh& rest, const ExampleSet& frames, int stride) {
+  VertexSample out;
+  const int v_count = rest.vertex_count(), n = (v_count + stride - 1) / stride;
+  out.rest.positions.resize(3, n);
+  for (int i = 0; i < n; ++i) out.rest.positions.col(i) = rest.positions.col(i * stride);
+  out.frames.examples = frames.examples;
+  out.frames.training = frames.training;
+  out.frames.targets.resize(frames.targets.rows(), n);
+  for (int i = 0; i < n; ++i) out.frames.targets.col(i) = frames.targets.col(i * stride);
+  for (int f = 0; f < frames.size(); ++f) out.targets.push_back(out.frames.Target(f));
+  return out;
+}
+
+// The weight step's problem on `rest` and `frames`.
+void PrepareWeightStep(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, WeightStep* ws) {
+  ws->rig.mesh = rest;
+  ws->set = frames;
+  ws->train.clear();
+  for (int f = 0; f < frames.training; ++f) ws->train.push_back(f);
+  ws->fit = WeightOptions(options);
+  ws->cache.warm_start = true;
+}
+
+// The start: the bones' centres and every frame's motions (identity for the
+// held-out frames until the first iteration solves them).
+Status StartSolve(const Mesh& rest, const std::vector<Eigen::Matrix3Xd>& targets, const DecomposeOptions& options,
+                  Solve* s) {
+  BoneMotion motion;
+  Status st = decompose_internal::StartBones(rest, targets, s->training, options, &s->centres, &motion);
+  s->motion = motion;
+  s->motion.resize(targets.size(), std::vector<Eigen::Affine3d>(s->bones, Eigen::Affine3d::Identity()));
+  return st;
+}
+
+}  // namespace
+
+int DecomposeSampleStride(int vertices, int sample_vertices) {
+  if (sample_vertices <= 0 || vertices < 2 * sample_vertices) return 1;
+  return vertices / sample_vertices;
+}
+
 Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
                  DecomposeSummary* summary) {
   DecomposeSummary local;
@@ -535,55 +636,42 @@ Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOpti
   for (int f = 0; f < f_count; ++f) targets.push_back(frames.Target(f));
   s.targets = &targets;
   StageClock clock;
-  const auto t_start = std::chrono::steady_clock::now();
-  {
-    BoneMotion motion;
-    st = decompose_internal::StartBones(rest, targets, s.training, options, &s.centres, &motion);
-    s.motion = motion;
-    s.motion.resize(f_count, std::vector<Eigen::Affine3d>(s.bones, Eigen::Affine3d::Identity()));
-  }
-  clock.start = SecondsSince(t_start);
-  WeightStep ws;
-  ws.rig.mesh = rest;
-  ws.set = frames;
-  for (int f = 0; f < s.training; ++f) ws.train.push_back(f);
-  ws.fit = WeightOptions(options);
-  ws.cache.warm_start = true;
-  const bool held = f_count > s.training;
-  double best = std::numeric_limits<double>::infinity();
-  Solve kept;
-  int stall = 0, restarts = 0, trial = 0;
-  std::vector<int> tried;  // bones restarted since the best iteration
   bool held_started = false, converged = false;
-  for (int it = 1; st.ok() && it <= options.max_iterations; ++it) {
-    DecomposeIteration rec;
-    int reseeded = 0;
-    st = Iterate(&s, &ws, options, it, &held_started, &rec, &reseeded, &clock);
-    if (!st.ok()) break;
-    sum.reseeded += reseeded;
-    if (it == 1) sum.start_rmse = rec.training_rmse;
-    sum.history.push_back(rec);
-    sum.iterations = it;
-    const double watched = held ? rec.holdout_rmse : rec.training_rmse;
-    // A re-seeded bone has not been fitted yet: that iteration never stops the solve.
-    stall = watched < best * (1 - options.tolerance) || reseeded > 0 ? 0 : stall + 1;
-    if (trial > 0) --trial, stall = 0;
-    if (watched < best * (1 - options.tolerance)) tried.clear();
-    if (watched < best) {
-      best = watched;
-      kept = s;
-      sum.best_iteration = it;
+  Solve kept;
+  // The sample's iterations leave at least a quarter of the cap to the whole mesh's.
+  const int stride = options.max_iterations > 1 ? DecomposeSampleStride(v_count, options.sample_vertices) : 1;
+  const int sample_cap = options.max_iterations - std::max(1, options.max_iterations / 4);
+  const auto t_start = std::chrono::steady_clock::now();
+  if (stride > 1 && options.start_labels.empty()) {
+    // The sample's alternation (no restarts: they are the whole mesh's),
+    // whose bones and motions start the whole mesh's.
+    const VertexSample sample = SampleVertices(rest, frames, stride);
+    Solve ss = s;
+    ss.rest = &sample.rest.positions;
+    ss.targets = &sample.targets;
+    st = StartSolve(sample.rest, sample.targets, options, &ss);
+    clock.start = SecondsSince(t_start);
+    WeightStep wss;
+    PrepareWeightStep(sample.rest, sample.frames, options, &wss);
+    Solve kept_sample;
+    if (st.ok()) {
+      st = Alternate(&ss, &wss, options, 0, 0, sample_cap, &sum, &clock, &held_started, &kept_sample, &converged);
     }
-    st = ReportProgress(options.progress, "decompose", static_cast<double>(it) / options.max_iterations);
-    if (stall >= options.patience) {
-      converged = restarts == options.restarts;
-      if (converged) break;
-      s = kept;
-      sum.reseeded += RestartWeakestBone(&s, &tried, options.threads);
-      ++restarts;  // (it was never counted: --restarts N restarted until the iteration cap)
-      stall = 0;
-      trial = 4;
-    }
+    if (st.ok() && kept_sample.weights.empty()) st = Status::FitFailed("decomposition: no iteration finished");
+    s.centres = kept_sample.centres;
+    s.motion = kept_sample.motion;
+    sum.sample_vertices = sample.rest.vertex_count();
+    sum.sample_iterations = sum.iterations;
+    sum.best_iteration = 0;
+  } else {
+    st = StartSolve(rest, targets, options, &s);
+    clock.start = SecondsSince(t_start);
+  }
+  WeightStep ws;
+  PrepareWeightStep(rest, frames, options, &ws);
+  if (st.ok()) {
+    st = Alternate(&s, &ws, options, options.restarts, sum.iterations, options.max_iterations - sum.iterations, &sum,
+                   &clock, &held_started, &kept, &converged);
   }
   sum.timings = {{"start", clock.start}, {"weights", clock.weights}, {"transforms", clock.transforms},
                  {"validation", clock.validation}};

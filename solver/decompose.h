@@ -98,6 +98,12 @@ struct DecomposeOptions {
   // with at least three vertices (for example the largest weight of a rig's
   // skin). Empty: `start`.
   std::vector<int> start_labels;
+  // The alternation runs first on a sample of the vertices, every
+  // (V / sample_vertices)-th, when the mesh has at least twice as many: the
+  // bones' motions it converges to start the alternation on every vertex,
+  // which then converges from there (far fewer of its costlier
+  // iterations). 0: every vertex from the start. 0 to 100000000.
+  int sample_vertices = 2048;
   // The k-means start's random choices (results are a function of it).
   unsigned seed = 1;
   // Worker threads; 0 = all cores. Results do not depend on it.
@@ -117,7 +123,9 @@ struct DecomposeSummary : StageSummary {
   int bones = 0;
   int training_frames = 0;
   int holdout_frames = 0;
-  int iterations = 0;       // alternations run
+  int iterations = 0;       // alternations run (the sample's first, DecomposeOptions::sample_vertices)
+  int sample_vertices = 0;    // the sample's vertices (0: no sample)
+  int sample_iterations = 0;  // of the iterations, those on the sample
   int best_iteration = 0;   // the one kept (1-based; 0: the start)
   int reseeded = 0;         // bones re-seeded at the residual
   double start_rmse = 0;    // training rmse after the start
@@ -143,6 +151,9 @@ struct Decomposition {
 // Errors: kBadInput for bad options or inputs, kCancelled.
 Status Decompose(const Mesh& rest, const ExampleSet& frames, const DecomposeOptions& options, Decomposition* out,
                  DecomposeSummary* summary);
+
+// The sample's stride for a mesh of `vertices` (1: no sample).
+int DecomposeSampleStride(int vertices, int sample_vertices);
 
 // Bone transforms per frame: s[f][j] maps rest positions to frame f.
 using BoneMotion = std::vector<std::vector<Eigen::Affine3d>>;

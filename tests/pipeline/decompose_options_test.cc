@@ -33,8 +33,8 @@ std::string Between(const std::string& doc, const std::string& name) {
 
 TEST(DecomposeOptions, IntegerRangesAreTheLibrarys) {
   // seed is an unsigned: its table range is the type's, which IsValid cannot see.
-  // bones, max_bones, max_influences, max_iterations, restarts, max_vertex_frames, threads
-  EXPECT_EQ(testing::CheckIntegerRanges(DecomposeOptionTable(), {"seed"}), 2 * 7);
+  // bones, max_bones, max_influences, max_iterations, sample_vertices, restarts, max_vertex_frames, threads
+  EXPECT_EQ(testing::CheckIntegerRanges(DecomposeOptionTable(), {"seed"}), 2 * 8);
   // bones (free helpers), max_influences, max_vertex_frames, threads
   EXPECT_EQ(testing::CheckIntegerRanges(DecomposeRigOptionTable(), {}), 2 * 4);
 }
@@ -86,7 +86,7 @@ TEST(DecomposeOptions, TheReportBlockIsTheTables) {
   std::set<std::string> keys;
   for (const auto& item : j.items()) keys.insert(item.key());
   EXPECT_EQ(keys, (std::set<std::string>{"bones", "max_influences", "weights_format", "max_iterations", "tolerance",
-                                         "restarts", "smoothness", "anchor", "start", "seed"}));
+                                         "sample_vertices", "restarts", "smoothness", "anchor", "start", "seed"}));
   EXPECT_EQ(j["restarts"], 3);
   EXPECT_EQ(j["bones"], 16);
 }

@@ -212,6 +212,46 @@ TEST(DecomposeTest, ResultsDoNotDependOnThreads) {
       EXPECT_EQ(d1.poses[f].local[j].ToAffine().matrix(), d2.poses[f].local[j].ToAffine().matrix());
 }
 
+// A mesh of 5000 vertices (at least twice DecomposeOptions::sample_vertices):
+// the alternation converges on every 2nd vertex first, then on all of them
+// from there. Against every vertex from the start: the held-out error
+// within 3%, and the same bytes on 1 and 2 threads.
+TEST(DecomposeTest, TheSampleStartsTheWholeMeshsAlternation) {
+  testing::SyntheticSet s = testing::MakeSyntheticSet(8, 5000, 20, 4, 3, 0.8, 13, 0.01);
+  DecomposeOptions o;
+  o.bones = 8;
+  Decomposition d[3];
+  DecomposeSummary sum[3];
+  for (int i = 0; i < 3; ++i) {
+    o.threads = i == 1 ? 1 : 2;
+    o.sample_vertices = i == 2 ? 0 : DecomposeOptions().sample_vertices;
+    ASSERT_TRUE(Decompose(s.rig.mesh, s.examples, o, &d[i], &sum[i]).ok()) << sum[i].message;
+    EXPECT_EQ(sum[i].termination, FitTermination::kSuccess) << i;
+  }
+  EXPECT_EQ(sum[0].sample_vertices, 2500);
+  EXPECT_GT(sum[0].sample_iterations, 0);
+  EXPECT_GT(sum[0].iterations, sum[0].sample_iterations);
+  EXPECT_GT(sum[0].best_iteration, sum[0].sample_iterations);
+  EXPECT_EQ(sum[2].sample_vertices, 0);
+  EXPECT_EQ(sum[2].sample_iterations, 0);
+  const double sampled = RelativeRms(d[0], s.examples, s.examples.training, s.examples.size());
+  const double whole = RelativeRms(d[2], s.examples, s.examples.training, s.examples.size());
+  RecordProperty("held_out", testing::Sci(sampled) + " sampled, " + testing::Sci(whole) + " whole");
+  RecordProperty("iterations", std::to_string(sum[0].sample_iterations) + " + " +
+                                   std::to_string(sum[0].iterations - sum[0].sample_iterations) + " against " +
+                                   std::to_string(sum[2].iterations));
+  // Measured: 4.92e-3 against 4.84e-3 (another local minimum, 1.8% higher;
+  // on the horse of docs/measured.md 0.02% higher), after 42 + 4 iterations
+  // against 25.
+  EXPECT_LT(sampled, 1.03 * whole) << sampled << " vs " << whole;
+  EXPECT_EQ(sum[0].iterations, sum[1].iterations);
+  EXPECT_EQ(d[0].rig.weights.weights, d[1].rig.weights.weights);
+  EXPECT_EQ(d[0].rig.weights.joints, d[1].rig.weights.joints);
+  for (size_t f = 0; f < d[0].poses.size(); ++f)
+    for (size_t j = 0; j < d[0].poses[f].local.size(); ++j)
+      EXPECT_EQ(d[0].poses[f].local[j].ToAffine().matrix(), d[1].poses[f].local[j].ToAffine().matrix());
+}
+
 TEST(DecomposeTest, BadInputIsRefused) {
   testing::SyntheticSet s = testing::MakeSyntheticSet(3, 50, 4, 0, 2, 0.5, 1);
   Decomposition d;
