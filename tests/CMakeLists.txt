@@ -46,6 +46,10 @@ function(skinfit_test name)
     SKINFIT_HELPERS_CHECK_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/tools/helpers_check.mjs"
     SKINFIT_VALIDATOR_MODULES="${SKINFIT_GLTF_VALIDATOR_MODULES}"
     SKINFIT_REQUIRE_TOOLS=$<BOOL:${SKINFIT_REQUIRE_TOOLS}>)
+  # The headers every test file parses (GoogleTest, Eigen, nlohmann/json, the
+  # standard library's), compiled once per test executable.
+  target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <Eigen/Core> <Eigen/Geometry> <nlohmann/json.hpp>
+    <filesystem> <string> <vector> <functional> <sstream>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()
 
