@@ -37,17 +37,21 @@ Status HelperSplit(const HelperFitOptions& o, const std::vector<int>& training, 
 double ValidationErms(const Rig& rig, const ExampleSet& ex, const std::vector<int>& val, int threads);
 
 // The part of the mesh a candidate helper's trial fits solve (placement's
-// trial fits, solver/helper_placement.cc): `part` holds the vertices the
-// helper can change (their weights or prior weights name a joint next to
-// the helper's) with the rings of neighbours the smoothing passes reach
-// (`kept`, indices into part.vertices), and as many rings again, so that
-// every kept vertex's smoothing neighbourhood is what the whole mesh's fit
-// gives it. The part's rig holds the prior weights. Every other vertex keeps
-// the current fit's weights.
+// trial fits, solver/helper_placement.cc; MakeTrialPart says which
+// vertices): `part` holds the vertices the helper can change with the rings
+// of neighbours the smoothing passes reach (`kept`, indices into
+// part.vertices), and as many rings again, so that every kept vertex's
+// smoothing neighbourhood is what the whole mesh's fit gives it. The part's
+// rig holds the prior weights. Every other vertex keeps the current fit's
+// weights. Empty: the trial solves the whole mesh.
 struct TrialPart {
   RigPart part;
   std::vector<int> kept;
+  bool empty() const { return part.vertices.empty(); }
 };
+
+// &part, or null when it is empty (the argument FitTowardPrior takes).
+inline const TrialPart* PartOrWhole(const TrialPart& part) { return part.empty() ? nullptr : &part; }
 
 // The mesh's triangle neighbours and weld cells, for the trial parts, and
 // how far a vertex's change reaches through the smoothing passes (`rings`).
@@ -67,7 +71,7 @@ struct PlacementMesh {
 // already at those joints) add up to more than 2%, with m.rings rings kept
 // and m.rings more as their neighbourhood; the part's rig holds `prior`.
 // False when the trials should solve the whole mesh instead (the part would
-// hold most of it, or nothing).
+// hold most of it, or nothing), *out then empty.
 bool MakeTrialPart(const PlacementMesh& m, const Rig& current, const SkinWeights& prior, const ExampleSet& ex,
                    const FitOptions& o, const HelperBone& h, TrialPart* out);
 

@@ -114,6 +114,7 @@ constexpr double kTrialRegionWeight = 0.02;
 
 bool MakeTrialPart(const PlacementMesh& m, const Rig& current, const SkinWeights& prior, const ExampleSet& ex,
                    const FitOptions& o, const HelperBone& h, TrialPart* out) {
+  *out = TrialPart();
   if (!m.local) return false;
   const std::vector<char> near = NearJoints(current, h);
   const int v_count = current.mesh.vertex_count();
@@ -134,14 +135,19 @@ bool MakeTrialPart(const PlacementMesh& m, const Rig& current, const SkinWeights
   const std::vector<int> kept = GrowRings(m.nb, m.cell, m.rings, &in);
   std::vector<int> vertices = GrowRings(m.nb, m.cell, m.rings, &in);
   if (static_cast<double>(vertices.size()) > kMaxTrialPartShare * v_count) return false;
-  out->kept.clear();
+  std::vector<int> kept_at;
   for (size_t i = 0, k = 0; i < vertices.size() && k < kept.size(); ++i)
-    if (vertices[i] == kept[k]) out->kept.push_back(static_cast<int>(i)), ++k;
+    if (vertices[i] == kept[k]) kept_at.push_back(static_cast<int>(i)), ++k;
   Rig with_prior;
   with_prior.mesh = current.mesh;
   with_prior.skeleton = current.skeleton;
   with_prior.weights = prior;
-  return MakeRigPart(with_prior, ex, o.locked_vertices, std::move(vertices), &out->part).ok();
+  if (!MakeRigPart(with_prior, ex, o.locked_vertices, std::move(vertices), &out->part).ok()) {
+    *out = TrialPart();
+    return false;
+  }
+  out->kept = std::move(kept_at);
+  return true;
 }
 
 }  // namespace helper_fit_internal
@@ -297,7 +303,6 @@ double ScreenGain(const Rig& current, const ScreenData& d, const ExampleSet& ex,
   return total;
 }
 
-
 }  // namespace
 
 double HelperMotion(const Rig& rig, const HelperBone& h, const ExampleSet& ex, const std::vector<int>& which) {
@@ -395,8 +400,7 @@ struct Winner {
   double erms = 0;
   std::string name;
   Rig rig;
-  bool local = false;  // its trial solved `part` only
-  TrialPart part;
+  TrialPart part;  // what its trial solved (empty: the whole mesh)
 };
 
 // A trial's starting parameters, for the log.
@@ -435,7 +439,6 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     Rig rig;
     int rounds = 0;
     double erms = 0, motion = 0;
-    bool local = false;
     TrialPart part;
   };
   std::vector<Outcome> outcomes(picked.size());
@@ -452,8 +455,8 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
                   out.rig.helpers.push_back(h);
                   out.added = true;
                   // The trial solves only the vertices the helper can change.
-                  out.local = MakeTrialPart(mesh, current, prior, ex, o.weights, h, &out.part);
-                  const TrialPart* part = out.local ? &out.part : nullptr;
+                  MakeTrialPart(mesh, current, prior, ex, o.weights, h, &out.part);
+                  const TrialPart* part = PartOrWhole(out.part);
                   if (h.type == HelperType::kPoseDriven) {
                     // The skinning decomposition's rounds before the
                     // alternation: weights with the transforms fixed, the
@@ -478,7 +481,7 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     const HelperBone& h = picked[t].second;
     sum->rounds += out.rounds;
     ++sum->trials;
-    if (out.local) {
+    if (!out.part.empty()) {
       ++sum->trials_on_part;
       sum->trial_part_vertices += static_cast<long long>(out.part.part.vertices.size());
     }
@@ -494,7 +497,7 @@ Status RunTrials(const Rig& current, const SkinWeights& prior, double current_er
     // A gain must be relative and above rounding (erms 1e-6 is 1e-9 of the diagonal).
     if (out.motion >= o.min_motion && out.erms < current_erms * (1 - o.keep_threshold) &&
         current_erms - out.erms >= 1e-6) {
-      winners->push_back(Winner{out.erms, h.name, std::move(out.rig), out.local, std::move(out.part)});
+      winners->push_back(Winner{out.erms, h.name, std::move(out.rig), std::move(out.part)});
     }
   }
   std::stable_sort(winners->begin(), winners->end(), [](const Winner& a, const Winner& b) { return a.erms < b.erms; });
@@ -546,7 +549,7 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
           if (!s.ok()) return s;
           have_current_blocks = true;
         }
-        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks, w.local ? &w.part : nullptr,
+        s = BlockedErrors(w.rig, prior, ex, blocks, o, &trial_blocks, PartOrWhole(w.part),
                           &current_fold_weights, &trial_fold_weights);
         sum->placement_seconds.blocked_checks += SecondsSince(t0);
         if (!s.ok()) return s;
@@ -570,7 +573,7 @@ Status PlaceHelpers(const SkinWeights& prior, const ExampleSet& ex, const std::v
         c.blocks_after += trial_blocks[f] / trial_blocks.size();
       }
       *current = std::move(w.rig);
-      if (w.local) {
+      if (!w.part.empty()) {
         // The kept helper's weights on every vertex: its trial solved part of the mesh.
         const auto t0 = std::chrono::steady_clock::now();
         s = FitTowardPrior(*current, prior, ex, fold.fit, o.weights, &current->weights);

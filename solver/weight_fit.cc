@@ -544,16 +544,23 @@ std::string FitSummary::BriefReport() const {
   return ss.str();
 }
 
-Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
-                  SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
+namespace {
+
+// One fit with options' smoothness and prior strength; `cache` (may be
+// null) as FitWeightsCached reads it.
+Status FitOnce(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
+               WeightFitCache* cache, SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
   std::vector<SkinWeights> w(1);
   std::vector<Eigen::Matrix3Xd> rest(1);
   std::vector<FitSummary> summary(1);
   std::string error;
   Status s = options.IsValid(&error) ? Status::Ok() : Status::BadInput("fit options: " + error);
+  if (s.ok() && cache && options.rest_refinement_iterations > 0) {
+    s = Status::BadInput("a cached fit keeps the rest positions");
+  }
   if (s.ok()) {
     s = FitWeightsStages(rig, ex, training, options, {Variant{options.smoothness, options.prior_strength}}, &w, &rest,
-                         &summary);
+                         &summary, cache);
   }
   summary[0].Close(s);
   if (s.ok()) {
@@ -562,6 +569,13 @@ Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& 
   }
   if (summary_out) *summary_out = std::move(summary[0]);
   return s;
+}
+
+}  // namespace
+
+Status FitWeights(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training, const FitOptions& options,
+                  SkinWeights* weights_out, Eigen::Matrix3Xd* rest_out, FitSummary* summary_out) {
+  return FitOnce(rig, ex, training, options, nullptr, weights_out, rest_out, summary_out);
 }
 
 namespace {
@@ -615,19 +629,7 @@ namespace weight_fit_internal {
 Status FitWeightsCached(const Rig& rig, const ExampleSet& ex, const std::vector<int>& training,
                         const FitOptions& options, WeightFitCache* cache, SkinWeights* weights_out,
                         FitSummary* summary_out) {
-  std::vector<SkinWeights> w(1);
-  std::vector<FitSummary> summary(1);
-  std::string error;
-  Status s = options.IsValid(&error) ? Status::Ok() : Status::BadInput("fit options: " + error);
-  if (s.ok() && options.rest_refinement_iterations > 0) s = Status::BadInput("a cached fit keeps the rest positions");
-  if (s.ok()) {
-    s = FitWeightsStages(rig, ex, training, options, {Variant{options.smoothness, options.prior_strength}}, &w,
-                         nullptr, &summary, cache);
-  }
-  summary[0].Close(s);
-  if (s.ok()) *weights_out = std::move(w[0]);
-  if (summary_out) *summary_out = std::move(summary[0]);
-  return s;
+  return FitOnce(rig, ex, training, options, cache, weights_out, nullptr, summary_out);
 }
 
 }  // namespace weight_fit_internal
