@@ -167,7 +167,7 @@ add_library(skinfit_solver STATIC
   solver/parallel.cc
   solver/procrustes.cc
   solver/product_kernel.cc
-  solver/decompose.cc solver/decompose_init.cc solver/skeleton_poses.cc
+  solver/decompose.cc solver/decompose_init.cc solver/skeleton_extract.cc solver/joint_positions.cc solver/skeleton_poses.cc
   solver/range_of_motion.cc
   solver/simplex_qp.cc
   solver/option_choice.cc solver/vertex_part.cc
@@ -182,7 +182,7 @@ target_link_libraries(skinfit_solver PRIVATE Threads::Threads Ceres::ceres)
 add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
-add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/fit_options.cc pipeline/option_table.cc pipeline/decompose_options.cc pipeline/job_outputs.cc pipeline/manifest_fit.cc pipeline/batch_job.cc pipeline/html_report.cc
+add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/decompose_skeleton_job.cc pipeline/fit_options.cc pipeline/option_table.cc pipeline/decompose_options.cc pipeline/job_outputs.cc pipeline/manifest_fit.cc pipeline/batch_job.cc pipeline/html_report.cc
   pipeline/bind_job.cc pipeline/helpers_bake_job.cc pipeline/job_pages.cc pipeline/rom_job.cc pipeline/report.cc pipeline/synth_job.cc pipeline/version.cc pipeline/viewer_assets.cc)
 set_source_files_properties(pipeline/version.cc PROPERTIES COMPILE_DEFINITIONS SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)

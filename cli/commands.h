@@ -135,6 +135,7 @@ struct DecomposeArgs {
   OutputRequest outputs;  // OUT.glb / .gltf / .fbx; the report and the page when asked
   std::string rig;  // --rig R.glb: the skeleton's hierarchy and bone lengths given (cli/decompose_command.cc)
   std::string mesh;  // with rig: its skinned mesh node name or index ("" = the only one)
+  bool skeleton = false;  // --skeleton: a skeleton from the sequence (pipeline/decompose_skeleton_job.h)
   // The options (pipeline/decompose_options.h) by key, as given: the flat
   // form's table, or with `rig` the skeleton form's.
   OptionValues options;

@@ -13,6 +13,7 @@
 #include "io/text_util.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"
+#include "pipeline/decompose_skeleton_job.h"
 #include "pipeline/job_pages.h"
 
 namespace skinfit {
@@ -102,11 +103,66 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   return kExitOk;
 }
 
+// `decompose --skeleton`: the flat decomposition, its skeleton, then the
+// skeleton form's stages on it.
+int RunDecomposeSkeleton(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
+  const OutputRequest& out_ = args.outputs;
+  DecomposeSkeletonJobOptions options;
+  const std::string usage = OptionsFromArgs(args, DecomposeOptionTable(), &options.flat);
+  if (!usage.empty()) return Usage(usage, err);
+  options.flat.binary = KindOfFile(out_.out) != FileKind::kGltfText;
+  options.skeleton.fit.fbx = KindOfFile(out_.out) == FileKind::kFbx;
+  const auto t_load = Clock::now();
+  LoadedSequence seq;
+  ReportContext context;
+  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(),
+                          options.flat.max_vertex_frames);
+  context.allow_external_uris = args.common.allow_external_uris;
+  PrintWarnings(context.load_warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  context.load_seconds = SecondsSince(t_load);
+  ProgressPrinter progress(err, args.common.quiet);
+  options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
+  DecomposeSkeletonJobResult result;
+  s = RunDecomposeSkeletonJob(seq, options, &result);
+  progress.Finish();
+  const FitJobResult& fit = result.rigged.fit;
+  if (args.common.verbose && !args.common.quiet) err << result.flat.BriefReport() << fit.BriefReport();
+  PrintWarnings(result.flat.solve.warnings, args.common, err);
+  PrintWarnings(fit.warnings, args.common, err);
+  if (!s.ok()) return Fail(s, err);
+  context.manifest = args.sequence;
+  context.output = out_.out;
+  context.helpers_mode = "0";
+  context.wall_seconds = SecondsSince(t_load);
+  nlohmann::json report = DecomposeSkeletonReportJson(result, options, seq, context);
+  s = WriteOutputs(args, seq, options.skeleton.fit.fbx ? fit.fbx : fit.gltf,
+                   [&](std::string* html) {
+                     return MakeFitPage(fit, result.rigged.input, report, out_.html, out_.out, out_.html_embed_rig,
+                                        html);
+                   },
+                   t_load, &report);
+  if (!s.ok()) return Fail(s, err);
+  const ExampleSet& f = result.rigged.input.examples;
+  const ExtractedSkeleton& x = result.skeleton;
+  out << "skinfit decompose --skeleton: " << seq.rest.vertex_count() << " vertices, " << f.training << " training + "
+      << f.size() - f.training << " held-out frames -> " << result.flat.bones << " bones"
+      << (options.flat.choose_bones ? " (chosen on held-out frames)" : "") << " -> a skeleton of "
+      << x.rig.skeleton.size() << " joints, depth " << x.depth << ", rooted at " << x.rig.skeleton.names[0]
+      << "; the flat decomposition's held-out erms " << result.flat.metrics.lbs.holdout.erms << "; "
+      << SecondsSince(t_load) << " s\n";
+  PrintMetricsHeader(out);
+  PrintMetricsRow(out_.out, fit.metrics.lbs, out);
+  if (!out_.html.empty()) out << "  report page: " << fs::absolute(out_.html).lexically_normal().string() << "\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
   const OutputRequest& out_ = args.outputs;
   if (!args.rig.empty()) return RunDecomposeOnRig(args, out, err);
+  if (args.skeleton) return RunDecomposeSkeleton(args, out, err);
   DecomposeJobOptions options;
   const std::string usage = OptionsFromArgs(args, DecomposeOptionTable(), &options);
   if (!usage.empty()) return Usage(usage, err);

@@ -157,6 +157,10 @@ CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
                   "kept), then fit's weights and helpers");
   cmd->add_option("--mesh", d.mesh, "With --rig: its skinned mesh node name or index (default the only one)")
       ->needs(cmd->get_option("--rig"));
+  cmd->add_flag("--skeleton", d.skeleton,
+                "Make a skeleton from the sequence: joints at the pivots of the flat decomposition's bones, a "
+                "hierarchy, the clip as joint rotations, then fit's weights on it")
+      ->excludes(cmd->get_option("--rig"));
   // The two forms' tables (pipeline/decompose_options.h): the flat form's
   // flags, each with the skeleton form's meaning when it has one.
   const auto& flat = skinfit::DecomposeOptionTable();

@@ -112,6 +112,23 @@ Clip PoseClip(const std::vector<Pose>& poses, const LoadedSequence& in, int firs
   return ClipFromPoses(kDecomposedClip, ordered, times, first, joints);
 }
 
+// The clip without the translation channels of joints that never leave
+// their rest translation (every joint but the roots, on a skeleton whose
+// bone lengths are kept): rotations, and the roots' translations, are what
+// a DCC shows as the animation.
+void DropRestTranslations(const Skeleton& skeleton, Clip* clip) {
+  std::vector<Channel> kept;
+  for (Channel& c : clip->channels) {
+    bool at_rest = c.path == ChannelPath::kTranslation && skeleton.parents[c.joint] >= 0;
+    const Eigen::Vector3d& rest = skeleton.rest[c.joint].translation;
+    for (size_t i = 0; at_rest && i < c.values.size(); ++i) {
+      at_rest = std::abs(c.values[i] - rest[i % 3]) <= 1e-12 * std::max(1.0, rest.cwiseAbs().maxCoeff());
+    }
+    if (!at_rest) kept.push_back(std::move(c));
+  }
+  clip->channels = std::move(kept);
+}
+
 double KeptTraining(const DecomposeSummary& s) {
   return s.best_iteration > 0 ? s.history[s.best_iteration - 1].training_rmse : std::nan("");
 }
@@ -354,6 +371,7 @@ Status RunDecomposeRigJob(const LoadedSequence& in, const RigSource& source, con
   r.timings.emplace_back("skeleton poses", SecondsSince(clock));
   if (s.ok()) {
     r.clip = PoseClip(poses, in, 0, rig.skeleton.size());
+    DropRestTranslations(rig.skeleton, &r.clip);
     auto asset = std::make_shared<GltfAsset>(rig_asset);
     s = AddClip(r.clip, skinned_mesh, asset.get());
     LoadedExamples& le = r.input;

@@ -91,6 +91,7 @@ skinfit_test(solver_test
   solver/parallel_test.cc
   solver/range_of_motion_test.cc
   solver/simplex_qp_test.cc
+  solver/skeleton_extract_test.cc
   solver/turn_gram_test.cc
   solver/validation_test.cc
   solver/weight_fit_test.cc)

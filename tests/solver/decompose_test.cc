@@ -15,6 +15,8 @@
 #include "model/lbs.h"
 #include "model/mesh.h"
 #include "model/pose.h"
+#include "solver/skeleton_extract.h"
+#include "tests/solver/asset_sequence.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
 
@@ -32,43 +34,6 @@ double RelativeRms(const Decomposition& d, const ExampleSet& frames, int first, 
   }
   return std::sqrt(sse / ((last - first) * static_cast<double>(frames.vertex_count()))) /
          d.rig.mesh.BoundingBoxDiagonal();
-}
-
-// A sequence of an asset's clip at 24 fps, deformed by `deformer` with the
-// asset's own weights; every 5th frame held out (training frames first).
-struct Sequence {
-  Mesh rest;  // at the rest pose, in world space
-  ExampleSet frames;
-  int joints = 0;  // deforming joints
-};
-
-Sequence AssetSequence(const std::string& file, int clip, Deformer deformer) {
-  Sequence out;
-  GltfAsset asset;
-  EXPECT_TRUE(ReadGltf(testing::Fixture(file), &asset, nullptr).ok());
-  const Rig& rig = asset.skinned_meshes[0].rig;
-  out.rest = rig.mesh;
-  out.rest.positions = Deform(rig, RestPose(rig.skeleton), Deformer::kLbs);
-  const Clip& c = asset.skinned_meshes[0].clips[clip];
-  std::vector<Eigen::Matrix3Xd> all;
-  for (int f = 0; f / 24.0 <= asset.clips[clip].end + 1e-9; ++f) {
-    all.push_back(Deform(rig, PoseAt(rig.skeleton, c, f / 24.0), deformer));
-  }
-  std::vector<int> order;
-  for (int f = 0; f < static_cast<int>(all.size()); ++f)
-    if ((f + 1) % 5 != 0) order.push_back(f);
-  out.frames.training = static_cast<int>(order.size());
-  for (int f = 4; f < static_cast<int>(all.size()); f += 5) order.push_back(f);
-  out.frames.targets.resize(3 * all.size(), out.rest.vertex_count());
-  for (size_t i = 0; i < order.size(); ++i) {
-    Example e;
-    e.name = "f" + std::to_string(order[i]);
-    e.holdout = static_cast<int>(i) >= out.frames.training;
-    out.frames.examples.push_back(e);
-    out.frames.Target(static_cast<int>(i)) = all[order[i]];
-  }
-  for (bool d : rig.skeleton.deforms) out.joints += d ? 1 : 0;
-  return out;
 }
 
 // Three rigid boxes of points moving independently: a decomposition into
@@ -119,14 +84,24 @@ TEST(DecomposeTest, RigidBodiesExactly) {
 // solve reaches (docs/measured.md); exact recovery (0) would need the start
 // to find every joint's territory, which clustering the paths does not.
 // Dem Bones with its defaults, measured on the same sequences, reaches
-// 9.4e-3 and 7.9e-2 of the diagonal.
+// 9.4e-3 and 7.9e-2 of the diagonal. The skeleton made of the bones is
+// measured as issue 42 asks (of the asset's joints carrying >= 2% of the
+// skin, those within 2% of the diagonal of an extracted joint): 3 of 6 and
+// 10 of 17, medians 0.021 and 0.0084 of the diagonal; the bones' centres
+// 3 of 6 and 3 of 17, 0.027 and 0.036. What the extraction cannot find is
+// where the flat bones are not the asset's parts (CesiumMan's toes never
+// bend in its walk: each foot is one bone, its toe joint nowhere).
 TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
   struct Case {
     const char* file;
     int clip;
     double bound;
+    int near;              // of the heavy joints, within 2% of the diagonal of an extracted joint
+    double median;         // their median distance, of the diagonal
+    double centre_ratio;   // the bones' centres' median over it, at least
   };
-  for (const Case& c : {Case{"gltf/CesiumMan.glb", 0, 5e-4}, Case{"gltf/Fox.glb", 2, 6.5e-4}}) {
+  for (const Case& c :
+       {Case{"gltf/CesiumMan.glb", 0, 5e-4, 3, 0.022, 1.25}, Case{"gltf/Fox.glb", 2, 6.5e-4, 10, 0.009, 4}}) {
     const Sequence s = AssetSequence(c.file, c.clip, Deformer::kLbs);
     DecomposeOptions o;
     o.bones = s.joints;
@@ -141,6 +116,29 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
     EXPECT_LT(held, c.bound) << c.file;
     // The summary's history is the same error.
     EXPECT_NEAR(sum.history[sum.best_iteration - 1].training_rmse / s.rest.BoundingBoxDiagonal(), train, 1e-3 * train);
+    // The skeleton made of these bones (solver/skeleton_extract.h), against
+    // the asset's own joints, which it never sees: its joints at the pivots
+    // lie where the asset's are, the bones' centres do not; its hierarchy
+    // is as deep as the asset's, to one joint.
+    ExtractedSkeleton x;
+    ASSERT_TRUE(ExtractSkeleton(d, s.frames.training, {}, &x).ok());
+    std::vector<Eigen::Vector3d> joints, centres;
+    for (const ExtractedJoint& j : x.joints) joints.push_back(j.position);
+    for (int j = 1; j < d.rig.skeleton.size(); ++j) centres.push_back(-d.rig.skeleton.inverse_bind[j].translation());
+    const double diag = s.rest.BoundingBoxDiagonal();
+    const JointMatch m = MatchJoints(s.rig, joints, diag), by_centre = MatchJoints(s.rig, centres, diag);
+    RecordProperty(std::string(c.file) + "_joints_near", m.near);
+    RecordProperty(std::string(c.file) + "_joints_heavy", m.heavy);
+    RecordProperty(std::string(c.file) + "_joints_median", testing::Sci(m.median));
+    RecordProperty(std::string(c.file) + "_centres_near", by_centre.near);
+    RecordProperty(std::string(c.file) + "_centres_median", testing::Sci(by_centre.median));
+    EXPECT_GE(m.near, c.near) << c.file;
+    EXPECT_LT(m.median, c.median) << c.file;
+    EXPECT_GT(by_centre.median, c.centre_ratio * m.median) << c.file;
+    EXPECT_LE(by_centre.near, m.near) << c.file;
+    EXPECT_LE(std::abs(x.depth - DeformingDepth(s.rig.skeleton)), 1) << c.file;
+    ASSERT_EQ(x.rig.skeleton.size(), s.joints);
+    EXPECT_TRUE(x.rig.Validate().ok());
   }
 }
 

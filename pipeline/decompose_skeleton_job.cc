@@ -1,0 +1,144 @@
+#include "pipeline/decompose_skeleton_job.h"
+
+#include <chrono>
+#include <cmath>
+
+#include "io/rig_reader.h"
+#include "pipeline/decompose_options.h"
+#include "solver/stage_summary.h"
+
+namespace skinfit {
+
+bool DecomposeSkeletonJobOptions::IsValid(std::string* error) const {
+  if (!flat.IsValid(error)) return false;
+  if (!extract.IsValid(error)) return false;
+  if (joint_rounds < 0 || joint_rounds > 100 || !(joint_ridge >= 0) || !std::isfinite(joint_ridge)) {
+    *error = "joint_rounds must be 0 to 100 and joint_ridge finite and >= 0";
+    return false;
+  }
+  return skeleton.IsValid(error);
+}
+
+Status RunDecomposeSkeletonJob(const LoadedSequence& in, const DecomposeSkeletonJobOptions& o,
+                               DecomposeSkeletonJobResult* result) {
+  DecomposeSkeletonJobResult& r = *result;
+  r = DecomposeSkeletonJobResult();
+  std::string error;
+  if (!o.IsValid(&error)) {
+    const Status bad = Status::BadInput("decompose --skeleton options: " + error);
+    r.Close(bad);
+    return bad;
+  }
+  DecomposeJobOptions flat = o.flat;
+  flat.threads = o.threads;
+  flat.progress = o.progress;
+  Status s = RunDecomposeJob(in, flat, &r.flat);
+  for (const auto& [stage, seconds] : r.flat.timings) r.timings.emplace_back("flat " + stage, seconds);
+  auto clock = std::chrono::steady_clock::now();
+  if (s.ok()) {
+    s = ExtractSkeleton(r.flat.decomposition, in.frames.training, o.extract, &r.skeleton);
+    if (!s.ok()) s = s.WithPrefix(in.file.frames.path);
+  }
+  r.timings.emplace_back("skeleton", SecondsSince(clock));
+  clock = std::chrono::steady_clock::now();
+  r.rig = r.skeleton.rig;
+  for (int round = 0; s.ok() && round < o.joint_rounds; ++round) {
+    SkeletonPoseOptions po = o.skeleton.poses;
+    po.weights.max_influences = o.flat.solve.max_influences;
+    po.weights.prior_strength = 0;
+    po.threads = o.threads;
+    po.progress = o.progress;
+    std::vector<Pose> poses;
+    SkinWeights w;
+    SkeletonPoseSummary ps;
+    s = SolveSkeletonPoses(r.rig, in.frames, po, &poses, &w, &ps);
+    if (s.ok()) {
+      r.rig.weights = w;
+      JointPositionSummary js;
+      s = SolveJointPositions(in.frames, o.joint_ridge, &r.rig, &poses, &js);
+      r.joint_rounds.push_back(js);
+    }
+    if (!s.ok()) s = s.WithPrefix(in.file.frames.path + ": on " + kExtractedSkeletonLabel);
+  }
+  r.timings.emplace_back("joint positions", SecondsSince(clock));
+  RigSource source;
+  if (s.ok()) s = RigSource::FromRig(r.rig, kExtractedSkeletonLabel, &source);
+  if (s.ok()) {
+    DecomposeRigJobOptions on = o.skeleton;
+    on.fit.weights.max_influences = o.flat.solve.max_influences;
+    on.fit.write = o.flat.write;
+    on.fit.binary = o.flat.binary;
+    on.max_vertex_frames = o.flat.max_vertex_frames;
+    on.threads = o.threads;
+    on.progress = o.progress;
+    s = RunDecomposeRigJob(in, source, on, &r.rigged);
+    for (const auto& [stage, seconds] : r.rigged.timings) r.timings.emplace_back(stage, seconds);
+  }
+  r.Close(s);
+  return s;
+}
+
+namespace {
+
+nlohmann::json Vector(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+nlohmann::json SkeletonJson(const DecomposeSkeletonJobResult& r) {
+  const ExtractedSkeleton& x = r.skeleton;
+  const double diag = x.rig.mesh.BoundingBoxDiagonal();
+  nlohmann::json joints = nlohmann::json::array();
+  const Skeleton& sk = x.rig.skeleton;
+  for (int j = 0; j < sk.size(); ++j) {
+    const ExtractedJoint& e = x.joints[j];
+    const Eigen::Vector3d at = -r.rig.skeleton.inverse_bind[j].translation();
+    joints.push_back({{"name", sk.names[j]},
+                      {"parent", e.parent < 0 ? nlohmann::json() : nlohmann::json(sk.names[e.parent])},
+                      {"flat_bone", e.bone},
+                      {"position", Vector(at)},
+                      {"pivot", Vector(e.position)},
+                      {"pivot_disagreement", e.disagreement},
+                      {"pivot_disagreement_relative", diag > 0 ? e.disagreement / diag : 0.0},
+                      {"joined_by", e.boundary},
+                      {"skin_share", e.share},
+                      {"mean_turn_degrees", e.turn_degrees}});
+  }
+  nlohmann::json rounds = nlohmann::json::array();
+  for (const JointPositionSummary& js : r.joint_rounds) {
+    rounds.push_back({{"training_rmse_before", js.before_rmse},
+                      {"training_rmse_after", js.after_rmse},
+                      {"largest_move", js.largest_move}});
+  }
+  return {{"joints", joints},
+          {"joint_rounds", rounds},
+          {"root", sk.names.empty() ? "" : sk.names[0]},
+          {"root_rule", "the flat bone that turns least from the rest over the training frames"},
+          {"depth", x.depth},
+          {"neighbour_pairs", x.pairs},
+          {"note",
+           "each joint lies at the pivot its bone shares with its parent's: pivot_disagreement is how far apart "
+           "the two flat bones carry that point, RMS over the training frames (0 where the sequence bends there "
+           "as a joint); position is where the joint rounds (poses, then the positions re-solved for them) "
+           "moved it"}};
+}
+
+}  // namespace
+
+nlohmann::json DecomposeSkeletonReportJson(const DecomposeSkeletonJobResult& r, const DecomposeSkeletonJobOptions& o,
+                                           const LoadedSequence& in, const ReportContext& c) {
+  nlohmann::json report = DecomposeRigReportJson(r.rigged, o.skeleton, in, c);
+  report["options"]["flat"] = DecomposeOptionTable().ReportJson(o.flat);
+  report["options"]["skeleton"] = {
+      {"boundary_pull", o.extract.boundary_pull}, {"joint_rounds", o.joint_rounds}, {"joint_ridge", o.joint_ridge}};
+  report["skeleton"] = SkeletonJson(r);
+  const SetMetrics& m = r.flat.metrics.lbs;
+  report["flat"] = {{"bones", r.flat.bones},
+                    {"bones_rule", r.flat.bones_rule},
+                    {"iterations", r.flat.solve.iterations},
+                    {"training_erms", m.training.erms},
+                    {"holdout_erms", m.holdout.examples > 0 ? nlohmann::json(m.holdout.erms) : nlohmann::json()},
+                    {"note", "the flat decomposition the skeleton was made from (N bones under one root), as its "
+                             "own glTF would play the frames"}};
+  report["timings_seconds"] = TimingsJson(r, c);
+  return report;
+}
+
+}  // namespace skinfit
