@@ -1,6 +1,7 @@
 // skinfit.synth(), skinfit.bind() and skinfit.decompose(): the library's jobs on arrays.
 #include <pybind11/stl.h>
 
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -11,6 +12,7 @@
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"
+#include "pipeline/decompose_skeleton_job.h"
 #include "pipeline/synth_job.h"
 #include "python/py_common.h"
 
@@ -93,12 +95,59 @@ py::dict Bind(const PyRig& r, const py::kwargs& kw) {
 }
 
 const std::vector<std::string>& DecomposePythonKeywords() {
-  static const std::vector<std::string> names = {"triangles", "holdout", "names", "fps", "format"};
+  static const std::vector<std::string> names = {"triangles", "holdout", "names", "fps", "format", "skeleton"};
   return names;
 }
 
+// Per frame in the input's order, every joint's global matrix: (F, J, 4, 4).
+Array FrameMatrices(const Skeleton& skeleton, const LoadedSequence& in, const std::function<const Pose&(int)>& pose) {
+  const py::ssize_t f_count = in.frames.size();
+  std::vector<int> slot(f_count);
+  for (py::ssize_t i = 0; i < f_count; ++i) slot[in.order[i]] = static_cast<int>(i);
+  std::vector<Eigen::Affine3d> all;
+  for (py::ssize_t f = 0; f < f_count; ++f) {
+    std::vector<Eigen::Affine3d> g;
+    ComputeGlobalTransforms(skeleton, pose(slot[f]), &g);
+    all.insert(all.end(), g.begin(), g.end());
+  }
+  Array matrices = AffinesToArray(all);
+  matrices.resize({f_count, static_cast<py::ssize_t>(skeleton.size()), static_cast<py::ssize_t>(4),
+                   static_cast<py::ssize_t>(4)});
+  return matrices;
+}
+
+// decompose(..., skeleton=True): `skinfit decompose --skeleton` on arrays.
+py::dict DecomposeSkeletonArrays(const LoadedSequence& in, const DecomposeJobOptions& flat) {
+  DecomposeSkeletonJobOptions o;
+  o.flat = flat;
+  DecomposeSkeletonJobResult result;
+  Status s;
+  {
+    py::gil_scoped_release release;
+    s = RunDecomposeSkeletonJob(in, o, &result);
+  }
+  Check(s);
+  const FitJobResult& fit = result.rigged.fit;
+  const Rig& rig = fit.stored;
+  py::dict out;
+  const py::tuple w = WeightsToArrays(rig.weights);
+  out["joint_names"] = rig.skeleton.names;
+  out["parents"] = rig.skeleton.parents;
+  out["joints"] = w[0];
+  out["weights"] = w[1];
+  out["inverse_binds"] = AffinesToArray(rig.skeleton.inverse_bind);
+  const ExampleSet& posed = result.rigged.input.examples;
+  out["matrices"] = FrameMatrices(rig.skeleton, in, [&](int i) -> const Pose& { return posed.examples[i].pose; });
+  out["gltf"] = py::bytes(fit.gltf);
+  ReportContext context;
+  context.manifest = "<arrays>";
+  out["report"] = JsonToPython(DecomposeSkeletonReportJson(result, o, in, context));
+  return out;
+}
+
 // decompose(rest, frames, bones=N, ...): `skinfit decompose` on arrays
-// (pipeline/decompose_job.h); nothing is written.
+// (pipeline/decompose_job.h); with skeleton=True, `decompose --skeleton`
+// (pipeline/decompose_skeleton_job.h); nothing is written.
 py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, const py::kwargs& kw) {
   auto keyword = [&](const char* name) { return kw.contains(name) ? py::object(kw[name]) : py::object(py::none()); };
   const py::object triangles_in = keyword("triangles"), holdout_in = keyword("holdout"), names_in = keyword("names");
@@ -167,6 +216,7 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, const py::kwa
     for (py::ssize_t v = 0; v < v_count; ++v)
       for (int c = 0; c < 3; ++c) in.frames.targets(3 * i + c, v) = frames.data()[(f * v_count + v) * 3 + c];
   }
+  if (kw.contains("skeleton") && py::cast<bool>(kw["skeleton"])) return DecomposeSkeletonArrays(in, o);
   DecomposeJobResult result;
   Status s;
   {
@@ -181,19 +231,7 @@ py::dict DecomposeArrays(py::handle rest_in, py::handle frames_in, const py::kwa
   out["joints"] = w[0];
   out["weights"] = w[1];
   out["inverse_binds"] = AffinesToArray(rig.skeleton.inverse_bind);
-  // Per frame, in the input's order, every joint's global matrix.
-  std::vector<int> slot(f_count);
-  for (py::ssize_t i = 0; i < f_count; ++i) slot[in.order[i]] = static_cast<int>(i);
-  std::vector<Eigen::Affine3d> all;
-  for (py::ssize_t f = 0; f < f_count; ++f) {
-    std::vector<Eigen::Affine3d> g;
-    ComputeGlobalTransforms(rig.skeleton, result.decomposition.poses[slot[f]], &g);
-    all.insert(all.end(), g.begin(), g.end());
-  }
-  Array matrices = AffinesToArray(all);
-  matrices.resize({f_count, static_cast<py::ssize_t>(rig.skeleton.size()), static_cast<py::ssize_t>(4),
-                   static_cast<py::ssize_t>(4)});
-  out["matrices"] = matrices;
+  out["matrices"] = FrameMatrices(rig.skeleton, in, [&](int i) -> const Pose& { return result.decomposition.poses[i]; });
   out["gltf"] = py::bytes(result.gltf);
   ReportContext context;
   context.manifest = "<arrays>";

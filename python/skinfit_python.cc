@@ -570,7 +570,9 @@ PYBIND11_MODULE(skinfit, m) {
       "(V, 3), frames (F, V, 3); triangles (T, 3) for smoothing, holdout (frame indices), names, fps (24), "
       "format ('glb' or 'gltf'); a dict of joint_names, joints / weights (V, K), inverse_binds (N+1, 4, 4), "
       "matrices (F, N+1, 4, 4: every joint's global matrix per frame, the input's order), gltf (the file's "
-      "bytes) and report.",
+      "bytes) and report. skeleton=True: `decompose --skeleton`, a skeleton made of the bones (joints at their "
+      "pivots, a hierarchy, fit's weights): the dict then has its joint_names and parents, joints / weights, "
+      "inverse_binds (N, 4, 4) and matrices (F, N, 4, 4).",
       DecomposeOptionTable());
   m.def("decompose", &DecomposeArrays, py::arg("rest"), py::arg("frames"), decompose_doc.c_str());
   static const std::string bind_doc = KeywordDoc(

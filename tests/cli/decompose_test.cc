@@ -2,7 +2,8 @@
 // CesiumMan and Fox (targets written by `skinfit synth`), the written glTF
 // played by three.js as an independent scorer, the bone count chosen on
 // held-out frames, thread independence, .npy frames with an OBJ rest, and
-// the catalogue rows of bad sequences (docs/bad_inputs.md 94-104, 112-114).
+// the catalogue rows of bad sequences (docs/bad_inputs.md 94-104, 112-114,
+// 117-119); --skeleton, a skeleton from the sequence alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -177,6 +178,98 @@ TEST_F(DecomposeCliTest, OnTheRigsSkeletonAndWithFreeHelpers) {
   SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the decomposed glTF was not played by three.js");
   const double worst = ThreeVersusReport(Path("d.glb"), seq, r, 40);
   RecordProperty("rig_three_vs_report", testing::Sci(worst));
+  EXPECT_LT(worst, 1e-6);
+}
+
+// --skeleton on an LBS-made sequence of RiggedFigure (19 joints, 370
+// vertices): a hierarchy of 19 joints (not one root over free bones), the
+// clip "decomposed" keyed as joint rotations with the root's translation
+// alone, the held-out error near the flat decomposition's it was made from
+// (measured 1.34x; 0.0053 and 0.0039 erms), the joints against the asset's
+// own (which the command never sees), and three.js playing the file as the
+// report says. (The CesiumMan and Fox sequences' joints are measured in
+// tests/solver/decompose_test.cc.)
+TEST_F(DecomposeCliTest, SkeletonFromTheSequenceAlone) {
+  const std::string seq = Sequence("gltf/RiggedFigure.glb", "0", 40);
+  ASSERT_EQ(Run("decompose -q " + seq + " --skeleton --bones 19 --out " + Path("d.glb") + " --report " +
+                Path("d.json")),
+            0)
+      << out_;
+  const nlohmann::json r = Report("d.json");
+  EXPECT_EQ(r["command"], "decompose");
+  const double held = r["fitted"]["holdout"]["erms"].get<double>(), flat = r["flat"]["holdout_erms"].get<double>();
+  RecordProperty("skeleton_holdout_erms", testing::Sci(held));
+  RecordProperty("flat_holdout_erms", testing::Sci(flat));
+  EXPECT_LT(held, 1.5 * flat);
+  EXPECT_LT(flat, 0.006);
+  const nlohmann::json& joints = r["skeleton"]["joints"];
+  ASSERT_EQ(joints.size(), 19u);
+  EXPECT_TRUE(joints[0]["parent"].is_null());
+  for (size_t j = 1; j < joints.size(); ++j) {
+    EXPECT_TRUE(joints[j]["parent"].is_string()) << j;
+    EXPECT_LT(joints[j]["pivot_disagreement_relative"].get<double>(), 0.02) << j;
+  }
+  EXPECT_EQ(r["skeleton"]["joint_rounds"].size(), 6u);
+  GltfAsset asset;
+  ASSERT_TRUE(ReadGltf(Path("d.glb"), &asset, nullptr).ok());
+  ASSERT_EQ(asset.skinned_meshes.size(), 1u);
+  const Skeleton& sk = asset.skinned_meshes[0].rig.skeleton;
+  ASSERT_EQ(sk.size(), 19);
+  int depth = 0;
+  std::vector<int> level(sk.size(), 1);
+  for (int j = 1; j < sk.size(); ++j) depth = std::max(depth, level[j] = level[sk.parents[j]] + 1);
+  EXPECT_EQ(depth, r["skeleton"]["depth"].get<int>());
+  EXPECT_GE(depth, 4);
+  // The clip: every joint's rotation, the root's translation, no other.
+  const int clip = asset.FindClip("decomposed");
+  ASSERT_GE(clip, 0) << asset.ClipList();
+  int rotations = 0, translations = 0;
+  for (const Channel& c : asset.skinned_meshes[0].clips[clip].channels) {
+    if (c.path == ChannelPath::kRotation) ++rotations;
+    if (c.path == ChannelPath::kTranslation) {
+      ++translations;
+      EXPECT_EQ(c.joint, 0);
+    }
+  }
+  EXPECT_EQ(rotations, 19);
+  EXPECT_EQ(translations, 1);
+  // The joints against RiggedFigure's own.
+  GltfAsset truth;
+  ASSERT_TRUE(ReadGltf(Fixture("gltf/RiggedFigure.glb"), &truth, nullptr).ok());
+  const Rig& true_rig = truth.skinned_meshes[0].rig;
+  std::vector<Eigen::Affine3d> g;
+  ComputeGlobalTransforms(sk, RestPose(sk), &g);
+  std::vector<Eigen::Vector3d> found;
+  for (const auto& m : g) found.push_back(m.translation());
+  std::vector<Eigen::Affine3d> tg;
+  ComputeGlobalTransforms(true_rig.skeleton, RestPose(true_rig.skeleton), &tg);
+  const double diag = asset.skinned_meshes[0].rig.mesh.BoundingBoxDiagonal();
+  std::vector<double> share(true_rig.skeleton.size(), 0);
+  for (int v = 0; v < true_rig.weights.vertex_count(); ++v)
+    for (int k = 0; k < true_rig.weights.max_influences(); ++k)
+      share[true_rig.weights.joints(k, v)] += true_rig.weights.weights(k, v) / true_rig.weights.vertex_count();
+  int heavy = 0, near = 0;
+  for (int j = 0; j < true_rig.skeleton.size(); ++j) {
+    if (share[j] < 0.02) continue;
+    double best = 1e300;
+    for (const auto& p : found) best = std::min(best, (p - tg[j].translation()).norm() / diag);
+    ++heavy;
+    near += best <= 0.02 ? 1 : 0;
+
+  }
+  RecordProperty("joints_near", near);
+  RecordProperty("joints_heavy", heavy);
+  // The clip moves only the arms and the head (the legs keep still; the
+  // elbows do not bend): the shoulders and the neck are the joints its
+  // motion shows, and they are found (measured 3 of 19).
+  EXPECT_GE(near, 3);
+  if (testing::HaveGltfValidator()) {
+    std::string out;
+    EXPECT_EQ(testing::ValidateGltf({Path("d.glb")}, &out), 0) << out;
+  }
+  SKINFIT_SKIP_UNLESS(testing::HaveThree(), "three.js not installed: the skeleton's glTF was not played by three.js");
+  const double worst = ThreeVersusReport(Path("d.glb"), seq, r, 40);
+  RecordProperty("three_vs_report", testing::Sci(worst));
   EXPECT_LT(worst, 1e-6);
 }
 
@@ -427,7 +520,12 @@ INSTANTIATE_TEST_SUITE_P(
               return Decompose(SmallSequence(t, path), path,
                                "--rig '" + Fixture("gltf/RiggedSimple.glb") + "' --mesh Body");
             },
-            2, "RiggedSimple.glb: no skinned mesh 'Body' \\(has 'Cylinder'\\)"}));
+            2, "RiggedSimple.glb: no skinned mesh 'Body' \\(has 'Cylinder'\\)"},
+        Row{"--skeleton with --rig",
+            [](CliTest* t, auto path) {
+              return Decompose(SmallSequence(t, path), path, "--skeleton --rig '" + Fixture("gltf/RiggedSimple.glb") + "'");
+            },
+            1, "--rig excludes --skeleton"}));
 
 }  // namespace
 }  // namespace skinfit

@@ -384,6 +384,46 @@ def test_decompose_on_arrays_plays_its_own_numbers():
         skinfit.decompose(rest, frames[:, :10], bones=4)
 
 
+def test_decompose_skeleton_on_arrays():
+    # RiggedFigure's clip, LBS-made; skeleton=True: a hierarchy, its
+    # matrices (numpy FK is not needed: they are global) and weights play the
+    # frames as the report scores them, and each joint's matrix turns about
+    # the joint's rest position as its parent's pivot says (bone lengths kept;
+    # the arrays are the file's, float32).
+    rig = skinfit.load_rig(fixture("gltf/RiggedFigure.glb"))
+    s = skinfit.synth(rig, clip="0", count=20, holdout_every=5)
+    rest = skinfit.skin(rig, skinfit.pose(rig))
+    frames = s["targets"]
+    d = skinfit.decompose(rest, frames, bones=19, skeleton=True, holdout=s["holdout"], triangles=rig.triangles,
+                          names=s["names"])
+    n = len(d["joint_names"])
+    assert n == 19 and d["parents"][0] == -1
+    assert all(0 <= p < j for j, p in enumerate(d["parents"]) if j > 0)
+    assert d["matrices"].shape == (20, 19, 4, 4) and d["inverse_binds"].shape == (19, 4, 4)
+    skinning = d["matrices"] @ d["inverse_binds"][None]
+    homo = np.hstack([rest, np.ones((rest.shape[0], 1))])
+    err = {}
+    for f in range(20):
+        posed = np.einsum("vkab,vb->vka", skinning[f][d["joints"]], homo)[..., :3]
+        p = (posed * d["weights"][..., None]).sum(axis=1)
+        err[s["names"][f]] = np.sqrt(((p - frames[f]) ** 2).sum(axis=1).mean())
+    report = d["report"]
+    assert report["command"] == "decompose" and len(report["skeleton"]["joints"]) == 19
+    for which in ("training", "holdout"):
+        for e in report["fitted"][which]["per_example"]:
+            assert abs(e["rmse"] - err[e["name"]]) < 1e-3 * e["rmse"] + 1e-7
+    # Bone lengths kept: a child's world position is its parent's matrix applied
+    # to the child's rest offset, in every frame.
+    rest_at = -d["inverse_binds"][:, :3, 3]
+    for j in range(1, n):
+        p = d["parents"][j]
+        offset = np.append(rest_at[j] - rest_at[p], 0.0)
+        moved = d["matrices"][:, p] @ offset + d["matrices"][:, p, :, 3]
+        assert np.abs(moved[:, :3] - d["matrices"][:, j, :3, 3]).max() < 1e-6  # the file's float32
+    # Near exact, as the flat decomposition (measured 0.0095 and 0.0025 erms).
+    assert report["fitted"]["holdout"]["erms"] < 0.02 and report["flat"]["holdout_erms"] < 0.005
+
+
 def test_decompose_refuses_indices_and_counts_it_cannot_hold():
     rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
     rest = skinfit.skin(rig, skinfit.pose(rig))
