@@ -12,8 +12,10 @@ namespace skinfit {
 bool DecomposeSkeletonJobOptions::IsValid(std::string* error) const {
   if (!flat.IsValid(error)) return false;
   if (!extract.IsValid(error)) return false;
-  if (joint_rounds < 0 || joint_rounds > 100 || !(joint_ridge >= 0) || !std::isfinite(joint_ridge)) {
-    *error = "joint_rounds must be 0 to 100 and joint_ridge finite and >= 0";
+  if (joint_rounds < 0 || joint_rounds > 100 || warm_iterations < 1 || warm_iterations > 100 || warm_sweeps < 1 ||
+      warm_sweeps > 100 ||
+      !(joint_ridge >= 0) || !std::isfinite(joint_ridge)) {
+    *error = "joint_rounds must be 0 to 100, warm_iterations and warm_sweeps 1 to 100 and joint_ridge finite and >= 0";
     return false;
   }
   return skeleton.IsValid(error);
@@ -42,20 +44,30 @@ Status RunDecomposeSkeletonJob(const LoadedSequence& in, const DecomposeSkeleton
   r.timings.emplace_back("skeleton", SecondsSince(clock));
   clock = std::chrono::steady_clock::now();
   r.rig = r.skeleton.rig;
+  std::vector<Pose> poses;  // each round goes on from the one before
   for (int round = 0; s.ok() && round < o.joint_rounds; ++round) {
     SkeletonPoseOptions po = o.skeleton.poses;
     po.weights.max_influences = o.flat.solve.max_influences;
     po.weights.prior_strength = 0;
     po.threads = o.threads;
     po.progress = o.progress;
-    std::vector<Pose> poses;
+    if (round > 0) {
+      po.start = &poses;
+      po.iterations = o.warm_iterations;
+      po.sweeps = o.warm_sweeps;
+    }
+    std::vector<Pose> solved;
     SkinWeights w;
     SkeletonPoseSummary ps;
-    s = SolveSkeletonPoses(r.rig, in.frames, po, &poses, &w, &ps);
+    s = SolveSkeletonPoses(r.rig, in.frames, po, &solved, &w, &ps);
     if (s.ok()) {
       r.rig.weights = w;
+      poses = std::move(solved);
       JointPositionSummary js;
+      js.pose_seconds = ps.timings.empty() ? 0 : ps.timings[0].second + ps.timings[1].second;
+      const auto t_positions = std::chrono::steady_clock::now();
       s = SolveJointPositions(in.frames, o.joint_ridge, &r.rig, &poses, &js);
+      js.position_seconds = SecondsSince(t_positions);
       r.joint_rounds.push_back(js);
     }
     if (!s.ok()) s = s.WithPrefix(in.file.frames.path + ": on " + kExtractedSkeletonLabel);
@@ -71,6 +83,11 @@ Status RunDecomposeSkeletonJob(const LoadedSequence& in, const DecomposeSkeleton
     on.max_vertex_frames = o.flat.max_vertex_frames;
     on.threads = o.threads;
     on.progress = o.progress;
+    if (!poses.empty()) {
+      on.poses.start = &poses;
+      on.poses.iterations = o.warm_iterations;
+      on.poses.sweeps = o.warm_sweeps;
+    }
     s = RunDecomposeRigJob(in, source, on, &r.rigged);
     for (const auto& [stage, seconds] : r.rigged.timings) r.timings.emplace_back(stage, seconds);
   }
@@ -105,7 +122,9 @@ nlohmann::json SkeletonJson(const DecomposeSkeletonJobResult& r) {
   for (const JointPositionSummary& js : r.joint_rounds) {
     rounds.push_back({{"training_rmse_before", js.before_rmse},
                       {"training_rmse_after", js.after_rmse},
-                      {"largest_move", js.largest_move}});
+                      {"largest_move", js.largest_move},
+                      {"pose_seconds", js.pose_seconds},
+                      {"position_seconds", js.position_seconds}});
   }
   return {{"joints", joints},
           {"joint_rounds", rounds},
@@ -127,7 +146,8 @@ nlohmann::json DecomposeSkeletonReportJson(const DecomposeSkeletonJobResult& r, 
   nlohmann::json report = DecomposeRigReportJson(r.rigged, o.skeleton, in, c);
   report["options"]["flat"] = DecomposeOptionTable().ReportJson(o.flat);
   report["options"]["skeleton"] = {
-      {"boundary_pull", o.extract.boundary_pull}, {"joint_rounds", o.joint_rounds}, {"joint_ridge", o.joint_ridge}};
+      {"boundary_pull", o.extract.boundary_pull}, {"joint_rounds", o.joint_rounds}, {"joint_ridge", o.joint_ridge},
+      {"warm_iterations", o.warm_iterations}, {"warm_sweeps", o.warm_sweeps}};
   report["skeleton"] = SkeletonJson(r);
   const SetMetrics& m = r.flat.metrics.lbs;
   report["flat"] = {{"bones", r.flat.bones},

@@ -38,6 +38,13 @@ struct DecomposeSkeletonJobOptions {
   // after 10 (each round about a pose solve's time).
   int joint_rounds = 6;
   double joint_ridge = 1e-3;
+  // The pose solve's alternations and sweeps in a round after the first and
+  // in the last stage, which go on from the round before (the first round
+  // runs the pose solve's own counts from the free motions), 1 to 100.
+  // Measured on CesiumMan's LBS-made walk: 4 and 5 play the held-out frames
+  // as well as 6 and 20 (0.314 and 0.316 erms) in half the time.
+  int warm_iterations = 4;
+  int warm_sweeps = 5;
   DecomposeRigJobOptions skeleton;  // stage 3 (K and the weights' storage: the flat's; threads and progress the job's)
   int threads = 0;
   ProgressCallback progress;

@@ -180,6 +180,10 @@ Status SolveSkeletonPoses(const Rig& rig, const ExampleSet& frames, const Skelet
   if (st.ok() && (options.iterations < 1 || options.sweeps < 1)) {
     st = Status::BadInput("skeleton poses: iterations and sweeps must be >= 1");
   }
+  if (st.ok() && options.start && static_cast<int>(options.start->size()) != frames.size()) {
+    st = Status::BadInput("skeleton poses: " + std::to_string(options.start->size()) + " start poses for " +
+                          std::to_string(frames.size()) + " frames");
+  }
   if (st.ok() && frames.vertex_count() != rig.mesh.vertex_count()) {
     st = Status::BadInput("the frames have " + std::to_string(frames.vertex_count()) + " vertices, the rig " +
                           std::to_string(rig.mesh.vertex_count()));
@@ -207,7 +211,9 @@ Status SolveSkeletonPoses(const Rig& rig, const ExampleSet& frames, const Skelet
     auto clock = std::chrono::steady_clock::now();
     sh.weights = &current;
     sh.vertices = SubtreeVertices(rig.skeleton, current);
-    if (it == 1) {
+    if (it == 1 && options.start) {
+      *poses = *options.start;
+    } else if (it == 1) {
       // The start: the free motion of every joint (the skeleton unconstrained).
       std::vector<Eigen::Matrix3Xd> targets;
       for (int f = 0; f < frames.size(); ++f) targets.push_back(frames.Target(f));

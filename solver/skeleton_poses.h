@@ -31,6 +31,10 @@ struct SkeletonPoseOptions {
   int sweeps = 20;
   // The weight fit between the pose solves (its threads are these).
   FitOptions weights;
+  // Poses to start from, one per frame (a solve that goes on from an
+  // earlier one); null: each joint's free motion projected onto the
+  // skeleton.
+  const std::vector<Pose>* start = nullptr;
   int threads = 0;
   ProgressCallback progress;
 };

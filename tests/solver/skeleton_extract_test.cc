@@ -15,6 +15,7 @@
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "solver/joint_positions.h"
+#include "solver/skeleton_poses.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
@@ -144,6 +145,27 @@ TEST(SkeletonExtractTest, JointPositionsComeBackToThePivots) {
   const Status s = SolveJointPositions(c.frames, 1e-9, &turned, &poses, nullptr);
   EXPECT_EQ(s.code(), StatusCode::kBadInput);
   EXPECT_NE(s.message().find("joint j1 has a rest rotation"), std::string::npos) << s.message();
+}
+
+// The pose solve going on from given poses (SkeletonPoseOptions::start):
+// from the chain's true poses it stays there; a start of another length is
+// refused.
+TEST(SkeletonExtractTest, PoseSolveGoesOnFromGivenPoses) {
+  const Chain c = MakeChain(6, 11);
+  SkeletonPoseOptions o;
+  o.iterations = 1;
+  o.sweeps = 2;
+  o.start = &c.poses;
+  std::vector<Pose> poses;
+  SkinWeights w;
+  SkeletonPoseSummary sum;
+  ASSERT_TRUE(SolveSkeletonPoses(c.rig, c.frames, o, &poses, &w, &sum).ok()) << sum.message;
+  EXPECT_LT(sum.training_rmse.back(), 1e-9);
+  const std::vector<Pose> short_start(c.poses.begin(), c.poses.end() - 1);
+  o.start = &short_start;
+  const Status s = SolveSkeletonPoses(c.rig, c.frames, o, &poses, &w, &sum);
+  EXPECT_EQ(s.code(), StatusCode::kBadInput);
+  EXPECT_NE(s.message().find("5 start poses for 6 frames"), std::string::npos) << s.message();
 }
 
 }  // namespace
