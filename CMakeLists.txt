@@ -161,6 +161,7 @@ endif()
 # solver: the fitting.
 add_library(skinfit_solver STATIC
   solver/bind.cc
+  solver/rig_embed.cc solver/rig_templates.cc
   solver/evaluation.cc
   solver/helper_fit.cc solver/helper_placement.cc solver/free_helper.cc
   solver/mwe_fit.cc
@@ -183,7 +184,7 @@ add_library(skinfit::solver ALIAS skinfit_solver)
 
 # pipeline: the whole fit and evaluation as library calls, and their report.
 add_library(skinfit_pipeline STATIC pipeline/fit_job.cc pipeline/decompose_job.cc pipeline/fit_options.cc pipeline/option_table.cc pipeline/decompose_options.cc pipeline/job_outputs.cc pipeline/manifest_fit.cc pipeline/batch_job.cc pipeline/html_report.cc
-  pipeline/bind_job.cc pipeline/helpers_bake_job.cc pipeline/job_pages.cc pipeline/rom_job.cc pipeline/report.cc pipeline/synth_job.cc pipeline/version.cc pipeline/viewer_assets.cc)
+  pipeline/bind_job.cc pipeline/rig_job.cc pipeline/helpers_bake_job.cc pipeline/job_pages.cc pipeline/rom_job.cc pipeline/report.cc pipeline/synth_job.cc pipeline/version.cc pipeline/viewer_assets.cc)
 set_source_files_properties(pipeline/version.cc PROPERTIES COMPILE_DEFINITIONS SKINFIT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skinfit_pipeline PUBLIC skinfit_io skinfit_solver skinfit_model)
 # The HTML report inlines three.js: the npm package `three` (its build/
@@ -220,7 +221,7 @@ set_source_files_properties(pipeline/viewer_assets.cc PROPERTIES OBJECT_DEPENDS 
 add_library(skinfit::pipeline ALIAS skinfit_pipeline)
 
 # cli: flags -> options -> library call -> exit code.
-add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/commands.cc cli/decompose_command.cc cli/eval_command.cc cli/fit_command.cc cli/synth_command.cc
+add_library(skinfit_cli STATIC cli/batch_command.cc cli/bind_command.cc cli/rig_command.cc cli/commands.cc cli/decompose_command.cc cli/eval_command.cc cli/fit_command.cc cli/synth_command.cc
   cli/helpers_bake_command.cc cli/rom_command.cc
   cli/progress.cc)
 target_link_libraries(skinfit_cli PUBLIC skinfit_pipeline skinfit_io skinfit_solver skinfit_model CLI11::CLI11)

@@ -153,6 +153,15 @@ struct BindArgs {
   CommonFlags common;
 };
 
+struct RigArgs {
+  std::string mesh_file;      // MESH: an OBJ, or a glTF / FBX / Collada's skinned mesh at rest
+  std::string mesh;           // the latter's skinned mesh node name or index ("" = the only one)
+  std::string template_spec;  // biped, quadruped or TEMPLATE.glb
+  OutputRequest outputs;      // RIG.glb / .gltf / .fbx; the report when asked
+  OptionValues options;       // by key, as given (RigOptionTable, pipeline/rig_job.h)
+  CommonFlags common;
+};
+
 struct RomArgs {
   std::string rig;   // a glTF, FBX or Collada rig
   std::string mesh;  // its skinned mesh node name or index ("" = the only one)
@@ -175,6 +184,7 @@ int RunRom(const RomArgs& args, std::ostream& out, std::ostream& err);
 int RunHelpersBake(const HelpersBakeArgs& args, std::ostream& out, std::ostream& err);
 int RunInspect(const InspectArgs& args, std::ostream& out, std::ostream& err);
 int RunBind(const BindArgs& args, std::ostream& out, std::ostream& err);
+int RunRig(const RigArgs& args, std::ostream& out, std::ostream& err);
 int RunSynth(const SynthArgs& args, std::ostream& out, std::ostream& err);
 int RunFit(const FitArgs& args, std::ostream& out, std::ostream& err);
 int RunEval(const EvalArgs& args, std::ostream& out, std::ostream& err);

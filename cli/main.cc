@@ -9,6 +9,7 @@
 #include "cli/commands.h"
 #include "io/atomic_file.h"
 #include "pipeline/bind_job.h"
+#include "pipeline/rig_job.h"
 #include "pipeline/decompose_options.h"
 #include "pipeline/version.h"
 
@@ -146,6 +147,21 @@ CLI::App* AddBind(CLI::App* app, skinfit::BindArgs& bind) {
   return bind_cmd;
 }
 
+// `skinfit rig`: its flags into *rig.
+CLI::App* AddRig(CLI::App* app, skinfit::RigArgs& rig) {
+  CLI::App* cmd = app->add_subcommand(
+      "rig", "Automatic rigging: a template skeleton embedded into a closed mesh, then bound (heat diffusion)");
+  cmd->add_option("mesh", rig.mesh_file, "The closed, one-piece mesh: OBJ, or a glTF / FBX / Collada at rest")
+      ->required();
+  cmd->add_option("--mesh", rig.mesh, "A rig file's skinned mesh node name or index (default: the only one)");
+  cmd->add_option("--template", rig.template_spec, "biped, quadruped, or a skinned TEMPLATE.glb")->required();
+  cmd->add_option("--out", rig.outputs.out, "RIG.glb, .gltf or .fbx")->required();
+  cmd->add_option("--report", rig.outputs.report, "Write a summary (JSON) here");
+  AddOptionFlags(cmd, TableRows(skinfit::RigOptionTable()), &rig.options);
+  AddCommon(cmd, &rig.common);
+  return cmd;
+}
+
 // `skinfit decompose`: its flags into *d.
 CLI::App* AddDecompose(CLI::App* app, skinfit::DecomposeArgs& d) {
   CLI::App* cmd = app->add_subcommand(
@@ -271,6 +287,7 @@ int main(int argc, char** argv) {
   Register(&app, &commands, AddFit, skinfit::RunFit);
   Register(&app, &commands, AddEval, skinfit::RunEval);
   Register(&app, &commands, AddBind, skinfit::RunBind);
+  Register(&app, &commands, AddRig, skinfit::RunRig);
   Register(&app, &commands, AddRom, skinfit::RunRom);
   Register(&app, &commands, AddHelpersBake, skinfit::RunHelpersBake);
   Register(&app, &commands, AddDecompose, skinfit::RunDecompose);

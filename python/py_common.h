@@ -121,6 +121,8 @@ py::dict DecomposeArrays(py::handle rest, py::handle frames, const py::kwargs& k
 // The decompose keywords that are not in the option table.
 const std::vector<std::string>& DecomposePythonKeywords();
 py::dict Bind(const PyRig& r, const py::kwargs& kw);
+py::dict RigArrays(py::handle positions, py::handle triangles, const std::string& template_spec,
+                   const py::kwargs& kw);
 
 }  // namespace python_module
 }  // namespace skinfit

@@ -11,6 +11,7 @@
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
 #include "pipeline/decompose_options.h"
+#include "pipeline/rig_job.h"
 #include "pipeline/synth_job.h"
 #include "python/py_common.h"
 
@@ -89,6 +90,57 @@ py::dict Bind(const PyRig& r, const py::kwargs& kw) {
   context.manifest = r.path;
   out["report"] = JsonToPython(BindReportJson(result, o, context));
   out["warnings"] = result.warnings;
+  return out;
+}
+
+// rig(positions, triangles, template=..., **options): `skinfit rig` on
+// arrays (pipeline/rig_job.h); nothing is written.
+py::dict RigArrays(py::handle positions_in, py::handle triangles_in, const std::string& template_spec,
+                   const py::kwargs& kw) {
+  const std::string format = kw.contains("format") ? py::cast<std::string>(kw["format"]) : "glb";
+  if (format != "glb" && format != "gltf") BadArgument("format: expected 'glb' or 'gltf', got '" + format + "'");
+  RigJobOptions o;
+  ApplyKeywords(kw, RigOptionTable(), {"format"}, &o);
+  o.bind.binary = format == "glb";
+  const Array positions = Expect(positions_in, "positions", {-1, 3});
+  const py::ssize_t v_count = positions.shape(0);
+  std::vector<py::ssize_t> shape;
+  const std::vector<int> t = ExpectIndices(triangles_in, "triangles", {-1, 3}, v_count, &shape);
+  Mesh mesh;
+  mesh.positions.resize(3, v_count);
+  for (py::ssize_t v = 0; v < v_count; ++v)
+    for (int c = 0; c < 3; ++c) mesh.positions(c, v) = positions.data()[v * 3 + c];
+  mesh.triangles.resize(3, shape[0]);
+  for (py::ssize_t i = 0; i < shape[0]; ++i)
+    for (int c = 0; c < 3; ++c) mesh.triangles(c, i) = t[i * 3 + c];
+  Check(mesh.Validate());
+  RigTemplate tmpl;
+  Warnings warnings;
+  Check(ResolveTemplate(template_spec, o, ExternalUris::kInsideAssetFolder, &tmpl, &warnings));
+  RigJobResult result;
+  Status s;
+  {
+    py::gil_scoped_release release;
+    s = RunRigJob(mesh, tmpl, o, tmpl.name, &result);
+  }
+  Check(s.WithPrefix("<arrays>"));
+  const Eigen::Matrix3Xd p = JointPositions(result.skeleton);
+  Array joints({static_cast<py::ssize_t>(p.cols()), py::ssize_t{3}});
+  for (int j = 0; j < p.cols(); ++j)
+    for (int c = 0; c < 3; ++c) joints.mutable_data()[3 * j + c] = p(c, j);
+  const py::tuple w = WeightsToArrays(result.bind.weights);
+  py::dict out;
+  out["names"] = result.skeleton.names;
+  out["parents"] = result.skeleton.parents;
+  out["positions"] = joints;
+  out["joints"] = w[0];
+  out["weights"] = w[1];
+  out["gltf"] = py::bytes(result.bind.gltf);
+  ReportContext context;
+  context.manifest = "<arrays>";
+  out["report"] = JsonToPython(RigReportJson(result, o, context, template_spec));
+  for (const std::string& warning : result.bind.warnings) warnings.push_back(warning);
+  out["warnings"] = warnings;
   return out;
 }
 

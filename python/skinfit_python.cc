@@ -25,6 +25,7 @@
 #include "model/pose.h"
 #include "model/work_limits.h"
 #include "pipeline/bind_job.h"
+#include "pipeline/rig_job.h"
 #include "pipeline/decompose_options.h"
 #include "pipeline/fit_job.h"
 #include "pipeline/fit_options.h"
@@ -579,4 +580,12 @@ PYBIND11_MODULE(skinfit, m) {
       "report.",
       BindOptionTable());
   m.def("bind", &Bind, py::arg("rig"), bind_doc.c_str());
+  static const std::string rig_doc = KeywordDoc(
+      "Automatic rigging, as `skinfit rig` makes it, without files: positions (V, 3) and triangles (T, 3) of a "
+      "closed mesh of one piece, template ('biped', 'quadruped' or a skinned glTF's path), format ('glb' or "
+      "'gltf'); a dict of names, parents, positions (J, 3: the embedded joints), joints / weights (V, K), gltf "
+      "(the file's bytes), report and warnings.",
+      RigOptionTable());
+  m.def("rig", &RigArrays, py::arg("positions"), py::arg("triangles"), py::arg("template") = "biped",
+        rig_doc.c_str());
 }

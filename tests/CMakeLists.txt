@@ -83,6 +83,7 @@ skinfit_test(io_test
 
 skinfit_test(solver_test
   solver/bind_test.cc
+  solver/rig_embed_test.cc
   solver/decompose_test.cc
   solver/helper_fit_test.cc
   solver/helper_truth_test.cc
@@ -100,7 +101,7 @@ skinfit_test(pipeline_test pipeline/decompose_options_test.cc pipeline/jobs_test
 target_compile_definitions(pipeline_test PRIVATE SKINFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(pipeline_test skinfit)
 
-skinfit_test(cli_test cli/atomic_write_test.cc cli/bad_input_test.cc cli/batch_test.cc cli/bind_test.cc cli/cli_test.cc
+skinfit_test(cli_test cli/atomic_write_test.cc cli/bad_input_test.cc cli/batch_test.cc cli/bind_test.cc cli/rig_test.cc cli/cli_test.cc
   cli/dcc_order_test.cc cli/decompose_test.cc cli/eval_test.cc cli/fit_inputs_test.cc cli/fit_test.cc
   cli/helpers_bake_test.cc cli/rom_test.cc cli/synth_test.cc cli/three_playback_test.cc)
 add_dependencies(cli_test skinfit)

@@ -382,6 +382,28 @@ INSTANTIATE_TEST_SUITE_P(
               return "inspect '" + path("inf.obj") + "'";
             },
             2, "inf.obj:2: 'inf' is not a finite number"},
+        Row{"rig of a mesh that is not closed",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("open.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n";
+              return "rig '" + path("open.obj") + "' --template biped --out '" + path("out.glb") + "'";
+            },
+            2, "open.obj: the mesh is not closed: 3 boundary edges in 1 holes after welding coincident vertices "
+               "\\(4 of 4\\); rig needs every edge shared by exactly two triangles"},
+        Row{"rig of a mesh of several pieces",
+            [](CliTest* t, auto path) {
+              std::ofstream(path("two.obj"))
+                  << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+                  << "v 5 0 0\nv 6 0 0\nv 5 1 0\nv 5 0 1\nf 5 7 6\nf 5 6 8\nf 5 8 7\nf 6 7 8\n";
+              return "rig '" + path("two.obj") + "' --template quadruped --out '" + path("out.glb") + "'";
+            },
+            2, "two.obj: the mesh is 2 pieces \\(4, 4 welded vertices\\) after welding coincident vertices \\(8 of 8\\); "
+               "rig needs one connected piece"},
+        Row{"rig template that is not a skinned rig file",
+            [](CliTest* t, auto path) {
+              return "rig " + Fixture("gltf/CesiumMan.glb") + " --template '" + path("tpl.bvh") + "' --out '" +
+                     path("out.glb") + "'";
+            },
+            2, "tpl.bvh \\(the template: biped, quadruped or a skinned glTF\\): .*not a rig file"},
         Row{"missing input file",
             [](CliTest* t, auto path) { return Pose(path("nowhere.glb")) + path("out.json") + "'"; }, 2,
             "nowhere.glb: cannot open"},

@@ -19,6 +19,7 @@
 #include "model/work_limits.h"
 #include "pipeline/bind_job.h"
 #include "pipeline/decompose_job.h"
+#include "pipeline/rig_job.h"
 #include "pipeline/synth_job.h"
 #include "tests/pipeline/option_table_checks.h"
 #include "tests/test_util.h"
@@ -315,6 +316,32 @@ TEST(JobOptionTables, RangesAreTheLibrarysAndDefaultsRoundTrip) {
   EXPECT_EQ(text.substr(b + begin.size(), e - b - begin.size()), SynthOptionTable().Markdown())
       << "docs/user_guide.md's synth option table is out of date; between the markers it should read:\n"
       << SynthOptionTable().Markdown();
+}
+
+// rig's table: bind's options after its own, defaults that read back, the
+// user guide's list as it is.
+TEST(RigJobTest, OptionTableAndTheUserGuidesList) {
+  const auto& table = RigOptionTable();
+  EXPECT_EQ(table.Names(), (std::vector<std::string>{"up", "front", "weld_tolerance", "template_up", "template_front",
+                                                     "max_influences", "heat", "weights_format"}));
+  EXPECT_EQ(testing::CheckIntegerRanges<RigJobOptions>(table, {}), 2 * 1);  // max_influences
+  testing::CheckDefaultsRoundTrip(table);
+  EXPECT_EQ(table.Find("up")->Accepts(), "auto, +x, -x, +y, -y, +z or -z");
+  RigJobOptions o;
+  std::string error;
+  o.embed.up = "+y";
+  o.embed.front = "-y";
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_EQ(error, "up and front must be different axes");
+  std::ifstream in(std::string(SKINFIT_SOURCE_DIR) + "/docs/user_guide.md");
+  std::stringstream doc;
+  doc << in.rdbuf();
+  const std::string text = doc.str(), begin = "<!-- rig-options:begin -->\n", end = "<!-- rig-options:end -->";
+  const size_t b = text.find(begin), e = text.find(end);
+  ASSERT_TRUE(b != std::string::npos && e != std::string::npos);
+  EXPECT_EQ(text.substr(b + begin.size(), e - b - begin.size()), table.Markdown())
+      << "docs/user_guide.md's rig option table is out of date; between the markers it should read:\n"
+      << table.Markdown();
 }
 
 }  // namespace

@@ -352,6 +352,22 @@ def test_bind_returns_the_command_lines_file(tmp_path):
         skinfit.bind(rig, max_influences=9)
 
 
+def test_rig_on_arrays_returns_the_command_lines_file(tmp_path):
+    cesium = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
+    r = skinfit.rig(cesium.rest_positions, cesium.triangles, template="biped", max_influences=3)
+    out = tmp_path / "rig.glb"
+    run("rig", fixture("gltf/CesiumMan.glb"), "--template", "biped", "-k", "3", "--out", str(out), "-q")
+    assert r["gltf"] == out.read_bytes()
+    assert len(r["names"]) == 21 and r["names"][0] == "Hips" and r["parents"][0] == -1
+    assert r["positions"].shape == (21, 3) and r["weights"].shape == (3273, 3)
+    assert np.allclose(r["weights"].sum(axis=1), 1, atol=1e-9)
+    left, right = r["names"].index("Hand_L"), r["names"].index("Hand_R")
+    assert r["positions"][left][0] == r["positions"][right][0]  # mirror images across y (CesiumMan: Z up, +X front)
+    assert r["report"]["summary"]["frame"] == {"lateral": "+y", "up": "+z", "front": "+x"}
+    with pytest.raises(skinfit.BadInput, match="the mesh is not closed: 3 boundary edges in 1 holes"):
+        skinfit.rig(np.eye(3, dtype=float).tolist() + [[0, 0, 0]], [[3, 1, 0], [3, 0, 2], [3, 2, 1]])
+
+
 def test_decompose_on_arrays_plays_its_own_numbers():
     rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
     s = skinfit.synth(rig, clip="0", count=20, holdout_every=5)

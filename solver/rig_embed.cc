@@ -1,0 +1,551 @@
+#include "solver/rig_embed.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+#include "model/weld.h"
+#include "solver/rig_embed_internal.h"
+
+namespace skinfit {
+
+namespace rig_internal {
+
+std::string Frame::Name(int k) const { return std::string(sign[k] > 0 ? "+" : "-") + "xyz"[axis[k]]; }
+
+bool ParseAxis(const std::string& text, int* axis, int* sign) {
+  if (text.size() != 2 || (text[0] != '+' && text[0] != '-')) return false;
+  const size_t a = std::string("xyz").find(text[1]);
+  if (a == std::string::npos) return false;
+  *axis = static_cast<int>(a);
+  *sign = text[0] == '+' ? 1 : -1;
+  return true;
+}
+
+Frame MakeFrame(int up_axis, int up_sign, int front_axis, int front_sign) {
+  Frame f;
+  f.axis[1] = up_axis;
+  f.sign[1] = up_sign;
+  f.axis[2] = front_axis;
+  f.sign[2] = front_sign;
+  Eigen::Vector3d u = Eigen::Vector3d::Zero(), fr = Eigen::Vector3d::Zero();
+  u[up_axis] = up_sign;
+  fr[front_axis] = front_sign;
+  const Eigen::Vector3d l = u.cross(fr);
+  for (int a = 0; a < 3; ++a) {
+    if (l[a] != 0) {
+      f.axis[0] = a;
+      f.sign[0] = l[a] > 0 ? 1 : -1;
+    }
+  }
+  return f;
+}
+
+bool ParseFrame(const std::string& up, const std::string& front, Frame* frame) {
+  int ua, us, fa, fs;
+  if (!ParseAxis(up, &ua, &us) || !ParseAxis(front, &fa, &fs) || ua == fa) return false;
+  *frame = MakeFrame(ua, us, fa, fs);
+  return true;
+}
+
+Aligned Align(const Eigen::Matrix3Xd& points, const Frame& frame) {
+  Aligned a;
+  a.r.setZero();
+  for (int k = 0; k < 3; ++k) a.r(k, frame.axis[k]) = frame.sign[k];
+  const Eigen::Vector3d lo = points.rowwise().minCoeff(), hi = points.rowwise().maxCoeff();
+  a.origin = 0.5 * (lo + hi);
+  // The bottom along up: the lower end in the aligned sense.
+  const int up = frame.axis[1];
+  a.origin[up] = frame.sign[1] > 0 ? lo[up] : hi[up];
+  a.extent = (a.r * (hi - lo)).cwiseAbs().cwiseMax(1e-12);
+  return a;
+}
+
+bool IsLeaf(const std::vector<int>& parents, int j) {
+  return std::find(parents.begin() + j + 1, parents.end(), j) == parents.end();
+}
+
+int ChainStart(const std::vector<int>& parents, int j) {
+  while (parents[j] >= 0 && parents[parents[j]] >= 0 &&
+         std::count(parents.begin(), parents.end(), parents[j]) == 1) {
+    j = parents[j];
+  }
+  return j;
+}
+
+Eigen::Vector3d FarthestInCone(const Eigen::Matrix3Xd& points, const Eigen::Vector3d& start,
+                               const Eigen::Vector3d& direction, const Eigen::Vector3d& fallback, int side) {
+  const double cos_cone = std::cos(35.0 * M_PI / 180.0);
+  const double n = direction.norm();
+  if (!(n > 0)) return fallback;
+  const Eigen::Vector3d d = direction / n;
+  double best = -std::numeric_limits<double>::infinity();
+  Eigen::Vector3d out = fallback;
+  for (int v = 0; v < points.cols(); ++v) {
+    const Eigen::Vector3d w = points.col(v) - start;
+    const double along = w.dot(d), len = w.norm();
+    if (side != 0 && points(0, v) * side <= 0) continue;
+    const double score = along - 0.5 * std::sqrt(std::max(0.0, len * len - along * along));
+    if (len > 0 && along >= cos_cone * len && score > best) {
+      best = score;
+      out = points.col(v);
+    }
+  }
+  return out;
+}
+
+}  // namespace rig_internal
+
+namespace {
+
+using rig_internal::Aligned;
+using rig_internal::Frame;
+
+int Find(std::vector<int>* parent, int v) {
+  while ((*parent)[v] != v) v = (*parent)[v] = (*parent)[(*parent)[v]];
+  return v;
+}
+
+// The mesh's triangles in aligned coordinates, for ray casts.
+struct Surface {
+  std::vector<Eigen::Vector3d> a, e1, e2;
+
+  // The distances along `dir` (unit) from `o` at which the ray crosses the
+  // surface, ascending.
+  std::vector<double> Hits(const Eigen::Vector3d& o, const Eigen::Vector3d& dir) const {
+    std::vector<double> t;
+    for (size_t f = 0; f < a.size(); ++f) {
+      const Eigen::Vector3d p = dir.cross(e2[f]);
+      const double det = e1[f].dot(p);
+      if (std::abs(det) < 1e-300) continue;
+      const Eigen::Vector3d s = o - a[f];
+      const double u = s.dot(p) / det;
+      if (u < 0 || u > 1) continue;
+      const Eigen::Vector3d q = s.cross(e1[f]);
+      const double v = dir.dot(q) / det;
+      if (v < 0 || u + v > 1) continue;
+      const double d = e2[f].dot(q) / det;
+      if (d > 0) t.push_back(d);
+    }
+    std::sort(t.begin(), t.end());
+    return t;
+  }
+  // Inside by ray parity, the majority of three skew directions.
+  bool Inside(const Eigen::Vector3d& o) const {
+    static const Eigen::Vector3d dirs[3] = {Eigen::Vector3d(0.5773, 0.5774, 0.5775).normalized(),
+                                            Eigen::Vector3d(-0.6123, 0.3512, -0.7083).normalized(),
+                                            Eigen::Vector3d(0.2113, -0.9012, 0.3784).normalized()};
+    int votes = 0;
+    for (const auto& d : dirs) votes += Hits(o, d).size() % 2;
+    return votes >= 2;
+  }
+};
+
+Surface MakeSurface(const Mesh& mesh, const Aligned& al) {
+  Surface s;
+  for (int f = 0; f < mesh.triangles.cols(); ++f) {
+    const Eigen::Vector3d p0 = al.ToAligned(mesh.positions.col(mesh.triangles(0, f)));
+    s.a.push_back(p0);
+    s.e1.push_back(al.ToAligned(mesh.positions.col(mesh.triangles(1, f))) - p0);
+    s.e2.push_back(al.ToAligned(mesh.positions.col(mesh.triangles(2, f))) - p0);
+  }
+  return s;
+}
+
+// Mean distance from the mirror images (across the box's middle plane
+// normal to `axis`) of up to 400 sample vertices to their nearest vertex.
+double ReflectionError(const Eigen::Matrix3Xd& x, int axis) {
+  const double mid = 0.5 * (x.row(axis).maxCoeff() + x.row(axis).minCoeff());
+  const int v_count = static_cast<int>(x.cols());
+  const int step = std::max(1, v_count / 400), target_step = std::max(1, v_count / 20000);
+  double total = 0;
+  int n = 0;
+  for (int v = 0; v < v_count; v += step, ++n) {
+    Eigen::Vector3d m = x.col(v);
+    m[axis] = 2 * mid - m[axis];
+    double best = std::numeric_limits<double>::infinity();
+    for (int w = 0; w < v_count; w += target_step) best = std::min(best, (x.col(w) - m).squaredNorm());
+    total += std::sqrt(best);
+  }
+  return total / std::max(1, n);
+}
+
+// The joints of `t` on the mesh's box in aligned coordinates (step 1).
+Eigen::Matrix3Xd MapToBox(const RigTemplate& t, const Aligned& al) {
+  Eigen::Matrix3Xd p(3, t.size());
+  for (int j = 0; j < t.size(); ++j) p.col(j) = al.Denormalize(t.joints.col(j));
+  return p;
+}
+
+// Step 2: each leaf's chain turned and scaled onto the mesh's farthest
+// vertex in the chain's direction.
+// Returns the mean distance from the template's tips (on the box) to the
+// vertices found, / the box's diagonal.
+double FitChains(const RigTemplate& t, const Eigen::Matrix3Xd& verts, const Aligned& al, Eigen::Matrix3Xd* p) {
+  double miss = 0;
+  int tips = 0;
+  for (int leaf = 0; leaf < t.size(); ++leaf) {
+    if (!rig_internal::IsLeaf(t.parents, leaf) || !t.tips.col(leaf).allFinite()) continue;
+    const int s = rig_internal::ChainStart(t.parents, leaf);
+    const Eigen::Vector3d start = p->col(s), tip = al.Denormalize(t.tips.col(leaf));
+    const Eigen::Vector3d d = tip - start;
+    if (!(d.norm() > 0)) continue;
+    const int side = std::abs(t.tips(0, leaf)) > 0.02 ? (t.tips(0, leaf) > 0 ? 1 : -1) : 0;
+    const Eigen::Vector3d e = rig_internal::FarthestInCone(verts, start, d, tip, side);
+    miss += (e - tip).norm() / al.extent.norm();
+    ++tips;
+    if (std::abs(d[1]) > 0.8 * d.norm() && std::abs(e[1] - start[1]) > 0) {
+      // A chain that hangs (a leg) stands on its tip: scaled along up to
+      // reach it, then moved across with it.
+      const double scale = (e[1] - start[1]) / d[1];
+      const Eigen::Vector3d across(e[0] - tip[0], 0, e[2] - tip[2]);
+      for (int j = leaf; j != t.parents[s]; j = t.parents[j]) {
+        p->col(j)[1] = start[1] + scale * (p->col(j)[1] - start[1]);
+        p->col(j) += across;
+      }
+      continue;
+    }
+    const Eigen::Vector3d to = e - start;
+    const double scale = to.norm() / d.norm();
+    const Eigen::Matrix3d rot = Eigen::Quaterniond::FromTwoVectors(d, to).toRotationMatrix();
+    for (int j = leaf; j != t.parents[s]; j = t.parents[j]) p->col(j) = start + scale * rot * (p->col(j) - start);
+  }
+  return tips ? miss / tips : 0;
+}
+
+// The middle of the nearest inside interval from an outside point `o`
+// along 16 directions across `bone` (unit), else along 26 directions, or `o`
+// when no ray enters the mesh.
+Eigen::Vector3d NearestInside(const Surface& surf, const Eigen::Vector3d& o, const Eigen::Vector3d& bone) {
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d out = o;
+  auto try_ray = [&](const Eigen::Vector3d& d) {
+    const std::vector<double> h = surf.Hits(o, d);
+    if (h.size() >= 2 && h[0] < best) {
+      best = h[0];
+      out = o + 0.5 * (h[0] + h[1]) * d;
+    }
+  };
+  const Eigen::Vector3d u = bone.unitOrthogonal(), w = bone.cross(u);
+  for (int k = 0; k < 16; ++k) try_ray(std::cos(k * M_PI / 8) * u + std::sin(k * M_PI / 8) * w);
+  if (best < std::numeric_limits<double>::infinity()) return out;
+  for (int dx = -1; dx <= 1; ++dx)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dz = -1; dz <= 1; ++dz) {
+        if (dx != 0 || dy != 0 || dz != 0) try_ray(Eigen::Vector3d(dx, dy, dz).normalized());
+      }
+  return out;
+}
+
+// Step 3 for one joint: to the centre of the cross-section normal to
+// `bone` (unit), three passes of two perpendicular ray pairs.
+Eigen::Vector3d Centre(const Surface& surf, Eigen::Vector3d p, const Eigen::Vector3d& bone, double reach,
+                       bool midline) {
+  Eigen::Vector3d u = bone.unitOrthogonal(), w = bone.cross(u);
+  for (int pass = 0; pass < 4; ++pass) {
+    if (!surf.Inside(p)) p = NearestInside(surf, p, bone);
+    const double angle = pass * M_PI / 4;
+    const Eigen::Vector3d dirs[2] = {std::cos(angle) * u + std::sin(angle) * w,
+                                     -std::sin(angle) * u + std::cos(angle) * w};
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& e : dirs) {
+      const std::vector<double> plus = surf.Hits(p, e), minus = surf.Hits(p, -e);
+      if (plus.empty() || minus.empty() || plus[0] > reach || minus[0] > reach) continue;
+      shift += 0.5 * (plus[0] - minus[0]) * e;
+    }
+    if (midline) shift[0] = 0;
+    if (surf.Inside(p + shift)) p += shift;
+  }
+  return p;
+}
+
+// Pairs of joints mirror images of each other in the template (normalized
+// positions within 1e-3, x opposite and not 0); -1 for others.
+std::vector<int> MirrorOf(const RigTemplate& t) {
+  std::vector<int> mirror(t.size(), -1);
+  for (int i = 0; i < t.size(); ++i) {
+    if (std::abs(t.joints(0, i)) < 1e-3) continue;
+    Eigen::Vector3d m = t.joints.col(i);
+    m[0] = -m[0];
+    double best = 1e-3;
+    for (int j = 0; j < t.size(); ++j) {
+      const double d = (t.joints.col(j) - m).norm();
+      if (j != i && d < best) {
+        best = d;
+        mirror[i] = j;
+      }
+    }
+  }
+  for (int i = 0; i < t.size(); ++i) {
+    if (mirror[i] >= 0 && mirror[mirror[i]] != i) mirror[i] = -1;
+  }
+  return mirror;
+}
+
+// Step 4: mirror pairs exact (their mean), midline joints on the plane.
+void Symmetrize(const RigTemplate& t, const std::vector<int>& mirror, Eigen::Matrix3Xd* p) {
+  for (int i = 0; i < t.size(); ++i) {
+    const int m = mirror[i];
+    if (m < 0) {
+      if (std::abs(t.joints(0, i)) < 1e-3) (*p)(0, i) = 0;
+      continue;
+    }
+    if (m < i) continue;
+    Eigen::Vector3d a = p->col(i), b = p->col(m);
+    b[0] = -b[0];
+    const Eigen::Vector3d mean = 0.5 * (a + b);
+    p->col(i) = mean;
+    p->col(m) = Eigen::Vector3d(-mean[0], mean[1], mean[2]);
+  }
+}
+
+struct Embedding {
+  Frame frame;
+  Aligned aligned;
+  Eigen::Matrix3Xd joints;  // aligned
+  int inside = 0;           // joints inside after step 2
+  double tip_miss = 0;      // FitChains's
+};
+
+// Steps 1 and 2 in one frame, and how many joints land inside.
+Embedding Place(const Mesh& mesh, const RigTemplate& t, const Frame& frame) {
+  Embedding e;
+  e.frame = frame;
+  e.aligned = rig_internal::Align(mesh.positions, frame);
+  Eigen::Matrix3Xd verts(3, mesh.vertex_count());
+  for (int v = 0; v < verts.cols(); ++v) verts.col(v) = e.aligned.ToAligned(mesh.positions.col(v));
+  e.joints = MapToBox(t, e.aligned);
+  e.tip_miss = FitChains(t, verts, e.aligned, &e.joints);
+  const Surface surf = MakeSurface(mesh, e.aligned);
+  for (int j = 0; j < t.size(); ++j) e.inside += surf.Inside(e.joints.col(j)) ? 1 : 0;
+  return e;
+}
+
+// The frames to try: the given up / front, or every one with the lateral
+// axis `lateral` (glTF's +y up, +z front first, then +z up, +x front).
+std::vector<Frame> Candidates(int lateral, const std::string& up, const std::string& front) {
+  std::vector<Frame> out;
+  const int pref_up[3] = {1, 2, 0}, pref_front[3] = {2, 0, 1};
+  int ua = -1, us = 0, fa = -1, fs = 0;
+  if (up != "auto") rig_internal::ParseAxis(up, &ua, &us);
+  if (front != "auto") rig_internal::ParseAxis(front, &fa, &fs);
+  for (int a : pref_up)
+    for (int s_up : {1, -1})
+      for (int b : pref_front)
+        for (int s_front : {1, -1}) {
+          if (a == b) continue;
+          if (ua >= 0 ? (a != ua || s_up != us) : a == lateral) continue;
+          if (fa >= 0 ? (b != fa || s_front != fs) : (b == lateral || (ua >= 0 && fa < 0 && false))) continue;
+          if (ua < 0 && fa < 0 && b == lateral) continue;
+          out.push_back(rig_internal::MakeFrame(a, s_up, b, s_front));
+        }
+  return out;
+}
+
+std::string PiecesText(const std::vector<int>& sizes) {
+  std::ostringstream ss;
+  const size_t shown = std::min<size_t>(sizes.size(), 5);
+  for (size_t i = 0; i < shown; ++i) ss << (i ? ", " : "") << sizes[i];
+  if (sizes.size() > shown) ss << ", ...";
+  return ss.str();
+}
+
+}  // namespace
+
+Status RigTemplate::Validate() const {
+  const int n = size();
+  if (n == 0) return Status::BadInput("the template has no joints");
+  if (static_cast<int>(parents.size()) != n || joints.cols() != n || tips.cols() != n) {
+    return Status::BadInput("the template's joints, parents and tips differ in count");
+  }
+  for (int j = 0; j < n; ++j) {
+    if (parents[j] >= j || parents[j] < -1) return Status::BadInput("template joint " + names[j] + ": bad parent");
+    if (!joints.col(j).allFinite()) return Status::BadInput("template joint " + names[j] + ": not finite");
+  }
+  return Status::Ok();
+}
+
+bool EmbedOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  int a, s;
+  if (up != "auto" && !rig_internal::ParseAxis(up, &a, &s)) return fail("up must be auto or +x .. -z, got " + up);
+  if (front != "auto" && !rig_internal::ParseAxis(front, &a, &s)) {
+    return fail("front must be auto or +x .. -z, got " + front);
+  }
+  if (up != "auto" && front != "auto" && up[1] == front[1]) return fail("up and front must be different axes");
+  if (!(weld_tolerance >= 0 && weld_tolerance <= 0.01)) {
+    return fail("weld_tolerance must be from 0 to 0.01, got " + NumberText(weld_tolerance));
+  }
+  return true;
+}
+
+Status CheckClosedOnePiece(const Mesh& mesh, double weld_tolerance, MeshTopology* topo) {
+  *topo = MeshTopology();
+  topo->vertices = mesh.vertex_count();
+  const std::vector<int> rep = WeldRepresentatives(mesh.positions, weld_tolerance * mesh.BoundingBoxDiagonal());
+  std::vector<int> parent(rep.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  std::map<std::pair<int, int>, int> edges;
+  std::vector<bool> used(rep.size(), false);
+  for (int f = 0; f < mesh.triangles.cols(); ++f) {
+    const int i[3] = {rep[mesh.triangles(0, f)], rep[mesh.triangles(1, f)], rep[mesh.triangles(2, f)]};
+    if (i[0] == i[1] || i[1] == i[2] || i[0] == i[2]) continue;
+    ++topo->triangles;
+    for (int k = 0; k < 3; ++k) {
+      const int a = i[k], b = i[(k + 1) % 3];
+      ++edges[{std::min(a, b), std::max(a, b)}];
+      parent[Find(&parent, a)] = Find(&parent, b);
+      used[a] = true;
+    }
+  }
+  std::map<int, int> piece;
+  for (size_t v = 0; v < rep.size(); ++v) {
+    if (rep[v] != static_cast<int>(v)) continue;
+    ++topo->welded_vertices;
+    if (used[v]) ++piece[Find(&parent, static_cast<int>(v))];
+  }
+  for (const auto& [root, count] : piece) topo->piece_sizes.push_back(count);
+  std::sort(topo->piece_sizes.rbegin(), topo->piece_sizes.rend());
+  std::vector<int> hole(rep.size());
+  std::iota(hole.begin(), hole.end(), 0);
+  for (const auto& [e, count] : edges) {
+    if (count > 2) ++topo->overshared_edges;
+    if (count != 1) continue;
+    ++topo->boundary_edges;
+    hole[Find(&hole, e.first)] = Find(&hole, e.second);
+  }
+  std::vector<bool> counted(rep.size(), false);
+  for (const auto& [e, count] : edges) {
+    const int h = Find(&hole, e.first);
+    if (count == 1 && !counted[h]) {
+      counted[h] = true;
+      ++topo->holes;
+    }
+  }
+  const std::string welded = " after welding coincident vertices (" + std::to_string(topo->welded_vertices) +
+                             " of " + std::to_string(topo->vertices) + ")";
+  if (topo->triangles == 0) return Status::BadInput("the mesh has no triangles; rig needs a closed surface");
+  if (topo->boundary_edges > 0 || topo->overshared_edges > 0) {
+    std::ostringstream ss;
+    ss << "the mesh is not closed: " << topo->boundary_edges << " boundary edges in " << topo->holes << " holes";
+    if (topo->overshared_edges > 0) ss << ", " << topo->overshared_edges << " edges shared by more than two triangles";
+    ss << welded << "; rig needs every edge shared by exactly two triangles (close the holes, or raise "
+       << "--weld-tolerance if the seams are only near each other)";
+    return Status::BadInput(ss.str());
+  }
+  if (topo->piece_sizes.size() > 1) {
+    return Status::BadInput("the mesh is " + std::to_string(topo->piece_sizes.size()) + " pieces (" +
+                            PiecesText(topo->piece_sizes) + " welded vertices)" + welded +
+                            "; rig needs one connected piece (join them, or rig each piece on its own)");
+  }
+  return Status::Ok();
+}
+
+std::string EmbedSummary::BriefReport() const {
+  std::ostringstream ss;
+  ss << BriefCommon("embed");
+  ss << "  " << topology.welded_vertices << " welded vertices, " << joints << " joints, frame lateral " << lateral
+     << " up " << up << " front " << front << ", " << outside_before << " outside before centring, "
+     << outside_after << " after, " << mirror_pairs << " mirror pairs\n";
+  return ss.str();
+}
+
+Eigen::Matrix3Xd JointPositions(const Skeleton& sk) {
+  Eigen::Matrix3Xd out(3, sk.size());
+  std::vector<Eigen::Affine3d> frame(sk.size());
+  for (int j = 0; j < sk.size(); ++j) {
+    frame[j] = sk.deforms[j] ? sk.inverse_bind[j].inverse()
+                             : (sk.parents[j] >= 0 ? frame[sk.parents[j]] : Eigen::Affine3d::Identity()) *
+                                   sk.rest[j].ToAffine();
+    out.col(j) = frame[j].translation();
+  }
+  return out;
+}
+
+namespace {
+
+Status EmbedStages(const Mesh& mesh, const RigTemplate& t, const EmbedOptions& options, Skeleton* out,
+                   EmbedSummary* sum) {
+  std::string error;
+  if (!options.IsValid(&error)) return Status::BadInput("rig options: " + error);
+  if (Status s = t.Validate(); !s.ok()) return s;
+  if (Status s = mesh.Validate(); !s.ok()) return s;
+  if (Status s = CheckClosedOnePiece(mesh, options.weld_tolerance, &sum->topology); !s.ok()) return s;
+  const double diagonal = mesh.BoundingBoxDiagonal();
+  int lateral = 0;
+  double best_error = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    const double e = ReflectionError(mesh.positions, a);
+    if (e < best_error) best_error = e, lateral = a;
+  }
+  sum->symmetry_error = best_error / std::max(diagonal, 1e-300);
+  // The frame whose placement holds the most joints inside the mesh and
+  // puts the chains' tips nearest the template's (score: the fraction
+  // inside - 2 x the mean tip miss).
+  Embedding best;
+  best.inside = -1;
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (const Frame& f : Candidates(lateral, options.up, options.front)) {
+    Embedding e = Place(mesh, t, f);
+    const double score = static_cast<double>(e.inside) / t.size() - 2 * e.tip_miss;
+    if (score > best_score) best_score = score, best = std::move(e);
+  }
+  if (best.inside < 0) return Status::BadInput("rig options: no frame has up " + options.up + " and front " + options.front);
+  sum->lateral = best.frame.Name(0);
+  sum->up = best.frame.Name(1);
+  sum->front = best.frame.Name(2);
+  sum->outside_before = t.size() - best.inside;
+  const Surface surf = MakeSurface(mesh, best.aligned);
+  Eigen::Matrix3Xd& p = best.joints;
+  for (int j = 0; j < t.size(); ++j) {
+    const int parent = t.parents[j];
+    Eigen::Vector3d bone = parent >= 0 ? Eigen::Vector3d(p.col(j) - p.col(parent)) : Eigen::Vector3d::UnitY();
+    if (!(bone.norm() > 1e-12 * diagonal)) bone = Eigen::Vector3d::UnitY();
+    p.col(j) = Centre(surf, p.col(j), bone.normalized(), 0.12 * diagonal, std::abs(t.joints(0, j)) < 1e-3);
+  }
+  const std::vector<int> mirror = MirrorOf(t);
+  for (int m : mirror) sum->mirror_pairs += m >= 0 ? 1 : 0;
+  sum->mirror_pairs /= 2;
+  Symmetrize(t, mirror, &p);
+  Skeleton sk;
+  for (int j = 0; j < t.size(); ++j) {
+    sum->outside_after += surf.Inside(p.col(j)) ? 0 : 1;
+    const Eigen::Vector3d world = best.aligned.FromAligned(p.col(j));
+    const Eigen::Vector3d parent_world =
+        t.parents[j] >= 0 ? best.aligned.FromAligned(p.col(t.parents[j])) : Eigen::Vector3d::Zero();
+    Trs rest;
+    rest.translation = world - parent_world;
+    Eigen::Affine3d ib = Eigen::Affine3d::Identity();
+    ib.translation() = -world;
+    sk.AddJoint(t.names[j], t.parents[j], rest, ib, true);
+  }
+  sum->joints = sk.size();
+  if (Status s = sk.Validate(); !s.ok()) return s;
+  *out = std::move(sk);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status EmbedTemplate(const Mesh& mesh, const RigTemplate& tmpl, const EmbedOptions& options, Skeleton* skeleton,
+                     EmbedSummary* summary) {
+  const auto t0 = std::chrono::steady_clock::now();
+  EmbedSummary sum;
+  Skeleton sk;
+  const Status s = EmbedStages(mesh, tmpl, options, &sk, &sum);
+  sum.timings.emplace_back("embed", SecondsSince(t0));
+  sum.Close(s);
+  if (s.ok()) *skeleton = std::move(sk);
+  if (summary) *summary = std::move(sum);
+  return s;
+}
+
+}  // namespace skinfit
