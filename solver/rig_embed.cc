@@ -200,12 +200,13 @@ double FitChains(const RigTemplate& t, const Eigen::Matrix3Xd& verts, const Alig
     miss += (e - tip).norm() / al.extent.norm();
     ++tips;
     if (std::abs(d[1]) > 0.8 * d.norm() && std::abs(e[1] - start[1]) > 0) {
-      // A chain that hangs (a leg) stands on its tip: scaled along up to
-      // reach it, then moved across with it.
-      const double scale = (e[1] - start[1]) / d[1];
+      // A chain that hangs (a leg) stands on its tip: its joints keep their
+      // template heights' fractions between the tip and the start (where
+      // step 1b put it), and move across with the tip.
+      const double top = al.Denormalize(t.joints.col(s))[1];
       const Eigen::Vector3d across(e[0] - tip[0], 0, e[2] - tip[2]);
       for (int j = leaf; j != t.parents[s]; j = t.parents[j]) {
-        p->col(j)[1] = start[1] + scale * (p->col(j)[1] - start[1]);
+        if (j != s && top != tip[1]) p->col(j)[1] = e[1] + (p->col(j)[1] - tip[1]) / (top - tip[1]) * (start[1] - e[1]);
         p->col(j) += across;
       }
       continue;
@@ -304,13 +305,60 @@ void Symmetrize(const RigTemplate& t, const std::vector<int>& mirror, Eigen::Mat
   }
 }
 
+// The height at which a ray up the mirror plane from below the box at
+// front coordinate z first enters the mesh, or NaN.
+double MidlineEntry(const Surface& surf, const Aligned& al, double z) {
+  const Eigen::Vector3d from(0, -0.01 * al.extent[1], z);
+  const std::vector<double> h = surf.Hits(from, Eigen::Vector3d::UnitY());
+  return h.empty() ? std::numeric_limits<double>::quiet_NaN() : from[1] + h[0];
+}
+
+// Step 1b: each chain start with a split height (where its limb meets the
+// body: a leg's crotch) moved to that height above the mesh's own split,
+// found by a ray up the mirror plane from below the mesh at the start's
+// front coordinate; its parent moved by its such chains' mean.
+void SetSplitHeights(const RigTemplate& t, const Surface& surf, const Aligned& al, Eigen::Matrix3Xd* p) {
+  std::vector<double> shift(t.size(), 0.0), parent_sum(t.size(), 0.0);
+  std::vector<int> parent_count(t.size(), 0);
+  for (int s = 0; s < t.size(); ++s) {
+    if (!std::isfinite(t.split[s])) continue;
+    const double split = MidlineEntry(surf, al, (*p)(2, s));
+    if (!std::isfinite(split)) continue;
+    shift[s] = split + (t.joints(1, s) - t.split[s]) * al.extent[1] - (*p)(1, s);
+    if (t.parents[s] >= 0) parent_sum[t.parents[s]] += shift[s], ++parent_count[t.parents[s]];
+  }
+  // The chain's start and the parent (by its chains' mean) move; the
+  // chain's other joints follow in FitChains.
+  for (int j = 0; j < t.size(); ++j) {
+    (*p)(1, j) += shift[j];
+    if (parent_count[j] > 0) (*p)(1, j) += parent_sum[j] / parent_count[j];
+  }
+}
+
 struct Embedding {
   Frame frame;
   Aligned aligned;
   Eigen::Matrix3Xd joints;  // aligned
   int inside = 0;           // joints inside after step 2
   double tip_miss = 0;      // FitChains's
+  int feet_forward = 0;     // FeetForward's
 };
+
+// +1 when the mesh's lowest 4% (feet) lies in front of its 10% to 20% of
+// the height (shins) on average, -1 when behind, 0 when either is empty:
+// feet point forward.
+int FeetForward(const Eigen::Matrix3Xd& verts, const Aligned& al) {
+  double low = 0, shin = 0;
+  int n_low = 0, n_shin = 0;
+  for (int v = 0; v < verts.cols(); ++v) {
+    const double h = verts(1, v) / al.extent[1];
+    if (h < 0.04) low += verts(2, v), ++n_low;
+    if (h > 0.1 && h < 0.2) shin += verts(2, v), ++n_shin;
+  }
+  if (n_low == 0 || n_shin == 0) return 0;
+  const double d = low / n_low - shin / n_shin;
+  return d > 0 ? 1 : d < 0 ? -1 : 0;
+}
 
 // Steps 1 and 2 in one frame, and how many joints land inside.
 Embedding Place(const Mesh& mesh, const RigTemplate& t, const Frame& frame) {
@@ -320,8 +368,10 @@ Embedding Place(const Mesh& mesh, const RigTemplate& t, const Frame& frame) {
   Eigen::Matrix3Xd verts(3, mesh.vertex_count());
   for (int v = 0; v < verts.cols(); ++v) verts.col(v) = e.aligned.ToAligned(mesh.positions.col(v));
   e.joints = MapToBox(t, e.aligned);
-  e.tip_miss = FitChains(t, verts, e.aligned, &e.joints);
   const Surface surf = MakeSurface(mesh, e.aligned);
+  SetSplitHeights(t, surf, e.aligned, &e.joints);
+  e.tip_miss = FitChains(t, verts, e.aligned, &e.joints);
+  e.feet_forward = FeetForward(verts, e.aligned);
   for (int j = 0; j < t.size(); ++j) e.inside += surf.Inside(e.joints.col(j)) ? 1 : 0;
   return e;
 }
@@ -360,8 +410,8 @@ std::string PiecesText(const std::vector<int>& sizes) {
 Status RigTemplate::Validate() const {
   const int n = size();
   if (n == 0) return Status::BadInput("the template has no joints");
-  if (static_cast<int>(parents.size()) != n || joints.cols() != n || tips.cols() != n) {
-    return Status::BadInput("the template's joints, parents and tips differ in count");
+  if (static_cast<int>(parents.size()) != n || joints.cols() != n || tips.cols() != n || split.size() != n) {
+    return Status::BadInput("the template's joints, parents, tips and split heights differ in count");
   }
   for (int j = 0; j < n; ++j) {
     if (parents[j] >= j || parents[j] < -1) return Status::BadInput("template joint " + names[j] + ": bad parent");
@@ -495,7 +545,7 @@ Status EmbedStages(const Mesh& mesh, const RigTemplate& t, const EmbedOptions& o
   double best_score = -std::numeric_limits<double>::infinity();
   for (const Frame& f : Candidates(lateral, options.up, options.front)) {
     Embedding e = Place(mesh, t, f);
-    const double score = static_cast<double>(e.inside) / t.size() - 2 * e.tip_miss;
+    const double score = static_cast<double>(e.inside) / t.size() - 2 * e.tip_miss + 0.05 * e.feet_forward;
     if (score > best_score) best_score = score, best = std::move(e);
   }
   if (best.inside < 0) return Status::BadInput("rig options: no frame has up " + options.up + " and front " + options.front);
@@ -547,5 +597,16 @@ Status EmbedTemplate(const Mesh& mesh, const RigTemplate& tmpl, const EmbedOptio
   if (summary) *summary = std::move(sum);
   return s;
 }
+
+namespace rig_internal {
+
+double SplitHeight(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xi& triangles, const Aligned& al, double z) {
+  Mesh mesh;
+  mesh.positions = positions;
+  mesh.triangles = triangles;
+  return MidlineEntry(MakeSurface(mesh, al), al, z);
+}
+
+}  // namespace rig_internal
 
 }  // namespace skinfit

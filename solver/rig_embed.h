@@ -9,10 +9,14 @@
 // given, or chosen among the 8 frames with that lateral axis as the one
 // whose steps 1 and 2 put the largest fraction of the joints inside the
 // mesh and the chains' tips nearest the template's: score = fraction
-// inside - 2 x mean tip miss / box diagonal):
+// inside - 2 x mean tip miss / box diagonal +- 0.05 as the feet (the lowest
+// 4%) lie in front of or behind the shins (10% to 20% of the height)):
 //   1. the template's joints, in coordinates normalized to the mesh's box
 //      (x lateral across [-1/2, 1/2], y up across [0, 1], z front across
-//      [-1/2, 1/2]), are mapped onto the mesh's box;
+//      [-1/2, 1/2]), are mapped onto the mesh's box; a leg (a chain with a
+//      split height) and its parent move up or down so that the leg meets
+//      the body where the mesh's legs do (the first surface a ray up the
+//      mirror plane from below meets at the leg's front coordinate);
 //   2. each limb chain (from the joint after a branch to a leaf) is turned
 //      and scaled as one so that its tip (the template's surface point
 //      beyond the leaf) lands on the mesh's farthest vertex in the chain's
@@ -52,6 +56,9 @@ struct RigTemplate {
   std::vector<int> parents;
   Eigen::Matrix3Xd joints;  // 3 x J, normalized
   Eigen::Matrix3Xd tips;    // 3 x J, normalized; NaN columns but for leaves
+  // J: for the first joint of a hanging chain (a leg), the normalized height
+  // where its limb meets the body (the crotch); NaN for the others.
+  Eigen::VectorXd split;
   int size() const { return static_cast<int>(names.size()); }
   Status Validate() const;
 };

@@ -48,6 +48,10 @@ int ChainStart(const std::vector<int>& parents, int j);
 Eigen::Vector3d FarthestInCone(const Eigen::Matrix3Xd& points, const Eigen::Vector3d& start,
                                const Eigen::Vector3d& direction, const Eigen::Vector3d& fallback, int side);
 
+// The first height (aligned) at which a ray up the mirror plane from below
+// the mesh at front coordinate z meets `mesh`, or NaN.
+double SplitHeight(const Eigen::Matrix3Xd& positions, const Eigen::Matrix3Xi& triangles, const Aligned& al, double z);
+
 }  // namespace skinfit::rig_internal
 
 #endif  // SKINFIT_SOLVER_RIG_EMBED_INTERNAL_H_

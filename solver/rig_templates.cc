@@ -31,6 +31,7 @@ RigTemplate Make(const char* name, const std::vector<Row>& rows, double width, d
   const int n = static_cast<int>(rows.size());
   t.joints.resize(3, n);
   t.tips.setConstant(3, n, std::numeric_limits<double>::quiet_NaN());
+  t.split.setConstant(n, std::numeric_limits<double>::quiet_NaN());
   auto norm = [&](double x, double y, double z) { return Eigen::Vector3d(x / width, y / height, (z - z_centre) / depth); };
   for (int j = 0; j < n; ++j) {
     const Row& r = rows[j];
@@ -64,6 +65,12 @@ void AddPair(std::vector<Row>* rows, const std::vector<Row>& left) {
   }
 }
 
+void SetSplit(RigTemplate* t, const std::string& name, double height) {
+  for (int j = 0; j < t->size(); ++j) {
+    if (t->names[j] == name) t->split[j] = height;
+  }
+}
+
 }  // namespace
 
 RigTemplate BipedTemplate() {
@@ -79,7 +86,9 @@ RigTemplate BipedTemplate() {
                   {"LowerLeg*", "UpperLeg*", 0.09, 0.28, 0.01},
                   {"Foot*", "LowerLeg*", 0.09, 0.05, -0.01},
                   {"Toes*", "Foot*", 0.09, 0.01, 0.10, 0.09, 0.0, 0.15}});
-  return Make("biped", rows, 0.97, 1.0, 0.25, 0.025);
+  RigTemplate t = Make("biped", rows, 0.97, 1.0, 0.25, 0.025);
+  for (const char* leg : {"UpperLeg_L", "UpperLeg_R"}) SetSplit(&t, leg, 0.47);  // the crotch
+  return t;
 }
 
 RigTemplate QuadrupedTemplate() {
@@ -101,7 +110,10 @@ RigTemplate QuadrupedTemplate() {
                   {"HindLowerLeg*", "HindUpperLeg*", 0.1, 0.32, -0.38},
                   {"HindAnkle*", "HindLowerLeg*", 0.1, 0.15, -0.50},
                   {"HindFoot*", "HindAnkle*", 0.1, 0.05, -0.46, 0.1, 0.0, -0.40}});
-  return Make("quadruped", rows, 0.3, 1.0, 2.15, -0.125);
+  RigTemplate t = Make("quadruped", rows, 0.3, 1.0, 2.15, -0.125);
+  for (const char* leg : {"FrontUpperLeg_L", "FrontUpperLeg_R"}) SetSplit(&t, leg, 0.40);  // the chest's underside
+  for (const char* leg : {"HindUpperLeg_L", "HindUpperLeg_R"}) SetSplit(&t, leg, 0.45);    // the flank's
+  return t;
 }
 
 Status TemplateFromRig(const Rig& rig, const std::string& up, const std::string& front, RigTemplate* out) {
@@ -133,12 +145,18 @@ Status TemplateFromRig(const Rig& rig, const std::string& up, const std::string&
   t.tips.setConstant(3, t.size(), std::numeric_limits<double>::quiet_NaN());
   Eigen::Matrix3Xd normalized(3, rig.mesh.vertex_count());
   for (int v = 0; v < normalized.cols(); ++v) normalized.col(v) = a.Normalize(a.ToAligned(rig.mesh.positions.col(v)));
+  t.split.setConstant(t.size(), std::numeric_limits<double>::quiet_NaN());
   for (int k = 0; k < t.size(); ++k) {
     if (rig_internal::IsLeaf(t.parents, k)) {
       const int s = rig_internal::ChainStart(t.parents, k);
       const double x = t.joints(0, k);
       t.tips.col(k) = rig_internal::FarthestInCone(normalized, t.joints.col(s), t.joints.col(k) - t.joints.col(s),
                                                    t.joints.col(k), std::abs(x) > 0.02 ? (x > 0 ? 1 : -1) : 0);
+      // A hanging chain (a leg): where the rig's own mesh splits there.
+      const Eigen::Vector3d d = t.tips.col(k) - t.joints.col(s);
+      const double z = a.Denormalize(t.joints.col(s))[2];
+      const double split = rig_internal::SplitHeight(rig.mesh.positions, rig.mesh.triangles, a, z);
+      if (std::abs(d[1]) > 0.8 * d.norm() && std::isfinite(split)) t.split[s] = split / a.extent[1];
     }
   }
   *out = std::move(t);

@@ -122,7 +122,7 @@ TEST(RigEmbedTest, FindsTheJointsOfAFigureMadeAroundThem) {
   double worst = 0;
   for (int j = 0; j < sk.size(); ++j) worst = std::max(worst, (p.col(j) - truth.col(j)).norm() / diagonal);
   std::printf("figure: worst joint %.4f of the diagonal\n", worst);
-  EXPECT_LT(worst, 0.04);  // measured 0.0352
+  EXPECT_LT(worst, 0.036);  // measured 0.0328
   // Mirror pairs: exact.
   const int l = sk.Find("Hand_L"), r = sk.Find("Hand_R");
   const double mid = 0.5 * (mesh.positions.row(1).maxCoeff() + mesh.positions.row(1).minCoeff());
@@ -197,24 +197,24 @@ Acceptance RunAcceptance(const std::string& fixture, const std::string& tmpl_nam
 
 TEST(RigEmbedTest, CesiumManWithTheBipedTemplate) {
   // Measured: 6 joints carry >= 2% of the skin; 1 of them within 2% of the
-  // diagonal, median 0.0269; clip error 0.00632 (bind on CesiumMan's own
+  // diagonal, median 0.0234; clip error 0.00572 (bind on CesiumMan's own
   // skeleton: 0.00636).
   const Acceptance a = RunAcceptance("gltf/CesiumMan.glb", "biped");
   EXPECT_EQ(a.joints.significant, 6);
   EXPECT_GE(a.joints.within, 1.0 / 6 - 1e-9);
-  EXPECT_LT(a.joints.median, 0.029);
-  EXPECT_LT(a.clip_error, 0.0068);
+  EXPECT_LT(a.joints.median, 0.025);
+  EXPECT_LT(a.clip_error, 0.0062);
 }
 
 TEST(RigEmbedTest, FoxWithTheQuadrupedTemplate) {
-  // Measured: 17 joints carry >= 2% of the skin; 7 of them within 2% of
-  // the diagonal, median 0.0202; clip error 0.0062 (bind on the Fox's own
-  // skeleton: 0.0137).
+  // Measured: 17 joints carry >= 2% of the skin; 11 of them within 2% of
+  // the diagonal, median 0.0099; clip error 0.00602 (bind on the Fox's own
+  // skeleton: 0.01365).
   const Acceptance a = RunAcceptance("gltf/Fox.glb", "quadruped");
   EXPECT_EQ(a.joints.significant, 17);
-  EXPECT_GE(a.joints.within, 7.0 / 17 - 1e-9);
-  EXPECT_LT(a.joints.median, 0.022);
-  EXPECT_LT(a.clip_error, 0.0070);
+  EXPECT_GE(a.joints.within, 11.0 / 17 - 1e-9);
+  EXPECT_LT(a.joints.median, 0.011);
+  EXPECT_LT(a.clip_error, 0.0066);
 }
 
 }  // namespace
