@@ -376,8 +376,9 @@ Embedding Place(const Mesh& mesh, const RigTemplate& t, const Frame& frame) {
   return e;
 }
 
-// The frames to try: the given up / front, or every one with the lateral
-// axis `lateral` (glTF's +y up, +z front first, then +z up, +x front).
+// The frames to try: the given up / front, the others every one whose
+// lateral axis is `lateral` (glTF's +y up, +z front first, then +z up, +x
+// front: the first of equal scores wins).
 std::vector<Frame> Candidates(int lateral, const std::string& up, const std::string& front) {
   std::vector<Frame> out;
   const int pref_up[3] = {1, 2, 0}, pref_front[3] = {2, 0, 1};
@@ -389,9 +390,10 @@ std::vector<Frame> Candidates(int lateral, const std::string& up, const std::str
       for (int b : pref_front)
         for (int s_front : {1, -1}) {
           if (a == b) continue;
-          if (ua >= 0 ? (a != ua || s_up != us) : a == lateral) continue;
-          if (fa >= 0 ? (b != fa || s_front != fs) : (b == lateral || (ua >= 0 && fa < 0 && false))) continue;
-          if (ua < 0 && fa < 0 && b == lateral) continue;
+          // A given axis is taken as given; an auto one avoids the mirror
+          // axis (unless the other, given, axis is the mirror axis).
+          if (ua >= 0 ? (a != ua || s_up != us) : (a == lateral && fa != lateral)) continue;
+          if (fa >= 0 ? (b != fa || s_front != fs) : (b == lateral && ua != lateral)) continue;
           out.push_back(rig_internal::MakeFrame(a, s_up, b, s_front));
         }
   return out;

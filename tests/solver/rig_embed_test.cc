@@ -130,6 +130,17 @@ TEST(RigEmbedTest, FindsTheJointsOfAFigureMadeAroundThem) {
   EXPECT_EQ(p(0, l), p(0, r));
   EXPECT_EQ(p(2, l), p(2, r));
   EXPECT_NEAR(p(1, sk.Find("Head")), mid, 1e-12);
+  // Up given, front auto: the same frame and joints; up given as the mirror
+  // axis: a frame with that up.
+  EmbedOptions given;
+  given.up = "+z";
+  Skeleton again;
+  ASSERT_TRUE(EmbedTemplate(mesh, BipedTemplate(), given, &again, &sum).ok()) << sum.message;
+  EXPECT_EQ(sum.front, "+x");
+  EXPECT_EQ(JointPositions(again), p);
+  given.up = "+y";
+  ASSERT_TRUE(EmbedTemplate(mesh, BipedTemplate(), given, &again, &sum).ok()) << sum.message;
+  EXPECT_EQ(sum.up, "+y");
 }
 
 TEST(RigEmbedTest, OpenAndSeveralPieceMeshesAreBadInput) {
