@@ -3,7 +3,7 @@
 // played by three.js as an independent scorer, the bone count chosen on
 // held-out frames, thread independence, .npy frames with an OBJ rest, and
 // the catalogue rows of bad sequences (docs/bad_inputs.md 94-104, 112-114,
-// 117-119); --skeleton, a skeleton from the sequence alone.
+// 117, 118, 122); --skeleton, a skeleton from the sequence alone.
 #include <gtest/gtest.h>
 
 #include <cmath>
