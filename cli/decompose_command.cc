@@ -103,6 +103,21 @@ int RunDecomposeOnRig(const DecomposeArgs& args, std::ostream& out, std::ostream
   return kExitOk;
 }
 
+// Reads the sequence (its warnings printed, the load time in *context);
+// false: the exit code is in *code.
+bool LoadForDecompose(const DecomposeArgs& args, long long max_vertex_frames, Clock::time_point t_load,
+                      LoadedSequence* seq, ReportContext* context, std::ostream& err, int* code) {
+  Status s = LoadSequence(args.sequence, seq, &context->load_warnings, args.common.Uris(), max_vertex_frames);
+  context->allow_external_uris = args.common.allow_external_uris;
+  PrintWarnings(context->load_warnings, args.common, err);
+  if (!s.ok()) {
+    *code = Fail(s, err);
+    return false;
+  }
+  context->load_seconds = SecondsSince(t_load);
+  return true;
+}
+
 // `decompose --skeleton`: the flat decomposition, its skeleton, then the
 // skeleton form's stages on it.
 int RunDecomposeSkeleton(const DecomposeArgs& args, std::ostream& out, std::ostream& err) {
@@ -115,16 +130,12 @@ int RunDecomposeSkeleton(const DecomposeArgs& args, std::ostream& out, std::ostr
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(),
-                          options.flat.max_vertex_frames);
-  context.allow_external_uris = args.common.allow_external_uris;
-  PrintWarnings(context.load_warnings, args.common, err);
-  if (!s.ok()) return Fail(s, err);
-  context.load_seconds = SecondsSince(t_load);
+  int code = 0;
+  if (!LoadForDecompose(args, options.flat.max_vertex_frames, t_load, &seq, &context, err, &code)) return code;
   ProgressPrinter progress(err, args.common.quiet);
   options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
   DecomposeSkeletonJobResult result;
-  s = RunDecomposeSkeletonJob(seq, options, &result);
+  Status s = RunDecomposeSkeletonJob(seq, options, &result);
   progress.Finish();
   const FitJobResult& fit = result.rigged.fit;
   if (args.common.verbose && !args.common.quiet) err << result.flat.BriefReport() << fit.BriefReport();
@@ -170,15 +181,12 @@ int RunDecompose(const DecomposeArgs& args, std::ostream& out, std::ostream& err
   const auto t_load = Clock::now();
   LoadedSequence seq;
   ReportContext context;
-  Status s = LoadSequence(args.sequence, &seq, &context.load_warnings, args.common.Uris(), options.max_vertex_frames);
-  context.allow_external_uris = args.common.allow_external_uris;
-  PrintWarnings(context.load_warnings, args.common, err);
-  if (!s.ok()) return Fail(s, err);
-  context.load_seconds = SecondsSince(t_load);
+  int code = 0;
+  if (!LoadForDecompose(args, options.max_vertex_frames, t_load, &seq, &context, err, &code)) return code;
   ProgressPrinter progress(err, args.common.quiet);
   options.progress = [&](const std::string& stage, double f) { return progress(stage, f); };
   DecomposeJobResult result;
-  s = RunDecomposeJob(seq, options, &result);
+  Status s = RunDecomposeJob(seq, options, &result);
   progress.Finish();
   if (args.common.verbose && !args.common.quiet) err << result.BriefReport();
   PrintWarnings(result.solve.warnings, args.common, err);

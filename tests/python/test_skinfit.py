@@ -368,6 +368,18 @@ def test_rig_on_arrays_returns_the_command_lines_file(tmp_path):
         skinfit.rig(np.eye(3, dtype=float).tolist() + [[0, 0, 0]], [[3, 1, 0], [3, 0, 2], [3, 2, 1]])
 
 
+def lbs_errors(d, rest, frames, names):
+    """numpy LBS of a decompose() result per frame: its RMS error against the frame, by name."""
+    skinning = d["matrices"] @ d["inverse_binds"][None]
+    homo = np.hstack([rest, np.ones((rest.shape[0], 1))])
+    err = {}
+    for f in range(len(frames)):
+        posed = np.einsum("vkab,vb->vka", skinning[f][d["joints"]], homo)[..., :3]
+        p = (posed * d["weights"][..., None]).sum(axis=1)
+        err[names[f]] = np.sqrt(((p - frames[f]) ** 2).sum(axis=1).mean())
+    return err
+
+
 def test_decompose_on_arrays_plays_its_own_numbers():
     rig = skinfit.load_rig(fixture("gltf/CesiumMan.glb"))
     s = skinfit.synth(rig, clip="0", count=20, holdout_every=5)
@@ -378,14 +390,7 @@ def test_decompose_on_arrays_plays_its_own_numbers():
     assert n == 13 and d["joint_names"][0] == "root"
     assert d["matrices"].shape == (20, 13, 4, 4) and d["weights"].shape == (3273, 4)
     assert np.allclose(d["weights"].sum(axis=1), 1, atol=1e-9) and (d["weights"] >= 0).all()
-    # numpy LBS of the result, frame by frame, against the frames.
-    skinning = d["matrices"] @ d["inverse_binds"][None]
-    homo = np.hstack([rest, np.ones((rest.shape[0], 1))])
-    err = {}
-    for f in range(20):
-        posed = np.einsum("vkab,vb->vka", skinning[f][d["joints"]], homo)[..., :3]
-        p = (posed * d["weights"][..., None]).sum(axis=1)
-        err[s["names"][f]] = np.sqrt(((p - frames[f]) ** 2).sum(axis=1).mean())
+    err = lbs_errors(d, rest, frames, s["names"])
     report = d["report"]
     assert report["command"] == "decompose" and report["summary"]["bones"] == 12
     for which in ("training", "holdout"):
@@ -416,13 +421,7 @@ def test_decompose_skeleton_on_arrays():
     assert n == 19 and d["parents"][0] == -1
     assert all(0 <= p < j for j, p in enumerate(d["parents"]) if j > 0)
     assert d["matrices"].shape == (20, 19, 4, 4) and d["inverse_binds"].shape == (19, 4, 4)
-    skinning = d["matrices"] @ d["inverse_binds"][None]
-    homo = np.hstack([rest, np.ones((rest.shape[0], 1))])
-    err = {}
-    for f in range(20):
-        posed = np.einsum("vkab,vb->vka", skinning[f][d["joints"]], homo)[..., :3]
-        p = (posed * d["weights"][..., None]).sum(axis=1)
-        err[s["names"][f]] = np.sqrt(((p - frames[f]) ** 2).sum(axis=1).mean())
+    err = lbs_errors(d, rest, frames, s["names"])
     report = d["report"]
     assert report["command"] == "decompose" and len(report["skeleton"]["joints"]) == 19
     for which in ("training", "holdout"):
