@@ -148,18 +148,19 @@ TEST(SkeletonExtractTest, JointPositionsComeBackToThePivots) {
 }
 
 // The pose solve going on from given poses (SkeletonPoseOptions::start):
-// from the chain's true poses it stays there; a start of another length is
-// refused.
+// from the chain's true poses it stays there, through a weight fit between
+// its two alternations; a start of another length is refused.
 TEST(SkeletonExtractTest, PoseSolveGoesOnFromGivenPoses) {
   const Chain c = MakeChain(6, 11);
   SkeletonPoseOptions o;
-  o.iterations = 1;
+  o.iterations = 2;
   o.sweeps = 2;
   o.start = &c.poses;
   std::vector<Pose> poses;
   SkinWeights w;
   SkeletonPoseSummary sum;
   ASSERT_TRUE(SolveSkeletonPoses(c.rig, c.frames, o, &poses, &w, &sum).ok()) << sum.message;
+  ASSERT_EQ(sum.training_rmse.size(), 2u);
   EXPECT_LT(sum.training_rmse.back(), 1e-9);
   const std::vector<Pose> short_start(c.poses.begin(), c.poses.end() - 1);
   o.start = &short_start;
