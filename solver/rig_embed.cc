@@ -335,6 +335,101 @@ void SetSplitHeights(const RigTemplate& t, const Surface& surf, const Aligned& a
   }
 }
 
+// The longest interval inside the mesh along a ray in +z at (x, y): its
+// length (0 when none) and middle.
+struct Section {
+  double depth = 0, z = 0, width = 0;
+};
+Section SectionAt(const Surface& surf, const Aligned& al, double x, double y) {
+  Section s;
+  const Eigen::Vector3d from(x, y, -al.extent[2]);
+  const std::vector<double> h = surf.Hits(from, Eigen::Vector3d::UnitZ());
+  for (size_t i = 0; i + 1 < h.size(); i += 2) {
+    if (h[i + 1] - h[i] > s.depth) s.depth = h[i + 1] - h[i], s.z = from[2] + 0.5 * (h[i] + h[i + 1]);
+  }
+  if (s.depth <= 0) return s;
+  const Eigen::Vector3d o(x, y, s.z);
+  const std::vector<double> plus = surf.Hits(o, Eigen::Vector3d::UnitX()), minus = surf.Hits(o, -Eigen::Vector3d::UnitX());
+  if (!plus.empty() && !minus.empty()) s.width = plus[0] + minus[0];
+  return s;
+}
+
+// Heights from y0 to y1 in `n` steps and the section at each (x, y).
+std::vector<std::pair<double, Section>> Profile(const Surface& surf, const Aligned& al, double x, double y0, double y1,
+                                                int n) {
+  std::vector<std::pair<double, Section>> out;
+  for (int i = 0; i <= n; ++i) {
+    const double y = y0 + (y1 - y0) * i / n;
+    out.emplace_back(y, SectionAt(surf, al, x, y));
+  }
+  return out;
+}
+
+// The height between samples i and k (adjacent) where `value` crosses
+// `level`, linearly.
+double Crossing(const std::vector<std::pair<double, Section>>& prof, const std::vector<double>& value, int i, int k,
+                double level) {
+  const double a = value[i], b = value[k];
+  const double f = b != a ? std::clamp((level - a) / (b - a), 0.0, 1.0) : 0.0;
+  return prof[i].first + f * (prof[k].first - prof[i].first);
+}
+
+// The neck and head on the midline from the profile of the cross-section's
+// area (width x depth) from the neck's parent's height to the top: the
+// head's widest section in the upper half; the narrowest below it; the neck
+// where the narrow part begins (the area, going down from the narrowest,
+// first exceeds 1.25 x the least), the head where it ends (going up, 2 x).
+void PlaceNeck(const RigTemplate& t, const Surface& surf, const Aligned& al, int neck, Eigen::Matrix3Xd* p) {
+  const int n = 64;
+  const auto prof = Profile(surf, al, 0, (*p)(1, t.parents[neck]), al.extent[1], n);
+  std::vector<double> area;
+  for (const auto& [y, s] : prof) area.push_back(s.width * s.depth);
+  const int top = static_cast<int>(std::max_element(area.begin() + n / 2, area.end()) - area.begin());
+  const int low = static_cast<int>(std::min_element(area.begin(), area.begin() + top) - area.begin());
+  if (!(area[low] > 0) || area[top] < 2 * area[low]) return;
+  int i = low, k = low;
+  while (i > 0 && area[i - 1] <= 1.25 * area[low]) --i;
+  while (k < top && area[k + 1] < 2 * area[low]) ++k;
+  if (i == 0 || k == top) return;
+  (*p)(1, neck) = Crossing(prof, area, i, i - 1, 1.25 * area[low]);
+  (*p)(2, neck) = prof[low].second.z;
+  for (int j = neck + 1; j < t.size(); ++j) {
+    if (t.parents[j] != neck || t.features[j] != RigFeature::kHead) continue;
+    (*p)(1, j) = Crossing(prof, area, k, k + 1, 2 * area[low]);
+    (*p)(2, j) = prof[low].second.z;
+  }
+}
+
+// The ankle from the profile of the leg's front-back extent from the ground
+// to its parent (the knee): going down from the narrowest section above a
+// quarter of the knee's height (below, a rounded sole is narrow), where the
+// extent first exceeds 1.2 x the least (the foot begins); its front-back
+// position the middle of the narrowest section.
+void PlaceAnkle(const RigTemplate& t, const Surface& surf, const Aligned& al, int ankle, Eigen::Matrix3Xd* p) {
+  const int n = 64;
+  const auto prof = Profile(surf, al, (*p)(0, ankle), 0, (*p)(1, t.parents[ankle]), n);
+  std::vector<double> depth;
+  for (const auto& [y, s] : prof) depth.push_back(s.depth > 0 ? s.depth : std::numeric_limits<double>::infinity());
+  const int low = static_cast<int>(std::min_element(depth.begin() + n / 4, depth.end()) - depth.begin());
+  if (!std::isfinite(depth[low])) return;
+  int i = low;
+  while (i > 0 && depth[i - 1] <= 1.2 * depth[low]) --i;
+  if (i == 0 || !std::isfinite(depth[i - 1])) return;
+  (*p)(1, ankle) = Crossing(prof, depth, i, i - 1, 1.2 * depth[low]);
+  (*p)(2, ankle) = prof[low].second.z;
+}
+
+// Step 2b: the template's marked joints placed at features of the mesh's
+// surface along their bones.
+void PlaceFeatures(const RigTemplate& t, const Surface& surf, const Aligned& al, Eigen::Matrix3Xd* p) {
+  if (t.features.empty()) return;
+  for (int j = 0; j < t.size(); ++j) {
+    if (t.parents[j] < 0) continue;
+    if (t.features[j] == RigFeature::kNeck) PlaceNeck(t, surf, al, j, p);
+    if (t.features[j] == RigFeature::kAnkle) PlaceAnkle(t, surf, al, j, p);
+  }
+}
+
 struct Embedding {
   Frame frame;
   Aligned aligned;
@@ -414,6 +509,9 @@ Status RigTemplate::Validate() const {
   if (n == 0) return Status::BadInput("the template has no joints");
   if (static_cast<int>(parents.size()) != n || joints.cols() != n || tips.cols() != n || split.size() != n) {
     return Status::BadInput("the template's joints, parents, tips and split heights differ in count");
+  }
+  if (!features.empty() && static_cast<int>(features.size()) != n) {
+    return Status::BadInput("the template's features and joints differ in count");
   }
   for (int j = 0; j < n; ++j) {
     if (parents[j] >= j || parents[j] < -1) return Status::BadInput("template joint " + names[j] + ": bad parent");
@@ -557,7 +655,11 @@ Status EmbedStages(const Mesh& mesh, const RigTemplate& t, const EmbedOptions& o
   sum->outside_before = t.size() - best.inside;
   const Surface surf = MakeSurface(mesh, best.aligned);
   Eigen::Matrix3Xd& p = best.joints;
+  const Eigen::Matrix3Xd before_features = p;
+  PlaceFeatures(t, surf, best.aligned, &p);
   for (int j = 0; j < t.size(); ++j) {
+    // A joint placed at a feature is at its section's middle already.
+    if (p.col(j) != before_features.col(j) && surf.Inside(p.col(j))) continue;
     const int parent = t.parents[j];
     Eigen::Vector3d bone = parent >= 0 ? Eigen::Vector3d(p.col(j) - p.col(parent)) : Eigen::Vector3d::UnitY();
     if (!(bone.norm() > 1e-12 * diagonal)) bone = Eigen::Vector3d::UnitY();

@@ -47,6 +47,10 @@
 
 namespace skinfit {
 
+// A joint placed at a feature of the mesh's surface along its bone rather
+// than by the template's proportions (step 2b of EmbedTemplate).
+enum class RigFeature { kNone, kNeck, kHead, kAnkle };
+
 // A skeleton's shape to embed: joints parents-before-children, positions in
 // box-normalized coordinates (above), and per leaf joint the surface point
 // beyond it (a fingertip, the top of the head; NaN for other joints).
@@ -59,6 +63,8 @@ struct RigTemplate {
   // J: for the first joint of a hanging chain (a leg), the normalized height
   // where its limb meets the body (the crotch); NaN for the others.
   Eigen::VectorXd split;
+  // Empty, or J: the feature that places each joint (kNone: proportions).
+  std::vector<RigFeature> features;
   int size() const { return static_cast<int>(names.size()); }
   Status Validate() const;
 };

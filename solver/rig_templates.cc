@@ -88,6 +88,13 @@ RigTemplate BipedTemplate() {
                   {"Toes*", "Foot*", 0.09, 0.01, 0.10, 0.09, 0.0, 0.15}});
   RigTemplate t = Make("biped", rows, 0.97, 1.0, 0.25, 0.025);
   for (const char* leg : {"UpperLeg_L", "UpperLeg_R"}) SetSplit(&t, leg, 0.47);  // the crotch
+  t.features.assign(t.size(), RigFeature::kNone);
+  for (int j = 0; j < t.size(); ++j) {
+    const std::string& n = t.names[j];
+    if (n == "Neck") t.features[j] = RigFeature::kNeck;
+    if (n == "Head") t.features[j] = RigFeature::kHead;
+    if (n == "Foot_L" || n == "Foot_R") t.features[j] = RigFeature::kAnkle;
+  }
   return t;
 }
 

@@ -122,7 +122,7 @@ TEST(RigEmbedTest, FindsTheJointsOfAFigureMadeAroundThem) {
   double worst = 0;
   for (int j = 0; j < sk.size(); ++j) worst = std::max(worst, (p.col(j) - truth.col(j)).norm() / diagonal);
   std::printf("figure: worst joint %.4f of the diagonal\n", worst);
-  EXPECT_LT(worst, 0.036);  // measured 0.0328
+  EXPECT_LT(worst, 0.019);  // measured 0.0172 (the head, placed where the neck's section widens)
   // Mirror pairs: exact.
   const int l = sk.Find("Hand_L"), r = sk.Find("Hand_R");
   const double mid = 0.5 * (mesh.positions.row(1).maxCoeff() + mesh.positions.row(1).minCoeff());
@@ -207,14 +207,15 @@ Acceptance RunAcceptance(const std::string& fixture, const std::string& tmpl_nam
 }
 
 TEST(RigEmbedTest, CesiumManWithTheBipedTemplate) {
-  // Measured: 6 joints carry >= 2% of the skin; 1 of them within 2% of the
-  // diagonal, median 0.0234; clip error 0.00572 (bind on CesiumMan's own
-  // skeleton: 0.00636).
+  // Measured: 6 joints carry >= 2% of the skin; 3 of them within 2% of the
+  // diagonal, median 0.0157; clip error 0.00863 (bind on CesiumMan's own
+  // skeleton: 0.00636). Before the neck / head / ankle features: 1, 0.0234,
+  // 0.00572.
   const Acceptance a = RunAcceptance("gltf/CesiumMan.glb", "biped");
   EXPECT_EQ(a.joints.significant, 6);
-  EXPECT_GE(a.joints.within, 1.0 / 6 - 1e-9);
-  EXPECT_LT(a.joints.median, 0.025);
-  EXPECT_LT(a.clip_error, 0.0062);
+  EXPECT_GE(a.joints.within, 3.0 / 6 - 1e-9);
+  EXPECT_LT(a.joints.median, 0.0165);
+  EXPECT_LT(a.clip_error, 0.0090);
 }
 
 TEST(RigEmbedTest, FoxWithTheQuadrupedTemplate) {
@@ -224,8 +225,8 @@ TEST(RigEmbedTest, FoxWithTheQuadrupedTemplate) {
   const Acceptance a = RunAcceptance("gltf/Fox.glb", "quadruped");
   EXPECT_EQ(a.joints.significant, 17);
   EXPECT_GE(a.joints.within, 11.0 / 17 - 1e-9);
-  EXPECT_LT(a.joints.median, 0.011);
-  EXPECT_LT(a.clip_error, 0.0066);
+  EXPECT_LT(a.joints.median, 0.0104);
+  EXPECT_LT(a.clip_error, 0.0063);
 }
 
 }  // namespace
