@@ -24,6 +24,17 @@
 //      its distance from the chain's line); a chain within 37 degrees of
 //      vertical (a leg) is instead stretched along up to that vertex and
 //      moved across with it;
+//   2b. a joint the template marks with a feature (the biped's neck, head
+//      and feet) is placed from the mesh's cross-sections along up (ray
+//      casts in +z at its lateral coordinate, then across in x): the neck
+//      where, going down from the narrowest section (area = width x depth)
+//      between its parent's height and the head's widest section (in the
+//      upper half of that range), the area first exceeds 1.25 x the least;
+//      the head where, going up, it reaches 2 x; an ankle where, going down
+//      from the narrowest front-back extent of the leg above a quarter of
+//      the knee's height, the extent first exceeds 1.2 x the least, at the
+//      front-back middle of that narrowest section; such a joint skips
+//      step 3 when inside;
 //   3. each joint moves to the centre of the mesh's cross-section
 //      perpendicular to its bone (ray casts, both sides within 12% of the
 //      diagonal, a step kept only if it stays inside), a joint outside the
