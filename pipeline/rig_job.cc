@@ -3,6 +3,7 @@
 #include "io/file_kind.h"
 #include "io/obj_io.h"
 #include "io/rig_reader.h"
+#include "solver/rig_embed_internal.h"
 
 namespace skinfit {
 
@@ -17,6 +18,27 @@ JobOption<RigJobOptions> AxisOption(const char* name, const char* help, bool wit
           [field](const RigJobOptions& o) { return field(o); },
           [field](const OptionValue& v, RigJobOptions* o) { field(*o) = v.text; },
           [field](const RigJobOptions& o) { return nlohmann::json(field(o)); }};
+}
+
+// The skeleton with a non-deforming child "<leaf>_end" under each leaf joint
+// at the mesh's vertex farthest beyond it along its bone (within 35
+// degrees; rig_internal::FarthestInCone): bind's bone for a leaf is then
+// the segment to its tip rather than its point, where its parent's bone
+// ends too (every vertex beyond a leaf would be equally near both).
+Skeleton WithTipJoints(const Skeleton& sk, const Mesh& mesh) {
+  const Eigen::Matrix3Xd p = JointPositions(sk);
+  Skeleton out = sk;
+  for (int j = 0; j < sk.size(); ++j) {
+    const int parent = sk.parents[j];
+    if (parent < 0 || !rig_internal::IsLeaf(sk.parents, j)) continue;
+    const Eigen::Vector3d tip =
+        rig_internal::FarthestInCone(mesh.positions, p.col(j), p.col(j) - p.col(parent), p.col(j), 0);
+    if (!((tip - p.col(j)).norm() > 0)) continue;
+    Trs rest;
+    rest.translation = tip - p.col(j);
+    out.AddJoint(sk.names[j] + "_end", j, rest, Eigen::Affine3d::Identity(), false);
+  }
+  return out;
 }
 
 }  // namespace
@@ -101,7 +123,7 @@ Status RunRigJob(const Mesh& mesh, const RigTemplate& tmpl, const RigJobOptions&
   r.embedded = true;
   Rig rig;
   rig.name = name;
-  rig.skeleton = r.skeleton;
+  rig.skeleton = WithTipJoints(r.skeleton, mesh);
   rig.mesh = mesh;
   RigSource source;
   s = RigSource::FromRig(rig, name, &source);

@@ -45,7 +45,7 @@ Status ReadRigMesh(const std::string& path, const std::string& mesh, ExternalUri
                    Warnings* warnings);
 
 struct RigJobResult {
-  Skeleton skeleton;  // the embedded template
+  Skeleton skeleton;  // the embedded template (the asset adds a non-deforming "<leaf>_end" under each leaf)
   EmbedSummary embed;
   BindJobResult bind;  // the weights on it, the asset and its bytes
   bool embedded = false;

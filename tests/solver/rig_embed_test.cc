@@ -208,25 +208,25 @@ Acceptance RunAcceptance(const std::string& fixture, const std::string& tmpl_nam
 
 TEST(RigEmbedTest, CesiumManWithTheBipedTemplate) {
   // Measured: 6 joints carry >= 2% of the skin; 3 of them within 2% of the
-  // diagonal, median 0.0157; clip error 0.00863 (bind on CesiumMan's own
-  // skeleton: 0.00636). Before the neck / head / ankle features: 1, 0.0234,
-  // 0.00572.
+  // diagonal, median 0.0157; clip error 0.00391 (bind on CesiumMan's own
+  // skeleton: 0.00636). Before the neck / head / ankle features and the
+  // leaves' end joints: 1, 0.0234, 0.00572.
   const Acceptance a = RunAcceptance("gltf/CesiumMan.glb", "biped");
   EXPECT_EQ(a.joints.significant, 6);
   EXPECT_GE(a.joints.within, 3.0 / 6 - 1e-9);
   EXPECT_LT(a.joints.median, 0.0165);
-  EXPECT_LT(a.clip_error, 0.0090);
+  EXPECT_LT(a.clip_error, 0.0042);
 }
 
 TEST(RigEmbedTest, FoxWithTheQuadrupedTemplate) {
   // Measured: 17 joints carry >= 2% of the skin; 11 of them within 2% of
-  // the diagonal, median 0.0099; clip error 0.00602 (bind on the Fox's own
-  // skeleton: 0.01365).
+  // the diagonal, median 0.0099; clip error 0.00566 (bind on the Fox's own
+  // skeleton: 0.01365; 0.00602 before the leaves' end joints).
   const Acceptance a = RunAcceptance("gltf/Fox.glb", "quadruped");
   EXPECT_EQ(a.joints.significant, 17);
   EXPECT_GE(a.joints.within, 11.0 / 17 - 1e-9);
   EXPECT_LT(a.joints.median, 0.0104);
-  EXPECT_LT(a.clip_error, 0.0063);
+  EXPECT_LT(a.clip_error, 0.0059);
 }
 
 }  // namespace
