@@ -80,4 +80,16 @@ Status Skeleton::Validate() const {
   return Status::Ok();
 }
 
+Eigen::Matrix3Xd JointPositions(const Skeleton& sk) {
+  Eigen::Matrix3Xd out(3, sk.size());
+  std::vector<Eigen::Affine3d> frame(sk.size());
+  for (int j = 0; j < sk.size(); ++j) {
+    frame[j] = sk.deforms[j] ? sk.inverse_bind[j].inverse()
+                             : (sk.parents[j] >= 0 ? frame[sk.parents[j]] : Eigen::Affine3d::Identity()) *
+                                   sk.rest[j].ToAffine();
+    out.col(j) = frame[j].translation();
+  }
+  return out;
+}
+
 }  // namespace skinfit

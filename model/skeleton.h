@@ -39,6 +39,10 @@ struct Skeleton {
   Status Validate() const;
 };
 
+// Bind-space joint positions (3 x J): the inverse of each deforming joint's
+// inverse bind matrix, a structural joint's rest chain below its parent.
+Eigen::Matrix3Xd JointPositions(const Skeleton& skeleton);
+
 // Per joint of `from`, the joint of `to` with its name, or -1: the one way
 // joints move between two skeletons of a rig (a file read back, a BVH's
 // frames, a baseline's weights). O(J) in the two sizes.

@@ -337,6 +337,16 @@ nlohmann::json DecomposeReportJson(const DecomposeJobResult& r, const DecomposeJ
 }
 
 
+SkeletonPoseOptions JobPoseOptions(const SkeletonPoseOptions& base, int max_influences, int threads,
+                                   const ProgressCallback& progress) {
+  SkeletonPoseOptions po = base;
+  po.weights.max_influences = max_influences;
+  po.weights.prior_strength = 0;
+  po.threads = threads;
+  po.progress = progress;
+  return po;
+}
+
 Status RunDecomposeRigJob(const LoadedSequence& in, const RigSource& source, const DecomposeRigJobOptions& o,
                           DecomposeRigJobResult* result) {
   DecomposeRigJobResult& r = *result;
@@ -359,11 +369,7 @@ Status RunDecomposeRigJob(const LoadedSequence& in, const RigSource& source, con
   auto clock = std::chrono::steady_clock::now();
   std::vector<Pose> poses;
   if (s.ok()) {
-    SkeletonPoseOptions po = o.poses;
-    po.weights.max_influences = o.fit.weights.max_influences;
-    po.weights.prior_strength = 0;
-    po.threads = o.threads;
-    po.progress = o.progress;
+    const SkeletonPoseOptions po = JobPoseOptions(o.poses, o.fit.weights.max_influences, o.threads, o.progress);
     SkinWeights w;
     s = SolveSkeletonPoses(rig, in.frames, po, &poses, &w, &r.poses);
     if (!s.ok()) s = s.WithPrefix(in.file.frames.path + ": with the rig " + rig_path);

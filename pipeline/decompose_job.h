@@ -122,6 +122,12 @@ struct DecomposeRigJobResult : StageSummary {
   FitJobResult fit;
 };
 
+// The pose solve's options as the decomposition jobs run it: `base` with K
+// for its weight fits, no pull to a prior (the frames decide), the job's
+// threads and progress.
+SkeletonPoseOptions JobPoseOptions(const SkeletonPoseOptions& base, int max_influences, int threads,
+                                   const ProgressCallback& progress);
+
 // `rig` is a rig file's (the sequence's frames are of its vertices).
 // Errors as RunFitJob's.
 Status RunDecomposeRigJob(const LoadedSequence& sequence, const RigSource& rig, const DecomposeRigJobOptions& options,

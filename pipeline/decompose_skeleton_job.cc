@@ -21,6 +21,41 @@ bool DecomposeSkeletonJobOptions::IsValid(std::string* error) const {
   return skeleton.IsValid(error);
 }
 
+namespace {
+
+// The rounds (DecomposeSkeletonJobOptions::joint_rounds) on r->skeleton's
+// rig, into r->rig; *poses the last round's.
+Status JointRounds(const LoadedSequence& in, const DecomposeSkeletonJobOptions& o, DecomposeSkeletonJobResult* r,
+                   std::vector<Pose>* poses) {
+  r->rig = r->skeleton.rig;
+  for (int round = 0; round < o.joint_rounds; ++round) {
+    SkeletonPoseOptions po = JobPoseOptions(o.skeleton.poses, o.flat.solve.max_influences, o.threads, o.progress);
+    if (round > 0) {  // on from the round before
+      po.start = poses;
+      po.iterations = o.warm_iterations;
+      po.sweeps = o.warm_sweeps;
+    }
+    std::vector<Pose> solved;
+    SkinWeights w;
+    SkeletonPoseSummary ps;
+    JointRound jr;
+    Status s = SolveSkeletonPoses(r->rig, in.frames, po, &solved, &w, &ps);
+    for (const auto& [stage, seconds] : ps.timings) jr.pose_seconds += seconds;
+    if (s.ok()) {
+      r->rig.weights = w;
+      *poses = std::move(solved);
+      const auto clock = std::chrono::steady_clock::now();
+      s = SolveJointPositions(in.frames, o.joint_ridge, &r->rig, poses, &jr.positions);
+      jr.position_seconds = SecondsSince(clock);
+      r->joint_rounds.push_back(jr);
+    }
+    if (!s.ok()) return s.WithPrefix(in.file.frames.path + ": on " + kExtractedSkeletonLabel);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status RunDecomposeSkeletonJob(const LoadedSequence& in, const DecomposeSkeletonJobOptions& o,
                                DecomposeSkeletonJobResult* result) {
   DecomposeSkeletonJobResult& r = *result;
@@ -43,35 +78,8 @@ Status RunDecomposeSkeletonJob(const LoadedSequence& in, const DecomposeSkeleton
   }
   r.timings.emplace_back("skeleton", SecondsSince(clock));
   clock = std::chrono::steady_clock::now();
-  r.rig = r.skeleton.rig;
-  std::vector<Pose> poses;  // each round goes on from the one before
-  for (int round = 0; s.ok() && round < o.joint_rounds; ++round) {
-    SkeletonPoseOptions po = o.skeleton.poses;
-    po.weights.max_influences = o.flat.solve.max_influences;
-    po.weights.prior_strength = 0;
-    po.threads = o.threads;
-    po.progress = o.progress;
-    if (round > 0) {
-      po.start = &poses;
-      po.iterations = o.warm_iterations;
-      po.sweeps = o.warm_sweeps;
-    }
-    std::vector<Pose> solved;
-    SkinWeights w;
-    SkeletonPoseSummary ps;
-    s = SolveSkeletonPoses(r.rig, in.frames, po, &solved, &w, &ps);
-    if (s.ok()) {
-      r.rig.weights = w;
-      poses = std::move(solved);
-      JointPositionSummary js;
-      js.pose_seconds = ps.timings.empty() ? 0 : ps.timings[0].second + ps.timings[1].second;
-      const auto t_positions = std::chrono::steady_clock::now();
-      s = SolveJointPositions(in.frames, o.joint_ridge, &r.rig, &poses, &js);
-      js.position_seconds = SecondsSince(t_positions);
-      r.joint_rounds.push_back(js);
-    }
-    if (!s.ok()) s = s.WithPrefix(in.file.frames.path + ": on " + kExtractedSkeletonLabel);
-  }
+  std::vector<Pose> poses;  // the last round's, which the last stage goes on from
+  if (s.ok()) s = JointRounds(in, o, &r, &poses);
   r.timings.emplace_back("joint positions", SecondsSince(clock));
   RigSource source;
   if (s.ok()) s = RigSource::FromRig(r.rig, kExtractedSkeletonLabel, &source);
@@ -104,13 +112,13 @@ nlohmann::json SkeletonJson(const DecomposeSkeletonJobResult& r) {
   const double diag = x.rig.mesh.BoundingBoxDiagonal();
   nlohmann::json joints = nlohmann::json::array();
   const Skeleton& sk = x.rig.skeleton;
+  const Eigen::Matrix3Xd at = JointPositions(r.rig.skeleton);  // after the rounds
   for (int j = 0; j < sk.size(); ++j) {
     const ExtractedJoint& e = x.joints[j];
-    const Eigen::Vector3d at = -r.rig.skeleton.inverse_bind[j].translation();
     joints.push_back({{"name", sk.names[j]},
                       {"parent", e.parent < 0 ? nlohmann::json() : nlohmann::json(sk.names[e.parent])},
                       {"flat_bone", e.bone},
-                      {"position", Vector(at)},
+                      {"position", Vector(at.col(j))},
                       {"pivot", Vector(e.position)},
                       {"pivot_disagreement", e.disagreement},
                       {"pivot_disagreement_relative", diag > 0 ? e.disagreement / diag : 0.0},
@@ -119,12 +127,12 @@ nlohmann::json SkeletonJson(const DecomposeSkeletonJobResult& r) {
                       {"mean_turn_degrees", e.turn_degrees}});
   }
   nlohmann::json rounds = nlohmann::json::array();
-  for (const JointPositionSummary& js : r.joint_rounds) {
-    rounds.push_back({{"training_rmse_before", js.before_rmse},
-                      {"training_rmse_after", js.after_rmse},
-                      {"largest_move", js.largest_move},
-                      {"pose_seconds", js.pose_seconds},
-                      {"position_seconds", js.position_seconds}});
+  for (const JointRound& jr : r.joint_rounds) {
+    rounds.push_back({{"training_rmse_before", jr.positions.before_rmse},
+                      {"training_rmse_after", jr.positions.after_rmse},
+                      {"largest_move", jr.positions.largest_move},
+                      {"pose_seconds", jr.pose_seconds},
+                      {"position_seconds", jr.position_seconds}});
   }
   return {{"joints", joints},
           {"joint_rounds", rounds},

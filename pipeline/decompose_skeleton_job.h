@@ -52,10 +52,17 @@ struct DecomposeSkeletonJobOptions {
   bool IsValid(std::string* error) const;
 };
 
+// One joint round: its position solve, and the time it and the pose solve
+// before it took.
+struct JointRound {
+  JointPositionSummary positions;
+  double pose_seconds = 0, position_seconds = 0;
+};
+
 struct DecomposeSkeletonJobResult : StageSummary {
   DecomposeJobResult flat;
   ExtractedSkeleton skeleton;            // as extracted (its joints' pivots)
-  std::vector<JointPositionSummary> joint_rounds;
+  std::vector<JointRound> joint_rounds;
   Rig rig;                               // the skeleton after the rounds, with their weights
   DecomposeRigJobResult rigged;  // its fit holds the file written and its metrics
 };

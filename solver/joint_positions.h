@@ -32,8 +32,6 @@ struct JointPositionSummary {
   double before_rmse = 0;  // training frames, scene units
   double after_rmse = 0;
   double largest_move = 0;  // of a joint, scene units
-  // Filled by a caller that times them: the pose solve before, this solve.
-  double pose_seconds = 0, position_seconds = 0;
 };
 
 // Re-solves rig->skeleton's rest positions (its rest translations and

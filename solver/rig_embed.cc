@@ -608,18 +608,6 @@ std::string EmbedSummary::BriefReport() const {
   return ss.str();
 }
 
-Eigen::Matrix3Xd JointPositions(const Skeleton& sk) {
-  Eigen::Matrix3Xd out(3, sk.size());
-  std::vector<Eigen::Affine3d> frame(sk.size());
-  for (int j = 0; j < sk.size(); ++j) {
-    frame[j] = sk.deforms[j] ? sk.inverse_bind[j].inverse()
-                             : (sk.parents[j] >= 0 ? frame[sk.parents[j]] : Eigen::Affine3d::Identity()) *
-                                   sk.rest[j].ToAffine();
-    out.col(j) = frame[j].translation();
-  }
-  return out;
-}
-
 namespace {
 
 Status EmbedStages(const Mesh& mesh, const RigTemplate& t, const EmbedOptions& options, Skeleton* out,

@@ -134,10 +134,6 @@ struct EmbedSummary : StageSummary {
 Status EmbedTemplate(const Mesh& mesh, const RigTemplate& tmpl, const EmbedOptions& options, Skeleton* skeleton,
                      EmbedSummary* summary);
 
-// Bind-space joint positions (3 x J) of a skeleton: the inverse of each
-// deforming joint's inverse bind matrix, else its rest chain.
-Eigen::Matrix3Xd JointPositions(const Skeleton& skeleton);
-
 }  // namespace skinfit
 
 #endif  // SKINFIT_SOLVER_RIG_EMBED_H_

@@ -6,7 +6,6 @@
 #include <map>
 #include <numeric>
 #include <queue>
-#include <set>
 #include <utility>
 
 #include "model/pose.h"
@@ -176,63 +175,6 @@ std::vector<std::vector<Eigen::Affine3d>> BoneMotions(const Decomposition& flat,
 }
 
 }  // namespace
-
-std::vector<int> MergedBoneLabels(const Decomposition& flat, int training_frames, int bones) {
-  const int n = flat.rig.skeleton.size() - 1;
-  const std::vector<std::vector<Eigen::Affine3d>> motion = BoneMotions(flat, training_frames);
-  const Eigen::Matrix3Xd& u = flat.rig.mesh.positions;
-  const int v_count = static_cast<int>(u.cols());
-  std::vector<int> label(v_count);
-  std::vector<std::vector<int>> members(n);
-  for (int v = 0; v < v_count; ++v) {
-    label[v] = flat.rig.weights.joints(0, v) - 1;
-    members[label[v]].push_back(v);
-  }
-  std::vector<int> owner(n);  // whose motion a part moves by
-  std::iota(owner.begin(), owner.end(), 0);
-  std::set<PairKey> pairs;
-  for (const auto& [key, joining] : Joinings(flat.rig)) pairs.insert(key);
-  auto cost = [&](int a, int b) {
-    double sse = 0;
-    for (int part : {a, b})
-      for (int v : members[part])
-        for (const auto& frame : motion) sse += (frame[owner[a]] * u.col(v) - frame[owner[b]] * u.col(v)).squaredNorm();
-    const double na = members[a].size(), nb = members[b].size();
-    return sse * na * nb / ((na + nb) * (na + nb));
-  };
-  int parts = 0;
-  for (int b = 0; b < n; ++b) parts += members[b].empty() ? 0 : 1;
-  while (parts > bones) {
-    double best = 1e300;
-    PairKey pick{-1, -1};
-    for (const PairKey& key : pairs) {
-      if (members[key.first].empty() || members[key.second].empty()) continue;
-      const double c = cost(key.first, key.second);
-      if (c < best) best = c, pick = key;
-    }
-    if (pick.first < 0) break;  // pieces the skin never joins: left apart
-    int keep = pick.first, gone = pick.second;
-    if (members[gone].size() > members[keep].size()) std::swap(keep, gone);
-    for (int v : members[gone]) label[v] = keep;
-    members[keep].insert(members[keep].end(), members[gone].begin(), members[gone].end());
-    members[gone].clear();
-    std::set<PairKey> next;
-    for (PairKey key : pairs) {
-      if (key.first == gone) key.first = keep;
-      if (key.second == gone) key.second = keep;
-      if (key.first != key.second) next.insert({std::min(key.first, key.second), std::max(key.first, key.second)});
-    }
-    pairs.swap(next);
-    --parts;
-  }
-  std::vector<int> number(n, -1);
-  int next_number = 0;
-  for (int v = 0; v < v_count; ++v) {
-    if (number[label[v]] < 0) number[label[v]] = next_number++;
-    label[v] = number[label[v]];
-  }
-  return label;
-}
 
 Status ExtractSkeleton(const Decomposition& flat, int training_frames, const SkeletonExtractOptions& options,
                        ExtractedSkeleton* out) {

@@ -69,16 +69,6 @@ struct ExtractedSkeleton {
 Status ExtractSkeleton(const Decomposition& flat, int training_frames, const SkeletonExtractOptions& options,
                        ExtractedSkeleton* out);
 
-// Bones merged to `bones` parts of the skin: each vertex starts with the
-// bone it follows most; then, again and again, the two neighbouring parts
-// (the skin joins them, as above) that move most alike are one (the cost:
-// the vertices of both carried by either's motion, sum_f |S_af u - S_bf u|^2,
-// times n_a n_b / (n_a + n_b)^2; the larger keeps its motion). Per vertex its
-// part, 0 to bones - 1, numbered by their first vertex. For a decomposition
-// with more bones than the skeleton will have: the merged parts start a
-// decomposition with `bones` (DecomposeOptions::start_labels).
-std::vector<int> MergedBoneLabels(const Decomposition& flat, int training_frames, int bones);
-
 // The most joints on a path from a root to a leaf, counting only the joints
 // that deform (a structural joint between two deforming ones counts none).
 int DeformingDepth(const Skeleton& skeleton);

@@ -18,8 +18,10 @@
 #include "model/lbs.h"
 #include "model/mesh.h"
 #include "model/pose.h"
+#include "solver/skeleton_extract.h"
 #include "tests/cli/bad_input.h"
 #include "tests/cli/cli_fixture.h"
+#include "tests/solver/joint_match.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
@@ -217,9 +219,7 @@ TEST_F(DecomposeCliTest, SkeletonFromTheSequenceAlone) {
   ASSERT_EQ(asset.skinned_meshes.size(), 1u);
   const Skeleton& sk = asset.skinned_meshes[0].rig.skeleton;
   ASSERT_EQ(sk.size(), 19);
-  int depth = 0;
-  std::vector<int> level(sk.size(), 1);
-  for (int j = 1; j < sk.size(); ++j) depth = std::max(depth, level[j] = level[sk.parents[j]] + 1);
+  const int depth = DeformingDepth(sk);
   EXPECT_EQ(depth, r["skeleton"]["depth"].get<int>());
   EXPECT_GE(depth, 4);
   // The clip: every joint's rotation, the root's translation, no other.
@@ -239,26 +239,9 @@ TEST_F(DecomposeCliTest, SkeletonFromTheSequenceAlone) {
   GltfAsset truth;
   ASSERT_TRUE(ReadGltf(Fixture("gltf/RiggedFigure.glb"), &truth, nullptr).ok());
   const Rig& true_rig = truth.skinned_meshes[0].rig;
-  std::vector<Eigen::Affine3d> g;
-  ComputeGlobalTransforms(sk, RestPose(sk), &g);
-  std::vector<Eigen::Vector3d> found;
-  for (const auto& m : g) found.push_back(m.translation());
-  std::vector<Eigen::Affine3d> tg;
-  ComputeGlobalTransforms(true_rig.skeleton, RestPose(true_rig.skeleton), &tg);
-  const double diag = asset.skinned_meshes[0].rig.mesh.BoundingBoxDiagonal();
-  std::vector<double> share(true_rig.skeleton.size(), 0);
-  for (int v = 0; v < true_rig.weights.vertex_count(); ++v)
-    for (int k = 0; k < true_rig.weights.max_influences(); ++k)
-      share[true_rig.weights.joints(k, v)] += true_rig.weights.weights(k, v) / true_rig.weights.vertex_count();
-  int heavy = 0, near = 0;
-  for (int j = 0; j < true_rig.skeleton.size(); ++j) {
-    if (share[j] < 0.02) continue;
-    double best = 1e300;
-    for (const auto& p : found) best = std::min(best, (p - tg[j].translation()).norm() / diag);
-    ++heavy;
-    near += best <= 0.02 ? 1 : 0;
-
-  }
+  const JointMatch m = MatchJoints(true_rig, RestJointPositions(true_rig.skeleton), RestJointPositions(sk),
+                                   asset.skinned_meshes[0].rig.mesh.BoundingBoxDiagonal());
+  const int heavy = m.heavy, near = m.near;
   RecordProperty("joints_near", near);
   RecordProperty("joints_heavy", heavy);
   // The clip moves only the arms and the head (the legs keep still; the

@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -56,46 +55,6 @@ inline Sequence AssetSequence(const std::string& file, int clip, Deformer deform
   for (bool d : rig.skeleton.deforms) out.joints += d ? 1 : 0;
   out.rig = rig;
   return out;
-}
-
-// Rest world positions of a skeleton's joints.
-inline std::vector<Eigen::Vector3d> RestJointPositions(const Skeleton& sk) {
-  std::vector<Eigen::Affine3d> g;
-  ComputeGlobalTransforms(sk, RestPose(sk), &g);
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& m : g) out.push_back(m.translation());
-  return out;
-}
-
-// The measure of a skeleton found from meshes: of the true rig's
-// joints carrying >= 2% of the skin (their weights' sum over V), how many lie
-// within 2% of `diagonal` of one of `found`; the median distance over them
-// (of the diagonal).
-struct JointMatch {
-  int heavy = 0, near = 0;
-  double median = 0;
-};
-
-inline JointMatch MatchJoints(const Rig& truth, const std::vector<Eigen::Vector3d>& found, double diagonal) {
-  const int j_count = truth.skeleton.size();
-  std::vector<double> share(j_count, 0);
-  const SkinWeights& w = truth.weights;
-  for (int v = 0; v < w.vertex_count(); ++v)
-    for (int k = 0; k < w.max_influences(); ++k) share[w.joints(k, v)] += w.weights(k, v) / w.vertex_count();
-  const std::vector<Eigen::Vector3d> at = RestJointPositions(truth.skeleton);
-  JointMatch m;
-  std::vector<double> d;
-  for (int j = 0; j < j_count; ++j) {
-    if (share[j] < 0.02) continue;
-    double best = 1e300;
-    for (const auto& p : found) best = std::min(best, (p - at[j]).norm() / diagonal);
-    d.push_back(best);
-    m.near += best <= 0.02 ? 1 : 0;
-  }
-  m.heavy = static_cast<int>(d.size());
-  std::sort(d.begin(), d.end());
-  if (!d.empty()) m.median = d[d.size() / 2];
-  return m;
 }
 
 }  // namespace skinfit

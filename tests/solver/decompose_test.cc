@@ -17,6 +17,7 @@
 #include "model/pose.h"
 #include "solver/skeleton_extract.h"
 #include "tests/solver/asset_sequence.h"
+#include "tests/solver/joint_match.h"
 #include "tests/solver/synthetic_rig.h"
 #include "tests/test_util.h"
 
@@ -87,8 +88,10 @@ TEST(DecomposeTest, RigidBodiesExactly) {
 // 9.4e-3 and 7.9e-2 of the diagonal. The skeleton made of the bones is
 // measured as issue 42 asks (of the asset's joints carrying >= 2% of the
 // skin, those within 2% of the diagonal of an extracted joint): 3 of 6 and
-// 10 of 17, medians 0.021 and 0.0084 of the diagonal; the bones' centres
-// 3 of 6 and 3 of 17, 0.027 and 0.036. What the extraction cannot find is
+// 10 of 17, medians 0.0195 and 0.0084 of the diagonal; the bones' centres
+// 3 of 6 and 3 of 17, 0.0206 and 0.036 (on CesiumMan, whose six heavy
+// joints include the two toes, the pivots barely beat the centres). What
+// the extraction cannot find is
 // where the flat bones are not the asset's parts (CesiumMan's toes never
 // bend in its walk: each foot is one bone, its toe joint nowhere).
 TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
@@ -101,7 +104,7 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
     double centre_ratio;   // the bones' centres' median over it, at least
   };
   for (const Case& c :
-       {Case{"gltf/CesiumMan.glb", 0, 5e-4, 3, 0.022, 1.25}, Case{"gltf/Fox.glb", 2, 6.5e-4, 10, 0.009, 4}}) {
+       {Case{"gltf/CesiumMan.glb", 0, 5e-4, 3, 0.0205, 1.03}, Case{"gltf/Fox.glb", 2, 6.5e-4, 10, 0.009, 4}}) {
     const Sequence s = AssetSequence(c.file, c.clip, Deformer::kLbs);
     DecomposeOptions o;
     o.bones = s.joints;
@@ -122,11 +125,12 @@ TEST(DecomposeTest, LbsMadeCesiumManAndFox) {
     // is as deep as the asset's, to one joint.
     ExtractedSkeleton x;
     ASSERT_TRUE(ExtractSkeleton(d, s.frames.training, {}, &x).ok());
-    std::vector<Eigen::Vector3d> joints, centres;
-    for (const ExtractedJoint& j : x.joints) joints.push_back(j.position);
-    for (int j = 1; j < d.rig.skeleton.size(); ++j) centres.push_back(-d.rig.skeleton.inverse_bind[j].translation());
+    Eigen::Matrix3Xd joints(3, x.joints.size());
+    for (size_t j = 0; j < x.joints.size(); ++j) joints.col(j) = x.joints[j].position;
+    const Eigen::Matrix3Xd centres = JointPositions(d.rig.skeleton).rightCols(d.rig.skeleton.size() - 1);
     const double diag = s.rest.BoundingBoxDiagonal();
-    const JointMatch m = MatchJoints(s.rig, joints, diag), by_centre = MatchJoints(s.rig, centres, diag);
+    const Eigen::Matrix3Xd truth = RestJointPositions(s.rig.skeleton);
+    const JointMatch m = MatchJoints(s.rig, truth, joints, diag), by_centre = MatchJoints(s.rig, truth, centres, diag);
     RecordProperty(std::string(c.file) + "_joints_near", m.near);
     RecordProperty(std::string(c.file) + "_joints_heavy", m.heavy);
     RecordProperty(std::string(c.file) + "_joints_median", testing::Sci(m.median));

@@ -10,52 +10,12 @@
 #include "model/lbs.h"
 #include "model/pose.h"
 #include "pipeline/rig_job.h"
+#include "tests/solver/joint_match.h"
 #include "tests/solver/rig_shapes.h"
 #include "tests/test_util.h"
 
 namespace skinfit {
 namespace {
-
-// The embedded joint of `sk` nearest to each column of `truth`.
-std::vector<double> NearestDistances(const Eigen::Matrix3Xd& truth, const Eigen::Matrix3Xd& rig) {
-  std::vector<double> d;
-  for (int a = 0; a < truth.cols(); ++a) d.push_back((rig.colwise() - truth.col(a)).colwise().norm().minCoeff());
-  return d;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-// The acceptance measure: of the asset's joints that carry >= 2% of the
-// skin (their weights' sum over all vertices / V), the fraction within 2% of
-// the diagonal of an embedded joint, and their median distance / diagonal.
-struct JointMeasure {
-  int significant = 0;
-  double within = 0, median = 0;
-};
-
-JointMeasure MeasureJoints(const Rig& asset, const Skeleton& embedded) {
-  const Eigen::Matrix3Xd truth = JointPositions(asset.skeleton), rig = JointPositions(embedded);
-  const int v_count = asset.mesh.vertex_count();
-  Eigen::VectorXd share = Eigen::VectorXd::Zero(asset.skeleton.size());
-  for (int v = 0; v < v_count; ++v)
-    for (int k = 0; k < asset.weights.max_influences(); ++k)
-      share[asset.weights.joints(k, v)] += asset.weights.weights(k, v) / v_count;
-  const double diagonal = asset.mesh.BoundingBoxDiagonal();
-  std::vector<double> d;
-  for (int j = 0; j < truth.cols(); ++j) {
-    if (share[j] < 0.02) continue;
-    d.push_back(NearestDistances(truth.col(j), rig)[0] / diagonal);
-  }
-  JointMeasure m;
-  m.significant = static_cast<int>(d.size());
-  for (double x : d) m.within += x <= 0.02 ? 1.0 / d.size() : 0;
-  m.median = Median(d);
-  return m;
-}
 
 // The clip's error of the embedded rig (each embedded joint moved by the
 // asset joint nearest to it, the bound weights) against the asset's own
@@ -174,7 +134,7 @@ TEST(RigEmbedTest, OpenAndSeveralPieceMeshesAreBadInput) {
 // The acceptance runs: the asset's rest mesh only (its joints are the
 // known answer), the built-in template, bind's weights.
 struct Acceptance {
-  JointMeasure joints;
+  JointMatch joints;
   double clip_error = 0, own_skeleton_bind_error = 0;
 };
 
@@ -192,7 +152,8 @@ Acceptance RunAcceptance(const std::string& fixture, const std::string& tmpl_nam
   EXPECT_TRUE(s.ok()) << s.message();
   Acceptance a;
   if (!s.ok()) return a;
-  a.joints = MeasureJoints(asset, result.skeleton);
+  a.joints = MatchJoints(asset, JointPositions(asset.skeleton), JointPositions(result.skeleton),
+                         asset.mesh.BoundingBoxDiagonal());
   const Clip& clip = src.mesh().clips.at(0);
   a.clip_error = ClipError(asset, clip, result.skeleton, result.bind.weights, 12);
   SkinWeights own_bind;
@@ -200,8 +161,8 @@ Acceptance RunAcceptance(const std::string& fixture, const std::string& tmpl_nam
   a.own_skeleton_bind_error = ClipError(asset, clip, asset.skeleton, own_bind, 12);
   std::printf("%s: frame up %s front %s; %d significant joints, %.3f within 2%%, median %.4f; clip error %.5f "
               "(bind on its own skeleton %.5f) of the diagonal; outside %d\n",
-              fixture.c_str(), result.embed.up.c_str(), result.embed.front.c_str(), a.joints.significant,
-              a.joints.within, a.joints.median, a.clip_error, a.own_skeleton_bind_error, result.embed.outside_after);
+              fixture.c_str(), result.embed.up.c_str(), result.embed.front.c_str(), a.joints.heavy,
+              static_cast<double>(a.joints.near) / a.joints.heavy, a.joints.median, a.clip_error, a.own_skeleton_bind_error, result.embed.outside_after);
   EXPECT_EQ(result.embed.outside_after, 0);
   return a;
 }
@@ -212,8 +173,8 @@ TEST(RigEmbedTest, CesiumManWithTheBipedTemplate) {
   // skeleton: 0.00636). Before the neck / head / ankle features and the
   // leaves' end joints: 1, 0.0234, 0.00572.
   const Acceptance a = RunAcceptance("gltf/CesiumMan.glb", "biped");
-  EXPECT_EQ(a.joints.significant, 6);
-  EXPECT_GE(a.joints.within, 3.0 / 6 - 1e-9);
+  EXPECT_EQ(a.joints.heavy, 6);
+  EXPECT_GE(a.joints.near, 3);
   EXPECT_LT(a.joints.median, 0.0165);
   EXPECT_LT(a.clip_error, 0.0042);
 }
@@ -223,8 +184,8 @@ TEST(RigEmbedTest, FoxWithTheQuadrupedTemplate) {
   // the diagonal, median 0.0099; clip error 0.00566 (bind on the Fox's own
   // skeleton: 0.01365; 0.00602 before the leaves' end joints).
   const Acceptance a = RunAcceptance("gltf/Fox.glb", "quadruped");
-  EXPECT_EQ(a.joints.significant, 17);
-  EXPECT_GE(a.joints.within, 11.0 / 17 - 1e-9);
+  EXPECT_EQ(a.joints.heavy, 17);
+  EXPECT_GE(a.joints.near, 11);
   EXPECT_LT(a.joints.median, 0.0104);
   EXPECT_LT(a.clip_error, 0.0059);
 }
